@@ -1,0 +1,1 @@
+//! traxbox profiles (under construction).

@@ -1,0 +1,47 @@
+//! The trax9 tag tracker: a borrowed grey frame in; identified tags, poses and tracks out.
+//!
+//! The tracker is built in stages, one module each, in the order a frame flows through them:
+//!
+//! - [`view`]: the borrowed Y plane of a camera buffer (GREY or YUYV), read in place;
+//! - [`threshold`]: adaptive threshold in fixed point -> packed binary image;
+//! - [`contour`]: border following (Suzuki-Abe) with a parent/child hierarchy;
+//! - [`quad`]: polygon fit, convexity, size and the orientation slot;
+//! - [`corners`]: sub-pixel corners from fitted edge lines, ordered from the slot;
+//! - [`code`]: the trax9 dictionary and the reading of the 3x3 cells;
+//! - [`detector`]: runs the detection stages over one frame with fixed buffers;
+//! - [`camera`], [`homography`], [`pose`]: lens model, homography and 3D pose per tag;
+//! - [`table`]: the table frame from the board tags and planar poses;
+//! - [`track`]: confirmation, occlusion and stabilisation across frames;
+//! - [`pipeline`]: all of the above behind one per-frame call.
+//!
+//! The core is `no_std`. Every buffer is allocated once, when a [`detector::Detector`] is
+//! built from the resolution and the [`params::Limits`]; the per-frame calls allocate
+//! nothing, and a frame that exceeds a limit is reported as truncated, never a panic.
+#![no_std]
+#![deny(unsafe_code)]
+#![warn(missing_docs)]
+
+extern crate alloc;
+#[cfg(any(test, feature = "std"))]
+extern crate std;
+
+pub mod camera;
+pub mod code;
+pub mod contour;
+pub mod corners;
+pub mod detector;
+pub mod homography;
+pub mod params;
+pub mod pipeline;
+pub mod pose;
+pub mod quad;
+pub mod source;
+pub mod table;
+pub mod threshold;
+pub mod track;
+pub mod view;
+
+pub use code::{DICTIONARY_LEN, FAMILY};
+pub use detector::{Detection, Detector};
+pub use params::{Limits, Params};
+pub use view::{GrayView, ViewError};

@@ -1,0 +1,84 @@
+//! Tracker parameters (units, typical values, effect) and start-up limits, with defaults.
+
+/// Which adaptive threshold turns the grey frame into ink/paper bits.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum ThresholdMethod {
+    /// Wellner's running average along the row, averaged with the row above (DigitalDesk,
+    /// CyberCode). Cheap; struggles at hard shadow edges and hot spots.
+    Wellner,
+    /// Per-tile local minimum and maximum (as AprilTag 3), pixels below `min_contrast` left out.
+    /// Robust to dark backgrounds, hot spots, shadow edges and gradients.
+    Tiles,
+}
+
+/// User-tunable detection parameters; see each field for unit, range and effect.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Params {
+    /// Threshold method. Default [`ThresholdMethod::Tiles`] (measured better on all six
+    /// simulator scenarios, see the README).
+    pub threshold: ThresholdMethod,
+    /// Wellner history length in pixels (the running average covers about this many pixels).
+    /// Typical width/8 for text; tags are large dark areas, so the default is width/4 = 160.
+    pub wellner_window: u16,
+    /// Wellner: a pixel is ink when darker than `100 - wellner_percent` % of the average.
+    /// Typical 15; raise for noisy frames.
+    pub wellner_percent: u8,
+    /// Tile side in pixels for [`ThresholdMethod::Tiles`] (4..=64, default 8). Larger tiles
+    /// smooth more but blur thresholds across shadow edges.
+    pub tile_size: u16,
+    /// Grey levels between local minimum and maximum below which pixels are left out
+    /// (default 12; raise for very noisy frames, lower for very dim ones).
+    pub min_contrast: u8,
+    /// Smallest quad area in pixels accepted as a tag (the thesis used 1000 at 640x480;
+    /// default 300 keeps 20 px tags). Smaller means more candidates to test.
+    pub min_area_px: u32,
+    /// Largest quad area as a fraction of the frame (0..=1, default 0.5).
+    pub max_area_frac: f32,
+    /// Bit errors corrected when reading the code (0 or 1, default 1).
+    pub max_bit_errors: u8,
+    /// Smallest difference between the tag's white and black levels in grey levels (default 10).
+    pub min_tag_contrast: u8,
+    /// Refine corners from fitted edge lines (default true). Off gives integer polygon corners.
+    pub refine_edges: bool,
+}
+
+impl Default for Params {
+    fn default() -> Self {
+        Params {
+            threshold: ThresholdMethod::Tiles,
+            wellner_window: 160,
+            wellner_percent: 15,
+            tile_size: 8,
+            min_contrast: 12,
+            min_area_px: 300,
+            max_area_frac: 0.5,
+            max_bit_errors: 1,
+            min_tag_contrast: 10,
+            refine_edges: true,
+        }
+    }
+}
+
+/// Capacities fixed at start-up; a frame that exceeds one is reported as truncated.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct Limits {
+    /// Tags reported per frame (default [`MAX_TAGS`]).
+    pub max_tags: usize,
+    /// Contour points held per frame across all borders (default 2^18).
+    pub max_contour_points: usize,
+    /// Borders (outer and hole) held per frame (default 8192).
+    pub max_contours: usize,
+}
+
+/// Default tags per frame: a full game set (3 board, 1 start, 12 track) twice over.
+pub const MAX_TAGS: usize = 32;
+
+impl Default for Limits {
+    fn default() -> Self {
+        Limits {
+            max_tags: MAX_TAGS,
+            max_contour_points: 1 << 18,
+            max_contours: 8192,
+        }
+    }
+}

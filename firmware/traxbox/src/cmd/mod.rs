@@ -1,0 +1,7 @@
+//! One module per subcommand: its arguments and its entry point.
+
+pub mod detect;
+pub mod doctor;
+pub mod run;
+pub mod sim;
+pub mod tags;

@@ -1,0 +1,1 @@
+//! The camera box: frame sources, the tracking loop and packet sinks behind the `traxbox` CLI.

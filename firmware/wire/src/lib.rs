@@ -1,0 +1,2 @@
+//! The traxbox wire protocol (under construction).
+#![no_std]
