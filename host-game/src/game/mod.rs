@@ -1,0 +1,1 @@
+//! Train Trax rules (under construction).

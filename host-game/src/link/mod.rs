@@ -1,0 +1,1 @@
+//! The serial link (under construction).
