@@ -5,6 +5,8 @@
 //! least [`MIN_DISTANCE`] bits. One misread cell is corrected; a word two or more bits from
 //! every code is rejected. The orientation never comes from the code: it comes from the slot.
 
+use crate::sampler::{rot, TagSampler};
+
 include!(concat!(env!("OUT_DIR"), "/dictionary.rs"));
 
 /// The family name printed on sheets and reported by `traxbox tags list`.
@@ -74,6 +76,90 @@ pub fn lookup(word: u16, max_errors: u32) -> Option<Match> {
         }
     }
     best.filter(|m| m.bit_errors <= max_errors)
+}
+
+/// Unit-square position of the slot centre line (20 mm from the centre of a 50 mm tag).
+const SLOT_T: f32 = 0.1;
+/// Positions across the slot's length (the slot spans 0.32..0.68).
+const SLOT_POS: [f32; 5] = [0.38, 0.44, 0.5, 0.56, 0.62];
+
+/// Where the orientation slot is: the side (0..4, side k runs from corner k to k + 1) and how
+/// clearly (slot level 0 = ink, 1 = paper, for the best and the second best side).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Slot {
+    /// Side holding the slot: the tag's top.
+    pub side: usize,
+    /// Mean normalised level along the slot on that side.
+    pub score: f32,
+    /// The same on the next best side (should read as ink).
+    pub runner_up: f32,
+}
+
+/// Looks for the slot in the border band of every side; `None` unless exactly one side
+/// clearly has it (the thesis took any hole and sometimes read tags rotated).
+pub fn find_slot(s: &TagSampler) -> Option<Slot> {
+    let mut scores = [0.0f32; 4];
+    for (k, score) in scores.iter_mut().enumerate() {
+        let mut sum = 0.0;
+        for &u in &SLOT_POS {
+            // The brightest of three rows across the 2 mm slot tolerates small corner errors.
+            let mut best = f32::MIN;
+            for dt in [-0.012f32, 0.0, 0.012] {
+                let (a, b) = rot(k, u, SLOT_T + dt);
+                best = best.max(s.level(a, b));
+            }
+            sum += best;
+        }
+        *score = sum / SLOT_POS.len() as f32;
+    }
+    let mut order = [0usize, 1, 2, 3];
+    order.sort_unstable_by(|&a, &b| scores[b].total_cmp(&scores[a]));
+    let (best, second) = (scores[order[0]], scores[order[1]]);
+    if best >= 0.3 && second <= 0.5 * best && second <= 0.25 {
+        Some(Slot {
+            side: order[0],
+            score: best,
+            runner_up: second,
+        })
+    } else {
+        None
+    }
+}
+
+/// The 3 x 3 word read with the slot on `side`, and how clearly.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Word {
+    /// Bit b = 3r + c set when cell (r, c) reads as ink.
+    pub bits: u16,
+    /// Smallest distance of a cell's level from the ink/paper midpoint (0..0.5).
+    pub min_margin: f32,
+}
+
+/// Offsets of the sample points within a cell (unit square; a cell is 0.2 wide).
+const CELL_OFFSETS: [f32; 3] = [-0.05, 0.0, 0.05];
+
+/// Reads the cells with the slot on `side` (see [`find_slot`]).
+pub fn read_word(s: &TagSampler, side: usize) -> Word {
+    let mut bits = 0u16;
+    let mut min_margin = f32::MAX;
+    for r in 0..3 {
+        for c in 0..3 {
+            let (cs, ct) = (0.3 + 0.2 * c as f32, 0.3 + 0.2 * r as f32);
+            let mut sum = 0.0;
+            for &dt in &CELL_OFFSETS {
+                for &ds in &CELL_OFFSETS {
+                    let (a, b) = rot(side, cs + ds, ct + dt);
+                    sum += s.level(a, b);
+                }
+            }
+            let v = sum / 9.0;
+            if v < 0.5 {
+                bits |= 1 << (3 * r + c);
+            }
+            min_margin = min_margin.min(libm::fabsf(v - 0.5));
+        }
+    }
+    Word { bits, min_margin }
 }
 
 #[cfg(test)]

@@ -1,1 +1,470 @@
-//! (stage under construction)
+//! Border following: binary image in, outer borders and holes with parent links out.
+//!
+//! Suzuki and Abe's algorithm (1985), the one behind OpenCV's `findContours`, in
+//! 8-connectivity. Every border is traced, so the marks it leaves stay correct, but only
+//! borders that can matter are recorded: outer borders large enough to hold a tag keep their
+//! points in a fixed arena, and holes directly inside a recorded outer border keep their area,
+//! centroid and box (the orientation slot is one of them). The raster scan visits only the
+//! ends of ink runs, found from the packed bits: a run's interior can start no border, and
+//! every border label it could hold belongs to the same component as the run's ends.
+
+use crate::threshold::BinaryImage;
+use alloc::vec;
+use alloc::vec::Vec;
+
+/// Index of a recorded border in [`Contours::borders`].
+pub type BorderId = u32;
+
+/// Marks "no border" in parent links.
+pub const NONE: BorderId = u32::MAX;
+
+/// A recorded border.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Border {
+    /// `true` for a hole (paper inside ink), `false` for an outer border of an ink region.
+    pub is_hole: bool,
+    /// The enclosing recorded border, or [`NONE`].
+    pub parent: BorderId,
+    /// First point in [`Contours::points`] (outer borders only).
+    pub start: u32,
+    /// Number of points stored (0 for holes, or when the arena ran out).
+    pub len: u32,
+    /// Number of border pixels visited by the trace.
+    pub perimeter: u32,
+    /// Area enclosed by the chain of pixel centres, in square pixels (always >= 0).
+    pub area: f32,
+    /// Centroid of the border pixels.
+    pub centroid: [f32; 2],
+    /// Bounding box: min x, min y, max x, max y.
+    pub bbox: [u16; 4],
+}
+
+/// What happened to every border, recorded or not (Suzuki-Abe needs all parents).
+#[derive(Debug, Clone, Copy)]
+struct Trace {
+    is_hole: bool,
+    /// Parent in the NBD numbering (0 = the frame).
+    parent: u32,
+    /// Recorded index or NONE.
+    record: BorderId,
+}
+
+/// Which borders to record.
+#[derive(Debug, Clone, Copy)]
+pub struct ContourParams {
+    /// Outer borders with fewer border pixels are traced but not recorded.
+    pub min_outer_perimeter: u32,
+    /// Outer borders with more border pixels are traced but not recorded.
+    pub max_outer_perimeter: u32,
+}
+
+/// The border-following stage and its results for the last frame.
+#[derive(Debug, Clone)]
+pub struct Contours {
+    width: usize,
+    height: usize,
+    labels: Vec<i32>,
+    traces: Vec<Trace>,
+    borders: Vec<Border>,
+    points: Vec<[u16; 2]>,
+    max_points: usize,
+    max_borders: usize,
+    max_traces: usize,
+    truncated: bool,
+}
+
+/// Neighbour offsets, counter-clockwise on screen (rows grow downward): E, NE, N, NW, W, SW, S, SE.
+const DX: [i32; 8] = [1, 1, 0, -1, -1, -1, 0, 1];
+const DY: [i32; 8] = [0, -1, -1, -1, 0, 1, 1, 1];
+
+impl Contours {
+    /// Buffers for `width` x `height` frames holding at most `max_points` recorded points and
+    /// `max_borders` recorded borders.
+    pub fn new(width: usize, height: usize, max_points: usize, max_borders: usize) -> Self {
+        let max_traces = (width * height / 4).clamp(1024, 1 << 20);
+        Contours {
+            width,
+            height,
+            labels: vec![0; width * height],
+            traces: Vec::with_capacity(max_traces),
+            borders: Vec::with_capacity(max_borders),
+            points: Vec::with_capacity(max_points),
+            max_points,
+            max_borders,
+            max_traces,
+            truncated: false,
+        }
+    }
+
+    /// Recorded borders of the last frame, in raster order of their first pixel.
+    pub fn borders(&self) -> &[Border] {
+        &self.borders
+    }
+
+    /// Points of a recorded outer border, in tracing order (integer pixel coordinates).
+    pub fn points(&self, b: &Border) -> &[[u16; 2]] {
+        &self.points[b.start as usize..(b.start + b.len) as usize]
+    }
+
+    /// Whether a limit (points, borders or traces) was hit in the last frame.
+    pub fn truncated(&self) -> bool {
+        self.truncated
+    }
+
+    /// Number of borders traced (recorded or not) in the last frame.
+    pub fn traced(&self) -> usize {
+        self.traces.len()
+    }
+
+    #[inline]
+    fn f(&self, bin: &BinaryImage, x: i32, y: i32) -> i32 {
+        if x < 0 || y < 0 || x as usize >= self.width || y as usize >= self.height {
+            return 0;
+        }
+        let l = self.labels[y as usize * self.width + x as usize];
+        if l != 0 {
+            l
+        } else {
+            bin.get(x as isize, y as isize) as i32
+        }
+    }
+
+    /// Traces every border of `bin` (which must have the size this stage was built for).
+    pub fn run(&mut self, bin: &BinaryImage, params: &ContourParams) {
+        self.labels.fill(0);
+        self.traces.clear();
+        self.borders.clear();
+        self.points.clear();
+        self.truncated = false;
+        let w = self.width;
+        let wpr = bin.words_per_row();
+        for y in 0..self.height {
+            let row = bin.row(y);
+            let mut lnbd: u32 = 0; // 0 = the frame
+            for wi in 0..wpr {
+                let cur = row[wi];
+                if cur == 0 {
+                    continue;
+                }
+                let prev_hi = if wi > 0 { row[wi - 1] >> 63 } else { 0 };
+                let next_lo = if wi + 1 < wpr { row[wi + 1] & 1 } else { 0 };
+                let left = (cur << 1) | prev_hi; // bit x: pixel x-1
+                let right = (cur >> 1) | (next_lo << 63); // bit x: pixel x+1
+                let mut ends = (cur & !left) | (cur & !right);
+                while ends != 0 {
+                    let bit = ends.trailing_zeros() as usize;
+                    ends &= ends - 1;
+                    let x = wi * 64 + bit;
+                    if x >= w {
+                        break;
+                    }
+                    let is_left_end = (cur & !left) >> bit & 1 == 1;
+                    let is_right_end = (cur & !right) >> bit & 1 == 1;
+                    self.visit(bin, x as i32, y as i32, is_left_end, is_right_end, &mut lnbd, params);
+                }
+            }
+        }
+    }
+
+    #[allow(clippy::too_many_arguments)]
+    fn visit(
+        &mut self,
+        bin: &BinaryImage,
+        x: i32,
+        y: i32,
+        left_end: bool,
+        right_end: bool,
+        lnbd: &mut u32,
+        params: &ContourParams,
+    ) {
+        let fxy = self.f(bin, x, y);
+        let start = if left_end && fxy == 1 {
+            Some((false, 4usize)) // outer border; the zero pixel is to the west
+        } else if right_end && fxy >= 1 {
+            if fxy > 1 {
+                *lnbd = fxy as u32 - 1;
+            }
+            Some((true, 0usize)) // hole border; the zero pixel is to the east
+        } else {
+            None
+        };
+        if let Some((is_hole, dir0)) = start {
+            self.trace(bin, x, y, is_hole, dir0, *lnbd, params);
+        }
+        let f = self.f(bin, x, y);
+        if f != 1 {
+            *lnbd = f.unsigned_abs() - 1;
+        }
+    }
+
+    /// Labels are NBD + 1 so that NBD 0 can stand for the frame and 1 stays "unvisited ink".
+    #[allow(clippy::too_many_arguments)]
+    fn trace(
+        &mut self,
+        bin: &BinaryImage,
+        x0: i32,
+        y0: i32,
+        is_hole: bool,
+        dir0: usize,
+        lnbd: u32,
+        params: &ContourParams,
+    ) {
+        if self.traces.len() >= self.max_traces {
+            self.truncated = true;
+            // Still mark the start so the scan does not restart here forever.
+            self.labels[y0 as usize * self.width + x0 as usize] = -1 - (self.max_traces as i32);
+            return;
+        }
+        let nbd = self.traces.len() as u32 + 1;
+        let label = nbd as i32 + 1;
+        // Parent from the type of the last border met on this row (Suzuki-Abe, table 1).
+        let parent = if lnbd == 0 {
+            0
+        } else {
+            let b = self.traces[lnbd as usize - 1];
+            if b.is_hole == is_hole {
+                b.parent
+            } else {
+                lnbd
+            }
+        };
+        let parent_record = if parent == 0 {
+            NONE
+        } else {
+            self.traces[parent as usize - 1].record
+        };
+        self.traces.push(Trace {
+            is_hole,
+            parent,
+            record: NONE,
+        });
+
+        // Candidates to record: outer borders, and holes directly inside a recorded outer one.
+        let want_points = !is_hole;
+        let want_record = !is_hole || parent_record != NONE;
+        let pstart = self.points.len();
+        let mut arena_full = false;
+        let mut perim = 0u32;
+        let mut area2 = 0i64;
+        let (mut sx, mut sy) = (0i64, 0i64);
+        let mut bbox = [u16::MAX, u16::MAX, 0, 0];
+        let mut push = |this: &mut Self, x: i32, y: i32, px: i32, py: i32| {
+            perim += 1;
+            area2 += (px as i64) * (y as i64) - (x as i64) * (py as i64);
+            sx += x as i64;
+            sy += y as i64;
+            bbox[0] = bbox[0].min(x as u16);
+            bbox[1] = bbox[1].min(y as u16);
+            bbox[2] = bbox[2].max(x as u16);
+            bbox[3] = bbox[3].max(y as u16);
+            if want_points && !arena_full {
+                if this.points.len() < this.max_points
+                    && (perim as u32) <= params.max_outer_perimeter
+                {
+                    this.points.push([x as u16, y as u16]);
+                } else {
+                    arena_full = this.points.len() >= this.max_points;
+                }
+            }
+        };
+
+        // (3.1) Clockwise from the zero neighbour, look for a nonzero pixel.
+        let mut found = None;
+        for k in 0..8 {
+            let d = (dir0 + 8 - k) % 8;
+            if self.f(bin, x0 + DX[d], y0 + DY[d]) != 0 {
+                found = Some(d);
+                break;
+            }
+        }
+        let idx0 = y0 as usize * self.width + x0 as usize;
+        match found {
+            None => {
+                // An isolated pixel.
+                self.labels[idx0] = -label;
+                push(self, x0, y0, x0, y0);
+            }
+            Some(d1) => {
+                let (x1, y1) = (x0 + DX[d1], y0 + DY[d1]);
+                let (mut x2, mut y2) = (x1, y1);
+                let (mut x3, mut y3) = (x0, y0);
+                let mut guard = 4 * self.width * self.height + 16;
+                loop {
+                    // (3.3) Counter-clockwise around (x3, y3), starting after (x2, y2).
+                    let dprev = dir_of(x2 - x3, y2 - y3);
+                    let mut east_zero = false;
+                    let mut d4 = dprev;
+                    for k in 1..=8 {
+                        let d = (dprev + k) % 8;
+                        if self.f(bin, x3 + DX[d], y3 + DY[d]) != 0 {
+                            d4 = d;
+                            break;
+                        }
+                        if d == 0 {
+                            east_zero = true;
+                        }
+                    }
+                    let (x4, y4) = (x3 + DX[d4], y3 + DY[d4]);
+                    // (3.4) Mark the pixel.
+                    let i3 = y3 as usize * self.width + x3 as usize;
+                    if east_zero {
+                        self.labels[i3] = -label;
+                    } else if self.f(bin, x3, y3) == 1 {
+                        self.labels[i3] = label;
+                    }
+                    push(self, x3, y3, x2, y2);
+                    // (3.5) Back at the start, about to repeat the first move: done.
+                    if x4 == x0 && y4 == y0 && x3 == x1 && y3 == y1 {
+                        break;
+                    }
+                    x2 = x3;
+                    y2 = y3;
+                    x3 = x4;
+                    y3 = y4;
+                    guard -= 1;
+                    if guard == 0 {
+                        self.truncated = true;
+                        break;
+                    }
+                }
+            }
+        }
+        let perimeter = perim;
+        let keep_outer = !is_hole
+            && perimeter >= params.min_outer_perimeter
+            && perimeter <= params.max_outer_perimeter
+            && !arena_full;
+        if !is_hole && !keep_outer {
+            self.points.truncate(pstart);
+        }
+        if arena_full {
+            self.truncated = true;
+        }
+        if (keep_outer || (is_hole && want_record)) && self.borders.len() < self.max_borders {
+            let n = perimeter.max(1) as f32;
+            let rec = self.borders.len() as BorderId;
+            self.borders.push(Border {
+                is_hole,
+                parent: parent_record,
+                start: pstart as u32,
+                len: if keep_outer {
+                    (self.points.len() - pstart) as u32
+                } else {
+                    0
+                },
+                perimeter,
+                area: (area2 as f32 * 0.5).abs(),
+                centroid: [sx as f32 / n, sy as f32 / n],
+                bbox,
+            });
+            if let Some(t) = self.traces.last_mut() {
+                t.record = rec;
+            }
+        } else if keep_outer || (is_hole && want_record) {
+            self.truncated = true;
+            if !is_hole {
+                self.points.truncate(pstart);
+            }
+        }
+    }
+}
+
+#[inline]
+fn dir_of(dx: i32, dy: i32) -> usize {
+    match (dx, dy) {
+        (1, 0) => 0,
+        (1, -1) => 1,
+        (0, -1) => 2,
+        (-1, -1) => 3,
+        (-1, 0) => 4,
+        (-1, 1) => 5,
+        (0, 1) => 6,
+        _ => 7,
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn image(w: usize, h: usize, f: impl Fn(usize, usize) -> bool) -> BinaryImage {
+        let mut b = BinaryImage::new(w, h);
+        for y in 0..h {
+            for x in 0..w {
+                b.set(x, y, f(x, y));
+            }
+        }
+        b
+    }
+
+    const ALL: ContourParams = ContourParams {
+        min_outer_perimeter: 1,
+        max_outer_perimeter: u32::MAX,
+    };
+
+    #[test]
+    fn square_with_hole_gives_outer_and_child_hole() {
+        // A 30x30 ink square at (10,10) with a 10x10 paper hole at (20,20), across a word edge.
+        let b = image(100, 60, |x, y| {
+            let sq = (50..80).contains(&x) && (10..40).contains(&y);
+            let hole = (60..70).contains(&x) && (20..30).contains(&y);
+            sq && !hole
+        });
+        let mut c = Contours::new(100, 60, 10_000, 100);
+        c.run(&b, &ALL);
+        let bs = c.borders();
+        assert_eq!(bs.len(), 2, "{bs:?}");
+        assert!(!bs[0].is_hole && bs[1].is_hole);
+        assert_eq!(bs[1].parent, 0);
+        assert_eq!(bs[0].parent, NONE);
+        // The outer chain runs through the 116 edge pixels of a 30x30 square.
+        assert_eq!(bs[0].perimeter, 116);
+        assert_eq!(bs[0].len, 116);
+        assert!((bs[0].area - 29.0 * 29.0).abs() < 0.5, "{}", bs[0].area);
+        // The hole chain runs through the ink pixels around it, corners cut (8-connectivity).
+        assert!((bs[1].area - 119.0).abs() < 0.5, "{}", bs[1].area);
+        assert_eq!(bs[0].bbox, [50, 10, 79, 39]);
+        assert!(!c.truncated());
+    }
+
+    #[test]
+    fn nested_squares_keep_the_hierarchy() {
+        // Ink ring, paper inside, an ink island inside that, with its own hole.
+        let b = image(80, 80, |x, y| {
+            let d = (x as i32 - 40).abs().max((y as i32 - 40).abs());
+            (30..=35).contains(&d) || (5..=15).contains(&d)
+        });
+        let mut c = Contours::new(80, 80, 10_000, 100);
+        c.run(&b, &ALL);
+        let bs = c.borders();
+        let outers: Vec<_> = bs.iter().filter(|b| !b.is_hole).collect();
+        let holes: Vec<_> = bs.iter().filter(|b| b.is_hole).collect();
+        assert_eq!((outers.len(), holes.len()), (2, 2), "{bs:?}");
+        // The island's outer border sits in the ring's hole, which sits in the ring.
+        let island = bs.iter().position(|b| !b.is_hole && b.bbox[0] == 25).unwrap();
+        let ring_hole = bs[island].parent as usize;
+        assert!(bs[ring_hole].is_hole);
+        let ring = bs[ring_hole].parent as usize;
+        assert_eq!(bs[ring].bbox, [5, 5, 75, 75]);
+    }
+
+    #[test]
+    fn single_pixels_lines_and_diagonals_terminate() {
+        let b = image(70, 20, |x, y| {
+            (x == 3 && y == 3) || (y == 10 && (10..40).contains(&x)) || (x + 2 == y + 45 && x < 62)
+        });
+        let mut c = Contours::new(70, 20, 10_000, 100);
+        c.run(&b, &ALL);
+        assert_eq!(c.borders().iter().filter(|b| !b.is_hole).count(), 3);
+        assert!(!c.truncated());
+    }
+
+    #[test]
+    fn arena_limit_is_reported_not_a_panic() {
+        let b = image(64, 64, |x, y| (x / 8 + y / 8) % 2 == 0);
+        let mut c = Contours::new(64, 64, 50, 4);
+        c.run(&b, &ALL);
+        assert!(c.truncated());
+        assert!(c.borders().len() <= 4);
+    }
+}

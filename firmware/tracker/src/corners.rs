@@ -1,1 +1,188 @@
-//! (stage under construction)
+//! Sub-pixel corners: a rough quad and the grey view in, refined corners out.
+//!
+//! Along each side, short profiles across the edge are sampled (bilinear); on each the
+//! position where the intensity crosses midway between the ink and paper levels is the edge
+//! point, weighted by its contrast. A weighted total-least-squares line through each side's
+//! points, intersected with its neighbours, gives the corners. The crossing of the mid level
+//! is where an anti-aliased or blurred step edge truly lies, so the corners are unbiased.
+
+use crate::quad::Quad;
+use crate::view::GrayView;
+
+/// Most edge samples taken along one side.
+pub const MAX_EDGE_SAMPLES: usize = 40;
+
+/// Grey level to linear light, as a 256-entry table built once from the camera's gamma.
+#[derive(Debug, Clone)]
+pub struct Linear {
+    lut: [f32; 256],
+    /// Linear-light units per grey level at mid grey (scales grey-level thresholds).
+    pub contrast_scale: f32,
+}
+
+impl Linear {
+    /// The table for tone-curve exponent `gamma` (1.0 = identity); levels map to 0..=255.
+    pub fn new(gamma: f32) -> Self {
+        let g = if gamma.is_finite() && gamma > 0.1 { gamma } else { 1.0 };
+        let mut lut = [0.0f32; 256];
+        for (i, v) in lut.iter_mut().enumerate() {
+            *v = 255.0 * libm::powf(i as f32 / 255.0, g);
+        }
+        Linear {
+            lut,
+            contrast_scale: (lut[160] - lut[96]) / 64.0,
+        }
+    }
+
+    /// Bilinear sample at (x, y) in linear light (the four pixels are linearised first).
+    #[inline]
+    pub fn sample(&self, view: &GrayView, x: f32, y: f32) -> f32 {
+        let xf = x.clamp(0.0, (view.width() - 1) as f32);
+        let yf = y.clamp(0.0, (view.height() - 1) as f32);
+        let (x0, y0) = (xf as usize, yf as usize);
+        let (ax, ay) = (xf - x0 as f32, yf - y0 as f32);
+        let l = |x: usize, y: usize| self.lut[view.get(x, y) as usize];
+        let top = l(x0, y0) + (l(x0 + 1, y0) - l(x0, y0)) * ax;
+        let bot = l(x0, y0 + 1) + (l(x0 + 1, y0 + 1) - l(x0, y0 + 1)) * ax;
+        top + (bot - top) * ay
+    }
+}
+
+/// A line as a point and a unit direction.
+#[derive(Debug, Clone, Copy)]
+struct Line {
+    p: [f32; 2],
+    d: [f32; 2],
+}
+
+fn intersect(a: &Line, b: &Line) -> Option<[f32; 2]> {
+    let det = a.d[0] * b.d[1] - a.d[1] * b.d[0];
+    if det.abs() < 1e-4 {
+        return None;
+    }
+    let (wx, wy) = (b.p[0] - a.p[0], b.p[1] - a.p[1]);
+    let t = (wx * b.d[1] - wy * b.d[0]) / det;
+    Some([a.p[0] + t * a.d[0], a.p[1] + t * a.d[1]])
+}
+
+/// Refines the corners of a clockwise quad; `None` when an edge cannot be measured (too little
+/// contrast, a side covered) or the refined corners move implausibly far.
+pub fn refine(view: &GrayView, q: &Quad, min_contrast: f32, lin: &Linear) -> Option<Quad> {
+    let mut lines = [Line {
+        p: [0.0; 2],
+        d: [1.0, 0.0],
+    }; 4];
+    let mut sides = [0.0f32; 4];
+    for i in 0..4 {
+        let (a, b) = (q[i], q[(i + 1) % 4]);
+        sides[i] = libm::hypotf(b[0] - a[0], b[1] - a[1]);
+    }
+    let scale = (sides.iter().sum::<f32>() * 0.25).max(1.0);
+    // Search half-width across the edge: within the border band and the quiet zone
+    // (each 1/5 and 1/10 of the side), at least 1.5 px, at most 4 px.
+    let reach = (scale * 0.07).clamp(1.5, 4.0);
+    for i in 0..4 {
+        let (a, b) = (q[i], q[(i + 1) % 4]);
+        let len = sides[i];
+        if len < 4.0 {
+            return None;
+        }
+        let d = [(b[0] - a[0]) / len, (b[1] - a[1]) / len];
+        // Outward normal for a clockwise (on screen) quad.
+        let nrm = [d[1], -d[0]];
+        let count = ((len / 1.5) as usize).clamp(4, MAX_EDGE_SAMPLES);
+        let mut pts = [[0.0f32; 3]; MAX_EDGE_SAMPLES];
+        let mut m = 0;
+        for k in 0..count {
+            // Stay clear of the corners, where the two edges blur into each other.
+            let t = 0.15 + 0.7 * (k as f32 + 0.5) / count as f32;
+            let base = [a[0] + d[0] * len * t, a[1] + d[1] * len * t];
+            if let Some((s, w)) = edge_offset(view, base, nrm, reach, min_contrast, lin) {
+                pts[m] = [base[0] + nrm[0] * s, base[1] + nrm[1] * s, w];
+                m += 1;
+            }
+        }
+        if m < count.div_ceil(2).max(3) {
+            return None;
+        }
+        lines[i] = fit_line(&pts[..m])?;
+    }
+    let mut out = *q;
+    for i in 0..4 {
+        // Corner i joins side i-1 (into it) and side i (out of it).
+        let c = intersect(&lines[(i + 3) % 4], &lines[i])?;
+        let moved = libm::hypotf(c[0] - q[i][0], c[1] - q[i][1]);
+        if moved > 2.5 + 0.05 * scale {
+            return None;
+        }
+        out[i] = c;
+    }
+    Some(out)
+}
+
+/// Offset along `n` (from `base`) where the profile crosses mid level, and its contrast.
+fn edge_offset(
+    view: &GrayView,
+    base: [f32; 2],
+    n: [f32; 2],
+    reach: f32,
+    min_contrast: f32,
+    lin: &Linear,
+) -> Option<(f32, f32)> {
+    const STEPS: usize = 17;
+    let mut prof = [0.0f32; STEPS];
+    let h = 2.0 * reach / (STEPS - 1) as f32;
+    for (k, v) in prof.iter_mut().enumerate() {
+        let s = -reach + h * k as f32;
+        *v = lin.sample(view, base[0] + n[0] * s, base[1] + n[1] * s);
+    }
+    let inner = (prof[0] + prof[1]) * 0.5;
+    let outer = (prof[STEPS - 1] + prof[STEPS - 2]) * 0.5;
+    let contrast = outer - inner;
+    // In linear light a dim tag's contrast is tiny in absolute terms: judge it relative to
+    // the paper level here; the grey-level minimum is checked on the whole tag later.
+    let _ = min_contrast;
+    if contrast < 0.1 * outer || contrast < 0.3 * lin.contrast_scale {
+        return None;
+    }
+    let mid = (inner + outer) * 0.5;
+    // The crossing nearest the middle of the profile (the rough edge).
+    let mut best: Option<f32> = None;
+    for k in 0..STEPS - 1 {
+        let (v0, v1) = (prof[k], prof[k + 1]);
+        if (v0 - mid) * (v1 - mid) <= 0.0 && v0 != v1 {
+            let f = (mid - v0) / (v1 - v0);
+            let s = -reach + h * (k as f32 + f);
+            if best.is_none_or(|b| libm::fabsf(s) < libm::fabsf(b)) {
+                best = Some(s);
+            }
+        }
+    }
+    best.map(|s| (s, contrast))
+}
+
+/// Weighted total least squares: the line through the weighted centroid along the principal axis.
+fn fit_line(pts: &[[f32; 3]]) -> Option<Line> {
+    let (mut sw, mut sx, mut sy) = (0.0f32, 0.0f32, 0.0f32);
+    for p in pts {
+        sw += p[2];
+        sx += p[2] * p[0];
+        sy += p[2] * p[1];
+    }
+    if sw <= 0.0 {
+        return None;
+    }
+    let (mx, my) = (sx / sw, sy / sw);
+    let (mut cxx, mut cxy, mut cyy) = (0.0f32, 0.0f32, 0.0f32);
+    for p in pts {
+        let (dx, dy) = (p[0] - mx, p[1] - my);
+        cxx += p[2] * dx * dx;
+        cxy += p[2] * dx * dy;
+        cyy += p[2] * dy * dy;
+    }
+    let theta = 0.5 * libm::atan2f(2.0 * cxy, cxx - cyy);
+    Some(Line {
+        p: [mx, my],
+        d: [libm::cosf(theta), libm::sinf(theta)],
+    })
+}

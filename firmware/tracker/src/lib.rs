@@ -7,6 +7,7 @@
 //! - [`contour`]: border following (Suzuki-Abe) with a parent/child hierarchy;
 //! - [`quad`]: polygon fit, convexity, size and the orientation slot;
 //! - [`corners`]: sub-pixel corners from fitted edge lines, ordered from the slot;
+//! - [`sampler`]: tag coordinates to grey levels, against the tag's own ink and paper;
 //! - [`code`]: the trax9 dictionary and the reading of the 3x3 cells;
 //! - [`detector`]: runs the detection stages over one frame with fixed buffers;
 //! - [`camera`], [`homography`], [`pose`]: lens model, homography and 3D pose per tag;
@@ -35,6 +36,7 @@ pub mod params;
 pub mod pipeline;
 pub mod pose;
 pub mod quad;
+pub mod sampler;
 pub mod source;
 pub mod table;
 pub mod threshold;

@@ -26,11 +26,19 @@ pub struct Params {
     /// Tile side in pixels for [`ThresholdMethod::Tiles`] (4..=64, default 8). Larger tiles
     /// smooth more but blur thresholds across shadow edges.
     pub tile_size: u16,
+    /// Tiles: how many tiles around each tile its minimum and maximum are spread over
+    /// (0 = the tile alone, 1 = 3 x 3, default 1). Wider is smoother; narrower keeps a hard
+    /// shadow edge from darkening the paper beside it.
+    pub tile_spread: u8,
     /// Grey levels between local minimum and maximum below which pixels are left out
     /// (default 12; raise for very noisy frames, lower for very dim ones).
     pub min_contrast: u8,
+    /// Tiles: the local minimum must also be at least this many percent below the local
+    /// maximum (default 35). Ink is far darker than paper even after gamma, while smooth
+    /// light gradients and sensor noise stay within a few percent: they are left out.
+    pub min_contrast_percent: u8,
     /// Smallest quad area in pixels accepted as a tag (the thesis used 1000 at 640x480;
-    /// default 300 keeps 20 px tags). Smaller means more candidates to test.
+    /// default 150 keeps tags of about 14 px). Smaller means more candidates to test.
     pub min_area_px: u32,
     /// Largest quad area as a fraction of the frame (0..=1, default 0.5).
     pub max_area_frac: f32,
@@ -38,6 +46,10 @@ pub struct Params {
     pub max_bit_errors: u8,
     /// Smallest difference between the tag's white and black levels in grey levels (default 10).
     pub min_tag_contrast: u8,
+    /// Gamma of the camera's tone curve (default 2.2, as webcams' sRGB/BT.709-like output;
+    /// 1.0 for a linear sensor). Edges are located in linear light, where a blurred edge is
+    /// symmetric; locating them on gamma-encoded levels pulls corners ~0.3 px into the ink.
+    pub gamma: f32,
     /// Refine corners from fitted edge lines (default true). Off gives integer polygon corners.
     pub refine_edges: bool,
 }
@@ -49,11 +61,14 @@ impl Default for Params {
             wellner_window: 160,
             wellner_percent: 15,
             tile_size: 8,
+            tile_spread: 1,
             min_contrast: 12,
-            min_area_px: 300,
+            min_contrast_percent: 35,
+            min_area_px: 150,
             max_area_frac: 0.5,
             max_bit_errors: 1,
             min_tag_contrast: 10,
+            gamma: 2.2,
             refine_edges: true,
         }
     }

@@ -1,1 +1,384 @@
-//! (stage under construction)
+//! The whole tracker behind one per-frame call: a grey frame in, tracked tags with poses out.
+//!
+//! [`Pipeline::process`] runs the detector, the geometry (undistortion, pose, table frame,
+//! planar poses) and the tracks, and fills a [`FrameReport`] whose buffers were sized in
+//! [`Pipeline::new`]: nothing is allocated per frame. The report also carries the frame's
+//! raw detections with their untracked poses ([`measure_detections`] gives the same for a
+//! single frame without a pipeline, as `traxbox detect` needs).
+//!
+//! The camera is fixed over the table, so the table frame, once found, is kept when the
+//! board tags are covered and blended slowly toward each new estimate (that takes the board
+//! tags' own noise out of every planar pose); a new estimate that stays far from the kept
+//! one for a few frames (board or camera moved) replaces it and sets `table_changed`.
+
+use crate::camera::CameraModel;
+use crate::detector::{DetectError, Detection, Detector, FrameStats};
+use crate::params::{Limits, Params};
+use crate::pose::{estimate_pose_normalised, TagPose};
+use crate::table::{Planar, Roles, TableError, TableFrame, TableParams, TagGeometry};
+use crate::track::{Observation, TrackParams, TrackState, Tracker};
+use crate::view::GrayView;
+use alloc::vec::Vec;
+
+/// Blend weight of a new table estimate into the kept one (per frame): about 20 frames'
+/// memory, which divides the board tags' noise by about 6.
+const TABLE_BLEND: f32 = 0.05;
+/// A table estimate farther than this from the kept one (board corner, mm) is a move.
+const TABLE_MOVED_MM: f32 = 5.0;
+/// ... or rotated more than this (degrees).
+const TABLE_MOVED_DEG: f32 = 1.5;
+/// Consecutive far estimates before the kept table is replaced.
+const TABLE_MOVED_FRAMES: u8 = 3;
+
+/// One tracked tag in one frame's report.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct TagReport {
+    /// Track number, stable while the tag is tracked.
+    pub track: u16,
+    /// Tag ID.
+    pub id: u16,
+    /// Seen, occluded or lifted.
+    pub state: TrackState,
+    /// Corners in pixels (TL, TR, BR, BL), when seen in this frame.
+    pub corners: Option<[[f32; 2]; 4]>,
+    /// Last 3D pose (tag -> camera).
+    pub pose: Option<TagPose>,
+    /// Planar pose in board coordinates (steadied while resting), when a table frame exists.
+    pub planar: Option<Planar>,
+    /// 0..=1: reprojection error and bit errors of the last measurement, fading while occluded.
+    pub quality: f32,
+}
+
+/// One raw detection of this frame with its untracked geometry.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct DetectionReport {
+    /// The detector's output.
+    pub detection: Detection,
+    /// 3D pose (tag -> camera), `None` for a degenerate quad.
+    pub pose: Option<TagPose>,
+    /// Planar pose in board coordinates, when a table frame exists.
+    pub planar: Option<Planar>,
+    /// The tag is off the table (height or tilt beyond [`TableParams`]).
+    pub lifted: bool,
+}
+
+/// Time spent per stage of the last frame, in the units of the clock given to
+/// [`Pipeline::process_timed`] (all zero for [`Pipeline::process`]).
+#[derive(Debug, Clone, Copy, Default, PartialEq, Eq)]
+pub struct PipelineTimes {
+    /// Detection (threshold, contours, decoding).
+    pub detect: u64,
+    /// Poses, table frame and planar poses.
+    pub geometry: u64,
+    /// Tracks.
+    pub track: u64,
+}
+
+/// Everything the tracker knows after one frame; buffers are reused frame to frame.
+#[derive(Debug, Clone)]
+pub struct FrameReport {
+    /// Timestamp given to [`Pipeline::process`], microseconds.
+    pub timestamp_us: u64,
+    /// The table frame in use (kept from earlier frames while the board is covered).
+    pub table: Option<TableFrame>,
+    /// The table frame was found or replaced in this frame: board coordinates changed.
+    pub table_changed: bool,
+    /// Why this frame gave no table estimate (e.g. a board tag covered); `None` when it did.
+    pub table_error: Option<TableError>,
+    /// A limit was hit: some tags may be missing from this frame.
+    pub truncated: bool,
+    /// The detector's statistics for this frame.
+    pub detect_stats: FrameStats,
+    /// Stage times.
+    pub times: PipelineTimes,
+    tags: Vec<TagReport>,
+    detections: Vec<DetectionReport>,
+}
+
+impl FrameReport {
+    /// Confirmed tracks: seen, occluded or lifted.
+    pub fn tags(&self) -> &[TagReport] {
+        &self.tags
+    }
+
+    /// This frame's raw detections with their untracked poses.
+    pub fn detections(&self) -> &[DetectionReport] {
+        &self.detections
+    }
+}
+
+/// Detector, geometry and tracks with every buffer sized at construction.
+pub struct Pipeline {
+    detector: Detector,
+    camera: CameraModel,
+    tag_mm: f32,
+    roles: Roles,
+    table_params: TableParams,
+    tracker: Tracker,
+    geometry: Vec<TagGeometry>,
+    observations: Vec<Observation>,
+    table: Option<TableFrame>,
+    table_far: u8,
+    report: FrameReport,
+}
+
+impl Pipeline {
+    /// A pipeline for `width` x `height` frames of a camera with model `camera`, tags of
+    /// side `tag_mm` millimetres; all allocation happens here.
+    #[allow(clippy::too_many_arguments)] // each is one independent profile section
+    pub fn new(
+        width: usize,
+        height: usize,
+        params: Params,
+        limits: Limits,
+        camera: CameraModel,
+        tag_mm: f32,
+        roles: Roles,
+        track_params: TrackParams,
+    ) -> Pipeline {
+        let n = limits.max_tags;
+        Pipeline {
+            detector: Detector::new(width, height, params, limits),
+            camera,
+            tag_mm,
+            roles,
+            table_params: TableParams::default(),
+            tracker: Tracker::new(track_params, n),
+            geometry: Vec::with_capacity(n),
+            observations: Vec::with_capacity(n),
+            table: None,
+            table_far: 0,
+            report: FrameReport {
+                timestamp_us: 0,
+                table: None,
+                table_changed: false,
+                table_error: None,
+                truncated: false,
+                detect_stats: FrameStats::default(),
+                times: PipelineTimes::default(),
+                tags: Vec::with_capacity(track_params.max_tracks.clamp(1, 4096)),
+                detections: Vec::with_capacity(n),
+            },
+        }
+    }
+
+    /// The detector (parameters, statistics, debug images).
+    pub fn detector(&mut self) -> &mut Detector {
+        &mut self.detector
+    }
+
+    /// The camera model in use.
+    pub fn camera(&self) -> &CameraModel {
+        &self.camera
+    }
+
+    /// Replaces the plane-fit and lifted thresholds; takes effect from the next frame.
+    pub fn set_table_params(&mut self, params: TableParams) {
+        self.table_params = params;
+    }
+
+    /// Forgets the table frame and all tracks (e.g. after the camera was moved).
+    pub fn reset(&mut self) {
+        self.table = None;
+        self.table_far = 0;
+        self.tracker.clear();
+    }
+
+    /// The report of the last frame.
+    pub fn report(&self) -> &FrameReport {
+        &self.report
+    }
+
+    /// Processes one frame taken at `timestamp_us`; allocates nothing.
+    pub fn process(
+        &mut self,
+        view: &GrayView,
+        timestamp_us: u64,
+    ) -> Result<&FrameReport, DetectError> {
+        self.process_timed(view, timestamp_us, &mut || 0)
+    }
+
+    /// As [`Pipeline::process`], timing each stage with `clock` (any monotonic counter).
+    pub fn process_timed(
+        &mut self,
+        view: &GrayView,
+        timestamp_us: u64,
+        clock: &mut dyn FnMut() -> u64,
+    ) -> Result<&FrameReport, DetectError> {
+        let t0 = clock();
+        let detections = self.detector.detect_timed(view, clock)?;
+        let t1 = clock();
+        let r = &mut self.report;
+        r.timestamp_us = timestamp_us;
+        r.table_changed = false;
+        let estimate = measure_into(
+            &self.camera,
+            self.tag_mm,
+            &self.roles,
+            &self.table_params,
+            self.table.as_ref(),
+            detections,
+            &mut self.geometry,
+            &mut r.detections,
+        );
+        let stats = *self.detector.stats();
+        r.detect_stats = stats;
+        r.truncated = stats.truncated;
+        // Keep, blend or replace the table frame.
+        match estimate {
+            Ok(new) => {
+                r.table_error = None;
+                match self.table {
+                    None => {
+                        self.table = Some(new);
+                        r.table_changed = true;
+                    }
+                    Some(old) => {
+                        let (mm, deg) = old.difference(&new);
+                        if mm > TABLE_MOVED_MM || deg > TABLE_MOVED_DEG {
+                            self.table_far += 1;
+                            if self.table_far >= TABLE_MOVED_FRAMES {
+                                self.table = Some(new);
+                                self.table_far = 0;
+                                r.table_changed = true;
+                            }
+                        } else {
+                            self.table_far = 0;
+                            self.table = Some(old.blended(&new, TABLE_BLEND));
+                        }
+                    }
+                }
+            }
+            Err(e) => r.table_error = Some(e),
+        }
+        r.table = self.table;
+        // Planar poses against the kept (smoothed) table, not this frame's estimate.
+        if let Some(table) = &self.table {
+            for d in r.detections.iter_mut() {
+                let norm = d.detection.corners.map(|p| self.camera.undistort(p));
+                d.planar = table.planar(&norm, self.tag_mm).map(|p| p.0);
+                d.lifted = d
+                    .pose
+                    .is_some_and(|p| table.is_lifted(&p, &self.table_params));
+            }
+        }
+        let t2 = clock();
+        self.observations.clear();
+        for d in r.detections.iter() {
+            self.observations.push(Observation {
+                id: d.detection.id,
+                corners: d.detection.corners,
+                pose: d.pose,
+                planar: d.planar,
+                lifted: d.lifted,
+                quality: quality(d),
+            });
+        }
+        if r.table_changed {
+            self.tracker.restart_filters();
+        }
+        let tracks = self.tracker.update(&self.observations);
+        r.tags.clear();
+        for t in tracks.iter().take(r.tags.capacity()) {
+            r.tags.push(TagReport {
+                track: t.track,
+                id: t.id,
+                state: t.state,
+                corners: (t.state != TrackState::Occluded).then_some(t.corners),
+                pose: t.pose,
+                planar: t.planar,
+                quality: t.quality,
+            });
+        }
+        let t3 = clock();
+        r.times = PipelineTimes {
+            detect: t1.wrapping_sub(t0),
+            geometry: t2.wrapping_sub(t1),
+            track: t3.wrapping_sub(t2),
+        };
+        Ok(&self.report)
+    }
+}
+
+/// Quality 0..=1 of one measurement: 1 for a clean read with a reprojection error well
+/// under a pixel, halved at 0.5 px, lower for a corrected bit or a failed pose.
+fn quality(d: &DetectionReport) -> f32 {
+    let Some(pose) = d.pose else {
+        return 0.1;
+    };
+    let e = pose.reproj_err_px / 0.5;
+    let q = 1.0 / (1.0 + e * e);
+    if d.detection.bit_errors > 0 {
+        q * 0.7
+    } else {
+        q
+    }
+}
+
+/// Geometry of one frame's detections without tracking: poses for all, the table frame
+/// estimated from them (`prior` resolves duplicated board IDs) and, when it exists,
+/// planar poses against it. Fills caller-owned buffers (cleared first, filled up to their
+/// capacity), so it allocates nothing when they were sized beforehand.
+#[allow(clippy::too_many_arguments)] // the pipeline's pieces, passed apart to keep it usable alone
+pub fn measure_into(
+    camera: &CameraModel,
+    tag_mm: f32,
+    roles: &Roles,
+    table_params: &TableParams,
+    prior: Option<&TableFrame>,
+    detections: &[Detection],
+    geometry: &mut Vec<TagGeometry>,
+    out: &mut Vec<DetectionReport>,
+) -> Result<TableFrame, TableError> {
+    geometry.clear();
+    out.clear();
+    for d in detections.iter().take(out.capacity()) {
+        let norm = d.corners.map(|p| camera.undistort(p));
+        let pose = estimate_pose_normalised(camera, &d.corners, &norm, tag_mm);
+        if let Some(pose) = pose {
+            if geometry.len() < geometry.capacity() {
+                geometry.push(TagGeometry {
+                    id: d.id,
+                    pose,
+                    norm,
+                });
+            }
+        }
+        out.push(DetectionReport {
+            detection: *d,
+            pose,
+            planar: None,
+            lifted: false,
+        });
+    }
+    let table = TableFrame::from_tags(geometry, roles, table_params, prior)?;
+    for d in out.iter_mut() {
+        let norm = d.detection.corners.map(|p| camera.undistort(p));
+        d.planar = table.planar(&norm, tag_mm).map(|p| p.0);
+        d.lifted = d.pose.is_some_and(|p| table.is_lifted(&p, table_params));
+    }
+    Ok(table)
+}
+
+/// [`measure_into`] for one-off use (e.g. `traxbox detect` on a single image): allocates
+/// its result, so not for the per-frame path.
+pub fn measure_detections(
+    camera: &CameraModel,
+    tag_mm: f32,
+    roles: &Roles,
+    detections: &[Detection],
+) -> (Vec<DetectionReport>, Result<TableFrame, TableError>) {
+    let mut geometry = Vec::with_capacity(detections.len());
+    let mut out = Vec::with_capacity(detections.len());
+    let table = measure_into(
+        camera,
+        tag_mm,
+        roles,
+        &TableParams::default(),
+        None,
+        detections,
+        &mut geometry,
+        &mut out,
+    );
+    (out, table)
+}

@@ -1,1 +1,469 @@
-//! (stage under construction)
+//! The table frame and planar poses: tag poses in, the board's frame and each tag's (x, y, theta) out.
+//!
+//! Every tag lies on one table, so the plane is fitted to all visible tags, not to three:
+//! a consensus search over triples of tag centres rejects tags that are held up or badly
+//! measured, then a least-squares fit over the agreeing ones fixes the plane. The board
+//! tags (roles by ID, see [`Roles`]) give origin and axes. A tag's planar pose comes from
+//! its four corner rays cut with that plane, which avoids the tilt ambiguity of a single
+//! small tag entirely: a head-on tag cannot flip.
+//!
+//! Board frame: origin at the centre of the upper-left board tag, x toward the upper-right
+//! tag, y in the plane toward the lower side (the lower-right tag), z into the table,
+//! millimetres. The fourth, lower-left corner mirrors the upper-right one through the
+//! centre of the upper-left/lower-right diagonal (a parallelogram).
+
+use crate::pose::{add, cross, dot, from_columns, mat_vec, normalize, scale, sub, TagPose};
+
+/// Which tag IDs mark the board's corners (configuration, from the tag-roles profile).
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct Roles {
+    /// ID of the upper-left board tag (the origin).
+    pub board_ul: u16,
+    /// ID of the upper-right board tag (on the +x axis).
+    pub board_ur: u16,
+    /// ID of the lower-right board tag (on the +y side).
+    pub board_lr: u16,
+}
+
+impl Default for Roles {
+    fn default() -> Self {
+        Roles {
+            board_ul: 0,
+            board_ur: 1,
+            board_lr: 2,
+        }
+    }
+}
+
+impl Roles {
+    /// True when `id` plays one of the board roles.
+    pub fn is_board(&self, id: u16) -> bool {
+        id == self.board_ul || id == self.board_ur || id == self.board_lr
+    }
+}
+
+/// Thresholds of the plane fit and of the lifted test; see each field.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct TableParams {
+    /// A tag centre farther than this from a candidate plane does not support it, in mm
+    /// (default 8: single-tag depth errors at 500 mm stay below about 3 mm).
+    pub plane_inlier_mm: f32,
+    /// A tag whose 3D centre is farther than this from the table is lifted, in mm
+    /// (default 12; raise for thick tiles).
+    pub lift_mm: f32,
+    /// A tag whose face is tilted more than this from the table is lifted, in degrees
+    /// (default 30; only trusted when the tag's pose is not ambiguous).
+    pub lift_deg: f32,
+}
+
+impl Default for TableParams {
+    fn default() -> Self {
+        TableParams {
+            plane_inlier_mm: 8.0,
+            lift_mm: 12.0,
+            lift_deg: 30.0,
+        }
+    }
+}
+
+/// A tag's position on the board.
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
+pub struct Planar {
+    /// Tag centre along the board x axis, mm.
+    pub x_mm: f32,
+    /// Tag centre along the board y axis, mm.
+    pub y_mm: f32,
+    /// Angle from the board x axis to the tag's x axis, positive toward +y, in (-180, 180].
+    pub theta_deg: f32,
+}
+
+/// One tag of the current frame as the table fit needs it.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct TagGeometry {
+    /// Tag ID.
+    pub id: u16,
+    /// Its 3D pose.
+    pub pose: TagPose,
+    /// Its corners undistorted to normalised coordinates (TL, TR, BR, BL).
+    pub norm: [[f32; 2]; 4],
+}
+
+/// Why no table frame could be built from a frame's tags.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+#[non_exhaustive]
+pub enum TableError {
+    /// A board tag is not in view (the ID of the missing role).
+    MissingBoardTag(u16),
+    /// A board ID is seen more than once and no earlier table tells which one is the board.
+    DuplicateBoardTag(u16),
+    /// Fewer than three tags agree on a plane.
+    NoPlane,
+    /// The board tags are (nearly) on one line, or the rays miss the plane.
+    Degenerate,
+    /// The lower-right tag lies on the upper side of the x axis: roles swapped or the
+    /// camera sees the table from below.
+    Mirrored,
+}
+
+impl core::fmt::Display for TableError {
+    fn fmt(&self, f: &mut core::fmt::Formatter<'_>) -> core::fmt::Result {
+        match *self {
+            TableError::MissingBoardTag(id) => {
+                write!(f, "board tag {id} is not in view: uncover it or widen the camera's view")
+            }
+            TableError::DuplicateBoardTag(id) => write!(
+                f,
+                "board tag ID {id} is seen more than once: use IDs for the board tags that no other tag uses"
+            ),
+            TableError::NoPlane => {
+                write!(f, "fewer than three tags lie on one plane: put the board tags flat on the table")
+            }
+            TableError::Degenerate => {
+                write!(f, "the board tags are on one line: place them at three corners of the play area")
+            }
+            TableError::Mirrored => write!(
+                f,
+                "the lower-right board tag is above the x axis: check the board tag roles (upper-left, upper-right, lower-right)"
+            ),
+        }
+    }
+}
+
+#[cfg(feature = "std")]
+impl std::error::Error for TableError {}
+
+/// The table plane and the board frame on it, in the camera frame.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct TableFrame {
+    /// Rotation board -> camera, row-major (columns: board x, y, z axes in the camera frame).
+    pub r: [[f32; 3]; 3],
+    /// Board origin (centre of the upper-left board tag) in the camera frame, mm.
+    pub t: [f32; 3],
+    /// Board corners UL, UR, LR, LL (tag centres; LL mirrored) in board coordinates, mm.
+    pub corners_mm: [[f32; 2]; 4],
+    /// Tags that agreed on the plane (the fit used them all).
+    pub plane_tags: u8,
+    /// RMS distance of those tags' centres from the plane, mm.
+    pub plane_rms_mm: f32,
+}
+
+impl TableFrame {
+    /// Builds the frame from one frame's tags. When a board ID appears twice, `prior` (the
+    /// table of an earlier frame) picks the one nearest its old place. A board tag more than
+    /// `lift_mm` off the fitted plane counts as missing.
+    pub fn from_tags(
+        tags: &[TagGeometry],
+        roles: &Roles,
+        params: &TableParams,
+        prior: Option<&TableFrame>,
+    ) -> Result<TableFrame, TableError> {
+        let (normal, dist, count, rms) = fit_plane(tags, params.plane_inlier_mm)?;
+        let mut centres = [[0.0f32; 3]; 3];
+        for (k, id) in [roles.board_ul, roles.board_ur, roles.board_lr]
+            .into_iter()
+            .enumerate()
+        {
+            let mut found: Option<[f32; 3]> = None;
+            let mut best_d = f32::INFINITY;
+            let mut seen = 0;
+            // A board tag picked up off the table is not where the board corner is.
+            let on_table =
+                |t: &&TagGeometry| libm::fabsf(dot(normal, t.pose.t) - dist) <= params.lift_mm;
+            for tag in tags.iter().filter(|t| t.id == id).filter(on_table) {
+                let Some(c) = plane_centre(normal, dist, &tag.norm) else {
+                    continue;
+                };
+                seen += 1;
+                let d = match prior {
+                    Some(p) => {
+                        let old = p.board_to_camera([p.corners_mm[k][0], p.corners_mm[k][1], 0.0]);
+                        let e = sub(c, old);
+                        dot(e, e)
+                    }
+                    None => 0.0,
+                };
+                if d < best_d {
+                    best_d = d;
+                    found = Some(c);
+                }
+            }
+            if seen > 1 && prior.is_none() {
+                return Err(TableError::DuplicateBoardTag(id));
+            }
+            centres[k] = found.ok_or(TableError::MissingBoardTag(id))?;
+        }
+        let x = normalize(sub(centres[1], centres[0])).ok_or(TableError::Degenerate)?;
+        // Remove any component along the normal left by rounding.
+        let x = normalize(sub(x, scale(normal, dot(x, normal)))).ok_or(TableError::Degenerate)?;
+        let y = cross(normal, x);
+        let frame = TableFrame {
+            r: from_columns(x, y, normal),
+            t: centres[0],
+            corners_mm: [[0.0; 2]; 4],
+            plane_tags: count,
+            plane_rms_mm: rms,
+        };
+        let ur = frame.camera_to_board(centres[1]);
+        let lr = frame.camera_to_board(centres[2]);
+        let span = libm::sqrtf(ur[0] * ur[0] + ur[1] * ur[1]);
+        if span.is_nan() || span <= 1.0 || libm::fabsf(lr[1]) < 0.02 * span {
+            return Err(TableError::Degenerate);
+        }
+        if lr[1] < 0.0 {
+            return Err(TableError::Mirrored);
+        }
+        Ok(TableFrame {
+            corners_mm: [
+                [0.0, 0.0],
+                [ur[0], ur[1]],
+                [lr[0], lr[1]],
+                [lr[0] - ur[0], lr[1] - ur[1]],
+            ],
+            ..frame
+        })
+    }
+
+    /// The table's unit normal in the camera frame, pointing into the table (away from the camera).
+    pub fn normal(&self) -> [f32; 3] {
+        [self.r[0][2], self.r[1][2], self.r[2][2]]
+    }
+
+    /// Board point (mm, z into the table) in the camera frame.
+    pub fn board_to_camera(&self, p: [f32; 3]) -> [f32; 3] {
+        add(mat_vec(&self.r, p), self.t)
+    }
+
+    /// Camera-frame point in board coordinates (mm, z into the table).
+    pub fn camera_to_board(&self, p: [f32; 3]) -> [f32; 3] {
+        let d = sub(p, self.t);
+        [
+            self.r[0][0] * d[0] + self.r[1][0] * d[1] + self.r[2][0] * d[2],
+            self.r[0][1] * d[0] + self.r[1][1] * d[1] + self.r[2][1] * d[2],
+            self.r[0][2] * d[0] + self.r[1][2] * d[1] + self.r[2][2] * d[2],
+        ]
+    }
+
+    /// Board (x, y) where the ray through the normalised point `n` meets the table.
+    pub fn intersect(&self, n: [f32; 2]) -> Option<[f32; 2]> {
+        let p = ray_plane(self.normal(), dot(self.normal(), self.t), n)?;
+        let b = self.camera_to_board(p);
+        Some([b[0], b[1]])
+    }
+
+    /// Planar pose of a tag from its normalised corners (TL, TR, BR, BL), with the RMS
+    /// residual of the rigid fit in mm (large for a tag that is not flat on the table).
+    pub fn planar(&self, norm: &[[f32; 2]; 4], tag_mm: f32) -> Option<(Planar, f32)> {
+        let h = tag_mm * 0.5;
+        // Tag (X, Y) lies on the board at c + Rot(theta) (X, -Y): the tag's z points out of
+        // the face, toward the camera, and the board's z into the table.
+        let model = [[-h, -h], [h, -h], [h, h], [-h, h]];
+        let mut b = [[0.0f32; 2]; 4];
+        for i in 0..4 {
+            b[i] = self.intersect(norm[i])?;
+        }
+        let cx = (b[0][0] + b[1][0] + b[2][0] + b[3][0]) * 0.25;
+        let cy = (b[0][1] + b[1][1] + b[2][1] + b[3][1]) * 0.25;
+        let (mut sc, mut ss) = (0.0, 0.0);
+        for i in 0..4 {
+            let (bx, by) = (b[i][0] - cx, b[i][1] - cy);
+            sc += model[i][0] * bx + model[i][1] * by;
+            ss += model[i][0] * by - model[i][1] * bx;
+        }
+        let theta = libm::atan2f(ss, sc);
+        let (s, c) = libm::sincosf(theta);
+        let mut sq = 0.0;
+        for i in 0..4 {
+            let px = cx + c * model[i][0] - s * model[i][1];
+            let py = cy + s * model[i][0] + c * model[i][1];
+            sq += (px - b[i][0]) * (px - b[i][0]) + (py - b[i][1]) * (py - b[i][1]);
+        }
+        let planar = Planar {
+            x_mm: cx,
+            y_mm: cy,
+            theta_deg: wrap_deg(theta.to_degrees()),
+        };
+        if !(planar.x_mm.is_finite() && planar.y_mm.is_finite() && planar.theta_deg.is_finite()) {
+            return None;
+        }
+        Some((planar, libm::sqrtf(sq * 0.25)))
+    }
+
+    /// Height of a tag's 3D centre above the table, mm (positive toward the camera).
+    pub fn height_mm(&self, pose: &TagPose) -> f32 {
+        dot(self.normal(), sub(self.t, pose.t))
+    }
+
+    /// Angle in degrees between a tag's face and the table. When the pose is ambiguous
+    /// (`ambiguity > 0.5`) the smaller of its two planar candidates' angles is used, so a
+    /// flat tag whose tilt flipped is not mistaken for a tilted one.
+    pub fn tilt_deg(&self, pose: &TagPose) -> f32 {
+        let up = scale(self.normal(), -1.0);
+        let m = pose.normal();
+        let mut c = dot(m, up);
+        if pose.ambiguity > 0.5 {
+            if let Some(v) = normalize(pose.t) {
+                let mirrored = sub(scale(v, 2.0 * dot(v, m)), m);
+                c = c.max(dot(mirrored, up));
+            }
+        }
+        libm::acosf(c.clamp(-1.0, 1.0)).to_degrees()
+    }
+
+    /// True when the tag's 3D pose puts it off the table by more than the lift thresholds.
+    pub fn is_lifted(&self, pose: &TagPose, params: &TableParams) -> bool {
+        libm::fabsf(self.height_mm(pose)) > params.lift_mm || self.tilt_deg(pose) > params.lift_deg
+    }
+
+    /// Blend toward `newer` by `alpha` (0 keeps self, 1 takes newer): smooths the frame of a
+    /// fixed camera over many frames. Axes are re-orthonormalised.
+    pub fn blended(&self, newer: &TableFrame, alpha: f32) -> TableFrame {
+        let mix = |a: [f32; 3], b: [f32; 3]| add(scale(a, 1.0 - alpha), scale(b, alpha));
+        let col = |m: &[[f32; 3]; 3], j: usize| [m[0][j], m[1][j], m[2][j]];
+        let z = normalize(mix(col(&self.r, 2), col(&newer.r, 2))).unwrap_or(col(&self.r, 2));
+        let x0 = mix(col(&self.r, 0), col(&newer.r, 0));
+        let x = normalize(sub(x0, scale(z, dot(x0, z)))).unwrap_or(col(&self.r, 0));
+        let corners = core::array::from_fn(|i| {
+            core::array::from_fn(|k| {
+                self.corners_mm[i][k] * (1.0 - alpha) + newer.corners_mm[i][k] * alpha
+            })
+        });
+        TableFrame {
+            r: from_columns(x, cross(z, x), z),
+            t: mix(self.t, newer.t),
+            corners_mm: corners,
+            plane_tags: newer.plane_tags,
+            plane_rms_mm: newer.plane_rms_mm,
+        }
+    }
+
+    /// How far `other` is from this frame: (largest board-corner displacement in mm,
+    /// rotation angle in degrees).
+    pub fn difference(&self, other: &TableFrame) -> (f32, f32) {
+        let mut worst = 0.0f32;
+        for c in &self.corners_mm {
+            let a = self.board_to_camera([c[0], c[1], 0.0]);
+            let b = other.board_to_camera([c[0], c[1], 0.0]);
+            let e = sub(a, b);
+            worst = worst.max(libm::sqrtf(dot(e, e)));
+        }
+        (worst, crate::pose::rotation_angle_deg(&self.r, &other.r))
+    }
+}
+
+/// `deg` wrapped into (-180, 180].
+pub fn wrap_deg(deg: f32) -> f32 {
+    let mut d = deg % 360.0;
+    if d > 180.0 {
+        d -= 360.0;
+    } else if d <= -180.0 {
+        d += 360.0;
+    }
+    d
+}
+
+/// Camera-frame point where the ray through normalised `n` meets the plane `normal . X = dist`.
+fn ray_plane(normal: [f32; 3], dist: f32, n: [f32; 2]) -> Option<[f32; 3]> {
+    let d = [n[0], n[1], 1.0];
+    let den = dot(normal, d);
+    if den.is_nan() || libm::fabsf(den) <= 1e-6 {
+        return None;
+    }
+    let s = dist / den;
+    if s.is_nan() || s <= 0.0 {
+        return None;
+    }
+    Some(scale(d, s))
+}
+
+/// Centre of a tag on the plane: the mean of its four corner rays cut with the plane.
+fn plane_centre(normal: [f32; 3], dist: f32, norm: &[[f32; 2]; 4]) -> Option<[f32; 3]> {
+    let mut c = [0.0; 3];
+    for n in norm {
+        c = add(c, ray_plane(normal, dist, *n)?);
+    }
+    Some(scale(c, 0.25))
+}
+
+/// Robust plane through the tag centres: the triple supported by the most centres (ties:
+/// lower squared residual), then least squares over its supporters. Returns the unit normal
+/// pointing away from the camera, the distance from the camera, the supporters and the RMS.
+fn fit_plane(tags: &[TagGeometry], inlier_mm: f32) -> Result<([f32; 3], f32, u8, f32), TableError> {
+    let n = tags.len();
+    if n < 3 {
+        return Err(TableError::NoPlane);
+    }
+    let mut best: Option<([f32; 3], f32, usize, f32)> = None;
+    for i in 0..n {
+        for j in i + 1..n {
+            for k in j + 1..n {
+                let (a, b, c) = (tags[i].pose.t, tags[j].pose.t, tags[k].pose.t);
+                let Some(nrm) = normalize(cross(sub(b, a), sub(c, a))) else {
+                    continue;
+                };
+                let d = dot(nrm, a);
+                let (mut count, mut sq) = (0usize, 0.0f32);
+                for t in tags {
+                    let e = dot(nrm, t.pose.t) - d;
+                    if libm::fabsf(e) < inlier_mm {
+                        count += 1;
+                        sq += e * e;
+                    }
+                }
+                let better = match best {
+                    None => true,
+                    Some((_, _, bc, bs)) => count > bc || (count == bc && sq < bs),
+                };
+                if better {
+                    best = Some((nrm, d, count, sq));
+                }
+            }
+        }
+    }
+    let (nrm0, d0, count, _) = best.ok_or(TableError::NoPlane)?;
+    if count < 3 {
+        return Err(TableError::NoPlane);
+    }
+    // Least squares over the supporters: centroid and the covariance's weakest direction.
+    let inlier = |t: &TagGeometry| libm::fabsf(dot(nrm0, t.pose.t) - d0) < inlier_mm;
+    let mut centroid = [0.0; 3];
+    for t in tags.iter().filter(|t| inlier(t)) {
+        centroid = add(centroid, t.pose.t);
+    }
+    centroid = scale(centroid, 1.0 / count as f32);
+    let mut cov = nalgebra::Matrix3::<f32>::zeros();
+    for t in tags.iter().filter(|t| inlier(t)) {
+        let e = sub(t.pose.t, centroid);
+        for r in 0..3 {
+            for c in 0..3 {
+                cov[(r, c)] += e[r] * e[c];
+            }
+        }
+    }
+    let eig = nalgebra::SymmetricEigen::new(cov);
+    let mut kmin = 0;
+    for k in 1..3 {
+        if eig.eigenvalues[k] < eig.eigenvalues[kmin] {
+            kmin = k;
+        }
+    }
+    let v = eig.eigenvectors.column(kmin);
+    let mut nrm = normalize([v[0], v[1], v[2]]).ok_or(TableError::NoPlane)?;
+    if dot(nrm, centroid) < 0.0 {
+        nrm = scale(nrm, -1.0);
+    }
+    let dist = dot(nrm, centroid);
+    let mut sq = 0.0;
+    for t in tags.iter().filter(|t| inlier(t)) {
+        let e = dot(nrm, t.pose.t) - dist;
+        sq += e * e;
+    }
+    if dist.is_nan() || dist <= 0.0 {
+        return Err(TableError::NoPlane);
+    }
+    Ok((
+        nrm,
+        dist,
+        count.min(255) as u8,
+        libm::sqrtf(sq / count as f32),
+    ))
+}

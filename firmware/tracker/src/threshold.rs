@@ -1,1 +1,440 @@
-//! (stage under construction)
+//! Adaptive threshold: grey view in, one bit per pixel (1 = ink) out, in integer fixed point.
+//!
+//! Two methods (see [`crate::params::ThresholdMethod`]):
+//! - Wellner's running average (DigitalDesk, CyberCode) as the 2009 thesis tuned it: a long
+//!   history because tags are large dark areas, no relaxation step, the running sum averaged
+//!   with the row above so that a dark run does not drag the threshold down with it.
+//! - Tiles: per-tile local minimum and maximum, spread over the 3 x 3 neighbouring tiles (as
+//!   AprilTag 3 does). Tiles whose spread is below the minimum contrast take the threshold of
+//!   the nearest tile that has contrast, so large uniform ink or paper areas stay what they are
+//!   instead of dissolving into noise. Robust to hot spots, shadow edges and gradients.
+
+use crate::params::{Params, ThresholdMethod};
+use crate::view::GrayView;
+use alloc::vec;
+use alloc::vec::Vec;
+
+/// A packed binary image, one bit per pixel, bit set = ink; rows padded to whole 64-bit words.
+#[derive(Debug, Clone)]
+pub struct BinaryImage {
+    width: usize,
+    height: usize,
+    words_per_row: usize,
+    bits: Vec<u64>,
+}
+
+impl BinaryImage {
+    /// An all-paper image of the given size (allocates once).
+    pub fn new(width: usize, height: usize) -> Self {
+        let words_per_row = width.div_ceil(64);
+        BinaryImage {
+            width,
+            height,
+            words_per_row,
+            bits: vec![0; words_per_row * height],
+        }
+    }
+
+    /// Width in pixels.
+    pub fn width(&self) -> usize {
+        self.width
+    }
+
+    /// Height in pixels.
+    pub fn height(&self) -> usize {
+        self.height
+    }
+
+    /// 64-bit words per row (bit `x % 64` of word `x / 64` is pixel x).
+    pub fn words_per_row(&self) -> usize {
+        self.words_per_row
+    }
+
+    /// The packed words of row `y` (panics if `y >= height`).
+    #[inline]
+    pub fn row(&self, y: usize) -> &[u64] {
+        &self.bits[y * self.words_per_row..(y + 1) * self.words_per_row]
+    }
+
+    /// Whether pixel (x, y) is ink; pixels outside the image are paper.
+    #[inline]
+    pub fn get(&self, x: isize, y: isize) -> bool {
+        if x < 0 || y < 0 || x as usize >= self.width || y as usize >= self.height {
+            return false;
+        }
+        let (x, y) = (x as usize, y as usize);
+        self.bits[y * self.words_per_row + x / 64] >> (x % 64) & 1 == 1
+    }
+
+    /// Sets pixel (x, y) (inside the image) to ink or paper.
+    pub fn set(&mut self, x: usize, y: usize, ink: bool) {
+        let w = &mut self.bits[y * self.words_per_row + x / 64];
+        if ink {
+            *w |= 1 << (x % 64);
+        } else {
+            *w &= !(1 << (x % 64));
+        }
+    }
+}
+
+/// The threshold stage: owns its per-tile and per-row state, sized at construction.
+#[derive(Debug, Clone)]
+pub struct Thresholder {
+    width: usize,
+    height: usize,
+    tile: usize,
+    tiles_x: usize,
+    tiles_y: usize,
+    tmin: Vec<u8>,
+    tmax: Vec<u8>,
+    thresh: Vec<u16>,
+    flat: Vec<bool>,
+    prev_row: Vec<u32>,
+}
+
+/// Marks a tile without enough contrast to set its own threshold.
+const NO_THRESHOLD: u16 = u16::MAX;
+
+impl Thresholder {
+    /// Buffers for `width` x `height` frames with tiles of `tile` pixels (clamped to 4..=64).
+    pub fn new(width: usize, height: usize, tile: usize) -> Self {
+        let tile = tile.clamp(4, 64);
+        let tiles_x = width.div_ceil(tile);
+        let tiles_y = height.div_ceil(tile);
+        let n = tiles_x * tiles_y;
+        Thresholder {
+            width,
+            height,
+            tile,
+            tiles_x,
+            tiles_y,
+            tmin: vec![0; n],
+            tmax: vec![0; n],
+            thresh: vec![0; n],
+            flat: vec![false; n],
+            prev_row: vec![0; width],
+        }
+    }
+
+    /// Tile side in pixels this stage was built for.
+    pub fn tile(&self) -> usize {
+        self.tile
+    }
+
+    /// Thresholds `view` into `out` with the method and constants in `params`.
+    /// `view` and `out` must have the size this stage was built for (checked by the detector).
+    pub fn run(&mut self, view: &GrayView, params: &Params, out: &mut BinaryImage) {
+        debug_assert_eq!((view.width(), view.height()), (self.width, self.height));
+        match params.threshold {
+            ThresholdMethod::Tiles => self.tiles(
+                view,
+                params.min_contrast,
+                params.min_contrast_percent.min(100),
+                params.tile_spread.min(3) as usize,
+                out,
+            ),
+            ThresholdMethod::Wellner => {
+                self.wellner(view, params.wellner_window, params.wellner_percent, out)
+            }
+        }
+    }
+
+    fn tiles(
+        &mut self,
+        view: &GrayView,
+        min_contrast: u8,
+        percent: u8,
+        spread: usize,
+        out: &mut BinaryImage,
+    ) {
+        let (t, tx, ty) = (self.tile, self.tiles_x, self.tiles_y);
+        let step = view.step();
+        // 1. Minimum and maximum of every tile, a row of tiles at a time.
+        for j in 0..ty {
+            let lo_row = &mut self.tmin[j * tx..(j + 1) * tx];
+            let hi_row = &mut self.tmax[j * tx..(j + 1) * tx];
+            lo_row.fill(255);
+            hi_row.fill(0);
+            for y in j * t..((j + 1) * t).min(self.height) {
+                let row = view.row(y);
+                if step == 1 {
+                    for (i, chunk) in row.chunks(t).enumerate() {
+                        let (mut lo, mut hi) = (lo_row[i], hi_row[i]);
+                        for &p in chunk {
+                            lo = lo.min(p);
+                            hi = hi.max(p);
+                        }
+                        lo_row[i] = lo;
+                        hi_row[i] = hi;
+                    }
+                } else {
+                    for (i, chunk) in row.chunks(t * step).enumerate() {
+                        let (mut lo, mut hi) = (lo_row[i], hi_row[i]);
+                        for &p in chunk.iter().step_by(step) {
+                            lo = lo.min(p);
+                            hi = hi.max(p);
+                        }
+                        lo_row[i] = lo;
+                        hi_row[i] = hi;
+                    }
+                }
+            }
+        }
+        // 2. The sensor noise sets a floor for the contrast: a quarter of the tiles are
+        //    bare table or paper, whose spread is noise and texture alone.
+        let mut hist = [0u32; 256];
+        for (&lo, &hi) in self.tmin.iter().zip(self.tmax.iter()) {
+            hist[(hi - lo) as usize] += 1;
+        }
+        let quarter = (tx * ty) as u32 / 4;
+        let mut acc = 0;
+        let mut noise = 0u16;
+        for (v, &n) in hist.iter().enumerate() {
+            acc += n;
+            if acc > quarter {
+                noise = v as u16;
+                break;
+            }
+        }
+        // Spreading over more tiles widens the noise range too.
+        let floor = (noise * if spread > 0 { 7 } else { 5 } / 4).max(min_contrast as u16);
+        // 3. Spread over the neighbourhood; threshold where the contrast is enough.
+        for j in 0..ty {
+            for i in 0..tx {
+                let (mut lo, mut hi) = (255u8, 0u8);
+                for jj in j.saturating_sub(spread)..(j + spread + 1).min(ty) {
+                    for ii in i.saturating_sub(spread)..(i + spread + 1).min(tx) {
+                        lo = lo.min(self.tmin[jj * tx + ii]);
+                        hi = hi.max(self.tmax[jj * tx + ii]);
+                    }
+                }
+                let d = (hi - lo) as u16;
+                let relative = d * 100 >= hi as u16 * percent as u16;
+                let k = j * tx + i;
+                let (own_lo, own_hi) = (self.tmin[k] as u16, self.tmax[k] as u16);
+                self.thresh[k] = if d >= floor && relative {
+                    if own_hi - own_lo < floor {
+                        // A flat tile beside contrast goes wholly to one side, split at a
+                        // quarter of the range: ink sits at the bottom of it, while paper in
+                        // a shadow next to lit paper sits well above, though below the middle.
+                        if (own_lo + own_hi) / 2 < lo as u16 + d / 4 {
+                            256
+                        } else {
+                            0
+                        }
+                    } else {
+                        (lo as u16 + hi as u16).div_ceil(2)
+                    }
+                } else {
+                    NO_THRESHOLD
+                };
+            }
+        }
+        // 4. Tiles without contrast inherit from the nearest tiles with contrast, and then
+        //    go wholly to one side: they hold noise and texture only, and splitting them at a
+        //    borrowed threshold would turn a table near that level into salt and pepper.
+        for (f, &th) in self.flat.iter_mut().zip(self.thresh.iter()) {
+            *f = th == NO_THRESHOLD;
+        }
+        self.fill_missing();
+        for k in 0..tx * ty {
+            if self.flat[k] {
+                let mid = (self.tmin[k] as u16 + self.tmax[k] as u16).div_ceil(2);
+                self.thresh[k] = if mid < self.thresh[k] { 256 } else { 0 };
+            }
+        }
+        // 5. Compare each pixel with its tile's threshold and pack the bits, a tile at a time.
+        let wpr = out.words_per_row;
+        for y in 0..self.height {
+            let row = view.row(y);
+            let trow = &self.thresh[(y / t) * tx..(y / t) * tx + tx];
+            let orow = &mut out.bits[y * wpr..(y + 1) * wpr];
+            orow.fill(0);
+            for (i, &th) in trow.iter().enumerate() {
+                let x0 = i * t;
+                let x1 = (x0 + t).min(self.width);
+                let mut bits = 0u64;
+                if step == 1 {
+                    for (k, &p) in row[x0..x1].iter().enumerate() {
+                        bits |= (((p as u16) < th) as u64) << k;
+                    }
+                } else {
+                    for (k, x) in (x0..x1).enumerate() {
+                        bits |= (((row[x * step] as u16) < th) as u64) << k;
+                    }
+                }
+                let (wi, off) = (x0 / 64, x0 % 64);
+                orow[wi] |= bits << off;
+                if off + (x1 - x0) > 64 {
+                    orow[wi + 1] |= bits >> (64 - off);
+                }
+            }
+        }
+    }
+
+    fn fill_missing(&mut self) {
+        let (tx, ty) = (self.tiles_x, self.tiles_y);
+        if self.thresh.iter().all(|&v| v == NO_THRESHOLD) {
+            // No contrast anywhere: the whole frame is paper.
+            self.thresh.fill(0);
+            return;
+        }
+        // Each pass gives a missing tile the mean of its 4-neighbours that have a value, so
+        // values spread one tile per pass from the nearest tiles with contrast. Passes run
+        // forward then backward, so most tiles settle in two or three passes.
+        let mut missing = self.thresh.iter().filter(|&&v| v == NO_THRESHOLD).count();
+        let mut forward = true;
+        while missing > 0 {
+            for n in 0..tx * ty {
+                let k = if forward { n } else { tx * ty - 1 - n };
+                if self.thresh[k] != NO_THRESHOLD {
+                    continue;
+                }
+                let (i, j) = (k % tx, k / tx);
+                let mut sum = 0u32;
+                let mut cnt = 0u32;
+                for (ok, kk) in [
+                    (i > 0, k.wrapping_sub(1)),
+                    (i + 1 < tx, k + 1),
+                    (j > 0, k.wrapping_sub(tx)),
+                    (j + 1 < ty, k + tx),
+                ] {
+                    if ok && self.thresh[kk] != NO_THRESHOLD {
+                        sum += self.thresh[kk] as u32;
+                        cnt += 1;
+                    }
+                }
+                if cnt > 0 {
+                    self.thresh[k] = (sum / cnt) as u16;
+                    missing -= 1;
+                }
+            }
+            forward = !forward;
+        }
+    }
+
+    fn wellner(&mut self, view: &GrayView, window: u16, percent: u8, out: &mut BinaryImage) {
+        // Running sum g ~ s * mean over the last s pixels, in 8 fractional bits.
+        let s = window.max(2) as u32;
+        let keep = 100u32.saturating_sub(percent.min(99) as u32);
+        let step = view.step();
+        let wpr = out.words_per_row;
+        for y in 0..self.height {
+            let row = view.row(y);
+            // Start each row from the row's first pixel, so the frame edge is not a false edge.
+            let mut g = row[0] as u32 * s;
+            let orow = &mut out.bits[y * wpr..(y + 1) * wpr];
+            orow.fill(0);
+            let mut k = 0;
+            for x in 0..self.width {
+                let p = row[k] as u32;
+                k += step;
+                g = g - g / s + p;
+                // Average this row's sum with the row above's (the first row uses itself).
+                let above = if y == 0 { g } else { self.prev_row[x] };
+                self.prev_row[x] = g;
+                let avg = (g + above) / 2;
+                // Ink when p < (avg / s) * keep / 100, in integers: p * s * 100 < avg * keep.
+                if p * s * 100 < avg * keep {
+                    orow[x / 64] |= 1 << (x % 64);
+                }
+            }
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn frame(w: usize, h: usize, f: impl Fn(usize, usize) -> u8) -> Vec<u8> {
+        let mut v = vec![0; w * h];
+        for y in 0..h {
+            for x in 0..w {
+                v[y * w + x] = f(x, y);
+            }
+        }
+        v
+    }
+
+    fn square(x: usize, y: usize) -> bool {
+        (40..80).contains(&x) && (30..70).contains(&y)
+    }
+
+    #[test]
+    fn both_methods_find_a_dark_square_under_a_gradient() {
+        let (w, h) = (128, 100);
+        // Paper from 120 to 220 left to right, ink at 40% of the local paper level.
+        let img = frame(w, h, |x, y| {
+            let paper = 120.0 + 100.0 * x as f32 / w as f32;
+            (if square(x, y) { paper * 0.4 } else { paper }) as u8
+        });
+        let view = GrayView::grey(&img, w, h).unwrap();
+        for method in [ThresholdMethod::Tiles, ThresholdMethod::Wellner] {
+            let params = Params {
+                threshold: method,
+                wellner_window: 32,
+                ..Params::default()
+            };
+            let mut th = Thresholder::new(w, h, params.tile_size as usize);
+            let mut out = BinaryImage::new(w, h);
+            th.run(&view, &params, &mut out);
+            let mut wrong = 0;
+            for y in 0..h {
+                for x in 0..w {
+                    // Wellner lags behind the leading edge by design; judge the interior.
+                    let interior = (44..76).contains(&x) && (34..66).contains(&y);
+                    let outside = !(36..84).contains(&x) || !(26..74).contains(&y);
+                    if (interior && !out.get(x as isize, y as isize))
+                        || (outside && out.get(x as isize, y as isize))
+                    {
+                        wrong += 1;
+                    }
+                }
+            }
+            if wrong >= 40 {
+                for y in (0..h).step_by(4) {
+                    let line: alloc::string::String = (0..w)
+                        .step_by(2)
+                        .map(|x| if out.get(x as isize, y as isize) { '#' } else { '.' })
+                        .collect();
+                    std::println!("{line}");
+                }
+            }
+            assert!(wrong < 40, "{method:?}: {wrong} wrong pixels");
+        }
+    }
+
+    #[test]
+    fn large_uniform_ink_area_stays_ink_with_tiles() {
+        let (w, h) = (200, 200);
+        let img = frame(w, h, |x, y| {
+            if (20..180).contains(&x) && (20..180).contains(&y) {
+                30
+            } else {
+                200
+            }
+        });
+        let view = GrayView::grey(&img, w, h).unwrap();
+        let params = Params::default();
+        let mut th = Thresholder::new(w, h, 8);
+        let mut out = BinaryImage::new(w, h);
+        th.run(&view, &params, &mut out);
+        for y in 20..180 {
+            for x in 20..180 {
+                assert!(out.get(x, y), "pixel {x},{y} inside the ink area read as paper");
+            }
+        }
+        assert!(!out.get(5, 5) && !out.get(195, 100));
+    }
+
+    #[test]
+    fn flat_frame_is_all_paper() {
+        let img = vec![77u8; 64 * 48];
+        let view = GrayView::grey(&img, 64, 48).unwrap();
+        let mut th = Thresholder::new(64, 48, 8);
+        let mut out = BinaryImage::new(64, 48);
+        th.run(&view, &Params::default(), &mut out);
+        assert!((0..48).all(|y| out.row(y).iter().all(|&w| w == 0)));
+    }
+}

@@ -1,1 +1,471 @@
-//! (stage under construction)
+//! Tracks across frames: per-frame tag observations in, confirmed, occluded and steadied tags out.
+//!
+//! - A new tag is reported once it was seen in `confirm_frames` consecutive frames at a
+//!   consistent place, so a tag moving fast is not mistaken for two.
+//! - A tag that vanishes stays reported as occluded, with its last pose, for
+//!   `occluded_frames` frames (a hand over a track must not break the railway), then goes.
+//! - Only 13 codes exist but a game set has 16 tags: one ID may be at several places.
+//!   Each place is its own track, matched by proximity, with its own track number.
+//! - A resting tag (its corners moved, summed over the four, less than `move_px` from the
+//!   resting estimate) has its planar pose averaged over a window, which brings sensor
+//!   noise down by the window's square root. A tag that moves is followed at once (the
+//!   window restarts). A frame in which only one or two corners jump (a misfitted corner)
+//!   is held back for one frame and accepted only if the next frame agrees, so a single
+//!   bad frame does not reach the output and a bad first pose cannot freeze: every move
+//!   restarts the window from the new measurement.
+//!
+//! Storage is sized once in [`Tracker::new`]; [`Tracker::update`] allocates nothing.
+
+use crate::pose::TagPose;
+use crate::table::{wrap_deg, Planar};
+use alloc::vec::Vec;
+
+/// Largest averaging window, in frames (the per-track ring buffer's size).
+pub const MAX_WINDOW: usize = 64;
+
+/// Tracking parameters; see each field for unit, typical value and effect.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct TrackParams {
+    /// Tracks held at once, confirmed or not (1..=4096, default 64: two game sets plus
+    /// spurious tags).
+    pub max_tracks: usize,
+    /// Consecutive frames a new tag must be seen before it is reported (default 2).
+    pub confirm_frames: u8,
+    /// Frames a vanished tag stays reported as occluded before it is dropped
+    /// (default 30, one second at 30 fps; the thesis used 5).
+    pub occluded_frames: u16,
+    /// Smallest distance in pixels between a detection's centre and a track's last centre
+    /// that still counts as the same tag (default 40).
+    pub gate_px: f32,
+    /// Same gate in tag sides, for large tags near the camera (default 1.0); the larger of
+    /// the two gates applies; an occluded track's gate is twice as wide.
+    pub gate_sides: f32,
+    /// Sum of the four corners' displacements, in pixels, above which a tag has moved
+    /// (default 4; the thesis used 10 px over 3 corners). Corner noise of 0.2 px sums to
+    /// about 1 px; lower values follow small nudges sooner, higher ones smooth more.
+    pub move_px: f32,
+    /// Frames averaged for a resting tag (1..=[`MAX_WINDOW`], default 64, about 2 s). At sensor noise
+    /// the output's standard deviation falls by the square root of this.
+    pub window: usize,
+}
+
+impl Default for TrackParams {
+    fn default() -> Self {
+        TrackParams {
+            max_tracks: 64,
+            confirm_frames: 2,
+            occluded_frames: 30,
+            gate_px: 40.0,
+            gate_sides: 1.0,
+            move_px: 4.0,
+            window: 64,
+        }
+    }
+}
+
+/// One tag seen in one frame, as the tracker takes it.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Observation {
+    /// Tag ID.
+    pub id: u16,
+    /// Image corners in pixels (TL, TR, BR, BL).
+    pub corners: [[f32; 2]; 4],
+    /// Its 3D pose, when one could be computed.
+    pub pose: Option<TagPose>,
+    /// Its planar pose, when a table frame exists.
+    pub planar: Option<Planar>,
+    /// The tag is off the table (see [`crate::table::TableFrame::is_lifted`]).
+    pub lifted: bool,
+    /// Measurement quality 0..=1 (1 = clean detection, small reprojection error).
+    pub quality: f32,
+}
+
+/// What a reported track is doing in this frame.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum TrackState {
+    /// Seen in this frame, on the table.
+    Seen,
+    /// Not seen in this frame; pose and corners are the last known ones.
+    Occluded,
+    /// Seen in this frame, but held above or tilted off the table.
+    Lifted,
+}
+
+/// One confirmed track's state after a frame.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct TrackReport {
+    /// Track number: stays the same while the tag is tracked, unique among live tracks.
+    pub track: u16,
+    /// Tag ID.
+    pub id: u16,
+    /// Seen, occluded or lifted.
+    pub state: TrackState,
+    /// Last seen corners in pixels (TL, TR, BR, BL).
+    pub corners: [[f32; 2]; 4],
+    /// Last 3D pose (unfiltered).
+    pub pose: Option<TagPose>,
+    /// Planar pose, averaged while the tag rests.
+    pub planar: Option<Planar>,
+    /// 0..=1: the measurement's quality, fading while occluded.
+    pub quality: f32,
+    /// The tag is resting (its planar pose is being averaged).
+    pub resting: bool,
+    /// Frames since the tag was last seen (0 when seen).
+    pub missed: u16,
+}
+
+#[derive(Debug, Clone, Copy)]
+struct Track {
+    number: u16,
+    id: u16,
+    hits: u8,
+    confirmed: bool,
+    missed: u16,
+    matched: bool,
+    last: Observation,
+    /// Mean corners of the frames in the window: the resting estimate.
+    anchor: [[f32; 2]; 4],
+    /// Planar window: x, y and theta relative to `theta_ref`.
+    window: [[f32; 3]; MAX_WINDOW],
+    len: usize,
+    head: usize,
+    theta_ref: f32,
+    /// Frames averaged into `anchor` (capped at the window length).
+    anchor_n: usize,
+    /// The previous frame was held back as a suspected corner error.
+    suspect: Option<[[f32; 2]; 4]>,
+    output: Option<Planar>,
+}
+
+impl Track {
+    fn new(number: u16, obs: &Observation) -> Track {
+        let mut t = Track {
+            number,
+            id: obs.id,
+            hits: 1,
+            confirmed: false,
+            missed: 0,
+            matched: true,
+            last: *obs,
+            anchor: obs.corners,
+            window: [[0.0; 3]; MAX_WINDOW],
+            len: 0,
+            head: 0,
+            theta_ref: 0.0,
+            anchor_n: 1,
+            suspect: None,
+            output: None,
+        };
+        t.restart(obs);
+        t
+    }
+
+    fn centre(c: &[[f32; 2]; 4]) -> [f32; 2] {
+        [
+            (c[0][0] + c[1][0] + c[2][0] + c[3][0]) * 0.25,
+            (c[0][1] + c[1][1] + c[2][1] + c[3][1]) * 0.25,
+        ]
+    }
+
+    fn side(c: &[[f32; 2]; 4]) -> f32 {
+        let mut s = 0.0;
+        for i in 0..4 {
+            let j = (i + 1) % 4;
+            s += libm::hypotf(c[j][0] - c[i][0], c[j][1] - c[i][1]);
+        }
+        s * 0.25
+    }
+
+    /// Starts a new resting window from `obs` (a move, a new track, a re-acquired tag).
+    fn restart(&mut self, obs: &Observation) {
+        self.anchor = obs.corners;
+        self.anchor_n = 1;
+        self.len = 0;
+        self.head = 0;
+        self.suspect = None;
+        self.output = obs.planar;
+        if let Some(p) = obs.planar {
+            self.theta_ref = p.theta_deg;
+            self.push(p);
+        }
+    }
+
+    fn push(&mut self, p: Planar) {
+        let rel = wrap_deg(p.theta_deg - self.theta_ref);
+        self.window[self.head] = [p.x_mm, p.y_mm, rel];
+        self.head = (self.head + 1) % MAX_WINDOW;
+        self.len = (self.len + 1).min(MAX_WINDOW);
+    }
+
+    fn mean(&self, window: usize) -> Option<Planar> {
+        let n = self.len.min(window);
+        if n == 0 {
+            return None;
+        }
+        let mut s = [0.0f32; 3];
+        for k in 0..n {
+            let e = &self.window[(self.head + MAX_WINDOW - 1 - k) % MAX_WINDOW];
+            for d in 0..3 {
+                s[d] += e[d];
+            }
+        }
+        let inv = 1.0 / n as f32;
+        Some(Planar {
+            x_mm: s[0] * inv,
+            y_mm: s[1] * inv,
+            theta_deg: wrap_deg(self.theta_ref + s[2] * inv),
+        })
+    }
+
+    /// Feeds one matched observation through the rest/move filter.
+    fn observe(&mut self, obs: &Observation, params: &TrackParams) {
+        let mut total = 0.0;
+        let mut moved = 0;
+        for i in 0..4 {
+            let d = libm::hypotf(
+                obs.corners[i][0] - self.anchor[i][0],
+                obs.corners[i][1] - self.anchor[i][1],
+            );
+            total += d;
+            if d > params.move_px * 0.25 {
+                moved += 1;
+            }
+        }
+        let planar_appeared = obs.planar.is_some() && self.len == 0;
+        if planar_appeared || obs.planar.is_none() {
+            self.restart(obs);
+        } else if total <= params.move_px {
+            self.suspect = None;
+            self.anchor_n = (self.anchor_n + 1).min(params.window.clamp(1, MAX_WINDOW));
+            let w = 1.0 / self.anchor_n as f32;
+            for i in 0..4 {
+                for k in 0..2 {
+                    self.anchor[i][k] += (obs.corners[i][k] - self.anchor[i][k]) * w;
+                }
+            }
+            if let Some(p) = obs.planar {
+                self.push(p);
+            }
+            self.output = self.mean(params.window.clamp(1, MAX_WINDOW));
+        } else if moved >= 3 || self.len < 3 || self.missed > 0 {
+            // All corners went the same way: a real move, follow at once. So does a tag
+            // whose resting estimate has no support yet (never freeze a bad first pose).
+            self.restart(obs);
+        } else {
+            // One or two corners jumped: hold the resting estimate for a frame unless the
+            // previous frame already disagreed in the same way (then it is real).
+            let agrees = self.suspect.is_some_and(|s| {
+                let d: f32 = obs
+                    .corners
+                    .iter()
+                    .zip(s.iter())
+                    .map(|(a, b)| libm::hypotf(a[0] - b[0], a[1] - b[1]))
+                    .sum();
+                d <= params.move_px
+            });
+            if agrees {
+                self.restart(obs);
+            } else {
+                self.suspect = Some(obs.corners);
+                // Keep the last good corners and pose for the report.
+                return;
+            }
+        }
+        self.last = *obs;
+    }
+}
+
+/// Confirms, follows and steadies tags across frames; all storage sized in [`Tracker::new`].
+pub struct Tracker {
+    params: TrackParams,
+    tracks: Vec<Track>,
+    reports: Vec<TrackReport>,
+    /// For each observation of the frame: the track it updated, if any.
+    assignment: Vec<Option<usize>>,
+    next_number: u16,
+    dropped: u32,
+}
+
+impl Tracker {
+    /// A tracker for up to `max_observations` observations per frame.
+    pub fn new(params: TrackParams, max_observations: usize) -> Tracker {
+        let params = TrackParams {
+            window: params.window.clamp(1, MAX_WINDOW),
+            max_tracks: params.max_tracks.clamp(1, 4096),
+            confirm_frames: params.confirm_frames.max(1),
+            ..params
+        };
+        Tracker {
+            tracks: Vec::with_capacity(params.max_tracks),
+            reports: Vec::with_capacity(params.max_tracks),
+            assignment: Vec::with_capacity(max_observations),
+            params,
+            next_number: 0,
+            dropped: 0,
+        }
+    }
+
+    /// Parameters in use (window, capacity and confirmation clamped to their ranges).
+    pub fn params(&self) -> &TrackParams {
+        &self.params
+    }
+
+    /// Reports of the last update.
+    pub fn reports(&self) -> &[TrackReport] {
+        &self.reports
+    }
+
+    /// Observations dropped so far because every track slot was taken (or beyond the
+    /// per-frame capacity given to [`Tracker::new`]).
+    pub fn dropped(&self) -> u32 {
+        self.dropped
+    }
+
+    /// Restarts every track's averaging window (e.g. when the table frame was replaced, so
+    /// that poses in the old and new board coordinates are not averaged together).
+    pub fn restart_filters(&mut self) {
+        for t in self.tracks.iter_mut() {
+            t.len = 0;
+            t.suspect = None;
+        }
+    }
+
+    /// Forgets every track (e.g. after the camera was moved).
+    pub fn clear(&mut self) {
+        self.tracks.clear();
+        self.reports.clear();
+    }
+
+    fn gate(&self, t: &Track) -> f32 {
+        let g = self
+            .params
+            .gate_px
+            .max(self.params.gate_sides * Track::side(&t.last.corners));
+        if t.missed > 0 {
+            2.0 * g
+        } else {
+            g
+        }
+    }
+
+    /// Feeds one frame's observations; returns the confirmed tracks. Allocates nothing.
+    pub fn update(&mut self, observations: &[Observation]) -> &[TrackReport] {
+        let n = observations.len().min(self.assignment.capacity());
+        self.dropped += (observations.len() - n) as u32;
+        let observations = &observations[..n];
+        self.assignment.clear();
+        self.assignment.resize(n, None);
+        for t in self.tracks.iter_mut() {
+            t.matched = false;
+        }
+        // Greedy assignment, nearest pair first, same ID and within the gate only.
+        loop {
+            let mut best: Option<(usize, usize, f32)> = None;
+            for (oi, obs) in observations.iter().enumerate() {
+                if self.assignment[oi].is_some() {
+                    continue;
+                }
+                let c = Track::centre(&obs.corners);
+                for (ti, t) in self.tracks.iter().enumerate() {
+                    if t.matched || t.id != obs.id {
+                        continue;
+                    }
+                    let tc = Track::centre(&t.last.corners);
+                    let d = libm::hypotf(c[0] - tc[0], c[1] - tc[1]);
+                    if d < self.gate(t) && best.is_none_or(|b| d < b.2) {
+                        best = Some((oi, ti, d));
+                    }
+                }
+            }
+            let Some((oi, ti, _)) = best else { break };
+            self.assignment[oi] = Some(ti);
+            self.tracks[ti].matched = true;
+        }
+        for (oi, obs) in observations.iter().enumerate() {
+            if let Some(ti) = self.assignment[oi] {
+                let params = self.params;
+                let t = &mut self.tracks[ti];
+                t.observe(obs, &params);
+                t.missed = 0;
+                t.hits = t.hits.saturating_add(1);
+                if t.hits >= params.confirm_frames {
+                    t.confirmed = true;
+                }
+            }
+        }
+        // Tracks not seen: tentative ones go, confirmed ones turn occluded, then go.
+        let hold = self.params.occluded_frames;
+        self.tracks.retain_mut(|t| {
+            if t.matched {
+                return true;
+            }
+            if !t.confirmed {
+                return false;
+            }
+            t.missed = t.missed.saturating_add(1);
+            t.suspect = None;
+            t.missed <= hold
+        });
+        // Unmatched observations start tentative tracks, unless they duplicate a track of
+        // the same ID that this frame already updated.
+        for (oi, obs) in observations.iter().enumerate() {
+            if self.assignment[oi].is_some() {
+                continue;
+            }
+            let c = Track::centre(&obs.corners);
+            let duplicate = self.tracks.iter().any(|t| {
+                let tc = Track::centre(&t.last.corners);
+                t.matched
+                    && t.id == obs.id
+                    && libm::hypotf(c[0] - tc[0], c[1] - tc[1]) < self.gate(t)
+            });
+            if duplicate {
+                continue;
+            }
+            if self.tracks.len() >= self.params.max_tracks {
+                self.dropped += 1;
+                continue;
+            }
+            let number = self.free_number();
+            let mut t = Track::new(number, obs);
+            if self.params.confirm_frames <= 1 {
+                t.confirmed = true;
+            }
+            self.tracks.push(t);
+        }
+        self.reports.clear();
+        for t in self.tracks.iter().filter(|t| t.confirmed) {
+            let state = if t.missed > 0 {
+                TrackState::Occluded
+            } else if t.last.lifted {
+                TrackState::Lifted
+            } else {
+                TrackState::Seen
+            };
+            let fade = 1.0 - t.missed as f32 / (hold as f32 + 1.0);
+            self.reports.push(TrackReport {
+                track: t.number,
+                id: t.id,
+                state,
+                corners: t.last.corners,
+                pose: t.last.pose,
+                planar: t.output,
+                quality: (t.last.quality * fade).clamp(0.0, 1.0),
+                resting: t.len > 1 && t.missed == 0,
+                missed: t.missed,
+            });
+        }
+        &self.reports
+    }
+
+    /// The next track number not used by a live track.
+    fn free_number(&mut self) -> u16 {
+        loop {
+            let n = self.next_number;
+            self.next_number = self.next_number.wrapping_add(1);
+            if !self.tracks.iter().any(|t| t.number == n) {
+                return n;
+            }
+        }
+    }
+}

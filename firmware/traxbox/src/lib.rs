@@ -1,1 +1,29 @@
 //! The camera box: frame sources, the tracking loop and packet sinks behind the `traxbox` CLI.
+//!
+//! Data flows source -> [`daemon`] (tracker, packets, statistics) -> [`writer`] -> sink:
+//!
+//! - [`spec`]: the `--source` and `--sink` syntax, parsed with errors that say what to type;
+//! - [`capture`]: camera buffers (GREY, YUYV) viewed in place as grey frames;
+//! - [`camera`]: V4L2 capture (only with the `camera` feature);
+//! - [`source`]: every frame source (simulator, PNG directory, camera) behind one type;
+//! - [`sink`]: serial port, pty, file and stdout;
+//! - [`writer`]: the sending thread and its bounded, drop-oldest packet queue;
+//! - [`profile`]: profile values mapped onto tracker parameters and the Hello message;
+//! - [`stats`]: per-frame timings, rates and drops;
+//! - [`daemon`]: the per-frame loop, allocation-free after start-up;
+//! - [`log`]: a small levelled logger to stderr.
+#![deny(unsafe_code)]
+#![warn(missing_docs)]
+
+pub mod log;
+
+#[cfg(feature = "camera")]
+pub mod camera;
+pub mod capture;
+pub mod daemon;
+pub mod profile;
+pub mod sink;
+pub mod source;
+pub mod spec;
+pub mod stats;
+pub mod writer;

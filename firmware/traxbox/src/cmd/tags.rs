@@ -1,10 +1,123 @@
-//! `traxbox tags` (under construction).
+//! `traxbox tags`: the trax9 dictionary as data, single tag images and printable sheets.
+
+use anyhow::{bail, Context};
+use std::path::{Path, PathBuf};
+use trax_sim::sheet::{sheet_pages, SheetTag};
+use trax_sim::Ink;
+use trax_tracker::code::{CODES, DICTIONARY_LEN, FAMILY};
 
 /// Arguments of `traxbox tags`.
 #[derive(clap::Args)]
-pub struct TagsCmd {}
+pub struct TagsCmd {
+    #[command(subcommand)]
+    command: TagsSub,
+}
+
+#[derive(clap::Subcommand)]
+enum TagsSub {
+    /// List the dictionary: ID and 9-bit code (bit b = 3 * row + col, set = ink).
+    List {
+        /// Print {"family": ..., "codes": [{"id": .., "bits": ..}, ...]} instead of a table.
+        #[arg(long)]
+        json: bool,
+    },
+    /// Draw one tag face-on as a greyscale PNG with its quiet zone.
+    Render {
+        /// Tag ID.
+        #[arg(long)]
+        id: u16,
+        /// Side of the outer square in pixels (10..=4000); the quiet zone adds a tenth on each side.
+        #[arg(long, default_value_t = 500)]
+        px: usize,
+        /// Output PNG file.
+        #[arg(short = 'o', long = "out")]
+        out: PathBuf,
+    },
+    /// Write printable A4 SVG sheets of the whole dictionary at true scale (50 mm tags).
+    Sheet {
+        /// Output SVG; pages after the first go to NAME-2.svg, NAME-3.svg, ...
+        #[arg(short = 'o', long = "out")]
+        out: PathBuf,
+    },
+}
 
 /// Runs `traxbox tags`.
-pub fn main(_args: TagsCmd) -> anyhow::Result<()> {
-    anyhow::bail!("traxbox tags is not built yet")
+pub fn main(args: TagsCmd) -> anyhow::Result<()> {
+    match args.command {
+        TagsSub::List { json } => list(json),
+        TagsSub::Render { id, px, out } => render(id, px, &out),
+        TagsSub::Sheet { out } => sheet(&out),
+    }
+}
+
+fn list(json: bool) -> anyhow::Result<()> {
+    if json {
+        let codes: Vec<_> = CODES
+            .iter()
+            .enumerate()
+            .map(|(id, &bits)| serde_json::json!({ "id": id, "bits": bits }))
+            .collect();
+        println!("{}", serde_json::json!({ "family": FAMILY, "codes": codes }));
+        return Ok(());
+    }
+    println!("{FAMILY}: {DICTIONARY_LEN} codes (bit b = 3 * row + col, row 0 next to the slot)");
+    for (id, &bits) in CODES.iter().enumerate() {
+        let rows: Vec<String> = (0..3)
+            .map(|r| (0..3).map(|c| if bits >> (3 * r + c) & 1 == 1 { '#' } else { '.' }).collect())
+            .collect();
+        println!("{id:>3}  {bits:>3}  0b{bits:09b}  {}  {}", rows.join(" "), default_role(id as u16).0);
+    }
+    Ok(())
+}
+
+fn check_id(id: u16) -> anyhow::Result<()> {
+    if id as usize >= DICTIONARY_LEN {
+        bail!("tag ID {id} is not in the {FAMILY} dictionary: valid IDs are 0..={}", DICTIONARY_LEN - 1);
+    }
+    Ok(())
+}
+
+fn render(id: u16, px: usize, out: &Path) -> anyhow::Result<()> {
+    check_id(id)?;
+    let (side, pixels) = trax_sim::tag::rasterize(id, px)?;
+    super::sim::write_png(out, &pixels, side, side)?;
+    println!("wrote tag {id} ({side}x{side} px, outer square {px} px) to {}", out.display());
+    Ok(())
+}
+
+/// The default tag roles (board-config's tag-roles profile may assign others): role text and
+/// ink. Board and start tags are black; track tags alternate dark blue and dark green.
+pub fn default_role(id: u16) -> (String, Ink) {
+    match id {
+        0 => ("board upper-left".into(), Ink::Black),
+        1 => ("board upper-right".into(), Ink::Black),
+        2 => ("board lower-right".into(), Ink::Black),
+        3 => ("start".into(), Ink::Black),
+        n => ("track".into(), if n % 2 == 0 { Ink::DarkBlue } else { Ink::DarkGreen }),
+    }
+}
+
+/// `sheet.svg`, `sheet-2.svg`, ... for page 1, 2, ...
+fn page_path(out: &Path, page: usize) -> PathBuf {
+    if page == 0 {
+        return out.to_path_buf();
+    }
+    let stem = out.file_stem().and_then(|s| s.to_str()).unwrap_or("sheet");
+    out.with_file_name(format!("{stem}-{}.svg", page + 1))
+}
+
+fn sheet(out: &Path) -> anyhow::Result<()> {
+    let tags: Vec<SheetTag> = (0..DICTIONARY_LEN as u16)
+        .map(|id| {
+            let (role, ink) = default_role(id);
+            SheetTag { id, role, ink }
+        })
+        .collect();
+    let pages = sheet_pages(&tags)?;
+    for (k, page) in pages.iter().enumerate() {
+        let path = page_path(out, k);
+        std::fs::write(&path, page).with_context(|| format!("cannot write {}", path.display()))?;
+        println!("wrote {}", path.display());
+    }
+    Ok(())
 }

@@ -1,0 +1,131 @@
+//! Diagnoses missed tags on simulator frames: which stage rejected each one.
+//!
+//! `cargo run --release -p trax-tracker --example diag -- SCENARIO FRAMES`
+
+use trax_sim::{Renderer, Scenario, Scene};
+use trax_tracker::code;
+use trax_tracker::corners;
+use trax_tracker::quad::{self, QuadParams};
+use trax_tracker::sampler::TagSampler;
+use trax_tracker::{Detector, GrayView, Limits, Params};
+
+fn main() {
+    let args: Vec<String> = std::env::args().collect();
+    let scenario = Scenario::from_name(args.get(1).map(String::as_str).unwrap_or("indirect"))
+        .unwrap_or(Scenario::Indirect);
+    let frames: u64 = args.get(2).and_then(|s| s.parse().ok()).unwrap_or(6);
+    let (w, h) = (640, 480);
+    let mut renderer = Renderer::new(w, h).unwrap();
+    let mut params = Params::default();
+    if let Some(t) = args.get(3).and_then(|s| s.parse().ok()) {
+        params.tile_size = t;
+    }
+    if let Some(t) = args.get(4).and_then(|s| s.parse().ok()) {
+        params.tile_spread = t;
+    }
+    if let Some(t) = args.get(5).and_then(|s| s.parse().ok()) {
+        params.min_contrast_percent = t;
+    }
+    if std::env::var("WELLNER").is_ok() {
+        params.threshold = trax_tracker::params::ThresholdMethod::Wellner;
+    }
+    let quiet = args.get(6).is_some();
+    let mut total = (0usize, 0usize);
+    let mut clock = std::time::Duration::ZERO;
+    let mut det = Detector::new(w, h, params, Limits::default());
+    let (mut bias, mut nb) = (0.0f64, 0usize);
+    for k in 0..frames {
+        let seed = 1000 + k * 7919 + scenario as u64 * 104729;
+        let scene = Scene::random(seed, scenario, 16, w, h).unwrap();
+        let truth = renderer.render(&scene, seed).unwrap();
+        let view = GrayView::grey(renderer.pixels(), w, h).unwrap();
+        let t0 = std::time::Instant::now();
+        let found: Vec<_> = det.detect(&view).unwrap().to_vec();
+        clock += t0.elapsed();
+        for t in &truth.tags {
+            if t.visible < 0.999 || t.contrast < 10.0 {
+                continue;
+            }
+            total.1 += 1;
+            let c = [
+                t.corners.iter().map(|c| c[0]).sum::<f64>() / 4.0,
+                t.corners.iter().map(|c| c[1]).sum::<f64>() / 4.0,
+            ];
+            let side = ((t.corners[0][0] - t.corners[1][0]).powi(2)
+                + (t.corners[0][1] - t.corners[1][1]).powi(2))
+            .sqrt();
+            if let Some(d) = found.iter().find(|d| d.id == t.id && {
+                let dc = [
+                    d.corners.iter().map(|c| c[0] as f64).sum::<f64>() / 4.0,
+                    d.corners.iter().map(|c| c[1] as f64).sum::<f64>() / 4.0,
+                ];
+                (dc[0] - c[0]).hypot(dc[1] - c[1]) < 0.25 * side
+            }) {
+                for i in 0..4 {
+                    let (ex, ey) = (d.corners[i][0] as f64 - t.corners[i][0], d.corners[i][1] as f64 - t.corners[i][1]);
+                    let (ox, oy) = (t.corners[i][0] - c[0], t.corners[i][1] - c[1]);
+                    let n = ox.hypot(oy);
+                    bias += (ex * ox + ey * oy) / n;
+                    nb += 1;
+                }
+                total.0 += 1;
+                continue;
+            }
+            // Which border encloses this tag?
+            let cont = det.contours();
+            let cand = cont.borders().iter().enumerate().filter(|(_, b)| {
+                !b.is_hole
+                    && (b.bbox[0] as f64) < c[0]
+                    && (b.bbox[2] as f64) > c[0]
+                    && (b.bbox[1] as f64) < c[1]
+                    && (b.bbox[3] as f64) > c[1]
+                    && ((b.bbox[2] - b.bbox[0]) as f64) < 2.0 * side
+            });
+            let mut why = String::from("no border");
+            for (_, b) in cand {
+                if b.len == 0 {
+                    why = format!("border with no points (perim {})", b.perimeter);
+                    continue;
+                }
+                let qp = QuadParams { min_area: params.min_area_px as f32, max_area: 1e6 };
+                match quad::fit(cont.points(b), &qp, &mut quad::QuadScratch::new(480)) {
+                    Err(e) => why = format!("quad {e:?} (perim {})", b.perimeter),
+                    Ok(rough) => {
+                        let Some(q) = corners::refine(&view, &rough, 10.0, &corners::Linear::new(2.2)) else {
+                            why = "refine failed".into();
+                            break;
+                        };
+                        let Some(s) = TagSampler::new(&view, &q) else {
+                            why = "sampler".into();
+                            break;
+                        };
+                        let slot = code::find_slot(&s);
+                        why = format!(
+                            "contrast {:.1} border_err {:.2} slot {:?}",
+                            s.contrast(),
+                            s.border_error,
+                            slot
+                        );
+                        if let Some(sl) = slot {
+                            let wd = code::read_word(&s, sl.side);
+                            why += &format!(" word {:09b} (true {:09b}) margin {:.2}", wd.bits, code::CODES[t.id as usize], wd.min_margin);
+                        }
+                        break;
+                    }
+                }
+            }
+            if !quiet { println!(
+                "frame {k} id {:>2} side {:>5.1}px contrast {:>5.1} at ({:.0},{:.0}): {why}",
+                t.id, side, t.contrast, c[0], c[1]
+            ); }
+        }
+    }
+    println!(
+        "{}: found {}/{} mean detect time {:.3} ms",
+        scenario.name(),
+        total.0,
+        total.1,
+        clock.as_secs_f64() * 1e3 / frames as f64
+    );
+    println!("mean outward corner bias {:.3} px over {nb} corners", bias / nb.max(1) as f64);
+}

@@ -1,0 +1,241 @@
+//! Tag sampling: refined corners in; grey levels at tag coordinates, with the tag's own ink
+//! and paper levels, out.
+//!
+//! A homography maps the unit square (0,0) TL, (1,0) TR, (1,1) BR, (0,1) BL onto the image
+//! quad. Ink and paper are each modelled as a plane over the tag (from the border band and
+//! the quiet zone), so a gradient or a soft shadow across a tag does not flip its cells.
+
+use crate::quad::Quad;
+use crate::view::GrayView;
+
+/// Square-to-quad homography, row major, mapping (s, t, 1) to image (x, y, w).
+#[derive(Debug, Clone, Copy)]
+pub struct SquareMap {
+    h: [f32; 9],
+}
+
+impl SquareMap {
+    /// The projective map sending the unit square's corners TL, TR, BR, BL to `q[0..4]`.
+    pub fn new(q: &Quad) -> Option<Self> {
+        // Closed form (Heckbert 1989): unit square -> quad.
+        let [p0, p1, p2, p3] = *q;
+        let sx = p0[0] - p1[0] + p2[0] - p3[0];
+        let sy = p0[1] - p1[1] + p2[1] - p3[1];
+        let (dx1, dy1) = (p1[0] - p2[0], p1[1] - p2[1]);
+        let (dx2, dy2) = (p3[0] - p2[0], p3[1] - p2[1]);
+        let den = dx1 * dy2 - dx2 * dy1;
+        if den.abs() < 1e-6 {
+            return None;
+        }
+        let g = (sx * dy2 - dx2 * sy) / den;
+        let hh = (dx1 * sy - sx * dy1) / den;
+        let h = [
+            p1[0] - p0[0] + g * p1[0],
+            p3[0] - p0[0] + hh * p3[0],
+            p0[0],
+            p1[1] - p0[1] + g * p1[1],
+            p3[1] - p0[1] + hh * p3[1],
+            p0[1],
+            g,
+            hh,
+            1.0,
+        ];
+        Some(SquareMap { h })
+    }
+
+    /// Image point of unit-square point (s, t).
+    #[inline]
+    pub fn map(&self, s: f32, t: f32) -> [f32; 2] {
+        let h = &self.h;
+        let w = h[6] * s + h[7] * t + h[8];
+        [
+            (h[0] * s + h[1] * t + h[2]) / w,
+            (h[3] * s + h[4] * t + h[5]) / w,
+        ]
+    }
+}
+
+/// A plane a + b (s - 1/2) + c (t - 1/2) over the unit square.
+#[derive(Debug, Clone, Copy, Default)]
+pub struct Plane {
+    a: f32,
+    b: f32,
+    c: f32,
+}
+
+impl Plane {
+    /// Value at (s, t).
+    #[inline]
+    pub fn at(&self, s: f32, t: f32) -> f32 {
+        self.a + self.b * (s - 0.5) + self.c * (t - 0.5)
+    }
+
+    /// Least-squares plane through samples (s, t, value).
+    fn fit(samples: &[[f32; 3]]) -> Plane {
+        let n = samples.len() as f32;
+        let (mut su, mut sv, mut sz) = (0.0, 0.0, 0.0);
+        let (mut suu, mut svv, mut suv, mut suz, mut svz) = (0.0, 0.0, 0.0, 0.0, 0.0);
+        for p in samples {
+            let (u, v, z) = (p[0] - 0.5, p[1] - 0.5, p[2]);
+            su += u;
+            sv += v;
+            sz += z;
+            suu += u * u;
+            svv += v * v;
+            suv += u * v;
+            suz += u * z;
+            svz += v * z;
+        }
+        // Centre the sums, then solve the 2 x 2 system for the slopes.
+        let (mu, mv, mz) = (su / n, sv / n, sz / n);
+        let cuu = suu / n - mu * mu;
+        let cvv = svv / n - mv * mv;
+        let cuv = suv / n - mu * mv;
+        let cuz = suz / n - mu * mz;
+        let cvz = svz / n - mv * mz;
+        let det = cuu * cvv - cuv * cuv;
+        let (b, c) = if det.abs() > 1e-9 {
+            ((cuz * cvv - cvz * cuv) / det, (cvz * cuu - cuz * cuv) / det)
+        } else {
+            (0.0, 0.0)
+        };
+        Plane {
+            a: mz - b * mu - c * mv,
+            b,
+            c,
+        }
+    }
+}
+
+/// Unit-square distance of the border-band centre line from the edge (tag 50: 5 mm in 50).
+pub const BAND: f32 = 0.1;
+/// Unit-square distance of the quiet-zone samples outside the edge (3.5 mm of the 5 mm zone,
+/// clear of the blurred edge even on small tags).
+pub const QUIET: f32 = 0.07;
+
+/// Positions along a side where ink (band) samples are taken, clear of the slot.
+const BAND_POS: [f32; 4] = [0.12, 0.24, 0.76, 0.88];
+/// Positions along a side where paper (quiet zone) samples are taken.
+const QUIET_POS: [f32; 5] = [0.1, 0.3, 0.5, 0.7, 0.9];
+
+/// Rotates unit-square point (s, t) by `k` quarter turns clockwise about the centre.
+#[inline]
+pub fn rot(k: usize, s: f32, t: f32) -> (f32, f32) {
+    match k % 4 {
+        0 => (s, t),
+        1 => (1.0 - t, s),
+        2 => (1.0 - s, 1.0 - t),
+        _ => (t, 1.0 - s),
+    }
+}
+
+/// A tag under the sampler: its map and its local ink and paper levels.
+#[derive(Debug, Clone, Copy)]
+pub struct TagSampler<'v, 'a> {
+    view: &'v GrayView<'a>,
+    map: SquareMap,
+    /// Ink level model.
+    pub ink: Plane,
+    /// Paper level model.
+    pub paper: Plane,
+    /// Worst disagreement of a band or quiet-zone sample with its class, as a fraction of the
+    /// local contrast (0 = clean; near or above 0.5 = something covers the border).
+    pub border_error: f32,
+}
+
+impl<'v, 'a> TagSampler<'v, 'a> {
+    /// Builds the map and the level models; `None` for a degenerate quad.
+    pub fn new(view: &'v GrayView<'a>, q: &Quad) -> Option<Self> {
+        let map = SquareMap::new(q)?;
+        let mut ink = [[0.0f32; 3]; 16];
+        let mut paper = [[0.0f32; 3]; 20];
+        let mut ni = 0;
+        let mut np = 0;
+        for k in 0..4 {
+            for &u in &BAND_POS {
+                let (s, t) = rot(k, u, BAND);
+                ink[ni] = [s, t, sample(view, &map, s, t)];
+                ni += 1;
+            }
+            for &u in &QUIET_POS {
+                let (s, t) = rot(k, u, -QUIET);
+                paper[np] = [s, t, sample(view, &map, s, t)];
+                np += 1;
+            }
+        }
+        let ink_plane = Plane::fit(&ink);
+        let paper_plane = Plane::fit(&paper);
+        let mut worst = 0.0f32;
+        for p in ink.iter() {
+            let (lo, hi) = (ink_plane.at(p[0], p[1]), paper_plane.at(p[0], p[1]));
+            worst = worst.max((p[2] - lo) / (hi - lo).max(1.0));
+        }
+        for p in paper.iter() {
+            let (lo, hi) = (ink_plane.at(p[0], p[1]), paper_plane.at(p[0], p[1]));
+            worst = worst.max((hi - p[2]) / (hi - lo).max(1.0));
+        }
+        Some(TagSampler {
+            view,
+            map,
+            ink: ink_plane,
+            paper: paper_plane,
+            border_error: worst,
+        })
+    }
+
+    /// Smallest paper-minus-ink contrast over the tag's corners, in grey levels.
+    pub fn contrast(&self) -> f32 {
+        let mut c = f32::MAX;
+        for (s, t) in [(0.0, 0.0), (1.0, 0.0), (1.0, 1.0), (0.0, 1.0)] {
+            c = c.min(self.paper.at(s, t) - self.ink.at(s, t));
+        }
+        c
+    }
+
+    /// Grey level at (s, t), scaled so the local ink level is 0 and paper is 1.
+    pub fn level(&self, s: f32, t: f32) -> f32 {
+        let (lo, hi) = (self.ink.at(s, t), self.paper.at(s, t));
+        (sample(self.view, &self.map, s, t) - lo) / (hi - lo).max(1.0)
+    }
+
+    /// The map from the unit square to the image.
+    pub fn map(&self) -> &SquareMap {
+        &self.map
+    }
+}
+
+#[inline]
+fn sample(view: &GrayView, map: &SquareMap, s: f32, t: f32) -> f32 {
+    let p = map.map(s, t);
+    view.sample(p[0], p[1])
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn square_map_hits_the_corners_and_the_centre_of_a_projective_quad() {
+        let q = [[10.0, 10.0], [110.0, 20.0], [100.0, 90.0], [20.0, 80.0]];
+        let m = SquareMap::new(&q).unwrap();
+        for (i, (s, t)) in [(0.0, 0.0), (1.0, 0.0), (1.0, 1.0), (0.0, 1.0)].iter().enumerate() {
+            let p = m.map(*s, *t);
+            assert!((p[0] - q[i][0]).abs() < 1e-3 && (p[1] - q[i][1]).abs() < 1e-3);
+        }
+        // The centre maps to the intersection of the diagonals.
+        let c = m.map(0.5, 0.5);
+        let (a, b) = (q[0], q[2]);
+        let (e, f) = (q[1], q[3]);
+        let cross = |o: [f32; 2], p: [f32; 2], r: [f32; 2]| {
+            (p[0] - o[0]) * (r[1] - o[1]) - (p[1] - o[1]) * (r[0] - o[0])
+        };
+        assert!(cross(a, b, c).abs() < 1e-2 && cross(e, f, c).abs() < 1e-2);
+    }
+
+    #[test]
+    fn rot_turns_the_top_side_to_the_right() {
+        assert_eq!(rot(1, 0.5, 0.1), (0.9, 0.5));
+        assert_eq!(rot(2, 0.5, 0.1), (0.5, 0.9));
+        assert_eq!(rot(3, 0.5, 0.1), (0.1, 0.5));
+    }
+}

@@ -1,0 +1,346 @@
+//! End to end on the simulator: trax-sim frames of the default game board through the
+//! detector, geometry and tracks, against the simulator's ground truth (R, t, planar).
+//!
+//! The simulator's table frame has x right, y away from the viewer, z up, angles counter-
+//! clockwise from above; the board frame (see `table`) has its origin at the upper-left tag,
+//! y toward the lower side and z into the table, so y and angles change sign.
+//! Figures are printed with `--nocapture`.
+
+use trax_sim::render::Renderer;
+use trax_sim::scene::{Scenario, Scene, BOARD_AREA_MM};
+use trax_tracker::camera::CameraModel;
+use trax_tracker::params::{Limits, Params};
+use trax_tracker::pipeline::Pipeline;
+use trax_tracker::table::{wrap_deg, Roles};
+use trax_tracker::track::{TrackParams, TrackState};
+use trax_tracker::view::GrayView;
+
+fn camera_model(scene: &Scene) -> CameraModel {
+    let c = &scene.camera;
+    CameraModel {
+        fx: c.fx as f32,
+        fy: c.fy as f32,
+        cx: c.cx as f32,
+        cy: c.cy as f32,
+        dist: c.dist.map(|d| d as f32),
+    }
+}
+
+/// Simulator table (x, y, theta) -> board (x, y, theta).
+fn to_board(x: f64, y: f64, theta: f64) -> (f64, f64, f64) {
+    let (hx, hy) = (BOARD_AREA_MM[0] / 2.0, BOARD_AREA_MM[1] / 2.0);
+    (x + hx, hy - y, -theta)
+}
+
+fn median(v: &mut [f64]) -> f64 {
+    v.sort_by(|a, b| a.total_cmp(b));
+    v[v.len() / 2]
+}
+
+#[test]
+fn default_board_planar_poses_match_the_simulator_truth() {
+    let scene = Scene::board_default(Scenario::Indirect);
+    let mut renderer = Renderer::new(640, 480).expect("renderer");
+    let cam = camera_model(&scene);
+    let size = scene.tags[0].size_mm as f32;
+    let mut p = Pipeline::new(
+        640,
+        480,
+        Params::default(),
+        Limits::default(),
+        cam,
+        size,
+        Roles::default(),
+        TrackParams::default(),
+    );
+    let mut truth = None;
+    for k in 0..10u64 {
+        let t = renderer.render(&scene, k + 1).expect("frame");
+        let view = GrayView::grey(renderer.pixels(), 640, 480).expect("view");
+        p.process(&view, k * 33_333).expect("frame");
+        truth = Some(t);
+    }
+    let truth = truth.expect("rendered");
+    let r = p.report();
+    eprintln!(
+        "sim board: {} detections of {} tags, {} tracks, table error {:?}",
+        r.detections().len(),
+        truth.tags.len(),
+        r.tags().len(),
+        r.table_error
+    );
+    assert!(r.table.is_some(), "no table frame: {:?}", r.table_error);
+    // Untracked 3D poses against the truth (each detection matched by ID and nearest centre).
+    let (mut rot, mut tra, mut inward) = (Vec::new(), Vec::new(), Vec::new());
+    for d in r.detections() {
+        let Some(pose) = d.pose else { continue };
+        let Some(tt) = truth
+            .tags
+            .iter()
+            .filter(|t| t.id == d.detection.id)
+            .min_by(|a, b| {
+                let da = (a.t[0] - pose.t[0] as f64).hypot(a.t[1] - pose.t[1] as f64);
+                let db = (b.t[0] - pose.t[0] as f64).hypot(b.t[1] - pose.t[1] as f64);
+                da.total_cmp(&db)
+            })
+        else {
+            continue;
+        };
+        let mut tr = 0.0;
+        for i in 0..3 {
+            for k in 0..3 {
+                tr += tt.r[i][k] * pose.r[i][k] as f64;
+            }
+        }
+        let c = [
+            (tt.corners[0][0] + tt.corners[2][0]) / 2.0,
+            (tt.corners[0][1] + tt.corners[2][1]) / 2.0,
+        ];
+        for (dc, tc) in d.detection.corners.iter().zip(tt.corners) {
+            let rad = [tc[0] - c[0], tc[1] - c[1]];
+            let l = rad[0].hypot(rad[1]);
+            inward.push(-((dc[0] as f64 - tc[0]) * rad[0] + (dc[1] as f64 - tc[1]) * rad[1]) / l);
+        }
+        rot.push(((tr - 1.0) * 0.5).clamp(-1.0, 1.0).acos().to_degrees());
+        tra.push(
+            (0..3)
+                .map(|i| (tt.t[i] - pose.t[i] as f64).powi(2))
+                .sum::<f64>()
+                .sqrt(),
+        );
+    }
+    // Tracked planar poses against the truth.
+    let (mut pos, mut ang) = (Vec::new(), Vec::new());
+    for t in r.tags() {
+        assert_eq!(t.state, TrackState::Seen, "tag {} track {}", t.id, t.track);
+        let pl = t.planar.expect("planar with a table");
+        let best = truth
+            .tags
+            .iter()
+            .filter(|g| g.id == t.id)
+            .map(|g| to_board(g.planar.x_mm, g.planar.y_mm, g.planar.theta_deg))
+            .min_by(|a, b| {
+                let da = (a.0 - pl.x_mm as f64).hypot(a.1 - pl.y_mm as f64);
+                let db = (b.0 - pl.x_mm as f64).hypot(b.1 - pl.y_mm as f64);
+                da.total_cmp(&db)
+            })
+            .expect("tracked ID is in the scene");
+        pos.push((best.0 - pl.x_mm as f64).hypot(best.1 - pl.y_mm as f64));
+        ang.push(wrap_deg((pl.theta_deg as f64 - best.2) as f32).abs() as f64);
+    }
+    let worst_pos = pos.iter().cloned().fold(0.0, f64::max);
+    let worst_ang = ang.iter().cloned().fold(0.0, f64::max);
+    let (mr, mt, mp, ma) = (
+        median(&mut rot),
+        median(&mut tra),
+        median(&mut pos),
+        median(&mut ang),
+    );
+    eprintln!(
+        "sim board: detector corners median inward bias {:+.3} px",
+        median(&mut inward)
+    );
+    eprintln!(
+        "sim board: 3D pose median rotation {mr:.3} deg, translation {mt:.3} mm; planar median {mp:.3} mm (worst {worst_pos:.3}), theta median {ma:.3} deg (worst {worst_ang:.3})"
+    );
+    assert!(
+        r.tags().len() >= truth.tags.len() - 1,
+        "tracks {}",
+        r.tags().len()
+    );
+    assert!(mp <= 1.0, "planar median {mp} mm");
+    assert!(ma <= 0.3, "theta median {ma} deg");
+    assert!(worst_ang < 2.0, "a tag's angle flipped: {worst_ang} deg");
+}
+
+#[test]
+fn truth_corners_give_the_simulator_planar_truth() {
+    // Geometry alone on the simulator's conventions: its truth corners (plus 0.15 px noise)
+    // as detections, so a failure here is ours, not the detector's.
+    use trax_tracker::detector::Detection;
+    use trax_tracker::pipeline::measure_detections;
+    let scene = Scene::board_default(Scenario::Indirect);
+    let cam = camera_model(&scene);
+    let truth = trax_sim::render::truth(&scene);
+    let mut seed = 0x9E37_79B9_7F4A_7C15u64;
+    let mut gauss = move || {
+        let mut u = || {
+            seed ^= seed << 13;
+            seed ^= seed >> 7;
+            seed ^= seed << 17;
+            (seed >> 11) as f64 / (1u64 << 53) as f64
+        };
+        let (u1, u2) = (u().max(1e-300), u());
+        (-2.0 * u1.ln()).sqrt() * (std::f64::consts::TAU * u2).cos()
+    };
+    let dets: Vec<Detection> = truth
+        .tags
+        .iter()
+        .map(|t| Detection {
+            id: t.id,
+            corners: t.corners.map(|c| {
+                [
+                    (c[0] + 0.15 * gauss()) as f32,
+                    (c[1] + 0.15 * gauss()) as f32,
+                ]
+            }),
+            bit_errors: 0,
+            contrast: 100.0,
+            area: 2000.0,
+        })
+        .collect();
+    let (out, table) =
+        measure_detections(&cam, truth.tags[0].size_mm as f32, &Roles::default(), &dets);
+    let table = table.expect("table from the truth corners");
+    let c = table.corners_mm;
+    eprintln!(
+        "sim truth corners: board UR {:?}, LR {:?}, LL {:?}",
+        c[1], c[2], c[3]
+    );
+    assert!(
+        (c[1][0] - BOARD_AREA_MM[0] as f32).abs() < 1.5
+            && (c[2][1] - BOARD_AREA_MM[1] as f32).abs() < 1.5
+    );
+    let (mut pos, mut ang, mut rot) = (Vec::new(), Vec::new(), Vec::new());
+    for (d, t) in out.iter().zip(&truth.tags) {
+        let pl = d.planar.expect("planar");
+        let (x, y, th) = to_board(t.planar.x_mm, t.planar.y_mm, t.planar.theta_deg);
+        pos.push((pl.x_mm as f64 - x).hypot(pl.y_mm as f64 - y));
+        ang.push(wrap_deg((pl.theta_deg as f64 - th) as f32).abs() as f64);
+        assert!(!d.lifted, "flat tag {} flagged lifted", t.id);
+        let pose = d.pose.expect("pose");
+        let mut tr = 0.0;
+        for i in 0..3 {
+            for k in 0..3 {
+                tr += t.r[i][k] * pose.r[i][k] as f64;
+            }
+        }
+        rot.push(((tr - 1.0) * 0.5).clamp(-1.0, 1.0).acos().to_degrees());
+    }
+    let worst_ang = ang.iter().cloned().fold(0.0, f64::max);
+    let (mp, ma, mr) = (median(&mut pos), median(&mut ang), median(&mut rot));
+    eprintln!(
+        "sim truth corners + 0.15 px: planar median {mp:.3} mm, theta median {ma:.3} deg (worst {worst_ang:.3}), 3D rotation median {mr:.3} deg"
+    );
+    assert!(mp <= 1.0, "planar median {mp} mm");
+    assert!(ma <= 0.3, "theta median {ma} deg");
+    assert!(worst_ang < 1.0, "theta flipped: {worst_ang} deg");
+}
+
+#[test]
+fn resting_tags_on_simulator_frames_are_steady_over_100_frames() {
+    let scene = Scene::board_default(Scenario::Indirect);
+    let mut renderer = Renderer::new(640, 480).expect("renderer");
+    let size = scene.tags[0].size_mm as f32;
+    let mut p = Pipeline::new(
+        640,
+        480,
+        Params::default(),
+        Limits::default(),
+        camera_model(&scene),
+        size,
+        Roles::default(),
+        TrackParams::default(),
+    );
+    // Per track: planar poses over the 100 frames after the first 5.
+    let mut series: Vec<(u16, Vec<[f64; 3]>)> = Vec::new();
+    for k in 0..105u64 {
+        renderer.render(&scene, 1000 + k).expect("frame");
+        let view = GrayView::grey(renderer.pixels(), 640, 480).expect("view");
+        let r = p.process(&view, k * 33_333).expect("frame");
+        if k < 5 {
+            continue;
+        }
+        for t in r.tags() {
+            let Some(pl) = t.planar else { continue };
+            let v = [pl.x_mm as f64, pl.y_mm as f64, pl.theta_deg as f64];
+            match series.iter_mut().find(|s| s.0 == t.track) {
+                Some(s) => s.1.push(v),
+                None => series.push((t.track, vec![v])),
+            }
+        }
+    }
+    let std = |v: &[[f64; 3]], k: usize| {
+        let base = v[0][k];
+        let d: Vec<f64> = v
+            .iter()
+            .map(|e| wrap_deg((e[k] - base) as f32) as f64)
+            .collect();
+        let m = d.iter().sum::<f64>() / d.len() as f64;
+        (d.iter().map(|x| (x - m).powi(2)).sum::<f64>() / d.len() as f64).sqrt()
+    };
+    let (mut worst_pos, mut worst_ang) = (0.0f64, 0.0f64);
+    for (track, v) in &series {
+        assert_eq!(v.len(), 100, "track {track} not reported in every frame");
+        worst_pos = worst_pos.max(std(v, 0)).max(std(v, 1));
+        worst_ang = worst_ang.max(std(v, 2));
+    }
+    eprintln!(
+        "sim board, 100 frames of sensor noise, {} tracks: worst planar std {worst_pos:.4} mm, worst theta std {worst_ang:.4} deg",
+        series.len()
+    );
+    assert!(series.len() >= scene.tags.len() - 1);
+    assert!(worst_pos <= 0.1, "planar std {worst_pos} mm");
+    assert!(worst_ang <= 0.05, "theta std {worst_ang} deg");
+}
+
+#[test]
+fn single_tilted_tag_at_500mm_on_simulator_frames() {
+    use trax_sim::camera::{Camera, CameraPlacement};
+    use trax_sim::scene::TagPlacement;
+    use trax_tracker::detector::Detector;
+    use trax_tracker::pose::estimate_pose;
+    let mut renderer = Renderer::new(640, 480).expect("renderer");
+    let mut detector = Detector::new(640, 480, Params::default(), Limits::default());
+    let (mut rot, mut tra, mut missed) = (Vec::new(), Vec::new(), 0);
+    for k in 0..60u32 {
+        let placement = CameraPlacement {
+            height_mm: 530.0,
+            ..CameraPlacement::default()
+        };
+        let mut scene = Scene::new(Camera::default_640x480(), placement, Scenario::Indirect);
+        scene.defocus_px = 0.4;
+        // Deterministic spread: tilt 10..60 deg, angle and position varied.
+        let tilt = 10.0 + 50.0 * ((k * 7) % 60) as f64 / 59.0;
+        let mut tag = TagPlacement::new(
+            (k % 13) as u16,
+            -120.0 + 240.0 * ((k * 13) % 60) as f64 / 59.0,
+            -80.0 + 160.0 * ((k * 29) % 60) as f64 / 59.0,
+            -180.0 + 6.0 * k as f64,
+        );
+        tag.lift_mm = 30.0;
+        tag.tilt_deg = tilt;
+        scene.tags.push(tag);
+        let truth = renderer.render(&scene, 77 + k as u64).expect("frame");
+        let view = GrayView::grey(renderer.pixels(), 640, 480).expect("view");
+        let dets = detector.detect(&view).expect("frame");
+        let Some(d) = dets.iter().find(|d| d.id == tag.id) else {
+            missed += 1;
+            continue;
+        };
+        let cam = camera_model(&scene);
+        let pose = estimate_pose(&cam, &d.corners, tag.size_mm as f32).expect("pose");
+        let tt = &truth.tags[0];
+        let mut tr = 0.0;
+        for i in 0..3 {
+            for j in 0..3 {
+                tr += tt.r[i][j] * pose.r[i][j] as f64;
+            }
+        }
+        rot.push(((tr - 1.0) * 0.5).clamp(-1.0, 1.0).acos().to_degrees());
+        tra.push(
+            (0..3)
+                .map(|i| (tt.t[i] - pose.t[i] as f64).powi(2))
+                .sum::<f64>()
+                .sqrt(),
+        );
+    }
+    let n = rot.len();
+    let (mr, mt) = (median(&mut rot), median(&mut tra));
+    eprintln!(
+        "sim single tag, 500 mm, tilt 10-60: {n} detected ({missed} missed), median rotation {mr:.3} deg, translation {mt:.3} mm"
+    );
+    assert!(n >= 50, "only {n} of 60 tags detected");
+    assert!(mr <= 0.3, "median rotation error {mr} deg");
+    assert!(mt <= 3.0, "median translation error {mt} mm");
+}

@@ -1,0 +1,392 @@
+//! The table frame and planar poses against known truth: board tags and game tags on a
+//! table seen by a 640x480 camera, corners projected from the truth with Gaussian noise.
+//!
+//! Figures are printed with `--nocapture`.
+
+use trax_tracker::camera::CameraModel;
+use trax_tracker::pose::{estimate_pose, object_points};
+use trax_tracker::table::{wrap_deg, Roles, TableError, TableFrame, TableParams, TagGeometry};
+
+struct Rng(u64);
+
+impl Rng {
+    fn next_u64(&mut self) -> u64 {
+        self.0 ^= self.0 >> 12;
+        self.0 ^= self.0 << 25;
+        self.0 ^= self.0 >> 27;
+        self.0.wrapping_mul(0x2545_F491_4F6C_DD1D)
+    }
+    fn uniform(&mut self) -> f64 {
+        (self.next_u64() >> 11) as f64 / (1u64 << 53) as f64
+    }
+    fn range(&mut self, a: f64, b: f64) -> f64 {
+        a + (b - a) * self.uniform()
+    }
+    fn gauss(&mut self) -> f64 {
+        let u1 = self.uniform().max(1e-300);
+        let u2 = self.uniform();
+        (-2.0 * u1.ln()).sqrt() * (2.0 * std::f64::consts::PI * u2).cos()
+    }
+}
+
+type M3 = [[f64; 3]; 3];
+
+fn mul(a: &M3, b: &M3) -> M3 {
+    core::array::from_fn(|i| core::array::from_fn(|j| (0..3).map(|k| a[i][k] * b[k][j]).sum()))
+}
+
+fn mv(a: &M3, v: [f64; 3]) -> [f64; 3] {
+    core::array::from_fn(|i| a[i][0] * v[0] + a[i][1] * v[1] + a[i][2] * v[2])
+}
+
+fn axis_angle(axis: [f64; 3], angle: f64) -> M3 {
+    let n = (axis[0] * axis[0] + axis[1] * axis[1] + axis[2] * axis[2]).sqrt();
+    let [x, y, z] = [axis[0] / n, axis[1] / n, axis[2] / n];
+    let (s, c) = angle.sin_cos();
+    let v = 1.0 - c;
+    [
+        [c + x * x * v, x * y * v - z * s, x * z * v + y * s],
+        [y * x * v + z * s, c + y * y * v, y * z * v - x * s],
+        [z * x * v - y * s, z * y * v + x * s, c + z * z * v],
+    ]
+}
+
+const TAG_MM: f64 = 50.0;
+const W: f64 = 400.0;
+const H: f64 = 280.0;
+
+/// A camera looking at the board centre from `dist` mm, tilted by `tilt_deg` about the
+/// board x axis: (board -> camera rotation, board origin in the camera).
+fn camera_pose(tilt_deg: f64, dist: f64) -> (M3, [f64; 3]) {
+    let r = axis_angle([1.0, 0.0, 0.0], tilt_deg.to_radians());
+    let c = mv(&r, [W / 2.0, H / 2.0, 0.0]);
+    (r, [-c[0], -c[1], dist - c[2]])
+}
+
+/// One tag on (or `lift` mm above, tilted by `tilt` deg) the board at (x, y, theta).
+struct TruthTag {
+    id: u16,
+    x: f64,
+    y: f64,
+    theta: f64,
+    lift: f64,
+    tilt: f64,
+}
+
+/// Noisy pixel corners of a truth tag, or None when a corner leaves the frame.
+fn corners(
+    cam: &CameraModel,
+    rcb: &M3,
+    tcb: [f64; 3],
+    tag: &TruthTag,
+    rng: &mut Rng,
+    sigma: f64,
+) -> Option<[[f32; 2]; 4]> {
+    let (s, c) = tag.theta.to_radians().sin_cos();
+    // Tag axes on the board: x = (c, s, 0), y = (s, -c, 0), z = (0, 0, -1); then a tilt
+    // about the tag's x axis for lifted, tilted tags.
+    let rtb: M3 = [[c, s, 0.0], [s, -c, 0.0], [0.0, 0.0, -1.0]];
+    let rtb = mul(&rtb, &axis_angle([1.0, 0.0, 0.0], tag.tilt.to_radians()));
+    let mut out = [[0.0f32; 2]; 4];
+    for (i, o) in object_points(TAG_MM as f32).iter().enumerate() {
+        let pb = mv(&rtb, o.map(|v| v as f64));
+        let pb = [pb[0] + tag.x, pb[1] + tag.y, pb[2] - tag.lift];
+        let pc = mv(rcb, pb);
+        let pc = [pc[0] + tcb[0], pc[1] + tcb[1], pc[2] + tcb[2]];
+        let (x, y) = (pc[0] / pc[2], pc[1] / pc[2]);
+        let [k1, k2, p1, p2, k3] = cam.dist.map(|d| d as f64);
+        let r2 = x * x + y * y;
+        let radial = 1.0 + r2 * (k1 + r2 * (k2 + r2 * k3));
+        let xd = x * radial + 2.0 * p1 * x * y + p2 * (r2 + 2.0 * x * x);
+        let yd = y * radial + p1 * (r2 + 2.0 * y * y) + 2.0 * p2 * x * y;
+        let u = cam.fx as f64 * xd + cam.cx as f64 + sigma * rng.gauss();
+        let v = cam.fy as f64 * yd + cam.cy as f64 + sigma * rng.gauss();
+        if !(0.0..=639.0).contains(&u) || !(0.0..=479.0).contains(&v) {
+            return None;
+        }
+        out[i] = [u as f32, v as f32];
+    }
+    Some(out)
+}
+
+fn scene(rng: &mut Rng, extra: usize) -> Vec<TruthTag> {
+    let mut tags = vec![
+        TruthTag {
+            id: 0,
+            x: 0.0,
+            y: 0.0,
+            theta: rng.range(-180.0, 180.0),
+            lift: 0.0,
+            tilt: 0.0,
+        },
+        TruthTag {
+            id: 1,
+            x: W,
+            y: 0.0,
+            theta: rng.range(-180.0, 180.0),
+            lift: 0.0,
+            tilt: 0.0,
+        },
+        TruthTag {
+            id: 2,
+            x: W,
+            y: H,
+            theta: rng.range(-180.0, 180.0),
+            lift: 0.0,
+            tilt: 0.0,
+        },
+    ];
+    while tags.len() < 3 + extra {
+        let (x, y) = (rng.range(20.0, W - 20.0), rng.range(20.0, H - 20.0));
+        if tags.iter().any(|t| (t.x - x).hypot(t.y - y) < 80.0) {
+            continue;
+        }
+        let id = 3 + (tags.len() % 10) as u16;
+        tags.push(TruthTag {
+            id,
+            x,
+            y,
+            theta: rng.range(-180.0, 180.0),
+            lift: 0.0,
+            tilt: 0.0,
+        });
+    }
+    tags
+}
+
+fn geometry(cam: &CameraModel, px: &[[f32; 2]; 4], id: u16) -> Option<TagGeometry> {
+    let pose = estimate_pose(cam, px, TAG_MM as f32)?;
+    Some(TagGeometry {
+        id,
+        pose,
+        norm: px.map(|p| cam.undistort(p)),
+    })
+}
+
+fn median(v: &mut [f64]) -> f64 {
+    v.sort_by(|a, b| a.total_cmp(b));
+    v[v.len() / 2]
+}
+
+fn cameras() -> [(&'static str, CameraModel); 2] {
+    let pin = CameraModel::pinhole(560.0, 560.0, 319.5, 239.5);
+    [
+        ("pinhole", pin),
+        (
+            "distorted",
+            CameraModel {
+                dist: [-0.25, 0.08, 0.001, -0.001, -0.01],
+                ..pin
+            },
+        ),
+    ]
+}
+
+/// (median position error mm, median theta error deg, worst theta error deg, lifted flags)
+fn planar_errors(
+    cam: &CameraModel,
+    cam_tilt: f64,
+    sigma: f64,
+    scenes: usize,
+    seed: u64,
+) -> (f64, f64, f64, usize) {
+    let mut rng = Rng(seed);
+    let (rcb, tcb) = camera_pose(cam_tilt, 620.0);
+    let (mut pos, mut ang, mut false_lift) = (Vec::new(), Vec::new(), 0);
+    let params = TableParams::default();
+    for _ in 0..scenes {
+        let truth = scene(&mut rng, 10);
+        let mut geo = Vec::new();
+        let mut seen = Vec::new();
+        for t in &truth {
+            if let Some(px) = corners(cam, &rcb, tcb, t, &mut rng, sigma) {
+                geo.push(geometry(cam, &px, t.id).expect("pose"));
+                seen.push(t);
+            }
+        }
+        let table = TableFrame::from_tags(&geo, &Roles::default(), &params, None).expect("table");
+        for (g, t) in geo.iter().zip(&seen) {
+            let (p, rms) = table.planar(&g.norm, TAG_MM as f32).expect("planar");
+            assert!(rms < 1.0, "rigid fit residual {rms} mm for a flat tag");
+            pos.push((p.x_mm as f64 - t.x).hypot(p.y_mm as f64 - t.y));
+            ang.push(wrap_deg((p.theta_deg as f64 - t.theta) as f32).abs() as f64);
+            if table.is_lifted(&g.pose, &params) {
+                false_lift += 1;
+            }
+        }
+    }
+    let worst = ang.iter().cloned().fold(0.0, f64::max);
+    (median(&mut pos), median(&mut ang), worst, false_lift)
+}
+
+#[test]
+fn planar_pose_within_1mm_and_0_3deg_including_frontal_tags() {
+    for (name, cam) in cameras() {
+        for cam_tilt in [0.0, 25.0] {
+            for sigma in [0.1, 0.2] {
+                let (p, a, worst, lifted) = planar_errors(&cam, cam_tilt, sigma, 40, 21);
+                eprintln!(
+                    "{name}, camera tilt {cam_tilt} deg, sigma {sigma} px: planar median {p:.3} mm, theta median {a:.3} deg (worst {worst:.2}), false lifted {lifted}"
+                );
+                assert!(p <= 1.0, "median planar error {p} mm");
+                assert!(a <= 0.3, "median theta error {a} deg");
+                // No flips: a head-on tag's planar angle never jumps.
+                assert!(worst < 2.0, "worst theta error {worst} deg");
+                assert_eq!(lifted, 0, "flat tags flagged lifted");
+            }
+        }
+    }
+}
+
+#[test]
+fn board_frame_matches_the_truth() {
+    let (_, cam) = cameras()[1];
+    let mut rng = Rng(5);
+    let (rcb, tcb) = camera_pose(20.0, 620.0);
+    let truth = scene(&mut rng, 6);
+    let geo: Vec<_> = truth
+        .iter()
+        .filter_map(|t| geometry(&cam, &corners(&cam, &rcb, tcb, t, &mut rng, 0.1)?, t.id))
+        .collect();
+    let table = TableFrame::from_tags(&geo, &Roles::default(), &TableParams::default(), None)
+        .expect("table");
+    let c = table.corners_mm;
+    assert!(c[0] == [0.0, 0.0]);
+    assert!(
+        (c[1][0] as f64 - W).abs() < 1.5 && (c[1][1] as f64).abs() < 1e-3,
+        "UR {:?}",
+        c[1]
+    );
+    assert!(
+        (c[2][0] as f64 - W).abs() < 1.5 && (c[2][1] as f64 - H).abs() < 1.5,
+        "LR {:?}",
+        c[2]
+    );
+    assert!(
+        (c[3][0] as f64).abs() < 2.0 && (c[3][1] as f64 - H).abs() < 2.0,
+        "LL {:?}",
+        c[3]
+    );
+    // Plane normal against the truth: board z in the camera frame is the third column.
+    let n = table.normal();
+    let cosang = n[0] as f64 * rcb[0][2] + n[1] as f64 * rcb[1][2] + n[2] as f64 * rcb[2][2];
+    let ang = cosang.clamp(-1.0, 1.0).acos().to_degrees();
+    eprintln!(
+        "table normal error {ang:.3} deg from {} tags, rms {:.2} mm",
+        table.plane_tags, table.plane_rms_mm
+    );
+    assert!(ang < 0.5, "normal off by {ang} deg");
+    assert_eq!(table.plane_tags as usize, geo.len());
+}
+
+#[test]
+fn a_lifted_tag_neither_tilts_the_plane_nor_passes_as_flat() {
+    let (_, cam) = cameras()[0];
+    let mut rng = Rng(9);
+    let (rcb, tcb) = camera_pose(25.0, 620.0);
+    let mut truth = scene(&mut rng, 6);
+    truth[5].lift = 60.0;
+    truth[5].tilt = 35.0;
+    truth[6].lift = 30.0; // held flat but above the table
+    let geo: Vec<_> = truth
+        .iter()
+        .map(|t| {
+            geometry(
+                &cam,
+                &corners(&cam, &rcb, tcb, t, &mut rng, 0.1).expect("in view"),
+                t.id,
+            )
+            .expect("pose")
+        })
+        .collect();
+    let params = TableParams::default();
+    let table = TableFrame::from_tags(&geo, &Roles::default(), &params, None).expect("table");
+    assert_eq!(
+        table.plane_tags as usize,
+        geo.len() - 2,
+        "lifted tags left out of the plane"
+    );
+    let n = table.normal();
+    let cosang = n[0] as f64 * rcb[0][2] + n[1] as f64 * rcb[1][2] + n[2] as f64 * rcb[2][2];
+    let ang = cosang.clamp(-1.0, 1.0).acos().to_degrees();
+    assert!(ang < 0.5, "plane tilted by {ang} deg");
+    for (i, g) in geo.iter().enumerate() {
+        let lifted = table.is_lifted(&g.pose, &params);
+        assert_eq!(
+            lifted,
+            i == 5 || i == 6,
+            "tag {i}: height {:.1} mm, tilt {:.1} deg",
+            table.height_mm(&g.pose),
+            table.tilt_deg(&g.pose)
+        );
+    }
+    assert!((table.height_mm(&geo[6].pose) - 30.0).abs() < 5.0);
+}
+
+#[test]
+fn missing_duplicate_and_mirrored_board_tags_are_errors() {
+    let (_, cam) = cameras()[0];
+    let mut rng = Rng(2);
+    let (rcb, tcb) = camera_pose(10.0, 620.0);
+    let truth = scene(&mut rng, 4);
+    let geo: Vec<_> = truth
+        .iter()
+        .map(|t| {
+            geometry(
+                &cam,
+                &corners(&cam, &rcb, tcb, t, &mut rng, 0.1).expect("in view"),
+                t.id,
+            )
+            .expect("pose")
+        })
+        .collect();
+    let params = TableParams::default();
+    let roles = Roles::default();
+    let without_ur: Vec<_> = geo.iter().filter(|g| g.id != 1).cloned().collect();
+    assert_eq!(
+        TableFrame::from_tags(&without_ur, &roles, &params, None),
+        Err(TableError::MissingBoardTag(1))
+    );
+    let mut dup = geo.clone();
+    dup[4].id = 2;
+    assert_eq!(
+        TableFrame::from_tags(&dup, &roles, &params, None),
+        Err(TableError::DuplicateBoardTag(2))
+    );
+    // An earlier table resolves the duplicate: the one near the old lower-right corner wins.
+    let prior = TableFrame::from_tags(&geo, &roles, &params, None).expect("table");
+    let again =
+        TableFrame::from_tags(&dup, &roles, &params, Some(&prior)).expect("table with prior");
+    assert!((again.corners_mm[2][0] - prior.corners_mm[2][0]).abs() < 0.5);
+    let swapped = Roles {
+        board_ur: 2,
+        board_lr: 1,
+        ..roles
+    };
+    assert_eq!(
+        TableFrame::from_tags(&geo, &swapped, &params, None),
+        Err(TableError::Mirrored)
+    );
+    assert_eq!(
+        TableFrame::from_tags(&geo[..2], &roles, &params, None),
+        Err(TableError::NoPlane)
+    );
+}
+
+#[test]
+fn a_board_tag_picked_up_counts_as_missing() {
+    let (_, cam) = cameras()[0];
+    let mut rng = Rng(12);
+    let (rcb, tcb) = camera_pose(20.0, 620.0);
+    let mut truth = scene(&mut rng, 6);
+    truth[1].lift = 40.0;
+    let geo: Vec<_> = truth
+        .iter()
+        .map(|t| {
+            let px = corners(&cam, &rcb, tcb, t, &mut rng, 0.1).expect("in view");
+            geometry(&cam, &px, t.id).expect("pose")
+        })
+        .collect();
+    let r = TableFrame::from_tags(&geo, &Roles::default(), &TableParams::default(), None);
+    assert_eq!(r, Err(TableError::MissingBoardTag(1)));
+}

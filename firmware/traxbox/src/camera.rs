@@ -1,0 +1,391 @@
+//! V4L2 capture: a webcam in, its Y plane per frame out, read in place from mmap buffers.
+//!
+//! Opening negotiates the profile's size and rate in the first format of the preference list
+//! the driver grants (GREY, else YUYV), and reports what it granted; manual exposure, gain and
+//! focus are set where the camera has them. When the camera goes away (unplugged, USB reset)
+//! `next_frame` reports [`SourceErrorKind::Gone`] once, then reopens with back-off.
+
+use crate::capture::Layout;
+use crate::source::{SourceError, SourceErrorKind};
+use board_config::{Controls, PixelFormat};
+use std::io;
+use std::path::{Path, PathBuf};
+use std::time::{Duration, Instant};
+use trax_tracker::source::{Frame, FrameSource};
+use v4l::buffer::Type;
+use v4l::io::mmap::Stream;
+use v4l::io::traits::CaptureStream;
+use v4l::video::Capture;
+use v4l::{Device, FourCC};
+
+// Control IDs from linux/v4l2-controls.h.
+const CID_AUTOGAIN: u32 = 0x0098_0912;
+const CID_GAIN: u32 = 0x0098_0913;
+const CID_EXPOSURE_AUTO: u32 = 0x009a_0901;
+const CID_EXPOSURE_ABSOLUTE: u32 = 0x009a_0902;
+const CID_FOCUS_ABSOLUTE: u32 = 0x009a_090a;
+const CID_FOCUS_AUTO: u32 = 0x009a_090c;
+/// `V4L2_EXPOSURE_MANUAL` in the exposure_auto menu.
+const EXPOSURE_MANUAL: i64 = 1;
+/// Buffers queued to the driver: enough that the tracker may take a frame time without losses.
+const BUFFERS: u32 = 4;
+/// A frame later than this means the camera has stalled or gone.
+const FRAME_TIMEOUT: Duration = Duration::from_secs(2);
+
+/// What to ask the camera for.
+#[derive(Debug, Clone, PartialEq)]
+pub struct CameraRequest {
+    /// Device path.
+    pub path: PathBuf,
+    /// Width and height in pixels.
+    pub size: (u32, u32),
+    /// Frames per second.
+    pub fps: u32,
+    /// Pixel formats in order of preference.
+    pub formats: Vec<PixelFormat>,
+    /// Manual controls to apply.
+    pub controls: Controls,
+}
+
+/// What the driver granted.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct Granted {
+    /// The buffer layout.
+    pub layout: Layout,
+    /// Frame rate the driver reports (numerator/denominator of the frame interval inverted).
+    pub fps: f32,
+}
+
+/// A V4L2 camera as a [`FrameSource`].
+pub struct V4lSource {
+    request: CameraRequest,
+    granted: Granted,
+    stream: Option<Stream<'static>>,
+    broken: bool,
+    backoff: Duration,
+}
+
+fn classify(path: &Path, what: &str, e: &io::Error) -> SourceError {
+    let p = path.display();
+    let (kind, msg) = match (e.kind(), e.raw_os_error()) {
+        (io::ErrorKind::NotFound, _) | (_, Some(19)) => (
+            SourceErrorKind::Gone,
+            format!("no camera at {p} ({what}: {e}): plug it in, or list cameras with `traxbox doctor`"),
+        ),
+        (io::ErrorKind::PermissionDenied, _) => (
+            SourceErrorKind::Fatal,
+            format!("no permission to open {p}: add yourself to the video group (`sudo usermod -aG video $USER`, then log in again) or install board-config/udev/99-traxbox.rules"),
+        ),
+        (_, Some(16)) => (
+            SourceErrorKind::Fatal,
+            format!("camera {p} is busy ({what}): another program is using it; find it with `fuser -v {p}` and stop it"),
+        ),
+        (io::ErrorKind::TimedOut, _) | (_, Some(5)) => (
+            SourceErrorKind::Gone,
+            format!("camera {p} stopped delivering frames ({what}: {e}): check the cable and the power supply"),
+        ),
+        _ => (
+            SourceErrorKind::Fatal,
+            format!("camera {p}: {what} failed: {e}: check it with `traxbox doctor`"),
+        ),
+    };
+    SourceError { kind, message: msg }
+}
+
+fn pixel_format_of(fourcc: FourCC) -> Option<PixelFormat> {
+    match &fourcc.repr {
+        b"GREY" => Some(PixelFormat::Grey),
+        b"YUYV" => Some(PixelFormat::Yuyv),
+        _ => None,
+    }
+}
+
+impl V4lSource {
+    /// Opens the camera, negotiates a format and starts nothing yet (streaming starts with
+    /// the first frame). Errors carry the cause and the fix.
+    pub fn open(request: CameraRequest) -> Result<V4lSource, SourceError> {
+        let (stream, granted) = open_stream(&request)?;
+        Ok(V4lSource {
+            request,
+            granted,
+            stream: Some(stream),
+            broken: false,
+            backoff: Duration::from_millis(250),
+        })
+    }
+
+    /// What the driver granted at the last (re)open.
+    pub fn granted(&self) -> Granted {
+        self.granted
+    }
+
+    /// Reopens after the camera went away, waiting longer after each failed attempt (up to 8 s).
+    fn reopen(&mut self) -> Result<(), SourceError> {
+        self.stream = None;
+        loop {
+            std::thread::sleep(self.backoff);
+            match open_stream(&self.request) {
+                Ok((stream, granted)) => {
+                    if granted.layout != self.granted.layout {
+                        return Err(SourceError {
+                            kind: SourceErrorKind::Fatal,
+                            message: format!(
+                                "camera {} came back with another format ({}x{} {}): restart traxbox",
+                                self.request.path.display(),
+                                granted.layout.width,
+                                granted.layout.height,
+                                granted.layout.format
+                            ),
+                        });
+                    }
+                    crate::info!("camera {} is back", self.request.path.display());
+                    self.stream = Some(stream);
+                    self.backoff = Duration::from_millis(250);
+                    return Ok(());
+                }
+                Err(e) if e.kind == SourceErrorKind::Gone => {
+                    crate::debug!("{}; retrying in {:?}", e.message, self.backoff * 2);
+                    self.backoff = (self.backoff * 2).min(Duration::from_secs(8));
+                }
+                Err(e) => return Err(e),
+            }
+        }
+    }
+}
+
+fn open_stream(req: &CameraRequest) -> Result<(Stream<'static>, Granted), SourceError> {
+    let path = &req.path;
+    let dev = Device::with_path(path).map_err(|e| classify(path, "open", &e))?;
+    let caps = dev
+        .query_caps()
+        .map_err(|e| classify(path, "query capabilities", &e))?;
+    // V4L2_CAP_VIDEO_CAPTURE | V4L2_CAP_STREAMING
+    if caps.capabilities.bits() & 0x1 == 0 || caps.capabilities.bits() & 0x0400_0000 == 0 {
+        return Err(SourceError {
+            kind: SourceErrorKind::Fatal,
+            message: format!(
+                "{} ({}) is not a streaming capture device: pick another /dev/video* from `traxbox doctor`",
+                path.display(),
+                caps.card
+            ),
+        });
+    }
+    let mut granted = None;
+    let mut offered = Vec::new();
+    for &want in &req.formats {
+        let fmt = v4l::Format::new(req.size.0, req.size.1, FourCC::new(&want.fourcc()));
+        let got = dev
+            .set_format(&fmt)
+            .map_err(|e| classify(path, "set format", &e))?;
+        offered.push(format!("{}x{} {}", got.width, got.height, got.fourcc));
+        if pixel_format_of(got.fourcc) == Some(want) && (got.width, got.height) == req.size {
+            granted = Some(Layout {
+                format: want,
+                width: got.width as usize,
+                height: got.height as usize,
+                bytes_per_line: got.stride as usize,
+            });
+            break;
+        }
+    }
+    let Some(layout) = granted else {
+        return Err(SourceError {
+            kind: SourceErrorKind::Fatal,
+            message: format!(
+                "camera {} does not offer {}x{} in {}: the driver answered {}; set camera.width/height/formats in the profile to a mode `traxbox doctor` lists",
+                path.display(),
+                req.size.0,
+                req.size.1,
+                req.formats.iter().map(|f| f.to_string()).collect::<Vec<_>>().join(" or "),
+                offered.join(", ")
+            ),
+        });
+    };
+    let params = dev
+        .set_params(&v4l::video::capture::Parameters::with_fps(req.fps))
+        .map_err(|e| classify(path, "set frame rate", &e))?;
+    let fps = if params.interval.numerator == 0 {
+        0.0
+    } else {
+        params.interval.denominator as f32 / params.interval.numerator as f32
+    };
+    apply_controls(&dev, path, &req.controls);
+    let mut stream = Stream::with_buffers(&dev, Type::VideoCapture, BUFFERS)
+        .map_err(|e| classify(path, "map buffers", &e))?;
+    stream.set_timeout(FRAME_TIMEOUT);
+    crate::info!(
+        "camera {} ({}): granted {}x{} {} at {:.1} fps, {} bytes per line",
+        path.display(),
+        caps.card,
+        layout.width,
+        layout.height,
+        layout.format,
+        fps,
+        layout.stride()
+    );
+    Ok((stream, Granted { layout, fps }))
+}
+
+/// Sets the manual controls the camera has; a control it lacks is logged and skipped.
+fn apply_controls(dev: &Device, path: &Path, c: &Controls) {
+    let have: Vec<u32> = dev
+        .query_controls()
+        .map(|v| v.into_iter().map(|d| d.id).collect())
+        .unwrap_or_default();
+    let mut set = |id: u32, value: i64, name: &str| {
+        if !have.contains(&id) {
+            crate::warn!(
+                "camera {} has no {name} control; leaving it",
+                path.display()
+            );
+            return;
+        }
+        let ctrl = v4l::control::Control {
+            id,
+            value: v4l::control::Value::Integer(value),
+        };
+        if let Err(e) = dev.set_control(ctrl) {
+            crate::warn!(
+                "camera {}: setting {name} = {value} failed: {e}",
+                path.display()
+            );
+        }
+    };
+    if let Some(e) = c.exposure {
+        set(CID_EXPOSURE_AUTO, EXPOSURE_MANUAL, "manual exposure");
+        set(CID_EXPOSURE_ABSOLUTE, e as i64, "exposure");
+    }
+    if let Some(g) = c.gain {
+        if have.contains(&CID_AUTOGAIN) {
+            set(CID_AUTOGAIN, 0, "auto gain");
+        }
+        set(CID_GAIN, g as i64, "gain");
+    }
+    if let Some(f) = c.focus {
+        if have.contains(&CID_FOCUS_AUTO) {
+            set(CID_FOCUS_AUTO, 0, "auto focus");
+        }
+        set(CID_FOCUS_ABSOLUTE, f as i64, "focus");
+    }
+}
+
+impl FrameSource for V4lSource {
+    type Error = SourceError;
+
+    fn next_frame(&mut self) -> Result<Option<Frame<'_>>, SourceError> {
+        if self.broken || self.stream.is_none() {
+            self.reopen()?;
+            self.broken = false;
+        }
+        let layout = self.granted.layout;
+        let path = &self.request.path;
+        let Some(stream) = self.stream.as_mut() else {
+            return Err(SourceError {
+                kind: SourceErrorKind::Gone,
+                message: format!("camera {} is not open", path.display()),
+            });
+        };
+        match CaptureStream::next(stream) {
+            Ok((buf, meta)) => {
+                let used = (meta.bytesused as usize).min(buf.len());
+                let view = layout.view(&buf[..used]).map_err(|e| SourceError {
+                    kind: SourceErrorKind::Skip,
+                    message: e.0,
+                })?;
+                let timestamp_us =
+                    meta.timestamp.sec as u64 * 1_000_000 + meta.timestamp.usec as u64;
+                Ok(Some(Frame {
+                    view,
+                    timestamp_us,
+                    sequence: meta.sequence as u64,
+                }))
+            }
+            Err(e) => {
+                // Field-disjoint from the stream borrow: the reopen happens on the next call.
+                self.broken = true;
+                Err(classify(path, "capture", &e))
+            }
+        }
+    }
+
+    fn size(&self) -> (usize, usize) {
+        (self.granted.layout.width, self.granted.layout.height)
+    }
+}
+
+/// One camera as `traxbox doctor` lists it.
+#[derive(Debug, Clone)]
+pub struct CameraInfo {
+    /// Device path.
+    pub path: PathBuf,
+    /// The driver's name for the card.
+    pub card: String,
+    /// Formats with their discrete sizes, e.g. `YUYV: 640x480 320x240`.
+    pub formats: Vec<String>,
+    /// Whether it can capture (metadata nodes of UVC cameras cannot).
+    pub capture: bool,
+}
+
+/// Lists `/dev/video*` with their formats; a device that cannot be queried gets the reason.
+pub fn list_cameras() -> Vec<Result<CameraInfo, String>> {
+    let mut paths: Vec<PathBuf> = std::fs::read_dir("/dev")
+        .map(|d| {
+            d.flatten()
+                .map(|e| e.path())
+                .filter(|p| {
+                    p.file_name()
+                        .and_then(|n| n.to_str())
+                        .is_some_and(|n| n.starts_with("video"))
+                })
+                .collect()
+        })
+        .unwrap_or_default();
+    paths.sort();
+    paths
+        .into_iter()
+        .map(|p| describe(&p).map_err(|e| format!("{}: {}", p.display(), e.message)))
+        .collect()
+}
+
+/// Queries one device for `traxbox doctor`.
+pub fn describe(path: &Path) -> Result<CameraInfo, SourceError> {
+    let dev = Device::with_path(path).map_err(|e| classify(path, "open", &e))?;
+    let caps = dev
+        .query_caps()
+        .map_err(|e| classify(path, "query capabilities", &e))?;
+    let capture = caps.capabilities.bits() & 0x1 != 0;
+    let mut formats = Vec::new();
+    if capture {
+        for f in dev.enum_formats().unwrap_or_default() {
+            let sizes: Vec<String> = dev
+                .enum_framesizes(f.fourcc)
+                .unwrap_or_default()
+                .into_iter()
+                .flat_map(|s| s.size.to_discrete())
+                .map(|d| format!("{}x{}", d.width, d.height))
+                .collect();
+            formats.push(format!(
+                "{} ({}): {}",
+                f.fourcc,
+                f.description,
+                sizes.join(" ")
+            ));
+        }
+    }
+    Ok(CameraInfo {
+        path: path.to_path_buf(),
+        card: caps.card,
+        formats,
+        capture,
+    })
+}
+
+/// Opens the camera once and reads one frame: `traxbox doctor`'s check of the configured one.
+pub fn check(request: &CameraRequest) -> Result<Granted, SourceError> {
+    let started = Instant::now();
+    let mut src = V4lSource::open(request.clone())?;
+    let granted = src.granted();
+    src.next_frame()?;
+    crate::debug!("first frame after {:?}", started.elapsed());
+    Ok(granted)
+}

@@ -1,0 +1,401 @@
+//! The per-frame loop: frame in, tracker, wire packets out to the writer; host commands in.
+//!
+//! Everything the loop touches per frame (the detector's buffers, the message, the packet
+//! buffer, the writer's slots) is allocated in [`Daemon::new`]; [`Daemon::step`] allocates
+//! nothing, which `tests/alloc.rs` checks with a counting allocator. Hello goes out first,
+//! Stats once per period, Log for warnings; host commands (Ping, GetConfig, SetConfig,
+//! Start, Stop) are answered between frames when the sink is bidirectional.
+
+use crate::profile;
+use crate::sink::Link;
+use crate::source::{SourceError, SourceErrorKind};
+use crate::stats::{Summary, Timing};
+use crate::writer::{Priority, Writer};
+use board_config::Profile;
+use std::io::Read;
+use std::sync::atomic::{AtomicBool, Ordering};
+use std::sync::mpsc::{sync_channel, Receiver, TryRecvError};
+use std::sync::Arc;
+use std::time::{Duration, Instant};
+use trax_tracker::source::FrameSource;
+use trax_tracker::Detector;
+use trax_wire::{LogLevel, Msg, TagEntry, TagState, MAX_PACKET};
+
+/// Packets the writer may hold: a third of a second of frames at 30 fps plus the odd Stats.
+pub const QUEUE_SLOTS: usize = 12;
+
+/// How the loop reports.
+#[derive(Debug, Clone, Copy)]
+pub struct Options {
+    /// Period of Stats packets (and `--stats` lines).
+    pub stats_period: Duration,
+    /// Print a statistics line to stderr each period.
+    pub print_stats: bool,
+}
+
+impl Default for Options {
+    fn default() -> Self {
+        Options {
+            stats_period: Duration::from_secs(1),
+            print_stats: false,
+        }
+    }
+}
+
+/// What one [`Daemon::step`] did.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Step {
+    /// A frame was processed (and sent unless the host said Stop).
+    Frame,
+    /// The source skipped a frame or lost its device for a moment; the loop carries on.
+    Skipped,
+    /// A finite source has no more frames.
+    End,
+}
+
+/// The running box: tracker, packet buffers, writer and command channel.
+pub struct Daemon {
+    detector: Detector,
+    writer: Writer,
+    commands: Option<Receiver<Msg>>,
+    reader_stop: Arc<AtomicBool>,
+    link_errors: Arc<std::sync::atomic::AtomicU64>,
+    msg: Msg,
+    buf: Box<[u8; MAX_PACKET]>,
+    streaming: bool,
+    opts: Options,
+    started: Instant,
+    window_start: Instant,
+    window: Timing,
+    total: Timing,
+    skipped: u64,
+    last_seq: Option<u64>,
+    latency_sum_us: u64,
+    latency_n: u64,
+    latency_max_us: u64,
+    seq: u32,
+}
+
+impl Daemon {
+    /// Builds the tracker for `size` frames and starts the writer on `link`; sends Hello.
+    pub fn new(
+        profile: &Profile,
+        size: (usize, usize),
+        link: Link,
+        opts: Options,
+    ) -> Result<Daemon, String> {
+        let (w, h) = size;
+        let detector = Detector::new(
+            w,
+            h,
+            profile::params(&profile.tracker),
+            profile::limits(&profile.tracker),
+        );
+        let writer = Writer::spawn(link.out, QUEUE_SLOTS, MAX_PACKET)
+            .map_err(|e| format!("cannot start the writer thread: {e}"))?;
+        let reader_stop = Arc::new(AtomicBool::new(false));
+        let link_errors = Arc::new(std::sync::atomic::AtomicU64::new(0));
+        let commands = match link.input {
+            Some(input) => Some(spawn_reader(
+                input,
+                Arc::clone(&reader_stop),
+                Arc::clone(&link_errors),
+            )?),
+            None => None,
+        };
+        let now = Instant::now();
+        let mut d = Daemon {
+            detector,
+            writer,
+            commands,
+            reader_stop,
+            link_errors,
+            msg: Msg::Frame(trax_wire::Frame {
+                seq: 0,
+                capture_us: 0,
+                processing_us: 0,
+                tags: heapless::Vec::new(),
+            }),
+            buf: Box::new([0u8; MAX_PACKET]),
+            streaming: true,
+            opts,
+            started: now,
+            window_start: now,
+            window: Timing::default(),
+            total: Timing::default(),
+            skipped: 0,
+            last_seq: None,
+            latency_sum_us: 0,
+            latency_n: 0,
+            latency_max_us: 0,
+            seq: 0,
+        };
+        d.send(&Msg::Hello(profile::hello(profile, w, h)), Priority::Keep);
+        Ok(d)
+    }
+
+    fn send(&mut self, msg: &Msg, priority: Priority) {
+        match trax_wire::encode(msg, &mut self.buf[..]) {
+            Ok(packet) => {
+                self.writer.push(packet, priority, Instant::now());
+            }
+            Err(e) => crate::warn!("cannot encode a packet: {e:?}"),
+        }
+    }
+
+    /// Sends a Log packet and prints the line locally.
+    pub fn log(&mut self, level: LogLevel, text: &str) {
+        let l = match level {
+            LogLevel::Error => crate::log::Level::Error,
+            LogLevel::Warn => crate::log::Level::Warn,
+            LogLevel::Info => crate::log::Level::Info,
+            LogLevel::Debug => crate::log::Level::Debug,
+        };
+        crate::log::write(l, format_args!("{text}"));
+        self.send(&Msg::Log(trax_wire::Log::new(level, text)), Priority::Keep);
+    }
+
+    /// Takes one frame from `src`, tracks it and queues its packet; answers pending host
+    /// commands and sends Stats when a period is over. Allocates nothing.
+    pub fn step<S: FrameSource<Error = SourceError>>(
+        &mut self,
+        src: &mut S,
+    ) -> Result<Step, SourceError> {
+        self.handle_commands();
+        let outcome = match src.next_frame() {
+            Ok(None) => Step::End,
+            Ok(Some(frame)) => {
+                let arrived = Instant::now();
+                if let Some(last) = self.last_seq {
+                    self.skipped += frame.sequence.saturating_sub(last + 1);
+                }
+                self.last_seq = Some(frame.sequence);
+                let detections = match self.detector.detect(&frame.view) {
+                    Ok(d) => d,
+                    Err(e) => return Err(SourceError::fatal(e.to_string())),
+                };
+                let processing = arrived.elapsed();
+                self.window.add(processing);
+                self.total.add(processing);
+                if let Msg::Frame(f) = &mut self.msg {
+                    f.seq = self.seq;
+                    f.capture_us = frame.timestamp_us;
+                    f.processing_us = processing.as_micros().min(u32::MAX as u128) as u32;
+                    f.tags.clear();
+                    for (k, d) in detections.iter().enumerate() {
+                        // Quality: contrast in grey levels (saturating), halved per corrected bit.
+                        let q = (d.contrast.clamp(0.0, 255.0) as u32) >> d.bit_errors.min(7);
+                        let entry = TagEntry {
+                            id: d.id.min(255) as u8,
+                            track: k as u8,
+                            state: TagState::Seen,
+                            planar: None,
+                            camera: None,
+                            quality: q as u8,
+                        };
+                        if f.tags.push(entry).is_err() {
+                            break;
+                        }
+                    }
+                }
+                self.seq = self.seq.wrapping_add(1);
+                if self.streaming {
+                    if let Ok(packet) = trax_wire::encode(&self.msg, &mut self.buf[..]) {
+                        self.writer.push(packet, Priority::Droppable, arrived);
+                    }
+                }
+                Step::Frame
+            }
+            Err(e) if e.kind == SourceErrorKind::Fatal => return Err(e),
+            Err(e) => {
+                self.skipped += 1;
+                let level = if e.kind == SourceErrorKind::Gone {
+                    LogLevel::Warn
+                } else {
+                    LogLevel::Debug
+                };
+                self.log(level, &e.message);
+                Step::Skipped
+            }
+        };
+        if self.window_start.elapsed() >= self.opts.stats_period {
+            self.report();
+        }
+        Ok(outcome)
+    }
+
+    fn report(&mut self) {
+        let secs = self.window_start.elapsed().as_secs_f64();
+        let c = self.writer.counters();
+        let (lat_mean, lat_max, lat_n) = c.take_latency();
+        self.latency_sum_us += lat_mean * lat_n;
+        self.latency_n += lat_n;
+        self.latency_max_us = self.latency_max_us.max(lat_max);
+        let dropped = c.dropped.load(Ordering::Relaxed) + self.skipped;
+        let fps = if secs > 0.0 {
+            self.window.frames as f64 / secs
+        } else {
+            0.0
+        };
+        let stats = trax_wire::Stats {
+            fps_centi: (fps * 100.0).round().min(u16::MAX as f64) as u16,
+            frames_dropped: dropped.min(u32::MAX as u64) as u32,
+            link_errors: self
+                .link_errors
+                .load(Ordering::Relaxed)
+                .min(u32::MAX as u64) as u32,
+            processing_us: self.window.mean_us().min(u32::MAX as u64) as u32,
+            latency_us: lat_mean.min(u32::MAX as u64) as u32,
+        };
+        if self.opts.print_stats {
+            eprintln!(
+                "traxbox: stats: {:.1} fps, processing mean {} us max {} us, latency mean {} us max {} us, dropped {}, link errors {}",
+                fps,
+                self.window.mean_us(),
+                self.window.max_us,
+                lat_mean,
+                lat_max,
+                dropped,
+                stats.link_errors
+            );
+        }
+        self.send(&Msg::Stats(stats), Priority::Keep);
+        self.window = Timing::default();
+        self.window_start = Instant::now();
+    }
+
+    fn handle_commands(&mut self) {
+        loop {
+            let cmd = match self.commands.as_ref().map(|r| r.try_recv()) {
+                Some(Ok(cmd)) => cmd,
+                Some(Err(TryRecvError::Disconnected)) => {
+                    self.commands = None;
+                    return;
+                }
+                _ => return,
+            };
+            match cmd {
+                Msg::Ping(n) => self.send(&Msg::Pong(n), Priority::Keep),
+                Msg::GetConfig => {
+                    let c = profile::to_wire(self.detector.params());
+                    self.send(&Msg::Config(c), Priority::Keep);
+                }
+                Msg::SetConfig(c) => match profile::from_wire(&c, self.detector.params()) {
+                    Ok(p) => {
+                        self.detector.set_params(p);
+                        let c = profile::to_wire(self.detector.params());
+                        self.send(&Msg::Config(c), Priority::Keep);
+                    }
+                    Err(e) => {
+                        self.log(
+                            LogLevel::Warn,
+                            &format!("SetConfig refused: {e:?} out of range"),
+                        );
+                        let c = profile::to_wire(self.detector.params());
+                        self.send(&Msg::Config(c), Priority::Keep);
+                    }
+                },
+                Msg::Start => self.streaming = true,
+                Msg::Stop => self.streaming = false,
+                other => crate::debug!("ignoring a board-to-host message from the host: {other:?}"),
+            }
+        }
+    }
+
+    /// Whether frames are being sent (the host can Stop and Start them).
+    pub fn streaming(&self) -> bool {
+        self.streaming
+    }
+
+    /// Runs until the source ends, `frames` are processed or `stop` is set.
+    pub fn run<S: FrameSource<Error = SourceError>>(
+        &mut self,
+        src: &mut S,
+        frames: Option<u64>,
+        stop: &AtomicBool,
+    ) -> Result<(), SourceError> {
+        while frames.is_none_or(|n| self.total.frames < n) && !stop.load(Ordering::Relaxed) {
+            if self.step(src)? == Step::End {
+                break;
+            }
+        }
+        Ok(())
+    }
+
+    /// Sends a last Stats packet, writes out the queue (waiting up to 2 s) and returns the totals.
+    pub fn finish(mut self) -> Summary {
+        self.report();
+        self.reader_stop.store(true, Ordering::Relaxed);
+        let seconds = self.started.elapsed().as_secs_f64();
+        let c = self.writer.counters();
+        let dropped = c.dropped.load(Ordering::Relaxed);
+        let link_errors = self.link_errors.load(Ordering::Relaxed);
+        let total = self.total;
+        let skipped = self.skipped;
+        let (lat_n, lat_sum, lat_max) = (self.latency_n, self.latency_sum_us, self.latency_max_us);
+        let (bytes, packets) = self.writer.finish(Duration::from_secs(2));
+        Summary {
+            frames: total.frames,
+            timing: total,
+            dropped,
+            skipped,
+            bytes,
+            packets,
+            latency_mean_us: lat_sum.checked_div(lat_n).unwrap_or(0),
+            latency_max_us: lat_max,
+            link_errors,
+            seconds,
+        }
+    }
+}
+
+/// Reads host bytes, decodes packets and hands the messages to the loop; counts rejects.
+fn spawn_reader(
+    mut input: Box<dyn Read + Send>,
+    stop: Arc<AtomicBool>,
+    errors: Arc<std::sync::atomic::AtomicU64>,
+) -> Result<Receiver<Msg>, String> {
+    let (tx, rx) = sync_channel::<Msg>(16);
+    std::thread::Builder::new()
+        .name("traxbox-reader".into())
+        .spawn(move || {
+            let mut dec = trax_wire::Decoder::new();
+            let mut buf = [0u8; 256];
+            while !stop.load(Ordering::Relaxed) {
+                let n = match input.read(&mut buf) {
+                    Ok(0) => {
+                        std::thread::sleep(Duration::from_millis(50));
+                        continue;
+                    }
+                    Ok(n) => n,
+                    Err(e)
+                        if e.kind() == std::io::ErrorKind::TimedOut
+                            || e.kind() == std::io::ErrorKind::WouldBlock
+                            || e.kind() == std::io::ErrorKind::Interrupted =>
+                    {
+                        continue
+                    }
+                    Err(_) => {
+                        // A pty without a peer or an unplugged USB host: wait for it to return.
+                        std::thread::sleep(Duration::from_millis(200));
+                        continue;
+                    }
+                };
+                for &b in &buf[..n] {
+                    match dec.push(b) {
+                        Some(Ok(msg)) => {
+                            // A full channel means the loop is busy: the command is dropped
+                            // and the host retries; the stop flag ends the thread.
+                            let _ = tx.try_send(msg);
+                        }
+                        Some(Err(_)) => {
+                            errors.fetch_add(1, Ordering::Relaxed);
+                        }
+                        None => {}
+                    }
+                }
+            }
+        })
+        .map_err(|e| format!("cannot start the reader thread: {e}"))?;
+    Ok(rx)
+}

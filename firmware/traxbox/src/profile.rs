@@ -1,0 +1,176 @@
+//! Profile to tracker and wire: board-config's plain values mapped onto the tracker's and the
+//! protocol's types (board-config depends on neither, so the mapping lives here).
+
+use board_config::{Profile, Threshold, Tracker};
+use trax_tracker::params::{Limits, Params, ThresholdMethod};
+
+/// The tracker parameters a profile's `[tracker]` section asks for (others at their defaults).
+pub fn params(t: &Tracker) -> Params {
+    Params {
+        threshold: match t.threshold {
+            Threshold::Tiles => ThresholdMethod::Tiles,
+            Threshold::Wellner => ThresholdMethod::Wellner,
+        },
+        wellner_window: t.wellner_window,
+        wellner_percent: t.wellner_percent,
+        tile_size: t.tile_size,
+        min_contrast: t.min_contrast,
+        min_contrast_percent: t.min_contrast_percent,
+        min_area_px: t.min_area_px,
+        max_area_frac: t.max_area_frac,
+        max_bit_errors: t.max_bit_errors,
+        min_tag_contrast: t.min_tag_contrast,
+        refine_edges: t.refine_edges,
+        // Parameters the profile does not mirror keep the tracker's defaults.
+        ..Params::default()
+    }
+}
+
+/// The start-up limits a profile asks for (tags per frame; the rest at their defaults).
+pub fn limits(t: &Tracker) -> Limits {
+    Limits {
+        max_tags: (t.max_tags as usize).min(trax_wire::MAX_TAGS),
+        ..Limits::default()
+    }
+}
+
+/// Tracker parameters as a `Config` message carries them.
+pub fn to_wire(p: &Params) -> trax_wire::Config {
+    trax_wire::Config {
+        threshold: match p.threshold {
+            ThresholdMethod::Wellner => trax_wire::config::THRESHOLD_WELLNER,
+            ThresholdMethod::Tiles => trax_wire::config::THRESHOLD_TILES,
+        },
+        wellner_window: p.wellner_window,
+        wellner_percent: p.wellner_percent,
+        tile_size: p.tile_size,
+        min_contrast: p.min_contrast,
+        min_area_px: p.min_area_px,
+        max_area_permille: (p.max_area_frac * 1000.0).round().clamp(1.0, 1000.0) as u16,
+        max_bit_errors: p.max_bit_errors,
+        min_tag_contrast: p.min_tag_contrast,
+        refine_edges: p.refine_edges,
+    }
+}
+
+/// A `SetConfig` from the host applied over `current` (fields the message lacks are kept);
+/// out-of-range values are an error.
+pub fn from_wire(
+    c: &trax_wire::Config,
+    current: &Params,
+) -> Result<Params, trax_wire::ConfigError> {
+    c.validate()?;
+    Ok(Params {
+        threshold: if c.threshold == trax_wire::config::THRESHOLD_WELLNER {
+            ThresholdMethod::Wellner
+        } else {
+            ThresholdMethod::Tiles
+        },
+        wellner_window: c.wellner_window,
+        wellner_percent: c.wellner_percent,
+        tile_size: c.tile_size,
+        min_contrast: c.min_contrast,
+        min_area_px: c.min_area_px,
+        max_area_frac: c.max_area_permille as f32 / 1000.0,
+        max_bit_errors: c.max_bit_errors,
+        min_tag_contrast: c.min_tag_contrast,
+        refine_edges: c.refine_edges,
+        ..*current
+    })
+}
+
+/// The Hello a board with this profile sends at start: optics, tag size and dictionary.
+pub fn hello(p: &Profile, width: usize, height: usize) -> trax_wire::Hello {
+    let i = p.camera.effective_intrinsics();
+    let mut firmware = heapless::String::new();
+    let _ = firmware.push_str(env!("CARGO_PKG_VERSION"));
+    let mut family = heapless::String::new();
+    let _ = family.push_str(trax_tracker::FAMILY);
+    let mut codes = heapless::Vec::new();
+    for &c in trax_tracker::code::CODES.iter().take(trax_wire::MAX_CODES) {
+        let _ = codes.push(c);
+    }
+    trax_wire::Hello {
+        protocol: trax_wire::PROTOCOL_VERSION,
+        firmware,
+        width: width as u16,
+        height: height as u16,
+        fx: i.fx as f32,
+        fy: i.fy as f32,
+        cx: i.cx as f32,
+        cy: i.cy as f32,
+        dist: p.camera.distortion.map(|d| d as f32),
+        tag_size_mm: p.tags.tag_mm as f32,
+        family,
+        codes,
+    }
+}
+
+/// Checks the profile's tag roles against the tracker's dictionary.
+pub fn check_tag_ids(p: &Profile, file: &str) -> Result<(), String> {
+    let n = trax_tracker::DICTIONARY_LEN as u16;
+    let t = &p.tags;
+    let roles = [
+        ("tags.board_ul", t.board_ul),
+        ("tags.board_ur", t.board_ur),
+        ("tags.board_lr", t.board_lr),
+        ("tags.start", t.start),
+    ];
+    for (key, id) in roles
+        .into_iter()
+        .chain(t.track.iter().map(|&i| ("tags.track", i)))
+    {
+        if id >= n {
+            return Err(format!(
+                "{file}: {key} names tag {id}: expected an ID of the {} dictionary, 0..={}",
+                trax_tracker::FAMILY,
+                n - 1
+            ));
+        }
+    }
+    Ok(())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn profile_defaults_are_the_tracker_defaults() {
+        assert_eq!(params(&Tracker::default()), Params::default());
+        assert_eq!(limits(&Tracker::default()), Limits::default());
+        assert_eq!(to_wire(&Params::default()), trax_wire::Config::default());
+    }
+
+    #[test]
+    fn wire_config_round_trips_and_rejects_out_of_range() {
+        let p = Params {
+            tile_size: 16,
+            max_area_frac: 0.25,
+            threshold: ThresholdMethod::Wellner,
+            ..Params::default()
+        };
+        assert_eq!(from_wire(&to_wire(&p), &p), Ok(p));
+        let mut c = to_wire(&p);
+        c.tile_size = 2;
+        assert!(from_wire(&c, &p).is_err());
+    }
+
+    #[test]
+    fn hello_carries_optics_and_dictionary() {
+        let h = hello(&Profile::default(), 640, 480);
+        assert_eq!((h.width, h.height), (640, 480));
+        assert!((h.fx - 502.3).abs() < 0.1);
+        assert_eq!(h.codes.len(), trax_tracker::DICTIONARY_LEN);
+        assert_eq!(h.family.as_str(), "trax9");
+    }
+
+    #[test]
+    fn default_roles_fit_the_dictionary_and_big_ids_do_not() {
+        let mut p = Profile::default();
+        assert_eq!(check_tag_ids(&p, "p.toml"), Ok(()));
+        p.tags.track.push(40);
+        let e = check_tag_ids(&p, "p.toml").unwrap_err();
+        assert!(e.starts_with("p.toml: tags.track names tag 40"), "{e}");
+    }
+}

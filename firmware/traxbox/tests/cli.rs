@@ -1,0 +1,236 @@
+//! Runs the `traxbox` binary: user mistakes end in one line with a cause and a fix, and a
+//! simulated run writes the bytes the link budget allows.
+
+use std::process::{Command, Output};
+
+fn traxbox(args: &[&str]) -> Output {
+    Command::new(env!("CARGO_BIN_EXE_traxbox"))
+        .args(args)
+        .output()
+        .expect("the test binary runs")
+}
+
+/// Asserts a failure whose stderr is exactly one `traxbox: error:` line containing `want`.
+fn fails_with(args: &[&str], want: &[&str]) {
+    let out = traxbox(args);
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(!out.status.success(), "{args:?} succeeded: {err}");
+    let errors: Vec<&str> = err
+        .lines()
+        .filter(|l| l.starts_with("traxbox: error:"))
+        .collect();
+    assert_eq!(errors.len(), 1, "{args:?}: {err}");
+    for w in want {
+        assert!(
+            errors[0].contains(w),
+            "{args:?}: {:?} lacks {w:?}",
+            errors[0]
+        );
+    }
+    assert!(
+        !err.contains("panicked") && !err.contains("backtrace"),
+        "{err}"
+    );
+}
+
+fn tmp(name: &str) -> std::path::PathBuf {
+    std::env::temp_dir().join(format!("traxbox-cli-{}-{name}", std::process::id()))
+}
+
+#[test]
+fn bad_source_and_sink_syntax() {
+    fails_with(
+        &["run", "--source", "webcam0", "--sink", "stdout"],
+        &["\"webcam0\" is not a known source", "v4l:/dev/videoN"],
+    );
+    fails_with(
+        &["run", "--source", "sim", "--sink", "tcp:9000"],
+        &["\"tcp:9000\" is not a known sink", "serial:/dev/ttyX"],
+    );
+    fails_with(
+        &[
+            "run",
+            "--source",
+            "sim:disco",
+            "--sink",
+            "stdout",
+            "--frames",
+            "1",
+        ],
+        &["unknown scenario \"disco\"", "indirect"],
+    );
+}
+
+#[test]
+fn wrong_baud_rate_lists_the_good_ones() {
+    fails_with(
+        &[
+            "run",
+            "--source",
+            "sim",
+            "--sink",
+            "serial:/dev/ttyS0@12345",
+        ],
+        &["12345 baud", "921600"],
+    );
+}
+
+#[test]
+fn missing_serial_port_says_how_to_get_one() {
+    fails_with(
+        &["run", "--source", "sim", "--sink", "serial:/dev/ttyNOSUCH0"],
+        &["/dev/ttyNOSUCH0 does not exist", "g_serial"],
+    );
+}
+
+#[test]
+fn missing_camera_is_explained() {
+    #[cfg(not(feature = "camera"))]
+    fails_with(
+        &["run", "--source", "v4l:/dev/video9", "--sink", "stdout"],
+        &["needs camera support", "--features camera", "libclang-dev"],
+    );
+    #[cfg(feature = "camera")]
+    fails_with(
+        &["run", "--source", "v4l:/dev/video97", "--sink", "stdout"],
+        &["no camera at /dev/video97", "traxbox doctor"],
+    );
+}
+
+#[test]
+fn bad_profiles_name_file_and_key() {
+    let p = tmp("bad.toml");
+    std::fs::write(&p, "[camera]\nwidth = 0\n").unwrap();
+    let ps = p.to_str().unwrap();
+    fails_with(
+        &[
+            "run",
+            "--profile",
+            ps,
+            "--source",
+            "sim",
+            "--sink",
+            "stdout",
+        ],
+        &[ps, "camera.width = 0", "16..=8192"],
+    );
+    std::fs::write(&p, "[link]\nbuad = 9600\n").unwrap();
+    fails_with(
+        &[
+            "run",
+            "--profile",
+            ps,
+            "--source",
+            "sim",
+            "--sink",
+            "stdout",
+        ],
+        &[":2:1:", "unknown field `buad`"],
+    );
+    std::fs::write(&p, "[tags]\ntrack = [4, 99]\n").unwrap();
+    fails_with(
+        &[
+            "run",
+            "--profile",
+            ps,
+            "--source",
+            "sim",
+            "--sink",
+            "stdout",
+        ],
+        &["tags.track names tag 99", "0..=12"],
+    );
+    fails_with(
+        &[
+            "run",
+            "--profile",
+            "/nonexistent.toml",
+            "--source",
+            "sim",
+            "--sink",
+            "stdout",
+        ],
+        &["/nonexistent.toml: cannot read the profile"],
+    );
+    let _ = std::fs::remove_file(&p);
+}
+
+#[test]
+fn profile_sink_error_says_where_it_came_from() {
+    let p = tmp("sink.toml");
+    std::fs::write(&p, "[link]\nsink = \"usb\"\n").unwrap();
+    fails_with(
+        &["run", "--profile", p.to_str().unwrap(), "--source", "sim"],
+        &["\"usb\" is not a known sink", "from link.sink in"],
+    );
+    let _ = std::fs::remove_file(&p);
+}
+
+#[test]
+fn sim_90_frames_fit_the_link_budget() {
+    let p = tmp("90.bin");
+    let out = traxbox(&[
+        "run",
+        "--source",
+        "sim",
+        "--frames",
+        "90",
+        "--sink",
+        &format!("file:{}", p.display()),
+        "--stats",
+        "--log-level",
+        "warn",
+    ]);
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(out.status.success(), "{err}");
+    let bytes = std::fs::read(&p).unwrap();
+    let _ = std::fs::remove_file(&p);
+    // Every packet ends in the 0x00 delimiter: Hello + 90 frames + at least one Stats.
+    let packets = bytes.iter().filter(|&&b| b == 0).count();
+    assert!(packets >= 92, "{packets} packets");
+    assert!(
+        bytes.len() <= 250 * 90,
+        "{} bytes for 90 frames",
+        bytes.len()
+    );
+    let summary = err
+        .lines()
+        .find(|l| l.starts_with("traxbox: summary: 90 frames"))
+        .unwrap_or_else(|| panic!("{err}"));
+    assert!(
+        summary.contains(&format!("{} bytes", bytes.len())),
+        "{summary}"
+    );
+    eprintln!(
+        "{} bytes for 90 frames ({:.1} per frame)",
+        bytes.len(),
+        bytes.len() as f64 / 90.0
+    );
+}
+
+#[test]
+fn doctor_passes_on_the_sim_profile_and_fails_with_fixes_otherwise() {
+    let sim = concat!(
+        env!("CARGO_MANIFEST_DIR"),
+        "/../../board-config/profiles/sim.toml"
+    );
+    let out = traxbox(&["doctor", "--profile", sim]);
+    let so = String::from_utf8_lossy(&out.stdout);
+    assert!(out.status.success(), "{so}");
+    assert!(so.contains("all checks passed"), "{so}");
+    let p = tmp("doc.toml");
+    std::fs::write(
+        &p,
+        "[link]\nsink = \"serial:/dev/ttyNOSUCH1\"\n[camera]\ndevice = \"sim\"\n",
+    )
+    .unwrap();
+    let out = traxbox(&["doctor", "--profile", p.to_str().unwrap()]);
+    let so = String::from_utf8_lossy(&out.stdout);
+    assert!(!out.status.success());
+    assert!(
+        so.contains("FAIL  serial port /dev/ttyNOSUCH1 does not exist")
+            && so.contains("fix: USB gadget"),
+        "{so}"
+    );
+    let _ = std::fs::remove_file(&p);
+}

@@ -1,0 +1,288 @@
+//! Message types: what the board reports and what the host asks, with their quantisation.
+//!
+//! Field order here is byte order on the wire (postcard serialises struct fields in
+//! declaration order and enum variants by index), so reordering anything is a protocol change
+//! that needs a new [`crate::PROTOCOL_VERSION`].
+
+use heapless::{String, Vec};
+use serde::{Deserialize, Serialize};
+
+use crate::Config;
+
+/// Most tags in one [`Frame`] (a full game set twice over, as the tracker's default limit).
+pub const MAX_TAGS: usize = 32;
+/// Most codes in the [`Hello`] dictionary.
+pub const MAX_CODES: usize = 32;
+/// Longest dictionary family name in bytes.
+pub const MAX_FAMILY_LEN: usize = 16;
+/// Longest firmware version string in bytes.
+pub const MAX_VERSION_LEN: usize = 24;
+/// Longest [`Log`] text in bytes (UTF-8).
+pub const MAX_LOG_LEN: usize = 96;
+
+/// Planar position step: 0.1 mm per unit.
+pub const MM_PER_UNIT: f32 = 0.1;
+/// Angle step: 0.01 degree per unit.
+pub const DEG_PER_UNIT: f32 = 0.01;
+
+/// Units per millimetre (the reciprocal of [`MM_PER_UNIT`]; multiplying is exact for 10).
+const UNITS_PER_MM: f32 = 10.0;
+/// Units per degree.
+const UNITS_PER_DEG: f32 = 100.0;
+
+/// `value * per_unit` rounded to nearest, halves away from zero; `None` outside `lo..=hi`
+/// or NaN.
+fn quantise(value: f32, per_unit: f32, lo: i32, hi: i32) -> Option<i32> {
+    let scaled = value * per_unit;
+    // NaN fails both comparisons; the bounds keep the cast exact.
+    if !(scaled >= lo as f32 - 0.5 && scaled <= hi as f32 + 0.5) {
+        return None;
+    }
+    let rounded = if scaled >= 0.0 {
+        scaled + 0.5
+    } else {
+        scaled - 0.5
+    } as i32;
+    Some(rounded.clamp(lo, hi))
+}
+
+/// One message, either direction; the variant index is the first payload byte.
+// Without alloc a Box is not available; a Frame is the common case anyway, so every Msg
+// pays its size (about 1.2 kB), which the board and host hold one or two of at a time.
+#[allow(clippy::large_enum_variant)]
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub enum Msg {
+    /// Board -> host, on start and on request: who is talking and how it sees.
+    Hello(Hello),
+    /// Board -> host, once per processed camera frame.
+    Frame(Frame),
+    /// Board -> host, when the table frame is found or moves.
+    Board(Board),
+    /// Board -> host, about once a second.
+    Stats(Stats),
+    /// Board -> host: a short human-readable message.
+    Log(Log),
+    /// Board -> host: answer to [`Msg::Ping`] with the same value.
+    Pong(u32),
+    /// Board -> host: the parameters in use (answer to GetConfig and SetConfig).
+    Config(Config),
+    /// Host -> board: liveness check; the board answers [`Msg::Pong`] with the same value.
+    Ping(u32),
+    /// Host -> board: ask for [`Msg::Config`].
+    GetConfig,
+    /// Host -> board: apply these parameters; the board answers with [`Msg::Config`].
+    SetConfig(Config),
+    /// Host -> board: start streaming frames (the board may also stream from power-on).
+    Start,
+    /// Host -> board: stop streaming frames.
+    Stop,
+}
+
+/// Identity and optics of the camera box.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct Hello {
+    /// Protocol version the board speaks (same as the packet header byte).
+    pub protocol: u8,
+    /// Firmware version, e.g. "0.1.0".
+    pub firmware: String<MAX_VERSION_LEN>,
+    /// Image width in pixels.
+    pub width: u16,
+    /// Image height in pixels.
+    pub height: u16,
+    /// Focal length x in pixels.
+    pub fx: f32,
+    /// Focal length y in pixels.
+    pub fy: f32,
+    /// Principal point x in pixels (centre of the top-left pixel is 0).
+    pub cx: f32,
+    /// Principal point y in pixels.
+    pub cy: f32,
+    /// Distortion k1, k2, p1, p2, k3 (OpenCV order).
+    pub dist: [f32; 5],
+    /// Tag side length (outer black square) in millimetres.
+    pub tag_size_mm: f32,
+    /// Dictionary family name, e.g. "trax9".
+    pub family: String<MAX_FAMILY_LEN>,
+    /// The dictionary's 9-bit codes; a tag's ID is its index here.
+    pub codes: Vec<u16, MAX_CODES>,
+}
+
+/// Tags seen in one camera frame.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct Frame {
+    /// Frame counter, +1 per processed frame (wraps); gaps mean dropped frames.
+    pub seq: u32,
+    /// Capture timestamp in microseconds on the board's monotonic clock.
+    pub capture_us: u64,
+    /// Time from capture to report in microseconds.
+    pub processing_us: u32,
+    /// The tracked tags, at most [`MAX_TAGS`].
+    pub tags: Vec<TagEntry, MAX_TAGS>,
+}
+
+/// How a tracked tag was last observed.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, Serialize, Deserialize)]
+pub enum TagState {
+    /// Detected in this frame.
+    Seen,
+    /// Not detected now, but believed still in place (a hand over it); pose is the last one.
+    Occluded,
+    /// Detected off the table plane (held in the air).
+    Lifted,
+}
+
+/// One tracked tag in a [`Frame`].
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, Serialize, Deserialize)]
+pub struct TagEntry {
+    /// Dictionary index (the tag's ID).
+    pub id: u8,
+    /// Track number, unique among live tracks (wraps at 256); tells apart tags with one ID.
+    pub track: u8,
+    /// How the tag was observed.
+    pub state: TagState,
+    /// Pose on the board when the table frame is known and the tag lies on it.
+    pub planar: Option<PlanarPose>,
+    /// Camera-frame pose, sent only when not implied by [`Board`] + `planar`
+    /// (lifted tags, or no board known).
+    pub camera: Option<CameraPose>,
+    /// Detection quality, 0 (barely) to 255 (perfect).
+    pub quality: u8,
+}
+
+/// A tag's position and heading in the board frame (x toward UR, y toward LL, origin UL).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, Serialize, Deserialize)]
+pub struct PlanarPose {
+    /// Tag centre x in 0.1 mm.
+    pub x: i16,
+    /// Tag centre y in 0.1 mm.
+    pub y: i16,
+    /// Heading in 0.01 degree, -18000..=18000: angle from board +x to the tag's x axis,
+    /// measured toward board +y (atan2 of the tag x axis in board coordinates).
+    pub theta: i16,
+}
+
+impl PlanarPose {
+    /// Quantises millimetres and degrees (any angle, wrapped); `None` if x or y leave
+    /// +-3276.7 mm or anything is NaN.
+    pub fn from_mm_deg(x_mm: f32, y_mm: f32, theta_deg: f32) -> Option<Self> {
+        let mut wrapped = theta_deg % 360.0;
+        if wrapped > 180.0 {
+            wrapped -= 360.0;
+        } else if wrapped < -180.0 {
+            wrapped += 360.0;
+        }
+        Some(PlanarPose {
+            x: quantise(x_mm, UNITS_PER_MM, i16::MIN as i32, i16::MAX as i32)? as i16,
+            y: quantise(y_mm, UNITS_PER_MM, i16::MIN as i32, i16::MAX as i32)? as i16,
+            theta: quantise(wrapped, UNITS_PER_DEG, -18000, 18000)? as i16,
+        })
+    }
+
+    /// Position in millimetres.
+    pub fn mm(&self) -> [f32; 2] {
+        [self.x as f32 * MM_PER_UNIT, self.y as f32 * MM_PER_UNIT]
+    }
+
+    /// Heading in degrees.
+    pub fn deg(&self) -> f32 {
+        self.theta as f32 * DEG_PER_UNIT
+    }
+}
+
+/// A rigid transform into the camera frame (x right, y down, z forward), quantised.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, Serialize, Deserialize)]
+pub struct CameraPose {
+    /// Rotation vector (axis times angle) in 0.01 degree per component, each within +-18000.
+    pub rot: [i16; 3],
+    /// Translation in 0.1 mm.
+    pub t: [i32; 3],
+}
+
+impl CameraPose {
+    /// Quantises a rotation vector in radians (norm <= pi) and a translation in millimetres;
+    /// `None` on NaN or out-of-range values.
+    pub fn from_rotvec_mm(rotvec_rad: [f32; 3], t_mm: [f32; 3]) -> Option<Self> {
+        let deg = 180.0 / core::f32::consts::PI;
+        let mut rot = [0i16; 3];
+        for (out, r) in rot.iter_mut().zip(rotvec_rad) {
+            *out = quantise(r * deg, UNITS_PER_DEG, -18000, 18000)? as i16;
+        }
+        let mut t = [0i32; 3];
+        for (out, v) in t.iter_mut().zip(t_mm) {
+            // +-100 m keeps the f32 -> i32 conversion exact enough; no table is that large.
+            *out = quantise(v, UNITS_PER_MM, -1_000_000, 1_000_000)?;
+        }
+        Some(CameraPose { rot, t })
+    }
+
+    /// Rotation vector in radians.
+    pub fn rotvec_rad(&self) -> [f32; 3] {
+        let rad = core::f32::consts::PI / 180.0 * DEG_PER_UNIT;
+        self.rot.map(|r| r as f32 * rad)
+    }
+
+    /// Translation in millimetres.
+    pub fn t_mm(&self) -> [f32; 3] {
+        self.t.map(|v| v as f32 * MM_PER_UNIT)
+    }
+}
+
+/// The table frame: where the board is and how large it is.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, Serialize, Deserialize)]
+pub struct Board {
+    /// Camera-from-board transform (board frame origin at the UL board tag).
+    pub camera_from_board: CameraPose,
+    /// Board corners in the board frame, 0.1 mm: UL (the origin), UR, LR, LL.
+    pub corners: [[i32; 2]; 4],
+}
+
+/// Health of the camera box, averaged over the last report period.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, Serialize, Deserialize)]
+pub struct Stats {
+    /// Processed frames per second, in 0.01 fps.
+    pub fps_centi: u16,
+    /// Camera frames dropped since start.
+    pub frames_dropped: u32,
+    /// Host -> board packets rejected since start.
+    pub link_errors: u32,
+    /// Mean processing time per frame, microseconds.
+    pub processing_us: u32,
+    /// Mean capture-to-send latency, microseconds.
+    pub latency_us: u32,
+}
+
+/// Severity of a [`Log`] message.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, Serialize, Deserialize)]
+pub enum LogLevel {
+    /// Something failed.
+    Error,
+    /// Something is wrong but work goes on.
+    Warn,
+    /// Normal events.
+    Info,
+    /// Detail for developers.
+    Debug,
+}
+
+/// A short message from the board.
+#[derive(Debug, Clone, PartialEq, Eq, Hash, Serialize, Deserialize)]
+pub struct Log {
+    /// Severity.
+    pub level: LogLevel,
+    /// UTF-8 text, at most [`MAX_LOG_LEN`] bytes.
+    pub text: String<MAX_LOG_LEN>,
+}
+
+impl Log {
+    /// A log message; text longer than [`MAX_LOG_LEN`] bytes is cut at a character boundary.
+    pub fn new(level: LogLevel, text: &str) -> Self {
+        let mut end = text.len().min(MAX_LOG_LEN);
+        while !text.is_char_boundary(end) {
+            end -= 1;
+        }
+        let mut s = String::new();
+        // Cannot fail: `end` bytes fit by construction.
+        let _ = s.push_str(&text[..end]);
+        Log { level, text: s }
+    }
+}

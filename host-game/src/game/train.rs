@@ -1,0 +1,365 @@
+//! The train's path: its place on a piece (or in a gap) in, travel, scores and endings out.
+//!
+//! The train's place is kept relative to the piece it is on (segment and distance along
+//! it), so a piece that moves carries the train with it. Between two joined connectors
+//! that do not quite touch, the train glides along the straight gap from one to the other.
+
+use super::events::{EndCause, Event};
+use super::track::{exit_edge, ConnectorRef, Edge, Exit, PieceId, Presence, Segment, TrackKind};
+use super::{Game, NextConnection, PieceScore, Vec2};
+
+/// Gaps shorter than this (mm) are stepped over without a glide.
+const MIN_GAP_MM: f32 = 0.01;
+/// Pieces crossed per tick or looked ahead at most; far above any real speed, it bounds
+/// the work when something degenerate (zero-length gaps in a loop) comes up.
+const MAX_HOPS: usize = 64;
+
+/// Where the train is.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub(crate) enum Loc {
+    /// On `piece`, `s` mm along `seg`.
+    On {
+        piece: PieceId,
+        seg: Segment,
+        s: f32,
+    },
+    /// Gliding from where the train left its last piece (`from`, outward `from_dir`) to the
+    /// joined connector `to`, `s` mm along the gap. The start is kept as a point so that
+    /// the piece left behind is free to be picked up at once.
+    Gap {
+        from: Vec2,
+        from_dir: Vec2,
+        to: ConnectorRef,
+        s: f32,
+    },
+}
+
+impl Loc {
+    /// The piece the train is on, or heading for while in a gap.
+    pub(crate) fn piece(&self) -> PieceId {
+        match self {
+            Loc::On { piece, .. } => *piece,
+            Loc::Gap { to, .. } => to.piece,
+        }
+    }
+
+    /// Every piece the train's place depends on.
+    pub(crate) fn pieces(&self) -> Vec<PieceId> {
+        match self {
+            Loc::On { piece, .. } => vec![*piece],
+            Loc::Gap { to, .. } => vec![to.piece],
+        }
+    }
+
+    /// The same place with piece `old` called `new`.
+    pub(crate) fn renamed(self, old: PieceId, new: PieceId) -> Loc {
+        let ren = |p: PieceId| if p == old { new } else { p };
+        match self {
+            Loc::On { piece, seg, s } => Loc::On {
+                piece: ren(piece),
+                seg,
+                s,
+            },
+            Loc::Gap {
+                from,
+                from_dir,
+                to,
+                s,
+            } => Loc::Gap {
+                from,
+                from_dir,
+                to: ConnectorRef {
+                    piece: ren(to.piece),
+                    edge: to.edge,
+                },
+                s,
+            },
+        }
+    }
+}
+
+impl Game {
+    fn connector_pose(&self, r: ConnectorRef) -> Option<(Vec2, Vec2)> {
+        let c = self.state.piece(r.piece)?.connector(r.edge)?;
+        Some((c.pos, c.dir))
+    }
+
+    /// The train's board position and unit heading.
+    pub(crate) fn train_pose(&self) -> Option<(Vec2, Vec2)> {
+        match self.loc? {
+            Loc::On { piece, seg, s } => Some(self.state.piece(piece)?.point_on(&seg, s)),
+            Loc::Gap {
+                from: pa,
+                from_dir: da,
+                to,
+                s,
+            } => {
+                let (pb, db) = self.connector_pose(to)?;
+                let len = pa.distance(pb);
+                let t = if len > 0.0 {
+                    (s / len).clamp(0.0, 1.0)
+                } else {
+                    1.0
+                };
+                let heading = (da * (1.0 - t) + (-db) * t).normalized_or(da);
+                Some((pa + (pb - pa) * t, heading))
+            }
+        }
+    }
+
+    /// The exit a train entering `piece` through `entry` will take: fixed by the type, or for
+    /// a random track chosen now (once) with the game's generator.
+    fn choose_exit(&mut self, piece: PieceId, entry: Edge) -> Option<Edge> {
+        let i = self
+            .state
+            .pieces
+            .binary_search_by_key(&piece, |p| p.id)
+            .ok()?;
+        let p = &self.state.pieces[i];
+        if p.kind != TrackKind::Random {
+            return p.kind.fixed_exit(entry);
+        }
+        if let Some((e, x)) = p.random_choice {
+            if e == entry {
+                return Some(x);
+            }
+        }
+        let exit = [Exit::Left, Exit::Straight, Exit::Right][self.rng.below(3) as usize];
+        let x = exit_edge(entry, exit);
+        self.state.pieces[i].random_choice = Some((entry, x));
+        Some(x)
+    }
+
+    /// Moves the train `dist` mm along its path; Err with the cause when it must stop.
+    pub(crate) fn advance(&mut self, mut dist: f32) -> Result<(), EndCause> {
+        for _ in 0..MAX_HOPS {
+            let Some(loc) = self.loc else {
+                return Ok(());
+            };
+            match loc {
+                Loc::On { piece, seg, s } => {
+                    let len = seg.length();
+                    if s + dist < len {
+                        self.loc = Some(Loc::On {
+                            piece,
+                            seg,
+                            s: s + dist,
+                        });
+                        self.distance_mm += f64::from(dist);
+                        return Ok(());
+                    }
+                    dist -= len - s;
+                    self.distance_mm += f64::from(len - s);
+                    self.loc = Some(Loc::On { piece, seg, s: len });
+                    let here = ConnectorRef {
+                        piece,
+                        edge: seg.exit,
+                    };
+                    let Some(p) = self.state.piece(piece) else {
+                        return Err(EndCause::TagLost { piece });
+                    };
+                    let joined = p.connector(seg.exit).and_then(|c| c.joined);
+                    // The piece is crossed once the train reaches its exit, even if the
+                    // game ends there.
+                    self.score_piece(piece);
+                    let Some(to) = joined else {
+                        return Err(self.stop_cause(here));
+                    };
+                    let (from, from_dir) = self.connector_pose(here).unwrap_or_default();
+                    self.loc = Some(Loc::Gap {
+                        from,
+                        from_dir,
+                        to,
+                        s: 0.0,
+                    });
+                }
+                Loc::Gap {
+                    from,
+                    from_dir,
+                    to,
+                    s,
+                } => {
+                    let Some((pb, _)) = self.connector_pose(to) else {
+                        return Err(EndCause::TagLost { piece: to.piece });
+                    };
+                    let len = from.distance(pb);
+                    if len >= MIN_GAP_MM && s + dist < len {
+                        self.loc = Some(Loc::Gap {
+                            from,
+                            from_dir,
+                            to,
+                            s: s + dist,
+                        });
+                        self.distance_mm += f64::from(dist);
+                        return Ok(());
+                    }
+                    let rest = (len - s).max(0.0);
+                    dist = (dist - rest).max(0.0);
+                    self.distance_mm += f64::from(rest);
+                    self.enter(to)?;
+                }
+            }
+        }
+        Ok(())
+    }
+
+    /// The train arrives on `to.piece` through `to.edge`.
+    fn enter(&mut self, to: ConnectorRef) -> Result<(), EndCause> {
+        let Some(exit) = self.choose_exit(to.piece, to.edge) else {
+            return Err(self.stop_cause(to));
+        };
+        let s = self.cfg.tag_size_mm;
+        let Ok(i) = self.state.pieces.binary_search_by_key(&to.piece, |p| p.id) else {
+            return Err(EndCause::TagLost { piece: to.piece });
+        };
+        let piece = &mut self.state.pieces[i];
+        if piece.kind == TrackKind::Random {
+            piece.random_choice = None;
+            let exit_rel = [Exit::Left, Exit::Straight, Exit::Right]
+                .into_iter()
+                .find(|&x| exit_edge(to.edge, x) == exit)
+                .unwrap_or(Exit::Straight);
+            self.events.push(Event::RandomExit {
+                piece: to.piece,
+                exit: exit_rel,
+            });
+        }
+        if to.piece != PieceId::Station && self.first_track_tick.is_none() {
+            self.first_track_tick = Some(self.game_ticks);
+            self.events.push(Event::FirstTrack);
+        }
+        self.loc = Some(super::train::Loc::On {
+            piece: to.piece,
+            seg: Segment::new(to.edge, exit, s),
+            s: 0.0,
+        });
+        Ok(())
+    }
+
+    fn score_piece(&mut self, id: PieceId) {
+        let Some(p) = self.state.piece(id) else {
+            return;
+        };
+        let kind = p.kind;
+        let points = kind.score();
+        if kind == TrackKind::Station {
+            return;
+        }
+        let pos = self.train_pose().map(|(p, _)| p).unwrap_or_default();
+        self.state.score += points;
+        self.state.pieces_crossed += 1;
+        let time_s = (self.game_ticks as f64 * self.dt()) as f32;
+        self.state.last_piece = Some(PieceScore {
+            points,
+            kind,
+            id,
+            pos,
+            time_s,
+        });
+        self.events.push(Event::Score {
+            points,
+            piece: kind,
+            id,
+            total: self.state.score,
+        });
+    }
+
+    /// Why the train cannot leave through the unjoined connector `here`: the nearest
+    /// connector ahead of it on another usable piece, or nothing.
+    fn stop_cause(&self, here: ConnectorRef) -> EndCause {
+        let Some((pos, dir)) = self.connector_pose(here) else {
+            return EndCause::TagLost { piece: here.piece };
+        };
+        let mut best: Option<(f32, f32)> = None;
+        for p in self
+            .state
+            .pieces
+            .iter()
+            .filter(|p| p.id != here.piece && p.joinable())
+        {
+            for c in &p.connectors {
+                // Only what lies ahead counts (a cone widened by half a tile): a neighbour
+                // beside or behind the exit is no near miss.
+                let rel = c.pos - pos;
+                let (ahead, side) = (rel.dot(dir), rel.cross(dir).abs());
+                let half = self.cfg.tag_size_mm / 2.0;
+                if ahead < -half / 2.0 || side > half + ahead.max(0.0) {
+                    continue;
+                }
+                let (d, ang) = super::joins::mismatch(pos, dir, c.pos, c.dir);
+                if d <= self.cfg.near_miss_mm && best.is_none_or(|b| d < b.0) {
+                    best = Some((d, ang));
+                }
+            }
+        }
+        match best {
+            Some((gap_mm, angle_deg)) => EndCause::NotJoined { gap_mm, angle_deg },
+            None => EndCause::NoTrackAhead,
+        }
+    }
+
+    /// Follows the joined track ahead of the train to the first connector not joined.
+    /// `route` receives the pieces passed on the way, starting with the train's own.
+    pub(crate) fn look_ahead(&mut self, route: &mut Vec<PieceId>) -> Option<NextConnection> {
+        let loc = self.loc?;
+        route.push(loc.piece());
+        let (mut at, mut dist) = match loc {
+            Loc::On { piece, seg, s } => (
+                ConnectorRef {
+                    piece,
+                    edge: seg.exit,
+                },
+                seg.length() - s,
+            ),
+            Loc::Gap { from, to, s, .. } => {
+                let len = self
+                    .connector_pose(to)
+                    .map_or(0.0, |(b, _)| from.distance(b));
+                let exit = self.choose_exit(to.piece, to.edge)?;
+                let seg = Segment::new(to.edge, exit, self.cfg.tag_size_mm);
+                (
+                    ConnectorRef {
+                        piece: to.piece,
+                        edge: exit,
+                    },
+                    (len - s).max(0.0) + seg.length(),
+                )
+            }
+        };
+        let mut visited: Vec<ConnectorRef> = Vec::new();
+        for _ in 0..MAX_HOPS {
+            let p = self.state.piece(at.piece)?;
+            let c = p.connector(at.edge)?;
+            let Some(next) = c.joined else {
+                // A lifted piece ahead needs no connection yet: it is in the player's hand.
+                if matches!(p.presence, Presence::Lifted | Presence::Missing) {
+                    return None;
+                }
+                return Some(NextConnection {
+                    connector: at,
+                    pos: c.pos,
+                    dir: c.dir,
+                    distance_mm: dist,
+                });
+            };
+            if visited.contains(&at) {
+                // The track ahead closes a loop: nothing is required.
+                return None;
+            }
+            visited.push(at);
+            if !route.contains(&next.piece) {
+                route.push(next.piece);
+            }
+            let gap = self
+                .connector_pose(next)
+                .map_or(0.0, |(b, _)| b.distance(c.pos));
+            let exit = self.choose_exit(next.piece, next.edge)?;
+            dist += gap + Segment::new(next.edge, exit, self.cfg.tag_size_mm).length();
+            at = ConnectorRef {
+                piece: next.piece,
+                edge: exit,
+            };
+        }
+        None
+    }
+}

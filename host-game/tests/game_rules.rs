@@ -1,0 +1,1102 @@
+//! Train Trax rules, one test per rule, driven through the public game API with scripted
+//! tag inputs in board millimetres.
+
+use host_game::game::autoplay::{pose_at, Lay};
+use host_game::game::{
+    BoardCorners, BoardError, EndCause, Event, Exit, Game, GameConfig, LinkState, NextConnection,
+    Phase, PieceId, Pose, Presence, Rng, Segment, StartTrigger, TagInput, TagKey, TagState,
+    TickInput, TrackKind, Vec2,
+};
+
+const S: f32 = 50.0;
+
+fn board() -> BoardCorners {
+    BoardCorners::from_three(
+        Vec2::new(0.0, 0.0),
+        Vec2::new(600.0, 0.0),
+        Vec2::new(600.0, 400.0),
+    )
+}
+
+/// A scripted table: the tags the box would report, fed to the game tick by tick.
+struct Table {
+    game: Game,
+    tags: Vec<TagInput>,
+    link: LinkState,
+    events: Vec<Event>,
+}
+
+impl Table {
+    fn new(cfg: GameConfig) -> Self {
+        Self {
+            game: Game::new(cfg).expect("valid config"),
+            tags: Vec::new(),
+            link: LinkState::Connected,
+            events: Vec::new(),
+        }
+    }
+
+    fn with_seed(seed: u64) -> Self {
+        Self::new(GameConfig {
+            seed,
+            ..GameConfig::default()
+        })
+    }
+
+    fn step(&mut self) -> Vec<Event> {
+        let b = board();
+        let ev = self
+            .game
+            .step(&TickInput {
+                tags: &self.tags,
+                board: Some(b),
+                link: self.link,
+            })
+            .to_vec();
+        self.events.extend_from_slice(&ev);
+        ev
+    }
+
+    fn run(&mut self, seconds: f32) -> Vec<Event> {
+        let n = (seconds * 60.0).round() as usize;
+        let mut all = Vec::new();
+        for _ in 0..n {
+            all.extend(self.step());
+        }
+        all
+    }
+
+    /// Runs until `pred` holds on an event or the time runs out; returns the event.
+    fn run_until(&mut self, max_s: f32, pred: impl Fn(&Event) -> bool) -> Option<Event> {
+        for _ in 0..(max_s * 60.0) as usize {
+            if let Some(e) = self.step().into_iter().find(|e| pred(e)) {
+                return Some(e);
+            }
+        }
+        None
+    }
+
+    fn put(&mut self, id: u16, track: u16, pose: Pose) {
+        self.tags.retain(|t| !(t.id == id && t.track == track));
+        self.tags.push(TagInput::seen(
+            id,
+            track,
+            pose.pos.x,
+            pose.pos.y,
+            pose.theta_deg,
+        ));
+    }
+
+    fn set_state(&mut self, id: u16, track: u16, state: TagState) {
+        for t in &mut self.tags {
+            if t.id == id && t.track == track {
+                t.state = state;
+            }
+        }
+    }
+
+    fn remove(&mut self, id: u16, track: u16) {
+        self.tags.retain(|t| !(t.id == id && t.track == track));
+    }
+
+    /// Holds the start tag until the game is set up.
+    fn start(&mut self) {
+        self.step();
+        self.put(3, 0, Pose::new(300.0, 200.0, 0.0));
+        let started = self.run_until(6.0, |e| *e == Event::GameStarted);
+        assert!(started.is_some(), "start tag did not start a game");
+        self.remove(3, 0);
+    }
+
+    fn id_of(&self, kind: TrackKind) -> u16 {
+        self.game.state().ids_of(kind)[0]
+    }
+
+    fn next(&self) -> NextConnection {
+        self.game
+            .state()
+            .next_connection
+            .expect("a required connection")
+    }
+
+    /// Lays a tag of `kind` flush at the next required connection; returns its pose.
+    fn lay(&mut self, kind: TrackKind, track: u16, lay: Lay) -> Pose {
+        let pose = pose_at(&self.next(), kind, lay, S).expect("layable");
+        let id = self.id_of(kind);
+        self.put(id, track, pose);
+        self.step();
+        pose
+    }
+}
+
+fn key(id: u16, track: u16) -> PieceId {
+    PieceId::Tag(TagKey { id, track })
+}
+
+fn scores(events: &[Event]) -> Vec<(u32, TrackKind)> {
+    events
+        .iter()
+        .filter_map(|e| match e {
+            Event::Score { points, piece, .. } => Some((*points, *piece)),
+            _ => None,
+        })
+        .collect()
+}
+
+fn ending(events: &[Event]) -> Option<EndCause> {
+    events.iter().find_map(|e| match e {
+        Event::GameOver { ending } => Some(ending.cause),
+        _ => None,
+    })
+}
+
+/// A connection-like turtle for laying pieces where no connection is required yet.
+fn at(pos: Vec2, dir: Vec2) -> NextConnection {
+    NextConnection {
+        connector: host_game::game::ConnectorRef {
+            piece: PieceId::Station,
+            edge: 0,
+        },
+        pos,
+        dir,
+        distance_mm: 0.0,
+    }
+}
+
+#[test]
+fn board_grid_from_three_tags_with_mirrored_fourth_corner() {
+    let mut game = Game::new(GameConfig::default()).unwrap();
+    // A skewed parallelogram: the fourth corner mirrors the upper-right one.
+    let tags = [
+        TagInput::seen(0, 0, 0.0, 0.0, 0.0),
+        TagInput::seen(1, 1, 620.0, 0.0, 0.0),
+        TagInput::seen(2, 2, 640.0, 430.0, 0.0),
+    ];
+    let ev = game
+        .step(&TickInput {
+            tags: &tags,
+            board: None,
+            link: LinkState::Connected,
+        })
+        .to_vec();
+    assert_eq!(ev, vec![Event::BoardFound { cols: 12, rows: 8 }]);
+    let st = game.state();
+    let grid = st.board.expect("board fitted");
+    assert_eq!(grid.corners.lower_left, Vec2::new(20.0, 430.0));
+    assert_eq!((grid.cols, grid.rows), (12, 8));
+    // 620 mm holds 12 tiles with 10 mm to spare: centred, the first tile centre sits 30 mm in.
+    let c = grid.tile_centre(host_game::game::Tile { col: 0, row: 0 });
+    let side_v = Vec2::new(20.0, 430.0);
+    let axis_v = side_v * (1.0 / side_v.length());
+    let margin_v = (side_v.length() - 400.0) / 2.0;
+    let want = Vec2::new(10.0 + 25.0, 0.0) + axis_v * (margin_v + 25.0);
+    assert!(c.distance(want) < 1e-3, "{c:?} vs {want:?}");
+    assert!(matches!(st.phase, Phase::WaitingForStart { .. }));
+
+    // Too small for an edge tile that is not a corner.
+    let mut small = Game::new(GameConfig::default()).unwrap();
+    let corners = BoardCorners::from_three(
+        Vec2::new(0.0, 0.0),
+        Vec2::new(120.0, 0.0),
+        Vec2::new(120.0, 90.0),
+    );
+    small.step(&TickInput {
+        tags: &[],
+        board: Some(corners),
+        link: LinkState::Connected,
+    });
+    assert_eq!(
+        small.state().board_error,
+        Some(BoardError::TooSmall { cols: 2, rows: 1 })
+    );
+    assert_eq!(small.state().phase, Phase::WaitingForBoard);
+}
+
+#[test]
+fn start_tag_held_five_seconds_starts_and_deals_the_thesis_set() {
+    let mut t = Table::with_seed(3);
+    t.step();
+    t.put(3, 0, Pose::new(300.0, 200.0, 0.0));
+    let ev = t.run(4.9);
+    let Phase::WaitingForStart { progress } = t.game.state().phase else {
+        panic!("started early: {:?}", t.game.state().phase);
+    };
+    assert!((progress - 0.98).abs() < 0.01, "progress {progress}");
+    let countdown: Vec<u32> = ev
+        .iter()
+        .filter_map(|e| match e {
+            Event::StartProgress { remaining_s } => Some(*remaining_s),
+            _ => None,
+        })
+        .collect();
+    assert_eq!(countdown, vec![4, 3, 2, 1]);
+    let ev = t.run(0.1);
+    assert!(ev.contains(&Event::GameStarted));
+    assert!(matches!(t.game.state().phase, Phase::Station { .. }));
+    // Nine track IDs: the thesis's eight types, the ninth tag gets the deck's first again.
+    let st = t.game.state();
+    assert_eq!(st.dealt.len(), 9);
+    assert_eq!(st.ids_of(TrackKind::Straight).len(), 4);
+    assert_eq!(st.ids_of(TrackKind::Turn).len(), 3);
+    assert_eq!(st.ids_of(TrackKind::Crossing).len(), 1);
+    assert_eq!(st.ids_of(TrackKind::Random).len(), 1);
+
+    // A hold interrupted for longer than the dropout starts from zero.
+    let mut t = Table::with_seed(3);
+    t.step();
+    t.put(3, 0, Pose::new(300.0, 200.0, 0.0));
+    t.run(3.0);
+    t.remove(3, 0);
+    let ev = t.run(1.0);
+    assert!(ev.contains(&Event::StartCancelled));
+    t.put(3, 0, Pose::new(300.0, 200.0, 0.0));
+    t.run(4.5);
+    assert!(matches!(
+        t.game.state().phase,
+        Phase::WaitingForStart { .. }
+    ));
+    t.run(0.6);
+    assert!(matches!(t.game.state().phase, Phase::Station { .. }));
+}
+
+#[test]
+fn station_on_edge_tile_never_corner_facing_middle_then_departs_after_wait() {
+    let mut sides = [0u32; 4];
+    for seed in 0..120 {
+        let mut t = Table::with_seed(seed);
+        t.start();
+        let st = t.game.state();
+        let grid = st.board.unwrap();
+        let tile = st.station_tile.expect("station placed");
+        assert!(!grid.is_corner(tile), "seed {seed}: corner tile {tile:?}");
+        let on_edge = tile.col == 0
+            || tile.row == 0
+            || tile.col == grid.cols - 1
+            || tile.row == grid.rows - 1;
+        assert!(on_edge, "seed {seed}: {tile:?} not on the edge");
+        let station = st.piece(PieceId::Station).unwrap();
+        let dir = station.connector(0).unwrap().dir;
+        let inward = if tile.row == 0 {
+            sides[0] += 1;
+            Vec2::new(0.0, 1.0)
+        } else if tile.col == grid.cols - 1 {
+            sides[1] += 1;
+            Vec2::new(-1.0, 0.0)
+        } else if tile.row == grid.rows - 1 {
+            sides[2] += 1;
+            Vec2::new(0.0, -1.0)
+        } else {
+            sides[3] += 1;
+            Vec2::new(1.0, 0.0)
+        };
+        assert!(dir.distance(inward) < 1e-5, "seed {seed}: faces {dir:?}");
+        assert!((grid.centre() - station.pose.pos).dot(dir) > 0.0);
+        let train = st.train.unwrap();
+        assert!(train.pos.distance(grid.tile_centre(tile)) < 1e-3);
+        assert_eq!(train.speed_mm_s, 0.0);
+    }
+    assert!(sides.iter().all(|&n| n > 10), "sides {sides:?}");
+
+    let mut t = Table::with_seed(5);
+    t.start();
+    t.run_until(4.0, |e| *e == Event::Departure)
+        .expect("departure");
+    let time = t.game.state().time_s;
+    assert!((time - 3.0).abs() < 0.02, "departed at {time} s");
+    assert_eq!(t.game.state().phase, Phase::Running);
+    t.step();
+    assert!((t.game.state().train.unwrap().speed_mm_s - 20.0).abs() < 1e-3);
+}
+
+#[test]
+fn random_track_takes_all_three_exits_and_never_goes_back() {
+    let mut seen = [0u32; 3];
+    for seed in 0..60 {
+        let mut t = Table::with_seed(seed);
+        t.start();
+        t.lay(TrackKind::Straight, 1, Lay::Straight);
+        let r = t.lay(TrackKind::Random, 1, Lay::Straight);
+        // Straights on all three open sides of the random track.
+        let d = Vec2::from_angle_deg(r.theta_deg);
+        let station_dir = t
+            .game
+            .state()
+            .piece(PieceId::Station)
+            .unwrap()
+            .connector(0)
+            .unwrap()
+            .dir;
+        assert!(d.distance(station_dir) < 1e-4);
+        let sid = t.id_of(TrackKind::Straight);
+        let mut exits = Vec::new();
+        for (n, turn) in [(-90.0f32, 10u16), (0.0, 11), (90.0, 12)] {
+            let out = station_dir.rotated_deg(n);
+            let centre = r.pos + out * S;
+            t.put(
+                sid,
+                turn,
+                Pose {
+                    pos: centre,
+                    theta_deg: out.angle_deg(),
+                },
+            );
+            exits.push((turn, out));
+        }
+        let ev = t.run(12.0);
+        let exit = ev
+            .iter()
+            .find_map(|e| match e {
+                Event::RandomExit { exit, .. } => Some(*exit),
+                _ => None,
+            })
+            .expect("train entered the random track");
+        let idx = match exit {
+            Exit::Left => 0,
+            Exit::Straight => 1,
+            Exit::Right => 2,
+        };
+        seen[idx] += 1;
+        // The piece after the random one is the exit's straight, never the way back.
+        let pieces: Vec<PieceId> = ev
+            .iter()
+            .filter_map(|e| match e {
+                Event::Score { id, .. } => Some(*id),
+                _ => None,
+            })
+            .collect();
+        assert_eq!(pieces.len(), 3, "seed {seed}: {pieces:?}");
+        assert_eq!(pieces[2], key(sid, exits[idx].0), "seed {seed}: {exit:?}");
+        assert_eq!(ending(&ev), Some(EndCause::NoTrackAhead));
+        let stop = t.game.state().train.unwrap();
+        let want = r.pos + exits[idx].1 * (S * 1.5);
+        assert!(
+            stop.pos.distance(want) < 0.01,
+            "seed {seed}: {:?} vs {want:?}",
+            stop.pos
+        );
+    }
+    assert!(seen.iter().all(|&n| n >= 10), "exits {seen:?}");
+}
+
+#[test]
+fn crossing_goes_straight_through() {
+    let mut t = Table::with_seed(11);
+    t.start();
+    let c = t.lay(TrackKind::Crossing, 1, Lay::Straight);
+    let dir = t.next().dir;
+    t.lay(TrackKind::Straight, 1, Lay::Straight);
+    // Pieces on both sides of the crossing: the train must ignore them.
+    let sid = t.id_of(TrackKind::Straight);
+    for (n, track) in [(-90.0f32, 2u16), (90.0, 3)] {
+        let out = dir.rotated_deg(n);
+        t.put(
+            sid,
+            track,
+            Pose {
+                pos: c.pos + out * S,
+                theta_deg: out.angle_deg(),
+            },
+        );
+    }
+    let ev = t.run(15.0);
+    assert_eq!(
+        scores(&ev),
+        vec![(50, TrackKind::Crossing), (100, TrackKind::Straight)]
+    );
+    let stop = t.game.state().train.unwrap();
+    assert!(stop.pos.distance(c.pos + dir * (S * 1.5)) < 0.01);
+    assert!((stop.heading_deg - dir.angle_deg()).abs() < 0.01);
+    assert_eq!(ending(&ev), Some(EndCause::NoTrackAhead));
+}
+
+#[test]
+fn turn_is_a_true_quarter_circle_arc() {
+    let seg = Segment::new(0, 1, S);
+    assert!((seg.length() - std::f32::consts::PI * S / 4.0).abs() < 1e-4);
+    assert!((seg.length() - 39.27).abs() < 0.01);
+
+    let mut t = Table::with_seed(2);
+    t.start();
+    let turn = t.lay(TrackKind::Turn, 1, Lay::TurnRight);
+    let conn_after = t.next();
+    t.lay(TrackKind::Straight, 1, Lay::Straight);
+    // The arc centre is the tile corner between the entry and exit edges.
+    let station_dir = t
+        .game
+        .state()
+        .piece(PieceId::Station)
+        .unwrap()
+        .connector(0)
+        .unwrap()
+        .dir;
+    let corner = turn.pos - station_dir * (S / 2.0) + conn_after.dir * (S / 2.0);
+    let mut on_turn = 0;
+    let mut marks = Vec::new();
+    for _ in 0..(20 * 60) {
+        let ev = t.step();
+        let tr = t.game.state().train.unwrap();
+        if tr.piece == key(t.id_of(TrackKind::Turn), 1) && !tr.in_gap {
+            on_turn += 1;
+            assert!(
+                (tr.pos.distance(corner) - 25.0).abs() < 0.01,
+                "off the arc: {:?}",
+                tr.pos
+            );
+        }
+        for e in ev {
+            if let Event::Score { .. } = e {
+                marks.push(tr.distance_mm);
+            }
+        }
+    }
+    assert!(on_turn > 60);
+    // Distance from leaving the station to leaving the turn, and across the next straight.
+    assert_eq!(marks.len(), 2);
+    let d_turn = marks[0] - 25.0;
+    let d_straight = marks[1] - marks[0];
+    let step = 0.5; // at most one tick of travel at these speeds
+    assert!((d_turn - 39.27).abs() < step, "turn {d_turn}");
+    assert!((d_straight - 50.0).abs() < step, "straight {d_straight}");
+    assert!((conn_after.dir.angle_deg() - station_dir.rotated_deg(90.0).angle_deg()).abs() < 1e-3);
+}
+
+#[test]
+fn score_per_piece_crossed_with_last_piece_shown() {
+    let mut t = Table::with_seed(21);
+    t.start();
+    t.lay(TrackKind::Straight, 1, Lay::Straight);
+    t.lay(TrackKind::Turn, 1, Lay::TurnLeft);
+    t.lay(TrackKind::Crossing, 1, Lay::Straight);
+    t.lay(TrackKind::Turn, 2, Lay::TurnRight);
+    let ev = t.run(40.0);
+    assert_eq!(
+        scores(&ev),
+        vec![
+            (100, TrackKind::Straight),
+            (200, TrackKind::Turn),
+            (50, TrackKind::Crossing),
+            (200, TrackKind::Turn)
+        ]
+    );
+    let st = t.game.state();
+    assert_eq!(st.score, 550);
+    assert_eq!(st.pieces_crossed, 4);
+    let last = st.last_piece.unwrap();
+    assert_eq!((last.points, last.kind), (200, TrackKind::Turn));
+    assert_eq!(last.id, key(t.id_of(TrackKind::Turn), 2));
+    let Phase::Over { ending } = st.phase else {
+        panic!("not over")
+    };
+    assert_eq!(ending.score, 550);
+    assert_eq!(ending.cause, EndCause::NoTrackAhead);
+}
+
+#[test]
+fn next_required_connection_is_highlighted_ahead() {
+    let mut t = Table::with_seed(4);
+    t.start();
+    let st = t.game.state();
+    let exit = st
+        .piece(PieceId::Station)
+        .unwrap()
+        .connector(0)
+        .unwrap()
+        .pos;
+    let n = t.next();
+    assert!(n.pos.distance(exit) < 1e-4);
+    assert!((n.distance_mm - 25.0).abs() < 1e-3);
+    let p = t.lay(TrackKind::Straight, 1, Lay::Straight);
+    let n = t.next();
+    assert_eq!(n.connector.piece, key(t.id_of(TrackKind::Straight), 1));
+    assert!(n.pos.distance(p.pos + n.dir * 25.0) < 1e-3);
+    assert!((n.distance_mm - 75.0).abs() < 1e-3);
+    assert_eq!(
+        t.game.state().route_ahead,
+        vec![PieceId::Station, n.connector.piece]
+    );
+}
+
+#[test]
+fn train_glides_across_a_small_gap() {
+    let mut t = Table::with_seed(8);
+    t.start();
+    let n = t.next();
+    // 6 mm short of flush: inside the join distance, so joined, but a visible gap.
+    let mut pose = pose_at(&n, TrackKind::Straight, Lay::Straight, S).unwrap();
+    pose.pos = pose.pos + n.dir * 6.0;
+    let sid = t.id_of(TrackKind::Straight);
+    t.put(sid, 1, pose);
+    let ev = t.step();
+    assert!(ev.iter().any(|e| matches!(e, Event::Joined { .. })));
+    let mut last = t.game.state().train.unwrap();
+    let mut gap_ticks = 0;
+    for _ in 0..(10 * 60) {
+        t.step();
+        let tr = t.game.state().train.unwrap();
+        let jump = tr.pos.distance(last.pos);
+        let limit = tr.speed_mm_s.max(last.speed_mm_s) / 60.0 + 1e-3;
+        assert!(jump <= limit, "jumped {jump} mm");
+        if tr.in_gap {
+            gap_ticks += 1;
+            let from = n.pos;
+            let along = (tr.pos - from).dot(n.dir);
+            assert!((0.0..=6.0).contains(&along) && (tr.pos - from).cross(n.dir).abs() < 1e-3);
+        }
+        last = tr;
+    }
+    // 6 mm at 20 mm/s: about 18 ticks.
+    assert!(
+        (15..=20).contains(&gap_ticks),
+        "{gap_ticks} ticks in the gap"
+    );
+    assert_eq!(scores(&t.events), vec![(100, TrackKind::Straight)]);
+}
+
+/// Lays a ring of 4 turns and 4 straights through the station's tile; the last straight
+/// goes where the station was once it has gone.
+#[test]
+fn loop_of_four_turns_and_four_straights_runs_for_minutes() {
+    let mut t = Table::with_seed(9);
+    t.start();
+    let station = t.game.state().piece(PieceId::Station).unwrap().pose;
+    let (tid, sid) = (t.id_of(TrackKind::Turn), t.id_of(TrackKind::Straight));
+    let mut conn = t.next();
+    let seq = [
+        (TrackKind::Turn, Lay::TurnRight),
+        (TrackKind::Straight, Lay::Straight),
+        (TrackKind::Turn, Lay::TurnRight),
+        (TrackKind::Straight, Lay::Straight),
+        (TrackKind::Turn, Lay::TurnRight),
+        (TrackKind::Straight, Lay::Straight),
+        (TrackKind::Turn, Lay::TurnRight),
+    ];
+    for (i, (kind, lay)) in seq.iter().enumerate() {
+        let pose = pose_at(&conn, *kind, *lay, S).unwrap();
+        let id = if *kind == TrackKind::Turn { tid } else { sid };
+        t.put(id, i as u16 + 1, pose);
+        let out = match lay {
+            Lay::TurnRight => conn.dir.rotated_deg(90.0),
+            _ => conn.dir,
+        };
+        conn = at(pose.pos + out * (S / 2.0), out);
+    }
+    t.step();
+    assert_eq!(
+        t.game.state().joins().len(),
+        7,
+        "station plus six joins in the open ring"
+    );
+    t.run_until(15.0, |e| *e == Event::StationGone)
+        .expect("station goes");
+    assert!(t.game.state().piece(PieceId::Station).is_none());
+    t.put(sid, 20, station);
+    t.step();
+    assert_eq!(t.game.state().joins().len(), 8, "ring closed");
+    assert_eq!(
+        t.game.state().next_connection,
+        None,
+        "a closed loop needs nothing"
+    );
+
+    let ring_len = 4.0 * std::f32::consts::PI * S / 4.0 + 4.0 * S;
+    let mut last_score = t.game.state().score;
+    for minute in 0..5 {
+        let ev = t.run(60.0);
+        assert_eq!(ending(&ev), None, "ended in minute {minute}");
+        let st = t.game.state();
+        assert!(
+            st.score > last_score + 1200,
+            "minute {minute}: {} -> {}",
+            last_score,
+            st.score
+        );
+        last_score = st.score;
+        let tr = st.train.unwrap();
+        // Inside the ring's 3 x 3 tiles at all times.
+        let c = station.pos + Vec2::from_angle_deg(station.theta_deg).rotated_deg(90.0) * S;
+        assert!((tr.pos.x - c.x).abs() <= 75.0 && (tr.pos.y - c.y).abs() <= 75.0);
+    }
+    let st = t.game.state();
+    let tr = st.train.unwrap();
+    // Accelerating without end since the first track, reached at 3 s + 25 mm / 20 mm/s.
+    let want_speed = 20.0 + 1.0 * (st.time_s - 4.25);
+    assert!(
+        (tr.speed_mm_s - want_speed).abs() < 0.05,
+        "{} vs {want_speed}",
+        tr.speed_mm_s
+    );
+    // From the station centre: 25 mm to its exit, then whole pieces around the ring.
+    let laps = (tr.distance_mm - 25.0) / ring_len;
+    let expected = (laps * 8.0) as i64;
+    assert!(
+        (st.pieces_crossed as i64 - expected).abs() <= 1,
+        "{} vs {expected}",
+        st.pieces_crossed
+    );
+    assert!(laps > 50.0, "only {laps} laps");
+    assert_eq!(st.score % 50, 0);
+}
+
+#[test]
+fn carry_train_rides_with_a_lifted_track() {
+    let mut t = Table::with_seed(13);
+    t.start();
+    t.lay(TrackKind::Straight, 1, Lay::Straight);
+    let p2 = t.lay(TrackKind::Straight, 2, Lay::Straight);
+    let sid = t.id_of(TrackKind::Straight);
+    t.run_until(20.0, |e| matches!(e, Event::Score { .. }))
+        .unwrap();
+    t.run(1.0);
+    let before = t.game.state().train.unwrap();
+    assert_eq!(before.piece, key(sid, 2));
+    // Pick it up and carry it 120 mm sideways, turned by 90 degrees.
+    t.set_state(sid, 2, TagState::Lifted);
+    let ev = t.run(0.1);
+    assert!(ev.contains(&Event::TrainLifted));
+    let lifted = t.game.state().train.unwrap();
+    let moved = Pose::new(p2.pos.x + 120.0, p2.pos.y + 10.0, p2.theta_deg + 90.0);
+    t.put(sid, 2, moved);
+    t.set_state(sid, 2, TagState::Lifted);
+    t.run(2.0);
+    let carried = t.game.state().train.unwrap();
+    assert!(carried.carried && carried.speed_mm_s == 0.0);
+    let local = (lifted.pos - p2.pos).rotated_deg(90.0);
+    assert!(
+        carried.pos.distance(moved.pos + local) < 0.01,
+        "{:?}",
+        carried.pos
+    );
+    // Down again with a straight ahead: the train goes on from the new place.
+    t.set_state(sid, 2, TagState::Seen);
+    let dir = Vec2::from_angle_deg(moved.theta_deg);
+    t.put(
+        sid,
+        3,
+        Pose {
+            pos: moved.pos + dir * S,
+            theta_deg: moved.theta_deg,
+        },
+    );
+    t.step();
+    // The wait in the air did not count as acceleration time.
+    let going = t.game.state().train.unwrap().speed_mm_s;
+    assert!(
+        (going - before.speed_mm_s).abs() < 0.04,
+        "{going} vs {}",
+        before.speed_mm_s
+    );
+    let ev = t.run(10.0);
+    assert!(t.events.contains(&Event::TrainSetDown));
+    assert_eq!(scores(&ev).len(), 2, "{ev:?}");
+    assert_eq!(t.game.state().train.unwrap().piece, key(sid, 3));
+
+    // A tag that vanishes and comes back with a new track number is the carried track.
+    let mut t = Table::with_seed(13);
+    t.start();
+    let p = t.lay(TrackKind::Straight, 1, Lay::Straight);
+    t.run_until(10.0, |e| *e == Event::FirstTrack).unwrap();
+    t.remove(sid, 1);
+    t.run(2.0);
+    assert!(t.game.state().train.unwrap().carried);
+    t.put(sid, 7, p);
+    t.run(0.1);
+    let tr = t.game.state().train.unwrap();
+    assert!(!tr.carried && tr.piece == key(sid, 7));
+    assert_eq!(t.game.state().phase, Phase::Running);
+}
+
+#[test]
+fn ghost_track_keeps_the_train_going_and_goes_when_the_tag_goes() {
+    let mut t = Table::with_seed(17);
+    t.start();
+    t.lay(TrackKind::Straight, 1, Lay::Straight);
+    t.lay(TrackKind::Turn, 1, Lay::TurnLeft);
+    t.lay(TrackKind::Straight, 2, Lay::Straight);
+    let (sid, tid) = (t.id_of(TrackKind::Straight), t.id_of(TrackKind::Turn));
+    // A hand covers the turn before the train gets there.
+    t.set_state(tid, 1, TagState::Occluded);
+    let ev = t.run(30.0);
+    assert_eq!(
+        scores(&ev),
+        vec![
+            (100, TrackKind::Straight),
+            (200, TrackKind::Turn),
+            (100, TrackKind::Straight)
+        ]
+    );
+    assert_eq!(
+        t.game.state().piece(key(tid, 1)).unwrap().presence,
+        Presence::Ghost
+    );
+    assert_eq!(ending(&ev), Some(EndCause::NoTrackAhead));
+    // The tag really went away: the ghost goes.
+    t.remove(tid, 1);
+    t.step();
+    assert!(t.game.state().piece(key(tid, 1)).is_none());
+    assert!(t.game.state().piece(key(sid, 2)).is_some());
+}
+
+fn gauss(rng: &mut Rng) -> f32 {
+    let u1 = rng.unit().max(1e-7);
+    let u2 = rng.unit();
+    (-2.0 * u1.ln()).sqrt() * (std::f32::consts::TAU * u2).cos()
+}
+
+#[test]
+fn hysteresis_pose_noise_never_breaks_resting_joins_but_separation_does() {
+    let cfg = GameConfig {
+        start_trigger: StartTrigger::TrackAhead,
+        ..GameConfig::default()
+    };
+    let mut t = Table::new(cfg.clone());
+    t.step();
+    assert!(matches!(t.game.state().phase, Phase::Station { .. }));
+    let sid = t.id_of(TrackKind::Straight);
+    // A sloppy chain of six straights away from the station: each 7.2 mm short of flush and
+    // turned by 15 degrees, close to the 8 mm / 20 degree join limits.
+    let mut rest = Vec::new();
+    let mut pos = Vec2::new(150.0, 200.0);
+    let mut theta = 0.0f32;
+    for i in 0..6u16 {
+        rest.push(Pose {
+            pos,
+            theta_deg: theta,
+        });
+        let dir = Vec2::from_angle_deg(theta);
+        let turn = if i % 2 == 0 { 15.0 } else { -15.0 };
+        let next_theta = theta + turn;
+        let next_dir = Vec2::from_angle_deg(next_theta);
+        pos = pos + dir * 25.0 + dir * 7.2 + next_dir * 25.0;
+        theta = next_theta;
+    }
+    for (i, p) in rest.iter().enumerate() {
+        t.put(sid, i as u16 + 1, *p);
+    }
+    t.step();
+    assert_eq!(t.game.state().joins().len(), 5);
+    let mut rng = Rng::new(99);
+    let mut beyond_join = 0u32;
+    let start = t.events.len();
+    for _ in 0..(10 * 60 * 60) {
+        for (i, p) in rest.iter().enumerate() {
+            let noisy = Pose::new(
+                p.pos.x + 0.3 * gauss(&mut rng),
+                p.pos.y + 0.3 * gauss(&mut rng),
+                p.theta_deg + 0.2 * gauss(&mut rng),
+            );
+            t.put(sid, i as u16 + 1, noisy);
+        }
+        t.step();
+        // How often a plain threshold would have dropped a link.
+        let st = t.game.state();
+        for (a, b) in st.joins() {
+            let ca = st.piece(a.piece).unwrap().connector(a.edge).unwrap();
+            let cb = st.piece(b.piece).unwrap().connector(b.edge).unwrap();
+            let (d, ang) = host_game::game::mismatch(ca.pos, ca.dir, cb.pos, cb.dir);
+            if d >= cfg.join_distance_mm || ang >= cfg.join_angle_deg {
+                beyond_join += 1;
+            }
+        }
+        assert_eq!(st.joins().len(), 5);
+    }
+    assert!(!t.events[start..]
+        .iter()
+        .any(|e| matches!(e, Event::Unjoined { .. })));
+    assert!(
+        beyond_join > 100,
+        "the noise never reached the join limit ({beyond_join})"
+    );
+
+    // A clear separation (20 mm) breaks; 12 mm (between the thresholds) does not rejoin.
+    let last = rest[5];
+    let dir = Vec2::from_angle_deg(last.theta_deg);
+    t.put(
+        sid,
+        6,
+        Pose {
+            pos: last.pos + dir * 20.0,
+            ..last
+        },
+    );
+    let ev = t.step();
+    assert_eq!(
+        ev.iter()
+            .filter(|e| matches!(e, Event::Unjoined { .. }))
+            .count(),
+        1
+    );
+    t.put(
+        sid,
+        6,
+        Pose {
+            pos: last.pos + dir * 5.5,
+            ..last
+        },
+    );
+    t.step();
+    assert_eq!(t.game.state().joins().len(), 4);
+    t.put(sid, 6, last);
+    let ev = t.step();
+    assert_eq!(
+        ev.iter()
+            .filter(|e| matches!(e, Event::Joined { .. }))
+            .count(),
+        1
+    );
+}
+
+#[test]
+fn end_causes_no_track_not_joined_tag_lost_box_disconnected() {
+    // No track ahead: the train leaves the station and stops at its exit.
+    let mut t = Table::with_seed(30);
+    t.start();
+    let exit = t.next().pos;
+    let ev = t.run(10.0);
+    assert_eq!(ending(&ev), Some(EndCause::NoTrackAhead));
+    let Phase::Over { ending: over } = t.game.state().phase else {
+        panic!()
+    };
+    assert!(
+        (over.time_s - 4.25).abs() < 0.05,
+        "ended at {}",
+        over.time_s
+    );
+    assert!(over.train_pos.distance(exit) < 0.01);
+
+    // Track ahead but not joined: 12 mm away, then facing 30 degrees off.
+    for (gap, turn) in [(12.0f32, 0.0f32), (0.0, 30.0)] {
+        let mut t = Table::with_seed(30);
+        t.start();
+        let n = t.next();
+        let mut pose = pose_at(&n, TrackKind::Straight, Lay::Straight, S).unwrap();
+        pose.pos = pose.pos + n.dir * gap;
+        pose.theta_deg += turn;
+        // Turning about the tag centre moves the near connector: recompute it.
+        let near = pose.pos - Vec2::from_angle_deg(pose.theta_deg) * 25.0;
+        let sid = t.id_of(TrackKind::Straight);
+        t.put(sid, 1, pose);
+        let ev = t.run(10.0);
+        match ending(&ev) {
+            Some(EndCause::NotJoined { gap_mm, angle_deg }) => {
+                assert!((gap_mm - near.distance(n.pos)).abs() < 0.01, "gap {gap_mm}");
+                assert!((angle_deg - turn).abs() < 0.01, "angle {angle_deg}");
+            }
+            other => panic!("{other:?}"),
+        }
+    }
+
+    // Tag lost: the train's track is taken away and not laid again within 5 s.
+    let mut t = Table::with_seed(30);
+    t.start();
+    t.lay(TrackKind::Straight, 1, Lay::Straight);
+    let sid = t.id_of(TrackKind::Straight);
+    t.run_until(10.0, |e| *e == Event::FirstTrack).unwrap();
+    t.remove(sid, 1);
+    let ev = t.run(4.9);
+    assert_eq!(ending(&ev), None);
+    let ev = t.run(0.2);
+    assert_eq!(ending(&ev), Some(EndCause::TagLost { piece: key(sid, 1) }));
+
+    // Box disconnected while running.
+    let mut t = Table::with_seed(30);
+    t.start();
+    t.lay(TrackKind::Straight, 1, Lay::Straight);
+    t.run(4.0);
+    t.link = LinkState::Disconnected;
+    let ev = t.run(1.0 / 60.0);
+    assert_eq!(ending(&ev), Some(EndCause::BoxDisconnected));
+    // A stale link keeps missing tags as ghosts instead of ending or removing them.
+    let mut t = Table::with_seed(30);
+    t.start();
+    t.lay(TrackKind::Straight, 1, Lay::Straight);
+    t.link = LinkState::Stale;
+    t.remove(sid, 1);
+    t.run(1.0);
+    assert_eq!(
+        t.game.state().piece(key(sid, 1)).unwrap().presence,
+        Presence::Ghost
+    );
+}
+
+fn scripted_game(seed: u64) -> (Vec<Event>, String) {
+    use host_game::game::autoplay::{AutoParams, AutoPlayer};
+    let mut t = Table::with_seed(seed);
+    t.start();
+    // The player's tray: every track tag lies off the board until used.
+    let ids: Vec<(u16, TrackKind)> = t.game.state().dealt.clone();
+    for (i, (id, _)) in ids.iter().enumerate() {
+        t.put(*id, 0, Pose::new(40.0 + 60.0 * i as f32, -150.0, 0.0));
+    }
+    let mut player = AutoPlayer::new(AutoParams {
+        miss_chance: 0.1,
+        seed,
+        ..AutoParams::default()
+    });
+    for _ in 0..(180 * 60) {
+        if let Some(p) = player.decide(t.game.state(), S) {
+            t.put(
+                p.tag.id,
+                p.tag.track,
+                Pose::new(p.x_mm, p.y_mm, p.theta_deg),
+            );
+        }
+        t.step();
+        if matches!(t.game.state().phase, Phase::Over { .. }) {
+            break;
+        }
+    }
+    (t.events.clone(), format!("{:?}", t.game.state()))
+}
+
+#[test]
+fn determinism_same_seed_same_game() {
+    let a = scripted_game(42);
+    let b = scripted_game(42);
+    assert_eq!(a, b);
+    assert!(
+        scores(&a.0).len() >= 3,
+        "too short to mean anything: {:?}",
+        scores(&a.0)
+    );
+    let c = scripted_game(43);
+    assert_ne!(a.1, c.1);
+}
+
+#[test]
+fn start_trigger_option_track_ahead_starts_the_train() {
+    assert_eq!(GameConfig::default().start_trigger, StartTrigger::StartTag);
+    let mut t = Table::new(GameConfig {
+        start_trigger: StartTrigger::TrackAhead,
+        ..GameConfig::default()
+    });
+    let ev = t.step();
+    assert!(ev.contains(&Event::GameStarted));
+    t.run(20.0);
+    assert_eq!(t.game.state().phase, Phase::Station { departs_in_s: None });
+    assert_eq!(t.game.state().train.unwrap().speed_mm_s, 0.0);
+    let n = t.next();
+    let pose = pose_at(&n, TrackKind::Straight, Lay::Straight, S).unwrap();
+    let sid = t.id_of(TrackKind::Straight);
+    t.put(sid, 1, pose);
+    let ev = t.step();
+    assert!(ev.contains(&Event::Departure), "{ev:?}");
+    assert_eq!(t.game.state().phase, Phase::Running);
+    // After the ending a new station comes by itself, 5 s later.
+    let over = t.run_until(20.0, |e| matches!(e, Event::GameOver { .. }));
+    assert!(matches!(
+        over,
+        Some(Event::GameOver { ending }) if ending.cause == EndCause::NoTrackAhead
+    ));
+    let ev = t.run(4.9);
+    assert!(!ev.contains(&Event::GameStarted));
+    let ev = t.run(0.2);
+    assert!(ev.contains(&Event::GameStarted));
+}
+
+/// Garbage from a broken box (NaN, huge poses, unknown IDs, flapping states and links,
+/// impossible boards) never panics, and the bookkeeping stays consistent.
+#[test]
+fn garbage_input_never_panics_and_keeps_invariants() {
+    let mut rng = Rng::new(2024);
+    let odd = [
+        f32::NAN,
+        f32::INFINITY,
+        -f32::INFINITY,
+        1e30,
+        -1e30,
+        0.0,
+        1e-30,
+    ];
+    let (mut started, mut with_pieces) = (0, 0);
+    for round in 0..20u64 {
+        let cfg = GameConfig {
+            seed: round,
+            start_hold_s: 0.2,
+            start_trigger: if round % 2 == 0 {
+                StartTrigger::StartTag
+            } else {
+                StartTrigger::TrackAhead
+            },
+            ..GameConfig::default()
+        };
+        let mut game = Game::new(cfg).unwrap();
+        let mut total = 0u32;
+        for _ in 0..3000 {
+            let mut tags = Vec::new();
+            for _ in 0..rng.below(14) {
+                let mut v = |lo: f32, hi: f32| {
+                    if rng.below(50) == 0 {
+                        odd[rng.below(odd.len() as u32) as usize]
+                    } else {
+                        rng.range(lo, hi)
+                    }
+                };
+                let (x, y, th) = (v(-100.0, 700.0), v(-100.0, 500.0), v(-400.0, 400.0));
+                let state =
+                    [TagState::Seen, TagState::Occluded, TagState::Lifted][rng.below(3) as usize];
+                tags.push(TagInput {
+                    id: rng.below(16) as u16,
+                    track: rng.below(3) as u16,
+                    state,
+                    x_mm: x,
+                    y_mm: y,
+                    theta_deg: th,
+                });
+            }
+            let board = match rng.below(4) {
+                0 => None,
+                1 => Some(BoardCorners::from_three(
+                    Vec2::new(0.0, 0.0),
+                    Vec2::new(odd[rng.below(7) as usize], 0.0),
+                    Vec2::new(10.0, 10.0),
+                )),
+                _ => Some(board()),
+            };
+            let link = [
+                LinkState::Connected,
+                LinkState::Stale,
+                LinkState::Disconnected,
+            ][(rng.below(20) / 18) as usize];
+            let ev = game
+                .step(&TickInput {
+                    tags: &tags,
+                    board,
+                    link,
+                })
+                .to_vec();
+            for e in &ev {
+                match e {
+                    Event::Score {
+                        points, total: t, ..
+                    } => {
+                        total += points;
+                        assert_eq!(*t, total);
+                    }
+                    Event::GameStarted => {
+                        total = 0;
+                        started += 1;
+                    }
+                    _ => {}
+                }
+            }
+            let st = game.state();
+            assert_eq!(st.score, total);
+            for (a, b) in st.joins() {
+                let back = st
+                    .piece(b.piece)
+                    .and_then(|p| p.connector(b.edge))
+                    .and_then(|c| c.joined);
+                assert_eq!(back, Some(a), "join not mutual");
+            }
+            assert!(st.pieces.windows(2).all(|w| w[0].id < w[1].id));
+            if st.pieces.len() > 3 {
+                with_pieces += 1;
+            }
+        }
+    }
+    // The garbage must reach the game, or the test proves nothing.
+    assert!(
+        started >= 20 && with_pieces > 1000,
+        "{started} games, {with_pieces} ticks with pieces"
+    );
+}
