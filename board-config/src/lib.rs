@@ -231,53 +231,36 @@ pub enum Threshold {
     Wellner,
 }
 
-/// `[tracker]`: detection parameters; units, ranges and effects as in the tracker's `Params`.
-#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+/// `[tracker]`: detection parameters (units, ranges and effects as in the tracker's
+/// `Params`). A key left out takes the tracker's own default, so a profile does not pin
+/// values the tracker's tuning may improve; `max_tags` defaults to 32.
+#[derive(Debug, Clone, Copy, PartialEq, Default, Serialize, Deserialize)]
 #[serde(default, deny_unknown_fields)]
 pub struct Tracker {
-    /// Threshold method (`"tiles"` default, or `"wellner"`).
-    pub threshold: Threshold,
-    /// Wellner history in pixels (8..=2048, default 160).
-    pub wellner_window: u16,
-    /// Wellner darkness percentage (1..=50, default 15).
-    pub wellner_percent: u8,
-    /// Tile side in pixels (4..=64, default 8).
-    pub tile_size: u16,
-    /// Grey levels of local contrast below which pixels are left out (0..=128, default 12).
-    pub min_contrast: u8,
-    /// Tiles: the local minimum must be this many percent below the maximum (0..=90, default 20).
-    pub min_contrast_percent: u8,
-    /// Smallest tag area in square pixels (16..=1000000, default 300).
-    pub min_area_px: u32,
-    /// Largest tag area as a fraction of the frame (0 < f <= 1, default 0.5).
-    pub max_area_frac: f32,
-    /// Bit errors corrected when reading a code (0..=1, default 1).
-    pub max_bit_errors: u8,
-    /// Smallest white-minus-black level on a tag (0..=128, default 10).
-    pub min_tag_contrast: u8,
-    /// Sub-pixel corners from fitted edges (default true).
-    pub refine_edges: bool,
+    /// Threshold method, `"tiles"` or `"wellner"`.
+    pub threshold: Option<Threshold>,
+    /// Wellner history in pixels (8..=2048).
+    pub wellner_window: Option<u16>,
+    /// Wellner darkness percentage (1..=50).
+    pub wellner_percent: Option<u8>,
+    /// Tile side in pixels (4..=64).
+    pub tile_size: Option<u16>,
+    /// Grey levels of local contrast below which pixels are left out (0..=128).
+    pub min_contrast: Option<u8>,
+    /// Tiles: the local minimum must be this many percent below the maximum (0..=90).
+    pub min_contrast_percent: Option<u8>,
+    /// Smallest tag area in square pixels (16..=1000000).
+    pub min_area_px: Option<u32>,
+    /// Largest tag area as a fraction of the frame (0 < f <= 1).
+    pub max_area_frac: Option<f32>,
+    /// Bit errors corrected when reading a code (0..=1).
+    pub max_bit_errors: Option<u8>,
+    /// Smallest white-minus-black level on a tag (0..=128).
+    pub min_tag_contrast: Option<u8>,
+    /// Sub-pixel corners from fitted edges.
+    pub refine_edges: Option<bool>,
     /// Tags reported per frame (1..=64, default 32).
-    pub max_tags: u16,
-}
-
-impl Default for Tracker {
-    fn default() -> Self {
-        Tracker {
-            threshold: Threshold::Tiles,
-            wellner_window: 160,
-            wellner_percent: 15,
-            tile_size: 8,
-            min_contrast: 12,
-            min_contrast_percent: 20,
-            min_area_px: 300,
-            max_area_frac: 0.5,
-            max_bit_errors: 1,
-            min_tag_contrast: 10,
-            refine_edges: true,
-            max_tags: 32,
-        }
-    }
+    pub max_tags: Option<u16>,
 }
 
 /// `[tags]`: tag roles and printed size.
@@ -499,75 +482,82 @@ impl Profile {
             &format!("a standard baud rate: {}", baud_list()),
         );
         let t = &self.tracker;
-        c.range(
+        let mut opt = |key: &str, v: Option<u32>, lo: u32, hi: u32, expected: &str| {
+            if let Some(v) = v {
+                c.range(key, v, lo, hi, expected);
+            }
+        };
+        opt(
             "tracker.wellner_window",
-            t.wellner_window as u32,
+            t.wellner_window.map(u32::from),
             8,
             2048,
             "8..=2048 pixels",
         );
-        c.range(
+        opt(
             "tracker.wellner_percent",
-            t.wellner_percent as u32,
+            t.wellner_percent.map(u32::from),
             1,
             50,
             "1..=50 percent",
         );
-        c.range(
+        opt(
             "tracker.tile_size",
-            t.tile_size as u32,
+            t.tile_size.map(u32::from),
             4,
             64,
             "4..=64 pixels",
         );
-        c.range(
+        opt(
             "tracker.min_contrast",
-            t.min_contrast as u32,
+            t.min_contrast.map(u32::from),
             0,
             128,
             "0..=128 grey levels",
         );
-        c.range(
+        opt(
             "tracker.min_contrast_percent",
-            t.min_contrast_percent as u32,
+            t.min_contrast_percent.map(u32::from),
             0,
             90,
             "0..=90 percent",
         );
-        c.range(
-            "tracker.min_tag_contrast",
-            t.min_tag_contrast as u32,
-            0,
-            128,
-            "0..=128 grey levels",
-        );
-        c.range(
+        opt(
             "tracker.min_area_px",
             t.min_area_px,
             16,
             1_000_000,
             "16..=1000000 square pixels",
         );
-        c.check(
-            "tracker.max_area_frac",
-            &t.max_area_frac.to_string(),
-            t.max_area_frac > 0.0 && t.max_area_frac <= 1.0,
-            "a fraction of the frame: 0 < f <= 1",
-        );
-        c.range(
+        opt(
             "tracker.max_bit_errors",
-            t.max_bit_errors as u32,
+            t.max_bit_errors.map(u32::from),
             0,
             1,
             "0 or 1 (the dictionary corrects one bit)",
         );
-        c.range(
+        opt(
+            "tracker.min_tag_contrast",
+            t.min_tag_contrast.map(u32::from),
+            0,
+            128,
+            "0..=128 grey levels",
+        );
+        opt(
             "tracker.max_tags",
-            t.max_tags as u32,
+            t.max_tags.map(u32::from),
             1,
             64,
             "1..=64 tags per frame",
         );
+        if let Some(f) = t.max_area_frac {
+            c.check(
+                "tracker.max_area_frac",
+                &f.to_string(),
+                f > 0.0 && f <= 1.0,
+                "a fraction of the frame: 0 < f <= 1",
+            );
+        }
         let g = &self.tags;
         c.check(
             "tags.tag_mm",

@@ -9,3 +9,7 @@
 pub mod game;
 pub mod link;
 pub mod table;
+pub mod render;
+pub mod demo;
+#[cfg(feature = "window")]
+pub mod window;

@@ -21,17 +21,24 @@ fn scene(scenario: Scenario) -> Scene {
 }
 
 fn render(c: &mut Criterion) {
-    let scenarios = [Scenario::Indirect, Scenario::DirectSpot, Scenario::HalfShadow];
+    let scenarios = [
+        Scenario::Indirect,
+        Scenario::DirectSpot,
+        Scenario::HalfShadow,
+    ];
     for scenario in scenarios {
         let scene = scene(scenario);
         let mut r = Renderer::new(640, 480).unwrap_or_else(|e| panic!("renderer: {e}"));
         let mut seed = 0u64;
-        c.bench_function(&format!("render_640x480_16_tags_{}", scenario.name()), |b| {
-            b.iter(|| {
-                seed += 1;
-                black_box(r.render(black_box(&scene), seed).map(|t| t.tags.len()))
-            })
-        });
+        c.bench_function(
+            &format!("render_640x480_16_tags_{}", scenario.name()),
+            |b| {
+                b.iter(|| {
+                    seed += 1;
+                    black_box(r.render(black_box(&scene), seed).map(|t| t.tags.len()))
+                })
+            },
+        );
     }
     let board = Scene::board_default(Scenario::Indirect);
     let mut r = Renderer::new(640, 480).unwrap_or_else(|e| panic!("renderer: {e}"));

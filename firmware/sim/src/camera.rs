@@ -60,7 +60,10 @@ impl Camera {
         if !(crate::MIN_SIDE..=crate::MAX_SIDE).contains(&self.width)
             || !(crate::MIN_SIDE..=crate::MAX_SIDE).contains(&self.height)
         {
-            return Err(SimError::BadSize { width: self.width, height: self.height });
+            return Err(SimError::BadSize {
+                width: self.width,
+                height: self.height,
+            });
         }
         if !(self.fx.is_finite() && self.fy.is_finite() && self.fx > 1.0 && self.fy > 1.0) {
             return Err(SimError::BadCamera(format!(
@@ -94,7 +97,7 @@ impl Camera {
     /// Projects a point in the camera frame (mm) to distorted pixel coordinates; `None` when
     /// it is behind the camera or so far off axis that the distortion model folds over.
     pub fn project(&self, p_cam: [f64; 3]) -> Option<[f64; 2]> {
-        if !(p_cam[2] > 1e-9) {
+        if p_cam[2].is_nan() || p_cam[2] <= 1e-9 {
             return None;
         }
         let x = p_cam[0] / p_cam[2];
@@ -169,7 +172,12 @@ pub struct CameraPlacement {
 
 impl Default for CameraPlacement {
     fn default() -> Self {
-        CameraPlacement { height_mm: 600.0, tilt_deg: 0.0, target_mm: [0.0, 0.0], yaw_deg: 0.0 }
+        CameraPlacement {
+            height_mm: 600.0,
+            tilt_deg: 0.0,
+            target_mm: [0.0, 0.0],
+            yaw_deg: 0.0,
+        }
     }
 }
 
@@ -200,7 +208,11 @@ impl CameraPlacement {
         let back = self.height_mm * self.tilt_deg.to_radians().tan();
         let (s, c) = self.yaw_deg.to_radians().sin_cos();
         // The camera stands `back` mm toward the viewer (-y) from the target, before yaw.
-        [self.target_mm[0] + s * back, self.target_mm[1] - c * back, self.height_mm]
+        [
+            self.target_mm[0] + s * back,
+            self.target_mm[1] - c * back,
+            self.height_mm,
+        ]
     }
 
     /// Rotation whose columns are the camera's x, y, z axes in the table frame.
@@ -222,7 +234,10 @@ impl CameraPlacement {
     /// A table-frame point in the camera frame.
     pub fn to_camera(&self, p: [f64; 3]) -> [f64; 3] {
         let c = self.center();
-        mat_vec(&self.camera_from_world(), [p[0] - c[0], p[1] - c[1], p[2] - c[2]])
+        mat_vec(
+            &self.camera_from_world(),
+            [p[0] - c[0], p[1] - c[1], p[2] - c[2]],
+        )
     }
 }
 

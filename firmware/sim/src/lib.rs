@@ -31,8 +31,8 @@ mod texture;
 pub use camera::{Camera, CameraPlacement};
 pub use render::{tone, tone_inverse, FrameTruth, Planar, Renderer, TagTruth};
 pub use scene::{
-    Hand, Ink, Lighting, Scenario, Scene, ShadowEdge, Spot, Surface, TagPlacement, UnknownScenario,
-    GradientLight,
+    GradientLight, Hand, Ink, Lighting, Scenario, Scene, ShadowEdge, Spot, Surface, TagPlacement,
+    UnknownScenario,
 };
 pub use source::SimSource;
 

@@ -150,7 +150,10 @@ fn fast_exp(x: f32) -> f32 {
     let f = y - i as f32;
     // 2^f on [0, 1) as the degree-6 Taylor series of exp(f ln 2).
     let l = core::f32::consts::LN_2 * f;
-    let p = 1.0 + l * (1.0 + l * (0.5 + l * (1.0 / 6.0 + l * (1.0 / 24.0 + l * (1.0 / 120.0 + l * (1.0 / 720.0))))));
+    let p = 1.0
+        + l * (1.0
+            + l * (0.5
+                + l * (1.0 / 6.0 + l * (1.0 / 24.0 + l * (1.0 / 120.0 + l * (1.0 / 720.0))))));
     p * f32::from_bits(((i + 127) as u32) << 23)
 }
 
@@ -210,7 +213,9 @@ impl Renderer {
             return Err(SimError::BadSize { width, height });
         }
         let n = width * height;
-        let lut = (0..=LUT_STEPS).map(|i| tone(i as f64 / LUT_STEPS as f64)).collect();
+        let lut = (0..=LUT_STEPS)
+            .map(|i| tone(i as f64 / LUT_STEPS as f64))
+            .collect();
         Ok(Renderer {
             width,
             height,
@@ -309,7 +314,8 @@ impl Renderer {
         let (cx, cy, cz) = (c[0] as f32, c[1] as f32, c[2] as f32);
         for (out, ray) in self.lin.iter_mut().zip(&self.rays) {
             let d = rot(r, ray);
-            if !(d[2] < -1e-6) {
+            // Also catches NaN rays (outside the lens model).
+            if d[2].is_nan() || d[2] >= -1e-6 {
                 *out = 0.0;
                 continue;
             }
@@ -355,7 +361,12 @@ impl Renderer {
     }
 
     fn full(&self) -> Rect {
-        Rect { x0: 0, y0: 0, x1: self.width, y1: self.height }
+        Rect {
+            x0: 0,
+            y0: 0,
+            x1: self.width,
+            y1: self.height,
+        }
     }
 
     fn clip(&self, x0: f64, y0: f64, x1: f64, y1: f64) -> Option<Rect> {
@@ -406,7 +417,11 @@ impl Renderer {
         let speed = (t.velocity_mm_s[0].powi(2) + t.velocity_mm_s[1].powi(2)).sqrt();
         let blur_px = speed * exposure_s * scene.camera.fx / range.max(1.0);
         // Half-pixel steps make the averaged sub-poses indistinguishable from a smooth smear.
-        let steps = if blur_px > 0.25 { ((blur_px / 0.5).ceil() as usize + 1).min(64) } else { 1 };
+        let steps = if blur_px > 0.25 {
+            ((blur_px / 0.5).ceil() as usize + 1).min(64)
+        } else {
+            1
+        };
         let dts: Vec<f64> = if steps == 1 {
             vec![0.0]
         } else {
@@ -432,7 +447,11 @@ impl Renderer {
         for &dt in &dts {
             let o = t.center_at(dt);
             let pose = PlanePose {
-                oc: [(o[0] - c[0]) as f32, (o[1] - c[1]) as f32, (o[2] - c[2]) as f32],
+                oc: [
+                    (o[0] - c[0]) as f32,
+                    (o[1] - c[1]) as f32,
+                    (o[2] - c[2]) as f32,
+                ],
                 eu,
                 ev,
                 n,
@@ -470,7 +489,14 @@ impl Renderer {
     /// Central (or one-sided) differences of `uv` at local pixel (i, j): (du/dx, du/dy),
     /// (dv/dx, dv/dy).
     #[inline]
-    fn derivatives(&self, k: usize, i: usize, j: usize, w: usize, h: usize) -> ([f32; 2], [f32; 2]) {
+    fn derivatives(
+        &self,
+        k: usize,
+        i: usize,
+        j: usize,
+        w: usize,
+        h: usize,
+    ) -> ([f32; 2], [f32; 2]) {
         let here = self.uv[k];
         let pick = |a: Option<[f32; 2]>, b: Option<[f32; 2]>| -> [f32; 2] {
             let ok = |p: &[f32; 2]| p[0].is_finite();
@@ -512,7 +538,11 @@ impl Renderer {
         }
         // The hand's plane: z = height, axes along the table's x and y.
         let pose = PlanePose {
-            oc: [0.0 - c[0] as f32, 0.0 - c[1] as f32, (hand.height_mm - c[2]) as f32],
+            oc: [
+                0.0 - c[0] as f32,
+                0.0 - c[1] as f32,
+                (hand.height_mm - c[2]) as f32,
+            ],
             eu: [1.0, 0.0, 0.0],
             ev: [0.0, 1.0, 0.0],
             n: [0.0, 0.0, 1.0],
@@ -529,7 +559,8 @@ impl Renderer {
                 if !u.is_finite() {
                     continue;
                 }
-                let near = ((u as f64 - hand.x_mm).powi(2) + (v as f64 - hand.y_mm).powi(2)).sqrt() < reach;
+                let near = ((u as f64 - hand.x_mm).powi(2) + (v as f64 - hand.y_mm).powi(2)).sqrt()
+                    < reach;
                 // A coarse sample within 8 px (at most ~20 mm here) of the outline marks the box.
                 if near && hand.sdf(u as f64, v as f64) < 25.0 {
                     x0 = x0.min(x);
@@ -632,7 +663,7 @@ impl Renderer {
         let vig = l.vignetting.clamp(0.0, 1.0) as f32;
         let inv_fw = 1.0 / l.full_well_e.max(1.0) as f32;
         let read = (l.read_noise_e.max(0.0) as f32 * inv_fw).powi(2);
-        let mut rng = Rng::new(mix(seed ^ 0x5eed_0f_5e45));
+        let mut rng = Rng::new(mix(seed ^ 0x005e_ed0f_5e45));
         let steps = LUT_STEPS as f32;
         for ((o, &v), &q) in self.out.iter_mut().zip(&self.lin).zip(&self.falloff) {
             let mut s = v * gain * (1.0 - vig * (1.0 - q));
@@ -692,7 +723,11 @@ pub fn truth(scene: &Scene) -> FrameTruth {
                 corners,
                 r,
                 t: tc,
-                planar: Planar { x_mm: t.x_mm, y_mm: t.y_mm, theta_deg: t.theta_deg },
+                planar: Planar {
+                    x_mm: t.x_mm,
+                    y_mm: t.y_mm,
+                    theta_deg: t.theta_deg,
+                },
                 visible: visible_fraction(scene, t),
                 contrast: contrast(scene, t, tc),
                 size_mm: t.size_mm,
@@ -706,7 +741,11 @@ pub fn truth(scene: &Scene) -> FrameTruth {
 fn contrast(scene: &Scene, t: &TagPlacement, tc: [f64; 3]) -> f64 {
     let l = &scene.lighting;
     let e = l.irradiance(t.x_mm, t.y_mm);
-    let r2 = if tc[2] > 0.0 { (tc[0] * tc[0] + tc[1] * tc[1]) / (tc[2] * tc[2]) } else { 0.0 };
+    let r2 = if tc[2] > 0.0 {
+        (tc[0] * tc[0] + tc[1] * tc[1]) / (tc[2] * tc[2])
+    } else {
+        0.0
+    };
     let vig = 1.0 - l.vignetting.clamp(0.0, 1.0) * (1.0 - 1.0 / (1.0 + r2).powi(2));
     let n_z = t.world_from_tag()[2][2].abs();
     let k = l.gain * vig * e * (0.3 + 0.7 * n_z);
@@ -771,7 +810,11 @@ fn segment_hits_paper(c: [f64; 3], p: [f64; 3], o: &TagPlacement) -> bool {
     if !(s > 0.0 && s < 1.0 - 1e-6) {
         return false;
     }
-    let q = [c[0] + s * d[0] - oc[0], c[1] + s * d[1] - oc[1], c[2] + s * d[2] - oc[2]];
+    let q = [
+        c[0] + s * d[0] - oc[0],
+        c[1] + s * d[1] - oc[1],
+        c[2] + s * d[2] - oc[2],
+    ];
     let u = q[0] * r[0][0] + q[1] * r[1][0] + q[2] * r[2][0];
     let v = q[0] * r[0][1] + q[1] * r[1][1] + q[2] * r[2][1];
     let half = PAPER_HALF_FRACTION * o.size_mm;

@@ -85,7 +85,12 @@ pub struct UnknownScenario(pub String);
 impl core::fmt::Display for UnknownScenario {
     fn fmt(&self, f: &mut core::fmt::Formatter<'_>) -> core::fmt::Result {
         let names: Vec<&str> = Scenario::ALL.iter().map(|s| s.name()).collect();
-        write!(f, "unknown scenario {:?}: valid names are {}", self.0, names.join(", "))
+        write!(
+            f,
+            "unknown scenario {:?}: valid names are {}",
+            self.0,
+            names.join(", ")
+        )
     }
 }
 
@@ -332,7 +337,11 @@ impl TagPlacement {
     pub fn world_from_tag(&self) -> Mat3 {
         let (st, ct) = self.theta_deg.to_radians().sin_cos();
         let (sa, ca) = self.tilt_deg.to_radians().sin_cos();
-        [[ct, -st * ca, st * sa], [st, ct * ca, -ct * sa], [0.0, sa, ca]]
+        [
+            [ct, -st * ca, st * sa],
+            [st, ct * ca, -ct * sa],
+            [0.0, sa, ca],
+        ]
     }
 
     /// The tag centre in the table frame, mm, shifted by `dt_s` seconds of motion.
@@ -367,7 +376,10 @@ impl TagPlacement {
             self.velocity_mm_s[1],
         ];
         if vals.iter().any(|v| !v.is_finite()) {
-            return Err(SimError::BadTag(format!("tag {} has a non-finite value", self.id)));
+            return Err(SimError::BadTag(format!(
+                "tag {} has a non-finite value",
+                self.id
+            )));
         }
         if !(5.0..=500.0).contains(&self.size_mm) {
             return Err(SimError::BadTag(format!(
@@ -400,7 +412,14 @@ pub struct Hand {
 impl Hand {
     /// An adult hand hovering 40 mm above `(x, y)`, fingers pointing along `angle_deg`.
     pub fn new(x_mm: f64, y_mm: f64, angle_deg: f64) -> Hand {
-        Hand { x_mm, y_mm, angle_deg, scale: 1.0, height_mm: 40.0, albedo: 0.42 }
+        Hand {
+            x_mm,
+            y_mm,
+            angle_deg,
+            scale: 1.0,
+            height_mm: 40.0,
+            albedo: 0.42,
+        }
     }
 
     /// Signed distance (mm, negative inside) from table-frame point `(x, y)` at the hand's
@@ -418,9 +437,16 @@ impl Hand {
 
     /// Checks that the values are finite and plausible.
     pub fn validate(&self) -> Result<(), SimError> {
-        let ok = [self.x_mm, self.y_mm, self.angle_deg, self.scale, self.height_mm, self.albedo]
-            .iter()
-            .all(|v| v.is_finite())
+        let ok = [
+            self.x_mm,
+            self.y_mm,
+            self.angle_deg,
+            self.scale,
+            self.height_mm,
+            self.albedo,
+        ]
+        .iter()
+        .all(|v| v.is_finite())
             && (0.05..=5.0).contains(&self.scale)
             && self.height_mm >= 0.0
             && (0.0..=1.0).contains(&self.albedo);
@@ -507,7 +533,13 @@ impl Scene {
             },
             texture_seed: 1,
             scenario,
-            lighting: Lighting::for_scenario(scenario, placement.target_mm, extent, placement.target_mm, 1),
+            lighting: Lighting::for_scenario(
+                scenario,
+                placement.target_mm,
+                extent,
+                placement.target_mm,
+                1,
+            ),
             tags: Vec::new(),
             hands: Vec::new(),
             defocus_px: 0.0,
@@ -534,7 +566,9 @@ impl Scene {
         // Keep the tag density below what random placement can reach: raise the camera for
         // many tags.
         let fov = (width as f64 / camera.fx) * (height as f64 / camera.fy);
-        let h_min = (n_tags as f64 * paper * paper / 0.3 / fov).sqrt().clamp(350.0, 700.0);
+        let h_min = (n_tags as f64 * paper * paper / 0.3 / fov)
+            .sqrt()
+            .clamp(350.0, 700.0);
         let placement = CameraPlacement {
             height_mm: rng.range(h_min, 700.0),
             tilt_deg: rng.range(0.0, 40.0),
@@ -572,7 +606,10 @@ impl Scene {
             scene.tags.push(t);
         }
         if scene.tags.len() < n_tags {
-            return Err(SimError::TooManyTags { asked: n_tags, placed: scene.tags.len() });
+            return Err(SimError::TooManyTags {
+                asked: n_tags,
+                placed: scene.tags.len(),
+            });
         }
         let spot = scene
             .tags
@@ -602,7 +639,9 @@ impl Scene {
         scene.tags.push(TagPlacement::new(0, -hx, hy, 0.0));
         scene.tags.push(TagPlacement::new(1, hx, hy, 0.0));
         scene.tags.push(TagPlacement::new(2, hx, -hy, 0.0));
-        scene.tags.push(TagPlacement::new(3, -hx + 10.0, -hy + 10.0, 15.0));
+        scene
+            .tags
+            .push(TagPlacement::new(3, -hx + 10.0, -hy + 10.0, 15.0));
         let ids = [4u16, 5, 6, 7, 8, 9, 10, 11, 12, 4, 5, 6];
         for (k, id) in ids.iter().enumerate() {
             let col = k % 4;
@@ -610,7 +649,11 @@ impl Scene {
             let x = -135.0 + 90.0 * col as f64 + if row == 1 { 20.0 } else { 0.0 };
             let y = 85.0 - 85.0 * row as f64;
             let mut t = TagPlacement::new(*id, x, y, (k as f64 * 37.0) % 360.0 - 180.0);
-            t.ink = if k % 2 == 0 { Ink::DarkBlue } else { Ink::DarkGreen };
+            t.ink = if k % 2 == 0 {
+                Ink::DarkBlue
+            } else {
+                Ink::DarkGreen
+            };
             scene.tags.push(t);
         }
         scene
@@ -675,17 +718,33 @@ fn view_extent(camera: &Camera, placement: &CameraPlacement) -> f64 {
 }
 
 /// Whether the whole paper square of `t` projects inside the image with `margin` pixels.
-fn paper_in_view(camera: &Camera, placement: &CameraPlacement, t: &TagPlacement, margin: f64) -> bool {
+fn paper_in_view(
+    camera: &Camera,
+    placement: &CameraPlacement,
+    t: &TagPlacement,
+    margin: f64,
+) -> bool {
     let h = PAPER_HALF_FRACTION * t.size_mm;
-    let pts = [[-h, -h], [h, -h], [h, h], [-h, h], [0.0, h], [0.0, -h], [h, 0.0], [-h, 0.0]];
+    let pts = [
+        [-h, -h],
+        [h, -h],
+        [h, h],
+        [-h, h],
+        [0.0, h],
+        [0.0, -h],
+        [h, 0.0],
+        [-h, 0.0],
+    ];
     pts.iter().all(|p| {
         let w = t.to_world([p[0], p[1], 0.0]);
-        camera.project(placement.to_camera(w)).is_some_and(|[u, v]| {
-            u >= margin
-                && v >= margin
-                && u <= camera.width as f64 - 1.0 - margin
-                && v <= camera.height as f64 - 1.0 - margin
-        })
+        camera
+            .project(placement.to_camera(w))
+            .is_some_and(|[u, v]| {
+                u >= margin
+                    && v >= margin
+                    && u <= camera.width as f64 - 1.0 - margin
+                    && v <= camera.height as f64 - 1.0 - margin
+            })
     })
 }
 
@@ -694,12 +753,19 @@ pub fn squares_overlap(a: &TagPlacement, b: &TagPlacement, gap_mm: f64) -> bool 
     let ha = PAPER_HALF_FRACTION * a.size_mm;
     let hb = PAPER_HALF_FRACTION * b.size_mm;
     let d = [b.x_mm - a.x_mm, b.y_mm - a.y_mm];
-    for theta in [a.theta_deg, a.theta_deg + 90.0, b.theta_deg, b.theta_deg + 90.0] {
+    for theta in [
+        a.theta_deg,
+        a.theta_deg + 90.0,
+        b.theta_deg,
+        b.theta_deg + 90.0,
+    ] {
         let (s, c) = theta.to_radians().sin_cos();
-        let ra = ha * (((a.theta_deg - theta).to_radians().cos()).abs()
-            + ((a.theta_deg - theta).to_radians().sin()).abs());
-        let rb = hb * (((b.theta_deg - theta).to_radians().cos()).abs()
-            + ((b.theta_deg - theta).to_radians().sin()).abs());
+        let ra = ha
+            * (((a.theta_deg - theta).to_radians().cos()).abs()
+                + ((a.theta_deg - theta).to_radians().sin()).abs());
+        let rb = hb
+            * (((b.theta_deg - theta).to_radians().cos()).abs()
+                + ((b.theta_deg - theta).to_radians().sin()).abs());
         if (d[0] * c + d[1] * s).abs() > ra + rb + gap_mm {
             return false;
         }

@@ -28,7 +28,10 @@ const ROWS: usize = 3;
 pub const TAGS_PER_PAGE: usize = COLS * ROWS;
 
 fn escape(s: &str) -> String {
-    s.replace('&', "&amp;").replace('<', "&lt;").replace('>', "&gt;").replace('"', "&quot;")
+    s.replace('&', "&amp;")
+        .replace('<', "&lt;")
+        .replace('>', "&gt;")
+        .replace('"', "&quot;")
 }
 
 /// Lays `tags` out on A4 pages (nine 50 mm tags per page) and returns one SVG document per
@@ -113,7 +116,10 @@ pub fn sheet_pages(tags: &[SheetTag]) -> Result<Vec<String>, SimError> {
                     sy * 3.0
                 );
             }
-            let _ = writeln!(s, r##"<path d="{m}" stroke="#000000" stroke-width="0.2" fill="none"/>"##);
+            let _ = writeln!(
+                s,
+                r##"<path d="{m}" stroke="#000000" stroke-width="0.2" fill="none"/>"##
+            );
             let _ = writeln!(
                 s,
                 r#"<text x="{:.2}" y="{:.2}" font-family="sans-serif" font-size="3.5" text-anchor="middle">ID {} · {}</text>"#,

@@ -42,7 +42,9 @@ impl SimSource {
     /// Sets the frame rate (1..=1000 fps), which spaces the timestamps.
     pub fn with_fps(mut self, fps: f64) -> Result<SimSource, SimError> {
         if !(fps.is_finite() && (1.0..=1000.0).contains(&fps)) {
-            return Err(SimError::BadCamera(format!("frame rate {fps} fps must be 1..=1000")));
+            return Err(SimError::BadCamera(format!(
+                "frame rate {fps} fps must be 1..=1000"
+            )));
         }
         self.fps = fps;
         Ok(self)
@@ -100,8 +102,10 @@ impl FrameSource for SimSource {
         self.truth = self.renderer.render(&self.scene, mix(self.seed ^ mix(k)))?;
         self.index += 1;
         let (w, h) = (self.renderer.width(), self.renderer.height());
-        let view = GrayView::grey(self.renderer.pixels(), w, h)
-            .map_err(|_| SimError::BadSize { width: w, height: h })?;
+        let view = GrayView::grey(self.renderer.pixels(), w, h).map_err(|_| SimError::BadSize {
+            width: w,
+            height: h,
+        })?;
         Ok(Some(Frame {
             view,
             timestamp_us: (k as f64 * 1e6 / self.fps).round() as u64,

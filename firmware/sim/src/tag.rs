@@ -90,7 +90,9 @@ impl TagGrid {
     pub fn new(id: u16, size_mm: f64) -> Result<TagGrid, SimError> {
         let c = code::code_of(id).ok_or(SimError::UnknownTagId(id))?;
         if !(size_mm.is_finite() && size_mm > 0.0) {
-            return Err(SimError::BadTag(format!("tag side {size_mm} mm must be positive")));
+            return Err(SimError::BadTag(format!(
+                "tag side {size_mm} mm must be positive"
+            )));
         }
         let k = size_mm / SPEC_SIZE_MM;
         let mut g = TagGrid {
@@ -129,10 +131,10 @@ impl TagGrid {
         let mut ou = [0f32; 9];
         let mut iu = (0usize, 0usize);
         let mut first = true;
-        for i in 0..9 {
+        for (i, slot) in ou.iter_mut().enumerate() {
             let o = u1.min(self.us[i + 1]) - u0.max(self.us[i]);
             if o > 0.0 {
-                ou[i] = o;
+                *slot = o;
                 if first {
                     iu.0 = i;
                     first = false;

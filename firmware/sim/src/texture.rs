@@ -73,8 +73,8 @@ impl Texture {
                         let grain = (mix(s ^ ((j * SIDE + i) as u64)) >> 40) as f32
                             * (1.0 / (1u64 << 24) as f32)
                             - 0.5;
-                        data[at(i, j)] =
-                            0.40 * (1.0 + 0.10 * blotch + 0.08 * mottle + 0.10 * fibre + 0.04 * grain);
+                        data[at(i, j)] = 0.40
+                            * (1.0 + 0.10 * blotch + 0.08 * mottle + 0.10 * fibre + 0.04 * grain);
                     }
                 }
             }
@@ -83,7 +83,8 @@ impl Texture {
                 let plank = 128usize;
                 for j in 0..SIDE {
                     let p = j / plank;
-                    let tone = 0.30 + 0.08 * ((mix(s ^ p as u64 ^ 77) >> 40) as f32 / (1u64 << 24) as f32);
+                    let tone =
+                        0.30 + 0.08 * ((mix(s ^ p as u64 ^ 77) >> 40) as f32 / (1u64 << 24) as f32);
                     for i in 0..SIDE {
                         let warp = 18.0 * (noise_at(s ^ 3 ^ p as u64, 8, i, j) - 0.5)
                             + 4.0 * (noise_at(s ^ 4, 32, i, j) - 0.5);
@@ -107,8 +108,14 @@ impl Texture {
                 }
             }
         }
-        let data = data.iter().map(|a| (a.clamp(0.0, 1.0) / SCALE).round() as u16).collect();
-        Texture { key: (surface, seed), data }
+        let data = data
+            .iter()
+            .map(|a| (a.clamp(0.0, 1.0) / SCALE).round() as u16)
+            .collect();
+        Texture {
+            key: (surface, seed),
+            data,
+        }
     }
 
     /// Albedo at table point (x, y) mm, bilinear, repeating.

@@ -22,7 +22,10 @@ fn edges_cross_mid_level_within_a_tenth_of_a_pixel() {
         (20.0, 30.0, 20.0, 140.0, 25.0, 40.0),
     ];
     for (tilt, x, y, theta, tag_tilt, lift) in cases {
-        let placement = CameraPlacement { tilt_deg: tilt, ..Default::default() };
+        let placement = CameraPlacement {
+            tilt_deg: tilt,
+            ..Default::default()
+        };
         let mut scene = clean_scene(cam, placement);
         let mut t = TagPlacement::new(5, x, y, theta);
         t.tilt_deg = tag_tilt;
@@ -32,7 +35,10 @@ fn edges_cross_mid_level_within_a_tenth_of_a_pixel() {
         let off = edge_offsets(&r, &scene, &t);
         assert_eq!(off.len(), 28);
         let w = worst(&off);
-        assert!(w < 0.1, "camera tilt {tilt}, tag theta {theta}: worst edge offset {w:.3} px: {off:?}");
+        assert!(
+            w < 0.1,
+            "camera tilt {tilt}, tag theta {theta}: worst edge offset {w:.3} px: {off:?}"
+        );
     }
 }
 
@@ -49,14 +55,23 @@ fn edges_near_the_image_corner_follow_the_distortion() {
     let mut r = Renderer::new(640, 480).unwrap();
     r.render(&scene, 1).unwrap();
     let off = edge_offsets(&r, &scene, &t);
-    assert!(worst(&off) < 0.1, "distorted edges off by {:.3} px", worst(&off));
+    assert!(
+        worst(&off) < 0.1,
+        "distorted edges off by {:.3} px",
+        worst(&off)
+    );
     // The same corner without distortion would be several pixels away.
     let tl = project_tag_point(&scene, &t, -25.0, 25.0);
     let mut pinhole = cam;
     pinhole.dist = [0.0; 5];
-    let p = pinhole.project(scene.placement.to_camera(t.to_world([-25.0, 25.0, 0.0]))).unwrap();
+    let p = pinhole
+        .project(scene.placement.to_camera(t.to_world([-25.0, 25.0, 0.0])))
+        .unwrap();
     let shift = ((tl[0] - p[0]).powi(2) + (tl[1] - p[1]).powi(2)).sqrt();
-    assert!(shift > 5.0, "barrel distortion moved the corner only {shift:.2} px");
+    assert!(
+        shift > 5.0,
+        "barrel distortion moved the corner only {shift:.2} px"
+    );
     // Barrel: the distorted point is closer to the principal point.
     let rd = ((tl[0] - cam.cx).powi(2) + (tl[1] - cam.cy).powi(2)).sqrt();
     let rp = ((p[0] - cam.cx).powi(2) + (p[1] - cam.cy).powi(2)).sqrt();
@@ -97,10 +112,16 @@ fn straight_down_corners_match_the_pinhole_numbers() {
     ];
     let tt = &truth.tags[0];
     for (c, e) in tt.corners.iter().zip(expect) {
-        assert!((c[0] - e[0]).abs() < 1e-9 && (c[1] - e[1]).abs() < 1e-9, "{c:?} vs {e:?}");
+        assert!(
+            (c[0] - e[0]).abs() < 1e-9 && (c[1] - e[1]).abs() < 1e-9,
+            "{c:?} vs {e:?}"
+        );
     }
     // Tag z (up) is the camera's -z; tag y (slot, table +y) is image up (camera -y).
-    assert_eq!(tt.r, [[1.0, 0.0, 0.0], [0.0, -1.0, 0.0], [0.0, 0.0, -1.0]].map(|r| r.map(|v: f64| v + 0.0)));
+    assert_eq!(
+        tt.r,
+        [[1.0, 0.0, 0.0], [0.0, -1.0, 0.0], [0.0, 0.0, -1.0]].map(|r| r.map(|v: f64| v + 0.0))
+    );
     assert!((tt.t[2] - 600.0).abs() < 1e-9 && tt.t[0].abs() < 1e-9 && tt.t[1].abs() < 1e-9);
 }
 
@@ -120,7 +141,9 @@ fn truth_pose_reprojects_to_truth_corners() {
         }
         let h = tp.size_mm / 2.0;
         for (c, (u, v)) in tt.corners.iter().zip([(-h, h), (h, h), (h, -h), (-h, -h)]) {
-            let p: Vec<f64> = (0..3).map(|i| r[i][0] * u + r[i][1] * v + tt.t[i]).collect();
+            let p: Vec<f64> = (0..3)
+                .map(|i| r[i][0] * u + r[i][1] * v + tt.t[i])
+                .collect();
             let q = scene.camera.project([p[0], p[1], p[2]]).unwrap();
             // Independent path: table frame, then camera frame.
             let q2 = project_tag_point(&scene, tp, u, v);
@@ -132,7 +155,11 @@ fn truth_pose_reprojects_to_truth_corners() {
         let area2: f64 = (0..4)
             .map(|i| c[i][0] * c[(i + 1) % 4][1] - c[(i + 1) % 4][0] * c[i][1])
             .sum();
-        assert!(area2 > 0.0, "corners of tag {} are not clockwise in image coordinates", tt.id);
+        assert!(
+            area2 > 0.0,
+            "corners of tag {} are not clockwise in image coordinates",
+            tt.id
+        );
         assert_eq!(tt.planar.x_mm, tp.x_mm);
         assert_eq!(tt.visible, 1.0);
     }

@@ -28,7 +28,10 @@ fn same_seed_same_bytes_other_seed_other_bytes() {
     let first = a.pixels().to_vec();
     a.render(&scene, 6).unwrap();
     let differing = first.iter().zip(a.pixels()).filter(|(x, y)| x != y).count();
-    assert!(differing > W * H / 4, "new noise seed changed only {differing} pixels");
+    assert!(
+        differing > W * H / 4,
+        "new noise seed changed only {differing} pixels"
+    );
     let other = Scene::random(10, Scenario::Dim, 6, W, H).unwrap();
     assert_ne!(other.tags[0], scene.tags[0]);
 }
@@ -51,11 +54,25 @@ fn every_scenario_renders_and_looks_like_its_name() {
     }
     let get = |s: Scenario| stats.iter().find(|x| x.0 == s).unwrap();
     let indirect = get(Scenario::Indirect);
-    assert!(indirect.3 == 0, "indirect light saturates {} pixels", indirect.3);
+    assert!(
+        indirect.3 == 0,
+        "indirect light saturates {} pixels",
+        indirect.3
+    );
     let dim = get(Scenario::Dim);
-    assert!(dim.1 < indirect.1 / 2.5, "dim mean {} vs indirect {}", dim.1, indirect.1);
+    assert!(
+        dim.1 < indirect.1 / 2.5,
+        "dim mean {} vs indirect {}",
+        dim.1,
+        indirect.1
+    );
     let dark = get(Scenario::DarkBackground);
-    assert!(dark.2 < 70.0 && dark.4 > 200, "dark background median {} max {}", dark.2, dark.4);
+    assert!(
+        dark.2 < 70.0 && dark.4 > 200,
+        "dark background median {} max {}",
+        dark.2,
+        dark.4
+    );
     let spot = get(Scenario::DirectSpot);
     assert!(spot.3 > 200, "direct spot saturates only {} pixels", spot.3);
     // Shadow and gradient: the light on the table differs a lot between parts of the view.
@@ -78,10 +95,24 @@ fn every_scenario_renders_and_looks_like_its_name() {
                 hi = hi.max(e);
             }
         }
-        assert!(hi / lo > 2.5, "{}: light varies only {lo:.2}..{hi:.2}", sc.name());
+        assert!(
+            hi / lo > 2.5,
+            "{}: light varies only {lo:.2}..{hi:.2}",
+            sc.name()
+        );
     }
     let names: Vec<&str> = Scenario::ALL.iter().map(|s| s.name()).collect();
-    assert_eq!(names, ["indirect", "dim", "dark_background", "direct_spot", "half_shadow", "gradient"]);
+    assert_eq!(
+        names,
+        [
+            "indirect",
+            "dim",
+            "dark_background",
+            "direct_spot",
+            "half_shadow",
+            "gradient"
+        ]
+    );
     for n in names {
         assert_eq!(Scenario::from_name(n).unwrap().name(), n);
     }
@@ -109,7 +140,11 @@ fn a_hand_over_a_tag_hides_it() {
     // Palm right over tag 4, fingers away from the viewer.
     scene.hands.push(Hand::new(0.0, 0.0, 90.0));
     let covered = r.render(&scene, 1).unwrap();
-    assert!(covered.tags[0].visible < 0.05, "visible {}", covered.tags[0].visible);
+    assert!(
+        covered.tags[0].visible < 0.05,
+        "visible {}",
+        covered.tags[0].visible
+    );
     assert_eq!(covered.tags[1].visible, 1.0);
     // The tag's centre pixel now shows skin, not its ink or paper.
     let c = covered.tags[0].corners;
@@ -141,7 +176,9 @@ fn moving_tags_smear_along_their_motion() {
             .collect();
         let lo = vals.iter().cloned().fold(f64::MAX, f64::min);
         let hi = vals.iter().cloned().fold(0.0, f64::max);
-        vals.iter().filter(|&&v| v > lo + 0.2 * (hi - lo) && v < lo + 0.8 * (hi - lo)).count()
+        vals.iter()
+            .filter(|&&v| v > lo + 0.2 * (hi - lo) && v < lo + 0.8 * (hi - lo))
+            .count()
     };
     scene.tags.push(t);
     let still = r.render(&scene, 1).unwrap();
@@ -151,8 +188,14 @@ fn moving_tags_smear_along_their_motion() {
     scene.tags[0] = t;
     let moving = r.render(&scene, 1).unwrap();
     let smeared = ramp(&r, &scene);
-    assert_eq!(still.tags[0].corners, moving.tags[0].corners, "truth is the mid-exposure pose");
-    assert!(sharp <= 1 && smeared >= 3, "transition {smeared} px while moving vs {sharp} still");
+    assert_eq!(
+        still.tags[0].corners, moving.tags[0].corners,
+        "truth is the mid-exposure pose"
+    );
+    assert!(
+        sharp <= 1 && smeared >= 3,
+        "transition {smeared} px while moving vs {sharp} still"
+    );
 }
 
 #[test]
@@ -165,7 +208,12 @@ fn random_scenes_keep_tags_apart_in_view_with_cycling_ids() {
     for (k, t) in scene.tags.iter().enumerate() {
         assert_eq!(t.id as usize, (first as usize + k) % 13);
         for o in &scene.tags[k + 1..] {
-            assert!(!trax_sim::scene::squares_overlap(t, o, 0.0), "tags {} and {} overlap", t.id, o.id);
+            assert!(
+                !trax_sim::scene::squares_overlap(t, o, 0.0),
+                "tags {} and {} overlap",
+                t.id,
+                o.id
+            );
         }
     }
     let truth = trax_sim::render::truth(&scene);
@@ -182,25 +230,50 @@ fn board_default_is_the_game_set_in_view() {
     let ids: Vec<u16> = scene.tags.iter().map(|t| t.id).collect();
     assert_eq!(ids, [0, 1, 2, 3, 4, 5, 6, 7, 8, 9, 10, 11, 12, 4, 5, 6]);
     let (ul, ur, lr) = (&scene.tags[0], &scene.tags[1], &scene.tags[2]);
-    assert_eq!([ul.x_mm, ul.y_mm, ur.x_mm, ur.y_mm, lr.x_mm, lr.y_mm], [-210.0, 150.0, 210.0, 150.0, 210.0, -150.0]);
+    assert_eq!(
+        [ul.x_mm, ul.y_mm, ur.x_mm, ur.y_mm, lr.x_mm, lr.y_mm],
+        [-210.0, 150.0, 210.0, 150.0, 210.0, -150.0]
+    );
     let truth = trax_sim::render::truth(&scene);
     for t in &truth.tags {
         assert_eq!(t.visible, 1.0, "tag {} is not fully in view", t.id);
         assert!(t.contrast > 100.0, "tag {} contrast {}", t.id, t.contrast);
     }
-    for (a, b) in scene.tags.iter().enumerate().flat_map(|(i, a)| scene.tags[i + 1..].iter().map(move |b| (a, b))) {
-        assert!(!trax_sim::scene::squares_overlap(a, b, 0.0), "tags {} and {} overlap", a.id, b.id);
+    for (a, b) in scene
+        .tags
+        .iter()
+        .enumerate()
+        .flat_map(|(i, a)| scene.tags[i + 1..].iter().map(move |b| (a, b)))
+    {
+        assert!(
+            !trax_sim::scene::squares_overlap(a, b, 0.0),
+            "tags {} and {} overlap",
+            a.id,
+            b.id
+        );
     }
 }
 
 #[test]
 fn bad_arguments_are_errors_not_panics() {
-    assert!(matches!(Renderer::new(0, 480), Err(SimError::BadSize { .. })));
-    assert!(matches!(Renderer::new(640, 9000), Err(SimError::BadSize { .. })));
+    assert!(matches!(
+        Renderer::new(0, 480),
+        Err(SimError::BadSize { .. })
+    ));
+    assert!(matches!(
+        Renderer::new(640, 9000),
+        Err(SimError::BadSize { .. })
+    ));
     let scene = Scene::random(1, Scenario::Indirect, 2, W, H).unwrap();
     let mut r = Renderer::new(640, 480).unwrap();
     let e = r.render(&scene, 1).unwrap_err();
-    assert_eq!(e, SimError::SizeMismatch { renderer: (640, 480), camera: (W, H) });
+    assert_eq!(
+        e,
+        SimError::SizeMismatch {
+            renderer: (640, 480),
+            camera: (W, H)
+        }
+    );
     let mut r = Renderer::new(W, H).unwrap();
     let mut bad = scene.clone();
     bad.tags[0].id = 13;
@@ -215,7 +288,10 @@ fn bad_arguments_are_errors_not_panics() {
     bad.camera.fx = 0.0;
     assert!(matches!(r.render(&bad, 1), Err(SimError::BadCamera(_))));
     assert!(trax_sim::tag::rasterize(0, 5).is_err());
-    assert_eq!(trax_sim::tag::rasterize(14, 50).unwrap_err(), SimError::UnknownTagId(14));
+    assert_eq!(
+        trax_sim::tag::rasterize(14, 50).unwrap_err(),
+        SimError::UnknownTagId(14)
+    );
     assert!(SimError::UnknownTagId(14).to_string().contains("0..=12"));
 }
 
@@ -238,5 +314,8 @@ fn sim_source_yields_frames_with_synthetic_time_and_truth() {
     assert_eq!(times, [(0, 0), (1, 33_333), (2, 66_667)]);
     // The script moved tag 0 by 0 + 1 + 2 mm.
     assert_eq!(src.last_truth().tags[0].planar.x_mm, x0 + 3.0);
-    assert!(SimSource::new(Scene::board_default(Scenario::Dim), 1).unwrap().with_fps(0.0).is_err());
+    assert!(SimSource::new(Scene::board_default(Scenario::Dim), 1)
+        .unwrap()
+        .with_fps(0.0)
+        .is_err());
 }

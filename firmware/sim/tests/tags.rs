@@ -12,7 +12,11 @@ fn geometry_matches_tag_spec_for_every_code() {
             for c in 0..3 {
                 let u = -10.0 + 10.0 * c as f64;
                 let v = 10.0 - 10.0 * r as f64;
-                assert_eq!(is_ink(id, 50.0, u, v), cell_is_ink(id, r, c), "id {id} cell {r},{c}");
+                assert_eq!(
+                    is_ink(id, 50.0, u, v),
+                    cell_is_ink(id, r, c),
+                    "id {id} cell {r},{c}"
+                );
                 // Scaled tags scale every length.
                 assert_eq!(is_ink(id, 100.0, 2.0 * u, 2.0 * v), cell_is_ink(id, r, c));
             }
@@ -35,7 +39,11 @@ fn rasterised_tag_has_quiet_zone_slot_and_cells() {
     let at = |x: usize, y: usize| px[y * side + x];
     assert_eq!(at(5, 60), 255, "quiet zone");
     assert_eq!(at(15, 60), 0, "left border");
-    assert_eq!(at(60, 20), 255, "slot centre (y = 20 mm is 10 px below the top edge + quiet)");
+    assert_eq!(
+        at(60, 20),
+        255,
+        "slot centre (y = 20 mm is 10 px below the top edge + quiet)"
+    );
     assert_eq!(at(60, 14), 0, "border above the slot");
     for r in 0..3 {
         for c in 0..3 {
@@ -52,7 +60,11 @@ fn rasterised_tag_has_quiet_zone_slot_and_cells() {
 #[test]
 fn sheet_is_a4_at_true_scale_with_every_label() {
     let tags: Vec<SheetTag> = (0..13u16)
-        .map(|id| SheetTag { id, role: format!("role<{id}>"), ink: if id < 4 { Ink::Black } else { Ink::DarkBlue } })
+        .map(|id| SheetTag {
+            id,
+            role: format!("role<{id}>"),
+            ink: if id < 4 { Ink::Black } else { Ink::DarkBlue },
+        })
         .collect();
     let pages = sheet_pages(&tags).unwrap();
     assert_eq!(pages.len(), 2);
@@ -61,7 +73,10 @@ fn sheet_is_a4_at_true_scale_with_every_label() {
         assert!(p.contains(r#"width="210mm" height="297mm" viewBox="0 0 210 297""#));
     }
     for id in 0..13 {
-        assert!(all.contains(&format!("ID {id} · role&lt;{id}&gt;")), "label of {id}");
+        assert!(
+            all.contains(&format!("ID {id} · role&lt;{id}&gt;")),
+            "label of {id}"
+        );
     }
     assert_eq!(all.matches(Ink::DarkBlue.svg_color()).count(), 9);
     // Outer square of the first tag: 50 mm wide in page units.
@@ -71,7 +86,15 @@ fn sheet_is_a4_at_true_scale_with_every_label() {
         .filter_map(|s| s.parse().ok())
         .take(3)
         .collect();
-    assert!((nums[2] - nums[0] - 50.0).abs() < 1e-9, "first ink row spans {nums:?}");
+    assert!(
+        (nums[2] - nums[0] - 50.0).abs() < 1e-9,
+        "first ink row spans {nums:?}"
+    );
     assert!(sheet_pages(&[]).is_err());
-    assert!(sheet_pages(&[SheetTag { id: 20, role: "x".into(), ink: Ink::Black }]).is_err());
+    assert!(sheet_pages(&[SheetTag {
+        id: 20,
+        role: "x".into(),
+        ink: Ink::Black
+    }])
+    .is_err());
 }

@@ -34,14 +34,63 @@ fn main() {
     let mut clock = std::time::Duration::ZERO;
     let mut det = Detector::new(w, h, params, Limits::default());
     let (mut bias, mut nb) = (0.0f64, 0usize);
+    let (mut scale_sum, mut tscale_sum, mut scale_n) = (0.0f64, 0.0f64, 0usize);
     for k in 0..frames {
         let seed = 1000 + k * 7919 + scenario as u64 * 104729;
-        let scene = Scene::random(seed, scenario, 16, w, h).unwrap();
+        let mut scene = if args.get(1).map(String::as_str) == Some("board") {
+            Scene::board_default(Scenario::Indirect)
+        } else {
+            Scene::random(seed, scenario, 16, w, h).unwrap()
+        };
+        if std::env::var("NODIST").is_ok() {
+            scene.camera.dist = [0.0; 5];
+        }
+        if std::env::var("NONOISE").is_ok() {
+            scene.noise = false;
+        }
         let truth = renderer.render(&scene, seed).unwrap();
         let view = GrayView::grey(renderer.pixels(), w, h).unwrap();
         let t0 = std::time::Instant::now();
         let found: Vec<_> = det.detect(&view).unwrap().to_vec();
         clock += t0.elapsed();
+        {
+            let cam = trax_tracker::CameraModel {
+                fx: scene.camera.fx as f32,
+                fy: scene.camera.fy as f32,
+                cx: scene.camera.cx as f32,
+                cy: scene.camera.cy as f32,
+                dist: scene.camera.dist.map(|v| v as f32),
+            };
+            let (_, table) = trax_tracker::pipeline::measure_detections(
+                &cam,
+                50.0,
+                &trax_tracker::Roles::default(),
+                &found,
+            );
+            if let Ok(t) = table {
+                println!("table corners {:?} plane tags {} rms {:.2}", t.corners_mm, t.plane_tags, t.plane_rms_mm);
+            }
+            let tc: Vec<trax_tracker::Detection> = truth
+                .tags
+                .iter()
+                .map(|t| trax_tracker::Detection {
+                    id: t.id,
+                    corners: t.corners.map(|c| [c[0] as f32, c[1] as f32]),
+                    bit_errors: 0,
+                    contrast: 100.0,
+                    area: 1000.0,
+                })
+                .collect();
+            let (_, table) = trax_tracker::pipeline::measure_detections(
+                &cam,
+                50.0,
+                &trax_tracker::Roles::default(),
+                &tc,
+            );
+            if let Ok(t) = table {
+                println!("table from true corners {:?}", t.corners_mm);
+            }
+        }
         for t in &truth.tags {
             if t.visible < 0.999 || t.contrast < 10.0 {
                 continue;
@@ -69,6 +118,25 @@ fn main() {
                     nb += 1;
                 }
                 total.0 += 1;
+                let cam = trax_tracker::CameraModel {
+                    fx: scene.camera.fx as f32,
+                    fy: scene.camera.fy as f32,
+                    cx: scene.camera.cx as f32,
+                    cy: scene.camera.cy as f32,
+                    dist: scene.camera.dist.map(|v| v as f32),
+                };
+                if let Some(p) = trax_tracker::pose::estimate_pose(&cam, &d.corners, 50.0) {
+                    let tn = (t.t[0].powi(2) + t.t[1].powi(2) + t.t[2].powi(2)).sqrt();
+                    let pn = ((p.t[0] as f64).powi(2) + (p.t[1] as f64).powi(2) + (p.t[2] as f64).powi(2)).sqrt();
+                    scale_sum += pn / tn;
+                    scale_n += 1;
+                    // The same with the true corners (what the geometry alone gives).
+                    let tc = t.corners.map(|c| [c[0] as f32, c[1] as f32]);
+                    if let Some(q) = trax_tracker::pose::estimate_pose(&cam, &tc, 50.0) {
+                        let qn = ((q.t[0] as f64).powi(2) + (q.t[1] as f64).powi(2) + (q.t[2] as f64).powi(2)).sqrt();
+                        tscale_sum += qn / tn;
+                    }
+                }
                 continue;
             }
             // Which border encloses this tag?
@@ -126,6 +194,11 @@ fn main() {
         total.0,
         total.1,
         clock.as_secs_f64() * 1e3 / frames as f64
+    );
+    println!(
+        "distance ratio estimated/true: {:.5} (from true corners {:.5}) over {scale_n} tags",
+        scale_sum / scale_n.max(1) as f64,
+        tscale_sum / scale_n.max(1) as f64
     );
     println!("mean outward corner bias {:.3} px over {nb} corners", bias / nb.max(1) as f64);
 }

@@ -64,6 +64,8 @@ pub struct Contours {
     width: usize,
     height: usize,
     labels: Vec<i32>,
+    /// Pixels given a label this frame, so the next frame clears only those.
+    dirty: Vec<u32>,
     traces: Vec<Trace>,
     borders: Vec<Border>,
     points: Vec<[u16; 2]>,
@@ -86,6 +88,7 @@ impl Contours {
             width,
             height,
             labels: vec![0; width * height],
+            dirty: Vec::with_capacity(width * height),
             traces: Vec::with_capacity(max_traces),
             borders: Vec::with_capacity(max_borders),
             points: Vec::with_capacity(max_points),
@@ -116,6 +119,15 @@ impl Contours {
         self.traces.len()
     }
 
+    /// Sets a label, remembering the pixel for the next frame's clearing.
+    #[inline]
+    fn mark(&mut self, i: usize, label: i32) {
+        if self.labels[i] == 0 {
+            self.dirty.push(i as u32);
+        }
+        self.labels[i] = label;
+    }
+
     #[inline]
     fn f(&self, bin: &BinaryImage, x: i32, y: i32) -> i32 {
         if x < 0 || y < 0 || x as usize >= self.width || y as usize >= self.height {
@@ -131,7 +143,10 @@ impl Contours {
 
     /// Traces every border of `bin` (which must have the size this stage was built for).
     pub fn run(&mut self, bin: &BinaryImage, params: &ContourParams) {
-        self.labels.fill(0);
+        for &i in &self.dirty {
+            self.labels[i as usize] = 0;
+        }
+        self.dirty.clear();
         self.traces.clear();
         self.borders.clear();
         self.points.clear();
@@ -212,7 +227,7 @@ impl Contours {
         if self.traces.len() >= self.max_traces {
             self.truncated = true;
             // Still mark the start so the scan does not restart here forever.
-            self.labels[y0 as usize * self.width + x0 as usize] = -1 - (self.max_traces as i32);
+            self.mark(y0 as usize * self.width + x0 as usize, -1 - (self.max_traces as i32));
             return;
         }
         let nbd = self.traces.len() as u32 + 1;
@@ -281,7 +296,7 @@ impl Contours {
         match found {
             None => {
                 // An isolated pixel.
-                self.labels[idx0] = -label;
+                self.mark(idx0, -label);
                 push(self, x0, y0, x0, y0);
             }
             Some(d1) => {
@@ -308,9 +323,9 @@ impl Contours {
                     // (3.4) Mark the pixel.
                     let i3 = y3 as usize * self.width + x3 as usize;
                     if east_zero {
-                        self.labels[i3] = -label;
+                        self.mark(i3, -label);
                     } else if self.f(bin, x3, y3) == 1 {
-                        self.labels[i3] = label;
+                        self.mark(i3, label);
                     }
                     push(self, x3, y3, x2, y2);
                     // (3.5) Back at the start, about to repeat the first move: done.

@@ -10,7 +10,7 @@ use crate::quad::Quad;
 use crate::view::GrayView;
 
 /// Most edge samples taken along one side.
-pub const MAX_EDGE_SAMPLES: usize = 40;
+pub const MAX_EDGE_SAMPLES: usize = 32;
 
 /// Grey level to linear light, as a 256-entry table built once from the camera's gamma.
 #[derive(Debug, Clone)]
@@ -90,7 +90,7 @@ pub fn refine(view: &GrayView, q: &Quad, min_contrast: f32, lin: &Linear) -> Opt
         let d = [(b[0] - a[0]) / len, (b[1] - a[1]) / len];
         // Outward normal for a clockwise (on screen) quad.
         let nrm = [d[1], -d[0]];
-        let count = ((len / 1.5) as usize).clamp(4, MAX_EDGE_SAMPLES);
+        let count = ((len / 2.0) as usize).clamp(4, MAX_EDGE_SAMPLES);
         let mut pts = [[0.0f32; 3]; MAX_EDGE_SAMPLES];
         let mut m = 0;
         for k in 0..count {
@@ -129,7 +129,7 @@ fn edge_offset(
     min_contrast: f32,
     lin: &Linear,
 ) -> Option<(f32, f32)> {
-    const STEPS: usize = 17;
+    const STEPS: usize = 13;
     let mut prof = [0.0f32; STEPS];
     let h = 2.0 * reach / (STEPS - 1) as f32;
     for (k, v) in prof.iter_mut().enumerate() {

@@ -89,6 +89,8 @@ pub struct Thresholder {
     tmax: Vec<u8>,
     thresh: Vec<u16>,
     flat: Vec<bool>,
+    col_min: Vec<u64>,
+    col_max: Vec<u64>,
     prev_row: Vec<u32>,
 }
 
@@ -112,6 +114,8 @@ impl Thresholder {
             tmax: vec![0; n],
             thresh: vec![0; n],
             flat: vec![false; n],
+            col_min: vec![0; (2 * width).div_ceil(8)],
+            col_max: vec![0; (2 * width).div_ceil(8)],
             prev_row: vec![0; width],
         }
     }
@@ -149,35 +153,44 @@ impl Thresholder {
     ) {
         let (t, tx, ty) = (self.tile, self.tiles_x, self.tiles_y);
         let step = view.step();
-        // 1. Minimum and maximum of every tile, a row of tiles at a time.
+        // 1. Minimum and maximum of every tile, a row of tiles at a time: first byte-wise
+        //    over the tile's rows, eight bytes per 64-bit word, then across each tile.
         for j in 0..ty {
+            let y0 = j * t;
+            let y1 = ((j + 1) * t).min(self.height);
+            let n = view.row(y0).len();
+            let words = n.div_ceil(8);
+            let (cmin, cmax) = (&mut self.col_min[..words], &mut self.col_max[..words]);
+            {
+                let first = view.row(y0);
+                for (w, (lo, hi)) in cmin.iter_mut().zip(cmax.iter_mut()).enumerate() {
+                    let x = word_at(first, 8 * w);
+                    *lo = x;
+                    *hi = x;
+                }
+            }
+            for y in y0 + 1..y1 {
+                let row = view.row(y);
+                for (w, (lo, hi)) in cmin.iter_mut().zip(cmax.iter_mut()).enumerate() {
+                    let x = word_at(row, 8 * w);
+                    *lo = min8(*lo, x);
+                    *hi = max8(*hi, x);
+                }
+            }
             let lo_row = &mut self.tmin[j * tx..(j + 1) * tx];
             let hi_row = &mut self.tmax[j * tx..(j + 1) * tx];
-            lo_row.fill(255);
-            hi_row.fill(0);
-            for y in j * t..((j + 1) * t).min(self.height) {
-                let row = view.row(y);
-                if step == 1 {
-                    for (i, chunk) in row.chunks(t).enumerate() {
-                        let (mut lo, mut hi) = (lo_row[i], hi_row[i]);
-                        for &p in chunk {
-                            lo = lo.min(p);
-                            hi = hi.max(p);
-                        }
-                        lo_row[i] = lo;
-                        hi_row[i] = hi;
-                    }
-                } else {
-                    for (i, chunk) in row.chunks(t * step).enumerate() {
-                        let (mut lo, mut hi) = (lo_row[i], hi_row[i]);
-                        for &p in chunk.iter().step_by(step) {
-                            lo = lo.min(p);
-                            hi = hi.max(p);
-                        }
-                        lo_row[i] = lo;
-                        hi_row[i] = hi;
-                    }
+            for i in 0..tx {
+                let a = i * t * step;
+                let b = ((i + 1) * t * step).min(n);
+                let (mut lo, mut hi) = (255u8, 0u8);
+                let mut k = a;
+                while k < b {
+                    lo = lo.min((cmin[k / 8] >> (8 * (k % 8))) as u8);
+                    hi = hi.max((cmax[k / 8] >> (8 * (k % 8))) as u8);
+                    k += step;
                 }
+                lo_row[i] = lo;
+                hi_row[i] = hi;
             }
         }
         // 2. The sensor noise sets a floor for the contrast: a quarter of the tiles are
@@ -243,8 +256,14 @@ impl Thresholder {
                 self.thresh[k] = if mid < self.thresh[k] { 256 } else { 0 };
             }
         }
-        // 5. Compare each pixel with its tile's threshold and pack the bits, a tile at a time.
+        // 5. Compare each pixel with its tile's threshold and pack the bits: eight pixels
+        //    at a time with byte-wise comparisons in a 64-bit word where the tile allows.
         let wpr = out.words_per_row;
+        if t == 8 && (step == 1 || step == 2) {
+            self.binarize8(view, out);
+            return;
+        }
+        let fast = t % 8 == 0;
         for y in 0..self.height {
             let row = view.row(y);
             let trow = &self.thresh[(y / t) * tx..(y / t) * tx + tx];
@@ -253,25 +272,74 @@ impl Thresholder {
             for (i, &th) in trow.iter().enumerate() {
                 let x0 = i * t;
                 let x1 = (x0 + t).min(self.width);
-                let mut bits = 0u64;
-                if step == 1 {
-                    for (k, &p) in row[x0..x1].iter().enumerate() {
-                        bits |= (((p as u16) < th) as u64) << k;
+                let mut x = x0;
+                while x < x1 {
+                    let n = (x1 - x).min(8);
+                    let bits: u64 = if th == 0 {
+                        0
+                    } else if th > 255 {
+                        (1u64 << n) - 1
+                    } else if fast && n == 8 {
+                        let m = if step == 1 {
+                            less8(word_at(row, x), th as u8) as u64
+                        } else {
+                            let lo = less8(word_at(row, 2 * x), th as u8);
+                            let hi = less8(word_at(row, 2 * x + 8), th as u8);
+                            (even_bits(lo) | (even_bits(hi) << 4)) as u64
+                        };
+                        m
+                    } else {
+                        let mut m = 0u64;
+                        for k in 0..n {
+                            m |= (((row[(x + k) * step] as u16) < th) as u64) << k;
+                        }
+                        m
+                    };
+                    let (wi, off) = (x / 64, x % 64);
+                    orow[wi] |= bits << off;
+                    if off + n > 64 {
+                        orow[wi + 1] |= bits >> (64 - off);
                     }
-                } else {
-                    for (k, x) in (x0..x1).enumerate() {
-                        bits |= (((row[x * step] as u16) < th) as u64) << k;
-                    }
-                }
-                let (wi, off) = (x0 / 64, x0 % 64);
-                orow[wi] |= bits << off;
-                if off + (x1 - x0) > 64 {
-                    orow[wi + 1] |= bits >> (64 - off);
+                    x += n;
                 }
             }
         }
     }
 
+    /// Step 5 for the default 8-pixel tiles: one tile is one byte of the output word.
+    #[inline(never)]
+    fn binarize8(&self, view: &GrayView, out: &mut BinaryImage) {
+        let tx = self.tiles_x;
+        let wpr = out.words_per_row;
+        let step = view.step();
+        let full = self.width / 8;
+        for y in 0..self.height {
+            let row = view.row(y);
+            let trow = &self.thresh[(y / 8) * tx..(y / 8) * tx + tx];
+            let orow = &mut out.bits[y * wpr..(y + 1) * wpr];
+            orow.fill(0);
+            for (i, &th) in trow.iter().enumerate().take(full) {
+                let m = if th > 255 {
+                    0xff
+                } else if step == 1 {
+                    less8(word_at(row, 8 * i), th as u8)
+                } else {
+                    let lo = less8(word_at(row, 16 * i), th as u8);
+                    let hi = less8(word_at(row, 16 * i + 8), th as u8);
+                    even_bits(lo) | (even_bits(hi) << 4)
+                };
+                orow[i / 8] |= (m as u64) << (8 * (i % 8));
+            }
+            // A last, partial tile.
+            for x in full * 8..self.width {
+                if (row[x * step] as u16) < trow[x / 8] {
+                    orow[x / 64] |= 1 << (x % 64);
+                }
+            }
+        }
+    }
+
+    #[inline(never)]
     fn fill_missing(&mut self) {
         let (tx, ty) = (self.tiles_x, self.tiles_y);
         if self.thresh.iter().all(|&v| v == NO_THRESHOLD) {
@@ -343,8 +411,90 @@ impl Thresholder {
     }
 }
 
+/// Eight bytes of `row` from `at` as a little-endian word (zero-padded past the end).
+#[inline]
+fn word_at(row: &[u8], at: usize) -> u64 {
+    if let Some(b) = row.get(at..at + 8) {
+        let mut a = [0u8; 8];
+        a.copy_from_slice(b);
+        return u64::from_le_bytes(a);
+    }
+    let mut a = [0u8; 8];
+    let end = row.len().min(at + 8);
+    if at < end {
+        a[..end - at].copy_from_slice(&row[at..end]);
+    }
+    u64::from_le_bytes(a)
+}
+
+/// Bit k set when byte k of `x` is below `th` (unsigned, byte-wise, no branches).
+#[inline]
+fn less8(x: u64, th: u8) -> u8 {
+    // The high bit of each byte of (x | H) - (y & !H) says the low seven bits of x are >=
+    // those of y; no borrow crosses bytes, as every byte of (x | H) is at least 0x80.
+    let lt = lt_bytes(x, u64::from_ne_bytes([th; 8]));
+    // Gather the eight high bits into one byte: byte k's bit lands at bit 56 + k.
+    (((lt >> 7).wrapping_mul(0x0102_0408_1020_4080)) >> 56) as u8
+}
+
+/// High bit of each byte set where the byte of `x` is below that of `y` (unsigned).
+#[inline]
+fn lt_bytes(x: u64, y: u64) -> u64 {
+    const H: u64 = 0x8080_8080_8080_8080;
+    let d = (x | H) - (y & !H);
+    ((!x & y) | (!(x ^ y) & !d)) & H
+}
+
+/// Byte-wise minimum of two words.
+#[inline]
+fn min8(a: u64, b: u64) -> u64 {
+    let m = (lt_bytes(a, b) >> 7) * 0xff;
+    (a & m) | (b & !m)
+}
+
+/// Byte-wise maximum of two words.
+#[inline]
+fn max8(a: u64, b: u64) -> u64 {
+    let m = (lt_bytes(a, b) >> 7) * 0xff;
+    (b & m) | (a & !m)
+}
+
+/// Bits 0, 2, 4, 6 of `m` packed into bits 0..4 (the luma bytes of a YUYV word).
+#[inline]
+fn even_bits(m: u8) -> u8 {
+    let m = m & 0x55;
+    let m = (m | (m >> 1)) & 0x33;
+    (m | (m >> 2)) & 0x0f
+}
+
 #[cfg(test)]
 mod tests {
+    #[test]
+    fn byte_wise_less_than_matches_scalar() {
+        let mut seed = 0x1234_5678_9abc_def0u64;
+        for _ in 0..20000 {
+            seed = seed.wrapping_mul(6364136223846793005).wrapping_add(1442695040888963407);
+            let x = seed;
+            let th = (seed >> 13) as u8;
+            let mut want = 0u8;
+            for k in 0..8 {
+                want |= ((((x >> (8 * k)) as u8) < th) as u8) << k;
+            }
+            assert_eq!(super::less8(x, th), want, "x {x:016x} th {th}");
+        }
+        for _ in 0..20000 {
+            seed = seed.wrapping_mul(6364136223846793005).wrapping_add(1442695040888963407);
+            let (a, b) = (seed, seed.rotate_left(29) ^ 0x5a5a_5a5a_0000_ffff);
+            let (lo, hi) = (super::min8(a, b), super::max8(a, b));
+            for k in 0..8 {
+                let (x, y) = ((a >> (8 * k)) as u8, (b >> (8 * k)) as u8);
+                assert_eq!(((lo >> (8 * k)) as u8, (hi >> (8 * k)) as u8), (x.min(y), x.max(y)));
+            }
+        }
+        assert_eq!(super::even_bits(0b0101_0101), 0b1111);
+        assert_eq!(super::even_bits(0b0100_0001), 0b1001);
+    }
+
     use super::*;
 
     fn frame(w: usize, h: usize, f: impl Fn(usize, usize) -> u8) -> Vec<u8> {

@@ -48,7 +48,7 @@ pub struct CameraRequest {
 }
 
 /// What the driver granted.
-#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+#[derive(Debug, Clone, Copy, PartialEq)]
 pub struct Granted {
     /// The buffer layout.
     pub layout: Layout,
@@ -232,7 +232,7 @@ fn apply_controls(dev: &Device, path: &Path, c: &Controls) {
         .query_controls()
         .map(|v| v.into_iter().map(|d| d.id).collect())
         .unwrap_or_default();
-    let mut set = |id: u32, value: i64, name: &str| {
+    let set = |id: u32, value: i64, name: &str| {
         if !have.contains(&id) {
             crate::warn!(
                 "camera {} has no {name} control; leaving it",

@@ -17,9 +17,58 @@ use std::sync::atomic::{AtomicBool, Ordering};
 use std::sync::mpsc::{sync_channel, Receiver, TryRecvError};
 use std::sync::Arc;
 use std::time::{Duration, Instant};
+use trax_tracker::camera::CameraModel;
+use trax_tracker::pipeline::Pipeline;
 use trax_tracker::source::FrameSource;
-use trax_tracker::Detector;
-use trax_wire::{LogLevel, Msg, TagEntry, TagState, MAX_PACKET};
+use trax_tracker::table::{Roles, TableFrame};
+use trax_tracker::track::{TrackParams, TrackState};
+use trax_wire::{CameraPose, LogLevel, Msg, PlanarPose, TagEntry, TagState, MAX_PACKET};
+
+/// Rotation vector (axis times angle, radians) of a rotation matrix.
+fn rotvec(r: &[[f32; 3]; 3]) -> [f32; 3] {
+    let tr = r[0][0] + r[1][1] + r[2][2];
+    let c = ((tr - 1.0) * 0.5).clamp(-1.0, 1.0);
+    let angle = c.acos();
+    let v = [r[2][1] - r[1][2], r[0][2] - r[2][0], r[1][0] - r[0][1]];
+    let s = angle.sin();
+    if s.abs() < 1e-4 {
+        if angle < 1.0 {
+            // Near identity: the antisymmetric part is the rotation vector.
+            return [v[0] * 0.5, v[1] * 0.5, v[2] * 0.5];
+        }
+        // Near a half turn: the axis is the column of (R + I) with the largest norm.
+        let mut best = [0.0f32; 3];
+        let mut best_n = -1.0f32;
+        for c in 0..3 {
+            let col = [
+                r[0][c] + if c == 0 { 1.0 } else { 0.0 },
+                r[1][c] + if c == 1 { 1.0 } else { 0.0 },
+                r[2][c] + if c == 2 { 1.0 } else { 0.0 },
+            ];
+            let n = (col[0] * col[0] + col[1] * col[1] + col[2] * col[2]).sqrt();
+            if n > best_n {
+                best_n = n;
+                best = [col[0] / n, col[1] / n, col[2] / n];
+            }
+        }
+        return [best[0] * angle, best[1] * angle, best[2] * angle];
+    }
+    let k = angle / (2.0 * s);
+    [v[0] * k, v[1] * k, v[2] * k]
+}
+
+/// The Board message for a table frame (`None` when a value is out of the wire's range).
+fn board_msg(t: &TableFrame) -> Option<trax_wire::Board> {
+    let camera_from_board = CameraPose::from_rotvec_mm(rotvec(&t.r), t.t)?;
+    let mut corners = [[0i32; 2]; 4];
+    for (c, m) in corners.iter_mut().zip(t.corners_mm.iter()) {
+        *c = [(m[0] * 10.0).round() as i32, (m[1] * 10.0).round() as i32];
+    }
+    Some(trax_wire::Board {
+        camera_from_board,
+        corners,
+    })
+}
 
 /// Packets the writer may hold: a third of a second of frames at 30 fps plus the odd Stats.
 pub const QUEUE_SLOTS: usize = 12;
@@ -55,7 +104,9 @@ pub enum Step {
 
 /// The running box: tracker, packet buffers, writer and command channel.
 pub struct Daemon {
-    detector: Detector,
+    pipeline: Pipeline,
+    board_sent: Option<Instant>,
+    board_corners: Option<[[f32; 2]; 4]>,
     writer: Writer,
     commands: Option<Receiver<Msg>>,
     reader_stop: Arc<AtomicBool>,
@@ -85,11 +136,35 @@ impl Daemon {
         opts: Options,
     ) -> Result<Daemon, String> {
         let (w, h) = size;
-        let detector = Detector::new(
+        let k = profile.camera.effective_intrinsics();
+        let d = profile.camera.distortion;
+        let camera = CameraModel {
+            fx: k.fx as f32,
+            fy: k.fy as f32,
+            cx: k.cx as f32,
+            cy: k.cy as f32,
+            dist: [
+                d[0] as f32,
+                d[1] as f32,
+                d[2] as f32,
+                d[3] as f32,
+                d[4] as f32,
+            ],
+        };
+        let roles = Roles {
+            board_ul: profile.tags.board_ul,
+            board_ur: profile.tags.board_ur,
+            board_lr: profile.tags.board_lr,
+        };
+        let pipeline = Pipeline::new(
             w,
             h,
             profile::params(&profile.tracker),
             profile::limits(&profile.tracker),
+            camera,
+            profile.tags.tag_mm as f32,
+            roles,
+            TrackParams::default(),
         );
         let writer = Writer::spawn(link.out, QUEUE_SLOTS, MAX_PACKET)
             .map_err(|e| format!("cannot start the writer thread: {e}"))?;
@@ -105,7 +180,9 @@ impl Daemon {
         };
         let now = Instant::now();
         let mut d = Daemon {
-            detector,
+            pipeline,
+            board_sent: None,
+            board_corners: None,
             writer,
             commands,
             reader_stop,
@@ -170,32 +247,68 @@ impl Daemon {
                     self.skipped += frame.sequence.saturating_sub(last + 1);
                 }
                 self.last_seq = Some(frame.sequence);
-                let detections = match self.detector.detect(&frame.view) {
-                    Ok(d) => d,
+                let report = match self.pipeline.process(&frame.view, frame.timestamp_us) {
+                    Ok(r) => r,
                     Err(e) => return Err(SourceError::fatal(e.to_string())),
                 };
                 let processing = arrived.elapsed();
                 self.window.add(processing);
                 self.total.add(processing);
+                // The board goes out when it changes (by more than 1 mm at a corner, as the
+                // estimate settles), and every few seconds for late listeners.
+                let last = self.board_corners;
+                let board = report.table.filter(|t| {
+                    let moved = last.is_none_or(|l| {
+                        l.iter()
+                            .zip(t.corners_mm.iter())
+                            .any(|(a, b)| (a[0] - b[0]).hypot(a[1] - b[1]) > 1.0)
+                    });
+                    report.table_changed
+                        || moved
+                        || self
+                            .board_sent
+                            .is_none_or(|t| t.elapsed() >= Duration::from_secs(2))
+                });
                 if let Msg::Frame(f) = &mut self.msg {
                     f.seq = self.seq;
                     f.capture_us = frame.timestamp_us;
                     f.processing_us = processing.as_micros().min(u32::MAX as u128) as u32;
                     f.tags.clear();
-                    for (k, d) in detections.iter().enumerate() {
-                        // Quality: contrast in grey levels (saturating), halved per corrected bit.
-                        let q = (d.contrast.clamp(0.0, 255.0) as u32) >> d.bit_errors.min(7);
+                    for t in report.tags() {
+                        let state = match t.state {
+                            TrackState::Seen => TagState::Seen,
+                            TrackState::Occluded => TagState::Occluded,
+                            TrackState::Lifted => TagState::Lifted,
+                        };
+                        let planar = t
+                            .planar
+                            .and_then(|p| PlanarPose::from_mm_deg(p.x_mm, p.y_mm, p.theta_deg));
+                        // The camera pose is implied by Board + planar for a tag on the table;
+                        // send it only when it is not (lifted, or no board known).
+                        let camera = if planar.is_none() || state == TagState::Lifted {
+                            t.pose
+                                .and_then(|p| CameraPose::from_rotvec_mm(rotvec(&p.r), p.t))
+                        } else {
+                            None
+                        };
                         let entry = TagEntry {
-                            id: d.id.min(255) as u8,
-                            track: k as u8,
-                            state: TagState::Seen,
-                            planar: None,
-                            camera: None,
-                            quality: q as u8,
+                            id: t.id.min(255) as u8,
+                            track: (t.track % 256) as u8,
+                            state,
+                            planar,
+                            camera,
+                            quality: (t.quality.clamp(0.0, 1.0) * 255.0) as u8,
                         };
                         if f.tags.push(entry).is_err() {
                             break;
                         }
+                    }
+                }
+                if let Some(table) = board {
+                    if let Some(b) = board_msg(&table) {
+                        self.send(&Msg::Board(b), Priority::Keep);
+                        self.board_sent = Some(Instant::now());
+                        self.board_corners = Some(table.corners_mm);
                     }
                 }
                 self.seq = self.seq.wrapping_add(1);
@@ -277,24 +390,26 @@ impl Daemon {
             match cmd {
                 Msg::Ping(n) => self.send(&Msg::Pong(n), Priority::Keep),
                 Msg::GetConfig => {
-                    let c = profile::to_wire(self.detector.params());
+                    let c = profile::to_wire(self.pipeline.detector().params());
                     self.send(&Msg::Config(c), Priority::Keep);
                 }
-                Msg::SetConfig(c) => match profile::from_wire(&c, self.detector.params()) {
-                    Ok(p) => {
-                        self.detector.set_params(p);
-                        let c = profile::to_wire(self.detector.params());
-                        self.send(&Msg::Config(c), Priority::Keep);
+                Msg::SetConfig(c) => {
+                    match profile::from_wire(&c, self.pipeline.detector().params()) {
+                        Ok(p) => {
+                            self.pipeline.detector().set_params(p);
+                            let c = profile::to_wire(self.pipeline.detector().params());
+                            self.send(&Msg::Config(c), Priority::Keep);
+                        }
+                        Err(e) => {
+                            self.log(
+                                LogLevel::Warn,
+                                &format!("SetConfig refused: {e:?} out of range"),
+                            );
+                            let c = profile::to_wire(self.pipeline.detector().params());
+                            self.send(&Msg::Config(c), Priority::Keep);
+                        }
                     }
-                    Err(e) => {
-                        self.log(
-                            LogLevel::Warn,
-                            &format!("SetConfig refused: {e:?} out of range"),
-                        );
-                        let c = profile::to_wire(self.detector.params());
-                        self.send(&Msg::Config(c), Priority::Keep);
-                    }
-                },
+                }
                 Msg::Start => self.streaming = true,
                 Msg::Stop => self.streaming = false,
                 other => crate::debug!("ignoring a board-to-host message from the host: {other:?}"),

@@ -4,33 +4,39 @@
 use board_config::{Profile, Threshold, Tracker};
 use trax_tracker::params::{Limits, Params, ThresholdMethod};
 
-/// The tracker parameters a profile's `[tracker]` section asks for (others at their defaults).
+/// The tracker parameters a profile's `[tracker]` section asks for; keys it leaves out keep
+/// the tracker's defaults.
 pub fn params(t: &Tracker) -> Params {
+    let d = Params::default();
     Params {
         threshold: match t.threshold {
-            Threshold::Tiles => ThresholdMethod::Tiles,
-            Threshold::Wellner => ThresholdMethod::Wellner,
+            Some(Threshold::Tiles) => ThresholdMethod::Tiles,
+            Some(Threshold::Wellner) => ThresholdMethod::Wellner,
+            None => d.threshold,
         },
-        wellner_window: t.wellner_window,
-        wellner_percent: t.wellner_percent,
-        tile_size: t.tile_size,
-        min_contrast: t.min_contrast,
-        min_contrast_percent: t.min_contrast_percent,
-        min_area_px: t.min_area_px,
-        max_area_frac: t.max_area_frac,
-        max_bit_errors: t.max_bit_errors,
-        min_tag_contrast: t.min_tag_contrast,
-        refine_edges: t.refine_edges,
-        // Parameters the profile does not mirror keep the tracker's defaults.
-        ..Params::default()
+        wellner_window: t.wellner_window.unwrap_or(d.wellner_window),
+        wellner_percent: t.wellner_percent.unwrap_or(d.wellner_percent),
+        tile_size: t.tile_size.unwrap_or(d.tile_size),
+        min_contrast: t.min_contrast.unwrap_or(d.min_contrast),
+        min_contrast_percent: t.min_contrast_percent.unwrap_or(d.min_contrast_percent),
+        min_area_px: t.min_area_px.unwrap_or(d.min_area_px),
+        max_area_frac: t.max_area_frac.unwrap_or(d.max_area_frac),
+        max_bit_errors: t.max_bit_errors.unwrap_or(d.max_bit_errors),
+        min_tag_contrast: t.min_tag_contrast.unwrap_or(d.min_tag_contrast),
+        refine_edges: t.refine_edges.unwrap_or(d.refine_edges),
+        ..d
     }
 }
 
 /// The start-up limits a profile asks for (tags per frame; the rest at their defaults).
 pub fn limits(t: &Tracker) -> Limits {
+    let d = Limits::default();
     Limits {
-        max_tags: (t.max_tags as usize).min(trax_wire::MAX_TAGS),
-        ..Limits::default()
+        max_tags: t
+            .max_tags
+            .map_or(d.max_tags, usize::from)
+            .min(trax_wire::MAX_TAGS),
+        ..d
     }
 }
 
@@ -139,7 +145,18 @@ mod tests {
     fn profile_defaults_are_the_tracker_defaults() {
         assert_eq!(params(&Tracker::default()), Params::default());
         assert_eq!(limits(&Tracker::default()), Limits::default());
-        assert_eq!(to_wire(&Params::default()), trax_wire::Config::default());
+        let t = Tracker {
+            tile_size: Some(16),
+            threshold: Some(Threshold::Wellner),
+            max_tags: Some(20),
+            ..Tracker::default()
+        };
+        let p = params(&t);
+        assert_eq!((p.tile_size, p.threshold), (16, ThresholdMethod::Wellner));
+        assert_eq!(p.min_area_px, Params::default().min_area_px);
+        assert_eq!(limits(&t).max_tags, 20);
+        let d = Params::default();
+        assert_eq!(from_wire(&to_wire(&d), &d), Ok(d));
     }
 
     #[test]

@@ -218,6 +218,34 @@ impl SimFrames {
     }
 }
 
+impl SimFrames {
+    /// The simulator underneath (its scene and the ground truth of the last frame).
+    pub fn sim(&self) -> &trax_sim::SimSource {
+        &self.inner
+    }
+
+    /// Writes the virtual camera's exact calibration into `camera` unless it already has
+    /// measured intrinsics (a real camera is calibrated; the simulator knows its lens).
+    pub fn calibrate(&self, camera: &mut board_config::Camera) {
+        if camera.intrinsics.is_some() {
+            return;
+        }
+        let c = &self.inner.scene().camera;
+        camera.intrinsics = Some(board_config::Intrinsics {
+            fx: c.fx,
+            fy: c.fy,
+            cx: c.cx,
+            cy: c.cy,
+        });
+        camera.distortion = c.dist;
+    }
+
+    /// The simulator underneath, to change the scene between frames.
+    pub fn sim_mut(&mut self) -> &mut trax_sim::SimSource {
+        &mut self.inner
+    }
+}
+
 impl FrameSource for SimFrames {
     type Error = SourceError;
 
@@ -229,6 +257,15 @@ impl FrameSource for SimFrames {
 
     fn size(&self) -> (usize, usize) {
         self.inner.size()
+    }
+}
+
+impl AnySource {
+    /// For the simulator, fills in its exact lens calibration (see [`SimFrames::calibrate`]).
+    pub fn calibrate(&self, camera: &mut board_config::Camera) {
+        if let AnySource::Sim(s) = self {
+            s.calibrate(camera);
+        }
     }
 }
 

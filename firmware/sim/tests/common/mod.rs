@@ -53,7 +53,10 @@ pub fn edge_offsets(r: &Renderer, scene: &Scene, t: &TagPlacement) -> Vec<f64> {
         for k in 1..8 {
             let f = k as f64 / 8.0;
             let p = [a[0] + (b[0] - a[0]) * f, a[1] + (b[1] - a[1]) * f];
-            let q = [a[0] + (b[0] - a[0]) * (f + 0.01), a[1] + (b[1] - a[1]) * (f + 0.01)];
+            let q = [
+                a[0] + (b[0] - a[0]) * (f + 0.01),
+                a[1] + (b[1] - a[1]) * (f + 0.01),
+            ];
             let ip = project_tag_point(scene, t, p[0], p[1]);
             let iq = project_tag_point(scene, t, q[0], q[1]);
             let (tx, ty) = (iq[0] - ip[0], iq[1] - ip[1]);

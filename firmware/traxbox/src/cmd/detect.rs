@@ -4,8 +4,11 @@ use anyhow::{bail, Context, Result};
 use serde_json::{json, Value};
 use std::path::{Path, PathBuf};
 use std::time::Instant;
+use trax_tracker::camera::CameraModel;
 use trax_tracker::detector::{Detection, Detector};
 use trax_tracker::params::{Limits, Params};
+use trax_tracker::pipeline::{measure_detections, DetectionReport};
+use trax_tracker::table::Roles;
 use trax_tracker::view::GrayView;
 
 /// Arguments of `traxbox detect`.
@@ -52,7 +55,10 @@ pub fn load_grey(path: &Path) -> Result<(Vec<u8>, usize, usize)> {
 /// Runs `traxbox detect`.
 pub fn main(args: DetectArgs) -> Result<()> {
     if !(args.tag_mm.is_finite() && args.tag_mm > 0.0) {
-        bail!("--tag-mm must be a positive size in millimetres, got {}", args.tag_mm);
+        bail!(
+            "--tag-mm must be a positive size in millimetres, got {}",
+            args.tag_mm
+        );
     }
     let intrinsics = args
         .intrinsics
@@ -72,7 +78,8 @@ pub fn main(args: DetectArgs) -> Result<()> {
     let mut frames = Vec::new();
     for file in &args.files {
         let (grey, w, h) = load_grey(file)?;
-        let view = GrayView::grey(&grey, w, h).map_err(|e| anyhow::anyhow!("{}: {e}", file.display()))?;
+        let view =
+            GrayView::grey(&grey, w, h).map_err(|e| anyhow::anyhow!("{}: {e}", file.display()))?;
         if detector.as_ref().map(|d| d.size()) != Some((w, h)) {
             detector = Some(Detector::new(w, h, Params::default(), Limits::default()));
         }
@@ -86,10 +93,8 @@ pub fn main(args: DetectArgs) -> Result<()> {
             .to_vec();
         let time_ms = start.elapsed().as_secs_f64() * 1e3;
         let camera = camera_for(w, h, intrinsics.as_deref(), distortion.as_deref());
-        let tag_json: Vec<Value> = tags
-            .iter()
-            .map(|t| tag_to_json(t, &camera, args.tag_mm))
-            .collect();
+        let (reports, table) = measure_detections(&camera, args.tag_mm, &Roles::default(), &tags);
+        let tag_json: Vec<Value> = reports.iter().map(tag_to_json).collect();
         if let Some(dir) = &args.debug_dir {
             crate::cmd::detect::debug::write(dir, file, &view, det, &tags)?;
         }
@@ -97,6 +102,9 @@ pub fn main(args: DetectArgs) -> Result<()> {
             "file": file.display().to_string(),
             "time_ms": (time_ms * 1000.0).round() / 1000.0,
             "truncated": det.stats().truncated,
+            "board": table.as_ref().ok().map(|t| json!({
+                "corners_mm": t.corners_mm.iter().map(|c| json!([round3(c[0]), round3(c[1])])).collect::<Vec<_>>(),
+            })),
             "tags": tag_json,
         }));
     }
@@ -104,7 +112,11 @@ pub fn main(args: DetectArgs) -> Result<()> {
         println!("{}", json!({ "frames": frames }));
     } else {
         for f in &frames {
-            println!("{}  ({} ms)", f["file"].as_str().unwrap_or(""), f["time_ms"]);
+            println!(
+                "{}  ({} ms)",
+                f["file"].as_str().unwrap_or(""),
+                f["time_ms"]
+            );
             for t in f["tags"].as_array().into_iter().flatten() {
                 println!("  id {:>2}  corners {}", t["id"], t["corners"]);
             }
@@ -114,35 +126,76 @@ pub fn main(args: DetectArgs) -> Result<()> {
 }
 
 /// Intrinsics and distortion for pose: as given, or a 0.875 x width focal length at the centre.
-pub fn camera_for(w: usize, h: usize, k: Option<&[f32]>, d: Option<&[f32]>) -> [f32; 9] {
+pub fn camera_for(w: usize, h: usize, k: Option<&[f32]>, d: Option<&[f32]>) -> CameraModel {
     let k = match k {
         Some(k) => [k[0], k[1], k[2], k[3]],
-        None => [0.875 * w as f32, 0.875 * w as f32, (w as f32 - 1.0) / 2.0, (h as f32 - 1.0) / 2.0],
+        None => [
+            0.875 * w as f32,
+            0.875 * w as f32,
+            (w as f32 - 1.0) / 2.0,
+            (h as f32 - 1.0) / 2.0,
+        ],
     };
-    let d = d.map(|d| [d[0], d[1], d[2], d[3], d[4]]).unwrap_or([0.0; 5]);
-    [k[0], k[1], k[2], k[3], d[0], d[1], d[2], d[3], d[4]]
+    let dist = d
+        .map(|d| [d[0], d[1], d[2], d[3], d[4]])
+        .unwrap_or([0.0; 5]);
+    CameraModel {
+        fx: k[0],
+        fy: k[1],
+        cx: k[2],
+        cy: k[3],
+        dist,
+    }
 }
 
 fn round3(v: f32) -> f64 {
     (v as f64 * 1000.0).round() / 1000.0
 }
 
-/// One tag as JSON: id, corners, bit errors, contrast, area (and pose when available).
-fn tag_to_json(t: &Detection, _camera: &[f32; 9], _tag_mm: f32) -> Value {
+/// One tag as JSON: id, corners, bit errors, contrast, area, pose (R rows, t in mm, camera
+/// frame) and, with the board in view, its planar pose in board millimetres and degrees.
+fn tag_to_json(r: &DetectionReport) -> Value {
+    let t = &r.detection;
     let corners: Vec<Value> = t
         .corners
         .iter()
         .map(|c| json!([round3(c[0]), round3(c[1])]))
         .collect();
-    json!({
+    let mut v = json!({
         "id": t.id,
         "corners": corners,
         "bit_errors": t.bit_errors,
         "contrast": round3(t.contrast),
         "area": round3(t.area),
-    })
+    });
+    if let Some(p) = &r.pose {
+        let rows: Vec<Value> =
+            p.r.iter()
+                .map(|row| json!([round6(row[0]), round6(row[1]), round6(row[2])]))
+                .collect();
+        v["pose"] = json!({
+            "R": rows,
+            "t": [round3(p.t[0]), round3(p.t[1]), round3(p.t[2])],
+            "reproj_err_px": round3(p.reproj_err_px),
+            "ambiguity": round3(p.ambiguity),
+        });
+    }
+    if let Some(pl) = &r.planar {
+        v["planar"] = json!({
+            "x_mm": round3(pl.x_mm),
+            "y_mm": round3(pl.y_mm),
+            "theta_deg": round3(pl.theta_deg),
+        });
+        v["lifted"] = json!(r.lifted);
+    }
+    v
 }
 
+fn round6(v: f32) -> f64 {
+    (v as f64 * 1e6).round() / 1e6
+}
+
+/// Stage images for `--debug-dir`.
 pub mod debug {
     //! Stage images for `--debug-dir`: grey, binary, contours and detections.
 
@@ -201,7 +254,11 @@ pub mod debug {
         });
         let mut contours = binary.clone();
         for b in det.contours().borders() {
-            let c = if b.is_hole { [0, 160, 255] } else { [255, 0, 0] };
+            let c = if b.is_hole {
+                [0, 160, 255]
+            } else {
+                [255, 0, 0]
+            };
             for p in det.contours().points(b) {
                 put(&mut contours, p[0] as f32, p[1] as f32, c);
             }
@@ -222,7 +279,12 @@ pub mod debug {
                 for r in 0..3 {
                     for c in 0..3 {
                         let (s, tt) = rot(0, 0.3 + 0.2 * c as f32, 0.3 + 0.2 * r as f32);
-                        put(&mut overlay, m.map(s, tt)[0], m.map(s, tt)[1], [0, 200, 255]);
+                        put(
+                            &mut overlay,
+                            m.map(s, tt)[0],
+                            m.map(s, tt)[1],
+                            [0, 200, 255],
+                        );
                     }
                 }
             }

@@ -53,7 +53,7 @@ pub fn load_profile(path: Option<&Path>) -> Result<(Profile, String)> {
 /// Runs `traxbox run`.
 pub fn main(args: RunArgs) -> Result<()> {
     traxbox::log::set_level(Level::parse(&args.log_level).map_err(|e| anyhow!(e))?);
-    let (profile, profile_name) = load_profile(args.profile.as_deref())?;
+    let (mut profile, profile_name) = load_profile(args.profile.as_deref())?;
     let source_text = args
         .source
         .clone()
@@ -78,6 +78,7 @@ pub fn main(args: RunArgs) -> Result<()> {
     traxbox::info!("profile {profile_name}; source {source_text}; sink {sink_text}");
 
     let mut src = AnySource::open(&source, &profile.camera).map_err(|e| anyhow!(e.message))?;
+    src.calibrate(&mut profile.camera);
     let link = traxbox::sink::open(&sink, profile.link.baud).map_err(|e| anyhow!(e))?;
     if let Some(path) = &link.pty_path {
         // The host needs this path; stdout is free when the sink is a pty.

@@ -60,7 +60,10 @@ fn render(a: RenderArgs) -> anyhow::Result<()> {
         bail!("--tags {} is out of range: use 1..=64 tags", a.tags);
     }
     if a.frames == 0 || a.frames > 10_000 {
-        bail!("--frames {} is out of range: use 1..=10000 frames", a.frames);
+        bail!(
+            "--frames {} is out of range: use 1..=10000 frames",
+            a.frames
+        );
     }
     let mut renderer = Renderer::new(a.width, a.height)
         .with_context(|| format!("cannot render {}x{} frames", a.width, a.height))?;
@@ -107,8 +110,14 @@ fn render(a: RenderArgs) -> anyhow::Result<()> {
 }
 
 /// Writes a GREY frame as an 8-bit greyscale PNG.
-pub(crate) fn write_png(path: &Path, pixels: &[u8], width: usize, height: usize) -> anyhow::Result<()> {
+pub(crate) fn write_png(
+    path: &Path,
+    pixels: &[u8],
+    width: usize,
+    height: usize,
+) -> anyhow::Result<()> {
     let img = image::GrayImage::from_raw(width as u32, height as u32, pixels.to_vec())
         .context("frame buffer does not match its size")?;
-    img.save(path).with_context(|| format!("cannot write {}", path.display()))
+    img.save(path)
+        .with_context(|| format!("cannot write {}", path.display()))
 }

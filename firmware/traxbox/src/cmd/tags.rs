@@ -57,22 +57,42 @@ fn list(json: bool) -> anyhow::Result<()> {
             .enumerate()
             .map(|(id, &bits)| serde_json::json!({ "id": id, "bits": bits }))
             .collect();
-        println!("{}", serde_json::json!({ "family": FAMILY, "codes": codes }));
+        println!(
+            "{}",
+            serde_json::json!({ "family": FAMILY, "codes": codes })
+        );
         return Ok(());
     }
     println!("{FAMILY}: {DICTIONARY_LEN} codes (bit b = 3 * row + col, row 0 next to the slot)");
     for (id, &bits) in CODES.iter().enumerate() {
         let rows: Vec<String> = (0..3)
-            .map(|r| (0..3).map(|c| if bits >> (3 * r + c) & 1 == 1 { '#' } else { '.' }).collect())
+            .map(|r| {
+                (0..3)
+                    .map(|c| {
+                        if bits >> (3 * r + c) & 1 == 1 {
+                            '#'
+                        } else {
+                            '.'
+                        }
+                    })
+                    .collect()
+            })
             .collect();
-        println!("{id:>3}  {bits:>3}  0b{bits:09b}  {}  {}", rows.join(" "), default_role(id as u16).0);
+        println!(
+            "{id:>3}  {bits:>3}  0b{bits:09b}  {}  {}",
+            rows.join(" "),
+            default_role(id as u16).0
+        );
     }
     Ok(())
 }
 
 fn check_id(id: u16) -> anyhow::Result<()> {
     if id as usize >= DICTIONARY_LEN {
-        bail!("tag ID {id} is not in the {FAMILY} dictionary: valid IDs are 0..={}", DICTIONARY_LEN - 1);
+        bail!(
+            "tag ID {id} is not in the {FAMILY} dictionary: valid IDs are 0..={}",
+            DICTIONARY_LEN - 1
+        );
     }
     Ok(())
 }
@@ -81,7 +101,10 @@ fn render(id: u16, px: usize, out: &Path) -> anyhow::Result<()> {
     check_id(id)?;
     let (side, pixels) = trax_sim::tag::rasterize(id, px)?;
     super::sim::write_png(out, &pixels, side, side)?;
-    println!("wrote tag {id} ({side}x{side} px, outer square {px} px) to {}", out.display());
+    println!(
+        "wrote tag {id} ({side}x{side} px, outer square {px} px) to {}",
+        out.display()
+    );
     Ok(())
 }
 
@@ -93,7 +116,14 @@ pub fn default_role(id: u16) -> (String, Ink) {
         1 => ("board upper-right".into(), Ink::Black),
         2 => ("board lower-right".into(), Ink::Black),
         3 => ("start".into(), Ink::Black),
-        n => ("track".into(), if n % 2 == 0 { Ink::DarkBlue } else { Ink::DarkGreen }),
+        n => (
+            "track".into(),
+            if n % 2 == 0 {
+                Ink::DarkBlue
+            } else {
+                Ink::DarkGreen
+            },
+        ),
     }
 }
 

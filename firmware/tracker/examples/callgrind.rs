@@ -1,0 +1,116 @@
+//! Instruction count of one detection on the benchmark frame, for `valgrind --tool=callgrind`.
+//!
+//! Renders the frame of `benches/detect.rs` (640x480, 16 tags, scenario `indirect`, seed 7),
+//! runs one warm-up detection, then one detection inside [`measured_detect`], the only
+//! function callgrind should count:
+//!
+//! ```text
+//! valgrind --tool=callgrind --toggle-collect='*measured_*' \
+//!     target/release/examples/callgrind [SCENARIO] [SEED]
+//! ```
+//!
+//! With `--features bench-apriltag` and `--apriltag` after the arguments, it counts AprilTag 3
+//! instead (tag36h11 frame of the bench, decimation 2, 1 thread) inside `measured_apriltag`:
+//! the same toggle pattern `'*measured_*'` covers both. `scripts/bench-tracker.sh` runs it
+//! and prints the counts and the hot spots.
+
+use std::hint::black_box;
+use std::process::ExitCode;
+use trax_sim::{Renderer, Scenario, Scene};
+use trax_tracker::{Detector, GrayView, Limits, Params};
+
+const W: usize = 640;
+const H: usize = 480;
+
+/// The call callgrind counts (kept out of line so `--toggle-collect` can find it).
+#[inline(never)]
+fn measured_detect(det: &mut Detector, view: &GrayView) -> usize {
+    det.detect(black_box(view)).map_or(0, |d| d.len())
+}
+
+#[cfg(feature = "bench-apriltag")]
+#[path = "../benches/common/apriltag_frame.rs"]
+mod apriltag_frame;
+
+/// The AprilTag call callgrind counts.
+#[cfg(feature = "bench-apriltag")]
+#[inline(never)]
+fn measured_apriltag(
+    det: &mut apriltag::Detector,
+    img: &apriltag::Image,
+) -> Vec<apriltag::Detection> {
+    det.detect(black_box(img))
+}
+
+fn main() -> ExitCode {
+    let mut args: Vec<String> = std::env::args().skip(1).collect();
+    let april = args.iter().any(|a| a == "--apriltag");
+    args.retain(|a| a != "--apriltag");
+    let name = args.first().map_or("indirect", String::as_str);
+    let scenario = match Scenario::from_name(name) {
+        Ok(s) => s,
+        Err(e) => {
+            eprintln!("callgrind: {e}");
+            return ExitCode::FAILURE;
+        }
+    };
+    let seed = match args.get(1).map(|s| s.parse::<u64>()) {
+        None => 7,
+        Some(Ok(s)) => s,
+        Some(Err(_)) => {
+            eprintln!("callgrind: seed {:?} is not a whole number", args[1]);
+            return ExitCode::FAILURE;
+        }
+    };
+    let frame = Scene::random(seed, scenario, 16, W, H)
+        .and_then(|scene| {
+            let mut r = Renderer::new(W, H)?;
+            let truth = r.render(&scene, seed)?;
+            let corners: Vec<[[f64; 2]; 4]> = truth.tags.iter().map(|t| t.corners).collect();
+            Ok((scene, corners, r.pixels().to_vec()))
+        })
+        .map_err(|e| format!("{e}"));
+    let (scene, corners, pixels) = match frame {
+        Ok(f) => f,
+        Err(e) => {
+            eprintln!("callgrind: cannot render the frame: {e}");
+            return ExitCode::FAILURE;
+        }
+    };
+    if april {
+        #[cfg(feature = "bench-apriltag")]
+        {
+            let img = apriltag_frame::image(&apriltag_frame::frame(&scene, &corners, seed), W, H);
+            let mut det = apriltag_frame::detector();
+            let warm = apriltag_frame::correct(&det.detect(&img), &corners);
+            let found = apriltag_frame::correct(&measured_apriltag(&mut det, &img), &corners);
+            println!(
+                "apriltag {}: seed {seed}, {found} tags right (warm-up {warm})",
+                scenario.name()
+            );
+            return ExitCode::SUCCESS;
+        }
+        #[cfg(not(feature = "bench-apriltag"))]
+        {
+            let _ = (&scene, &corners);
+            eprintln!(
+                "callgrind: --apriltag needs the example built with --features bench-apriltag"
+            );
+            return ExitCode::FAILURE;
+        }
+    }
+    let Ok(view) = GrayView::grey(&pixels, W, H) else {
+        eprintln!("callgrind: the rendered frame is not {W}x{H}");
+        return ExitCode::FAILURE;
+    };
+    let mut det = Detector::new(W, H, Params::default(), Limits::default());
+    // Warm-up: the first frame touches every buffer, as a running box has.
+    let warm = det.detect(&view).map_or(0, |d| d.len());
+    let tags = measured_detect(&mut det, &view);
+    println!(
+        "{}: seed {seed}, {tags} tags (warm-up {warm}), {} borders traced",
+        scenario.name(),
+        det.stats().contours
+    );
+    ExitCode::SUCCESS
+}

@@ -1,0 +1,175 @@
+//! The no-hardware demo and the host's frame loop: a virtual box, a demo player, and the
+//! session that turns link messages into game ticks and a summary of the games played.
+//!
+//! - [`vbox`]: simulator + tracker in a thread, speaking the wire protocol on a pty;
+//! - [`player`]: the scripted player that moves virtual tags in the simulator's scene;
+//! - [`Session`]: table model + game + the record of every game, shared by all modes.
+
+pub mod player;
+pub mod vbox;
+
+use serde::Serialize;
+use trax_wire::Msg;
+
+use crate::game::{ConfigError, EndCause, Event, Game, GameConfig, Phase, TagInput};
+use crate::link;
+use crate::render::ending_label;
+use crate::table::{Applied, TableModel};
+
+/// One game as summary.json records it.
+#[derive(Clone, Debug, PartialEq, Serialize)]
+pub struct GameRecord {
+    /// Final score (or the score so far for a game still running).
+    pub score: u32,
+    /// How it ended ("no track ahead", "track ahead but not joined", "tag lost",
+    /// "box disconnected"), or None while it runs.
+    pub ending: Option<&'static str>,
+    /// For "track ahead but not joined": the gap between the connectors (mm).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub gap_mm: Option<f32>,
+    /// For "track ahead but not joined": how far they were from facing (degrees).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub angle_deg: Option<f32>,
+    /// Game time (s).
+    pub time_s: f32,
+    /// Pieces the train crossed.
+    pub pieces_crossed: u32,
+    /// True for the game still running when the session ended.
+    pub in_progress: bool,
+}
+
+/// The board as the game fitted it.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize)]
+pub struct BoardRecord {
+    /// Tiles along the upper side.
+    pub cols: u32,
+    /// Tiles along the left side.
+    pub rows: u32,
+}
+
+/// What a session did: written as DIR/summary.json by `--record DIR`.
+#[derive(Clone, Debug, Default, PartialEq, Serialize)]
+pub struct Summary {
+    /// Every game started, in order (the last one may be in progress).
+    pub games: Vec<GameRecord>,
+    /// Games started.
+    pub games_started: u32,
+    /// The box's tracker found the table frame (a Board message arrived).
+    pub board_seen: bool,
+    /// The board the game fitted, once it did.
+    pub board: Option<BoardRecord>,
+    /// Frames received from the box.
+    pub frames: u64,
+    /// Game time simulated (s).
+    pub game_seconds: f64,
+    /// PNG frames written.
+    pub pngs: u32,
+    /// Link counters at the end.
+    pub link: Option<link::LinkCounters>,
+}
+
+/// Table model + game + record: the host's loop body, the same for every source.
+pub struct Session {
+    table: TableModel,
+    game: Game,
+    inputs: Vec<TagInput>,
+    summary: Summary,
+}
+
+impl Session {
+    /// A session playing with `cfg`.
+    pub fn new(cfg: GameConfig) -> Result<Self, ConfigError> {
+        Ok(Self {
+            table: TableModel::new(),
+            game: Game::new(cfg)?,
+            inputs: Vec::new(),
+            summary: Summary::default(),
+        })
+    }
+
+    /// Takes one message from the link.
+    pub fn take(&mut self, msg: &Msg) -> Applied {
+        let a = self.table.apply(msg);
+        match a {
+            Applied::Frame => {
+                self.inputs = self.table.inputs();
+                self.summary.frames += 1;
+            }
+            Applied::Board => self.summary.board_seen = true,
+            _ => {}
+        }
+        a
+    }
+
+    /// Advances the game one tick with the link in state `link`; returns its events.
+    pub fn tick(&mut self, link: link::LinkState) -> &[Event] {
+        let input = self.table.tick_input(&self.inputs, link);
+        self.game.step(&input);
+        self.summary.game_seconds += f64::from(self.game.config().dt_s);
+        for e in self.game.events() {
+            match e {
+                Event::GameStarted => {
+                    self.summary.games_started += 1;
+                    self.summary.games.push(GameRecord {
+                        score: 0,
+                        ending: None,
+                        gap_mm: None,
+                        angle_deg: None,
+                        time_s: 0.0,
+                        pieces_crossed: 0,
+                        in_progress: true,
+                    });
+                }
+                Event::BoardFound { cols, rows } => {
+                    self.summary.board = Some(BoardRecord {
+                        cols: *cols,
+                        rows: *rows,
+                    })
+                }
+                Event::GameOver { ending } => {
+                    if let Some(g) = self.summary.games.last_mut() {
+                        g.score = ending.score;
+                        g.ending = Some(ending_label(&ending.cause));
+                        if let EndCause::NotJoined { gap_mm, angle_deg } = ending.cause {
+                            g.gap_mm = Some(gap_mm);
+                            g.angle_deg = Some(angle_deg);
+                        }
+                        g.time_s = ending.time_s;
+                        g.pieces_crossed = ending.pieces_crossed;
+                        g.in_progress = false;
+                    }
+                }
+                _ => {}
+            }
+        }
+        let s = self.game.state();
+        if matches!(s.phase, Phase::Station { .. } | Phase::Running) {
+            if let Some(g) = self.summary.games.last_mut() {
+                g.score = s.score;
+                g.time_s = s.time_s;
+                g.pieces_crossed = s.pieces_crossed;
+            }
+        }
+        self.game.events()
+    }
+
+    /// The table model.
+    pub fn table(&self) -> &TableModel {
+        &self.table
+    }
+
+    /// The game.
+    pub fn game(&self) -> &Game {
+        &self.game
+    }
+
+    /// The record so far.
+    pub fn summary(&self) -> &Summary {
+        &self.summary
+    }
+
+    /// The record so far, to add the figures only the caller knows (PNGs, link counters).
+    pub fn summary_mut(&mut self) -> &mut Summary {
+        &mut self.summary
+    }
+}

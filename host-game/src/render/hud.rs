@@ -1,0 +1,155 @@
+//! The HUD: game and link state in, text lines in the side panel and banners over the board out.
+
+use tiny_skia::Pixmap;
+
+use super::{ending_label, fill_rect, phase_line, text, Area, Scene, NEXT};
+use crate::game::{Phase, TrackKind};
+use crate::link;
+
+fn kind_name(k: TrackKind) -> &'static str {
+    match k {
+        TrackKind::Straight => "straight",
+        TrackKind::Turn => "turn",
+        TrackKind::Crossing => "crossing",
+        TrackKind::Random => "random",
+        TrackKind::Station => "station",
+    }
+}
+
+/// The link state as the HUD shows it.
+pub fn link_line(s: link::LinkState) -> String {
+    match s {
+        link::LinkState::Connected => "link: connected".into(),
+        link::LinkState::Stale => format!("link: stale, {}", link::STALE_MESSAGE),
+        link::LinkState::Reconnecting => "link: reconnecting".into(),
+        link::LinkState::Ended => "link: recording ended".into(),
+    }
+}
+
+pub(super) fn draw(p: &mut Pixmap, area: Area, board: Area, scene: &Scene<'_>) {
+    let g = scene.game;
+    let (x, mut y) = (area.x as i32, area.y as i32 + 4);
+    let white = [235, 235, 235];
+    let grey = [160, 160, 170];
+    text::draw(p, x, y, 2, [255, 200, 60], "TRAIN TRAX");
+    y += 22;
+    text::draw(p, x, y, 2, white, &format!("score {}", g.score));
+    y += 20;
+    let speed = g.train.map(|t| t.speed_mm_s).unwrap_or(0.0);
+    text::draw(p, x, y, 1, white, &format!("speed {speed:.1} mm/s"));
+    y += 11;
+    text::draw(p, x, y, 1, white, &format!("time  {:.1} s", g.time_s));
+    y += 11;
+    let last = match g.last_piece {
+        Some(l) => format!("last piece +{} ({})", l.points, kind_name(l.kind)),
+        None => "last piece -".into(),
+    };
+    text::draw(p, x, y, 1, white, &last);
+    y += 11;
+    text::draw(p, x, y, 1, white, &format!("pieces crossed {}", g.pieces_crossed));
+    y += 15;
+    // The phase line can be long (board errors): wrap it to the panel.
+    let cols = (area.w as usize / 8).max(8);
+    for chunk in wrap(&phase_line(g), cols) {
+        text::draw(p, x, y, 1, NEXT, &chunk);
+        y += 10;
+    }
+    y += 5;
+    let link_rgb = match scene.link {
+        link::LinkState::Connected => [90, 230, 110],
+        _ => [255, 90, 80],
+    };
+    for chunk in wrap(&link_line(scene.link), cols) {
+        text::draw(p, x, y, 1, link_rgb, &chunk);
+        y += 10;
+    }
+    let tracker = match scene.table.stats() {
+        Some(s) => format!(
+            "tracker {:.1} fps, latency {:.1} ms",
+            f32::from(s.fps_centi) / 100.0,
+            s.latency_us as f32 / 1000.0
+        ),
+        None => "tracker: no stats yet".into(),
+    };
+    text::draw(p, x, y, 1, grey, &tracker);
+    y += 10;
+    text::draw(
+        p,
+        x,
+        y,
+        1,
+        grey,
+        &format!(
+            "frames {}  tags {}  proc {:.1} ms",
+            scene.table.frames(),
+            scene.table.tags().len(),
+            scene.table.last_processing_us() as f32 / 1000.0
+        ),
+    );
+    y += 10;
+    if let Some((fps, ms)) = scene.host {
+        text::draw(p, x, y, 1, grey, &format!("display {fps:.0} fps, render {ms:.1} ms"));
+        y += 10;
+    }
+    for chunk in wrap(&format!("source: {}", scene.source), cols) {
+        text::draw(p, x, y, 1, grey, &chunk);
+        y += 10;
+    }
+    if let Some(l) = scene.table.last_log() {
+        for chunk in wrap(&format!("box: {}", l.text.as_str()), cols).into_iter().take(2) {
+            text::draw(p, x, y, 1, grey, &chunk);
+            y += 10;
+        }
+    }
+    let bottom = (area.y + area.h) as i32 - 10;
+    text::draw(p, x, bottom, 1, grey, "D debug   Q/Esc quit");
+
+    // Banners over the board view for what the player must see at once.
+    let banner = match scene.link {
+        link::LinkState::Stale => Some((link::STALE_MESSAGE.to_string(), [200, 40, 40])),
+        link::LinkState::Reconnecting => Some(("camera box disconnected: reconnecting".into(), [200, 40, 40])),
+        _ => None,
+    }
+    .or_else(|| match g.phase {
+        Phase::Over { ending } => Some((
+            format!("GAME OVER: {}  score {}", ending_label(&ending.cause), ending.score),
+            [40, 40, 140],
+        )),
+        Phase::WaitingForStart { progress } if progress > 0.0 => {
+            Some((format!("starting... {:.0}%", progress * 100.0), [40, 110, 40]))
+        }
+        _ => None,
+    });
+    if let Some((msg, rgb)) = banner {
+        let sc = 2;
+        let w = text::width(&msg, sc) as f32 + 16.0;
+        let bx = board.x + (board.w - w) / 2.0;
+        fill_rect(p, Area { x: bx, y: board.y + 10.0, w, h: 28.0 }, rgb, 220);
+        text::draw(p, bx as i32 + 8, board.y as i32 + 16, sc, [255, 255, 255], &msg);
+    }
+}
+
+/// Splits `s` into lines of at most `cols` characters, at spaces where possible.
+fn wrap(s: &str, cols: usize) -> Vec<String> {
+    let mut out = Vec::new();
+    let mut line = String::new();
+    for word in s.split(' ') {
+        let extra = if line.is_empty() { 0 } else { 1 };
+        if line.chars().count() + extra + word.chars().count() > cols && !line.is_empty() {
+            out.push(std::mem::take(&mut line));
+        }
+        if !line.is_empty() {
+            line.push(' ');
+        }
+        line.push_str(word);
+        while line.chars().count() > cols {
+            let rest: String = line.chars().skip(cols).collect();
+            out.push(line.chars().take(cols).collect());
+            line = rest;
+        }
+    }
+    if !line.is_empty() {
+        out.push(line);
+    }
+    out
+}
