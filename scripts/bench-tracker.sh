@@ -145,9 +145,13 @@ for line in annotate("--auto=yes").splitlines():
     m = re.match(r"\s*([\d,]+|\.)\s+(?:\([^)]*\)\s+)?(.*)$", line)
     if not m:
         continue
+    code = m.group(2).strip()
+    # Call-cost lines ("=> callee") are inclusive, and "<counts for ...>" is a summary.
+    if code.startswith(("=>", "<")) or "events annotated" in code:
+        continue
     if m.group(1) != ".":
         where = src.split("firmware/tracker/")[-1] + f":{no}"
-        lines.append((int(m.group(1).replace(",", "")), where, m.group(2).strip()[:60]))
+        lines.append((int(m.group(1).replace(",", "")), where, code[:60]))
     no += 1
 print("top 10 tracker source lines by self instructions:")
 for ir, where, code in sorted(lines, reverse=True)[:10]:

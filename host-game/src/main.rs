@@ -93,6 +93,9 @@ fn run(cli: Cli) -> Result<()> {
     }
     let cfg = GameConfig {
         seed: cli.seed,
+        // A tile is one card: the 50 mm tag and its 5 mm quiet zone (TAG-SPEC), so cards
+        // laid edge to edge never cover a neighbour's border and the tracker sees them all.
+        tag_size_mm: host_game::demo::player::TILE_MM,
         ..GameConfig::default()
     };
     let session = Session::new(cfg).map_err(|e| anyhow::anyhow!("{e}"))?;

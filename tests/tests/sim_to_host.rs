@@ -9,10 +9,10 @@
 use host_game::link::{Endpoint, Link, LinkConfig};
 use std::sync::atomic::AtomicBool;
 use std::time::{Duration, Instant};
-use traxbox::daemon::{Daemon, Options};
-use traxbox::source::SimFrames;
 use trax_tracker::source::FrameSource;
 use trax_wire::{Msg, TagState};
+use traxbox::daemon::{Daemon, Options};
+use traxbox::source::SimFrames;
 
 /// Board frame of `Scene::board_default`: origin at the upper-left tag (-210, 150) on the
 /// table, x toward the upper-right tag, y toward the lower side (table -y).
@@ -40,7 +40,9 @@ fn board_scene_arrives_at_the_host_with_true_ids_and_planar_poses() {
         let mut truths = Vec::new();
         let stop = AtomicBool::new(false);
         for _ in 0..frames {
-            daemon.run(&mut src, Some(truths.len() as u64 + 1), &stop).expect("step");
+            daemon
+                .run(&mut src, Some(truths.len() as u64 + 1), &stop)
+                .expect("step");
             truths.push(src.sim().last_truth().clone());
             // Keep to about the camera's pace so the pty never backs up.
             std::thread::sleep(Duration::from_millis(5));
@@ -68,12 +70,19 @@ fn board_scene_arrives_at_the_host_with_true_ids_and_planar_poses() {
         }
     }
     let (truths, _summary) = board_thread.join().expect("board thread");
-    assert!(got.len() >= 50, "only {} frames reached the host", got.len());
+    assert!(
+        got.len() >= 50,
+        "only {} frames reached the host",
+        got.len()
+    );
     let board = board.expect("a Board message");
     let expect = [[0.0, 0.0], [420.0, 0.0], [420.0, 300.0], [0.0, 300.0]];
     for (c, e) in board.corners.iter().zip(expect) {
         let (x, y) = (c[0] as f64 / 10.0, c[1] as f64 / 10.0);
-        assert!((x - e[0]).hypot(y - e[1]) < 2.0, "board corner ({x}, {y}) vs {e:?}");
+        assert!(
+            (x - e[0]).hypot(y - e[1]) < 2.0,
+            "board corner ({x}, {y}) vs {e:?}"
+        );
     }
 
     let (mut checked, mut worst_mm, mut worst_deg) = (0, 0.0f64, 0.0f64);
@@ -94,7 +103,10 @@ fn board_scene_arrives_at_the_host_with_true_ids_and_planar_poses() {
                     da.total_cmp(&db)
                 });
             let Some(([x, y], th)) = entry else {
-                panic!("frame {}: tag {} at ({bx:.0}, {by:.0}) missing", f.seq, t.id);
+                panic!(
+                    "frame {}: tag {} at ({bx:.0}, {by:.0}) missing",
+                    f.seq, t.id
+                );
             };
             let e_mm = (x as f64 - bx).hypot(y as f64 - by);
             let e_deg = angle_diff(th as f64, bt);
@@ -115,5 +127,8 @@ fn board_scene_arrives_at_the_host_with_true_ids_and_planar_poses() {
     println!("checked {checked} tag poses: worst {worst_mm:.2} mm, {worst_deg:.3} deg");
     assert!(checked >= 40 * 15, "only {checked} poses checked");
     assert!(worst_mm <= 1.5, "worst planar error {worst_mm:.2} mm");
-    assert!(worst_deg <= 0.5, "worst planar angle error {worst_deg:.3} deg");
+    assert!(
+        worst_deg <= 0.5,
+        "worst planar angle error {worst_deg:.3} deg"
+    );
 }

@@ -171,7 +171,7 @@ fn benches(c: &mut Criterion) {
     april(c, &f);
     #[cfg(not(feature = "bench-apriltag"))]
     {
-        let _ = &f.scene;
+        let _ = (&f.scene, &f.corners);
         println!("apriltag: skipped (run with --features bench-apriltag)");
     }
 }

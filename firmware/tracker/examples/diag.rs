@@ -68,7 +68,10 @@ fn main() {
                 &found,
             );
             if let Ok(t) = table {
-                println!("table corners {:?} plane tags {} rms {:.2}", t.corners_mm, t.plane_tags, t.plane_rms_mm);
+                println!(
+                    "table corners {:?} plane tags {} rms {:.2}",
+                    t.corners_mm, t.plane_tags, t.plane_rms_mm
+                );
             }
             let tc: Vec<trax_tracker::Detection> = truth
                 .tags
@@ -103,15 +106,20 @@ fn main() {
             let side = ((t.corners[0][0] - t.corners[1][0]).powi(2)
                 + (t.corners[0][1] - t.corners[1][1]).powi(2))
             .sqrt();
-            if let Some(d) = found.iter().find(|d| d.id == t.id && {
-                let dc = [
-                    d.corners.iter().map(|c| c[0] as f64).sum::<f64>() / 4.0,
-                    d.corners.iter().map(|c| c[1] as f64).sum::<f64>() / 4.0,
-                ];
-                (dc[0] - c[0]).hypot(dc[1] - c[1]) < 0.25 * side
+            if let Some(d) = found.iter().find(|d| {
+                d.id == t.id && {
+                    let dc = [
+                        d.corners.iter().map(|c| c[0] as f64).sum::<f64>() / 4.0,
+                        d.corners.iter().map(|c| c[1] as f64).sum::<f64>() / 4.0,
+                    ];
+                    (dc[0] - c[0]).hypot(dc[1] - c[1]) < 0.25 * side
+                }
             }) {
                 for i in 0..4 {
-                    let (ex, ey) = (d.corners[i][0] as f64 - t.corners[i][0], d.corners[i][1] as f64 - t.corners[i][1]);
+                    let (ex, ey) = (
+                        d.corners[i][0] as f64 - t.corners[i][0],
+                        d.corners[i][1] as f64 - t.corners[i][1],
+                    );
                     let (ox, oy) = (t.corners[i][0] - c[0], t.corners[i][1] - c[1]);
                     let n = ox.hypot(oy);
                     bias += (ex * ox + ey * oy) / n;
@@ -127,13 +135,19 @@ fn main() {
                 };
                 if let Some(p) = trax_tracker::pose::estimate_pose(&cam, &d.corners, 50.0) {
                     let tn = (t.t[0].powi(2) + t.t[1].powi(2) + t.t[2].powi(2)).sqrt();
-                    let pn = ((p.t[0] as f64).powi(2) + (p.t[1] as f64).powi(2) + (p.t[2] as f64).powi(2)).sqrt();
+                    let pn = ((p.t[0] as f64).powi(2)
+                        + (p.t[1] as f64).powi(2)
+                        + (p.t[2] as f64).powi(2))
+                    .sqrt();
                     scale_sum += pn / tn;
                     scale_n += 1;
                     // The same with the true corners (what the geometry alone gives).
                     let tc = t.corners.map(|c| [c[0] as f32, c[1] as f32]);
                     if let Some(q) = trax_tracker::pose::estimate_pose(&cam, &tc, 50.0) {
-                        let qn = ((q.t[0] as f64).powi(2) + (q.t[1] as f64).powi(2) + (q.t[2] as f64).powi(2)).sqrt();
+                        let qn = ((q.t[0] as f64).powi(2)
+                            + (q.t[1] as f64).powi(2)
+                            + (q.t[2] as f64).powi(2))
+                        .sqrt();
                         tscale_sum += qn / tn;
                     }
                 }
@@ -155,11 +169,16 @@ fn main() {
                     why = format!("border with no points (perim {})", b.perimeter);
                     continue;
                 }
-                let qp = QuadParams { min_area: params.min_area_px as f32, max_area: 1e6 };
+                let qp = QuadParams {
+                    min_area: params.min_area_px as f32,
+                    max_area: 1e6,
+                };
                 match quad::fit(cont.points(b), &qp, &mut quad::QuadScratch::new(480)) {
                     Err(e) => why = format!("quad {e:?} (perim {})", b.perimeter),
                     Ok(rough) => {
-                        let Some(q) = corners::refine(&view, &rough, 10.0, &corners::Linear::new(2.2)) else {
+                        let Some(q) =
+                            corners::refine(&view, &rough, 10.0, &corners::Linear::new(2.2))
+                        else {
                             why = "refine failed".into();
                             break;
                         };
@@ -176,16 +195,23 @@ fn main() {
                         );
                         if let Some(sl) = slot {
                             let wd = code::read_word(&s, sl.side);
-                            why += &format!(" word {:09b} (true {:09b}) margin {:.2}", wd.bits, code::CODES[t.id as usize], wd.min_margin);
+                            why += &format!(
+                                " word {:09b} (true {:09b}) margin {:.2}",
+                                wd.bits,
+                                code::CODES[t.id as usize],
+                                wd.min_margin
+                            );
                         }
                         break;
                     }
                 }
             }
-            if !quiet { println!(
-                "frame {k} id {:>2} side {:>5.1}px contrast {:>5.1} at ({:.0},{:.0}): {why}",
-                t.id, side, t.contrast, c[0], c[1]
-            ); }
+            if !quiet {
+                println!(
+                    "frame {k} id {:>2} side {:>5.1}px contrast {:>5.1} at ({:.0},{:.0}): {why}",
+                    t.id, side, t.contrast, c[0], c[1]
+                );
+            }
         }
     }
     println!(
@@ -200,5 +226,8 @@ fn main() {
         scale_sum / scale_n.max(1) as f64,
         tscale_sum / scale_n.max(1) as f64
     );
-    println!("mean outward corner bias {:.3} px over {nb} corners", bias / nb.max(1) as f64);
+    println!(
+        "mean outward corner bias {:.3} px over {nb} corners",
+        bias / nb.max(1) as f64
+    );
 }

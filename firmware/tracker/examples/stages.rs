@@ -12,7 +12,11 @@ fn main() {
     let scenario = Scenario::from_name(args.get(1).map(String::as_str).unwrap_or("indirect"))
         .unwrap_or(Scenario::Indirect);
     let once = args.iter().any(|a| a == "--once");
-    let reps: usize = if once { 1 } else { args.get(2).and_then(|s| s.parse().ok()).unwrap_or(200) };
+    let reps: usize = if once {
+        1
+    } else {
+        args.get(2).and_then(|s| s.parse().ok()).unwrap_or(200)
+    };
     let (w, h) = (640, 480);
     let mut renderer = Renderer::new(w, h).expect("renderer");
     let scene = Scene::random(7, scenario, 16, w, h).expect("scene");

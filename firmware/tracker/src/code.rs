@@ -168,20 +168,18 @@ mod tests {
 
     #[test]
     fn dictionary_meets_tag_spec() {
-        assert!(DICTIONARY_LEN >= 13, "TAG-SPEC asks for 13 or 14 codes");
+        assert_eq!(CODES.len(), 13, "TAG-SPEC asks for 13 or 14 codes");
         for (i, &a) in CODES.iter().enumerate() {
             let w = a.count_ones();
             assert!((2..=7).contains(&w), "code {i} has {w} set cells");
             for (j, &b) in CODES.iter().enumerate() {
                 let mut r = b;
                 for turn in 0..4 {
-                    if i != j || turn != 0 {
-                        if i != j {
-                            assert!(
-                                (a ^ r).count_ones() >= MIN_DISTANCE,
-                                "code {i} vs rotation {turn} of code {j}"
-                            );
-                        }
+                    if i != j {
+                        assert!(
+                            (a ^ r).count_ones() >= MIN_DISTANCE,
+                            "code {i} vs rotation {turn} of code {j}"
+                        );
                     }
                     r = rot90(r);
                 }
@@ -200,7 +198,13 @@ mod tests {
     #[test]
     fn one_bit_error_is_corrected_two_are_rejected_or_never_another_id() {
         for (id, &code) in CODES.iter().enumerate() {
-            assert_eq!(lookup(code, 1), Some(Match { id: id as u16, bit_errors: 0 }));
+            assert_eq!(
+                lookup(code, 1),
+                Some(Match {
+                    id: id as u16,
+                    bit_errors: 0
+                })
+            );
             for b in 0..9 {
                 let m = lookup(code ^ (1 << b), 1).unwrap();
                 assert_eq!((m.id as usize, m.bit_errors), (id, 1));

@@ -175,7 +175,15 @@ impl Contours {
                     }
                     let is_left_end = (cur & !left) >> bit & 1 == 1;
                     let is_right_end = (cur & !right) >> bit & 1 == 1;
-                    self.visit(bin, x as i32, y as i32, is_left_end, is_right_end, &mut lnbd, params);
+                    self.visit(
+                        bin,
+                        x as i32,
+                        y as i32,
+                        is_left_end,
+                        is_right_end,
+                        &mut lnbd,
+                        params,
+                    );
                 }
             }
         }
@@ -227,7 +235,10 @@ impl Contours {
         if self.traces.len() >= self.max_traces {
             self.truncated = true;
             // Still mark the start so the scan does not restart here forever.
-            self.mark(y0 as usize * self.width + x0 as usize, -1 - (self.max_traces as i32));
+            self.mark(
+                y0 as usize * self.width + x0 as usize,
+                -1 - (self.max_traces as i32),
+            );
             return;
         }
         let nbd = self.traces.len() as u32 + 1;
@@ -273,9 +284,7 @@ impl Contours {
             bbox[2] = bbox[2].max(x as u16);
             bbox[3] = bbox[3].max(y as u16);
             if want_points && !arena_full {
-                if this.points.len() < this.max_points
-                    && (perim as u32) <= params.max_outer_perimeter
-                {
+                if this.points.len() < this.max_points && perim <= params.max_outer_perimeter {
                     this.points.push([x as u16, y as u16]);
                 } else {
                     arena_full = this.points.len() >= this.max_points;
@@ -456,7 +465,10 @@ mod tests {
         let holes: Vec<_> = bs.iter().filter(|b| b.is_hole).collect();
         assert_eq!((outers.len(), holes.len()), (2, 2), "{bs:?}");
         // The island's outer border sits in the ring's hole, which sits in the ring.
-        let island = bs.iter().position(|b| !b.is_hole && b.bbox[0] == 25).unwrap();
+        let island = bs
+            .iter()
+            .position(|b| !b.is_hole && b.bbox[0] == 25)
+            .unwrap();
         let ring_hole = bs[island].parent as usize;
         assert!(bs[ring_hole].is_hole);
         let ring = bs[ring_hole].parent as usize;

@@ -23,7 +23,11 @@ pub struct Linear {
 impl Linear {
     /// The table for tone-curve exponent `gamma` (1.0 = identity); levels map to 0..=255.
     pub fn new(gamma: f32) -> Self {
-        let g = if gamma.is_finite() && gamma > 0.1 { gamma } else { 1.0 };
+        let g = if gamma.is_finite() && gamma > 0.1 {
+            gamma
+        } else {
+            1.0
+        };
         let mut lut = [0.0f32; 256];
         for (i, v) in lut.iter_mut().enumerate() {
             *v = 255.0 * libm::powf(i as f32 / 255.0, g);

@@ -106,7 +106,12 @@ impl Detector {
             limits,
             thresholder: Thresholder::new(width, height, params.tile_size as usize),
             binary: BinaryImage::new(width, height),
-            contours: Contours::new(width, height, limits.max_contour_points, limits.max_contours),
+            contours: Contours::new(
+                width,
+                height,
+                limits.max_contour_points,
+                limits.max_contours,
+            ),
             linear: Linear::new(params.gamma),
             quad_scratch: QuadScratch::new(height),
             detections: Vec::with_capacity(limits.max_tags),
@@ -182,7 +187,8 @@ impl Detector {
         let t1 = clock();
         // Step 2. Borders. A tag of the minimum area has a perimeter of about 4 sqrt(area).
         let min_side = libm::sqrtf(self.params.min_area_px as f32).max(6.0);
-        let max_area = self.params.max_area_frac.clamp(0.0, 1.0) * (self.width * self.height) as f32;
+        let max_area =
+            self.params.max_area_frac.clamp(0.0, 1.0) * (self.width * self.height) as f32;
         let cp = ContourParams {
             min_outer_perimeter: (3.0 * min_side) as u32,
             max_outer_perimeter: (5.0 * libm::sqrtf(max_area)) as u32 + 16,
@@ -205,7 +211,8 @@ impl Detector {
                 continue;
             };
             quads += 1;
-            let Some(det) = decode(view, &rough, &self.params, &self.linear, borders, bi as u32) else {
+            let Some(det) = decode(view, &rough, &self.params, &self.linear, borders, bi as u32)
+            else {
                 continue;
             };
             if self.detections.len() >= self.limits.max_tags {

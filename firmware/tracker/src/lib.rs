@@ -43,11 +43,11 @@ pub mod threshold;
 pub mod track;
 pub mod view;
 
-pub use code::{DICTIONARY_LEN, FAMILY};
 pub use camera::CameraModel;
+pub use code::{DICTIONARY_LEN, FAMILY};
 pub use detector::{Detection, Detector};
+pub use params::{Limits, Params};
 pub use pipeline::{FrameReport, Pipeline, TagReport};
 pub use table::{Planar, Roles, TableFrame};
 pub use track::{TrackParams, TrackState};
-pub use params::{Limits, Params};
 pub use view::{GrayView, ViewError};

@@ -244,7 +244,8 @@ pub fn check_shape(q: &Quad) -> Result<(), QuadReject> {
         }
         let (ax, ay) = (prev[0] - cur[0], prev[1] - cur[1]);
         let (bx, by) = (next[0] - cur[0], next[1] - cur[1]);
-        let cosang = (ax * bx + ay * by) / (libm::sqrtf(ax * ax + ay * ay) * libm::sqrtf(bx * bx + by * by));
+        let cosang =
+            (ax * bx + ay * by) / (libm::sqrtf(ax * ax + ay * ay) * libm::sqrtf(bx * bx + by * by));
         if !(-0.94..=0.94).contains(&cosang) {
             return Err(QuadReject::NotConvex);
         }
@@ -309,15 +310,28 @@ mod tests {
             })
             .collect();
         assert!(fit(&outline(&circle), &P, &mut QuadScratch::new(300)).is_err());
-        let l = outline(&[[10.0, 10.0], [60.0, 10.0], [60.0, 30.0], [30.0, 30.0], [30.0, 60.0], [10.0, 60.0]]);
+        let l = outline(&[
+            [10.0, 10.0],
+            [60.0, 10.0],
+            [60.0, 30.0],
+            [30.0, 30.0],
+            [30.0, 60.0],
+            [10.0, 60.0],
+        ]);
         assert!(fit(&l, &P, &mut QuadScratch::new(300)).is_err());
     }
 
     #[test]
     fn small_quads_are_rejected_by_area() {
         let c = [[10.0, 10.0], [13.0, 10.0], [13.0, 13.0], [10.0, 13.0]];
-        assert_eq!(fit(&outline(&c), &P, &mut QuadScratch::new(300)), Err(QuadReject::TooFewPoints));
+        assert_eq!(
+            fit(&outline(&c), &P, &mut QuadScratch::new(300)),
+            Err(QuadReject::TooFewPoints)
+        );
         let c = [[10.0, 10.0], [19.0, 10.0], [19.0, 19.0], [10.0, 19.0]];
-        assert_eq!(fit(&outline(&c), &P, &mut QuadScratch::new(300)), Err(QuadReject::Size));
+        assert_eq!(
+            fit(&outline(&c), &P, &mut QuadScratch::new(300)),
+            Err(QuadReject::Size)
+        );
     }
 }

@@ -218,7 +218,10 @@ mod tests {
     fn square_map_hits_the_corners_and_the_centre_of_a_projective_quad() {
         let q = [[10.0, 10.0], [110.0, 20.0], [100.0, 90.0], [20.0, 80.0]];
         let m = SquareMap::new(&q).unwrap();
-        for (i, (s, t)) in [(0.0, 0.0), (1.0, 0.0), (1.0, 1.0), (0.0, 1.0)].iter().enumerate() {
+        for (i, (s, t)) in [(0.0, 0.0), (1.0, 0.0), (1.0, 1.0), (0.0, 1.0)]
+            .iter()
+            .enumerate()
+        {
             let p = m.map(*s, *t);
             assert!((p[0] - q[i][0]).abs() < 1e-3 && (p[1] - q[i][1]).abs() < 1e-3);
         }

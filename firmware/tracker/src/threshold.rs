@@ -280,14 +280,13 @@ impl Thresholder {
                     } else if th > 255 {
                         (1u64 << n) - 1
                     } else if fast && n == 8 {
-                        let m = if step == 1 {
+                        if step == 1 {
                             less8(word_at(row, x), th as u8) as u64
                         } else {
                             let lo = less8(word_at(row, 2 * x), th as u8);
                             let hi = less8(word_at(row, 2 * x + 8), th as u8);
                             (even_bits(lo) | (even_bits(hi) << 4)) as u64
-                        };
-                        m
+                        }
                     } else {
                         let mut m = 0u64;
                         for k in 0..n {
@@ -372,8 +371,8 @@ impl Thresholder {
                         cnt += 1;
                     }
                 }
-                if cnt > 0 {
-                    self.thresh[k] = (sum / cnt) as u16;
+                if let Some(mean) = sum.checked_div(cnt) {
+                    self.thresh[k] = mean as u16;
                     missing -= 1;
                 }
             }
@@ -473,7 +472,9 @@ mod tests {
     fn byte_wise_less_than_matches_scalar() {
         let mut seed = 0x1234_5678_9abc_def0u64;
         for _ in 0..20000 {
-            seed = seed.wrapping_mul(6364136223846793005).wrapping_add(1442695040888963407);
+            seed = seed
+                .wrapping_mul(6364136223846793005)
+                .wrapping_add(1442695040888963407);
             let x = seed;
             let th = (seed >> 13) as u8;
             let mut want = 0u8;
@@ -483,12 +484,17 @@ mod tests {
             assert_eq!(super::less8(x, th), want, "x {x:016x} th {th}");
         }
         for _ in 0..20000 {
-            seed = seed.wrapping_mul(6364136223846793005).wrapping_add(1442695040888963407);
+            seed = seed
+                .wrapping_mul(6364136223846793005)
+                .wrapping_add(1442695040888963407);
             let (a, b) = (seed, seed.rotate_left(29) ^ 0x5a5a_5a5a_0000_ffff);
             let (lo, hi) = (super::min8(a, b), super::max8(a, b));
             for k in 0..8 {
                 let (x, y) = ((a >> (8 * k)) as u8, (b >> (8 * k)) as u8);
-                assert_eq!(((lo >> (8 * k)) as u8, (hi >> (8 * k)) as u8), (x.min(y), x.max(y)));
+                assert_eq!(
+                    ((lo >> (8 * k)) as u8, (hi >> (8 * k)) as u8),
+                    (x.min(y), x.max(y))
+                );
             }
         }
         assert_eq!(super::even_bits(0b0101_0101), 0b1111);
@@ -546,7 +552,13 @@ mod tests {
                 for y in (0..h).step_by(4) {
                     let line: alloc::string::String = (0..w)
                         .step_by(2)
-                        .map(|x| if out.get(x as isize, y as isize) { '#' } else { '.' })
+                        .map(|x| {
+                            if out.get(x as isize, y as isize) {
+                                '#'
+                            } else {
+                                '.'
+                            }
+                        })
                         .collect();
                     std::println!("{line}");
                 }
@@ -572,7 +584,10 @@ mod tests {
         th.run(&view, &params, &mut out);
         for y in 20..180 {
             for x in 20..180 {
-                assert!(out.get(x, y), "pixel {x},{y} inside the ink area read as paper");
+                assert!(
+                    out.get(x, y),
+                    "pixel {x},{y} inside the ink area read as paper"
+                );
             }
         }
         assert!(!out.get(5, 5) && !out.get(195, 100));

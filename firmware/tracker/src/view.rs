@@ -185,7 +185,10 @@ mod tests {
     fn yuyv_view_reads_luma_only() {
         let buf = [10u8, 200, 20, 201, 30, 202, 40, 203];
         let v = GrayView::yuyv(&buf, 2, 2).unwrap();
-        assert_eq!([v.get(0, 0), v.get(1, 0), v.get(0, 1), v.get(1, 1)], [10, 20, 30, 40]);
+        assert_eq!(
+            [v.get(0, 0), v.get(1, 0), v.get(0, 1), v.get(1, 1)],
+            [10, 20, 30, 40]
+        );
     }
 
     #[test]
@@ -193,13 +196,25 @@ mod tests {
         let buf = [0u8; 10];
         assert_eq!(
             GrayView::grey(&buf, 4, 3).unwrap_err(),
-            ViewError::BufferTooShort { len: 10, needed: 12 }
+            ViewError::BufferTooShort {
+                len: 10,
+                needed: 12
+            }
         );
         assert_eq!(
             GrayView::new(&buf, 4, 2, 3, 1).unwrap_err(),
-            ViewError::StrideTooShort { stride: 3, needed: 4 }
+            ViewError::StrideTooShort {
+                stride: 3,
+                needed: 4
+            }
         );
-        assert_eq!(GrayView::new(&buf, 2, 2, 2, 3).unwrap_err(), ViewError::BadStep(3));
-        assert!(matches!(GrayView::grey(&buf, 0, 2), Err(ViewError::BadSize { .. })));
+        assert_eq!(
+            GrayView::new(&buf, 2, 2, 2, 3).unwrap_err(),
+            ViewError::BadStep(3)
+        );
+        assert!(matches!(
+            GrayView::grey(&buf, 0, 2),
+            Err(ViewError::BadSize { .. })
+        ));
     }
 }

@@ -73,7 +73,10 @@ fn evaluate(scenario: Scenario, frames: u64, params: Params) -> Score {
             }
             let mut e2 = 0.0;
             for c in 0..4 {
-                let dd = dist(t.corners[c], [d.corners[c][0] as f64, d.corners[c][1] as f64]);
+                let dd = dist(
+                    t.corners[c],
+                    [d.corners[c][0] as f64, d.corners[c][1] as f64],
+                );
                 e2 += dd * dd;
             }
             if t.visible >= 0.999 && t.contrast >= 10.0 && !matched[i] {
@@ -138,12 +141,25 @@ fn six_scenarios_meet_the_detection_targets() {
     println!("{report}");
     for s in Scenario::ALL {
         let sc = evaluate(s, frames, Params::default());
-        assert!(sc.rate() >= 0.85, "{}: detection {:.3}\n{report}", s.name(), sc.rate());
+        assert!(
+            sc.rate() >= 0.85,
+            "{}: detection {:.3}\n{report}",
+            s.name(),
+            sc.rate()
+        );
     }
-    assert!(total.rate() >= 0.96, "overall detection {:.3}\n{report}", total.rate());
+    assert!(
+        total.rate() >= 0.96,
+        "overall detection {:.3}\n{report}",
+        total.rate()
+    );
     assert_eq!(total.wrong_id, 0, "misidentified tags\n{report}");
     assert_eq!(total.false_pos, 0, "false positives\n{report}");
-    assert!(total.rmse() <= 0.25, "corner rmse {:.3}\n{report}", total.rmse());
+    assert!(
+        total.rmse() <= 0.25,
+        "corner rmse {:.3}\n{report}",
+        total.rmse()
+    );
 }
 
 #[test]
@@ -164,5 +180,8 @@ fn tag_free_textured_frames_give_no_detections() {
             frames += 1;
         }
     }
-    assert_eq!(false_pos, 0, "{false_pos} false detections on {frames} tag-free frames");
+    assert_eq!(
+        false_pos, 0,
+        "{false_pos} false detections on {frames} tag-free frames"
+    );
 }

@@ -39,12 +39,11 @@ fn rotvec(r: &[[f32; 3]; 3]) -> [f32; 3] {
         // Near a half turn: the axis is the column of (R + I) with the largest norm.
         let mut best = [0.0f32; 3];
         let mut best_n = -1.0f32;
-        for c in 0..3 {
-            let col = [
-                r[0][c] + if c == 0 { 1.0 } else { 0.0 },
-                r[1][c] + if c == 1 { 1.0 } else { 0.0 },
-                r[2][c] + if c == 2 { 1.0 } else { 0.0 },
-            ];
+        for (c, unit) in [[1.0, 0.0, 0.0], [0.0, 1.0, 0.0], [0.0, 0.0, 1.0]]
+            .iter()
+            .enumerate()
+        {
+            let col = [r[0][c] + unit[0], r[1][c] + unit[1], r[2][c] + unit[2]];
             let n = (col[0] * col[0] + col[1] * col[1] + col[2] * col[2]).sqrt();
             if n > best_n {
                 best_n = n;

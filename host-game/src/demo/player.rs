@@ -23,6 +23,9 @@ const HAND_S: f64 = 0.6;
 const HAND_EVERY_S: f64 = 9.0;
 /// Seconds of user inactivity before the player takes over again.
 const USER_IDLE_S: f64 = 10.0;
+/// A closed loop is broken after this long (s): the player takes a piece away, so that
+/// the game asks for track again and can end.
+const LOOP_BREAK_S: f64 = 15.0;
 /// Wait after a game ends before the start tag comes back (s).
 const RESTART_AFTER_S: f64 = 3.0;
 
@@ -105,6 +108,9 @@ enum Stage {
     Over { since: f64 },
 }
 
+/// The game's tile: one card, the 50 mm tag plus its 5 mm quiet zone on each side.
+pub const TILE_MM: f32 = 60.0;
+
 /// Where the start tag is held (board mm): the middle of the default board.
 const START_AT: Vec2 = Vec2::new(210.0, 150.0);
 
@@ -126,6 +132,7 @@ pub struct DemoPlayer {
     next_hand: f64,
     user_until: f64,
     tile_mm: f32,
+    loop_since: Option<f64>,
 }
 
 /// Table point where a tag is hidden from the camera (the start tag while not held).
@@ -150,11 +157,12 @@ impl DemoPlayer {
             trax_sim::scene::BOARD_AREA_MM[0] / 2.0,
             trax_sim::scene::BOARD_AREA_MM[1] / 2.0,
         );
-        // Two tray columns outside the board tags' paper, six slots each.
+        // Two tray columns outside the board tags' paper, six slots each; cards 60 mm
+        // square (tag plus quiet zone) must not cover each other.
         let mut tray = Vec::new();
         for side in [-1.0, 1.0] {
             for k in 0..6 {
-                let y = hy - 8.0 - 57.0 * f64::from(k);
+                let y = hy + 4.0 - 61.5 * f64::from(k);
                 tray.push([side * (hx + 72.0), y]);
             }
         }
@@ -189,7 +197,8 @@ impl DemoPlayer {
             hand_until: None,
             next_hand: HAND_EVERY_S,
             user_until: 0.0,
-            tile_mm: 50.0,
+            tile_mm: TILE_MM,
+            loop_since: None,
         };
         (scene, player)
     }
@@ -240,17 +249,40 @@ impl DemoPlayer {
                 self.lay(state, scene, p);
             }
             self.hands(state, scene);
+            self.break_loop(state, scene);
         }
         self.advance_slides(scene, dt_s);
     }
 
     fn place_start(&mut self, scene: &mut Scene, held: bool) {
-        let Some(t) = scene.tags.get_mut(self.start_idx) else {
+        if self.start_idx >= scene.tags.len() {
             return;
+        }
+        // Held where no card lies, or its tag would cover another's border.
+        let free = |p: [f64; 2], tags: &[TagPlacement], me: usize| {
+            tags.iter()
+                .enumerate()
+                .all(|(i, t)| i == me || (t.x_mm - p[0]).hypot(t.y_mm - p[1]) > 70.0)
         };
-        let at = if held { self.frame.to_table(START_AT) } else { AWAY };
-        t.x_mm = at[0];
-        t.y_mm = at[1];
+        let at = if held {
+            let mut spots = vec![START_AT];
+            for j in 0..4 {
+                for i in 0..6 {
+                    spots.push(Vec2::new(45.0 + 66.0 * i as f32, 40.0 + 70.0 * j as f32));
+                }
+            }
+            spots
+                .into_iter()
+                .map(|b| self.frame.to_table(b))
+                .find(|p| free(*p, &scene.tags, self.start_idx))
+                .unwrap_or_else(|| self.frame.to_table(START_AT))
+        } else {
+            AWAY
+        };
+        if let Some(t) = scene.tags.get_mut(self.start_idx) {
+            t.x_mm = at[0];
+            t.y_mm = at[1];
+        }
     }
 
     /// Starts sliding the tag a placement names to its target, unless it is on its way.
@@ -290,7 +322,6 @@ impl DemoPlayer {
         }
         self.slides.retain(|s| s.tag != idx);
         let dist = (from[0] - to[0]).hypot(from[1] - to[1]);
-        eprintln!("DBG t={:.2} lay {:?} kind {:?} idx {idx} from {:?} to {:?} piece at {:?}", self.clock, p.tag, p.kind, from, to, piece.pose);
         self.slides.push(Slide {
             tag: idx,
             from,
@@ -314,6 +345,47 @@ impl DemoPlayer {
             }
         }
         self.slides.retain(|s| s.t < s.dur);
+    }
+
+    /// Takes a piece out of a loop the train has been circling for a while, back to the tray.
+    fn break_loop(&mut self, state: &GameState, scene: &mut Scene) {
+        if state.phase != Phase::Running || state.next_connection.is_some() {
+            self.loop_since = None;
+            return;
+        }
+        let since = *self.loop_since.get_or_insert(self.clock);
+        if self.clock - since < LOOP_BREAK_S {
+            return;
+        }
+        self.loop_since = None;
+        let Some(piece) = state.route_ahead.get(3).and_then(|id| state.piece(*id)) else {
+            return;
+        };
+        let seen_at = self.frame.to_table(piece.pose.pos);
+        let Some(idx) = self.track_idx.iter().copied().min_by(|&a, &b| {
+            let d = |i: usize| (scene.tags[i].x_mm - seen_at[0]).hypot(scene.tags[i].y_mm - seen_at[1]);
+            d(a).total_cmp(&d(b))
+        }) else {
+            return;
+        };
+        let free = self.tray.iter().copied().find(|slot| {
+            scene
+                .tags
+                .iter()
+                .all(|t| (t.x_mm - slot[0]).hypot(t.y_mm - slot[1]) > 40.0)
+        });
+        let Some(slot) = free else { return };
+        let t = &scene.tags[idx];
+        let from = [t.x_mm, t.y_mm, t.theta_deg];
+        let dist = (from[0] - slot[0]).hypot(from[1] - slot[1]);
+        self.slides.retain(|s| s.tag != idx);
+        self.slides.push(Slide {
+            tag: idx,
+            from,
+            to: [slot[0], slot[1], 0.0],
+            t: 0.0,
+            dur: (dist / SLIDE_MM_S).max(0.25),
+        });
     }
 
     fn hands(&mut self, state: &GameState, scene: &mut Scene) {

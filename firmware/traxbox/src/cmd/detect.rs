@@ -195,7 +195,6 @@ fn round6(v: f32) -> f64 {
     (v as f64 * 1e6).round() / 1e6
 }
 
-/// Stage images for `--debug-dir`.
 pub mod debug {
     //! Stage images for `--debug-dir`: grey, binary, contours and detections.
 
