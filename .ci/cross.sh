@@ -34,10 +34,11 @@ fi
 
 echo "== build traxbox for $TARGET ${FEATURES[*]}"
 cargo build --release --target "$TARGET" -p traxbox "${FEATURES[@]}"
-file "target/$TARGET/release/traxbox" 2>/dev/null || true
+OUT="${CARGO_TARGET_DIR:-target}/$TARGET/release/traxbox"
+file "$OUT" 2>/dev/null || true
 
 echo "== smoke test: the aarch64 daemon under qemu"
-qemu-aarch64 -L /usr/aarch64-linux-gnu "target/$TARGET/release/traxbox" --version
+qemu-aarch64 -L /usr/aarch64-linux-gnu "$OUT" --version
 
 echo "== tracker and wire tests under qemu"
 cargo test --target "$TARGET" -p trax-tracker -p trax-wire

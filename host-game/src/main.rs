@@ -71,7 +71,10 @@ fn main() {
 
 fn run(cli: Cli) -> Result<()> {
     if cli.link_stats {
-        let path = cli.replay.as_deref().context("--link-stats needs --replay FILE")?;
+        let path = cli
+            .replay
+            .as_deref()
+            .context("--link-stats needs --replay FILE")?;
         let stats = link::link_stats(path)?;
         println!("{}", serde_json::to_string(&stats)?);
         return Ok(());
@@ -115,12 +118,17 @@ fn run(cli: Cli) -> Result<()> {
     }
     let (endpoint, source, vbox) = if cli.demo {
         let (scene, player) = DemoPlayer::new(cli.seed, 0.08);
-        let b = VirtualBox::start(scene, cli.seed, vbox::Pacing::Paced).map_err(anyhow::Error::msg)?;
+        let b =
+            VirtualBox::start(scene, cli.seed, vbox::Pacing::Paced).map_err(anyhow::Error::msg)?;
         let ep = Endpoint::Serial {
             path: b.pty_path().into(),
             baud: 921_600,
         };
-        (ep, "demo (virtual camera box on a pty)".to_string(), Some((b, player)))
+        (
+            ep,
+            "demo (virtual camera box on a pty)".to_string(),
+            Some((b, player)),
+        )
     } else if let Some(p) = &cli.port {
         (
             Endpoint::Serial {
@@ -159,7 +167,9 @@ fn check_display() -> Result<()> {
 
 #[cfg(not(feature = "window"))]
 fn check_display() -> Result<()> {
-    bail!("this build has no window support (feature `window` off): run with --headless --record DIR")
+    bail!(
+        "this build has no window support (feature `window` off): run with --headless --record DIR"
+    )
 }
 
 struct App {
@@ -213,7 +223,8 @@ impl App {
     /// the machine allows; deterministic for a seed.
     fn demo_stepped(&mut self, cli: &Cli, link_cfg: LinkConfig) -> Result<()> {
         let (scene, mut player) = DemoPlayer::new(cli.seed, 0.08);
-        let vb = VirtualBox::start(scene, cli.seed, vbox::Pacing::Stepped).map_err(anyhow::Error::msg)?;
+        let vb = VirtualBox::start(scene, cli.seed, vbox::Pacing::Stepped)
+            .map_err(anyhow::Error::msg)?;
         let link = Link::open(
             Endpoint::Serial {
                 path: vb.pty_path().into(),
@@ -227,9 +238,13 @@ impl App {
         let ticks_per_frame = 2;
         let source = "demo (virtual camera box on a pty, stepped)";
         let mut k = 0u64;
+        let mut since_png = 0u64;
         while frames.is_none_or(|n| k < n) {
             if !vb.step() {
-                bail!("the virtual box stopped: {}", vb.error().unwrap_or_default());
+                bail!(
+                    "the virtual box stopped: {}",
+                    vb.error().unwrap_or_default()
+                );
             }
             // Wait for this frame's packet; the others (Hello, Board, Stats) come on the way.
             let deadline = Instant::now() + Duration::from_secs(20);
@@ -257,7 +272,9 @@ impl App {
                 player.update(self.session.game().state(), &mut s, 1.0 / 30.0);
             }
             k += 1;
-            if self.record.is_some() && k % PNG_EVERY_FRAMES == 0 {
+            since_png += 1;
+            if self.record.is_some() && since_png == PNG_EVERY_FRAMES {
+                since_png = 0;
                 self.draw(LinkState::Connected, source, None);
                 self.save_png()?;
             }
@@ -281,12 +298,10 @@ impl App {
         let mut window = if cli.headless {
             None
         } else {
-            Some(host_game::window::Window::open(
-                "Train Trax",
-                SIZE.0 as usize,
-                SIZE.1 as usize,
+            Some(
+                host_game::window::Window::open("Train Trax", SIZE.0 as usize, SIZE.1 as usize)
+                    .map_err(anyhow::Error::msg)?,
             )
-            .map_err(anyhow::Error::msg)?)
         };
         let dt = Duration::from_secs_f32(self.session.game().config().dt_s);
         let start = Instant::now();
@@ -298,7 +313,10 @@ impl App {
         let mut render_ms = 0.0f32;
         loop {
             let now = Instant::now();
-            if cli.seconds.is_some_and(|s| now.duration_since(start).as_secs_f64() >= s) {
+            if cli
+                .seconds
+                .is_some_and(|s| now.duration_since(start).as_secs_f64() >= s)
+            {
                 break;
             }
             while let Some(msg) = link.poll() {
@@ -388,7 +406,11 @@ fn handle_mouse(
             *grabbed = player.grab(&scene, at);
         }
         if let Some(idx) = *grabbed {
-            let to = if input.mouse_down { at } else { tag_at(player, &scene, idx).unwrap_or(at) };
+            let to = if input.mouse_down {
+                at
+            } else {
+                tag_at(player, &scene, idx).unwrap_or(at)
+            };
             player.drag(&mut scene, idx, to, turn);
         }
         if !input.mouse_down {

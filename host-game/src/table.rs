@@ -323,8 +323,19 @@ mod tests {
     #[test]
     fn occluded_tag_without_pose_keeps_its_last_pose() {
         let mut m = TableModel::new();
-        m.apply(&frame(0, &[entry(7, 3, trax_wire::TagState::Seen, Some([50.0, 60.0, 90.0]))]));
-        m.apply(&frame(1, &[entry(7, 3, trax_wire::TagState::Occluded, None)]));
+        m.apply(&frame(
+            0,
+            &[entry(
+                7,
+                3,
+                trax_wire::TagState::Seen,
+                Some([50.0, 60.0, 90.0]),
+            )],
+        ));
+        m.apply(&frame(
+            1,
+            &[entry(7, 3, trax_wire::TagState::Occluded, None)],
+        ));
         let t = m.tags()[0];
         assert_eq!(t.state, TagState::Occluded);
         assert!(t.remembered);
@@ -334,8 +345,14 @@ mod tests {
         // Once the box stops reporting it, it is gone and its memory too.
         m.apply(&frame(2, &[]));
         assert!(m.inputs().is_empty());
-        m.apply(&frame(3, &[entry(7, 3, trax_wire::TagState::Occluded, None)]));
-        assert!(m.inputs().is_empty(), "a reused track number must not inherit a pose");
+        m.apply(&frame(
+            3,
+            &[entry(7, 3, trax_wire::TagState::Occluded, None)],
+        ));
+        assert!(
+            m.inputs().is_empty(),
+            "a reused track number must not inherit a pose"
+        );
     }
 
     #[test]
@@ -359,7 +376,10 @@ mod tests {
         m.apply(&frame(0, &[e]));
         let t = m.inputs()[0];
         assert_eq!(t.state, TagState::Lifted);
-        assert!((t.x_mm - 200.0).abs() < 0.2 && (t.y_mm - 100.0).abs() < 0.2, "{t:?}");
+        assert!(
+            (t.x_mm - 200.0).abs() < 0.2 && (t.y_mm - 100.0).abs() < 0.2,
+            "{t:?}"
+        );
         assert!((t.theta_deg - 30.0).abs() < 0.05, "{t:?}");
         let input = m.tick_input(&[], link::LinkState::Stale);
         assert_eq!(input.link, LinkState::Stale);
@@ -387,9 +407,18 @@ mod tests {
 
     #[test]
     fn link_states_map_to_the_game() {
-        assert_eq!(game_link_state(link::LinkState::Connected), LinkState::Connected);
+        assert_eq!(
+            game_link_state(link::LinkState::Connected),
+            LinkState::Connected
+        );
         assert_eq!(game_link_state(link::LinkState::Stale), LinkState::Stale);
-        assert_eq!(game_link_state(link::LinkState::Reconnecting), LinkState::Disconnected);
-        assert_eq!(game_link_state(link::LinkState::Ended), LinkState::Disconnected);
+        assert_eq!(
+            game_link_state(link::LinkState::Reconnecting),
+            LinkState::Disconnected
+        );
+        assert_eq!(
+            game_link_state(link::LinkState::Ended),
+            LinkState::Disconnected
+        );
     }
 }

@@ -69,8 +69,14 @@ pub fn train_at(x: f32, y: f32, heading: f32) -> TrainState {
 
 /// Joins connector `ea` of `a` with `eb` of `b` (both ways).
 pub fn join(pieces: &mut [Piece], a: usize, ea: u8, b: usize, eb: u8) {
-    let ra = ConnectorRef { piece: pieces[a].id, edge: ea };
-    let rb = ConnectorRef { piece: pieces[b].id, edge: eb };
+    let ra = ConnectorRef {
+        piece: pieces[a].id,
+        edge: ea,
+    };
+    let rb = ConnectorRef {
+        piece: pieces[b].id,
+        edge: eb,
+    };
     for c in &mut pieces[a].connectors {
         if c.edge == ea {
             c.joined = Some(rb);
@@ -97,5 +103,8 @@ pub fn table_with_camera() -> TableModel {
 }
 
 pub fn dist(a: [u8; 3], b: [u8; 3]) -> i32 {
-    (0..3).map(|i| (a[i] as i32 - b[i] as i32).abs()).max().unwrap_or(0)
+    (0..3)
+        .map(|i| (a[i] as i32 - b[i] as i32).abs())
+        .max()
+        .unwrap_or(0)
 }

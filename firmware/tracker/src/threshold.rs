@@ -89,8 +89,10 @@ pub struct Thresholder {
     tmax: Vec<u8>,
     thresh: Vec<u16>,
     flat: Vec<bool>,
-    col_min: Vec<u64>,
-    col_max: Vec<u64>,
+    smin: Vec<u8>,
+    smax: Vec<u8>,
+    col_min: Vec<u8>,
+    col_max: Vec<u8>,
     prev_row: Vec<u32>,
 }
 
@@ -114,8 +116,10 @@ impl Thresholder {
             tmax: vec![0; n],
             thresh: vec![0; n],
             flat: vec![false; n],
-            col_min: vec![0; (2 * width).div_ceil(8)],
-            col_max: vec![0; (2 * width).div_ceil(8)],
+            smin: vec![0; n],
+            smax: vec![0; n],
+            col_min: vec![0; 2 * width],
+            col_max: vec![0; 2 * width],
             prev_row: vec![0; width],
         }
     }
@@ -153,44 +157,61 @@ impl Thresholder {
     ) {
         let (t, tx, ty) = (self.tile, self.tiles_x, self.tiles_y);
         let step = view.step();
-        // 1. Minimum and maximum of every tile, a row of tiles at a time: first byte-wise
-        //    over the tile's rows, eight bytes per 64-bit word, then across each tile.
+        // 1. Minimum and maximum of every tile, a row of tiles at a time: first element-wise
+        //    over the tile's rows (plain slice loops, which compile to vector min/max),
+        //    then across each tile.
         for j in 0..ty {
             let y0 = j * t;
             let y1 = ((j + 1) * t).min(self.height);
             let n = view.row(y0).len();
-            let words = n.div_ceil(8);
-            let (cmin, cmax) = (&mut self.col_min[..words], &mut self.col_max[..words]);
-            {
-                let first = view.row(y0);
-                for (w, (lo, hi)) in cmin.iter_mut().zip(cmax.iter_mut()).enumerate() {
-                    let x = word_at(first, 8 * w);
-                    *lo = x;
-                    *hi = x;
-                }
-            }
+            let cmin = &mut self.col_min[..n];
+            let cmax = &mut self.col_max[..n];
+            cmin.copy_from_slice(view.row(y0));
+            cmax.copy_from_slice(view.row(y0));
             for y in y0 + 1..y1 {
-                let row = view.row(y);
-                for (w, (lo, hi)) in cmin.iter_mut().zip(cmax.iter_mut()).enumerate() {
-                    let x = word_at(row, 8 * w);
-                    *lo = min8(*lo, x);
-                    *hi = max8(*hi, x);
+                let row = &view.row(y)[..n];
+                for (lo, &p) in cmin.iter_mut().zip(row) {
+                    *lo = (*lo).min(p);
+                }
+                for (hi, &p) in cmax.iter_mut().zip(row) {
+                    *hi = (*hi).max(p);
                 }
             }
             let lo_row = &mut self.tmin[j * tx..(j + 1) * tx];
             let hi_row = &mut self.tmax[j * tx..(j + 1) * tx];
-            for i in 0..tx {
-                let a = i * t * step;
-                let b = ((i + 1) * t * step).min(n);
-                let (mut lo, mut hi) = (255u8, 0u8);
-                let mut k = a;
-                while k < b {
-                    lo = lo.min((cmin[k / 8] >> (8 * (k % 8))) as u8);
-                    hi = hi.max((cmax[k / 8] >> (8 * (k % 8))) as u8);
-                    k += step;
+            if t == 8 && step == 1 && n == self.width {
+                // Eight pixels per tile: one 64-bit word each, folded in three steps.
+                for (i, (lo, hi)) in lo_row.iter_mut().zip(hi_row.iter_mut()).enumerate() {
+                    let a = word_at(cmin, 8 * i);
+                    let b = word_at(cmax, 8 * i);
+                    let valid = (self.width - 8 * i).min(8);
+                    // Bytes past the frame edge must not win: pad them neutrally.
+                    let pad = if valid == 8 { 0 } else { !0u64 << (8 * valid) };
+                    let wa = a | pad;
+                    let m = min8(wa, wa >> 32);
+                    let m = min8(m, m >> 16);
+                    let l = min8(m, m >> 8) as u8;
+                    let wb = b & !pad;
+                    let m = max8(wb, wb >> 32);
+                    let m = max8(m, m >> 16);
+                    let h = max8(m, m >> 8) as u8;
+                    *lo = l;
+                    *hi = h;
                 }
-                lo_row[i] = lo;
-                hi_row[i] = hi;
+            } else {
+                for i in 0..tx {
+                    let a = i * t * step;
+                    let b = ((i + 1) * t * step).min(n);
+                    let (mut lo, mut hi) = (255u8, 0u8);
+                    let mut k = a;
+                    while k < b {
+                        lo = lo.min(cmin[k]);
+                        hi = hi.max(cmax[k]);
+                        k += step;
+                    }
+                    lo_row[i] = lo;
+                    hi_row[i] = hi;
+                }
             }
         }
         // 2. The sensor noise sets a floor for the contrast: a quarter of the tiles are
@@ -212,14 +233,27 @@ impl Thresholder {
         // Spreading over more tiles widens the noise range too.
         let floor = (noise * if spread > 0 { 7 } else { 5 } / 4).max(min_contrast as u16);
         // 3. Spread over the neighbourhood; threshold where the contrast is enough.
+        //    Separable: along each row of tiles first, then down the columns.
+        for j in 0..ty {
+            let r = j * tx;
+            for i in 0..tx {
+                let (a, b) = (i.saturating_sub(spread), (i + spread + 1).min(tx));
+                let (mut lo, mut hi) = (255u8, 0u8);
+                for ii in a..b {
+                    lo = lo.min(self.tmin[r + ii]);
+                    hi = hi.max(self.tmax[r + ii]);
+                }
+                self.smin[r + i] = lo;
+                self.smax[r + i] = hi;
+            }
+        }
         for j in 0..ty {
             for i in 0..tx {
+                let (a, b) = (j.saturating_sub(spread), (j + spread + 1).min(ty));
                 let (mut lo, mut hi) = (255u8, 0u8);
-                for jj in j.saturating_sub(spread)..(j + spread + 1).min(ty) {
-                    for ii in i.saturating_sub(spread)..(i + spread + 1).min(tx) {
-                        lo = lo.min(self.tmin[jj * tx + ii]);
-                        hi = hi.max(self.tmax[jj * tx + ii]);
-                    }
+                for jj in a..b {
+                    lo = lo.min(self.smin[jj * tx + i]);
+                    hi = hi.max(self.smax[jj * tx + i]);
                 }
                 let d = (hi - lo) as u16;
                 let relative = d * 100 >= hi as u16 * percent as u16;
@@ -316,18 +350,25 @@ impl Thresholder {
             let row = view.row(y);
             let trow = &self.thresh[(y / 8) * tx..(y / 8) * tx + tx];
             let orow = &mut out.bits[y * wpr..(y + 1) * wpr];
-            orow.fill(0);
-            for (i, &th) in trow.iter().enumerate().take(full) {
-                let m = if th > 255 {
-                    0xff
-                } else if step == 1 {
-                    less8(word_at(row, 8 * i), th as u8)
-                } else {
-                    let lo = less8(word_at(row, 16 * i), th as u8);
-                    let hi = less8(word_at(row, 16 * i + 8), th as u8);
-                    even_bits(lo) | (even_bits(hi) << 4)
-                };
-                orow[i / 8] |= (m as u64) << (8 * (i % 8));
+            // Eight tiles make one output word.
+            for (wi, word) in orow.iter_mut().enumerate() {
+                let first = wi * 8;
+                let last = (first + 8).min(full);
+                let mut acc = 0u64;
+                for i in first..last {
+                    let th = trow[i];
+                    let m = if th > 255 {
+                        0xff
+                    } else if step == 1 {
+                        less8(word_at(row, 8 * i), th as u8)
+                    } else {
+                        let lo = less8(word_at(row, 16 * i), th as u8);
+                        let hi = less8(word_at(row, 16 * i + 8), th as u8);
+                        even_bits(lo) | (even_bits(hi) << 4)
+                    };
+                    acc |= (m as u64) << (8 * (i - first));
+                }
+                *word = acc;
             }
             // A last, partial tile.
             for x in full * 8..self.width {

@@ -178,6 +178,18 @@ fn open_stream(req: &CameraRequest) -> Result<(Stream<'static>, Granted), Source
             .set_format(&fmt)
             .map_err(|e| classify(path, "set format", &e))?;
         offered.push(format!("{}x{} {}", got.width, got.height, got.fourcc));
+        if pixel_format_of(got.fourcc) != Some(want) || (got.width, got.height) != req.size {
+            // Webcams without GREY answer YUYV here; say so, as the next format is tried.
+            crate::info!(
+                "camera {}: asked for {}x{} {want}, the driver answered {}x{} {}",
+                path.display(),
+                req.size.0,
+                req.size.1,
+                got.width,
+                got.height,
+                got.fourcc
+            );
+        }
         if pixel_format_of(got.fourcc) == Some(want) && (got.width, got.height) == req.size {
             granted = Some(Layout {
                 format: want,
@@ -213,8 +225,14 @@ fn open_stream(req: &CameraRequest) -> Result<(Stream<'static>, Granted), Source
     let mut stream = Stream::with_buffers(&dev, Type::VideoCapture, BUFFERS)
         .map_err(|e| classify(path, "map buffers", &e))?;
     stream.set_timeout(FRAME_TIMEOUT);
+    // Many drivers (HDMI inputs, fixed-rate sensors) keep their own rate: say what it is.
+    let asked = if (fps - req.fps as f32).abs() > 0.5 {
+        format!(" (asked for {})", req.fps)
+    } else {
+        String::new()
+    };
     crate::info!(
-        "camera {} ({}): granted {}x{} {} at {:.1} fps, {} bytes per line",
+        "camera {} ({}): granted {}x{} {} at {:.1} fps{asked}, {} bytes per line",
         path.display(),
         caps.card,
         layout.width,

@@ -188,6 +188,8 @@ impl FrameSource for DirSource {
 /// stream changes as it would while a player moves a piece.
 pub struct SimFrames {
     inner: trax_sim::SimSource,
+    /// When set, frames are handed out no faster than the frame rate, as a camera would.
+    pace: Option<std::time::Instant>,
 }
 
 /// Frames of the scripted move: the last track tag travels 120 mm and back in this many.
@@ -214,11 +216,18 @@ impl SimFrames {
             .and_then(|s| s.with_fps(fps as f64))
             .map_err(|e| SourceError::fatal(format!("simulator: {e}")))?
             .with_script(script);
-        Ok(SimFrames { inner })
+        Ok(SimFrames { inner, pace: None })
     }
 }
 
 impl SimFrames {
+    /// Hands frames out at the frame rate from now on, as a camera would (the daemon's
+    /// `--source sim` does this; tests that want speed do not).
+    pub fn paced(mut self) -> SimFrames {
+        self.pace = Some(std::time::Instant::now());
+        self
+    }
+
     /// The simulator underneath (its scene and the ground truth of the last frame).
     pub fn sim(&self) -> &trax_sim::SimSource {
         &self.inner
@@ -250,6 +259,14 @@ impl FrameSource for SimFrames {
     type Error = SourceError;
 
     fn next_frame(&mut self) -> Result<Option<Frame<'_>>, SourceError> {
+        if let Some(start) = self.pace {
+            let due = std::time::Duration::from_secs_f64(
+                self.inner.next_index() as f64 / self.inner.fps(),
+            );
+            if let Some(wait) = due.checked_sub(start.elapsed()) {
+                std::thread::sleep(wait);
+            }
+        }
         self.inner
             .next_frame()
             .map_err(|e| SourceError::fatal(format!("simulator: {e}")))
@@ -289,11 +306,10 @@ impl AnySource {
         check_available(spec)?;
         let (w, h) = (camera.width as usize, camera.height as usize);
         match spec {
-            SourceSpec::Sim(name) => Ok(AnySource::Sim(Box::new(SimFrames::open(
-                name.as_deref(),
-                camera.fps,
-                1,
-            )?))),
+            // Paced like a camera, so a pty or serial sink sees the real frame rate.
+            SourceSpec::Sim(name) => Ok(AnySource::Sim(Box::new(
+                SimFrames::open(name.as_deref(), camera.fps, 1)?.paced(),
+            ))),
             SourceSpec::Dir(dir) => Ok(AnySource::Dir(DirSource::open(dir, w, h, camera.fps)?)),
             #[cfg(feature = "camera")]
             SourceSpec::V4l(path) => Ok(AnySource::V4l(crate::camera::V4lSource::open(

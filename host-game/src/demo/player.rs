@@ -74,7 +74,10 @@ impl BoardFrame {
     /// Table angle (ccw from above) of a board angle (from board +x toward +y).
     pub fn to_table_deg(&self, board_deg: f32) -> f64 {
         let (s, c) = f64::from(board_deg).to_radians().sin_cos();
-        let v = [c * self.ex[0] + s * self.ey[0], c * self.ex[1] + s * self.ey[1]];
+        let v = [
+            c * self.ex[0] + s * self.ey[0],
+            c * self.ex[1] + s * self.ey[1],
+        ];
         v[1].atan2(v[0]).to_degrees()
     }
 
@@ -176,7 +179,11 @@ impl DemoPlayer {
         for (k, &id) in ids.iter().enumerate() {
             let slot = tray[k % tray.len()];
             let mut t = TagPlacement::new(id, slot[0], slot[1], 0.0);
-            t.ink = if k % 2 == 0 { Ink::DarkBlue } else { Ink::DarkGreen };
+            t.ink = if k % 2 == 0 {
+                Ink::DarkBlue
+            } else {
+                Ink::DarkGreen
+            };
             track_idx.push(scene.tags.len());
             scene.tags.push(t);
         }
@@ -363,7 +370,8 @@ impl DemoPlayer {
         };
         let seen_at = self.frame.to_table(piece.pose.pos);
         let Some(idx) = self.track_idx.iter().copied().min_by(|&a, &b| {
-            let d = |i: usize| (scene.tags[i].x_mm - seen_at[0]).hypot(scene.tags[i].y_mm - seen_at[1]);
+            let d =
+                |i: usize| (scene.tags[i].x_mm - seen_at[0]).hypot(scene.tags[i].y_mm - seen_at[1]);
             d(a).total_cmp(&d(b))
         }) else {
             return;
@@ -401,11 +409,17 @@ impl DemoPlayer {
         }
         self.next_hand = self.clock + HAND_EVERY_S * (0.5 + self.rng.unit() as f64);
         // Cover a piece ahead of the train (not the one it is on): its ghost must carry on.
-        let Some(id) = state.route_ahead.iter().skip(1).find(|id| matches!(id, PieceId::Tag(_)))
+        let Some(id) = state
+            .route_ahead
+            .iter()
+            .skip(1)
+            .find(|id| matches!(id, PieceId::Tag(_)))
         else {
             return;
         };
-        let Some(piece) = state.piece(*id) else { return };
+        let Some(piece) = state.piece(*id) else {
+            return;
+        };
         let at = self.frame.to_table(piece.pose.pos);
         // The palm right over the tag, the arm reaching in from the viewer's side: a tag
         // half under a finger can read as tilted (lifted), a covered one reads as occluded.
@@ -424,10 +438,9 @@ impl DemoPlayer {
             .chain(std::iter::once(&self.start_idx))
             .copied()
             .filter(|&i| {
-                scene
-                    .tags
-                    .get(i)
-                    .is_some_and(|t| (t.x_mm - p[0]).hypot(t.y_mm - p[1]) < f64::from(self.tile_mm) * 0.7)
+                scene.tags.get(i).is_some_and(|t| {
+                    (t.x_mm - p[0]).hypot(t.y_mm - p[1]) < f64::from(self.tile_mm) * 0.7
+                })
             })
             .min_by(|&a, &b| {
                 let d = |i: usize| (scene.tags[i].x_mm - p[0]).hypot(scene.tags[i].y_mm - p[1]);
@@ -473,7 +486,10 @@ mod tests {
         // Default board tags: UL (-210, 150), UR (210, 150), LR (210, -150) in table mm.
         let f = BoardFrame::from_tags([-210.0, 150.0], [210.0, 150.0], [210.0, -150.0]);
         let t = f.to_table(Vec2::new(100.0, 50.0));
-        assert!((t[0] + 110.0).abs() < 1e-9 && (t[1] - 100.0).abs() < 1e-9, "{t:?}");
+        assert!(
+            (t[0] + 110.0).abs() < 1e-9 && (t[1] - 100.0).abs() < 1e-9,
+            "{t:?}"
+        );
         let b = f.to_board([-110.0, 100.0]);
         assert!((b.x - 100.0).abs() < 1e-4 && (b.y - 50.0).abs() < 1e-4);
         // Board angles turn toward board +y (table -y): the sign flips.
@@ -495,7 +511,11 @@ mod tests {
                 let w = t.to_world([dx, dy, 0.0]);
                 let px = cam.project(scene.placement.to_camera(w));
                 let ok = px.is_some_and(|[u, v]| u > 2.0 && v > 2.0 && u < 637.0 && v < 477.0);
-                assert!(ok, "tag {} at ({}, {}) corner {dx},{dy} out of view: {px:?}", t.id, t.x_mm, t.y_mm);
+                assert!(
+                    ok,
+                    "tag {} at ({}, {}) corner {dx},{dy} out of view: {px:?}",
+                    t.id, t.x_mm, t.y_mm
+                );
             }
         }
         for s in player.tray() {

@@ -22,9 +22,9 @@ use serialport::{SerialPort, TTYPort};
 use trax_sim::{Scene, SimSource};
 use trax_tracker::camera::CameraModel;
 use trax_tracker::pipeline::{FrameReport, Pipeline};
+use trax_tracker::source::FrameSource;
 use trax_tracker::table::{Roles, TableFrame};
 use trax_tracker::track::{TrackParams, TrackState};
-use trax_tracker::source::FrameSource;
 use trax_tracker::{Limits, Params};
 use trax_wire::{Board, CameraPose, Msg, PlanarPose, TagEntry, TagState};
 
@@ -187,7 +187,10 @@ impl VirtualBox {
         let from_shared = Arc::clone(&shared_scene);
         let script: trax_sim::source::Script = Box::new(move |_k, s: &mut Scene| {
             // A poisoned lock still holds a usable scene (plain data).
-            *s = from_shared.lock().unwrap_or_else(|p| p.into_inner()).clone();
+            *s = from_shared
+                .lock()
+                .unwrap_or_else(|p| p.into_inner())
+                .clone();
         });
         let mut source = SimSource::new(scene, seed)
             .and_then(|s| s.with_fps(fps))
@@ -300,7 +303,8 @@ impl Drop for VirtualBox {
 }
 
 fn send(sh: &Shared, out: &mut TTYPort, msg: &Msg) -> Result<(), String> {
-    let n = trax_wire::write_msg(out, msg).map_err(|e| format!("virtual box: write failed: {e}"))?;
+    let n =
+        trax_wire::write_msg(out, msg).map_err(|e| format!("virtual box: write failed: {e}"))?;
     sh.bytes.fetch_add(n as u64, Ordering::Relaxed);
     Ok(())
 }
@@ -395,7 +399,12 @@ mod tests {
 
     #[test]
     fn rotvec_round_trips_through_the_matrix() {
-        for rv in [[0.1f32, -0.2, 0.3], [0.0, 0.0, 3.0], [2.9, 0.3, -0.2], [0.0, 0.0, 0.0]] {
+        for rv in [
+            [0.1f32, -0.2, 0.3],
+            [0.0, 0.0, 3.0],
+            [2.9, 0.3, -0.2],
+            [0.0, 0.0, 0.0],
+        ] {
             let m = crate::table::rotvec_to_matrix(rv);
             let back = matrix_to_rotvec(&m);
             for i in 0..3 {

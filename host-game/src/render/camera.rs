@@ -69,7 +69,10 @@ impl CameraProjection {
         let k = 1.0 + self.k1 * r2 + self.k2 * r2 * r2;
         let u = self.fx * x * k + self.cx;
         let v = self.fy * y * k + self.cy;
-        Some((self.offset.0 + u * self.scale, self.offset.1 + v * self.scale))
+        Some((
+            self.offset.0 + u * self.scale,
+            self.offset.1 + v * self.scale,
+        ))
     }
 
     fn flat(&self, p: Vec2) -> Option<(f32, f32)> {
@@ -85,15 +88,36 @@ fn project_all(proj: &CameraProjection, pts: &[Vec2]) -> Option<Vec<(f32, f32)>>
 pub(super) fn draw(p: &mut Pixmap, area: Area, proj: Option<&CameraProjection>, scene: &Scene<'_>) {
     fill_rect(p, area, [10, 10, 12], 255);
     let Some(proj) = proj else {
-        text::draw(p, area.x as i32 + 8, (area.y + area.h / 2.0) as i32, 1, [160, 160, 160], "camera view: waiting for");
-        text::draw(p, area.x as i32 + 8, (area.y + area.h / 2.0) as i32 + 10, 1, [160, 160, 160], "the box's optics and board");
+        text::draw(
+            p,
+            area.x as i32 + 8,
+            (area.y + area.h / 2.0) as i32,
+            1,
+            [160, 160, 160],
+            "camera view: waiting for",
+        );
+        text::draw(
+            p,
+            area.x as i32 + 8,
+            (area.y + area.h / 2.0) as i32 + 10,
+            1,
+            [160, 160, 160],
+            "the box's optics and board",
+        );
         return;
     };
     fill_rect(p, area, BACKGROUND, 255);
     let game = scene.game;
     let tile = game.board.map(|g| g.tile_mm).unwrap_or(50.0);
-    if let Some(c) = game.board.map(|g| g.corners).or_else(|| scene.table.board_corners()) {
-        if let Some(q) = project_all(proj, &[c.upper_left, c.upper_right, c.lower_right, c.lower_left]) {
+    if let Some(c) = game
+        .board
+        .map(|g| g.corners)
+        .or_else(|| scene.table.board_corners())
+    {
+        if let Some(q) = project_all(
+            proj,
+            &[c.upper_left, c.upper_right, c.lower_right, c.lower_left],
+        ) {
             fill_poly(p, &q, BOARD, 255);
             polyline(p, &q, true, [200, 210, 200], 255, 1.5);
         }
@@ -105,7 +129,8 @@ pub(super) fn draw(p: &mut Pixmap, area: Area, proj: Option<&CameraProjection>, 
             Presence::Ghost | Presence::Missing => GHOST_ALPHA,
             Presence::Lifted => 170,
         };
-        let corners = [(-h, -h), (h, -h), (h, h), (-h, h)].map(|(u, v)| piece.pose.apply(Vec2::new(u, v)));
+        let corners =
+            [(-h, -h), (h, -h), (h, h), (-h, h)].map(|(u, v)| piece.pose.apply(Vec2::new(u, v)));
         if let Some(q) = project_all(proj, &corners) {
             fill_poly(p, &q, kind_colour(piece.kind), alpha);
         }
@@ -138,7 +163,17 @@ pub(super) fn draw(p: &mut Pixmap, area: Area, proj: Option<&CameraProjection>, 
         for c in &piece.connectors {
             if c.joined.is_some() {
                 if let Some((x, y)) = proj.flat(c.pos) {
-                    fill_rect(p, Area { x: x - 2.0, y: y - 2.0, w: 4.0, h: 4.0 }, JOINED, 255);
+                    fill_rect(
+                        p,
+                        Area {
+                            x: x - 2.0,
+                            y: y - 2.0,
+                            w: 4.0,
+                            h: 4.0,
+                        },
+                        JOINED,
+                        255,
+                    );
                 }
             }
         }
@@ -157,8 +192,16 @@ pub(super) fn draw(p: &mut Pixmap, area: Area, proj: Option<&CameraProjection>, 
         let (l, w) = (0.3 * tile, 0.2 * tile);
         let c = t.pos;
         // The train stands 15 mm tall: its roof projects a little toward the camera.
-        let base = [c - d * l - nrm * w, c + d * l - nrm * w, c + d * l + nrm * w, c - d * l + nrm * w];
-        let roof: Option<Vec<(f32, f32)>> = base.iter().map(|b| proj.project([b.x, b.y, -15.0])).collect();
+        let base = [
+            c - d * l - nrm * w,
+            c + d * l - nrm * w,
+            c + d * l + nrm * w,
+            c - d * l + nrm * w,
+        ];
+        let roof: Option<Vec<(f32, f32)>> = base
+            .iter()
+            .map(|b| proj.project([b.x, b.y, -15.0]))
+            .collect();
         if let (Some(b), Some(r)) = (project_all(proj, &base), roof) {
             fill_poly(p, &b, [120, 20, 20], 255);
             fill_poly(p, &r, TRAIN, 255);
@@ -168,18 +211,37 @@ pub(super) fn draw(p: &mut Pixmap, area: Area, proj: Option<&CameraProjection>, 
         for t in scene.table.tags() {
             if let Some([x, y, _]) = t.planar {
                 if let Some((u, v)) = proj.flat(Vec2::new(x, y)) {
-                    text::draw(p, u as i32 + 3, v as i32 - 3, 1, [0, 255, 255], &format!("{}", t.id));
+                    text::draw(
+                        p,
+                        u as i32 + 3,
+                        v as i32 - 3,
+                        1,
+                        [0, 255, 255],
+                        &format!("{}", t.id),
+                    );
                 }
             }
         }
     }
     polyline(
         p,
-        &[(area.x, area.y), (area.x + area.w, area.y), (area.x + area.w, area.y + area.h), (area.x, area.y + area.h)],
+        &[
+            (area.x, area.y),
+            (area.x + area.w, area.y),
+            (area.x + area.w, area.y + area.h),
+            (area.x, area.y + area.h),
+        ],
         true,
         [90, 90, 100],
         255,
         1.0,
     );
-    text::draw(p, area.x as i32 + 4, area.y as i32 + 4, 1, [200, 200, 200], "camera view");
+    text::draw(
+        p,
+        area.x as i32 + 4,
+        area.y as i32 + 4,
+        1,
+        [200, 200, 200],
+        "camera view",
+    );
 }

@@ -46,7 +46,14 @@ pub(super) fn draw(p: &mut Pixmap, area: Area, board: Area, scene: &Scene<'_>) {
     };
     text::draw(p, x, y, 1, white, &last);
     y += 11;
-    text::draw(p, x, y, 1, white, &format!("pieces crossed {}", g.pieces_crossed));
+    text::draw(
+        p,
+        x,
+        y,
+        1,
+        white,
+        &format!("pieces crossed {}", g.pieces_crossed),
+    );
     y += 15;
     // The phase line can be long (board errors): wrap it to the panel.
     let cols = (area.w as usize / 8).max(8);
@@ -88,7 +95,14 @@ pub(super) fn draw(p: &mut Pixmap, area: Area, board: Area, scene: &Scene<'_>) {
     );
     y += 10;
     if let Some((fps, ms)) = scene.host {
-        text::draw(p, x, y, 1, grey, &format!("display {fps:.0} fps, render {ms:.1} ms"));
+        text::draw(
+            p,
+            x,
+            y,
+            1,
+            grey,
+            &format!("display {fps:.0} fps, render {ms:.1} ms"),
+        );
         y += 10;
     }
     for chunk in wrap(&format!("source: {}", scene.source), cols) {
@@ -96,7 +110,10 @@ pub(super) fn draw(p: &mut Pixmap, area: Area, board: Area, scene: &Scene<'_>) {
         y += 10;
     }
     if let Some(l) = scene.table.last_log() {
-        for chunk in wrap(&format!("box: {}", l.text.as_str()), cols).into_iter().take(2) {
+        for chunk in wrap(&format!("box: {}", l.text.as_str()), cols)
+            .into_iter()
+            .take(2)
+        {
             text::draw(p, x, y, 1, grey, &chunk);
             y += 10;
         }
@@ -107,25 +124,50 @@ pub(super) fn draw(p: &mut Pixmap, area: Area, board: Area, scene: &Scene<'_>) {
     // Banners over the board view for what the player must see at once.
     let banner = match scene.link {
         link::LinkState::Stale => Some((link::STALE_MESSAGE.to_string(), [200, 40, 40])),
-        link::LinkState::Reconnecting => Some(("camera box disconnected: reconnecting".into(), [200, 40, 40])),
+        link::LinkState::Reconnecting => Some((
+            "camera box disconnected: reconnecting".into(),
+            [200, 40, 40],
+        )),
         _ => None,
     }
     .or_else(|| match g.phase {
         Phase::Over { ending } => Some((
-            format!("GAME OVER: {}  score {}", ending_label(&ending.cause), ending.score),
+            format!(
+                "GAME OVER: {}  score {}",
+                ending_label(&ending.cause),
+                ending.score
+            ),
             [40, 40, 140],
         )),
-        Phase::WaitingForStart { progress } if progress > 0.0 => {
-            Some((format!("starting... {:.0}%", progress * 100.0), [40, 110, 40]))
-        }
+        Phase::WaitingForStart { progress } if progress > 0.0 => Some((
+            format!("starting... {:.0}%", progress * 100.0),
+            [40, 110, 40],
+        )),
         _ => None,
     });
     if let Some((msg, rgb)) = banner {
         let sc = 2;
         let w = text::width(&msg, sc) as f32 + 16.0;
         let bx = board.x + (board.w - w) / 2.0;
-        fill_rect(p, Area { x: bx, y: board.y + 10.0, w, h: 28.0 }, rgb, 220);
-        text::draw(p, bx as i32 + 8, board.y as i32 + 16, sc, [255, 255, 255], &msg);
+        fill_rect(
+            p,
+            Area {
+                x: bx,
+                y: board.y + 10.0,
+                w,
+                h: 28.0,
+            },
+            rgb,
+            220,
+        );
+        text::draw(
+            p,
+            bx as i32 + 8,
+            board.y as i32 + 16,
+            sc,
+            [255, 255, 255],
+            &msg,
+        );
     }
 }
 

@@ -12,13 +12,9 @@ mod camera;
 mod hud;
 pub mod text;
 
-use tiny_skia::{
-    FillRule, LineCap, Paint, Path, PathBuilder, Pixmap, Rect, Stroke, Transform,
-};
+use tiny_skia::{FillRule, LineCap, Paint, Path, PathBuilder, Pixmap, Rect, Stroke, Transform};
 
-use crate::game::{
-    EndCause, GameState, Phase, Piece, PieceId, Presence, TrackKind, Vec2,
-};
+use crate::game::{EndCause, GameState, Phase, Piece, PieceId, Presence, TrackKind, Vec2};
 use crate::link;
 use crate::table::TableModel;
 
@@ -153,7 +149,10 @@ impl BoardView {
 
     /// Pixel position of board point `p`.
     pub fn to_px(&self, p: Vec2) -> (f32, f32) {
-        (self.origin.0 + p.x * self.scale, self.origin.1 + p.y * self.scale)
+        (
+            self.origin.0 + p.x * self.scale,
+            self.origin.1 + p.y * self.scale,
+        )
     }
 
     /// Board point under pixel (x, y), if it is inside the board view.
@@ -271,9 +270,9 @@ impl Renderer {
 
     /// Writes the last frame as a PNG file.
     pub fn save_png(&self, path: &std::path::Path) -> std::io::Result<()> {
-        self.pixmap.save_png(path).map_err(|e| {
-            std::io::Error::other(format!("cannot write PNG {}: {e}", path.display()))
-        })
+        self.pixmap
+            .save_png(path)
+            .map_err(|e| std::io::Error::other(format!("cannot write PNG {}: {e}", path.display())))
     }
 
     /// The board view of the last frame (board mm <-> pixels), e.g. for mouse input.
@@ -364,18 +363,16 @@ impl Renderer {
     fn draw_board_view(&mut self, scene: &Scene<'_>) {
         let a = self.board_area;
         if let Some(r) = Rect::from_xywh(a.x, a.y, a.w, a.h) {
-            self.pixmap.fill_rect(
-                r,
-                &paint(BACKGROUND, 255),
-                Transform::identity(),
-                None,
-            );
+            self.pixmap
+                .fill_rect(r, &paint(BACKGROUND, 255), Transform::identity(), None);
         }
         let game = scene.game;
         let tile = game.board.map(|g| g.tile_mm).unwrap_or(50.0);
         if let Some(grid) = game.board {
             let c = grid.corners;
-            if let Some(p) = self.polygon(&[c.upper_left, c.upper_right, c.lower_right, c.lower_left]) {
+            if let Some(p) =
+                self.polygon(&[c.upper_left, c.upper_right, c.lower_right, c.lower_left])
+            {
                 self.fill(&p, BOARD, 255);
                 self.line(&p, [200, 210, 200], 255, 2.0);
             }
@@ -383,7 +380,8 @@ impl Renderer {
             let h = grid.tile_mm / 2.0;
             let mut pb = PathBuilder::new();
             for col in 0..=grid.cols {
-                let a = grid.origin + grid.axis_u * (col as f32 * grid.tile_mm - h) - grid.axis_v * h;
+                let a =
+                    grid.origin + grid.axis_u * (col as f32 * grid.tile_mm - h) - grid.axis_v * h;
                 let b = a + grid.axis_v * (grid.rows as f32 * grid.tile_mm);
                 let (ax, ay) = self.view.to_px(a);
                 let (bx, by) = self.view.to_px(b);
@@ -391,7 +389,8 @@ impl Renderer {
                 pb.line_to(bx, by);
             }
             for row in 0..=grid.rows {
-                let a = grid.origin + grid.axis_v * (row as f32 * grid.tile_mm - h) - grid.axis_u * h;
+                let a =
+                    grid.origin + grid.axis_v * (row as f32 * grid.tile_mm - h) - grid.axis_u * h;
                 let b = a + grid.axis_u * (grid.cols as f32 * grid.tile_mm);
                 let (ax, ay) = self.view.to_px(a);
                 let (bx, by) = self.view.to_px(b);
@@ -402,7 +401,9 @@ impl Renderer {
                 self.line(&p, [96, 118, 98], 255, 1.0);
             }
         } else if let Some(c) = scene.table.board_corners() {
-            if let Some(p) = self.polygon(&[c.upper_left, c.upper_right, c.lower_right, c.lower_left]) {
+            if let Some(p) =
+                self.polygon(&[c.upper_left, c.upper_right, c.lower_right, c.lower_left])
+            {
                 self.line(&p, [200, 210, 200], 160, 2.0);
             }
         }
@@ -422,9 +423,14 @@ impl Renderer {
             let Some([x, y, th]) = t.planar else { continue };
             let pose = crate::game::Pose::new(x, y, th);
             let h = tile / 2.0;
-            let pts = [(-h, -h), (h, -h), (h, h), (-h, h)].map(|(u, v)| pose.apply(Vec2::new(u, v)));
+            let pts =
+                [(-h, -h), (h, -h), (h, h), (-h, h)].map(|(u, v)| pose.apply(Vec2::new(u, v)));
             if let Some(p) = self.polygon(&pts) {
-                let alpha = if t.state == crate::game::TagState::Seen { 255 } else { 110 };
+                let alpha = if t.state == crate::game::TagState::Seen {
+                    255
+                } else {
+                    110
+                };
                 self.fill(&p, [230, 230, 225], alpha);
                 let inner = [(-0.6, -0.6), (0.6, -0.6), (0.6, 0.6), (-0.6, 0.6)]
                     .map(|(u, v)| pose.apply(Vec2::new(u * h, v * h)));
@@ -459,10 +465,15 @@ impl Renderer {
             Presence::Lifted => 170,
         };
         let h = tile / 2.0;
-        let corners = [(-h, -h), (h, -h), (h, h), (-h, h)].map(|(u, v)| p.pose.apply(Vec2::new(u, v)));
+        let corners =
+            [(-h, -h), (h, -h), (h, h), (-h, h)].map(|(u, v)| p.pose.apply(Vec2::new(u, v)));
         if let Some(path) = self.polygon(&corners) {
             self.fill(&path, kind_colour(p.kind), alpha);
-            let edge = if p.presence == Presence::Lifted { [255, 255, 255] } else { [24, 24, 24] };
+            let edge = if p.presence == Presence::Lifted {
+                [255, 255, 255]
+            } else {
+                [24, 24, 24]
+            };
             self.line(&path, edge, alpha, 1.5);
         }
         let paths: &[(u8, u8)] = match p.kind {
@@ -514,7 +525,14 @@ impl Renderer {
             let (x, y) = self.view.to_px(p.pose.pos);
             let sc = ((tile * s) / 24.0).max(1.0) as u32;
             let hw = (text::GLYPH * sc) as f32 / 2.0;
-            text::draw(&mut self.pixmap, (x - hw) as i32, (y - hw) as i32, sc, [255, 255, 255], "?");
+            text::draw(
+                &mut self.pixmap,
+                (x - hw) as i32,
+                (y - hw) as i32,
+                sc,
+                [255, 255, 255],
+                "?",
+            );
         }
     }
 
@@ -564,7 +582,11 @@ impl Renderer {
                     ([120, 120, 120], 0.05 * tile * s)
                 };
                 if let Some(path) = PathBuilder::from_circle(x, y, r.max(1.5)) {
-                    let a = if p.presence == Presence::Seen { 255 } else { GHOST_ALPHA };
+                    let a = if p.presence == Presence::Seen {
+                        255
+                    } else {
+                        GHOST_ALPHA
+                    };
                     self.fill(&path, rgb, a);
                 }
             }
@@ -572,7 +594,9 @@ impl Renderer {
     }
 
     fn draw_next(&mut self, game: &GameState, tile: f32) {
-        let Some(n) = game.next_connection else { return };
+        let Some(n) = game.next_connection else {
+            return;
+        };
         let s = self.view.scale;
         // Pulse with game time so the highlight catches the eye.
         let pulse = 0.75 + 0.25 * (game.time_s * 6.0).sin();
@@ -597,7 +621,13 @@ impl Renderer {
         let n = Vec2::new(-d.y, d.x);
         let (l, w) = (0.3 * tile, 0.2 * tile);
         let c = t.pos;
-        let body = [c - d * l - n * w, c + d * (l * 0.6) - n * w, c + d * l, c + d * (l * 0.6) + n * w, c - d * l + n * w];
+        let body = [
+            c - d * l - n * w,
+            c + d * (l * 0.6) - n * w,
+            c + d * l,
+            c + d * (l * 0.6) + n * w,
+            c - d * l + n * w,
+        ];
         let alpha = if t.carried { 150 } else { 255 };
         if let Some(path) = self.polygon(&body) {
             self.fill(&path, TRAIN, alpha);
@@ -622,8 +652,22 @@ impl Renderer {
         let label = format!("+{}", last.points);
         let lw = text::width(&label, sc) as f32;
         let y = y - age * 24.0 - (tile * self.view.scale) * 0.4;
-        text::draw(&mut self.pixmap, (x - lw / 2.0 + 1.0) as i32, y as i32 + 1, sc, [0, 0, 0], &label);
-        text::draw(&mut self.pixmap, (x - lw / 2.0) as i32, y as i32, sc, NEXT, &label);
+        text::draw(
+            &mut self.pixmap,
+            (x - lw / 2.0 + 1.0) as i32,
+            y as i32 + 1,
+            sc,
+            [0, 0, 0],
+            &label,
+        );
+        text::draw(
+            &mut self.pixmap,
+            (x - lw / 2.0) as i32,
+            y as i32,
+            sc,
+            NEXT,
+            &label,
+        );
     }
 
     fn draw_debug(&mut self, scene: &Scene<'_>) {
@@ -646,14 +690,40 @@ impl Renderer {
                 crate::game::TagState::Occluded => "occl",
                 crate::game::TagState::Lifted => "lift",
             };
-            let l1 = format!("{}/{} {st}{}", t.id, t.track, if t.remembered { "*" } else { "" });
+            let l1 = format!(
+                "{}/{} {st}{}",
+                t.id,
+                t.track,
+                if t.remembered { "*" } else { "" }
+            );
             let l2 = format!("{:.0},{:.0} {:.0}", x, y, th);
-            text::draw(&mut self.pixmap, px as i32 + 6, py as i32 + 4, 1, [0, 255, 255], &l1);
-            text::draw(&mut self.pixmap, px as i32 + 6, py as i32 + 13, 1, [180, 255, 255], &l2);
+            text::draw(
+                &mut self.pixmap,
+                px as i32 + 6,
+                py as i32 + 4,
+                1,
+                [0, 255, 255],
+                &l1,
+            );
+            text::draw(
+                &mut self.pixmap,
+                px as i32 + 6,
+                py as i32 + 13,
+                1,
+                [180, 255, 255],
+                &l2,
+            );
         }
         let label = "DEBUG: id/track state, x,y mm theta deg (* = remembered pose)";
         let a = self.board_area;
-        text::draw(&mut self.pixmap, a.x as i32 + 6, (a.y + a.h) as i32 - 12, 1, [0, 255, 255], label);
+        text::draw(
+            &mut self.pixmap,
+            a.x as i32 + 6,
+            (a.y + a.h) as i32 - 12,
+            1,
+            [0, 255, 255],
+            label,
+        );
     }
 }
 
@@ -688,16 +758,35 @@ pub(crate) fn fill_rect(p: &mut Pixmap, a: Area, rgb: [u8; 3], alpha: u8) {
 }
 
 /// Strokes a polyline of pixel points.
-pub(crate) fn polyline(p: &mut Pixmap, pts: &[(f32, f32)], close: bool, rgb: [u8; 3], alpha: u8, width: f32) {
+pub(crate) fn polyline(
+    p: &mut Pixmap,
+    pts: &[(f32, f32)],
+    close: bool,
+    rgb: [u8; 3],
+    alpha: u8,
+    width: f32,
+) {
     if let Some(path) = poly_path(pts, close) {
-        p.stroke_path(&path, &paint(rgb, alpha), &stroke(width), Transform::identity(), None);
+        p.stroke_path(
+            &path,
+            &paint(rgb, alpha),
+            &stroke(width),
+            Transform::identity(),
+            None,
+        );
     }
 }
 
 /// Fills a polygon of pixel points.
 pub(crate) fn fill_poly(p: &mut Pixmap, pts: &[(f32, f32)], rgb: [u8; 3], alpha: u8) {
     if let Some(path) = poly_path(pts, true) {
-        p.fill_path(&path, &paint(rgb, alpha), FillRule::Winding, Transform::identity(), None);
+        p.fill_path(
+            &path,
+            &paint(rgb, alpha),
+            FillRule::Winding,
+            Transform::identity(),
+            None,
+        );
     }
 }
 

@@ -1,0 +1,69 @@
+//! The headless demo end to end through the binary: simulator -> tracker -> wire -> pty ->
+//! link -> table model -> game -> renderer, with simulated time, plus the recorded stream.
+
+use std::process::Command;
+
+fn bin() -> Command {
+    Command::new(env!("CARGO_BIN_EXE_trax-game"))
+}
+
+#[test]
+fn twenty_second_demo_starts_a_game_and_records_pngs_and_stream() {
+    let dir = std::env::temp_dir().join(format!("trax-demo-{}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&dir);
+    let stream = dir.join("stream.trxrec");
+    std::fs::create_dir_all(&dir).unwrap();
+    let out = bin()
+        .args(["--headless", "--demo", "--seconds", "20", "--record"])
+        .arg(&dir)
+        .arg("--record-stream")
+        .arg(&stream)
+        .output()
+        .unwrap();
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let text = std::fs::read_to_string(dir.join("summary.json")).unwrap();
+    let s: serde_json::Value = serde_json::from_str(&text).unwrap();
+    // 20 simulated seconds at 30 fps, every frame through the link.
+    assert_eq!(s["frames"], 600, "{text}");
+    assert_eq!(s["link"]["frames_ok"], 600, "{text}");
+    assert_eq!(s["link"]["rejected_crc"], 0);
+    assert_eq!(s["board_seen"], true, "{text}");
+    // 420 x 300 mm between the board tag centres, 60 mm tiles.
+    let cols = s["board"]["cols"].as_u64().unwrap();
+    let rows = s["board"]["rows"].as_u64().unwrap();
+    assert!((6..=7).contains(&cols) && (4..=5).contains(&rows), "{text}");
+    assert!(s["games_started"].as_u64().unwrap() >= 1, "{text}");
+    let g = &s["games"][0];
+    assert!(g["time_s"].as_f64().unwrap() > 3.0, "{text}");
+    // One PNG per 2 s and a last one.
+    let mut pngs: Vec<_> = std::fs::read_dir(&dir)
+        .unwrap()
+        .flatten()
+        .map(|e| e.path())
+        .filter(|p| p.extension().is_some_and(|x| x == "png"))
+        .collect();
+    pngs.sort();
+    assert_eq!(pngs.len(), 11, "{pngs:?}");
+    // The last frame shows the train and track colours.
+    let img = image::open(pngs.last().unwrap()).unwrap().to_rgb8();
+    let count = |c: [u8; 3]| img.pixels().filter(|p| p.0 == c).count();
+    assert!(count(host_game::render::TRAIN) > 50, "train pixels");
+    assert!(count(host_game::render::TRACK) > 200, "track pixels");
+    // The saved stream replays to the same frame count, undamaged.
+    let out = bin()
+        .arg("--replay")
+        .arg(&stream)
+        .arg("--link-stats")
+        .output()
+        .unwrap();
+    assert!(out.status.success());
+    let st: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
+    assert_eq!(st["frames_ok"], 600, "{st}");
+    assert_eq!(st["rejected"], 0, "{st}");
+    assert_eq!(st["format"], "recording");
+    let _ = std::fs::remove_dir_all(&dir);
+}
