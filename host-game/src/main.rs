@@ -157,19 +157,16 @@ fn run(cli: Cli) -> Result<()> {
     app.live(&cli, &link, &source, vbox)
 }
 
-#[cfg(feature = "window")]
+/// A window needs a display server and window support in this build.
 fn check_display() -> Result<()> {
-    match host_game::window::no_display_message() {
-        Some(m) => bail!(m),
-        None => Ok(()),
+    let set = |k: &str| std::env::var_os(k).is_some_and(|v| !v.is_empty());
+    if !(set("DISPLAY") || set("WAYLAND_DISPLAY")) {
+        bail!("no display found (DISPLAY/WAYLAND_DISPLAY unset): run with --headless --record DIR, or under xvfb-run");
     }
-}
-
-#[cfg(not(feature = "window"))]
-fn check_display() -> Result<()> {
-    bail!(
-        "this build has no window support (feature `window` off): run with --headless --record DIR"
-    )
+    if cfg!(not(feature = "window")) {
+        bail!("this build has no window support (feature `window` off): run with --headless --record DIR");
+    }
+    Ok(())
 }
 
 struct App {
@@ -311,6 +308,7 @@ impl App {
         let mut grabbed: Option<usize> = None;
         let mut fps = (0.0f32, Instant::now(), 0u32);
         let mut render_ms = 0.0f32;
+        let mut drawn = 0u64;
         loop {
             let now = Instant::now();
             if cli
@@ -342,6 +340,7 @@ impl App {
             self.draw(state, source, Some((fps.0, render_ms)));
             render_ms = t0.elapsed().as_secs_f32() * 1000.0;
             fps.2 += 1;
+            drawn += 1;
             if fps.1.elapsed() >= Duration::from_secs(1) {
                 fps.0 = fps.2 as f32 / fps.1.elapsed().as_secs_f32();
                 fps = (fps.0, Instant::now(), 0);
@@ -373,6 +372,11 @@ impl App {
         if self.record.is_some() {
             self.save_png()?;
         }
+        let secs = start.elapsed().as_secs_f64();
+        eprintln!(
+            "trax-game: {drawn} frames drawn in {secs:.1} s ({:.1} fps), last render {render_ms:.1} ms",
+            drawn as f64 / secs.max(1e-9)
+        );
         if let Some((vb, _)) = &demo {
             if let Some(e) = vb.error() {
                 eprintln!("trax-game: the virtual box stopped: {e}");

@@ -240,6 +240,16 @@ fn check_tags(
     (checked, matched, worst_mm, worst_deg)
 }
 
+/// The Frame messages among `msgs`, in order.
+fn frames_of(msgs: &[Msg]) -> Vec<&trax_wire::Frame> {
+    msgs.iter()
+        .filter_map(|m| match m {
+            Msg::Frame(f) => Some(f),
+            _ => None,
+        })
+        .collect()
+}
+
 /// Largest gap between consecutive capture timestamps, seconds.
 fn max_gap_s(frames: &[&trax_wire::Frame]) -> f64 {
     frames
@@ -269,7 +279,9 @@ fn traxbox_captures_vivid_in_a_vm() {
         ("v4l2-ctl", "v4l-utils"),
         ("dpkg-deb", "dpkg"),
     ] {
-        if !have(cmd) && !(cmd == "busybox" && Path::new("/bin/busybox").exists()) {
+        // busybox-static installs /bin/busybox, which a PATH without /bin would miss.
+        let found = have(cmd) || (cmd == "busybox" && Path::new("/bin/busybox").exists());
+        if !found {
             return skip(&format!("{cmd} is not installed (apt-get install {pkg})"));
         }
     }
@@ -344,8 +356,15 @@ fn traxbox_captures_vivid_in_a_vm() {
         cam.contains("vivid"),
         "doctor names the card: {cam}\n{doctor}"
     );
+    assert_eq!(
+        read(&res, "doctor.rc").trim(),
+        "0",
+        "doctor found problems:\n{doctor}"
+    );
     for f in ["GREY", "YUYV"] {
-        line_with(&doctor, &format!("{f} ("), "traxbox doctor formats");
+        let l = line_with(&doctor, &format!("{f} ("), "traxbox doctor formats");
+        // vivid sizes its capture freely (a stepwise range), which must include 640x480.
+        assert!(l.contains("16x16..16384x"), "doctor's {f} sizes: {l}");
     }
     let delivers = line_with(&doctor, "delivers", "traxbox doctor check");
     assert!(delivers.contains("640x480 GREY"), "{delivers}");
@@ -367,6 +386,13 @@ fn traxbox_captures_vivid_in_a_vm() {
     println!("vm_vivid: refused: {}", why.trim());
 
     // --- main run: GREY, continuous frames, unplug and reload ---------------------------
+    let events = read(&res, "events.txt");
+    for e in ["vivid unloaded", "vivid reloaded"] {
+        assert!(
+            events.contains(e),
+            "the guest's timeline lacks {e:?}:\n{events}"
+        );
+    }
     let main_err = read(&res, "main.err");
     assert_eq!(
         read(&res, "main.rc").trim(),
@@ -401,14 +427,6 @@ fn traxbox_captures_vivid_in_a_vm() {
     if let Msg::Log(l) = &msgs[gone] {
         println!("vm_vivid: unplug reported: {}", l.text);
     }
-    let frames_of = |m: &[Msg]| -> Vec<&trax_wire::Frame> {
-        m.iter()
-            .filter_map(|m| match m {
-                Msg::Frame(f) => Some(f),
-                _ => None,
-            })
-            .collect()
-    };
     let before = frames_of(&msgs[..gone]);
     let after = frames_of(&msgs[gone..]);
     let all = frames_of(&msgs);
@@ -421,6 +439,21 @@ fn traxbox_captures_vivid_in_a_vm() {
         rate(&after),
         max_gap_s(&before),
         max_gap_s(&after)
+    );
+    let outage = match (before.last(), after.first()) {
+        (Some(a), Some(b)) => b.capture_us.saturating_sub(a.capture_us) as f64 / 1e6,
+        _ => 0.0,
+    };
+    let retries = main_err
+        .lines()
+        .filter(|l| l.contains("retrying in"))
+        .count();
+    println!(
+        "vm_vivid: unplugged for {outage:.2} s of capture time; the daemon retried {retries} times"
+    );
+    assert!(
+        retries >= 1,
+        "the daemon never retried while vivid was unloaded:\n{main_err}"
     );
     assert!(
         all.len() >= MAIN_FRAMES * 95 / 100,

@@ -18,6 +18,9 @@ D=/data
 O=/out
 VIVID="n_devs=1 node_types=0x101 num_inputs=1 input_types=0x3 num_outputs=1 output_types=0x1"
 MAIN_FRAMES=${MAIN_FRAMES:-150}
+# The unplug comes after about a third of the main run: a frame packet of the 16-tag board
+# is about 210 bytes, and the daemon's writer flushes each batch to the file at once.
+UNPLUG_BYTES=${UNPLUG_BYTES:-$((MAIN_FRAMES * 70))}
 YUYV_FRAMES=${YUYV_FRAMES:-30}
 FEED=""
 t0=$(cut -d' ' -f1 /proc/uptime)
@@ -55,11 +58,11 @@ feed_stop() {
     FEED=""
 }
 
-# Waits (up to $2 s) until the daemon's log $1 has at least $3 stats lines.
-wait_stats() {
+# Waits (up to $2 s) until the file $1 holds at least $3 bytes.
+wait_bytes() {
     i=0
     while [ $i -lt $(($2 * 10)) ]; do
-        n=$(grep -c 'stats:' "$1" 2>/dev/null)
+        n=$(wc -c <"$1" 2>/dev/null)
         [ "${n:-0}" -ge "$3" ] && return 0
         sleep 0.1
         i=$((i + 1))
@@ -101,8 +104,8 @@ event "main start"
 traxbox run --profile $D/vm.toml --source v4l:/dev/cam0 --sink file:$O/main.bin \
     --frames "$MAIN_FRAMES" --stats --log-level debug >/dev/null 2>$O/main.err &
 DAEMON=$!
-if wait_stats $O/main.err 60 3; then
-    event "unplug"
+if wait_bytes $O/main.bin 60 "$UNPLUG_BYTES"; then
+    event "unplug after $(wc -c <$O/main.bin) packet bytes"
     rm -f /dev/cam0
     # vivid's disconnect button does what a USB unplug does: the nodes stop answering
     # (ENODEV) while open files keep the module pinned; rmmod succeeds once both the
@@ -123,7 +126,7 @@ if wait_stats $O/main.err 60 3; then
     ln -sf video0 /dev/cam0
     event "vivid reloaded"
 else
-    event "daemon printed no stats within 60 s"
+    event "the daemon wrote fewer than $UNPLUG_BYTES packet bytes in 60 s"
 fi
 wait $DAEMON
 echo $? >$O/main.rc

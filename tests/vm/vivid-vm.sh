@@ -121,6 +121,10 @@ install_with_libs() {
 }
 install_with_libs "$busybox" /bin/busybox
 install_with_libs "$traxbox" /bin/traxbox
+# Debug info is most of a dev build's size; without it the initramfs packs and boots faster.
+if command -v strip >/dev/null 2>&1; then
+    strip --strip-debug "$root/bin/traxbox"
+fi
 install_with_libs "$(command -v v4l2-ctl)" /bin/v4l2-ctl
 cp "$here/init" "$root/init"
 cp "$guest" "$root/guest.sh"

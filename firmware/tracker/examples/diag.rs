@@ -26,6 +26,9 @@ fn main() {
     if let Some(t) = args.get(5).and_then(|s| s.parse().ok()) {
         params.min_contrast_percent = t;
     }
+    if let Some(v) = std::env::var("SPLIT").ok().and_then(|v| v.parse().ok()) {
+        params.split_percent = v;
+    }
     if std::env::var("WELLNER").is_ok() {
         params.threshold = trax_tracker::params::ThresholdMethod::Wellner;
     }

@@ -255,12 +255,14 @@ fn decode(
     quad::check_shape(&q).ok()?;
     let sampler = TagSampler::new(view, &q)?;
     let contrast = sampler.contrast();
-    if contrast < min_contrast || sampler.border_error > 0.45 {
+    if contrast < min_contrast || sampler.border_error > 0.55 {
         return None;
     }
     let slot = code::find_slot(&sampler)?;
     // Where the slot is large enough to survive thresholding (about 2 px wide), it must
-    // also be a hole of the right size in the border band: tag/hole area 40..140.
+    // also be a hole of the right size in the border band. The thesis took tag/hole area
+    // 40..140; a hole's border chain runs through the ink pixels around it, so a thin slot
+    // measures up to half again its area: 25..140 here.
     let area = quad::signed_area(&q);
     let side_px = libm::sqrtf(area);
     if side_px * 0.04 >= 2.5 {
@@ -271,7 +273,7 @@ fn decode(
             h.is_hole
                 && h.parent == outer
                 && h.area > 0.0
-                && (40.0..=140.0).contains(&(area / h.area.max(1.0)))
+                && (25.0..=140.0).contains(&(area / h.area.max(1.0)))
                 && libm::hypotf(h.centroid[0] - c[0], h.centroid[1] - c[1]) <= tol
         });
         if !found {

@@ -30,6 +30,12 @@ pub struct Params {
     /// (0 = the tile alone, 1 = 3 x 3, default 1). Wider is smoother; narrower keeps a hard
     /// shadow edge from darkening the paper beside it.
     pub tile_spread: u8,
+    /// Tiles: where between the local minimum (0) and maximum (100) the threshold sits
+    /// (default 40; 50 is used where the contrast is under four times the sensor noise).
+    /// Below the middle keeps paper beside a hard shadow line as paper (half_shadow 0.875 at
+    /// 50, 0.948 at 40), at the cost of thinner ink in the binary image; the corners are
+    /// refined on the grey image either way.
+    pub split_percent: u8,
     /// Grey levels between local minimum and maximum below which pixels are left out
     /// (default 12; raise for very noisy frames, lower for very dim ones).
     pub min_contrast: u8,
@@ -62,6 +68,7 @@ impl Default for Params {
             wellner_percent: 15,
             tile_size: 8,
             tile_spread: 1,
+            split_percent: 40,
             min_contrast: 12,
             min_contrast_percent: 35,
             min_area_px: 150,

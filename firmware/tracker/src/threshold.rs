@@ -139,6 +139,7 @@ impl Thresholder {
                 params.min_contrast,
                 params.min_contrast_percent.min(100),
                 params.tile_spread.min(3) as usize,
+                params.split_percent.clamp(10, 90) as u16,
                 out,
             ),
             ThresholdMethod::Wellner => {
@@ -153,6 +154,7 @@ impl Thresholder {
         min_contrast: u8,
         percent: u8,
         spread: usize,
+        split: u16,
         out: &mut BinaryImage,
     ) {
         let (t, tx, ty) = (self.tile, self.tiles_x, self.tiles_y);
@@ -270,7 +272,10 @@ impl Thresholder {
                             0
                         }
                     } else {
-                        (lo as u16 + hi as u16).div_ceil(2)
+                        // Below the middle only where the contrast stands well clear of the
+                        // noise: with heavy noise the ink's own spread needs the middle.
+                        let at = if d >= 4 * noise.max(1) { split } else { 50 };
+                        lo as u16 + (d * at).div_ceil(100)
                     }
                 } else {
                     NO_THRESHOLD

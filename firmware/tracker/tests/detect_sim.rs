@@ -106,9 +106,8 @@ fn dist(a: [f64; 2], b: [f64; 2]) -> f64 {
     ((a[0] - b[0]).powi(2) + (a[1] - b[1]).powi(2)).sqrt()
 }
 
-/// Issue 3 asks for >= 0.98 overall and >= 0.95 per scenario; measured now: 0.967 overall,
-/// half_shadow 0.875 (tags straddling the shadow line merge with a dark table). The bounds
-/// below guard what is reached; the README and the closing note give the gap.
+/// Issue 3's targets: >= 0.98 overall and >= 0.95 in every scenario, no misidentified tag,
+/// no false positive, corner RMSE <= 0.25 px.
 #[test]
 fn six_scenarios_meet_the_detection_targets() {
     let frames = 6;

@@ -379,8 +379,7 @@ pub fn describe(path: &Path) -> Result<CameraInfo, SourceError> {
                 .enum_framesizes(f.fourcc)
                 .unwrap_or_default()
                 .into_iter()
-                .flat_map(|s| s.size.to_discrete())
-                .map(|d| format!("{}x{}", d.width, d.height))
+                .map(|s| size_text(&s.size))
                 .collect();
             formats.push(format!(
                 "{} ({}): {}",
@@ -396,6 +395,18 @@ pub fn describe(path: &Path) -> Result<CameraInfo, SourceError> {
         formats,
         capture,
     })
+}
+
+/// One `VIDIOC_ENUM_FRAMESIZES` answer as text. A stepwise range stays a range: listed size
+/// by size, vivid's 16x16..16384x16384 in steps of 2 would be 67 million entries.
+fn size_text(size: &v4l::framesize::FrameSizeEnum) -> String {
+    match size {
+        v4l::framesize::FrameSizeEnum::Discrete(d) => format!("{}x{}", d.width, d.height),
+        v4l::framesize::FrameSizeEnum::Stepwise(s) => format!(
+            "{}x{}..{}x{} (steps {}x{})",
+            s.min_width, s.min_height, s.max_width, s.max_height, s.step_width, s.step_height
+        ),
+    }
 }
 
 /// Opens the camera once and reads one frame: `traxbox doctor`'s check of the configured one.

@@ -1,0 +1,84 @@
+//! Prints, for one PNG frame, what each stage made of every candidate border.
+//!
+//! `cargo run --release -p trax-tracker --example why -- FRAME.png`
+
+use trax_tracker::code;
+use trax_tracker::corners::{self, Linear};
+use trax_tracker::quad::{self, QuadParams, QuadScratch};
+use trax_tracker::sampler::TagSampler;
+use trax_tracker::{Detector, GrayView, Limits, Params};
+
+fn main() {
+    let Some(path) = std::env::args().nth(1) else {
+        eprintln!("usage: why FRAME.png");
+        std::process::exit(2);
+    };
+    let img = match image::open(&path) {
+        Ok(i) => i.to_luma8(),
+        Err(e) => {
+            eprintln!("cannot read {path}: {e}");
+            std::process::exit(1);
+        }
+    };
+    let (w, h) = (img.width() as usize, img.height() as usize);
+    let view = GrayView::grey(img.as_raw(), w, h).expect("size");
+    let params = Params::default();
+    let mut det = Detector::new(w, h, params, Limits::default());
+    let n = det.detect(&view).expect("detect").len();
+    println!("{n} tags");
+    let lin = Linear::new(params.gamma);
+    let mut scratch = QuadScratch::new(h);
+    let qp = QuadParams {
+        min_area: params.min_area_px as f32,
+        max_area: 1e9,
+    };
+    let cont = det.contours();
+    for (i, b) in cont.borders().iter().enumerate() {
+        if b.is_hole || b.len == 0 {
+            continue;
+        }
+        let holes: Vec<_> = cont
+            .borders()
+            .iter()
+            .filter(|hb| hb.is_hole && hb.parent == i as u32)
+            .map(|hb| (hb.area, hb.centroid))
+            .collect();
+        print!(
+            "border {i} perim {} bbox {:?} holes {:?}: ",
+            b.perimeter, b.bbox, holes
+        );
+        let rough = match quad::fit(cont.points(b), &qp, &mut scratch) {
+            Ok(q) => q,
+            Err(e) => {
+                println!("quad {e:?}");
+                continue;
+            }
+        };
+        let Some(q) = corners::refine(&view, &rough, params.min_tag_contrast as f32, &lin) else {
+            println!("refine failed from {rough:?}");
+            continue;
+        };
+        let Some(s) = TagSampler::new(&view, &q) else {
+            println!("no sampler");
+            continue;
+        };
+        let slot = code::find_slot(&s);
+        print!(
+            "area {:.0} contrast {:.1} border_err {:.2} slot {slot:?} ",
+            quad::signed_area(&q),
+            s.contrast(),
+            s.border_error
+        );
+        if let Some(sl) = slot {
+            let wd = code::read_word(&s, sl.side);
+            let (a, t) = trax_tracker::sampler::rot(sl.side, 0.5, 0.1);
+            print!(
+                "word {:09b} margin {:.2} slot at {:?}",
+                wd.bits,
+                wd.min_margin,
+                s.map().map(a, t)
+            );
+        }
+        println!();
+    }
+}

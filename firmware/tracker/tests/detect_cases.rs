@@ -1,0 +1,215 @@
+//! Detection in the cases issue 3 names: every quarter turn, tilts up to 60 degrees, tags
+//! from 40 to 200 px, a corner covered by a hand, and frames of the wrong size or stride.
+
+use trax_sim::{Camera, CameraPlacement, Hand, Renderer, Scenario, Scene, TagPlacement};
+use trax_tracker::detector::DetectError;
+use trax_tracker::{Detection, Detector, GrayView, Limits, Params, ViewError};
+
+const W: usize = 640;
+const H: usize = 480;
+
+fn scene(height_mm: f64, tilt_deg: f64) -> Scene {
+    let placement = CameraPlacement {
+        height_mm,
+        tilt_deg,
+        target_mm: [0.0, 0.0],
+        yaw_deg: 0.0,
+    };
+    let mut s = Scene::new(Camera::default_640x480(), placement, Scenario::Indirect);
+    s.defocus_px = 0.5;
+    s
+}
+
+/// Renders `scene`, detects, and returns (truth, detections).
+fn run(scene: &Scene, seed: u64) -> (trax_sim::FrameTruth, Vec<Detection>) {
+    let mut r = Renderer::new(W, H).unwrap();
+    let truth = r.render(scene, seed).unwrap();
+    let view = GrayView::grey(r.pixels(), W, H).unwrap();
+    let mut det = Detector::new(W, H, Params::default(), Limits::default());
+    let found = det.detect(&view).unwrap().to_vec();
+    (truth, found)
+}
+
+/// Largest corner error (px) of the detection of `id`, or `None` when it was not found.
+/// Panics when any detection carries an ID that is not in the scene.
+fn corner_error(truth: &trax_sim::FrameTruth, found: &[Detection], id: u16) -> Option<f64> {
+    for d in found {
+        assert!(
+            truth.tags.iter().any(|t| t.id == d.id),
+            "detected id {} which is not in the scene",
+            d.id
+        );
+    }
+    let t = truth.tags.iter().find(|t| t.id == id)?;
+    let d = found.iter().find(|d| d.id == id)?;
+    let mut worst = 0.0f64;
+    for k in 0..4 {
+        let e = (d.corners[k][0] as f64 - t.corners[k][0])
+            .hypot(d.corners[k][1] as f64 - t.corners[k][1]);
+        worst = worst.max(e);
+    }
+    Some(worst)
+}
+
+#[test]
+fn every_quarter_turn_is_read_with_the_right_id_and_corner_order() {
+    for id in [0u16, 5, 12] {
+        for turn in 0..4 {
+            let mut s = scene(500.0, 0.0);
+            s.tags
+                .push(TagPlacement::new(id, 10.0, -5.0, 90.0 * turn as f64 + 7.0));
+            let (truth, found) = run(&s, 3 + turn);
+            let e = corner_error(&truth, &found, id)
+                .unwrap_or_else(|| panic!("id {id} turned {} deg not found", 90 * turn));
+            // Corner order follows the slot: a wrong order would be tens of pixels off.
+            assert!(e < 0.6, "id {id} turn {turn}: corner error {e:.2} px");
+        }
+    }
+}
+
+#[test]
+fn tilts_up_to_sixty_degrees_are_found() {
+    for tilt in [0.0, 20.0, 40.0, 60.0] {
+        let mut s = scene(450.0, 0.0);
+        // Tilt the tag itself (held in a hand) about its x axis, lifted off the table.
+        let mut t = TagPlacement::new(7, 0.0, 0.0, 15.0);
+        t.tilt_deg = tilt;
+        t.lift_mm = 40.0;
+        s.tags.push(t);
+        let (truth, found) = run(&s, 11);
+        if std::env::var("DUMP").is_ok() {
+            let mut r = Renderer::new(W, H).unwrap();
+            r.render(&s, 11).unwrap();
+            let img = image::GrayImage::from_raw(W as u32, H as u32, r.pixels().to_vec()).unwrap();
+            img.save(format!("/tmp/tilt{tilt}.png")).unwrap();
+        }
+        let e = corner_error(&truth, &found, 7)
+            .unwrap_or_else(|| panic!("tag tilted {tilt} deg not found"));
+        assert!(e < 0.8, "tilt {tilt}: corner error {e:.2} px");
+    }
+}
+
+#[test]
+fn tags_from_40_to_200_px_are_found() {
+    // fx = 560: a 50 mm tag at 700 mm is 40 px; a 125 mm tag at 350 mm is 200 px.
+    for (height, size) in [
+        (700.0, 50.0),
+        (500.0, 50.0),
+        (350.0, 60.0),
+        (350.0, 100.0),
+        (350.0, 125.0),
+    ] {
+        let mut s = scene(height, 0.0);
+        let mut t = TagPlacement::new(9, 0.0, 0.0, 30.0);
+        t.size_mm = size;
+        s.tags.push(t);
+        let (truth, found) = run(&s, 5);
+        let side = {
+            let c = &truth.tags[0].corners;
+            (c[0][0] - c[1][0]).hypot(c[0][1] - c[1][1])
+        };
+        let e =
+            corner_error(&truth, &found, 9).unwrap_or_else(|| panic!("{side:.0} px tag not found"));
+        assert!(e < 0.6, "{side:.0} px tag: corner error {e:.2} px");
+    }
+}
+
+#[test]
+fn a_covered_corner_is_never_reported_wrongly() {
+    // A hand's fingers over one corner of each tag, at several depths of cover.
+    let mut wrong = 0;
+    let mut reported = 0;
+    for (k, reach) in [10.0, 18.0, 26.0, 34.0].iter().enumerate() {
+        let mut s = scene(500.0, 10.0);
+        s.tags.push(TagPlacement::new(4, 0.0, 0.0, 0.0));
+        // Fingers point at the tag's upper-right corner from up and to the right.
+        let mut hand = Hand::new(25.0 + 60.0 + reach * 0.0, 25.0 + 60.0, 225.0);
+        hand.x_mm = 25.0 + 70.0 - reach;
+        hand.y_mm = 25.0 + 70.0 - reach;
+        s.hands.push(hand);
+        let (truth, found) = run(&s, 20 + k as u64);
+        assert!(
+            truth.tags[0].visible < 1.0,
+            "the hand must cover part of the tag"
+        );
+        for d in &found {
+            reported += 1;
+            let e = corner_error(&truth, &found, d.id).unwrap_or(f64::MAX);
+            if d.id != 4 || e > 1.5 {
+                wrong += 1;
+            }
+        }
+    }
+    assert_eq!(
+        wrong, 0,
+        "{wrong} of {reported} reports of covered tags were wrong"
+    );
+}
+
+#[test]
+fn frames_of_the_wrong_size_or_stride_are_clear_errors() {
+    let buf = vec![128u8; W * H];
+    let mut det = Detector::new(W, H, Params::default(), Limits::default());
+    let small = GrayView::grey(&buf, 320, 240).unwrap();
+    match det.detect(&small) {
+        Err(DetectError::WrongSize { expected, got }) => {
+            assert_eq!((expected, got), ((W, H), (320, 240)));
+        }
+        other => panic!("expected WrongSize, got {other:?}"),
+    }
+    let msg = DetectError::WrongSize {
+        expected: (W, H),
+        got: (320, 240),
+    }
+    .to_string();
+    assert!(msg.contains("320x240") && msg.contains("640x480"), "{msg}");
+    assert!(matches!(
+        GrayView::new(&buf, W, H, W - 1, 1),
+        Err(ViewError::StrideTooShort { .. })
+    ));
+    assert!(matches!(
+        GrayView::yuyv(&buf, W, H),
+        Err(ViewError::BufferTooShort { .. })
+    ));
+    // Uniform, random and all-black frames: no tags, no panic.
+    let black = vec![0u8; W * H];
+    assert!(det
+        .detect(&GrayView::grey(&black, W, H).unwrap())
+        .unwrap()
+        .is_empty());
+    let mut x = 12345u32;
+    let noise: Vec<u8> = (0..W * H)
+        .map(|_| {
+            x ^= x << 13;
+            x ^= x >> 17;
+            x ^= x << 5;
+            (x >> 24) as u8
+        })
+        .collect();
+    assert!(det
+        .detect(&GrayView::grey(&noise, W, H).unwrap())
+        .unwrap()
+        .is_empty());
+}
+
+#[test]
+fn yuyv_frames_give_the_same_tags_as_grey() {
+    let mut s = scene(550.0, 15.0);
+    s.tags.push(TagPlacement::new(2, -40.0, 10.0, 33.0));
+    s.tags.push(TagPlacement::new(11, 50.0, -20.0, -70.0));
+    let mut r = Renderer::new(W, H).unwrap();
+    r.render(&s, 9).unwrap();
+    let grey = r.pixels().to_vec();
+    let yuyv: Vec<u8> = grey.iter().flat_map(|&y| [y, 128]).collect();
+    let mut det = Detector::new(W, H, Params::default(), Limits::default());
+    let a = det
+        .detect(&GrayView::grey(&grey, W, H).unwrap())
+        .unwrap()
+        .to_vec();
+    let b = det
+        .detect(&GrayView::yuyv(&yuyv, W, H).unwrap())
+        .unwrap()
+        .to_vec();
+    assert_eq!(a.len(), 2);
+    assert_eq!(a, b);
+}
