@@ -141,14 +141,14 @@ fn six_scenarios_meet_the_detection_targets() {
     for s in Scenario::ALL {
         let sc = evaluate(s, frames, Params::default());
         assert!(
-            sc.rate() >= 0.85,
+            sc.rate() >= 0.95,
             "{}: detection {:.3}\n{report}",
             s.name(),
             sc.rate()
         );
     }
     assert!(
-        total.rate() >= 0.96,
+        total.rate() >= 0.98,
         "overall detection {:.3}\n{report}",
         total.rate()
     );
