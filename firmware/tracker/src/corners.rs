@@ -96,33 +96,36 @@ pub fn refine(view: &GrayView, q: &Quad, min_contrast: f32, lin: &Linear) -> Opt
         let nrm = [d[1], -d[0]];
         let count = ((len / 2.0) as usize).clamp(4, MAX_EDGE_SAMPLES);
         let mut pts = [[0.0f32; 3]; MAX_EDGE_SAMPLES];
-        let mut m = 0;
         // The binary edge need not sit where the grey edge does (the threshold is not at
-        // mid level, blur, shadows): when the edge found is off the profiles' centre, the
-        // profiles are taken again centred on it, so both levels come from the plateaus.
+        // mid level, blur, shadows): a few profiles first measure how far off it is, then
+        // the full set is taken centred on the grey edge, so both levels of every profile
+        // come from the plateaus.
         let mut shift = 0.0f32;
-        for pass in 0..2 {
-            m = 0;
-            let (mut sum, mut wsum) = (0.0f32, 0.0f32);
-            for k in 0..count {
-                // Stay clear of the corners, where the two edges blur into each other.
-                let t = 0.15 + 0.7 * (k as f32 + 0.5) / count as f32;
-                let base = [
-                    a[0] + d[0] * len * t + nrm[0] * shift,
-                    a[1] + d[1] * len * t + nrm[1] * shift,
-                ];
-                if let Some((s, w)) = edge_offset(view, base, nrm, reach, min_contrast, lin) {
-                    pts[m] = [base[0] + nrm[0] * s, base[1] + nrm[1] * s, w];
-                    m += 1;
-                    sum += s * w;
-                    wsum += w;
-                }
+        let probes = count.min(6);
+        let (mut sum, mut wsum) = (0.0f32, 0.0f32);
+        for k in 0..probes {
+            let t = 0.15 + 0.7 * (k as f32 + 0.5) / probes as f32;
+            let base = [a[0] + d[0] * len * t, a[1] + d[1] * len * t];
+            if let Some((s, w)) = edge_offset(view, base, nrm, reach, min_contrast, lin) {
+                sum += s * w;
+                wsum += w;
             }
-            let off = if wsum > 0.0 { sum / wsum } else { 0.0 };
-            if pass == 1 || libm::fabsf(off) < 0.2 {
-                break;
+        }
+        if wsum > 0.0 {
+            shift = sum / wsum;
+        }
+        let mut m = 0;
+        for k in 0..count {
+            // Stay clear of the corners, where the two edges blur into each other.
+            let t = 0.15 + 0.7 * (k as f32 + 0.5) / count as f32;
+            let base = [
+                a[0] + d[0] * len * t + nrm[0] * shift,
+                a[1] + d[1] * len * t + nrm[1] * shift,
+            ];
+            if let Some((s, w)) = edge_offset(view, base, nrm, reach, min_contrast, lin) {
+                pts[m] = [base[0] + nrm[0] * s, base[1] + nrm[1] * s, w];
+                m += 1;
             }
-            shift += off;
         }
         // A quarter of the side is enough for a line: under a lamp's hot spot part of an
         // edge can saturate. A covered edge is caught later by the border levels.
