@@ -12,8 +12,9 @@
 //!
 //! Skips (passes, with a printed reason) when qemu, busybox, cpio, kmod or v4l-utils are not
 //! installed, or the kernel package cannot be downloaded; `TRAXBOX_VM_TEST=require` makes
-//! that a failure. `TRAXBOX_VM_BIN` names a prebuilt `traxbox` (built with `--features
-//! camera`); otherwise the test builds one into `<target>/vm-traxbox`.
+//! that a failure, and `TRAXBOX_VM_TEST=skip` skips outright (for a run that does it later).
+//! `TRAXBOX_VM_BIN` names a prebuilt `traxbox` (built with `--features camera`); otherwise
+//! the test builds one into `<target>/vm-traxbox`.
 
 use std::path::{Path, PathBuf};
 use std::process::Command;
@@ -271,6 +272,10 @@ fn rate(frames: &[&trax_wire::Frame]) -> f64 {
 #[test]
 fn traxbox_captures_vivid_in_a_vm() {
     let started = Instant::now();
+    if std::env::var("TRAXBOX_VM_TEST").as_deref() == Ok("skip") {
+        println!("vm_vivid: SKIP: TRAXBOX_VM_TEST=skip");
+        return;
+    }
     for (cmd, pkg) in [
         ("qemu-system-x86_64", "qemu-system-x86"),
         ("busybox", "busybox-static"),
@@ -351,6 +356,11 @@ fn traxbox_captures_vivid_in_a_vm() {
 
     // --- doctor lists vivid's capture node and its formats ---------------------------
     let doctor = read(&res, "doctor.txt");
+    assert!(
+        !doctor.contains("no camera support"),
+        "{} was built without camera support: build it with `cargo build -p traxbox --features camera`",
+        traxbox.display()
+    );
     let cam = line_with(&doctor, "/dev/video0", "traxbox doctor");
     assert!(
         cam.contains("vivid"),

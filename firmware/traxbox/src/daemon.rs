@@ -25,7 +25,7 @@ use trax_tracker::track::{TrackParams, TrackState};
 use trax_wire::{CameraPose, LogLevel, Msg, PlanarPose, TagEntry, TagState, MAX_PACKET};
 
 /// Rotation vector (axis times angle, radians) of a rotation matrix.
-fn rotvec(r: &[[f32; 3]; 3]) -> [f32; 3] {
+pub fn rotvec(r: &[[f32; 3]; 3]) -> [f32; 3] {
     let tr = r[0][0] + r[1][1] + r[2][2];
     let c = ((tr - 1.0) * 0.5).clamp(-1.0, 1.0);
     let angle = c.acos();
@@ -69,6 +69,9 @@ fn board_msg(t: &TableFrame) -> Option<trax_wire::Board> {
     })
 }
 
+/// How often Hello is repeated.
+const HELLO_PERIOD: Duration = Duration::from_secs(2);
+
 /// Packets the writer may hold: a third of a second of frames at 30 fps plus the odd Stats.
 pub const QUEUE_SLOTS: usize = 12;
 
@@ -106,6 +109,9 @@ pub struct Daemon {
     pipeline: Pipeline,
     board_sent: Option<Instant>,
     board_corners: Option<[[f32; 2]; 4]>,
+    hello: Msg,
+    hello_sent: Instant,
+    frames_with_table: u64,
     writer: Writer,
     commands: Option<Receiver<Msg>>,
     reader_stop: Arc<AtomicBool>,
@@ -182,6 +188,9 @@ impl Daemon {
             pipeline,
             board_sent: None,
             board_corners: None,
+            hello: Msg::Hello(profile::hello(profile, w, h)),
+            hello_sent: now,
+            frames_with_table: 0,
             writer,
             commands,
             reader_stop,
@@ -206,7 +215,8 @@ impl Daemon {
             latency_max_us: 0,
             seq: 0,
         };
-        d.send(&Msg::Hello(profile::hello(profile, w, h)), Priority::Keep);
+        let hello = d.hello.clone();
+        d.send(&hello, Priority::Keep);
         Ok(d)
     }
 
@@ -303,6 +313,9 @@ impl Daemon {
                         }
                     }
                 }
+                if report.table.is_some() {
+                    self.frames_with_table += 1;
+                }
                 if let Some(table) = board {
                     if let Some(b) = board_msg(&table) {
                         self.send(&Msg::Board(b), Priority::Keep);
@@ -332,6 +345,12 @@ impl Daemon {
         };
         if self.window_start.elapsed() >= self.opts.stats_period {
             self.report();
+        }
+        // Hello again now and then: a host that opens the link late still learns the camera.
+        if self.hello_sent.elapsed() >= HELLO_PERIOD {
+            let hello = self.hello.clone();
+            self.send(&hello, Priority::Keep);
+            self.hello_sent = Instant::now();
         }
         Ok(outcome)
     }
@@ -414,6 +433,16 @@ impl Daemon {
                 other => crate::debug!("ignoring a board-to-host message from the host: {other:?}"),
             }
         }
+    }
+
+    /// Frames processed so far, and how many of them had the table frame.
+    pub fn frames(&self) -> (u64, u64) {
+        (self.total.frames, self.frames_with_table)
+    }
+
+    /// Bytes the writer has put on the link so far.
+    pub fn bytes_written(&self) -> u64 {
+        self.writer.counters().bytes.load(Ordering::Relaxed)
     }
 
     /// Whether frames are being sent (the host can Stop and Start them).

@@ -1,37 +1,24 @@
 //! The virtual camera box: a shared simulator scene in, wire packets on a pty out, in a thread.
 //!
-//! It is the box's per-frame path without the hardware: trax-sim renders what the webcam
-//! would see of the scene, the trax-tracker pipeline finds the tags, the table frame and
-//! their planar poses, and the packets go out through a pseudo-terminal whose other end
-//! the host opens with the same link code as a real cable. The traxbox daemon library
-//! does not yet report planar poses or the Board message (it runs the bare detector), so
-//! this loop runs the tracker pipeline itself; the packets are the same wire messages.
+//! It is the real box's daemon (traxbox's [`Daemon`]: tracker pipeline, wire packets, the
+//! bounded writer, Hello/Board/Stats) with the simulator as its camera: trax-sim renders what
+//! the webcam would see of the scene, and the packets go out through a pseudo-terminal whose
+//! other end the host opens with the same link code as a real cable.
 //!
 //! Paced mode renders at the scene's frame rate in wall time (the windowed demo); stepped
 //! mode renders one frame per [`VirtualBox::step`], so a headless run is deterministic and
 //! as fast as the machine allows.
 
-use std::io::Write;
 use std::sync::atomic::{AtomicBool, AtomicU64, Ordering};
 use std::sync::mpsc::{sync_channel, Receiver, RecvTimeoutError, SyncSender};
 use std::sync::{Arc, Mutex};
 use std::thread::JoinHandle;
 use std::time::{Duration, Instant};
 
-use serialport::{SerialPort, TTYPort};
 use trax_sim::{Scene, SimSource};
-use trax_tracker::camera::CameraModel;
-use trax_tracker::pipeline::{FrameReport, Pipeline};
-use trax_tracker::source::FrameSource;
-use trax_tracker::table::{Roles, TableFrame};
-use trax_tracker::track::{TrackParams, TrackState};
-use trax_tracker::{Limits, Params};
-use trax_wire::{Board, CameraPose, Msg, PlanarPose, TagEntry, TagState};
-
-/// How often Hello and Board are sent again, so a host that opens the link late gets them.
-const RESEND_EVERY_FRAMES: u64 = 60;
-/// Stats period in frames (about one second).
-const STATS_EVERY_FRAMES: u64 = 30;
+use trax_tracker::source::{Frame, FrameSource};
+use traxbox::daemon::{Daemon, Options, Step};
+use traxbox::source::SourceError;
 
 /// The shared scene: the demo player changes it between frames.
 pub type SharedScene = Arc<Mutex<Scene>>;
@@ -73,83 +60,67 @@ pub struct VirtualBox {
     thread: Option<JoinHandle<()>>,
 }
 
-/// A rotation matrix (row-major) as a rotation vector in radians.
-pub fn matrix_to_rotvec(r: &[[f32; 3]; 3]) -> [f32; 3] {
-    let tr = r[0][0] + r[1][1] + r[2][2];
-    let cos = ((tr - 1.0) / 2.0).clamp(-1.0, 1.0);
-    let th = cos.acos();
-    if th < 1e-6 {
-        return [0.0; 3];
-    }
-    let v = [r[2][1] - r[1][2], r[0][2] - r[2][0], r[1][0] - r[0][1]];
-    let s = th.sin();
-    if s > 1e-4 {
-        let k = th / (2.0 * s);
-        return [v[0] * k, v[1] * k, v[2] * k];
-    }
-    // Near 180 degrees: the axis from the diagonal, its signs from the off-diagonal terms.
-    let x = ((r[0][0] + 1.0) / 2.0).max(0.0).sqrt();
-    let mut y = ((r[1][1] + 1.0) / 2.0).max(0.0).sqrt();
-    let mut z = ((r[2][2] + 1.0) / 2.0).max(0.0).sqrt();
-    if r[0][1] < 0.0 {
-        y = -y;
-    }
-    if r[0][2] < 0.0 {
-        z = -z;
-    }
-    [x * th, y * th, z * th]
+/// The simulator as the daemon's camera: copies the shared scene before each frame, and
+/// paces itself (wall clock) or waits for the demo's step.
+struct SceneCamera {
+    sim: SimSource,
+    scene: SharedScene,
+    gate: Option<Receiver<()>>,
+    shared: Arc<Shared>,
+    start: Instant,
 }
 
-/// The Board message for a tracker table frame.
-pub fn board_message(t: &TableFrame) -> Option<Board> {
-    let camera_from_board = CameraPose::from_rotvec_mm(matrix_to_rotvec(&t.r), t.t)?;
-    let q = |v: f32| (v * 10.0).round() as i32;
-    Some(Board {
-        camera_from_board,
-        corners: t.corners_mm.map(|c| [q(c[0]), q(c[1])]),
-    })
-}
+impl FrameSource for SceneCamera {
+    type Error = SourceError;
 
-/// The Frame message for a tracker report.
-pub fn frame_message(seq: u32, report: &FrameReport, processing_us: u32) -> Msg {
-    let mut tags = trax_wire::heapless::Vec::new();
-    for t in report.tags() {
-        let state = match t.state {
-            TrackState::Seen => TagState::Seen,
-            TrackState::Occluded => TagState::Occluded,
-            TrackState::Lifted => TagState::Lifted,
-        };
-        let planar = if state == TagState::Lifted {
-            None
-        } else {
-            t.planar
-                .and_then(|p| PlanarPose::from_mm_deg(p.x_mm, p.y_mm, p.theta_deg))
-        };
-        // The camera pose goes out only when the Board transform and planar do not imply it.
-        let camera = if planar.is_none() {
-            t.pose
-                .and_then(|p| CameraPose::from_rotvec_mm(matrix_to_rotvec(&p.r), p.t))
-        } else {
-            None
-        };
-        let entry = TagEntry {
-            id: t.id.min(255) as u8,
-            track: (t.track & 0xff) as u8,
-            state,
-            planar,
-            camera,
-            quality: (t.quality.clamp(0.0, 1.0) * 255.0).round() as u8,
-        };
-        if tags.push(entry).is_err() {
-            break;
+    fn next_frame(&mut self) -> Result<Option<Frame<'_>>, SourceError> {
+        loop {
+            if self.shared.stop.load(Ordering::Relaxed) {
+                return Ok(None);
+            }
+            match &self.gate {
+                Some(g) => match g.recv_timeout(Duration::from_millis(100)) {
+                    Ok(()) => break,
+                    Err(RecvTimeoutError::Timeout) => continue,
+                    Err(RecvTimeoutError::Disconnected) => return Ok(None),
+                },
+                None => {
+                    let due =
+                        Duration::from_secs_f64(self.sim.next_index() as f64 / self.sim.fps());
+                    if let Some(wait) = due.checked_sub(self.start.elapsed()) {
+                        std::thread::sleep(wait);
+                    }
+                    break;
+                }
+            }
         }
+        // A poisoned lock still holds a usable scene (plain data).
+        let scene = self.scene.lock().unwrap_or_else(|p| p.into_inner()).clone();
+        *self.sim.scene_mut() = scene;
+        self.sim
+            .next_frame()
+            .map_err(|e| SourceError::fatal(format!("virtual camera: {e}")))
     }
-    Msg::Frame(trax_wire::Frame {
-        seq,
-        capture_us: report.timestamp_us,
-        processing_us,
-        tags,
-    })
+
+    fn size(&self) -> (usize, usize) {
+        self.sim.size()
+    }
+}
+
+/// The box's profile for a simulator camera: its exact lens, the default tag roles.
+fn profile_for(camera: &trax_sim::Camera) -> board_config::Profile {
+    let mut p = board_config::Profile::default();
+    p.camera.width = camera.width as u32;
+    p.camera.height = camera.height as u32;
+    p.camera.intrinsics = Some(board_config::Intrinsics {
+        fx: camera.fx,
+        fy: camera.fy,
+        cx: camera.cx,
+        cy: camera.cy,
+    });
+    p.camera.distortion = camera.dist;
+    p.tags.tag_mm = trax_sim::tag::SPEC_SIZE_MM;
+    p
 }
 
 /// The box's Hello for a simulator camera.
@@ -181,36 +152,16 @@ pub fn hello_for(camera: &trax_sim::Camera, tag_mm: f32) -> trax_wire::Hello {
 impl VirtualBox {
     /// Starts the box on `scene` with noise seed `seed`; the host opens [`VirtualBox::pty_path`].
     pub fn start(scene: Scene, seed: u64, pacing: Pacing) -> Result<VirtualBox, String> {
-        let cam = scene.camera;
-        let fps = 30.0;
+        let profile = profile_for(&scene.camera);
         let shared_scene: SharedScene = Arc::new(Mutex::new(scene.clone()));
-        let from_shared = Arc::clone(&shared_scene);
-        let script: trax_sim::source::Script = Box::new(move |_k, s: &mut Scene| {
-            // A poisoned lock still holds a usable scene (plain data).
-            *s = from_shared
-                .lock()
-                .unwrap_or_else(|p| p.into_inner())
-                .clone();
-        });
-        let mut source = SimSource::new(scene, seed)
-            .and_then(|s| s.with_fps(fps))
-            .map_err(|e| format!("virtual camera: {e}"))?
-            .with_script(script);
-        let (master, slave) = TTYPort::pair()
-            .map_err(|e| format!("cannot create a pseudo-terminal for the virtual box: {e}"))?;
-        let pty_path = slave
-            .name()
+        let sim = SimSource::new(scene, seed)
+            .and_then(|s| s.with_fps(30.0))
+            .map_err(|e| format!("virtual camera: {e}"))?;
+        let link = traxbox::sink::open(&traxbox::spec::SinkSpec::Pty, profile.link.baud)?;
+        let pty_path = link
+            .pty_path
+            .clone()
             .ok_or("the pseudo-terminal has no name: /dev/pts missing?")?;
-        let (w, h) = (cam.width, cam.height);
-        let camera = CameraModel {
-            fx: cam.fx as f32,
-            fy: cam.fy as f32,
-            cx: cam.cx as f32,
-            cy: cam.cy as f32,
-            dist: cam.dist.map(|d| d as f32),
-        };
-        let tag_mm = trax_sim::tag::SPEC_SIZE_MM as f32;
-        let hello = Msg::Hello(hello_for(&cam, tag_mm));
         let shared = Arc::new(Shared {
             stop: AtomicBool::new(false),
             frames: AtomicU64::new(0),
@@ -225,23 +176,35 @@ impl VirtualBox {
             }
             Pacing::Paced => (None, None),
         };
+        let mut camera = SceneCamera {
+            sim,
+            scene: Arc::clone(&shared_scene),
+            gate: gate_rx,
+            shared: Arc::clone(&shared),
+            start: Instant::now(),
+        };
+        let size = camera.size();
         let sh = Arc::clone(&shared);
         let thread = std::thread::Builder::new()
             .name("virtual-box".into())
             .spawn(move || {
-                let _keep_slave = slave;
-                let mut pipeline = Pipeline::new(
-                    w,
-                    h,
-                    Params::default(),
-                    Limits::default(),
-                    camera,
-                    tag_mm,
-                    Roles::default(),
-                    TrackParams::default(),
-                );
-                let r = run(&sh, &mut source, &mut pipeline, master, hello, gate_rx, fps);
-                if let Err(e) = r {
+                let result =
+                    Daemon::new(&profile, size, link, Options::default()).and_then(|mut daemon| {
+                        loop {
+                            match daemon.step(&mut camera) {
+                                Ok(Step::End) => break,
+                                Ok(_) => {}
+                                Err(e) => return Err(e.message),
+                            }
+                            let (frames, with_table) = daemon.frames();
+                            sh.frames.store(frames, Ordering::Relaxed);
+                            sh.frames_with_table.store(with_table, Ordering::Relaxed);
+                            sh.bytes.store(daemon.bytes_written(), Ordering::Relaxed);
+                        }
+                        daemon.finish();
+                        Ok(())
+                    });
+                if let Err(e) = result {
                     *sh.error.lock().unwrap_or_else(|p| p.into_inner()) = Some(e);
                 }
             })
@@ -302,97 +265,6 @@ impl Drop for VirtualBox {
     }
 }
 
-fn send(sh: &Shared, out: &mut TTYPort, msg: &Msg) -> Result<(), String> {
-    let n =
-        trax_wire::write_msg(out, msg).map_err(|e| format!("virtual box: write failed: {e}"))?;
-    sh.bytes.fetch_add(n as u64, Ordering::Relaxed);
-    Ok(())
-}
-
-fn run(
-    sh: &Shared,
-    source: &mut SimSource,
-    pipeline: &mut Pipeline,
-    mut out: TTYPort,
-    hello: Msg,
-    gate: Option<Receiver<()>>,
-    fps: f64,
-) -> Result<(), String> {
-    send(sh, &mut out, &hello)?;
-    let start = Instant::now();
-    let period = Duration::from_secs_f64(1.0 / fps);
-    let mut seq: u32 = 0;
-    let mut board: Option<Board> = None;
-    let mut window_start = Instant::now();
-    let mut window_frames = 0u32;
-    let mut proc_sum_us = 0u64;
-    while !sh.stop.load(Ordering::Relaxed) {
-        match &gate {
-            Some(g) => match g.recv_timeout(Duration::from_millis(100)) {
-                Ok(()) => {}
-                Err(RecvTimeoutError::Timeout) => continue,
-                Err(RecvTimeoutError::Disconnected) => return Ok(()),
-            },
-            None => {
-                let due = start + period * seq;
-                let now = Instant::now();
-                if due > now {
-                    std::thread::sleep(due - now);
-                }
-            }
-        }
-        let t0 = Instant::now();
-        let frame = source
-            .next_frame()
-            .map_err(|e| format!("virtual camera: {e}"))?;
-        let Some(frame) = frame else { return Ok(()) };
-        let report = pipeline
-            .process(&frame.view, frame.timestamp_us)
-            .map_err(|e| format!("tracker: {e:?}"))?;
-        let processing_us = t0.elapsed().as_micros().min(u32::MAX as u128) as u32;
-        if let Some(t) = report.table {
-            sh.frames_with_table.fetch_add(1, Ordering::Relaxed);
-            if report.table_changed || board.is_none() {
-                board = board_message(&t);
-                if let Some(b) = board {
-                    send(sh, &mut out, &Msg::Board(b))?;
-                }
-            }
-        }
-        let msg = frame_message(seq, report, processing_us);
-        send(sh, &mut out, &msg)?;
-        let k = u64::from(seq) + 1;
-        if k % RESEND_EVERY_FRAMES == 0 {
-            send(sh, &mut out, &hello)?;
-            if let Some(b) = board {
-                send(sh, &mut out, &Msg::Board(b))?;
-            }
-        }
-        window_frames += 1;
-        proc_sum_us += u64::from(processing_us);
-        if k % STATS_EVERY_FRAMES == 0 {
-            let secs = window_start.elapsed().as_secs_f64().max(1e-6);
-            let mean = (proc_sum_us / u64::from(window_frames.max(1))) as u32;
-            let stats = trax_wire::Stats {
-                fps_centi: ((f64::from(window_frames) / secs) * 100.0).min(65535.0) as u16,
-                frames_dropped: 0,
-                link_errors: 0,
-                processing_us: mean,
-                // Capture to send is the processing time here: the frame is written at once.
-                latency_us: mean,
-            };
-            send(sh, &mut out, &Msg::Stats(stats))?;
-            window_start = Instant::now();
-            window_frames = 0;
-            proc_sum_us = 0;
-        }
-        let _ = out.flush();
-        seq = seq.wrapping_add(1);
-        sh.frames.fetch_add(1, Ordering::Relaxed);
-    }
-    Ok(())
-}
-
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -406,7 +278,7 @@ mod tests {
             [0.0, 0.0, 0.0],
         ] {
             let m = crate::table::rotvec_to_matrix(rv);
-            let back = matrix_to_rotvec(&m);
+            let back = traxbox::daemon::rotvec(&m);
             for i in 0..3 {
                 assert!((back[i] - rv[i]).abs() < 2e-3, "{rv:?} -> {back:?}");
             }
