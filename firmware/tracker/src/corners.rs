@@ -94,7 +94,7 @@ pub fn refine(view: &GrayView, q: &Quad, min_contrast: f32, lin: &Linear) -> Opt
         let d = [(b[0] - a[0]) / len, (b[1] - a[1]) / len];
         // Outward normal for a clockwise (on screen) quad.
         let nrm = [d[1], -d[0]];
-        let count = ((len / 2.0) as usize).clamp(4, MAX_EDGE_SAMPLES);
+        let count = ((len / 2.5) as usize).clamp(4, MAX_EDGE_SAMPLES);
         let mut pts = [[0.0f32; 3]; MAX_EDGE_SAMPLES];
         // The binary edge need not sit where the grey edge does (the threshold is not at
         // mid level, blur, shadows): a few profiles first measure how far off it is, then
@@ -156,7 +156,7 @@ fn edge_offset(
     min_contrast: f32,
     lin: &Linear,
 ) -> Option<(f32, f32)> {
-    const STEPS: usize = 13;
+    const STEPS: usize = 9;
     let mut prof = [0.0f32; STEPS];
     let h = 2.0 * reach / (STEPS - 1) as f32;
     for (k, v) in prof.iter_mut().enumerate() {

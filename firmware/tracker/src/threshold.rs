@@ -362,7 +362,10 @@ impl Thresholder {
                 let mut acc = 0u64;
                 for i in first..last {
                     let th = trow[i];
-                    let m = if th > 255 {
+                    // Flat tiles (most of a table) are all paper or all ink: no pixel to read.
+                    let m = if th == 0 {
+                        continue;
+                    } else if th > 255 {
                         0xff
                     } else if step == 1 {
                         less8(word_at(row, 8 * i), th as u8)
