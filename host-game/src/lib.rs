@@ -11,5 +11,6 @@ pub mod link;
 pub mod table;
 pub mod render;
 pub mod demo;
+pub mod sound;
 #[cfg(feature = "window")]
 pub mod window;

@@ -53,6 +53,9 @@ struct Cli {
     /// Save the link's byte stream (with timestamps) to FILE; replay it with --replay.
     #[arg(long, value_name = "FILE")]
     record_stream: Option<PathBuf>,
+    /// No sound (sound plays only in builds with the `sound` feature; never when headless).
+    #[arg(long)]
+    mute: bool,
 }
 
 /// Frame size of the window and the recorded PNGs.
@@ -112,6 +115,7 @@ fn run(cli: Cli) -> Result<()> {
         record: cli.record.clone(),
         pngs: 0,
         debug: cli.debug_overlay,
+        sound: host_game::sound::Sound::open(!cli.mute && !cli.headless),
     };
     if cli.demo && cli.headless {
         return app.demo_stepped(&cli, link_cfg);
@@ -175,6 +179,7 @@ struct App {
     record: Option<PathBuf>,
     pngs: u32,
     debug: bool,
+    sound: host_game::sound::Sound,
 }
 
 impl App {
@@ -323,7 +328,8 @@ impl App {
             let state = link.state();
             let mut ticks = 0;
             while next_tick <= now && ticks < 6 {
-                self.session.tick(state);
+                let events = self.session.tick(state);
+                self.sound.play(events);
                 if let Some((vb, player)) = demo.as_mut() {
                     let shared = vb.scene();
                     let mut s = shared.lock().unwrap_or_else(|p| p.into_inner());
