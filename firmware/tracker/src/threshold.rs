@@ -360,8 +360,7 @@ impl Thresholder {
                 let first = wi * 8;
                 let last = (first + 8).min(full);
                 let mut acc = 0u64;
-                for i in first..last {
-                    let th = trow[i];
+                for (i, &th) in trow.iter().enumerate().take(last).skip(first) {
                     // Flat tiles (most of a table) are all paper or all ink: no pixel to read.
                     let m = if th == 0 {
                         continue;

@@ -267,8 +267,6 @@ impl Drop for VirtualBox {
 
 #[cfg(test)]
 mod tests {
-    use super::*;
-
     #[test]
     fn rotvec_round_trips_through_the_matrix() {
         for rv in [
