@@ -6,11 +6,11 @@
 //! - [`game`]: Train Trax rules on a fixed time step, deterministic from a seed;
 //! - rendering, the window and the demo player sit on top of these.
 
+pub mod demo;
 pub mod game;
 pub mod link;
-pub mod table;
 pub mod render;
-pub mod demo;
 pub mod sound;
+pub mod table;
 #[cfg(feature = "window")]
 pub mod window;
