@@ -5,6 +5,7 @@
 //! quad. Ink and paper are each modelled as a plane over the tag (from the border band and
 //! the quiet zone), so a gradient or a soft shadow across a tag does not flip its cells.
 
+use crate::homography::Homography;
 use crate::quad::Quad;
 use crate::view::GrayView;
 
@@ -15,31 +16,18 @@ pub struct SquareMap {
 }
 
 impl SquareMap {
-    /// The projective map sending the unit square's corners TL, TR, BR, BL to `q[0..4]`.
+    /// The projective map sending the unit square's corners TL, TR, BR, BL to `q[0..4]`: the
+    /// geometry's homography from the tag square (x right, y toward the slot, -1..1), with
+    /// s = (x + 1) / 2 and t = (1 - y) / 2 folded in.
     pub fn new(q: &Quad) -> Option<Self> {
-        // Closed form (Heckbert 1989): unit square -> quad.
-        let [p0, p1, p2, p3] = *q;
-        let sx = p0[0] - p1[0] + p2[0] - p3[0];
-        let sy = p0[1] - p1[1] + p2[1] - p3[1];
-        let (dx1, dy1) = (p1[0] - p2[0], p1[1] - p2[1]);
-        let (dx2, dy2) = (p3[0] - p2[0], p3[1] - p2[1]);
-        let den = dx1 * dy2 - dx2 * dy1;
-        if den.abs() < 1e-6 {
-            return None;
+        let m = Homography::from_unit_square(q)?.0;
+        // h = m * [[2, 0, -1], [0, -2, 1], [0, 0, 1]].
+        let mut h = [0.0f32; 9];
+        for r in 0..3 {
+            h[3 * r] = 2.0 * m[r][0];
+            h[3 * r + 1] = -2.0 * m[r][1];
+            h[3 * r + 2] = m[r][2] - m[r][0] + m[r][1];
         }
-        let g = (sx * dy2 - dx2 * sy) / den;
-        let hh = (dx1 * sy - sx * dy1) / den;
-        let h = [
-            p1[0] - p0[0] + g * p1[0],
-            p3[0] - p0[0] + hh * p3[0],
-            p0[0],
-            p1[1] - p0[1] + g * p1[1],
-            p3[1] - p0[1] + hh * p3[1],
-            p0[1],
-            g,
-            hh,
-            1.0,
-        ];
         Some(SquareMap { h })
     }
 

@@ -123,30 +123,11 @@ fn profile_for(camera: &trax_sim::Camera) -> board_config::Profile {
     p
 }
 
-/// The box's Hello for a simulator camera.
+/// The box's Hello for a simulator camera (what the daemon sends with its profile).
 pub fn hello_for(camera: &trax_sim::Camera, tag_mm: f32) -> trax_wire::Hello {
-    let mut firmware = trax_wire::heapless::String::new();
-    let _ = firmware.push_str(concat!("sim-", env!("CARGO_PKG_VERSION")));
-    let mut family = trax_wire::heapless::String::new();
-    let _ = family.push_str(trax_tracker::FAMILY);
-    let mut codes = trax_wire::heapless::Vec::new();
-    for &c in trax_tracker::code::CODES.iter().take(trax_wire::MAX_CODES) {
-        let _ = codes.push(c);
-    }
-    trax_wire::Hello {
-        protocol: trax_wire::PROTOCOL_VERSION,
-        firmware,
-        width: camera.width as u16,
-        height: camera.height as u16,
-        fx: camera.fx as f32,
-        fy: camera.fy as f32,
-        cx: camera.cx as f32,
-        cy: camera.cy as f32,
-        dist: camera.dist.map(|d| d as f32),
-        tag_size_mm: tag_mm,
-        family,
-        codes,
-    }
+    let mut profile = profile_for(camera);
+    profile.tags.tag_mm = tag_mm as f64;
+    traxbox::profile::hello(&profile, camera.width, camera.height)
 }
 
 impl VirtualBox {
