@@ -20,7 +20,9 @@
 #![deny(unsafe_code)]
 
 pub mod camera;
+pub mod domain;
 pub mod render;
+pub mod response;
 mod rng;
 pub mod scene;
 pub mod sheet;
@@ -29,10 +31,12 @@ pub mod tag;
 mod texture;
 
 pub use camera::{Camera, CameraPlacement};
+pub use domain::Domain;
 pub use render::{tone, tone_inverse, FrameTruth, Planar, Renderer, TagTruth};
+pub use response::{Response, ToneCurve};
 pub use scene::{
-    GradientLight, Hand, Ink, Lighting, Scenario, Scene, ShadowEdge, Spot, Surface, TagPlacement,
-    UnknownScenario,
+    Gloss, GradientLight, Hand, Ink, Lighting, Scenario, Scene, ShadowEdge, Spot, Surface,
+    TagPlacement, UnknownScenario,
 };
 pub use source::SimSource;
 

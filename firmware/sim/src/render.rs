@@ -8,8 +8,9 @@
 //! the surface or its seed changes.
 
 use crate::camera::{mat_mul, mat_vec, Camera, Mat3};
+use crate::response::{jpeg_roundtrip, Response};
 use crate::rng::{mix, Rng};
-use crate::scene::{Hand, Lighting, Scene, TagPlacement, HAND_BOUNDS, PAPER_ALBEDO};
+use crate::scene::{Gloss, Hand, Lighting, Scene, TagPlacement, HAND_BOUNDS, PAPER_ALBEDO};
 use crate::tag::{TagGrid, PAPER_HALF_FRACTION};
 use crate::texture::Texture;
 use crate::SimError;
@@ -193,6 +194,7 @@ pub struct Renderer {
     acc: Vec<[f32; 2]>,
     texture: Option<Texture>,
     lut: Vec<u8>,
+    lut_response: Response,
     out: Vec<u8>,
 }
 
@@ -228,6 +230,7 @@ impl Renderer {
             acc: vec![[0.0; 2]; n],
             texture: None,
             lut,
+            lut_response: Response::default(),
             out: vec![0; n],
         })
     }
@@ -287,7 +290,25 @@ impl Renderer {
         if scene.defocus_px > 0.05 {
             self.blur(scene.defocus_px as f32);
         }
+        if self.lut_response != scene.response {
+            let r = scene.response;
+            for (i, v) in self.lut.iter_mut().enumerate() {
+                *v = r
+                    .level(i as f64 / LUT_STEPS as f64)
+                    .round()
+                    .clamp(0.0, 255.0) as u8;
+            }
+            self.lut_response = r;
+        }
         self.expose(&scene.lighting, scene.noise, seed);
+        if scene.response.jpeg_quality > 0 {
+            jpeg_roundtrip(
+                &mut self.out,
+                self.width,
+                self.height,
+                scene.response.jpeg_quality,
+            );
+        }
         Ok(truth(scene))
     }
 
@@ -444,6 +465,7 @@ impl Renderer {
         let paper = PAPER_ALBEDO * shade;
         let weight = 1.0 / steps as f32;
         let half = grid.half_paper();
+        let gloss: Option<Gloss> = scene.gloss;
         for &dt in &dts {
             let o = t.center_at(dt);
             let pose = PlanePose {
@@ -476,9 +498,12 @@ impl Renderer {
                     let x = ox + u * eu[0] + v * ev[0];
                     let y = oy + u * eu[1] + v * ev[1];
                     let e = light.at(x, y);
+                    let shine = gloss.map_or(0.0, |g| {
+                        (g.at(x as f64, y as f64) * PAPER_ALBEDO as f64) as f32
+                    });
                     let acc = &mut self.acc[k];
                     acc[0] += a * weight;
-                    acc[1] += (ci * ink + cp * paper) * e * weight;
+                    acc[1] += ((ci * ink + cp * paper) * e + a * shine) * weight;
                 }
             }
         }
@@ -749,7 +774,12 @@ fn contrast(scene: &Scene, t: &TagPlacement, tc: [f64; 3]) -> f64 {
     let vig = 1.0 - l.vignetting.clamp(0.0, 1.0) * (1.0 - 1.0 / (1.0 + r2).powi(2));
     let n_z = t.world_from_tag()[2][2].abs();
     let k = l.gain * vig * e * (0.3 + 0.7 * n_z);
-    tone(k * PAPER_ALBEDO as f64) as f64 - tone(k * t.ink.albedo() as f64) as f64
+    let r = &scene.response;
+    let level = |s: f64| r.level(s).round().clamp(0.0, 255.0);
+    let shine = scene.gloss.map_or(0.0, |g| {
+        g.at(t.x_mm, t.y_mm) * PAPER_ALBEDO as f64 * l.gain * vig
+    });
+    level(k * PAPER_ALBEDO as f64 + shine) - level(k * t.ink.albedo() as f64 + shine)
 }
 
 /// Fraction of the outer square of `t` that the camera sees (12 x 12 sample points).

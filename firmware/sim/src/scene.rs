@@ -4,6 +4,7 @@
 //! [`Scene::random`] and [`Scene::board_default`] build the scenes the tests and demo use.
 
 use crate::camera::{mat_vec, Camera, CameraPlacement, Mat3};
+use crate::response::Response;
 use crate::rng::Rng;
 use crate::tag::{PAPER_HALF_FRACTION, SPEC_SIZE_MM};
 use crate::SimError;
@@ -38,6 +39,28 @@ impl Ink {
             Ink::DarkBlue => "#14287a",
             Ink::DarkGreen => "#145a28",
         }
+    }
+}
+
+/// A glossy highlight: a lamp's mirror image on the tags' coated paper, added on top of the
+/// diffuse light wherever a tag is (ink and paper alike, so it eats the tag's contrast).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Gloss {
+    /// Centre of the highlight on the table, mm.
+    pub center_mm: [f64; 2],
+    /// Gaussian radius, mm.
+    pub sigma_mm: f64,
+    /// Peak sensor value added (in units of the paper's diffuse level under ambient light).
+    pub peak: f64,
+}
+
+impl Gloss {
+    /// The highlight's contribution at table point `(x, y)` mm.
+    #[inline]
+    pub fn at(&self, x: f64, y: f64) -> f64 {
+        let dx = x - self.center_mm[0];
+        let dy = y - self.center_mm[1];
+        self.peak * (-(dx * dx + dy * dy) / (2.0 * self.sigma_mm * self.sigma_mm).max(1e-6)).exp()
     }
 }
 
@@ -517,6 +540,10 @@ pub struct Scene {
     pub noise: bool,
     /// Exposure time, ms (sets the length of motion blur).
     pub exposure_ms: f64,
+    /// Tone curve, black level and compression of the delivered bytes.
+    pub response: Response,
+    /// A glossy highlight on the tags, if any.
+    pub gloss: Option<Gloss>,
 }
 
 impl Scene {
@@ -545,6 +572,8 @@ impl Scene {
             defocus_px: 0.0,
             noise: true,
             exposure_ms: 16.0,
+            response: Response::default(),
+            gloss: None,
         }
     }
 
@@ -559,8 +588,18 @@ impl Scene {
         width: usize,
         height: usize,
     ) -> Result<Scene, SimError> {
-        let camera = Camera::with_size(width, height);
+        Scene::random_with_camera(seed, scenario, n_tags, Camera::with_size(width, height))
+    }
+
+    /// As [`Scene::random`], seen through `camera` (its size is the frame's).
+    pub fn random_with_camera(
+        seed: u64,
+        scenario: Scenario,
+        n_tags: usize,
+        camera: Camera,
+    ) -> Result<Scene, SimError> {
         camera.validate()?;
+        let (width, height) = (camera.width, camera.height);
         let mut rng = Rng::new(seed);
         let paper = 2.0 * PAPER_HALF_FRACTION * SPEC_SIZE_MM;
         // Keep the tag density below what random placement can reach: raise the camera for
@@ -674,6 +713,17 @@ impl Scene {
                 "defocus {} px must be 0..=20",
                 self.defocus_px
             )));
+        }
+        self.response.validate().map_err(SimError::BadCamera)?;
+        if let Some(g) = &self.gloss {
+            if !(g.peak.is_finite() && (0.0..=10.0).contains(&g.peak))
+                || !(g.sigma_mm.is_finite() && g.sigma_mm > 0.0)
+                || !g.center_mm.iter().all(|v| v.is_finite())
+            {
+                return Err(SimError::BadCamera(format!(
+                    "gloss {g:?}: peak must be 0..=10, sigma positive, centre finite"
+                )));
+            }
         }
         if !(self.exposure_ms.is_finite() && (0.0..=1000.0).contains(&self.exposure_ms)) {
             return Err(SimError::BadCamera(format!(

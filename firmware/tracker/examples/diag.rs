@@ -42,9 +42,23 @@ fn main() {
         let seed = 1000 + k * 7919 + scenario as u64 * 104729;
         let mut scene = if args.get(1).map(String::as_str) == Some("board") {
             Scene::board_default(Scenario::Indirect)
+        } else if std::env::var("DOMAIN").is_ok() {
+            trax_sim::Domain::default()
+                .scene(seed, scenario, 16, w, h)
+                .unwrap()
         } else {
             Scene::random(seed, scenario, 16, w, h).unwrap()
         };
+        if std::env::var("DOMAIN").is_ok() {
+            let nominal = trax_sim::Domain::default().nominal_camera(&scene, seed);
+            det.set_lens(Some(trax_tracker::CameraModel {
+                fx: nominal.fx as f32,
+                fy: nominal.fy as f32,
+                cx: nominal.cx as f32,
+                cy: nominal.cy as f32,
+                dist: nominal.dist.map(|v| v as f32),
+            }));
+        }
         if std::env::var("NODIST").is_ok() {
             scene.camera.dist = [0.0; 5];
         }
@@ -56,6 +70,28 @@ fn main() {
         let t0 = std::time::Instant::now();
         let found: Vec<_> = det.detect(&view).unwrap().to_vec();
         clock += t0.elapsed();
+        if let Ok(dir) = std::env::var("DUMP") {
+            let px = renderer.pixels().to_vec();
+            image::GrayImage::from_raw(w as u32, h as u32, px)
+                .unwrap()
+                .save(format!("{dir}/frame-{k}.png"))
+                .unwrap();
+            let b = det.binary();
+            let mut bin = vec![0u8; w * h];
+            for y in 0..h {
+                for x in 0..w {
+                    bin[y * w + x] = if b.get(x as isize, y as isize) {
+                        0
+                    } else {
+                        255
+                    };
+                }
+            }
+            image::GrayImage::from_raw(w as u32, h as u32, bin)
+                .unwrap()
+                .save(format!("{dir}/binary-{k}.png"))
+                .unwrap();
+        }
         {
             let cam = trax_tracker::CameraModel {
                 fx: scene.camera.fx as f32,
@@ -180,7 +216,7 @@ fn main() {
                     Err(e) => why = format!("quad {e:?} (perim {})", b.perimeter),
                     Ok(rough) => {
                         let Some(q) =
-                            corners::refine(&view, &rough, 10.0, &corners::Linear::new(2.2))
+                            corners::refine(&view, &rough, 10.0, &corners::Linear::new(2.2), None)
                         else {
                             why = "refine failed".into();
                             break;

@@ -54,7 +54,8 @@ fn main() {
                 continue;
             }
         };
-        let Some(q) = corners::refine(&view, &rough, params.min_tag_contrast as f32, &lin) else {
+        let Some(q) = corners::refine(&view, &rough, params.min_tag_contrast as f32, &lin, None)
+        else {
             println!("refine failed from {rough:?}");
             continue;
         };

@@ -6,6 +6,7 @@
 //! points, intersected with its neighbours, gives the corners. The crossing of the mid level
 //! is where an anti-aliased or blurred step edge truly lies, so the corners are unbiased.
 
+use crate::camera::CameraModel;
 use crate::quad::Quad;
 use crate::view::GrayView;
 
@@ -71,7 +72,13 @@ fn intersect(a: &Line, b: &Line) -> Option<[f32; 2]> {
 
 /// Refines the corners of a clockwise quad; `None` when an edge cannot be measured (too little
 /// contrast, a side covered) or the refined corners move implausibly far.
-pub fn refine(view: &GrayView, q: &Quad, min_contrast: f32, lin: &Linear) -> Option<Quad> {
+pub fn refine(
+    view: &GrayView,
+    q: &Quad,
+    min_contrast: f32,
+    lin: &Linear,
+    lens: Option<&CameraModel>,
+) -> Option<Quad> {
     let mut lines = [Line {
         p: [0.0; 2],
         d: [1.0, 0.0],
@@ -123,7 +130,10 @@ pub fn refine(view: &GrayView, q: &Quad, min_contrast: f32, lin: &Linear) -> Opt
                 a[1] + d[1] * len * t + nrm[1] * shift,
             ];
             if let Some((s, w)) = edge_offset(view, base, nrm, reach, min_contrast, lin) {
-                pts[m] = [base[0] + nrm[0] * s, base[1] + nrm[1] * s, w];
+                let p = [base[0] + nrm[0] * s, base[1] + nrm[1] * s];
+                // Through a distorting lens the side is straight only in ideal pixels.
+                let p = lens.map_or(p, |l| ideal(l, p));
+                pts[m] = [p[0], p[1], w];
                 m += 1;
             }
         }
@@ -138,6 +148,10 @@ pub fn refine(view: &GrayView, q: &Quad, min_contrast: f32, lin: &Linear) -> Opt
     for i in 0..4 {
         // Corner i joins side i-1 (into it) and side i (out of it).
         let c = intersect(&lines[(i + 3) % 4], &lines[i])?;
+        let c = lens.map_or(c, |l| distorted(l, c));
+        if !(c[0].is_finite() && c[1].is_finite()) {
+            return None;
+        }
         let moved = libm::hypotf(c[0] - q[i][0], c[1] - q[i][1]);
         if moved > 2.5 + 0.05 * scale {
             return None;
@@ -145,6 +159,20 @@ pub fn refine(view: &GrayView, q: &Quad, min_contrast: f32, lin: &Linear) -> Opt
         out[i] = c;
     }
     Some(out)
+}
+
+/// Ideal (undistorted) pixel coordinates of frame pixel `p`: where a pinhole camera with the
+/// same intrinsics would have seen the point.
+#[inline]
+fn ideal(lens: &CameraModel, p: [f32; 2]) -> [f32; 2] {
+    let n = lens.undistort(p);
+    [lens.fx * n[0] + lens.cx, lens.fy * n[1] + lens.cy]
+}
+
+/// Frame pixel of ideal pixel `p` (the inverse of [`ideal`]).
+#[inline]
+fn distorted(lens: &CameraModel, p: [f32; 2]) -> [f32; 2] {
+    lens.normalised_to_pixel([(p[0] - lens.cx) / lens.fx, (p[1] - lens.cy) / lens.fy])
 }
 
 /// Offset along `n` (from `base`) where the profile crosses mid level, and its contrast.

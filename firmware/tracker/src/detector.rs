@@ -1,5 +1,6 @@
 //! The detection stages over one frame: grey view in, identified tags with sub-pixel corners out.
 
+use crate::camera::CameraModel;
 use crate::code;
 use crate::contour::{Border, ContourParams, Contours};
 use crate::corners::{self, Linear};
@@ -37,6 +38,10 @@ pub struct FrameStats {
     pub tags: u32,
     /// A limit (tags, contours or contour points) was hit: some tags may be missing.
     pub truncated: bool,
+    /// Noise range the threshold measured (grey levels; see [`Params::smooth_noise`]).
+    pub noise: u16,
+    /// The frame was thresholded from its 3 x 3 average because of heavy noise.
+    pub smoothed: bool,
     /// Time per stage (zero unless timed).
     pub times: StageTimes,
 }
@@ -82,6 +87,7 @@ pub struct Detector {
     quad_scratch: QuadScratch,
     detections: Vec<Detection>,
     stats: FrameStats,
+    lens: Option<CameraModel>,
 }
 
 /// Time spent in each stage of the last frame, in the caller's clock units (see
@@ -116,6 +122,7 @@ impl Detector {
             quad_scratch: QuadScratch::new(height),
             detections: Vec::with_capacity(limits.max_tags),
             stats: FrameStats::default(),
+            lens: None,
         }
     }
 
@@ -139,6 +146,13 @@ impl Detector {
             self.linear = Linear::new(params.gamma);
         }
         self.params = params;
+    }
+
+    /// Sets the lens the frames come through; with one, edge points are undistorted before
+    /// the sides are fitted as straight lines (a wide-angle lens bows them), and the corners
+    /// are reported distorted again, in frame pixels. `None` fits lines in the raw frame.
+    pub fn set_lens(&mut self, lens: Option<CameraModel>) {
+        self.lens = lens.filter(|l| l.is_valid() && l.dist != [0.0; 5]);
     }
 
     /// Limits fixed at construction.
@@ -200,6 +214,12 @@ impl Detector {
             min_area: self.params.min_area_px as f32,
             max_area,
         };
+        // A frame smoothed against heavy noise is also read smoothed: border levels, slot
+        // and cells then average nine pixels each. Edges are still located on the frame
+        // itself, where the extra blur cannot spread a small tag's edge into its
+        // neighbourhood.
+        let smoothed = self.thresholder.smoothed_view();
+        let levels = smoothed.as_ref().unwrap_or(view);
         let borders = self.contours.borders();
         let mut truncated = self.contours.truncated();
         let mut quads = 0u32;
@@ -211,8 +231,16 @@ impl Detector {
                 continue;
             };
             quads += 1;
-            let Some(det) = decode(view, &rough, &self.params, &self.linear, borders, bi as u32)
-            else {
+            let Some(det) = decode(
+                view,
+                levels,
+                &rough,
+                &self.params,
+                &self.linear,
+                self.lens.as_ref(),
+                borders,
+                bi as u32,
+            ) else {
                 continue;
             };
             if self.detections.len() >= self.limits.max_tags {
@@ -227,6 +255,8 @@ impl Detector {
             quads,
             tags: self.detections.len() as u32,
             truncated,
+            noise: self.thresholder.noise(),
+            smoothed: self.thresholder.smoothed(),
             times: StageTimes {
                 threshold: t1.wrapping_sub(t0),
                 contours: t2.wrapping_sub(t1),
@@ -237,23 +267,27 @@ impl Detector {
     }
 }
 
-/// Corners, slot and code of one rough quad; `None` unless everything checks out.
+/// Corners (located on `view`), slot and code (read on `levels`: the frame or its smoothed
+/// copy) of one rough quad; `None` unless everything checks out.
+#[allow(clippy::too_many_arguments)] // the stage's inputs, each used once
 fn decode(
     view: &GrayView,
+    levels: &GrayView,
     rough: &Quad,
     params: &Params,
     linear: &Linear,
+    lens: Option<&CameraModel>,
     borders: &[Border],
     outer: u32,
 ) -> Option<Detection> {
     let min_contrast = params.min_tag_contrast as f32;
     let q = if params.refine_edges {
-        corners::refine(view, rough, min_contrast, linear)?
+        corners::refine(view, rough, min_contrast, linear, lens)?
     } else {
         *rough
     };
     quad::check_shape(&q).ok()?;
-    let sampler = TagSampler::new(view, &q)?;
+    let sampler = TagSampler::new(levels, &q)?;
     let contrast = sampler.contrast();
     if contrast < min_contrast || sampler.border_error > 0.55 {
         return None;

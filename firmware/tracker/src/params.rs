@@ -36,6 +36,13 @@ pub struct Params {
     /// 50, 0.948 at 40), at the cost of thinner ink in the binary image; the corners are
     /// refined on the grey image either way.
     pub split_percent: u8,
+    /// Tiles: the frame is thresholded from its 3 x 3 average when its noise range (the
+    /// spread of the quietest quarter of the 8 x 8 tiles, at least 6 grey levels) reaches
+    /// this many percent of the bright level (the 90th percentile of the tile maxima):
+    /// default 18, 0 = never. A dim room needs it, since noise there breaks thin ink into
+    /// fragments; a bright frame with the same noise does not. Smoothing costs about 2 M
+    /// instructions per frame.
+    pub smooth_noise: u8,
     /// Grey levels between local minimum and maximum below which pixels are left out
     /// (default 12; raise for very noisy frames, lower for very dim ones).
     pub min_contrast: u8,
@@ -69,6 +76,7 @@ impl Default for Params {
             tile_size: 8,
             tile_spread: 1,
             split_percent: 40,
+            smooth_noise: 18,
             min_contrast: 12,
             min_contrast_percent: 35,
             min_area_px: 150,

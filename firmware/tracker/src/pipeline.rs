@@ -137,8 +137,10 @@ impl Pipeline {
         track_params: TrackParams,
     ) -> Pipeline {
         let n = limits.max_tags;
+        let mut detector = Detector::new(width, height, params, limits);
+        detector.set_lens(Some(camera));
         Pipeline {
-            detector: Detector::new(width, height, params, limits),
+            detector,
             camera,
             tag_mm,
             roles,

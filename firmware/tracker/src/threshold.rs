@@ -94,6 +94,11 @@ pub struct Thresholder {
     col_min: Vec<u8>,
     col_max: Vec<u8>,
     prev_row: Vec<u32>,
+    smooth: Vec<u8>,
+    ring: Vec<u16>,
+    smoothed: bool,
+    noise: u16,
+    bright: u16,
 }
 
 /// Marks a tile without enough contrast to set its own threshold.
@@ -121,7 +126,31 @@ impl Thresholder {
             col_min: vec![0; 2 * width],
             col_max: vec![0; 2 * width],
             prev_row: vec![0; width],
+            smooth: vec![0; width * height],
+            ring: vec![0; 3 * width],
+            smoothed: false,
+            noise: 0,
+            bright: 255,
         }
+    }
+
+    /// Whether the last frame was thresholded from its 3 x 3 average (heavy noise).
+    pub fn smoothed(&self) -> bool {
+        self.smoothed
+    }
+
+    /// The 3 x 3 average of the last frame when it was smoothed (see [`Thresholder::smoothed`]).
+    pub fn smoothed_view(&self) -> Option<GrayView<'_>> {
+        if !self.smoothed {
+            return None;
+        }
+        GrayView::grey(&self.smooth, self.width, self.height).ok()
+    }
+
+    /// Noise range of the last frame, grey levels: the spread of the quietest quarter of the
+    /// tiles (after smoothing, when the frame was smoothed).
+    pub fn noise(&self) -> u16 {
+        self.noise
     }
 
     /// Tile side in pixels this stage was built for.
@@ -134,29 +163,46 @@ impl Thresholder {
     pub fn run(&mut self, view: &GrayView, params: &Params, out: &mut BinaryImage) {
         debug_assert_eq!((view.width(), view.height()), (self.width, self.height));
         match params.threshold {
-            ThresholdMethod::Tiles => self.tiles(
-                view,
-                params.min_contrast,
-                params.min_contrast_percent.min(100),
-                params.tile_spread.min(3) as usize,
-                params.split_percent.clamp(10, 90) as u16,
-                out,
-            ),
+            ThresholdMethod::Tiles => {
+                let mut noise = self.tile_extremes(view);
+                // Noise matters relative to the light: in a dim frame ink and paper are only
+                // a few noise ranges apart, in a bright one the same noise is harmless.
+                let limit = params.smooth_noise as u16;
+                self.smoothed = limit > 0 && noise >= 6 && noise * 100 >= limit * self.bright;
+                let consts = (
+                    if self.smoothed {
+                        params.min_contrast / 2
+                    } else {
+                        params.min_contrast
+                    },
+                    params.min_contrast_percent.min(100),
+                    params.tile_spread.min(3) as usize,
+                    params.split_percent.clamp(10, 90) as u16,
+                );
+                if self.smoothed {
+                    // Heavy sensor noise breaks thin ink into fragments: threshold a 3 x 3
+                    // average instead (noise / 3); corners are still refined on the frame.
+                    self.smooth3(view);
+                    let buf = core::mem::take(&mut self.smooth);
+                    if let Ok(sv) = GrayView::grey(&buf, self.width, self.height) {
+                        noise = self.tile_extremes(&sv);
+                        self.tiles(&sv, noise, consts.0, consts.1, consts.2, consts.3, out);
+                    }
+                    self.smooth = buf;
+                } else {
+                    self.tiles(view, noise, consts.0, consts.1, consts.2, consts.3, out);
+                }
+                self.noise = noise;
+            }
             ThresholdMethod::Wellner => {
                 self.wellner(view, params.wellner_window, params.wellner_percent, out)
             }
         }
     }
 
-    fn tiles(
-        &mut self,
-        view: &GrayView,
-        min_contrast: u8,
-        percent: u8,
-        spread: usize,
-        split: u16,
-        out: &mut BinaryImage,
-    ) {
+    /// Steps 1 and 2 of the tile method: every tile's minimum and maximum, and the frame's
+    /// noise range (the spread of the quietest quarter of the tiles, grey levels).
+    fn tile_extremes(&mut self, view: &GrayView) -> u16 {
         let (t, tx, ty) = (self.tile, self.tiles_x, self.tiles_y);
         let step = view.step();
         // 1. Minimum and maximum of every tile, a row of tiles at a time: first element-wise
@@ -219,8 +265,21 @@ impl Thresholder {
         // 2. The sensor noise sets a floor for the contrast: a quarter of the tiles are
         //    bare table or paper, whose spread is noise and texture alone.
         let mut hist = [0u32; 256];
+        let mut bright = [0u32; 256];
         for (&lo, &hi) in self.tmin.iter().zip(self.tmax.iter()) {
             hist[(hi - lo) as usize] += 1;
+            bright[hi as usize] += 1;
+        }
+        // The level nine tiles in ten stay below: what lit paper reaches in this frame.
+        let tenth = (tx * ty) as u32 / 10;
+        let mut acc = 0;
+        self.bright = 255;
+        for (v, &n) in bright.iter().enumerate().rev() {
+            acc += n;
+            if acc > tenth {
+                self.bright = v as u16;
+                break;
+            }
         }
         let quarter = (tx * ty) as u32 / 4;
         let mut acc = 0;
@@ -232,6 +291,75 @@ impl Thresholder {
                 break;
             }
         }
+        noise
+    }
+
+    /// 3 x 3 box average of `view` into `self.smooth`, in integers (one row of sums per row
+    /// of the window, kept in a three-row ring).
+    #[inline(never)]
+    fn smooth3(&mut self, view: &GrayView) {
+        let (w, h) = (self.width, self.height);
+        if w < 2 || h < 2 {
+            for y in 0..h {
+                for x in 0..w {
+                    self.smooth[y * w + x] = view.get(x, y);
+                }
+            }
+            return;
+        }
+        let step = view.step();
+        let hsum = |row: &[u8], out: &mut [u16]| {
+            if step == 1 {
+                let row = &row[..w];
+                out[0] = 2 * row[0] as u16 + row[1] as u16;
+                for (o, p) in out[1..w - 1].iter_mut().zip(row.windows(3)) {
+                    *o = p[0] as u16 + p[1] as u16 + p[2] as u16;
+                }
+                out[w - 1] = row[w - 2] as u16 + 2 * row[w - 1] as u16;
+            } else {
+                let p = |x: usize| row[x * step] as u16;
+                out[0] = 2 * p(0) + p(1);
+                for (x, o) in out.iter_mut().enumerate().take(w - 1).skip(1) {
+                    *o = p(x - 1) + p(x) + p(x + 1);
+                }
+                out[w - 1] = p(w - 2) + 2 * p(w - 1);
+            }
+        };
+        let ring = &mut self.ring;
+        hsum(view.row(0), &mut ring[..w]);
+        hsum(view.row(1), &mut ring[w..2 * w]);
+        for y in 0..h {
+            if y >= 1 && y + 1 < h {
+                let k = (y + 1) % 3;
+                hsum(view.row(y + 1), &mut ring[k * w..(k + 1) * w]);
+            }
+            let (a, b, c) = (y.saturating_sub(1) % 3, y % 3, (y + 1).min(h - 1) % 3);
+            let out = &mut self.smooth[y * w..(y + 1) * w];
+            let (ra, rb, rc) = (
+                &ring[a * w..(a + 1) * w],
+                &ring[b * w..(b + 1) * w],
+                &ring[c * w..(c + 1) * w],
+            );
+            for (((o, &p), &q), &r) in out.iter_mut().zip(ra).zip(rb).zip(rc) {
+                // Division by 9 as a multiply: 7282 / 65536 = 1 / 9 to 4e-5.
+                *o = (((p + q + r) as u32 * 7282 + 32768) >> 16) as u8;
+            }
+        }
+    }
+
+    #[allow(clippy::too_many_arguments)] // the tile method's constants, each documented in Params
+    fn tiles(
+        &mut self,
+        view: &GrayView,
+        noise: u16,
+        min_contrast: u8,
+        percent: u8,
+        spread: usize,
+        split: u16,
+        out: &mut BinaryImage,
+    ) {
+        let (t, tx, ty) = (self.tile, self.tiles_x, self.tiles_y);
+        let step = view.step();
         // Spreading over more tiles widens the noise range too.
         let floor = (noise * if spread > 0 { 7 } else { 5 } / 4).max(min_contrast as u16);
         // 3. Spread over the neighbourhood; threshold where the contrast is enough.

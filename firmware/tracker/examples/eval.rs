@@ -1,0 +1,89 @@
+//! Detection on domain-randomised (or reference) simulator frames, per scenario, for tuning.
+//!
+//! `cargo run --release -p trax-tracker --example eval -- [tune|held_out] FRAMES [reference]`
+//! prints one row per scenario and, for the tuning seeds, every missed tag (seed, ID, side,
+//! contrast). Tune on `tune`; the held-out seeds are for the README and the test only.
+
+#[path = "../tests/common/eval.rs"]
+mod eval;
+
+use eval::{evaluate, Scenes, Score, HELD_OUT, TUNE};
+use trax_sim::Scenario;
+use trax_tracker::Params;
+
+fn main() {
+    let args: Vec<String> = std::env::args().collect();
+    let set = match args.get(1).map(String::as_str) {
+        Some("held_out") => HELD_OUT,
+        _ => TUNE,
+    };
+    let frames: u64 = args.get(2).and_then(|s| s.parse().ok()).unwrap_or(8);
+    let kind = if args.get(3).map(String::as_str) == Some("reference") {
+        Scenes::Reference
+    } else {
+        Scenes::Randomised
+    };
+    let only = std::env::var("SCENARIO").ok();
+    let mut params = Params::default();
+    let env = |k: &str| std::env::var(k).ok().and_then(|v| v.parse::<f32>().ok());
+    if let Some(v) = env("SMOOTH") {
+        params.smooth_noise = v as u8;
+    }
+    if let Some(v) = env("SPLIT") {
+        params.split_percent = v as u8;
+    }
+    if let Some(v) = env("MINC") {
+        params.min_contrast = v as u8;
+    }
+    if let Some(v) = env("GAMMA") {
+        params.gamma = v;
+    }
+    let nolens = std::env::var("NOLENS").is_ok();
+    let mut total = Score::default();
+    for s in Scenario::ALL {
+        if only.as_deref().is_some_and(|o| o != s.name()) {
+            continue;
+        }
+        let sc = evaluate(kind, s, set, frames, params, !nolens);
+        println!("{}", sc.row(s.name()));
+        if set == TUNE && std::env::var("MISSES").is_ok() {
+            for m in &sc.misses {
+                println!(
+                    "    miss seed {} id {} side {:.0} px contrast {:.0}",
+                    m.0, m.1, m.2, m.3
+                );
+            }
+        }
+        total.add(&sc);
+    }
+    println!("{}", total.row("all"));
+    let mut e: Vec<f64> = total.errors.iter().map(|e| e.1).collect();
+    e.sort_by(f64::total_cmp);
+    if !e.is_empty() {
+        let p = |q: f64| e[((e.len() - 1) as f64 * q) as usize];
+        println!(
+            "per-tag rms corner error: median {:.3} p90 {:.3} p99 {:.3} max {:.3} px",
+            p(0.5),
+            p(0.9),
+            p(0.99),
+            p(1.0)
+        );
+        for (lo, hi) in [(0.0, 30.0), (30.0, 45.0), (45.0, 60.0), (60.0, 1e9)] {
+            let b: Vec<f64> = total
+                .errors
+                .iter()
+                .filter(|x| x.0 >= lo && x.0 < hi)
+                .map(|x| x.1 * x.1)
+                .collect();
+            println!(
+                "  side {lo:>3}-{hi:<3} px: {} tags, rms {:.3} px",
+                b.len(),
+                (b.iter().sum::<f64>() / b.len().max(1) as f64).sqrt()
+            );
+        }
+    }
+    println!(
+        "small tags (< 60 px): {} read rotated of {}",
+        total.small_rotated, total.small
+    );
+}

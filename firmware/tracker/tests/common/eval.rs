@@ -1,0 +1,265 @@
+//! Detection scoring against the simulator's ground truth, shared by the detection tests and
+//! the tuning example (`examples/eval.rs`).
+//!
+//! Seeds come in two sets: [`TUNE`] frames are the ones parameters were tuned on (the
+//! example prints their failures); [`HELD_OUT`] frames were never looked at while tuning,
+//! and the test and the README report them.
+#![allow(dead_code)]
+
+use trax_sim::{Domain, Renderer, Scenario, Scene};
+use trax_tracker::{CameraModel, Detector, GrayView, Limits, Params};
+
+/// Which seeds a run draws its scenes from.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum SeedSet {
+    /// Seeds the parameters were tuned on.
+    Tune,
+    /// Seeds kept out of tuning.
+    HeldOut,
+}
+
+/// Tuning seeds.
+pub const TUNE: SeedSet = SeedSet::Tune;
+/// Held-out seeds.
+pub const HELD_OUT: SeedSet = SeedSet::HeldOut;
+
+/// The seed of frame `k` of `scenario` in `set`.
+pub fn seed(set: SeedSet, scenario: Scenario, k: u64) -> u64 {
+    match set {
+        SeedSet::Tune => 1000 + k * 7919 + scenario as u64 * 104729,
+        SeedSet::HeldOut => 9_000_017 + k * 15_485_863 + scenario as u64 * 2_750_159,
+    }
+}
+
+/// Results of one evaluation run.
+#[derive(Debug, Default, Clone)]
+pub struct Score {
+    /// Tags fully visible and not washed out (paper and ink at least 10 levels apart).
+    pub eligible: usize,
+    /// Eligible tags found with the right ID.
+    pub found: usize,
+    /// Detections on a true tag with another ID.
+    pub wrong_id: usize,
+    /// Detections with the right ID but corners in another order (read rotated or mirrored).
+    pub rotated: usize,
+    /// Detections on no true tag.
+    pub false_pos: usize,
+    /// Sum of squared corner errors, px^2.
+    pub sq_err: f64,
+    /// Corners in `sq_err`.
+    pub corners: usize,
+    /// Eligible tags under 60 px a side, and those of them read rotated.
+    pub small: usize,
+    /// Small tags read rotated.
+    pub small_rotated: usize,
+    /// (seed, true ID, side px, contrast) of eligible tags that were missed.
+    pub misses: Vec<(u64, u16, f64, f64)>,
+    /// (side px, RMS corner error px) of every found tag.
+    pub errors: Vec<(f64, f64)>,
+}
+
+impl Score {
+    /// Found / eligible.
+    pub fn rate(&self) -> f64 {
+        self.found as f64 / self.eligible.max(1) as f64
+    }
+    /// RMS corner error, px.
+    pub fn rmse(&self) -> f64 {
+        (self.sq_err / self.corners.max(1) as f64).sqrt()
+    }
+    /// Adds another run's counts.
+    pub fn add(&mut self, o: &Score) {
+        self.eligible += o.eligible;
+        self.found += o.found;
+        self.wrong_id += o.wrong_id;
+        self.rotated += o.rotated;
+        self.false_pos += o.false_pos;
+        self.sq_err += o.sq_err;
+        self.corners += o.corners;
+        self.small += o.small;
+        self.small_rotated += o.small_rotated;
+        self.misses.extend_from_slice(&o.misses);
+        self.errors.extend_from_slice(&o.errors);
+    }
+    /// One table row.
+    pub fn row(&self, name: &str) -> String {
+        format!(
+            "{:<16} found {:>4}/{:<4} ({:.3})  wrong id {}  rotated {}  false pos {}  corner rmse {:.3} px",
+            name,
+            self.found,
+            self.eligible,
+            self.rate(),
+            self.wrong_id,
+            self.rotated,
+            self.false_pos,
+            self.rmse()
+        )
+    }
+}
+
+/// How scenes are drawn.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub enum Scenes {
+    /// The reference simulator ([`Scene::random`]): 2.2 gamma, the default lens.
+    Reference,
+    /// Domain-randomised ([`Domain::scene`]); the detector gets the nominal lens.
+    Randomised,
+}
+
+/// The scene of frame `seed`.
+pub fn scene(kind: Scenes, scenario: Scenario, seed: u64) -> (Scene, trax_sim::Camera) {
+    let (w, h) = (640, 480);
+    match kind {
+        Scenes::Reference => {
+            let s = Scene::random(seed, scenario, 16, w, h).expect("scene");
+            let c = s.camera;
+            (s, c)
+        }
+        Scenes::Randomised => {
+            let mut d = Domain::default();
+            // Switches for finding what costs accuracy (the tuning example sets them).
+            if std::env::var("DOM_NOJPEG").is_ok() {
+                d.jpeg_chance = 0.0;
+            }
+            if std::env::var("DOM_FOCUS").is_ok() {
+                d.defocus_px = [0.4, 0.4];
+            }
+            if std::env::var("DOM_NOK1").is_ok() {
+                d.k1 = [0.0, 0.0];
+            }
+            if std::env::var("DOM_K1").is_ok() {
+                d.k1 = [-0.3, -0.3];
+            }
+            if std::env::var("DOM_NOGLOSS").is_ok() {
+                d.gloss_chance = 0.0;
+            }
+            let mut s = d.scene(seed, scenario, 16, w, h).expect("scene");
+            if std::env::var("DOM_TONE22").is_ok() {
+                s.response.tone = trax_sim::ToneCurve::Gamma(2.2);
+                s.response.black_level = 0.0;
+            }
+            let c = d.nominal_camera(&s, seed);
+            (s, c)
+        }
+    }
+}
+
+/// The tracker's model of a simulator camera.
+pub fn model(c: &trax_sim::Camera) -> CameraModel {
+    CameraModel {
+        fx: c.fx as f32,
+        fy: c.fy as f32,
+        cx: c.cx as f32,
+        cy: c.cy as f32,
+        dist: c.dist.map(|v| v as f32),
+    }
+}
+
+/// Scores `frames` frames of `scenario` from `set`.
+/// With `lens`, the detector is given the nominal lens (as the pipeline does).
+pub fn evaluate(
+    kind: Scenes,
+    scenario: Scenario,
+    set: SeedSet,
+    frames: u64,
+    params: Params,
+    lens: bool,
+) -> Score {
+    let (w, h) = (640, 480);
+    let mut renderer = Renderer::new(w, h).expect("renderer");
+    let mut det = Detector::new(w, h, params, Limits::default());
+    let mut score = Score::default();
+    for k in 0..frames {
+        let seed = seed(set, scenario, k);
+        let (scene, nominal) = scene(kind, scenario, seed);
+        det.set_lens(lens.then(|| model(&nominal)));
+        let truth = renderer.render(&scene, seed).expect("render");
+        let view = GrayView::grey(renderer.pixels(), w, h).expect("view");
+        det.detect(&view).expect("detect");
+        if std::env::var("NOISE").is_ok() {
+            let st = det.stats();
+            eprintln!(
+                "seed {seed} noise {} smoothed {} tags {}",
+                st.noise, st.smoothed, st.tags
+            );
+        }
+        let found = det.detect(&view).expect("detect");
+        let mut matched = vec![false; truth.tags.len()];
+        for d in found {
+            // The true tag whose centre is nearest the detection's centre.
+            let dc = centre(&d.corners.map(|c| [c[0] as f64, c[1] as f64]));
+            let best = truth
+                .tags
+                .iter()
+                .enumerate()
+                .filter(|(_, t)| t.corners.iter().all(|c| c[0].is_finite()))
+                .map(|(i, t)| (i, dist(centre(&t.corners), dc)))
+                .min_by(|a, b| a.1.total_cmp(&b.1));
+            let Some((i, dcen)) = best else {
+                score.false_pos += 1;
+                continue;
+            };
+            let t = &truth.tags[i];
+            let side = dist(t.corners[0], t.corners[1]);
+            if dcen > 0.25 * side {
+                score.false_pos += 1;
+                continue;
+            }
+            if t.id != d.id {
+                score.wrong_id += 1;
+                continue;
+            }
+            let mut e2 = 0.0;
+            let mut worst = 0.0f64;
+            for c in 0..4 {
+                let dd = dist(
+                    t.corners[c],
+                    [d.corners[c][0] as f64, d.corners[c][1] as f64],
+                );
+                e2 += dd * dd;
+                worst = worst.max(dd);
+            }
+            let eligible = t.visible >= 0.999 && t.contrast >= 10.0;
+            // A corner a third of a side away is a corner order error, not a fit error.
+            if worst > side / 3.0 {
+                score.rotated += 1;
+                if eligible && side < 60.0 {
+                    score.small_rotated += 1;
+                }
+                matched[i] = true;
+                continue;
+            }
+            if eligible && !matched[i] {
+                score.errors.push((side, (e2 / 4.0).sqrt()));
+                score.sq_err += e2;
+                score.corners += 4;
+                score.found += 1;
+            }
+            matched[i] = true;
+        }
+        for (i, t) in truth.tags.iter().enumerate() {
+            if t.visible >= 0.999 && t.contrast >= 10.0 {
+                score.eligible += 1;
+                let side = dist(t.corners[0], t.corners[1]);
+                if side < 60.0 {
+                    score.small += 1;
+                }
+                if !matched[i] {
+                    score.misses.push((seed, t.id, side, t.contrast));
+                }
+            }
+        }
+    }
+    score
+}
+
+fn centre(c: &[[f64; 2]; 4]) -> [f64; 2] {
+    [
+        (c[0][0] + c[1][0] + c[2][0] + c[3][0]) / 4.0,
+        (c[0][1] + c[1][1] + c[2][1] + c[3][1]) / 4.0,
+    ]
+}
+
+fn dist(a: [f64; 2], b: [f64; 2]) -> f64 {
+    ((a[0] - b[0]).powi(2) + (a[1] - b[1]).powi(2)).sqrt()
+}
