@@ -1,145 +1,47 @@
-//! Detection quality on the simulator's six scenarios, against its ground truth.
+//! Detection quality against the simulator's ground truth, on two kinds of scenes and two
+//! sets of seeds (see `common/eval.rs`):
 //!
-//! Counts, per scenario: tags found among those not washed out (contrast >= 10, fully
-//! visible), misidentified tags (corners on a true tag but another ID), false positives
-//! (a detection on no true tag), and the RMS corner error in pixels.
+//! - the reference simulator on the seeds the parameters were tuned on (issue 3's targets);
+//! - domain-randomised scenes (tone curve, black level, MJPEG blocks, gloss, lens known to
+//!   1-2 %, auto exposure, dim-room noise, defocus) on held-out seeds, never used for tuning.
+//!
+//! Counted per scenario: tags found among those fully visible and not washed out (contrast
+//! >= 10 grey levels), misidentified tags, tags read rotated (right ID, corners in another
+//! order), false positives, and the RMS corner error in pixels.
 
-use trax_sim::{Renderer, Scenario, Scene};
+mod common;
+
+use common::eval::{evaluate, Scenes, Score, HELD_OUT, TUNE};
+use trax_sim::{Domain, Renderer, Scenario, Scene};
 use trax_tracker::{Detector, GrayView, Limits, Params};
 
-/// Results of one evaluation run.
-#[derive(Debug, Default, Clone, Copy)]
-pub struct Score {
-    pub eligible: usize,
-    pub found: usize,
-    pub wrong_id: usize,
-    pub false_pos: usize,
-    pub sq_err: f64,
-    pub corners: usize,
-}
-
-impl Score {
-    fn rate(&self) -> f64 {
-        self.found as f64 / self.eligible.max(1) as f64
-    }
-    fn rmse(&self) -> f64 {
-        (self.sq_err / self.corners.max(1) as f64).sqrt()
-    }
-    fn add(&mut self, o: &Score) {
-        self.eligible += o.eligible;
-        self.found += o.found;
-        self.wrong_id += o.wrong_id;
-        self.false_pos += o.false_pos;
-        self.sq_err += o.sq_err;
-        self.corners += o.corners;
-    }
-}
-
-fn evaluate(scenario: Scenario, frames: u64, params: Params) -> Score {
-    let (w, h) = (640, 480);
-    let mut renderer = Renderer::new(w, h).unwrap();
-    let mut det = Detector::new(w, h, params, Limits::default());
-    let mut score = Score::default();
-    for k in 0..frames {
-        let seed = 1000 + k * 7919 + scenario as u64 * 104729;
-        let scene = Scene::random(seed, scenario, 16, w, h).unwrap();
-        let truth = renderer.render(&scene, seed).unwrap();
-        let view = GrayView::grey(renderer.pixels(), w, h).unwrap();
-        let found = det.detect(&view).unwrap();
-        let mut matched = vec![false; truth.tags.len()];
-        for d in found {
-            // The true tag whose centre is nearest the detection's centre.
-            let dc = centre(&d.corners.map(|c| [c[0] as f64, c[1] as f64]));
-            let best = truth
-                .tags
-                .iter()
-                .enumerate()
-                .filter(|(_, t)| t.corners.iter().all(|c| c[0].is_finite()))
-                .map(|(i, t)| (i, dist(centre(&t.corners), dc)))
-                .min_by(|a, b| a.1.total_cmp(&b.1));
-            let Some((i, dcen)) = best else {
-                score.false_pos += 1;
-                continue;
-            };
-            let t = &truth.tags[i];
-            let side = dist(t.corners[0], t.corners[1]);
-            if dcen > 0.25 * side {
-                score.false_pos += 1;
-                continue;
-            }
-            if t.id != d.id {
-                score.wrong_id += 1;
-                continue;
-            }
-            let mut e2 = 0.0;
-            for c in 0..4 {
-                let dd = dist(
-                    t.corners[c],
-                    [d.corners[c][0] as f64, d.corners[c][1] as f64],
-                );
-                e2 += dd * dd;
-            }
-            if t.visible >= 0.999 && t.contrast >= 10.0 && !matched[i] {
-                score.sq_err += e2;
-                score.corners += 4;
-                score.found += 1;
-            }
-            matched[i] = true;
-        }
-        score.eligible += truth
-            .tags
-            .iter()
-            .filter(|t| t.visible >= 0.999 && t.contrast >= 10.0)
-            .count();
-    }
-    score
-}
-
-fn centre(c: &[[f64; 2]; 4]) -> [f64; 2] {
-    [
-        (c[0][0] + c[1][0] + c[2][0] + c[3][0]) / 4.0,
-        (c[0][1] + c[1][1] + c[2][1] + c[3][1]) / 4.0,
-    ]
-}
-
-fn dist(a: [f64; 2], b: [f64; 2]) -> f64 {
-    ((a[0] - b[0]).powi(2) + (a[1] - b[1]).powi(2)).sqrt()
-}
-
-/// Issue 3's targets: >= 0.98 overall and >= 0.95 in every scenario, no misidentified tag,
-/// no false positive, corner RMSE <= 0.25 px.
-#[test]
-fn six_scenarios_meet_the_detection_targets() {
-    let frames = 6;
+fn table(
+    kind: Scenes,
+    set: common::eval::SeedSet,
+    frames: u64,
+) -> (Vec<(Scenario, Score)>, Score, String) {
     let mut total = Score::default();
+    let mut rows = Vec::new();
     let mut report = String::new();
     for s in Scenario::ALL {
-        let sc = evaluate(s, frames, Params::default());
-        report += &format!(
-            "{:<16} found {:>3}/{:<3} ({:.3})  wrong id {}  false pos {}  corner rmse {:.3} px\n",
-            s.name(),
-            sc.found,
-            sc.eligible,
-            sc.rate(),
-            sc.wrong_id,
-            sc.false_pos,
-            sc.rmse()
-        );
+        let sc = evaluate(kind, s, set, frames, Params::default(), true);
+        report += &sc.row(s.name());
+        report.push('\n');
         total.add(&sc);
+        rows.push((s, sc));
     }
-    report += &format!(
-        "{:<16} found {:>3}/{:<3} ({:.3})  wrong id {}  false pos {}  corner rmse {:.3} px\n",
-        "all",
-        total.found,
-        total.eligible,
-        total.rate(),
-        total.wrong_id,
-        total.false_pos,
-        total.rmse()
-    );
+    report += &total.row("all");
+    report.push('\n');
     println!("{report}");
-    for s in Scenario::ALL {
-        let sc = evaluate(s, frames, Params::default());
+    (rows, total, report)
+}
+
+/// Issue 3's targets on the reference simulator: >= 0.98 overall and >= 0.95 in every
+/// scenario, no misidentified or rotated tag, no false positive, corner RMSE <= 0.25 px.
+#[test]
+fn reference_scenes_meet_the_detection_targets() {
+    let (rows, total, report) = table(Scenes::Reference, TUNE, 6);
+    for (s, sc) in &rows {
         assert!(
             sc.rate() >= 0.95,
             "{}: detection {:.3}\n{report}",
@@ -147,17 +49,101 @@ fn six_scenarios_meet_the_detection_targets() {
             sc.rate()
         );
     }
-    assert!(
-        total.rate() >= 0.98,
-        "overall detection {:.3}\n{report}",
-        total.rate()
-    );
-    assert_eq!(total.wrong_id, 0, "misidentified tags\n{report}");
+    assert!(total.rate() >= 0.98, "overall detection\n{report}");
+    assert_eq!(total.wrong_id + total.rotated, 0, "wrong answers\n{report}");
     assert_eq!(total.false_pos, 0, "false positives\n{report}");
+    assert!(total.rmse() <= 0.25, "corner rmse\n{report}");
+}
+
+/// Held-out randomised scenes: what the box does on cameras and rooms it was not tuned on.
+/// Measured 0.979 overall (every scenario >= 0.958) and 0.276 px on these 576 tags (the
+/// detector before smoothing and lens-aware edges: 0.922, dim 0.695, one misidentified tag
+/// on 16 frames a scenario); the bounds hold that level, and never a wrong answer.
+#[test]
+fn held_out_randomised_scenes_are_detected_without_wrong_answers() {
+    let (rows, total, report) = table(Scenes::Randomised, HELD_OUT, 6);
+    for (s, sc) in &rows {
+        assert!(
+            sc.rate() >= 0.94,
+            "{}: detection {:.3}\n{report}",
+            s.name(),
+            sc.rate()
+        );
+    }
+    assert!(total.rate() >= 0.97, "overall detection\n{report}");
+    assert_eq!(total.wrong_id, 0, "misidentified tags\n{report}");
+    assert_eq!(total.rotated, 0, "tags read rotated\n{report}");
+    assert_eq!(total.false_pos, 0, "false positives\n{report}");
+    assert!(total.rmse() <= 0.32, "corner rmse\n{report}");
+    // Every wrong answer is worse than a miss, most of all on small tags.
     assert!(
-        total.rmse() <= 0.25,
-        "corner rmse {:.3}\n{report}",
-        total.rmse()
+        total.small >= 400,
+        "too few small tags to judge: {}",
+        total.small
+    );
+    assert_eq!(total.small_rotated, 0, "small tags read rotated\n{report}");
+}
+
+/// A wide-angle webcam (k1 = -0.3) through the detector: with the (nominal, 1.5 % off) lens
+/// the edge points are straightened before the fit, and the corners come out nearly as
+/// accurate as through a rectilinear lens; without it the bowed sides cost accuracy.
+#[test]
+fn wide_angle_lens_corners_are_as_accurate_as_rectilinear_ones() {
+    let (w, h) = (640, 480);
+    let mut renderer = Renderer::new(w, h).unwrap();
+    let run = |k1: f64, lens: bool, renderer: &mut Renderer| {
+        let mut d = Domain {
+            k1: [k1, k1],
+            defocus_px: [0.4, 0.4],
+            jpeg_chance: 0.0,
+            gloss_chance: 0.0,
+            ..Domain::default()
+        };
+        d.calibration_error = 0.015;
+        let mut det = Detector::new(w, h, Params::default(), Limits::default());
+        let mut score = Score::default();
+        for k in 0..6u64 {
+            let seed = 77_001 + 13 * k;
+            let mut scene = d.scene(seed, Scenario::Indirect, 16, w, h).unwrap();
+            scene.response = trax_sim::Response::default();
+            let nominal = d.nominal_camera(&scene, seed);
+            det.set_lens(lens.then(|| common::eval::model(&nominal)));
+            let truth = renderer.render(&scene, seed).unwrap();
+            let view = GrayView::grey(renderer.pixels(), w, h).unwrap();
+            for d in det.detect(&view).unwrap() {
+                let Some(t) = truth.tags.iter().find(|t| {
+                    t.id == d.id
+                        && (t.corners[0][0] - d.corners[0][0] as f64).abs() < 5.0
+                        && (t.corners[0][1] - d.corners[0][1] as f64).abs() < 5.0
+                }) else {
+                    continue;
+                };
+                for c in 0..4 {
+                    let dx = t.corners[c][0] - d.corners[c][0] as f64;
+                    let dy = t.corners[c][1] - d.corners[c][1] as f64;
+                    score.sq_err += dx * dx + dy * dy;
+                    score.corners += 1;
+                }
+            }
+        }
+        score
+    };
+    let wide = run(-0.3, true, &mut renderer);
+    let wide_raw = run(-0.3, false, &mut renderer);
+    let flat = run(0.0, true, &mut renderer);
+    let msg = format!(
+        "k1 -0.3 with lens {:.3} px ({} corners), without {:.3} px, rectilinear {:.3} px",
+        wide.rmse(),
+        wide.corners,
+        wide_raw.rmse(),
+        flat.rmse()
+    );
+    println!("{msg}");
+    assert!(wide.corners >= 300, "{msg}");
+    assert!(wide.rmse() <= 0.85 * wide_raw.rmse(), "{msg}");
+    assert!(
+        wide.rmse() <= 1.3 * flat.rmse() && wide.rmse() <= 0.25,
+        "{msg}"
     );
 }
 
@@ -171,7 +157,11 @@ fn tag_free_textured_frames_give_no_detections() {
     for s in Scenario::ALL {
         for k in 0..4u64 {
             let seed = 77 + k * 31 + s as u64 * 1009;
-            let mut scene = Scene::random(seed, s, 4, w, h).unwrap();
+            let mut scene = if k % 2 == 0 {
+                Scene::random(seed, s, 4, w, h).unwrap()
+            } else {
+                Domain::default().scene(seed, s, 4, w, h).unwrap()
+            };
             scene.tags.clear();
             renderer.render(&scene, seed).unwrap();
             let view = GrayView::grey(renderer.pixels(), w, h).unwrap();

@@ -1,0 +1,2 @@
+//! Helpers shared by the tracker's integration tests.
+pub mod eval;
