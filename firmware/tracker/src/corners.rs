@@ -39,6 +39,11 @@ impl Linear {
         }
     }
 
+    /// Linear value of grey level 255.
+    pub fn max(&self) -> f32 {
+        self.lut[255]
+    }
+
     /// Bilinear sample at (x, y) in linear light (the four pixels are linearised first).
     #[inline]
     pub fn sample(&self, view: &GrayView, x: f32, y: f32) -> f32 {
@@ -101,7 +106,8 @@ pub fn refine(
         let d = [(b[0] - a[0]) / len, (b[1] - a[1]) / len];
         // Outward normal for a clockwise (on screen) quad.
         let nrm = [d[1], -d[0]];
-        let count = ((len / 2.5) as usize).clamp(4, MAX_EDGE_SAMPLES);
+        // A first, coarse line: the second pass (`refine_levels`) takes the dense samples.
+        let count = ((len / 5.0) as usize).clamp(4, MAX_EDGE_SAMPLES);
         let mut pts = [[0.0f32; 3]; MAX_EDGE_SAMPLES];
         // The binary edge need not sit where the grey edge does (the threshold is not at
         // mid level, blur, shadows): a few profiles first measure how far off it is, then
@@ -161,6 +167,83 @@ pub fn refine(
     Some(out)
 }
 
+/// Second pass on a refined quad `q` (corners on the grey edges): each side's edge points are
+/// located again, densely, where the profile crosses midway between that side's ink and paper
+/// levels `levels[i] = (ink, paper)` in linear light, measured inside the tag (the border band
+/// and the paper cells) rather than at the profile's ends; without levels, midway between
+/// each profile's own ends. On a small or blurred tag the quiet
+/// zone is only a pixel or two wide, so a profile's outer end already sees the table, which
+/// pulls the midpoint and the edge inward (0.1-0.3 px at 1 px blur); plateaus measured where
+/// they are wide do not. Twice the samples of the first pass average the noise down.
+pub fn refine_levels(
+    view: &GrayView,
+    q: &Quad,
+    levels: Option<&[(f32, f32); 4]>,
+    lin: &Linear,
+    lens: Option<&CameraModel>,
+) -> Option<Quad> {
+    let mut lines = [Line {
+        p: [0.0; 2],
+        d: [1.0, 0.0],
+    }; 4];
+    let mut sides = [0.0f32; 4];
+    for i in 0..4 {
+        let (a, b) = (q[i], q[(i + 1) % 4]);
+        sides[i] = libm::hypotf(b[0] - a[0], b[1] - a[1]);
+    }
+    let scale = (sides.iter().sum::<f32>() * 0.25).max(1.0);
+    let reach = (scale * 0.07).clamp(1.5, 4.0);
+    for i in 0..4 {
+        let (a, b) = (q[i], q[(i + 1) % 4]);
+        let len = sides[i];
+        if len < 4.0 {
+            return None;
+        }
+        let mid = match levels {
+            Some(l) if l[i].1 > l[i].0 => Some(0.5 * (l[i].0 + l[i].1)),
+            Some(_) => return None,
+            None => None,
+        };
+        let d = [(b[0] - a[0]) / len, (b[1] - a[1]) / len];
+        let nrm = [d[1], -d[0]];
+        let count = ((len / 1.25) as usize).clamp(4, MAX_EDGE_SAMPLES);
+        let mut pts = [[0.0f32; 3]; MAX_EDGE_SAMPLES];
+        let mut m = 0;
+        for k in 0..count {
+            let t = 0.15 + 0.7 * (k as f32 + 0.5) / count as f32;
+            let base = [a[0] + d[0] * len * t, a[1] + d[1] * len * t];
+            if let Some((s, w)) = edge_crossing(view, base, nrm, reach, lin, mid) {
+                // Only the crossing near the first pass's edge is this edge.
+                if libm::fabsf(s) > 0.75 * reach {
+                    continue;
+                }
+                let p = [base[0] + nrm[0] * s, base[1] + nrm[1] * s];
+                let p = lens.map_or(p, |l| ideal(l, p));
+                pts[m] = [p[0], p[1], w];
+                m += 1;
+            }
+        }
+        if m < count.div_ceil(4).max(3) {
+            return None;
+        }
+        lines[i] = fit_line(&pts[..m])?;
+    }
+    let mut out = *q;
+    for i in 0..4 {
+        let c = intersect(&lines[(i + 3) % 4], &lines[i])?;
+        let c = lens.map_or(c, |l| distorted(l, c));
+        if !(c[0].is_finite() && c[1].is_finite()) {
+            return None;
+        }
+        // The first pass already found the corner: a second that moves it far is wrong.
+        if libm::hypotf(c[0] - q[i][0], c[1] - q[i][1]) > 1.0 + 0.02 * scale {
+            return None;
+        }
+        out[i] = c;
+    }
+    Some(out)
+}
+
 /// Ideal (undistorted) pixel coordinates of frame pixel `p`: where a pinhole camera with the
 /// same intrinsics would have seen the point.
 #[inline]
@@ -184,6 +267,19 @@ fn edge_offset(
     min_contrast: f32,
     lin: &Linear,
 ) -> Option<(f32, f32)> {
+    edge_crossing(view, base, n, reach, lin, None).filter(|_| min_contrast >= 0.0)
+}
+
+/// Offset along `n` (from `base`) where the profile crosses `mid` (linear light), or, without
+/// one, midway between the profile's own ends; and the profile's contrast.
+fn edge_crossing(
+    view: &GrayView,
+    base: [f32; 2],
+    n: [f32; 2],
+    reach: f32,
+    lin: &Linear,
+    mid: Option<f32>,
+) -> Option<(f32, f32)> {
     const STEPS: usize = 9;
     let mut prof = [0.0f32; STEPS];
     let h = 2.0 * reach / (STEPS - 1) as f32;
@@ -196,11 +292,10 @@ fn edge_offset(
     let contrast = outer - inner;
     // In linear light a dim tag's contrast is tiny in absolute terms: judge it relative to
     // the paper level here; the grey-level minimum is checked on the whole tag later.
-    let _ = min_contrast;
     if contrast < 0.1 * outer || contrast < 0.3 * lin.contrast_scale {
         return None;
     }
-    let mid = (inner + outer) * 0.5;
+    let mid = mid.unwrap_or((inner + outer) * 0.5);
     // The crossing nearest the middle of the profile (the rough edge).
     let mut best: Option<f32> = None;
     for k in 0..STEPS - 1 {

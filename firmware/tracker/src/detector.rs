@@ -267,6 +267,69 @@ impl Detector {
     }
 }
 
+/// Ink and paper levels (linear light, read on `view`) for each side of the quad under `sampler`: ink from
+/// the middle of that side's border band, paper from the centres of the code's paper cells
+/// (`code` read with the slot on `slot_side`), both where the printed areas are wide.
+fn plateau_levels(
+    view: &GrayView,
+    sampler: &TagSampler,
+    code: u16,
+    slot_side: usize,
+    lin: &Linear,
+) -> Option<[(f32, f32); 4]> {
+    let map = sampler.map();
+    let at = |s: f32, t: f32| {
+        let p = map.map(s, t);
+        lin.sample(view, p[0], p[1])
+    };
+    let (mut paper, mut n) = (0.0f32, 0u32);
+    let (mut lo, mut hi) = (f32::MAX, f32::MIN);
+    for r in 0..3 {
+        for c in 0..3 {
+            if code >> (3 * r + c) & 1 == 1 {
+                continue;
+            }
+            let (cs, ct) = (0.3 + 0.2 * c as f32, 0.3 + 0.2 * r as f32);
+            let mut cell = 0.0;
+            for (ds, dt) in [
+                (0.0, 0.0),
+                (-0.04, 0.0),
+                (0.04, 0.0),
+                (0.0, -0.04),
+                (0.0, 0.04),
+            ] {
+                let (s, t) = sampler::rot(slot_side, cs + ds, ct + dt);
+                cell += at(s, t);
+            }
+            paper += cell;
+            n += 5;
+            lo = lo.min(cell * 0.2);
+            hi = hi.max(cell * 0.2);
+        }
+    }
+    if n == 0 {
+        return None;
+    }
+    let paper = paper / n as f32;
+    // The window's paper stands for the paper at the edges only under even light: under a
+    // hot spot, a shadow edge or a highlight across the tag the first pass's local ends are
+    // the better reference. Saturated paper says nothing of the level either.
+    if hi - lo > 0.12 * paper || hi >= 0.98 * lin.max() {
+        return None;
+    }
+    let mut out = [(0.0f32, paper); 4];
+    for (k, o) in out.iter_mut().enumerate() {
+        // Clear of the slot, which spans 0.32..0.68 of the top side's band.
+        let mut ink = 0.0;
+        for u in [0.16f32, 0.26, 0.74, 0.84] {
+            let (s, t) = sampler::rot(k, u, 0.1);
+            ink += at(s, t);
+        }
+        o.0 = ink / 4.0;
+    }
+    Some(out)
+}
+
 /// Corners (located on `view`), slot and code (read on `levels`: the frame or its smoothed
 /// copy) of one rough quad; `None` unless everything checks out.
 #[allow(clippy::too_many_arguments)] // the stage's inputs, each used once
@@ -317,6 +380,15 @@ fn decode(
     let word = code::read_word(&sampler, slot.side);
     let m = code::lookup(word.bits, params.max_bit_errors as u32)?;
     let k = slot.side;
+    // With the code known, the paper cells give the paper level from inside the tag; a
+    // second pass locates the edges against it (see `corners::refine_levels`).
+    let q = if params.refine_edges {
+        let plateaus =
+            code::code_of(m.id).and_then(|code| plateau_levels(levels, &sampler, code, k, linear));
+        corners::refine_levels(view, &q, plateaus.as_ref(), linear, lens).unwrap_or(q)
+    } else {
+        q
+    };
     let corners = [q[k % 4], q[(k + 1) % 4], q[(k + 2) % 4], q[(k + 3) % 4]];
     Some(Detection {
         id: m.id,
