@@ -123,6 +123,7 @@ const LUMA_Q: [u16; 64] = [
 /// Quantises `img` (`width` x `height`, row major) in 8 x 8 DCT blocks as a JPEG encoder of
 /// `quality` (1..=100) would, and decodes it again in place; partial edge blocks are padded
 /// by repeating the last row and column, as encoders do.
+#[allow(clippy::needless_range_loop)] // DCT index arithmetic reads best as indices
 pub fn jpeg_roundtrip(img: &mut [u8], width: usize, height: usize, quality: u8) {
     if quality == 0 || width == 0 || height == 0 {
         return;

@@ -716,10 +716,12 @@ impl Scene {
         }
         self.response.validate().map_err(SimError::BadCamera)?;
         if let Some(g) = &self.gloss {
-            if !(g.peak.is_finite() && (0.0..=10.0).contains(&g.peak))
-                || !(g.sigma_mm.is_finite() && g.sigma_mm > 0.0)
-                || !g.center_mm.iter().all(|v| v.is_finite())
-            {
+            let usable = g.peak.is_finite()
+                && (0.0..=10.0).contains(&g.peak)
+                && g.sigma_mm.is_finite()
+                && g.sigma_mm > 0.0
+                && g.center_mm.iter().all(|v| v.is_finite());
+            if !usable {
                 return Err(SimError::BadCamera(format!(
                     "gloss {g:?}: peak must be 0..=10, sigma positive, centre finite"
                 )));

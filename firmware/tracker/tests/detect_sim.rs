@@ -6,7 +6,7 @@
 //!   1-2 %, auto exposure, dim-room noise, defocus) on held-out seeds, never used for tuning.
 //!
 //! Counted per scenario: tags found among those fully visible and not washed out (contrast
-//! >= 10 grey levels), misidentified tags, tags read rotated (right ID, corners in another
+//! of 10 grey levels or more), misidentified tags, tags read rotated (right ID, corners in another
 //! order), false positives, and the RMS corner error in pixels.
 
 mod common;
