@@ -51,9 +51,9 @@ impl Linear {
         let yf = y.clamp(0.0, (view.height() - 1) as f32);
         let (x0, y0) = (xf as usize, yf as usize);
         let (ax, ay) = (xf - x0 as f32, yf - y0 as f32);
-        let l = |x: usize, y: usize| self.lut[view.get(x, y) as usize];
-        let top = l(x0, y0) + (l(x0 + 1, y0) - l(x0, y0)) * ax;
-        let bot = l(x0, y0 + 1) + (l(x0 + 1, y0 + 1) - l(x0, y0 + 1)) * ax;
+        let [a, b, c, d] = view.quad(x0, y0).map(|v| self.lut[v as usize]);
+        let top = a + (b - a) * ax;
+        let bot = c + (d - c) * ax;
         top + (bot - top) * ay
     }
 }
@@ -114,7 +114,7 @@ pub fn refine(
         // the full set is taken centred on the grey edge, so both levels of every profile
         // come from the plateaus.
         let mut shift = 0.0f32;
-        let probes = count.min(6);
+        let probes = count.min(4);
         let (mut sum, mut wsum) = (0.0f32, 0.0f32);
         for k in 0..probes {
             let t = 0.15 + 0.7 * (k as f32 + 0.5) / probes as f32;
@@ -174,7 +174,7 @@ pub fn refine(
 /// each profile's own ends. On a small or blurred tag the quiet
 /// zone is only a pixel or two wide, so a profile's outer end already sees the table, which
 /// pulls the midpoint and the edge inward (0.1-0.3 px at 1 px blur); plateaus measured where
-/// they are wide do not. Twice the samples of the first pass average the noise down.
+/// they are wide do not. Two and a half times the samples of the first pass average the noise down.
 pub fn refine_levels(
     view: &GrayView,
     q: &Quad,
@@ -206,7 +206,7 @@ pub fn refine_levels(
         };
         let d = [(b[0] - a[0]) / len, (b[1] - a[1]) / len];
         let nrm = [d[1], -d[0]];
-        let count = ((len / 1.25) as usize).clamp(4, MAX_EDGE_SAMPLES);
+        let count = ((len / 2.0) as usize).clamp(4, MAX_EDGE_SAMPLES);
         let mut pts = [[0.0f32; 3]; MAX_EDGE_SAMPLES];
         let mut m = 0;
         for k in 0..count {

@@ -151,6 +151,29 @@ impl<'a> GrayView<'a> {
         self.data[y * self.stride + x * self.step]
     }
 
+    /// Pixels (x0, y0), (x0 + 1, y0), (x0, y0 + 1), (x0 + 1, y0 + 1), clamped to the frame:
+    /// the four neighbours of a bilinear sample, read with one bounds check inside the frame.
+    #[inline]
+    pub fn quad(&self, x0: usize, y0: usize) -> [u8; 4] {
+        if x0 + 1 < self.width && y0 + 1 < self.height {
+            let i = y0 * self.stride + x0 * self.step;
+            if let Some(b) = self.data.get(i..=i + self.stride + self.step) {
+                return [
+                    b[0],
+                    b[self.step],
+                    b[self.stride],
+                    b[self.stride + self.step],
+                ];
+            }
+        }
+        [
+            self.get(x0, y0),
+            self.get(x0 + 1, y0),
+            self.get(x0, y0 + 1),
+            self.get(x0 + 1, y0 + 1),
+        ]
+    }
+
     /// Row `y` as the raw bytes it spans (pixel x at index `x * step`); `y` is clamped.
     #[inline]
     pub fn row(&self, y: usize) -> &'a [u8] {
@@ -167,10 +190,7 @@ impl<'a> GrayView<'a> {
         let y0 = yf as usize;
         let ax = xf - x0 as f32;
         let ay = yf - y0 as f32;
-        let p00 = self.get(x0, y0) as f32;
-        let p10 = self.get(x0 + 1, y0) as f32;
-        let p01 = self.get(x0, y0 + 1) as f32;
-        let p11 = self.get(x0 + 1, y0 + 1) as f32;
+        let [p00, p10, p01, p11] = self.quad(x0, y0).map(f32::from);
         let top = p00 + (p10 - p00) * ax;
         let bot = p01 + (p11 - p01) * ax;
         top + (bot - top) * ay
