@@ -307,14 +307,65 @@ pub enum StartTrigger {
     TrackAhead,
 }
 
-/// `[game]`: how a game starts.
-#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+/// A track type a profile can deal (`[game] deck`, `[game] extra_tracks`).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum TrackKind {
+    /// Two connectors on opposite sides.
+    Straight,
+    /// A quarter circle between two adjacent sides.
+    Turn,
+    /// Two straight paths that cross.
+    Crossing,
+    /// Four connectors; the exit is rolled when the train enters.
+    Random,
+}
+
+/// What the track IDs beyond the deck's length are (`[game] extra_tracks`).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum ExtraTracks {
+    /// Spares: not dealt, the game ignores them (the default).
+    Spare,
+    /// Dealt as straights.
+    Straight,
+    /// Dealt as turns.
+    Turn,
+    /// Dealt as crossings.
+    Crossing,
+    /// Dealt as random tracks.
+    Random,
+}
+
+/// The thesis's set: three straights, three turns, one crossing, one random track.
+pub const THESIS_DECK: [TrackKind; 8] = [
+    TrackKind::Straight,
+    TrackKind::Straight,
+    TrackKind::Straight,
+    TrackKind::Turn,
+    TrackKind::Turn,
+    TrackKind::Turn,
+    TrackKind::Crossing,
+    TrackKind::Random,
+];
+
+/// `[game]`: how a game starts and what is dealt.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(default, deny_unknown_fields)]
 pub struct Game {
     /// `"start_tag"` (default) or `"track_ahead"`.
     pub start_trigger: StartTrigger,
-    /// Seconds the start tag must stay in view (0.5..=60, default 5).
+    /// Seconds the start tag must be in view in total (0.5..=60, default 5).
     pub start_hold_s: f64,
+    /// The pieces dealt at every start, one per track ID, to IDs drawn at random (default
+    /// the thesis's set: 3 straights, 3 turns, 1 crossing, 1 random). `tags.track` needs at
+    /// least this many IDs (the game checks that).
+    pub deck: Vec<TrackKind>,
+    /// What the track IDs beyond the deck are: `"spare"` (default: not dealt) or a type.
+    pub extra_tracks: ExtraTracks,
+    /// Seconds the train's track may be off the table (lifted, or gone from view) before
+    /// the game ends; the player sees the countdown (1..=30, default 5).
+    pub carry_timeout_s: f64,
 }
 
 impl Default for Game {
@@ -322,6 +373,9 @@ impl Default for Game {
         Game {
             start_trigger: StartTrigger::StartTag,
             start_hold_s: 5.0,
+            deck: THESIS_DECK.to_vec(),
+            extra_tracks: ExtraTracks::Spare,
+            carry_timeout_s: 5.0,
         }
     }
 }
@@ -602,6 +656,20 @@ impl Profile {
             (0.5..=60.0).contains(&self.game.start_hold_s),
             "0.5..=60 seconds",
         );
+        // The deck's length against tags.track is the game's check (trax-game names both
+        // keys): the box does not deal, and must not refuse a profile for it.
+        c.check(
+            "game.deck",
+            &format!("{:?}", self.game.deck),
+            !self.game.deck.is_empty(),
+            "a non-empty list of \"straight\", \"turn\", \"crossing\", \"random\"",
+        );
+        c.check(
+            "game.carry_timeout_s",
+            &self.game.carry_timeout_s.to_string(),
+            (1.0..=30.0).contains(&self.game.carry_timeout_s),
+            "1..=30 seconds",
+        );
         c.out
     }
 }
@@ -667,6 +735,28 @@ mod tests {
         );
         assert_eq!(p.link.baud, 921_600);
         assert_eq!(p.tags.track.len(), 9);
+        assert_eq!(p.game.deck, THESIS_DECK);
+        assert_eq!(p.game.extra_tracks, ExtraTracks::Spare);
+    }
+
+    #[test]
+    fn game_section_names_deck_extras_and_carry_time() {
+        let p = Profile::from_toml(
+            "[game]\nstart_trigger = \"track_ahead\"\ndeck = [\"turn\", \"random\"]\n\
+             extra_tracks = \"straight\"\ncarry_timeout_s = 3.0\n",
+            "p.toml",
+        )
+        .unwrap();
+        assert_eq!(p.game.start_trigger, StartTrigger::TrackAhead);
+        assert_eq!(p.game.deck, [TrackKind::Turn, TrackKind::Random]);
+        assert_eq!(p.game.extra_tracks, ExtraTracks::Straight);
+        assert_eq!(p.game.carry_timeout_s, 3.0);
+        let e = err("[game]\ndeck = []\n");
+        assert!(e.starts_with("profile.toml: game.deck = []: expected a non-empty"), "{e}");
+        let e = err("[game]\ncarry_timeout_s = 0.0\n");
+        assert!(e.contains("game.carry_timeout_s = 0"), "{e}");
+        let e = err("[game]\ndeck = [\"loop\"]\n");
+        assert!(e.contains("loop") && e.contains("straight"), "{e}");
     }
 
     #[test]

@@ -9,7 +9,7 @@ use clap::Parser;
 use host_game::demo::player::DemoPlayer;
 use host_game::demo::vbox::{self, VirtualBox};
 use host_game::demo::Session;
-use host_game::game::GameConfig;
+use host_game::game::{GameConfig, TagRoles};
 #[cfg(feature = "window")]
 use host_game::game::Vec2;
 use host_game::link::{self, Endpoint, Link, LinkConfig, LinkState, Pacing};
@@ -44,9 +44,16 @@ struct Cli {
     /// Write a PNG frame every few seconds and DIR/summary.json.
     #[arg(long, value_name = "DIR")]
     record: Option<PathBuf>,
-    /// Seed for the game (dealing, station, random tracks) and the demo player.
-    #[arg(long, default_value_t = 1)]
-    seed: u64,
+    /// Seed for the game (dealing, station, random tracks) and the demo player. Default: a
+    /// fresh one from the system's entropy; the seed in use is printed at start, so a game
+    /// can be replayed with --seed N.
+    #[arg(long, value_name = "N")]
+    seed: Option<u64>,
+    /// Tag roles, tag size and game rules from a board-config profile (its [tags] and [game]
+    /// sections: board/start/track IDs, start trigger and hold, deck, extra tracks, carry
+    /// time), e.g. board-config/profiles/rpi4-usb-webcam.toml. Default: the built-in roles.
+    #[arg(long, value_name = "FILE")]
+    profile: Option<PathBuf>,
     /// Start with the debug overlay on (raw tag poses, IDs, states); D toggles it.
     #[arg(long)]
     debug_overlay: bool,
@@ -97,13 +104,9 @@ fn run(cli: Cli) -> Result<()> {
     if !cli.headless {
         check_display()?;
     }
-    let cfg = GameConfig {
-        seed: cli.seed,
-        // A tile is one card: the 50 mm tag and its 5 mm quiet zone (TAG-SPEC), so cards
-        // laid edge to edge never cover a neighbour's border and the tracker sees them all.
-        tag_size_mm: host_game::demo::player::TILE_MM,
-        ..GameConfig::default()
-    };
+    let seed = cli.seed.unwrap_or_else(entropy_seed);
+    eprintln!("trax-game: seed {seed} (replay this deal with --seed {seed})");
+    let cfg = game_config(&cli, seed)?;
     let session = Session::new(cfg).map_err(|e| anyhow::anyhow!("{e}"))?;
     let link_cfg = LinkConfig {
         record_to: cli.record_stream.clone(),
@@ -118,12 +121,11 @@ fn run(cli: Cli) -> Result<()> {
         sound: host_game::sound::Sound::open(!cli.mute && !cli.headless),
     };
     if cli.demo && cli.headless {
-        return app.demo_stepped(&cli, link_cfg);
+        return app.demo_stepped(&cli, seed, link_cfg);
     }
     let (endpoint, source, vbox) = if cli.demo {
-        let (scene, player) = DemoPlayer::new(cli.seed, 0.08);
-        let b =
-            VirtualBox::start(scene, cli.seed, vbox::Pacing::Paced).map_err(anyhow::Error::msg)?;
+        let (scene, player) = DemoPlayer::new(seed, 0.08);
+        let b = VirtualBox::start(scene, seed, vbox::Pacing::Paced).map_err(anyhow::Error::msg)?;
         let ep = Endpoint::Serial {
             path: b.pty_path().into(),
             baud: 921_600,
@@ -161,6 +163,52 @@ fn run(cli: Cli) -> Result<()> {
     app.live(&cli, &link, &source, vbox)
 }
 
+/// The game's configuration: the profile's [tags] and [game] sections when one is given
+/// (the built-in defaults otherwise), with `seed`.
+fn game_config(cli: &Cli, seed: u64) -> Result<GameConfig> {
+    let base = GameConfig {
+        seed,
+        ..GameConfig::default()
+    };
+    let Some(path) = &cli.profile else {
+        // The default profile: the printed set's roles, a 50 mm tag on a 60 mm card.
+        return base
+            .with_profile(&board_config::Profile::default())
+            .map_err(|e| anyhow::anyhow!("{e}"));
+    };
+    let profile = board_config::Profile::load(path)?;
+    let cfg = base
+        .with_profile(&profile)
+        .map_err(|e| anyhow::anyhow!("{}: {e}", path.display()))?;
+    if cli.demo && cfg.roles != TagRoles::default() {
+        let d = TagRoles::default();
+        bail!(
+            "{}: the demo's printed set has board tags {:?}, start tag {} and track tags {:?}; \
+             this profile gives other roles: use it with --port, or give the demo a profile \
+             with these roles (e.g. board-config/profiles/sim.toml)",
+            path.display(),
+            d.board,
+            d.start,
+            d.tracks
+        );
+    }
+    Ok(cfg)
+}
+
+/// A seed nobody chose: the standard library's per-process random keys (from the operating
+/// system) mixed with the clock and the process ID.
+fn entropy_seed() -> u64 {
+    use std::hash::{BuildHasher, Hasher};
+    let mut h = std::collections::hash_map::RandomState::new().build_hasher();
+    let now = std::time::SystemTime::now()
+        .duration_since(std::time::UNIX_EPOCH)
+        .map(|d| d.as_nanos())
+        .unwrap_or_default();
+    h.write_u128(now);
+    h.write_u32(std::process::id());
+    h.finish()
+}
+
 /// A window needs a display server and window support in this build.
 fn check_display() -> Result<()> {
     let set = |k: &str| std::env::var_os(k).is_some_and(|v| !v.is_empty());
@@ -195,6 +243,12 @@ impl App {
         self.renderer.render(&scene);
     }
 
+    fn print_notes(&mut self) {
+        for n in self.session.drain_notes() {
+            eprintln!("trax-game: {n}");
+        }
+    }
+
     fn save_png(&mut self) -> Result<()> {
         if let Some(dir) = &self.record {
             let path = dir.join(format!("frame-{:04}.png", self.pngs));
@@ -223,9 +277,9 @@ impl App {
 
     /// The headless demo: one camera frame per step, 1/30 s of game time each, as fast as
     /// the machine allows; deterministic for a seed.
-    fn demo_stepped(&mut self, cli: &Cli, link_cfg: LinkConfig) -> Result<()> {
-        let (scene, mut player) = DemoPlayer::new(cli.seed, 0.08);
-        let vb = VirtualBox::start(scene, cli.seed, vbox::Pacing::Stepped)
+    fn demo_stepped(&mut self, cli: &Cli, seed: u64, link_cfg: LinkConfig) -> Result<()> {
+        let (scene, mut player) = DemoPlayer::new(seed, 0.08);
+        let vb = VirtualBox::start(scene, seed, vbox::Pacing::Stepped)
             .map_err(anyhow::Error::msg)?;
         let link = Link::open(
             Endpoint::Serial {
@@ -260,7 +314,9 @@ impl App {
                     }
                     continue;
                 };
-                if self.session.take(&msg) == Applied::Frame {
+                let applied = self.session.take(&msg);
+                self.print_notes();
+                if applied == Applied::Frame {
                     break;
                 }
             }
@@ -325,6 +381,7 @@ impl App {
             while let Some(msg) = link.poll() {
                 self.session.take(&msg);
             }
+            self.print_notes();
             let state = link.state();
             let mut ticks = 0;
             while next_tick <= now && ticks < 6 {

@@ -6,7 +6,7 @@
 //! through rodio; without the feature, with `--mute`, or when no output device opens, it is
 //! silent and says why once on stderr.
 
-use crate::game::Event;
+use crate::game::{Event, PieceId};
 
 /// A short sound for one kind of event.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
@@ -22,8 +22,11 @@ pub enum Cue {
     },
     /// The game ended: a long falling tone.
     GameOver,
-    /// One second of the start-tag hold has passed: a countdown beep.
+    /// One second of the start-tag hold has passed, or of the time left to put the train's
+    /// track down: a countdown beep.
     Countdown,
+    /// Two joined tracks came apart: a low double knock, unlike the join click.
+    Unjoined,
 }
 
 /// Points at and above which the score chirp reaches its top pitch and length.
@@ -42,7 +45,11 @@ pub fn cue_for(event: &Event) -> Option<Cue> {
         Event::Departure => Some(Cue::Departure),
         Event::Score { points, .. } => Some(Cue::Score { points }),
         Event::GameOver { .. } => Some(Cue::GameOver),
-        Event::StartProgress { .. } => Some(Cue::Countdown),
+        Event::StartProgress { .. } | Event::CarryCountdown { .. } => Some(Cue::Countdown),
+        // The station's join goes on purpose when the station is removed: no alarm for it.
+        Event::Unjoined { a, b } if a.piece != PieceId::Station && b.piece != PieceId::Station => {
+            Some(Cue::Unjoined)
+        }
         _ => None,
     }
 }
@@ -56,6 +63,7 @@ impl Cue {
             Cue::Score { points } => 0.12 + 0.18 * score_fraction(points),
             Cue::GameOver => 0.9,
             Cue::Countdown => 0.08,
+            Cue::Unjoined => 0.16,
         }
     }
 
@@ -80,6 +88,8 @@ impl Cue {
             Cue::GameOver => 660.0 * 0.25f32.powf(t / d),
             // Low, so it is not mistaken for a join click.
             Cue::Countdown => 440.0,
+            // Low and falling a little: something came apart.
+            Cue::Unjoined => 220.0 - 60.0 * (t / d),
         }
     }
 
@@ -96,6 +106,11 @@ impl Cue {
                 0.2 + 0.8 * dip
             }
             Cue::GameOver => 1.0 - 0.5 * (t / d),
+            // Two knocks: each dies away fast, the second starts halfway.
+            Cue::Unjoined => {
+                let half = d / 2.0;
+                (-(t % half) / 0.02).exp()
+            }
             Cue::Score { .. } | Cue::Countdown => 1.0,
         }
     }

@@ -233,21 +233,21 @@ fn start_tag_held_five_seconds_starts_and_deals_the_thesis_set() {
     let ev = t.run(0.1);
     assert!(ev.contains(&Event::GameStarted));
     assert!(matches!(t.game.state().phase, Phase::Station { .. }));
-    // Nine track IDs: the thesis's eight types, the ninth tag gets the deck's first again.
+    // Nine track IDs: exactly the thesis's eight pieces, the ninth ID is a spare.
     let st = t.game.state();
-    assert_eq!(st.dealt.len(), 9);
-    assert_eq!(st.ids_of(TrackKind::Straight).len(), 4);
+    assert_eq!(st.dealt.len(), 8);
+    assert_eq!(st.ids_of(TrackKind::Straight).len(), 3);
     assert_eq!(st.ids_of(TrackKind::Turn).len(), 3);
     assert_eq!(st.ids_of(TrackKind::Crossing).len(), 1);
     assert_eq!(st.ids_of(TrackKind::Random).len(), 1);
 
-    // A hold interrupted for longer than the dropout starts from zero.
+    // A hold interrupted for longer than the dropout (2 s) starts from zero.
     let mut t = Table::with_seed(3);
     t.step();
     t.put(3, 0, Pose::new(300.0, 200.0, 0.0));
     t.run(3.0);
     t.remove(3, 0);
-    let ev = t.run(1.0);
+    let ev = t.run(2.5);
     assert!(ev.contains(&Event::StartCancelled));
     t.put(3, 0, Pose::new(300.0, 200.0, 0.0));
     t.run(4.5);
@@ -1099,4 +1099,316 @@ fn garbage_input_never_panics_and_keeps_invariants() {
         started >= 20 && with_pieces > 1000,
         "{started} games, {with_pieces} ticks with pieces"
     );
+}
+
+// ---- Issue 13: the rules made right. Each test is named after its rule. ----
+
+/// Pieces crossed, in order, by identity.
+fn crossed(events: &[Event]) -> Vec<PieceId> {
+    events
+        .iter()
+        .filter_map(|e| match e {
+            Event::Score { id, .. } => Some(*id),
+            _ => None,
+        })
+        .collect()
+}
+
+fn deal_of(t: &Table) -> Vec<(u16, TrackKind)> {
+    t.game.state().dealt.clone()
+}
+
+/// Plays `games` games on one table (start tag shown, game ends at the station's exit, start
+/// tag taken away and shown again) and returns each deal.
+fn deals(cfg: GameConfig, games: usize) -> Vec<Vec<(u16, TrackKind)>> {
+    let mut t = Table::new(GameConfig {
+        start_hold_s: 0.1,
+        station_wait_s: 0.0,
+        ..cfg
+    });
+    let mut out = Vec::new();
+    for g in 0..games {
+        t.step();
+        t.put(3, 0, Pose::new(300.0, 200.0, 0.0));
+        let started = t.run_until(1.0, |e| *e == Event::GameStarted);
+        assert!(started.is_some(), "game {g} did not start");
+        out.push(deal_of(&t));
+        t.remove(3, 0);
+        let over = t.run_until(10.0, |e| matches!(e, Event::GameOver { .. }));
+        assert!(over.is_some(), "game {g} did not end");
+        t.run(0.6);
+    }
+    out
+}
+
+#[test]
+fn deal_counted_over_1000_starts_is_exactly_the_thesis_set_and_every_permutation_is_reachable() {
+    let all = deals(GameConfig::default(), 1000);
+    let ids: Vec<u16> = (4..=12).collect();
+    let mut per_id: std::collections::BTreeMap<(u16, Option<TrackKind>), u32> = Default::default();
+    let mut distinct = std::collections::BTreeSet::new();
+    for d in &all {
+        let count = |k| d.iter().filter(|x| x.1 == k).count();
+        assert_eq!(
+            [
+                count(TrackKind::Straight),
+                count(TrackKind::Turn),
+                count(TrackKind::Crossing),
+                count(TrackKind::Random)
+            ],
+            [3, 3, 1, 1],
+            "{d:?}"
+        );
+        for id in &ids {
+            let kind = d.iter().find(|x| x.0 == *id).map(|x| x.1);
+            *per_id.entry((*id, kind)).or_default() += 1;
+        }
+        distinct.insert(d.clone());
+    }
+    // Every ID plays every role, the spare included, at about its share (1/9 for a crossing).
+    for id in &ids {
+        for (kind, share) in [
+            (Some(TrackKind::Straight), 3.0),
+            (Some(TrackKind::Turn), 3.0),
+            (Some(TrackKind::Crossing), 1.0),
+            (Some(TrackKind::Random), 1.0),
+            (None, 1.0),
+        ] {
+            let n = per_id.get(&(*id, kind)).copied().unwrap_or(0) as f32;
+            let want = 1000.0 * share / 9.0;
+            assert!(
+                (n - want).abs() < 0.35 * want,
+                "ID {id} as {kind:?}: {n} of 1000, expected about {want}"
+            );
+        }
+    }
+    // 10080 different deals exist; 1000 draws repeat about 50 of them.
+    assert!(distinct.len() > 900, "only {} different deals", distinct.len());
+
+    // Every permutation reachable: four pieces over four IDs, all 24 orders come up.
+    use TrackKind::*;
+    let four = GameConfig {
+        roles: host_game::game::TagRoles {
+            tracks: vec![4, 5, 6, 7],
+            ..Default::default()
+        },
+        deck: vec![Straight, Turn, Crossing, Random],
+        ..GameConfig::default()
+    };
+    let orders: std::collections::BTreeSet<_> = deals(four, 400).into_iter().collect();
+    assert_eq!(orders.len(), 24, "{orders:?}");
+}
+
+#[test]
+fn deal_extra_track_ids_are_what_the_config_says() {
+    let d = deals(
+        GameConfig {
+            extra_tracks: Some(TrackKind::Straight),
+            ..GameConfig::default()
+        },
+        20,
+    );
+    for deal in d {
+        assert_eq!(deal.len(), 9);
+        let straights = deal.iter().filter(|x| x.1 == TrackKind::Straight).count();
+        assert_eq!(straights, 4);
+    }
+    // Too few track IDs for the deck is a configuration error naming both keys.
+    let e = Game::new(GameConfig {
+        roles: host_game::game::TagRoles {
+            tracks: vec![4, 5, 6],
+            ..Default::default()
+        },
+        ..GameConfig::default()
+    })
+    .unwrap_err();
+    let msg = e.to_string();
+    assert!(msg.contains("tags.track") && msg.contains("game.deck"), "{msg}");
+}
+
+#[test]
+fn start_tag_left_in_view_after_a_game_over_does_not_restart() {
+    let mut t = Table::with_seed(21);
+    t.step();
+    t.put(3, 0, Pose::new(300.0, 200.0, 0.0));
+    t.run_until(6.0, |e| *e == Event::GameStarted)
+        .expect("first game");
+    // The start tag stays where it was: the game ends at the station's exit ...
+    let over = t.run_until(10.0, |e| matches!(e, Event::GameOver { .. }));
+    assert!(over.is_some());
+    // ... and 30 s later no other game has started.
+    let ev = t.run(30.0);
+    assert!(!ev.contains(&Event::GameStarted), "restarted by itself");
+    assert!(matches!(t.game.state().phase, Phase::Over { .. }));
+    assert_eq!(t.game.state().start_progress, 0.0);
+    assert!(!t.game.state().start_armed);
+    // A hand covering it and going away is not taking it away.
+    t.set_state(3, 0, TagState::Occluded);
+    t.run(2.0);
+    t.set_state(3, 0, TagState::Seen);
+    let ev = t.run(6.0);
+    assert!(!ev.contains(&Event::GameStarted));
+    // Taken away and shown again: five seconds later a new game.
+    t.remove(3, 0);
+    t.run(1.0);
+    assert!(t.game.state().start_armed);
+    t.put(3, 0, Pose::new(300.0, 200.0, 0.0));
+    let ev = t.run(4.9);
+    assert!(!ev.contains(&Event::GameStarted));
+    let ev = t.run(0.2);
+    assert!(ev.contains(&Event::GameStarted));
+}
+
+#[test]
+fn start_tag_hold_adds_up_to_five_seconds_in_view_with_short_gaps() {
+    let mut t = Table::with_seed(22);
+    t.step();
+    // Four bursts of 1.5 s with 1 s gaps: 6 s in view in total, started during the fourth.
+    let mut started_at = None;
+    for burst in 0..4 {
+        t.put(3, 0, Pose::new(300.0, 200.0, 0.0));
+        for tick in 0..90 {
+            if t.step().contains(&Event::GameStarted) {
+                started_at = Some((burst, tick));
+            }
+        }
+        if started_at.is_some() {
+            break;
+        }
+        let Phase::WaitingForStart { progress } = t.game.state().phase else {
+            panic!("{:?}", t.game.state().phase);
+        };
+        let want = 1.5 * (burst + 1) as f32 / 5.0;
+        assert!((progress - want).abs() < 0.01, "{progress} vs {want}");
+        // Held up in the air counts as in view too; covered does not.
+        t.set_state(3, 0, TagState::Occluded);
+        t.run(1.0);
+    }
+    // 3 x 1.5 s = 4.5 s before the last burst: 0.5 s more, 30 ticks.
+    assert_eq!(started_at, Some((3, 29)));
+}
+
+#[test]
+fn start_tag_held_up_in_the_air_counts_as_in_view() {
+    let mut t = Table::with_seed(23);
+    t.step();
+    t.tags.push(TagInput {
+        state: TagState::Lifted,
+        ..TagInput::seen(3, 0, 300.0, 200.0, 0.0)
+    });
+    let ev = t.run(5.1);
+    assert!(ev.contains(&Event::GameStarted));
+}
+
+#[test]
+fn hand_resting_ten_seconds_on_the_track_ahead_keeps_it_and_the_train_crosses_it() {
+    let mut t = Table::with_seed(24);
+    t.start();
+    t.lay(TrackKind::Straight, 1, Lay::Straight);
+    t.lay(TrackKind::Straight, 2, Lay::Straight);
+    t.lay(TrackKind::Straight, 3, Lay::Straight);
+    let sid = t.id_of(TrackKind::Straight);
+    // The hand comes down on the second straight before the train is there, for 10 s.
+    t.set_state(sid, 2, TagState::Occluded);
+    let mut ev = Vec::new();
+    for _ in 0..600 {
+        ev.extend(t.step());
+        let p = t.game.state().piece(key(sid, 2)).expect("covered track stays");
+        assert_eq!(p.presence, Presence::Ghost);
+        assert!(p.connectors.iter().all(|c| c.joined.is_some()));
+    }
+    assert_eq!(ending(&ev), None, "{ev:?}");
+    assert_eq!(t.game.state().phase, Phase::Running);
+    // Under the hand the whole time, the covered straight carried the train across.
+    assert_eq!(crossed(&ev), [key(sid, 1), key(sid, 2)], "{ev:?}");
+    // Hand off: the train ends at the third straight's exit, 300 points.
+    t.set_state(sid, 2, TagState::Seen);
+    let ev = t.run(10.0);
+    assert_eq!(ending(&ev), Some(EndCause::NoTrackAhead));
+    assert_eq!(t.game.state().score, 300);
+    assert!(t.game.state().piece(key(sid, 2)).is_some());
+}
+
+#[test]
+fn covered_track_goes_when_the_box_drops_it_or_it_is_seen_elsewhere() {
+    let mut t = Table::with_seed(25);
+    t.start();
+    t.lay(TrackKind::Straight, 1, Lay::Straight);
+    let p2 = t.lay(TrackKind::Turn, 1, Lay::TurnLeft);
+    let tid = t.id_of(TrackKind::Turn);
+    t.set_state(tid, 1, TagState::Occluded);
+    t.run(1.0);
+    // Seen elsewhere under a new track number while the box still reports the covered one:
+    // one piece, at the new place, under the new name; the old report is ignored.
+    let away = Pose::new(p2.pos.x + 200.0, p2.pos.y, p2.theta_deg);
+    t.put(tid, 5, away);
+    t.step();
+    t.run(1.0);
+    let st = t.game.state();
+    assert!(st.piece(key(tid, 1)).is_none());
+    let moved = st.piece(key(tid, 5)).expect("adopted");
+    assert_eq!(moved.pose, away);
+    assert_eq!(
+        st.pieces.iter().filter(|p| p.kind == TrackKind::Turn).count(),
+        1
+    );
+    // Covered again and dropped by the box: gone.
+    t.remove(tid, 1);
+    t.set_state(tid, 5, TagState::Occluded);
+    t.run(1.0);
+    assert!(t.game.state().piece(key(tid, 5)).is_some());
+    t.remove(tid, 5);
+    t.step();
+    assert!(t.game.state().piece(key(tid, 5)).is_none());
+}
+
+#[test]
+fn train_track_carried_300_mm_and_set_down_is_the_same_piece_and_the_game_goes_on() {
+    let mut t = Table::with_seed(26);
+    t.start();
+    let p1 = t.lay(TrackKind::Straight, 1, Lay::Straight);
+    let sid = t.id_of(TrackKind::Straight);
+    t.run_until(10.0, |e| *e == Event::FirstTrack).unwrap();
+    t.run(0.2);
+    let before = t.game.state().train.unwrap();
+    assert_eq!(before.piece, key(sid, 1));
+    let local = (before.pos - p1.pos).rotated_deg(-p1.theta_deg);
+    // The hand covers it (the box reports it covered), lifts it and carries it 300 mm; the
+    // box finds it there under a new track number while still reporting the old place as
+    // covered for a few frames, then drops the old one.
+    t.set_state(sid, 1, TagState::Occluded);
+    t.run(0.3);
+    let down = Pose::new(p1.pos.x + 300.0 * 0.6, p1.pos.y + 300.0 * 0.8, p1.theta_deg + 30.0);
+    t.put(sid, 8, down);
+    // A straight ahead of it at the new place, so the train can go on.
+    // (Laid straight on, the train runs along the tag's +x axis.)
+    let ahead = Vec2::from_angle_deg(down.theta_deg) * S;
+    t.put(
+        sid,
+        9,
+        Pose {
+            pos: down.pos + ahead,
+            theta_deg: down.theta_deg,
+        },
+    );
+    let ev = t.run(0.2);
+    t.remove(sid, 1);
+    let mut all = ev;
+    all.extend(t.run(0.1));
+    let tr = t.game.state().train.unwrap();
+    assert_eq!(tr.piece, key(sid, 8), "the same piece under its new number");
+    assert!(!tr.carried);
+    // It rode along: same place on the piece, give or take the 0.6 s it kept running.
+    let now_local = (tr.pos - down.pos).rotated_deg(-down.theta_deg);
+    assert!(
+        (now_local - local).length() < 0.6 * 30.0,
+        "{now_local:?} vs {local:?}"
+    );
+    all.extend(t.run(8.0));
+    assert!(t.game.state().piece(key(sid, 1)).is_none());
+    assert!(
+        !all.iter().any(|e| matches!(e, Event::GameOver { ending } if matches!(ending.cause, EndCause::TagLost { .. }))),
+        "{all:?}"
+    );
+    assert!(crossed(&all).contains(&key(sid, 9)), "{all:?}");
 }

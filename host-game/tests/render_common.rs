@@ -27,6 +27,9 @@ pub fn state(pieces: Vec<Piece>, train: Option<TrainState>) -> GameState {
     GameState {
         phase: Phase::Running,
         start_progress: 0.0,
+        start_armed: true,
+        carry_left_s: None,
+        broken_joins: Vec::new(),
         tick: 100,
         time_s: 10.0,
         board: Some(grid),

@@ -48,6 +48,7 @@ fn all_cues() -> Vec<Cue> {
         Cue::Score { points: 500 },
         Cue::GameOver,
         Cue::Countdown,
+        Cue::Unjoined,
     ]
 }
 

@@ -11,7 +11,7 @@ pub mod vbox;
 use serde::Serialize;
 use trax_wire::Msg;
 
-use crate::game::{ConfigError, EndCause, Event, Game, GameConfig, Phase, TagInput};
+use crate::game::{tile_for_tag, ConfigError, EndCause, Event, Game, GameConfig, Phase, TagInput};
 use crate::link;
 use crate::render::ending_label;
 use crate::table::{Applied, TableModel};
@@ -50,6 +50,8 @@ pub struct BoardRecord {
 /// What a session did: written as DIR/summary.json by `--record DIR`.
 #[derive(Clone, Debug, Default, PartialEq, Serialize)]
 pub struct Summary {
+    /// The game's seed: `--seed` with it replays the same deals, stations and rolls.
+    pub seed: u64,
     /// Every game started, in order (the last one may be in progress).
     pub games: Vec<GameRecord>,
     /// Games started.
@@ -74,16 +76,22 @@ pub struct Session {
     game: Game,
     inputs: Vec<TagInput>,
     summary: Summary,
+    notes: Vec<String>,
 }
 
 impl Session {
     /// A session playing with `cfg`.
     pub fn new(cfg: GameConfig) -> Result<Self, ConfigError> {
+        let seed = cfg.seed;
         Ok(Self {
             table: TableModel::new(),
             game: Game::new(cfg)?,
             inputs: Vec::new(),
-            summary: Summary::default(),
+            summary: Summary {
+                seed,
+                ..Summary::default()
+            },
+            notes: Vec::new(),
         })
     }
 
@@ -96,9 +104,55 @@ impl Session {
                 self.summary.frames += 1;
             }
             Applied::Board => self.summary.board_seen = true,
+            Applied::Hello => {
+                if let Msg::Hello(h) = msg {
+                    self.apply_hello(h);
+                }
+            }
             _ => {}
         }
         a
+    }
+
+    /// The box's Hello: its tag size sets the tile (the box measured with it, so it wins
+    /// over the profile), and its dictionary must hold every role's ID.
+    fn apply_hello(&mut self, h: &trax_wire::Hello) {
+        let tile = tile_for_tag(h.tag_size_mm);
+        let now = self.game.config().tag_size_mm;
+        if (tile - now).abs() > 0.01 {
+            match self.game.set_tag_size_mm(tile) {
+                Ok(()) => self.notes.push(format!(
+                    "the box's tags are {} mm (Hello): tiles of {tile} mm, not {now} mm; \
+                     set [tags] tag_mm = {} in the profile to match",
+                    h.tag_size_mm, h.tag_size_mm
+                )),
+                Err(_) => self.notes.push(format!(
+                    "the box reports a tag size of {} mm, which cannot work: kept {now} mm tiles; \
+                     check [tags] tag_mm in the box's profile",
+                    h.tag_size_mm
+                )),
+            }
+        }
+        let roles = &self.game.config().roles;
+        let codes = h.codes.len();
+        let mut ids: Vec<u16> = roles.board.to_vec();
+        ids.push(roles.start);
+        ids.extend_from_slice(&roles.tracks);
+        let outside: Vec<u16> = ids.into_iter().filter(|&i| usize::from(i) >= codes).collect();
+        if !outside.is_empty() {
+            self.notes.push(format!(
+                "tag IDs {outside:?} are not in the box's {} dictionary ({codes} codes, IDs \
+                 0..={}): those tags can never be seen; fix [tags] in the profile",
+                h.family.as_str(),
+                codes.saturating_sub(1)
+            ));
+        }
+    }
+
+    /// Messages for the operator since the last call (a Hello that disagrees with the
+    /// configuration), each one line.
+    pub fn drain_notes(&mut self) -> Vec<String> {
+        std::mem::take(&mut self.notes)
     }
 
     /// Advances the game one tick with the link in state `link`; returns its events.

@@ -12,7 +12,8 @@ pub struct TagRoles {
     pub board: [u16; 3],
     /// The start tag: held in view for [`GameConfig::start_hold_s`] it starts a game.
     pub start: u16,
-    /// Track tags; each is dealt a track type when a game starts.
+    /// Track tags. At every start the deck is dealt to as many of them, drawn at random;
+    /// the rest get [`GameConfig::extra_tracks`] (spares by default: not dealt).
     pub tracks: Vec<u16>,
 }
 
@@ -57,9 +58,13 @@ pub struct GameConfig {
     pub dt_s: f32,
     /// Seed for dealing, the station tile and random tracks.
     pub seed: u64,
-    /// Track types dealt at the start of a game; tag i of the shuffled track IDs gets
-    /// `deck[i % deck.len()]`. Thesis: three straights, three turns, one crossing, one random.
+    /// The pieces dealt at every start, each to one track ID drawn at random (every
+    /// assignment of pieces to IDs equally likely). Thesis: three straights, three turns,
+    /// one crossing, one random. Needs at least as many track IDs as pieces.
     pub deck: Vec<TrackKind>,
+    /// What the track IDs beyond the deck's length are: None (default) leaves them spares
+    /// that are not dealt (the game ignores them); Some(kind) deals them all as `kind`.
+    pub extra_tracks: Option<TrackKind>,
     /// Two free connectors join when closer than this (mm). Typical 8.
     pub join_distance_mm: f32,
     /// ... and facing each other within this many degrees. Typical 20.
@@ -73,10 +78,16 @@ pub struct GameConfig {
     pub near_miss_mm: f32,
     /// What starts the train.
     pub start_trigger: StartTrigger,
-    /// How long the start tag must be held in view (s). Thesis: 5.
+    /// How long in total the start tag must be in view (seen or held up: lifted) to start a
+    /// game (s). Thesis: 5. The time adds up over short absences (a hand covering it, the
+    /// tracker missing a frame); see `start_dropout_s`.
     pub start_hold_s: f32,
-    /// How long the start tag may drop out of view without losing the progress (s).
+    /// The hold so far is kept while the start tag is out of view for up to this long (s),
+    /// and cleared after that (a tag shown minutes ago does not count). Typical 2.
     pub start_dropout_s: f32,
+    /// After a game is set up, the start tag starts another only once it has left the box's
+    /// report (taken away, not merely covered) for this long and come back (s). Typical 0.5.
+    pub start_rearm_s: f32,
     /// Wait at the station before departure with the start-tag trigger (s). Typical 3.
     pub station_wait_s: f32,
     /// Speed leaving the station (mm/s). Typical 20.
@@ -85,9 +96,10 @@ pub struct GameConfig {
     pub acceleration_mm_s2: f32,
     /// The station disappears this long after the train reached the first track (s).
     pub station_vanish_s: f32,
-    /// How long the train's track may be missing from the input (picked up and not seen)
-    /// before the game ends with `TagLost` (s). A tag that reappears with the same ID within
-    /// this time is the carried track.
+    /// How long the train's track may be off the table before the game ends (s): lifted
+    /// (ends with `TrackLifted`) or gone from the box's report (ends with `TagLost`). The
+    /// player sees the countdown; a tag with the same ID laid anywhere within this time is
+    /// the carried track. The thesis's "short time"; typical 5.
     pub carry_timeout_s: f32,
     /// With [`StartTrigger::TrackAhead`], a new station is set up this long after an ending (s).
     pub restart_after_s: f32,
@@ -104,6 +116,7 @@ impl Default for GameConfig {
             deck: vec![
                 Straight, Straight, Straight, Turn, Turn, Turn, Crossing, Random,
             ],
+            extra_tracks: None,
             join_distance_mm: 8.0,
             join_angle_deg: 20.0,
             break_distance_mm: 15.0,
@@ -111,7 +124,8 @@ impl Default for GameConfig {
             near_miss_mm: 60.0,
             start_trigger: StartTrigger::StartTag,
             start_hold_s: 5.0,
-            start_dropout_s: 0.5,
+            start_dropout_s: 2.0,
+            start_rearm_s: 0.5,
             station_wait_s: 3.0,
             departure_speed_mm_s: 20.0,
             acceleration_mm_s2: 1.0,
@@ -133,6 +147,15 @@ pub enum ConfigError {
     BadDeck,
     /// A tag ID has two roles.
     RoleClash(u16),
+    /// Fewer track IDs than pieces in the deck: the set cannot be dealt.
+    TooFewTrackIds {
+        /// Distinct track IDs given.
+        ids: usize,
+        /// Pieces in the deck.
+        pieces: usize,
+    },
+    /// The extra tracks are dealt as the station.
+    BadExtra,
 }
 
 impl core::fmt::Display for ConfigError {
@@ -152,6 +175,15 @@ impl core::fmt::Display for ConfigError {
             ConfigError::RoleClash(id) => {
                 write!(f, "game config: tag ID {id} has more than one role; give each ID one role")
             }
+            ConfigError::TooFewTrackIds { ids, pieces } => write!(
+                f,
+                "game config: {ids} track IDs (tags.track) for a deck of {pieces} pieces (game.deck); \
+                 list at least {pieces} track IDs or shorten the deck"
+            ),
+            ConfigError::BadExtra => write!(
+                f,
+                "game config: extra tracks must be spares or one of straight, turn, crossing, random"
+            ),
         }
     }
 }
@@ -179,6 +211,7 @@ impl GameConfig {
         let non_negative = [
             ("near_miss_mm", self.near_miss_mm),
             ("start_dropout_s", self.start_dropout_s),
+            ("start_rearm_s", self.start_rearm_s),
             ("station_wait_s", self.station_wait_s),
             ("acceleration_mm_s2", self.acceleration_mm_s2),
             ("station_vanish_s", self.station_vanish_s),
@@ -199,6 +232,18 @@ impl GameConfig {
         if self.deck.is_empty() || self.deck.contains(&TrackKind::Station) {
             return Err(ConfigError::BadDeck);
         }
+        if self.extra_tracks == Some(TrackKind::Station) {
+            return Err(ConfigError::BadExtra);
+        }
+        let mut tracks = self.roles.tracks.clone();
+        tracks.sort_unstable();
+        tracks.dedup();
+        if tracks.len() < self.deck.len() {
+            return Err(ConfigError::TooFewTrackIds {
+                ids: tracks.len(),
+                pieces: self.deck.len(),
+            });
+        }
         let r = &self.roles;
         let mut ids: Vec<u16> = r.board.to_vec();
         ids.push(r.start);
@@ -209,5 +254,53 @@ impl GameConfig {
             return Err(ConfigError::RoleClash(w[0]));
         }
         Ok(())
+    }
+}
+
+impl GameConfig {
+    /// This configuration with the `[tags]` and `[game]` sections of a board-config profile:
+    /// roles, start trigger, start hold, deck, extra tracks and carry time. The tile is one
+    /// card: the printed tag plus its quiet zone on both sides (TAG-SPEC: 5 mm for 50 mm),
+    /// so cards laid edge to edge join. Checked with [`GameConfig::validate`].
+    pub fn with_profile(mut self, p: &board_config::Profile) -> Result<Self, ConfigError> {
+        let t = &p.tags;
+        self.roles = TagRoles {
+            board: [t.board_ul, t.board_ur, t.board_lr],
+            start: t.start,
+            tracks: t.track.clone(),
+        };
+        self.tag_size_mm = tile_for_tag(t.tag_mm as f32);
+        let g = &p.game;
+        self.start_trigger = match g.start_trigger {
+            board_config::StartTrigger::StartTag => StartTrigger::StartTag,
+            board_config::StartTrigger::TrackAhead => StartTrigger::TrackAhead,
+        };
+        self.start_hold_s = g.start_hold_s as f32;
+        self.deck = g.deck.iter().map(|&k| kind_from_profile(k)).collect();
+        self.extra_tracks = match g.extra_tracks {
+            board_config::ExtraTracks::Spare => None,
+            board_config::ExtraTracks::Straight => Some(TrackKind::Straight),
+            board_config::ExtraTracks::Turn => Some(TrackKind::Turn),
+            board_config::ExtraTracks::Crossing => Some(TrackKind::Crossing),
+            board_config::ExtraTracks::Random => Some(TrackKind::Random),
+        };
+        self.carry_timeout_s = g.carry_timeout_s as f32;
+        self.validate()?;
+        Ok(self)
+    }
+}
+
+/// The tile side (mm) for a printed tag side: the tag and a quiet zone of a tenth of its
+/// side on each end (TAG-SPEC: 5 mm around a 50 mm tag, so 60 mm).
+pub fn tile_for_tag(tag_mm: f32) -> f32 {
+    tag_mm * 1.2
+}
+
+fn kind_from_profile(k: board_config::TrackKind) -> TrackKind {
+    match k {
+        board_config::TrackKind::Straight => TrackKind::Straight,
+        board_config::TrackKind::Turn => TrackKind::Turn,
+        board_config::TrackKind::Crossing => TrackKind::Crossing,
+        board_config::TrackKind::Random => TrackKind::Random,
     }
 }

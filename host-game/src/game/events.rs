@@ -20,6 +20,11 @@ pub enum EndCause {
         /// The tag that went away.
         piece: PieceId,
     },
+    /// The track the train was on was held off the table longer than `carry_timeout_s`.
+    TrackLifted {
+        /// The lifted track.
+        piece: PieceId,
+    },
     /// The link to the camera box went down during a game.
     BoxDisconnected,
 }
@@ -79,7 +84,7 @@ pub enum Event {
     FirstTrack,
     /// The station was removed from the board.
     StationGone,
-    /// A random track chose where to send the train.
+    /// A random track rolled where to send the train, as the train entered it.
     RandomExit {
         /// The random track.
         piece: PieceId,
@@ -101,6 +106,12 @@ pub enum Event {
     TrainLifted,
     /// The train's track is down again: the train goes on.
     TrainSetDown,
+    /// The train's track is off the table (lifted or gone from view): `remaining_s` whole
+    /// seconds are left to put it down (one event when it goes, then one per second).
+    CarryCountdown {
+        /// Whole seconds left before the game ends.
+        remaining_s: u32,
+    },
     /// The game ended.
     GameOver {
         /// Why and with what score.

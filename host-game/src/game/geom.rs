@@ -128,6 +128,16 @@ impl Pose {
     pub fn apply_dir(&self, local: Vec2) -> Vec2 {
         local.rotated_deg(self.theta_deg)
     }
+
+    /// The local point that [`Pose::apply`] takes to board point `p`.
+    pub fn to_local(&self, p: Vec2) -> Vec2 {
+        (p - self.pos).rotated_deg(-self.theta_deg)
+    }
+
+    /// The local direction that [`Pose::apply_dir`] takes to board direction `d`.
+    pub fn to_local_dir(&self, d: Vec2) -> Vec2 {
+        d.rotated_deg(-self.theta_deg)
+    }
 }
 
 /// The smallest absolute difference between two angles, in degrees within [0, 180].

@@ -4,9 +4,10 @@
 //! [`Game::step`] advances one tick of [`GameConfig::dt_s`]; the same seed and the same
 //! inputs give the same game. The rules follow the thesis's Train Trax (board, start tag,
 //! dealt types, station, scores, continuous joining, train path), plus what its testers
-//! asked for: ghost tracks for covered tags, hysteretic joins, gliding across small gaps,
-//! the next required connection, per-piece scores, sound events, an optional track-ahead
-//! start and a recorded cause for every ending.
+//! asked for: covered tracks that stay while covered, a track picked up and laid anywhere
+//! kept as the same piece, a countdown while the train's track is off the table,
+//! hysteretic joins, gliding across small gaps, the next required connection, per-piece
+//! scores, sound events, an optional track-ahead start and a recorded cause for every ending.
 //!
 //! Modules: [`board`] (grid and edge tiles), [`track`] (pieces, connectors, path segments),
 //! `joins` (making and breaking connections), `train` (the train's path), [`events`],
@@ -23,7 +24,7 @@ pub mod track;
 mod train;
 
 pub use board::{BoardCorners, BoardError, BoardGrid, Tile};
-pub use config::{ConfigError, GameConfig, StartTrigger, TagRoles};
+pub use config::{tile_for_tag, ConfigError, GameConfig, StartTrigger, TagRoles};
 pub use events::{EndCause, Ending, Event};
 pub use geom::{Pose, Vec2};
 pub use joins::mismatch;
@@ -32,7 +33,16 @@ pub use track::{
     Connector, ConnectorRef, Edge, Exit, Piece, PieceId, Presence, Segment, TrackKind,
 };
 
+use std::collections::BTreeMap;
+
 use train::Loc;
+
+/// Bookkeeping for one tag piece: when it appeared and when it was last seen.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+struct PieceMeta {
+    born: u64,
+    last_seen: u64,
+}
 
 /// A physical tag: several tags can share an ID (only 13 codes exist), the box's track
 /// number tells them apart.
@@ -54,6 +64,20 @@ pub enum TagState {
     /// Off the table surface (picked up); the pose follows it while the box still sees it.
     Lifted,
 }
+
+/// A join that broke recently, shown for [`BROKEN_JOIN_SHOW_S`] where its two connectors were.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct BrokenJoin {
+    /// Where one connector was when the join broke (mm).
+    pub a: Vec2,
+    /// Where the other one was (mm).
+    pub b: Vec2,
+    /// Seconds since it broke.
+    pub age_s: f32,
+}
+
+/// How long a broken join stays in [`GameState::broken_joins`] (s).
+pub const BROKEN_JOIN_SHOW_S: f32 = 1.5;
 
 /// One tag on the table this tick, in board coordinates.
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -203,6 +227,14 @@ pub struct GameState {
     pub phase: Phase,
     /// How much of the start tag hold is done (0 to 1), in every phase that accepts it.
     pub start_progress: f32,
+    /// False from the moment a game is set up until the start tag has left the box's view:
+    /// a start tag left lying in view starts no new game (the HUD asks to take it away).
+    pub start_armed: bool,
+    /// While the train's track is off the table (lifted, or gone from the box's report): the
+    /// seconds left before the game ends.
+    pub carry_left_s: Option<f32>,
+    /// Joins that broke in the last [`BROKEN_JOIN_SHOW_S`] seconds, oldest first, for display.
+    pub broken_joins: Vec<BrokenJoin>,
     /// Ticks since [`Game::new`].
     pub tick: u64,
     /// Game time since the current game was set up (s).
@@ -227,7 +259,8 @@ pub struct GameState {
     pub pieces_crossed: u32,
     /// The piece crossed last.
     pub last_piece: Option<PieceScore>,
-    /// Where the next track is needed (highlight), None when the track ahead closes a loop.
+    /// Where the next track is needed (highlight); None when the track ahead closes a loop
+    /// or leads onto a random track the train has not entered yet (its exit is rolled then).
     pub next_connection: Option<NextConnection>,
     /// The pieces the train will still cross before the next required connection (or
     /// around the loop), starting with the one it is on.
@@ -294,8 +327,17 @@ pub struct Game {
     departure_tick: Option<u64>,
     /// Ticks the train has spent accelerating (on player track, not carried).
     accel_ticks: u64,
-    /// Tick (since `new`) at which the train's piece went missing from the input.
-    missing_since: Option<u64>,
+    /// Tick (since `new`) at which the train's piece went off the table (lifted or missing).
+    off_table_since: Option<u64>,
+    /// False from a game's set-up until the start tag has been gone for `start_rearm_s`.
+    start_armed: bool,
+    /// Ticks the start tag has been absent from the box's report.
+    start_gone_ticks: u64,
+    /// Pieces adopted under a new key while the box still reports the old key as covered:
+    /// (old, new). Occluded reports of the old key are ignored until the box drops it.
+    aliases: Vec<(TagKey, TagKey)>,
+    /// When each tag piece appeared and was last seen (ticks since `new`), for adoption.
+    meta: BTreeMap<TagKey, PieceMeta>,
     over_since: Option<u64>,
     carried: bool,
     distance_mm: f64,
@@ -311,6 +353,9 @@ impl Game {
             state: GameState {
                 phase: Phase::WaitingForBoard,
                 start_progress: 0.0,
+                start_armed: true,
+                carry_left_s: None,
+                broken_joins: Vec::new(),
                 tick: 0,
                 time_s: 0.0,
                 board: None,
@@ -334,7 +379,11 @@ impl Game {
             first_track_tick: None,
             departure_tick: None,
             accel_ticks: 0,
-            missing_since: None,
+            off_table_since: None,
+            start_armed: true,
+            start_gone_ticks: 0,
+            aliases: Vec::new(),
+            meta: BTreeMap::new(),
             over_since: None,
             carried: false,
             distance_mm: 0.0,
@@ -354,6 +403,38 @@ impl Game {
     /// The events of the last tick.
     pub fn events(&self) -> &[Event] {
         &self.events
+    }
+
+    /// Changes the tile side (mm) to `mm`, e.g. when the box's Hello gives its tag size:
+    /// the board is fitted again on the next tick and pieces and the train keep their poses.
+    pub fn set_tag_size_mm(&mut self, mm: f32) -> Result<(), ConfigError> {
+        if !(mm.is_finite() && mm > 0.0) {
+            return Err(ConfigError::NotPositive("tag_size_mm"));
+        }
+        let ratio = mm / self.cfg.tag_size_mm;
+        self.cfg.tag_size_mm = mm;
+        for p in &mut self.state.pieces {
+            p.place(p.pose, mm);
+        }
+        self.loc = self.loc.map(|l| match l {
+            Loc::On { piece, seg, s } => Loc::On {
+                piece,
+                seg: Segment::new(seg.entry, seg.exit, mm),
+                s: s * ratio,
+            },
+            Loc::Gap {
+                from,
+                from_dir,
+                to,
+                s,
+            } => Loc::Gap {
+                from: from * ratio,
+                from_dir,
+                to,
+                s: s * ratio,
+            },
+        });
+        Ok(())
     }
 
     fn dt(&self) -> f64 {
@@ -382,14 +463,10 @@ impl Game {
         if !self.state.dealt.is_empty() {
             self.update_pieces(input);
         }
-        if let (Some(since), true) = (self.missing_since, self.in_game()) {
-            if self.state.tick - since > self.ticks_for(self.cfg.carry_timeout_s) {
-                if let Some(piece) = self.loc.map(|l| l.piece()) {
-                    self.end(EndCause::TagLost { piece });
-                }
-            }
-        }
+        self.update_carry();
+        let first_new = self.events.len();
         joins::update(&mut self.state.pieces, &self.cfg, &mut self.events);
+        self.note_broken_joins(first_new);
 
         match self.state.phase {
             Phase::Station { .. } => self.station_tick(),
@@ -439,7 +516,25 @@ impl Game {
         }
     }
 
+    /// The start tag: its hold adds up while it is in view (seen on the table or held up),
+    /// survives absences up to `start_dropout_s`, and after a game is set up counts again
+    /// only once the tag has left the box's report for `start_rearm_s` (a covered tag has
+    /// not left: the box still reports it).
     fn update_start(&mut self, input: &TickInput<'_>) {
+        let start = self.cfg.roles.start;
+        let mut reported = input.tags.iter().filter(|t| t.id == start).peekable();
+        let gone = reported.peek().is_none();
+        let in_view = reported.any(|t| matches!(t.state, TagState::Seen | TagState::Lifted));
+        if gone {
+            self.start_gone_ticks += 1;
+        } else {
+            self.start_gone_ticks = 0;
+        }
+        if !self.start_armed && self.start_gone_ticks >= self.ticks_for(self.cfg.start_rearm_s).max(1)
+        {
+            self.start_armed = true;
+        }
+        self.state.start_armed = self.start_armed;
         let waiting = matches!(
             self.state.phase,
             Phase::WaitingForStart { .. } | Phase::Over { .. }
@@ -459,13 +554,13 @@ impl Game {
                 return;
             }
         }
-        let start = self.cfg.roles.start;
-        let seen = input
-            .tags
-            .iter()
-            .any(|t| t.id == start && t.state == TagState::Seen);
+        if !self.start_armed {
+            self.start_held_ticks = 0;
+            self.state.start_progress = 0.0;
+            return;
+        }
         let need = self.ticks_for(self.cfg.start_hold_s).max(1);
-        if seen {
+        if in_view {
             self.start_absent_ticks = 0;
             let before = need.saturating_sub(self.start_held_ticks);
             self.start_held_ticks += 1;
@@ -504,17 +599,7 @@ impl Game {
         if edges.is_empty() {
             return;
         }
-        let mut ids = self.cfg.roles.tracks.clone();
-        ids.sort_unstable();
-        ids.dedup();
-        self.rng.shuffle(&mut ids);
-        let mut dealt: Vec<(u16, TrackKind)> = ids
-            .iter()
-            .enumerate()
-            .map(|(i, &id)| (id, self.cfg.deck[i % self.cfg.deck.len()]))
-            .collect();
-        dealt.sort_unstable();
-        self.state.dealt = dealt;
+        self.state.dealt = self.deal();
 
         let (tile, facing) = edges[self.rng.below(edges.len() as u32) as usize];
         let centre = grid.tile_centre(tile);
@@ -533,14 +618,20 @@ impl Game {
         self.state.score = 0;
         self.state.pieces_crossed = 0;
         self.state.last_piece = None;
+        self.state.carry_left_s = None;
+        self.state.broken_joins.clear();
         self.game_ticks = 0;
         self.first_track_tick = None;
         self.departure_tick = None;
         self.accel_ticks = 0;
-        self.missing_since = None;
+        self.off_table_since = None;
+        self.aliases.clear();
+        self.meta.clear();
         self.over_since = None;
         self.carried = false;
         self.distance_mm = 0.0;
+        self.start_armed = false;
+        self.state.start_armed = false;
         self.state.phase = Phase::Station {
             departs_in_s: match self.cfg.start_trigger {
                 StartTrigger::StartTag => Some(self.cfg.station_wait_s),
@@ -550,17 +641,51 @@ impl Game {
         self.events.push(Event::GameStarted);
     }
 
+    /// The deck dealt to the track IDs drawn at random: the shuffled IDs take the deck's
+    /// pieces in order, so every assignment of pieces to IDs is equally likely; the IDs
+    /// left over get the extra kind, or nothing (spares). Sorted by ID.
+    fn deal(&mut self) -> Vec<(u16, TrackKind)> {
+        let mut ids = self.cfg.roles.tracks.clone();
+        ids.sort_unstable();
+        ids.dedup();
+        self.rng.shuffle(&mut ids);
+        let mut dealt: Vec<(u16, TrackKind)> = ids
+            .iter()
+            .enumerate()
+            .filter_map(|(i, &id)| {
+                let kind = self.cfg.deck.get(i).copied().or(self.cfg.extra_tracks)?;
+                Some((id, kind))
+            })
+            .collect();
+        dealt.sort_unstable();
+        dealt
+    }
+
     /// Brings the pieces in line with this tick's tags.
+    ///
+    /// A covered tag (Occluded) keeps its piece, usable, for as long as the box reports it.
+    /// A tag the box no longer reports takes its piece away, except the train's, which waits
+    /// as Missing for `carry_timeout_s`. A tag under a new track number (the box numbers a
+    /// tag it found again afresh) takes over a piece with its ID that has left its place:
+    /// missing, lifted, or covered when no other tag with that ID is on the table.
     fn update_pieces(&mut self, input: &TickInput<'_>) {
         let s = self.cfg.tag_size_mm;
-        let train_pieces = self.loc.map(|l| l.pieces()).unwrap_or_default();
+        let tick = self.state.tick;
+        // An alias lasts while the box still reports the old key as covered.
+        self.aliases.retain(|(old, _)| {
+            input
+                .tags
+                .iter()
+                .any(|t| t.key() == *old && t.state == TagState::Occluded)
+        });
         let mut present: Vec<TagKey> = Vec::new();
         for t in input.tags {
             let key = t.key();
             let Some(kind) = self.state.kind_of(t.id) else {
                 continue;
             };
-            if present.contains(&key) {
+            if present.contains(&key) || self.aliases.iter().any(|a| a.0 == key) {
+                // A duplicate entry, or the box remembering a covered place the tag has left.
                 continue;
             }
             present.push(key);
@@ -572,9 +697,10 @@ impl Game {
             };
             let idx = match self.state.pieces.binary_search_by_key(&id, |p| p.id) {
                 Ok(i) => Some(i),
-                Err(_) => self.adopt_missing(key),
+                Err(_) if t.state != TagState::Occluded => self.adopt(key, input),
+                Err(_) => None,
             };
-            match idx {
+            let idx = match idx {
                 Some(i) => {
                     let p = &mut self.state.pieces[i];
                     match t.pose() {
@@ -586,6 +712,7 @@ impl Game {
                         }
                     }
                     p.presence = presence;
+                    i
                 }
                 None => {
                     let Some(pose) = t.pose() else {
@@ -599,11 +726,24 @@ impl Game {
                         .binary_search_by_key(&id, |q| q.id)
                         .unwrap_or_else(|e| e);
                     self.state.pieces.insert(at, p);
+                    self.meta.insert(
+                        key,
+                        PieceMeta {
+                            born: tick,
+                            last_seen: tick,
+                        },
+                    );
+                    at
+                }
+            };
+            if self.state.pieces[idx].presence == Presence::Seen {
+                if let Some(m) = self.meta.get_mut(&key) {
+                    m.last_seen = tick;
                 }
             }
         }
         let stale = input.link != LinkState::Connected;
-        let mut missing_train_piece = false;
+        let train_pieces = self.loc.map(|l| l.pieces()).unwrap_or_default();
         self.state.pieces.retain_mut(|p| {
             let PieceId::Tag(key) = p.id else {
                 return true;
@@ -617,52 +757,211 @@ impl Game {
             }
             if train_pieces.contains(&p.id) {
                 p.presence = Presence::Missing;
-                missing_train_piece = true;
                 return true;
             }
             false
         });
-        // The carry timer runs while any piece the train needs is missing.
-        let still_missing = self.loc.is_some_and(|l| {
-            l.pieces().iter().any(|id| {
-                self.state
-                    .piece(*id)
-                    .is_some_and(|p| p.presence == Presence::Missing)
-            })
-        });
-        if missing_train_piece || still_missing {
-            self.missing_since.get_or_insert(self.state.tick);
-        } else {
-            self.missing_since = None;
-        }
+        let pieces = &self.state.pieces;
+        self.meta
+            .retain(|k, _| pieces.binary_search_by_key(&PieceId::Tag(*k), |p| p.id).is_ok());
+        self.merge_missing();
     }
 
-    /// A new tag with the ID of the train's missing piece is that piece laid again: the box
-    /// may give a re-found tag a new track number. Returns its index under the new key.
-    fn adopt_missing(&mut self, key: TagKey) -> Option<usize> {
-        let loc = self.loc?;
-        let old = self.state.pieces.iter().position(|p| {
-            p.presence == Presence::Missing
-                && matches!(p.id, PieceId::Tag(k) if k.id == key.id)
-                && loc.pieces().contains(&p.id)
-        })?;
-        let mut p = self.state.pieces.remove(old);
-        let old_id = p.id;
-        let new_id = PieceId::Tag(key);
-        p.id = new_id;
-        // Joins to the old name are gone already (a missing piece joins nothing).
-        for c in &mut p.connectors {
-            c.joined = None;
+    /// A piece with `key`'s ID that the new tag `key` is: one that has left its place and
+    /// is not in view itself. Missing and lifted pieces first (the train's first), then a
+    /// covered one if it is the only piece with this ID (with duplicates printed, a covered
+    /// tag cannot be told from its twin: it stays until the box drops it, see
+    /// [`Game::merge_missing`]). Renames it to `key` and returns its index.
+    fn adopt(&mut self, key: TagKey, input: &TickInput<'_>) -> Option<usize> {
+        let in_view = |k: TagKey| {
+            input
+                .tags
+                .iter()
+                .any(|t| t.key() == k && t.state != TagState::Occluded)
+        };
+        let train = self.loc.map(|l| l.pieces()).unwrap_or_default();
+        let same_id: Vec<&Piece> = self
+            .state
+            .pieces
+            .iter()
+            .filter(|p| matches!(p.id, PieceId::Tag(k) if k.id == key.id && k != key))
+            .collect();
+        let rank = |p: &Piece| -> Option<(u8, bool, u64)> {
+            let PieceId::Tag(k) = p.id else {
+                return None;
+            };
+            if in_view(k) {
+                return None;
+            }
+            let class = match p.presence {
+                Presence::Missing => 0,
+                Presence::Lifted => 1,
+                Presence::Ghost if same_id.len() == 1 => 2,
+                _ => return None,
+            };
+            let last_seen = self.meta.get(&k).map_or(0, |m| m.last_seen);
+            // Lower is better: class, then the train's piece, then the most recently seen.
+            Some((class, !train.contains(&p.id), u64::MAX - last_seen))
+        };
+        let old = same_id
+            .iter()
+            .filter_map(|p| rank(p).map(|r| (r, p.id)))
+            .min()
+            .map(|(_, id)| id)?;
+        let PieceId::Tag(old_key) = old else {
+            return None;
+        };
+        if self.state.pieces.iter().any(|p| p.id == old && p.presence == Presence::Ghost) {
+            self.aliases.push((old_key, key));
         }
-        self.loc = Some(loc.renamed(old_id, new_id));
-        self.missing_since = None;
+        self.rename(old, PieceId::Tag(key));
+        self.state
+            .pieces
+            .binary_search_by_key(&PieceId::Tag(key), |p| p.id)
+            .ok()
+    }
+
+    /// Renames piece `old` to `new` everywhere (joins, the train, bookkeeping); keeps the
+    /// pieces sorted.
+    fn rename(&mut self, old: PieceId, new: PieceId) {
+        let Ok(i) = self.state.pieces.binary_search_by_key(&old, |p| p.id) else {
+            return;
+        };
+        let mut p = self.state.pieces.remove(i);
+        p.id = new;
+        for q in &mut self.state.pieces {
+            for c in &mut q.connectors {
+                if let Some(j) = c.joined.as_mut().filter(|j| j.piece == old) {
+                    j.piece = new;
+                }
+            }
+        }
         let at = self
             .state
             .pieces
-            .binary_search_by_key(&new_id, |q| q.id)
+            .binary_search_by_key(&new, |q| q.id)
             .unwrap_or_else(|e| e);
         self.state.pieces.insert(at, p);
-        Some(at)
+        self.loc = self.loc.map(|l| l.renamed(old, new));
+        if let (PieceId::Tag(o), PieceId::Tag(n)) = (old, new) {
+            if let Some(m) = self.meta.remove(&o) {
+                self.meta.insert(n, m);
+            }
+        }
+    }
+
+    /// The train's piece went missing after a tag with its ID had already appeared
+    /// elsewhere (laid down while the box still reported the old one covered): that tag is
+    /// the train's piece. The newer piece takes the train; the missing one goes.
+    fn merge_missing(&mut self) {
+        let Some(loc) = self.loc else {
+            return;
+        };
+        for old in loc.pieces() {
+            let Some(p) = self.state.piece(old) else {
+                continue;
+            };
+            let PieceId::Tag(old_key) = old else {
+                continue;
+            };
+            if p.presence != Presence::Missing {
+                continue;
+            }
+            let left_at = self.meta.get(&old_key).map_or(0, |m| m.last_seen);
+            let newer = self
+                .state
+                .pieces
+                .iter()
+                .filter(|q| matches!(q.presence, Presence::Seen | Presence::Lifted))
+                .filter_map(|q| match q.id {
+                    PieceId::Tag(k) if k.id == old_key.id && k != old_key => {
+                        let born = self.meta.get(&k).map_or(0, |m| m.born);
+                        (born >= left_at).then_some((born, q.id))
+                    }
+                    _ => None,
+                })
+                .max();
+            let Some((_, new)) = newer else {
+                continue;
+            };
+            let choice = p.random_choice;
+            self.state.pieces.retain(|q| q.id != old);
+            self.meta.remove(&old_key);
+            if let Ok(i) = self.state.pieces.binary_search_by_key(&new, |q| q.id) {
+                self.state.pieces[i].random_choice = choice;
+            }
+            self.loc = self.loc.map(|l| l.renamed(old, new));
+        }
+    }
+
+    /// The countdown while the train's track is off the table: lifted, or gone from the
+    /// box's report. It ends the game when it runs out, naming the cause.
+    fn update_carry(&mut self) {
+        let off = self.loc.and_then(|l| {
+            let id = l.piece();
+            let p = self.state.piece(id)?;
+            matches!(p.presence, Presence::Lifted | Presence::Missing).then_some((id, p.presence))
+        });
+        let Some((piece, presence)) = off.filter(|_| self.in_game()) else {
+            self.off_table_since = None;
+            self.state.carry_left_s = None;
+            return;
+        };
+        let tick = self.state.tick;
+        let since = *self.off_table_since.get_or_insert(tick);
+        let limit = self.ticks_for(self.cfg.carry_timeout_s);
+        let elapsed = tick - since;
+        if elapsed > limit {
+            self.state.carry_left_s = None;
+            self.end(match presence {
+                Presence::Lifted => EndCause::TrackLifted { piece },
+                _ => EndCause::TagLost { piece },
+            });
+            return;
+        }
+        let left = limit - elapsed;
+        self.state.carry_left_s = Some((left as f64 * self.dt()) as f32);
+        let per_s = self.ticks_for(1.0).max(1);
+        // One event per whole second left (and one at the start), for a warning beep.
+        if elapsed == 0 || (left + 1).div_ceil(per_s) != left.div_ceil(per_s) {
+            self.events.push(Event::CarryCountdown {
+                remaining_s: left.div_ceil(per_s) as u32,
+            });
+        }
+    }
+
+    /// Records where the joins broken since event `from` were, and ages the older records.
+    /// The station's removal breaks its join on purpose: that one is not shown.
+    fn note_broken_joins(&mut self, from: usize) {
+        let dt = self.cfg.dt_s;
+        for b in &mut self.state.broken_joins {
+            b.age_s += dt;
+        }
+        self.state.broken_joins.retain(|b| b.age_s < BROKEN_JOIN_SHOW_S);
+        for e in &self.events[from..] {
+            let Event::Unjoined { a, b } = *e else {
+                continue;
+            };
+            if a.piece == PieceId::Station || b.piece == PieceId::Station {
+                continue;
+            }
+            let pos = |r: ConnectorRef| {
+                self.state
+                    .piece(r.piece)
+                    .and_then(|p| p.connector(r.edge))
+                    .map(|c| c.pos)
+            };
+            let (pa, pb) = match (pos(a), pos(b)) {
+                (Some(x), Some(y)) => (x, y),
+                (Some(x), None) | (None, Some(x)) => (x, x),
+                (None, None) => continue,
+            };
+            self.state.broken_joins.push(BrokenJoin {
+                a: pa,
+                b: pb,
+                age_s: 0.0,
+            });
+        }
     }
 
     fn station_tick(&mut self) {

@@ -212,8 +212,9 @@ pub struct Piece {
     pub presence: Presence,
     /// Its connectors, in edge order, positions up to date for this tick.
     pub connectors: Vec<Connector>,
-    /// For a random track the exit already chosen for the next train entering through the
-    /// given edge: (entry, exit). Chosen ahead so that the next required connection is known.
+    /// For a random track the train is on: (entry, exit), rolled as the train entered and
+    /// shown from then on. None before the train enters and after it has left (each visit
+    /// rolls again); turning the piece changes nothing.
     pub random_choice: Option<(Edge, Edge)>,
 }
 

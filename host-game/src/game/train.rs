@@ -2,7 +2,10 @@
 //!
 //! The train's place is kept relative to the piece it is on (segment and distance along
 //! it), so a piece that moves carries the train with it. Between two joined connectors
-//! that do not quite touch, the train glides along the straight gap from one to the other.
+//! that do not quite touch, the train glides along the straight gap from one to the other;
+//! the gap is kept in the frame of the piece ahead, so a piece moved while the train glides
+//! toward it takes the whole glide along and the train never crosses bare table. A random
+//! track's exit is rolled when the train enters it, not before.
 
 use super::events::{EndCause, Event};
 use super::track::{exit_edge, ConnectorRef, Edge, Exit, PieceId, Presence, Segment, TrackKind};
@@ -24,8 +27,9 @@ pub(crate) enum Loc {
         s: f32,
     },
     /// Gliding from where the train left its last piece (`from`, outward `from_dir`) to the
-    /// joined connector `to`, `s` mm along the gap. The start is kept as a point so that
-    /// the piece left behind is free to be picked up at once.
+    /// joined connector `to`, `s` mm along the gap. The start is kept as a point in the
+    /// local frame of `to`'s piece: the piece left behind is free to be picked up at once,
+    /// and the glide follows the piece ahead wherever it moves.
     Gap {
         from: Vec2,
         from_dir: Vec2,
@@ -84,17 +88,30 @@ impl Game {
         Some((c.pos, c.dir))
     }
 
+    /// A gap's start (kept in the frame of `to`'s piece) on the board, with its direction,
+    /// and the target connector's position and direction.
+    fn gap_ends(&self, from: Vec2, from_dir: Vec2, to: ConnectorRef) -> Option<[Vec2; 4]> {
+        let p = self.state.piece(to.piece)?;
+        let c = p.connector(to.edge)?;
+        Some([
+            p.pose.apply(from),
+            p.pose.apply_dir(from_dir),
+            c.pos,
+            c.dir,
+        ])
+    }
+
     /// The train's board position and unit heading.
     pub(crate) fn train_pose(&self) -> Option<(Vec2, Vec2)> {
         match self.loc? {
             Loc::On { piece, seg, s } => Some(self.state.piece(piece)?.point_on(&seg, s)),
             Loc::Gap {
-                from: pa,
-                from_dir: da,
+                from,
+                from_dir,
                 to,
                 s,
             } => {
-                let (pb, db) = self.connector_pose(to)?;
+                let [pa, da, pb, db] = self.gap_ends(from, from_dir, to)?;
                 let len = pa.distance(pb);
                 let t = if len > 0.0 {
                     (s / len).clamp(0.0, 1.0)
@@ -107,27 +124,15 @@ impl Game {
         }
     }
 
-    /// The exit a train entering `piece` through `entry` will take: fixed by the type, or for
-    /// a random track chosen now (once) with the game's generator.
-    fn choose_exit(&mut self, piece: PieceId, entry: Edge) -> Option<Edge> {
-        let i = self
-            .state
-            .pieces
-            .binary_search_by_key(&piece, |p| p.id)
-            .ok()?;
-        let p = &self.state.pieces[i];
+    /// The exit a train entering `piece` through `entry` will take, when it is known now:
+    /// fixed by the type, or for a random track the one rolled when the train entered it
+    /// (None before: the roll happens at entry).
+    fn known_exit(&self, piece: PieceId, entry: Edge) -> Option<Edge> {
+        let p = self.state.piece(piece)?;
         if p.kind != TrackKind::Random {
             return p.kind.fixed_exit(entry);
         }
-        if let Some((e, x)) = p.random_choice {
-            if e == entry {
-                return Some(x);
-            }
-        }
-        let exit = [Exit::Left, Exit::Straight, Exit::Right][self.rng.below(3) as usize];
-        let x = exit_edge(entry, exit);
-        self.state.pieces[i].random_choice = Some((entry, x));
-        Some(x)
+        p.random_choice.filter(|c| c.0 == entry).map(|c| c.1)
     }
 
     /// Moves the train `dist` mm along its path; Err with the cause when it must stop.
@@ -165,7 +170,16 @@ impl Game {
                     let Some(to) = joined else {
                         return Err(self.stop_cause(here));
                     };
-                    let (from, from_dir) = self.connector_pose(here).unwrap_or_default();
+                    let (at, at_dir) = self.connector_pose(here).unwrap_or_default();
+                    let Some(target) = self.state.piece(to.piece) else {
+                        return Err(EndCause::TagLost { piece: to.piece });
+                    };
+                    let (from, from_dir) =
+                        (target.pose.to_local(at), target.pose.to_local_dir(at_dir));
+                    // A random track's roll is for one visit: the next entry rolls again.
+                    if let Ok(i) = self.state.pieces.binary_search_by_key(&piece, |p| p.id) {
+                        self.state.pieces[i].random_choice = None;
+                    }
                     self.loc = Some(Loc::Gap {
                         from,
                         from_dir,
@@ -179,10 +193,10 @@ impl Game {
                     to,
                     s,
                 } => {
-                    let Some((pb, _)) = self.connector_pose(to) else {
+                    let Some([pa, _, pb, _]) = self.gap_ends(from, from_dir, to) else {
                         return Err(EndCause::TagLost { piece: to.piece });
                     };
-                    let len = from.distance(pb);
+                    let len = pa.distance(pb);
                     if len >= MIN_GAP_MM && s + dist < len {
                         self.loc = Some(Loc::Gap {
                             from,
@@ -205,25 +219,26 @@ impl Game {
 
     /// The train arrives on `to.piece` through `to.edge`.
     fn enter(&mut self, to: ConnectorRef) -> Result<(), EndCause> {
-        let Some(exit) = self.choose_exit(to.piece, to.edge) else {
-            return Err(self.stop_cause(to));
-        };
         let s = self.cfg.tag_size_mm;
         let Ok(i) = self.state.pieces.binary_search_by_key(&to.piece, |p| p.id) else {
             return Err(EndCause::TagLost { piece: to.piece });
         };
-        let piece = &mut self.state.pieces[i];
-        if piece.kind == TrackKind::Random {
-            piece.random_choice = None;
-            let exit_rel = [Exit::Left, Exit::Straight, Exit::Right]
-                .into_iter()
-                .find(|&x| exit_edge(to.edge, x) == exit)
-                .unwrap_or(Exit::Straight);
+        let exit = if self.state.pieces[i].kind == TrackKind::Random {
+            // Rolled now, as the train comes in, and shown from now on (random_choice).
+            let rolled = [Exit::Left, Exit::Straight, Exit::Right][self.rng.below(3) as usize];
+            let x = exit_edge(to.edge, rolled);
+            self.state.pieces[i].random_choice = Some((to.edge, x));
             self.events.push(Event::RandomExit {
                 piece: to.piece,
-                exit: exit_rel,
+                exit: rolled,
             });
-        }
+            x
+        } else {
+            match self.state.pieces[i].kind.fixed_exit(to.edge) {
+                Some(x) => x,
+                None => return Err(self.stop_cause(to)),
+            }
+        };
         if to.piece != PieceId::Station && self.first_track_tick.is_none() {
             self.first_track_tick = Some(self.game_ticks);
             self.events.push(Event::FirstTrack);
@@ -300,7 +315,7 @@ impl Game {
 
     /// Follows the joined track ahead of the train to the first connector not joined.
     /// `route` receives the pieces passed on the way, starting with the train's own.
-    pub(crate) fn look_ahead(&mut self, route: &mut Vec<PieceId>) -> Option<NextConnection> {
+    pub(crate) fn look_ahead(&self, route: &mut Vec<PieceId>) -> Option<NextConnection> {
         let loc = self.loc?;
         route.push(loc.piece());
         let (mut at, mut dist) = match loc {
@@ -311,11 +326,18 @@ impl Game {
                 },
                 seg.length() - s,
             ),
-            Loc::Gap { from, to, s, .. } => {
+            Loc::Gap {
+                from,
+                from_dir,
+                to,
+                s,
+            } => {
                 let len = self
-                    .connector_pose(to)
-                    .map_or(0.0, |(b, _)| from.distance(b));
-                let exit = self.choose_exit(to.piece, to.edge)?;
+                    .gap_ends(from, from_dir, to)
+                    .map_or(0.0, |[a, _, b, _]| a.distance(b));
+                // A random track ahead: where it leads is rolled at entry, so nothing
+                // beyond it can be required yet.
+                let exit = self.known_exit(to.piece, to.edge)?;
                 let seg = Segment::new(to.edge, exit, self.cfg.tag_size_mm);
                 (
                     ConnectorRef {
@@ -353,7 +375,11 @@ impl Game {
             let gap = self
                 .connector_pose(next)
                 .map_or(0.0, |(b, _)| b.distance(c.pos));
-            let exit = self.choose_exit(next.piece, next.edge)?;
+            // Past the train's own piece, a random track's roll is still to come.
+            if self.state.piece(next.piece)?.kind == TrackKind::Random {
+                return None;
+            }
+            let exit = self.known_exit(next.piece, next.edge)?;
             dist += gap + Segment::new(next.edge, exit, self.cfg.tag_size_mm).length();
             at = ConnectorRef {
                 piece: next.piece,

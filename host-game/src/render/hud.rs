@@ -131,6 +131,10 @@ pub(super) fn draw(p: &mut Pixmap, area: Area, board: Area, scene: &Scene<'_>) {
         _ => None,
     }
     .or_else(|| match g.phase {
+        Phase::Over { .. } if g.start_progress > 0.0 => Some((
+            format!("new game... {:.0}%", g.start_progress * 100.0),
+            [40, 110, 40],
+        )),
         Phase::Over { ending } => Some((
             format!(
                 "GAME OVER: {}  score {}",
@@ -138,6 +142,13 @@ pub(super) fn draw(p: &mut Pixmap, area: Area, board: Area, scene: &Scene<'_>) {
                 ending.score
             ),
             [40, 40, 140],
+        )),
+        Phase::Running | Phase::Station { .. } if g.carry_left_s.is_some() => Some((
+            format!(
+                "PUT THE TRACK DOWN: {:.1} s",
+                g.carry_left_s.unwrap_or_default()
+            ),
+            [200, 120, 20],
         )),
         Phase::WaitingForStart { progress } if progress > 0.0 => Some((
             format!("starting... {:.0}%", progress * 100.0),

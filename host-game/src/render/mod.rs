@@ -38,6 +38,8 @@ pub const NEXT: [u8; 3] = [255, 220, 40];
 pub const PANEL: [u8; 3] = [20, 22, 26];
 /// Opacity of a ghost track (a covered tag's piece), 0..=255.
 pub const GHOST_ALPHA: u8 = 90;
+/// A join that just broke: a red ring that fades out.
+pub const BROKEN: [u8; 3] = [255, 60, 40];
 
 /// Tile colour of each track type.
 pub fn kind_colour(kind: TrackKind) -> [u8; 3] {
@@ -56,6 +58,7 @@ pub fn ending_label(cause: &EndCause) -> &'static str {
         EndCause::NoTrackAhead => "no track ahead",
         EndCause::NotJoined { .. } => "track ahead but not joined",
         EndCause::TagLost { .. } => "tag lost",
+        EndCause::TrackLifted { .. } => "track held up too long",
         EndCause::BoxDisconnected => "box disconnected",
     }
 }
@@ -450,6 +453,7 @@ impl Renderer {
             self.draw_piece(p, tile);
         }
         self.draw_joins(game, tile);
+        self.draw_broken_joins(game, tile);
         self.draw_next(game, tile);
         self.draw_train(game, tile);
         self.draw_score_popup(game, tile);
@@ -588,6 +592,23 @@ impl Renderer {
                         GHOST_ALPHA
                     };
                     self.fill(&path, rgb, a);
+                }
+            }
+        }
+    }
+
+    /// Joins that broke a moment ago: a red ring at each connector, fading, so the player
+    /// sees which connection came apart.
+    fn draw_broken_joins(&mut self, game: &GameState, tile: f32) {
+        let s = self.view.scale;
+        for b in &game.broken_joins {
+            let fade = (1.0 - b.age_s / crate::game::BROKEN_JOIN_SHOW_S).clamp(0.0, 1.0);
+            let alpha = (255.0 * fade) as u8;
+            let r = (0.12 + 0.1 * (1.0 - fade)) * tile * s;
+            for at in [b.a, b.b] {
+                let (x, y) = self.view.to_px(at);
+                if let Some(path) = PathBuilder::from_circle(x, y, r.max(2.0)) {
+                    self.line(&path, BROKEN, alpha, (0.04 * tile * s).max(2.0));
                 }
             }
         }
@@ -734,19 +755,32 @@ pub fn phase_line(game: &GameState) -> String {
             Some(e) => format!("board: {e}"),
             None => "lay the three board tags".into(),
         },
-        Phase::WaitingForStart { progress } => {
+        Phase::WaitingForStart { progress } if game.start_armed => {
             format!("hold the start tag in view: {:.0}%", progress * 100.0)
         }
+        Phase::WaitingForStart { .. } => "take the start tag away, then show it again".into(),
         Phase::Station { departs_in_s } => match departs_in_s {
             Some(s) => format!("station: train leaves in {s:.1} s"),
             None => "station: lay a track in front of the train".into(),
         },
-        Phase::Running => "running".into(),
-        Phase::Over { ending } => format!(
-            "game over: {} (score {})",
-            ending_label(&ending.cause),
-            ending.score
-        ),
+        Phase::Running => match game.carry_left_s {
+            Some(s) => format!("put the train's track down: {s:.1} s left"),
+            None => "running".into(),
+        },
+        Phase::Over { ending } => {
+            let next = if !game.start_armed {
+                "take the start tag away, then show it again".to_string()
+            } else if game.start_progress > 0.0 {
+                format!("new game {:.0}%", game.start_progress * 100.0)
+            } else {
+                "hold the start tag in view for a new game".to_string()
+            };
+            format!(
+                "game over: {} (score {}); {next}",
+                ending_label(&ending.cause),
+                ending.score
+            )
+        }
     }
 }
 
