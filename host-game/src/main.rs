@@ -9,9 +9,9 @@ use clap::Parser;
 use host_game::demo::player::DemoPlayer;
 use host_game::demo::vbox::{self, VirtualBox};
 use host_game::demo::Session;
-use host_game::game::{GameConfig, TagRoles};
 #[cfg(feature = "window")]
 use host_game::game::Vec2;
+use host_game::game::{GameConfig, TagRoles};
 use host_game::link::{self, Endpoint, Link, LinkConfig, LinkState, Pacing};
 use host_game::render::{Renderer, Scene};
 use host_game::table::Applied;
@@ -279,8 +279,8 @@ impl App {
     /// the machine allows; deterministic for a seed.
     fn demo_stepped(&mut self, cli: &Cli, seed: u64, link_cfg: LinkConfig) -> Result<()> {
         let (scene, mut player) = DemoPlayer::new(seed, 0.08);
-        let vb = VirtualBox::start(scene, seed, vbox::Pacing::Stepped)
-            .map_err(anyhow::Error::msg)?;
+        let vb =
+            VirtualBox::start(scene, seed, vbox::Pacing::Stepped).map_err(anyhow::Error::msg)?;
         let link = Link::open(
             Endpoint::Serial {
                 path: vb.pty_path().into(),

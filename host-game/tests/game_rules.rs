@@ -1183,7 +1183,11 @@ fn deal_counted_over_1000_starts_is_exactly_the_thesis_set_and_every_permutation
         }
     }
     // 10080 different deals exist; 1000 draws repeat about 50 of them.
-    assert!(distinct.len() > 900, "only {} different deals", distinct.len());
+    assert!(
+        distinct.len() > 900,
+        "only {} different deals",
+        distinct.len()
+    );
 
     // Every permutation reachable: four pieces over four IDs, all 24 orders come up.
     use TrackKind::*;
@@ -1223,7 +1227,10 @@ fn deal_extra_track_ids_are_what_the_config_says() {
     })
     .unwrap_err();
     let msg = e.to_string();
-    assert!(msg.contains("tags.track") && msg.contains("game.deck"), "{msg}");
+    assert!(
+        msg.contains("tags.track") && msg.contains("game.deck"),
+        "{msg}"
+    );
 }
 
 #[test]
@@ -1313,7 +1320,11 @@ fn hand_resting_ten_seconds_on_the_track_ahead_keeps_it_and_the_train_crosses_it
     let mut ev = Vec::new();
     for _ in 0..600 {
         ev.extend(t.step());
-        let p = t.game.state().piece(key(sid, 2)).expect("covered track stays");
+        let p = t
+            .game
+            .state()
+            .piece(key(sid, 2))
+            .expect("covered track stays");
         assert_eq!(p.presence, Presence::Ghost);
         assert!(p.connectors.iter().all(|c| c.joined.is_some()));
     }
@@ -1349,7 +1360,10 @@ fn covered_track_goes_when_the_box_drops_it_or_it_is_seen_elsewhere() {
     let moved = st.piece(key(tid, 5)).expect("adopted");
     assert_eq!(moved.pose, away);
     assert_eq!(
-        st.pieces.iter().filter(|p| p.kind == TrackKind::Turn).count(),
+        st.pieces
+            .iter()
+            .filter(|p| p.kind == TrackKind::Turn)
+            .count(),
         1
     );
     // Covered again and dropped by the box: gone.
@@ -1378,7 +1392,11 @@ fn train_track_carried_300_mm_and_set_down_is_the_same_piece_and_the_game_goes_o
     // covered for a few frames, then drops the old one.
     t.set_state(sid, 1, TagState::Occluded);
     t.run(0.3);
-    let down = Pose::new(p1.pos.x + 300.0 * 0.6, p1.pos.y + 300.0 * 0.8, p1.theta_deg + 30.0);
+    let down = Pose::new(
+        p1.pos.x + 300.0 * 0.6,
+        p1.pos.y + 300.0 * 0.8,
+        p1.theta_deg + 30.0,
+    );
     t.put(sid, 8, down);
     // A straight ahead of it at the new place, so the train can go on.
     // (Laid straight on, the train runs along the tag's +x axis.)
@@ -1411,4 +1429,268 @@ fn train_track_carried_300_mm_and_set_down_is_the_same_piece_and_the_game_goes_o
         "{all:?}"
     );
     assert!(crossed(&all).contains(&key(sid, 9)), "{all:?}");
+}
+
+#[test]
+fn lifted_train_track_counts_down_then_ends_the_game_naming_the_cause() {
+    let mut t = Table::new(GameConfig {
+        seed: 27,
+        carry_timeout_s: 4.0,
+        ..GameConfig::default()
+    });
+    t.start();
+    let p = t.lay(TrackKind::Straight, 1, Lay::Straight);
+    let sid = t.id_of(TrackKind::Straight);
+    t.run_until(10.0, |e| *e == Event::FirstTrack).unwrap();
+    t.run(0.2);
+    assert_eq!(t.game.state().carry_left_s, None);
+    // Picked up and held 40 mm above the table, moving a little.
+    t.set_state(sid, 1, TagState::Lifted);
+    let mut ev = t.step();
+    assert!(ev.contains(&Event::TrainLifted), "{ev:?}");
+    let left = t.game.state().carry_left_s.expect("a countdown");
+    assert!((left - 4.0).abs() < 0.02, "{left}");
+    let mut seen_left = vec![left];
+    for k in 0..(3 * 60) {
+        let drift = Pose::new(p.pos.x + k as f32 * 0.2, p.pos.y, p.theta_deg);
+        t.put(sid, 1, drift);
+        t.set_state(sid, 1, TagState::Lifted);
+        ev.extend(t.step());
+        seen_left.push(t.game.state().carry_left_s.expect("still counting"));
+    }
+    assert!(seen_left.windows(2).all(|w| w[1] < w[0]), "counts down");
+    assert!((seen_left.last().unwrap() - 1.0).abs() < 0.02);
+    assert_eq!(t.game.state().phase, Phase::Running);
+    let beeps: Vec<u32> = ev
+        .iter()
+        .filter_map(|e| match e {
+            Event::CarryCountdown { remaining_s } => Some(*remaining_s),
+            _ => None,
+        })
+        .collect();
+    assert_eq!(beeps, [4, 3, 2, 1]);
+    let ev = t.run(1.1);
+    assert_eq!(
+        ending(&ev),
+        Some(EndCause::TrackLifted { piece: key(sid, 1) })
+    );
+    assert_eq!(
+        host_game::render::ending_label(&EndCause::TrackLifted { piece: key(sid, 1) }),
+        "track held up too long"
+    );
+    let Phase::Over { ending: over } = t.game.state().phase else {
+        panic!("{:?}", t.game.state().phase);
+    };
+    assert_eq!(over.score, 0);
+    assert!((over.time_s - t.game.state().time_s).abs() < 1e-6);
+
+    // Set down in time: the countdown goes and the game goes on.
+    let mut t = Table::with_seed(27);
+    t.start();
+    t.lay(TrackKind::Straight, 1, Lay::Straight);
+    t.run_until(10.0, |e| *e == Event::FirstTrack).unwrap();
+    t.set_state(sid, 1, TagState::Lifted);
+    t.run(4.5);
+    assert!(t.game.state().carry_left_s.is_some());
+    t.set_state(sid, 1, TagState::Seen);
+    let ev = t.run(1.0);
+    assert_eq!(t.game.state().carry_left_s, None);
+    assert!(ev.contains(&Event::TrainSetDown));
+    assert_eq!(t.game.state().phase, Phase::Running);
+}
+
+#[test]
+fn random_exit_is_rolled_at_entry_and_never_rerolled_by_turning_the_piece() {
+    let mut exits = std::collections::BTreeSet::new();
+    for seed in 0..30 {
+        let mut t = Table::with_seed(seed);
+        t.start();
+        t.lay(TrackKind::Straight, 1, Lay::Straight);
+        let r = t.lay(TrackKind::Random, 1, Lay::Straight);
+        let rid = t.id_of(TrackKind::Random);
+        // Before the train comes: nothing rolled, nothing shown beyond the random track.
+        let st = t.game.state();
+        assert_eq!(st.piece(key(rid, 1)).unwrap().random_choice, None);
+        assert_eq!(st.next_connection, None, "seed {seed}");
+        assert!(st.route_ahead.contains(&key(rid, 1)));
+        // The player turns it a quarter and back while the train approaches.
+        let mut ev = Vec::new();
+        for _ in 0..3 {
+            t.put(
+                rid,
+                1,
+                Pose {
+                    theta_deg: r.theta_deg + 90.0,
+                    ..r
+                },
+            );
+            ev.extend(t.run(0.3));
+            t.put(rid, 1, r);
+            ev.extend(t.run(0.3));
+        }
+        assert!(!ev.iter().any(|e| matches!(e, Event::RandomExit { .. })));
+        assert_eq!(
+            t.game.state().piece(key(rid, 1)).unwrap().random_choice,
+            None
+        );
+        // The train enters: one roll, shown as the next connection at the rolled exit.
+        let rolled = t
+            .run_until(20.0, |e| matches!(e, Event::RandomExit { .. }))
+            .expect("train entered");
+        let Event::RandomExit { exit, .. } = rolled else {
+            unreachable!()
+        };
+        exits.insert(exit);
+        let choice = t.game.state().piece(key(rid, 1)).unwrap().random_choice;
+        let (entry, out) = choice.expect("shown once rolled");
+        assert_eq!(entry, 2);
+        let n = t.next();
+        assert_eq!(
+            n.connector,
+            host_game::game::ConnectorRef {
+                piece: key(rid, 1),
+                edge: out
+            }
+        );
+        // Turning it now (the train rides with it) changes nothing either.
+        let mut ev = Vec::new();
+        t.put(
+            rid,
+            1,
+            Pose {
+                theta_deg: r.theta_deg + 90.0,
+                ..r
+            },
+        );
+        ev.extend(t.run(0.2));
+        t.put(rid, 1, r);
+        ev.extend(t.run(0.2));
+        assert!(!ev.iter().any(|e| matches!(e, Event::RandomExit { .. })));
+        assert_eq!(
+            t.game.state().piece(key(rid, 1)).unwrap().random_choice,
+            Some((entry, out))
+        );
+        // It leaves through the rolled exit: the game ends there with no track ahead.
+        let ev = t.run(10.0);
+        assert_eq!(ending(&ev), Some(EndCause::NoTrackAhead));
+        let stop = t.game.state().train.unwrap().pos;
+        let want = r.pos + Vec2::from_angle_deg(r.theta_deg + 90.0 * f32::from(out)) * (S / 2.0);
+        assert!(
+            stop.distance(want) < 0.01,
+            "seed {seed}: {stop:?} vs {want:?}"
+        );
+    }
+    assert_eq!(exits.len(), 3, "{exits:?}");
+}
+
+#[test]
+fn gliding_train_follows_the_target_pieces_full_pose_when_it_moves() {
+    let mut t = Table::with_seed(8);
+    t.start();
+    let n = t.next();
+    // 6 mm short of flush: joined across a visible gap.
+    let mut pose = pose_at(&n, TrackKind::Straight, Lay::Straight, S).unwrap();
+    pose.pos = pose.pos + n.dir * 6.0;
+    let sid = t.id_of(TrackKind::Straight);
+    t.put(sid, 1, pose);
+    // Run to the middle of the gap.
+    let mut ticks = 0;
+    while !t.game.state().train.unwrap().in_gap {
+        t.step();
+        ticks += 1;
+        assert!(ticks < 600, "never reached the gap");
+    }
+    t.run(0.1);
+    let tr = t.game.state().train.unwrap();
+    assert!(tr.in_gap);
+    let local = pose_local(pose, tr.pos);
+    let heading_local = tr.heading_deg - pose.theta_deg;
+    // The player slides and turns the piece ahead within the join's tolerance.
+    let moved = Pose::new(pose.pos.x + 4.0, pose.pos.y - 5.0, pose.theta_deg + 15.0);
+    t.put(sid, 1, moved);
+    t.step();
+    let tr2 = t.game.state().train.unwrap();
+    assert!(tr2.in_gap, "still gliding");
+    // The glide moved with the piece: the same place and heading in its frame, give or
+    // take one tick of travel.
+    let local2 = pose_local(moved, tr2.pos);
+    assert!(
+        local2.distance(local) < tr2.speed_mm_s / 60.0 + 0.01,
+        "{local2:?} vs {local:?}"
+    );
+    let turn =
+        host_game::game::geom::angle_diff_deg(tr2.heading_deg - moved.theta_deg, heading_local);
+    assert!(turn < 0.5, "heading off by {turn} deg");
+    let ev = t.run(5.0);
+    assert_eq!(crossed(&ev), [key(sid, 1)]);
+}
+
+fn pose_local(p: Pose, at: Vec2) -> Vec2 {
+    (at - p.pos).rotated_deg(-p.theta_deg)
+}
+
+#[test]
+fn broken_join_is_shown_where_it_broke_and_fades() {
+    let mut t = Table::with_seed(28);
+    t.start();
+    let p = t.lay(TrackKind::Straight, 1, Lay::Straight);
+    let sid = t.id_of(TrackKind::Straight);
+    let n = t.next();
+    let q = t.lay(TrackKind::Straight, 2, Lay::Straight);
+    assert!(t.game.state().broken_joins.is_empty());
+    t.put(
+        sid,
+        2,
+        Pose::new(
+            q.pos.x + n.dir.x * 40.0,
+            q.pos.y + n.dir.y * 40.0,
+            q.theta_deg,
+        ),
+    );
+    let ev = t.step();
+    assert!(ev.iter().any(|e| matches!(e, Event::Unjoined { .. })));
+    let b = t.game.state().broken_joins.clone();
+    assert_eq!(b.len(), 1, "{b:?}");
+    // Shown at the connector left behind (the first straight's exit).
+    let exit = p.pos + n.dir * (S / 2.0);
+    assert!(
+        b[0].a.distance(exit) < 0.01 || b[0].b.distance(exit) < 0.01,
+        "{b:?}"
+    );
+    let unjoined = ev.iter().find(|e| matches!(e, Event::Unjoined { .. }));
+    assert_eq!(
+        unjoined.and_then(host_game::sound::cue_for),
+        Some(host_game::sound::Cue::Unjoined)
+    );
+    t.run(1.0);
+    assert!(t.game.state().broken_joins[0].age_s > 0.99);
+    t.run(0.6);
+    assert!(t.game.state().broken_joins.is_empty());
+}
+
+#[test]
+fn start_trigger_track_ahead_is_reachable_from_a_profile() {
+    let profile = board_config::Profile::from_toml(
+        "[tags]\nstart = 3\ntrack = [4, 5, 6, 7, 8, 9, 10, 11]\n[game]\n\
+         start_trigger = \"track_ahead\"\nstart_hold_s = 2.0\ncarry_timeout_s = 3.0\n",
+        "p.toml",
+    )
+    .unwrap();
+    let cfg = GameConfig::default().with_profile(&profile).unwrap();
+    assert_eq!(cfg.start_trigger, StartTrigger::TrackAhead);
+    assert_eq!((cfg.start_hold_s, cfg.carry_timeout_s), (2.0, 3.0));
+    assert_eq!(cfg.roles.tracks.len(), 8);
+    assert_eq!(cfg.tag_size_mm, 60.0);
+    let mut t = Table::new(GameConfig {
+        tag_size_mm: S,
+        ..cfg
+    });
+    let ev = t.step();
+    assert!(ev.contains(&Event::GameStarted));
+    assert_eq!(t.game.state().phase, Phase::Station { departs_in_s: None });
+    assert_eq!(t.game.state().dealt.len(), 8);
+    // A deck longer than the track IDs is refused, naming both keys.
+    let short = board_config::Profile::from_toml("[tags]\ntrack = [4, 5]\n", "p.toml").unwrap();
+    let e = GameConfig::default().with_profile(&short).unwrap_err();
+    assert!(e.to_string().contains("2 track IDs"), "{e}");
 }

@@ -138,7 +138,10 @@ impl Session {
         let mut ids: Vec<u16> = roles.board.to_vec();
         ids.push(roles.start);
         ids.extend_from_slice(&roles.tracks);
-        let outside: Vec<u16> = ids.into_iter().filter(|&i| usize::from(i) >= codes).collect();
+        let outside: Vec<u16> = ids
+            .into_iter()
+            .filter(|&i| usize::from(i) >= codes)
+            .collect();
         if !outside.is_empty() {
             self.notes.push(format!(
                 "tag IDs {outside:?} are not in the box's {} dictionary ({codes} codes, IDs \

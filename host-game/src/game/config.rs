@@ -293,7 +293,8 @@ impl GameConfig {
 /// The tile side (mm) for a printed tag side: the tag and a quiet zone of a tenth of its
 /// side on each end (TAG-SPEC: 5 mm around a 50 mm tag, so 60 mm).
 pub fn tile_for_tag(tag_mm: f32) -> f32 {
-    tag_mm * 1.2
+    // Times 6, then divided by 5: exact for whole millimetres (1.2 is not a binary fraction).
+    tag_mm * 6.0 / 5.0
 }
 
 fn kind_from_profile(k: board_config::TrackKind) -> TrackKind {

@@ -530,7 +530,8 @@ impl Game {
         } else {
             self.start_gone_ticks = 0;
         }
-        if !self.start_armed && self.start_gone_ticks >= self.ticks_for(self.cfg.start_rearm_s).max(1)
+        if !self.start_armed
+            && self.start_gone_ticks >= self.ticks_for(self.cfg.start_rearm_s).max(1)
         {
             self.start_armed = true;
         }
@@ -762,8 +763,11 @@ impl Game {
             false
         });
         let pieces = &self.state.pieces;
-        self.meta
-            .retain(|k, _| pieces.binary_search_by_key(&PieceId::Tag(*k), |p| p.id).is_ok());
+        self.meta.retain(|k, _| {
+            pieces
+                .binary_search_by_key(&PieceId::Tag(*k), |p| p.id)
+                .is_ok()
+        });
         self.merge_missing();
     }
 
@@ -811,7 +815,12 @@ impl Game {
         let PieceId::Tag(old_key) = old else {
             return None;
         };
-        if self.state.pieces.iter().any(|p| p.id == old && p.presence == Presence::Ghost) {
+        if self
+            .state
+            .pieces
+            .iter()
+            .any(|p| p.id == old && p.presence == Presence::Ghost)
+        {
             self.aliases.push((old_key, key));
         }
         self.rename(old, PieceId::Tag(key));
@@ -937,7 +946,9 @@ impl Game {
         for b in &mut self.state.broken_joins {
             b.age_s += dt;
         }
-        self.state.broken_joins.retain(|b| b.age_s < BROKEN_JOIN_SHOW_S);
+        self.state
+            .broken_joins
+            .retain(|b| b.age_s < BROKEN_JOIN_SHOW_S);
         for e in &self.events[from..] {
             let Event::Unjoined { a, b } = *e else {
                 continue;

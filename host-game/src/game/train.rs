@@ -93,12 +93,7 @@ impl Game {
     fn gap_ends(&self, from: Vec2, from_dir: Vec2, to: ConnectorRef) -> Option<[Vec2; 4]> {
         let p = self.state.piece(to.piece)?;
         let c = p.connector(to.edge)?;
-        Some([
-            p.pose.apply(from),
-            p.pose.apply_dir(from_dir),
-            c.pos,
-            c.dir,
-        ])
+        Some([p.pose.apply(from), p.pose.apply_dir(from_dir), c.pos, c.dir])
     }
 
     /// The train's board position and unit heading.
