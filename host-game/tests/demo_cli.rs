@@ -105,3 +105,137 @@ fn headless_replay_of_a_raw_stream_ends_with_the_file() {
     assert_eq!(s["games_started"], 0);
     let _ = std::fs::remove_dir_all(&dir);
 }
+
+/// Runs a headless replay of an empty stream (nothing to play, ends at once) with `args`
+/// and returns the seed the binary printed.
+fn launch_seed(args: &[&str]) -> u64 {
+    let path = std::env::temp_dir().join(format!("trax-empty-{}.bin", std::process::id()));
+    std::fs::write(&path, []).unwrap();
+    let out = bin()
+        .arg("--headless")
+        .arg("--replay")
+        .arg(&path)
+        .args(args)
+        .output()
+        .unwrap();
+    let err = String::from_utf8_lossy(&out.stderr).to_string();
+    assert!(out.status.success(), "{err}");
+    let seed = err
+        .lines()
+        .find_map(|l| l.strip_prefix("trax-game: seed "))
+        .and_then(|rest| rest.split_whitespace().next())
+        .and_then(|n| n.parse().ok());
+    seed.unwrap_or_else(|| panic!("no seed printed: {err}"))
+}
+
+/// The first three deals a game with `seed` makes, as the host's game plays them.
+fn first_deals(seed: u64) -> Vec<Vec<(u16, host_game::game::TrackKind)>> {
+    use host_game::game::{
+        BoardCorners, Event, Game, GameConfig, LinkState, Phase, TagInput, TickInput, Vec2,
+    };
+    let mut game = Game::new(GameConfig {
+        seed,
+        start_hold_s: 0.1,
+        station_wait_s: 0.0,
+        ..GameConfig::default()
+    })
+    .unwrap();
+    let board = BoardCorners::from_three(
+        Vec2::new(0.0, 0.0),
+        Vec2::new(600.0, 0.0),
+        Vec2::new(600.0, 400.0),
+    );
+    let start = [TagInput::seen(3, 0, 300.0, 200.0, 0.0)];
+    let mut deals = Vec::new();
+    for _ in 0..(60 * 60) {
+        // Shown until the game ends, then away for a second, then shown again.
+        let away = matches!(game.state().phase, Phase::Over { .. }) && !game.state().start_armed;
+        let tags: &[TagInput] = if away { &[] } else { &start };
+        let ev = game.step(&TickInput {
+            tags,
+            board: Some(board),
+            link: LinkState::Connected,
+        });
+        if ev.contains(&Event::GameStarted) {
+            deals.push(game.state().dealt.clone());
+            if deals.len() == 3 {
+                break;
+            }
+        }
+    }
+    assert_eq!(deals.len(), 3);
+    deals
+}
+
+#[test]
+fn two_launches_without_seed_deal_differently_and_print_the_seed() {
+    let a = launch_seed(&[]);
+    let b = launch_seed(&[]);
+    assert_ne!(a, b, "two launches drew the same seed");
+    assert_ne!(first_deals(a), first_deals(b));
+    // The printed seed replays: --seed N prints N.
+    assert_eq!(launch_seed(&["--seed", "1234"]), 1234);
+    assert_eq!(first_deals(1234), first_deals(1234));
+}
+
+#[test]
+fn profile_errors_name_the_file_and_the_key() {
+    let dir = std::env::temp_dir().join(format!("trax-profile-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let run = |text: &str| {
+        let p = dir.join("p.toml");
+        std::fs::write(&p, text).unwrap();
+        let out = bin()
+            .args(["--headless", "--replay", "/nonexistent/x.bin", "--profile"])
+            .arg(&p)
+            .output()
+            .unwrap();
+        assert_eq!(out.status.code(), Some(1));
+        let err = String::from_utf8_lossy(&out.stderr).to_string();
+        assert!(!err.contains("panicked"), "{err}");
+        err
+    };
+    let e = run("[game]\nstart_trigger = \"whenever\"\n");
+    assert!(e.contains("p.toml:2:") && e.contains("track_ahead"), "{e}");
+    let e = run("[tags]\ntrack = [4, 5, 6]\n");
+    assert!(
+        e.contains("p.toml") && e.contains("tags.track") && e.contains("game.deck"),
+        "{e}"
+    );
+    let out = bin()
+        .args([
+            "--headless",
+            "--replay",
+            "/nonexistent/x.bin",
+            "--profile",
+            "/nonexistent/p.toml",
+        ])
+        .output()
+        .unwrap();
+    let e = String::from_utf8_lossy(&out.stderr);
+    assert!(
+        e.contains("/nonexistent/p.toml: cannot read the profile"),
+        "{e}"
+    );
+    // A shipped profile is accepted (then the missing replay file is the error).
+    let shipped = concat!(
+        env!("CARGO_MANIFEST_DIR"),
+        "/../board-config/profiles/rpi4-usb-webcam.toml"
+    );
+    let out = bin()
+        .args([
+            "--headless",
+            "--replay",
+            "/nonexistent/x.bin",
+            "--profile",
+            shipped,
+        ])
+        .output()
+        .unwrap();
+    let e = String::from_utf8_lossy(&out.stderr);
+    assert!(
+        e.contains("replay file /nonexistent/x.bin does not exist"),
+        "{e}"
+    );
+    let _ = std::fs::remove_dir_all(&dir);
+}

@@ -119,7 +119,8 @@ impl Session {
     fn apply_hello(&mut self, h: &trax_wire::Hello) {
         let tile = tile_for_tag(h.tag_size_mm);
         let now = self.game.config().tag_size_mm;
-        if (tile - now).abs() > 0.01 {
+        // Written so that a NaN from the box counts as different (and is then refused).
+        if !((tile - now).abs() <= 0.01) {
             match self.game.set_tag_size_mm(tile) {
                 Ok(()) => self.notes.push(format!(
                     "the box's tags are {} mm (Hello): tiles of {tile} mm, not {now} mm; \
@@ -228,5 +229,59 @@ impl Session {
     /// The record so far, to add the figures only the caller knows (PNGs, link counters).
     pub fn summary_mut(&mut self) -> &mut Summary {
         &mut self.summary
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn hello(tag_mm: f32, codes: usize) -> Msg {
+        let mut c = trax_wire::heapless::Vec::new();
+        for i in 0..codes {
+            let _ = c.push(i as u16);
+        }
+        let mut family = trax_wire::heapless::String::new();
+        let _ = family.push_str("trax9");
+        Msg::Hello(trax_wire::Hello {
+            protocol: trax_wire::PROTOCOL_VERSION,
+            firmware: trax_wire::heapless::String::new(),
+            width: 640,
+            height: 480,
+            fx: 500.0,
+            fy: 500.0,
+            cx: 319.5,
+            cy: 239.5,
+            dist: [0.0; 5],
+            tag_size_mm: tag_mm,
+            family,
+            codes: c,
+        })
+    }
+
+    #[test]
+    fn hello_tag_size_sets_the_tile_and_its_codes_check_the_roles() {
+        let cfg = GameConfig::default()
+            .with_profile(&board_config::Profile::default())
+            .unwrap();
+        let mut s = Session::new(cfg).unwrap();
+        assert_eq!(s.game().config().tag_size_mm, 60.0);
+        // The box agrees (50 mm tags, 13 codes): nothing to say.
+        assert_eq!(s.take(&hello(50.0, 13)), Applied::Hello);
+        assert!(s.drain_notes().is_empty());
+        assert_eq!(s.game().config().tag_size_mm, 60.0);
+        // 40 mm tags: 48 mm tiles, and the operator is told which key to fix.
+        s.take(&hello(40.0, 13));
+        assert_eq!(s.game().config().tag_size_mm, 48.0);
+        let notes = s.drain_notes();
+        assert!(notes.len() == 1 && notes[0].contains("tag_mm = 40"), "{notes:?}");
+        // A dictionary of 10 codes cannot show tags 10, 11, 12.
+        s.take(&hello(40.0, 10));
+        let notes = s.drain_notes();
+        assert!(notes.len() == 1 && notes[0].contains("[10, 11, 12]"), "{notes:?}");
+        // Nonsense from the box is refused, the tile kept.
+        s.take(&hello(f32::NAN, 13));
+        assert_eq!(s.game().config().tag_size_mm, 48.0);
+        assert_eq!(s.drain_notes().len(), 1);
     }
 }
