@@ -119,8 +119,8 @@ impl Session {
     fn apply_hello(&mut self, h: &trax_wire::Hello) {
         let tile = tile_for_tag(h.tag_size_mm);
         let now = self.game.config().tag_size_mm;
-        // Written so that a NaN from the box counts as different (and is then refused).
-        if !((tile - now).abs() <= 0.01) {
+        // A NaN from the box counts as different (and is then refused).
+        if !tile.is_finite() || (tile - now).abs() > 0.01 {
             match self.game.set_tag_size_mm(tile) {
                 Ok(()) => self.notes.push(format!(
                     "the box's tags are {} mm (Hello): tiles of {tile} mm, not {now} mm; \
