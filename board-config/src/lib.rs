@@ -752,7 +752,10 @@ mod tests {
         assert_eq!(p.game.extra_tracks, ExtraTracks::Straight);
         assert_eq!(p.game.carry_timeout_s, 3.0);
         let e = err("[game]\ndeck = []\n");
-        assert!(e.starts_with("profile.toml: game.deck = []: expected a non-empty"), "{e}");
+        assert!(
+            e.starts_with("profile.toml: game.deck = []: expected a non-empty"),
+            "{e}"
+        );
         let e = err("[game]\ncarry_timeout_s = 0.0\n");
         assert!(e.contains("game.carry_timeout_s = 0"), "{e}");
         let e = err("[game]\ndeck = [\"loop\"]\n");

@@ -274,11 +274,17 @@ mod tests {
         s.take(&hello(40.0, 13));
         assert_eq!(s.game().config().tag_size_mm, 48.0);
         let notes = s.drain_notes();
-        assert!(notes.len() == 1 && notes[0].contains("tag_mm = 40"), "{notes:?}");
+        assert!(
+            notes.len() == 1 && notes[0].contains("tag_mm = 40"),
+            "{notes:?}"
+        );
         // A dictionary of 10 codes cannot show tags 10, 11, 12.
         s.take(&hello(40.0, 10));
         let notes = s.drain_notes();
-        assert!(notes.len() == 1 && notes[0].contains("[10, 11, 12]"), "{notes:?}");
+        assert!(
+            notes.len() == 1 && notes[0].contains("[10, 11, 12]"),
+            "{notes:?}"
+        );
         // Nonsense from the box is refused, the tile kept.
         s.take(&hello(f32::NAN, 13));
         assert_eq!(s.game().config().tag_size_mm, 48.0);

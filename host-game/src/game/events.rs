@@ -60,7 +60,8 @@ pub enum Event {
         /// Whole seconds still to hold.
         remaining_s: u32,
     },
-    /// The start tag went away before the hold was complete.
+    /// The start tag was out of view longer than `start_dropout_s` before the hold was
+    /// complete: the hold starts again from zero.
     StartCancelled,
     /// A game was set up: types dealt, the station placed with the train on it.
     GameStarted,

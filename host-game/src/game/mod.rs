@@ -166,7 +166,8 @@ pub enum Phase {
     },
     /// The train is moving.
     Running,
-    /// The game ended; the start tag starts another.
+    /// The game ended; the start tag starts another once it has been taken away and shown
+    /// again ([`GameState::start_armed`]), or by itself with [`StartTrigger::TrackAhead`].
     Over {
         /// How it ended.
         ending: Ending,
