@@ -37,11 +37,11 @@ pub struct Params {
     /// refined on the grey image either way.
     pub split_percent: u8,
     /// Tiles: the frame is thresholded from its 3 x 3 average when its noise range (the
-    /// spread of the quietest quarter of the 8 x 8 tiles, at least 6 grey levels) reaches
-    /// this many percent of the bright level (the 90th percentile of the tile maxima):
-    /// default 18, 0 = never. A dim room needs it, since noise there breaks thin ink into
-    /// fragments; a bright frame with the same noise does not. Smoothing costs about 2 M
-    /// instructions per frame.
+    /// spread of the quietest quarter of the 8 x 8 tiles, clipped tiles left out; at least
+    /// 6 grey levels) reaches this many percent of the lit paper's level (the 90th
+    /// percentile of the tile maxima): default 18, 0 = never. A dim room needs it, since
+    /// noise there breaks thin ink into fragments; a bright frame with the same noise does
+    /// not. Smoothing costs about 2 M instructions per frame.
     pub smooth_noise: u8,
     /// Grey levels between local minimum and maximum below which pixels are left out
     /// (default 12; raise for very noisy frames, lower for very dim ones).

@@ -281,7 +281,10 @@ impl Thresholder {
                 break;
             }
         }
-        let quarter = (tx * ty) as u32 / 4;
+        // Clipped tiles (black below the black level, or saturated) have no spread at all
+        // and say nothing about the noise: leave them out.
+        let quarter = ((tx * ty) as u32 - hist[0]) / 4;
+        hist[0] = 0;
         let mut acc = 0;
         let mut noise = 0u16;
         for (v, &n) in hist.iter().enumerate() {
