@@ -133,6 +133,24 @@ pub struct Word {
     pub bits: u16,
     /// Smallest distance of a cell's level from the ink/paper midpoint (0..0.5).
     pub min_margin: f32,
+    /// Bit index of the cell with that smallest margin: the likeliest misread.
+    pub weakest: u8,
+    /// The second smallest margin: how sure the other eight cells are.
+    pub second_margin: f32,
+}
+
+impl Word {
+    /// Whether `m`, the code nearest this word, is a safe reading: an exact match, or one
+    /// corrected bit that is the weakest cell while every other cell reads clearly (at
+    /// least `clear` from the midpoint). A small or blurred tag can misread two cells; the
+    /// code then sits one bit from another tag's, and only the cells' margins tell.
+    pub fn accepts(&self, m: &Match, code: u16, clear: f32) -> bool {
+        match m.bit_errors {
+            0 => true,
+            1 => (self.bits ^ code) & 0x1ff == 1 << self.weakest && self.second_margin >= clear,
+            _ => false,
+        }
+    }
 }
 
 /// Offsets of the sample points within a cell (unit square; a cell is 0.2 wide).
@@ -142,6 +160,8 @@ const CELL_OFFSETS: [f32; 3] = [-0.05, 0.0, 0.05];
 pub fn read_word(s: &TagSampler, side: usize) -> Word {
     let mut bits = 0u16;
     let mut min_margin = f32::MAX;
+    let mut second_margin = f32::MAX;
+    let mut weakest = 0u8;
     for r in 0..3 {
         for c in 0..3 {
             let (cs, ct) = (0.3 + 0.2 * c as f32, 0.3 + 0.2 * r as f32);
@@ -156,10 +176,22 @@ pub fn read_word(s: &TagSampler, side: usize) -> Word {
             if v < 0.5 {
                 bits |= 1 << (3 * r + c);
             }
-            min_margin = min_margin.min(libm::fabsf(v - 0.5));
+            let margin = libm::fabsf(v - 0.5);
+            if margin < min_margin {
+                second_margin = min_margin;
+                min_margin = margin;
+                weakest = (3 * r + c) as u8;
+            } else if margin < second_margin {
+                second_margin = margin;
+            }
         }
     }
-    Word { bits, min_margin }
+    Word {
+        bits,
+        min_margin,
+        weakest,
+        second_margin,
+    }
 }
 
 #[cfg(test)]

@@ -379,6 +379,9 @@ fn decode(
     }
     let word = code::read_word(&sampler, slot.side);
     let m = code::lookup(word.bits, params.max_bit_errors as u32)?;
+    if !word.accepts(&m, code::code_of(m.id)?, 0.15) {
+        return None;
+    }
     let k = slot.side;
     // With the code known, the paper cells give the paper level from inside the tag; a
     // second pass locates the edges against it (see `corners::refine_levels`).

@@ -206,6 +206,12 @@ pub fn evaluate(
                 continue;
             }
             if t.id != d.id {
+                if std::env::var("WRONG").is_ok() {
+                    eprintln!(
+                        "wrong id: seed {seed} true {} read {} bit errors {} side {side:.1} contrast {:.0}",
+                        t.id, d.id, d.bit_errors, t.contrast
+                    );
+                }
                 score.wrong_id += 1;
                 continue;
             }
