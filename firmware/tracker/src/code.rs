@@ -98,20 +98,47 @@ pub struct Slot {
 /// Looks for the slot in the border band of every side; `None` unless exactly one side
 /// clearly has it (the thesis took any hole and sometimes read tags rotated).
 pub fn find_slot(s: &TagSampler) -> Option<Slot> {
-    let mut scores = [0.0f32; 4];
-    for (k, score) in scores.iter_mut().enumerate() {
-        let mut sum = 0.0;
+    // The slot is judged twice: against the tag's level planes, and against the ink and
+    // paper right beside it (the band on either side of it, the quiet zone outside it). A
+    // hard shadow edge across the tag bends no plane, but the slot's neighbours share its
+    // light. Either may decide; if both do, they must agree.
+    let mut global = [0.0f32; 4];
+    let mut local = [0.0f32; 4];
+    let mut local_ok = true;
+    for k in 0..4 {
+        let raw = |u: f32, t: f32| {
+            let (a, b) = rot(k, u, t);
+            s.raw(a, b)
+        };
+        let ink = 0.5 * (raw(0.24, SLOT_T) + raw(0.76, SLOT_T));
+        let paper = raw(0.5, -crate::sampler::QUIET);
+        local_ok &= paper - ink > 0.5 * (s.paper.at(0.5, 0.5) - s.ink.at(0.5, 0.5)).max(2.0);
+        let (mut sum, mut sum_local) = (0.0, 0.0);
         for &u in &SLOT_POS {
             // The brightest of three rows across the 2 mm slot tolerates small corner errors.
-            let mut best = f32::MIN;
+            let (mut best, mut best_raw) = (f32::MIN, f32::MIN);
             for dt in [-0.012f32, 0.0, 0.012] {
                 let (a, b) = rot(k, u, SLOT_T + dt);
                 best = best.max(s.level(a, b));
+                best_raw = best_raw.max(s.raw(a, b));
             }
             sum += best;
+            sum_local += (best_raw - ink) / (paper - ink).max(1.0);
         }
-        *score = sum / SLOT_POS.len() as f32;
+        global[k] = sum / SLOT_POS.len() as f32;
+        local[k] = sum_local / SLOT_POS.len() as f32;
     }
+    let by_planes = decide_slot(&global);
+    let by_neighbours = if local_ok { decide_slot(&local) } else { None };
+    match (by_planes, by_neighbours) {
+        (Some(a), Some(b)) if a.side != b.side => None,
+        (Some(a), _) => Some(a),
+        (None, b) => b,
+    }
+}
+
+/// The side whose slot score stands out clearly from all three others, if one does.
+fn decide_slot(scores: &[f32; 4]) -> Option<Slot> {
     let mut order = [0usize, 1, 2, 3];
     order.sort_unstable_by(|&a, &b| scores[b].total_cmp(&scores[a]));
     let (best, second) = (scores[order[0]], scores[order[1]]);

@@ -186,6 +186,11 @@ impl<'v, 'a> TagSampler<'v, 'a> {
         (sample(self.view, &self.map, s, t) - lo) / (hi - lo).max(1.0)
     }
 
+    /// Raw grey level at unit-square point (s, t).
+    pub fn raw(&self, s: f32, t: f32) -> f32 {
+        sample(self.view, &self.map, s, t)
+    }
+
     /// The map from the unit square to the image.
     pub fn map(&self) -> &SquareMap {
         &self.map
