@@ -35,6 +35,12 @@ fn main() {
     if let Some(v) = env("MINC") {
         params.min_contrast = v as u8;
     }
+    if let Some(v) = env("TWICE") {
+        params.smooth_twice = v as u8;
+    }
+    if let Some(v) = env("MINTC") {
+        params.min_tag_contrast = v as u8;
+    }
     if let Some(v) = env("GAMMA") {
         params.gamma = v;
     }

@@ -43,6 +43,10 @@ pub struct Params {
     /// noise there breaks thin ink into fragments; a bright frame with the same noise does
     /// not. Smoothing costs about 2 M instructions per frame.
     pub smooth_noise: u8,
+    /// Tiles: noise range, in percent of the lit paper's level, from which the smoothed frame
+    /// is averaged once more (3 x 3 twice, about a 5 x 5 kernel) for the threshold only
+    /// (default 30; 255 = never).
+    pub smooth_twice: u8,
     /// Grey levels between local minimum and maximum below which pixels are left out
     /// (default 12; raise for very noisy frames, lower for very dim ones).
     pub min_contrast: u8,
@@ -77,6 +81,7 @@ impl Default for Params {
             tile_spread: 1,
             split_percent: 40,
             smooth_noise: 18,
+            smooth_twice: 30,
             min_contrast: 12,
             min_contrast_percent: 35,
             min_area_px: 150,

@@ -95,6 +95,7 @@ pub struct Thresholder {
     col_max: Vec<u8>,
     prev_row: Vec<u32>,
     smooth: Vec<u8>,
+    smooth2: Vec<u8>,
     ring: Vec<u16>,
     smoothed: bool,
     noise: u16,
@@ -127,6 +128,7 @@ impl Thresholder {
             col_max: vec![0; 2 * width],
             prev_row: vec![0; width],
             smooth: vec![0; width * height],
+            smooth2: vec![0; width * height],
             ring: vec![0; 3 * width],
             smoothed: false,
             noise: 0,
@@ -184,11 +186,20 @@ impl Thresholder {
                     // average instead (noise / 3); corners are still refined on the frame.
                     self.smooth3(view);
                     let buf = core::mem::take(&mut self.smooth);
+                    let mut twice = core::mem::take(&mut self.smooth2);
+                    let very = noise * 100 >= params.smooth_twice as u16 * self.bright;
                     if let Ok(sv) = GrayView::grey(&buf, self.width, self.height) {
-                        noise = self.tile_extremes(&sv);
-                        self.tiles(&sv, noise, consts.0, consts.1, consts.2, consts.3, out);
+                        if very {
+                            box3(&sv, &mut self.ring, &mut twice);
+                        }
+                        let src = if very { &twice } else { &buf };
+                        if let Ok(tv) = GrayView::grey(src, self.width, self.height) {
+                            noise = self.tile_extremes(&tv);
+                            self.tiles(&tv, noise, consts.0, consts.1, consts.2, consts.3, out);
+                        }
                     }
                     self.smooth = buf;
+                    self.smooth2 = twice;
                 } else {
                     self.tiles(view, noise, consts.0, consts.1, consts.2, consts.3, out);
                 }
@@ -297,57 +308,10 @@ impl Thresholder {
         noise
     }
 
-    /// 3 x 3 box average of `view` into `self.smooth`, in integers (one row of sums per row
-    /// of the window, kept in a three-row ring).
+    /// 3 x 3 box average of `view` into `self.smooth`.
     #[inline(never)]
     fn smooth3(&mut self, view: &GrayView) {
-        let (w, h) = (self.width, self.height);
-        if w < 2 || h < 2 {
-            for y in 0..h {
-                for x in 0..w {
-                    self.smooth[y * w + x] = view.get(x, y);
-                }
-            }
-            return;
-        }
-        let step = view.step();
-        let hsum = |row: &[u8], out: &mut [u16]| {
-            if step == 1 {
-                let row = &row[..w];
-                out[0] = 2 * row[0] as u16 + row[1] as u16;
-                for (o, p) in out[1..w - 1].iter_mut().zip(row.windows(3)) {
-                    *o = p[0] as u16 + p[1] as u16 + p[2] as u16;
-                }
-                out[w - 1] = row[w - 2] as u16 + 2 * row[w - 1] as u16;
-            } else {
-                let p = |x: usize| row[x * step] as u16;
-                out[0] = 2 * p(0) + p(1);
-                for (x, o) in out.iter_mut().enumerate().take(w - 1).skip(1) {
-                    *o = p(x - 1) + p(x) + p(x + 1);
-                }
-                out[w - 1] = p(w - 2) + 2 * p(w - 1);
-            }
-        };
-        let ring = &mut self.ring;
-        hsum(view.row(0), &mut ring[..w]);
-        hsum(view.row(1), &mut ring[w..2 * w]);
-        for y in 0..h {
-            if y >= 1 && y + 1 < h {
-                let k = (y + 1) % 3;
-                hsum(view.row(y + 1), &mut ring[k * w..(k + 1) * w]);
-            }
-            let (a, b, c) = (y.saturating_sub(1) % 3, y % 3, (y + 1).min(h - 1) % 3);
-            let out = &mut self.smooth[y * w..(y + 1) * w];
-            let (ra, rb, rc) = (
-                &ring[a * w..(a + 1) * w],
-                &ring[b * w..(b + 1) * w],
-                &ring[c * w..(c + 1) * w],
-            );
-            for (((o, &p), &q), &r) in out.iter_mut().zip(ra).zip(rb).zip(rc) {
-                // Division by 9 as a multiply: 7282 / 65536 = 1 / 9 to 4e-5.
-                *o = (((p + q + r) as u32 * 7282 + 32768) >> 16) as u8;
-            }
-        }
+        box3(view, &mut self.ring, &mut self.smooth);
     }
 
     #[allow(clippy::too_many_arguments)] // the tile method's constants, each documented in Params
@@ -585,6 +549,57 @@ impl Thresholder {
                     orow[x / 64] |= 1 << (x % 64);
                 }
             }
+        }
+    }
+}
+
+/// 3 x 3 box average of `view` into `out` (`width * height`, row major), in integers: one
+/// row of horizontal sums per row of the window, kept in `ring` (three rows).
+fn box3(view: &GrayView, ring: &mut [u16], out: &mut [u8]) {
+    let (w, h) = (view.width(), view.height());
+    if w < 2 || h < 2 {
+        for y in 0..h {
+            for x in 0..w {
+                out[y * w + x] = view.get(x, y);
+            }
+        }
+        return;
+    }
+    let step = view.step();
+    let hsum = |row: &[u8], out: &mut [u16]| {
+        if step == 1 {
+            let row = &row[..w];
+            out[0] = 2 * row[0] as u16 + row[1] as u16;
+            for (o, p) in out[1..w - 1].iter_mut().zip(row.windows(3)) {
+                *o = p[0] as u16 + p[1] as u16 + p[2] as u16;
+            }
+            out[w - 1] = row[w - 2] as u16 + 2 * row[w - 1] as u16;
+        } else {
+            let p = |x: usize| row[x * step] as u16;
+            out[0] = 2 * p(0) + p(1);
+            for (x, o) in out.iter_mut().enumerate().take(w - 1).skip(1) {
+                *o = p(x - 1) + p(x) + p(x + 1);
+            }
+            out[w - 1] = p(w - 2) + 2 * p(w - 1);
+        }
+    };
+    hsum(view.row(0), &mut ring[..w]);
+    hsum(view.row(1), &mut ring[w..2 * w]);
+    for y in 0..h {
+        if y >= 1 && y + 1 < h {
+            let k = (y + 1) % 3;
+            hsum(view.row(y + 1), &mut ring[k * w..(k + 1) * w]);
+        }
+        let (a, b, c) = (y.saturating_sub(1) % 3, y % 3, (y + 1).min(h - 1) % 3);
+        let o = &mut out[y * w..(y + 1) * w];
+        let (ra, rb, rc) = (
+            &ring[a * w..(a + 1) * w],
+            &ring[b * w..(b + 1) * w],
+            &ring[c * w..(c + 1) * w],
+        );
+        for (((o, &p), &q), &r) in o.iter_mut().zip(ra).zip(rb).zip(rc) {
+            // Division by 9 as a multiply: 7282 / 65536 = 1 / 9 to 4e-5.
+            *o = (((p + q + r) as u32 * 7282 + 32768) >> 16) as u8;
         }
     }
 }
