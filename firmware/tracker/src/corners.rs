@@ -283,9 +283,34 @@ fn edge_crossing(
     const STEPS: usize = 9;
     let mut prof = [0.0f32; STEPS];
     let h = 2.0 * reach / (STEPS - 1) as f32;
-    for (k, v) in prof.iter_mut().enumerate() {
-        let s = -reach + h * k as f32;
-        *v = lin.sample(view, base[0] + n[0] * s, base[1] + n[1] * s);
+    let (x0, y0) = (base[0] - n[0] * reach, base[1] - n[1] * reach);
+    let (x1, y1) = (base[0] + n[0] * reach, base[1] + n[1] * reach);
+    let (wmax, hmax) = ((view.width() - 1) as f32, (view.height() - 1) as f32);
+    let inside = |x: f32, y: f32| x >= 0.0 && y >= 0.0 && x < wmax && y < hmax;
+    if inside(x0, y0) && inside(x1, y1) {
+        // The whole profile lies inside the frame (the usual case): walk it without clamps.
+        let (data, stride, step) = view.raw();
+        let (dx, dy) = (n[0] * h, n[1] * h);
+        for (k, v) in prof.iter_mut().enumerate() {
+            let (x, y) = (x0 + dx * k as f32, y0 + dy * k as f32);
+            let (xi, yi) = (x as u32 as usize, y as u32 as usize);
+            let (ax, ay) = (x - xi as f32, y - yi as f32);
+            let i = yi * stride + xi * step;
+            let Some(p) = data.get(i..=i + stride + step) else {
+                return None;
+            };
+            let l = &lin.lut;
+            let (a, b) = (l[p[0] as usize], l[p[step] as usize]);
+            let (c, d) = (l[p[stride] as usize], l[p[stride + step] as usize]);
+            let top = a + (b - a) * ax;
+            let bot = c + (d - c) * ax;
+            *v = top + (bot - top) * ay;
+        }
+    } else {
+        for (k, v) in prof.iter_mut().enumerate() {
+            let s = -reach + h * k as f32;
+            *v = lin.sample(view, base[0] + n[0] * s, base[1] + n[1] * s);
+        }
     }
     let inner = (prof[0] + prof[1]) * 0.5;
     let outer = (prof[STEPS - 1] + prof[STEPS - 2]) * 0.5;

@@ -151,6 +151,13 @@ impl<'a> GrayView<'a> {
         self.data[y * self.stride + x * self.step]
     }
 
+    /// The bytes, the row stride and the pixel step, for stages that walk the buffer
+    /// themselves (pixel (x, y) is at `y * stride + x * step`).
+    #[inline]
+    pub fn raw(&self) -> (&'a [u8], usize, usize) {
+        (self.data, self.stride, self.step)
+    }
+
     /// Pixels (x0, y0), (x0 + 1, y0), (x0, y0 + 1), (x0 + 1, y0 + 1), clamped to the frame:
     /// the four neighbours of a bilinear sample, read with one bounds check inside the frame.
     #[inline]
