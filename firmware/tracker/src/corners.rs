@@ -296,9 +296,7 @@ fn edge_crossing(
             let (xi, yi) = (x as u32 as usize, y as u32 as usize);
             let (ax, ay) = (x - xi as f32, y - yi as f32);
             let i = yi * stride + xi * step;
-            let Some(p) = data.get(i..=i + stride + step) else {
-                return None;
-            };
+            let p = data.get(i..=i + stride + step)?;
             let l = &lin.lut;
             let (a, b) = (l[p[0] as usize], l[p[step] as usize]);
             let (c, d) = (l[p[stride] as usize], l[p[stride + step] as usize]);
