@@ -27,7 +27,9 @@ pub const HELD_OUT: SeedSet = SeedSet::HeldOut;
 pub fn seed(set: SeedSet, scenario: Scenario, k: u64) -> u64 {
     match set {
         SeedSet::Tune => 1000 + k * 7919 + scenario as u64 * 104729,
-        SeedSet::HeldOut => 9_000_017 + k * 15_485_863 + scenario as u64 * 2_750_159,
+        // A first held-out set (9_000_017 + k * 15_485_863 + scenario * 2_750_159) was run
+        // in aggregate during development; this one was first run for the final figures.
+        SeedSet::HeldOut => 71_000_003 + k * 19_999_999 + scenario as u64 * 3_333_331,
     }
 }
 
