@@ -214,10 +214,10 @@ impl Detector {
             min_area: self.params.min_area_px as f32,
             max_area,
         };
-        // A frame smoothed against heavy noise is also read smoothed: border levels, slot
-        // and cells then average nine pixels each. Edges are still located on the frame
-        // itself, where the extra blur cannot spread a small tag's edge into its
-        // neighbourhood.
+        // A frame smoothed against heavy noise is also read smoothed: the coarse edges, border
+        // levels, slot and cells then average nine pixels each. The final edges are located
+        // on the frame itself, where the extra blur cannot spread a small tag's edge into
+        // its neighbourhood.
         let smoothed = self.thresholder.smoothed_view();
         let levels = smoothed.as_ref().unwrap_or(view);
         let borders = self.contours.borders();
@@ -330,8 +330,10 @@ fn plateau_levels(
     Some(out)
 }
 
-/// Corners (located on `view`), slot and code (read on `levels`: the frame or its smoothed
-/// copy) of one rough quad; `None` unless everything checks out.
+/// Corners, slot and code of one rough quad; `None` unless everything checks out. `levels`
+/// is the frame or, when it was smoothed against noise, its smoothed copy: the first, coarse
+/// corner pass, the border levels, the slot and the cells are read there; the final corners
+/// are located on the frame itself (`view`).
 #[allow(clippy::too_many_arguments)] // the stage's inputs, each used once
 fn decode(
     view: &GrayView,
@@ -345,7 +347,7 @@ fn decode(
 ) -> Option<Detection> {
     let min_contrast = params.min_tag_contrast as f32;
     let q = if params.refine_edges {
-        corners::refine(view, rough, min_contrast, linear, lens)?
+        corners::refine(levels, rough, min_contrast, linear, lens)?
     } else {
         *rough
     };
