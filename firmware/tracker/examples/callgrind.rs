@@ -9,6 +9,10 @@
 //!     target/release/examples/callgrind [SCENARIO] [SEED]
 //! ```
 //!
+//! With `--pipeline` it counts one `Pipeline::process` (detection, poses, table frame and
+//! tracks) on the default board scene of `benches/detect.rs` after ten settling frames,
+//! inside `measured_process`.
+//!
 //! With `--features bench-apriltag` and `--apriltag` after the arguments, it counts AprilTag 3
 //! instead (tag36h11 frame of the bench, decimation 2, 1 thread) inside `measured_apriltag`:
 //! the same toggle pattern `'*measured_*'` covers both. `scripts/bench-tracker.sh` runs it
@@ -17,7 +21,7 @@
 use std::hint::black_box;
 use std::process::ExitCode;
 use trax_sim::{Renderer, Scenario, Scene};
-use trax_tracker::{Detector, GrayView, Limits, Params};
+use trax_tracker::{CameraModel, Detector, GrayView, Limits, Params, Pipeline, Roles, TrackParams};
 
 const W: usize = 640;
 const H: usize = 480;
@@ -26,6 +30,56 @@ const H: usize = 480;
 #[inline(never)]
 fn measured_detect(det: &mut Detector, view: &GrayView) -> usize {
     det.detect(black_box(view)).map_or(0, |d| d.len())
+}
+
+/// The pipeline call callgrind counts.
+#[inline(never)]
+fn measured_process(p: &mut Pipeline, view: &GrayView, t_us: u64) -> usize {
+    p.process(black_box(view), t_us)
+        .map_or(0, |r| r.tags().len())
+}
+
+/// One steady-state `Pipeline::process` on the default board scene.
+fn pipeline() -> ExitCode {
+    let scene = Scene::board_default(Scenario::Indirect);
+    let rendered = Renderer::new(W, H).and_then(|mut r| {
+        r.render(&scene, 7)?;
+        Ok(r.pixels().to_vec())
+    });
+    let Ok(pixels) = rendered else {
+        eprintln!("callgrind: cannot render the board scene");
+        return ExitCode::FAILURE;
+    };
+    let Ok(view) = GrayView::grey(&pixels, W, H) else {
+        eprintln!("callgrind: the rendered frame is not {W}x{H}");
+        return ExitCode::FAILURE;
+    };
+    let c = &scene.camera;
+    let camera = CameraModel {
+        fx: c.fx as f32,
+        fy: c.fy as f32,
+        cx: c.cx as f32,
+        cy: c.cy as f32,
+        dist: c.dist.map(|d| d as f32),
+    };
+    let mut p = Pipeline::new(
+        W,
+        H,
+        Params::default(),
+        Limits::default(),
+        camera,
+        scene.tags[0].size_mm as f32,
+        Roles::default(),
+        TrackParams::default(),
+    );
+    let mut t_us = 0;
+    for _ in 0..10 {
+        t_us += 33_333;
+        let _ = p.process(&view, t_us);
+    }
+    let tags = measured_process(&mut p, &view, t_us + 33_333);
+    println!("pipeline: default board, {tags} tags reported");
+    ExitCode::SUCCESS
 }
 
 #[cfg(feature = "bench-apriltag")]
@@ -44,6 +98,9 @@ fn measured_apriltag(
 
 fn main() -> ExitCode {
     let mut args: Vec<String> = std::env::args().skip(1).collect();
+    if args.iter().any(|a| a == "--pipeline") {
+        return pipeline();
+    }
     let april = args.iter().any(|a| a == "--apriltag");
     args.retain(|a| a != "--apriltag");
     let name = args.first().map_or("indirect", String::as_str);

@@ -267,6 +267,31 @@ impl Detector {
     }
 }
 
+/// Bow (sagitta, pixels) below which a side is fitted as a straight line in the raw frame.
+const MIN_BOW_PX: f32 = 0.1;
+
+/// How far the lens bows the sides of quad `q` off straight, in pixels: the sagitta of a side
+/// as long as the quad's longest, at the quad's distance from the principal point, from the
+/// radial terms' curvature (d^2/dr^2 of k1 r^3 + k2 r^5 + k3 r^7).
+fn lens_bow_px(lens: &CameraModel, q: &Quad) -> f32 {
+    let [k1, k2, _, _, k3] = lens.dist;
+    let c = [
+        0.25 * (q[0][0] + q[1][0] + q[2][0] + q[3][0]),
+        0.25 * (q[0][1] + q[1][1] + q[2][1] + q[3][1]),
+    ];
+    let f = lens.fx.max(lens.fy).max(1.0);
+    let r = libm::hypotf((c[0] - lens.cx) / lens.fx, (c[1] - lens.cy) / lens.fy);
+    let mut side = 0.0f32;
+    for i in 0..4 {
+        let (a, b) = (q[i], q[(i + 1) % 4]);
+        side = side.max(libm::hypotf(b[0] - a[0], b[1] - a[1]));
+    }
+    let l = side / f;
+    let r2 = r * r;
+    let curvature = 6.0 * k1 * r + 20.0 * k2 * r * r2 + 42.0 * k3 * r * r2 * r2;
+    libm::fabsf(curvature) * l * l / 8.0 * f
+}
+
 /// Ink and paper levels (linear light, read on `view`) for each side of the quad under `sampler`: ink from
 /// the middle of that side's border band, paper from the centres of the code's paper cells
 /// (`code` read with the slot on `slot_side`), both where the printed areas are wide.
@@ -346,6 +371,9 @@ fn decode(
     outer: u32,
 ) -> Option<Detection> {
     let min_contrast = params.min_tag_contrast as f32;
+    // Straightening edge points through the lens costs a Newton solve each: only worth it
+    // where the lens bows this tag's sides measurably.
+    let lens = lens.filter(|l| lens_bow_px(l, rough) > MIN_BOW_PX);
     let q = if params.refine_edges {
         corners::refine(levels, rough, min_contrast, linear, lens)?
     } else {
