@@ -40,6 +40,8 @@ pub struct FrameStats {
     pub truncated: bool,
     /// Noise range the threshold measured (grey levels; see [`Params::smooth_noise`]).
     pub noise: u16,
+    /// Spread reached by one 8 x 8 tile in twenty, grey levels: the strongest edges' contrast.
+    pub edge_range: u16,
     /// The frame was thresholded from its 3 x 3 average because of heavy noise.
     pub smoothed: bool,
     /// Time per stage (zero unless timed).
@@ -256,6 +258,7 @@ impl Detector {
             tags: self.detections.len() as u32,
             truncated,
             noise: self.thresholder.noise(),
+            edge_range: self.thresholder.edge_range(),
             smoothed: self.thresholder.smoothed(),
             times: StageTimes {
                 threshold: t1.wrapping_sub(t0),

@@ -38,14 +38,15 @@ pub struct Params {
     pub split_percent: u8,
     /// Tiles: the frame is thresholded from its 3 x 3 average when its noise range (the
     /// spread of the quietest quarter of the 8 x 8 tiles, clipped tiles left out; at least
-    /// 6 grey levels) reaches this many percent of the lit paper's level (the 90th
-    /// percentile of the tile maxima): default 18, 0 = never. A dim room needs it, since
-    /// noise there breaks thin ink into fragments; a bright frame with the same noise does
-    /// not. Smoothing costs about 2 M instructions per frame.
+    /// 6 grey levels) reaches this many percent of its edge contrast (the spread that one
+    /// tile in twenty reaches): default 18, 0 = never. A dim room needs it, since noise
+    /// there breaks thin ink into fragments; a bright frame with the same noise does not,
+    /// nor does a dark table, where the tags' paper is the only light. Smoothing costs
+    /// about 2 M instructions per frame.
     pub smooth_noise: u8,
-    /// Tiles: noise range, in percent of the lit paper's level, from which the smoothed frame
+    /// Tiles: noise range, in percent of the edge contrast, from which the smoothed frame
     /// is averaged once more (3 x 3 twice, about a 5 x 5 kernel) for the threshold only
-    /// (default 30; 255 = never).
+    /// (default 40; 255 = never).
     pub smooth_twice: u8,
     /// Grey levels between local minimum and maximum below which pixels are left out
     /// (default 12; raise for very noisy frames, lower for very dim ones).
@@ -81,7 +82,7 @@ impl Default for Params {
             tile_spread: 1,
             split_percent: 40,
             smooth_noise: 18,
-            smooth_twice: 30,
+            smooth_twice: 40,
             min_contrast: 12,
             min_contrast_percent: 35,
             min_area_px: 150,

@@ -99,7 +99,7 @@ pub struct Thresholder {
     ring: Vec<u16>,
     smoothed: bool,
     noise: u16,
-    bright: u16,
+    edge_range: u16,
 }
 
 /// Marks a tile without enough contrast to set its own threshold.
@@ -132,7 +132,7 @@ impl Thresholder {
             ring: vec![0; 3 * width],
             smoothed: false,
             noise: 0,
-            bright: 255,
+            edge_range: 255,
         }
     }
 
@@ -147,6 +147,12 @@ impl Thresholder {
             return None;
         }
         GrayView::grey(&self.smooth, self.width, self.height).ok()
+    }
+
+    /// Spread reached by one tile in twenty in the last frame (before smoothing), grey levels:
+    /// the contrast of its strongest edges.
+    pub fn edge_range(&self) -> u16 {
+        self.edge_range
     }
 
     /// Noise range of the last frame, grey levels: the spread of the quietest quarter of the
@@ -167,10 +173,11 @@ impl Thresholder {
         match params.threshold {
             ThresholdMethod::Tiles => {
                 let mut noise = self.tile_extremes(view);
-                // Noise matters relative to the light: in a dim frame ink and paper are only
-                // a few noise ranges apart, in a bright one the same noise is harmless.
+                // Noise matters relative to the tags' contrast: in a dim frame ink and paper
+                // are only a few noise ranges apart, in a bright one the same noise is
+                // harmless, and so it is beside a dark table, where paper is the only light.
                 let limit = params.smooth_noise as u16;
-                self.smoothed = limit > 0 && noise >= 6 && noise * 100 >= limit * self.bright;
+                self.smoothed = limit > 0 && noise >= 6 && noise * 100 >= limit * self.edge_range;
                 let consts = (
                     if self.smoothed {
                         params.min_contrast / 2
@@ -187,7 +194,7 @@ impl Thresholder {
                     self.smooth3(view);
                     let buf = core::mem::take(&mut self.smooth);
                     let mut twice = core::mem::take(&mut self.smooth2);
-                    let very = noise * 100 >= params.smooth_twice as u16 * self.bright;
+                    let very = noise * 100 >= params.smooth_twice as u16 * self.edge_range;
                     if let Ok(sv) = GrayView::grey(&buf, self.width, self.height) {
                         if very {
                             box3(&sv, &mut self.ring, &mut twice);
@@ -276,19 +283,18 @@ impl Thresholder {
         // 2. The sensor noise sets a floor for the contrast: a quarter of the tiles are
         //    bare table or paper, whose spread is noise and texture alone.
         let mut hist = [0u32; 256];
-        let mut bright = [0u32; 256];
         for (&lo, &hi) in self.tmin.iter().zip(self.tmax.iter()) {
             hist[(hi - lo) as usize] += 1;
-            bright[hi as usize] += 1;
         }
-        // The level nine tiles in ten stay below: what lit paper reaches in this frame.
-        let tenth = (tx * ty) as u32 / 10;
+        // The spread that one tile in twenty reaches: the contrast of the frame's strongest
+        // edges, ink against paper where there are tags.
+        let twentieth = (tx * ty) as u32 / 20;
         let mut acc = 0;
-        self.bright = 255;
-        for (v, &n) in bright.iter().enumerate().rev() {
+        self.edge_range = 255;
+        for (v, &n) in hist.iter().enumerate().rev() {
             acc += n;
-            if acc > tenth {
-                self.bright = v as u16;
+            if acc > twentieth {
+                self.edge_range = v as u16;
                 break;
             }
         }

@@ -181,8 +181,8 @@ pub fn evaluate(
         if std::env::var("NOISE").is_ok() {
             let st = det.stats();
             eprintln!(
-                "seed {seed} noise {} smoothed {} tags {}",
-                st.noise, st.smoothed, st.tags
+                "seed {seed} noise {} edge {} smoothed {} tags {}",
+                st.noise, st.edge_range, st.smoothed, st.tags
             );
         }
         let found = det.detect(&view).expect("detect");
@@ -244,6 +244,15 @@ pub fn evaluate(
                 score.found += 1;
             }
             matched[i] = true;
+        }
+        if std::env::var("PERFRAME").is_ok() {
+            let n = truth
+                .tags
+                .iter()
+                .enumerate()
+                .filter(|(i, t)| matched[*i] && t.visible >= 0.999 && t.contrast >= 10.0)
+                .count();
+            eprintln!("frame {seed} matched {n}");
         }
         for (i, t) in truth.tags.iter().enumerate() {
             if t.visible >= 0.999 && t.contrast >= 10.0 {
