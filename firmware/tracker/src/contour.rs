@@ -73,6 +73,7 @@ pub struct Contours {
     max_borders: usize,
     max_traces: usize,
     truncated: bool,
+    points_full: bool,
 }
 
 /// Neighbour offsets, counter-clockwise on screen (rows grow downward): E, NE, N, NW, W, SW, S, SE.
@@ -96,6 +97,7 @@ impl Contours {
             max_borders,
             max_traces,
             truncated: false,
+            points_full: false,
         }
     }
 
@@ -112,6 +114,11 @@ impl Contours {
     /// Whether a limit (points, borders or traces) was hit in the last frame.
     pub fn truncated(&self) -> bool {
         self.truncated
+    }
+
+    /// Whether the point arena (`max_points`) was the limit hit in the last frame.
+    pub fn points_full(&self) -> bool {
+        self.points_full
     }
 
     /// Number of borders traced (recorded or not) in the last frame.
@@ -151,6 +158,7 @@ impl Contours {
         self.borders.clear();
         self.points.clear();
         self.truncated = false;
+        self.points_full = false;
         let w = self.width;
         let wpr = bin.words_per_row();
         for y in 0..self.height {
@@ -363,6 +371,7 @@ impl Contours {
         }
         if arena_full {
             self.truncated = true;
+            self.points_full = true;
         }
         if (keep_outer || (is_hole && want_record)) && self.borders.len() < self.max_borders {
             let n = perimeter.max(1) as f32;

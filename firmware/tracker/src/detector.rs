@@ -37,8 +37,21 @@ pub struct FrameStats {
     pub tags: u32,
     /// A limit (tags, contours or contour points) was hit: some tags may be missing.
     pub truncated: bool,
+    /// Which limits were hit (each also sets `truncated`).
+    pub limits: LimitHits,
     /// Time per stage (zero unless timed).
     pub times: StageTimes,
+}
+
+/// The detector's limits ([`crate::params::Limits`]) hit in one frame.
+#[derive(Debug, Clone, Copy, Default, PartialEq, Eq)]
+pub struct LimitHits {
+    /// More tags decoded than `max_tags`: the rest of the frame was not decoded.
+    pub tags: bool,
+    /// The border store (`max_contours`, or the trace table) was full.
+    pub contours: bool,
+    /// The contour point arena (`max_contour_points`) was full.
+    pub contour_points: bool,
 }
 
 /// Why a frame could not be processed.
@@ -202,6 +215,7 @@ impl Detector {
         };
         let borders = self.contours.borders();
         let mut truncated = self.contours.truncated();
+        let mut tags_full = false;
         let mut quads = 0u32;
         for (bi, b) in borders.iter().enumerate() {
             if b.is_hole || b.len == 0 {
@@ -217,6 +231,7 @@ impl Detector {
             };
             if self.detections.len() >= self.limits.max_tags {
                 truncated = true;
+                tags_full = true;
                 break;
             }
             self.detections.push(det);
@@ -227,6 +242,11 @@ impl Detector {
             quads,
             tags: self.detections.len() as u32,
             truncated,
+            limits: LimitHits {
+                tags: tags_full,
+                contours: self.contours.truncated() && !self.contours.points_full(),
+                contour_points: self.contours.points_full(),
+            },
             times: StageTimes {
                 threshold: t1.wrapping_sub(t0),
                 contours: t2.wrapping_sub(t1),

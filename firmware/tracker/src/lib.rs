@@ -13,6 +13,7 @@
 //! - [`camera`], [`homography`], [`pose`]: lens model, homography and 3D pose per tag;
 //! - [`table`]: the table frame from the board tags and planar poses;
 //! - [`track`]: confirmation, occlusion and stabilisation across frames;
+//! - [`cover`]: whether a missed tag's place shows a cover or bare table (removed);
 //! - [`pipeline`]: all of the above behind one per-frame call.
 //!
 //! The core is `no_std`. Every buffer is allocated once, when a [`detector::Detector`] is
@@ -30,6 +31,7 @@ pub mod camera;
 pub mod code;
 pub mod contour;
 pub mod corners;
+pub mod cover;
 pub mod detector;
 pub mod homography;
 pub mod params;

@@ -12,7 +12,7 @@
 //! one for a few frames (board or camera moved) replaces it and sets `table_changed`.
 
 use crate::camera::CameraModel;
-use crate::detector::{DetectError, Detection, Detector, FrameStats};
+use crate::detector::{DetectError, Detection, Detector, FrameStats, LimitHits};
 use crate::params::{Limits, Params};
 use crate::pose::{estimate_pose_normalised, TagPose};
 use crate::table::{Planar, Roles, TableError, TableFrame, TableParams, TagGeometry};
@@ -74,6 +74,24 @@ pub struct PipelineTimes {
     pub track: u64,
 }
 
+/// The limits hit in one frame: which capacity was too small, so what may be missing.
+#[derive(Debug, Clone, Copy, Default, PartialEq, Eq)]
+pub struct FrameLimits {
+    /// The detector's limits (tags per frame, contours, contour points).
+    pub detector: LimitHits,
+    /// Tag observations of this frame that no track took because every track slot
+    /// (`TrackParams::max_tracks`) was in use.
+    pub untracked: u16,
+}
+
+impl FrameLimits {
+    /// Whether any limit was hit.
+    pub fn any(&self) -> bool {
+        let d = self.detector;
+        d.tags || d.contours || d.contour_points || self.untracked > 0
+    }
+}
+
 /// Everything the tracker knows after one frame; buffers are reused frame to frame.
 #[derive(Debug, Clone)]
 pub struct FrameReport {
@@ -85,8 +103,10 @@ pub struct FrameReport {
     pub table_changed: bool,
     /// Why this frame gave no table estimate (e.g. a board tag covered); `None` when it did.
     pub table_error: Option<TableError>,
-    /// A limit was hit: some tags may be missing from this frame.
+    /// A limit was hit: some tags may be missing from this frame (see `limits`).
     pub truncated: bool,
+    /// Which limits were hit in this frame.
+    pub limits: FrameLimits,
     /// The detector's statistics for this frame.
     pub detect_stats: FrameStats,
     /// Stage times.
@@ -154,6 +174,7 @@ impl Pipeline {
                 table_changed: false,
                 table_error: None,
                 truncated: false,
+                limits: FrameLimits::default(),
                 detect_stats: FrameStats::default(),
                 times: PipelineTimes::default(),
                 tags: Vec::with_capacity(track_params.max_tracks.clamp(1, 4096)),
@@ -175,6 +196,11 @@ impl Pipeline {
     /// Replaces the plane-fit and lifted thresholds; takes effect from the next frame.
     pub fn set_table_params(&mut self, params: TableParams) {
         self.table_params = params;
+    }
+
+    /// The tracker (its cumulative counters: observations dropped, tracks removed).
+    pub fn tracker(&self) -> &Tracker {
+        &self.tracker
     }
 
     /// Forgets the table frame and all tracks (e.g. after the camera was moved).
@@ -277,7 +303,9 @@ impl Pipeline {
         if r.table_changed {
             self.tracker.restart_filters();
         }
-        let tracks = self.tracker.update(&self.observations);
+        // The frame goes along: resting tracks learn the table around them from it, and a
+        // missed tag's place is judged in it (covered or removed).
+        let tracks = self.tracker.update_in(&self.observations, Some(view));
         r.tags.clear();
         for t in tracks.iter().take(r.tags.capacity()) {
             r.tags.push(TagReport {
@@ -290,6 +318,11 @@ impl Pipeline {
                 quality: t.quality,
             });
         }
+        r.limits = FrameLimits {
+            detector: stats.limits,
+            untracked: self.tracker.dropped_last(),
+        };
+        r.truncated = stats.truncated || r.limits.any();
         let t3 = clock();
         r.times = PipelineTimes {
             detect: t1.wrapping_sub(t0),

@@ -2,8 +2,16 @@
 //!
 //! - A new tag is reported once it was seen in `confirm_frames` consecutive frames at a
 //!   consistent place, so a tag moving fast is not mistaken for two.
-//! - A tag that vanishes stays reported as occluded, with its last pose, for
-//!   `occluded_frames` frames (a hand over a track must not break the railway), then goes.
+//! - A tag that vanishes stays reported as occluded, with its last pose, while its place
+//!   does not show bare table (a hand over a track must not break the railway), and goes
+//!   once it does. A resting tag's track learns how the table around it looks
+//!   ([`crate::cover::Surround`]); when the tag is missed, its place is judged in the
+//!   frame: bare table for `removed_frames` frames in a row drops the track, anything else
+//!   (a hand, an arm, a cup, the tag unreadable) keeps it, up to `occluded_max_frames`.
+//!   A track that could not learn its surround (it never rested, or no frame was given)
+//!   keeps the plain time limit of `occluded_frames`. A track keeps its number through a
+//!   cover, and a tag moved a little under the cover comes back as the same track (the
+//!   gate of a missed track is twice as wide).
 //! - Only 13 codes exist but a game set has 16 tags: one ID may be at several places.
 //!   Each place is its own track, matched by proximity, with its own track number.
 //! - A resting tag (its corners moved, summed over the four, less than `move_px` from the
@@ -16,12 +24,17 @@
 //!
 //! Storage is sized once in [`Tracker::new`]; [`Tracker::update`] allocates nothing.
 
+use crate::cover::{Look, Surround};
 use crate::pose::TagPose;
 use crate::table::{wrap_deg, Planar};
+use crate::view::GrayView;
 use alloc::vec::Vec;
 
 /// Largest averaging window, in frames (the per-track ring buffer's size).
 pub const MAX_WINDOW: usize = 64;
+/// Frames a seen tag must have stayed still (corners within `move_px`) before its track
+/// learns the table around it: a tag still being put down is not learnt with the hand.
+pub const SETTLE_FRAMES: u16 = 4;
 
 /// Tracking parameters; see each field for unit, typical value and effect.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -31,9 +44,18 @@ pub struct TrackParams {
     pub max_tracks: usize,
     /// Consecutive frames a new tag must be seen before it is reported (default 2).
     pub confirm_frames: u8,
-    /// Frames a vanished tag stays reported as occluded before it is dropped
+    /// Frames a vanished tag whose place cannot be judged (no surround learnt, no frame
+    /// given, or the place leaves the image) stays reported as occluded before it is dropped
     /// (default 30, one second at 30 fps; the thesis used 5).
     pub occluded_frames: u16,
+    /// Frames a vanished tag whose place shows a cover stays reported as occluded
+    /// (default 1800, one minute at 30 fps; at least 300 keeps the 10 s a hand may rest).
+    /// A cover that stays longer is taken as a tag gone under something for good.
+    pub occluded_max_frames: u16,
+    /// Consecutive frames in which a vanished tag's place must show bare table before the
+    /// track is dropped (1..=15, default 3: one frame's noise cannot drop a covered tag,
+    /// and a removed tag is gone in a tenth of a second).
+    pub removed_frames: u8,
     /// Smallest distance in pixels between a detection's centre and a track's last centre
     /// that still counts as the same tag (default 40).
     pub gate_px: f32,
@@ -55,6 +77,8 @@ impl Default for TrackParams {
             max_tracks: 64,
             confirm_frames: 2,
             occluded_frames: 30,
+            occluded_max_frames: 1800,
+            removed_frames: 3,
             gate_px: 40.0,
             gate_sides: 1.0,
             move_px: 4.0,
@@ -135,6 +159,14 @@ struct Track {
     /// The previous frame was held back as a suspected corner error.
     suspect: Option<[[f32; 2]; 4]>,
     output: Option<Planar>,
+    /// Consecutive seen frames with the corners still (within `move_px` of the previous).
+    still: u16,
+    /// How the table around the resting tag looks.
+    surround: Surround,
+    /// Consecutive missed frames whose place showed bare table.
+    bare_run: u8,
+    /// Consecutive missed frames whose place could not be judged.
+    unknown_run: u16,
 }
 
 impl Track {
@@ -155,6 +187,10 @@ impl Track {
             anchor_n: 1,
             suspect: None,
             output: None,
+            still: 0,
+            surround: Surround::new(),
+            bare_run: 0,
+            unknown_run: 0,
         };
         t.restart(obs);
         t
@@ -284,6 +320,8 @@ pub struct Tracker {
     assignment: Vec<Option<usize>>,
     next_number: u16,
     dropped: u32,
+    dropped_last: u16,
+    removed: u32,
 }
 
 impl Tracker {
@@ -293,6 +331,7 @@ impl Tracker {
             window: params.window.clamp(1, MAX_WINDOW),
             max_tracks: params.max_tracks.clamp(1, 4096),
             confirm_frames: params.confirm_frames.max(1),
+            removed_frames: params.removed_frames.clamp(1, 15),
             ..params
         };
         Tracker {
@@ -302,6 +341,8 @@ impl Tracker {
             params,
             next_number: 0,
             dropped: 0,
+            dropped_last: 0,
+            removed: 0,
         }
     }
 
@@ -319,6 +360,17 @@ impl Tracker {
     /// per-frame capacity given to [`Tracker::new`]).
     pub fn dropped(&self) -> u32 {
         self.dropped
+    }
+
+    /// Observations of the last update that were dropped for the same reasons as
+    /// [`Tracker::dropped`] (0 when the track store had room).
+    pub fn dropped_last(&self) -> u16 {
+        self.dropped_last
+    }
+
+    /// Confirmed tracks dropped so far because their place showed bare table.
+    pub fn removed(&self) -> u32 {
+        self.removed
     }
 
     /// Restarts every track's averaging window (e.g. when the table frame was replaced, so
@@ -348,10 +400,22 @@ impl Tracker {
         }
     }
 
-    /// Feeds one frame's observations; returns the confirmed tracks. Allocates nothing.
+    /// Feeds one frame's observations without the frame: a missed tag's place cannot be
+    /// judged, so every missed track keeps the plain `occluded_frames` limit. Allocates nothing.
     pub fn update(&mut self, observations: &[Observation]) -> &[TrackReport] {
+        self.update_in(observations, None)
+    }
+
+    /// Feeds one frame's observations with the grey frame they came from, which resting
+    /// tracks learn their surroundings from and missed tracks are judged in (covered or
+    /// removed, see [`crate::cover`]); returns the confirmed tracks. Allocates nothing.
+    pub fn update_in(
+        &mut self,
+        observations: &[Observation],
+        view: Option<&GrayView>,
+    ) -> &[TrackReport] {
         let n = observations.len().min(self.assignment.capacity());
-        self.dropped += (observations.len() - n) as u32;
+        let mut dropped = observations.len() - n;
         let observations = &observations[..n];
         self.assignment.clear();
         self.assignment.resize(n, None);
@@ -385,16 +449,38 @@ impl Tracker {
             if let Some(ti) = self.assignment[oi] {
                 let params = self.params;
                 let t = &mut self.tracks[ti];
+                let moved: f32 = obs
+                    .corners
+                    .iter()
+                    .zip(t.last.corners.iter())
+                    .map(|(a, b)| libm::hypotf(a[0] - b[0], a[1] - b[1]))
+                    .sum();
+                if moved <= params.move_px && !obs.lifted {
+                    t.still = t.still.saturating_add(1);
+                } else {
+                    // Another place (or off the table): what was learnt is not around it.
+                    t.still = 0;
+                    t.surround.forget();
+                }
+                if t.still >= SETTLE_FRAMES {
+                    if let Some(v) = view {
+                        t.surround.learn(v, &obs.corners);
+                    }
+                }
                 t.observe(obs, &params);
                 t.missed = 0;
+                t.bare_run = 0;
+                t.unknown_run = 0;
                 t.hits = t.hits.saturating_add(1);
                 if t.hits >= params.confirm_frames {
                     t.confirmed = true;
                 }
             }
         }
-        // Tracks not seen: tentative ones go, confirmed ones turn occluded, then go.
-        let hold = self.params.occluded_frames;
+        // Tracks not seen: tentative ones go, confirmed ones turn occluded and stay while
+        // their place shows a cover; bare table (or the time limit) drops them.
+        let params = self.params;
+        let mut removed = 0;
         self.tracks.retain_mut(|t| {
             if t.matched {
                 return true;
@@ -404,8 +490,25 @@ impl Tracker {
             }
             t.missed = t.missed.saturating_add(1);
             t.suspect = None;
-            t.missed <= hold
+            let look = view.map_or(Look::Unknown, |v| t.surround.judge(v, &t.last.corners));
+            match look {
+                Look::Bare => t.bare_run = t.bare_run.saturating_add(1),
+                Look::Covered => {
+                    t.bare_run = 0;
+                    t.unknown_run = 0;
+                }
+                Look::Unknown => {
+                    t.bare_run = 0;
+                    t.unknown_run = t.unknown_run.saturating_add(1);
+                }
+            }
+            if t.bare_run >= params.removed_frames {
+                removed += 1;
+                return false;
+            }
+            t.unknown_run <= params.occluded_frames && t.missed <= params.occluded_max_frames
         });
+        self.removed += removed;
         // Unmatched observations start tentative tracks, unless they duplicate a track of
         // the same ID that this frame already updated.
         for (oi, obs) in observations.iter().enumerate() {
@@ -423,7 +526,7 @@ impl Tracker {
                 continue;
             }
             if self.tracks.len() >= self.params.max_tracks {
-                self.dropped += 1;
+                dropped += 1;
                 continue;
             }
             let number = self.free_number();
@@ -433,6 +536,8 @@ impl Tracker {
             }
             self.tracks.push(t);
         }
+        self.dropped = self.dropped.saturating_add(dropped as u32);
+        self.dropped_last = dropped.min(u16::MAX as usize) as u16;
         self.reports.clear();
         for t in self.tracks.iter().filter(|t| t.confirmed) {
             let state = if t.missed > 0 {
@@ -441,6 +546,12 @@ impl Tracker {
                 TrackState::Lifted
             } else {
                 TrackState::Seen
+            };
+            // Quality fades over the time the track may still be held.
+            let hold = if t.surround.is_valid() {
+                params.occluded_max_frames
+            } else {
+                params.occluded_frames
             };
             let fade = 1.0 - t.missed as f32 / (hold as f32 + 1.0);
             self.reports.push(TrackReport {

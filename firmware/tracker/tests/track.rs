@@ -340,3 +340,472 @@ fn capacity_is_fixed_and_overflow_is_counted() {
     assert_eq!(r.len(), 3);
     assert!(tr.dropped() >= 3, "dropped {}", tr.dropped());
 }
+
+// ---------------------------------------------------------------------------------------
+// Covered or removed, on simulator frames through the whole pipeline.
+//
+// A static scene is rendered `CYCLE` times with different noise seeds and the renders are
+// fed in turn, so a 10 s cover costs a handful of renders; every change of the scene
+// (a hand, a removed or moved tag) renders afresh. The sequence test in tests/tests/
+// renders every frame.
+
+mod covered {
+    use trax_sim::render::{FrameTruth, Renderer};
+    use trax_sim::scene::{Hand, Scenario, Scene, Surface, BOARD_AREA_MM};
+    use trax_tracker::camera::CameraModel;
+    use trax_tracker::params::{Limits, Params};
+    use trax_tracker::pipeline::{Pipeline, TagReport};
+    use trax_tracker::table::Roles;
+    use trax_tracker::track::{TrackParams, TrackState};
+    use trax_tracker::view::GrayView;
+
+    /// Noise variants rendered per static scene.
+    const CYCLE: usize = 4;
+    const W: usize = 640;
+    const H: usize = 480;
+
+    /// Something drawn over the rendered frame (a cup), by pixel.
+    type Overlay = Box<dyn Fn(usize, usize, u8) -> u8>;
+
+    pub struct Rig {
+        pub scene: Scene,
+        renderer: Renderer,
+        pipeline: Pipeline,
+        renders: Vec<Vec<u8>>,
+        pub truth: FrameTruth,
+        next: usize,
+        seed: u64,
+        frame: u64,
+        pub overlay: Option<Overlay>,
+    }
+
+    impl Rig {
+        pub fn new(scene: Scene) -> Rig {
+            let c = &scene.camera;
+            let cam = CameraModel {
+                fx: c.fx as f32,
+                fy: c.fy as f32,
+                cx: c.cx as f32,
+                cy: c.cy as f32,
+                dist: c.dist.map(|d| d as f32),
+            };
+            let size = scene.tags[0].size_mm as f32;
+            Rig {
+                renderer: Renderer::new(W, H).expect("renderer"),
+                pipeline: Pipeline::new(
+                    W,
+                    H,
+                    Params::default(),
+                    Limits::default(),
+                    cam,
+                    size,
+                    Roles::default(),
+                    TrackParams::default(),
+                ),
+                scene,
+                renders: Vec::new(),
+                truth: FrameTruth::default(),
+                next: 0,
+                seed: 100,
+                frame: 0,
+                overlay: None,
+            }
+        }
+
+        /// Call after changing the scene or the overlay: the next frames show the change.
+        pub fn changed(&mut self) {
+            self.renders.clear();
+        }
+
+        /// Feeds the next frame; returns the reported tracks.
+        pub fn step(&mut self) -> Vec<TagReport> {
+            if self.renders.is_empty() {
+                for _ in 0..CYCLE {
+                    self.seed += 1;
+                    self.truth = self
+                        .renderer
+                        .render(&self.scene, self.seed)
+                        .expect("render");
+                    let mut px = self.renderer.pixels().to_vec();
+                    if let Some(o) = &self.overlay {
+                        for y in 0..H {
+                            for x in 0..W {
+                                px[y * W + x] = o(x, y, px[y * W + x]);
+                            }
+                        }
+                    }
+                    self.renders.push(px);
+                }
+                self.next = 0;
+            }
+            let px = &self.renders[self.next % CYCLE];
+            self.next += 1;
+            let view = GrayView::grey(px, W, H).expect("view");
+            self.frame += 1;
+            let r = self
+                .pipeline
+                .process(&view, self.frame * 33_333)
+                .expect("frame");
+            r.tags().to_vec()
+        }
+
+        /// Runs `n` frames, returning the last report.
+        pub fn run(&mut self, n: usize) -> Vec<TagReport> {
+            let mut last = Vec::new();
+            for _ in 0..n {
+                last = self.step();
+            }
+            last
+        }
+
+        /// Image centre of scene tag `i` (from the last render's truth).
+        pub fn centre_px(&self, i: usize) -> [f64; 2] {
+            let c = &self.truth.tags[i].corners;
+            [
+                c.iter().map(|p| p[0]).sum::<f64>() / 4.0,
+                c.iter().map(|p| p[1]).sum::<f64>() / 4.0,
+            ]
+        }
+
+        /// Track number of scene tag `i`, which must be reported Seen with a planar pose
+        /// within 3 mm of its place.
+        pub fn track_of(&self, tags: &[TagReport], i: usize) -> u16 {
+            let t = &self.scene.tags[i];
+            let b = to_board(t.x_mm, t.y_mm);
+            let r = tags
+                .iter()
+                .filter(|r| r.id == t.id && r.state == TrackState::Seen)
+                .find(|r| r.planar.is_some_and(|p| dist(p, b) < 3.0))
+                .unwrap_or_else(|| panic!("scene tag {i} (id {}) not reported: {tags:?}", t.id));
+            r.track
+        }
+    }
+
+    /// Simulator table (x, y) -> board (x, y) of `Scene::board_default`.
+    pub fn to_board(x: f64, y: f64) -> [f64; 2] {
+        [x + BOARD_AREA_MM[0] / 2.0, BOARD_AREA_MM[1] / 2.0 - y]
+    }
+
+    pub fn dist(p: trax_tracker::table::Planar, b: [f64; 2]) -> f64 {
+        (p.x_mm as f64 - b[0]).hypot(p.y_mm as f64 - b[1])
+    }
+
+    /// Scene index of the track tag at (x, y) = (-45, 85) in `board_default`: top row, so a
+    /// hand reaching from the far side covers it without its forearm crossing other tags.
+    fn top_row_tag(scene: &Scene) -> usize {
+        scene
+            .tags
+            .iter()
+            .position(|t| (t.x_mm + 45.0).abs() < 1.0 && (t.y_mm - 85.0).abs() < 1.0)
+            .expect("a track tag at (-45, 85)")
+    }
+
+    /// A hand resting over tag `i`, reaching in from the far side of the table.
+    fn hand_over(scene: &Scene, i: usize) -> Hand {
+        let t = &scene.tags[i];
+        Hand::new(t.x_mm, t.y_mm, -90.0)
+    }
+
+    #[test]
+    fn hand_over_a_tag_keeps_it_occluded_for_more_than_10_s_with_its_track_number() {
+        let mut rig = Rig::new(Scene::board_default(Scenario::Indirect));
+        let i = top_row_tag(&rig.scene);
+        let tags = rig.run(30);
+        let number = rig.track_of(&tags, i);
+        let place = to_board(rig.scene.tags[i].x_mm, rig.scene.tags[i].y_mm);
+        let h = hand_over(&rig.scene, i);
+        rig.scene.hands.push(h);
+        rig.changed();
+        let (mut occluded, mut worst_mm) = (0, 0.0f64);
+        for f in 0..330 {
+            let tags = rig.step();
+            assert_eq!(rig.truth.tags[i].visible, 0.0, "the hand must hide the tag");
+            let r = tags
+                .iter()
+                .find(|r| r.track == number)
+                .unwrap_or_else(|| panic!("frame {f} of the cover: track {number} lost"));
+            assert_eq!(r.id, rig.scene.tags[i].id);
+            occluded += (r.state == TrackState::Occluded) as usize;
+            worst_mm = worst_mm.max(dist(r.planar.expect("planar"), place));
+        }
+        eprintln!("hand over a tag for 330 frames: occluded in {occluded}, worst {worst_mm:.2} mm");
+        assert_eq!(occluded, 330, "a hidden tag is reported Occluded");
+        assert!(worst_mm < 1.0, "{worst_mm} mm");
+        rig.scene.hands.clear();
+        rig.changed();
+        let tags = rig.run(3);
+        assert_eq!(rig.track_of(&tags, i), number, "the track number changed");
+    }
+
+    #[test]
+    fn removed_tag_is_gone_within_15_frames_and_the_rest_stay() {
+        let mut rig = Rig::new(Scene::board_default(Scenario::Indirect));
+        let i = top_row_tag(&rig.scene);
+        let tags = rig.run(30);
+        let number = rig.track_of(&tags, i);
+        let before = tags.len();
+        rig.scene.tags.remove(i);
+        rig.changed();
+        let mut gone_after = None;
+        for f in 1..=40 {
+            let tags = rig.step();
+            if gone_after.is_none() && !tags.iter().any(|r| r.track == number) {
+                gone_after = Some(f);
+            }
+            if gone_after.is_some() {
+                assert_eq!(tags.len(), before - 1, "frame {f}: {tags:?}");
+            }
+        }
+        eprintln!("removed tag gone after {gone_after:?} frames");
+        let f = gone_after.expect("the removed tag is still reported after 40 frames");
+        assert!(f <= 15, "gone after {f} frames");
+    }
+
+    #[test]
+    fn tag_moved_a_little_while_covered_returns_as_the_same_track() {
+        let mut rig = Rig::new(Scene::board_default(Scenario::Indirect));
+        let i = top_row_tag(&rig.scene);
+        let tags = rig.run(30);
+        let number = rig.track_of(&tags, i);
+        let h = hand_over(&rig.scene, i);
+        rig.scene.hands.push(h);
+        rig.changed();
+        rig.run(20);
+        // Under the hand, the tag is pushed 12 mm and turned 15 degrees.
+        rig.scene.tags[i].x_mm += 9.0;
+        rig.scene.tags[i].y_mm -= 8.0;
+        rig.scene.tags[i].theta_deg += 15.0;
+        rig.changed();
+        let tags = rig.run(40);
+        assert!(
+            tags.iter()
+                .any(|r| r.track == number && r.state == TrackState::Occluded),
+            "the covered tag was dropped: {tags:?}"
+        );
+        rig.scene.hands.clear();
+        rig.changed();
+        let tags = rig.run(3);
+        assert_eq!(rig.track_of(&tags, i), number, "came back as another track");
+        assert_eq!(
+            tags.iter().filter(|r| r.id == rig.scene.tags[i].id).count(),
+            tags.iter()
+                .filter(|r| r.id == rig.scene.tags[i].id)
+                .map(|r| r.track)
+                .collect::<std::collections::BTreeSet<_>>()
+                .len(),
+        );
+    }
+
+    /// Learns every track tag's surround on bare frames, then prints and returns the
+    /// judge's figures for `tags` under `change`: (look, [level ratio, texture mismatch,
+    /// threshold, area level, area spread, table spread]).
+    fn judged(
+        scenario: Scenario,
+        surface: Surface,
+        change: impl Fn(&mut Scene),
+    ) -> Vec<(usize, trax_tracker::cover::Look, [f32; 8], usize, usize)> {
+        use trax_tracker::cover::Surround;
+        let mut scene = Scene::board_default(scenario);
+        scene.surface = surface;
+        let mut renderer = Renderer::new(W, H).expect("renderer");
+        let corners: Vec<[[f32; 2]; 4]> = trax_sim::render::truth(&scene)
+            .tags
+            .iter()
+            .map(|t| t.corners.map(|p| [p[0] as f32, p[1] as f32]))
+            .collect();
+        let mut s = vec![Surround::new(); scene.tags.len()];
+        for k in 0..12 {
+            renderer.render(&scene, 500 + k).expect("render");
+            let view = GrayView::grey(renderer.pixels(), W, H).expect("view");
+            for (s, c) in s.iter_mut().zip(corners.iter()) {
+                s.learn(&view, c);
+            }
+        }
+        let mut changed = scene.clone();
+        change(&mut changed);
+        let truth = trax_sim::render::truth(&changed);
+        let hidden: Vec<usize> = (0..scene.tags.len())
+            .filter(|&i| {
+                let t = &scene.tags[i];
+                let still_there = changed
+                    .tags
+                    .iter()
+                    .position(|c| c.id == t.id && c.x_mm == t.x_mm && c.y_mm == t.y_mm);
+                still_there.map_or(0.0, |j| truth.tags[j].visible) <= 0.5
+            })
+            .collect();
+        // The frames of a missed tag, judged as the tracker does: every frame, the last
+        // verdict counting (the tracker drops a track only on a run of Bare).
+        let mut verdicts = vec![Vec::new(); scene.tags.len()];
+        let mut last = vec![[0.0f32; 8]; scene.tags.len()];
+        for k in 0..12 {
+            renderer.render(&changed, 900 + k).expect("render");
+            let view = GrayView::grey(renderer.pixels(), W, H).expect("view");
+            for &i in &hidden {
+                let (look, f) = s[i].inspect(&view, &corners[i]);
+                verdicts[i].push(look);
+                last[i] = f;
+            }
+        }
+        let mut out = Vec::new();
+        for &i in &hidden {
+            let t = &scene.tags[i];
+            let vis = changed
+                .tags
+                .iter()
+                .position(|c| c.id == t.id && c.x_mm == t.x_mm && c.y_mm == t.y_mm)
+                .map_or(0.0, |j| truth.tags[j].visible);
+            let f = last[i];
+            let look = *verdicts[i].last().expect("judged");
+            let bare = verdicts[i]
+                .iter()
+                .filter(|l| **l == trax_tracker::cover::Look::Bare)
+                .count();
+            let tail = verdicts[i]
+                .iter()
+                .rev()
+                .take_while(|l| **l == trax_tracker::cover::Look::Bare)
+                .count();
+            eprint!("{surface:?}: bare in {bare:2} of 12 frames; ");
+            eprintln!(
+                "{scenario:?} tag {i} (visible {vis:.2}): {look:?} level {:.3} mismatch {:.4} (max {:.4}) texture {:.4} noise {:.4} area level {:.3} spread {:.3} (max {:.3})",
+                f[0], f[1], f[2], f[6], f[7], f[3], f[4], f[5]
+            );
+            out.push((i, look, f, bare, tail));
+        }
+        out
+    }
+
+    /// The judge alone, frame by frame, in the six lighting scenarios and on the three
+    /// tables: a place under a hand is never bare table, in any frame; a removed tag's
+    /// place is bare table in (nearly) every frame, except where the table's texture is
+    /// below the sensor noise (dim light on cardboard or on the dark table), where it may
+    /// be Unknown (the tracker then keeps the 1 s time limit) but never Covered.
+    #[test]
+    fn covered_and_removed_places_are_told_apart_in_every_lighting() {
+        use trax_tracker::cover::Look;
+        let mut unknown_removed = Vec::new();
+        for scenario in Scenario::ALL {
+            for surface in Surface::ALL {
+                // Two hands resting on the top row and the middle row.
+                let hidden = judged(scenario, surface, |s| {
+                    s.hands.push(Hand::new(-45.0, 85.0, -90.0));
+                    s.hands.push(Hand::new(110.0, 10.0, 0.0));
+                });
+                assert!(
+                    hidden.len() >= 5,
+                    "{scenario:?} {surface:?}: {}",
+                    hidden.len()
+                );
+                for (i, look, _, bare, _) in &hidden {
+                    assert_eq!(*bare, 0, "{scenario:?} {surface:?}: tag {i} under a hand");
+                    assert_ne!(*look, Look::Bare);
+                }
+                // One tag taken away.
+                let removed = judged(scenario, surface, |s| {
+                    s.tags.remove(5);
+                });
+                assert_eq!(removed.len(), 1);
+                let (_, look, _, bare, tail) = removed[0];
+                assert_ne!(look, Look::Covered, "{scenario:?} {surface:?}: removed tag");
+                if look == Look::Unknown {
+                    unknown_removed.push((scenario, surface));
+                } else {
+                    // Bare from the 6th frame on at the latest (averaging lowers the noise):
+                    // with 3 in a row to drop, the tag goes within 9 frames.
+                    assert!(
+                        tail >= 7,
+                        "{scenario:?} {surface:?}: bare in {bare}, last {tail}"
+                    );
+                }
+            }
+        }
+        eprintln!("removed tag Unknown (1 s limit) in: {unknown_removed:?}");
+        // Bare table is proven in at least 16 of the 18 conditions (not in dim light on
+        // cardboard or on the dark table).
+        assert!(unknown_removed.len() <= 2, "{unknown_removed:?}");
+    }
+
+    /// A uniform disc (a cup seen from above) of grey `level` with a little noise, over tag
+    /// `i`, on a table without board tags (so no table frame: planar poses are absent).
+    fn cup_stays_covered(level: u8) {
+        let mut scene = Scene::board_default(Scenario::Indirect);
+        scene.tags.retain(|t| t.id > 2);
+        let mut rig = Rig::new(scene);
+        let i = rig
+            .scene
+            .tags
+            .iter()
+            .position(|t| (t.x_mm - 65.0).abs() < 1.0 && t.y_mm.abs() < 1.0)
+            .expect("a track tag at (65, 0)");
+        let tags = rig.run(30);
+        assert!(
+            tags.iter().all(|r| r.planar.is_none()),
+            "no table frame expected"
+        );
+        let c = rig.centre_px(i);
+        let rc = rig.truth.tags[i]
+            .corners
+            .iter()
+            .map(|p| (p[0] - c[0]).hypot(p[1] - c[1]))
+            .fold(0.0, f64::max);
+        // The track seen just before the cover: the one at the tag's image centre.
+        let id = rig.scene.tags[i].id;
+        let seen: Vec<u16> = tags
+            .iter()
+            .filter(|r| r.id == id)
+            .map(|r| r.track)
+            .collect();
+        let number = tags
+            .iter()
+            .filter(|r| r.id == id)
+            .min_by(|a, b| {
+                let d = |r: &TagReport| {
+                    let k = r.corners.expect("seen");
+                    let x = k.iter().map(|p| p[0]).sum::<f32>() as f64 / 4.0;
+                    let y = k.iter().map(|p| p[1]).sum::<f32>() as f64 / 4.0;
+                    (x - c[0]).hypot(y - c[1])
+                };
+                d(a).total_cmp(&d(b))
+            })
+            .map(|r| r.track)
+            .unwrap_or_else(|| panic!("tag {i} not reported: {seen:?}"));
+        let r = rc * 1.25;
+        rig.overlay = Some(Box::new(move |x, y, v| {
+            if (x as f64 - c[0]).hypot(y as f64 - c[1]) <= r {
+                // Sensor-like noise of about 2 grey levels, from the pixel's own position.
+                let n = ((x * 7919 + y * 104_729) % 5) as i32 - 2;
+                (level as i32 + n).clamp(0, 255) as u8
+            } else {
+                v
+            }
+        }));
+        rig.changed();
+        for f in 0..90 {
+            let tags = rig.step();
+            let t = tags.iter().find(|t| t.track == number);
+            assert!(
+                t.is_some_and(|t| t.state == TrackState::Occluded),
+                "level {level}, frame {f} of the cup: {t:?}"
+            );
+        }
+        rig.overlay = None;
+        rig.changed();
+        let tags = rig.run(3);
+        assert!(
+            tags.iter()
+                .any(|t| t.track == number && t.state == TrackState::Seen),
+            "level {level}: the tag came back as another track"
+        );
+    }
+
+    #[test]
+    fn dark_cup_over_a_tag_counts_as_covered() {
+        cup_stays_covered(25);
+    }
+
+    #[test]
+    fn bright_cup_over_a_tag_counts_as_covered() {
+        cup_stays_covered(235);
+    }
+}

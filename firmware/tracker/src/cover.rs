@@ -1,0 +1,389 @@
+//! Covered or removed: the look of the table around a resting tag in, a verdict on a missed tag out.
+//!
+//! A tag that is not detected is either still there under something (a hand, an arm, a cup)
+//! or gone. The difference shows in the image: a removed tag leaves bare table, which looks
+//! like the table around it, which the tracker saw while the tag rested. So each resting
+//! track keeps a [`Surround`]: grey levels on two square rings just outside the tag's quiet
+//! zone (at 0.72 and 0.85 tag sides from the centre, in the tag's own frame mapped through
+//! its corners' homography), each divided by the rings' median so that only the texture's
+//! shape is kept, plus that median and how much the rings differ from frame to frame (noise).
+//!
+//! When the tag is missed, [`Surround::judge`] samples the rings and a grid over the tag's
+//! quad in each frame, averages the rings over the missed frames (up to [`AVERAGE_FRAMES`],
+//! which takes the sensor noise down) and says [`Look::Covered`] when any of these fails:
+//! - the rings' median is within [`LEVEL_RATIO`] of the learnt one (nothing of another
+//!   brightness lies on them, and the light did not change much),
+//! - the rings' normalised texture matches the learnt one to within 3 times the noise left
+//!   in the average (nothing lies on them, however bright: a hand of the table's brightness
+//!   has no wood grain or cardboard mottle),
+//! - the quad's median is within [`AREA_RATIO`] of the rings' and its spread is no larger
+//!   than twice the table's own (no ink-and-paper contrast of a tag that is there but
+//!   unreadable, no cup of another brightness).
+//!
+//! When all hold, the verdict is [`Look::Bare`] if the learnt texture stands out of the noise
+//! (at least twice it): a match then proves the table is bare. Otherwise (a plain table in
+//! dim light, a ring burnt out by a hot spot) a cover of the table's brightness would look
+//! the same, and the verdict is [`Look::Unknown`], as for a track without a learnt surround
+//! or whose rings leave the image. All levels are ratios to a local median, so dim and
+//! bright rooms are judged alike. The cost is [`RING_POINTS`] + [`AREA_POINTS`] small patch
+//! samples per track and frame, in fixed arrays: nothing is allocated.
+//!
+//! By construction, a sheet cut wider than the ring (more than 11 mm of paper beyond a
+//! 50 mm tag) makes the sheet's paper the "table", so its removal reads as a cover.
+
+use crate::homography::Homography;
+use crate::view::GrayView;
+
+/// Sample points on the two rings around a tag (24 per ring, 6 per side).
+pub const RING_POINTS: usize = 48;
+/// Sample points over the tag's quad (a 6 x 6 grid).
+pub const AREA_POINTS: usize = 36;
+/// Half-sides of the rings in half tag sides (the tag spans -1..1): 0.72 and 0.85 tag
+/// sides from the centre, i.e. 11 and 17.5 mm outside a 50 mm tag, beyond its 5 mm quiet zone.
+const RING_HALF_SIDES: [f32; 2] = [1.44, 1.70];
+/// The quad grid spans -0.85..0.85 half sides: border and data cells, not the edge blur.
+const AREA_HALF_SIDE: f32 = 0.85;
+/// Largest ratio between the rings' median now and the learnt one for bare table (either way).
+pub const LEVEL_RATIO: f32 = 1.3;
+/// Largest ratio between the quad's median and the rings' median for bare table (either way):
+/// wider than [`LEVEL_RATIO`] because the table under a tag was never seen.
+pub const AREA_RATIO: f32 = 1.25;
+/// Texture mismatch allowed for bare table, in multiples of the noise left in the averaged
+/// rings (the learnt frame-to-frame residual over the root of the frames averaged).
+const MATCH_NOISE: f32 = 3.0;
+/// Smallest texture mismatch threshold (mean absolute difference of normalised levels):
+/// what is left of a hand's or a cloth's difference from the table in bright light is
+/// about 0.015 on the simulator's cardboard; bare table about 0.003.
+const MATCH_FLOOR: f32 = 0.008;
+/// Missed frames over which the rings are averaged at most.
+pub const AVERAGE_FRAMES: u16 = 8;
+/// The learnt texture (mean absolute deviation of the normalised rings) must be this many
+/// times the noise for a match to prove bare table; below, the verdict is Unknown.
+const INFORMATIVE: f32 = 2.0;
+/// Smallest learnt texture that can prove bare table at all: a ring burnt out by a lamp's
+/// hot spot (or a perfectly plain table) has none.
+const TEXTURE_FLOOR: f32 = 0.004;
+/// Smallest spread (90th - 10th percentile, relative) allowed over the quad for bare table.
+const AREA_SPREAD_FLOOR: f32 = 0.12;
+/// The quad's spread allowed for bare table, in multiples of the rings' frame-to-frame
+/// residual (a Gaussian's 10-90 % range is 2.6 standard deviations, the residual is about
+/// 0.8 of one).
+const AREA_NOISE: f32 = 4.0;
+/// Residual assumed before any has been measured.
+const RESIDUAL_START: f32 = 0.02;
+/// Frames of consecutive disagreement after which a seen, resting tag's surround is
+/// learnt afresh (its neighbourhood changed for good, e.g. a piece was put beside it).
+const RELEARN_FRAMES: u16 = 150;
+/// Frames blended in unconditionally after the capture, to measure the residual.
+const LEARN_FRAMES: u16 = 8;
+/// Blend weight of each resting frame into the learnt rings (about 16 frames' memory).
+const BLEND: f32 = 1.0 / 16.0;
+
+/// What a missed tag's place shows in this frame.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Look {
+    /// Bare table: the tag was taken away.
+    Bare,
+    /// Something that is neither bare table nor a readable tag: a hand, an arm, a cup, or
+    /// the tag itself unreadable (blur, half covered).
+    Covered,
+    /// Cannot tell: no surround learnt yet, or the place is (partly) outside the image.
+    Unknown,
+}
+
+/// The learnt look of the table around one resting tag; fixed size, no allocation.
+#[derive(Debug, Clone, Copy)]
+pub struct Surround {
+    /// Ring levels divided by their median.
+    ring: [f32; RING_POINTS],
+    /// Median grey level of the rings when learnt.
+    level: f32,
+    /// Mean absolute difference between a frame's normalised rings and the learnt ones
+    /// while the tag rested: noise plus sampling jitter from corner noise.
+    residual: f32,
+    /// 90th minus 10th percentile of the learnt normalised rings: the table's own spread.
+    spread: f32,
+    /// Frames blended in since learnt.
+    frames: u16,
+    /// Consecutive resting frames that disagreed with the learnt rings.
+    disagree: u16,
+    valid: bool,
+    /// Normalised rings averaged over the missed frames since the tag was last seen.
+    average: [f32; RING_POINTS],
+    /// Missed frames judged since the tag was last seen.
+    missed_n: u16,
+}
+
+impl Default for Surround {
+    fn default() -> Self {
+        Surround::new()
+    }
+}
+
+/// Grey levels sampled at one place: the rings and the quad grid.
+struct Samples {
+    ring: [f32; RING_POINTS],
+    area: [f32; AREA_POINTS],
+}
+
+impl Surround {
+    /// Nothing learnt yet: [`Surround::judge`] says [`Look::Unknown`].
+    pub const fn new() -> Surround {
+        Surround {
+            ring: [1.0; RING_POINTS],
+            level: 0.0,
+            residual: RESIDUAL_START,
+            spread: 0.0,
+            frames: 0,
+            disagree: 0,
+            valid: false,
+            average: [1.0; RING_POINTS],
+            missed_n: 0,
+        }
+    }
+
+    /// Whether a surround has been learnt.
+    pub fn is_valid(&self) -> bool {
+        self.valid
+    }
+
+    /// Forgets the learnt surround (the tag moved to another place).
+    pub fn forget(&mut self) {
+        *self = Surround::new();
+    }
+
+    /// Learns from one frame in which the tag with image `corners` (TL, TR, BR, BL) was seen
+    /// resting. The first call captures the rings; later ones blend in frames that agree and
+    /// measure the frame-to-frame residual; a long run of disagreeing frames relearns.
+    pub fn learn(&mut self, view: &GrayView, corners: &[[f32; 2]; 4]) {
+        self.missed_n = 0;
+        let Some(s) = sample(view, corners, false) else {
+            return;
+        };
+        let mut ring = s.ring;
+        let Some(level) = normalise(&mut ring) else {
+            return;
+        };
+        if !self.valid {
+            self.capture(&ring, level);
+            return;
+        }
+        let d = mean_abs_diff(&ring, &self.ring);
+        // The first frames are taken as they come (the tag rests, so its surroundings are
+        // what they are): they measure the noise that later frames are judged against.
+        let learning = self.frames < LEARN_FRAMES;
+        if learning || (self.level_ok(level) && d <= self.threshold()) {
+            // Residual first, against the rings before this frame is blended in.
+            let w = if self.frames < 16 {
+                1.0 / (self.frames as f32 + 1.0)
+            } else {
+                BLEND
+            };
+            self.residual += (d - self.residual) * w;
+            for (a, b) in self.ring.iter_mut().zip(ring.iter()) {
+                *a += (b - *a) * BLEND;
+            }
+            self.level += (level - self.level) * BLEND;
+            self.spread = spread(&self.ring);
+            self.frames = self.frames.saturating_add(1);
+            self.disagree = 0;
+        } else {
+            self.disagree = self.disagree.saturating_add(1);
+            if self.disagree >= RELEARN_FRAMES {
+                self.capture(&ring, level);
+            }
+        }
+    }
+
+    fn capture(&mut self, ring: &[f32; RING_POINTS], level: f32) {
+        self.ring = *ring;
+        self.level = level;
+        self.residual = RESIDUAL_START;
+        self.spread = spread(ring);
+        self.frames = 1;
+        self.disagree = 0;
+        self.valid = true;
+    }
+
+    fn level_ok(&self, level: f32) -> bool {
+        level <= self.level * LEVEL_RATIO && level * LEVEL_RATIO >= self.level
+    }
+
+    /// Texture mismatch below which the rings count as unchanged.
+    fn threshold(&self) -> f32 {
+        (MATCH_NOISE * self.residual).max(MATCH_FLOOR)
+    }
+
+    /// What the place of a missed tag, last seen with image `corners`, shows in `view`.
+    /// Called once per frame while the tag is missed: the rings are averaged over the
+    /// missed frames (up to [`AVERAGE_FRAMES`]), which brings the sensor noise down so that
+    /// the table's texture shows even in dim light.
+    pub fn judge(&mut self, view: &GrayView, corners: &[[f32; 2]; 4]) -> Look {
+        self.inspect(view, corners).0
+    }
+
+    /// [`Surround::judge`] with its measurements, for diagnostics and tuning (all zero when
+    /// unknown): the rings' level ratio to the learnt one, their texture mismatch and its
+    /// threshold, the quad's level ratio to the rings, its spread and the largest spread
+    /// allowed, the learnt texture's strength and the noise left after averaging.
+    pub fn inspect(&mut self, view: &GrayView, corners: &[[f32; 2]; 4]) -> (Look, [f32; 8]) {
+        if !self.valid {
+            return (Look::Unknown, [0.0; 8]);
+        }
+        let Some(s) = sample(view, corners, true) else {
+            return (Look::Unknown, [0.0; 8]);
+        };
+        let mut ring = s.ring;
+        let Some(level) = normalise(&mut ring) else {
+            // A black ring (lights off, lens covered): nothing to compare, not bare table.
+            return (Look::Covered, [0.0; 8]);
+        };
+        // Average the normalised rings over the missed frames (a running mean, then an
+        // exponential one so that a cover that left is forgotten within a few frames).
+        self.missed_n = self.missed_n.saturating_add(1);
+        let w = 1.0 / (self.missed_n.min(AVERAGE_FRAMES) as f32);
+        for (a, b) in self.average.iter_mut().zip(ring.iter()) {
+            *a = if self.missed_n == 1 {
+                *b
+            } else {
+                *a + (b - *a) * w
+            };
+        }
+        // Noise left in the average: the residual over the root of the frames averaged
+        // (an exponential mean of weight w averages about (2 - w) / w frames).
+        let averaged = ((2.0 - w) / w).min(self.missed_n as f32);
+        let noise = self.residual / libm::sqrtf(averaged);
+        let threshold = (MATCH_NOISE * noise).max(MATCH_FLOOR);
+        let d = mean_abs_diff(&self.average, &self.ring);
+        let texture = mean_abs_diff(&self.ring, &[1.0; RING_POINTS]);
+        let mut area = s.area;
+        for v in area.iter_mut() {
+            *v /= level;
+        }
+        let area_level = median(&area);
+        let area_spread = spread(&area);
+        // The quad is one frame's samples: its spread holds the sensor noise as well, which
+        // on a dark table in dim light is a large part of the level.
+        let area_max = (2.0 * self.spread)
+            .max(AREA_NOISE * self.residual)
+            .max(AREA_SPREAD_FLOOR);
+        let figures = [
+            level / self.level,
+            d,
+            threshold,
+            area_level,
+            area_spread,
+            area_max,
+            texture,
+            noise,
+        ];
+        let covered = !self.level_ok(level)
+            || d > threshold
+            || area_level > AREA_RATIO
+            || area_level * AREA_RATIO < 1.0
+            || area_spread > area_max;
+        let look = if covered {
+            Look::Covered
+        } else if texture < (INFORMATIVE * noise).max(TEXTURE_FLOOR) {
+            // Nothing contradicts bare table, but the table's texture is below the noise
+            // (or burnt out): a cover of the table's brightness would look the same.
+            Look::Unknown
+        } else {
+            Look::Bare
+        };
+        (look, figures)
+    }
+}
+
+/// Samples the rings (and, when `area`, the quad grid) of the tag with image `corners`;
+/// `None` when the homography is degenerate or a ring point lies outside the image.
+fn sample(view: &GrayView, corners: &[[f32; 2]; 4], area: bool) -> Option<Samples> {
+    let h = Homography::from_unit_square(corners)?;
+    let (w, ht) = (view.width() as f32 - 1.0, view.height() as f32 - 1.0);
+    let mut s = Samples {
+        ring: [0.0; RING_POINTS],
+        area: [0.0; AREA_POINTS],
+    };
+    let per_side = RING_POINTS / RING_HALF_SIDES.len() / 4;
+    let mut k = 0;
+    for &r in RING_HALF_SIDES.iter() {
+        for side in 0..4 {
+            for j in 0..per_side {
+                // Evenly along the side, corners excluded (they lie farther out).
+                let t = -r + 2.0 * r * (j as f32 + 0.5) / per_side as f32;
+                let p = match side {
+                    0 => [t, r],
+                    1 => [r, -t],
+                    2 => [-t, -r],
+                    _ => [-r, t],
+                };
+                let [x, y] = h.map(p)?;
+                if !(x >= 0.0 && y >= 0.0 && x <= w && y <= ht) {
+                    return None;
+                }
+                s.ring[k] = patch(view, x, y);
+                k += 1;
+            }
+        }
+    }
+    if area {
+        let n = 6;
+        for i in 0..n {
+            for j in 0..n {
+                let u = -AREA_HALF_SIDE + 2.0 * AREA_HALF_SIDE * i as f32 / (n - 1) as f32;
+                let v = -AREA_HALF_SIDE + 2.0 * AREA_HALF_SIDE * j as f32 / (n - 1) as f32;
+                let [x, y] = h.map([u, v])?;
+                s.area[i * n + j] = patch(view, x, y);
+            }
+        }
+    }
+    Some(s)
+}
+
+/// Mean of four bilinear samples 0.75 px around (x, y): about a 2.5 x 2.5 px box, which
+/// takes the sensor noise down by about 2.5 and keeps the table's millimetre texture.
+fn patch(view: &GrayView, x: f32, y: f32) -> f32 {
+    const D: f32 = 0.75;
+    0.25 * (view.sample(x - D, y - D)
+        + view.sample(x + D, y - D)
+        + view.sample(x - D, y + D)
+        + view.sample(x + D, y + D))
+}
+
+/// Divides `v` by its median and returns the median; `None` when it is below one grey level.
+fn normalise<const N: usize>(v: &mut [f32; N]) -> Option<f32> {
+    let m = median(v);
+    // NaN (a NaN corner slipped through) fails this too.
+    if m.is_nan() || m < 1.0 {
+        return None;
+    }
+    let inv = 1.0 / m;
+    for x in v.iter_mut() {
+        *x *= inv;
+    }
+    Some(m)
+}
+
+fn sorted<const N: usize>(v: &[f32; N]) -> [f32; N] {
+    let mut s = *v;
+    s.sort_unstable_by(f32::total_cmp);
+    s
+}
+
+fn median<const N: usize>(v: &[f32; N]) -> f32 {
+    sorted(v)[N / 2]
+}
+
+/// 90th minus 10th percentile.
+fn spread<const N: usize>(v: &[f32; N]) -> f32 {
+    let s = sorted(v);
+    s[N * 9 / 10] - s[N / 10]
+}
+
+fn mean_abs_diff<const N: usize>(a: &[f32; N], b: &[f32; N]) -> f32 {
+    let mut sum = 0.0;
+    for (x, y) in a.iter().zip(b.iter()) {
+        sum += libm::fabsf(x - y);
+    }
+    sum / N as f32
+}
