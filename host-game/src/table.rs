@@ -399,6 +399,11 @@ mod tests {
             link_errors: 0,
             processing_us: 9000,
             latency_us: 15000,
+            frames_tags_limit: 0,
+            frames_contours_limit: 0,
+            frames_points_limit: 0,
+            tags_untracked: 0,
+            tags_unsent: 0,
         };
         assert_eq!(m.apply(&Msg::Stats(s)), Applied::Stats);
         assert_eq!(m.stats().unwrap().fps_centi, 2997);

@@ -9,7 +9,7 @@
 use crate::profile;
 use crate::sink::Link;
 use crate::source::{SourceError, SourceErrorKind};
-use crate::stats::{Summary, Timing};
+use crate::stats::{LimitCounts, Summary, Timing};
 use crate::writer::{Priority, Writer};
 use board_config::Profile;
 use std::io::Read;
@@ -130,6 +130,7 @@ pub struct Daemon {
     latency_n: u64,
     latency_max_us: u64,
     seq: u32,
+    limits: LimitCounts,
 }
 
 impl Daemon {
@@ -214,6 +215,7 @@ impl Daemon {
             latency_n: 0,
             latency_max_us: 0,
             seq: 0,
+            limits: LimitCounts::default(),
         };
         let hello = d.hello.clone();
         d.send(&hello, Priority::Keep);
@@ -278,6 +280,7 @@ impl Daemon {
                             .board_sent
                             .is_none_or(|t| t.elapsed() >= Duration::from_secs(2))
                 });
+                let mut unsent = 0;
                 if let Msg::Frame(f) = &mut self.msg {
                     f.seq = self.seq;
                     f.capture_us = frame.timestamp_us;
@@ -309,10 +312,11 @@ impl Daemon {
                             quality: (t.quality.clamp(0.0, 1.0) * 255.0) as u8,
                         };
                         if f.tags.push(entry).is_err() {
-                            break;
+                            unsent += 1;
                         }
                     }
                 }
+                self.limits.add(&report.limits, unsent);
                 if report.table.is_some() {
                     self.frames_with_table += 1;
                 }
@@ -377,17 +381,27 @@ impl Daemon {
                 .min(u32::MAX as u64) as u32,
             processing_us: self.window.mean_us().min(u32::MAX as u64) as u32,
             latency_us: lat_mean.min(u32::MAX as u64) as u32,
+            frames_tags_limit: sat32(self.limits.tags),
+            frames_contours_limit: sat32(self.limits.contours),
+            frames_points_limit: sat32(self.limits.points),
+            tags_untracked: sat32(self.limits.untracked),
+            tags_unsent: sat32(self.limits.unsent),
         };
         if self.opts.print_stats {
             eprintln!(
-                "traxbox: stats: {:.1} fps, processing mean {} us max {} us, latency mean {} us max {} us, dropped {}, link errors {}",
+                "traxbox: stats: {:.1} fps, processing mean {} us max {} us, latency mean {} us max {} us, dropped {}, link errors {}, limits hit: tags {} contours {} points {} (frames) untracked {} unsent {} (tags)",
                 fps,
                 self.window.mean_us(),
                 self.window.max_us,
                 lat_mean,
                 lat_max,
                 dropped,
-                stats.link_errors
+                stats.link_errors,
+                self.limits.tags,
+                self.limits.contours,
+                self.limits.points,
+                self.limits.untracked,
+                self.limits.unsent
             );
         }
         self.send(&Msg::Stats(stats), Priority::Keep);
@@ -488,8 +502,14 @@ impl Daemon {
             latency_max_us: lat_max,
             link_errors,
             seconds,
+            limits: self.limits,
         }
     }
+}
+
+/// A count clamped into a wire `u32` (it saturates instead of wrapping after years).
+fn sat32(n: u64) -> u32 {
+    n.min(u32::MAX as u64) as u32
 }
 
 /// Reads host bytes, decodes packets and hands the messages to the loop; counts rejects.

@@ -37,6 +37,32 @@ impl Timing {
     }
 }
 
+/// How often each tracker limit was hit since start: what may be missing from the stream.
+#[derive(Debug, Clone, Copy, Default, PartialEq, Eq)]
+pub struct LimitCounts {
+    /// Frames in which the detector reached its tags-per-frame limit.
+    pub tags: u64,
+    /// Frames in which the contour store was full.
+    pub contours: u64,
+    /// Frames in which the contour point arena was full.
+    pub points: u64,
+    /// Tag detections no track took because every track slot was in use.
+    pub untracked: u64,
+    /// Tracked tags left out of Frame messages (more than a Frame holds).
+    pub unsent: u64,
+}
+
+impl LimitCounts {
+    /// Adds one frame's limit report and the number of its tracked tags not sent.
+    pub fn add(&mut self, limits: &trax_tracker::pipeline::FrameLimits, unsent: usize) {
+        self.tags += limits.detector.tags as u64;
+        self.contours += limits.detector.contours as u64;
+        self.points += limits.detector.contour_points as u64;
+        self.untracked += limits.untracked as u64;
+        self.unsent += unsent as u64;
+    }
+}
+
 /// Totals of one run, returned when it ends.
 #[derive(Debug, Clone, Copy, Default, PartialEq)]
 pub struct Summary {
@@ -58,6 +84,8 @@ pub struct Summary {
     pub latency_max_us: u64,
     /// Host packets rejected (bad CRC, framing, version).
     pub link_errors: u64,
+    /// Tracker limits hit over the run.
+    pub limits: LimitCounts,
     /// Wall time of the run in seconds.
     pub seconds: f64,
 }
@@ -87,7 +115,8 @@ impl std::fmt::Display for Summary {
         write!(
             f,
             "{} frames in {:.1} s ({:.1} fps); processing mean {} us, min {} us, max {} us ({:.1} % of a core); \
-             latency mean {} us, max {} us; dropped {}, skipped {}; {} bytes in {} packets ({:.1} bytes/frame); link errors {}",
+             latency mean {} us, max {} us; dropped {}, skipped {}; {} bytes in {} packets ({:.1} bytes/frame); link errors {}; \
+             limits hit: tags {}, contours {}, points {} (frames), untracked {}, unsent {} (tags)",
             self.frames,
             self.seconds,
             self.fps(),
@@ -102,7 +131,12 @@ impl std::fmt::Display for Summary {
             self.bytes,
             self.packets,
             self.bytes as f64 / self.frames.max(1) as f64,
-            self.link_errors
+            self.link_errors,
+            self.limits.tags,
+            self.limits.contours,
+            self.limits.points,
+            self.limits.untracked,
+            self.limits.unsent
         )
     }
 }

@@ -249,6 +249,19 @@ pub struct Stats {
     pub processing_us: u32,
     /// Mean capture-to-send latency, microseconds.
     pub latency_us: u32,
+    /// Frames since start in which the detector decoded its tags-per-frame limit and left
+    /// the rest of the frame undecoded (protocol 2).
+    pub frames_tags_limit: u32,
+    /// Frames since start in which the contour store was full (protocol 2).
+    pub frames_contours_limit: u32,
+    /// Frames since start in which the contour point arena was full (protocol 2).
+    pub frames_points_limit: u32,
+    /// Tag detections since start that no track took because every track slot was in use
+    /// (protocol 2).
+    pub tags_untracked: u32,
+    /// Tracked tags since start left out of a [`Frame`] because it holds at most
+    /// [`MAX_TAGS`] (protocol 2).
+    pub tags_unsent: u32,
 }
 
 /// Severity of a [`Log`] message.

@@ -10,7 +10,9 @@ use crc::{Crc, CRC_32_ISO_HDLC};
 use crate::{DecodeError, EncodeError, Msg, MAX_TAGS};
 
 /// The protocol version in every packet header and in [`crate::Hello`].
-pub const PROTOCOL_VERSION: u8 = 1;
+///
+/// 2: Stats gained five limit counters at its end (docs/wire.md section 10).
+pub const PROTOCOL_VERSION: u8 = 2;
 
 /// The packet delimiter.
 pub const DELIMITER: u8 = 0x00;

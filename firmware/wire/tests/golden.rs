@@ -35,7 +35,7 @@ pub fn example_frame() -> Frame {
 #[test]
 fn size_constants_match_the_spec() {
     assert_eq!((MAX_PAYLOAD, MAX_ENCODED, MAX_PACKET), (1270, 1281, 1283));
-    assert_eq!(PROTOCOL_VERSION, 1);
+    assert_eq!(PROTOCOL_VERSION, 2);
     assert_eq!(packet::CRC.checksum(b"123456789"), 0xCBF4_3926);
 }
 
@@ -43,21 +43,21 @@ fn size_constants_match_the_spec() {
 fn ping() {
     check(
         Msg::Ping(0x1234_5678),
-        "00 0c 01 07 f8 ac d1 91 01 99 8d f1 ca 00",
+        "00 0c 02 07 f8 ac d1 91 01 04 97 19 fb 00",
     );
 }
 
 #[test]
 fn get_config_and_stop() {
-    check(Msg::GetConfig, "00 07 01 08 8c ab 19 56 00");
-    check(Msg::Stop, "00 07 01 0b 36 fa 10 cf 00");
+    check(Msg::GetConfig, "00 07 02 08 4f f8 34 7d 00");
+    check(Msg::Stop, "00 07 02 0b f5 a9 3d e4 00");
 }
 
 #[test]
 fn log() {
     check(
         Msg::Log(Log::new(LogLevel::Warn, "low light")),
-        "00 12 01 04 01 09 6c 6f 77 20 6c 69 67 68 74 ac d0 b8 dc 00",
+        "00 12 02 04 01 09 6c 6f 77 20 6c 69 67 68 74 62 bc 72 61 00",
     );
 }
 
@@ -65,7 +65,7 @@ fn log() {
 fn set_config_defaults() {
     check(
         Msg::SetConfig(Config::default()),
-        "00 14 01 09 01 a0 01 0f 08 0c ac 02 f4 03 01 0a 01 81 8a 04 57 00",
+        "00 14 02 09 01 a0 01 0f 08 0c ac 02 f4 03 01 0a 01 f8 e0 79 46 00",
     );
 }
 
@@ -82,9 +82,38 @@ fn frame_with_two_tags() {
     );
     check(
         Msg::Frame(f),
-        "00 0a 01 01 2a c0 84 3d b9 60 02 01 01 09 01 a0 06 bc 05 d7 97 02 05 c8 01 01 02 06 01 \
-         d0 0f f3 03 0c d7 04 ac 02 c8 65 c8 36 31 5e a4 00",
+        "00 0a 02 01 2a c0 84 3d b9 60 02 01 01 09 01 a0 06 bc 05 d7 97 02 05 c8 01 01 02 06 01 \
+         d0 0f f3 03 0c d7 04 ac 02 c8 65 c8 cd 2d c5 77 00",
     );
+}
+
+/// The Stats example of docs/wire.md section 4.6 (protocol 2: the five limit counters at
+/// the end).
+#[test]
+fn stats_with_limit_counters() {
+    check(
+        Msg::Stats(Stats {
+            fps_centi: 2997,
+            frames_dropped: 3,
+            link_errors: 0,
+            processing_us: 1180,
+            latency_us: 1650,
+            frames_tags_limit: 0,
+            frames_contours_limit: 2,
+            frames_points_limit: 0,
+            tags_untracked: 5,
+            tags_unsent: 200,
+        }),
+        "00 06 02 03 b5 17 03 05 9c 09 f2 0c 02 02 08 05 c8 01 22 e8 7f 6d 00",
+    );
+}
+
+/// A version 1 packet (the Ping of the version 1 spec) is a packet of another release:
+/// rejected by version, not misread.
+#[test]
+fn version_1_packets_are_rejected_by_version() {
+    let v1 = hex("00 0c 01 07 f8 ac d1 91 01 99 8d f1 ca 00");
+    assert_eq!(decode(&v1), Err(DecodeError::UnknownVersion(1)));
 }
 
 #[test]

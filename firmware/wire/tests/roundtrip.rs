@@ -112,13 +112,34 @@ fn out_of_range_config_on_the_wire_is_bad_config() {
 
 #[test]
 fn other_version_is_unknown_version() {
-    let mut raw = std::vec![2u8];
-    raw.extend(postcard::to_allocvec(&Msg::Ping(7)).unwrap());
+    for v in [1u8, 3] {
+        let mut raw = std::vec![v];
+        raw.extend(postcard::to_allocvec(&Msg::Ping(7)).unwrap());
+        raw.extend(packet::CRC.checksum(&raw).to_le_bytes());
+        assert_eq!(
+            decode(&cobs_frame(&raw)),
+            Err(DecodeError::UnknownVersion(v))
+        );
+    }
+}
+
+#[test]
+fn a_version_1_stats_payload_is_truncated_in_version_2() {
+    // Version 1 Stats stopped after latency_us: read as version 2 it ends inside a field.
+    let mut raw = std::vec![
+        PROTOCOL_VERSION,
+        3,
+        0xb5,
+        0x17,
+        3,
+        0,
+        0x9c,
+        0x09,
+        0xf2,
+        0x0c
+    ];
     raw.extend(packet::CRC.checksum(&raw).to_le_bytes());
-    assert_eq!(
-        decode(&cobs_frame(&raw)),
-        Err(DecodeError::UnknownVersion(2))
-    );
+    assert_eq!(decode(&cobs_frame(&raw)), Err(DecodeError::Truncated));
 }
 
 #[test]
