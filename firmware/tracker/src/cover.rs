@@ -69,6 +69,9 @@ const AREA_SPREAD_FLOOR: f32 = 0.12;
 /// residual (a Gaussian's 10-90 % range is 2.6 standard deviations, the residual is about
 /// 0.8 of one).
 const AREA_NOISE: f32 = 4.0;
+/// How far, in tag sides, a seen tag's centre may be from where its surround was learnt
+/// before the surround is forgotten (0.1 of a 50 mm tag: 5 mm, half the ring's distance).
+pub const NEAR_SIDES: f32 = 0.1;
 /// Residual assumed before any has been measured.
 const RESIDUAL_START: f32 = 0.02;
 /// Frames of consecutive disagreement after which a seen, resting tag's surround is
@@ -108,6 +111,8 @@ pub struct Surround {
     /// Consecutive resting frames that disagreed with the learnt rings.
     disagree: u16,
     valid: bool,
+    /// Image corners of the tag where the rings were learnt (blended like the rings).
+    corners: [[f32; 2]; 4],
     /// Normalised rings averaged over the missed frames since the tag was last seen.
     average: [f32; RING_POINTS],
     /// Missed frames judged since the tag was last seen.
@@ -137,6 +142,7 @@ impl Surround {
             frames: 0,
             disagree: 0,
             valid: false,
+            corners: [[0.0; 2]; 4],
             average: [1.0; RING_POINTS],
             missed_n: 0,
         }
@@ -152,6 +158,18 @@ impl Surround {
         *self = Surround::new();
     }
 
+    /// Whether a tag seen with image `corners` is still where the surround was learnt: its
+    /// centre within [`NEAR_SIDES`] of a side from the learnt one. A quad misfitted while a
+    /// hand half covers the tag stays near; a tag pushed to another place does not.
+    pub fn is_near(&self, corners: &[[f32; 2]; 4]) -> bool {
+        let (a, b) = (centre(&self.corners), centre(corners));
+        let side = libm::hypotf(
+            self.corners[1][0] - self.corners[0][0],
+            self.corners[1][1] - self.corners[0][1],
+        );
+        libm::hypotf(a[0] - b[0], a[1] - b[1]) <= NEAR_SIDES * side
+    }
+
     /// Learns from one frame in which the tag with image `corners` (TL, TR, BR, BL) was seen
     /// resting. The first call captures the rings; later ones blend in frames that agree and
     /// measure the frame-to-frame residual; a long run of disagreeing frames relearns.
@@ -165,7 +183,7 @@ impl Surround {
             return;
         };
         if !self.valid {
-            self.capture(&ring, level);
+            self.capture(&ring, level, corners);
             return;
         }
         let d = mean_abs_diff(&ring, &self.ring);
@@ -184,19 +202,24 @@ impl Surround {
                 *a += (b - *a) * BLEND;
             }
             self.level += (level - self.level) * BLEND;
+            for (a, b) in self.corners.iter_mut().zip(corners.iter()) {
+                a[0] += (b[0] - a[0]) * BLEND;
+                a[1] += (b[1] - a[1]) * BLEND;
+            }
             self.spread = spread(&self.ring);
             self.frames = self.frames.saturating_add(1);
             self.disagree = 0;
         } else {
             self.disagree = self.disagree.saturating_add(1);
             if self.disagree >= RELEARN_FRAMES {
-                self.capture(&ring, level);
+                self.capture(&ring, level, corners);
             }
         }
     }
 
-    fn capture(&mut self, ring: &[f32; RING_POINTS], level: f32) {
+    fn capture(&mut self, ring: &[f32; RING_POINTS], level: f32, corners: &[[f32; 2]; 4]) {
         self.ring = *ring;
+        self.corners = *corners;
         self.level = level;
         self.residual = RESIDUAL_START;
         self.spread = spread(ring);
@@ -214,23 +237,23 @@ impl Surround {
         (MATCH_NOISE * self.residual).max(MATCH_FLOOR)
     }
 
-    /// What the place of a missed tag, last seen with image `corners`, shows in `view`.
+    /// What the place of a missed tag (where its surround was learnt) shows in `view`.
     /// Called once per frame while the tag is missed: the rings are averaged over the
     /// missed frames (up to [`AVERAGE_FRAMES`]), which brings the sensor noise down so that
     /// the table's texture shows even in dim light.
-    pub fn judge(&mut self, view: &GrayView, corners: &[[f32; 2]; 4]) -> Look {
-        self.inspect(view, corners).0
+    pub fn judge(&mut self, view: &GrayView) -> Look {
+        self.inspect(view).0
     }
 
     /// [`Surround::judge`] with its measurements, for diagnostics and tuning (all zero when
     /// unknown): the rings' level ratio to the learnt one, their texture mismatch and its
     /// threshold, the quad's level ratio to the rings, its spread and the largest spread
     /// allowed, the learnt texture's strength and the noise left after averaging.
-    pub fn inspect(&mut self, view: &GrayView, corners: &[[f32; 2]; 4]) -> (Look, [f32; 8]) {
+    pub fn inspect(&mut self, view: &GrayView) -> (Look, [f32; 8]) {
         if !self.valid {
             return (Look::Unknown, [0.0; 8]);
         }
-        let Some(s) = sample(view, corners, true) else {
+        let Some(s) = sample(view, &self.corners, true) else {
             return (Look::Unknown, [0.0; 8]);
         };
         let mut ring = s.ring;
@@ -338,6 +361,13 @@ fn sample(view: &GrayView, corners: &[[f32; 2]; 4], area: bool) -> Option<Sample
         }
     }
     Some(s)
+}
+
+fn centre(c: &[[f32; 2]; 4]) -> [f32; 2] {
+    [
+        (c[0][0] + c[1][0] + c[2][0] + c[3][0]) * 0.25,
+        (c[0][1] + c[1][1] + c[2][1] + c[3][1]) * 0.25,
+    ]
 }
 
 /// Mean of four bilinear samples 0.75 px around (x, y): about a 2.5 x 2.5 px box, which

@@ -458,8 +458,11 @@ impl Tracker {
                 if moved <= params.move_px && !obs.lifted {
                     t.still = t.still.saturating_add(1);
                 } else {
-                    // Another place (or off the table): what was learnt is not around it.
                     t.still = 0;
+                }
+                if obs.lifted || (t.surround.is_valid() && !t.surround.is_near(&obs.corners)) {
+                    // Another place (or off the table): what was learnt is not around it.
+                    // A quad misfitted under a half cover stays near and keeps it.
                     t.surround.forget();
                 }
                 if t.still >= SETTLE_FRAMES {
@@ -490,7 +493,7 @@ impl Tracker {
             }
             t.missed = t.missed.saturating_add(1);
             t.suspect = None;
-            let look = view.map_or(Look::Unknown, |v| t.surround.judge(v, &t.last.corners));
+            let look = view.map_or(Look::Unknown, |v| t.surround.judge(v));
             match look {
                 Look::Bare => t.bare_run = t.bare_run.saturating_add(1),
                 Look::Covered => {

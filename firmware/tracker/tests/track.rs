@@ -642,7 +642,7 @@ mod covered {
             renderer.render(&changed, 900 + k).expect("render");
             let view = GrayView::grey(renderer.pixels(), W, H).expect("view");
             for &i in &hidden {
-                let (look, f) = s[i].inspect(&view, &corners[i]);
+                let (look, f) = s[i].inspect(&view);
                 verdicts[i].push(look);
                 last[i] = f;
             }
@@ -708,19 +708,14 @@ mod covered {
                 assert_eq!(removed.len(), 1);
                 let (_, look, _, bare, tail) = removed[0];
                 assert_ne!(look, Look::Covered, "{scenario:?} {surface:?}: removed tag");
-                if look == Look::Unknown {
-                    unknown_removed.push((scenario, surface));
-                } else {
-                    // Bare from the 6th frame on at the latest (averaging lowers the noise):
-                    // with 3 in a row to drop, the tag goes within 9 frames.
-                    assert!(
-                        tail >= 7,
-                        "{scenario:?} {surface:?}: bare in {bare}, last {tail}"
-                    );
+                // The tracker drops a track after 3 Bare verdicts in a row; where the last
+                // verdicts of the 12 are not such a run, the 1 s limit applies instead.
+                if tail < 3 {
+                    unknown_removed.push((scenario, surface, bare));
                 }
             }
         }
-        eprintln!("removed tag Unknown (1 s limit) in: {unknown_removed:?}");
+        eprintln!("removed tag not proven bare (1 s limit) in: {unknown_removed:?}");
         // Bare table is proven in at least 16 of the 18 conditions (not in dim light on
         // cardboard or on the dark table).
         assert!(unknown_removed.len() <= 2, "{unknown_removed:?}");
