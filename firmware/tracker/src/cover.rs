@@ -74,11 +74,14 @@ const AREA_NOISE: f32 = 4.0;
 pub const NEAR_SIDES: f32 = 0.1;
 /// Residual assumed before any has been measured.
 const RESIDUAL_START: f32 = 0.02;
-/// Frames of consecutive disagreement after which a seen, resting tag's surround is
-/// learnt afresh (its neighbourhood changed for good, e.g. a piece was put beside it).
-const RELEARN_FRAMES: u16 = 150;
+/// Consecutive disagreeing looks (one per [`LEARN_EVERY`] resting frames: 320 frames, about
+/// 11 s) after which a seen, resting tag's surround is learnt afresh (its neighbourhood
+/// changed for good, e.g. a piece was put beside it).
+const RELEARN_FRAMES: u16 = 40;
+/// Once learnt, one resting frame in this many is looked at.
+pub const LEARN_EVERY: u8 = 8;
 /// Frames blended in unconditionally after the capture, to measure the residual.
-const LEARN_FRAMES: u16 = 8;
+pub const LEARN_FRAMES: u16 = 8;
 /// Blend weight of each resting frame into the learnt rings (about 16 frames' memory).
 const BLEND: f32 = 1.0 / 16.0;
 
@@ -117,18 +120,14 @@ pub struct Surround {
     average: [f32; RING_POINTS],
     /// Missed frames judged since the tag was last seen.
     missed_n: u16,
+    /// Resting frames skipped since the last blended one.
+    skip: u8,
 }
 
 impl Default for Surround {
     fn default() -> Self {
         Surround::new()
     }
-}
-
-/// Grey levels sampled at one place: the rings and the quad grid.
-struct Samples {
-    ring: [f32; RING_POINTS],
-    area: [f32; AREA_POINTS],
 }
 
 impl Surround {
@@ -145,6 +144,7 @@ impl Surround {
             corners: [[0.0; 2]; 4],
             average: [1.0; RING_POINTS],
             missed_n: 0,
+            skip: 0,
         }
     }
 
@@ -171,14 +171,24 @@ impl Surround {
     }
 
     /// Learns from one frame in which the tag with image `corners` (TL, TR, BR, BL) was seen
-    /// resting. The first call captures the rings; later ones blend in frames that agree and
-    /// measure the frame-to-frame residual; a long run of disagreeing frames relearns.
+    /// resting. The first call captures the rings; the next [`LEARN_FRAMES`] blend in
+    /// and measure the frame-to-frame residual; after that every [`LEARN_EVERY`]th frame is
+    /// blended in when it agrees (the table changes slowly; this keeps the cost of a resting
+    /// tag to a few samples per frame), and a long run of disagreeing ones relearns.
     pub fn learn(&mut self, view: &GrayView, corners: &[[f32; 2]; 4]) {
         self.missed_n = 0;
-        let Some(s) = sample(view, corners, false) else {
+        if self.valid && self.frames >= LEARN_FRAMES {
+            self.skip = (self.skip + 1) % LEARN_EVERY;
+            if self.skip != 0 {
+                return;
+            }
+        }
+        // Always sampled where learnt (the corners follow slowly), so corner noise does not
+        // move the samples over the table's texture.
+        let at = if self.valid { self.corners } else { *corners };
+        let Some(mut ring) = sample_ring(view, &at) else {
             return;
         };
-        let mut ring = s.ring;
         let Some(level) = normalise(&mut ring) else {
             return;
         };
@@ -253,10 +263,9 @@ impl Surround {
         if !self.valid {
             return (Look::Unknown, [0.0; 8]);
         }
-        let Some(s) = sample(view, &self.corners, true) else {
+        let Some(mut ring) = sample_ring(view, &self.corners) else {
             return (Look::Unknown, [0.0; 8]);
         };
-        let mut ring = s.ring;
         let Some(level) = normalise(&mut ring) else {
             // A black ring (lights off, lens covered): nothing to compare, not bare table.
             return (Look::Covered, [0.0; 8]);
@@ -279,7 +288,23 @@ impl Surround {
         let threshold = (MATCH_NOISE * noise).max(MATCH_FLOOR);
         let d = mean_abs_diff(&self.average, &self.ring);
         let texture = mean_abs_diff(&self.ring, &[1.0; RING_POINTS]);
-        let mut area = s.area;
+        let mut figures = [
+            level / self.level,
+            d,
+            threshold,
+            0.0,
+            0.0,
+            0.0,
+            texture,
+            noise,
+        ];
+        if !self.level_ok(level) || d > threshold {
+            // Something lies on the rings: the quad need not be looked at.
+            return (Look::Covered, figures);
+        }
+        let Some(mut area) = sample_area(view, &self.corners) else {
+            return (Look::Unknown, figures);
+        };
         for v in area.iter_mut() {
             *v /= level;
         }
@@ -290,21 +315,9 @@ impl Surround {
         let area_max = (2.0 * self.spread)
             .max(AREA_NOISE * self.residual)
             .max(AREA_SPREAD_FLOOR);
-        let figures = [
-            level / self.level,
-            d,
-            threshold,
-            area_level,
-            area_spread,
-            area_max,
-            texture,
-            noise,
-        ];
-        let covered = !self.level_ok(level)
-            || d > threshold
-            || area_level > AREA_RATIO
-            || area_level * AREA_RATIO < 1.0
-            || area_spread > area_max;
+        figures[3..6].copy_from_slice(&[area_level, area_spread, area_max]);
+        let covered =
+            area_level > AREA_RATIO || area_level * AREA_RATIO < 1.0 || area_spread > area_max;
         let look = if covered {
             Look::Covered
         } else if texture < (INFORMATIVE * noise).max(TEXTURE_FLOOR) {
@@ -318,15 +331,12 @@ impl Surround {
     }
 }
 
-/// Samples the rings (and, when `area`, the quad grid) of the tag with image `corners`;
-/// `None` when the homography is degenerate or a ring point lies outside the image.
-fn sample(view: &GrayView, corners: &[[f32; 2]; 4], area: bool) -> Option<Samples> {
+/// Samples the rings of the tag with image `corners`; `None` when the homography is
+/// degenerate or a ring point lies outside the image.
+fn sample_ring(view: &GrayView, corners: &[[f32; 2]; 4]) -> Option<[f32; RING_POINTS]> {
     let h = Homography::from_unit_square(corners)?;
     let (w, ht) = (view.width() as f32 - 1.0, view.height() as f32 - 1.0);
-    let mut s = Samples {
-        ring: [0.0; RING_POINTS],
-        area: [0.0; AREA_POINTS],
-    };
+    let mut ring = [0.0; RING_POINTS];
     let per_side = RING_POINTS / RING_HALF_SIDES.len() / 4;
     let mut k = 0;
     for &r in RING_HALF_SIDES.iter() {
@@ -344,23 +354,29 @@ fn sample(view: &GrayView, corners: &[[f32; 2]; 4], area: bool) -> Option<Sample
                 if !(x >= 0.0 && y >= 0.0 && x <= w && y <= ht) {
                     return None;
                 }
-                s.ring[k] = patch(view, x, y);
+                ring[k] = patch(view, x, y);
                 k += 1;
             }
         }
     }
-    if area {
-        let n = 6;
-        for i in 0..n {
-            for j in 0..n {
-                let u = -AREA_HALF_SIDE + 2.0 * AREA_HALF_SIDE * i as f32 / (n - 1) as f32;
-                let v = -AREA_HALF_SIDE + 2.0 * AREA_HALF_SIDE * j as f32 / (n - 1) as f32;
-                let [x, y] = h.map([u, v])?;
-                s.area[i * n + j] = patch(view, x, y);
-            }
+    Some(ring)
+}
+
+/// Samples the grid over the quad of the tag with image `corners`; `None` when the
+/// homography is degenerate.
+fn sample_area(view: &GrayView, corners: &[[f32; 2]; 4]) -> Option<[f32; AREA_POINTS]> {
+    let h = Homography::from_unit_square(corners)?;
+    let mut area = [0.0; AREA_POINTS];
+    let n = 6;
+    for i in 0..n {
+        for j in 0..n {
+            let u = -AREA_HALF_SIDE + 2.0 * AREA_HALF_SIDE * i as f32 / (n - 1) as f32;
+            let v = -AREA_HALF_SIDE + 2.0 * AREA_HALF_SIDE * j as f32 / (n - 1) as f32;
+            let [x, y] = h.map([u, v])?;
+            area[i * n + j] = patch(view, x, y);
         }
     }
-    Some(s)
+    Some(area)
 }
 
 fn centre(c: &[[f32; 2]; 4]) -> [f32; 2] {
@@ -370,14 +386,26 @@ fn centre(c: &[[f32; 2]; 4]) -> [f32; 2] {
     ]
 }
 
-/// Mean of four bilinear samples 0.75 px around (x, y): about a 2.5 x 2.5 px box, which
-/// takes the sensor noise down by about 2.5 and keeps the table's millimetre texture.
+/// Mean of the 3 x 3 pixels around the pixel nearest (x, y) (moved inside the frame's
+/// border): takes the sensor noise down by 3 and keeps the table's millimetre texture.
+/// Integer positions are enough: every sample of a surround is taken at the same (learnt)
+/// place.
 fn patch(view: &GrayView, x: f32, y: f32) -> f32 {
-    const D: f32 = 0.75;
-    0.25 * (view.sample(x - D, y - D)
-        + view.sample(x + D, y - D)
-        + view.sample(x - D, y + D)
-        + view.sample(x + D, y + D))
+    let (w, h) = (view.width(), view.height());
+    if w < 3 || h < 3 {
+        return view.sample(x, y);
+    }
+    // Float-to-int casts saturate (NaN gives 0), so any input lands inside the frame.
+    let cx = ((x + 0.5) as usize).clamp(1, w - 2);
+    let cy = ((y + 0.5) as usize).clamp(1, h - 2);
+    let step = view.step();
+    let i = (cx - 1) * step;
+    let mut sum = 0u32;
+    for yy in cy - 1..=cy + 1 {
+        let row = view.row(yy);
+        sum += row[i] as u32 + row[i + step] as u32 + row[i + 2 * step] as u32;
+    }
+    sum as f32 * (1.0 / 9.0)
 }
 
 /// Divides `v` by its median and returns the median; `None` when it is below one grey level.
@@ -394,20 +422,23 @@ fn normalise<const N: usize>(v: &mut [f32; N]) -> Option<f32> {
     Some(m)
 }
 
-fn sorted<const N: usize>(v: &[f32; N]) -> [f32; N] {
-    let mut s = *v;
-    s.sort_unstable_by(f32::total_cmp);
-    s
+/// The `k`th smallest of `v` (a selection, cheaper than sorting).
+fn kth<const N: usize>(v: &mut [f32; N], k: usize) -> f32 {
+    *v.select_nth_unstable_by(k, f32::total_cmp).1
 }
 
 fn median<const N: usize>(v: &[f32; N]) -> f32 {
-    sorted(v)[N / 2]
+    kth(&mut v.clone(), N / 2)
 }
 
 /// 90th minus 10th percentile.
 fn spread<const N: usize>(v: &[f32; N]) -> f32 {
-    let s = sorted(v);
-    s[N * 9 / 10] - s[N / 10]
+    let mut s = *v;
+    let hi = kth(&mut s, N * 9 / 10);
+    // The selection left every element below the 90th percentile in front of it.
+    let (below, _) = s.split_at_mut(N * 9 / 10);
+    let lo = *below.select_nth_unstable_by(N / 10, f32::total_cmp).1;
+    hi - lo
 }
 
 fn mean_abs_diff<const N: usize>(a: &[f32; N], b: &[f32; N]) -> f32 {

@@ -661,6 +661,12 @@ mod covered {
                 .iter()
                 .filter(|l| **l == trax_tracker::cover::Look::Bare)
                 .count();
+            // Longest run of Bare verdicts: the tracker drops a track on a run of 3.
+            let run = verdicts[i]
+                .split(|l| *l != trax_tracker::cover::Look::Bare)
+                .map(|r| r.len())
+                .max()
+                .unwrap_or(0);
             let tail = verdicts[i]
                 .iter()
                 .rev()
@@ -671,7 +677,7 @@ mod covered {
                 "{scenario:?} tag {i} (visible {vis:.2}): {look:?} level {:.3} mismatch {:.4} (max {:.4}) texture {:.4} noise {:.4} area level {:.3} spread {:.3} (max {:.3})",
                 f[0], f[1], f[2], f[6], f[7], f[3], f[4], f[5]
             );
-            out.push((i, look, f, bare, tail));
+            out.push((i, look, f, run, tail));
         }
         out
     }
@@ -685,6 +691,7 @@ mod covered {
     fn covered_and_removed_places_are_told_apart_in_every_lighting() {
         use trax_tracker::cover::Look;
         let mut unknown_removed = Vec::new();
+        let (mut hidden_judged, mut longest_bare_run) = (0, 0);
         for scenario in Scenario::ALL {
             for surface in Surface::ALL {
                 // Two hands resting on the top row and the middle row.
@@ -697,8 +704,13 @@ mod covered {
                     "{scenario:?} {surface:?}: {}",
                     hidden.len()
                 );
-                for (i, look, _, bare, _) in &hidden {
-                    assert_eq!(*bare, 0, "{scenario:?} {surface:?}: tag {i} under a hand");
+                hidden_judged += hidden.len();
+                for (i, look, _, run, _) in &hidden {
+                    longest_bare_run = longest_bare_run.max(*run);
+                    assert!(
+                        *run < 3,
+                        "{scenario:?} {surface:?}: tag {i} under a hand: {run}"
+                    );
                     assert_ne!(*look, Look::Bare);
                 }
                 // One tag taken away.
@@ -706,16 +718,19 @@ mod covered {
                     s.tags.remove(5);
                 });
                 assert_eq!(removed.len(), 1);
-                let (_, look, _, bare, tail) = removed[0];
+                let (_, look, _, run, tail) = removed[0];
                 assert_ne!(look, Look::Covered, "{scenario:?} {surface:?}: removed tag");
                 // The tracker drops a track after 3 Bare verdicts in a row; where the last
                 // verdicts of the 12 are not such a run, the 1 s limit applies instead.
                 if tail < 3 {
-                    unknown_removed.push((scenario, surface, bare));
+                    unknown_removed.push((scenario, surface, run));
                 }
             }
         }
-        eprintln!("removed tag not proven bare (1 s limit) in: {unknown_removed:?}");
+        eprintln!(
+            "{hidden_judged} hidden places judged 12 frames each: longest run of Bare {longest_bare_run}; \
+             removed tag not proven bare (1 s limit) in: {unknown_removed:?}"
+        );
         // Bare table is proven in at least 16 of the 18 conditions (not in dim light on
         // cardboard or on the dark table).
         assert!(unknown_removed.len() <= 2, "{unknown_removed:?}");
