@@ -272,6 +272,13 @@ impl Surround {
         };
         // Average the normalised rings over the missed frames (a running mean, then an
         // exponential one so that a cover that left is forgotten within a few frames).
+        // When this frame alone matches the table far better than the average does, the
+        // cover has just left: the average starts again from this frame.
+        let d_now = mean_abs_diff(&ring, &self.ring);
+        let d_avg = mean_abs_diff(&self.average, &self.ring);
+        if self.missed_n > 0 && d_now + MATCH_NOISE * self.residual < d_avg {
+            self.missed_n = 0;
+        }
         self.missed_n = self.missed_n.saturating_add(1);
         let w = 1.0 / (self.missed_n.min(AVERAGE_FRAMES) as f32);
         for (a, b) in self.average.iter_mut().zip(ring.iter()) {

@@ -562,6 +562,46 @@ mod covered {
     }
 
     #[test]
+    fn tag_taken_away_under_a_hand_is_gone_within_15_frames_of_the_hand_leaving() {
+        for scenario in [
+            Scenario::Indirect,
+            Scenario::Gradient,
+            Scenario::DarkBackground,
+        ] {
+            let mut rig = Rig::new(Scene::board_default(scenario));
+            let i = top_row_tag(&rig.scene);
+            let tags = rig.run(30);
+            let number = rig.track_of(&tags, i);
+            let h = hand_over(&rig.scene, i);
+            rig.scene.hands.push(h);
+            rig.changed();
+            rig.run(30);
+            // The hand picks the tag up and rests a second longer.
+            rig.scene.tags.remove(i);
+            rig.changed();
+            let tags = rig.run(30);
+            assert!(
+                tags.iter()
+                    .any(|r| r.track == number && r.state == TrackState::Occluded),
+                "{scenario:?}: dropped while the hand was still there"
+            );
+            rig.scene.hands.clear();
+            rig.changed();
+            let mut gone_after = None;
+            for f in 1..=40 {
+                let tags = rig.step();
+                if !tags.iter().any(|r| r.track == number) {
+                    gone_after = Some(f);
+                    break;
+                }
+            }
+            eprintln!("{scenario:?}: tag taken under a hand gone {gone_after:?} frames after the hand left");
+            let f = gone_after.expect("still reported 40 frames after the hand left");
+            assert!(f <= 15, "{scenario:?}: gone after {f} frames");
+        }
+    }
+
+    #[test]
     fn tag_moved_a_little_while_covered_returns_as_the_same_track() {
         let mut rig = Rig::new(Scene::board_default(Scenario::Indirect));
         let i = top_row_tag(&rig.scene);
