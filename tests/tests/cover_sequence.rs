@@ -11,7 +11,9 @@
 //! - the removed tag gone within 15 frames;
 //! - no tag reported where none is (same ID within 5 mm).
 //!
-//! Figures are printed with `--nocapture`.
+//! Run in even indirect light and on a dark table (the other lightings are covered, frame by
+//! frame, by the cover tests in firmware/tracker/tests/track.rs); about 12 s of CPU each in
+//! the dev profile. Figures are printed with `--nocapture`.
 
 use std::collections::BTreeMap;
 use trax_sim::scene::{Hand, Scenario, Scene, BOARD_AREA_MM};
@@ -91,6 +93,7 @@ fn removed_index(scene: &Scene) -> usize {
 /// the ground truth of every frame.
 fn run(
     profile: &mut board_config::Profile,
+    scenario: Scenario,
     frames: u64,
     name: &str,
 ) -> (
@@ -98,7 +101,7 @@ fn run(
     Vec<trax_wire::Stats>,
     Vec<FrameTruth>,
 ) {
-    let scene = Scene::board_default(Scenario::Indirect);
+    let scene = Scene::board_default(scenario);
     let removed = removed_index(&scene);
     let removed_id = scene.tags[removed].id;
     let script: trax_sim::source::Script = Box::new(move |f, scene: &mut Scene| {
@@ -150,14 +153,14 @@ fn run(
     (got, stats, truths)
 }
 
-#[test]
-fn covered_tags_stay_through_10_s_of_hands_and_a_removed_tag_goes_within_15_frames() {
+fn hands_then_a_tag_taken_away(scenario: Scenario) {
     let mut profile = board_config::Profile::default();
-    let (got, stats, truths) = run(&mut profile, FRAMES, "hands");
+    let name = scenario.name();
+    let (got, stats, truths) = run(&mut profile, scenario, FRAMES, name);
     assert_eq!(truths.len() as u64, FRAMES);
     assert_eq!(got.len() as u64, FRAMES, "a file sink keeps every frame");
 
-    let first = Scene::board_default(Scenario::Indirect);
+    let first = Scene::board_default(scenario);
     let removed = removed_index(&first);
     let removed_place = to_board(first.tags[removed].x_mm, first.tags[removed].y_mm);
     let removed_id = first.tags[removed].id;
@@ -250,7 +253,7 @@ fn covered_tags_stay_through_10_s_of_hands_and_a_removed_tag_goes_within_15_fram
     }
     let gone_after = gone_after.expect("the removed tag is still reported at the end");
     println!(
-        "{checked} tag reports checked over {} frames: {occluded} Occluded, worst {worst_mm:.2} mm; \
+        "{name}: {checked} tag reports checked over {} frames: {occluded} Occluded, worst {worst_mm:.2} mm; \
          {} tags hidden during the cover ({hidden_in_cover:?}); removed tag gone after {gone_after} frames",
         FRAMES - CHECK_FROM,
         hidden_in_cover.len()
@@ -292,13 +295,24 @@ fn covered_tags_stay_through_10_s_of_hands_and_a_removed_tag_goes_within_15_fram
     );
 }
 
+#[test]
+fn covered_tags_stay_through_10_s_of_hands_and_a_removed_tag_goes_within_15_frames() {
+    hands_then_a_tag_taken_away(Scenario::Indirect);
+}
+
+/// The same on the nearly black table, where a hand is far brighter than the table.
+#[test]
+fn the_same_on_a_dark_table() {
+    hands_then_a_tag_taken_away(Scenario::DarkBackground);
+}
+
 /// A tags-per-frame limit below the scene's 16 tags is counted in every frame's Stats.
 #[test]
 fn a_tags_per_frame_limit_that_is_hit_is_counted_in_stats() {
     let mut profile = board_config::Profile::default();
     profile.tracker.max_tags = Some(8);
     let frames = 30;
-    let (got, stats, _) = run(&mut profile, frames, "limit");
+    let (got, stats, _) = run(&mut profile, Scenario::Indirect, frames, "limit");
     assert_eq!(got.len() as u64, frames);
     assert!(got.iter().all(|f| f.tags.len() <= 8));
     let last = stats.last().expect("a Stats packet");
