@@ -338,7 +338,9 @@ fn capacity_is_fixed_and_overflow_is_counted() {
     tr.update(&obs);
     let r = tr.update(&obs);
     assert_eq!(r.len(), 3);
-    assert!(tr.dropped() >= 3, "dropped {}", tr.dropped());
+    // Per update: one observation beyond the per-frame capacity of 4, one without a slot.
+    assert_eq!(tr.dropped_last(), 2);
+    assert_eq!(tr.dropped(), 4);
 }
 
 // ---------------------------------------------------------------------------------------
@@ -447,6 +449,11 @@ mod covered {
                 .process(&view, self.frame * 33_333)
                 .expect("frame");
             r.tags().to_vec()
+        }
+
+        /// Tracks dropped so far because their place showed bare table.
+        pub fn removed(&self) -> u32 {
+            self.pipeline.tracker().removed()
         }
 
         /// Runs `n` frames, returning the last report.
@@ -559,6 +566,11 @@ mod covered {
         eprintln!("removed tag gone after {gone_after:?} frames");
         let f = gone_after.expect("the removed tag is still reported after 40 frames");
         assert!(f <= 15, "gone after {f} frames");
+        assert_eq!(
+            rig.removed(),
+            1,
+            "dropped for bare table, not by the time limit"
+        );
     }
 
     #[test]
@@ -858,4 +870,96 @@ mod covered {
     fn bright_cup_over_a_tag_counts_as_covered() {
         cup_stays_covered(235);
     }
+}
+
+/// Every detector limit that a frame hits is named in the pipeline's frame report (and the
+/// frame is marked truncated); a frame within every limit names none.
+#[test]
+fn each_limit_hit_is_named_in_the_frame_report() {
+    use trax_sim::render::Renderer;
+    use trax_sim::scene::{Scenario, Scene};
+    use trax_tracker::detector::LimitHits;
+    use trax_tracker::params::{Limits, Params};
+    use trax_tracker::pipeline::Pipeline;
+    use trax_tracker::view::GrayView;
+    let scene = Scene::board_default(Scenario::Indirect);
+    let mut renderer = Renderer::new(640, 480).expect("renderer");
+    renderer.render(&scene, 3).expect("render");
+    let view = GrayView::grey(renderer.pixels(), 640, 480).expect("view");
+    let d = Limits::default();
+    let none = LimitHits::default();
+    let cases = [
+        (d, none),
+        (
+            Limits { max_tags: 4, ..d },
+            LimitHits { tags: true, ..none },
+        ),
+        (
+            Limits {
+                max_contours: 8,
+                ..d
+            },
+            LimitHits {
+                contours: true,
+                ..none
+            },
+        ),
+        (
+            Limits {
+                max_contour_points: 400,
+                ..d
+            },
+            LimitHits {
+                contour_points: true,
+                ..none
+            },
+        ),
+    ];
+    let c = &scene.camera;
+    let cam = CameraModel {
+        fx: c.fx as f32,
+        fy: c.fy as f32,
+        cx: c.cx as f32,
+        cy: c.cy as f32,
+        dist: c.dist.map(|d| d as f32),
+    };
+    for (limits, want) in cases {
+        let mut p = Pipeline::new(
+            640,
+            480,
+            Params::default(),
+            limits,
+            cam,
+            TAG_MM,
+            Roles::default(),
+            TrackParams::default(),
+        );
+        let r = p.process(&view, 0).expect("frame");
+        assert_eq!(r.limits.detector, want, "{limits:?}");
+        assert_eq!(r.limits.untracked, 0);
+        assert_eq!(r.truncated, want != none, "{limits:?}");
+    }
+    // Too few track slots: the observations left over are counted, per frame.
+    let mut p = Pipeline::new(
+        640,
+        480,
+        Params::default(),
+        d,
+        cam,
+        TAG_MM,
+        Roles::default(),
+        TrackParams {
+            max_tracks: 10,
+            ..TrackParams::default()
+        },
+    );
+    let r = p.process(&view, 0).expect("frame");
+    let seen = r.detections().len();
+    assert_eq!(
+        r.limits.untracked as usize,
+        seen - 10,
+        "{} detections",
+        seen
+    );
+    assert!(r.truncated);
 }
