@@ -8,9 +8,11 @@
 //! its corners' homography), each divided by the rings' median so that only the texture's
 //! shape is kept, plus that median and how much the rings differ from frame to frame (noise).
 //!
-//! When the tag is missed, [`Surround::judge`] samples the rings and a grid over the tag's
-//! quad in each frame, averages the rings over the missed frames (up to [`AVERAGE_FRAMES`],
-//! which takes the sensor noise down) and says [`Look::Covered`] when any of these fails:
+//! When the tag is missed, [`Surround::judge`] samples the rings in each frame, averages them
+//! over the missed frames (up to [`AVERAGE_FRAMES`], which takes the sensor noise down; a
+//! frame that matches far better than the average restarts it, so a cover that leaves is
+//! forgotten at once), samples a grid over the tag's quad when the rings pass, and says
+//! [`Look::Covered`] when any of these fails:
 //! - the rings' median is within [`LEVEL_RATIO`] of the learnt one (nothing of another
 //!   brightness lies on them, and the light did not change much),
 //! - the rings' normalised texture matches the learnt one to within 3 times the noise left
@@ -25,8 +27,10 @@
 //! dim light, a ring burnt out by a hot spot) a cover of the table's brightness would look
 //! the same, and the verdict is [`Look::Unknown`], as for a track without a learnt surround
 //! or whose rings leave the image. All levels are ratios to a local median, so dim and
-//! bright rooms are judged alike. The cost is [`RING_POINTS`] + [`AREA_POINTS`] small patch
-//! samples per track and frame, in fixed arrays: nothing is allocated.
+//! bright rooms are judged alike. Every sample is the mean of 3 x 3 pixels. The cost is
+//! [`RING_POINTS`] samples for a resting tag in one frame of [`LEARN_EVERY`], and up to
+//! [`RING_POINTS`] + [`AREA_POINTS`] per frame for a missed one; the state is fixed arrays:
+//! nothing is allocated.
 //!
 //! By construction, a sheet cut wider than the ring (more than 11 mm of paper beyond a
 //! 50 mm tag) makes the sheet's paper the "table", so its removal reads as a cover.
@@ -93,7 +97,8 @@ pub enum Look {
     /// Something that is neither bare table nor a readable tag: a hand, an arm, a cup, or
     /// the tag itself unreadable (blur, half covered).
     Covered,
-    /// Cannot tell: no surround learnt yet, or the place is (partly) outside the image.
+    /// Cannot tell: no surround learnt yet, the place is (partly) outside the image, or
+    /// nothing shows a cover but the table's texture is too faint to prove bare table.
     Unknown,
 }
 
@@ -105,14 +110,15 @@ pub struct Surround {
     /// Median grey level of the rings when learnt.
     level: f32,
     /// Mean absolute difference between a frame's normalised rings and the learnt ones
-    /// while the tag rested: noise plus sampling jitter from corner noise.
+    /// while the tag rested: the sensor noise, in the rings' own units.
     residual: f32,
     /// 90th minus 10th percentile of the learnt normalised rings: the table's own spread.
     spread: f32,
     /// Frames blended in since learnt.
     frames: u16,
-    /// Consecutive resting frames that disagreed with the learnt rings.
+    /// Consecutive looks while resting that disagreed with the learnt rings.
     disagree: u16,
+    /// Something has been learnt (the fields above mean something).
     valid: bool,
     /// Image corners of the tag where the rings were learnt (blended like the rings).
     corners: [[f32; 2]; 4],
