@@ -129,14 +129,17 @@ pub fn jpeg_roundtrip(img: &mut [u8], width: usize, height: usize, quality: u8) 
         return;
     }
     let q = quality.clamp(1, 100) as f64;
-    // The IJG scaling of the reference table.
+    // The IJG scaling of the reference table (integer arithmetic, as libjpeg does).
     let scale = if q < 50.0 {
         5000.0 / q
     } else {
         200.0 - 2.0 * q
     };
-    let table: [f64; 64] =
-        core::array::from_fn(|i| ((LUMA_Q[i] as f64 * scale + 50.0) / 100.0).clamp(1.0, 255.0));
+    let table: [f64; 64] = core::array::from_fn(|i| {
+        ((LUMA_Q[i] as f64 * scale + 50.0) / 100.0)
+            .floor()
+            .clamp(1.0, 255.0)
+    });
     let basis: [[f64; 8]; 8] = core::array::from_fn(|u| {
         let cu = if u == 0 { (0.125f64).sqrt() } else { 0.5 };
         core::array::from_fn(|x| {
