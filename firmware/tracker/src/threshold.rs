@@ -102,6 +102,11 @@ pub struct Thresholder {
     edge_range: u16,
 }
 
+/// Flat tiles at or below this level are taken as clipped black (below the black level).
+const CLIP_BLACK: u8 = 16;
+/// Flat tiles at or above this level are taken as saturated.
+const CLIP_WHITE: u8 = 250;
+
 /// Marks a tile without enough contrast to set its own threshold.
 const NO_THRESHOLD: u16 = u16::MAX;
 
@@ -283,8 +288,10 @@ impl Thresholder {
         // 2. The sensor noise sets a floor for the contrast: a quarter of the tiles are
         //    bare table or paper, whose spread is noise and texture alone.
         let mut hist = [0u32; 256];
+        let mut clipped = 0u32;
         for (&lo, &hi) in self.tmin.iter().zip(self.tmax.iter()) {
             hist[(hi - lo) as usize] += 1;
+            clipped += (hi == lo && (lo <= CLIP_BLACK || lo >= CLIP_WHITE)) as u32;
         }
         // The spread that one tile in twenty reaches: the contrast of the frame's strongest
         // edges, ink against paper where there are tags.
@@ -299,9 +306,10 @@ impl Thresholder {
             }
         }
         // Clipped tiles (black below the black level, or saturated) have no spread at all
-        // and say nothing about the noise: leave them out.
-        let quarter = ((tx * ty) as u32 - hist[0]) / 4;
-        hist[0] = 0;
+        // and say nothing about the noise: leave them out. A flat tile at a mid level is a
+        // noise-free frame's (a rendered test card's) and counts.
+        let quarter = ((tx * ty) as u32 - clipped) / 4;
+        hist[0] -= clipped;
         let mut acc = 0;
         let mut noise = 0u16;
         for (v, &n) in hist.iter().enumerate() {
