@@ -15,10 +15,12 @@
 //! Modules: [`camera`] (intrinsics and placement), [`tag`] (the TAG-SPEC geometry, used by
 //! the renderer and the print tools), [`scene`] (what is on the table and how it is lit),
 //! [`render`] (the renderer and its ground truth), [`source`] (a frame source for the
-//! tracker), [`sheet`] (printable SVG sheets).
+//! tracker), [`sheet`] (printable SVG sheets), [`calibration`] (the camera calibration sheet
+//! and simulated views of it).
 
 #![deny(unsafe_code)]
 
+pub mod calibration;
 pub mod camera;
 pub mod domain;
 pub mod render;

@@ -77,6 +77,8 @@ pub enum Surface {
     Wood,
     /// A nearly black table.
     Dark,
+    /// Plain white paper (a calibration sheet larger than the view); not in [`Surface::ALL`].
+    Paper,
 }
 
 impl Surface {

@@ -99,6 +99,14 @@ impl Texture {
                     }
                 }
             }
+            Surface::Paper => {
+                for j in 0..SIDE {
+                    for i in 0..SIDE {
+                        let n = noise_at(s, 64, i, j) - 0.5;
+                        data[at(i, j)] = crate::scene::PAPER_ALBEDO * (1.0 + 0.02 * n);
+                    }
+                }
+            }
             Surface::Dark => {
                 for j in 0..SIDE {
                     for i in 0..SIDE {
