@@ -3,6 +3,7 @@
 //! Data flows source -> [`daemon`] (tracker, packets, statistics) -> [`writer`] -> sink:
 //!
 //! - [`spec`]: the `--source` and `--sink` syntax, parsed with errors that say what to type;
+//! - [`calib`]: camera calibration from views of the calibration sheet (Zhang, then LM);
 //! - [`capture`]: camera buffers (GREY, YUYV) viewed in place as grey frames;
 //! - [`camera`]: V4L2 capture (only with the `camera` feature);
 //! - [`source`]: every frame source (simulator, PNG directory, camera) behind one type;
@@ -19,6 +20,7 @@ pub mod log;
 
 #[cfg(feature = "camera")]
 pub mod camera;
+pub mod calib;
 pub mod capture;
 pub mod daemon;
 pub mod profile;
