@@ -14,6 +14,10 @@
 //! spacing on the layout (a resized print or the wrong layout).
 
 use nalgebra::{DMatrix, DVector, Matrix3, Rotation3, Vector3};
+use trax_tracker::camera::CameraModel;
+use trax_tracker::detector::Detector;
+use trax_tracker::params::{Limits, Params};
+use trax_tracker::view::GrayView;
 use std::fmt;
 
 /// Views needed for a calibration.
@@ -1147,6 +1151,130 @@ fn std_errors(k: &[f64; 9], work: &[Work], free: &[usize]) -> [f64; 9] {
         out[f] = (s2 * inv[(c, c)]).max(0.0).sqrt();
     }
     out
+}
+
+/// One grey image of the sheet.
+#[derive(Debug, Clone, PartialEq)]
+pub struct GreyImage {
+    /// Name shown in reports (the file).
+    pub name: String,
+    /// Width, px.
+    pub width: usize,
+    /// Height, px.
+    pub height: usize,
+    /// Row-major 8-bit luminance, `width * height` bytes.
+    pub pixels: Vec<u8>,
+}
+
+/// Tags a calibration frame may hold (a whole A3 sheet and then some).
+pub const MAX_SHEET_TAGS: usize = 128;
+
+/// A detector for calibration frames of `width` x `height`: default parameters, room for a
+/// whole sheet of tags.
+pub fn sheet_detector(width: usize, height: usize) -> Detector {
+    let limits = Limits {
+        max_tags: MAX_SHEET_TAGS,
+        ..Limits::default()
+    };
+    Detector::new(width, height, Params::default(), limits)
+}
+
+/// The sheet's corners in one image: detected through `lens` (`None`: straight edges in the
+/// raw image), matched to `layout`. An image the detector cannot take gives no points.
+pub fn sheet_points(
+    det: &mut Detector,
+    img: &GreyImage,
+    layout: &Layout,
+    lens: Option<&Lens>,
+) -> ViewPoints {
+    det.set_lens(lens.map(|l| CameraModel {
+        fx: l.fx as f32,
+        fy: l.fy as f32,
+        cx: l.cx as f32,
+        cy: l.cy as f32,
+        dist: l.dist.map(|d| d as f32),
+    }));
+    let seen: Vec<Seen> = match GrayView::grey(&img.pixels, img.width, img.height)
+        .ok()
+        .and_then(|v| det.detect(&v).ok().map(|d| d.to_vec()))
+    {
+        Some(d) => d
+            .iter()
+            .map(|d| Seen {
+                id: d.id,
+                corners: d.corners.map(|c| [c[0] as f64, c[1] as f64]),
+            })
+            .collect(),
+        None => Vec::new(),
+    };
+    ViewPoints::new(&img.name, layout, &seen)
+}
+
+/// Calibrates from images of the sheet: all of one size; tags detected with straight edges
+/// first, then once more through the first estimate of the lens when it bends edges by more
+/// than a tenth of a pixel (a wide-angle lens bows a tag's sides), and calibrated again.
+pub fn calibrate_images(
+    images: &[GreyImage],
+    layout: &Layout,
+    skipped: Vec<(String, String)>,
+) -> Result<Calibration, CalibError> {
+    let Some(first) = images.first() else {
+        return Err(CalibError::TooFewViews {
+            usable: 0,
+            skipped,
+        });
+    };
+    let (w, h) = (first.width, first.height);
+    if let Some(o) = images.iter().find(|i| (i.width, i.height) != (w, h)) {
+        return Err(CalibError::MixedSizes {
+            first: (w, h, first.name.clone()),
+            other: (o.width, o.height, o.name.clone()),
+        });
+    }
+    let mut det = sheet_detector(w, h);
+    let views: Vec<ViewPoints> = images
+        .iter()
+        .map(|i| sheet_points(&mut det, i, layout, None))
+        .collect();
+    let first_fit = calibrate(&views, w, h, skipped.clone())?;
+    if max_distortion_px(&first_fit.lens, w, h) < 0.1 {
+        return Ok(first_fit);
+    }
+    let views: Vec<ViewPoints> = images
+        .iter()
+        .map(|i| sheet_points(&mut det, i, layout, Some(&first_fit.lens)))
+        .collect();
+    match calibrate(&views, w, h, skipped) {
+        Ok(second) => Ok(second),
+        Err(_) => Ok(first_fit),
+    }
+}
+
+/// Largest shift the lens's distortion gives a point of a tag's side relative to the
+/// straight line through its ends, estimated as the distortion's displacement change over a
+/// 40 px span anywhere on the image, px.
+fn max_distortion_px(lens: &Lens, w: usize, h: usize) -> f64 {
+    let ideal = Lens {
+        dist: [0.0; 5],
+        ..*lens
+    };
+    let mut worst: f64 = 0.0;
+    for gy in 0..=6 {
+        for gx in 0..=8 {
+            let p = [gx as f64 * (w as f64 - 1.0) / 8.0, gy as f64 * (h as f64 - 1.0) / 6.0];
+            let shift = |p: [f64; 2]| {
+                let n = ideal.undistort(p);
+                let q = lens.project(Vector3::new(n[0], n[1], 1.0));
+                [q[0] - p[0], q[1] - p[1]]
+            };
+            let a = shift([p[0] - 20.0, p[1]]);
+            let b = shift([p[0] + 20.0, p[1]]);
+            let m = shift(p);
+            let bow = ((m[0] - (a[0] + b[0]) / 2.0).powi(2) + (m[1] - (a[1] + b[1]) / 2.0).powi(2)).sqrt();
+            worst = worst.max(bow);
+        }
+    }
+    worst
 }
 
 #[cfg(test)]

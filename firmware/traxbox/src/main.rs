@@ -20,6 +20,8 @@ enum Command {
     Tags(cmd::tags::TagsCmd),
     /// Detect tags in image files and print them as JSON.
     Detect(cmd::detect::DetectArgs),
+    /// Calibrate the camera from views of the calibration sheet; writes a camera profile.
+    Calibrate(cmd::calibrate::CalibrateArgs),
     /// Run the box: capture, track and stream packets.
     Run(cmd::run::RunArgs),
     /// Check cameras, serial port and profile, and say what to fix.
@@ -32,6 +34,7 @@ fn main() {
         Command::Sim(c) => cmd::sim::main(c),
         Command::Tags(c) => cmd::tags::main(c),
         Command::Detect(c) => cmd::detect::main(c),
+        Command::Calibrate(c) => cmd::calibrate::main(c),
         Command::Run(c) => cmd::run::main(c),
         Command::Doctor(c) => cmd::doctor::main(c),
     };

@@ -18,13 +18,13 @@ pub struct DetectArgs {
     #[arg(required = true, value_name = "FILE")]
     pub files: Vec<PathBuf>,
     /// Camera intrinsics `fx,fy,cx,cy` in pixels (default: fx = fy = 0.875 x width, centre).
-    #[arg(long, value_name = "FX,FY,CX,CY")]
+    #[arg(long, value_name = "FX,FY,CX,CY", allow_hyphen_values = true)]
     pub intrinsics: Option<String>,
     /// OpenCV distortion `k1,k2,p1,p2,k3` (default: none).
-    #[arg(long, value_name = "K1,K2,P1,P2,K3")]
+    #[arg(long, value_name = "K1,K2,P1,P2,K3", allow_hyphen_values = true)]
     pub distortion: Option<String>,
     /// Printed tag side in millimetres (outer black square).
-    #[arg(long, default_value_t = 50.0, value_name = "MM")]
+    #[arg(long, default_value_t = 50.0, value_name = "MM", allow_negative_numbers = true)]
     pub tag_mm: f32,
     /// Print JSON: {"frames":[{"file","time_ms","tags":[{"id","corners",...}]}]}.
     #[arg(long)]

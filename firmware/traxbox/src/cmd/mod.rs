@@ -1,5 +1,6 @@
 //! One module per subcommand: its arguments and its entry point.
 
+pub mod calibrate;
 pub mod detect;
 pub mod doctor;
 pub mod run;

@@ -23,7 +23,7 @@ pub struct RunArgs {
     #[arg(long)]
     sink: Option<String>,
     /// Stop after this many processed frames.
-    #[arg(long)]
+    #[arg(long, allow_negative_numbers = true)]
     frames: Option<u64>,
     /// Profile file (default /etc/traxbox/profile.toml when it exists, else built-in defaults).
     #[arg(long)]

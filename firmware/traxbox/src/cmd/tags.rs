@@ -2,6 +2,7 @@
 
 use anyhow::{bail, Context};
 use std::path::{Path, PathBuf};
+use trax_sim::calibration::{CalibrationSheet, Paper};
 use trax_sim::sheet::{sheet_pages, SheetTag};
 use trax_sim::Ink;
 use trax_tracker::code::{CODES, DICTIONARY_LEN, FAMILY};
@@ -24,14 +25,27 @@ enum TagsSub {
     /// Draw one tag face-on as a greyscale PNG with its quiet zone.
     Render {
         /// Tag ID.
-        #[arg(long)]
+        #[arg(long, allow_negative_numbers = true)]
         id: u16,
         /// Side of the outer square in pixels (10..=4000); the quiet zone adds a tenth on each side.
-        #[arg(long, default_value_t = 500)]
+        #[arg(long, default_value_t = 500, allow_negative_numbers = true)]
         px: usize,
         /// Output PNG file.
         #[arg(short = 'o', long = "out")]
         out: PathBuf,
+    },
+    /// Write the camera calibration sheet (SVG at true scale), or print its layout as JSON.
+    CalibrationSheet {
+        /// Output SVG (not needed with --json).
+        #[arg(short = 'o', long = "out", required_unless_present = "json")]
+        out: Option<PathBuf>,
+        /// Paper size: a4, a3 or letter.
+        #[arg(long, default_value = "a4")]
+        paper: String,
+        /// Print {"family", "tag_mm", "tags": [{"id", "corners_mm": [[x, y] x 4]}]}: corners
+        /// TL, TR, BR, BL in mm, x right and y down from the page's top-left corner.
+        #[arg(long)]
+        json: bool,
     },
     /// Write printable A4 SVG sheets of the whole dictionary at true scale (50 mm tags).
     Sheet {
@@ -47,6 +61,7 @@ pub fn main(args: TagsCmd) -> anyhow::Result<()> {
         TagsSub::List { json } => list(json),
         TagsSub::Render { id, px, out } => render(id, px, &out),
         TagsSub::Sheet { out } => sheet(&out),
+        TagsSub::CalibrationSheet { out, paper, json } => calibration_sheet(out.as_deref(), &paper, json),
     }
 }
 
@@ -83,6 +98,32 @@ fn list(json: bool) -> anyhow::Result<()> {
             rows.join(" "),
             default_role(id as u16).0
         );
+    }
+    Ok(())
+}
+
+fn calibration_sheet(out: Option<&Path>, paper: &str, json: bool) -> anyhow::Result<()> {
+    let paper = Paper::from_name(paper).map_err(|e| anyhow::anyhow!("--paper: {e}"))?;
+    let sheet = CalibrationSheet::new(paper);
+    if json {
+        println!("{}", sheet.layout_json());
+    }
+    if let Some(out) = out {
+        std::fs::write(out, sheet.svg()?)
+            .with_context(|| format!("cannot write {}", out.display()))?;
+        let (rows, cols) = paper.grid();
+        let msg = format!(
+            "wrote {} ({} paper, {rows} x {cols} tags of {} mm): print at 100 % and check the {} mm scale bar",
+            out.display(),
+            paper.name(),
+            sheet.tag_mm,
+            trax_sim::calibration::SCALE_BAR_MM
+        );
+        if json {
+            eprintln!("{msg}");
+        } else {
+            println!("{msg}");
+        }
     }
     Ok(())
 }
