@@ -674,6 +674,11 @@ pub fn calibrate(
             lens.fx, lens.fy, lens.cx, lens.cy
         )));
     }
+    // A resized print shows first as tags too small or large for their spacing.
+    let ratio = scale_ratio(&lens, &work);
+    if (ratio - 1.0).abs() > MAX_SCALE_ERR {
+        return Err(CalibError::WrongScale { ratio });
+    }
     let std_err = std_errors(&k, &work, &free);
     let (fx_rel, fy_rel) = (std_err[0] / lens.fx, std_err[1] / lens.fy);
     if !(fx_rel <= MAX_FOCAL_REL_ERR && fy_rel <= MAX_FOCAL_REL_ERR) {
@@ -681,10 +686,6 @@ pub fn calibrate(
             fx_rel: if fx_rel.is_finite() { fx_rel } else { 1.0 },
             fy_rel: if fy_rel.is_finite() { fy_rel } else { 1.0 },
         });
-    }
-    let ratio = scale_ratio(&lens, &work);
-    if (ratio - 1.0).abs() > MAX_SCALE_ERR {
-        return Err(CalibError::WrongScale { ratio });
     }
     let (sse, n) = residual_stats(&k, &work);
     let rms_px = (sse / n.max(1) as f64).sqrt();
