@@ -150,6 +150,12 @@ impl Default for Camera {
 }
 
 impl Camera {
+    /// Whether the profile holds a calibration (`[camera.intrinsics]`), rather than the
+    /// nominal pinhole from `hfov_deg`.
+    pub fn is_calibrated(&self) -> bool {
+        self.intrinsics.is_some()
+    }
+
     /// The intrinsics to use: the calibrated ones, else a centred pinhole from `hfov_deg`.
     pub fn effective_intrinsics(&self) -> Intrinsics {
         if let Some(i) = self.intrinsics {
@@ -837,6 +843,16 @@ mod tests {
             })
             .collect();
         assert_eq!(keys, ["camera.fps", "camera.hfov_deg", "game.start_hold_s"]);
+    }
+
+    #[test]
+    fn calibrate_output_loads_as_a_profile() {
+        let text = "[camera]\nwidth = 640\nheight = 480\ndistortion = [-0.3, 0.09, 0.0001, 0.0, 0.0]\n\n[camera.intrinsics]\nfx = 520.0\nfy = 523.0\ncx = 337.0\ncy = 226.0\n";
+        let p = Profile::from_toml(text, "camera.toml").expect("loads");
+        assert!(p.camera.is_calibrated());
+        assert!(!Profile::default().camera.is_calibrated());
+        assert_eq!(p.camera.effective_intrinsics().cx, 337.0);
+        assert_eq!(p.camera.distortion[0], -0.3);
     }
 
     #[test]

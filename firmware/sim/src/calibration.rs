@@ -177,7 +177,12 @@ impl SheetTagPos {
     pub fn corners_mm(&self, tag_mm: f64) -> [[f64; 2]; 4] {
         let h = tag_mm / 2.0;
         let [x, y] = self.center_mm;
-        [[x - h, y - h], [x + h, y - h], [x + h, y + h], [x - h, y + h]]
+        [
+            [x - h, y - h],
+            [x + h, y - h],
+            [x + h, y + h],
+            [x - h, y + h],
+        ]
     }
 }
 
@@ -426,7 +431,10 @@ mod tests {
     #[test]
     fn pattern_is_complete_and_neighbour_pairs_are_unique() {
         let ids = id_pattern();
-        assert!(ids.iter().all(|&i| (i as usize) < DICTIONARY_LEN), "{ids:?}");
+        assert!(
+            ids.iter().all(|&i| (i as usize) < DICTIONARY_LEN),
+            "{ids:?}"
+        );
         let at = |r: i32, c: i32| -> Option<u16> {
             (r >= 0 && c >= 0 && (r as usize) < PATTERN_ROWS && (c as usize) < PATTERN_COLS)
                 .then(|| ids[r as usize * PATTERN_COLS + c as usize])
@@ -437,7 +445,10 @@ mod tests {
                 for c in 0..PATTERN_COLS as i32 {
                     if let (Some(a), Some(b)) = (at(r, c), at(r + dr, c + dc)) {
                         assert_ne!(a, b, "neighbours ({r},{c}) and +({dr},{dc}) share ID {a}");
-                        assert!(seen.insert((a, b)), "pair ({a},{b}) along ({dr},{dc}) twice");
+                        assert!(
+                            seen.insert((a, b)),
+                            "pair ({a},{b}) along ({dr},{dc}) twice"
+                        );
                     }
                 }
             }
@@ -458,6 +469,8 @@ mod tests {
             }
         }
         assert_eq!(Paper::from_name("A4"), Ok(Paper::A4));
-        assert!(Paper::from_name("a5").unwrap_err().contains("a4, a3 or letter"));
+        assert!(Paper::from_name("a5")
+            .unwrap_err()
+            .contains("a4, a3 or letter"));
     }
 }

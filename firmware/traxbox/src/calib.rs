@@ -14,11 +14,11 @@
 //! spacing on the layout (a resized print or the wrong layout).
 
 use nalgebra::{DMatrix, DVector, Matrix3, Rotation3, Vector3};
+use std::fmt;
 use trax_tracker::camera::CameraModel;
 use trax_tracker::detector::Detector;
 use trax_tracker::params::{Limits, Params};
 use trax_tracker::view::GrayView;
-use std::fmt;
 
 /// Views needed for a calibration.
 pub const MIN_VIEWS: usize = 4;
@@ -94,10 +94,9 @@ impl Layout {
             .and_then(|t| t.as_f64())
             .filter(|t| t.is_finite() && *t > 0.0)
             .ok_or_else(|| format!("{file}: \"tag_mm\" must be a positive number of mm"))?;
-        let list = v
-            .get("tags")
-            .and_then(|t| t.as_array())
-            .ok_or_else(|| format!("{file}: \"tags\" must be a list of {{\"id\", \"corners_mm\"}}"))?;
+        let list = v.get("tags").and_then(|t| t.as_array()).ok_or_else(|| {
+            format!("{file}: \"tags\" must be a list of {{\"id\", \"corners_mm\"}}")
+        })?;
         let mut tags = Vec::with_capacity(list.len());
         for (k, t) in list.iter().enumerate() {
             let id = t
@@ -126,7 +125,9 @@ impl Layout {
                 })
                 .unwrap_or(None);
             let c = corners.ok_or_else(|| {
-                format!("{file}: tags[{k}].corners_mm must be four [x, y] pairs in mm (TL, TR, BR, BL)")
+                format!(
+                    "{file}: tags[{k}].corners_mm must be four [x, y] pairs in mm (TL, TR, BR, BL)"
+                )
             })?;
             tags.push(LayoutTag {
                 id: id as u16,
@@ -331,7 +332,9 @@ pub struct Lens {
 impl Lens {
     fn to_array(self) -> [f64; 9] {
         let d = self.dist;
-        [self.fx, self.fy, self.cx, self.cy, d[0], d[1], d[2], d[3], d[4]]
+        [
+            self.fx, self.fy, self.cx, self.cy, d[0], d[1], d[2], d[3], d[4],
+        ]
     }
 
     fn from_array(a: &[f64]) -> Lens {
@@ -359,7 +362,10 @@ impl Lens {
 
     /// The normalised ray `(x, y)` (z = 1) seen at `pixel`, by Newton's method.
     pub fn undistort(&self, pixel: [f64; 2]) -> [f64; 2] {
-        let t = [(pixel[0] - self.cx) / self.fx, (pixel[1] - self.cy) / self.fy];
+        let t = [
+            (pixel[0] - self.cx) / self.fx,
+            (pixel[1] - self.cy) / self.fy,
+        ];
         let mut n = t;
         for _ in 0..30 {
             let h = 1e-7;
@@ -719,7 +725,12 @@ pub fn calibrate(
     }
     let coverage = cells.iter().filter(|c| **c).count() as f64 / 48.0;
     let mut warnings = Vec::new();
-    let corner_cells = [(0, "top-left"), (7, "top-right"), (40, "bottom-left"), (47, "bottom-right")];
+    let corner_cells = [
+        (0, "top-left"),
+        (7, "top-right"),
+        (40, "bottom-left"),
+        (47, "bottom-right"),
+    ];
     let empty: Vec<&str> = corner_cells
         .iter()
         .filter(|(c, _)| !cells[*c])
@@ -816,7 +827,17 @@ fn scale_ratio(lens: &Lens, work: &[Work]) -> f64 {
 /// conditioning); `None` when the result is not a plausible camera.
 fn zhang(homs: &[Matrix3<f64>], w: f64, h: f64) -> Option<Lens> {
     let s = w.max(h);
-    let nrm = Matrix3::new(1.0 / s, 0.0, -w / 2.0 / s, 0.0, 1.0 / s, -h / 2.0 / s, 0.0, 0.0, 1.0);
+    let nrm = Matrix3::new(
+        1.0 / s,
+        0.0,
+        -w / 2.0 / s,
+        0.0,
+        1.0 / s,
+        -h / 2.0 / s,
+        0.0,
+        0.0,
+        1.0,
+    );
     let mut v = DMatrix::<f64>::zeros(2 * homs.len().max(3), 6);
     for (k, hm) in homs.iter().enumerate() {
         let hn = nrm * hm;
@@ -888,10 +909,7 @@ fn fixed_centre_focal(homs: &[Matrix3<f64>], w: f64, h: f64) -> Lens {
         let c = |i: usize, j: usize| m[(i, j)];
         // x = 1 / f^2: a x + b = 0 for each constraint.
         let rows = [
-            (
-                c(0, 0) * c(0, 1) + c(1, 0) * c(1, 1),
-                c(2, 0) * c(2, 1),
-            ),
+            (c(0, 0) * c(0, 1) + c(1, 0) * c(1, 1), c(2, 0) * c(2, 1)),
             (
                 c(0, 0).powi(2) + c(1, 0).powi(2) - c(0, 1).powi(2) - c(1, 1).powi(2),
                 c(2, 0).powi(2) - c(2, 1).powi(2),
@@ -1008,7 +1026,11 @@ fn view_jacobian(k: &[f64; 9], wv: &Work) -> (Vec<f64>, Vec<[f64; 9]>, Vec<[f64;
     }
     let mut jk = vec![[0.0; 9]; m];
     for j in 0..9 {
-        let hstep = if j < 4 { 1e-4 * k[j].abs().max(1.0) } else { 1e-6 };
+        let hstep = if j < 4 {
+            1e-4 * k[j].abs().max(1.0)
+        } else {
+            1e-6
+        };
         let (mut kp, mut km) = (*k, *k);
         kp[j] += hstep;
         km[j] -= hstep;
@@ -1041,7 +1063,11 @@ fn view_jacobian(k: &[f64; 9], wv: &Work) -> (Vec<f64>, Vec<[f64; 9]>, Vec<[f64;
 }
 
 /// Normal equations `J^T J` and `J^T r` over the lens parameters in `free` and every pose.
-fn normal_equations(k: &[f64; 9], work: &[Work], free: &[usize]) -> (DMatrix<f64>, DVector<f64>, f64) {
+fn normal_equations(
+    k: &[f64; 9],
+    work: &[Work],
+    free: &[usize],
+) -> (DMatrix<f64>, DVector<f64>, f64) {
     let nf = free.len();
     let n = nf + 6 * work.len();
     let mut a = DMatrix::<f64>::zeros(n, n);
@@ -1220,10 +1246,7 @@ pub fn calibrate_images(
     skipped: Vec<(String, String)>,
 ) -> Result<Calibration, CalibError> {
     let Some(first) = images.first() else {
-        return Err(CalibError::TooFewViews {
-            usable: 0,
-            skipped,
-        });
+        return Err(CalibError::TooFewViews { usable: 0, skipped });
     };
     let (w, h) = (first.width, first.height);
     if let Some(o) = images.iter().find(|i| (i.width, i.height) != (w, h)) {
@@ -1262,7 +1285,10 @@ fn max_distortion_px(lens: &Lens, w: usize, h: usize) -> f64 {
     let mut worst: f64 = 0.0;
     for gy in 0..=6 {
         for gx in 0..=8 {
-            let p = [gx as f64 * (w as f64 - 1.0) / 8.0, gy as f64 * (h as f64 - 1.0) / 6.0];
+            let p = [
+                gx as f64 * (w as f64 - 1.0) / 8.0,
+                gy as f64 * (h as f64 - 1.0) / 6.0,
+            ];
             let shift = |p: [f64; 2]| {
                 let n = ideal.undistort(p);
                 let q = lens.project(Vector3::new(n[0], n[1], 1.0));
@@ -1271,7 +1297,8 @@ fn max_distortion_px(lens: &Lens, w: usize, h: usize) -> f64 {
             let a = shift([p[0] - 20.0, p[1]]);
             let b = shift([p[0] + 20.0, p[1]]);
             let m = shift(p);
-            let bow = ((m[0] - (a[0] + b[0]) / 2.0).powi(2) + (m[1] - (a[1] + b[1]) / 2.0).powi(2)).sqrt();
+            let bow = ((m[0] - (a[0] + b[0]) / 2.0).powi(2) + (m[1] - (a[1] + b[1]) / 2.0).powi(2))
+                .sqrt();
             worst = worst.max(bow);
         }
     }
@@ -1295,7 +1322,9 @@ mod tests {
                     let q = tag
                         .corners_mm
                         .map(|c| lens.project(r * Vector3::new(c[0], c[1], 0.0) + t));
-                    if q.iter().all(|q| (0.0..640.0).contains(&q[0]) && (0.0..480.0).contains(&q[1])) {
+                    if q.iter()
+                        .all(|q| (0.0..640.0).contains(&q[0]) && (0.0..480.0).contains(&q[1]))
+                    {
                         for (c, q) in tag.corners_mm.iter().zip(q) {
                             points.push((*c, q));
                         }
@@ -1364,6 +1393,15 @@ mod tests {
             .collect();
         let e = calibrate(&synthetic(&lens, &poses, &layout), 640, 480, Vec::new())
             .expect_err("face-on views must be refused");
-        assert!(matches!(e, CalibError::Frontal { tilted: 0, views: 6 }), "{e}");
+        assert!(
+            matches!(
+                e,
+                CalibError::Frontal {
+                    tilted: 0,
+                    views: 6
+                }
+            ),
+            "{e}"
+        );
     }
 }

@@ -18,9 +18,9 @@
 
 pub mod log;
 
+pub mod calib;
 #[cfg(feature = "camera")]
 pub mod camera;
-pub mod calib;
 pub mod capture;
 pub mod daemon;
 pub mod profile;

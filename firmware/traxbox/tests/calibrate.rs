@@ -45,7 +45,11 @@ fn render(views: &[CalibrationView], seed: u64) -> Vec<GreyImage> {
 
 /// RMS over every wholly visible tag corner of the distance between the true (rendered)
 /// corner and the layout corner projected through the calibrated lens and view pose.
-fn truth_reprojection_rms(cal: &Calibration, sheet: &CalibrationSheet, views: &[CalibrationView]) -> f64 {
+fn truth_reprojection_rms(
+    cal: &Calibration,
+    sheet: &CalibrationSheet,
+    views: &[CalibrationView],
+) -> f64 {
     let layout = Layout::from_sheet(sheet);
     let (mut s, mut n) = (0.0, 0usize);
     for fit in &cal.views {
@@ -98,19 +102,21 @@ fn calibrate_lens(name: &str, cam: Camera, n: usize, seed: u64) -> Calibration {
     assert!((l.fy / cam.fy - 1.0).abs() < 0.005, "{name}: fy {}", l.fy);
     assert!((l.cx - cam.cx).abs() < 2.0, "{name}: cx {}", l.cx);
     assert!((l.cy - cam.cy).abs() < 2.0, "{name}: cy {}", l.cy);
-    assert!(truth_rms < 0.2, "{name}: true corners reproject at {truth_rms} px RMS");
-    assert!(cal.rms_px < 0.2, "{name}: detections reproject at {} px RMS", cal.rms_px);
+    assert!(
+        truth_rms < 0.2,
+        "{name}: true corners reproject at {truth_rms} px RMS"
+    );
+    assert!(
+        cal.rms_px < 0.2,
+        "{name}: detections reproject at {} px RMS",
+        cal.rms_px
+    );
     cal
 }
 
 #[test]
 fn known_lenses_are_recovered_from_16_views() {
-    calibrate_lens(
-        "reference webcam",
-        Camera::default_640x480(),
-        16,
-        11,
-    );
+    calibrate_lens("reference webcam", Camera::default_640x480(), 16, 11);
     calibrate_lens(
         "strong barrel, off-centre",
         lens(520.0, 523.0, 337.0, 226.0, [-0.3, 0.09, 0.0, 0.0, 0.0]),
@@ -119,7 +125,13 @@ fn known_lenses_are_recovered_from_16_views() {
     );
     calibrate_lens(
         "narrow, tangential",
-        lens(690.0, 688.0, 312.0, 247.0, [-0.08, 0.05, 0.0015, -0.001, 0.0]),
+        lens(
+            690.0,
+            688.0,
+            312.0,
+            247.0,
+            [-0.08, 0.05, 0.0015, -0.001, 0.0],
+        ),
         14,
         13,
     );
@@ -144,7 +156,10 @@ fn poses_through_a_calibrated_wide_angle_lens_meet_the_geometry_targets() {
     };
     let mut renderer = Renderer::new(640, 480).expect("renderer");
     let (mut pos, mut ang) = (Vec::new(), Vec::new());
-    for (k, (height, tilt)) in [(470.0, 0.0), (430.0, 12.0), (450.0, 20.0)].iter().enumerate() {
+    for (k, (height, tilt)) in [(470.0, 0.0), (430.0, 12.0), (450.0, 20.0)]
+        .iter()
+        .enumerate()
+    {
         let mut scene = Scene::board_default(Scenario::Indirect);
         scene.camera = cam;
         scene.placement = CameraPlacement {
@@ -192,7 +207,12 @@ fn poses_through_a_calibrated_wide_angle_lens_meet_the_geometry_targets() {
     assert!(ma <= 0.3, "median angle error {ma} deg");
 }
 
-fn sheet_images(cam: Camera, n: usize, seed: u64, edit: impl Fn(&mut CalibrationView)) -> Vec<GreyImage> {
+fn sheet_images(
+    cam: Camera,
+    n: usize,
+    seed: u64,
+    edit: impl Fn(&mut CalibrationView),
+) -> Vec<GreyImage> {
     let sheet = CalibrationSheet::new(Paper::A4);
     let mut views = calibration_views(&sheet, &cam, n, seed).expect("views");
     for v in &mut views {

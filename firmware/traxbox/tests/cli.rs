@@ -234,3 +234,154 @@ fn doctor_passes_on_the_sim_profile_and_fails_with_fixes_otherwise() {
     );
     let _ = std::fs::remove_file(&p);
 }
+
+#[test]
+fn numeric_options_take_negative_values() {
+    let dir = tmp("neg");
+    let _ = std::fs::remove_dir_all(&dir);
+    let out = traxbox(&["sim", "render", "--seed", "4", "-o", dir.to_str().unwrap()]);
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let frame = dir.join("frame-0000.png");
+    let out = traxbox(&[
+        "detect",
+        "--json",
+        "--distortion",
+        "-0.05,0.01,0,0,0",
+        "--intrinsics",
+        "560,560,319.5,239.5",
+        frame.to_str().unwrap(),
+    ]);
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let v: serde_json::Value = serde_json::from_slice(&out.stdout).expect("json");
+    assert!(!v["frames"][0]["tags"].as_array().unwrap().is_empty());
+    // A negative value reaches the range check instead of being taken for a flag.
+    fails_with(
+        &["detect", "--tag-mm", "-5", frame.to_str().unwrap()],
+        &["--tag-mm must be a positive size", "-5"],
+    );
+    let _ = std::fs::remove_dir_all(&dir);
+}
+
+#[test]
+fn calibration_sheet_layout_has_the_fixed_shape() {
+    let out = traxbox(&["tags", "calibration-sheet", "--json"]);
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let v: serde_json::Value = serde_json::from_slice(&out.stdout).expect("json");
+    assert_eq!(v["family"], "trax9");
+    assert_eq!(v["tag_mm"], 30.0);
+    let tags = v["tags"].as_array().unwrap();
+    assert_eq!(tags.len(), 30);
+    let c = tags[0]["corners_mm"].as_array().unwrap();
+    assert_eq!(c.len(), 4);
+    // TL, TR, BR, BL with y down the page: TR is right of TL, BL below it, 30 mm apart.
+    let xy = |k: usize| [c[k][0].as_f64().unwrap(), c[k][1].as_f64().unwrap()];
+    assert_eq!(xy(1)[0] - xy(0)[0], 30.0);
+    assert_eq!(xy(3)[1] - xy(0)[1], 30.0);
+    let svg = tmp("calib.svg");
+    let out = traxbox(&[
+        "tags",
+        "calibration-sheet",
+        "--paper",
+        "letter",
+        "-o",
+        svg.to_str().unwrap(),
+    ]);
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let text = std::fs::read_to_string(&svg).unwrap();
+    assert!(text.contains("width=\"215.9mm\"") && text.contains("tag side 30 mm"));
+    let _ = std::fs::remove_file(&svg);
+    fails_with(
+        &["tags", "calibration-sheet", "--paper", "a5", "--json"],
+        &["unknown paper \"a5\"", "a4, a3 or letter"],
+    );
+}
+
+#[test]
+fn calibrate_writes_a_profile_or_nothing() {
+    let dir = tmp("calviews");
+    let _ = std::fs::remove_dir_all(&dir);
+    let d = dir.to_str().unwrap();
+    let out = traxbox(&[
+        "sim",
+        "render",
+        "--scene",
+        "calibration",
+        "--views",
+        "12",
+        "--seed",
+        "5",
+        "--distortion",
+        "-0.25,0.06,0,0,0",
+        "-o",
+        d,
+    ]);
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let truth: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(dir.join("truth.json")).unwrap()).unwrap();
+    assert_eq!(truth["camera"]["dist"][0], -0.25);
+    assert_eq!(truth["frames"].as_array().unwrap().len(), 12);
+    let profile = tmp("cal.toml");
+    let out = traxbox(&["calibrate", "--images", d, "-o", profile.to_str().unwrap()]);
+    let stdout = String::from_utf8_lossy(&out.stdout);
+    assert!(
+        out.status.success(),
+        "{stdout}{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    assert!(stdout.contains("RMS reprojection error"), "{stdout}");
+    let p = board_config::Profile::load(&profile).expect("the written profile loads");
+    let i = p.camera.intrinsics.expect("intrinsics written");
+    assert!((i.fx / 560.0 - 1.0).abs() < 0.005, "fx {}", i.fx);
+    assert!(
+        (p.camera.distortion[0] + 0.25).abs() < 0.01,
+        "{:?}",
+        p.camera.distortion
+    );
+    let out = traxbox(&["doctor", "--profile", profile.to_str().unwrap()]);
+    assert!(String::from_utf8_lossy(&out.stdout).contains("camera calibrated: fx"));
+    // Three views are too few: an error and no profile.
+    for k in 3..12 {
+        std::fs::remove_file(dir.join(format!("view-{k:04}.png"))).unwrap();
+    }
+    let none = tmp("none.toml");
+    fails_with(
+        &["calibrate", "--images", d, "-o", none.to_str().unwrap()],
+        &["only 3 usable view(s)", "at least 4"],
+    );
+    assert!(!none.exists());
+    if cfg!(not(feature = "camera")) {
+        fails_with(
+            &[
+                "calibrate",
+                "--source",
+                "v4l:/dev/video0",
+                "-o",
+                none.to_str().unwrap(),
+            ],
+            &["camera support"],
+        );
+        assert!(!none.exists());
+    }
+    let _ = std::fs::remove_dir_all(&dir);
+    let _ = std::fs::remove_file(&profile);
+}

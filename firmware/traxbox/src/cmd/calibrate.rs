@@ -18,7 +18,12 @@ use traxbox::spec::SourceSpec;
 #[derive(clap::Args)]
 pub struct CalibrateArgs {
     /// Directory of PNG or JPEG views of the sheet (every file is tried).
-    #[arg(long, value_name = "DIR", conflicts_with = "source", required_unless_present = "source")]
+    #[arg(
+        long,
+        value_name = "DIR",
+        conflicts_with = "source",
+        required_unless_present = "source"
+    )]
     images: Option<PathBuf>,
     /// Live frames instead of images: v4l:/dev/videoN (needs a build with camera support).
     #[arg(long, value_name = "SOURCE")]
@@ -28,7 +33,12 @@ pub struct CalibrateArgs {
     #[arg(long, value_name = "FILE")]
     sheet: Option<PathBuf>,
     /// Live: views to collect before calibrating (4..=100).
-    #[arg(long, default_value_t = 20, value_name = "N", allow_negative_numbers = true)]
+    #[arg(
+        long,
+        default_value_t = 20,
+        value_name = "N",
+        allow_negative_numbers = true
+    )]
     views: usize,
     /// Output camera profile (TOML).
     #[arg(short = 'o', long = "out", value_name = "FILE")]
@@ -129,9 +139,14 @@ fn read_images(dir: &Path) -> Result<(Vec<GreyImage>, Vec<(String, String)>)> {
 /// Collects `n` distinct views of the sheet from a live source, printing progress.
 fn live_views(src: &str, layout: &Layout, n: usize) -> Result<Vec<GreyImage>> {
     if !(calib::MIN_VIEWS..=100).contains(&n) {
-        bail!("--views {n} is out of range: use {}..=100", calib::MIN_VIEWS);
+        bail!(
+            "--views {n} is out of range: use {}..=100",
+            calib::MIN_VIEWS
+        );
     }
-    let spec: SourceSpec = src.parse().map_err(|e: traxbox::spec::SpecError| anyhow!("{}", e.0))?;
+    let spec: SourceSpec = src
+        .parse()
+        .map_err(|e: traxbox::spec::SpecError| anyhow!("{}", e.0))?;
     let camera = board_config::Camera::default();
     let mut source = AnySource::open(&spec, &camera).map_err(|e| anyhow!(e.message))?;
     let (w, h) = source.size();
@@ -199,7 +214,13 @@ fn live_views(src: &str, layout: &Layout, n: usize) -> Result<Vec<GreyImage>> {
         }
         let covered = cells.iter().filter(|c| **c).count();
         let bar: String = (0..20)
-            .map(|k| if k * n < 20 * (kept.len() + 1) { '#' } else { '.' })
+            .map(|k| {
+                if k * n < 20 * (kept.len() + 1) {
+                    '#'
+                } else {
+                    '.'
+                }
+            })
             .collect();
         println!(
             "[{bar}] view {}/{n}: {} tags, image covered {} %{}",
@@ -214,11 +235,16 @@ fn live_views(src: &str, layout: &Layout, n: usize) -> Result<Vec<GreyImage>> {
 }
 
 fn missing_corners(cells: &[bool; 48]) -> String {
-    let names: Vec<&str> = [(0, "top-left"), (7, "top-right"), (40, "bottom-left"), (47, "bottom-right")]
-        .iter()
-        .filter(|(c, _)| !cells[*c])
-        .map(|(_, n)| *n)
-        .collect();
+    let names: Vec<&str> = [
+        (0, "top-left"),
+        (7, "top-right"),
+        (40, "bottom-left"),
+        (47, "bottom-right"),
+    ]
+    .iter()
+    .filter(|(c, _)| !cells[*c])
+    .map(|(_, n)| *n)
+    .collect();
     if names.is_empty() {
         String::new()
     } else {

@@ -24,7 +24,12 @@ pub struct DetectArgs {
     #[arg(long, value_name = "K1,K2,P1,P2,K3", allow_hyphen_values = true)]
     pub distortion: Option<String>,
     /// Printed tag side in millimetres (outer black square).
-    #[arg(long, default_value_t = 50.0, value_name = "MM", allow_negative_numbers = true)]
+    #[arg(
+        long,
+        default_value_t = 50.0,
+        value_name = "MM",
+        allow_negative_numbers = true
+    )]
     pub tag_mm: f32,
     /// Print JSON: {"frames":[{"file","time_ms","tags":[{"id","corners",...}]}]}.
     #[arg(long)]

@@ -113,6 +113,20 @@ pub fn main(args: DoctorArgs) -> Result<()> {
         }
     };
     let profile = profile.unwrap_or_default();
+    if profile.camera.device.starts_with("sim") && !profile.camera.is_calibrated() {
+        r.ok("the simulator's lens is known exactly: no calibration needed");
+    } else if profile.camera.is_calibrated() {
+        let i = profile.camera.effective_intrinsics();
+        r.ok(&format!(
+            "camera calibrated: fx {:.1} fy {:.1} cx {:.1} cy {:.1} px, distortion {:?}",
+            i.fx, i.fy, i.cx, i.cy, profile.camera.distortion
+        ));
+    } else {
+        r.note(&format!(
+            "no camera calibration in the profile: poses are approximate (nominal {} deg lens); fix: `traxbox calibrate --images DIR -o camera.toml` (docs/build-guide.md)",
+            profile.camera.hfov_deg
+        ));
+    }
 
     println!("cameras:");
     list_cameras(&mut r);

@@ -79,6 +79,12 @@ pub fn main(args: RunArgs) -> Result<()> {
 
     let mut src = AnySource::open(&source, &profile.camera).map_err(|e| anyhow!(e.message))?;
     src.calibrate(&mut profile.camera);
+    if !profile.camera.is_calibrated() {
+        traxbox::warn!(
+            "{profile_name} holds no camera calibration: poses are approximate (nominal {} deg lens, no distortion); print a sheet with `traxbox tags calibration-sheet -o calib.svg` and run `traxbox calibrate --images DIR -o camera.toml` (docs/build-guide.md)",
+            profile.camera.hfov_deg
+        );
+    }
     let link = traxbox::sink::open(&sink, profile.link.baud).map_err(|e| anyhow!(e))?;
     if let Some(path) = &link.pty_path {
         // The host needs this path; stdout is free when the sink is a pty.

@@ -165,7 +165,12 @@ fn render_calibration(a: &RenderArgs, camera: Camera) -> anyhow::Result<()> {
     for (k, v) in views.iter().enumerate() {
         let truth = renderer.render(&v.scene, a.seed.wrapping_add(k as u64))?;
         let file = format!("view-{k:04}.png");
-        write_png(&a.out.join(&file), renderer.pixels(), camera.width, camera.height)?;
+        write_png(
+            &a.out.join(&file),
+            renderer.pixels(),
+            camera.width,
+            camera.height,
+        )?;
         let p = &v.scene.placement;
         frames.push(serde_json::json!({
             "file": file,

@@ -61,7 +61,9 @@ pub fn main(args: TagsCmd) -> anyhow::Result<()> {
         TagsSub::List { json } => list(json),
         TagsSub::Render { id, px, out } => render(id, px, &out),
         TagsSub::Sheet { out } => sheet(&out),
-        TagsSub::CalibrationSheet { out, paper, json } => calibration_sheet(out.as_deref(), &paper, json),
+        TagsSub::CalibrationSheet { out, paper, json } => {
+            calibration_sheet(out.as_deref(), &paper, json)
+        }
     }
 }
 
