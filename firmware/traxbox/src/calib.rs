@@ -261,7 +261,7 @@ pub fn match_layout(layout: &Layout, seen: &[Seen]) -> Vec<Option<usize>> {
                 }
             }
         }
-        votes.sort_by(|a, b| b.1.cmp(&a.1));
+        votes.sort_by_key(|v| std::cmp::Reverse(v.1));
         match votes.as_slice() {
             [(l, _)] => out[i] = Some(*l),
             [(l, n1), (_, n2), ..] if n1 > n2 => out[i] = Some(*l),
@@ -1035,8 +1035,8 @@ fn view_jacobian(k: &[f64; 9], wv: &Work) -> (Vec<f64>, Vec<[f64; 9]>, Vec<[f64;
         kp[j] += hstep;
         km[j] -= hstep;
         let (a, b) = (project_all(&kp, &wv.pose), project_all(&km, &wv.pose));
-        for i in 0..m {
-            jk[i][j] = (a[i] - b[i]) / (2.0 * hstep);
+        for (row, (a, b)) in jk.iter_mut().zip(a.iter().zip(&b)) {
+            row[j] = (a - b) / (2.0 * hstep);
         }
     }
     let mut jp = vec![[0.0; 6]; m];
@@ -1055,8 +1055,8 @@ fn view_jacobian(k: &[f64; 9], wv: &Work) -> (Vec<f64>, Vec<[f64; 9]>, Vec<[f64;
             pm.t[j - 3] -= hstep;
         }
         let (a, b) = (project_all(k, &pp), project_all(k, &pm));
-        for i in 0..m {
-            jp[i][j] = (a[i] - b[i]) / (2.0 * hstep);
+        for (row, (a, b)) in jp.iter_mut().zip(a.iter().zip(&b)) {
+            row[j] = (a - b) / (2.0 * hstep);
         }
     }
     (res, jk, jp)

@@ -84,7 +84,10 @@ pub fn main(args: CalibrateArgs) -> Result<()> {
 }
 
 /// Loads every image in `dir` (sorted by name); unreadable files are skipped with the reason.
-fn read_images(dir: &Path) -> Result<(Vec<GreyImage>, Vec<(String, String)>)> {
+/// Files left out, each with the reason.
+type Skipped = Vec<(String, String)>;
+
+fn read_images(dir: &Path) -> Result<(Vec<GreyImage>, Skipped)> {
     let entries = std::fs::read_dir(dir).with_context(|| {
         format!(
             "cannot read image directory {}: give a directory of PNG or JPEG views of the sheet",
@@ -184,7 +187,7 @@ fn live_views(src: &str, layout: &Layout, n: usize) -> Result<Vec<GreyImage>> {
         };
         let pts = calib::sheet_points(&mut det, &img, layout, None);
         if pts.tags.len() < 6 {
-            if frames % 30 == 0 {
+            if frames.is_multiple_of(30) {
                 println!(
                     "  {} tag(s) of the sheet in view: bring the whole sheet into the picture",
                     pts.tags.len()

@@ -59,6 +59,9 @@ struct RenderArgs {
     /// Frame height in pixels.
     #[arg(long, default_value_t = 480, allow_negative_numbers = true)]
     height: usize,
+    /// Calibration scene: also write the views as one PNG contact sheet (quarter size, 4 a row).
+    #[arg(long, value_name = "FILE")]
+    contact_sheet: Option<PathBuf>,
     /// Output directory (created if missing).
     #[arg(short = 'o', long = "out")]
     out: PathBuf,
@@ -162,8 +165,27 @@ fn render_calibration(a: &RenderArgs, camera: Camera) -> anyhow::Result<()> {
     std::fs::create_dir_all(&a.out)
         .with_context(|| format!("cannot create output directory {}", a.out.display()))?;
     let mut frames = Vec::with_capacity(views.len());
+    let (tw, th) = (camera.width / 4, camera.height / 4);
+    let cols = views.len().min(4);
+    let rows = views.len().div_ceil(4);
+    let gap = 4;
+    let (cw, ch) = (cols * (tw + gap) + gap, rows * (th + gap) + gap);
+    let mut contact = vec![255u8; cw * ch];
     for (k, v) in views.iter().enumerate() {
         let truth = renderer.render(&v.scene, a.seed.wrapping_add(k as u64))?;
+        let (x0, y0) = (gap + (k % 4) * (tw + gap), gap + (k / 4) * (th + gap));
+        let px = renderer.pixels();
+        for y in 0..th {
+            for x in 0..tw {
+                let mut sum = 0u32;
+                for dy in 0..4 {
+                    for dx in 0..4 {
+                        sum += px[(4 * y + dy) * camera.width + 4 * x + dx] as u32;
+                    }
+                }
+                contact[(y0 + y) * cw + x0 + x] = (sum / 16) as u8;
+            }
+        }
         let file = format!("view-{k:04}.png");
         write_png(
             &a.out.join(&file),
@@ -194,6 +216,10 @@ fn render_calibration(a: &RenderArgs, camera: Camera) -> anyhow::Result<()> {
     let text = serde_json::to_string_pretty(&doc)?;
     std::fs::write(&path, text + "\n")
         .with_context(|| format!("cannot write {}", path.display()))?;
+    if let Some(file) = &a.contact_sheet {
+        write_png(file, &contact, cw, ch)?;
+        println!("wrote contact sheet {}", file.display());
+    }
     println!(
         "wrote {} view(s) of the {} calibration sheet and truth.json to {}",
         views.len(),
