@@ -1,1 +1,9 @@
-//! End-to-end tests live in tests/tests; this crate holds no code.
+//! End-to-end harnesses across crates; the tests themselves live in tests/tests.
+//!
+//! [`blackbox`] plays whole games of Train Trax through pixels, as the thesis's players did:
+//! a scripted player acts on a simulated table, the real daemon (tracker, wire, writer)
+//! renders and tracks every frame in a virtual box, the packets cross a pseudo-terminal to
+//! the host's link, and the real game runs on its fixed time step. Since the harness knows
+//! the truth, each ending is classified exactly: the player's fault, the program's, or grey.
+
+pub mod blackbox;

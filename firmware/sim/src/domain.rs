@@ -90,6 +90,35 @@ impl Domain {
         c
     }
 
+    /// A lens drawn from this domain for a `width` x `height` camera, as [`Domain::scene`]
+    /// draws it: for scenes laid out by hand (a game set), placed afterwards.
+    pub fn lens(&self, seed: u64, width: usize, height: usize) -> Camera {
+        let mut rng = Rng::new(mix(seed ^ 0x1e75));
+        self.camera(&mut rng, width, height)
+    }
+
+    /// Lights `scene` as [`Domain::scene`] would: the scenario's light laid out for the
+    /// scene's own camera and placement (the hot spot on one of its tags), then this
+    /// domain's tone curve, exposure, noise, vignetting and gloss, all drawn from `seed`.
+    pub fn light_scene(&self, seed: u64, scene: &mut Scene) {
+        let mut rng = Rng::new(mix(seed ^ 0x119b7));
+        let spot = if scene.tags.is_empty() {
+            scene.placement.target_mm
+        } else {
+            let t = &scene.tags[(rng.next_u64() % scene.tags.len() as u64) as usize];
+            [t.x_mm, t.y_mm]
+        };
+        let extent = crate::scene::view_extent(&scene.camera, &scene.placement);
+        scene.lighting = crate::scene::Lighting::for_scenario(
+            scene.scenario,
+            scene.placement.target_mm,
+            extent,
+            spot,
+            rng.next_u64(),
+        );
+        self.light(&mut rng, scene);
+    }
+
     fn camera(&self, rng: &mut Rng, width: usize, height: usize) -> Camera {
         let mut c = Camera::with_size(width, height);
         let s = width as f64 / 640.0;

@@ -758,7 +758,7 @@ pub fn pixel_on_table(
 }
 
 /// Width of the table area in view along the image's middle row, mm.
-fn view_extent(camera: &Camera, placement: &CameraPlacement) -> f64 {
+pub(crate) fn view_extent(camera: &Camera, placement: &CameraPlacement) -> f64 {
     let y = camera.cy;
     match (
         pixel_on_table(camera, placement, 0.0, y),

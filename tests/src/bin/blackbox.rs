@@ -1,0 +1,224 @@
+//! `blackbox`: whole games of Train Trax through pixels, each ending classified.
+//!
+//! `blackbox --games 200 --json FILE` plays 200 games (a new table, light and camera each),
+//! prints the endings by kind and cause and writes FILE; `--soak-minutes 30` plays on one
+//! table for 30 minutes at 30 fps and prints memory and latency per minute.
+
+use std::collections::BTreeMap;
+use std::path::PathBuf;
+use std::sync::atomic::{AtomicU64, Ordering};
+use std::sync::Mutex;
+
+use anyhow::{bail, Context, Result};
+use clap::Parser;
+use serde::Serialize;
+use trax_tests::blackbox::{run_game, soak, Class, Faults, GameOutcome, GameSpec, RunOptions};
+
+#[derive(Parser, Debug)]
+#[command(name = "blackbox", about = "Black-box games of Train Trax through pixels")]
+struct Cli {
+    /// Games to play, each on a new table (light, camera and seed).
+    #[arg(long, default_value_t = 200, value_parser = clap::value_parser!(u64).range(1..=100_000))]
+    games: u64,
+    /// Seed of the first game; game k plays seed + k.
+    #[arg(long, default_value_t = 1)]
+    seed: u64,
+    /// Write the endings as JSON to this file.
+    #[arg(long, value_name = "FILE")]
+    json: Option<PathBuf>,
+    /// Games played at the same time (each uses about one core).
+    #[arg(long, default_value_t = 1, value_parser = clap::value_parser!(u64).range(1..=16))]
+    jobs: u64,
+    /// Instead of games: play this many minutes at 30 fps on one table and report memory
+    /// and latency per minute.
+    #[arg(long, value_name = "MINUTES", value_parser = clap::value_parser!(u32).range(1..=1440))]
+    soak_minutes: Option<u32>,
+    /// One line per player action and ending on stderr.
+    #[arg(long)]
+    verbose: bool,
+}
+
+/// One game as the JSON file lists it.
+#[derive(Serialize)]
+struct Detail {
+    seed: u64,
+    scenario: &'static str,
+    ending: &'static str,
+    cause: String,
+    score: u32,
+    frames: u64,
+}
+
+#[derive(Serialize)]
+struct Endings {
+    player: u64,
+    program: u64,
+    grey: u64,
+}
+
+#[derive(Serialize)]
+struct Report {
+    games: u64,
+    endings: Endings,
+    details: Vec<Detail>,
+}
+
+fn main() -> Result<()> {
+    let cli = Cli::parse();
+    if let Some(minutes) = cli.soak_minutes {
+        return run_soak(&cli, minutes);
+    }
+    // Fail on an unwritable file now, not after hours of games.
+    if let Some(path) = &cli.json {
+        std::fs::write(path, b"")
+            .with_context(|| format!("cannot write the JSON file {}", path.display()))?;
+    }
+    let opts = RunOptions {
+        verbose: cli.verbose,
+        ..RunOptions::default()
+    };
+    let next = AtomicU64::new(0);
+    let results: Mutex<Vec<Result<GameOutcome, String>>> = Mutex::new(Vec::new());
+    let started = std::time::Instant::now();
+    std::thread::scope(|s| {
+        for _ in 0..cli.jobs.min(cli.games) {
+            s.spawn(|| loop {
+                let k = next.fetch_add(1, Ordering::Relaxed);
+                if k >= cli.games {
+                    break;
+                }
+                let spec = GameSpec::nth(cli.seed, k);
+                let r = run_game(&spec, &opts).map_err(|e| format!("game seed {}: {e}", spec.seed));
+                if let Ok(g) = &r {
+                    eprintln!(
+                        "game {:>4} seed {:>6} {:<16} cam {:>4.0} mm {:>2.0} deg: {:<7} {:<26} score {:>4} pieces {:>3} frames {:>5} ({:.0} s)",
+                        k + 1,
+                        g.seed,
+                        g.scenario,
+                        g.camera[0],
+                        g.camera[1],
+                        g.verdict.class.name(),
+                        g.verdict.cause,
+                        g.score,
+                        g.pieces_crossed,
+                        g.frames,
+                        g.wall_s
+                    );
+                }
+                results.lock().unwrap_or_else(|p| p.into_inner()).push(r);
+            });
+        }
+    });
+    let mut games = Vec::new();
+    for r in results.into_inner().unwrap_or_else(|p| p.into_inner()) {
+        match r {
+            Ok(g) => games.push(g),
+            Err(e) => bail!("{e}"),
+        }
+    }
+    games.sort_by_key(|g| g.seed);
+    print_table(&games, started.elapsed().as_secs_f64());
+    if let Some(path) = &cli.json {
+        let report = report(&games);
+        let json = serde_json::to_string_pretty(&report)?;
+        std::fs::write(path, json + "\n")
+            .with_context(|| format!("cannot write the JSON file {}", path.display()))?;
+        println!("wrote {}", path.display());
+    }
+    Ok(())
+}
+
+fn report(games: &[GameOutcome]) -> Report {
+    let count = |c: Class| games.iter().filter(|g| g.verdict.class == c).count() as u64;
+    Report {
+        games: games.len() as u64,
+        endings: Endings {
+            player: count(Class::Player),
+            program: count(Class::Program),
+            grey: count(Class::Grey),
+        },
+        details: games
+            .iter()
+            .map(|g| Detail {
+                seed: g.seed,
+                scenario: g.scenario,
+                ending: g.verdict.class.name(),
+                cause: g.verdict.cause.clone(),
+                score: g.score,
+                frames: g.frames,
+            })
+            .collect(),
+    }
+}
+
+fn print_table(games: &[GameOutcome], wall_s: f64) {
+    let n = games.len().max(1) as f64;
+    let mut by: BTreeMap<(Class, &str), u32> = BTreeMap::new();
+    for g in games {
+        *by.entry((g.verdict.class, g.verdict.cause.as_str())).or_default() += 1;
+    }
+    println!("| ending | cause | games |");
+    println!("| --- | --- | --- |");
+    for c in Class::ALL {
+        let total: u32 = by.iter().filter(|(k, _)| k.0 == c).map(|(_, v)| v).sum();
+        for ((_, cause), v) in by.iter().filter(|(k, _)| k.0 == c) {
+            println!("| {} | {cause} | {v} |", c.name());
+        }
+        println!(
+            "| **{}** | all | **{total}** ({:.1} %) |",
+            c.name(),
+            100.0 * f64::from(total) / n
+        );
+    }
+    let frames: u64 = games.iter().map(|g| g.frames).sum();
+    let score: u64 = games.iter().map(|g| u64::from(g.score)).sum();
+    let pieces: u64 = games.iter().map(|g| u64::from(g.pieces_crossed)).sum();
+    println!(
+        "{} games, {frames} frames ({:.1} min of play), mean score {:.1}, mean pieces {:.1}, {:.1} min wall",
+        games.len(),
+        frames as f64 / 30.0 / 60.0,
+        score as f64 / n,
+        pieces as f64 / n,
+        wall_s / 60.0
+    );
+}
+
+fn run_soak(cli: &Cli, minutes: u32) -> Result<()> {
+    let spec = GameSpec::nth(cli.seed, 0);
+    println!("| minute | RSS (MiB) | round trip mean (ms) | p99 (ms) | max (ms) | tracker (ms) | games |");
+    println!("| --- | --- | --- | --- | --- | --- | --- |");
+    let report = soak(&spec, minutes, Faults::default(), |m| {
+        println!(
+            "| {} | {:.1} | {:.2} | {:.2} | {:.2} | {:.2} | {} |",
+            m.minute,
+            m.rss_kib as f64 / 1024.0,
+            m.round_trip_mean_ms,
+            m.round_trip_p99_ms,
+            m.round_trip_max_ms,
+            m.processing_mean_ms,
+            m.games
+        );
+    })
+    .map_err(anyhow::Error::msg)?;
+    let mut by: BTreeMap<(Class, String), u32> = BTreeMap::new();
+    for (v, _) in &report.endings {
+        *by.entry((v.class, v.cause.clone())).or_default() += 1;
+    }
+    println!("{} frames; endings:", report.frames);
+    for ((c, cause), v) in by {
+        println!("  {} / {cause}: {v}", c.name());
+    }
+    if let Some(path) = &cli.json {
+        let json = serde_json::json!({
+            "minutes": report.minutes.iter().map(|m| serde_json::json!({
+                "minute": m.minute, "rss_kib": m.rss_kib,
+                "round_trip_mean_ms": m.round_trip_mean_ms, "round_trip_p99_ms": m.round_trip_p99_ms,
+                "round_trip_max_ms": m.round_trip_max_ms, "processing_mean_ms": m.processing_mean_ms,
+                "games": m.games,
+            })).collect::<Vec<_>>(),
+        });
+        std::fs::write(path, serde_json::to_string_pretty(&json)? + "\n")
+            .with_context(|| format!("cannot write the JSON file {}", path.display()))?;
+    }
+    Ok(())
+}

@@ -1,0 +1,276 @@
+//! The judge: a game's ending and the truth of the table in, the thesis's classification out.
+//!
+//! The thesis sorted its 73 endings into three kinds, and the harness can do it exactly
+//! because it knows where every tag really is and what the player did:
+//! - [`Class::Player`]: no track in time, a track wrongly turned or misplaced, the next
+//!   track out of reach (off the board or blocked by the route itself);
+//! - [`Class::Program`]: a failed transfer between two static, properly placed tracks, a
+//!   tag mistaken for another, a covered (or carried and set down) track lost;
+//! - [`Class::Grey`]: a tag that matters was in motion, held up or hidden from the camera
+//!   without ever lying still in view at the moment of the ending.
+
+use host_game::game::{
+    mismatch, EndCause, Ending, GameState, NextConnection, Piece, PieceId, Pose,
+};
+use serde::Serialize;
+use trax_sim::Scene;
+
+use super::script::{covered, Script};
+
+/// A track whose connector is this close to the required one (mm) is properly placed.
+pub const PLACED_MM: f32 = 5.0;
+/// ... and turned this little from facing it (degrees).
+pub const PLACED_DEG: f32 = 7.0;
+/// A tag that moved this recently (s) is still in motion as far as the box can know.
+pub const MOTION_S: f64 = 0.5;
+
+/// The three kinds of ending.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, PartialOrd, Ord, Hash, Serialize)]
+#[serde(rename_all = "lowercase")]
+pub enum Class {
+    /// The player's fault.
+    Player,
+    /// The program's fault.
+    Program,
+    /// Tags in motion or hidden at the moment of the ending.
+    Grey,
+}
+
+impl Class {
+    /// The name used in tables and JSON.
+    pub fn name(self) -> &'static str {
+        match self {
+            Class::Player => "player",
+            Class::Program => "program",
+            Class::Grey => "grey",
+        }
+    }
+
+    /// All three, in table order.
+    pub const ALL: [Class; 3] = [Class::Player, Class::Program, Class::Grey];
+}
+
+/// A classified ending.
+#[derive(Clone, Debug, PartialEq, Eq)]
+pub struct Verdict {
+    /// Which kind.
+    pub class: Class,
+    /// The cause in a few words ("no track in time", "failed transfer", ...).
+    pub cause: String,
+}
+
+impl Verdict {
+    fn new(class: Class, cause: &str) -> Self {
+        Verdict {
+            class,
+            cause: cause.to_string(),
+        }
+    }
+}
+
+/// Everything the judge looks at.
+pub struct Evidence<'a> {
+    /// The ending as the game recorded it.
+    pub ending: &'a Ending,
+    /// The game's state on the last tick before the ending.
+    pub last: &'a GameState,
+    /// The last required connection the game showed during the game.
+    pub last_conn: Option<NextConnection>,
+    /// The scene as the last frame rendered it.
+    pub scene: &'a Scene,
+    /// The player, with its record of motion.
+    pub script: &'a Script,
+    /// Tile side (mm).
+    pub tile_mm: f32,
+    /// The game's join angle tolerance (degrees): worse is the player's turning.
+    pub join_angle_deg: f32,
+}
+
+/// Classifies the ending in `ev`.
+pub fn classify(ev: &Evidence<'_>) -> Verdict {
+    match ev.ending.cause {
+        EndCause::BoxDisconnected => Verdict::new(Class::Program, "box disconnected"),
+        EndCause::TagLost { piece } | EndCause::TrackLifted { piece } => train_track(ev, piece),
+        EndCause::NoTrackAhead | EndCause::NotJoined { .. } => track_ahead(ev),
+    }
+}
+
+/// The train's own track went away (lost, or lifted too long).
+fn train_track(ev: &Evidence<'_>, piece: PieceId) -> Verdict {
+    let Some(idx) = scene_tag_of(ev, piece) else {
+        return Verdict::new(Class::Program, "train's track not on the table");
+    };
+    let s = ev.script;
+    if s.carrying() == Some(idx) || s.moving(idx) || ev.scene.tags[idx].lift_mm > 0.0 {
+        return Verdict::new(Class::Grey, "train's track in motion");
+    }
+    if s.since_moved(idx) < MOTION_S {
+        return Verdict::new(Class::Grey, "train's track just set down");
+    }
+    if covered(ev.scene, idx) {
+        return Verdict::new(Class::Program, "covered track lost");
+    }
+    if let Some(v) = mistaken_near(ev, idx) {
+        return v;
+    }
+    if s.since_moved(idx) < 10.0 {
+        return Verdict::new(Class::Program, "carried track lost");
+    }
+    Verdict::new(Class::Program, "track lost in view")
+}
+
+/// The train reached the end of its track: is the next one there, and right?
+fn track_ahead(ev: &Evidence<'_>) -> Verdict {
+    let Some(conn) = ev.last_conn.or(ev.last.next_connection) else {
+        return Verdict::new(Class::Program, "ended with no connection required");
+    };
+    let frame = ev.script.frame();
+    let conn = true_connector(ev, conn);
+    let want = conn.pos + conn.dir * (ev.tile_mm / 2.0);
+    let want_t = frame.to_table(want);
+    let s = ev.script;
+    let near = |p: [f64; 2]| (p[0] - want_t[0]).hypot(p[1] - want_t[1]) < f64::from(ev.tile_mm) * 0.75;
+    // A tag on its way there, or one there that moved a moment ago: the box cannot know.
+    let on_way = s.destinations().iter().any(|(_, d)| near(*d));
+    let here: Vec<usize> = s
+        .track_tags()
+        .iter()
+        .copied()
+        .filter(|&i| ev.scene.tags.get(i).is_some_and(|t| near([t.x_mm, t.y_mm])))
+        .collect();
+    if on_way || here.iter().any(|&i| s.moving(i) || s.since_moved(i) < MOTION_S) {
+        return Verdict::new(Class::Grey, "track in motion");
+    }
+    if here.is_empty() {
+        let inside = ev
+            .last
+            .board
+            .as_ref()
+            .is_none_or(|g| g.contains(want, ev.tile_mm * 0.45));
+        if !inside {
+            return Verdict::new(Class::Player, "out of reach");
+        }
+        return Verdict::new(Class::Player, "no track in time");
+    }
+    // The best-facing tag there, by its true pose and the type dealt to its ID.
+    let mut best: Option<(f32, f32, usize)> = None;
+    for &i in &here {
+        let t = &ev.scene.tags[i];
+        let Some(kind) = ev.last.kind_of(t.id) else {
+            continue;
+        };
+        let pos = frame.to_board([t.x_mm, t.y_mm]);
+        let pose = Pose {
+            pos,
+            theta_deg: frame.to_board_deg(t.theta_deg),
+        };
+        let piece = Piece::new(PieceId::Station, kind, pose, ev.tile_mm);
+        for c in &piece.connectors {
+            let (gap, angle) = mismatch(conn.pos, conn.dir, c.pos, c.dir);
+            if best.is_none_or(|b| gap + angle * 0.5 < b.0 + b.1 * 0.5) {
+                best = Some((gap, angle, i));
+            }
+        }
+    }
+    let Some((gap, angle, idx)) = best else {
+        return Verdict::new(Class::Player, "no track in time");
+    };
+    // A piece the route itself still needs, lying where the next must go.
+    let blocking = ev.last.route_ahead.iter().any(|id| {
+        ev.last.piece(*id).is_some_and(|p| {
+            let pt = frame.to_table(p.pose.pos);
+            matches!(id, PieceId::Tag(k) if k.id == ev.scene.tags[idx].id)
+                && (pt[0] - ev.scene.tags[idx].x_mm).hypot(pt[1] - ev.scene.tags[idx].y_mm) < 20.0
+        })
+    });
+    if blocking {
+        return Verdict::new(Class::Player, "out of reach");
+    }
+    if gap <= PLACED_MM && angle <= PLACED_DEG {
+        if covered(ev.scene, idx) {
+            return if s.settled(idx) {
+                Verdict::new(Class::Program, "covered track lost")
+            } else {
+                Verdict::new(Class::Grey, "track hidden")
+            };
+        }
+        if !s.settled(idx) {
+            return Verdict::new(Class::Grey, "track hidden");
+        }
+        if let Some(v) = mistaken_near(ev, idx) {
+            return v;
+        }
+        return Verdict::new(Class::Program, "failed transfer");
+    }
+    if angle > ev.join_angle_deg {
+        return Verdict::new(Class::Player, "wrong orientation");
+    }
+    Verdict::new(Class::Player, "misplaced")
+}
+
+/// The required connector where it really is: the train's piece's connector nearest the
+/// one the game showed, from that tag's true pose (the game's view has the box's error).
+fn true_connector(ev: &Evidence<'_>, conn: NextConnection) -> NextConnection {
+    let Some(train) = ev.last.train else {
+        return conn;
+    };
+    let Some(kind) = ev.last.piece(train.piece).map(|p| p.kind) else {
+        return conn;
+    };
+    let Some(idx) = scene_tag_of(ev, train.piece) else {
+        return conn;
+    };
+    let frame = ev.script.frame();
+    let t = &ev.scene.tags[idx];
+    let pose = Pose {
+        pos: frame.to_board([t.x_mm, t.y_mm]),
+        theta_deg: frame.to_board_deg(t.theta_deg),
+    };
+    let piece = Piece::new(PieceId::Station, kind, pose, ev.tile_mm);
+    piece
+        .connectors
+        .iter()
+        .filter(|c| c.pos.distance(conn.pos) < 15.0)
+        .min_by(|a, b| a.pos.distance(conn.pos).total_cmp(&b.pos.distance(conn.pos)))
+        .map_or(conn, |c| NextConnection {
+            pos: c.pos,
+            dir: c.dir,
+            ..conn
+        })
+}
+
+/// The scene tag a game piece stands for: its ID, nearest the game's last pose of it.
+fn scene_tag_of(ev: &Evidence<'_>, piece: PieceId) -> Option<usize> {
+    let PieceId::Tag(key) = piece else {
+        return None;
+    };
+    let frame = ev.script.frame();
+    let at = ev
+        .last
+        .piece(piece)
+        .map(|p| frame.to_table(p.pose.pos))
+        .unwrap_or([0.0, 0.0]);
+    ev.script
+        .track_tags()
+        .iter()
+        .copied()
+        .filter(|&i| ev.scene.tags.get(i).is_some_and(|t| t.id == key.id))
+        .min_by(|&a, &b| {
+            let d = |i: usize| (ev.scene.tags[i].x_mm - at[0]).hypot(ev.scene.tags[i].y_mm - at[1]);
+            d(a).total_cmp(&d(b))
+        })
+}
+
+/// A game piece at scene tag `idx`'s place with another ID than the tag's own.
+fn mistaken_near(ev: &Evidence<'_>, idx: usize) -> Option<Verdict> {
+    let t = ev.scene.tags.get(idx)?;
+    let frame = ev.script.frame();
+    let wrong = ev.last.pieces.iter().any(|p| {
+        let PieceId::Tag(k) = p.id else {
+            return false;
+        };
+        let pt = frame.to_table(p.pose.pos);
+        k.id != t.id && (pt[0] - t.x_mm).hypot(pt[1] - t.y_mm) < 15.0
+    });
+    wrong.then(|| Verdict::new(Class::Program, "tag mistaken for another"))
+}

@@ -1,0 +1,393 @@
+//! One black-box game, or a soak of many: the table, the player, the virtual box (the real
+//! daemon: tracker, wire, writer) on a pty, the host's link, the session and the game.
+//!
+//! The box runs stepped: one rendered and tracked frame per step, and two ticks of the
+//! game's fixed 1/60 s step per frame, so a game's outcome depends on its seed alone, not
+//! on the machine's speed. A soak paces the steps to 30 fps in wall time.
+
+use std::time::{Duration, Instant};
+
+use host_game::demo::vbox::{Pacing, VirtualBox};
+use host_game::demo::Session;
+use host_game::game::{Event, GameConfig, GameState, NextConnection, Phase};
+use host_game::link::{Endpoint, Link, LinkConfig, LinkState};
+use host_game::table::Applied;
+use trax_wire::Msg;
+
+use super::judge::{classify, Class, Evidence, Verdict};
+use super::script::{Deliberate, Faults, Script};
+use super::table::{build, GameSpec};
+
+/// Camera frames per second, as the webcam delivers them.
+pub const FPS: f64 = 30.0;
+/// Game ticks per camera frame (the game's 1/60 s step at 30 fps).
+const TICKS_PER_FRAME: u32 = 2;
+/// A game whose board is not found within this time (s) ends as the program's fault.
+const BOARD_WAIT_S: f64 = 20.0;
+/// A game that does not start within this time (s) ends as the program's fault.
+const START_WAIT_S: f64 = 45.0;
+/// How long to wait for one frame's packet before calling the box stuck.
+const FRAME_TIMEOUT: Duration = Duration::from_secs(20);
+
+/// How games are played.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct RunOptions {
+    /// The player's faults.
+    pub faults: Faults,
+    /// A game that has not ended after this many frames is stopped and counted as the
+    /// program's (it never ended, or never started).
+    pub max_frames: u64,
+    /// Print what the player does and how the game ends, one line each, to stderr.
+    pub verbose: bool,
+}
+
+impl Default for RunOptions {
+    fn default() -> Self {
+        RunOptions {
+            faults: Faults::default(),
+            max_frames: (FPS * 240.0) as u64,
+            verbose: false,
+        }
+    }
+}
+
+/// How one game went.
+#[derive(Clone, Debug, PartialEq)]
+pub struct GameOutcome {
+    /// The game's seed.
+    pub seed: u64,
+    /// Lighting scenario name.
+    pub scenario: &'static str,
+    /// Camera height (mm) and tilt (degrees) as played.
+    pub camera: [f64; 2],
+    /// The classification.
+    pub verdict: Verdict,
+    /// The game's own name for the ending ("no track ahead", "tag lost", ...).
+    pub game_ending: &'static str,
+    /// Final score.
+    pub score: u32,
+    /// Pieces the train crossed.
+    pub pieces_crossed: u32,
+    /// Camera frames from the first one to the ending.
+    pub frames: u64,
+    /// The fault the script made on purpose, if it did.
+    pub deliberate: Option<Deliberate>,
+    /// Wall time the game took (s).
+    pub wall_s: f64,
+}
+
+/// The whole chain for one table.
+struct Rig {
+    // The link closes before the box goes, so the box never writes to a closed pty.
+    link: Link,
+    vb: VirtualBox,
+    session: Session,
+    script: Script,
+    frames: u64,
+    last_state: Option<GameState>,
+    last_conn: Option<NextConnection>,
+    verbose: bool,
+    seed: u64,
+}
+
+/// One game ending seen during a frame.
+struct Ended {
+    verdict: Verdict,
+    game_ending: &'static str,
+    score: u32,
+    pieces_crossed: u32,
+}
+
+/// What one frame cost.
+#[derive(Clone, Copy, Debug, Default)]
+struct FrameCost {
+    /// From letting the frame through to its packet at the host (us): render, track, wire, pty.
+    round_trip_us: u64,
+    /// The tracker's processing time the frame reported (us).
+    processing_us: u32,
+}
+
+impl Rig {
+    fn new(spec: &GameSpec, faults: Faults, verbose: bool) -> Result<Rig, String> {
+        let table = build(spec)?;
+        let script = Script::new(&table, spec.seed, faults);
+        let vb = VirtualBox::start(table.scene.clone(), spec.seed, Pacing::Stepped)?;
+        let link = Link::open(
+            Endpoint::Serial {
+                path: vb.pty_path().into(),
+                baud: 921_600,
+            },
+            LinkConfig {
+                log_rejections: false,
+                ..LinkConfig::default()
+            },
+        )
+        .map_err(|e| format!("cannot open the virtual box's pty {}: {e}", vb.pty_path()))?;
+        let deadline = Instant::now() + Duration::from_secs(5);
+        while link.state() == LinkState::Reconnecting {
+            if Instant::now() > deadline {
+                return Err("the virtual box's pty did not open within 5 s".into());
+            }
+            std::thread::sleep(Duration::from_millis(5));
+        }
+        let cfg = GameConfig {
+            seed: spec.seed,
+            ..GameConfig::default()
+        }
+        .with_profile(&board_config::Profile::default())
+        .map_err(|e| format!("game configuration: {e}"))?;
+        let session = Session::new(cfg).map_err(|e| format!("game configuration: {e}"))?;
+        Ok(Rig {
+            vb,
+            link,
+            session,
+            script,
+            frames: 0,
+            last_state: None,
+            last_conn: None,
+            verbose,
+            seed: spec.seed,
+        })
+    }
+
+    /// One camera frame through the chain; the endings it brought, judged.
+    fn frame(&mut self) -> Result<(Vec<Ended>, FrameCost), String> {
+        let t0 = Instant::now();
+        if !self.vb.step() {
+            return Err(format!(
+                "the virtual box stopped: {}",
+                self.vb.error().unwrap_or_default()
+            ));
+        }
+        let mut cost = FrameCost::default();
+        let deadline = t0 + FRAME_TIMEOUT;
+        loop {
+            let Some(msg) = self.link.recv_timeout(Duration::from_millis(200)) else {
+                if Instant::now() > deadline {
+                    return Err(format!(
+                        "no frame from the virtual box for {} s: {}",
+                        FRAME_TIMEOUT.as_secs(),
+                        self.vb.error().unwrap_or_else(|| "it may be stuck".into())
+                    ));
+                }
+                continue;
+            };
+            if let Msg::Frame(f) = &msg {
+                cost.processing_us = f.processing_us;
+            }
+            if self.session.take(&msg) == Applied::Frame {
+                break;
+            }
+        }
+        cost.round_trip_us = t0.elapsed().as_micros() as u64;
+        self.frames += 1;
+        let mut ended = Vec::new();
+        for _ in 0..TICKS_PER_FRAME {
+            let state = self.session.game().state();
+            if matches!(state.phase, Phase::Station { .. } | Phase::Running) {
+                if state.next_connection.is_some() {
+                    self.last_conn = state.next_connection;
+                }
+                self.last_state = Some(state.clone());
+            }
+            let endings: Vec<_> = self
+                .session
+                .tick(LinkState::Connected)
+                .iter()
+                .filter_map(|e| match e {
+                    Event::GameOver { ending } => Some(*ending),
+                    _ => None,
+                })
+                .collect();
+            for ending in endings {
+                let Some(last) = self.last_state.take() else {
+                    continue;
+                };
+                let shared = self.vb.scene();
+                let scene = shared.lock().unwrap_or_else(|p| p.into_inner());
+                let cfg = self.session.game().config();
+                let verdict = classify(&Evidence {
+                    ending: &ending,
+                    last: &last,
+                    last_conn: self.last_conn.take(),
+                    scene: &scene,
+                    script: &self.script,
+                    tile_mm: cfg.tag_size_mm,
+                    join_angle_deg: cfg.join_angle_deg,
+                });
+                let game_ending = host_game::render::ending_label(&ending.cause);
+                if self.verbose {
+                    eprintln!(
+                        "game {}: {} after {} pieces, score {} ({:?}): {} ({})",
+                        self.seed,
+                        game_ending,
+                        ending.pieces_crossed,
+                        ending.score,
+                        ending.cause,
+                        verdict.class.name(),
+                        verdict.cause
+                    );
+                }
+                ended.push(Ended {
+                    verdict,
+                    game_ending,
+                    score: ending.score,
+                    pieces_crossed: ending.pieces_crossed,
+                });
+            }
+        }
+        {
+            let shared = self.vb.scene();
+            let mut scene = shared.lock().unwrap_or_else(|p| p.into_inner());
+            self.script
+                .update(self.session.game().state(), &mut scene, 1.0 / FPS);
+        }
+        if self.verbose {
+            for n in self.script.drain_notes() {
+                eprintln!("game {} frame {}: {n}", self.seed, self.frames);
+            }
+        }
+        Ok((ended, cost))
+    }
+}
+
+/// Plays game `spec` to its first ending and judges it.
+pub fn run_game(spec: &GameSpec, opts: &RunOptions) -> Result<GameOutcome, String> {
+    let start = Instant::now();
+    let mut rig = Rig::new(spec, opts.faults, opts.verbose)?;
+    let camera = {
+        let s = rig.vb.scene();
+        let s = s.lock().unwrap_or_else(|p| p.into_inner());
+        [s.placement.height_mm, s.placement.tilt_deg]
+    };
+    let outcome = |rig: &Rig, verdict: Verdict, game_ending, score, pieces_crossed| GameOutcome {
+        seed: spec.seed,
+        scenario: spec.scenario.name(),
+        camera,
+        verdict,
+        game_ending,
+        score,
+        pieces_crossed,
+        frames: rig.frames,
+        deliberate: rig.script.deliberate(),
+        wall_s: start.elapsed().as_secs_f64(),
+    };
+    while rig.frames < opts.max_frames {
+        // A box that never finds the board, or a game that never starts, ends the game early.
+        let waited_s = rig.frames as f64 / FPS;
+        match rig.session.game().state().phase {
+            Phase::WaitingForBoard if waited_s > BOARD_WAIT_S => break,
+            Phase::WaitingForStart { .. } if waited_s > START_WAIT_S => break,
+            _ => {}
+        }
+        let (ended, _) = rig.frame()?;
+        if let Some(e) = ended.into_iter().next() {
+            return Ok(outcome(&rig, e.verdict, e.game_ending, e.score, e.pieces_crossed));
+        }
+    }
+    let state = rig.session.game().state();
+    let cause = match state.phase {
+        Phase::WaitingForBoard => "board never found",
+        Phase::WaitingForStart { .. } => "game never started",
+        _ => "game never ended",
+    };
+    let (score, crossed) = (state.score, state.pieces_crossed);
+    Ok(outcome(
+        &rig,
+        Verdict {
+            class: Class::Program,
+            cause: cause.into(),
+        },
+        "none",
+        score,
+        crossed,
+    ))
+}
+
+/// One minute of a soak.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct SoakMinute {
+    /// Minute number from 1.
+    pub minute: u32,
+    /// Resident set size at its end (KiB).
+    pub rss_kib: u64,
+    /// Mean frame round trip (let through -> packet at the host), ms.
+    pub round_trip_mean_ms: f64,
+    /// 99th percentile of the round trip, ms.
+    pub round_trip_p99_ms: f64,
+    /// Worst round trip, ms.
+    pub round_trip_max_ms: f64,
+    /// Mean tracker processing time the frames reported, ms.
+    pub processing_mean_ms: f64,
+    /// Games ended so far.
+    pub games: u32,
+}
+
+/// What a soak measured.
+#[derive(Clone, Debug, PartialEq)]
+pub struct SoakReport {
+    /// Per minute.
+    pub minutes: Vec<SoakMinute>,
+    /// Every ending, judged.
+    pub endings: Vec<(Verdict, u32)>,
+    /// Frames played.
+    pub frames: u64,
+}
+
+/// Plays `minutes` minutes at 30 fps in wall time on one table, game after game (the
+/// player starts a new one after each ending), and measures memory and latency per minute.
+/// `progress` is called after each minute.
+pub fn soak(
+    spec: &GameSpec,
+    minutes: u32,
+    faults: Faults,
+    mut progress: impl FnMut(&SoakMinute),
+) -> Result<SoakReport, String> {
+    let mut rig = Rig::new(spec, faults, false)?;
+    let per_minute = (FPS * 60.0) as u64;
+    let frame_period = Duration::from_secs_f64(1.0 / FPS);
+    let start = Instant::now();
+    let mut report = SoakReport {
+        minutes: Vec::new(),
+        endings: Vec::new(),
+        frames: 0,
+    };
+    for minute in 1..=minutes {
+        let mut trips = Vec::with_capacity(per_minute as usize);
+        let mut processing = 0u64;
+        for _ in 0..per_minute {
+            let (ended, cost) = rig.frame()?;
+            for e in ended {
+                report.endings.push((e.verdict, e.score));
+            }
+            trips.push(cost.round_trip_us);
+            processing += u64::from(cost.processing_us);
+            report.frames += 1;
+            let due = frame_period * report.frames as u32;
+            if let Some(wait) = due.checked_sub(start.elapsed()) {
+                std::thread::sleep(wait);
+            }
+        }
+        trips.sort_unstable();
+        let n = trips.len().max(1);
+        let m = SoakMinute {
+            minute,
+            rss_kib: rss_kib().unwrap_or(0),
+            round_trip_mean_ms: trips.iter().sum::<u64>() as f64 / n as f64 / 1000.0,
+            round_trip_p99_ms: trips.get(n * 99 / 100).copied().unwrap_or(0) as f64 / 1000.0,
+            round_trip_max_ms: trips.last().copied().unwrap_or(0) as f64 / 1000.0,
+            processing_mean_ms: processing as f64 / n as f64 / 1000.0,
+            games: report.endings.len() as u32,
+        };
+        progress(&m);
+        report.minutes.push(m);
+    }
+    Ok(report)
+}
+
+/// This process's resident set size (KiB), from /proc/self/status.
+pub fn rss_kib() -> Option<u64> {
+    let s = std::fs::read_to_string("/proc/self/status").ok()?;
+    let line = s.lines().find(|l| l.starts_with("VmRSS:"))?;
+    line.split_whitespace().nth(1)?.parse().ok()
+}

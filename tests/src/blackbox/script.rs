@@ -1,0 +1,712 @@
+//! The scripted player: the game state in, moves of tags and hands in the scene out.
+//!
+//! It plays as the thesis's players did, only through the scene the virtual camera renders:
+//! it lays the board, holds the start tag up until a game starts, then lays tracks ahead of
+//! the train where [`AutoPlayer`] says, after a human reaction time and with a few mm and
+//! degrees of placement error. By chance ([`Faults`]) it lays nothing (a miss), lays a
+//! track turned a quarter wrong, starts only as the train arrives, moves a second tag at
+//! the same time, rests a hand on a track for seconds, or lifts the train's track and
+//! carries it elsewhere. It keeps the truth the judge needs: when each tag last moved,
+//! whether it has lain still and in view, and what it did on purpose.
+
+use host_game::demo::player::BoardFrame;
+use host_game::game::autoplay::{AutoParams, AutoPlayer, Placement};
+use host_game::game::{ConnectorRef, GameState, Phase, PieceId, Presence, Rng, Vec2};
+use trax_sim::{Hand, Scene};
+
+use super::table::{Table, AWAY};
+
+/// Sliding speed of a tag laid by the player (mm/s), as the demo's player.
+const SLIDE_MM_S: f64 = 450.0;
+/// Speed of a carried track (mm/s): held up and moved more carefully.
+const CARRY_MM_S: f64 = 200.0;
+/// A tag that has lain still, flat and uncovered this long counts as placed (s).
+pub const SETTLE_S: f64 = 1.0;
+/// The start tag is held this high above the table (mm) while the game counts.
+const START_HOLD_LIFT_MM: f64 = 30.0;
+/// A game ends by the player's choice after this much game time (s): it stops laying.
+pub const DEFAULT_MAX_GAME_S: f64 = 150.0;
+
+/// What the player does wrong, and how often.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Faults {
+    /// Chance per required connection of laying nothing there.
+    pub miss: f32,
+    /// Chance per required connection of laying the track a quarter turn wrong.
+    pub wrong_turn: f32,
+    /// Chance per required connection of starting to lay only as the train arrives.
+    pub late: f32,
+    /// Chance per track laid of moving a second tag at the same time.
+    pub double_move: f32,
+    /// Mean time between hands resting on a track during a game (s); 0 for none.
+    pub hand_every_s: f64,
+    /// How long a resting hand stays (s, range).
+    pub hand_s: [f64; 2],
+    /// Chance per game of lifting the train's track and carrying it elsewhere.
+    pub carry: f32,
+    /// Largest placement error of a track's centre (mm).
+    pub error_mm: f64,
+    /// Largest placement error of a track's angle (degrees).
+    pub error_deg: f64,
+    /// Reaction time once the next track is due (s, range).
+    pub reaction_s: [f64; 2],
+    /// A fault made on purpose once the train has crossed this many pieces.
+    pub deliberate: Option<(u32, Deliberate)>,
+    /// Game time after which the player stops laying (s).
+    pub max_game_s: f64,
+}
+
+impl Default for Faults {
+    /// The mix the 200-game run plays: mostly careful, now and then each fault.
+    fn default() -> Self {
+        Faults {
+            miss: 0.06,
+            wrong_turn: 0.02,
+            late: 0.02,
+            double_move: 0.08,
+            hand_every_s: 14.0,
+            hand_s: [1.5, 8.0],
+            carry: 0.3,
+            error_mm: 3.0,
+            error_deg: 3.0,
+            reaction_s: [0.15, 0.6],
+            deliberate: None,
+            max_game_s: DEFAULT_MAX_GAME_S,
+        }
+    }
+}
+
+impl Faults {
+    /// A careful player: small errors, short covering hands (under the box's occlusion
+    /// memory), no other fault; the game ends only by `deliberate`.
+    pub fn careful(deliberate: Option<(u32, Deliberate)>) -> Self {
+        Faults {
+            miss: 0.0,
+            wrong_turn: 0.0,
+            late: 0.0,
+            double_move: 0.0,
+            hand_every_s: 0.0,
+            carry: 0.0,
+            deliberate,
+            ..Faults::default()
+        }
+    }
+}
+
+/// A fault the script makes on purpose to end a game.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Deliberate {
+    /// Lay nothing at the next required connection.
+    Miss,
+    /// Lay the next track a quarter turn wrong.
+    WrongTurn,
+}
+
+/// What the player plans for one required connection.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+enum Plan {
+    Lay,
+    Miss,
+    WrongTurn,
+    Late,
+}
+
+#[derive(Clone, Copy, Debug)]
+struct Slide {
+    tag: usize,
+    from: [f64; 3],
+    to: [f64; 3],
+    t: f64,
+    dur: f64,
+    /// Highest lift on the way (mm): 0 for a tag slid on the table.
+    lift_mm: f64,
+    /// Tilt while held up (degrees).
+    tilt_deg: f64,
+}
+
+#[derive(Clone, Copy, Debug, PartialEq)]
+enum Stage {
+    Setup,
+    Starting,
+    Playing,
+    Over { since: f64 },
+}
+
+/// The scripted player of the black-box games.
+pub struct Script {
+    faults: Faults,
+    frame: BoardFrame,
+    tray: Vec<[f64; 2]>,
+    board: [(usize, [f64; 2]); 3],
+    start_idx: usize,
+    track_idx: Vec<usize>,
+    seed: u64,
+    rng: Rng,
+    auto: AutoPlayer,
+    slides: Vec<Slide>,
+    stage: Stage,
+    clock: f64,
+    /// Per scene tag: clock time it last moved.
+    moved_at: Vec<f64>,
+    /// Per scene tag: time it has lain still, flat and uncovered since it last moved.
+    still_for: Vec<f64>,
+    /// The connection planned for, its plan, when the lay became due, and whether it is laid.
+    conn: Option<(ConnectorRef, Plan, Option<f64>, bool)>,
+    reaction: f64,
+    hand_until: Option<f64>,
+    next_hand: f64,
+    carry_at: Option<f64>,
+    carrying: Option<usize>,
+    deliberate_done: Option<Deliberate>,
+    stopped: bool,
+    loop_since: Option<f64>,
+    tile_mm: f32,
+    notes: Vec<String>,
+}
+
+impl Script {
+    /// The player for `table`, its choices drawn from `seed`.
+    pub fn new(table: &Table, seed: u64, faults: Faults) -> Self {
+        let n = table.scene.tags.len();
+        Script {
+            faults,
+            frame: table.frame,
+            tray: table.tray.clone(),
+            board: table.board,
+            start_idx: table.start_idx,
+            track_idx: table.track_idx.clone(),
+            seed,
+            rng: Rng::new(seed ^ 0xb1ac_cb0c),
+            auto: auto_player(seed),
+            slides: Vec::new(),
+            stage: Stage::Setup,
+            clock: 0.0,
+            moved_at: vec![f64::NEG_INFINITY; n],
+            still_for: vec![0.0; n],
+            conn: None,
+            reaction: 0.3,
+            hand_until: None,
+            next_hand: f64::INFINITY,
+            carry_at: None,
+            carrying: None,
+            deliberate_done: None,
+            stopped: false,
+            loop_since: None,
+            tile_mm: 60.0,
+            notes: Vec::new(),
+        }
+    }
+
+    /// Advances the player by `dt_s` after the game's latest state; changes `scene`.
+    pub fn update(&mut self, state: &GameState, scene: &mut Scene, dt_s: f64) {
+        self.clock += dt_s;
+        if let Some(g) = state.board {
+            self.tile_mm = g.tile_mm;
+        }
+        match self.stage {
+            Stage::Setup => {
+                self.lay_board(scene);
+                if self.clock > 1.5 && state.board.is_some() {
+                    self.hold_start(scene, true);
+                    self.stage = Stage::Starting;
+                }
+            }
+            Stage::Starting => {
+                if in_game(state) {
+                    self.hold_start(scene, false);
+                    self.begin_game();
+                }
+            }
+            Stage::Playing => {
+                if matches!(state.phase, Phase::Over { .. }) {
+                    self.stage = Stage::Over { since: self.clock };
+                    scene.hands.clear();
+                    self.hand_until = None;
+                }
+            }
+            Stage::Over { since } => {
+                if in_game(state) {
+                    self.begin_game();
+                } else if self.clock - since > 3.0 {
+                    self.hold_start(scene, true);
+                    self.stage = Stage::Starting;
+                }
+            }
+        }
+        if self.stage == Stage::Playing && state.phase == Phase::Running {
+            if f64::from(state.time_s) > self.faults.max_game_s && !self.stopped {
+                self.stopped = true;
+                self.notes.push("game time limit: the player stops laying".into());
+            }
+            self.carry(state, scene);
+            if self.carrying.is_none() {
+                self.play(state, scene);
+                self.hands(state, scene);
+                self.break_loop(state, scene);
+            }
+        }
+        self.advance(scene, dt_s);
+    }
+
+    fn begin_game(&mut self) {
+        self.stage = Stage::Playing;
+        self.auto = auto_player(self.rng.next_u64());
+        self.conn = None;
+        self.stopped = false;
+        self.deliberate_done = None;
+        self.loop_since = None;
+        self.next_hand = if self.faults.hand_every_s > 0.0 {
+            self.clock + self.faults.hand_every_s * (0.5 + f64::from(self.rng.unit()))
+        } else {
+            f64::INFINITY
+        };
+        self.carry_at = (self.rng.unit() < self.faults.carry)
+            .then(|| self.clock + f64::from(self.rng.range(12.0, 40.0)));
+    }
+
+    /// Slides the board tags in from the viewer's side, one after another.
+    fn lay_board(&mut self, scene: &mut Scene) {
+        for (k, (idx, home)) in self.board.into_iter().enumerate() {
+            let due = 0.2 + 0.3 * k as f64;
+            let placed = scene.tags.get(idx).is_some_and(|t| t.x_mm != AWAY[0]);
+            if self.clock >= due && !placed {
+                if let Some(t) = scene.tags.get_mut(idx) {
+                    t.x_mm = home[0];
+                    t.y_mm = home[1] - 500.0;
+                }
+                self.slide(scene, idx, [home[0], home[1], 0.0], 0.0, 0.0, 500.0 / SLIDE_MM_S);
+            }
+        }
+    }
+
+    /// Holds the start tag up over a free spot of the board (or takes it away).
+    fn hold_start(&mut self, scene: &mut Scene, held: bool) {
+        let me = self.start_idx;
+        let at = if held {
+            let mut spots = vec![Vec2::new(210.0, 150.0)];
+            for j in 0..4 {
+                for i in 0..6 {
+                    spots.push(Vec2::new(45.0 + 66.0 * i as f32, 40.0 + 70.0 * j as f32));
+                }
+            }
+            let free = |p: [f64; 2]| {
+                scene
+                    .tags
+                    .iter()
+                    .enumerate()
+                    .all(|(i, t)| i == me || (t.x_mm - p[0]).hypot(t.y_mm - p[1]) > 80.0)
+            };
+            spots
+                .into_iter()
+                .map(|b| self.frame.to_table(b))
+                .find(|p| free(*p))
+                .unwrap_or_else(|| self.frame.to_table(Vec2::new(210.0, 150.0)))
+        } else {
+            AWAY
+        };
+        if let Some(t) = scene.tags.get_mut(me) {
+            t.x_mm = at[0];
+            t.y_mm = at[1];
+            t.theta_deg = 8.0;
+            t.lift_mm = if held { START_HOLD_LIFT_MM } else { 0.0 };
+            t.tilt_deg = if held { 6.0 } else { 0.0 };
+        }
+        if let Some(m) = self.moved_at.get_mut(me) {
+            *m = self.clock;
+        }
+    }
+
+    /// Lays the track for the next required connection, as planned for it.
+    fn play(&mut self, state: &GameState, scene: &mut Scene) {
+        if self.stopped {
+            return;
+        }
+        let Some(next) = state.next_connection else {
+            return;
+        };
+        if self.conn.is_none_or(|c| c.0 != next.connector) {
+            let plan = match self.faults.deliberate {
+                Some((n, d)) if state.pieces_crossed >= n && self.deliberate_done.is_none() => {
+                    self.deliberate_done = Some(d);
+                    self.notes.push(format!(
+                        "deliberate {d:?} after {} pieces",
+                        state.pieces_crossed
+                    ));
+                    match d {
+                        Deliberate::Miss => Plan::Miss,
+                        Deliberate::WrongTurn => Plan::WrongTurn,
+                    }
+                }
+                _ => {
+                    let u = self.rng.unit();
+                    let f = &self.faults;
+                    if u < f.miss {
+                        Plan::Miss
+                    } else if u < f.miss + f.wrong_turn {
+                        Plan::WrongTurn
+                    } else if u < f.miss + f.wrong_turn + f.late {
+                        Plan::Late
+                    } else {
+                        Plan::Lay
+                    }
+                }
+            };
+            self.conn = Some((next.connector, plan, None, false));
+            let [lo, hi] = self.faults.reaction_s;
+            self.reaction = lo + (hi - lo) * f64::from(self.rng.unit());
+        }
+        let Some((key, plan, mut due, laid)) = self.conn else {
+            return;
+        };
+        if laid || plan == Plan::Miss {
+            return;
+        }
+        if plan == Plan::Late && next.distance_mm > 6.0 {
+            return;
+        }
+        let Some(p) = self.auto.decide(state, self.tile_mm) else {
+            return;
+        };
+        let due = *due.get_or_insert(self.clock);
+        self.conn = Some((key, plan, Some(due), false));
+        if plan != Plan::Late && self.clock - due < self.reaction {
+            return;
+        }
+        if self.lay(state, scene, &p, plan == Plan::WrongTurn) {
+            self.notes.push(format!(
+                "lays tag {} ({:?}, {plan:?}) {:.0} mm before the train",
+                p.tag.id, p.kind, next.distance_mm
+            ));
+            self.conn = Some((key, plan, Some(due), true));
+            if self.rng.unit() < self.faults.double_move {
+                self.move_second(state, scene, p.tag);
+            }
+        }
+    }
+
+    /// Starts sliding the tag of placement `p` to its place (with the player's error).
+    fn lay(&mut self, state: &GameState, scene: &mut Scene, p: &Placement, wrong: bool) -> bool {
+        let Some(idx) = self.scene_tag(state, scene, PieceId::Tag(p.tag)) else {
+            return false;
+        };
+        let xy = self.frame.to_table(Vec2::new(p.x_mm, p.y_mm));
+        let mut th = self.frame.to_table_deg(p.theta_deg);
+        let e = self.faults.error_mm;
+        let r = e * f64::from(self.rng.unit()).sqrt();
+        let a = f64::from(self.rng.range(0.0, std::f32::consts::TAU));
+        th += f64::from(self.rng.range(-1.0, 1.0)) * self.faults.error_deg;
+        if wrong {
+            th += if self.rng.unit() < 0.5 { 90.0 } else { -90.0 };
+        }
+        let to = [xy[0] + r * a.cos(), xy[1] + r * a.sin(), wrap(th)];
+        let t = &scene.tags[idx];
+        let dist = (t.x_mm - to[0]).hypot(t.y_mm - to[1]);
+        self.slide(scene, idx, to, 0.0, 0.0, (dist / SLIDE_MM_S).max(0.3));
+        true
+    }
+
+    /// The scene tag of game piece `id`: the one with its ID nearest where the game sees it.
+    fn scene_tag(&self, state: &GameState, scene: &Scene, id: PieceId) -> Option<usize> {
+        let piece = state.piece(id)?;
+        let PieceId::Tag(key) = id else {
+            return None;
+        };
+        let at = self.frame.to_table(piece.pose.pos);
+        self.track_idx
+            .iter()
+            .copied()
+            .filter(|&i| scene.tags.get(i).is_some_and(|t| t.id == key.id))
+            .min_by(|&a, &b| {
+                let d = |i: usize| (scene.tags[i].x_mm - at[0]).hypot(scene.tags[i].y_mm - at[1]);
+                d(a).total_cmp(&d(b))
+            })
+    }
+
+    /// Moves a second free tag at the same time: to a free tray slot.
+    fn move_second(&mut self, state: &GameState, scene: &mut Scene, laid: host_game::game::TagKey) {
+        let free_piece = state.pieces.iter().find(|p| {
+            matches!(p.id, PieceId::Tag(k) if k != laid)
+                && p.presence == Presence::Seen
+                && !state.route_ahead.contains(&p.id)
+                && self.frame.to_board(self.frame.to_table(p.pose.pos)).x > -1.0
+                && !self.tray.iter().any(|s| {
+                    let t = self.frame.to_table(p.pose.pos);
+                    (t[0] - s[0]).hypot(t[1] - s[1]) < 20.0
+                })
+        });
+        let Some(piece) = free_piece else {
+            return;
+        };
+        let Some(idx) = self.scene_tag(state, scene, piece.id) else {
+            return;
+        };
+        let Some(slot) = self.free_slot(scene) else {
+            return;
+        };
+        self.notes.push(format!("two tags at once: tag {} to the tray", scene.tags[idx].id));
+        let t = &scene.tags[idx];
+        let dist = (t.x_mm - slot[0]).hypot(t.y_mm - slot[1]);
+        self.slide(scene, idx, [slot[0], slot[1], 0.0], 0.0, 0.0, (dist / SLIDE_MM_S).max(0.3));
+    }
+
+    fn free_slot(&self, scene: &Scene) -> Option<[f64; 2]> {
+        self.tray.iter().copied().find(|s| {
+            scene.tags.iter().all(|t| (t.x_mm - s[0]).hypot(t.y_mm - s[1]) > 45.0)
+                && self
+                    .slides
+                    .iter()
+                    .all(|m| (m.to[0] - s[0]).hypot(m.to[1] - s[1]) > 45.0)
+        })
+    }
+
+    /// Now and then a hand rests on a track of the route (the train's own, sometimes).
+    fn hands(&mut self, state: &GameState, scene: &mut Scene) {
+        if let Some(until) = self.hand_until {
+            if self.clock >= until {
+                scene.hands.clear();
+                self.hand_until = None;
+            }
+            return;
+        }
+        if self.clock < self.next_hand {
+            return;
+        }
+        self.next_hand = self.clock + self.faults.hand_every_s * (0.5 + f64::from(self.rng.unit()));
+        let skip = if self.rng.unit() < 0.3 { 0 } else { 1 };
+        let Some(id) = state
+            .route_ahead
+            .iter()
+            .skip(skip)
+            .find(|id| matches!(id, PieceId::Tag(_)))
+        else {
+            return;
+        };
+        let Some(piece) = state.piece(*id) else {
+            return;
+        };
+        let at = self.frame.to_table(piece.pose.pos);
+        let [lo, hi] = self.faults.hand_s;
+        let stay = lo + (hi - lo) * f64::from(self.rng.unit());
+        let mut hand = Hand::new(at[0], at[1], 90.0 + f64::from(self.rng.range(-25.0, 25.0)));
+        // Resting on the track: just above the card.
+        hand.height_mm = 12.0;
+        scene.hands.push(hand);
+        self.hand_until = Some(self.clock + stay);
+        self.notes.push(format!("hand resting {stay:.1} s"));
+    }
+
+    /// Once in some games: lifts the train's track, carries it across the board, sets it down.
+    fn carry(&mut self, state: &GameState, scene: &mut Scene) {
+        if let Some(idx) = self.carrying {
+            if !self.slides.iter().any(|s| s.tag == idx) {
+                self.carrying = None;
+                // A fresh plan for the connections of the piece where it lies now.
+                self.auto = auto_player(self.rng.next_u64());
+                self.conn = None;
+            }
+            return;
+        }
+        let Some(at) = self.carry_at else {
+            return;
+        };
+        let Some(train) = state.train else {
+            return;
+        };
+        if self.clock < at || train.in_gap || !self.slides.is_empty() || self.hand_until.is_some()
+        {
+            return;
+        }
+        let PieceId::Tag(_) = train.piece else {
+            return;
+        };
+        let Some(idx) = self.scene_tag(state, scene, train.piece) else {
+            return;
+        };
+        let from = [scene.tags[idx].x_mm, scene.tags[idx].y_mm];
+        // A free spot on the board 150-300 mm away, clear of every other card.
+        let mut to = None;
+        for _ in 0..60 {
+            let b = Vec2::new(self.rng.range(60.0, 360.0), self.rng.range(60.0, 240.0));
+            let p = self.frame.to_table(b);
+            let d = (p[0] - from[0]).hypot(p[1] - from[1]);
+            let clear = scene
+                .tags
+                .iter()
+                .enumerate()
+                .all(|(i, t)| i == idx || (t.x_mm - p[0]).hypot(t.y_mm - p[1]) > 80.0);
+            if (150.0..=300.0).contains(&d) && clear {
+                to = Some((p, d));
+                break;
+            }
+        }
+        let Some((p, d)) = to else {
+            return;
+        };
+        self.carry_at = None;
+        self.carrying = Some(idx);
+        let th = wrap(scene.tags[idx].theta_deg + f64::from(self.rng.range(-40.0, 40.0)));
+        let lift = f64::from(self.rng.range(35.0, 70.0));
+        let tilt = f64::from(self.rng.range(4.0, 14.0));
+        self.slide(scene, idx, [p[0], p[1], th], lift, tilt, d / CARRY_MM_S + 0.6);
+        self.notes.push(format!("carrying the train's track {d:.0} mm"));
+    }
+
+    /// Takes a piece out of a loop the train has been circling for a while, to the tray.
+    fn break_loop(&mut self, state: &GameState, scene: &mut Scene) {
+        if state.next_connection.is_some() {
+            self.loop_since = None;
+            return;
+        }
+        let since = *self.loop_since.get_or_insert(self.clock);
+        if self.clock - since < 15.0 {
+            return;
+        }
+        self.loop_since = None;
+        let Some(id) = state.route_ahead.get(3).copied() else {
+            return;
+        };
+        let (Some(idx), Some(slot)) = (self.scene_tag(state, scene, id), self.free_slot(scene))
+        else {
+            return;
+        };
+        self.notes.push("breaking a loop".into());
+        let t = &scene.tags[idx];
+        let dist = (t.x_mm - slot[0]).hypot(t.y_mm - slot[1]);
+        self.slide(scene, idx, [slot[0], slot[1], 0.0], 0.0, 0.0, (dist / SLIDE_MM_S).max(0.3));
+    }
+
+    fn slide(&mut self, scene: &Scene, tag: usize, to: [f64; 3], lift_mm: f64, tilt: f64, dur: f64) {
+        let Some(t) = scene.tags.get(tag) else {
+            return;
+        };
+        self.slides.retain(|s| s.tag != tag);
+        self.slides.push(Slide {
+            tag,
+            from: [t.x_mm, t.y_mm, t.theta_deg],
+            to,
+            t: 0.0,
+            dur,
+            lift_mm,
+            tilt_deg: tilt,
+        });
+    }
+
+    fn advance(&mut self, scene: &mut Scene, dt: f64) {
+        for s in &mut self.slides {
+            s.t = (s.t + dt).min(s.dur);
+            let k = s.t / s.dur;
+            // Ease in and out, as a hand moves; a carried tag goes up first and down last.
+            let e = k * k * (3.0 - 2.0 * k);
+            let up = (k / 0.2).min((1.0 - k) / 0.2).clamp(0.0, 1.0);
+            if let Some(t) = scene.tags.get_mut(s.tag) {
+                t.x_mm = s.from[0] + (s.to[0] - s.from[0]) * e;
+                t.y_mm = s.from[1] + (s.to[1] - s.from[1]) * e;
+                t.theta_deg = wrap(s.from[2] + wrap(s.to[2] - s.from[2]) * e);
+                t.lift_mm = s.lift_mm * up;
+                t.tilt_deg = s.tilt_deg * up;
+            }
+            if let Some(m) = self.moved_at.get_mut(s.tag) {
+                *m = self.clock;
+            }
+        }
+        self.slides.retain(|s| s.t < s.dur);
+        for i in 0..scene.tags.len().min(self.still_for.len()) {
+            let t = &scene.tags[i];
+            if self.moved_at[i] >= self.clock || t.lift_mm > 0.0 {
+                self.still_for[i] = 0.0;
+            } else if !covered(scene, i) {
+                self.still_for[i] += dt;
+            }
+        }
+    }
+
+    /// Board <-> table frame.
+    pub fn frame(&self) -> &BoardFrame {
+        &self.frame
+    }
+
+    /// Scene indices of the track tags.
+    pub fn track_tags(&self) -> &[usize] {
+        &self.track_idx
+    }
+
+    /// Seconds since scene tag `idx` last moved (infinite if never).
+    pub fn since_moved(&self, idx: usize) -> f64 {
+        self.moved_at.get(idx).map_or(f64::INFINITY, |m| self.clock - m)
+    }
+
+    /// Whether scene tag `idx` has lain still, flat and uncovered for [`SETTLE_S`] since it
+    /// last moved: the box had every chance to see it placed.
+    pub fn settled(&self, idx: usize) -> bool {
+        self.still_for.get(idx).is_some_and(|s| *s >= SETTLE_S)
+    }
+
+    /// Whether scene tag `idx` is on its way somewhere (slid or carried) now.
+    pub fn moving(&self, idx: usize) -> bool {
+        self.slides.iter().any(|s| s.tag == idx)
+    }
+
+    /// Where the tags in motion are going (table mm).
+    pub fn destinations(&self) -> Vec<(usize, [f64; 2])> {
+        self.slides.iter().map(|s| (s.tag, [s.to[0], s.to[1]])).collect()
+    }
+
+    /// The scene tag being carried, if any.
+    pub fn carrying(&self) -> Option<usize> {
+        self.carrying
+    }
+
+    /// The fault made on purpose this game, once made.
+    pub fn deliberate(&self) -> Option<Deliberate> {
+        self.deliberate_done
+    }
+
+    /// Whether the player stopped laying (the game time limit).
+    pub fn stopped(&self) -> bool {
+        self.stopped
+    }
+
+    /// The player's seed.
+    pub fn seed(&self) -> u64 {
+        self.seed
+    }
+
+    /// What the player did that is worth a line in a log, since the last call.
+    pub fn drain_notes(&mut self) -> Vec<String> {
+        std::mem::take(&mut self.notes)
+    }
+}
+
+fn auto_player(seed: u64) -> AutoPlayer {
+    AutoPlayer::new(AutoParams {
+        lead_mm: 110.0,
+        miss_chance: 0.0,
+        seed,
+    })
+}
+
+fn in_game(state: &GameState) -> bool {
+    matches!(state.phase, Phase::Station { .. } | Phase::Running)
+}
+
+/// Whether a hand covers scene tag `idx`: its centre or two of its corners under a hand.
+pub fn covered(scene: &Scene, idx: usize) -> bool {
+    let Some(t) = scene.tags.get(idx) else {
+        return false;
+    };
+    let h = t.size_mm / 2.0;
+    scene.hands.iter().any(|hand| {
+        let corners = [(-h, -h), (h, -h), (h, h), (-h, h)]
+            .iter()
+            .filter(|(x, y)| {
+                let w = t.to_world([*x, *y, 0.0]);
+                hand.sdf(w[0], w[1]) < 0.0
+            })
+            .count();
+        hand.sdf(t.x_mm, t.y_mm) < 0.0 || corners >= 2
+    })
+}
+
+fn wrap(a: f64) -> f64 {
+    (a + 180.0).rem_euclid(360.0) - 180.0
+}
