@@ -206,3 +206,28 @@ impl Domain {
         }
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn light_scene_puts_the_spot_on_a_tag_of_the_scene_and_repeats_for_a_seed() {
+        let mut a = Scene::board_default(Scenario::DirectSpot);
+        a.camera = Domain::default().lens(7, 640, 480);
+        let mut b = a.clone();
+        Domain::default().light_scene(7, &mut a);
+        Domain::default().light_scene(7, &mut b);
+        assert_eq!(a, b);
+        let spot = a.lighting.spot.expect("direct_spot has a hot spot");
+        assert!(
+            a.tags
+                .iter()
+                .any(|t| t.x_mm == spot.center_mm[0] && t.y_mm == spot.center_mm[1]),
+            "spot at {:?}",
+            spot.center_mm
+        );
+        // The lens stays within the domain's focal range.
+        assert!((470.0..=680.0).contains(&a.camera.fx), "{}", a.camera.fx);
+    }
+}

@@ -15,7 +15,10 @@ use serde::Serialize;
 use trax_tests::blackbox::{run_game, soak, Class, Faults, GameOutcome, GameSpec, RunOptions};
 
 #[derive(Parser, Debug)]
-#[command(name = "blackbox", about = "Black-box games of Train Trax through pixels")]
+#[command(
+    name = "blackbox",
+    about = "Black-box games of Train Trax through pixels"
+)]
 struct Cli {
     /// Games to play, each on a new table (light, camera and seed).
     #[arg(long, default_value_t = 200, value_parser = clap::value_parser!(u64).range(1..=100_000))]
@@ -155,7 +158,8 @@ fn print_table(games: &[GameOutcome], wall_s: f64) {
     let n = games.len().max(1) as f64;
     let mut by: BTreeMap<(Class, &str), u32> = BTreeMap::new();
     for g in games {
-        *by.entry((g.verdict.class, g.verdict.cause.as_str())).or_default() += 1;
+        *by.entry((g.verdict.class, g.verdict.cause.as_str()))
+            .or_default() += 1;
     }
     println!("| ending | cause | games |");
     println!("| --- | --- | --- |");

@@ -129,7 +129,8 @@ fn track_ahead(ev: &Evidence<'_>) -> Verdict {
     let want = conn.pos + conn.dir * (ev.tile_mm / 2.0);
     let want_t = frame.to_table(want);
     let s = ev.script;
-    let near = |p: [f64; 2]| (p[0] - want_t[0]).hypot(p[1] - want_t[1]) < f64::from(ev.tile_mm) * 0.75;
+    let near =
+        |p: [f64; 2]| (p[0] - want_t[0]).hypot(p[1] - want_t[1]) < f64::from(ev.tile_mm) * 0.75;
     // A tag on its way there, or one there that moved a moment ago: the box cannot know.
     let on_way = s.destinations().iter().any(|(_, d)| near(*d));
     let here: Vec<usize> = s
@@ -138,7 +139,11 @@ fn track_ahead(ev: &Evidence<'_>) -> Verdict {
         .copied()
         .filter(|&i| ev.scene.tags.get(i).is_some_and(|t| near([t.x_mm, t.y_mm])))
         .collect();
-    if on_way || here.iter().any(|&i| s.moving(i) || s.since_moved(i) < MOTION_S) {
+    if on_way
+        || here
+            .iter()
+            .any(|&i| s.moving(i) || s.since_moved(i) < MOTION_S)
+    {
         return Verdict::new(Class::Grey, "track in motion");
     }
     if here.is_empty() {
@@ -231,7 +236,11 @@ fn true_connector(ev: &Evidence<'_>, conn: NextConnection) -> NextConnection {
         .connectors
         .iter()
         .filter(|c| c.pos.distance(conn.pos) < 15.0)
-        .min_by(|a, b| a.pos.distance(conn.pos).total_cmp(&b.pos.distance(conn.pos)))
+        .min_by(|a, b| {
+            a.pos
+                .distance(conn.pos)
+                .total_cmp(&b.pos.distance(conn.pos))
+        })
         .map_or(conn, |c| NextConnection {
             pos: c.pos,
             dir: c.dir,

@@ -12,5 +12,5 @@ pub mod table;
 
 pub use judge::{Class, Verdict};
 pub use run::{run_game, soak, GameOutcome, RunOptions, SoakMinute, SoakReport};
-pub use script::Faults;
+pub use script::{Deliberate, Faults};
 pub use table::GameSpec;

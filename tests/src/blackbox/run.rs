@@ -282,7 +282,13 @@ pub fn run_game(spec: &GameSpec, opts: &RunOptions) -> Result<GameOutcome, Strin
         }
         let (ended, _) = rig.frame()?;
         if let Some(e) = ended.into_iter().next() {
-            return Ok(outcome(&rig, e.verdict, e.game_ending, e.score, e.pieces_crossed));
+            return Ok(outcome(
+                &rig,
+                e.verdict,
+                e.game_ending,
+                e.score,
+                e.pieces_crossed,
+            ));
         }
     }
     let state = rig.session.game().state();

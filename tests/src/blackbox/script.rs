@@ -11,7 +11,7 @@
 
 use host_game::demo::player::BoardFrame;
 use host_game::game::autoplay::{AutoParams, AutoPlayer, Placement};
-use host_game::game::{ConnectorRef, GameState, Phase, PieceId, Presence, Rng, Vec2};
+use host_game::game::{ConnectorRef, GameState, Phase, PieceId, Presence, Rng, TrackKind, Vec2};
 use trax_sim::{Hand, Scene};
 
 use super::table::{Table, AWAY};
@@ -87,6 +87,8 @@ impl Faults {
             double_move: 0.0,
             hand_every_s: 0.0,
             carry: 0.0,
+            error_mm: 2.0,
+            error_deg: 2.0,
             deliberate,
             ..Faults::default()
         }
@@ -236,7 +238,8 @@ impl Script {
         if self.stage == Stage::Playing && state.phase == Phase::Running {
             if f64::from(state.time_s) > self.faults.max_game_s && !self.stopped {
                 self.stopped = true;
-                self.notes.push("game time limit: the player stops laying".into());
+                self.notes
+                    .push("game time limit: the player stops laying".into());
             }
             self.carry(state, scene);
             if self.carrying.is_none() {
@@ -274,7 +277,14 @@ impl Script {
                     t.x_mm = home[0];
                     t.y_mm = home[1] - 500.0;
                 }
-                self.slide(scene, idx, [home[0], home[1], 0.0], 0.0, 0.0, 500.0 / SLIDE_MM_S);
+                self.slide(
+                    scene,
+                    idx,
+                    [home[0], home[1], 0.0],
+                    0.0,
+                    0.0,
+                    500.0 / SLIDE_MM_S,
+                );
             }
         }
     }
@@ -358,6 +368,11 @@ impl Script {
         let Some((key, plan, mut due, laid)) = self.conn else {
             return;
         };
+        // After its fault on purpose the player leaves the game to end by it.
+        if self.deliberate_done.is_some() && laid {
+            self.stopped = true;
+            return;
+        }
         if laid || plan == Plan::Miss {
             return;
         }
@@ -396,7 +411,14 @@ impl Script {
         let a = f64::from(self.rng.range(0.0, std::f32::consts::TAU));
         th += f64::from(self.rng.range(-1.0, 1.0)) * self.faults.error_deg;
         if wrong {
-            th += if self.rng.unit() < 0.5 { 90.0 } else { -90.0 };
+            // Turned so that no connector faces the train's: a quarter for a straight, a
+            // half for a turn (a quarter would only make it turn the other way), an eighth
+            // for a crossing.
+            th += match p.kind {
+                TrackKind::Turn => 180.0,
+                TrackKind::Crossing => 45.0,
+                _ => 90.0,
+            };
         }
         let to = [xy[0] + r * a.cos(), xy[1] + r * a.sin(), wrap(th)];
         let t = &scene.tags[idx];
@@ -443,15 +465,28 @@ impl Script {
         let Some(slot) = self.free_slot(scene) else {
             return;
         };
-        self.notes.push(format!("two tags at once: tag {} to the tray", scene.tags[idx].id));
+        self.notes.push(format!(
+            "two tags at once: tag {} to the tray",
+            scene.tags[idx].id
+        ));
         let t = &scene.tags[idx];
         let dist = (t.x_mm - slot[0]).hypot(t.y_mm - slot[1]);
-        self.slide(scene, idx, [slot[0], slot[1], 0.0], 0.0, 0.0, (dist / SLIDE_MM_S).max(0.3));
+        self.slide(
+            scene,
+            idx,
+            [slot[0], slot[1], 0.0],
+            0.0,
+            0.0,
+            (dist / SLIDE_MM_S).max(0.3),
+        );
     }
 
     fn free_slot(&self, scene: &Scene) -> Option<[f64; 2]> {
         self.tray.iter().copied().find(|s| {
-            scene.tags.iter().all(|t| (t.x_mm - s[0]).hypot(t.y_mm - s[1]) > 45.0)
+            scene
+                .tags
+                .iter()
+                .all(|t| (t.x_mm - s[0]).hypot(t.y_mm - s[1]) > 45.0)
                 && self
                     .slides
                     .iter()
@@ -512,8 +547,7 @@ impl Script {
         let Some(train) = state.train else {
             return;
         };
-        if self.clock < at || train.in_gap || !self.slides.is_empty() || self.hand_until.is_some()
-        {
+        if self.clock < at || train.in_gap || !self.slides.is_empty() || self.hand_until.is_some() {
             return;
         }
         let PieceId::Tag(_) = train.piece else {
@@ -547,8 +581,16 @@ impl Script {
         let th = wrap(scene.tags[idx].theta_deg + f64::from(self.rng.range(-40.0, 40.0)));
         let lift = f64::from(self.rng.range(35.0, 70.0));
         let tilt = f64::from(self.rng.range(4.0, 14.0));
-        self.slide(scene, idx, [p[0], p[1], th], lift, tilt, d / CARRY_MM_S + 0.6);
-        self.notes.push(format!("carrying the train's track {d:.0} mm"));
+        self.slide(
+            scene,
+            idx,
+            [p[0], p[1], th],
+            lift,
+            tilt,
+            d / CARRY_MM_S + 0.6,
+        );
+        self.notes
+            .push(format!("carrying the train's track {d:.0} mm"));
     }
 
     /// Takes a piece out of a loop the train has been circling for a while, to the tray.
@@ -572,10 +614,25 @@ impl Script {
         self.notes.push("breaking a loop".into());
         let t = &scene.tags[idx];
         let dist = (t.x_mm - slot[0]).hypot(t.y_mm - slot[1]);
-        self.slide(scene, idx, [slot[0], slot[1], 0.0], 0.0, 0.0, (dist / SLIDE_MM_S).max(0.3));
+        self.slide(
+            scene,
+            idx,
+            [slot[0], slot[1], 0.0],
+            0.0,
+            0.0,
+            (dist / SLIDE_MM_S).max(0.3),
+        );
     }
 
-    fn slide(&mut self, scene: &Scene, tag: usize, to: [f64; 3], lift_mm: f64, tilt: f64, dur: f64) {
+    fn slide(
+        &mut self,
+        scene: &Scene,
+        tag: usize,
+        to: [f64; 3],
+        lift_mm: f64,
+        tilt: f64,
+        dur: f64,
+    ) {
         let Some(t) = scene.tags.get(tag) else {
             return;
         };
@@ -632,7 +689,9 @@ impl Script {
 
     /// Seconds since scene tag `idx` last moved (infinite if never).
     pub fn since_moved(&self, idx: usize) -> f64 {
-        self.moved_at.get(idx).map_or(f64::INFINITY, |m| self.clock - m)
+        self.moved_at
+            .get(idx)
+            .map_or(f64::INFINITY, |m| self.clock - m)
     }
 
     /// Whether scene tag `idx` has lain still, flat and uncovered for [`SETTLE_S`] since it
@@ -648,7 +707,10 @@ impl Script {
 
     /// Where the tags in motion are going (table mm).
     pub fn destinations(&self) -> Vec<(usize, [f64; 2])> {
-        self.slides.iter().map(|s| (s.tag, [s.to[0], s.to[1]])).collect()
+        self.slides
+            .iter()
+            .map(|s| (s.tag, [s.to[0], s.to[1]]))
+            .collect()
     }
 
     /// The scene tag being carried, if any.

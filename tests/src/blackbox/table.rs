@@ -114,7 +114,9 @@ pub fn build(spec: &GameSpec) -> Result<Table, String> {
         .iter()
         .position(|t| t.id == 3)
         .ok_or("the demo set has no start tag")?;
-    let track_idx = (0..scene.tags.len()).filter(|&i| scene.tags[i].id >= 4).collect();
+    let track_idx = (0..scene.tags.len())
+        .filter(|&i| scene.tags[i].id >= 4)
+        .collect();
     // The player lays the board: its tags start out of view.
     for (i, _) in board {
         scene.tags[i].x_mm = AWAY[0];
@@ -166,10 +168,17 @@ mod tests {
             let spec = GameSpec::nth(100, i);
             let t = build(&spec).expect("table");
             let p = t.scene.placement;
-            assert!(p.height_mm >= spec.height_mm && p.height_mm < 1200.0, "{p:?}");
+            assert!(
+                p.height_mm >= spec.height_mm && p.height_mm < 1200.0,
+                "{p:?}"
+            );
             // A 50 mm tag straight below must stay above 20 px across.
             let px = 50.0 * t.scene.camera.fx / p.height_mm;
-            assert!(px > 20.0, "game {i}: tags {px:.0} px at {:.0} mm", p.height_mm);
+            assert!(
+                px > 20.0,
+                "game {i}: tags {px:.0} px at {:.0} mm",
+                p.height_mm
+            );
             assert_eq!(t.scene.scenario, Scenario::ALL[(i % 6) as usize]);
         }
     }
