@@ -235,17 +235,24 @@ impl Script {
                 }
             }
         }
-        if self.stage == Stage::Playing && state.phase == Phase::Running {
+        if self.stage == Stage::Playing && in_game(state) {
             if f64::from(state.time_s) > self.faults.max_game_s && !self.stopped {
                 self.stopped = true;
                 self.notes
                     .push("game time limit: the player stops laying".into());
             }
-            self.carry(state, scene);
+            // The first track goes down while the train waits at the station; hands,
+            // carries and loops only once it runs.
+            let running = state.phase == Phase::Running;
+            if running {
+                self.carry(state, scene);
+            }
             if self.carrying.is_none() {
                 self.play(state, scene);
-                self.hands(state, scene);
-                self.break_loop(state, scene);
+                if running {
+                    self.hands(state, scene);
+                    self.break_loop(state, scene);
+                }
             }
         }
         self.advance(scene, dt_s);
