@@ -226,3 +226,65 @@ fn run_soak(cli: &Cli, minutes: u32) -> Result<()> {
     }
     Ok(())
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use trax_tests::blackbox::Verdict;
+
+    fn game(seed: u64, class: Class, cause: &str) -> GameOutcome {
+        GameOutcome {
+            seed,
+            scenario: "dim",
+            camera: [650.0, 10.0],
+            verdict: Verdict {
+                class,
+                cause: cause.into(),
+            },
+            game_ending: "no track ahead",
+            score: 700,
+            pieces_crossed: 5,
+            frames: 812,
+            deliberate: None,
+            wall_s: 1.0,
+        }
+    }
+
+    #[test]
+    fn json_report_has_exactly_the_agreed_keys_and_counts() {
+        let games = [
+            game(3, Class::Player, "no track in time"),
+            game(4, Class::Program, "covered track lost"),
+            game(5, Class::Player, "wrong orientation"),
+        ];
+        let v = serde_json::to_value(report(&games)).unwrap();
+        let expect = serde_json::json!({
+            "games": 3,
+            "endings": {"player": 2, "program": 1, "grey": 0},
+            "details": [
+                {"seed": 3, "scenario": "dim", "ending": "player", "cause": "no track in time", "score": 700, "frames": 812},
+                {"seed": 4, "scenario": "dim", "ending": "program", "cause": "covered track lost", "score": 700, "frames": 812},
+                {"seed": 5, "scenario": "dim", "ending": "player", "cause": "wrong orientation", "score": 700, "frames": 812},
+            ],
+        });
+        assert_eq!(v, expect);
+    }
+
+    #[test]
+    fn bad_numbers_are_clap_errors_not_panics() {
+        for args in [
+            ["blackbox", "--games", "zero"],
+            ["blackbox", "--games", "0"],
+            ["blackbox", "--jobs", "99"],
+        ] {
+            let e = Cli::try_parse_from(args).expect_err("refused");
+            assert_eq!(
+                e.kind(),
+                clap::error::ErrorKind::ValueValidation,
+                "{args:?}"
+            );
+        }
+        let ok = Cli::try_parse_from(["blackbox", "--games", "200", "--json", "f.json"]).unwrap();
+        assert_eq!((ok.games, ok.jobs, ok.seed), (200, 1, 1));
+    }
+}
