@@ -90,13 +90,14 @@ pub struct Evidence<'a> {
 pub fn classify(ev: &Evidence<'_>) -> Verdict {
     match ev.ending.cause {
         EndCause::BoxDisconnected => Verdict::new(Class::Program, "box disconnected"),
-        EndCause::TagLost { piece } | EndCause::TrackLifted { piece } => train_track(ev, piece),
+        EndCause::TagLost { piece } => train_track(ev, piece, false),
+        EndCause::TrackLifted { piece } => train_track(ev, piece, true),
         EndCause::NoTrackAhead | EndCause::NotJoined { .. } => track_ahead(ev),
     }
 }
 
-/// The train's own track went away (lost, or lifted too long).
-fn train_track(ev: &Evidence<'_>, piece: PieceId) -> Verdict {
+/// The train's own track went away (lost, or `lifted` too long).
+fn train_track(ev: &Evidence<'_>, piece: PieceId, lifted: bool) -> Verdict {
     let Some(idx) = scene_tag_of(ev, piece) else {
         return Verdict::new(Class::Program, "train's track not on the table");
     };
@@ -112,6 +113,9 @@ fn train_track(ev: &Evidence<'_>, piece: PieceId) -> Verdict {
     }
     if let Some(v) = mistaken_near(ev, idx) {
         return v;
+    }
+    if lifted {
+        return Verdict::new(Class::Program, "resting track reported lifted");
     }
     if s.since_moved(idx) < 10.0 {
         return Verdict::new(Class::Program, "carried track lost");

@@ -88,6 +88,8 @@ struct Rig {
     last_conn: Option<NextConnection>,
     verbose: bool,
     seed: u64,
+    /// With `verbose`: the box's reports (ID, track, state) of the last frames.
+    history: std::collections::VecDeque<Vec<(u16, u16, host_game::game::TagState)>>,
 }
 
 /// One game ending seen during a frame.
@@ -147,6 +149,7 @@ impl Rig {
             last_conn: None,
             verbose,
             seed: spec.seed,
+            history: std::collections::VecDeque::new(),
         })
     }
 
@@ -180,6 +183,14 @@ impl Rig {
             }
         }
         cost.round_trip_us = t0.elapsed().as_micros() as u64;
+        if self.verbose {
+            let tags = self.session.table().tags();
+            self.history
+                .push_back(tags.iter().map(|t| (t.id, t.track, t.state)).collect());
+            if self.history.len() > 200 {
+                self.history.pop_front();
+            }
+        }
         self.frames += 1;
         let mut ended = Vec::new();
         for _ in 0..TICKS_PER_FRAME {
@@ -217,6 +228,26 @@ impl Rig {
                 });
                 let game_ending = host_game::render::ending_label(&ending.cause);
                 if self.verbose {
+                    if let host_game::game::EndCause::TagLost {
+                        piece: host_game::game::PieceId::Tag(k),
+                    } = ending.cause
+                    {
+                        let seen: Vec<String> = self
+                            .history
+                            .iter()
+                            .map(|f| {
+                                f.iter()
+                                    .filter(|t| t.0 == k.id)
+                                    .map(|t| format!("{}:{:?}", t.1, t.2))
+                                    .collect::<Vec<_>>()
+                                    .join(",")
+                            })
+                            .collect();
+                        eprintln!(
+                            "game {}: box reports of tag {} (last frames): {seen:?}",
+                            self.seed, k.id
+                        );
+                    }
                     eprintln!(
                         "game {}: {} after {} pieces, score {} ({:?}): {} ({})",
                         self.seed,
