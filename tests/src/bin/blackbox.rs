@@ -26,6 +26,9 @@ struct Cli {
     /// Seed of the first game; game k plays seed + k.
     #[arg(long, default_value_t = 1)]
     seed: u64,
+    /// Index of the first game (to replay game K of a run: `--from K-1 --games 1`).
+    #[arg(long, default_value_t = 0)]
+    from: u64,
     /// Write the endings as JSON to this file.
     #[arg(long, value_name = "FILE")]
     json: Option<PathBuf>,
@@ -90,7 +93,7 @@ fn main() -> Result<()> {
                 if k >= cli.games {
                     break;
                 }
-                let spec = GameSpec::nth(cli.seed, k);
+                let spec = GameSpec::nth(cli.seed, cli.from + k);
                 let r = run_game(&spec, &opts).map_err(|e| format!("game seed {}: {e}", spec.seed));
                 if let Ok(g) = &r {
                     eprintln!(

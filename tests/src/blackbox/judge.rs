@@ -209,7 +209,11 @@ fn track_ahead(ev: &Evidence<'_>) -> Verdict {
         if let Some(v) = mistaken_near(ev, idx) {
             return v;
         }
-        return Verdict::new(Class::Program, "failed transfer");
+        return if ev.ending.cause == EndCause::NoTrackAhead {
+            Verdict::new(Class::Program, "placed track not seen")
+        } else {
+            Verdict::new(Class::Program, "failed transfer")
+        };
     }
     if angle > ev.join_angle_deg {
         return Verdict::new(Class::Player, "wrong orientation");

@@ -7,6 +7,7 @@
 
 use std::time::{Duration, Instant};
 
+use host_game::demo::player::BoardFrame;
 use host_game::demo::vbox::{Pacing, VirtualBox};
 use host_game::demo::Session;
 use host_game::game::{Event, GameConfig, GameState, NextConnection, Phase};
@@ -88,8 +89,32 @@ struct Rig {
     last_conn: Option<NextConnection>,
     verbose: bool,
     seed: u64,
+    /// The box's last Board message.
+    board: Option<trax_wire::Board>,
     /// With `verbose`: the box's reports (ID, track, state) of the last frames.
     history: std::collections::VecDeque<Vec<(u16, u16, host_game::game::TagState)>>,
+}
+
+/// The box's board frame in true table coordinates: its board corners through its
+/// camera-from-board pose and the simulator's true camera placement.
+fn box_frame(b: &trax_wire::Board, placement: &trax_sim::CameraPlacement) -> BoardFrame {
+    let r = host_game::table::rotvec_to_matrix(b.camera_from_board.rotvec_rad());
+    let t = b.camera_from_board.t_mm();
+    let w = placement.world_from_camera();
+    let c = placement.center();
+    let to_table = |corner: [i32; 2]| {
+        let p = [corner[0] as f32 * 0.1, corner[1] as f32 * 0.1];
+        let cam: [f64; 3] =
+            core::array::from_fn(|i| f64::from(r[i][0] * p[0] + r[i][1] * p[1] + t[i]));
+        let x = w[0][0] * cam[0] + w[0][1] * cam[1] + w[0][2] * cam[2] + c[0];
+        let y = w[1][0] * cam[0] + w[1][1] * cam[1] + w[1][2] * cam[2] + c[1];
+        [x, y]
+    };
+    BoardFrame::from_tags(
+        to_table(b.corners[0]),
+        to_table(b.corners[1]),
+        to_table(b.corners[2]),
+    )
 }
 
 /// One game ending seen during a frame.
@@ -150,6 +175,7 @@ impl Rig {
             verbose,
             seed: spec.seed,
             history: std::collections::VecDeque::new(),
+            board: None,
         })
     }
 
@@ -183,6 +209,14 @@ impl Rig {
             }
         }
         cost.round_trip_us = t0.elapsed().as_micros() as u64;
+        if let Some(b) = self.session.table().board().copied() {
+            if self.board != Some(b) {
+                self.board = Some(b);
+                let shared = self.vb.scene();
+                let scene = shared.lock().unwrap_or_else(|p| p.into_inner());
+                self.script.set_frame(box_frame(&b, &scene.placement));
+            }
+        }
         if self.verbose {
             let tags = self.session.table().tags();
             self.history

@@ -11,7 +11,9 @@
 
 use host_game::demo::player::BoardFrame;
 use host_game::game::autoplay::{AutoParams, AutoPlayer, Placement};
-use host_game::game::{ConnectorRef, GameState, Phase, PieceId, Presence, Rng, TrackKind, Vec2};
+use host_game::game::{
+    ConnectorRef, GameState, Phase, Piece, PieceId, Pose, Presence, Rng, TrackKind, Vec2,
+};
 use trax_sim::{Hand, Scene};
 
 use super::table::{Table, AWAY};
@@ -411,8 +413,25 @@ impl Script {
         let Some(idx) = self.scene_tag(state, scene, PieceId::Tag(p.tag)) else {
             return false;
         };
-        let xy = self.frame.to_table(Vec2::new(p.x_mm, p.y_mm));
-        let mut th = self.frame.to_table_deg(p.theta_deg);
+        // The player lays against the physical track, not against the screen: the place
+        // the game asks for, moved with the difference between the connector as the game
+        // sees it and where that tag really is (the station is only on the screen).
+        let (mut xy, mut th) = (
+            self.frame.to_table(Vec2::new(p.x_mm, p.y_mm)),
+            self.frame.to_table_deg(p.theta_deg),
+        );
+        if let Some((seen, truth)) = state
+            .next_connection
+            .and_then(|c| Some((c, self.true_connector(state, scene, c.connector)?)))
+        {
+            let (sp, tp) = (self.frame.to_table(seen.pos), self.frame.to_table(truth.0));
+            let turn = self.frame.to_table_deg(truth.1.angle_deg())
+                - self.frame.to_table_deg(seen.dir.angle_deg());
+            let (sn, cs) = turn.to_radians().sin_cos();
+            let d = [xy[0] - sp[0], xy[1] - sp[1]];
+            xy = [tp[0] + cs * d[0] - sn * d[1], tp[1] + sn * d[0] + cs * d[1]];
+            th += turn;
+        }
         let e = self.faults.error_mm;
         let r = e * f64::from(self.rng.unit()).sqrt();
         let a = f64::from(self.rng.range(0.0, std::f32::consts::TAU));
@@ -432,6 +451,26 @@ impl Script {
         let dist = (t.x_mm - to[0]).hypot(t.y_mm - to[1]);
         self.slide(scene, idx, to, 0.0, 0.0, (dist / SLIDE_MM_S).max(0.3));
         true
+    }
+
+    /// Where connector `c` of a tag piece really is (board mm, outward direction): from its
+    /// tag's true pose and dealt type. None for the station.
+    fn true_connector(
+        &self,
+        state: &GameState,
+        scene: &Scene,
+        c: ConnectorRef,
+    ) -> Option<(Vec2, Vec2)> {
+        let kind = state.piece(c.piece)?.kind;
+        let idx = self.scene_tag(state, scene, c.piece)?;
+        let t = &scene.tags[idx];
+        let pose = Pose {
+            pos: self.frame.to_board([t.x_mm, t.y_mm]),
+            theta_deg: self.frame.to_board_deg(t.theta_deg),
+        };
+        let piece = Piece::new(PieceId::Station, kind, pose, self.tile_mm);
+        let k = piece.connector(c.edge)?;
+        Some((k.pos, k.dir))
     }
 
     /// The scene tag of game piece `id`: the one with its ID nearest where the game sees it.
@@ -687,6 +726,12 @@ impl Script {
     /// Board <-> table frame.
     pub fn frame(&self) -> &BoardFrame {
         &self.frame
+    }
+
+    /// Takes the board frame as the box measured it (in true table coordinates): the
+    /// station and every pose on the screen are in that frame, so the player lays by it.
+    pub fn set_frame(&mut self, frame: BoardFrame) {
+        self.frame = frame;
     }
 
     /// Scene indices of the track tags.
