@@ -59,10 +59,10 @@ fn deliberate_miss_after_three_pieces_is_a_player_ending_no_track_in_time() {
 }
 
 #[test]
-fn deliberate_wrong_turn_in_half_shadow_is_a_player_ending_wrong_orientation() {
+fn deliberate_wrong_turn_in_gradient_light_is_a_player_ending_wrong_orientation() {
     let spec = GameSpec {
-        seed: 4,
-        scenario: Scenario::HalfShadow,
+        seed: 6,
+        scenario: Scenario::Gradient,
         height_mm: 740.0,
         tilt_deg: 20.0,
     };
