@@ -90,6 +90,35 @@ impl Domain {
         c
     }
 
+    /// A lens drawn from this domain for a `width` x `height` camera, as [`Domain::scene`]
+    /// draws it: for scenes laid out by hand (a game set), placed afterwards.
+    pub fn lens(&self, seed: u64, width: usize, height: usize) -> Camera {
+        let mut rng = Rng::new(mix(seed ^ 0x1e75));
+        self.camera(&mut rng, width, height)
+    }
+
+    /// Lights `scene` as [`Domain::scene`] would: the scenario's light laid out for the
+    /// scene's own camera and placement (the hot spot on one of its tags), then this
+    /// domain's tone curve, exposure, noise, vignetting and gloss, all drawn from `seed`.
+    pub fn light_scene(&self, seed: u64, scene: &mut Scene) {
+        let mut rng = Rng::new(mix(seed ^ 0x119b7));
+        let spot = if scene.tags.is_empty() {
+            scene.placement.target_mm
+        } else {
+            let t = &scene.tags[(rng.next_u64() % scene.tags.len() as u64) as usize];
+            [t.x_mm, t.y_mm]
+        };
+        let extent = crate::scene::view_extent(&scene.camera, &scene.placement);
+        scene.lighting = crate::scene::Lighting::for_scenario(
+            scene.scenario,
+            scene.placement.target_mm,
+            extent,
+            spot,
+            rng.next_u64(),
+        );
+        self.light(&mut rng, scene);
+    }
+
     fn camera(&self, rng: &mut Rng, width: usize, height: usize) -> Camera {
         let mut c = Camera::with_size(width, height);
         let s = width as f64 / 640.0;
@@ -175,5 +204,30 @@ impl Domain {
                 peak: rng.range(0.15, 0.6),
             });
         }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn light_scene_puts_the_spot_on_a_tag_of_the_scene_and_repeats_for_a_seed() {
+        let mut a = Scene::board_default(Scenario::DirectSpot);
+        a.camera = Domain::default().lens(7, 640, 480);
+        let mut b = a.clone();
+        Domain::default().light_scene(7, &mut a);
+        Domain::default().light_scene(7, &mut b);
+        assert_eq!(a, b);
+        let spot = a.lighting.spot.expect("direct_spot has a hot spot");
+        assert!(
+            a.tags
+                .iter()
+                .any(|t| t.x_mm == spot.center_mm[0] && t.y_mm == spot.center_mm[1]),
+            "spot at {:?}",
+            spot.center_mm
+        );
+        // The lens stays within the domain's focal range.
+        assert!((470.0..=680.0).contains(&a.camera.fx), "{}", a.camera.fx);
     }
 }
