@@ -28,7 +28,29 @@ enum Command {
     Doctor(cmd::doctor::DoctorArgs),
 }
 
+/// Exit status of a process that wrote to a closed pipe (128 + SIGPIPE), as shell tools give.
+const BROKEN_PIPE_STATUS: i32 = 141;
+
+/// Output piped into a reader that stops early (`traxbox tags list --json | head`) is not a
+/// fault: end quietly, as a tool killed by SIGPIPE would, instead of printing a panic.
+fn end_quietly_on_a_closed_pipe() {
+    let default = std::panic::take_hook();
+    std::panic::set_hook(Box::new(move |info| {
+        let msg = info
+            .payload()
+            .downcast_ref::<String>()
+            .map(String::as_str)
+            .or_else(|| info.payload().downcast_ref::<&str>().copied())
+            .unwrap_or("");
+        if msg.starts_with("failed printing to std") && msg.contains("Broken pipe") {
+            std::process::exit(BROKEN_PIPE_STATUS);
+        }
+        default(info);
+    }));
+}
+
 fn main() {
+    end_quietly_on_a_closed_pipe();
     let cli = Cli::parse();
     let result = match cli.command {
         Command::Sim(c) => cmd::sim::main(c),
