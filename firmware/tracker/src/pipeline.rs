@@ -285,9 +285,9 @@ impl Pipeline {
             for d in r.detections.iter_mut() {
                 let norm = d.detection.corners.map(|p| self.camera.undistort(p));
                 d.planar = table.planar(&norm, self.tag_mm).map(|p| p.0);
-                d.lifted = d
-                    .pose
-                    .is_some_and(|p| table.is_lifted(&p, &self.table_params));
+                d.lifted = d.pose.is_some_and(|p| {
+                    table.is_lifted(&p, &self.table_params, self.camera.fx, self.tag_mm)
+                });
             }
         }
         let t2 = clock();
@@ -390,7 +390,9 @@ pub fn measure_into(
     for d in out.iter_mut() {
         let norm = d.detection.corners.map(|p| camera.undistort(p));
         d.planar = table.planar(&norm, tag_mm).map(|p| p.0);
-        d.lifted = d.pose.is_some_and(|p| table.is_lifted(&p, table_params));
+        d.lifted = d
+            .pose
+            .is_some_and(|p| table.is_lifted(&p, table_params, camera.fx, tag_mm));
     }
     Ok(table)
 }

@@ -42,6 +42,10 @@ impl Roles {
     }
 }
 
+/// Largest pose ambiguity (see [`TagPose::ambiguity`]) at which a tag's tilt counts in the
+/// lifted test.
+pub const MAX_TILT_AMBIGUITY: f32 = 0.5;
+
 /// Thresholds of the plane fit and of the lifted test; see each field.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct TableParams {
@@ -51,6 +55,11 @@ pub struct TableParams {
     /// A tag whose 3D centre is farther than this from the table is lifted, in mm
     /// (default 12; raise for thick tiles).
     pub lift_mm: f32,
+    /// Corner error, in pixels, that the lifted test allows a tag's single-view pose
+    /// (default 2.0). A tag's depth from one view is known to about z^2 e / (f S) (distance
+    /// z, corner error e, focal length f, tag side S): a 25 px tag 1 m away is uncertain by
+    /// tens of mm, so its lift threshold grows past `lift_mm` to that.
+    pub lift_corner_px: f32,
     /// A tag whose face is tilted more than this from the table is lifted, in degrees
     /// (default 30; only trusted when the tag's pose is not ambiguous).
     pub lift_deg: f32,
@@ -61,6 +70,7 @@ impl Default for TableParams {
         TableParams {
             plane_inlier_mm: 8.0,
             lift_mm: 12.0,
+            lift_corner_px: 2.0,
             lift_deg: 30.0,
         }
     }
@@ -309,9 +319,29 @@ impl TableFrame {
         libm::acosf(c.clamp(-1.0, 1.0)).to_degrees()
     }
 
-    /// True when the tag's 3D pose puts it off the table by more than the lift thresholds.
-    pub fn is_lifted(&self, pose: &TagPose, params: &TableParams) -> bool {
-        libm::fabsf(self.height_mm(pose)) > params.lift_mm || self.tilt_deg(pose) > params.lift_deg
+    /// True when the tag's 3D pose puts it off the table by more than the lift thresholds:
+    /// `lift_mm`, or for a far or small tag what `lift_corner_px` of corner error allows
+    /// (seen through a lens of focal length `focal_px`, tags of side `tag_mm`); or tilted
+    /// by more than `lift_deg`, where the pose's tilt can be trusted.
+    pub fn is_lifted(
+        &self,
+        pose: &TagPose,
+        params: &TableParams,
+        focal_px: f32,
+        tag_mm: f32,
+    ) -> bool {
+        let z = libm::sqrtf(dot(pose.t, pose.t));
+        let depth_slack = if focal_px > 0.0 && tag_mm > 0.0 {
+            params.lift_corner_px * z * z / (focal_px * tag_mm)
+        } else {
+            0.0
+        };
+        let allowed = params.lift_mm.max(depth_slack);
+        // The tilt of a pose that is as uncertain as that, or whose mirror candidate fitted
+        // almost as well, says nothing: the mirror pose tilts the tag the other way.
+        let tilt_known = depth_slack <= 2.0 * params.lift_mm && pose.ambiguity < MAX_TILT_AMBIGUITY;
+        libm::fabsf(self.height_mm(pose)) > allowed
+            || (tilt_known && self.tilt_deg(pose) > params.lift_deg)
     }
 
     /// Blend toward `newer` by `alpha` (0 keeps self, 1 takes newer): smooths the frame of a

@@ -210,7 +210,7 @@ fn planar_errors(
             assert!(rms < 1.0, "rigid fit residual {rms} mm for a flat tag");
             pos.push((p.x_mm as f64 - t.x).hypot(p.y_mm as f64 - t.y));
             ang.push(wrap_deg((p.theta_deg as f64 - t.theta) as f32).abs() as f64);
-            if table.is_lifted(&g.pose, &params) {
+            if table.is_lifted(&g.pose, &params, cam.fx, TAG_MM as f32) {
                 false_lift += 1;
             }
         }
@@ -311,7 +311,7 @@ fn a_lifted_tag_neither_tilts_the_plane_nor_passes_as_flat() {
     let ang = cosang.clamp(-1.0, 1.0).acos().to_degrees();
     assert!(ang < 0.5, "plane tilted by {ang} deg");
     for (i, g) in geo.iter().enumerate() {
-        let lifted = table.is_lifted(&g.pose, &params);
+        let lifted = table.is_lifted(&g.pose, &params, cam.fx, TAG_MM as f32);
         assert_eq!(
             lifted,
             i == 5 || i == 6,

@@ -963,3 +963,66 @@ fn each_limit_hit_is_named_in_the_frame_report() {
     );
     assert!(r.truncated);
 }
+
+/// Regression (black-box games, 740-830 mm up and tilted 30 degrees, wide-angle lenses):
+/// flat, resting tracks at the far edge of the view were reported Lifted for seconds. Their
+/// sides are 25 px, so a pixel of corner error moves a single-view pose 40-80 mm in depth;
+/// a fixed 12 mm lift threshold took that for a lift (299 of these 3002 reports, 10 %). The
+/// threshold now grows with the pose's depth uncertainty and such a pose's tilt is not
+/// trusted: 9 reports (0.3 %) remain, all in the dim scene, where noisy corners make the
+/// pose itself wrong by 50-130 mm.
+#[test]
+fn far_small_resting_tags_are_rarely_reported_lifted() {
+    use trax_sim::{CameraPlacement, Domain, Renderer, Scenario, Scene};
+    use trax_tracker::{GrayView, Limits, Params, Pipeline, Roles};
+    let domain = Domain::default();
+    let (mut lifted, mut seen) = (0, 0);
+    for k in 0..4u64 {
+        let scenario = [Scenario::Dim, Scenario::Indirect][k as usize % 2];
+        let mut scene = Scene::board_default(scenario);
+        scene.camera = domain.lens(40 + k, 640, 480);
+        scene.placement = CameraPlacement {
+            height_mm: 740.0 + 30.0 * k as f64,
+            tilt_deg: 30.0,
+            target_mm: [0.0, 0.0],
+            yaw_deg: 0.0,
+        };
+        domain.light_scene(40 + k, &mut scene);
+        let c = scene.camera;
+        let camera = CameraModel {
+            fx: c.fx as f32,
+            fy: c.fy as f32,
+            cx: c.cx as f32,
+            cy: c.cy as f32,
+            dist: c.dist.map(|d| d as f32),
+        };
+        let mut p = Pipeline::new(
+            640,
+            480,
+            Params::default(),
+            Limits::default(),
+            camera,
+            50.0,
+            Roles::default(),
+            TrackParams::default(),
+        );
+        let mut r = Renderer::new(640, 480).unwrap();
+        for f in 0..60u64 {
+            r.render(&scene, 900 + 97 * k + f).unwrap();
+            let view = GrayView::grey(r.pixels(), 640, 480).unwrap();
+            let rep = p.process(&view, f * 33_333).unwrap();
+            if f < 10 {
+                continue;
+            }
+            for t in rep.tags() {
+                seen += 1;
+                lifted += (t.state == TrackState::Lifted) as usize;
+            }
+        }
+    }
+    assert!(seen >= 4 * 50 * 12, "only {seen} track reports");
+    assert!(
+        lifted * 100 <= seen,
+        "{lifted} of {seen} reports of resting tags said Lifted"
+    );
+}
