@@ -88,15 +88,7 @@ pub fn refine(
         p: [0.0; 2],
         d: [1.0, 0.0],
     }; 4];
-    let mut sides = [0.0f32; 4];
-    for i in 0..4 {
-        let (a, b) = (q[i], q[(i + 1) % 4]);
-        sides[i] = libm::hypotf(b[0] - a[0], b[1] - a[1]);
-    }
-    let scale = (sides.iter().sum::<f32>() * 0.25).max(1.0);
-    // Search half-width across the edge: within the border band and the quiet zone
-    // (each 1/5 and 1/10 of the side), at least 1.5 px, at most 4 px.
-    let reach = (scale * 0.07).clamp(1.5, 4.0);
+    let (sides, scale, reach) = measure(q);
     for i in 0..4 {
         let (a, b) = (q[i], q[(i + 1) % 4]);
         let len = sides[i];
@@ -150,21 +142,7 @@ pub fn refine(
         }
         lines[i] = fit_line(&pts[..m])?;
     }
-    let mut out = *q;
-    for i in 0..4 {
-        // Corner i joins side i-1 (into it) and side i (out of it).
-        let c = intersect(&lines[(i + 3) % 4], &lines[i])?;
-        let c = lens.map_or(c, |l| distorted(l, c));
-        if !(c[0].is_finite() && c[1].is_finite()) {
-            return None;
-        }
-        let moved = libm::hypotf(c[0] - q[i][0], c[1] - q[i][1]);
-        if moved > 2.5 + 0.05 * scale {
-            return None;
-        }
-        out[i] = c;
-    }
-    Some(out)
+    corners_of(&lines, q, lens, 2.5 + 0.05 * scale)
 }
 
 /// Second pass on a refined quad `q` (corners on the grey edges): each side's edge points are
@@ -186,13 +164,7 @@ pub fn refine_levels(
         p: [0.0; 2],
         d: [1.0, 0.0],
     }; 4];
-    let mut sides = [0.0f32; 4];
-    for i in 0..4 {
-        let (a, b) = (q[i], q[(i + 1) % 4]);
-        sides[i] = libm::hypotf(b[0] - a[0], b[1] - a[1]);
-    }
-    let scale = (sides.iter().sum::<f32>() * 0.25).max(1.0);
-    let reach = (scale * 0.07).clamp(1.5, 4.0);
+    let (sides, scale, reach) = measure(q);
     for i in 0..4 {
         let (a, b) = (q[i], q[(i + 1) % 4]);
         let len = sides[i];
@@ -228,15 +200,38 @@ pub fn refine_levels(
         }
         lines[i] = fit_line(&pts[..m])?;
     }
+    // The first pass already found the corners: a second that moves one far is wrong.
+    corners_of(&lines, q, lens, 1.0 + 0.02 * scale)
+}
+
+/// Side lengths of `q`, their mean (at least 1 px), and the search half-width across an edge
+/// for that size: within the border band and the quiet zone (1/5 and 1/10 of the side), at
+/// least 1.5 px, at most 4 px.
+fn measure(q: &Quad) -> ([f32; 4], f32, f32) {
+    let sides: [f32; 4] = core::array::from_fn(|i| {
+        let (a, b) = (q[i], q[(i + 1) % 4]);
+        libm::hypotf(b[0] - a[0], b[1] - a[1])
+    });
+    let scale = (sides.iter().sum::<f32>() * 0.25).max(1.0);
+    (sides, scale, (scale * 0.07).clamp(1.5, 4.0))
+}
+
+/// The corners where the fitted sides meet (corner i joins side i-1 and side i), back in
+/// frame pixels through `lens`; `None` when two sides are parallel or a corner moved more
+/// than `max_move` px from `q`'s.
+fn corners_of(
+    lines: &[Line; 4],
+    q: &Quad,
+    lens: Option<&CameraModel>,
+    max_move: f32,
+) -> Option<Quad> {
     let mut out = *q;
     for i in 0..4 {
         let c = intersect(&lines[(i + 3) % 4], &lines[i])?;
         let c = lens.map_or(c, |l| distorted(l, c));
-        if !(c[0].is_finite() && c[1].is_finite()) {
-            return None;
-        }
-        // The first pass already found the corner: a second that moves it far is wrong.
-        if libm::hypotf(c[0] - q[i][0], c[1] - q[i][1]) > 1.0 + 0.02 * scale {
+        if !(c[0].is_finite() && c[1].is_finite())
+            || libm::hypotf(c[0] - q[i][0], c[1] - q[i][1]) > max_move
+        {
             return None;
         }
         out[i] = c;
