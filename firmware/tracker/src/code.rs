@@ -119,8 +119,9 @@ pub fn find_slot(s: &TagSampler) -> Option<Slot> {
             let (mut best, mut best_raw) = (f32::MIN, f32::MIN);
             for dt in [-0.012f32, 0.0, 0.012] {
                 let (a, b) = rot(k, u, SLOT_T + dt);
-                best = best.max(s.level(a, b));
-                best_raw = best_raw.max(s.raw(a, b));
+                let raw = s.raw(a, b);
+                best = best.max(s.normalise(a, b, raw));
+                best_raw = best_raw.max(raw);
             }
             sum += best;
             sum_local += (best_raw - ink) / (paper - ink).max(1.0);

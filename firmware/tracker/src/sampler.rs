@@ -182,8 +182,13 @@ impl<'v, 'a> TagSampler<'v, 'a> {
 
     /// Grey level at (s, t), scaled so the local ink level is 0 and paper is 1.
     pub fn level(&self, s: f32, t: f32) -> f32 {
+        self.normalise(s, t, sample(self.view, &self.map, s, t))
+    }
+
+    /// Raw grey level `raw`, read at (s, t), scaled as [`TagSampler::level`] scales it.
+    pub fn normalise(&self, s: f32, t: f32, raw: f32) -> f32 {
         let (lo, hi) = (self.ink.at(s, t), self.paper.at(s, t));
-        (sample(self.view, &self.map, s, t) - lo) / (hi - lo).max(1.0)
+        (raw - lo) / (hi - lo).max(1.0)
     }
 
     /// Raw grey level at unit-square point (s, t).
