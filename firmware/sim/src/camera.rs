@@ -55,6 +55,17 @@ impl Camera {
         }
     }
 
+    /// The tracker's model of this camera: the same intrinsics and distortion, in `f32`.
+    pub fn model(&self) -> trax_tracker::CameraModel {
+        trax_tracker::CameraModel {
+            fx: self.fx as f32,
+            fy: self.fy as f32,
+            cx: self.cx as f32,
+            cy: self.cy as f32,
+            dist: self.dist.map(|d| d as f32),
+        }
+    }
+
     /// Checks that every parameter is finite and usable.
     pub fn validate(&self) -> Result<(), SimError> {
         if !(crate::MIN_SIDE..=crate::MAX_SIDE).contains(&self.width)

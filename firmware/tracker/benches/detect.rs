@@ -83,13 +83,7 @@ fn trax9(c: &mut Criterion, f: &Frame) {
 
 fn camera_model(scene: &Scene) -> CameraModel {
     let c = &scene.camera;
-    CameraModel {
-        fx: c.fx as f32,
-        fy: c.fy as f32,
-        cx: c.cx as f32,
-        cy: c.cy as f32,
-        dist: c.dist.map(|d| d as f32),
-    }
+    c.model()
 }
 
 fn pipeline(c: &mut Criterion) {

@@ -21,7 +21,7 @@
 use std::hint::black_box;
 use std::process::ExitCode;
 use trax_sim::{Renderer, Scenario, Scene};
-use trax_tracker::{CameraModel, Detector, GrayView, Limits, Params, Pipeline, Roles, TrackParams};
+use trax_tracker::{Detector, GrayView, Limits, Params, Pipeline, Roles, TrackParams};
 
 const W: usize = 640;
 const H: usize = 480;
@@ -55,13 +55,7 @@ fn pipeline() -> ExitCode {
         return ExitCode::FAILURE;
     };
     let c = &scene.camera;
-    let camera = CameraModel {
-        fx: c.fx as f32,
-        fy: c.fy as f32,
-        cx: c.cx as f32,
-        cy: c.cy as f32,
-        dist: c.dist.map(|d| d as f32),
-    };
+    let camera = c.model();
     let mut p = Pipeline::new(
         W,
         H,

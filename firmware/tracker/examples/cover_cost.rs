@@ -10,7 +10,6 @@
 
 use trax_sim::render::Renderer;
 use trax_sim::scene::{Hand, Scenario, Scene};
-use trax_tracker::camera::CameraModel;
 use trax_tracker::params::{Limits, Params};
 use trax_tracker::pipeline::Pipeline;
 use trax_tracker::table::Roles;
@@ -28,13 +27,7 @@ fn main() -> Result<(), String> {
     };
     let mut scene = Scene::board_default(Scenario::Indirect);
     let c = &scene.camera;
-    let cam = CameraModel {
-        fx: c.fx as f32,
-        fy: c.fy as f32,
-        cx: c.cx as f32,
-        cy: c.cy as f32,
-        dist: c.dist.map(|d| d as f32),
-    };
+    let cam = c.model();
     let size = scene.tags[0].size_mm as f32;
     let mut renderer = Renderer::new(W, H).map_err(|e| e.to_string())?;
     renderer.render(&scene, 1).map_err(|e| e.to_string())?;

@@ -51,13 +51,7 @@ fn main() {
         };
         if std::env::var("DOMAIN").is_ok() {
             let nominal = trax_sim::Domain::default().nominal_camera(&scene, seed);
-            det.set_lens(Some(trax_tracker::CameraModel {
-                fx: nominal.fx as f32,
-                fy: nominal.fy as f32,
-                cx: nominal.cx as f32,
-                cy: nominal.cy as f32,
-                dist: nominal.dist.map(|v| v as f32),
-            }));
+            det.set_lens(Some(nominal.model()));
         }
         if std::env::var("NODIST").is_ok() {
             scene.camera.dist = [0.0; 5];
@@ -93,13 +87,7 @@ fn main() {
                 .unwrap();
         }
         {
-            let cam = trax_tracker::CameraModel {
-                fx: scene.camera.fx as f32,
-                fy: scene.camera.fy as f32,
-                cx: scene.camera.cx as f32,
-                cy: scene.camera.cy as f32,
-                dist: scene.camera.dist.map(|v| v as f32),
-            };
+            let cam = scene.camera.model();
             let (_, table) = trax_tracker::pipeline::measure_detections(
                 &cam,
                 50.0,
@@ -165,13 +153,7 @@ fn main() {
                     nb += 1;
                 }
                 total.0 += 1;
-                let cam = trax_tracker::CameraModel {
-                    fx: scene.camera.fx as f32,
-                    fy: scene.camera.fy as f32,
-                    cx: scene.camera.cx as f32,
-                    cy: scene.camera.cy as f32,
-                    dist: scene.camera.dist.map(|v| v as f32),
-                };
+                let cam = scene.camera.model();
                 if let Some(p) = trax_tracker::pose::estimate_pose(&cam, &d.corners, 50.0) {
                     let tn = (t.t[0].powi(2) + t.t[1].powi(2) + t.t[2].powi(2)).sqrt();
                     let pn = ((p.t[0] as f64).powi(2)

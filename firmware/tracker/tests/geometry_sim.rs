@@ -17,13 +17,7 @@ use trax_tracker::view::GrayView;
 
 fn camera_model(scene: &Scene) -> CameraModel {
     let c = &scene.camera;
-    CameraModel {
-        fx: c.fx as f32,
-        fy: c.fy as f32,
-        cx: c.cx as f32,
-        cy: c.cy as f32,
-        dist: c.dist.map(|d| d as f32),
-    }
+    c.model()
 }
 
 /// Simulator table (x, y, theta) -> board (x, y, theta).

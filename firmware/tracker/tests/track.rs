@@ -354,7 +354,6 @@ fn capacity_is_fixed_and_overflow_is_counted() {
 mod covered {
     use trax_sim::render::{FrameTruth, Renderer};
     use trax_sim::scene::{Hand, Scenario, Scene, Surface, BOARD_AREA_MM};
-    use trax_tracker::camera::CameraModel;
     use trax_tracker::params::{Limits, Params};
     use trax_tracker::pipeline::{Pipeline, TagReport};
     use trax_tracker::table::Roles;
@@ -384,13 +383,7 @@ mod covered {
     impl Rig {
         pub fn new(scene: Scene) -> Rig {
             let c = &scene.camera;
-            let cam = CameraModel {
-                fx: c.fx as f32,
-                fy: c.fy as f32,
-                cx: c.cx as f32,
-                cy: c.cy as f32,
-                dist: c.dist.map(|d| d as f32),
-            };
+            let cam = c.model();
             let size = scene.tags[0].size_mm as f32;
             Rig {
                 renderer: Renderer::new(W, H).expect("renderer"),
@@ -916,13 +909,7 @@ fn each_limit_hit_is_named_in_the_frame_report() {
         ),
     ];
     let c = &scene.camera;
-    let cam = CameraModel {
-        fx: c.fx as f32,
-        fy: c.fy as f32,
-        cx: c.cx as f32,
-        cy: c.cy as f32,
-        dist: c.dist.map(|d| d as f32),
-    };
+    let cam = c.model();
     for (limits, want) in cases {
         let mut p = Pipeline::new(
             640,
@@ -989,13 +976,7 @@ fn far_small_resting_tags_are_rarely_reported_lifted() {
         };
         domain.light_scene(40 + k, &mut scene);
         let c = scene.camera;
-        let camera = CameraModel {
-            fx: c.fx as f32,
-            fy: c.fy as f32,
-            cx: c.cx as f32,
-            cy: c.cy as f32,
-            dist: c.dist.map(|d| d as f32),
-        };
+        let camera = c.model();
         let mut p = Pipeline::new(
             640,
             480,

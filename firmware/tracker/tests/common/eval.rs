@@ -148,13 +148,7 @@ pub fn scene(kind: Scenes, scenario: Scenario, seed: u64) -> (Scene, trax_sim::C
 
 /// The tracker's model of a simulator camera.
 pub fn model(c: &trax_sim::Camera) -> CameraModel {
-    CameraModel {
-        fx: c.fx as f32,
-        fy: c.fy as f32,
-        cx: c.cx as f32,
-        cy: c.cy as f32,
-        dist: c.dist.map(|v| v as f32),
-    }
+    c.model()
 }
 
 /// Scores `frames` frames of `scenario` from `set`.
