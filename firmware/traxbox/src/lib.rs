@@ -24,6 +24,7 @@ pub mod camera;
 pub mod capture;
 pub mod daemon;
 pub mod profile;
+pub mod setup;
 pub mod sink;
 pub mod source;
 pub mod spec;

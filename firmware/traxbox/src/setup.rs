@@ -1,0 +1,434 @@
+//! Set-up checks on one camera frame: is it in focus, is it exposed right, are the board
+//! tags in view; and a plain sentence with the fix for each problem.
+//!
+//! The box judges the full-resolution frame (a preview is too small to judge focus), so
+//! `traxbox doctor --preview` and the host's set-up view (which receives the result over
+//! the wire) say the same thing.
+//!
+//! - Focus: the blur of the tags' outer edges. Profiles across the four sides of every
+//!   tag the tracker found are averaged (which cancels the noise) and fitted with a
+//!   blurred step; the figure is the fitted Gaussian sigma in pixels. A sharp webcam
+//!   image gives 0.5-1.2 px; above [`BLUR_LIMIT_PX`] the tags are read less reliably.
+//! - Exposure: a 16-bin histogram, the share of pixels clipped at white (>= 250) and at
+//!   black (<= 5), and the paper level of the tags found.
+//! - Board: which of the three board tags were found.
+
+use core::fmt;
+use trax_tracker::table::Roles;
+use trax_tracker::GrayView;
+
+/// Fitted edge blur (Gaussian sigma, px) above which the frame counts as out of focus.
+pub const BLUR_LIMIT_PX: f32 = 1.8;
+/// Share of the frame at white (>= 250) above which the frame counts as over-exposed.
+pub const CLIPPED_LIMIT: f32 = 0.08;
+/// Paper level (0-255) of the tags found at or above which their paper counts as washed out.
+pub const PAPER_WASHED_OUT: f32 = 245.0;
+/// Brightest level (99th percentile) below which the frame counts as too dark.
+pub const DARK_LIMIT: u8 = 40;
+
+/// A tag the tracker found in the frame: its ID and corners (TL, TR, BR, BL, pixels).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct SeenTag {
+    /// Dictionary ID.
+    pub id: u16,
+    /// Corners in pixels, in docs/tag-spec.md order.
+    pub corners: [[f32; 2]; 4],
+}
+
+/// Which corner of the board a board tag marks.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum BoardCorner {
+    /// The upper-left tag (the board's origin).
+    UpperLeft,
+    /// The upper-right tag.
+    UpperRight,
+    /// The lower-right tag.
+    LowerRight,
+}
+
+impl BoardCorner {
+    /// The three corners in the order of the profile's `board_ul`, `board_ur`, `board_lr`.
+    pub const ALL: [BoardCorner; 3] = [
+        BoardCorner::UpperLeft,
+        BoardCorner::UpperRight,
+        BoardCorner::LowerRight,
+    ];
+
+    /// "upper-left", "upper-right" or "lower-right".
+    pub fn name(self) -> &'static str {
+        match self {
+            BoardCorner::UpperLeft => "upper-left",
+            BoardCorner::UpperRight => "upper-right",
+            BoardCorner::LowerRight => "lower-right",
+        }
+    }
+}
+
+/// Focus figure of a frame.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Focus {
+    /// Median fitted edge blur (Gaussian sigma, px) over the tags found; `None` without tags.
+    pub blur_px: Option<f32>,
+    /// How many tags gave a usable edge profile.
+    pub tags: u16,
+}
+
+/// Exposure figures of a frame.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Exposure {
+    /// Pixel counts in 16 bins of 16 grey levels (bin k holds levels 16k..16k+15).
+    pub histogram: [u32; 16],
+    /// Share of pixels at 250 or above (clipped white), 0..=1.
+    pub clipped_white: f32,
+    /// Share of pixels at 5 or below (clipped black), 0..=1.
+    pub clipped_black: f32,
+    /// The 99th percentile level: about the brightest paper in view.
+    pub p99: u8,
+    /// Median paper level (0-255) just outside the tags found; `None` without tags.
+    pub paper: Option<f32>,
+}
+
+/// One problem the set-up view names, with what to do about it ([`fmt::Display`]).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub enum Problem {
+    /// A board tag was not found in the frame.
+    BoardTagMissing {
+        /// Which corner.
+        corner: BoardCorner,
+        /// Its ID in the profile.
+        id: u16,
+    },
+    /// The tags' edges are blurred beyond [`BLUR_LIMIT_PX`].
+    OutOfFocus {
+        /// The fitted blur in pixels.
+        blur_px: f32,
+    },
+    /// Too much of the frame is clipped at white, or the tags' paper is washed out.
+    OverExposed {
+        /// Share of the frame at white, 0..=1.
+        clipped_white: f32,
+        /// The tags' paper level, when tags were found.
+        paper: Option<f32>,
+    },
+    /// The frame is too dark to read tags well.
+    TooDark {
+        /// The 99th percentile level.
+        p99: u8,
+    },
+    /// No tag at all was found, so focus cannot be judged.
+    NoTags,
+}
+
+impl fmt::Display for Problem {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        match *self {
+            Problem::BoardTagMissing { corner, id } => write!(
+                f,
+                "the {} board tag (ID {id}) is not in view: move the camera back or higher \
+                 until all three board tags are in the picture; if it is in the picture, \
+                 uncover it or give it more light",
+                corner.name()
+            ),
+            Problem::OutOfFocus { blur_px } => write!(
+                f,
+                "the camera is out of focus (tag edges blurred by {blur_px:.1} px, sharp is \
+                 under {BLUR_LIMIT_PX:.1}): turn the lens ring slowly until this figure is \
+                 smallest"
+            ),
+            Problem::OverExposed {
+                clipped_white,
+                paper,
+            } => {
+                write!(
+                    f,
+                    "the picture is over-exposed ({:.0} % of it is pure white",
+                    clipped_white * 100.0
+                )?;
+                if let Some(p) = paper {
+                    write!(f, ", the tags' paper reads {p:.0} of 255")?;
+                }
+                write!(
+                    f,
+                    "): lower the exposure (`[camera] exposure` in the profile), or move the \
+                     lamp so it does not shine on the table from above"
+                )
+            }
+            Problem::TooDark { p99 } => write!(
+                f,
+                "the picture is too dark (the brightest paper reads {p99} of 255): add light \
+                 or raise the exposure (`[camera] exposure` in the profile)"
+            ),
+            Problem::NoTags => write!(
+                f,
+                "no tag is in view: put the board tags on the table under the camera, or \
+                 check the lens cap, the focus and the light"
+            ),
+        }
+    }
+}
+
+/// Everything the set-up view shows about one frame.
+#[derive(Debug, Clone, PartialEq)]
+pub struct SetupReport {
+    /// Focus figure.
+    pub focus: Focus,
+    /// Exposure figures.
+    pub exposure: Exposure,
+    /// Whether each board tag (upper-left, upper-right, lower-right) was found.
+    pub board_seen: [bool; 3],
+    /// How many tags were found in all.
+    pub tags_seen: u16,
+    /// The problems, most important first (empty when the box is set up well).
+    pub problems: Vec<Problem>,
+}
+
+/// Judges one frame: `tags` are what the tracker found in it, `board` the board tags' IDs.
+pub fn check(view: &GrayView, tags: &[SeenTag], board: Roles) -> SetupReport {
+    let exposure = exposure(view, tags);
+    let focus = focus(view, tags);
+    let ids = [board.board_ul, board.board_ur, board.board_lr];
+    let board_seen = ids.map(|id| tags.iter().any(|t| t.id == id));
+    let mut problems = Vec::new();
+    if exposure.p99 < DARK_LIMIT {
+        problems.push(Problem::TooDark { p99: exposure.p99 });
+    }
+    let washed = exposure.paper.is_some_and(|p| p >= PAPER_WASHED_OUT);
+    if exposure.clipped_white > CLIPPED_LIMIT || washed {
+        problems.push(Problem::OverExposed {
+            clipped_white: exposure.clipped_white,
+            paper: exposure.paper,
+        });
+    }
+    match focus.blur_px {
+        Some(b) if b > BLUR_LIMIT_PX => problems.push(Problem::OutOfFocus { blur_px: b }),
+        Some(_) => {}
+        None => problems.push(Problem::NoTags),
+    }
+    for (k, corner) in BoardCorner::ALL.into_iter().enumerate() {
+        if !board_seen[k] {
+            problems.push(Problem::BoardTagMissing { corner, id: ids[k] });
+        }
+    }
+    SetupReport {
+        focus,
+        exposure,
+        board_seen,
+        tags_seen: tags.len().min(u16::MAX as usize) as u16,
+        problems,
+    }
+}
+
+/// Histogram, clipped shares, 99th percentile and the tags' paper level.
+fn exposure(view: &GrayView, tags: &[SeenTag]) -> Exposure {
+    let mut fine = [0u32; 256];
+    for y in 0..view.height() {
+        for x in 0..view.width() {
+            fine[view.get(x, y) as usize] += 1;
+        }
+    }
+    let total = (view.width() * view.height()).max(1) as f32;
+    let mut histogram = [0u32; 16];
+    for (level, &n) in fine.iter().enumerate() {
+        histogram[level / 16] += n;
+    }
+    let white: u32 = fine[250..].iter().sum();
+    let black: u32 = fine[..=5].iter().sum();
+    let mut p99 = 255u8;
+    let mut below = 0u32;
+    for (level, &n) in fine.iter().enumerate() {
+        below += n;
+        if below as f32 >= 0.99 * total {
+            p99 = level as u8;
+            break;
+        }
+    }
+    let mut papers: Vec<f32> = tags.iter().filter_map(|t| paper_level(view, t)).collect();
+    Exposure {
+        histogram,
+        clipped_white: white as f32 / total,
+        clipped_black: black as f32 / total,
+        p99,
+        paper: median(&mut papers),
+    }
+}
+
+/// The brightest of the quiet-zone samples around a tag (its paper), if any lie in the frame.
+fn paper_level(view: &GrayView, t: &SeenTag) -> Option<f32> {
+    let c = centre(t);
+    let mut best: Option<f32> = None;
+    for k in 0..4 {
+        let a = t.corners[k];
+        let b = t.corners[(k + 1) % 4];
+        // Half-way along the side, 4 % of the side beyond it: inside the 10 % quiet zone.
+        let m = [(a[0] + b[0]) * 0.5, (a[1] + b[1]) * 0.5];
+        let p = [m[0] + (m[0] - c[0]) * 0.08, m[1] + (m[1] - c[1]) * 0.08];
+        if let Some(v) = sample(view, p) {
+            best = Some(best.map_or(v, |b: f32| b.max(v)));
+        }
+    }
+    best
+}
+
+/// Median fitted edge blur over the tags.
+fn focus(view: &GrayView, tags: &[SeenTag]) -> Focus {
+    let mut blurs: Vec<f32> = tags.iter().filter_map(|t| edge_blur(view, t)).collect();
+    let n = blurs.len();
+    Focus {
+        blur_px: median(&mut blurs),
+        tags: n.min(u16::MAX as usize) as u16,
+    }
+}
+
+/// Samples per pixel along an edge profile.
+const PROFILE_STEP: f32 = 0.25;
+
+/// Fits a blurred step to the averaged profile across the tag's outer edges; the fitted
+/// Gaussian sigma in pixels, or `None` when the tag is too small or too close to the border.
+fn edge_blur(view: &GrayView, t: &SeenTag) -> Option<f32> {
+    let side = (0..4)
+        .map(|k| dist(t.corners[k], t.corners[(k + 1) % 4]))
+        .fold(f32::MAX, f32::min);
+    // The profile reaches 9 % of the side each way: inside the border (20 %, with the slot
+    // 8-12 % in from the top edge, avoided below) and inside the 10 % quiet zone.
+    let reach = (0.09 * side).min(10.0);
+    if reach < 2.0 {
+        return None;
+    }
+    let n = (2.0 * reach / PROFILE_STEP) as usize + 1;
+    let mut profile = [0f32; 81];
+    let n = n.min(profile.len());
+    let mut count = 0u32;
+    let c = centre(t);
+    for k in 0..4 {
+        let a = t.corners[k];
+        let b = t.corners[(k + 1) % 4];
+        let len = dist(a, b);
+        let dir = [(b[0] - a[0]) / len, (b[1] - a[1]) / len];
+        let mut normal = [-dir[1], dir[0]];
+        let mid = [(a[0] + b[0]) * 0.5, (a[1] + b[1]) * 0.5];
+        if (mid[0] - c[0]) * normal[0] + (mid[1] - c[1]) * normal[1] < 0.0 {
+            normal = [-normal[0], -normal[1]];
+        }
+        // Along the side away from the corners and from the slot (the middle 36 %).
+        for s in [0.14f32, 0.2, 0.26, 0.74, 0.8, 0.86] {
+            let base = [a[0] + (b[0] - a[0]) * s, a[1] + (b[1] - a[1]) * s];
+            let mut row = [0f32; 81];
+            let mut ok = true;
+            for (i, r) in row.iter_mut().enumerate().take(n) {
+                let d = -reach + i as f32 * PROFILE_STEP;
+                match sample(view, [base[0] + normal[0] * d, base[1] + normal[1] * d]) {
+                    Some(v) => *r = v,
+                    None => {
+                        ok = false;
+                        break;
+                    }
+                }
+            }
+            if ok {
+                for i in 0..n {
+                    profile[i] += row[i];
+                }
+                count += 1;
+            }
+        }
+    }
+    if count < 8 {
+        return None;
+    }
+    for p in profile.iter_mut().take(n) {
+        *p /= count as f32;
+    }
+    fit_step(&profile[..n], reach)
+}
+
+/// Least-squares fit of `a + b * Phi(d / sigma)` over sigma (grid, then refined); `None`
+/// when the profile has no contrast.
+fn fit_step(profile: &[f32], reach: f32) -> Option<f32> {
+    let lo = profile.iter().cloned().fold(f32::MAX, f32::min);
+    let hi = profile.iter().cloned().fold(f32::MIN, f32::max);
+    if hi - lo < 8.0 {
+        return None;
+    }
+    let sse = |sigma: f32| -> f32 {
+        // Linear least squares for a and b given the step shape.
+        let (mut sx, mut sy, mut sxx, mut sxy) = (0f32, 0f32, 0f32, 0f32);
+        let m = profile.len() as f32;
+        let shape: Vec<f32> = (0..profile.len())
+            .map(|i| phi((-reach + i as f32 * PROFILE_STEP) / sigma))
+            .collect();
+        for (x, y) in shape.iter().zip(profile) {
+            sx += x;
+            sy += y;
+            sxx += x * x;
+            sxy += x * y;
+        }
+        let det = m * sxx - sx * sx;
+        if det.abs() < 1e-9 {
+            return f32::MAX;
+        }
+        let b = (m * sxy - sx * sy) / det;
+        let a = (sy - b * sx) / m;
+        shape
+            .iter()
+            .zip(profile)
+            .map(|(x, y)| (a + b * x - y) * (a + b * x - y))
+            .sum()
+    };
+    let mut best = (f32::MAX, 0.0f32);
+    let mut sigma = 0.2f32;
+    while sigma <= 8.0 {
+        let e = sse(sigma);
+        if e < best.0 {
+            best = (e, sigma);
+        }
+        sigma += 0.1;
+    }
+    // Refine around the grid minimum.
+    let (mut lo_s, mut hi_s) = ((best.1 - 0.1).max(0.1), best.1 + 0.1);
+    for _ in 0..20 {
+        let m1 = lo_s + (hi_s - lo_s) / 3.0;
+        let m2 = hi_s - (hi_s - lo_s) / 3.0;
+        if sse(m1) < sse(m2) {
+            hi_s = m2;
+        } else {
+            lo_s = m1;
+        }
+    }
+    Some((lo_s + hi_s) * 0.5)
+}
+
+/// The standard normal cumulative distribution.
+fn phi(x: f32) -> f32 {
+    0.5 * (1.0 + libm::erff(x / core::f32::consts::SQRT_2))
+}
+
+/// Bilinear sample, `None` outside the frame.
+fn sample(view: &GrayView, p: [f32; 2]) -> Option<f32> {
+    let max_x = view.width() as f32 - 1.0;
+    let max_y = view.height() as f32 - 1.0;
+    if !(p[0] >= 0.0 && p[1] >= 0.0 && p[0] <= max_x && p[1] <= max_y) {
+        return None;
+    }
+    Some(view.sample(p[0], p[1]))
+}
+
+fn centre(t: &SeenTag) -> [f32; 2] {
+    let mut c = [0.0; 2];
+    for p in &t.corners {
+        c[0] += p[0] * 0.25;
+        c[1] += p[1] * 0.25;
+    }
+    c
+}
+
+fn dist(a: [f32; 2], b: [f32; 2]) -> f32 {
+    ((a[0] - b[0]) * (a[0] - b[0]) + (a[1] - b[1]) * (a[1] - b[1])).sqrt()
+}
+
+fn median(v: &mut [f32]) -> Option<f32> {
+    if v.is_empty() {
+        return None;
+    }
+    v.sort_by(f32::total_cmp);
+    Some(v[v.len() / 2])
+}
