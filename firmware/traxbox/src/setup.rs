@@ -432,3 +432,146 @@ fn median(v: &mut [f32]) -> Option<f32> {
     v.sort_by(f32::total_cmp);
     Some(v[v.len() / 2])
 }
+
+/// Height in pixels of the text panel under the frame in [`annotate`]'s picture.
+const PANEL_LINE: u32 = 12;
+
+/// The frame as an RGB picture for `traxbox doctor --preview`: every tag found outlined
+/// (board tags blue, others green) with its ID, and under the frame the figures and one
+/// line per problem (wrapped), so the picture alone says what to fix.
+pub fn annotate(
+    view: &GrayView,
+    tags: &[SeenTag],
+    board: Roles,
+    report: &SetupReport,
+) -> image::RgbImage {
+    let (w, h) = (view.width() as u32, view.height() as u32);
+    let cols = (w / 8).max(1) as usize;
+    let mut lines = vec![summary(report)];
+    for p in &report.problems {
+        lines.extend(wrap(&format!("- {p}"), cols));
+    }
+    if report.problems.is_empty() {
+        lines.push("no problem: the box is set up well".to_string());
+    }
+    let panel = PANEL_LINE * lines.len() as u32 + 4;
+    let mut img = image::RgbImage::new(w, h + panel);
+    for y in 0..h {
+        for x in 0..w {
+            let v = view.get(x as usize, y as usize);
+            img.put_pixel(x, y, image::Rgb([v, v, v]));
+        }
+    }
+    let ids = [board.board_ul, board.board_ur, board.board_lr];
+    for t in tags {
+        let colour = if ids.contains(&t.id) {
+            [40, 120, 255]
+        } else {
+            [40, 220, 60]
+        };
+        for k in 0..4 {
+            line(&mut img, t.corners[k], t.corners[(k + 1) % 4], colour);
+        }
+        // The top-left corner gets a dot, so the tag's orientation shows.
+        let c = t.corners[0];
+        for dy in -2..=2 {
+            for dx in -2..=2 {
+                put(&mut img, c[0] as i32 + dx, c[1] as i32 + dy, [255, 60, 40]);
+            }
+        }
+        let m = centre(t);
+        text(
+            &mut img,
+            m[0] as i32 - 8,
+            m[1] as i32 - 4,
+            &t.id.to_string(),
+            [255, 230, 0],
+        );
+    }
+    for (k, l) in lines.iter().enumerate() {
+        let colour = if k == 0 {
+            [255, 255, 255]
+        } else {
+            [255, 200, 120]
+        };
+        text(
+            &mut img,
+            2,
+            (h + 2 + PANEL_LINE * k as u32) as i32,
+            l,
+            colour,
+        );
+    }
+    img
+}
+
+/// One line of figures: focus, exposure, board tags.
+pub fn summary(r: &SetupReport) -> String {
+    let focus = match r.focus.blur_px {
+        Some(b) => format!("blur {b:.1} px"),
+        None => "blur ?".to_string(),
+    };
+    let seen = |k: usize| if r.board_seen[k] { "ok" } else { "MISSING" };
+    format!(
+        "{} tags, {focus}, white {:.0} %, p99 {}, board UL {} UR {} LR {}",
+        r.tags_seen,
+        r.exposure.clipped_white * 100.0,
+        r.exposure.p99,
+        seen(0),
+        seen(1),
+        seen(2)
+    )
+}
+
+/// Splits `s` into lines of at most `cols` characters at spaces.
+fn wrap(s: &str, cols: usize) -> Vec<String> {
+    let mut out = Vec::new();
+    let mut cur = String::new();
+    for word in s.split(' ') {
+        if !cur.is_empty() && cur.len() + 1 + word.len() > cols {
+            out.push(core::mem::take(&mut cur));
+            cur.push_str("  ");
+        }
+        if !cur.is_empty() && !cur.ends_with("  ") {
+            cur.push(' ');
+        }
+        cur.push_str(word);
+    }
+    if !cur.is_empty() {
+        out.push(cur);
+    }
+    out
+}
+
+fn put(img: &mut image::RgbImage, x: i32, y: i32, rgb: [u8; 3]) {
+    if x >= 0 && y >= 0 && (x as u32) < img.width() && (y as u32) < img.height() {
+        img.put_pixel(x as u32, y as u32, image::Rgb(rgb));
+    }
+}
+
+fn line(img: &mut image::RgbImage, a: [f32; 2], b: [f32; 2], rgb: [u8; 3]) {
+    let n = (dist(a, b).ceil() as usize).clamp(1, 4096);
+    for i in 0..=n {
+        let t = i as f32 / n as f32;
+        let x = a[0] + (b[0] - a[0]) * t;
+        let y = a[1] + (b[1] - a[1]) * t;
+        put(img, x.round() as i32, y.round() as i32, rgb);
+    }
+}
+
+fn text(img: &mut image::RgbImage, x: i32, y: i32, s: &str, rgb: [u8; 3]) {
+    use font8x8::UnicodeFonts;
+    for (i, ch) in s.chars().enumerate() {
+        let glyph = font8x8::BASIC_FONTS
+            .get(ch)
+            .or_else(|| font8x8::BASIC_FONTS.get('?'))
+            .unwrap_or([0; 8]);
+        for (row, bits) in glyph.iter().enumerate() {
+            for col in 0..8 {
+                if bits & (1 << col) != 0 {
+                    put(img, x + 8 * i as i32 + col, y + row as i32, rgb);
+                }
+            }
+        }
+    }
+}

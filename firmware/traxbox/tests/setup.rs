@@ -112,3 +112,32 @@ fn a_blank_frame_says_no_tags_and_does_not_panic() {
         assert_eq!(r.exposure.histogram.iter().sum::<u32>(), 640 * 480);
     }
 }
+
+#[test]
+fn the_annotated_picture_outlines_tags_and_lists_the_problems() {
+    let mut scene = Scene::board_default(Scenario::Indirect);
+    scene.defocus_px = 3.0;
+    let (w, h) = (scene.camera.width, scene.camera.height);
+    let mut renderer = Renderer::new(w, h).unwrap();
+    renderer.render(&scene, 3).unwrap();
+    let view = GrayView::grey(renderer.pixels(), w, h).unwrap();
+    let tags = [SeenTag {
+        id: 4,
+        corners: [
+            [100.0, 100.0],
+            [160.0, 100.0],
+            [160.0, 160.0],
+            [100.0, 160.0],
+        ],
+    }];
+    let r = check(&view, &tags, Roles::default());
+    let img = traxbox::setup::annotate(&view, &tags, Roles::default(), &r);
+    assert_eq!(img.width(), 640);
+    // The frame, then one summary line and at least one line per problem.
+    assert!(img.height() >= 480 + 12 * (1 + r.problems.len() as u32));
+    // The outline of a track tag is green where the frame is grey.
+    assert_eq!(img.get_pixel(130, 100).0, [40, 220, 60]);
+    assert_eq!(img.get_pixel(100, 100).0, [255, 60, 40]);
+    let grey = img.get_pixel(300, 300).0;
+    assert!(grey[0] == grey[1] && grey[1] == grey[2]);
+}
