@@ -1,4 +1,123 @@
-//! Tracker parameters (units, typical values, effect) and start-up limits, with defaults.
+//! Tracker parameters (units, typical values, effect) and start-up limits, with defaults and
+//! ranges.
+//!
+//! Every tunable's range is a named constant, and [`Params::validate`] checks them all. The
+//! ranges a profile or a wire `Config` can set are defined once in `trax_wire::config` (the
+//! crate the tracker, the host and board-config share) and re-exported here; the others are
+//! defined here. [`crate::track::TrackParams::validate`] does the same for tracking.
+
+use core::fmt;
+use core::ops::RangeInclusive;
+
+pub use trax_wire::config::{
+    MAX_AREA_FRAC, MAX_BIT_ERRORS, MIN_AREA_PX, MIN_CONTRAST, MIN_CONTRAST_PERCENT,
+    MIN_TAG_CONTRAST, TILE_SIZE, WELLNER_PERCENT, WELLNER_WINDOW,
+};
+
+/// Allowed `tile_spread` in tiles (3 spreads over 7 x 7 tiles).
+pub const TILE_SPREAD: RangeInclusive<u8> = 0..=3;
+/// Allowed `split_percent`: the threshold stays at least a tenth of the local range away
+/// from the minimum and the maximum.
+pub const SPLIT_PERCENT: RangeInclusive<u8> = 10..=90;
+/// Allowed `smooth_noise` (every value: 0 never smooths, above 100 hardly ever).
+pub const SMOOTH_NOISE: RangeInclusive<u8> = 0..=255;
+/// Allowed `smooth_twice` (every value: 255 never smooths twice).
+pub const SMOOTH_TWICE: RangeInclusive<u8> = 0..=255;
+/// Allowed `gamma`: a linear sensor (1.0) up to a steep tone curve (3.0). A value below 1 is
+/// usually the encoding exponent (1 / 2.2) given instead of the camera's gamma.
+pub const GAMMA: RangeInclusive<f32> = 1.0..=3.0;
+
+/// A parameter value or range bound as it is reported in a [`ParamError`].
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub enum Num {
+    /// An integer parameter.
+    Int(u64),
+    /// A real parameter (may be NaN when that was the value given).
+    Real(f32),
+}
+
+impl fmt::Display for Num {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        match self {
+            Num::Int(v) => write!(f, "{v}"),
+            Num::Real(v) => write!(f, "{v}"),
+        }
+    }
+}
+
+impl From<u8> for Num {
+    fn from(v: u8) -> Num {
+        Num::Int(v.into())
+    }
+}
+
+impl From<u16> for Num {
+    fn from(v: u16) -> Num {
+        Num::Int(v.into())
+    }
+}
+
+impl From<u32> for Num {
+    fn from(v: u32) -> Num {
+        Num::Int(v.into())
+    }
+}
+
+impl From<usize> for Num {
+    fn from(v: usize) -> Num {
+        Num::Int(v as u64)
+    }
+}
+
+impl From<f32> for Num {
+    fn from(v: f32) -> Num {
+        Num::Real(v)
+    }
+}
+
+/// A tracker or tracking parameter outside its range: which one, its value and the range.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct ParamError {
+    /// The field's name as in [`Params`] or [`crate::track::TrackParams`], e.g.
+    /// `"wellner_percent"`.
+    pub field: &'static str,
+    /// The value given.
+    pub value: Num,
+    /// Smallest value allowed.
+    pub min: Num,
+    /// Largest value allowed.
+    pub max: Num,
+}
+
+impl fmt::Display for ParamError {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        write!(
+            f,
+            "{} = {} is out of range: use {}..={}",
+            self.field, self.value, self.min, self.max
+        )
+    }
+}
+
+#[cfg(feature = "std")]
+impl std::error::Error for ParamError {}
+
+/// `Ok` when `value` lies in `range`, else the [`ParamError`] naming `field` (NaN never does).
+pub fn check<T>(field: &'static str, value: T, range: &RangeInclusive<T>) -> Result<(), ParamError>
+where
+    T: Copy + PartialOrd + Into<Num>,
+{
+    if range.contains(&value) {
+        Ok(())
+    } else {
+        Err(ParamError {
+            field,
+            value: value.into(),
+            min: (*range.start()).into(),
+            max: (*range.end()).into(),
+        })
+    }
+}
 
 /// Which adaptive threshold turns the grey frame into ink/paper bits.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -17,21 +136,23 @@ pub struct Params {
     /// Threshold method. Default [`ThresholdMethod::Tiles`] (measured better on all six
     /// simulator scenarios, see the README).
     pub threshold: ThresholdMethod,
-    /// Wellner history length in pixels (the running average covers about this many pixels).
-    /// Typical width/8 for text; tags are large dark areas, so the default is width/4 = 160.
+    /// Wellner history length in pixels (the running average covers about this many pixels;
+    /// [`WELLNER_WINDOW`]). Typical width/8 for text; tags are large dark areas, so the
+    /// default is width/4 = 160.
     pub wellner_window: u16,
-    /// Wellner: a pixel is ink when darker than `100 - wellner_percent` % of the average.
-    /// Typical 15; raise for noisy frames.
+    /// Wellner: a pixel is ink when darker than `100 - wellner_percent` % of the average
+    /// ([`WELLNER_PERCENT`]). Typical 15; raise for noisy frames.
     pub wellner_percent: u8,
-    /// Tile side in pixels for [`ThresholdMethod::Tiles`] (4..=64, default 8). Larger tiles
+    /// Tile side in pixels for [`ThresholdMethod::Tiles`] ([`TILE_SIZE`], default 8). Larger tiles
     /// smooth more but blur thresholds across shadow edges.
     pub tile_size: u16,
     /// Tiles: how many tiles around each tile its minimum and maximum are spread over
-    /// (0 = the tile alone, 1 = 3 x 3, default 1). Wider is smoother; narrower keeps a hard
+    /// (0 = the tile alone, 1 = 3 x 3, [`TILE_SPREAD`], default 1). Wider is smoother; narrower keeps a hard
     /// shadow edge from darkening the paper beside it.
     pub tile_spread: u8,
     /// Tiles: where between the local minimum (0) and maximum (100) the threshold sits
-    /// (default 40; 50 is used where the contrast is under four times the sensor noise).
+    /// ([`SPLIT_PERCENT`], default 40; 50 is used where the contrast is under four times the
+    /// sensor noise).
     /// Below the middle keeps paper beside a hard shadow line as paper (half_shadow 0.875 at
     /// 50, 0.948 at 40), at the cost of thinner ink in the binary image; the corners are
     /// refined on the grey image either way.
@@ -49,23 +170,25 @@ pub struct Params {
     /// (default 40; 255 = never).
     pub smooth_twice: u8,
     /// Grey levels between local minimum and maximum below which pixels are left out
-    /// (default 12; raise for very noisy frames, lower for very dim ones).
+    /// ([`MIN_CONTRAST`], default 12; raise for very noisy frames, lower for very dim ones).
     pub min_contrast: u8,
     /// Tiles: the local minimum must also be at least this many percent below the local
-    /// maximum (default 35). Ink is far darker than paper even after gamma, while smooth
+    /// maximum ([`MIN_CONTRAST_PERCENT`], default 35). Ink is far darker than paper even after gamma, while smooth
     /// light gradients and sensor noise stay within a few percent: they are left out.
     pub min_contrast_percent: u8,
     /// Smallest quad area in pixels accepted as a tag (the thesis used 1000 at 640x480;
-    /// default 150 keeps tags of about 14 px). Smaller means more candidates to test.
+    /// [`MIN_AREA_PX`], default 150 keeps tags of about 14 px). Smaller means more candidates
+    /// to test.
     pub min_area_px: u32,
-    /// Largest quad area as a fraction of the frame (0..=1, default 0.5).
+    /// Largest quad area as a fraction of the frame ([`MAX_AREA_FRAC`]: 0.001..=1, default 0.5).
     pub max_area_frac: f32,
-    /// Bit errors corrected when reading the code (0 or 1, default 1).
+    /// Bit errors corrected when reading the code ([`MAX_BIT_ERRORS`]: 0 or 1, default 1).
     pub max_bit_errors: u8,
-    /// Smallest difference between the tag's white and black levels in grey levels (default 10).
+    /// Smallest difference between the tag's white and black levels in grey levels
+    /// ([`MIN_TAG_CONTRAST`], default 10).
     pub min_tag_contrast: u8,
     /// Gamma of the camera's tone curve (default 2.2, as webcams' sRGB/BT.709-like output;
-    /// 1.0 for a linear sensor). Edges are located in linear light, where a blurred edge is
+    /// 1.0 for a linear sensor; [`GAMMA`]). Edges are located in linear light, where a blurred edge is
     /// symmetric; locating them on gamma-encoded levels pulls corners ~0.3 px into the ink.
     pub gamma: f32,
     /// Refine corners from fitted edge lines (default true). Off gives integer polygon corners.
@@ -92,6 +215,32 @@ impl Default for Params {
             gamma: 2.2,
             refine_edges: true,
         }
+    }
+}
+
+impl Params {
+    /// Checks every field against its range; the first field out of range is the error
+    /// (fields in declaration order). The threshold method and `refine_edges` cannot be out
+    /// of range.
+    pub fn validate(&self) -> Result<(), ParamError> {
+        check("wellner_window", self.wellner_window, &WELLNER_WINDOW)?;
+        check("wellner_percent", self.wellner_percent, &WELLNER_PERCENT)?;
+        check("tile_size", self.tile_size, &TILE_SIZE)?;
+        check("tile_spread", self.tile_spread, &TILE_SPREAD)?;
+        check("split_percent", self.split_percent, &SPLIT_PERCENT)?;
+        check("smooth_noise", self.smooth_noise, &SMOOTH_NOISE)?;
+        check("smooth_twice", self.smooth_twice, &SMOOTH_TWICE)?;
+        check("min_contrast", self.min_contrast, &MIN_CONTRAST)?;
+        check(
+            "min_contrast_percent",
+            self.min_contrast_percent,
+            &MIN_CONTRAST_PERCENT,
+        )?;
+        check("min_area_px", self.min_area_px, &MIN_AREA_PX)?;
+        check("max_area_frac", self.max_area_frac, &MAX_AREA_FRAC)?;
+        check("max_bit_errors", self.max_bit_errors, &MAX_BIT_ERRORS)?;
+        check("min_tag_contrast", self.min_tag_contrast, &MIN_TAG_CONTRAST)?;
+        check("gamma", self.gamma, &GAMMA)
     }
 }
 

@@ -14,6 +14,9 @@
 //!   gate of a missed track is twice as wide).
 //! - Only 13 codes exist but a game set has 16 tags: one ID may be at several places.
 //!   Each place is its own track, matched by proximity, with its own track number.
+//! - Track numbers are below [`TRACK_NUMBERS`] (256, so they fit the wire's one-byte field)
+//!   and unique among live tracks: a new track takes the next number, round-robin, that no
+//!   live track holds, so a freed number comes back as late as possible.
 //! - A resting tag (its corners moved, summed over the four, less than `move_px` from the
 //!   resting estimate) has its planar pose averaged over a window, which brings sensor
 //!   noise down by the window's square root. A tag that moves is followed at once (the
@@ -25,13 +28,37 @@
 //! Storage is sized once in [`Tracker::new`]; [`Tracker::update`] allocates nothing.
 
 use crate::cover::{Look, Surround};
+use crate::params::{check, ParamError};
 use crate::pose::TagPose;
 use crate::table::{wrap_deg, Planar};
 use crate::view::GrayView;
 use alloc::vec::Vec;
+use core::ops::RangeInclusive;
 
 /// Largest averaging window, in frames (the per-track ring buffer's size).
 pub const MAX_WINDOW: usize = 64;
+/// Track numbers in use: 0..TRACK_NUMBERS, so a number fits the wire's one-byte `track`
+/// field, and [`MAX_TRACKS`] tracks can always be numbered apart.
+pub const TRACK_NUMBERS: usize = 256;
+
+/// Allowed `max_tracks`: every live track needs a number of its own.
+pub const MAX_TRACKS: RangeInclusive<usize> = 1..=TRACK_NUMBERS;
+/// Allowed `confirm_frames` (1 reports a tag in the frame it first appears).
+pub const CONFIRM_FRAMES: RangeInclusive<u8> = 1..=u8::MAX;
+/// Allowed `occluded_frames` (every value).
+pub const OCCLUDED_FRAMES: RangeInclusive<u16> = 0..=u16::MAX;
+/// Allowed `occluded_max_frames` (every value).
+pub const OCCLUDED_MAX_FRAMES: RangeInclusive<u16> = 0..=u16::MAX;
+/// Allowed `removed_frames` (1 drops a track on the first bare-table frame).
+pub const REMOVED_FRAMES: RangeInclusive<u8> = 1..=15;
+/// Allowed `gate_px` in pixels.
+pub const GATE_PX: RangeInclusive<f32> = 1.0..=1000.0;
+/// Allowed `gate_sides` in tag sides (0 leaves `gate_px` alone).
+pub const GATE_SIDES: RangeInclusive<f32> = 0.0..=10.0;
+/// Allowed `move_px` in pixels, summed over the four corners.
+pub const MOVE_PX: RangeInclusive<f32> = 0.0..=100.0;
+/// Allowed `window` in frames.
+pub const WINDOW: RangeInclusive<usize> = 1..=MAX_WINDOW;
 /// Frames a seen tag must have stayed still (corners within `move_px`) before its track
 /// learns the table around it: a tag still being put down is not learnt with the hand.
 pub const SETTLE_FRAMES: u16 = 4;
@@ -39,10 +66,11 @@ pub const SETTLE_FRAMES: u16 = 4;
 /// Tracking parameters; see each field for unit, typical value and effect.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct TrackParams {
-    /// Tracks held at once, confirmed or not (1..=4096, default 64: two game sets plus
-    /// spurious tags).
+    /// Tracks held at once, confirmed or not ([`MAX_TRACKS`]: 1..=256, default 64: two game
+    /// sets plus spurious tags).
     pub max_tracks: usize,
-    /// Consecutive frames a new tag must be seen before it is reported (default 2).
+    /// Consecutive frames a new tag must be seen before it is reported ([`CONFIRM_FRAMES`],
+    /// default 2).
     pub confirm_frames: u8,
     /// Frames a vanished tag whose place cannot be judged (no surround learnt, no frame
     /// given, or the place leaves the image) stays reported as occluded before it is dropped
@@ -53,20 +81,20 @@ pub struct TrackParams {
     /// A cover that stays longer is taken as a tag gone under something for good.
     pub occluded_max_frames: u16,
     /// Consecutive frames in which a vanished tag's place must show bare table before the
-    /// track is dropped (1..=15, default 3: one frame's noise cannot drop a covered tag,
+    /// track is dropped ([`REMOVED_FRAMES`], default 3: one frame's noise cannot drop a covered tag,
     /// and a removed tag is gone in a tenth of a second).
     pub removed_frames: u8,
     /// Smallest distance in pixels between a detection's centre and a track's last centre
-    /// that still counts as the same tag (default 40).
+    /// that still counts as the same tag ([`GATE_PX`], default 40).
     pub gate_px: f32,
-    /// Same gate in tag sides, for large tags near the camera (default 1.0); the larger of
+    /// Same gate in tag sides, for large tags near the camera ([`GATE_SIDES`], default 1.0); the larger of
     /// the two gates applies; an occluded track's gate is twice as wide.
     pub gate_sides: f32,
     /// Sum of the four corners' displacements, in pixels, above which a tag has moved
-    /// (default 4; the thesis used 10 px over 3 corners). Corner noise of 0.2 px sums to
+    /// ([`MOVE_PX`], default 4; the thesis used 10 px over 3 corners). Corner noise of 0.2 px sums to
     /// about 1 px; lower values follow small nudges sooner, higher ones smooth more.
     pub move_px: f32,
-    /// Frames averaged for a resting tag (1..=[`MAX_WINDOW`], default 64, about 2 s). At sensor noise
+    /// Frames averaged for a resting tag ([`WINDOW`]: 1..=[`MAX_WINDOW`], default 64, about 2 s). At sensor noise
     /// the output's standard deviation falls by the square root of this.
     pub window: usize,
 }
@@ -84,6 +112,29 @@ impl Default for TrackParams {
             move_px: 4.0,
             window: 64,
         }
+    }
+}
+
+/// Parameters [`Tracker::new`] clamps into their ranges (the others are used as given).
+const CLAMPED_FIELDS: usize = 4;
+
+impl TrackParams {
+    /// Checks every field against its range; the first field out of range is the error
+    /// (fields in declaration order).
+    pub fn validate(&self) -> Result<(), ParamError> {
+        check("max_tracks", self.max_tracks, &MAX_TRACKS)?;
+        check("confirm_frames", self.confirm_frames, &CONFIRM_FRAMES)?;
+        check("occluded_frames", self.occluded_frames, &OCCLUDED_FRAMES)?;
+        check(
+            "occluded_max_frames",
+            self.occluded_max_frames,
+            &OCCLUDED_MAX_FRAMES,
+        )?;
+        check("removed_frames", self.removed_frames, &REMOVED_FRAMES)?;
+        check("gate_px", self.gate_px, &GATE_PX)?;
+        check("gate_sides", self.gate_sides, &GATE_SIDES)?;
+        check("move_px", self.move_px, &MOVE_PX)?;
+        check("window", self.window, &WINDOW)
     }
 }
 
@@ -118,7 +169,8 @@ pub enum TrackState {
 /// One confirmed track's state after a frame.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct TrackReport {
-    /// Track number: stays the same while the tag is tracked, unique among live tracks.
+    /// Track number below [`TRACK_NUMBERS`]: stays the same while the tag is tracked,
+    /// unique among live tracks.
     pub track: u16,
     /// Tag ID.
     pub id: u16,
@@ -272,7 +324,7 @@ impl Track {
             self.restart(obs);
         } else if total <= params.move_px {
             self.suspect = None;
-            self.anchor_n = (self.anchor_n + 1).min(params.window.clamp(1, MAX_WINDOW));
+            self.anchor_n = (self.anchor_n + 1).min(params.window);
             let w = 1.0 / self.anchor_n as f32;
             for i in 0..4 {
                 for k in 0..2 {
@@ -282,7 +334,7 @@ impl Track {
             if let Some(p) = obs.planar {
                 self.push(p);
             }
-            self.output = self.mean(params.window.clamp(1, MAX_WINDOW));
+            self.output = self.mean(params.window);
         } else if moved >= 3 || self.len < 3 || self.missed > 0 {
             // All corners went the same way: a real move, follow at once. So does a tag
             // whose resting estimate has no support yet (never freeze a bad first pose).
@@ -319,19 +371,51 @@ pub struct Tracker {
     /// For each observation of the frame: the track it updated, if any.
     assignment: Vec<Option<usize>>,
     next_number: u16,
+    /// What [`Tracker::new`] clamped: the first `clamped_len` entries.
+    clamped: [ParamError; CLAMPED_FIELDS],
+    clamped_len: usize,
     dropped: u32,
     dropped_last: u16,
     removed: u32,
 }
 
 impl Tracker {
-    /// A tracker for up to `max_observations` observations per frame.
+    /// A tracker for up to `max_observations` observations per frame. `window`,
+    /// `max_tracks`, `confirm_frames` and `removed_frames` outside their ranges are clamped
+    /// into them, and each such value is listed by [`Tracker::clamped`]; call
+    /// [`TrackParams::validate`] first to refuse them instead.
     pub fn new(params: TrackParams, max_observations: usize) -> Tracker {
+        let unused = ParamError {
+            field: "",
+            value: crate::params::Num::Int(0),
+            min: crate::params::Num::Int(0),
+            max: crate::params::Num::Int(0),
+        };
+        let mut clamped = [unused; CLAMPED_FIELDS];
+        let mut clamped_len = 0;
+        let mut note = |e: Result<(), ParamError>| {
+            if let (Err(e), Some(slot)) = (e, clamped.get_mut(clamped_len)) {
+                *slot = e;
+                clamped_len += 1;
+            }
+        };
+        note(check("max_tracks", params.max_tracks, &MAX_TRACKS));
+        note(check(
+            "confirm_frames",
+            params.confirm_frames,
+            &CONFIRM_FRAMES,
+        ));
+        note(check(
+            "removed_frames",
+            params.removed_frames,
+            &REMOVED_FRAMES,
+        ));
+        note(check("window", params.window, &WINDOW));
         let params = TrackParams {
-            window: params.window.clamp(1, MAX_WINDOW),
-            max_tracks: params.max_tracks.clamp(1, 4096),
-            confirm_frames: params.confirm_frames.max(1),
-            removed_frames: params.removed_frames.clamp(1, 15),
+            max_tracks: clamp(params.max_tracks, &MAX_TRACKS),
+            confirm_frames: clamp(params.confirm_frames, &CONFIRM_FRAMES),
+            removed_frames: clamp(params.removed_frames, &REMOVED_FRAMES),
+            window: clamp(params.window, &WINDOW),
             ..params
         };
         Tracker {
@@ -340,15 +424,23 @@ impl Tracker {
             assignment: Vec::with_capacity(max_observations),
             params,
             next_number: 0,
+            clamped,
+            clamped_len,
             dropped: 0,
             dropped_last: 0,
             removed: 0,
         }
     }
 
-    /// Parameters in use (window, capacity and confirmation clamped to their ranges).
+    /// Parameters in use (after the clamping [`Tracker::clamped`] lists).
     pub fn params(&self) -> &TrackParams {
         &self.params
+    }
+
+    /// The parameters [`Tracker::new`] was given outside their ranges, each with the value
+    /// given and the range it was clamped into; empty for valid parameters.
+    pub fn clamped(&self) -> &[ParamError] {
+        &self.clamped[..self.clamped_len]
     }
 
     /// Reports of the last update.
@@ -572,14 +664,284 @@ impl Tracker {
         &self.reports
     }
 
-    /// The next track number not used by a live track.
+    /// The next track number, round-robin below [`TRACK_NUMBERS`], that no live track
+    /// holds. One is always free: a track is only started while fewer than `max_tracks`
+    /// (at most [`TRACK_NUMBERS`]) are live.
     fn free_number(&mut self) -> u16 {
-        loop {
+        for _ in 0..TRACK_NUMBERS {
             let n = self.next_number;
-            self.next_number = self.next_number.wrapping_add(1);
+            self.next_number = (n + 1) % TRACK_NUMBERS as u16;
             if !self.tracks.iter().any(|t| t.number == n) {
                 return n;
             }
         }
+        // Unreachable while tracks.len() < TRACK_NUMBERS; a shared number beats a panic.
+        self.next_number
+    }
+}
+
+/// `value` moved into `range` (to its nearer end when outside).
+fn clamp<T: Copy + PartialOrd>(value: T, range: &RangeInclusive<T>) -> T {
+    if value < *range.start() {
+        *range.start()
+    } else if value > *range.end() {
+        *range.end()
+    } else {
+        value
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::params::Num;
+    use alloc::vec;
+
+    /// A tag of 20 px side centred on (`x`, `y`), seen cleanly.
+    fn obs(id: u16, x: f32, y: f32) -> Observation {
+        Observation {
+            id,
+            corners: [
+                [x - 10.0, y - 10.0],
+                [x + 10.0, y - 10.0],
+                [x + 10.0, y + 10.0],
+                [x - 10.0, y + 10.0],
+            ],
+            pose: None,
+            planar: None,
+            lifted: false,
+            quality: 1.0,
+        }
+    }
+
+    /// Deterministic xorshift, so a failure replays.
+    struct Rng(u64);
+
+    impl Rng {
+        fn below(&mut self, n: u64) -> u64 {
+            self.0 ^= self.0 << 13;
+            self.0 ^= self.0 >> 7;
+            self.0 ^= self.0 << 17;
+            self.0 % n
+        }
+    }
+
+    /// Who occupies a place: the tag, frames left in view, and the track number once reported.
+    #[derive(Clone, Copy)]
+    enum Place {
+        Empty {
+            wait: u32,
+        },
+        Tag {
+            id: u16,
+            left: u32,
+            number: Option<u16>,
+        },
+        Gone {
+            id: u16,
+            number: Option<u16>,
+        },
+    }
+
+    #[test]
+    fn thousand_tracks_keep_unique_numbers_below_256() {
+        let params = TrackParams::default();
+        let mut tr = Tracker::new(params, 32);
+        // 20 places 120 px apart (wider than an occluded track's 80 px gate); places 0..4
+        // hold a tag for the whole run, so the numbers wrap around them several times.
+        let centre = |k: usize| (60.0 + 120.0 * (k % 5) as f32, 60.0 + 120.0 * (k / 5) as f32);
+        let mut places = [Place::Empty { wait: 0 }; 20];
+        for (k, p) in places.iter_mut().enumerate().take(4) {
+            *p = Place::Tag {
+                id: k as u16,
+                left: u32::MAX,
+                number: None,
+            };
+        }
+        let mut rng = Rng(0x9E37_79B9_7F4A_7C15);
+        let mut started = 4usize;
+        let mut ended = 0usize;
+        let mut max_live = 0usize;
+        let mut max_number = 0u16;
+        let mut frames = 0u32;
+        while ended < 1000 {
+            frames += 1;
+            assert!(
+                frames < 20_000,
+                "only {ended} tracks ended in {frames} frames"
+            );
+            let mut seen = vec![];
+            for (k, p) in places.iter_mut().enumerate() {
+                let (x, y) = centre(k);
+                match *p {
+                    Place::Empty { wait } if wait > 0 => *p = Place::Empty { wait: wait - 1 },
+                    Place::Empty { .. } if rng.below(4) == 0 => {
+                        let id = rng.below(13) as u16;
+                        *p = Place::Tag {
+                            id,
+                            left: 2 + rng.below(60) as u32,
+                            number: None,
+                        };
+                        started += 1;
+                        seen.push(obs(id, x, y));
+                    }
+                    Place::Tag { id, left, number } => {
+                        if left == 0 {
+                            *p = Place::Gone { id, number };
+                        } else {
+                            *p = Place::Tag {
+                                id,
+                                left: left - 1,
+                                number,
+                            };
+                            seen.push(obs(id, x, y));
+                        }
+                    }
+                    _ => {}
+                }
+            }
+            let reports = tr.update(&seen);
+            max_live = max_live.max(reports.len());
+            let mut numbers: Vec<u16> = reports.iter().map(|r| r.track).collect();
+            numbers.sort_unstable();
+            let n = numbers.len();
+            numbers.dedup();
+            assert_eq!(
+                numbers.len(),
+                n,
+                "frame {frames}: shared numbers in {reports:?}"
+            );
+            for (k, p) in places.iter_mut().enumerate() {
+                let (x, y) = centre(k);
+                let at = reports.iter().find(|r| {
+                    let c = Track::centre(&r.corners);
+                    libm::hypotf(c[0] - x, c[1] - y) < 1.0
+                });
+                match (*p, at) {
+                    (Place::Tag { id, left, number }, Some(r)) => {
+                        assert_eq!(r.id, id, "frame {frames}, place {k}");
+                        assert!((r.track as usize) < TRACK_NUMBERS, "{r:?}");
+                        assert!(number.is_none_or(|n| n == r.track), "frame {frames}: {k}");
+                        max_number = max_number.max(r.track);
+                        *p = Place::Tag {
+                            id,
+                            left,
+                            number: Some(r.track),
+                        };
+                    }
+                    (Place::Tag { left, .. }, None) => {
+                        // Only the first frame of a tag is unreported (confirm_frames 2).
+                        assert!(left == u32::MAX || left > 0, "frame {frames}: place {k}");
+                    }
+                    (Place::Gone { id, number }, Some(r)) => {
+                        assert_eq!((r.id, Some(r.track)), (id, number), "frame {frames}");
+                        assert_eq!(r.state, TrackState::Occluded);
+                    }
+                    (Place::Gone { .. }, None) => {
+                        ended += 1;
+                        // Empty long enough that a new tag here cannot be the old track.
+                        *p = Place::Empty { wait: 2 };
+                    }
+                    (Place::Empty { .. }, r) => assert!(r.is_none(), "frame {frames}: {k}"),
+                }
+            }
+        }
+        // The residents kept the numbers they were given in frame 2.
+        for (k, p) in places.iter().enumerate().take(4) {
+            assert!(
+                matches!(p, Place::Tag { number: Some(n), .. } if *n == k as u16),
+                "place {k}"
+            );
+        }
+        assert!(started >= 1000 && max_live >= 10, "{started} {max_live}");
+        assert_eq!(max_number, 255, "numbers wrapped through the whole range");
+        assert_eq!(tr.dropped(), 0);
+    }
+
+    #[test]
+    fn defaults_are_valid_and_edges_are_checked() {
+        let d = TrackParams::default();
+        assert_eq!(d.validate(), Ok(()));
+        let at = |p: TrackParams| p.validate().map_err(|e| e.field);
+        assert_eq!(
+            at(TrackParams {
+                max_tracks: 256,
+                ..d
+            }),
+            Ok(())
+        );
+        assert_eq!(
+            TrackParams {
+                max_tracks: 257,
+                ..d
+            }
+            .validate(),
+            Err(ParamError {
+                field: "max_tracks",
+                value: Num::Int(257),
+                min: Num::Int(1),
+                max: Num::Int(256),
+            })
+        );
+        assert_eq!(
+            at(TrackParams {
+                confirm_frames: 0,
+                ..d
+            }),
+            Err("confirm_frames")
+        );
+        assert_eq!(
+            at(TrackParams {
+                removed_frames: 16,
+                ..d
+            }),
+            Err("removed_frames")
+        );
+        assert_eq!(at(TrackParams { window: 65, ..d }), Err("window"));
+        assert_eq!(
+            at(TrackParams {
+                gate_px: f32::NAN,
+                ..d
+            }),
+            Err("gate_px")
+        );
+        assert_eq!(
+            at(TrackParams {
+                gate_sides: -0.5,
+                ..d
+            }),
+            Err("gate_sides")
+        );
+        assert_eq!(
+            at(TrackParams {
+                move_px: 100.5,
+                ..d
+            }),
+            Err("move_px")
+        );
+    }
+
+    #[test]
+    fn out_of_range_track_params_are_clamped_and_listed() {
+        let tr = Tracker::new(TrackParams::default(), 8);
+        assert!(tr.clamped().is_empty());
+        let tr = Tracker::new(
+            TrackParams {
+                max_tracks: 1000,
+                window: 0,
+                ..TrackParams::default()
+            },
+            8,
+        );
+        assert_eq!((tr.params().max_tracks, tr.params().window), (256, 1));
+        let listed: Vec<_> = tr.clamped().iter().map(|e| (e.field, e.value)).collect();
+        assert_eq!(
+            listed,
+            [("max_tracks", Num::Int(1000)), ("window", Num::Int(0))]
+        );
+        assert_eq!(
+            alloc::format!("{}", tr.clamped()[0]),
+            "max_tracks = 1000 is out of range: use 1..=256"
+        );
     }
 }

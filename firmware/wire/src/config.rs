@@ -1,9 +1,17 @@
-//! Tracker parameters as carried by `SetConfig`/`Config`: plain integers with checked ranges.
+//! Tracker parameters as carried by `SetConfig`/`Config`: plain integers with checked ranges,
+//! and the one definition of those parameters' ranges.
 //!
 //! The wire crate does not depend on the tracker, so the daemon maps [`Config`] to and from
 //! `trax_tracker::params::Params` (field for field; `max_area_permille / 1000` is
 //! `max_area_frac`). Ranges are checked on encode and on decode, so a board never applies
 //! a value the spec does not allow.
+//!
+//! The range constants below are the only place these ranges are written: the tracker's
+//! `Params::validate`, this [`Config::validate`] and board-config's `[tracker]` checks all
+//! test against them, so a value one side accepts the others accept too. The wire is the
+//! lowest crate the three share (it cannot depend on the tracker, being shared with the
+//! host). Ranges of tracker parameters that neither a profile nor a `Config` sets stay in
+//! the tracker (`trax_tracker::params`).
 
 use core::ops::RangeInclusive;
 use serde::{Deserialize, Serialize};
@@ -22,10 +30,17 @@ pub const WELLNER_PERCENT: RangeInclusive<u8> = 0..=50;
 pub const TILE_SIZE: RangeInclusive<u16> = 4..=64;
 /// Allowed `min_contrast` in grey levels.
 pub const MIN_CONTRAST: RangeInclusive<u8> = 0..=128;
+/// Allowed `min_contrast_percent` (the tracker's tile threshold; a profile sets it, a
+/// `Config` does not carry it).
+pub const MIN_CONTRAST_PERCENT: RangeInclusive<u8> = 0..=90;
 /// Allowed `min_area_px` in pixels.
 pub const MIN_AREA_PX: RangeInclusive<u32> = 16..=1_000_000;
 /// Allowed `max_area_permille` (thousandths of the frame area).
 pub const MAX_AREA_PERMILLE: RangeInclusive<u16> = 1..=1000;
+/// Allowed `max_area_frac` (the tracker's and a profile's fraction of the frame area):
+/// [`MAX_AREA_PERMILLE`] in thousandths, so every accepted fraction has a `Config` value.
+pub const MAX_AREA_FRAC: RangeInclusive<f32> =
+    (*MAX_AREA_PERMILLE.start() as f32 / 1000.0)..=(*MAX_AREA_PERMILLE.end() as f32 / 1000.0);
 /// Allowed `max_bit_errors` (the trax9 dictionary corrects at most one).
 pub const MAX_BIT_ERRORS: RangeInclusive<u8> = 0..=1;
 /// Allowed `min_tag_contrast` in grey levels.
@@ -57,7 +72,8 @@ pub struct Config {
 }
 
 impl Default for Config {
-    /// The tracker's defaults (trax_tracker::params::Params::default()).
+    /// The spec's example values (the golden bytes of `SetConfig` in tests/golden.rs): the
+    /// tracker's defaults, except `min_area_px` 300 where the tracker's default is 150.
     fn default() -> Self {
         Config {
             threshold: THRESHOLD_TILES,
