@@ -267,3 +267,65 @@ impl Default for Limits {
         }
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn defaults_are_valid() {
+        assert_eq!(Params::default().validate(), Ok(()));
+    }
+
+    #[test]
+    fn error_names_field_value_and_range() {
+        let p = Params {
+            wellner_percent: 51,
+            ..Params::default()
+        };
+        let e = p.validate().unwrap_err();
+        assert_eq!(
+            e,
+            ParamError {
+                field: "wellner_percent",
+                value: Num::Int(51),
+                min: Num::Int(0),
+                max: Num::Int(50),
+            }
+        );
+        assert_eq!(
+            alloc::format!("{e}"),
+            "wellner_percent = 51 is out of range: use 0..=50"
+        );
+        let p = Params {
+            max_area_frac: 0.0,
+            ..Params::default()
+        };
+        assert_eq!(
+            alloc::format!("{}", p.validate().unwrap_err()),
+            "max_area_frac = 0 is out of range: use 0.001..=1"
+        );
+    }
+
+    #[test]
+    fn tracker_only_ranges_are_checked_at_both_ends() {
+        let d = Params::default();
+        let field = |p: Params| p.validate().map_err(|e| e.field);
+        assert_eq!(field(Params { tile_spread: 3, ..d }), Ok(()));
+        assert_eq!(field(Params { tile_spread: 4, ..d }), Err("tile_spread"));
+        assert_eq!(field(Params { split_percent: 10, ..d }), Ok(()));
+        assert_eq!(field(Params { split_percent: 9, ..d }), Err("split_percent"));
+        assert_eq!(field(Params { split_percent: 91, ..d }), Err("split_percent"));
+        assert_eq!(field(Params { gamma: 1.0, ..d }), Ok(()));
+        assert_eq!(field(Params { gamma: 0.45, ..d }), Err("gamma"));
+        assert_eq!(field(Params { gamma: f32::NAN, ..d }), Err("gamma"));
+        assert_eq!(field(Params { gamma: 3.01, ..d }), Err("gamma"));
+        // The first field out of range is the one reported.
+        let both = Params {
+            tile_size: 2,
+            min_area_px: 0,
+            ..d
+        };
+        assert_eq!(field(both), Err("tile_size"));
+    }
+}

@@ -136,7 +136,8 @@ pub enum TagState {
 pub struct TagEntry {
     /// Dictionary index (the tag's ID).
     pub id: u8,
-    /// Track number, unique among live tracks (wraps at 256); tells apart tags with one ID.
+    /// Track number, unique among live tracks and kept for the track's life (a freed number
+    /// is reused later); tells apart tags with one ID.
     pub track: u8,
     /// How the tag was observed.
     pub state: TagState,

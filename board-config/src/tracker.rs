@@ -1,0 +1,143 @@
+//! `[tracker]`: the tracker's parameters as a profile sets them, checked against the ranges
+//! defined once in `trax_wire::config`.
+
+use serde::{Deserialize, Serialize};
+use std::ops::RangeInclusive;
+use trax_wire::config::{
+    MAX_AREA_FRAC, MAX_BIT_ERRORS, MIN_AREA_PX, MIN_CONTRAST, MIN_CONTRAST_PERCENT,
+    MIN_TAG_CONTRAST, TILE_SIZE, WELLNER_PERCENT, WELLNER_WINDOW,
+};
+
+use crate::check::Checker;
+
+/// Allowed `max_tags`: a Frame on the wire holds at most [`trax_wire::MAX_TAGS`] tags, so a
+/// board asked for more would have to leave some out.
+pub const TAGS_PER_FRAME: RangeInclusive<u16> = 1..=(trax_wire::MAX_TAGS as u16);
+
+/// Adaptive threshold method (mirrors the tracker's `ThresholdMethod`).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum Threshold {
+    /// Per-tile local minimum and maximum (robust to shadows and hot spots).
+    Tiles,
+    /// Wellner's running row average (cheap).
+    Wellner,
+}
+
+/// `[tracker]`: detection parameters (units, ranges and effects as in the tracker's
+/// `Params`; each range is the `trax_wire::config` constant named). A key left out takes the
+/// tracker's own default, so a profile does not pin values the tracker's tuning may improve;
+/// `max_tags` defaults to 32.
+#[derive(Debug, Clone, Copy, PartialEq, Default, Serialize, Deserialize)]
+#[serde(default, deny_unknown_fields)]
+pub struct Tracker {
+    /// Threshold method, `"tiles"` or `"wellner"`.
+    pub threshold: Option<Threshold>,
+    /// Wellner history in pixels ([`WELLNER_WINDOW`]: 8..=2048).
+    pub wellner_window: Option<u16>,
+    /// Wellner darkness percentage ([`WELLNER_PERCENT`]: 0..=50).
+    pub wellner_percent: Option<u8>,
+    /// Tile side in pixels ([`TILE_SIZE`]: 4..=64).
+    pub tile_size: Option<u16>,
+    /// Grey levels of local contrast below which pixels are left out ([`MIN_CONTRAST`]: 0..=128).
+    pub min_contrast: Option<u8>,
+    /// Tiles: the local minimum must be this many percent below the maximum ([`MIN_CONTRAST_PERCENT`]:
+    /// 0..=90).
+    pub min_contrast_percent: Option<u8>,
+    /// Smallest tag area in square pixels ([`MIN_AREA_PX`]: 16..=1000000).
+    pub min_area_px: Option<u32>,
+    /// Largest tag area as a fraction of the frame ([`MAX_AREA_FRAC`]: 0.001..=1).
+    pub max_area_frac: Option<f32>,
+    /// Bit errors corrected when reading a code ([`MAX_BIT_ERRORS`]: 0..=1).
+    pub max_bit_errors: Option<u8>,
+    /// Smallest white-minus-black level on a tag ([`MIN_TAG_CONTRAST`]: 0..=128).
+    pub min_tag_contrast: Option<u8>,
+    /// Sub-pixel corners from fitted edges.
+    pub refine_edges: Option<bool>,
+    /// Tags reported per frame ([`TAGS_PER_FRAME`]: 1..=32, default 32).
+    pub max_tags: Option<u16>,
+}
+
+impl Tracker {
+    /// Reports every `[tracker]` value outside its range to `c`.
+    pub(crate) fn check(&self, c: &mut Checker) {
+        /// `key = v` against `range`, when the key is given; `unit` follows the range.
+        fn opt<T: PartialOrd + std::fmt::Display>(
+            c: &mut Checker,
+            key: &str,
+            v: Option<T>,
+            range: &RangeInclusive<T>,
+            unit: &str,
+        ) {
+            if let Some(v) = v {
+                let expected = format!("{}..={}{unit}", range.start(), range.end());
+                c.range(key, v, range, &expected);
+            }
+        }
+        opt(
+            c,
+            "tracker.wellner_window",
+            self.wellner_window,
+            &WELLNER_WINDOW,
+            " pixels",
+        );
+        opt(
+            c,
+            "tracker.wellner_percent",
+            self.wellner_percent,
+            &WELLNER_PERCENT,
+            " percent",
+        );
+        opt(c, "tracker.tile_size", self.tile_size, &TILE_SIZE, " pixels");
+        opt(
+            c,
+            "tracker.min_contrast",
+            self.min_contrast,
+            &MIN_CONTRAST,
+            " grey levels",
+        );
+        opt(
+            c,
+            "tracker.min_contrast_percent",
+            self.min_contrast_percent,
+            &MIN_CONTRAST_PERCENT,
+            " percent",
+        );
+        opt(
+            c,
+            "tracker.min_area_px",
+            self.min_area_px,
+            &MIN_AREA_PX,
+            " square pixels",
+        );
+        opt(
+            c,
+            "tracker.max_bit_errors",
+            self.max_bit_errors,
+            &MAX_BIT_ERRORS,
+            " (the dictionary corrects one bit)",
+        );
+        opt(
+            c,
+            "tracker.min_tag_contrast",
+            self.min_tag_contrast,
+            &MIN_TAG_CONTRAST,
+            " grey levels",
+        );
+        opt(
+            c,
+            "tracker.max_tags",
+            self.max_tags,
+            &TAGS_PER_FRAME,
+            " tags per frame (a Frame holds at most that many)",
+        );
+        if let Some(f) = self.max_area_frac {
+            let expected = format!(
+                "a fraction of the frame: {}..={}",
+                MAX_AREA_FRAC.start(),
+                MAX_AREA_FRAC.end()
+            );
+            c.range("tracker.max_area_frac", f, &MAX_AREA_FRAC, &expected);
+        }
+    }
+}
