@@ -34,7 +34,6 @@ use check::Checker;
 use serde::{Deserialize, Serialize};
 use std::path::Path;
 
-
 /// A complete profile; see each section for its keys and defaults.
 #[derive(Debug, Clone, PartialEq, Default, Serialize, Deserialize)]
 #[serde(default, deny_unknown_fields)]

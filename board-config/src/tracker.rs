@@ -39,10 +39,11 @@ pub struct Tracker {
     pub wellner_percent: Option<u8>,
     /// Tile side in pixels ([`TILE_SIZE`]: 4..=64).
     pub tile_size: Option<u16>,
-    /// Grey levels of local contrast below which pixels are left out ([`MIN_CONTRAST`]: 0..=128).
+    /// Grey levels of local contrast below which pixels are left out ([`MIN_CONTRAST`]:
+    /// 0..=128).
     pub min_contrast: Option<u8>,
-    /// Tiles: the local minimum must be this many percent below the maximum ([`MIN_CONTRAST_PERCENT`]:
-    /// 0..=90).
+    /// Tiles: the local minimum must be this many percent below the maximum
+    /// ([`MIN_CONTRAST_PERCENT`]: 0..=90).
     pub min_contrast_percent: Option<u8>,
     /// Smallest tag area in square pixels ([`MIN_AREA_PX`]: 16..=1000000).
     pub min_area_px: Option<u32>,
@@ -88,7 +89,13 @@ impl Tracker {
             &WELLNER_PERCENT,
             " percent",
         );
-        opt(c, "tracker.tile_size", self.tile_size, &TILE_SIZE, " pixels");
+        opt(
+            c,
+            "tracker.tile_size",
+            self.tile_size,
+            &TILE_SIZE,
+            " pixels",
+        );
         opt(
             c,
             "tracker.min_contrast",

@@ -53,7 +53,10 @@ fn agree<T: Copy + PartialOrd + Debug>(
         refused += usize::from(!want);
         for (side, got) in SIDES.iter().zip(sides(v)) {
             if let Some(got) = got {
-                assert_eq!(got, want, "{field} = {v:?}: {side} disagrees with {range:?}");
+                assert_eq!(
+                    got, want,
+                    "{field} = {v:?}: {side} disagrees with {range:?}"
+                );
             }
         }
     }

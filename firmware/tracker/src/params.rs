@@ -103,7 +103,11 @@ impl fmt::Display for ParamError {
 impl std::error::Error for ParamError {}
 
 /// `Ok` when `value` lies in `range`, else the [`ParamError`] naming `field` (NaN never does).
-pub fn check<T>(field: &'static str, value: T, range: &RangeInclusive<T>) -> Result<(), ParamError>
+pub(crate) fn check<T>(
+    field: &'static str,
+    value: T,
+    range: &RangeInclusive<T>,
+) -> Result<(), ParamError>
 where
     T: Copy + PartialOrd + Into<Num>,
 {
@@ -143,44 +147,45 @@ pub struct Params {
     /// Wellner: a pixel is ink when darker than `100 - wellner_percent` % of the average
     /// ([`WELLNER_PERCENT`]). Typical 15; raise for noisy frames.
     pub wellner_percent: u8,
-    /// Tile side in pixels for [`ThresholdMethod::Tiles`] ([`TILE_SIZE`], default 8). Larger tiles
-    /// smooth more but blur thresholds across shadow edges.
+    /// Tile side in pixels for [`ThresholdMethod::Tiles`] ([`TILE_SIZE`], default 8). Larger
+    /// tiles smooth more but blur thresholds across shadow edges.
     pub tile_size: u16,
     /// Tiles: how many tiles around each tile its minimum and maximum are spread over
-    /// (0 = the tile alone, 1 = 3 x 3, [`TILE_SPREAD`], default 1). Wider is smoother; narrower keeps a hard
-    /// shadow edge from darkening the paper beside it.
+    /// (0 = the tile alone, 1 = 3 x 3; [`TILE_SPREAD`], default 1). Wider is smoother;
+    /// narrower keeps a hard shadow edge from darkening the paper beside it.
     pub tile_spread: u8,
     /// Tiles: where between the local minimum (0) and maximum (100) the threshold sits
     /// ([`SPLIT_PERCENT`], default 40; 50 is used where the contrast is under four times the
-    /// sensor noise).
-    /// Below the middle keeps paper beside a hard shadow line as paper (half_shadow 0.875 at
-    /// 50, 0.948 at 40), at the cost of thinner ink in the binary image; the corners are
-    /// refined on the grey image either way.
+    /// sensor noise). Below the middle keeps paper beside a hard shadow line as paper
+    /// (half_shadow 0.875 at 50, 0.948 at 40), at the cost of thinner ink in the binary
+    /// image; the corners are refined on the grey image either way.
     pub split_percent: u8,
     /// Tiles: the frame is thresholded from its 3 x 3 average when its noise range (the
     /// spread of the quietest quarter of the 8 x 8 tiles, clipped tiles left out; at least
     /// 6 grey levels) reaches this many percent of its edge contrast (the spread that one
-    /// tile in twenty reaches): default 18, 0 = never. A dim room needs it, since noise
-    /// there breaks thin ink into fragments; a bright frame with the same noise does not,
-    /// nor does a dark table, where the tags' paper is the only light. Smoothing costs
-    /// about 2 M instructions per frame.
+    /// tile in twenty reaches; [`SMOOTH_NOISE`]): default 18, 0 = never. A dim room needs
+    /// it, since noise there breaks thin ink into fragments; a bright frame with the same
+    /// noise does not, nor does a dark table, where the tags' paper is the only light.
+    /// Smoothing costs about 2 M instructions per frame.
     pub smooth_noise: u8,
     /// Tiles: noise range, in percent of the edge contrast, from which the smoothed frame
     /// is averaged once more (3 x 3 twice, about a 5 x 5 kernel) for the threshold only
-    /// (default 40; 255 = never).
+    /// ([`SMOOTH_TWICE`], default 40; 255 = never).
     pub smooth_twice: u8,
     /// Grey levels between local minimum and maximum below which pixels are left out
     /// ([`MIN_CONTRAST`], default 12; raise for very noisy frames, lower for very dim ones).
     pub min_contrast: u8,
     /// Tiles: the local minimum must also be at least this many percent below the local
-    /// maximum ([`MIN_CONTRAST_PERCENT`], default 35). Ink is far darker than paper even after gamma, while smooth
-    /// light gradients and sensor noise stay within a few percent: they are left out.
+    /// maximum ([`MIN_CONTRAST_PERCENT`], default 35). Ink is far darker than paper even
+    /// after gamma, while smooth light gradients and sensor noise stay within a few percent:
+    /// they are left out.
     pub min_contrast_percent: u8,
     /// Smallest quad area in pixels accepted as a tag (the thesis used 1000 at 640x480;
     /// [`MIN_AREA_PX`], default 150 keeps tags of about 14 px). Smaller means more candidates
     /// to test.
     pub min_area_px: u32,
-    /// Largest quad area as a fraction of the frame ([`MAX_AREA_FRAC`]: 0.001..=1, default 0.5).
+    /// Largest quad area as a fraction of the frame ([`MAX_AREA_FRAC`]: 0.001..=1, default
+    /// 0.5).
     pub max_area_frac: f32,
     /// Bit errors corrected when reading the code ([`MAX_BIT_ERRORS`]: 0 or 1, default 1).
     pub max_bit_errors: u8,
@@ -188,8 +193,9 @@ pub struct Params {
     /// ([`MIN_TAG_CONTRAST`], default 10).
     pub min_tag_contrast: u8,
     /// Gamma of the camera's tone curve (default 2.2, as webcams' sRGB/BT.709-like output;
-    /// 1.0 for a linear sensor; [`GAMMA`]). Edges are located in linear light, where a blurred edge is
-    /// symmetric; locating them on gamma-encoded levels pulls corners ~0.3 px into the ink.
+    /// 1.0 for a linear sensor; [`GAMMA`]). Edges are located in linear light, where a blurred
+    /// edge is symmetric; locating them on gamma-encoded levels pulls corners ~0.3 px into
+    /// the ink.
     pub gamma: f32,
     /// Refine corners from fitted edge lines (default true). Off gives integer polygon corners.
     pub refine_edges: bool,
@@ -311,14 +317,50 @@ mod tests {
     fn tracker_only_ranges_are_checked_at_both_ends() {
         let d = Params::default();
         let field = |p: Params| p.validate().map_err(|e| e.field);
-        assert_eq!(field(Params { tile_spread: 3, ..d }), Ok(()));
-        assert_eq!(field(Params { tile_spread: 4, ..d }), Err("tile_spread"));
-        assert_eq!(field(Params { split_percent: 10, ..d }), Ok(()));
-        assert_eq!(field(Params { split_percent: 9, ..d }), Err("split_percent"));
-        assert_eq!(field(Params { split_percent: 91, ..d }), Err("split_percent"));
+        assert_eq!(
+            field(Params {
+                tile_spread: 3,
+                ..d
+            }),
+            Ok(())
+        );
+        assert_eq!(
+            field(Params {
+                tile_spread: 4,
+                ..d
+            }),
+            Err("tile_spread")
+        );
+        assert_eq!(
+            field(Params {
+                split_percent: 10,
+                ..d
+            }),
+            Ok(())
+        );
+        assert_eq!(
+            field(Params {
+                split_percent: 9,
+                ..d
+            }),
+            Err("split_percent")
+        );
+        assert_eq!(
+            field(Params {
+                split_percent: 91,
+                ..d
+            }),
+            Err("split_percent")
+        );
         assert_eq!(field(Params { gamma: 1.0, ..d }), Ok(()));
         assert_eq!(field(Params { gamma: 0.45, ..d }), Err("gamma"));
-        assert_eq!(field(Params { gamma: f32::NAN, ..d }), Err("gamma"));
+        assert_eq!(
+            field(Params {
+                gamma: f32::NAN,
+                ..d
+            }),
+            Err("gamma")
+        );
         assert_eq!(field(Params { gamma: 3.01, ..d }), Err("gamma"));
         // The first field out of range is the one reported.
         let both = Params {

@@ -81,21 +81,21 @@ pub struct TrackParams {
     /// A cover that stays longer is taken as a tag gone under something for good.
     pub occluded_max_frames: u16,
     /// Consecutive frames in which a vanished tag's place must show bare table before the
-    /// track is dropped ([`REMOVED_FRAMES`], default 3: one frame's noise cannot drop a covered tag,
-    /// and a removed tag is gone in a tenth of a second).
+    /// track is dropped ([`REMOVED_FRAMES`], default 3: one frame's noise cannot drop a
+    /// covered tag, and a removed tag is gone in a tenth of a second).
     pub removed_frames: u8,
     /// Smallest distance in pixels between a detection's centre and a track's last centre
     /// that still counts as the same tag ([`GATE_PX`], default 40).
     pub gate_px: f32,
-    /// Same gate in tag sides, for large tags near the camera ([`GATE_SIDES`], default 1.0); the larger of
-    /// the two gates applies; an occluded track's gate is twice as wide.
+    /// Same gate in tag sides, for large tags near the camera ([`GATE_SIDES`], default 1.0);
+    /// the larger of the two gates applies; an occluded track's gate is twice as wide.
     pub gate_sides: f32,
     /// Sum of the four corners' displacements, in pixels, above which a tag has moved
-    /// ([`MOVE_PX`], default 4; the thesis used 10 px over 3 corners). Corner noise of 0.2 px sums to
-    /// about 1 px; lower values follow small nudges sooner, higher ones smooth more.
+    /// ([`MOVE_PX`], default 4; the thesis used 10 px over 3 corners). Corner noise of 0.2 px
+    /// sums to about 1 px; lower values follow small nudges sooner, higher ones smooth more.
     pub move_px: f32,
-    /// Frames averaged for a resting tag ([`WINDOW`]: 1..=[`MAX_WINDOW`], default 64, about 2 s). At sensor noise
-    /// the output's standard deviation falls by the square root of this.
+    /// Frames averaged for a resting tag ([`WINDOW`]: 1..=[`MAX_WINDOW`], default 64, about
+    /// 2 s). At sensor noise the output's standard deviation falls by the square root of this.
     pub window: usize,
 }
 
