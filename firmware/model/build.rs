@@ -1,5 +1,8 @@
-//! Generates the trax9 dictionary (see TAG-SPEC.md, "Identity") by an exhaustive,
+//! Generates the trax9 dictionary (see docs/tag-spec.md, "Identity") by an exhaustive,
 //! deterministic clique search, so the code list is derived, not typed in.
+//!
+//! The search is the only place the dictionary's rules are applied; `src/dictionary.rs`
+//! checks the result against them again in its tests.
 
 use std::{env, fs, path::PathBuf};
 
