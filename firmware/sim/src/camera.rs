@@ -1,14 +1,18 @@
 //! Camera model: pinhole intrinsics with OpenCV Brown-Conrady distortion, and its placement
 //! above the table.
 //!
+//! The lens model is `trax_model`'s (the tracker's and the host's too), evaluated in `f64`.
 //! The forward model ([`Camera::project`]) is the one OpenCV's `projectPoints` uses, so ground
 //! truth corners can be compared with any OpenCV-based tool; the renderer inverts it once per
 //! pixel ([`Camera::undistort`]) when it builds its ray table.
 
 use crate::SimError;
+use trax_model::camera::{CameraModel, Convergence};
+
+pub use trax_model::linalg::{mat_mul, mat_vec, transpose};
 
 /// A 3x3 matrix, row major.
-pub type Mat3 = [[f64; 3]; 3];
+pub type Mat3 = trax_model::linalg::Mat3<f64>;
 
 /// Pinhole intrinsics (pixels) plus distortion `[k1, k2, p1, p2, k3]` as in OpenCV.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -57,12 +61,17 @@ impl Camera {
 
     /// The tracker's model of this camera: the same intrinsics and distortion, in `f32`.
     pub fn model(&self) -> trax_tracker::CameraModel {
-        trax_tracker::CameraModel {
-            fx: self.fx as f32,
-            fy: self.fy as f32,
-            cx: self.cx as f32,
-            cy: self.cy as f32,
-            dist: self.dist.map(|d| d as f32),
+        self.lens().cast()
+    }
+
+    /// This camera's intrinsics and distortion as the shared lens model, in `f64`.
+    pub fn lens(&self) -> CameraModel<f64> {
+        CameraModel {
+            fx: self.fx,
+            fy: self.fy,
+            cx: self.cx,
+            cy: self.cy,
+            dist: self.dist,
         }
     }
 
@@ -96,13 +105,7 @@ impl Camera {
 
     /// Applies the distortion to normalised coordinates (x/z, y/z).
     pub fn distort(&self, x: f64, y: f64) -> [f64; 2] {
-        let [k1, k2, p1, p2, k3] = self.dist;
-        let r2 = x * x + y * y;
-        let radial = 1.0 + r2 * (k1 + r2 * (k2 + r2 * k3));
-        [
-            x * radial + 2.0 * p1 * x * y + p2 * (r2 + 2.0 * x * x),
-            y * radial + p1 * (r2 + 2.0 * y * y) + 2.0 * p2 * x * y,
-        ]
+        self.lens().distort([x, y])
     }
 
     /// Projects a point in the camera frame (mm) to distorted pixel coordinates; `None` when
@@ -114,49 +117,26 @@ impl Camera {
         let x = p_cam[0] / p_cam[2];
         let y = p_cam[1] / p_cam[2];
         let r2 = x * x + y * y;
-        let [k1, k2, _, _, k3] = self.dist;
+        let lens = self.lens();
         // d(r * radial(r)) / dr must stay positive, or two rays land on one pixel.
-        let slope = 1.0 + r2 * (3.0 * k1 + r2 * (5.0 * k2 + 7.0 * k3 * r2));
-        if r2 > MAX_R2 || slope <= 0.05 {
+        if r2 > MAX_R2 || lens.radial_slope(r2) <= 0.05 {
             return None;
         }
-        let [xd, yd] = self.distort(x, y);
-        Some([self.fx * xd + self.cx, self.fy * yd + self.cy])
+        Some(lens.normalised_to_pixel([x, y]))
     }
 
     /// Inverts the distortion of pixel `(u, v)`: the normalised ray `(x, y)` with z = 1, by
     /// Newton's method; `None` when it does not converge (outside the model's range).
     pub fn undistort(&self, u: f64, v: f64) -> Option<[f64; 2]> {
-        let [k1, k2, p1, p2, k3] = self.dist;
-        let xd = (u - self.cx) / self.fx;
-        let yd = (v - self.cy) / self.fy;
-        let (mut x, mut y) = (xd, yd);
-        for _ in 0..30 {
-            let r2 = x * x + y * y;
-            let radial = 1.0 + r2 * (k1 + r2 * (k2 + r2 * k3));
-            let dr = k1 + r2 * (2.0 * k2 + 3.0 * k3 * r2);
-            let [fx_, fy_] = self.distort(x, y);
-            let ex = fx_ - xd;
-            let ey = fy_ - yd;
-            if ex.abs() < 1e-13 && ey.abs() < 1e-13 {
-                break;
-            }
-            let j00 = radial + 2.0 * x * x * dr + 2.0 * p1 * y + 6.0 * p2 * x;
-            let j01 = 2.0 * x * y * dr + 2.0 * p1 * x + 2.0 * p2 * y;
-            let j10 = 2.0 * x * y * dr + 2.0 * p1 * x + 2.0 * p2 * y;
-            let j11 = radial + 2.0 * y * y * dr + 6.0 * p1 * y + 2.0 * p2 * x;
-            let det = j00 * j11 - j01 * j10;
-            if det.abs() < 1e-12 {
-                return None;
-            }
-            x -= (j11 * ex - j01 * ey) / det;
-            y -= (j00 * ey - j10 * ex) / det;
-            if !(x.is_finite() && y.is_finite()) || x * x + y * y > 4.0 * MAX_R2 {
-                return None;
-            }
+        let lens = self.lens();
+        let target = lens.pixel_to_distorted([u, v]);
+        let found = lens.undistort_normalised(target, 4.0 * MAX_R2);
+        if matches!(found.status, Convergence::Singular | Convergence::Diverged) {
+            return None;
         }
-        let back = self.distort(x, y);
-        if (back[0] - xd).abs() > 1e-9 || (back[1] - yd).abs() > 1e-9 {
+        let [x, y] = found.n;
+        let back = lens.distort([x, y]);
+        if (back[0] - target[0]).abs() > 1e-9 || (back[1] - target[1]).abs() > 1e-9 {
             return None;
         }
         Some([x, y])
@@ -250,35 +230,4 @@ impl CameraPlacement {
             [p[0] - c[0], p[1] - c[1], p[2] - c[2]],
         )
     }
-}
-
-/// Matrix times vector.
-pub fn mat_vec(m: &Mat3, v: [f64; 3]) -> [f64; 3] {
-    [
-        m[0][0] * v[0] + m[0][1] * v[1] + m[0][2] * v[2],
-        m[1][0] * v[0] + m[1][1] * v[1] + m[1][2] * v[2],
-        m[2][0] * v[0] + m[2][1] * v[1] + m[2][2] * v[2],
-    ]
-}
-
-/// Matrix product `a * b`.
-pub fn mat_mul(a: &Mat3, b: &Mat3) -> Mat3 {
-    let mut out = [[0.0; 3]; 3];
-    for (i, row) in out.iter_mut().enumerate() {
-        for (j, cell) in row.iter_mut().enumerate() {
-            *cell = (0..3).map(|k| a[i][k] * b[k][j]).sum();
-        }
-    }
-    out
-}
-
-/// Matrix transpose.
-pub fn transpose(m: &Mat3) -> Mat3 {
-    let mut out = [[0.0; 3]; 3];
-    for (i, row) in m.iter().enumerate() {
-        for (j, v) in row.iter().enumerate() {
-            out[j][i] = *v;
-        }
-    }
-    out
 }

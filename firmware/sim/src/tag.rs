@@ -1,5 +1,5 @@
-//! The printed trax9 tag: the TAG-SPEC geometry in one place, for the renderer and the print
-//! tools.
+//! The printed trax9 tag for the renderer and the print tools: `trax_model`'s geometry
+//! (docs/tag-spec.md) as exact pixel coverage.
 //!
 //! The printed face is piecewise constant on a 9 x 9 grid of axis-aligned rectangles (the
 //! outer square, data window, cells, slot and quiet zone all share edges), so coverage of a
@@ -7,54 +7,42 @@
 //! supersampling: exact, and fast enough for every pixel of every tag.
 
 use crate::SimError;
-use trax_tracker::code;
+use trax_model::dictionary as code;
+use trax_model::tag::{
+    CELL_MM, DATA_HALF_MM, OUTER_HALF_MM, PAPER_HALF_MM, QUIET_MM, SLOT_HALF_LENGTH_MM,
+    SLOT_INNER_Y_MM, SLOT_OUTER_Y_MM, SPEC_SIDE_MM,
+};
 
-/// The side of the outer square that TAG-SPEC draws; every length scales with the real side.
-pub const SPEC_SIZE_MM: f64 = 50.0;
+pub use trax_model::tag::Material;
+
+/// The side of the outer square that the tag spec draws; every length scales with the real
+/// side.
+pub const SPEC_SIZE_MM: f64 = SPEC_SIDE_MM as f64;
 
 /// Quiet zone width as a fraction of the side (5 mm at 50 mm).
-pub const QUIET_FRACTION: f64 = 0.1;
+pub const QUIET_FRACTION: f64 = QUIET_MM as f64 / SPEC_SIZE_MM;
 
 /// Half of the paper square (outer square plus quiet zone) as a fraction of the side.
 pub const PAPER_HALF_FRACTION: f64 = 0.5 + QUIET_FRACTION;
 
 /// Grid lines along the tag's x axis at S = 50 mm: paper edge, outer square, data window,
 /// slot ends, cell edges.
-const U_LINES: [f64; 10] = [-30.0, -25.0, -15.0, -9.0, -5.0, 5.0, 9.0, 15.0, 25.0, 30.0];
+const U_LINES: [f64; 10] = {
+    let (p, o, d) = (PAPER_HALF_MM as f64, OUTER_HALF_MM as f64, DATA_HALF_MM as f64);
+    let (s, c) = (SLOT_HALF_LENGTH_MM as f64, d - CELL_MM as f64);
+    [-p, -o, -d, -s, -c, c, s, d, o, p]
+};
 /// Grid lines along the tag's y axis at S = 50 mm (the slot spans 19..21).
-const V_LINES: [f64; 10] = [-30.0, -25.0, -15.0, -5.0, 5.0, 15.0, 19.0, 21.0, 25.0, 30.0];
+const V_LINES: [f64; 10] = {
+    let (p, o, d) = (PAPER_HALF_MM as f64, OUTER_HALF_MM as f64, DATA_HALF_MM as f64);
+    let c = d - CELL_MM as f64;
+    let (s0, s1) = (SLOT_INNER_Y_MM as f64, SLOT_OUTER_Y_MM as f64);
+    [-p, -o, -d, -c, c, d, s0, s1, o, p]
+};
 
-/// What a point of the tag's paper square shows.
-#[derive(Debug, Clone, Copy, PartialEq, Eq)]
-pub enum Material {
-    /// Beyond the paper (the table shows).
-    Outside,
-    /// White paper: data window, unset cells, slot, quiet zone.
-    Paper,
-    /// Ink: border and set cells.
-    Ink,
-}
-
-/// What TAG-SPEC prints at `(x, y)` (tag frame, mm, for side S = 50) of a tag with `code`.
+/// What the tag spec prints at `(x, y)` (tag frame, mm, for side S = 50) of a tag with `code`.
 fn material_spec(code: u16, x: f64, y: f64) -> Material {
-    let (ax, ay) = (x.abs(), y.abs());
-    if ax > 30.0 || ay > 30.0 {
-        Material::Outside
-    } else if ax > 25.0 || ay > 25.0 {
-        Material::Paper
-    } else if ax < 15.0 && ay < 15.0 {
-        let c = (((x + 15.0) / 10.0).floor() as i32).clamp(0, 2) as u16;
-        let r = (((15.0 - y) / 10.0).floor() as i32).clamp(0, 2) as u16;
-        if (code >> (3 * r + c)) & 1 == 1 {
-            Material::Ink
-        } else {
-            Material::Paper
-        }
-    } else if ax <= 9.0 && (19.0..=21.0).contains(&y) {
-        Material::Paper
-    } else {
-        Material::Ink
-    }
+    trax_model::tag::material_at(code, x, y)
 }
 
 /// What tag `id` of side `size_mm` shows at `(u, v)` in its own frame (mm); `Outside` for
@@ -220,4 +208,22 @@ pub fn rasterize(id: u16, px: usize) -> Result<(usize, Vec<u8>), SimError> {
         }
     }
     Ok((side, out))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn grid_lines_are_the_spec_edges_in_mm() {
+        assert_eq!(
+            U_LINES,
+            [-30.0, -25.0, -15.0, -9.0, -5.0, 5.0, 9.0, 15.0, 25.0, 30.0]
+        );
+        assert_eq!(
+            V_LINES,
+            [-30.0, -25.0, -15.0, -5.0, 5.0, 15.0, 19.0, 21.0, 25.0, 30.0]
+        );
+        assert_eq!((SPEC_SIZE_MM, QUIET_FRACTION), (50.0, 0.1));
+    }
 }

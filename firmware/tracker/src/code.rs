@@ -1,85 +1,22 @@
-//! The trax9 dictionary: 9-bit words in, tag IDs and bit-error counts out.
+//! Reading a tag's code: sampled grey levels in; the orientation slot, the 3x3 word and its
+//! tag ID out.
 //!
-//! The codes are derived by `build.rs` (an exhaustive clique search, deterministic), so that
-//! any two codes, and any code and any 90/180/270-degree rotation of another, differ in at
-//! least [`MIN_DISTANCE`] bits. One misread cell is corrected; a word two or more bits from
-//! every code is rejected. The orientation never comes from the code: it comes from the slot.
+//! The dictionary itself (codes, rotations, nearest-code lookup) and the tag geometry are
+//! `trax_model`'s, re-exported here under their old paths: any two codes, and any code and
+//! any 90/180/270-degree rotation of another, differ in at least [`MIN_DISTANCE`] bits, so
+//! one misread cell is corrected and a word two or more bits from every code is rejected.
+//! The orientation never comes from the code: it comes from the slot.
 
 use crate::sampler::{rot, TagSampler};
+use trax_model::tag::{UNIT_CELL, UNIT_FIRST_CELL, UNIT_SLOT_T};
 
-include!(concat!(env!("OUT_DIR"), "/dictionary.rs"));
-
-/// The family name printed on sheets and reported by `traxbox tags list`.
-pub const FAMILY: &str = "trax9";
-
-/// Number of codes in the dictionary (valid IDs are `0..DICTIONARY_LEN`).
-pub const DICTIONARY_LEN: usize = CODES.len();
-
-/// Guaranteed Hamming distance between codes and rotations of other codes.
-pub const MIN_DISTANCE: u32 = 3;
-
-/// Largest number of bit errors that can be corrected without risking another ID.
-pub const MAX_CORRECTABLE: u32 = (MIN_DISTANCE - 1) / 2;
-
-/// Rotates a 3x3 word by 90 degrees clockwise (as seen on the printed face).
-pub const fn rot90(code: u16) -> u16 {
-    let mut out = 0u16;
-    let mut r = 0;
-    while r < 3 {
-        let mut c = 0;
-        while c < 3 {
-            if (code >> (3 * (2 - c) + r)) & 1 == 1 {
-                out |= 1 << (3 * r + c);
-            }
-            c += 1;
-        }
-        r += 1;
-    }
-    out
-}
-
-/// The code of tag `id`, or `None` when `id` is not in the dictionary.
-pub fn code_of(id: u16) -> Option<u16> {
-    CODES.get(id as usize).copied()
-}
-
-/// Whether cell (row, col) of tag `id` is ink; `false` for unknown IDs or cells.
-pub fn cell_is_ink(id: u16, row: usize, col: usize) -> bool {
-    match code_of(id) {
-        Some(code) if row < 3 && col < 3 => (code >> (3 * row + col)) & 1 == 1,
-        _ => false,
-    }
-}
-
-/// A word matched to a code.
-#[derive(Debug, Clone, Copy, PartialEq, Eq)]
-pub struct Match {
-    /// Index of the code in [`CODES`]: the tag ID.
-    pub id: u16,
-    /// Bits in which the word differs from the code.
-    pub bit_errors: u32,
-}
-
-/// Finds the code nearest to `word` (read in slot orientation); `None` when it is more than
-/// `max_errors` bits from every code (capped at [`MAX_CORRECTABLE`]).
-pub fn lookup(word: u16, max_errors: u32) -> Option<Match> {
-    let max_errors = max_errors.min(MAX_CORRECTABLE);
-    let word = word & 0x1ff;
-    let mut best: Option<Match> = None;
-    for (id, &code) in CODES.iter().enumerate() {
-        let d = (code ^ word).count_ones();
-        if best.is_none_or(|b| d < b.bit_errors) {
-            best = Some(Match {
-                id: id as u16,
-                bit_errors: d,
-            });
-        }
-    }
-    best.filter(|m| m.bit_errors <= max_errors)
-}
+pub use trax_model::dictionary::{
+    cell_is_ink, code_of, lookup, rot90, Match, CODES, DICTIONARY_LEN, FAMILY, MAX_CORRECTABLE,
+    MIN_DISTANCE,
+};
 
 /// Unit-square position of the slot centre line (20 mm from the centre of a 50 mm tag).
-const SLOT_T: f32 = 0.1;
+const SLOT_T: f32 = UNIT_SLOT_T;
 /// Positions across the slot's length (the slot spans 0.32..0.68).
 const SLOT_POS: [f32; 5] = [0.38, 0.44, 0.5, 0.56, 0.62];
 
@@ -192,7 +129,10 @@ pub fn read_word(s: &TagSampler, side: usize) -> Word {
     let mut weakest = 0u8;
     for r in 0..3 {
         for c in 0..3 {
-            let (cs, ct) = (0.3 + 0.2 * c as f32, 0.3 + 0.2 * r as f32);
+            let (cs, ct) = (
+                UNIT_FIRST_CELL + UNIT_CELL * c as f32,
+                UNIT_FIRST_CELL + UNIT_CELL * r as f32,
+            );
             let mut sum = 0.0;
             for &dt in &CELL_OFFSETS {
                 for &ds in &CELL_OFFSETS {
@@ -227,64 +167,10 @@ mod tests {
     use super::*;
 
     #[test]
-    fn dictionary_meets_tag_spec() {
-        assert_eq!(CODES.len(), 13, "TAG-SPEC asks for 13 or 14 codes");
-        for (i, &a) in CODES.iter().enumerate() {
-            let w = a.count_ones();
-            assert!((2..=7).contains(&w), "code {i} has {w} set cells");
-            for (j, &b) in CODES.iter().enumerate() {
-                let mut r = b;
-                for turn in 0..4 {
-                    if i != j {
-                        assert!(
-                            (a ^ r).count_ones() >= MIN_DISTANCE,
-                            "code {i} vs rotation {turn} of code {j}"
-                        );
-                    }
-                    r = rot90(r);
-                }
-            }
-        }
-    }
-
-    #[test]
-    fn rot90_four_times_is_identity_and_moves_top_left_to_top_right() {
-        assert_eq!(rot90(0b000_000_001), 0b000_000_100);
-        for w in 0..512u16 {
-            assert_eq!(rot90(rot90(rot90(rot90(w)))), w);
-        }
-    }
-
-    #[test]
-    fn one_bit_error_is_corrected_two_are_rejected_or_never_another_id() {
-        for (id, &code) in CODES.iter().enumerate() {
-            assert_eq!(
-                lookup(code, 1),
-                Some(Match {
-                    id: id as u16,
-                    bit_errors: 0
-                })
-            );
-            for b in 0..9 {
-                let m = lookup(code ^ (1 << b), 1).unwrap();
-                assert_eq!((m.id as usize, m.bit_errors), (id, 1));
-            }
-        }
-    }
-
-    #[test]
-    fn rotated_tag_never_reads_as_another_id() {
-        for (id, &code) in CODES.iter().enumerate() {
-            let mut r = rot90(code);
-            for _ in 0..3 {
-                for b in 0..10 {
-                    let w = if b < 9 { r ^ (1 << b) } else { r };
-                    if let Some(m) = lookup(w, 1) {
-                        assert_eq!(m.id as usize, id, "rotated code {id} read as {}", m.id);
-                    }
-                }
-                r = rot90(r);
-            }
-        }
+    fn old_paths_still_name_the_model_dictionary() {
+        assert_eq!(CODES.len(), DICTIONARY_LEN);
+        assert_eq!(DICTIONARY_LEN, 13);
+        assert_eq!(FAMILY, "trax9");
+        assert_eq!(lookup(CODES[7] ^ 1, 1).map(|m| m.id), Some(7));
     }
 }

@@ -5,13 +5,15 @@
 //! quad translated to its centroid and scaled to unit mean radius (Hartley's normalisation),
 //! which keeps f32 accurate for small tags far from the image centre, then mapped back.
 
+use trax_model::linalg::mat_mul as mul3;
+
 /// A 3x3 homography acting on homogeneous 2D points: `x ~ H * [X, Y, 1]`, row-major.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct Homography(pub [[f32; 3]; 3]);
 
-/// The tag square in units of half a side, in corner order TL, TR, BR, BL (TAG-SPEC.md:
+/// The tag square in units of half a side, in corner order TL, TR, BR, BL (docs/tag-spec.md:
 /// y toward the slot side). Multiply by `S / 2` for millimetres.
-pub const UNIT_SQUARE: [[f32; 2]; 4] = [[-1.0, 1.0], [1.0, 1.0], [1.0, -1.0], [-1.0, -1.0]];
+pub const UNIT_SQUARE: [[f32; 2]; 4] = trax_model::tag::UNIT_CORNERS;
 
 impl Homography {
     /// The homography taking [`UNIT_SQUARE`] to `quad` (same corner order); `None` when the
@@ -83,11 +85,4 @@ impl Homography {
             (m[1][0] * p[0] + m[1][1] * p[1] + m[1][2]) / w,
         ])
     }
-}
-
-/// Product of two 3x3 row-major matrices.
-pub(crate) fn mul3(a: &[[f32; 3]; 3], b: &[[f32; 3]; 3]) -> [[f32; 3]; 3] {
-    core::array::from_fn(|i| {
-        core::array::from_fn(|j| a[i][0] * b[0][j] + a[i][1] * b[1][j] + a[i][2] * b[2][j])
-    })
 }

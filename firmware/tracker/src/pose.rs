@@ -14,6 +14,13 @@
 use crate::camera::CameraModel;
 use crate::homography::Homography;
 use nalgebra::{Matrix6, Vector6};
+use trax_model::rotation::matrix_from_rotvec as rodrigues;
+
+pub(crate) use trax_model::linalg::{
+    add, cross, dot, from_columns, mat_mul, mat_vec, normalize, scale, sub,
+};
+pub(crate) use trax_model::rotation::angle_between_deg as rotation_angle_deg;
+pub use trax_model::tag::object_points;
 
 /// Levenberg-Marquardt iterations per candidate; 5 to 8 are used in practice.
 const LM_ITERATIONS: usize = 20;
@@ -21,7 +28,7 @@ const LM_ITERATIONS: usize = 20;
 /// (noise-free corners) do not produce a meaningless ratio of two rounding errors.
 const AMBIGUITY_FLOOR_PX: f32 = 0.01;
 
-/// The pose of a tag: the rigid transform from the tag frame to the camera frame (TAG-SPEC.md).
+/// The pose of a tag: the rigid transform from the tag frame to the camera frame (docs/tag-spec.md).
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct TagPose {
     /// Rotation, row-major: `p_cam = r * p_tag + t`.
@@ -58,12 +65,6 @@ impl TagPose {
         let obj = object_points(tag_mm);
         core::array::from_fn(|i| camera.project(self.transform(obj[i])))
     }
-}
-
-/// The TAG-SPEC object points (mm) in corner order TL, TR, BR, BL.
-pub fn object_points(tag_mm: f32) -> [[f32; 3]; 4] {
-    let h = tag_mm * 0.5;
-    [[-h, h, 0.0], [h, h, 0.0], [h, -h, 0.0], [-h, -h, 0.0]]
 }
 
 /// Pose of a tag of side `tag_mm` from its detected corners (pixels, distorted, TL, TR, BR,
@@ -325,20 +326,6 @@ fn refine(
     })
 }
 
-/// Rotation matrix of the rotation vector `w` (axis times angle in radians).
-pub(crate) fn rodrigues(w: [f32; 3]) -> [[f32; 3]; 3] {
-    let th2 = dot(w, w);
-    let th = libm::sqrtf(th2);
-    let (a, b) = if th < 1e-4 {
-        (1.0 - th2 / 6.0, 0.5 - th2 / 24.0)
-    } else {
-        (libm::sinf(th) / th, (1.0 - libm::cosf(th)) / th2)
-    };
-    let k = [[0.0, -w[2], w[1]], [w[2], 0.0, -w[0]], [-w[1], w[0], 0.0]];
-    let k2 = mat_mul(&k, &k);
-    core::array::from_fn(|i| core::array::from_fn(|j| eye(i, j) + a * k[i][j] + b * k2[i][j]))
-}
-
 /// Gram-Schmidt clean-up of a nearly orthonormal rotation (rounding after many updates).
 fn orthonormalize(r: &[[f32; 3]; 3]) -> [[f32; 3]; 3] {
     let c0 = [r[0][0], r[1][0], r[2][0]];
@@ -349,67 +336,10 @@ fn orthonormalize(r: &[[f32; 3]; 3]) -> [[f32; 3]; 3] {
     from_columns(x, cross(z, x), z)
 }
 
-/// Angle in degrees of `b * a^T`.
-pub(crate) fn rotation_angle_deg(a: &[[f32; 3]; 3], b: &[[f32; 3]; 3]) -> f32 {
-    let mut tr = 0.0;
-    for i in 0..3 {
-        for k in 0..3 {
-            tr += b[i][k] * a[i][k];
-        }
-    }
-    let c = ((tr - 1.0) * 0.5).clamp(-1.0, 1.0);
-    libm::acosf(c).to_degrees()
-}
-
 fn eye(i: usize, j: usize) -> f32 {
     if i == j {
         1.0
     } else {
         0.0
     }
-}
-
-pub(crate) fn from_columns(a: [f32; 3], b: [f32; 3], c: [f32; 3]) -> [[f32; 3]; 3] {
-    [[a[0], b[0], c[0]], [a[1], b[1], c[1]], [a[2], b[2], c[2]]]
-}
-
-pub(crate) fn dot(a: [f32; 3], b: [f32; 3]) -> f32 {
-    a[0] * b[0] + a[1] * b[1] + a[2] * b[2]
-}
-
-pub(crate) fn cross(a: [f32; 3], b: [f32; 3]) -> [f32; 3] {
-    [
-        a[1] * b[2] - a[2] * b[1],
-        a[2] * b[0] - a[0] * b[2],
-        a[0] * b[1] - a[1] * b[0],
-    ]
-}
-
-pub(crate) fn add(a: [f32; 3], b: [f32; 3]) -> [f32; 3] {
-    [a[0] + b[0], a[1] + b[1], a[2] + b[2]]
-}
-
-pub(crate) fn sub(a: [f32; 3], b: [f32; 3]) -> [f32; 3] {
-    [a[0] - b[0], a[1] - b[1], a[2] - b[2]]
-}
-
-pub(crate) fn scale(a: [f32; 3], s: f32) -> [f32; 3] {
-    [a[0] * s, a[1] * s, a[2] * s]
-}
-
-pub(crate) fn normalize(a: [f32; 3]) -> Option<[f32; 3]> {
-    let n = libm::sqrtf(dot(a, a));
-    if n > 1e-20 && n.is_finite() {
-        Some(scale(a, 1.0 / n))
-    } else {
-        None
-    }
-}
-
-pub(crate) fn mat_vec(m: &[[f32; 3]; 3], v: [f32; 3]) -> [f32; 3] {
-    [dot(m[0], v), dot(m[1], v), dot(m[2], v)]
-}
-
-pub(crate) fn mat_mul(a: &[[f32; 3]; 3], b: &[[f32; 3]; 3]) -> [[f32; 3]; 3] {
-    crate::homography::mul3(a, b)
 }

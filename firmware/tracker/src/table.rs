@@ -14,33 +14,9 @@
 
 use crate::pose::{add, cross, dot, from_columns, mat_vec, normalize, scale, sub, TagPose};
 
-/// Which tag IDs mark the board's corners (configuration, from the tag-roles profile).
-#[derive(Debug, Clone, Copy, PartialEq, Eq)]
-pub struct Roles {
-    /// ID of the upper-left board tag (the origin).
-    pub board_ul: u16,
-    /// ID of the upper-right board tag (on the +x axis).
-    pub board_ur: u16,
-    /// ID of the lower-right board tag (on the +y side).
-    pub board_lr: u16,
-}
-
-impl Default for Roles {
-    fn default() -> Self {
-        Roles {
-            board_ul: 0,
-            board_ur: 1,
-            board_lr: 2,
-        }
-    }
-}
-
-impl Roles {
-    /// True when `id` plays one of the board roles.
-    pub fn is_board(&self, id: u16) -> bool {
-        id == self.board_ul || id == self.board_ur || id == self.board_lr
-    }
-}
+/// Which tag IDs mark the board's corners: `trax_model`'s [`BoardIds`] under its old name.
+pub use trax_model::board::BoardIds as Roles;
+pub use trax_model::board::BoardIds;
 
 /// Largest pose ambiguity (see [`TagPose::ambiguity`]) at which a tag's tilt counts in the
 /// lifted test.
@@ -380,16 +356,7 @@ impl TableFrame {
     }
 }
 
-/// `deg` wrapped into (-180, 180].
-pub fn wrap_deg(deg: f32) -> f32 {
-    let mut d = deg % 360.0;
-    if d > 180.0 {
-        d -= 360.0;
-    } else if d <= -180.0 {
-        d += 360.0;
-    }
-    d
-}
+pub use trax_model::rotation::wrap_deg;
 
 /// Camera-frame point where the ray through normalised `n` meets the plane `normal . X = dist`.
 fn ray_plane(normal: [f32; 3], dist: f32, n: [f32; 2]) -> Option<[f32; 3]> {
