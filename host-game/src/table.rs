@@ -9,6 +9,7 @@
 
 use std::collections::HashMap;
 
+use trax_model::{board, rotation};
 use trax_wire::{Board, CameraPose, Hello, Log, Msg, Stats};
 
 use crate::game::{BoardCorners, LinkState, TagInput, TagState, TickInput, Vec2};
@@ -66,20 +67,10 @@ pub struct TableModel {
     last_capture_us: u64,
 }
 
-/// A rotation vector (axis times angle, radians) as a row-major matrix (Rodrigues).
+/// A rotation vector (axis times angle, radians) as a row-major matrix (Rodrigues): the
+/// model crate's conversion, the inverse of the one the box sends with.
 pub fn rotvec_to_matrix(r: [f32; 3]) -> [[f32; 3]; 3] {
-    let th = (r[0] * r[0] + r[1] * r[1] + r[2] * r[2]).sqrt();
-    if th < 1e-9 {
-        return [[1.0, 0.0, 0.0], [0.0, 1.0, 0.0], [0.0, 0.0, 1.0]];
-    }
-    let (x, y, z) = (r[0] / th, r[1] / th, r[2] / th);
-    let (s, c) = th.sin_cos();
-    let v = 1.0 - c;
-    [
-        [c + x * x * v, x * y * v - z * s, x * z * v + y * s],
-        [y * x * v + z * s, c + y * y * v, y * z * v - x * s],
-        [z * x * v - y * s, z * y * v + x * s, c + z * z * v],
-    ]
+    rotation::matrix_from_rotvec(r)
 }
 
 /// The link's state as the game takes it: a lost port or an ended stream is "disconnected".
@@ -170,18 +161,8 @@ impl TableModel {
     fn camera_to_board(&self, c: &CameraPose) -> Option<[f32; 3]> {
         let b = self.board?;
         let r = rotvec_to_matrix(b.camera_from_board.rotvec_rad());
-        let t = b.camera_from_board.t_mm();
-        let p = c.t_mm();
-        let d = [p[0] - t[0], p[1] - t[1], p[2] - t[2]];
-        // board = R^T (cam - t)
-        let bx = r[0][0] * d[0] + r[1][0] * d[1] + r[2][0] * d[2];
-        let by = r[0][1] * d[0] + r[1][1] * d[1] + r[2][1] * d[2];
-        let rt = rotvec_to_matrix(c.rotvec_rad());
-        let xc = [rt[0][0], rt[1][0], rt[2][0]];
-        let ux = r[0][0] * xc[0] + r[1][0] * xc[1] + r[2][0] * xc[2];
-        let uy = r[0][1] * xc[0] + r[1][1] * xc[1] + r[2][1] * xc[2];
-        let ok = bx.is_finite() && by.is_finite() && (ux != 0.0 || uy != 0.0);
-        ok.then(|| [bx, by, uy.atan2(ux).to_degrees()])
+        let tag_r = rotvec_to_matrix(c.rotvec_rad());
+        board::planar_from_camera(&r, b.camera_from_board.t_mm(), &tag_r, c.t_mm())
     }
 
     /// The tags of the last Frame.

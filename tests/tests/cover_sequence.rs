@@ -16,6 +16,7 @@
 //! the dev profile. Figures are printed with `--nocapture`.
 
 use std::collections::BTreeMap;
+use trax_model::BoardOnTable;
 use trax_sim::scene::{Hand, Scenario, Scene, BOARD_AREA_MM};
 use trax_sim::{FrameTruth, SimSource};
 use trax_tracker::source::{Frame, FrameSource};
@@ -56,9 +57,9 @@ impl FrameSource for Sim {
     }
 }
 
-/// Board frame of `Scene::board_default`: origin at the upper-left tag, y toward the viewer.
+/// Board point of a table point of `Scene::board_default` (origin at the upper-left tag).
 fn to_board(x: f64, y: f64) -> [f64; 2] {
-    [x + BOARD_AREA_MM[0] / 2.0, BOARD_AREA_MM[1] / 2.0 - y]
+    BoardOnTable::centred(BOARD_AREA_MM).to_board([x, y])
 }
 
 /// Hand `k` at frame `f`: sliding in from 300 mm away, resting, sliding out; `None` when off.

@@ -9,16 +9,12 @@
 use host_game::link::{Endpoint, Link, LinkConfig};
 use std::sync::atomic::AtomicBool;
 use std::time::{Duration, Instant};
+use trax_model::BoardOnTable;
+use trax_sim::scene::BOARD_AREA_MM;
 use trax_tracker::source::FrameSource;
 use trax_wire::{Msg, TagState};
 use traxbox::daemon::{Daemon, Options};
 use traxbox::source::SimFrames;
-
-/// Board frame of `Scene::board_default`: origin at the upper-left tag (-210, 150) on the
-/// table, x toward the upper-right tag, y toward the lower side (table -y).
-fn to_board(x: f64, y: f64, theta: f64) -> (f64, f64, f64) {
-    (x + 210.0, 150.0 - y, -theta)
-}
 
 fn angle_diff(a: f64, b: f64) -> f64 {
     let d = (a - b).rem_euclid(360.0);
@@ -85,13 +81,16 @@ fn board_scene_arrives_at_the_host_with_true_ids_and_planar_poses() {
         );
     }
 
+    // Board frame of `Scene::board_default`: origin at the upper-left tag (-210, 150).
+    let board = BoardOnTable::centred(BOARD_AREA_MM);
     let (mut checked, mut worst_mm, mut worst_deg) = (0, 0.0f64, 0.0f64);
     for f in got.iter().filter(|f| f.seq >= 10) {
         let truth = &truths[f.seq as usize];
         // The scripted tag (the last one) moves; every other tag rests.
         let resting = &truth.tags[..truth.tags.len() - 1];
         for t in resting {
-            let (bx, by, bt) = to_board(t.planar.x_mm, t.planar.y_mm, t.planar.theta_deg);
+            let [bx, by, bt] =
+                board.to_board_pose([t.planar.x_mm, t.planar.y_mm, t.planar.theta_deg]);
             let entry = f
                 .tags
                 .iter()

@@ -19,7 +19,9 @@
 use std::path::{Path, PathBuf};
 use std::process::Command;
 use std::time::Instant;
+use trax_model::BoardOnTable;
 use trax_sim::render::FrameTruth;
+use trax_sim::scene::BOARD_AREA_MM;
 use trax_wire::{LogLevel, Msg, TagState};
 
 /// Distinct noise seeds rendered and looped by the feeder (the scene itself rests).
@@ -32,12 +34,6 @@ const YUYV_FRAMES: usize = 30;
 const TOL_MM: f64 = 3.0;
 /// Planar heading tolerance against the truth, degrees.
 const TOL_DEG: f64 = 1.5;
-
-/// Board frame of `Scene::board_default`: origin at the upper-left tag (-210, 150) on the
-/// table, x toward the upper-right tag, y toward the lower side (table -y).
-fn to_board(x: f64, y: f64, theta: f64) -> (f64, f64, f64) {
-    (x + 210.0, 150.0 - y, -theta)
-}
 
 fn angle_diff(a: f64, b: f64) -> f64 {
     let d = (a - b).rem_euclid(360.0);
@@ -192,6 +188,8 @@ fn check_tags(
     truth: &FrameTruth,
     what: &str,
 ) -> (usize, usize, f64, f64) {
+    // Board frame of `Scene::board_default`: origin at the upper-left tag (-210, 150).
+    let board = BoardOnTable::centred(BOARD_AREA_MM);
     let (mut checked, mut matched, mut worst_mm, mut worst_deg) = (0, 0, 0.0f64, 0.0f64);
     for f in frames
         .iter()
@@ -208,7 +206,8 @@ fn check_tags(
         }
         // IDs 4, 5 and 6 appear twice on the board: each true tag takes the nearest entry.
         for t in &truth.tags {
-            let (bx, by, bt) = to_board(t.planar.x_mm, t.planar.y_mm, t.planar.theta_deg);
+            let [bx, by, bt] =
+                board.to_board_pose([t.planar.x_mm, t.planar.y_mm, t.planar.theta_deg]);
             let best = f
                 .tags
                 .iter()

@@ -139,6 +139,14 @@ impl<T: Real> BoardOnTable<T> {
         }
     }
 
+    /// Board planar pose `[x_mm, y_mm, theta_deg]` of the table planar pose `p` (the same
+    /// three numbers in table mm and degrees): [`BoardOnTable::to_board`] and
+    /// [`BoardOnTable::to_board_deg`] at once.
+    pub fn to_board_pose(&self, p: [T; 3]) -> [T; 3] {
+        let [x, y] = self.to_board([p[0], p[1]]);
+        [x, y, self.to_board_deg(p[2])]
+    }
+
     /// Table angle of a board angle (the inverse of [`BoardOnTable::to_board_deg`]).
     pub fn to_table_deg(&self, board_deg: T) -> T {
         wrap_deg(self.yaw_deg() - board_deg)
@@ -174,6 +182,7 @@ mod tests {
         assert_eq!(b.to_board_deg(30.0), -30.0);
         assert_eq!(b.to_board_deg(-180.0), 180.0);
         assert_eq!(b.to_table_deg(-30.0), 30.0);
+        assert_eq!(b.to_board_pose([12.5, -40.0, 30.0]), [222.5, 190.0, -30.0]);
     }
 
     #[test]
@@ -181,7 +190,10 @@ mod tests {
         let b = BoardOnTable::from_tags([100.0, 50.0], [100.0, 350.0]).unwrap();
         // Board +x is table +y; board +y is table +x (clockwise from +y).
         let q = b.to_board([130.0, 90.0]);
-        assert!((q[0] - 40.0).abs() < 1e-12 && (q[1] - 30.0).abs() < 1e-12, "{q:?}");
+        assert!(
+            (q[0] - 40.0).abs() < 1e-12 && (q[1] - 30.0).abs() < 1e-12,
+            "{q:?}"
+        );
         let p = b.to_table(q);
         assert!((p[0] - 130.0).abs() < 1e-12 && (p[1] - 90.0).abs() < 1e-12);
         assert!((b.to_board_deg(0.0) - 90.0).abs() < 1e-12);

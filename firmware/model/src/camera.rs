@@ -279,7 +279,9 @@ mod tests {
             for j in 0..=40 {
                 let n = [-0.65 + 0.0325 * i as f64, -0.47 + 0.0235 * j as f64].map(T::lit);
                 let back = cam.undistort(cam.normalised_to_pixel(n));
-                let e = ((back[0] - n[0]) * cam.fx).abs().max(((back[1] - n[1]) * cam.fy).abs());
+                let e = ((back[0] - n[0]) * cam.fx)
+                    .abs()
+                    .max(((back[1] - n[1]) * cam.fy).abs());
                 worst = worst.max(e.to_f64());
             }
         }

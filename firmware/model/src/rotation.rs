@@ -29,10 +29,7 @@ pub fn matrix_from_rotvec<T: Real>(w: Vec3<T>) -> Mat3<T> {
     let th2 = dot(w, w);
     let th = th2.sqrt();
     let (a, b) = if th < T::lit(SERIES_BELOW_RAD) {
-        (
-            T::ONE - th2 / T::lit(6.0),
-            T::lit(0.5) - th2 / T::lit(24.0),
-        )
+        (T::ONE - th2 / T::lit(6.0), T::lit(0.5) - th2 / T::lit(24.0))
     } else {
         (th.sin() / th, (T::ONE - th.cos()) / th2)
     };
@@ -151,7 +148,10 @@ mod tests {
                 // Within 3e-6 rad of a half turn the axis comes from R + I, whose
                 // antisymmetric part (sin of the angle) then limits it to about 1e-5 rad.
                 let tol = if angle > 3.14 { 1e-5 } else { 2e-8 };
-                assert!(err < tol, "axis {axis:?} angle {angle}: {back:?}, error {err:e}");
+                assert!(
+                    err < tol,
+                    "axis {axis:?} angle {angle}: {back:?}, error {err:e}"
+                );
                 // And matrix -> rotvec -> matrix.
                 assert!(max_diff(&matrix_from_rotvec(back), &r) < tol);
             }
@@ -166,7 +166,10 @@ mod tests {
             let w = [0.3 * libm::sinf(t), -0.8 * libm::cosf(t), 0.52 * t];
             let back = rotvec_from_matrix(&matrix_from_rotvec(w));
             for i in 0..3 {
-                assert!((back[i] - w[i]).abs().to_degrees() < 1e-3, "{w:?} -> {back:?}");
+                assert!(
+                    (back[i] - w[i]).abs().to_degrees() < 1e-3,
+                    "{w:?} -> {back:?}"
+                );
             }
         }
     }

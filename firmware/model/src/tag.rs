@@ -84,7 +84,10 @@ pub fn material_at<T: Real>(code: u16, x: T, y: T) -> Material {
     } else if ax > mm(OUTER_HALF_MM) || ay > mm(OUTER_HALF_MM) {
         Material::Paper
     } else if ax < mm(DATA_HALF_MM) && ay < mm(DATA_HALF_MM) {
-        let (c, r) = (cell_index(x + mm(DATA_HALF_MM)), cell_index(mm(DATA_HALF_MM) - y));
+        let (c, r) = (
+            cell_index(x + mm(DATA_HALF_MM)),
+            cell_index(mm(DATA_HALF_MM) - y),
+        );
         if crate::dictionary::code_cell_is_ink(code, r, c) {
             Material::Ink
         } else {
@@ -135,14 +138,42 @@ mod tests {
     fn material_of_border_slot_cells_and_quiet_zone() {
         // Code with only bit 0 (top-left cell) and bit 8 (bottom-right cell) set.
         let code = 0b100_000_001;
-        assert_eq!(material_at(code, 0.0, 27.0f64), Material::Paper, "quiet zone");
+        assert_eq!(
+            material_at(code, 0.0, 27.0f64),
+            Material::Paper,
+            "quiet zone"
+        );
         assert_eq!(material_at(code, 0.0, 31.0f64), Material::Outside);
         assert_eq!(material_at(code, 0.0, 20.0f64), Material::Paper, "slot");
-        assert_eq!(material_at(code, 9.5, 20.0f64), Material::Ink, "beside the slot");
-        assert_eq!(material_at(code, 0.0, -20.0f64), Material::Ink, "bottom border");
-        assert_eq!(material_at(code, -10.0, 10.0f64), Material::Ink, "cell (0, 0)");
-        assert_eq!(material_at(code, 0.0, 10.0f64), Material::Paper, "cell (0, 1)");
-        assert_eq!(material_at(code, 10.0, -10.0f32), Material::Ink, "cell (2, 2)");
-        assert_eq!(material_at(code, 0.0, 0.0f32), Material::Paper, "cell (1, 1)");
+        assert_eq!(
+            material_at(code, 9.5, 20.0f64),
+            Material::Ink,
+            "beside the slot"
+        );
+        assert_eq!(
+            material_at(code, 0.0, -20.0f64),
+            Material::Ink,
+            "bottom border"
+        );
+        assert_eq!(
+            material_at(code, -10.0, 10.0f64),
+            Material::Ink,
+            "cell (0, 0)"
+        );
+        assert_eq!(
+            material_at(code, 0.0, 10.0f64),
+            Material::Paper,
+            "cell (0, 1)"
+        );
+        assert_eq!(
+            material_at(code, 10.0, -10.0f32),
+            Material::Ink,
+            "cell (2, 2)"
+        );
+        assert_eq!(
+            material_at(code, 0.0, 0.0f32),
+            Material::Paper,
+            "cell (1, 1)"
+        );
     }
 }

@@ -28,13 +28,21 @@ pub const PAPER_HALF_FRACTION: f64 = 0.5 + QUIET_FRACTION;
 /// Grid lines along the tag's x axis at S = 50 mm: paper edge, outer square, data window,
 /// slot ends, cell edges.
 const U_LINES: [f64; 10] = {
-    let (p, o, d) = (PAPER_HALF_MM as f64, OUTER_HALF_MM as f64, DATA_HALF_MM as f64);
+    let (p, o, d) = (
+        PAPER_HALF_MM as f64,
+        OUTER_HALF_MM as f64,
+        DATA_HALF_MM as f64,
+    );
     let (s, c) = (SLOT_HALF_LENGTH_MM as f64, d - CELL_MM as f64);
     [-p, -o, -d, -s, -c, c, s, d, o, p]
 };
 /// Grid lines along the tag's y axis at S = 50 mm (the slot spans 19..21).
 const V_LINES: [f64; 10] = {
-    let (p, o, d) = (PAPER_HALF_MM as f64, OUTER_HALF_MM as f64, DATA_HALF_MM as f64);
+    let (p, o, d) = (
+        PAPER_HALF_MM as f64,
+        OUTER_HALF_MM as f64,
+        DATA_HALF_MM as f64,
+    );
     let c = d - CELL_MM as f64;
     let (s0, s1) = (SLOT_INNER_Y_MM as f64, SLOT_OUTER_Y_MM as f64);
     [-p, -o, -d, -c, c, d, s0, s1, o, p]

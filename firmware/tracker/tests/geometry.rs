@@ -49,18 +49,9 @@ fn axis_angle(axis: [f64; 3], angle: f64) -> M3 {
     ]
 }
 
-/// Truth projection in f64 (same model as CameraModel).
+/// Truth projection in f64: the same lens model as the tracker's, in double precision.
 fn project64(cam: &CameraModel, p: [f64; 3]) -> [f64; 2] {
-    let (x, y) = (p[0] / p[2], p[1] / p[2]);
-    let [k1, k2, p1, p2, k3] = cam.dist.map(|d| d as f64);
-    let r2 = x * x + y * y;
-    let radial = 1.0 + r2 * (k1 + r2 * (k2 + r2 * k3));
-    let xd = x * radial + 2.0 * p1 * x * y + p2 * (r2 + 2.0 * x * x);
-    let yd = y * radial + p1 * (r2 + 2.0 * y * y) + 2.0 * p2 * x * y;
-    [
-        cam.fx as f64 * xd + cam.cx as f64,
-        cam.fy as f64 * yd + cam.cy as f64,
-    ]
+    cam.cast::<f64>().project(p)
 }
 
 /// A random tag pose: centre at depth `depth` somewhere in view, facing the camera, tilted

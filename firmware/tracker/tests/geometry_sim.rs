@@ -6,6 +6,7 @@
 //! y toward the lower side and z into the table, so y and angles change sign.
 //! Figures are printed with `--nocapture`.
 
+use trax_model::BoardOnTable;
 use trax_sim::render::Renderer;
 use trax_sim::scene::{Scenario, Scene, BOARD_AREA_MM};
 use trax_tracker::camera::CameraModel;
@@ -20,10 +21,10 @@ fn camera_model(scene: &Scene) -> CameraModel {
     c.model()
 }
 
-/// Simulator table (x, y, theta) -> board (x, y, theta).
+/// Simulator table (x, y, theta) -> board (x, y, theta) of `Scene::board_default`.
 fn to_board(x: f64, y: f64, theta: f64) -> (f64, f64, f64) {
-    let (hx, hy) = (BOARD_AREA_MM[0] / 2.0, BOARD_AREA_MM[1] / 2.0);
-    (x + hx, hy - y, -theta)
+    let [bx, by, bt] = BoardOnTable::centred(BOARD_AREA_MM).to_board_pose([x, y, theta]);
+    (bx, by, bt)
 }
 
 fn median(v: &mut [f64]) -> f64 {

@@ -93,14 +93,10 @@ fn corners(
         let pb = [pb[0] + tag.x, pb[1] + tag.y, pb[2] - tag.lift];
         let pc = mv(rcb, pb);
         let pc = [pc[0] + tcb[0], pc[1] + tcb[1], pc[2] + tcb[2]];
-        let (x, y) = (pc[0] / pc[2], pc[1] / pc[2]);
-        let [k1, k2, p1, p2, k3] = cam.dist.map(|d| d as f64);
-        let r2 = x * x + y * y;
-        let radial = 1.0 + r2 * (k1 + r2 * (k2 + r2 * k3));
-        let xd = x * radial + 2.0 * p1 * x * y + p2 * (r2 + 2.0 * x * x);
-        let yd = y * radial + p1 * (r2 + 2.0 * y * y) + 2.0 * p2 * x * y;
-        let u = cam.fx as f64 * xd + cam.cx as f64 + sigma * rng.gauss();
-        let v = cam.fy as f64 * yd + cam.cy as f64 + sigma * rng.gauss();
+        // The truth goes through the same lens model, in f64.
+        let [u, v] = cam.cast::<f64>().project(pc);
+        let u = u + sigma * rng.gauss();
+        let v = v + sigma * rng.gauss();
         if !(0.0..=639.0).contains(&u) || !(0.0..=479.0).contains(&v) {
             return None;
         }

@@ -483,7 +483,7 @@ mod covered {
 
     /// Simulator table (x, y) -> board (x, y) of `Scene::board_default`.
     pub fn to_board(x: f64, y: f64) -> [f64; 2] {
-        [x + BOARD_AREA_MM[0] / 2.0, BOARD_AREA_MM[1] / 2.0 - y]
+        trax_model::BoardOnTable::centred(BOARD_AREA_MM).to_board([x, y])
     }
 
     pub fn dist(p: trax_tracker::table::Planar, b: [f64; 2]) -> f64 {

@@ -24,36 +24,10 @@ use trax_tracker::table::{Roles, TableFrame};
 use trax_tracker::track::{TrackParams, TrackState};
 use trax_wire::{CameraPose, LogLevel, Msg, PlanarPose, TagEntry, TagState, MAX_PACKET};
 
-/// Rotation vector (axis times angle, radians) of a rotation matrix.
+/// Rotation vector (axis times angle, radians) of a rotation matrix: the model crate's
+/// conversion, the inverse of the host's.
 pub fn rotvec(r: &[[f32; 3]; 3]) -> [f32; 3] {
-    let tr = r[0][0] + r[1][1] + r[2][2];
-    let c = ((tr - 1.0) * 0.5).clamp(-1.0, 1.0);
-    let angle = c.acos();
-    let v = [r[2][1] - r[1][2], r[0][2] - r[2][0], r[1][0] - r[0][1]];
-    let s = angle.sin();
-    if s.abs() < 1e-4 {
-        if angle < 1.0 {
-            // Near identity: the antisymmetric part is the rotation vector.
-            return [v[0] * 0.5, v[1] * 0.5, v[2] * 0.5];
-        }
-        // Near a half turn: the axis is the column of (R + I) with the largest norm.
-        let mut best = [0.0f32; 3];
-        let mut best_n = -1.0f32;
-        for (c, unit) in [[1.0, 0.0, 0.0], [0.0, 1.0, 0.0], [0.0, 0.0, 1.0]]
-            .iter()
-            .enumerate()
-        {
-            let col = [r[0][c] + unit[0], r[1][c] + unit[1], r[2][c] + unit[2]];
-            let n = (col[0] * col[0] + col[1] * col[1] + col[2] * col[2]).sqrt();
-            if n > best_n {
-                best_n = n;
-                best = [col[0] / n, col[1] / n, col[2] / n];
-            }
-        }
-        return [best[0] * angle, best[1] * angle, best[2] * angle];
-    }
-    let k = angle / (2.0 * s);
-    [v[0] * k, v[1] * k, v[2] * k]
+    trax_model::rotation::rotvec_from_matrix(r)
 }
 
 /// The Board message for a table frame (`None` when a value is out of the wire's range).

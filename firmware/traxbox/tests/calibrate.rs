@@ -4,6 +4,7 @@
 //! Figures are printed with `--nocapture`.
 
 use nalgebra::{Rotation3, Vector3};
+use trax_model::BoardOnTable;
 use trax_sim::calibration::{calibration_views, CalibrationSheet, CalibrationView, Paper};
 use trax_sim::scene::{Scenario, Scene, BOARD_AREA_MM};
 use trax_sim::{Camera, CameraPlacement, Renderer};
@@ -137,9 +138,10 @@ fn known_lenses_are_recovered_from_16_views() {
     );
 }
 
+/// Simulator table (x, y, theta) -> board (x, y, theta) of `Scene::board_default`.
 fn to_board(x: f64, y: f64, theta: f64) -> (f64, f64, f64) {
-    let (hx, hy) = (BOARD_AREA_MM[0] / 2.0, BOARD_AREA_MM[1] / 2.0);
-    (x + hx, hy - y, -theta)
+    let [bx, by, bt] = BoardOnTable::centred(BOARD_AREA_MM).to_board_pose([x, y, theta]);
+    (bx, by, bt)
 }
 
 #[test]

@@ -1,8 +1,9 @@
 //! The camera view: the board scene projected through the box's camera, as the box sees it.
 //!
 //! Board points (mm, z into the table) go through the Board message's camera-from-board
-//! transform and the Hello intrinsics (radial distortion k1, k2 applied, as the lens bends
-//! the real image), then scale from the camera's image into the view's area.
+//! transform and the Hello intrinsics with all five distortion coefficients (the model
+//! crate's lens, the one the box measured with), then scale from the camera's image into
+//! the view's area.
 
 use tiny_skia::Pixmap;
 
@@ -10,18 +11,15 @@ use super::{fill_poly, fill_rect, kind_colour, polyline, text, Area, Scene};
 use super::{BACKGROUND, BOARD, GHOST_ALPHA, JOINED, NEXT, RAIL, TRACK, TRAIN};
 use crate::game::{Presence, TrackKind, Vec2};
 use crate::table::{rotvec_to_matrix, TableModel};
+use trax_model::board::board_to_camera;
+use trax_model::CameraModel;
 
 /// Board mm -> camera-view pixels for one frame.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct CameraProjection {
     r: [[f32; 3]; 3],
     t: [f32; 3],
-    fx: f32,
-    fy: f32,
-    cx: f32,
-    cy: f32,
-    k1: f32,
-    k2: f32,
+    lens: CameraModel<f32>,
     scale: f32,
     offset: (f32, f32),
 }
@@ -31,20 +29,21 @@ impl CameraProjection {
     pub fn from_table(table: &TableModel, area: Area) -> Option<Self> {
         let h = table.hello()?;
         let b = table.board()?;
-        let ok = h.fx > 0.0 && h.fy > 0.0 && h.width > 0 && h.height > 0;
-        if !ok {
+        let lens = CameraModel {
+            fx: h.fx,
+            fy: h.fy,
+            cx: h.cx,
+            cy: h.cy,
+            dist: h.dist,
+        };
+        if !(lens.is_valid() && h.width > 0 && h.height > 0) {
             return None;
         }
         let scale = (area.w / f32::from(h.width)).min(area.h / f32::from(h.height));
         Some(Self {
             r: rotvec_to_matrix(b.camera_from_board.rotvec_rad()),
             t: b.camera_from_board.t_mm(),
-            fx: h.fx,
-            fy: h.fy,
-            cx: h.cx,
-            cy: h.cy,
-            k1: h.dist[0],
-            k2: h.dist[1],
+            lens,
             scale,
             offset: (
                 area.x + (area.w - f32::from(h.width) * scale) / 2.0,
@@ -55,20 +54,11 @@ impl CameraProjection {
 
     /// View pixel of board point (x, y, z) (z into the table), or None behind the camera.
     pub fn project(&self, p: [f32; 3]) -> Option<(f32, f32)> {
-        let r = &self.r;
-        let c = [
-            r[0][0] * p[0] + r[0][1] * p[1] + r[0][2] * p[2] + self.t[0],
-            r[1][0] * p[0] + r[1][1] * p[1] + r[1][2] * p[2] + self.t[1],
-            r[2][0] * p[0] + r[2][1] * p[1] + r[2][2] * p[2] + self.t[2],
-        ];
+        let c = board_to_camera(&self.r, self.t, p);
         if c[2] < 1.0 {
             return None;
         }
-        let (x, y) = (c[0] / c[2], c[1] / c[2]);
-        let r2 = x * x + y * y;
-        let k = 1.0 + self.k1 * r2 + self.k2 * r2 * r2;
-        let u = self.fx * x * k + self.cx;
-        let v = self.fy * y * k + self.cy;
+        let [u, v] = self.lens.project(c);
         Some((
             self.offset.0 + u * self.scale,
             self.offset.1 + v * self.scale,
@@ -244,4 +234,79 @@ pub(super) fn draw(p: &mut Pixmap, area: Area, proj: Option<&CameraProjection>, 
         [200, 200, 200],
         "camera view",
     );
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use trax_wire::{Board, CameraPose, Hello, Msg};
+
+    /// A table whose box looks straight down from 700 mm above board point (210, 150),
+    /// through a lens with distortion `dist`, drawn 1:1 into a 640 x 480 area.
+    fn projection(dist: [f32; 5]) -> CameraProjection {
+        let mut t = TableModel::new();
+        t.apply(&Msg::Hello(Hello {
+            protocol: trax_wire::PROTOCOL_VERSION,
+            firmware: trax_wire::heapless::String::new(),
+            width: 640,
+            height: 480,
+            fx: 560.0,
+            fy: 560.0,
+            cx: 319.5,
+            cy: 239.5,
+            dist,
+            tag_size_mm: 50.0,
+            family: trax_wire::heapless::String::new(),
+            codes: trax_wire::heapless::Vec::new(),
+        }));
+        t.apply(&Msg::Board(Board {
+            camera_from_board: CameraPose::from_rotvec_mm([0.0; 3], [-210.0, -150.0, 700.0])
+                .expect("in range"),
+            corners: [[0, 0], [4200, 0], [4200, 3000], [0, 3000]],
+        }));
+        let area = Area {
+            x: 0.0,
+            y: 0.0,
+            w: 640.0,
+            h: 480.0,
+        };
+        CameraProjection::from_table(&t, area).expect("hello and board")
+    }
+
+    #[test]
+    fn camera_view_applies_all_five_distortion_coefficients() {
+        // Board corner (0, 0) is 210 mm left and 150 mm up of the optical axis at 700 mm:
+        // normalised (-0.3, -0.2142857).
+        let (x, y) = (-210.0f32 / 700.0, -150.0f32 / 700.0);
+        let pinhole = projection([0.0; 5]).project([0.0, 0.0, 0.0]).unwrap();
+        assert!(
+            (pinhole.0 - (319.5 + 560.0 * x)).abs() < 1e-3,
+            "{pinhole:?}"
+        );
+        assert!(
+            (pinhole.1 - (239.5 + 560.0 * y)).abs() < 1e-3,
+            "{pinhole:?}"
+        );
+        // Tangential p1 = 0.01 alone moves the point by fx (2 p1 x y, p1 (r2 + 2 y^2)):
+        // 0.72 px right and 1.28 px down of the pinhole pixel; a k1/k2-only view ignored it.
+        let p1 = projection([0.0, 0.0, 0.01, 0.0, 0.0])
+            .project([0.0, 0.0, 0.0])
+            .unwrap();
+        let (r2, dx, dy) = (
+            x * x + y * y,
+            2.0 * 0.01 * x * y,
+            0.01 * (x * x + 3.0 * y * y),
+        );
+        assert!((r2 - 0.1359).abs() < 1e-4);
+        assert!((p1.0 - pinhole.0 - 560.0 * dx).abs() < 1e-3, "{p1:?}");
+        assert!((p1.1 - pinhole.1 - 560.0 * dy).abs() < 1e-3, "{p1:?}");
+        assert!((560.0 * dx - 0.72).abs() < 0.01 && (560.0 * dy - 1.2754).abs() < 0.01);
+        // k3 counts too: r^6 = 0.00251 of 0.5 moves x by 560 * 0.3 * 0.5 * 0.00251 = 0.21 px.
+        let k3 = projection([0.0, 0.0, 0.0, 0.0, 0.5])
+            .project([0.0, 0.0, 0.0])
+            .unwrap();
+        let moved = 560.0 * x * 0.5 * r2 * r2 * r2;
+        assert!((k3.0 - pinhole.0 - moved).abs() < 1e-3, "{k3:?}");
+        assert!((moved + 0.2109).abs() < 0.01, "{moved}");
+    }
 }
