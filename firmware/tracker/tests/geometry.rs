@@ -37,16 +37,10 @@ fn mul(a: &M3, b: &M3) -> M3 {
     core::array::from_fn(|i| core::array::from_fn(|j| (0..3).map(|k| a[i][k] * b[k][j]).sum()))
 }
 
+/// Rotation by `angle` radians about `axis` (any length): the model's Rodrigues in f64.
 fn axis_angle(axis: [f64; 3], angle: f64) -> M3 {
     let n = (axis[0] * axis[0] + axis[1] * axis[1] + axis[2] * axis[2]).sqrt();
-    let [x, y, z] = [axis[0] / n, axis[1] / n, axis[2] / n];
-    let (s, c) = angle.sin_cos();
-    let v = 1.0 - c;
-    [
-        [c + x * x * v, x * y * v - z * s, x * z * v + y * s],
-        [y * x * v + z * s, c + y * y * v, y * z * v - x * s],
-        [z * x * v - y * s, z * y * v + x * s, c + z * z * v],
-    ]
+    trax_model::rotation::matrix_from_rotvec(axis.map(|a| a / n * angle))
 }
 
 /// Truth projection in f64: the same lens model as the tracker's, in double precision.

@@ -347,52 +347,27 @@ impl Lens {
         }
     }
 
+    /// The shared lens model (`trax_model`) with these values.
+    pub fn model(&self) -> trax_model::CameraModel<f64> {
+        trax_model::CameraModel {
+            fx: self.fx,
+            fy: self.fy,
+            cx: self.cx,
+            cy: self.cy,
+            dist: self.dist,
+        }
+    }
+
     /// Pixel of camera-frame point `p` (distortion applied); points at or behind the camera
     /// are pushed just in front of it so the result stays finite.
     pub fn project(&self, p: Vector3<f64>) -> [f64; 2] {
         let z = p.z.max(1e-9);
-        let (x, y) = (p.x / z, p.y / z);
-        let [k1, k2, p1, p2, k3] = self.dist;
-        let r2 = x * x + y * y;
-        let radial = 1.0 + r2 * (k1 + r2 * (k2 + r2 * k3));
-        let xd = x * radial + 2.0 * p1 * x * y + p2 * (r2 + 2.0 * x * x);
-        let yd = y * radial + p1 * (r2 + 2.0 * y * y) + 2.0 * p2 * x * y;
-        [self.fx * xd + self.cx, self.fy * yd + self.cy]
+        self.model().normalised_to_pixel([p.x / z, p.y / z])
     }
 
     /// The normalised ray `(x, y)` (z = 1) seen at `pixel`, by Newton's method.
     pub fn undistort(&self, pixel: [f64; 2]) -> [f64; 2] {
-        let t = [
-            (pixel[0] - self.cx) / self.fx,
-            (pixel[1] - self.cy) / self.fy,
-        ];
-        let mut n = t;
-        for _ in 0..30 {
-            let h = 1e-7;
-            let f = |n: [f64; 2]| {
-                let q = self.project(Vector3::new(n[0], n[1], 1.0));
-                [(q[0] - self.cx) / self.fx, (q[1] - self.cy) / self.fy]
-            };
-            let d = f(n);
-            let r = [d[0] - t[0], d[1] - t[1]];
-            let dx = f([n[0] + h, n[1]]);
-            let dy = f([n[0], n[1] + h]);
-            let j = [
-                [(dx[0] - d[0]) / h, (dy[0] - d[0]) / h],
-                [(dx[1] - d[1]) / h, (dy[1] - d[1]) / h],
-            ];
-            let det = j[0][0] * j[1][1] - j[0][1] * j[1][0];
-            if !det.is_finite() || det.abs() < 1e-12 {
-                break;
-            }
-            let sx = (j[1][1] * r[0] - j[0][1] * r[1]) / det;
-            let sy = (j[0][0] * r[1] - j[1][0] * r[0]) / det;
-            n = [n[0] - sx, n[1] - sy];
-            if sx.abs() + sy.abs() < 1e-12 {
-                break;
-            }
-        }
-        n
+        self.model().undistort(pixel)
     }
 }
 
