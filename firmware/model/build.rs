@@ -1,36 +1,15 @@
 //! Generates the trax9 dictionary (see docs/tag-spec.md, "Identity") by an exhaustive,
 //! deterministic clique search, so the code list is derived, not typed in.
 //!
-//! The search is the only place the dictionary's rules are applied; `src/dictionary.rs`
-//! checks the result against them again in its tests.
+//! The rules (rotation, minimum distance, set cells) are `src/rules.rs`, the same file the
+//! crate serves them from; `src/dictionary.rs` checks the result against them in its tests.
 
 use std::{env, fs, path::PathBuf};
 
-/// Rotates a 3x3 code by 90 degrees clockwise (bit b = 3r + c).
-fn rot90(code: u16) -> u16 {
-    let mut out = 0;
-    for r in 0..3 {
-        for c in 0..3 {
-            // The cell that lands at (r, c) after a clockwise turn came from (2 - c, r).
-            if code >> (3 * (2 - c) + r) & 1 == 1 {
-                out |= 1 << (3 * r + c);
-            }
-        }
-    }
-    out
-}
+#[path = "src/rules.rs"]
+mod rules;
 
-/// True when `a` is at least 3 bits from `b` and from each rotation of `b`.
-fn compatible(a: u16, b: u16) -> bool {
-    let mut r = b;
-    for _ in 0..4 {
-        if (a ^ r).count_ones() < 3 {
-            return false;
-        }
-        r = rot90(r);
-    }
-    true
-}
+use rules::{compatible, SET_CELLS};
 
 fn search(cur: &mut Vec<u16>, cand: &[u16], target: usize) -> bool {
     if cur.len() >= target {
@@ -56,9 +35,9 @@ fn search(cur: &mut Vec<u16>, cand: &[u16], target: usize) -> bool {
 
 fn main() {
     println!("cargo:rerun-if-changed=build.rs");
-    // Codes with 2..=7 set cells only: an all-paper or all-ink window reads as no tag.
+    println!("cargo:rerun-if-changed=src/rules.rs");
     let cands: Vec<u16> = (0u16..512)
-        .filter(|c| (2..=7).contains(&c.count_ones()))
+        .filter(|c| SET_CELLS.contains(&c.count_ones()))
         .collect();
     let mut dict = Vec::new();
     assert!(search(&mut dict, &cands, 13), "no 13-code trax9 dictionary");

@@ -15,29 +15,10 @@ pub const FAMILY: &str = "trax9";
 /// Number of codes in the dictionary (valid IDs are `0..DICTIONARY_LEN`).
 pub const DICTIONARY_LEN: usize = CODES.len();
 
-/// Guaranteed Hamming distance between codes and rotations of other codes.
-pub const MIN_DISTANCE: u32 = 3;
+pub use crate::rules::{compatible, rot90, MIN_DISTANCE, SET_CELLS};
 
 /// Largest number of bit errors that can be corrected without risking another ID.
 pub const MAX_CORRECTABLE: u32 = (MIN_DISTANCE - 1) / 2;
-
-/// Rotates a 3x3 word by 90 degrees clockwise (as seen on the printed face).
-pub const fn rot90(code: u16) -> u16 {
-    let mut out = 0u16;
-    let mut r = 0;
-    while r < 3 {
-        let mut c = 0;
-        while c < 3 {
-            // The cell that lands at (r, c) after a clockwise turn came from (2 - c, r).
-            if (code >> (3 * (2 - c) + r)) & 1 == 1 {
-                out |= 1 << (3 * r + c);
-            }
-            c += 1;
-        }
-        r += 1;
-    }
-    out
-}
 
 /// The code of tag `id`, or `None` when `id` is not in the dictionary.
 #[inline]
@@ -133,9 +114,10 @@ mod tests {
             ]
         );
         assert_eq!(min_distance_under_rotation(), 3);
+        assert!(compatible(CODES[0], CODES[1]) && !compatible(CODES[0], CODES[0] ^ 1));
         for (i, &a) in CODES.iter().enumerate() {
             let w = a.count_ones();
-            assert!((2..=7).contains(&w), "code {i} has {w} set cells");
+            assert!(SET_CELLS.contains(&w), "code {i} has {w} set cells");
             for (j, &b) in CODES.iter().enumerate() {
                 let mut r = b;
                 for turn in 0..4 {

@@ -23,6 +23,7 @@ pub mod dictionary;
 pub mod linalg;
 pub mod real;
 pub mod rotation;
+mod rules;
 pub mod tag;
 
 pub use board::{BoardIds, BoardOnTable};

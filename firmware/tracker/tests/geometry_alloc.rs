@@ -8,8 +8,8 @@
 
 use std::alloc::{GlobalAlloc, Layout, System};
 use std::cell::Cell;
+use trax_model::tag::Material;
 use trax_tracker::camera::CameraModel;
-use trax_tracker::code::cell_is_ink;
 use trax_tracker::params::{Limits, Params};
 use trax_tracker::pipeline::Pipeline;
 use trax_tracker::table::{Roles, TableError};
@@ -60,22 +60,12 @@ struct Placed {
 /// Ink (true), paper (false) or outside the tag's quiet zone (None) at tag-frame (x, y) mm.
 fn tag_ink(id: u16, x: f64, y: f64) -> Option<bool> {
     let s = TAG_MM / 50.0;
-    let (x, y) = (x / s, y / s);
-    if x.abs() > 30.0 || y.abs() > 30.0 {
-        return None;
+    let code = trax_tracker::code::code_of(id).unwrap_or(0);
+    match trax_model::tag::material_at(code, x / s, y / s) {
+        Material::Outside => None,
+        Material::Paper => Some(false),
+        Material::Ink => Some(true),
     }
-    if x.abs() > 25.0 || y.abs() > 25.0 {
-        return Some(false);
-    }
-    if x.abs() <= 9.0 && (19.0..=21.0).contains(&y) {
-        return Some(false);
-    }
-    if x.abs() > 15.0 || y.abs() > 15.0 {
-        return Some(true);
-    }
-    let c = ((x + 15.0) / 10.0).floor().clamp(0.0, 2.0) as usize;
-    let r = ((15.0 - y) / 10.0).floor().clamp(0.0, 2.0) as usize;
-    Some(cell_is_ink(id, r, c))
 }
 
 /// Board -> camera: a camera 620 mm from the board centre, tilted `tilt` degrees about x.
