@@ -138,7 +138,9 @@ mod tests {
             [-0.36, 0.48, 0.8],
         ];
         for axis in axes {
-            for angle in [0.0, 1e-7, 5e-5, 1e-3, 0.3, 1.0, 2.0, 3.0, 3.14159] {
+            // The last angle is 3e-6 rad short of a half turn.
+            let near_half_turn = core::f64::consts::PI - 3e-6;
+            for angle in [0.0, 1e-7, 5e-5, 1e-3, 0.3, 1.0, 2.0, 3.0, near_half_turn] {
                 let w: [f64; 3] = axis.map(|a| a * angle);
                 let r = matrix_from_rotvec(w);
                 // Orthonormal: R R^T = I.
@@ -147,7 +149,7 @@ mod tests {
                 let err = (0..3).map(|i| (back[i] - w[i]).abs()).fold(0.0, f64::max);
                 // Within 3e-6 rad of a half turn the axis comes from R + I, whose
                 // antisymmetric part (sin of the angle) then limits it to about 1e-5 rad.
-                let tol = if angle > 3.14 { 1e-5 } else { 2e-8 };
+                let tol = if angle > 3.1 { 1e-5 } else { 2e-8 };
                 assert!(
                     err < tol,
                     "axis {axis:?} angle {angle}: {back:?}, error {err:e}"
