@@ -37,30 +37,15 @@ fn mul(a: &M3, b: &M3) -> M3 {
     core::array::from_fn(|i| core::array::from_fn(|j| (0..3).map(|k| a[i][k] * b[k][j]).sum()))
 }
 
+/// Rotation by `angle` radians about `axis` (any length): the model's Rodrigues in f64.
 fn axis_angle(axis: [f64; 3], angle: f64) -> M3 {
     let n = (axis[0] * axis[0] + axis[1] * axis[1] + axis[2] * axis[2]).sqrt();
-    let [x, y, z] = [axis[0] / n, axis[1] / n, axis[2] / n];
-    let (s, c) = angle.sin_cos();
-    let v = 1.0 - c;
-    [
-        [c + x * x * v, x * y * v - z * s, x * z * v + y * s],
-        [y * x * v + z * s, c + y * y * v, y * z * v - x * s],
-        [z * x * v - y * s, z * y * v + x * s, c + z * z * v],
-    ]
+    trax_model::rotation::matrix_from_rotvec(axis.map(|a| a / n * angle))
 }
 
-/// Truth projection in f64 (same model as CameraModel).
+/// Truth projection in f64: the same lens model as the tracker's, in double precision.
 fn project64(cam: &CameraModel, p: [f64; 3]) -> [f64; 2] {
-    let (x, y) = (p[0] / p[2], p[1] / p[2]);
-    let [k1, k2, p1, p2, k3] = cam.dist.map(|d| d as f64);
-    let r2 = x * x + y * y;
-    let radial = 1.0 + r2 * (k1 + r2 * (k2 + r2 * k3));
-    let xd = x * radial + 2.0 * p1 * x * y + p2 * (r2 + 2.0 * x * x);
-    let yd = y * radial + p1 * (r2 + 2.0 * y * y) + 2.0 * p2 * x * y;
-    [
-        cam.fx as f64 * xd + cam.cx as f64,
-        cam.fy as f64 * yd + cam.cy as f64,
-    ]
+    cam.cast::<f64>().project(p)
 }
 
 /// A random tag pose: centre at depth `depth` somewhere in view, facing the camera, tilted

@@ -39,16 +39,10 @@ fn mv(a: &M3, v: [f64; 3]) -> [f64; 3] {
     core::array::from_fn(|i| a[i][0] * v[0] + a[i][1] * v[1] + a[i][2] * v[2])
 }
 
+/// Rotation by `angle` radians about `axis` (any length): the model's Rodrigues in f64.
 fn axis_angle(axis: [f64; 3], angle: f64) -> M3 {
     let n = (axis[0] * axis[0] + axis[1] * axis[1] + axis[2] * axis[2]).sqrt();
-    let [x, y, z] = [axis[0] / n, axis[1] / n, axis[2] / n];
-    let (s, c) = angle.sin_cos();
-    let v = 1.0 - c;
-    [
-        [c + x * x * v, x * y * v - z * s, x * z * v + y * s],
-        [y * x * v + z * s, c + y * y * v, y * z * v - x * s],
-        [z * x * v - y * s, z * y * v + x * s, c + z * z * v],
-    ]
+    trax_model::rotation::matrix_from_rotvec(axis.map(|a| a / n * angle))
 }
 
 const TAG_MM: f64 = 50.0;
@@ -93,14 +87,10 @@ fn corners(
         let pb = [pb[0] + tag.x, pb[1] + tag.y, pb[2] - tag.lift];
         let pc = mv(rcb, pb);
         let pc = [pc[0] + tcb[0], pc[1] + tcb[1], pc[2] + tcb[2]];
-        let (x, y) = (pc[0] / pc[2], pc[1] / pc[2]);
-        let [k1, k2, p1, p2, k3] = cam.dist.map(|d| d as f64);
-        let r2 = x * x + y * y;
-        let radial = 1.0 + r2 * (k1 + r2 * (k2 + r2 * k3));
-        let xd = x * radial + 2.0 * p1 * x * y + p2 * (r2 + 2.0 * x * x);
-        let yd = y * radial + p1 * (r2 + 2.0 * y * y) + 2.0 * p2 * x * y;
-        let u = cam.fx as f64 * xd + cam.cx as f64 + sigma * rng.gauss();
-        let v = cam.fy as f64 * yd + cam.cy as f64 + sigma * rng.gauss();
+        // The truth goes through the same lens model, in f64.
+        let [u, v] = cam.cast::<f64>().project(pc);
+        let u = u + sigma * rng.gauss();
+        let v = v + sigma * rng.gauss();
         if !(0.0..=639.0).contains(&u) || !(0.0..=479.0).contains(&v) {
             return None;
         }
