@@ -49,7 +49,7 @@ fn ns_clock() -> impl FnMut() -> u64 {
 
 fn trax9(c: &mut Criterion, f: &Frame) {
     let view = GrayView::grey(&f.pixels, W, H).expect("view");
-    let mut det = Detector::new(W, H, Params::default(), Limits::default());
+    let mut det = Detector::boxed(W, H, Params::default(), Limits::default()).expect("tracker storage");
     let found = det.detect(&view).expect("detect").len();
     println!("trax9: {found} of {TAGS} tags detected on the benchmark frame");
 
@@ -91,7 +91,7 @@ fn pipeline(c: &mut Criterion) {
     let mut renderer = Renderer::new(W, H).expect("renderer");
     renderer.render(&scene, SEED).expect("render");
     let view = GrayView::grey(renderer.pixels(), W, H).expect("view");
-    let mut p = Pipeline::new(
+    let mut p = Pipeline::boxed(
         W,
         H,
         Params::default(),
@@ -100,7 +100,7 @@ fn pipeline(c: &mut Criterion) {
         scene.tags[0].size_mm as f32,
         Roles::default(),
         TrackParams::default(),
-    );
+    ).expect("tracker storage");
     // Settle the tracks and the table frame so the timed frames are steady-state ones.
     let mut t_us = 0u64;
     for _ in 0..10 {

@@ -73,7 +73,7 @@ fn geometry(c: &mut Criterion) {
             quality: 1.0,
         })
         .collect();
-    let mut tracker = Tracker::new(TrackParams::default(), 32);
+    let mut tracker = Tracker::boxed(TrackParams::default(), 32).expect("tracker storage");
     c.bench_function("Tracker::update (16 resting tags)", |b| {
         b.iter(|| tracker.update(black_box(&obs)).len())
     });

@@ -38,7 +38,7 @@ fn main() -> Result<(), String> {
     let hands = renderer.pixels().to_vec();
     let start = std::time::Instant::now();
     let mut clock = move || start.elapsed().as_nanos() as u64;
-    let mut p = Pipeline::new(
+    let mut p = Pipeline::boxed(
         W,
         H,
         Params::default(),
@@ -47,7 +47,7 @@ fn main() -> Result<(), String> {
         size,
         Roles::default(),
         TrackParams::default(),
-    );
+    ).map_err(|e| e.to_string())?;
     let mut k = 0u64;
     let cases = [
         ("all resting", &bare, "resting"),

@@ -35,7 +35,7 @@ fn main() {
     let quiet = args.get(6).is_some();
     let mut total = (0usize, 0usize);
     let mut clock = std::time::Duration::ZERO;
-    let mut det = Detector::new(w, h, params, Limits::default());
+    let mut det = Detector::boxed(w, h, params, Limits::default()).expect("tracker storage");
     let (mut bias, mut nb) = (0.0f64, 0usize);
     let (mut scale_sum, mut tscale_sum, mut scale_n) = (0.0f64, 0.0f64, 0usize);
     for k in 0..frames {
@@ -194,7 +194,7 @@ fn main() {
                     min_area: params.min_area_px as f32,
                     max_area: 1e6,
                 };
-                match quad::fit(cont.points(b), &qp, &mut quad::QuadScratch::new(480)) {
+                match quad::fit(cont.points(b), &qp, &mut quad::QuadScratch::boxed(480).expect("tracker storage")) {
                     Err(e) => why = format!("quad {e:?} (perim {})", b.perimeter),
                     Ok(rough) => {
                         let Some(q) =

@@ -23,11 +23,11 @@ fn main() {
     let (w, h) = (img.width() as usize, img.height() as usize);
     let view = GrayView::grey(img.as_raw(), w, h).expect("size");
     let params = Params::default();
-    let mut det = Detector::new(w, h, params, Limits::default());
+    let mut det = Detector::boxed(w, h, params, Limits::default()).expect("tracker storage");
     let n = det.detect(&view).expect("detect").len();
     println!("{n} tags");
     let lin = Linear::new(params.gamma);
-    let mut scratch = QuadScratch::new(h);
+    let mut scratch = QuadScratch::boxed(h).expect("tracker storage");
     let qp = QuadParams {
         min_area: params.min_area_px as f32,
         max_area: 1e9,

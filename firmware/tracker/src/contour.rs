@@ -8,9 +8,8 @@
 //! ends of ink runs, found from the packed bits: a run's interior can start no border, and
 //! every border label it could hold belongs to the same component as the run's ends.
 
+use crate::storage::{check_frame, Buf, BufferId, List, Sizes, StorageError};
 use crate::threshold::BinaryImage;
-use alloc::vec;
-use alloc::vec::Vec;
 
 /// Index of a recorded border in [`Contours::borders`].
 pub type BorderId = u32;
@@ -39,9 +38,10 @@ pub struct Border {
     pub bbox: [u16; 4],
 }
 
-/// What happened to every border, recorded or not (Suzuki-Abe needs all parents).
+/// What happened to every border, recorded or not (Suzuki-Abe needs all parents); opaque,
+/// named only to give [`ContourStorage::traces`] its memory.
 #[derive(Debug, Clone, Copy)]
-struct Trace {
+pub struct Trace {
     is_hole: bool,
     /// Parent in the NBD numbering (0 = the frame).
     parent: u32,
@@ -58,17 +58,50 @@ pub struct ContourParams {
     pub max_outer_perimeter: u32,
 }
 
+/// The border-following stage's memory; each buffer needs [`Sizes::len`] of its
+/// [`BufferId`].
+#[derive(Debug)]
+pub struct ContourStorage<'a> {
+    /// [`BufferId::Labels`].
+    pub labels: Buf<'a, i32>,
+    /// [`BufferId::Dirty`].
+    pub dirty: List<'a, u32>,
+    /// [`BufferId::Traces`].
+    pub traces: List<'a, Trace>,
+    /// [`BufferId::Borders`].
+    pub borders: List<'a, Border>,
+    /// [`BufferId::ContourPoints`].
+    pub points: List<'a, [u16; 2]>,
+}
+
+#[cfg(feature = "alloc")]
+impl ContourStorage<'static> {
+    /// Every buffer of `sizes` in its own allocation, made once.
+    pub fn boxed(sizes: &Sizes) -> Result<Self, StorageError> {
+        Ok(ContourStorage {
+            labels: Buf::filled(BufferId::Labels, sizes.len(BufferId::Labels), 0)?,
+            dirty: List::with_capacity(BufferId::Dirty, sizes.len(BufferId::Dirty))?,
+            traces: List::with_capacity(BufferId::Traces, sizes.len(BufferId::Traces))?,
+            borders: List::with_capacity(BufferId::Borders, sizes.len(BufferId::Borders))?,
+            points: List::with_capacity(
+                BufferId::ContourPoints,
+                sizes.len(BufferId::ContourPoints),
+            )?,
+        })
+    }
+}
+
 /// The border-following stage and its results for the last frame.
-#[derive(Debug, Clone)]
-pub struct Contours {
+#[derive(Debug)]
+pub struct Contours<'a> {
     width: usize,
     height: usize,
-    labels: Vec<i32>,
+    labels: Buf<'a, i32>,
     /// Pixels given a label this frame, so the next frame clears only those.
-    dirty: Vec<u32>,
-    traces: Vec<Trace>,
-    borders: Vec<Border>,
-    points: Vec<[u16; 2]>,
+    dirty: List<'a, u32>,
+    traces: List<'a, Trace>,
+    borders: List<'a, Border>,
+    points: List<'a, [u16; 2]>,
     max_points: usize,
     max_borders: usize,
     max_traces: usize,
@@ -80,25 +113,65 @@ pub struct Contours {
 const DX: [i32; 8] = [1, 1, 0, -1, -1, -1, 0, 1];
 const DY: [i32; 8] = [0, -1, -1, -1, 0, 1, 1, 1];
 
-impl Contours {
-    /// Buffers for `width` x `height` frames holding at most `max_points` recorded points and
-    /// `max_borders` recorded borders.
-    pub fn new(width: usize, height: usize, max_points: usize, max_borders: usize) -> Self {
-        let max_traces = (width * height / 4).clamp(1024, 1 << 20);
-        Contours {
+/// Sizes of the contour buffers for one frame size and limits.
+fn contour_sizes(width: usize, height: usize, max_points: usize, max_borders: usize) -> Sizes {
+    Sizes {
+        width,
+        height,
+        max_tags: 0,
+        max_contour_points: max_points,
+        max_contours: max_borders,
+        max_tracks: 0,
+    }
+}
+
+#[cfg(feature = "alloc")]
+impl Contours<'static> {
+    /// [`Contours::new`] with its storage allocated once, here.
+    pub fn boxed(
+        width: usize,
+        height: usize,
+        max_points: usize,
+        max_borders: usize,
+    ) -> Result<Self, StorageError> {
+        check_frame(width, height)?;
+        let storage =
+            ContourStorage::boxed(&contour_sizes(width, height, max_points, max_borders))?;
+        Contours::new(width, height, max_points, max_borders, storage)
+    }
+}
+
+impl<'a> Contours<'a> {
+    /// The stage for `width` x `height` frames holding at most `max_points` recorded points
+    /// and `max_borders` recorded borders, in `storage`; checks the frame size and every
+    /// buffer's length.
+    pub fn new(
+        width: usize,
+        height: usize,
+        max_points: usize,
+        max_borders: usize,
+        storage: ContourStorage<'a>,
+    ) -> Result<Self, StorageError> {
+        check_frame(width, height)?;
+        let sizes = contour_sizes(width, height, max_points, max_borders);
+        let max_traces = sizes.len(BufferId::Traces);
+        let s = storage;
+        let mut labels = s.labels.fit(BufferId::Labels, sizes.len(BufferId::Labels))?;
+        labels.fill(0);
+        Ok(Contours {
             width,
             height,
-            labels: vec![0; width * height],
-            dirty: Vec::with_capacity(width * height),
-            traces: Vec::with_capacity(max_traces),
-            borders: Vec::with_capacity(max_borders),
-            points: Vec::with_capacity(max_points),
+            labels,
+            dirty: s.dirty.fit(BufferId::Dirty, sizes.len(BufferId::Dirty))?,
+            traces: s.traces.fit(BufferId::Traces, max_traces)?,
+            borders: s.borders.fit(BufferId::Borders, max_borders)?,
+            points: s.points.fit(BufferId::ContourPoints, max_points)?,
             max_points,
             max_borders,
             max_traces,
             truncated: false,
             points_full: false,
-        }
+        })
     }
 
     /// Recorded borders of the last frame, in raster order of their first pixel.
@@ -130,13 +203,15 @@ impl Contours {
     #[inline]
     fn mark(&mut self, i: usize, label: i32) {
         if self.labels[i] == 0 {
-            self.dirty.push(i as u32);
+            // A pixel is listed once, when its label leaves 0, and the list holds one
+            // entry per pixel: this push cannot fail.
+            let _ = self.dirty.push(i as u32);
         }
         self.labels[i] = label;
     }
 
     #[inline]
-    fn f(&self, bin: &BinaryImage, x: i32, y: i32) -> i32 {
+    fn f(&self, bin: &BinaryImage<'_>, x: i32, y: i32) -> i32 {
         if x < 0 || y < 0 || x as usize >= self.width || y as usize >= self.height {
             return 0;
         }
@@ -149,8 +224,8 @@ impl Contours {
     }
 
     /// Traces every border of `bin` (which must have the size this stage was built for).
-    pub fn run(&mut self, bin: &BinaryImage, params: &ContourParams) {
-        for &i in &self.dirty {
+    pub fn run(&mut self, bin: &BinaryImage<'_>, params: &ContourParams) {
+        for &i in self.dirty.iter() {
             self.labels[i as usize] = 0;
         }
         self.dirty.clear();
@@ -267,7 +342,8 @@ impl Contours {
         } else {
             self.traces[parent as usize - 1].record
         };
-        self.traces.push(Trace {
+        // Room was checked above (`max_traces` is the list's capacity).
+        let _ = self.traces.push(Trace {
             is_hole,
             parent,
             record: NONE,
@@ -293,7 +369,8 @@ impl Contours {
             bbox[3] = bbox[3].max(y as u16);
             if want_points && !arena_full {
                 if this.points.len() < this.max_points && perim <= params.max_outer_perimeter {
-                    this.points.push([x as u16, y as u16]);
+                    // Room checked just above (`max_points` is the list's capacity).
+                    let _ = this.points.push([x as u16, y as u16]);
                 } else {
                     arena_full = this.points.len() >= this.max_points;
                 }
@@ -376,7 +453,8 @@ impl Contours {
         if (keep_outer || (is_hole && want_record)) && self.borders.len() < self.max_borders {
             let n = perimeter.max(1) as f32;
             let rec = self.borders.len() as BorderId;
-            self.borders.push(Border {
+            // Room checked above (`max_borders` is the list's capacity).
+            let _ = self.borders.push(Border {
                 is_hole,
                 parent: parent_record,
                 start: pstart as u32,
@@ -420,8 +498,10 @@ fn dir_of(dx: i32, dy: i32) -> usize {
 mod tests {
     use super::*;
 
-    fn image(w: usize, h: usize, f: impl Fn(usize, usize) -> bool) -> BinaryImage {
-        let mut b = BinaryImage::new(w, h);
+    use std::vec::Vec;
+
+    fn image(w: usize, h: usize, f: impl Fn(usize, usize) -> bool) -> BinaryImage<'static> {
+        let mut b = BinaryImage::boxed(w, h).unwrap();
         for y in 0..h {
             for x in 0..w {
                 b.set(x, y, f(x, y));
@@ -443,7 +523,7 @@ mod tests {
             let hole = (60..70).contains(&x) && (20..30).contains(&y);
             sq && !hole
         });
-        let mut c = Contours::new(100, 60, 10_000, 100);
+        let mut c = Contours::boxed(100, 60, 10_000, 100).unwrap();
         c.run(&b, &ALL);
         let bs = c.borders();
         assert_eq!(bs.len(), 2, "{bs:?}");
@@ -467,7 +547,7 @@ mod tests {
             let d = (x as i32 - 40).abs().max((y as i32 - 40).abs());
             (30..=35).contains(&d) || (5..=15).contains(&d)
         });
-        let mut c = Contours::new(80, 80, 10_000, 100);
+        let mut c = Contours::boxed(80, 80, 10_000, 100).unwrap();
         c.run(&b, &ALL);
         let bs = c.borders();
         let outers: Vec<_> = bs.iter().filter(|b| !b.is_hole).collect();
@@ -489,7 +569,7 @@ mod tests {
         let b = image(70, 20, |x, y| {
             (x == 3 && y == 3) || (y == 10 && (10..40).contains(&x)) || (x + 2 == y + 45 && x < 62)
         });
-        let mut c = Contours::new(70, 20, 10_000, 100);
+        let mut c = Contours::boxed(70, 20, 10_000, 100).unwrap();
         c.run(&b, &ALL);
         assert_eq!(c.borders().iter().filter(|b| !b.is_hole).count(), 3);
         assert!(!c.truncated());
@@ -498,7 +578,7 @@ mod tests {
     #[test]
     fn arena_limit_is_reported_not_a_panic() {
         let b = image(64, 64, |x, y| (x / 8 + y / 8) % 2 == 0);
-        let mut c = Contours::new(64, 64, 50, 4);
+        let mut c = Contours::boxed(64, 64, 50, 4).unwrap();
         c.run(&b, &ALL);
         assert!(c.truncated());
         assert!(c.borders().len() <= 4);

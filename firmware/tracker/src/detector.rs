@@ -2,14 +2,14 @@
 
 use crate::camera::CameraModel;
 use crate::code;
-use crate::contour::{Border, ContourParams, Contours};
+use crate::contour::{Border, ContourParams, ContourStorage, Contours};
 use crate::corners::{self, Linear};
 use crate::params::{Limits, Params};
-use crate::quad::{self, Quad, QuadParams, QuadScratch};
+use crate::quad::{self, Quad, QuadParams, QuadScratch, QuadStorage};
 use crate::sampler::{self, TagSampler};
-use crate::threshold::{BinaryImage, Thresholder};
+use crate::storage::{check_frame, Buf, BufferId, List, Sizes, StorageError};
+use crate::threshold::{BinaryImage, ThresholdStorage, Thresholder};
 use crate::view::GrayView;
-use alloc::vec::Vec;
 
 /// One identified tag in one frame.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -89,18 +89,51 @@ impl core::fmt::Display for DetectError {
 #[cfg(feature = "std")]
 impl std::error::Error for DetectError {}
 
-/// The detector: owns every buffer a frame needs, sized once at construction.
-pub struct Detector {
+/// Every buffer a [`Detector`] works in; each needs [`Sizes::len`] of its [`BufferId`] for
+/// [`Sizes::detector`] of the frame size and limits.
+#[derive(Debug)]
+pub struct DetectorStorage<'a> {
+    /// [`BufferId::Binary`]: the thresholded frame.
+    pub binary: Buf<'a, u64>,
+    /// The threshold stage's buffers.
+    pub threshold: ThresholdStorage<'a>,
+    /// The border-following stage's buffers.
+    pub contours: ContourStorage<'a>,
+    /// The quad stage's buffers.
+    pub quad: QuadStorage<'a>,
+    /// [`BufferId::Detections`]: the tags of a frame.
+    pub detections: List<'a, Detection>,
+}
+
+#[cfg(feature = "alloc")]
+impl DetectorStorage<'static> {
+    /// Every buffer of `sizes` in its own allocation, made once.
+    pub fn boxed(sizes: &Sizes) -> Result<Self, StorageError> {
+        Ok(DetectorStorage {
+            binary: Buf::filled(BufferId::Binary, sizes.len(BufferId::Binary), 0)?,
+            threshold: ThresholdStorage::boxed(sizes)?,
+            contours: ContourStorage::boxed(sizes)?,
+            quad: QuadStorage::boxed(sizes)?,
+            detections: List::with_capacity(
+                BufferId::Detections,
+                sizes.len(BufferId::Detections),
+            )?,
+        })
+    }
+}
+
+/// The detector: works in storage checked once at construction, allocates nothing after.
+pub struct Detector<'a> {
     width: usize,
     height: usize,
     params: Params,
     limits: Limits,
-    thresholder: Thresholder,
-    binary: BinaryImage,
-    contours: Contours,
+    thresholder: Thresholder<'a>,
+    binary: BinaryImage<'a>,
+    contours: Contours<'a>,
     linear: Linear,
-    quad_scratch: QuadScratch,
-    detections: Vec<Detection>,
+    quad_scratch: QuadScratch<'a>,
+    detections: List<'a, Detection>,
     stats: FrameStats,
     lens: Option<CameraModel>,
 }
@@ -117,28 +150,58 @@ pub struct StageTimes {
     pub decode: u64,
 }
 
-impl Detector {
-    /// Builds a detector for `width` x `height` frames; all allocation happens here.
-    pub fn new(width: usize, height: usize, params: Params, limits: Limits) -> Self {
-        Detector {
+#[cfg(feature = "alloc")]
+impl Detector<'static> {
+    /// A detector for `width` x `height` frames with its storage allocated once, here
+    /// ([`Sizes::detector`] tells how much).
+    pub fn boxed(
+        width: usize,
+        height: usize,
+        params: Params,
+        limits: Limits,
+    ) -> Result<Self, StorageError> {
+        check_frame(width, height)?;
+        let storage = DetectorStorage::boxed(&Sizes::detector(width, height, &limits))?;
+        Detector::new(width, height, params, limits, storage)
+    }
+}
+
+impl<'a> Detector<'a> {
+    /// A detector for `width` x `height` frames working in `storage`; checks the frame size
+    /// (1..=[`crate::view::MAX_SIDE`] a side) and every buffer against
+    /// [`Sizes::detector`].
+    pub fn new(
+        width: usize,
+        height: usize,
+        params: Params,
+        limits: Limits,
+        storage: DetectorStorage<'a>,
+    ) -> Result<Self, StorageError> {
+        check_frame(width, height)?;
+        let sizes = Sizes::detector(width, height, &limits);
+        let s = storage;
+        Ok(Detector {
             width,
             height,
             params,
             limits,
-            thresholder: Thresholder::new(width, height, params.tile_size as usize),
-            binary: BinaryImage::new(width, height),
+            thresholder: Thresholder::new(width, height, params.tile_size as usize, s.threshold)?,
+            binary: BinaryImage::new(width, height, s.binary)?,
             contours: Contours::new(
                 width,
                 height,
                 limits.max_contour_points,
                 limits.max_contours,
-            ),
+                s.contours,
+            )?,
             linear: Linear::new(params.gamma),
-            quad_scratch: QuadScratch::new(height),
-            detections: Vec::with_capacity(limits.max_tags),
+            quad_scratch: QuadScratch::new(height, s.quad)?,
+            detections: s
+                .detections
+                .fit(BufferId::Detections, sizes.len(BufferId::Detections))?,
             stats: FrameStats::default(),
             lens: None,
-        }
+        })
     }
 
     /// Frame size this detector accepts.
@@ -151,11 +214,11 @@ impl Detector {
         &self.params
     }
 
-    /// Replaces the parameters; takes effect from the next frame. A new tile size rebuilds the
-    /// threshold stage's tile buffers (the only allocation outside construction).
+    /// Replaces the parameters; takes effect from the next frame. A new tile size restarts
+    /// the threshold stage in its own storage (sized for any tile): nothing is allocated.
     pub fn set_params(&mut self, params: Params) {
         if params.tile_size.clamp(4, 64) as usize != self.thresholder.tile() {
-            self.thresholder = Thresholder::new(self.width, self.height, params.tile_size as usize);
+            self.thresholder.set_tile(params.tile_size as usize);
         }
         if params.gamma != self.params.gamma {
             self.linear = Linear::new(params.gamma);
@@ -181,12 +244,12 @@ impl Detector {
     }
 
     /// The binary image of the last frame (for debugging views).
-    pub fn binary(&self) -> &BinaryImage {
+    pub fn binary(&self) -> &BinaryImage<'a> {
         &self.binary
     }
 
     /// The borders of the last frame (for debugging views).
-    pub fn contours(&self) -> &Contours {
+    pub fn contours(&self) -> &Contours<'a> {
         &self.contours
     }
 
@@ -259,12 +322,12 @@ impl Detector {
             ) else {
                 continue;
             };
-            if self.detections.len() >= self.limits.max_tags {
+            // The list holds `max_tags`: a full one ends the frame's decoding.
+            if self.detections.push(det).is_err() {
                 truncated = true;
                 tags_full = true;
                 break;
             }
-            self.detections.push(det);
         }
         let t3 = clock();
         self.stats = FrameStats {

@@ -16,13 +16,20 @@
 //! - [`cover`]: whether a missed tag's place shows a cover or bare table (removed);
 //! - [`pipeline`]: all of the above behind one per-frame call.
 //!
-//! The core is `no_std`. Every buffer is allocated once, when a [`detector::Detector`] is
-//! built from the resolution and the [`params::Limits`]; the per-frame calls allocate
-//! nothing, and a frame that exceeds a limit is reported as truncated, never a panic.
+//! - [`storage`]: the caller-owned memory the stages work in, and its sizes.
+//!
+//! The core is `no_std` and needs no allocator. Every buffer is the caller's: storage sized
+//! by [`storage::Sizes`] from the resolution and the [`params::Limits`] is handed to
+//! [`detector::Detector::new`] or [`pipeline::Pipeline::new`], which check each buffer's
+//! length and name a short one in a [`storage::StorageError`]. With the `alloc` feature
+//! (implied by `std`) `Detector::boxed` and `Pipeline::boxed` allocate that storage once,
+//! at construction. The per-frame calls allocate nothing, and a frame that exceeds a limit
+//! is reported as truncated, never a panic.
 #![no_std]
 #![deny(unsafe_code)]
 #![warn(missing_docs)]
 
+#[cfg(feature = "alloc")]
 extern crate alloc;
 #[cfg(any(test, feature = "std"))]
 extern crate std;
@@ -40,6 +47,7 @@ pub mod pose;
 pub mod quad;
 pub mod sampler;
 pub mod source;
+pub mod storage;
 pub mod table;
 pub mod threshold;
 pub mod track;
@@ -52,4 +60,5 @@ pub use params::{Limits, Params};
 pub use pipeline::{FrameReport, Pipeline, TagReport};
 pub use table::{Planar, Roles, TableFrame};
 pub use track::{TrackParams, TrackState};
+pub use storage::{Sizes, StorageError};
 pub use view::{GrayView, ViewError};

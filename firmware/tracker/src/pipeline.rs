@@ -12,12 +12,14 @@
 //! one for a few frames (board or camera moved) replaces it and sets `table_changed`.
 
 use crate::camera::CameraModel;
-use crate::detector::{DetectError, Detection, Detector, FrameStats, LimitHits};
+use crate::detector::{DetectError, Detection, Detector, DetectorStorage, FrameStats, LimitHits};
 use crate::params::{Limits, Params};
 use crate::pose::{estimate_pose_normalised, TagPose};
+use crate::storage::{check_frame, BufferId, List, Sizes, StorageError};
 use crate::table::{Planar, Roles, TableError, TableFrame, TableParams, TagGeometry};
-use crate::track::{Observation, TrackParams, TrackState, Tracker};
+use crate::track::{Observation, TrackParams, TrackState, Tracker, TrackerStorage};
 use crate::view::GrayView;
+#[cfg(feature = "alloc")]
 use alloc::vec::Vec;
 
 /// Blend weight of a new table estimate into the kept one (per frame): about 20 frames'
@@ -93,8 +95,8 @@ impl FrameLimits {
 }
 
 /// Everything the tracker knows after one frame; buffers are reused frame to frame.
-#[derive(Debug, Clone)]
-pub struct FrameReport {
+#[derive(Debug)]
+pub struct FrameReport<'a> {
     /// Timestamp given to [`Pipeline::process`], microseconds.
     pub timestamp_us: u64,
     /// The table frame in use (kept from earlier frames while the board is covered).
@@ -111,11 +113,11 @@ pub struct FrameReport {
     pub detect_stats: FrameStats,
     /// Stage times.
     pub times: PipelineTimes,
-    tags: Vec<TagReport>,
-    detections: Vec<DetectionReport>,
+    tags: List<'a, TagReport>,
+    detections: List<'a, DetectionReport>,
 }
 
-impl FrameReport {
+impl FrameReport<'_> {
     /// Confirmed tracks: seen, occluded or lifted.
     pub fn tags(&self) -> &[TagReport] {
         &self.tags
@@ -127,24 +129,97 @@ impl FrameReport {
     }
 }
 
-/// Detector, geometry and tracks with every buffer sized at construction.
-pub struct Pipeline {
-    detector: Detector,
+/// Every buffer a [`Pipeline`] works in; each needs [`Sizes::len`] of its [`BufferId`]
+/// for [`Sizes::pipeline`] of the frame size, limits and track parameters.
+#[derive(Debug)]
+pub struct PipelineStorage<'a> {
+    /// The detector's buffers.
+    pub detector: DetectorStorage<'a>,
+    /// The tracker's buffers.
+    pub tracker: TrackerStorage<'a>,
+    /// [`BufferId::Geometry`].
+    pub geometry: List<'a, TagGeometry>,
+    /// [`BufferId::Observations`].
+    pub observations: List<'a, Observation>,
+    /// [`BufferId::TagReports`].
+    pub tags: List<'a, TagReport>,
+    /// [`BufferId::DetectionReports`].
+    pub detection_reports: List<'a, DetectionReport>,
+}
+
+#[cfg(feature = "alloc")]
+impl PipelineStorage<'static> {
+    /// Every buffer of `sizes` in its own allocation, made once.
+    pub fn boxed(sizes: &Sizes) -> Result<Self, StorageError> {
+        fn list<T>(sizes: &Sizes, b: BufferId) -> Result<List<'static, T>, StorageError> {
+            List::with_capacity(b, sizes.len(b))
+        }
+        Ok(PipelineStorage {
+            detector: DetectorStorage::boxed(sizes)?,
+            tracker: TrackerStorage {
+                tracks: list(sizes, BufferId::Tracks)?,
+                reports: list(sizes, BufferId::TrackReports)?,
+                assignment: list(sizes, BufferId::Assignment)?,
+            },
+            geometry: list(sizes, BufferId::Geometry)?,
+            observations: list(sizes, BufferId::Observations)?,
+            tags: list(sizes, BufferId::TagReports)?,
+            detection_reports: list(sizes, BufferId::DetectionReports)?,
+        })
+    }
+}
+
+/// Detector, geometry and tracks working in storage checked at construction.
+pub struct Pipeline<'a> {
+    detector: Detector<'a>,
     camera: CameraModel,
     tag_mm: f32,
     roles: Roles,
     table_params: TableParams,
-    tracker: Tracker,
-    geometry: Vec<TagGeometry>,
-    observations: Vec<Observation>,
+    tracker: Tracker<'a>,
+    geometry: List<'a, TagGeometry>,
+    observations: List<'a, Observation>,
     table: Option<TableFrame>,
     table_far: u8,
-    report: FrameReport,
+    report: FrameReport<'a>,
 }
 
-impl Pipeline {
+#[cfg(feature = "alloc")]
+impl Pipeline<'static> {
+    /// [`Pipeline::new`] with its storage allocated once, here ([`Sizes::pipeline`] tells
+    /// how much).
+    #[allow(clippy::too_many_arguments)] // each is one independent profile section
+    pub fn boxed(
+        width: usize,
+        height: usize,
+        params: Params,
+        limits: Limits,
+        camera: CameraModel,
+        tag_mm: f32,
+        roles: Roles,
+        track_params: TrackParams,
+    ) -> Result<Self, StorageError> {
+        check_frame(width, height)?;
+        let sizes = Sizes::pipeline(width, height, &limits, &track_params);
+        let storage = PipelineStorage::boxed(&sizes)?;
+        Pipeline::new(
+            width,
+            height,
+            params,
+            limits,
+            camera,
+            tag_mm,
+            roles,
+            track_params,
+            storage,
+        )
+    }
+}
+
+impl<'a> Pipeline<'a> {
     /// A pipeline for `width` x `height` frames of a camera with model `camera`, tags of
-    /// side `tag_mm` millimetres; all allocation happens here.
+    /// side `tag_mm` millimetres, working in `storage`; checks the frame size and every
+    /// buffer against [`Sizes::pipeline`].
     #[allow(clippy::too_many_arguments)] // each is one independent profile section
     pub fn new(
         width: usize,
@@ -155,19 +230,25 @@ impl Pipeline {
         tag_mm: f32,
         roles: Roles,
         track_params: TrackParams,
-    ) -> Pipeline {
+        storage: PipelineStorage<'a>,
+    ) -> Result<Self, StorageError> {
+        check_frame(width, height)?;
+        let sizes = Sizes::pipeline(width, height, &limits, &track_params);
         let n = limits.max_tags;
-        let mut detector = Detector::new(width, height, params, limits);
+        let s = storage;
+        let mut detector = Detector::new(width, height, params, limits, s.detector)?;
         detector.set_lens(Some(camera));
-        Pipeline {
+        Ok(Pipeline {
             detector,
             camera,
             tag_mm,
             roles,
             table_params: TableParams::default(),
-            tracker: Tracker::new(track_params, n),
-            geometry: Vec::with_capacity(n),
-            observations: Vec::with_capacity(n),
+            tracker: Tracker::new(track_params, n, s.tracker)?,
+            geometry: s.geometry.fit(BufferId::Geometry, sizes.len(BufferId::Geometry))?,
+            observations: s
+                .observations
+                .fit(BufferId::Observations, sizes.len(BufferId::Observations))?,
             table: None,
             table_far: 0,
             report: FrameReport {
@@ -179,14 +260,17 @@ impl Pipeline {
                 limits: FrameLimits::default(),
                 detect_stats: FrameStats::default(),
                 times: PipelineTimes::default(),
-                tags: Vec::with_capacity(track_params.max_tracks.clamp(1, 4096)),
-                detections: Vec::with_capacity(n),
+                tags: s.tags.fit(BufferId::TagReports, sizes.len(BufferId::TagReports))?,
+                detections: s.detection_reports.fit(
+                    BufferId::DetectionReports,
+                    sizes.len(BufferId::DetectionReports),
+                )?,
             },
-        }
+        })
     }
 
     /// The detector (parameters, statistics, debug images).
-    pub fn detector(&mut self) -> &mut Detector {
+    pub fn detector(&mut self) -> &mut Detector<'a> {
         &mut self.detector
     }
 
@@ -201,7 +285,7 @@ impl Pipeline {
     }
 
     /// The tracker (its cumulative counters: observations dropped, tracks removed).
-    pub fn tracker(&self) -> &Tracker {
+    pub fn tracker(&self) -> &Tracker<'a> {
         &self.tracker
     }
 
@@ -213,7 +297,7 @@ impl Pipeline {
     }
 
     /// The report of the last frame.
-    pub fn report(&self) -> &FrameReport {
+    pub fn report(&self) -> &FrameReport<'a> {
         &self.report
     }
 
@@ -222,7 +306,7 @@ impl Pipeline {
         &mut self,
         view: &GrayView,
         timestamp_us: u64,
-    ) -> Result<&FrameReport, DetectError> {
+    ) -> Result<&FrameReport<'a>, DetectError> {
         self.process_timed(view, timestamp_us, &mut || 0)
     }
 
@@ -232,7 +316,7 @@ impl Pipeline {
         view: &GrayView,
         timestamp_us: u64,
         clock: &mut dyn FnMut() -> u64,
-    ) -> Result<&FrameReport, DetectError> {
+    ) -> Result<&FrameReport<'a>, DetectError> {
         let t0 = clock();
         let detections = self.detector.detect_timed(view, clock)?;
         let t1 = clock();
@@ -293,7 +377,8 @@ impl Pipeline {
         let t2 = clock();
         self.observations.clear();
         for d in r.detections.iter() {
-            self.observations.push(Observation {
+            // Both lists hold `max_tags`: every detection has room.
+            let _ = self.observations.push(Observation {
                 id: d.detection.id,
                 corners: d.detection.corners,
                 pose: d.pose,
@@ -310,7 +395,8 @@ impl Pipeline {
         let tracks = self.tracker.update_in(&self.observations, Some(view));
         r.tags.clear();
         for t in tracks.iter().take(r.tags.capacity()) {
-            r.tags.push(TagReport {
+            // `take` above keeps within the list's capacity.
+            let _ = r.tags.push(TagReport {
                 track: t.track,
                 id: t.id,
                 state: t.state,
@@ -362,8 +448,8 @@ pub fn measure_into(
     table_params: &TableParams,
     prior: Option<&TableFrame>,
     detections: &[Detection],
-    geometry: &mut Vec<TagGeometry>,
-    out: &mut Vec<DetectionReport>,
+    geometry: &mut List<'_, TagGeometry>,
+    out: &mut List<'_, DetectionReport>,
 ) -> Result<TableFrame, TableError> {
     geometry.clear();
     out.clear();
@@ -372,14 +458,15 @@ pub fn measure_into(
         let pose = estimate_pose_normalised(camera, &d.corners, &norm, tag_mm);
         if let Some(pose) = pose {
             if geometry.len() < geometry.capacity() {
-                geometry.push(TagGeometry {
+                let _ = geometry.push(TagGeometry {
                     id: d.id,
                     pose,
                     norm,
                 });
             }
         }
-        out.push(DetectionReport {
+        // `take` above keeps within the list's capacity.
+        let _ = out.push(DetectionReport {
             detection: *d,
             pose,
             planar: None,
@@ -399,14 +486,15 @@ pub fn measure_into(
 
 /// [`measure_into`] for one-off use (e.g. `traxbox detect` on a single image): allocates
 /// its result, so not for the per-frame path.
+#[cfg(feature = "alloc")]
 pub fn measure_detections(
     camera: &CameraModel,
     tag_mm: f32,
     roles: &Roles,
     detections: &[Detection],
 ) -> (Vec<DetectionReport>, Result<TableFrame, TableError>) {
-    let mut geometry = Vec::with_capacity(detections.len());
-    let mut out = Vec::with_capacity(detections.len());
+    let mut geometry = List::from_vec(Vec::with_capacity(detections.len()));
+    let mut out = List::from_vec(Vec::with_capacity(detections.len()));
     let table = measure_into(
         camera,
         tag_mm,
@@ -417,5 +505,5 @@ pub fn measure_detections(
         &mut geometry,
         &mut out,
     );
-    (out, table)
+    (out.to_vec(), table)
 }

@@ -5,8 +5,7 @@
 //! vertices; every hull point must then lie close to one of the four sides, so blobs are
 //! rejected. The corners are returned clockwise on screen.
 
-use alloc::vec;
-use alloc::vec::Vec;
+use crate::storage::{Buf, BufferId, List, Sizes, StorageError};
 
 /// Why a border is not a tag candidate (counted for statistics and debugging).
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -56,29 +55,83 @@ pub fn signed_area(q: &Quad) -> f32 {
     0.5 * s
 }
 
-/// Scratch space for [`fit`], sized once for the frame height.
-#[derive(Debug, Clone)]
-pub struct QuadScratch {
-    row_min: Vec<u16>,
-    row_max: Vec<u16>,
-    hull: Vec<[f32; 2]>,
+/// The quad stage's memory; each buffer needs [`Sizes::len`] of its [`BufferId`].
+#[derive(Debug)]
+pub struct QuadStorage<'a> {
+    /// [`BufferId::RowMin`].
+    pub row_min: Buf<'a, u16>,
+    /// [`BufferId::RowMax`].
+    pub row_max: Buf<'a, u16>,
+    /// [`BufferId::Hull`].
+    pub hull: List<'a, [f32; 2]>,
 }
 
-impl QuadScratch {
-    /// Buffers for borders inside a frame of `height` rows.
-    pub fn new(height: usize) -> Self {
-        QuadScratch {
-            row_min: vec![u16::MAX; height],
-            row_max: vec![0; height],
-            hull: Vec::with_capacity(4 * height + 4),
-        }
+#[cfg(feature = "alloc")]
+impl QuadStorage<'static> {
+    /// Every buffer of `sizes` in its own allocation, made once.
+    pub fn boxed(sizes: &Sizes) -> Result<Self, StorageError> {
+        Ok(QuadStorage {
+            row_min: Buf::filled(BufferId::RowMin, sizes.len(BufferId::RowMin), u16::MAX)?,
+            row_max: Buf::filled(BufferId::RowMax, sizes.len(BufferId::RowMax), 0)?,
+            hull: List::with_capacity(BufferId::Hull, sizes.len(BufferId::Hull))?,
+        })
+    }
+}
+
+/// Scratch space for [`fit`], sized once for the frame height.
+#[derive(Debug)]
+pub struct QuadScratch<'a> {
+    row_min: Buf<'a, u16>,
+    row_max: Buf<'a, u16>,
+    hull: List<'a, [f32; 2]>,
+}
+
+/// Sizes of the quad buffers for frames of `height` rows.
+fn quad_sizes(height: usize) -> Sizes {
+    Sizes {
+        width: 0,
+        height,
+        max_tags: 0,
+        max_contour_points: 0,
+        max_contours: 0,
+        max_tracks: 0,
+    }
+}
+
+impl<'a> QuadScratch<'a> {
+    /// Scratch for borders inside a frame of `height` rows in `storage`; checks each
+    /// buffer's length.
+    pub fn new(height: usize, storage: QuadStorage<'a>) -> Result<Self, StorageError> {
+        let sizes = quad_sizes(height);
+        let mut row_min = storage
+            .row_min
+            .fit(BufferId::RowMin, sizes.len(BufferId::RowMin))?;
+        let mut row_max = storage
+            .row_max
+            .fit(BufferId::RowMax, sizes.len(BufferId::RowMax))?;
+        // Rows between borders hold "no point" (fit leaves them so after each border).
+        row_min.fill(u16::MAX);
+        row_max.fill(0);
+        Ok(QuadScratch {
+            row_min,
+            row_max,
+            hull: storage.hull.fit(BufferId::Hull, sizes.len(BufferId::Hull))?,
+        })
+    }
+}
+
+#[cfg(feature = "alloc")]
+impl QuadScratch<'static> {
+    /// [`QuadScratch::new`] with its storage allocated once, here.
+    pub fn boxed(height: usize) -> Result<Self, StorageError> {
+        QuadScratch::new(height, QuadStorage::boxed(&quad_sizes(height))?)
     }
 }
 
 /// Convex hull of a border, clockwise on screen, into `scratch.hull`. Only each row's
 /// leftmost and rightmost points can be on the hull, and they come sorted by row, so the
 /// monotone chain needs no sort: O(points + rows).
-fn hull(points: &[[u16; 2]], scratch: &mut QuadScratch) {
+fn hull(points: &[[u16; 2]], scratch: &mut QuadScratch<'_>) {
     let h = &mut scratch.hull;
     h.clear();
     let (mut y0, mut y1) = (usize::MAX, 0usize);
@@ -97,11 +150,12 @@ fn hull(points: &[[u16; 2]], scratch: &mut QuadScratch) {
     }
     // Andrew's monotone chain over points sorted by (y, x): two chains, then joined.
     let turn = |o: [f32; 2], a: [f32; 2], b: [f32; 2]| cross(o, a, b);
-    let push_chain = |h: &mut Vec<[f32; 2]>, floor: usize, p: [f32; 2]| {
+    let push_chain = |h: &mut List<'_, [f32; 2]>, floor: usize, p: [f32; 2]| {
         while h.len() >= floor + 2 && turn(h[h.len() - 2], h[h.len() - 1], p) <= 0.0 {
             h.pop();
         }
-        h.push(p);
+        // Each chain takes at most two points per row: 4 * height + 4 always has room.
+        let _ = h.push(p);
     };
     // One side: rows top to bottom, taking each row's (min x) then (max x).
     for y in y0..=y1 {
@@ -141,7 +195,7 @@ fn hull(points: &[[u16; 2]], scratch: &mut QuadScratch) {
 pub fn fit(
     points: &[[u16; 2]],
     params: &QuadParams,
-    scratch: &mut QuadScratch,
+    scratch: &mut QuadScratch<'_>,
 ) -> Result<Quad, QuadReject> {
     if points.len() < 16 {
         return Err(QuadReject::TooFewPoints);
@@ -262,6 +316,7 @@ pub fn check_shape(q: &Quad) -> Result<(), QuadReject> {
 #[cfg(test)]
 mod tests {
     use super::*;
+    use std::vec::Vec;
 
     /// The 8-connected outline of a polygon, rasterised edge by edge.
     fn outline(corners: &[[f32; 2]]) -> Vec<[u16; 2]> {
@@ -291,7 +346,7 @@ mod tests {
     #[test]
     fn rotated_square_corners_are_found_clockwise() {
         let c = [[100.0, 50.0], [150.0, 80.0], [120.0, 130.0], [70.0, 100.0]];
-        let q = fit(&outline(&c), &P, &mut QuadScratch::new(300)).unwrap();
+        let q = fit(&outline(&c), &P, &mut QuadScratch::boxed(300).unwrap()).unwrap();
         assert!(signed_area(&q) > 0.0);
         for corner in c {
             let best = q.iter().map(|x| dist2(*x, corner)).fold(f32::MAX, f32::min);
@@ -302,14 +357,14 @@ mod tests {
     #[test]
     fn triangle_circle_and_l_shape_are_rejected() {
         let tri = outline(&[[10.0, 10.0], [90.0, 10.0], [50.0, 80.0]]);
-        assert!(fit(&tri, &P, &mut QuadScratch::new(300)).is_err());
+        assert!(fit(&tri, &P, &mut QuadScratch::boxed(300).unwrap()).is_err());
         let circle: Vec<[f32; 2]> = (0..64)
             .map(|k| {
                 let a = k as f32 / 64.0 * core::f32::consts::TAU;
                 [100.0 + 40.0 * libm::cosf(a), 100.0 + 40.0 * libm::sinf(a)]
             })
             .collect();
-        assert!(fit(&outline(&circle), &P, &mut QuadScratch::new(300)).is_err());
+        assert!(fit(&outline(&circle), &P, &mut QuadScratch::boxed(300).unwrap()).is_err());
         let l = outline(&[
             [10.0, 10.0],
             [60.0, 10.0],
@@ -318,19 +373,19 @@ mod tests {
             [30.0, 60.0],
             [10.0, 60.0],
         ]);
-        assert!(fit(&l, &P, &mut QuadScratch::new(300)).is_err());
+        assert!(fit(&l, &P, &mut QuadScratch::boxed(300).unwrap()).is_err());
     }
 
     #[test]
     fn small_quads_are_rejected_by_area() {
         let c = [[10.0, 10.0], [13.0, 10.0], [13.0, 13.0], [10.0, 13.0]];
         assert_eq!(
-            fit(&outline(&c), &P, &mut QuadScratch::new(300)),
+            fit(&outline(&c), &P, &mut QuadScratch::boxed(300).unwrap()),
             Err(QuadReject::TooFewPoints)
         );
         let c = [[10.0, 10.0], [19.0, 10.0], [19.0, 19.0], [10.0, 19.0]];
         assert_eq!(
-            fit(&outline(&c), &P, &mut QuadScratch::new(300)),
+            fit(&outline(&c), &P, &mut QuadScratch::boxed(300).unwrap()),
             Err(QuadReject::Size)
         );
     }

@@ -10,29 +10,31 @@
 //!   instead of dissolving into noise. Robust to hot spots, shadow edges and gradients.
 
 use crate::params::{Params, ThresholdMethod};
+use crate::storage::{check_frame, Buf, BufferId, Sizes, StorageError, MAX_TILE, MIN_TILE};
 use crate::view::GrayView;
-use alloc::vec;
-use alloc::vec::Vec;
 
 /// A packed binary image, one bit per pixel, bit set = ink; rows padded to whole 64-bit words.
-#[derive(Debug, Clone)]
-pub struct BinaryImage {
+#[derive(Debug)]
+pub struct BinaryImage<'a> {
     width: usize,
     height: usize,
     words_per_row: usize,
-    bits: Vec<u64>,
+    bits: Buf<'a, u64>,
 }
 
-impl BinaryImage {
-    /// An all-paper image of the given size (allocates once).
-    pub fn new(width: usize, height: usize) -> Self {
-        let words_per_row = width.div_ceil(64);
-        BinaryImage {
+impl<'a> BinaryImage<'a> {
+    /// An all-paper image of the given size in `bits` (at least
+    /// [`Sizes::len`]`(BufferId::Binary)` words); checks the size of both.
+    pub fn new(width: usize, height: usize, bits: Buf<'a, u64>) -> Result<Self, StorageError> {
+        check_frame(width, height)?;
+        let mut bits = bits.fit(BufferId::Binary, frame_sizes(width, height).len(BufferId::Binary))?;
+        bits.fill(0);
+        Ok(BinaryImage {
             width,
             height,
-            words_per_row,
-            bits: vec![0; words_per_row * height],
-        }
+            words_per_row: width.div_ceil(64),
+            bits,
+        })
     }
 
     /// Width in pixels.
@@ -77,26 +79,116 @@ impl BinaryImage {
     }
 }
 
-/// The threshold stage: owns its per-tile and per-row state, sized at construction.
-#[derive(Debug, Clone)]
-pub struct Thresholder {
+#[cfg(feature = "alloc")]
+impl BinaryImage<'static> {
+    /// An all-paper image of the given size in one allocation.
+    pub fn boxed(width: usize, height: usize) -> Result<Self, StorageError> {
+        check_frame(width, height)?;
+        let n = frame_sizes(width, height).len(BufferId::Binary);
+        BinaryImage::new(width, height, Buf::filled(BufferId::Binary, n, 0)?)
+    }
+}
+
+/// Sizes of the buffers that depend on the frame size alone.
+fn frame_sizes(width: usize, height: usize) -> Sizes {
+    Sizes {
+        width,
+        height,
+        max_tags: 0,
+        max_contour_points: 0,
+        max_contours: 0,
+        max_tracks: 0,
+    }
+}
+
+/// The threshold stage's memory; each buffer needs [`Sizes::len`] of its [`BufferId`]
+/// (the per-tile ones sized for tiles of [`MIN_TILE`] pixels, so any tile size fits).
+#[derive(Debug, Default)]
+pub struct ThresholdStorage<'a> {
+    /// [`BufferId::TileMin`].
+    pub tile_min: Buf<'a, u8>,
+    /// [`BufferId::TileMax`].
+    pub tile_max: Buf<'a, u8>,
+    /// [`BufferId::SpreadMin`].
+    pub spread_min: Buf<'a, u8>,
+    /// [`BufferId::SpreadMax`].
+    pub spread_max: Buf<'a, u8>,
+    /// [`BufferId::TileThreshold`].
+    pub tile_threshold: Buf<'a, u16>,
+    /// [`BufferId::TileFlat`].
+    pub tile_flat: Buf<'a, bool>,
+    /// [`BufferId::ColumnMin`].
+    pub column_min: Buf<'a, u8>,
+    /// [`BufferId::ColumnMax`].
+    pub column_max: Buf<'a, u8>,
+    /// [`BufferId::PreviousRow`].
+    pub previous_row: Buf<'a, u32>,
+    /// [`BufferId::Smooth`].
+    pub smooth: Buf<'a, u8>,
+    /// [`BufferId::SmoothTwice`].
+    pub smooth_twice: Buf<'a, u8>,
+    /// [`BufferId::SmoothRing`].
+    pub smooth_ring: Buf<'a, u16>,
+}
+
+#[cfg(feature = "alloc")]
+impl ThresholdStorage<'static> {
+    /// Every buffer of `sizes` in its own allocation, made once.
+    pub fn boxed(sizes: &Sizes) -> Result<Self, StorageError> {
+        let u8s = |b: BufferId| Buf::filled(b, sizes.len(b), 0u8);
+        let u16s = |b: BufferId| Buf::filled(b, sizes.len(b), 0u16);
+        Ok(ThresholdStorage {
+            tile_min: u8s(BufferId::TileMin)?,
+            tile_max: u8s(BufferId::TileMax)?,
+            spread_min: u8s(BufferId::SpreadMin)?,
+            spread_max: u8s(BufferId::SpreadMax)?,
+            tile_threshold: u16s(BufferId::TileThreshold)?,
+            tile_flat: Buf::filled(BufferId::TileFlat, sizes.len(BufferId::TileFlat), false)?,
+            column_min: u8s(BufferId::ColumnMin)?,
+            column_max: u8s(BufferId::ColumnMax)?,
+            previous_row: Buf::filled(
+                BufferId::PreviousRow,
+                sizes.len(BufferId::PreviousRow),
+                0u32,
+            )?,
+            smooth: u8s(BufferId::Smooth)?,
+            smooth_twice: u8s(BufferId::SmoothTwice)?,
+            smooth_ring: u16s(BufferId::SmoothRing)?,
+        })
+    }
+}
+
+#[cfg(feature = "alloc")]
+impl Thresholder<'static> {
+    /// [`Thresholder::new`] with its storage allocated once, here.
+    pub fn boxed(width: usize, height: usize, tile: usize) -> Result<Self, StorageError> {
+        check_frame(width, height)?;
+        let storage = ThresholdStorage::boxed(&frame_sizes(width, height))?;
+        Thresholder::new(width, height, tile, storage)
+    }
+}
+
+/// The threshold stage: its per-tile and per-row state lives in storage checked at
+/// construction.
+#[derive(Debug)]
+pub struct Thresholder<'a> {
     width: usize,
     height: usize,
     tile: usize,
     tiles_x: usize,
     tiles_y: usize,
-    tmin: Vec<u8>,
-    tmax: Vec<u8>,
-    thresh: Vec<u16>,
-    flat: Vec<bool>,
-    smin: Vec<u8>,
-    smax: Vec<u8>,
-    col_min: Vec<u8>,
-    col_max: Vec<u8>,
-    prev_row: Vec<u32>,
-    smooth: Vec<u8>,
-    smooth2: Vec<u8>,
-    ring: Vec<u16>,
+    tmin: Buf<'a, u8>,
+    tmax: Buf<'a, u8>,
+    thresh: Buf<'a, u16>,
+    flat: Buf<'a, bool>,
+    smin: Buf<'a, u8>,
+    smax: Buf<'a, u8>,
+    col_min: Buf<'a, u8>,
+    col_max: Buf<'a, u8>,
+    prev_row: Buf<'a, u32>,
+    smooth: Buf<'a, u8>,
+    smooth2: Buf<'a, u8>,
+    ring: Buf<'a, u16>,
     smoothed: bool,
     noise: u16,
     edge_range: u16,
@@ -110,35 +202,83 @@ const CLIP_WHITE: u8 = 250;
 /// Marks a tile without enough contrast to set its own threshold.
 const NO_THRESHOLD: u16 = u16::MAX;
 
-impl Thresholder {
-    /// Buffers for `width` x `height` frames with tiles of `tile` pixels (clamped to 4..=64).
-    pub fn new(width: usize, height: usize, tile: usize) -> Self {
-        let tile = tile.clamp(4, 64);
-        let tiles_x = width.div_ceil(tile);
-        let tiles_y = height.div_ceil(tile);
-        let n = tiles_x * tiles_y;
-        Thresholder {
+impl<'a> Thresholder<'a> {
+    /// The stage for `width` x `height` frames with tiles of `tile` pixels (clamped to
+    /// 4..=64) in `storage`; checks the frame size and every buffer's length.
+    pub fn new(
+        width: usize,
+        height: usize,
+        tile: usize,
+        storage: ThresholdStorage<'a>,
+    ) -> Result<Self, StorageError> {
+        check_frame(width, height)?;
+        let sizes = frame_sizes(width, height);
+        let fit8 = |b: Buf<'a, u8>, id| b.fit(id, sizes.len(id));
+        let s = storage;
+        let mut t = Thresholder {
             width,
             height,
-            tile,
-            tiles_x,
-            tiles_y,
-            tmin: vec![0; n],
-            tmax: vec![0; n],
-            thresh: vec![0; n],
-            flat: vec![false; n],
-            smin: vec![0; n],
-            smax: vec![0; n],
-            col_min: vec![0; 2 * width],
-            col_max: vec![0; 2 * width],
-            prev_row: vec![0; width],
-            smooth: vec![0; width * height],
-            smooth2: vec![0; width * height],
-            ring: vec![0; 3 * width],
+            tile: 0,
+            tiles_x: 0,
+            tiles_y: 0,
+            tmin: fit8(s.tile_min, BufferId::TileMin)?,
+            tmax: fit8(s.tile_max, BufferId::TileMax)?,
+            thresh: s
+                .tile_threshold
+                .fit(BufferId::TileThreshold, sizes.len(BufferId::TileThreshold))?,
+            flat: s
+                .tile_flat
+                .fit(BufferId::TileFlat, sizes.len(BufferId::TileFlat))?,
+            smin: fit8(s.spread_min, BufferId::SpreadMin)?,
+            smax: fit8(s.spread_max, BufferId::SpreadMax)?,
+            col_min: fit8(s.column_min, BufferId::ColumnMin)?,
+            col_max: fit8(s.column_max, BufferId::ColumnMax)?,
+            prev_row: s
+                .previous_row
+                .fit(BufferId::PreviousRow, sizes.len(BufferId::PreviousRow))?,
+            smooth: fit8(s.smooth, BufferId::Smooth)?,
+            smooth2: fit8(s.smooth_twice, BufferId::SmoothTwice)?,
+            ring: s
+                .smooth_ring
+                .fit(BufferId::SmoothRing, sizes.len(BufferId::SmoothRing))?,
             smoothed: false,
             noise: 0,
             edge_range: 255,
+        };
+        t.set_tile(tile);
+        Ok(t)
+    }
+
+    /// Starts over with tiles of `tile` pixels (clamped to 4..=64): every buffer and
+    /// statistic as a new stage has them. Allocates nothing (the per-tile buffers were
+    /// sized for the smallest tile).
+    pub fn set_tile(&mut self, tile: usize) {
+        let tile = tile.clamp(MIN_TILE, MAX_TILE);
+        self.tile = tile;
+        self.tiles_x = self.width.div_ceil(tile);
+        self.tiles_y = self.height.div_ceil(tile);
+        let n = self.tiles_x * self.tiles_y;
+        for b in [&mut self.tmin, &mut self.tmax, &mut self.smin, &mut self.smax] {
+            b.set_len(n);
+            b.fill(0);
         }
+        self.thresh.set_len(n);
+        self.thresh.fill(0);
+        self.flat.set_len(n);
+        self.flat.fill(false);
+        for b in [
+            &mut self.col_min,
+            &mut self.col_max,
+            &mut self.smooth,
+            &mut self.smooth2,
+        ] {
+            b.fill(0);
+        }
+        self.prev_row.fill(0);
+        self.ring.fill(0);
+        self.smoothed = false;
+        self.noise = 0;
+        self.edge_range = 255;
     }
 
     /// Whether the last frame was thresholded from its 3 x 3 average (heavy noise).
@@ -173,7 +313,7 @@ impl Thresholder {
 
     /// Thresholds `view` into `out` with the method and constants in `params`.
     /// `view` and `out` must have the size this stage was built for (checked by the detector).
-    pub fn run(&mut self, view: &GrayView, params: &Params, out: &mut BinaryImage) {
+    pub fn run(&mut self, view: &GrayView, params: &Params, out: &mut BinaryImage<'_>) {
         debug_assert_eq!((view.width(), view.height()), (self.width, self.height));
         match params.threshold {
             ThresholdMethod::Tiles => {
@@ -710,6 +850,8 @@ mod tests {
     }
 
     use super::*;
+    use std::vec;
+    use std::vec::Vec;
 
     fn frame(w: usize, h: usize, f: impl Fn(usize, usize) -> u8) -> Vec<u8> {
         let mut v = vec![0; w * h];
@@ -740,8 +882,8 @@ mod tests {
                 wellner_window: 32,
                 ..Params::default()
             };
-            let mut th = Thresholder::new(w, h, params.tile_size as usize);
-            let mut out = BinaryImage::new(w, h);
+            let mut th = Thresholder::boxed(w, h, params.tile_size as usize).unwrap();
+            let mut out = BinaryImage::boxed(w, h).unwrap();
             th.run(&view, &params, &mut out);
             let mut wrong = 0;
             for y in 0..h {
@@ -758,7 +900,7 @@ mod tests {
             }
             if wrong >= 40 {
                 for y in (0..h).step_by(4) {
-                    let line: alloc::string::String = (0..w)
+                    let line: std::string::String = (0..w)
                         .step_by(2)
                         .map(|x| {
                             if out.get(x as isize, y as isize) {
@@ -787,8 +929,8 @@ mod tests {
         });
         let view = GrayView::grey(&img, w, h).unwrap();
         let params = Params::default();
-        let mut th = Thresholder::new(w, h, 8);
-        let mut out = BinaryImage::new(w, h);
+        let mut th = Thresholder::boxed(w, h, 8).unwrap();
+        let mut out = BinaryImage::boxed(w, h).unwrap();
         th.run(&view, &params, &mut out);
         for y in 20..180 {
             for x in 20..180 {
@@ -805,8 +947,8 @@ mod tests {
     fn flat_frame_is_all_paper() {
         let img = vec![77u8; 64 * 48];
         let view = GrayView::grey(&img, 64, 48).unwrap();
-        let mut th = Thresholder::new(64, 48, 8);
-        let mut out = BinaryImage::new(64, 48);
+        let mut th = Thresholder::boxed(64, 48, 8).unwrap();
+        let mut out = BinaryImage::boxed(64, 48).unwrap();
         th.run(&view, &Params::default(), &mut out);
         assert!((0..48).all(|y| out.row(y).iter().all(|&w| w == 0)));
     }

@@ -22,13 +22,13 @@
 //!   bad frame does not reach the output and a bad first pose cannot freeze: every move
 //!   restarts the window from the new measurement.
 //!
-//! Storage is sized once in [`Tracker::new`]; [`Tracker::update`] allocates nothing.
+//! Storage is checked once in [`Tracker::new`]; [`Tracker::update`] allocates nothing.
 
 use crate::cover::{Look, Surround};
 use crate::pose::TagPose;
+use crate::storage::{clamp_tracks, BufferId, List, StorageError};
 use crate::table::{wrap_deg, Planar};
 use crate::view::GrayView;
-use alloc::vec::Vec;
 
 /// Largest averaging window, in frames (the per-track ring buffer's size).
 pub const MAX_WINDOW: usize = 64;
@@ -138,8 +138,9 @@ pub struct TrackReport {
     pub missed: u16,
 }
 
+/// One track's state (opaque: named only to give [`TrackerStorage::tracks`] its memory).
 #[derive(Debug, Clone, Copy)]
-struct Track {
+pub struct Track {
     number: u16,
     id: u16,
     hits: u8,
@@ -311,39 +312,84 @@ impl Track {
     }
 }
 
-/// Confirms, follows and steadies tags across frames; all storage sized in [`Tracker::new`].
-pub struct Tracker {
+/// A [`Tracker`]'s memory: `tracks` and `reports` hold `max_tracks` (clamped to 1..=4096),
+/// `assignment` the observations per frame.
+#[derive(Debug)]
+pub struct TrackerStorage<'a> {
+    /// [`BufferId::Tracks`].
+    pub tracks: List<'a, Track>,
+    /// [`BufferId::TrackReports`].
+    pub reports: List<'a, TrackReport>,
+    /// [`BufferId::Assignment`].
+    pub assignment: List<'a, Option<usize>>,
+}
+
+#[cfg(feature = "alloc")]
+impl TrackerStorage<'static> {
+    /// Room for `max_tracks` tracks (clamped to 1..=4096) and `max_observations`
+    /// observations per frame, each list in its own allocation, made once.
+    pub fn boxed(max_tracks: usize, max_observations: usize) -> Result<Self, StorageError> {
+        let n = clamp_tracks(max_tracks);
+        Ok(TrackerStorage {
+            tracks: List::with_capacity(BufferId::Tracks, n)?,
+            reports: List::with_capacity(BufferId::TrackReports, n)?,
+            assignment: List::with_capacity(BufferId::Assignment, max_observations)?,
+        })
+    }
+}
+
+/// Confirms, follows and steadies tags across frames; all storage checked in [`Tracker::new`].
+pub struct Tracker<'a> {
     params: TrackParams,
-    tracks: Vec<Track>,
-    reports: Vec<TrackReport>,
+    tracks: List<'a, Track>,
+    reports: List<'a, TrackReport>,
     /// For each observation of the frame: the track it updated, if any.
-    assignment: Vec<Option<usize>>,
+    assignment: List<'a, Option<usize>>,
     next_number: u16,
     dropped: u32,
     dropped_last: u16,
     removed: u32,
 }
 
-impl Tracker {
-    /// A tracker for up to `max_observations` observations per frame.
-    pub fn new(params: TrackParams, max_observations: usize) -> Tracker {
+#[cfg(feature = "alloc")]
+impl Tracker<'static> {
+    /// [`Tracker::new`] with its storage allocated once, here.
+    pub fn boxed(params: TrackParams, max_observations: usize) -> Result<Self, StorageError> {
+        let storage = TrackerStorage::boxed(params.max_tracks, max_observations)?;
+        Tracker::new(params, max_observations, storage)
+    }
+}
+
+impl<'a> Tracker<'a> {
+    /// A tracker for up to `max_observations` observations per frame in `storage`; checks
+    /// that it holds `max_tracks` (clamped to 1..=4096) tracks and reports and
+    /// `max_observations` assignments.
+    pub fn new(
+        params: TrackParams,
+        max_observations: usize,
+        storage: TrackerStorage<'a>,
+    ) -> Result<Self, StorageError> {
         let params = TrackParams {
             window: params.window.clamp(1, MAX_WINDOW),
-            max_tracks: params.max_tracks.clamp(1, 4096),
+            max_tracks: clamp_tracks(params.max_tracks),
             confirm_frames: params.confirm_frames.max(1),
             removed_frames: params.removed_frames.clamp(1, 15),
             ..params
         };
-        Tracker {
-            tracks: Vec::with_capacity(params.max_tracks),
-            reports: Vec::with_capacity(params.max_tracks),
-            assignment: Vec::with_capacity(max_observations),
+        Ok(Tracker {
+            tracks: storage.tracks.fit(BufferId::Tracks, params.max_tracks)?,
+            reports: storage
+                .reports
+                .fit(BufferId::TrackReports, params.max_tracks)?,
+            assignment: storage
+                .assignment
+                .fit(BufferId::Assignment, max_observations)?,
             params,
             next_number: 0,
             dropped: 0,
             dropped_last: 0,
             removed: 0,
-        }
+        })
     }
 
     /// Parameters in use (window, capacity and confirmation clamped to their ranges).
@@ -537,7 +583,8 @@ impl Tracker {
             if self.params.confirm_frames <= 1 {
                 t.confirmed = true;
             }
-            self.tracks.push(t);
+            // Room checked above (`max_tracks` is the list's capacity).
+            let _ = self.tracks.push(t);
         }
         self.dropped = self.dropped.saturating_add(dropped as u32);
         self.dropped_last = dropped.min(u16::MAX as usize) as u16;
@@ -557,7 +604,8 @@ impl Tracker {
                 params.occluded_frames
             };
             let fade = 1.0 - t.missed as f32 / (hold as f32 + 1.0);
-            self.reports.push(TrackReport {
+            // At most one report per track: the lists hold as many.
+            let _ = self.reports.push(TrackReport {
                 track: t.number,
                 id: t.id,
                 state,

@@ -185,8 +185,8 @@ fn scene() -> Vec<Placed> {
     ]
 }
 
-fn pipeline(cam: CameraModel) -> Pipeline {
-    Pipeline::new(
+fn pipeline(cam: CameraModel) -> Pipeline<'static> {
+    Pipeline::boxed(
         W,
         H,
         Params::default(),
@@ -195,7 +195,7 @@ fn pipeline(cam: CameraModel) -> Pipeline {
         TAG_MM as f32,
         Roles::default(),
         TrackParams::default(),
-    )
+    ).expect("tracker storage")
 }
 
 #[test]

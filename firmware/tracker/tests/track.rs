@@ -119,7 +119,7 @@ fn std_dev(v: &[f64]) -> f64 {
 fn new_tags_are_confirmed_after_two_consistent_frames() {
     let w = World::new();
     let mut rng = Rng(2);
-    let mut tr = Tracker::new(TrackParams::default(), 32);
+    let mut tr = Tracker::boxed(TrackParams::default(), 32).expect("tracker storage");
     let a = w.observe(4, w.corners(100.0, 100.0, 0.0, &mut rng, 0.1));
     assert!(tr.update(&[a]).is_empty(), "reported after one frame");
     let r = tr
@@ -128,7 +128,7 @@ fn new_tags_are_confirmed_after_two_consistent_frames() {
     assert_eq!(r.len(), 1);
     assert_eq!((r[0].id, r[0].state), (4, TrackState::Seen));
     // A tag that appears at two far places in two frames is not confirmed.
-    let mut tr = Tracker::new(TrackParams::default(), 32);
+    let mut tr = Tracker::boxed(TrackParams::default(), 32).expect("tracker storage");
     tr.update(&[w.observe(4, w.corners(50.0, 50.0, 0.0, &mut rng, 0.1))]);
     assert!(tr
         .update(&[w.observe(4, w.corners(300.0, 200.0, 0.0, &mut rng, 0.1))])
@@ -148,7 +148,7 @@ fn vanished_tag_is_occluded_with_its_last_pose_then_dropped() {
         occluded_frames: 5,
         ..TrackParams::default()
     };
-    let mut tr = Tracker::new(params, 32);
+    let mut tr = Tracker::boxed(params, 32).expect("tracker storage");
     for _ in 0..10 {
         tr.update(&[w.observe(7, w.corners(200.0, 150.0, 30.0, &mut rng, 0.1))]);
     }
@@ -165,7 +165,7 @@ fn vanished_tag_is_occluded_with_its_last_pose_then_dropped() {
     }
     assert!(tr.update(&[]).is_empty(), "kept past the occlusion limit");
     // Coming back within the limit keeps the track number.
-    let mut tr = Tracker::new(params, 32);
+    let mut tr = Tracker::boxed(params, 32).expect("tracker storage");
     for _ in 0..5 {
         tr.update(&[w.observe(7, w.corners(200.0, 150.0, 30.0, &mut rng, 0.1))]);
     }
@@ -180,7 +180,7 @@ fn vanished_tag_is_occluded_with_its_last_pose_then_dropped() {
 fn one_id_at_two_places_gives_two_tracks_and_duplicates_do_not() {
     let w = World::new();
     let mut rng = Rng(4);
-    let mut tr = Tracker::new(TrackParams::default(), 32);
+    let mut tr = Tracker::boxed(TrackParams::default(), 32).expect("tracker storage");
     for k in 0..6 {
         let dx = k as f64 * 3.0;
         let a = w.observe(9, w.corners(60.0 + dx, 60.0, 0.0, &mut rng, 0.1));
@@ -208,7 +208,7 @@ fn resting_tag_jitter_is_below_a_tenth_of_a_mm_and_005_deg() {
     let w = World::new();
     for sigma in [0.1, 0.2] {
         let mut rng = Rng(5);
-        let mut tr = Tracker::new(TrackParams::default(), 32);
+        let mut tr = Tracker::boxed(TrackParams::default(), 32).expect("tracker storage");
         let (mut raw, mut out) = (Vec::new(), Vec::new());
         for _ in 0..101 {
             let obs = w.observe(3, w.corners(180.0, 90.0, -35.0, &mut rng, sigma));
@@ -249,7 +249,7 @@ fn resting_tag_jitter_is_below_a_tenth_of_a_mm_and_005_deg() {
 fn moving_tag_is_followed_at_once() {
     let w = World::new();
     let mut rng = Rng(6);
-    let mut tr = Tracker::new(TrackParams::default(), 32);
+    let mut tr = Tracker::boxed(TrackParams::default(), 32).expect("tracker storage");
     for _ in 0..20 {
         tr.update(&[w.observe(3, w.corners(100.0, 100.0, 0.0, &mut rng, 0.15))]);
     }
@@ -278,7 +278,7 @@ fn moving_tag_is_followed_at_once() {
 fn recovery(bad: impl Fn(&mut [[f32; 2]; 4]), first: bool) -> usize {
     let w = World::new();
     let mut rng = Rng(7);
-    let mut tr = Tracker::new(TrackParams::default(), 32);
+    let mut tr = Tracker::boxed(TrackParams::default(), 32).expect("tracker storage");
     let start = if first { 0 } else { 30 };
     let mut since_bad = None;
     let mut last_bad_output = 0;
@@ -326,7 +326,7 @@ fn capacity_is_fixed_and_overflow_is_counted() {
         max_tracks: 3,
         ..TrackParams::default()
     };
-    let mut tr = Tracker::new(params, 4);
+    let mut tr = Tracker::boxed(params, 4).expect("tracker storage");
     let obs: Vec<_> = (0..5)
         .map(|k| {
             w.observe(
@@ -371,7 +371,7 @@ mod covered {
     pub struct Rig {
         pub scene: Scene,
         renderer: Renderer,
-        pipeline: Pipeline,
+        pipeline: Pipeline<'static>,
         renders: Vec<Vec<u8>>,
         pub truth: FrameTruth,
         next: usize,
@@ -387,7 +387,7 @@ mod covered {
             let size = scene.tags[0].size_mm as f32;
             Rig {
                 renderer: Renderer::new(W, H).expect("renderer"),
-                pipeline: Pipeline::new(
+                pipeline: Pipeline::boxed(
                     W,
                     H,
                     Params::default(),
@@ -396,7 +396,7 @@ mod covered {
                     size,
                     Roles::default(),
                     TrackParams::default(),
-                ),
+                ).expect("tracker storage"),
                 scene,
                 renders: Vec::new(),
                 truth: FrameTruth::default(),
@@ -911,7 +911,7 @@ fn each_limit_hit_is_named_in_the_frame_report() {
     let c = &scene.camera;
     let cam = c.model();
     for (limits, want) in cases {
-        let mut p = Pipeline::new(
+        let mut p = Pipeline::boxed(
             640,
             480,
             Params::default(),
@@ -920,14 +920,14 @@ fn each_limit_hit_is_named_in_the_frame_report() {
             TAG_MM,
             Roles::default(),
             TrackParams::default(),
-        );
+        ).expect("tracker storage");
         let r = p.process(&view, 0).expect("frame");
         assert_eq!(r.limits.detector, want, "{limits:?}");
         assert_eq!(r.limits.untracked, 0);
         assert_eq!(r.truncated, want != none, "{limits:?}");
     }
     // Too few track slots: the observations left over are counted, per frame.
-    let mut p = Pipeline::new(
+    let mut p = Pipeline::boxed(
         640,
         480,
         Params::default(),
@@ -939,7 +939,7 @@ fn each_limit_hit_is_named_in_the_frame_report() {
             max_tracks: 10,
             ..TrackParams::default()
         },
-    );
+    ).expect("tracker storage");
     let r = p.process(&view, 0).expect("frame");
     let seen = r.detections().len();
     assert_eq!(
@@ -977,7 +977,7 @@ fn far_small_resting_tags_are_rarely_reported_lifted() {
         domain.light_scene(40 + k, &mut scene);
         let c = scene.camera;
         let camera = c.model();
-        let mut p = Pipeline::new(
+        let mut p = Pipeline::boxed(
             640,
             480,
             Params::default(),
@@ -986,7 +986,7 @@ fn far_small_resting_tags_are_rarely_reported_lifted() {
             50.0,
             Roles::default(),
             TrackParams::default(),
-        );
+        ).expect("tracker storage");
         let mut r = Renderer::new(640, 480).unwrap();
         for f in 0..60u64 {
             r.render(&scene, 900 + 97 * k + f).unwrap();

@@ -163,7 +163,7 @@ pub fn evaluate(
 ) -> Score {
     let (w, h) = (640, 480);
     let mut renderer = Renderer::new(w, h).expect("renderer");
-    let mut det = Detector::new(w, h, params, Limits::default());
+    let mut det = Detector::boxed(w, h, params, Limits::default()).expect("tracker storage");
     let mut score = Score::default();
     for k in 0..frames {
         let seed = seed(set, scenario, k);

@@ -1,0 +1,747 @@
+//! Caller-owned memory: the buffers and lists every stage works in, sized once, lent to it.
+//!
+//! As in smoltcp, you decide how much memory the tracker gets, allocate it where you like
+//! (statics, a stack frame, or one heap allocation with the `alloc` feature) and the stages
+//! borrow it for as long as they live. [`Sizes`] says how long each buffer must be for a
+//! frame size and [`Limits`]; every constructor checks its storage against it and names a
+//! short buffer in a [`StorageError`] instead of failing later. A buffer may be longer than
+//! needed: only the needed part is used, so results do not depend on the spare room.
+//!
+//! Without `alloc` the storage is borrowed: [`Buf`] from a slice, [`List`] from a
+//! `heapless::Vec` of any capacity (through [`heapless::Vec::as_mut_view`]). With `alloc`,
+//! each stage's `boxed` constructor allocates exactly the sizes once, at construction.
+
+use crate::contour::{Border, Trace};
+use crate::detector::Detection;
+use crate::params::Limits;
+use crate::pipeline::{DetectionReport, TagReport};
+use crate::table::TagGeometry;
+use crate::track::{Observation, Track, TrackParams, TrackReport};
+use crate::view::MAX_SIDE;
+use core::fmt;
+use core::mem::size_of;
+use core::ops::{Deref, DerefMut};
+use heapless::vec::VecView;
+
+#[cfg(feature = "alloc")]
+use alloc::{boxed::Box, vec::Vec};
+
+/// Smallest tile side the threshold accepts: its per-tile buffers are sized for it, so a
+/// new tile size ([`crate::detector::Detector::set_params`]) never needs more memory.
+pub const MIN_TILE: usize = 4;
+
+/// Largest tile side the threshold accepts (larger requests are clamped to it).
+pub const MAX_TILE: usize = 64;
+
+/// Each buffer a stage needs, named as the field of its storage struct.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+#[non_exhaustive]
+pub enum BufferId {
+    /// Packed binary image, one `u64` per 64 pixels of each row.
+    Binary,
+    /// Threshold: minimum of each tile (`u8` per tile of [`MIN_TILE`] pixels).
+    TileMin,
+    /// Threshold: maximum of each tile.
+    TileMax,
+    /// Threshold: minimum over each tile's neighbourhood.
+    SpreadMin,
+    /// Threshold: maximum over each tile's neighbourhood.
+    SpreadMax,
+    /// Threshold: each tile's threshold (`u16`).
+    TileThreshold,
+    /// Threshold: tiles without contrast of their own (`bool`).
+    TileFlat,
+    /// Threshold: column minima of a row of tiles (`u8`, two per pixel of a row).
+    ColumnMin,
+    /// Threshold: column maxima of a row of tiles.
+    ColumnMax,
+    /// Threshold (Wellner): the row above's running sums (`u32` per pixel of a row).
+    PreviousRow,
+    /// Threshold: the 3 x 3 average of a noisy frame (`u8` per pixel).
+    Smooth,
+    /// Threshold: the 3 x 3 average of that, for a very noisy frame (`u8` per pixel).
+    SmoothTwice,
+    /// Threshold: three rows of horizontal sums for the averages (`u16`).
+    SmoothRing,
+    /// Contours: border label of each pixel (`i32` per pixel).
+    Labels,
+    /// Contours: pixels labelled in the last frame (`u32`, up to one per pixel).
+    Dirty,
+    /// Contours: every border traced in a frame, recorded or not.
+    Traces,
+    /// Contours: recorded borders ([`Limits::max_contours`]).
+    Borders,
+    /// Contours: points of recorded borders ([`Limits::max_contour_points`]).
+    ContourPoints,
+    /// Quads: leftmost point of each row of a border (`u16` per row).
+    RowMin,
+    /// Quads: rightmost point of each row of a border.
+    RowMax,
+    /// Quads: convex hull of a border (up to four points per row).
+    Hull,
+    /// Detector: tags found in a frame ([`Limits::max_tags`]).
+    Detections,
+    /// Tracker: live tracks ([`TrackParams::max_tracks`]).
+    Tracks,
+    /// Tracker: confirmed tracks reported per frame.
+    TrackReports,
+    /// Tracker: the track each observation of a frame updated.
+    Assignment,
+    /// Pipeline: poses of the frame's tags for the table frame.
+    Geometry,
+    /// Pipeline: the frame's observations handed to the tracker.
+    Observations,
+    /// Pipeline: tracked tags in the frame report.
+    TagReports,
+    /// Pipeline: raw detections with their poses in the frame report.
+    DetectionReports,
+}
+
+impl BufferId {
+    /// Every buffer, in the order of the stages.
+    pub const ALL: [BufferId; 29] = [
+        BufferId::Binary,
+        BufferId::TileMin,
+        BufferId::TileMax,
+        BufferId::SpreadMin,
+        BufferId::SpreadMax,
+        BufferId::TileThreshold,
+        BufferId::TileFlat,
+        BufferId::ColumnMin,
+        BufferId::ColumnMax,
+        BufferId::PreviousRow,
+        BufferId::Smooth,
+        BufferId::SmoothTwice,
+        BufferId::SmoothRing,
+        BufferId::Labels,
+        BufferId::Dirty,
+        BufferId::Traces,
+        BufferId::Borders,
+        BufferId::ContourPoints,
+        BufferId::RowMin,
+        BufferId::RowMax,
+        BufferId::Hull,
+        BufferId::Detections,
+        BufferId::Tracks,
+        BufferId::TrackReports,
+        BufferId::Assignment,
+        BufferId::Geometry,
+        BufferId::Observations,
+        BufferId::TagReports,
+        BufferId::DetectionReports,
+    ];
+
+    /// The storage field that holds this buffer, e.g. `contours.labels`.
+    pub const fn field(self) -> &'static str {
+        match self {
+            BufferId::Binary => "binary",
+            BufferId::TileMin => "threshold.tile_min",
+            BufferId::TileMax => "threshold.tile_max",
+            BufferId::SpreadMin => "threshold.spread_min",
+            BufferId::SpreadMax => "threshold.spread_max",
+            BufferId::TileThreshold => "threshold.tile_threshold",
+            BufferId::TileFlat => "threshold.tile_flat",
+            BufferId::ColumnMin => "threshold.column_min",
+            BufferId::ColumnMax => "threshold.column_max",
+            BufferId::PreviousRow => "threshold.previous_row",
+            BufferId::Smooth => "threshold.smooth",
+            BufferId::SmoothTwice => "threshold.smooth_twice",
+            BufferId::SmoothRing => "threshold.smooth_ring",
+            BufferId::Labels => "contours.labels",
+            BufferId::Dirty => "contours.dirty",
+            BufferId::Traces => "contours.traces",
+            BufferId::Borders => "contours.borders",
+            BufferId::ContourPoints => "contours.points",
+            BufferId::RowMin => "quad.row_min",
+            BufferId::RowMax => "quad.row_max",
+            BufferId::Hull => "quad.hull",
+            BufferId::Detections => "detections",
+            BufferId::Tracks => "tracker.tracks",
+            BufferId::TrackReports => "tracker.reports",
+            BufferId::Assignment => "tracker.assignment",
+            BufferId::Geometry => "geometry",
+            BufferId::Observations => "observations",
+            BufferId::TagReports => "tags",
+            BufferId::DetectionReports => "detection_reports",
+        }
+    }
+
+    /// Bytes of one item of this buffer.
+    pub const fn item_bytes(self) -> usize {
+        match self {
+            BufferId::Binary => size_of::<u64>(),
+            BufferId::TileMin
+            | BufferId::TileMax
+            | BufferId::SpreadMin
+            | BufferId::SpreadMax
+            | BufferId::ColumnMin
+            | BufferId::ColumnMax
+            | BufferId::Smooth
+            | BufferId::SmoothTwice => size_of::<u8>(),
+            BufferId::TileThreshold | BufferId::SmoothRing | BufferId::RowMin | BufferId::RowMax => {
+                size_of::<u16>()
+            }
+            BufferId::TileFlat => size_of::<bool>(),
+            BufferId::PreviousRow | BufferId::Dirty => size_of::<u32>(),
+            BufferId::Labels => size_of::<i32>(),
+            BufferId::Traces => size_of::<Trace>(),
+            BufferId::Borders => size_of::<Border>(),
+            BufferId::ContourPoints => size_of::<[u16; 2]>(),
+            BufferId::Hull => size_of::<[f32; 2]>(),
+            BufferId::Detections => size_of::<Detection>(),
+            BufferId::Tracks => size_of::<Track>(),
+            BufferId::TrackReports => size_of::<TrackReport>(),
+            BufferId::Assignment => size_of::<Option<usize>>(),
+            BufferId::Geometry => size_of::<TagGeometry>(),
+            BufferId::Observations => size_of::<Observation>(),
+            BufferId::TagReports => size_of::<TagReport>(),
+            BufferId::DetectionReports => size_of::<DetectionReport>(),
+        }
+    }
+}
+
+impl fmt::Display for BufferId {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        f.write_str(self.field())
+    }
+}
+
+/// Why storage cannot be used for a stage.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+#[non_exhaustive]
+pub enum StorageError {
+    /// A buffer or list holds fewer items than the frame size and limits need.
+    TooSmall {
+        /// The buffer that is short.
+        buffer: BufferId,
+        /// Items it must hold ([`Sizes::len`]).
+        needed: usize,
+        /// Items it holds.
+        got: usize,
+    },
+    /// The frame size is outside 1..=[`MAX_SIDE`] pixels on a side.
+    FrameSize {
+        /// Requested width in pixels.
+        width: usize,
+        /// Requested height in pixels.
+        height: usize,
+    },
+    /// The heap could not give a buffer of the needed size (`alloc` constructors only).
+    OutOfMemory {
+        /// The buffer that could not be allocated.
+        buffer: BufferId,
+        /// Items it needed.
+        needed: usize,
+    },
+}
+
+impl fmt::Display for StorageError {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        match *self {
+            StorageError::TooSmall {
+                buffer,
+                needed,
+                got,
+            } => write!(
+                f,
+                "tracker storage `{buffer}` holds {got} items but needs {needed} ({} bytes): size it from `Sizes::len(BufferId::{buffer:?})` for this frame size and limits",
+                needed.saturating_mul(buffer.item_bytes())
+            ),
+            StorageError::FrameSize { width, height } => write!(
+                f,
+                "frame size {width}x{height} is not usable: each side must be 1..={MAX_SIDE} pixels"
+            ),
+            StorageError::OutOfMemory { buffer, needed } => write!(
+                f,
+                "cannot allocate tracker storage `{buffer}` ({needed} items, {} bytes): lower the limits or the frame size",
+                needed.saturating_mul(buffer.item_bytes())
+            ),
+        }
+    }
+}
+
+#[cfg(feature = "std")]
+impl std::error::Error for StorageError {}
+
+/// Checks a frame size against what the stages can index.
+pub(crate) fn check_frame(width: usize, height: usize) -> Result<(), StorageError> {
+    if (1..=MAX_SIDE).contains(&width) && (1..=MAX_SIDE).contains(&height) {
+        Ok(())
+    } else {
+        Err(StorageError::FrameSize { width, height })
+    }
+}
+
+/// How many items each buffer needs for one frame size, [`Limits`] and track count.
+///
+/// Every function is `const`, so storage can be sized at compile time:
+///
+/// ```
+/// use trax_tracker::storage::{BufferId, Sizes};
+/// use trax_tracker::Limits;
+/// const LIMITS: Limits = Limits { max_tags: 8, max_contour_points: 4096, max_contours: 256 };
+/// const SIZES: Sizes = Sizes::detector(64, 48, &LIMITS);
+/// static LABELS: [i32; SIZES.len(BufferId::Labels)] = [0; SIZES.len(BufferId::Labels)];
+/// assert_eq!(LABELS.len(), 64 * 48);
+/// ```
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct Sizes {
+    /// Frame width in pixels.
+    pub width: usize,
+    /// Frame height in pixels.
+    pub height: usize,
+    /// Tags per frame ([`Limits::max_tags`]).
+    pub max_tags: usize,
+    /// Recorded contour points per frame ([`Limits::max_contour_points`]).
+    pub max_contour_points: usize,
+    /// Recorded borders per frame ([`Limits::max_contours`]).
+    pub max_contours: usize,
+    /// Tracks held at once (0 for a detector alone; [`TrackParams::max_tracks`] clamped
+    /// to 1..=4096 for a pipeline).
+    pub max_tracks: usize,
+}
+
+impl Sizes {
+    /// Sizes of a [`crate::detector::Detector`]'s storage (no tracker buffers).
+    pub const fn detector(width: usize, height: usize, limits: &Limits) -> Sizes {
+        Sizes {
+            width,
+            height,
+            max_tags: limits.max_tags,
+            max_contour_points: limits.max_contour_points,
+            max_contours: limits.max_contours,
+            max_tracks: 0,
+        }
+    }
+
+    /// Sizes of a [`crate::pipeline::Pipeline`]'s storage: the detector's, the tracker's and
+    /// the frame report's.
+    pub const fn pipeline(
+        width: usize,
+        height: usize,
+        limits: &Limits,
+        track_params: &TrackParams,
+    ) -> Sizes {
+        let mut s = Sizes::detector(width, height, limits);
+        s.max_tracks = clamp_tracks(track_params.max_tracks);
+        s
+    }
+
+    /// Items buffer `b` must hold.
+    pub const fn len(&self, b: BufferId) -> usize {
+        let (w, h) = (self.width, self.height);
+        let tiles = w.div_ceil(MIN_TILE) * h.div_ceil(MIN_TILE);
+        match b {
+            BufferId::Binary => w.div_ceil(64) * h,
+            BufferId::TileMin
+            | BufferId::TileMax
+            | BufferId::SpreadMin
+            | BufferId::SpreadMax
+            | BufferId::TileThreshold
+            | BufferId::TileFlat => tiles,
+            BufferId::ColumnMin | BufferId::ColumnMax => 2 * w,
+            BufferId::PreviousRow => w,
+            BufferId::Smooth | BufferId::SmoothTwice | BufferId::Labels | BufferId::Dirty => w * h,
+            BufferId::SmoothRing => 3 * w,
+            BufferId::Traces => {
+                // Each traced border starts at a pixel no other border starts at; a quarter
+                // of the pixels is far more than a real frame traces.
+                let t = w * h / 4;
+                if t < 1024 {
+                    1024
+                } else if t > 1 << 20 {
+                    1 << 20
+                } else {
+                    t
+                }
+            }
+            BufferId::Borders => self.max_contours,
+            BufferId::ContourPoints => self.max_contour_points,
+            BufferId::RowMin | BufferId::RowMax => h,
+            BufferId::Hull => 4 * h + 4,
+            BufferId::Detections => self.max_tags,
+            // A pipeline's per-frame lists follow the detections; a detector alone has none.
+            BufferId::Geometry
+            | BufferId::Observations
+            | BufferId::DetectionReports
+            | BufferId::Assignment => {
+                if self.max_tracks > 0 {
+                    self.max_tags
+                } else {
+                    0
+                }
+            }
+            BufferId::Tracks | BufferId::TrackReports | BufferId::TagReports => self.max_tracks,
+        }
+    }
+
+    /// Bytes buffer `b` takes.
+    pub const fn bytes(&self, b: BufferId) -> usize {
+        self.len(b).saturating_mul(b.item_bytes())
+    }
+
+    /// Bytes of all the storage these sizes describe (the tracker buffers only when
+    /// `max_tracks` is set).
+    pub const fn total_bytes(&self) -> usize {
+        let mut sum = 0usize;
+        let mut i = 0;
+        while i < BufferId::ALL.len() {
+            sum = sum.saturating_add(self.bytes(BufferId::ALL[i]));
+            i += 1;
+        }
+        sum
+    }
+}
+
+/// The track count a [`crate::track::Tracker`] holds for `max_tracks` (1..=4096).
+pub(crate) const fn clamp_tracks(max_tracks: usize) -> usize {
+    if max_tracks < 1 {
+        1
+    } else if max_tracks > 4096 {
+        4096
+    } else {
+        max_tracks
+    }
+}
+
+enum BufData<'a, T> {
+    Borrowed(&'a mut [T]),
+    #[cfg(feature = "alloc")]
+    Owned(Box<[T]>),
+}
+
+/// A buffer of a fixed number of items: a slice the caller lends, or (with `alloc`) one
+/// allocation. Dereferences to the part in use.
+pub struct Buf<'a, T> {
+    data: BufData<'a, T>,
+    len: usize,
+}
+
+impl<'a, T> Buf<'a, T> {
+    /// Items the underlying memory holds (at least the part in use).
+    pub fn capacity(&self) -> usize {
+        match &self.data {
+            BufData::Borrowed(s) => s.len(),
+            #[cfg(feature = "alloc")]
+            BufData::Owned(b) => b.len(),
+        }
+    }
+
+    /// The buffer with exactly `needed` items in use, or why it cannot have them.
+    pub(crate) fn fit(mut self, buffer: BufferId, needed: usize) -> Result<Self, StorageError> {
+        let got = self.capacity();
+        if got < needed {
+            return Err(StorageError::TooSmall {
+                buffer,
+                needed,
+                got,
+            });
+        }
+        self.len = needed;
+        Ok(self)
+    }
+
+    /// Uses `len` items (at most the capacity) from now on.
+    pub(crate) fn set_len(&mut self, len: usize) {
+        self.len = len.min(self.capacity());
+    }
+
+    fn all(&mut self) -> &mut [T] {
+        match &mut self.data {
+            BufData::Borrowed(s) => s,
+            #[cfg(feature = "alloc")]
+            BufData::Owned(b) => b,
+        }
+    }
+}
+
+impl<T: Copy> Buf<'_, T> {
+    /// Sets every item in use to `value`.
+    pub(crate) fn fill(&mut self, value: T) {
+        let len = self.len;
+        self.all()[..len].fill(value);
+    }
+}
+
+#[cfg(feature = "alloc")]
+impl<T: Clone> Buf<'static, T> {
+    /// One allocation of `len` copies of `value`; [`StorageError::OutOfMemory`] when the
+    /// heap cannot give it.
+    pub fn filled(buffer: BufferId, len: usize, value: T) -> Result<Self, StorageError> {
+        let mut v = Vec::new();
+        v.try_reserve_exact(len)
+            .map_err(|_| StorageError::OutOfMemory {
+                buffer,
+                needed: len,
+            })?;
+        v.resize(len, value);
+        Ok(Buf {
+            data: BufData::Owned(v.into_boxed_slice()),
+            len,
+        })
+    }
+}
+
+impl<'a, T> From<&'a mut [T]> for Buf<'a, T> {
+    fn from(s: &'a mut [T]) -> Self {
+        let len = s.len();
+        Buf {
+            data: BufData::Borrowed(s),
+            len,
+        }
+    }
+}
+
+impl<'a, T, const N: usize> From<&'a mut [T; N]> for Buf<'a, T> {
+    fn from(s: &'a mut [T; N]) -> Self {
+        Buf::from(&mut s[..])
+    }
+}
+
+impl<T> Default for Buf<'_, T> {
+    /// An empty buffer (what a stage holds while it lends its own buffer out).
+    fn default() -> Self {
+        Buf {
+            data: BufData::Borrowed(&mut []),
+            len: 0,
+        }
+    }
+}
+
+impl<T> Deref for Buf<'_, T> {
+    type Target = [T];
+    #[inline]
+    fn deref(&self) -> &[T] {
+        match &self.data {
+            BufData::Borrowed(s) => &s[..self.len],
+            #[cfg(feature = "alloc")]
+            BufData::Owned(b) => &b[..self.len],
+        }
+    }
+}
+
+impl<T> DerefMut for Buf<'_, T> {
+    #[inline]
+    fn deref_mut(&mut self) -> &mut [T] {
+        let len = self.len;
+        match &mut self.data {
+            BufData::Borrowed(s) => &mut s[..len],
+            #[cfg(feature = "alloc")]
+            BufData::Owned(b) => &mut b[..len],
+        }
+    }
+}
+
+impl<T> fmt::Debug for Buf<'_, T> {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        f.debug_struct("Buf")
+            .field("len", &self.len)
+            .field("capacity", &self.capacity())
+            .finish()
+    }
+}
+
+enum ListData<'a, T> {
+    Borrowed(&'a mut VecView<T>),
+    #[cfg(feature = "alloc")]
+    Owned(Vec<T>),
+}
+
+/// A list of up to a fixed number of items: a `heapless::Vec` the caller lends (as its
+/// [`VecView`]), or (with `alloc`) one allocation. Pushing never allocates; a full list
+/// gives the item back. Dereferences to the items held.
+pub struct List<'a, T> {
+    data: ListData<'a, T>,
+    cap: usize,
+}
+
+impl<'a, T> List<'a, T> {
+    /// Items the list may hold.
+    pub fn capacity(&self) -> usize {
+        self.cap
+    }
+
+    fn memory(&self) -> usize {
+        match &self.data {
+            ListData::Borrowed(v) => v.capacity(),
+            #[cfg(feature = "alloc")]
+            ListData::Owned(v) => v.capacity(),
+        }
+    }
+
+    /// The list emptied and limited to `needed` items, or why it cannot hold them.
+    pub(crate) fn fit(mut self, buffer: BufferId, needed: usize) -> Result<Self, StorageError> {
+        let got = self.memory();
+        if got < needed {
+            return Err(StorageError::TooSmall {
+                buffer,
+                needed,
+                got,
+            });
+        }
+        self.clear();
+        self.cap = needed;
+        Ok(self)
+    }
+
+    /// Appends `item`, or gives it back when the list holds its capacity.
+    #[inline]
+    pub fn push(&mut self, item: T) -> Result<(), T> {
+        if self.len() >= self.cap {
+            return Err(item);
+        }
+        match &mut self.data {
+            ListData::Borrowed(v) => v.push(item),
+            #[cfg(feature = "alloc")]
+            ListData::Owned(v) => {
+                v.push(item);
+                Ok(())
+            }
+        }
+    }
+
+    /// Removes and returns the last item.
+    #[inline]
+    pub fn pop(&mut self) -> Option<T> {
+        match &mut self.data {
+            ListData::Borrowed(v) => v.pop(),
+            #[cfg(feature = "alloc")]
+            ListData::Owned(v) => v.pop(),
+        }
+    }
+
+    /// Removes every item.
+    pub fn clear(&mut self) {
+        match &mut self.data {
+            ListData::Borrowed(v) => v.clear(),
+            #[cfg(feature = "alloc")]
+            ListData::Owned(v) => v.clear(),
+        }
+    }
+
+    /// Keeps the first `len` items.
+    pub fn truncate(&mut self, len: usize) {
+        match &mut self.data {
+            ListData::Borrowed(v) => v.truncate(len),
+            #[cfg(feature = "alloc")]
+            ListData::Owned(v) => v.truncate(len),
+        }
+    }
+
+    /// Keeps the items for which `keep` returns true, in order (it may change them).
+    pub fn retain_mut(&mut self, keep: impl FnMut(&mut T) -> bool) {
+        match &mut self.data {
+            ListData::Borrowed(v) => v.retain_mut(keep),
+            #[cfg(feature = "alloc")]
+            ListData::Owned(v) => v.retain_mut(keep),
+        }
+    }
+}
+
+impl<T: Clone> List<'_, T> {
+    /// Shortens or lengthens the list to `len` items (at most the capacity), new ones
+    /// `value`.
+    pub fn resize(&mut self, len: usize, value: T) {
+        let len = len.min(self.cap);
+        match &mut self.data {
+            ListData::Borrowed(v) => {
+                // `len` is within the memory (checked by `fit`), so this cannot fail.
+                let _ = v.resize(len, value);
+            }
+            #[cfg(feature = "alloc")]
+            ListData::Owned(v) => v.resize(len, value),
+        }
+    }
+}
+
+#[cfg(feature = "alloc")]
+impl<T> List<'static, T> {
+    /// An empty list in one allocation of `capacity` items; [`StorageError::OutOfMemory`]
+    /// when the heap cannot give it.
+    pub fn with_capacity(buffer: BufferId, capacity: usize) -> Result<Self, StorageError> {
+        let mut v = Vec::new();
+        v.try_reserve_exact(capacity)
+            .map_err(|_| StorageError::OutOfMemory {
+                buffer,
+                needed: capacity,
+            })?;
+        Ok(List {
+            data: ListData::Owned(v),
+            cap: capacity,
+        })
+    }
+}
+
+#[cfg(feature = "alloc")]
+impl<T> List<'static, T> {
+    /// A list in `items`' allocation, holding up to its capacity (for one-off use: that
+    /// `Vec` was allocated by the caller, unchecked).
+    pub fn from_vec(items: Vec<T>) -> Self {
+        let cap = items.capacity();
+        List {
+            data: ListData::Owned(items),
+            cap,
+        }
+    }
+}
+
+impl<'a, T> From<&'a mut VecView<T>> for List<'a, T> {
+    fn from(v: &'a mut VecView<T>) -> Self {
+        let cap = v.capacity();
+        List {
+            data: ListData::Borrowed(v),
+            cap,
+        }
+    }
+}
+
+impl<'a, T, const N: usize> From<&'a mut heapless::Vec<T, N>> for List<'a, T> {
+    fn from(v: &'a mut heapless::Vec<T, N>) -> Self {
+        List::from(v.as_mut_view())
+    }
+}
+
+impl<T> Deref for List<'_, T> {
+    type Target = [T];
+    #[inline]
+    fn deref(&self) -> &[T] {
+        match &self.data {
+            ListData::Borrowed(v) => v,
+            #[cfg(feature = "alloc")]
+            ListData::Owned(v) => v,
+        }
+    }
+}
+
+impl<T> DerefMut for List<'_, T> {
+    #[inline]
+    fn deref_mut(&mut self) -> &mut [T] {
+        match &mut self.data {
+            ListData::Borrowed(v) => v,
+            #[cfg(feature = "alloc")]
+            ListData::Owned(v) => v,
+        }
+    }
+}
+
+impl<'b, T> IntoIterator for &'b List<'_, T> {
+    type Item = &'b T;
+    type IntoIter = core::slice::Iter<'b, T>;
+    fn into_iter(self) -> Self::IntoIter {
+        self.iter()
+    }
+}
+
+impl<'b, T> IntoIterator for &'b mut List<'_, T> {
+    type Item = &'b mut T;
+    type IntoIter = core::slice::IterMut<'b, T>;
+    fn into_iter(self) -> Self::IntoIter {
+        self.iter_mut()
+    }
+}
+
+impl<T: fmt::Debug> fmt::Debug for List<'_, T> {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        f.debug_list().entries(self.iter()).finish()
+    }
+}
