@@ -1197,13 +1197,16 @@ pub struct GreyImage {
 pub const MAX_SHEET_TAGS: usize = 128;
 
 /// A detector for calibration frames of `width` x `height`: default parameters, room for a
-/// whole sheet of tags.
-pub fn sheet_detector(width: usize, height: usize) -> Detector {
+/// whole sheet of tags; an error for a frame size the tracker cannot take.
+pub fn sheet_detector(
+    width: usize,
+    height: usize,
+) -> Result<Detector<'static>, trax_tracker::StorageError> {
     let limits = Limits {
         max_tags: MAX_SHEET_TAGS,
         ..Limits::default()
     };
-    Detector::new(width, height, Params::default(), limits)
+    Detector::boxed(width, height, Params::default(), limits)
 }
 
 /// The sheet's corners in one image: detected through `lens` (`None`: straight edges in the
@@ -1255,7 +1258,16 @@ pub fn calibrate_images(
             other: (o.width, o.height, o.name.clone()),
         });
     }
-    let mut det = sheet_detector(w, h);
+    let mut det = match sheet_detector(w, h) {
+        Ok(d) => d,
+        // No image of this size can be read: every one is skipped, with the reason.
+        Err(e) => {
+            let reason = e.to_string();
+            let mut skipped = skipped;
+            skipped.extend(images.iter().map(|i| (i.name.clone(), reason.clone())));
+            return Err(CalibError::TooFewViews { usable: 0, skipped });
+        }
+    };
     let views: Vec<ViewPoints> = images
         .iter()
         .map(|i| sheet_points(&mut det, i, layout, None))

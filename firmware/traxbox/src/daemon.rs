@@ -106,7 +106,7 @@ pub enum Step {
 
 /// The running box: tracker, packet buffers, writer and command channel.
 pub struct Daemon {
-    pipeline: Pipeline,
+    pipeline: Pipeline<'static>,
     board_sent: Option<Instant>,
     board_corners: Option<[[f32; 2]; 4]>,
     hello: Msg,
@@ -162,7 +162,7 @@ impl Daemon {
             board_ur: profile.tags.board_ur,
             board_lr: profile.tags.board_lr,
         };
-        let pipeline = Pipeline::new(
+        let pipeline = Pipeline::boxed(
             w,
             h,
             profile::params(&profile.tracker),
@@ -171,7 +171,8 @@ impl Daemon {
             profile.tags.tag_mm as f32,
             roles,
             TrackParams::default(),
-        );
+        )
+        .map_err(|e| format!("cannot build the tracker: {e}"))?;
         let writer = Writer::spawn(link.out, QUEUE_SLOTS, MAX_PACKET)
             .map_err(|e| format!("cannot start the writer thread: {e}"))?;
         let reader_stop = Arc::new(AtomicBool::new(false));

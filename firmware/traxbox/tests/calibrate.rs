@@ -169,7 +169,7 @@ fn poses_through_a_calibrated_wide_angle_lens_meet_the_geometry_targets() {
         };
         let truth = renderer.render(&scene, 5 + k as u64).expect("frame");
         let view = GrayView::grey(renderer.pixels(), 640, 480).expect("view");
-        let mut det = traxbox::calib::sheet_detector(640, 480);
+        let mut det = traxbox::calib::sheet_detector(640, 480).expect("detector");
         det.set_lens(Some(model));
         let found = det.detect(&view).expect("detect").to_vec();
         let (reports, table) = measure_detections(&model, 50.0, &Roles::default(), &found);

@@ -153,7 +153,7 @@ fn live_views(src: &str, layout: &Layout, n: usize) -> Result<Vec<GreyImage>> {
     let camera = board_config::Camera::default();
     let mut source = AnySource::open(&spec, &camera).map_err(|e| anyhow!(e.message))?;
     let (w, h) = source.size();
-    let mut det = calib::sheet_detector(w, h);
+    let mut det = calib::sheet_detector(w, h)?;
     println!(
         "hold the sheet in view: fill the picture, tilt it 20-50 degrees toward each side in turn, reach every corner; {n} views needed"
     );

@@ -86,7 +86,10 @@ pub fn main(args: DetectArgs) -> Result<()> {
         let view =
             GrayView::grey(&grey, w, h).map_err(|e| anyhow::anyhow!("{}: {e}", file.display()))?;
         if detector.as_ref().map(|d| d.size()) != Some((w, h)) {
-            detector = Some(Detector::new(w, h, Params::default(), Limits::default()));
+            detector = Some(
+                Detector::boxed(w, h, Params::default(), Limits::default())
+                    .map_err(|e| anyhow::anyhow!("{}: {e}", file.display()))?,
+            );
         }
         let Some(det) = detector.as_mut() else {
             bail!("internal: no detector");
