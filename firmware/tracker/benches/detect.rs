@@ -49,7 +49,8 @@ fn ns_clock() -> impl FnMut() -> u64 {
 
 fn trax9(c: &mut Criterion, f: &Frame) {
     let view = GrayView::grey(&f.pixels, W, H).expect("view");
-    let mut det = Detector::boxed(W, H, Params::default(), Limits::default()).expect("tracker storage");
+    let mut det =
+        Detector::boxed(W, H, Params::default(), Limits::default()).expect("tracker storage");
     let found = det.detect(&view).expect("detect").len();
     println!("trax9: {found} of {TAGS} tags detected on the benchmark frame");
 
@@ -100,7 +101,8 @@ fn pipeline(c: &mut Criterion) {
         scene.tags[0].size_mm as f32,
         Roles::default(),
         TrackParams::default(),
-    ).expect("tracker storage");
+    )
+    .expect("tracker storage");
     // Settle the tracks and the table frame so the timed frames are steady-state ones.
     let mut t_us = 0u64;
     for _ in 0..10 {

@@ -65,7 +65,8 @@ fn pipeline() -> ExitCode {
         scene.tags[0].size_mm as f32,
         Roles::default(),
         TrackParams::default(),
-    ).expect("tracker storage");
+    )
+    .expect("tracker storage");
     let mut t_us = 0;
     for _ in 0..10 {
         t_us += 33_333;
@@ -154,7 +155,8 @@ fn main() -> ExitCode {
         eprintln!("callgrind: the rendered frame is not {W}x{H}");
         return ExitCode::FAILURE;
     };
-    let mut det = Detector::boxed(W, H, Params::default(), Limits::default()).expect("tracker storage");
+    let mut det =
+        Detector::boxed(W, H, Params::default(), Limits::default()).expect("tracker storage");
     // Warm-up: the first frame touches every buffer, as a running box has.
     let warm = det.detect(&view).map_or(0, |d| d.len());
     let tags = measured_detect(&mut det, &view);

@@ -47,7 +47,8 @@ fn main() -> Result<(), String> {
         size,
         Roles::default(),
         TrackParams::default(),
-    ).map_err(|e| e.to_string())?;
+    )
+    .map_err(|e| e.to_string())?;
     let mut k = 0u64;
     let cases = [
         ("all resting", &bare, "resting"),

@@ -194,7 +194,11 @@ fn main() {
                     min_area: params.min_area_px as f32,
                     max_area: 1e6,
                 };
-                match quad::fit(cont.points(b), &qp, &mut quad::QuadScratch::boxed(480).expect("tracker storage")) {
+                match quad::fit(
+                    cont.points(b),
+                    &qp,
+                    &mut quad::QuadScratch::boxed(480).expect("tracker storage"),
+                ) {
                     Err(e) => why = format!("quad {e:?} (perim {})", b.perimeter),
                     Ok(rough) => {
                         let Some(q) =

@@ -22,7 +22,8 @@ fn main() {
     let scene = Scene::random(7, scenario, 16, w, h).expect("scene");
     renderer.render(&scene, 7).expect("render");
     let view = GrayView::grey(renderer.pixels(), w, h).expect("view");
-    let mut det = Detector::boxed(w, h, Params::default(), Limits::default()).expect("tracker storage");
+    let mut det =
+        Detector::boxed(w, h, Params::default(), Limits::default()).expect("tracker storage");
     // Warm up: the first frame touches every buffer.
     det.detect(&view).expect("detect");
     let origin = Instant::now();

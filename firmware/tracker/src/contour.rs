@@ -65,13 +65,13 @@ pub struct ContourStorage<'a> {
     /// [`BufferId::Labels`].
     pub labels: Buf<'a, i32>,
     /// [`BufferId::Dirty`].
-    pub dirty: List<'a, u32>,
+    pub dirty: Buf<'a, u32>,
     /// [`BufferId::Traces`].
     pub traces: List<'a, Trace>,
     /// [`BufferId::Borders`].
     pub borders: List<'a, Border>,
     /// [`BufferId::ContourPoints`].
-    pub points: List<'a, [u16; 2]>,
+    pub points: Buf<'a, [u16; 2]>,
 }
 
 #[cfg(feature = "alloc")]
@@ -80,12 +80,13 @@ impl ContourStorage<'static> {
     pub fn boxed(sizes: &Sizes) -> Result<Self, StorageError> {
         Ok(ContourStorage {
             labels: Buf::filled(BufferId::Labels, sizes.len(BufferId::Labels), 0)?,
-            dirty: List::with_capacity(BufferId::Dirty, sizes.len(BufferId::Dirty))?,
+            dirty: Buf::filled(BufferId::Dirty, sizes.len(BufferId::Dirty), 0)?,
             traces: List::with_capacity(BufferId::Traces, sizes.len(BufferId::Traces))?,
             borders: List::with_capacity(BufferId::Borders, sizes.len(BufferId::Borders))?,
-            points: List::with_capacity(
+            points: Buf::filled(
                 BufferId::ContourPoints,
                 sizes.len(BufferId::ContourPoints),
+                [0; 2],
             )?,
         })
     }
@@ -97,11 +98,15 @@ pub struct Contours<'a> {
     width: usize,
     height: usize,
     labels: Buf<'a, i32>,
-    /// Pixels given a label this frame, so the next frame clears only those.
-    dirty: List<'a, u32>,
+    /// Pixels given a label this frame (the first `dirty_len`), so the next frame clears
+    /// only those.
+    dirty: Buf<'a, u32>,
+    dirty_len: usize,
     traces: List<'a, Trace>,
     borders: List<'a, Border>,
-    points: List<'a, [u16; 2]>,
+    /// The point arena: the first `points_len` are in use.
+    points: Buf<'a, [u16; 2]>,
+    points_len: usize,
     max_points: usize,
     max_borders: usize,
     max_traces: usize,
@@ -156,16 +161,20 @@ impl<'a> Contours<'a> {
         let sizes = contour_sizes(width, height, max_points, max_borders);
         let max_traces = sizes.len(BufferId::Traces);
         let s = storage;
-        let mut labels = s.labels.fit(BufferId::Labels, sizes.len(BufferId::Labels))?;
+        let mut labels = s
+            .labels
+            .fit(BufferId::Labels, sizes.len(BufferId::Labels))?;
         labels.fill(0);
         Ok(Contours {
             width,
             height,
             labels,
             dirty: s.dirty.fit(BufferId::Dirty, sizes.len(BufferId::Dirty))?,
+            dirty_len: 0,
             traces: s.traces.fit(BufferId::Traces, max_traces)?,
             borders: s.borders.fit(BufferId::Borders, max_borders)?,
             points: s.points.fit(BufferId::ContourPoints, max_points)?,
+            points_len: 0,
             max_points,
             max_borders,
             max_traces,
@@ -204,8 +213,11 @@ impl<'a> Contours<'a> {
     fn mark(&mut self, i: usize, label: i32) {
         if self.labels[i] == 0 {
             // A pixel is listed once, when its label leaves 0, and the list holds one
-            // entry per pixel: this push cannot fail.
-            let _ = self.dirty.push(i as u32);
+            // entry per pixel: there is always room.
+            if let Some(slot) = self.dirty.get_mut(self.dirty_len) {
+                *slot = i as u32;
+                self.dirty_len += 1;
+            }
         }
         self.labels[i] = label;
     }
@@ -225,13 +237,13 @@ impl<'a> Contours<'a> {
 
     /// Traces every border of `bin` (which must have the size this stage was built for).
     pub fn run(&mut self, bin: &BinaryImage<'_>, params: &ContourParams) {
-        for &i in self.dirty.iter() {
+        for &i in &self.dirty[..self.dirty_len] {
             self.labels[i as usize] = 0;
         }
-        self.dirty.clear();
+        self.dirty_len = 0;
         self.traces.clear();
         self.borders.clear();
-        self.points.clear();
+        self.points_len = 0;
         self.truncated = false;
         self.points_full = false;
         let w = self.width;
@@ -352,7 +364,7 @@ impl<'a> Contours<'a> {
         // Candidates to record: outer borders, and holes directly inside a recorded outer one.
         let want_points = !is_hole;
         let want_record = !is_hole || parent_record != NONE;
-        let pstart = self.points.len();
+        let pstart = self.points_len;
         let mut arena_full = false;
         let mut perim = 0u32;
         let mut area2 = 0i64;
@@ -368,11 +380,12 @@ impl<'a> Contours<'a> {
             bbox[2] = bbox[2].max(x as u16);
             bbox[3] = bbox[3].max(y as u16);
             if want_points && !arena_full {
-                if this.points.len() < this.max_points && perim <= params.max_outer_perimeter {
-                    // Room checked just above (`max_points` is the list's capacity).
-                    let _ = this.points.push([x as u16, y as u16]);
+                if this.points_len < this.max_points && perim <= params.max_outer_perimeter {
+                    // Room checked just above (`max_points` is the arena's length).
+                    this.points[this.points_len] = [x as u16, y as u16];
+                    this.points_len += 1;
                 } else {
-                    arena_full = this.points.len() >= this.max_points;
+                    arena_full = this.points_len >= this.max_points;
                 }
             }
         };
@@ -444,7 +457,7 @@ impl<'a> Contours<'a> {
             && perimeter <= params.max_outer_perimeter
             && !arena_full;
         if !is_hole && !keep_outer {
-            self.points.truncate(pstart);
+            self.points_len = pstart;
         }
         if arena_full {
             self.truncated = true;
@@ -459,7 +472,7 @@ impl<'a> Contours<'a> {
                 parent: parent_record,
                 start: pstart as u32,
                 len: if keep_outer {
-                    (self.points.len() - pstart) as u32
+                    (self.points_len - pstart) as u32
                 } else {
                     0
                 },
@@ -474,7 +487,7 @@ impl<'a> Contours<'a> {
         } else if keep_outer || (is_hole && want_record) {
             self.truncated = true;
             if !is_hole {
-                self.points.truncate(pstart);
+                self.points_len = pstart;
             }
         }
     }

@@ -114,10 +114,7 @@ impl DetectorStorage<'static> {
             threshold: ThresholdStorage::boxed(sizes)?,
             contours: ContourStorage::boxed(sizes)?,
             quad: QuadStorage::boxed(sizes)?,
-            detections: List::with_capacity(
-                BufferId::Detections,
-                sizes.len(BufferId::Detections),
-            )?,
+            detections: List::with_capacity(BufferId::Detections, sizes.len(BufferId::Detections))?,
         })
     }
 }

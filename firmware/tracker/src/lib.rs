@@ -58,7 +58,7 @@ pub use code::{DICTIONARY_LEN, FAMILY};
 pub use detector::{Detection, Detector};
 pub use params::{Limits, Params};
 pub use pipeline::{FrameReport, Pipeline, TagReport};
+pub use storage::{Sizes, StorageError};
 pub use table::{Planar, Roles, TableFrame};
 pub use track::{TrackParams, TrackState};
-pub use storage::{Sizes, StorageError};
 pub use view::{GrayView, ViewError};

@@ -245,7 +245,9 @@ impl<'a> Pipeline<'a> {
             roles,
             table_params: TableParams::default(),
             tracker: Tracker::new(track_params, n, s.tracker)?,
-            geometry: s.geometry.fit(BufferId::Geometry, sizes.len(BufferId::Geometry))?,
+            geometry: s
+                .geometry
+                .fit(BufferId::Geometry, sizes.len(BufferId::Geometry))?,
             observations: s
                 .observations
                 .fit(BufferId::Observations, sizes.len(BufferId::Observations))?,
@@ -260,7 +262,9 @@ impl<'a> Pipeline<'a> {
                 limits: FrameLimits::default(),
                 detect_stats: FrameStats::default(),
                 times: PipelineTimes::default(),
-                tags: s.tags.fit(BufferId::TagReports, sizes.len(BufferId::TagReports))?,
+                tags: s
+                    .tags
+                    .fit(BufferId::TagReports, sizes.len(BufferId::TagReports))?,
                 detections: s.detection_reports.fit(
                     BufferId::DetectionReports,
                     sizes.len(BufferId::DetectionReports),

@@ -5,7 +5,7 @@
 //! vertices; every hull point must then lie close to one of the four sides, so blobs are
 //! rejected. The corners are returned clockwise on screen.
 
-use crate::storage::{Buf, BufferId, List, Sizes, StorageError};
+use crate::storage::{Buf, BufferId, Sizes, StorageError};
 
 /// Why a border is not a tag candidate (counted for statistics and debugging).
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -63,7 +63,7 @@ pub struct QuadStorage<'a> {
     /// [`BufferId::RowMax`].
     pub row_max: Buf<'a, u16>,
     /// [`BufferId::Hull`].
-    pub hull: List<'a, [f32; 2]>,
+    pub hull: Buf<'a, [f32; 2]>,
 }
 
 #[cfg(feature = "alloc")]
@@ -73,7 +73,7 @@ impl QuadStorage<'static> {
         Ok(QuadStorage {
             row_min: Buf::filled(BufferId::RowMin, sizes.len(BufferId::RowMin), u16::MAX)?,
             row_max: Buf::filled(BufferId::RowMax, sizes.len(BufferId::RowMax), 0)?,
-            hull: List::with_capacity(BufferId::Hull, sizes.len(BufferId::Hull))?,
+            hull: Buf::filled(BufferId::Hull, sizes.len(BufferId::Hull), [0.0; 2])?,
         })
     }
 }
@@ -83,7 +83,9 @@ impl QuadStorage<'static> {
 pub struct QuadScratch<'a> {
     row_min: Buf<'a, u16>,
     row_max: Buf<'a, u16>,
-    hull: List<'a, [f32; 2]>,
+    hull: Buf<'a, [f32; 2]>,
+    /// Points of the last border's hull at the start of `hull`.
+    hull_len: usize,
 }
 
 /// Sizes of the quad buffers for frames of `height` rows.
@@ -115,7 +117,10 @@ impl<'a> QuadScratch<'a> {
         Ok(QuadScratch {
             row_min,
             row_max,
-            hull: storage.hull.fit(BufferId::Hull, sizes.len(BufferId::Hull))?,
+            hull: storage
+                .hull
+                .fit(BufferId::Hull, sizes.len(BufferId::Hull))?,
+            hull_len: 0,
         })
     }
 }
@@ -132,8 +137,10 @@ impl QuadScratch<'static> {
 /// leftmost and rightmost points can be on the hull, and they come sorted by row, so the
 /// monotone chain needs no sort: O(points + rows).
 fn hull(points: &[[u16; 2]], scratch: &mut QuadScratch<'_>) {
-    let h = &mut scratch.hull;
-    h.clear();
+    // The hull as a stack of `n` points on the start of the buffer.
+    let h: &mut [[f32; 2]] = &mut scratch.hull;
+    let mut n = 0usize;
+    scratch.hull_len = 0;
     let (mut y0, mut y1) = (usize::MAX, 0usize);
     for p in points {
         let y = p[1] as usize;
@@ -150,12 +157,15 @@ fn hull(points: &[[u16; 2]], scratch: &mut QuadScratch<'_>) {
     }
     // Andrew's monotone chain over points sorted by (y, x): two chains, then joined.
     let turn = |o: [f32; 2], a: [f32; 2], b: [f32; 2]| cross(o, a, b);
-    let push_chain = |h: &mut List<'_, [f32; 2]>, floor: usize, p: [f32; 2]| {
-        while h.len() >= floor + 2 && turn(h[h.len() - 2], h[h.len() - 1], p) <= 0.0 {
-            h.pop();
+    let push_chain = |h: &mut [[f32; 2]], n: &mut usize, floor: usize, p: [f32; 2]| {
+        while *n >= floor + 2 && turn(h[*n - 2], h[*n - 1], p) <= 0.0 {
+            *n -= 1;
         }
         // Each chain takes at most two points per row: 4 * height + 4 always has room.
-        let _ = h.push(p);
+        if let Some(slot) = h.get_mut(*n) {
+            *slot = p;
+            *n += 1;
+        }
     };
     // One side: rows top to bottom, taking each row's (min x) then (max x).
     for y in y0..=y1 {
@@ -163,29 +173,30 @@ fn hull(points: &[[u16; 2]], scratch: &mut QuadScratch<'_>) {
             continue;
         }
         let (a, b) = (scratch.row_min[y] as f32, scratch.row_max[y] as f32);
-        push_chain(h, 0, [a, y as f32]);
+        push_chain(h, &mut n, 0, [a, y as f32]);
         if b != a {
-            push_chain(h, 0, [b, y as f32]);
+            push_chain(h, &mut n, 0, [b, y as f32]);
         }
     }
-    let lower = h.len();
+    let lower = n;
     // The other side: bottom to top, max x then min x.
     for y in (y0..=y1).rev() {
         if scratch.row_min[y] == u16::MAX {
             continue;
         }
         let (a, b) = (scratch.row_min[y] as f32, scratch.row_max[y] as f32);
-        push_chain(h, lower - 1, [b, y as f32]);
+        push_chain(h, &mut n, lower - 1, [b, y as f32]);
         if b != a {
-            push_chain(h, lower - 1, [a, y as f32]);
+            push_chain(h, &mut n, lower - 1, [a, y as f32]);
         }
         scratch.row_min[y] = u16::MAX;
         scratch.row_max[y] = 0;
     }
     // The last point repeats the first.
-    if h.len() > 1 {
-        h.pop();
+    if n > 1 {
+        n -= 1;
     }
+    scratch.hull_len = n;
 }
 
 /// Fits a quad to a closed border (integer pixel points in tracing order). The quad is
@@ -201,7 +212,7 @@ pub fn fit(
         return Err(QuadReject::TooFewPoints);
     }
     hull(points, scratch);
-    let pts = &scratch.hull;
+    let pts = &scratch.hull[..scratch.hull_len];
     let n = pts.len();
     if n < 4 {
         return Err(QuadReject::NotQuad);

@@ -1,15 +1,18 @@
 //! Caller-owned memory: the buffers and lists every stage works in, sized once, lent to it.
 //!
 //! As in smoltcp, you decide how much memory the tracker gets, allocate it where you like
-//! (statics, a stack frame, or one heap allocation with the `alloc` feature) and the stages
-//! borrow it for as long as they live. [`Sizes`] says how long each buffer must be for a
-//! frame size and [`Limits`]; every constructor checks its storage against it and names a
-//! short buffer in a [`StorageError`] instead of failing later. A buffer may be longer than
-//! needed: only the needed part is used, so results do not depend on the spare room.
+//! (statics, a stack frame, or one heap allocation per buffer with the `alloc` feature) and
+//! the stages borrow it for as long as they live. [`Sizes`] says how long each buffer must
+//! be for a frame size and [`Limits`]; every constructor checks its storage against it and
+//! names a short buffer in a [`StorageError`] instead of failing later. A buffer may be
+//! longer than needed: only the needed part is used, so results do not depend on the spare
+//! room, nor on what the memory held before (each stage clears what it reads).
 //!
-//! Without `alloc` the storage is borrowed: [`Buf`] from a slice, [`List`] from a
-//! `heapless::Vec` of any capacity (through [`heapless::Vec::as_mut_view`]). With `alloc`,
-//! each stage's `boxed` constructor allocates exactly the sizes once, at construction.
+//! Two kinds of storage: a [`Buf`] is a plain array of numbers (labels, thresholds, the
+//! contour point arena), borrowed from a slice; a [`List`] holds records a frame adds one by
+//! one (borders, detections, tracks), borrowed from a `heapless::Vec` of any capacity
+//! (through [`heapless::Vec::as_mut_view`]), so its records need no initial value. With
+//! `alloc`, each stage's `boxed` constructor allocates exactly the sizes, once.
 
 use crate::contour::{Border, Trace};
 use crate::detector::Detection;
@@ -178,9 +181,10 @@ impl BufferId {
             | BufferId::ColumnMax
             | BufferId::Smooth
             | BufferId::SmoothTwice => size_of::<u8>(),
-            BufferId::TileThreshold | BufferId::SmoothRing | BufferId::RowMin | BufferId::RowMax => {
-                size_of::<u16>()
-            }
+            BufferId::TileThreshold
+            | BufferId::SmoothRing
+            | BufferId::RowMin
+            | BufferId::RowMax => size_of::<u16>(),
             BufferId::TileFlat => size_of::<bool>(),
             BufferId::PreviousRow | BufferId::Dirty => size_of::<u32>(),
             BufferId::Labels => size_of::<i32>(),
@@ -411,25 +415,16 @@ enum BufData<'a, T> {
 }
 
 /// A buffer of a fixed number of items: a slice the caller lends, or (with `alloc`) one
-/// allocation. Dereferences to the part in use.
+/// allocation. Dereferences to its items: both forms are a pointer and a length at the
+/// same place, so reading one costs what reading a `Vec` costs.
 pub struct Buf<'a, T> {
     data: BufData<'a, T>,
-    len: usize,
 }
 
 impl<'a, T> Buf<'a, T> {
-    /// Items the underlying memory holds (at least the part in use).
-    pub fn capacity(&self) -> usize {
-        match &self.data {
-            BufData::Borrowed(s) => s.len(),
-            #[cfg(feature = "alloc")]
-            BufData::Owned(b) => b.len(),
-        }
-    }
-
-    /// The buffer with exactly `needed` items in use, or why it cannot have them.
-    pub(crate) fn fit(mut self, buffer: BufferId, needed: usize) -> Result<Self, StorageError> {
-        let got = self.capacity();
+    /// The buffer cut to exactly `needed` items, or why it cannot hold them.
+    pub(crate) fn fit(self, buffer: BufferId, needed: usize) -> Result<Self, StorageError> {
+        let got = self.len();
         if got < needed {
             return Err(StorageError::TooSmall {
                 buffer,
@@ -437,29 +432,18 @@ impl<'a, T> Buf<'a, T> {
                 got,
             });
         }
-        self.len = needed;
-        Ok(self)
-    }
-
-    /// Uses `len` items (at most the capacity) from now on.
-    pub(crate) fn set_len(&mut self, len: usize) {
-        self.len = len.min(self.capacity());
-    }
-
-    fn all(&mut self) -> &mut [T] {
-        match &mut self.data {
-            BufData::Borrowed(s) => s,
+        let data = match self.data {
+            BufData::Borrowed(s) => BufData::Borrowed(&mut s[..needed]),
             #[cfg(feature = "alloc")]
-            BufData::Owned(b) => b,
-        }
-    }
-}
-
-impl<T: Copy> Buf<'_, T> {
-    /// Sets every item in use to `value`.
-    pub(crate) fn fill(&mut self, value: T) {
-        let len = self.len;
-        self.all()[..len].fill(value);
+            BufData::Owned(b) if b.len() == needed => BufData::Owned(b),
+            #[cfg(feature = "alloc")]
+            BufData::Owned(b) => {
+                let mut v = Vec::from(b);
+                v.truncate(needed);
+                BufData::Owned(v.into_boxed_slice())
+            }
+        };
+        Ok(Buf { data })
     }
 }
 
@@ -477,17 +461,14 @@ impl<T: Clone> Buf<'static, T> {
         v.resize(len, value);
         Ok(Buf {
             data: BufData::Owned(v.into_boxed_slice()),
-            len,
         })
     }
 }
 
 impl<'a, T> From<&'a mut [T]> for Buf<'a, T> {
     fn from(s: &'a mut [T]) -> Self {
-        let len = s.len();
         Buf {
             data: BufData::Borrowed(s),
-            len,
         }
     }
 }
@@ -503,7 +484,6 @@ impl<T> Default for Buf<'_, T> {
     fn default() -> Self {
         Buf {
             data: BufData::Borrowed(&mut []),
-            len: 0,
         }
     }
 }
@@ -513,9 +493,9 @@ impl<T> Deref for Buf<'_, T> {
     #[inline]
     fn deref(&self) -> &[T] {
         match &self.data {
-            BufData::Borrowed(s) => &s[..self.len],
+            BufData::Borrowed(s) => s,
             #[cfg(feature = "alloc")]
-            BufData::Owned(b) => &b[..self.len],
+            BufData::Owned(b) => b,
         }
     }
 }
@@ -523,21 +503,17 @@ impl<T> Deref for Buf<'_, T> {
 impl<T> DerefMut for Buf<'_, T> {
     #[inline]
     fn deref_mut(&mut self) -> &mut [T] {
-        let len = self.len;
         match &mut self.data {
-            BufData::Borrowed(s) => &mut s[..len],
+            BufData::Borrowed(s) => s,
             #[cfg(feature = "alloc")]
-            BufData::Owned(b) => &mut b[..len],
+            BufData::Owned(b) => b,
         }
     }
 }
 
 impl<T> fmt::Debug for Buf<'_, T> {
     fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
-        f.debug_struct("Buf")
-            .field("len", &self.len)
-            .field("capacity", &self.capacity())
-            .finish()
+        f.debug_struct("Buf").field("len", &self.len()).finish()
     }
 }
 
@@ -587,16 +563,14 @@ impl<'a, T> List<'a, T> {
     /// Appends `item`, or gives it back when the list holds its capacity.
     #[inline]
     pub fn push(&mut self, item: T) -> Result<(), T> {
-        if self.len() >= self.cap {
-            return Err(item);
-        }
         match &mut self.data {
-            ListData::Borrowed(v) => v.push(item),
+            ListData::Borrowed(v) if v.len() < self.cap => v.push(item),
             #[cfg(feature = "alloc")]
-            ListData::Owned(v) => {
+            ListData::Owned(v) if v.len() < self.cap => {
                 v.push(item);
                 Ok(())
             }
+            _ => Err(item),
         }
     }
 

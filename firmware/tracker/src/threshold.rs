@@ -27,7 +27,10 @@ impl<'a> BinaryImage<'a> {
     /// [`Sizes::len`]`(BufferId::Binary)` words); checks the size of both.
     pub fn new(width: usize, height: usize, bits: Buf<'a, u64>) -> Result<Self, StorageError> {
         check_frame(width, height)?;
-        let mut bits = bits.fit(BufferId::Binary, frame_sizes(width, height).len(BufferId::Binary))?;
+        let mut bits = bits.fit(
+            BufferId::Binary,
+            frame_sizes(width, height).len(BufferId::Binary),
+        )?;
         bits.fill(0);
         Ok(BinaryImage {
             width,
@@ -257,14 +260,15 @@ impl<'a> Thresholder<'a> {
         self.tile = tile;
         self.tiles_x = self.width.div_ceil(tile);
         self.tiles_y = self.height.div_ceil(tile);
-        let n = self.tiles_x * self.tiles_y;
-        for b in [&mut self.tmin, &mut self.tmax, &mut self.smin, &mut self.smax] {
-            b.set_len(n);
+        for b in [
+            &mut self.tmin,
+            &mut self.tmax,
+            &mut self.smin,
+            &mut self.smax,
+        ] {
             b.fill(0);
         }
-        self.thresh.set_len(n);
         self.thresh.fill(0);
-        self.flat.set_len(n);
         self.flat.fill(false);
         for b in [
             &mut self.col_min,
@@ -429,7 +433,9 @@ impl<'a> Thresholder<'a> {
         //    bare table or paper, whose spread is noise and texture alone.
         let mut hist = [0u32; 256];
         let mut clipped = 0u32;
-        for (&lo, &hi) in self.tmin.iter().zip(self.tmax.iter()) {
+        // The per-tile buffers are sized for the smallest tile: this tile size uses the start.
+        let tiles = tx * ty;
+        for (&lo, &hi) in self.tmin[..tiles].iter().zip(self.tmax[..tiles].iter()) {
             hist[(hi - lo) as usize] += 1;
             clipped += (hi == lo && (lo <= CLIP_BLACK || lo >= CLIP_WHITE)) as u32;
         }
@@ -534,7 +540,7 @@ impl<'a> Thresholder<'a> {
         // 4. Tiles without contrast inherit from the nearest tiles with contrast, and then
         //    go wholly to one side: they hold noise and texture only, and splitting them at a
         //    borrowed threshold would turn a table near that level into salt and pepper.
-        for (f, &th) in self.flat.iter_mut().zip(self.thresh.iter()) {
+        for (f, &th) in self.flat[..tx * ty].iter_mut().zip(self.thresh.iter()) {
             *f = th == NO_THRESHOLD;
         }
         self.fill_missing();
@@ -638,20 +644,21 @@ impl<'a> Thresholder<'a> {
     #[inline(never)]
     fn fill_missing(&mut self) {
         let (tx, ty) = (self.tiles_x, self.tiles_y);
-        if self.thresh.iter().all(|&v| v == NO_THRESHOLD) {
+        let thresh = &mut self.thresh[..tx * ty];
+        if thresh.iter().all(|&v| v == NO_THRESHOLD) {
             // No contrast anywhere: the whole frame is paper.
-            self.thresh.fill(0);
+            thresh.fill(0);
             return;
         }
         // Each pass gives a missing tile the mean of its 4-neighbours that have a value, so
         // values spread one tile per pass from the nearest tiles with contrast. Passes run
         // forward then backward, so most tiles settle in two or three passes.
-        let mut missing = self.thresh.iter().filter(|&&v| v == NO_THRESHOLD).count();
+        let mut missing = thresh.iter().filter(|&&v| v == NO_THRESHOLD).count();
         let mut forward = true;
         while missing > 0 {
             for n in 0..tx * ty {
                 let k = if forward { n } else { tx * ty - 1 - n };
-                if self.thresh[k] != NO_THRESHOLD {
+                if thresh[k] != NO_THRESHOLD {
                     continue;
                 }
                 let (i, j) = (k % tx, k / tx);
@@ -663,13 +670,13 @@ impl<'a> Thresholder<'a> {
                     (j > 0, k.wrapping_sub(tx)),
                     (j + 1 < ty, k + tx),
                 ] {
-                    if ok && self.thresh[kk] != NO_THRESHOLD {
-                        sum += self.thresh[kk] as u32;
+                    if ok && thresh[kk] != NO_THRESHOLD {
+                        sum += thresh[kk] as u32;
                         cnt += 1;
                     }
                 }
                 if let Some(mean) = sum.checked_div(cnt) {
-                    self.thresh[k] = mean as u16;
+                    thresh[k] = mean as u16;
                     missing -= 1;
                 }
             }

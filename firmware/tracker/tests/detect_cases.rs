@@ -25,7 +25,8 @@ fn run(scene: &Scene, seed: u64) -> (trax_sim::FrameTruth, Vec<Detection>) {
     let mut r = Renderer::new(W, H).unwrap();
     let truth = r.render(scene, seed).unwrap();
     let view = GrayView::grey(r.pixels(), W, H).unwrap();
-    let mut det = Detector::boxed(W, H, Params::default(), Limits::default()).expect("tracker storage");
+    let mut det =
+        Detector::boxed(W, H, Params::default(), Limits::default()).expect("tracker storage");
     let found = det.detect(&view).unwrap().to_vec();
     (truth, found)
 }
@@ -149,7 +150,8 @@ fn a_covered_corner_is_never_reported_wrongly() {
 #[test]
 fn frames_of_the_wrong_size_or_stride_are_clear_errors() {
     let buf = vec![128u8; W * H];
-    let mut det = Detector::boxed(W, H, Params::default(), Limits::default()).expect("tracker storage");
+    let mut det =
+        Detector::boxed(W, H, Params::default(), Limits::default()).expect("tracker storage");
     let small = GrayView::grey(&buf, 320, 240).unwrap();
     match det.detect(&small) {
         Err(DetectError::WrongSize { expected, got }) => {
@@ -201,7 +203,8 @@ fn yuyv_frames_give_the_same_tags_as_grey() {
     r.render(&s, 9).unwrap();
     let grey = r.pixels().to_vec();
     let yuyv: Vec<u8> = grey.iter().flat_map(|&y| [y, 128]).collect();
-    let mut det = Detector::boxed(W, H, Params::default(), Limits::default()).expect("tracker storage");
+    let mut det =
+        Detector::boxed(W, H, Params::default(), Limits::default()).expect("tracker storage");
     let a = det
         .detect(&GrayView::grey(&grey, W, H).unwrap())
         .unwrap()

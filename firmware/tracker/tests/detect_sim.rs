@@ -101,7 +101,8 @@ fn wide_angle_lens_corners_are_as_accurate_as_rectilinear_ones() {
             ..Domain::default()
         };
         d.calibration_error = 0.015;
-        let mut det = Detector::boxed(w, h, Params::default(), Limits::default()).expect("tracker storage");
+        let mut det =
+            Detector::boxed(w, h, Params::default(), Limits::default()).expect("tracker storage");
         let mut score = Score::default();
         for k in 0..6u64 {
             let seed = 77_001 + 13 * k;
@@ -152,7 +153,8 @@ fn wide_angle_lens_corners_are_as_accurate_as_rectilinear_ones() {
 fn tag_free_textured_frames_give_no_detections() {
     let (w, h) = (640, 480);
     let mut renderer = Renderer::new(w, h).unwrap();
-    let mut det = Detector::boxed(w, h, Params::default(), Limits::default()).expect("tracker storage");
+    let mut det =
+        Detector::boxed(w, h, Params::default(), Limits::default()).expect("tracker storage");
     let mut false_pos = 0;
     let mut frames = 0;
     for s in Scenario::ALL {

@@ -195,7 +195,8 @@ fn pipeline(cam: CameraModel) -> Pipeline<'static> {
         TAG_MM as f32,
         Roles::default(),
         TrackParams::default(),
-    ).expect("tracker storage")
+    )
+    .expect("tracker storage")
 }
 
 #[test]

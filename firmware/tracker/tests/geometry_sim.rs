@@ -46,7 +46,8 @@ fn default_board_planar_poses_match_the_simulator_truth() {
         size,
         Roles::default(),
         TrackParams::default(),
-    ).expect("tracker storage");
+    )
+    .expect("tracker storage");
     let mut truth = None;
     for k in 0..10u64 {
         let t = renderer.render(&scene, k + 1).expect("frame");
@@ -235,7 +236,8 @@ fn resting_tags_on_simulator_frames_are_steady_over_100_frames() {
         size,
         Roles::default(),
         TrackParams::default(),
-    ).expect("tracker storage");
+    )
+    .expect("tracker storage");
     // Per track: planar poses over the 100 frames after the first 5.
     let mut series: Vec<(u16, Vec<[f64; 3]>)> = Vec::new();
     for k in 0..105u64 {
@@ -285,7 +287,8 @@ fn single_tilted_tag_at_500mm_on_simulator_frames() {
     use trax_tracker::detector::Detector;
     use trax_tracker::pose::estimate_pose;
     let mut renderer = Renderer::new(640, 480).expect("renderer");
-    let mut detector = Detector::boxed(640, 480, Params::default(), Limits::default()).expect("tracker storage");
+    let mut detector =
+        Detector::boxed(640, 480, Params::default(), Limits::default()).expect("tracker storage");
     let (mut rot, mut tra, mut missed) = (Vec::new(), Vec::new(), 0);
     for k in 0..60u32 {
         let placement = CameraPlacement {

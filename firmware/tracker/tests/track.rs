@@ -396,7 +396,8 @@ mod covered {
                     size,
                     Roles::default(),
                     TrackParams::default(),
-                ).expect("tracker storage"),
+                )
+                .expect("tracker storage"),
                 scene,
                 renders: Vec::new(),
                 truth: FrameTruth::default(),
@@ -920,7 +921,8 @@ fn each_limit_hit_is_named_in_the_frame_report() {
             TAG_MM,
             Roles::default(),
             TrackParams::default(),
-        ).expect("tracker storage");
+        )
+        .expect("tracker storage");
         let r = p.process(&view, 0).expect("frame");
         assert_eq!(r.limits.detector, want, "{limits:?}");
         assert_eq!(r.limits.untracked, 0);
@@ -939,7 +941,8 @@ fn each_limit_hit_is_named_in_the_frame_report() {
             max_tracks: 10,
             ..TrackParams::default()
         },
-    ).expect("tracker storage");
+    )
+    .expect("tracker storage");
     let r = p.process(&view, 0).expect("frame");
     let seen = r.detections().len();
     assert_eq!(
@@ -986,7 +989,8 @@ fn far_small_resting_tags_are_rarely_reported_lifted() {
             50.0,
             Roles::default(),
             TrackParams::default(),
-        ).expect("tracker storage");
+        )
+        .expect("tracker storage");
         let mut r = Renderer::new(640, 480).unwrap();
         for f in 0..60u64 {
             r.render(&scene, 900 + 97 * k + f).unwrap();
