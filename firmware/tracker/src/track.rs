@@ -25,14 +25,14 @@
 //!   bad frame does not reach the output and a bad first pose cannot freeze: every move
 //!   restarts the window from the new measurement.
 //!
-//! Storage is sized once in [`Tracker::new`]; [`Tracker::update`] allocates nothing.
+//! Storage is checked once in [`Tracker::new`]; [`Tracker::update`] allocates nothing.
 
 use crate::cover::{Look, Surround};
 use crate::params::{check, ParamError};
 use crate::pose::TagPose;
+use crate::storage::{BufferId, List, StorageError};
 use crate::table::{wrap_deg, Planar};
 use crate::view::GrayView;
-use alloc::vec::Vec;
 use core::ops::RangeInclusive;
 
 /// Largest averaging window, in frames (the per-track ring buffer's size).
@@ -190,8 +190,9 @@ pub struct TrackReport {
     pub missed: u16,
 }
 
+/// One track's state (opaque: named only to give [`TrackerStorage::tracks`] its memory).
 #[derive(Debug, Clone, Copy)]
-struct Track {
+pub struct Track {
     number: u16,
     id: u16,
     hits: u8,
@@ -363,13 +364,39 @@ impl Track {
     }
 }
 
-/// Confirms, follows and steadies tags across frames; all storage sized in [`Tracker::new`].
-pub struct Tracker {
+/// A [`Tracker`]'s memory: `tracks` and `reports` hold `max_tracks` (clamped into [`MAX_TRACKS`]),
+/// `assignment` the observations per frame.
+#[derive(Debug)]
+pub struct TrackerStorage<'a> {
+    /// [`BufferId::Tracks`].
+    pub tracks: List<'a, Track>,
+    /// [`BufferId::TrackReports`].
+    pub reports: List<'a, TrackReport>,
+    /// [`BufferId::Assignment`].
+    pub assignment: List<'a, Option<usize>>,
+}
+
+#[cfg(feature = "alloc")]
+impl TrackerStorage<'static> {
+    /// Room for `max_tracks` tracks (clamped into [`MAX_TRACKS`]) and `max_observations`
+    /// observations per frame, each list in its own allocation, made once.
+    pub fn boxed(max_tracks: usize, max_observations: usize) -> Result<Self, StorageError> {
+        let n = clamp(max_tracks, &MAX_TRACKS);
+        Ok(TrackerStorage {
+            tracks: List::with_capacity(BufferId::Tracks, n)?,
+            reports: List::with_capacity(BufferId::TrackReports, n)?,
+            assignment: List::with_capacity(BufferId::Assignment, max_observations)?,
+        })
+    }
+}
+
+/// Confirms, follows and steadies tags across frames; all storage checked in [`Tracker::new`].
+pub struct Tracker<'a> {
     params: TrackParams,
-    tracks: Vec<Track>,
-    reports: Vec<TrackReport>,
+    tracks: List<'a, Track>,
+    reports: List<'a, TrackReport>,
     /// For each observation of the frame: the track it updated, if any.
-    assignment: Vec<Option<usize>>,
+    assignment: List<'a, Option<usize>>,
     next_number: u16,
     /// What [`Tracker::new`] clamped: the first `clamped_len` entries.
     clamped: [ParamError; CLAMPED_FIELDS],
@@ -379,12 +406,26 @@ pub struct Tracker {
     removed: u32,
 }
 
-impl Tracker {
-    /// A tracker for up to `max_observations` observations per frame. `window`,
-    /// `max_tracks`, `confirm_frames` and `removed_frames` outside their ranges are clamped
-    /// into them, and each such value is listed by [`Tracker::clamped`]; call
+#[cfg(feature = "alloc")]
+impl Tracker<'static> {
+    /// [`Tracker::new`] with its storage allocated once, here.
+    pub fn boxed(params: TrackParams, max_observations: usize) -> Result<Self, StorageError> {
+        let storage = TrackerStorage::boxed(params.max_tracks, max_observations)?;
+        Tracker::new(params, max_observations, storage)
+    }
+}
+
+impl<'a> Tracker<'a> {
+    /// A tracker for up to `max_observations` observations per frame in `storage`; checks
+    /// that it holds `max_tracks` tracks and reports and `max_observations` assignments.
+    /// `window`, `max_tracks`, `confirm_frames` and `removed_frames` outside their ranges
+    /// are clamped into them, and each such value is listed by [`Tracker::clamped`]; call
     /// [`TrackParams::validate`] first to refuse them instead.
-    pub fn new(params: TrackParams, max_observations: usize) -> Tracker {
+    pub fn new(
+        params: TrackParams,
+        max_observations: usize,
+        storage: TrackerStorage<'a>,
+    ) -> Result<Self, StorageError> {
         let unused = ParamError {
             field: "",
             value: crate::params::Num::Int(0),
@@ -418,10 +459,14 @@ impl Tracker {
             window: clamp(params.window, &WINDOW),
             ..params
         };
-        Tracker {
-            tracks: Vec::with_capacity(params.max_tracks),
-            reports: Vec::with_capacity(params.max_tracks),
-            assignment: Vec::with_capacity(max_observations),
+        Ok(Tracker {
+            tracks: storage.tracks.fit(BufferId::Tracks, params.max_tracks)?,
+            reports: storage
+                .reports
+                .fit(BufferId::TrackReports, params.max_tracks)?,
+            assignment: storage
+                .assignment
+                .fit(BufferId::Assignment, max_observations)?,
             params,
             next_number: 0,
             clamped,
@@ -429,7 +474,7 @@ impl Tracker {
             dropped: 0,
             dropped_last: 0,
             removed: 0,
-        }
+        })
     }
 
     /// Parameters in use (after the clamping [`Tracker::clamped`] lists).
@@ -629,7 +674,8 @@ impl Tracker {
             if self.params.confirm_frames <= 1 {
                 t.confirmed = true;
             }
-            self.tracks.push(t);
+            // Room checked above (`max_tracks` is the list's capacity).
+            let _ = self.tracks.push(t);
         }
         self.dropped = self.dropped.saturating_add(dropped as u32);
         self.dropped_last = dropped.min(u16::MAX as usize) as u16;
@@ -649,7 +695,8 @@ impl Tracker {
                 params.occluded_frames
             };
             let fade = 1.0 - t.missed as f32 / (hold as f32 + 1.0);
-            self.reports.push(TrackReport {
+            // At most one report per track: the lists hold as many.
+            let _ = self.reports.push(TrackReport {
                 track: t.number,
                 id: t.id,
                 state,
@@ -696,6 +743,7 @@ mod tests {
     use super::*;
     use crate::params::Num;
     use alloc::vec;
+    use alloc::vec::Vec;
 
     /// A tag of 20 px side centred on (`x`, `y`), seen cleanly.
     fn obs(id: u16, x: f32, y: f32) -> Observation {
@@ -746,7 +794,7 @@ mod tests {
     #[test]
     fn thousand_tracks_keep_unique_numbers_below_256() {
         let params = TrackParams::default();
-        let mut tr = Tracker::new(params, 32);
+        let mut tr = Tracker::boxed(params, 32).unwrap();
         // 20 places 120 px apart (wider than an occluded track's 80 px gate); places 0..4
         // hold a tag for the whole run, so the numbers wrap around them several times.
         let centre = |k: usize| (60.0 + 120.0 * (k % 5) as f32, 60.0 + 120.0 * (k / 5) as f32);
@@ -923,16 +971,16 @@ mod tests {
 
     #[test]
     fn out_of_range_track_params_are_clamped_and_listed() {
-        let tr = Tracker::new(TrackParams::default(), 8);
+        let tr = Tracker::boxed(TrackParams::default(), 8).unwrap();
         assert!(tr.clamped().is_empty());
-        let tr = Tracker::new(
+        let tr = Tracker::boxed(
             TrackParams {
                 max_tracks: 1000,
                 window: 0,
                 ..TrackParams::default()
             },
             8,
-        );
+        ).unwrap();
         assert_eq!((tr.params().max_tracks, tr.params().window), (256, 1));
         let listed: Vec<_> = tr.clamped().iter().map(|e| (e.field, e.value)).collect();
         assert_eq!(

@@ -175,8 +175,8 @@ fn scene() -> Vec<Placed> {
     ]
 }
 
-fn pipeline(cam: CameraModel) -> Pipeline {
-    Pipeline::new(
+fn pipeline(cam: CameraModel) -> Pipeline<'static> {
+    Pipeline::boxed(
         W,
         H,
         Params::default(),
@@ -186,6 +186,7 @@ fn pipeline(cam: CameraModel) -> Pipeline {
         Roles::default(),
         TrackParams::default(),
     )
+    .expect("tracker storage")
 }
 
 #[test]
