@@ -5,20 +5,29 @@
 //! pixel step of 2, and padded rows with the driver's bytes-per-line.
 
 use board_config::PixelFormat;
-use std::fmt;
-use trax_tracker::GrayView;
+use trax_tracker::{GrayView, ViewError};
 
 /// Why a camera buffer cannot be viewed as the negotiated frame.
-#[derive(Debug, Clone, PartialEq, Eq)]
-pub struct BufferError(pub String);
-
-impl fmt::Display for BufferError {
-    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
-        f.write_str(&self.0)
-    }
+#[derive(Debug, Clone, PartialEq, Eq, thiserror::Error)]
+pub enum BufferError {
+    /// The driver filled fewer bytes than a frame of the layout needs.
+    #[error(
+        "camera delivered a {got} byte buffer but {}x{} {} with {} bytes per line needs {needed}: \
+         the frame is incomplete (a loose USB cable or too little USB bandwidth; try a lower fps)",
+        layout.width, layout.height, layout.format, layout.stride()
+    )]
+    Short {
+        /// Bytes the driver filled.
+        got: usize,
+        /// Bytes a frame needs ([`Layout::frame_bytes`]).
+        needed: usize,
+        /// The negotiated layout.
+        layout: Layout,
+    },
+    /// The layout itself cannot be viewed (a size or stride the tracker's view refuses).
+    #[error("camera format cannot be read: {0}")]
+    Unreadable(ViewError),
 }
-
-impl std::error::Error for BufferError {}
 
 /// The layout of a negotiated capture format.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -52,15 +61,11 @@ impl Layout {
     pub fn view<'a>(&self, buf: &'a [u8]) -> Result<GrayView<'a>, BufferError> {
         let needed = self.frame_bytes();
         if buf.len() < needed {
-            return Err(BufferError(format!(
-                "camera delivered a {} byte buffer but {}x{} {} with {} bytes per line needs {needed}: \
-                 the frame is incomplete (a loose USB cable or too little USB bandwidth; try a lower fps)",
-                buf.len(),
-                self.width,
-                self.height,
-                self.format,
-                self.stride()
-            )));
+            return Err(BufferError::Short {
+                got: buf.len(),
+                needed,
+                layout: *self,
+            });
         }
         GrayView::new(
             buf,
@@ -69,7 +74,7 @@ impl Layout {
             self.stride(),
             self.format.bytes_per_pixel(),
         )
-        .map_err(|e| BufferError(format!("camera format cannot be read: {e}")))
+        .map_err(BufferError::Unreadable)
     }
 }
 
@@ -140,10 +145,19 @@ mod tests {
             bytes_per_line: 1280,
         };
         let buf = vec![0u8; 1280 * 479];
-        let e = layout.view(&buf).unwrap_err().0;
-        assert!(
-            e.contains("613120 byte buffer") && e.contains("needs 614400"),
-            "{e}"
+        let e = layout.view(&buf).unwrap_err();
+        assert_eq!(
+            e,
+            BufferError::Short {
+                got: 613_120,
+                needed: 614_400,
+                layout
+            }
+        );
+        assert_eq!(
+            e.to_string(),
+            "camera delivered a 613120 byte buffer but 640x480 YUYV with 1280 bytes per line needs 614400: \
+             the frame is incomplete (a loose USB cable or too little USB bandwidth; try a lower fps)"
         );
     }
 }

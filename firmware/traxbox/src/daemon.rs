@@ -9,6 +9,7 @@
 use crate::profile;
 use crate::sink::Link;
 use crate::source::{SourceError, SourceErrorKind};
+use trax_tracker::detector::DetectError;
 use crate::stats::{LimitCounts, Summary, Timing};
 use crate::writer::{Priority, Writer};
 use board_config::Profile;
@@ -67,6 +68,23 @@ fn board_msg(t: &TableFrame) -> Option<trax_wire::Board> {
         camera_from_board,
         corners,
     })
+}
+
+/// Why the daemon cannot start or cannot go on; each message names the fix.
+#[derive(Debug, thiserror::Error)]
+pub enum DaemonError {
+    /// The thread that writes packets to the sink could not be started.
+    #[error("cannot start the writer thread: {0}: the system is out of threads or memory; stop other programs or raise the limit (`ulimit -u`)")]
+    WriterThread(std::io::Error),
+    /// The thread that reads host commands could not be started.
+    #[error("cannot start the reader thread: {0}: the system is out of threads or memory; stop other programs or raise the limit (`ulimit -u`)")]
+    ReaderThread(std::io::Error),
+    /// The frame source stopped (a fatal [`SourceError`]; skips and losses are logged).
+    #[error(transparent)]
+    Source(#[from] SourceError),
+    /// The tracker refused a frame (a source whose frame size changed).
+    #[error(transparent)]
+    Tracker(#[from] DetectError),
 }
 
 /// How often Hello is repeated.
@@ -140,7 +158,7 @@ impl Daemon {
         size: (usize, usize),
         link: Link,
         opts: Options,
-    ) -> Result<Daemon, String> {
+    ) -> Result<Daemon, DaemonError> {
         let (w, h) = size;
         let k = profile.camera.effective_intrinsics();
         let d = profile.camera.distortion;
@@ -173,7 +191,7 @@ impl Daemon {
             TrackParams::default(),
         );
         let writer = Writer::spawn(link.out, QUEUE_SLOTS, MAX_PACKET)
-            .map_err(|e| format!("cannot start the writer thread: {e}"))?;
+            .map_err(DaemonError::WriterThread)?;
         let reader_stop = Arc::new(AtomicBool::new(false));
         let link_errors = Arc::new(std::sync::atomic::AtomicU64::new(0));
         let commands = match link.input {
@@ -245,10 +263,16 @@ impl Daemon {
 
     /// Takes one frame from `src`, tracks it and queues its packet; answers pending host
     /// commands and sends Stats when a period is over. Allocates nothing.
-    pub fn step<S: FrameSource<Error = SourceError>>(
-        &mut self,
-        src: &mut S,
-    ) -> Result<Step, SourceError> {
+    ///
+    /// Any source whose error converts into a [`SourceError`] will do: the daemon's own
+    /// sources, [`trax_sim::SimSource`] itself, or another crate's source that uses
+    /// [`SourceError::fatal`]. A skipped frame or a lost camera is logged and the loop
+    /// carries on; a fatal source error or a frame the tracker refuses ends it.
+    pub fn step<S>(&mut self, src: &mut S) -> Result<Step, DaemonError>
+    where
+        S: FrameSource,
+        S::Error: Into<SourceError>,
+    {
         self.handle_commands();
         let outcome = match src.next_frame() {
             Ok(None) => Step::End,
@@ -258,10 +282,7 @@ impl Daemon {
                     self.skipped += frame.sequence.saturating_sub(last + 1);
                 }
                 self.last_seq = Some(frame.sequence);
-                let report = match self.pipeline.process(&frame.view, frame.timestamp_us) {
-                    Ok(r) => r,
-                    Err(e) => return Err(SourceError::fatal(e.to_string())),
-                };
+                let report = self.pipeline.process(&frame.view, frame.timestamp_us)?;
                 let processing = arrived.elapsed();
                 self.window.add(processing);
                 self.total.add(processing);
@@ -335,15 +356,15 @@ impl Daemon {
                 }
                 Step::Frame
             }
-            Err(e) if e.kind == SourceErrorKind::Fatal => return Err(e),
             Err(e) => {
-                self.skipped += 1;
-                let level = if e.kind == SourceErrorKind::Gone {
-                    LogLevel::Warn
-                } else {
-                    LogLevel::Debug
+                let e: SourceError = e.into();
+                let level = match e.kind() {
+                    SourceErrorKind::Fatal => return Err(e.into()),
+                    SourceErrorKind::Gone => LogLevel::Warn,
+                    SourceErrorKind::Skip => LogLevel::Debug,
                 };
-                self.log(level, &e.message);
+                self.skipped += 1;
+                self.log(level, &e.to_string());
                 Step::Skipped
             }
         };
@@ -464,13 +485,18 @@ impl Daemon {
         self.streaming
     }
 
-    /// Runs until the source ends, `frames` are processed or `stop` is set.
-    pub fn run<S: FrameSource<Error = SourceError>>(
+    /// Runs until the source ends, `frames` are processed or `stop` is set; errors as
+    /// [`Daemon::step`].
+    pub fn run<S>(
         &mut self,
         src: &mut S,
         frames: Option<u64>,
         stop: &AtomicBool,
-    ) -> Result<(), SourceError> {
+    ) -> Result<(), DaemonError>
+    where
+        S: FrameSource,
+        S::Error: Into<SourceError>,
+    {
         while frames.is_none_or(|n| self.total.frames < n) && !stop.load(Ordering::Relaxed) {
             if self.step(src)? == Step::End {
                 break;
@@ -517,7 +543,7 @@ fn spawn_reader(
     mut input: Box<dyn Read + Send>,
     stop: Arc<AtomicBool>,
     errors: Arc<std::sync::atomic::AtomicU64>,
-) -> Result<Receiver<Msg>, String> {
+) -> Result<Receiver<Msg>, DaemonError> {
     let (tx, rx) = sync_channel::<Msg>(16);
     std::thread::Builder::new()
         .name("traxbox-reader".into())
@@ -559,6 +585,6 @@ fn spawn_reader(
                 }
             }
         })
-        .map_err(|e| format!("cannot start the reader thread: {e}"))?;
+        .map_err(DaemonError::ReaderThread)?;
     Ok(rx)
 }

@@ -5,8 +5,9 @@
 //! - [`spec`]: the `--source` and `--sink` syntax, parsed with errors that say what to type;
 //! - [`calib`]: camera calibration from views of the calibration sheet (Zhang, then LM);
 //! - [`capture`]: camera buffers (GREY, YUYV) viewed in place as grey frames;
-//! - [`camera`]: V4L2 capture (only with the `camera` feature);
-//! - [`source`]: every frame source (simulator, PNG directory, camera) behind one type;
+//! - [`source`]: every frame source behind one type, one module per kind: `source::sim`
+//!   (trax-sim's `SimSource`), `source::dir` (PNG frames), `source::v4l` (V4L2 capture, only
+//!   with the `camera` feature);
 //! - [`sink`]: serial port, pty, file and stdout;
 //! - [`writer`]: the sending thread and its bounded, drop-oldest packet queue;
 //! - [`profile`]: profile values mapped onto tracker parameters and the Hello message;
@@ -19,8 +20,6 @@
 pub mod log;
 
 pub mod calib;
-#[cfg(feature = "camera")]
-pub mod camera;
 pub mod capture;
 pub mod daemon;
 pub mod profile;

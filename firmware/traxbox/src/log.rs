@@ -20,15 +20,13 @@ pub enum Level {
 
 impl Level {
     /// Parses `error`, `warn`, `info` or `debug` (any case).
-    pub fn parse(s: &str) -> Result<Level, String> {
+    pub fn parse(s: &str) -> Result<Level, UnknownLevel> {
         match s.to_ascii_lowercase().as_str() {
             "error" => Ok(Level::Error),
             "warn" | "warning" => Ok(Level::Warn),
             "info" => Ok(Level::Info),
             "debug" | "trace" => Ok(Level::Debug),
-            _ => Err(format!(
-                "log level {s:?} is unknown: use error, warn, info or debug"
-            )),
+            _ => Err(UnknownLevel(s.to_string())),
         }
     }
 
@@ -42,6 +40,11 @@ impl Level {
         }
     }
 }
+
+/// A `--log-level` that is none of the four names.
+#[derive(Debug, Clone, PartialEq, Eq, thiserror::Error)]
+#[error("log level {0:?} is unknown: use error, warn, info or debug")]
+pub struct UnknownLevel(pub String);
 
 static LEVEL: AtomicU8 = AtomicU8::new(Level::Info as u8);
 
@@ -82,9 +85,10 @@ mod tests {
     #[test]
     fn levels_parse_and_order() {
         assert_eq!(Level::parse("WARN"), Ok(Level::Warn));
-        assert!(Level::parse("loud")
-            .unwrap_err()
-            .contains("error, warn, info or debug"));
+        assert_eq!(
+            Level::parse("loud").unwrap_err().to_string(),
+            "log level \"loud\" is unknown: use error, warn, info or debug"
+        );
         assert!(Level::Error < Level::Debug);
     }
 }

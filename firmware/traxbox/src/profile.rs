@@ -112,8 +112,20 @@ pub fn hello(p: &Profile, width: usize, height: usize) -> trax_wire::Hello {
     }
 }
 
+/// A profile key that names a tag ID the tracker's dictionary does not have.
+#[derive(Debug, Clone, PartialEq, Eq, thiserror::Error)]
+#[error("{file}: {key} names tag {id}: expected an ID of the {} dictionary, 0..={}; pick one from `traxbox tags list`", trax_tracker::FAMILY, trax_tracker::DICTIONARY_LEN - 1)]
+pub struct TagIdError {
+    /// The profile's name as given to [`check_tag_ids`].
+    pub file: String,
+    /// The key, e.g. `tags.track`.
+    pub key: &'static str,
+    /// The ID it names.
+    pub id: u16,
+}
+
 /// Checks the profile's tag roles against the tracker's dictionary.
-pub fn check_tag_ids(p: &Profile, file: &str) -> Result<(), String> {
+pub fn check_tag_ids(p: &Profile, file: &str) -> Result<(), TagIdError> {
     let n = trax_tracker::DICTIONARY_LEN as u16;
     let t = &p.tags;
     let roles = [
@@ -127,11 +139,11 @@ pub fn check_tag_ids(p: &Profile, file: &str) -> Result<(), String> {
         .chain(t.track.iter().map(|&i| ("tags.track", i)))
     {
         if id >= n {
-            return Err(format!(
-                "{file}: {key} names tag {id}: expected an ID of the {} dictionary, 0..={}",
-                trax_tracker::FAMILY,
-                n - 1
-            ));
+            return Err(TagIdError {
+                file: file.to_string(),
+                key,
+                id,
+            });
         }
     }
     Ok(())
@@ -188,6 +200,10 @@ mod tests {
         assert_eq!(check_tag_ids(&p, "p.toml"), Ok(()));
         p.tags.track.push(40);
         let e = check_tag_ids(&p, "p.toml").unwrap_err();
-        assert!(e.starts_with("p.toml: tags.track names tag 40"), "{e}");
+        assert_eq!((e.key, e.id), ("tags.track", 40));
+        assert_eq!(
+            e.to_string(),
+            "p.toml: tags.track names tag 40: expected an ID of the trax9 dictionary, 0..=12; pick one from `traxbox tags list`"
+        );
     }
 }

@@ -7,8 +7,71 @@ use crate::spec::SinkSpec;
 use serialport::{SerialPort, TTYPort};
 use std::fs::File;
 use std::io::{self, Read, Write};
-use std::path::Path;
+use std::path::{Path, PathBuf};
 use std::time::Duration;
+
+/// Why a sink cannot be opened; each message names the fix.
+///
+/// The system's error is part of the message rather than a separate
+/// [`std::error::Error::source`], so that the CLI's one line reads as before.
+#[derive(Debug, thiserror::Error)]
+pub enum SinkError {
+    /// No serial device at the path.
+    #[error("serial port {} does not exist: for the USB gadget load g_serial (see docs/build-guide.md), for a UART enable it in /boot/config.txt, or pass --sink serial:/dev/ttyUSB0", path.display())]
+    SerialMissing {
+        /// Device path.
+        path: PathBuf,
+    },
+    /// This user may not open the serial device.
+    #[error("no permission to open serial port {}: add yourself to the dialout group (`sudo usermod -aG dialout $USER`, then log in again) or install board-config/udev/99-traxbox.rules", path.display())]
+    SerialPermission {
+        /// Device path.
+        path: PathBuf,
+    },
+    /// The port does not take the baud rate.
+    #[error("serial port {} refused {baud} baud ({error}): use a rate the port supports, e.g. 115200 or 921600", path.display())]
+    SerialBaud {
+        /// Device path.
+        path: PathBuf,
+        /// The rate asked for.
+        baud: u32,
+        /// What the driver said.
+        error: serialport::Error,
+    },
+    /// Another program holds the port.
+    #[error("serial port {p} is busy: another program has it open; find it with `fuser -v {p}`", p = path.display())]
+    SerialBusy {
+        /// Device path.
+        path: PathBuf,
+    },
+    /// Any other failure to open the port.
+    #[error("cannot open serial port {} at {baud} baud: {error}: check it with `traxbox doctor`", path.display())]
+    Serial {
+        /// Device path.
+        path: PathBuf,
+        /// The rate asked for.
+        baud: u32,
+        /// What the driver said.
+        error: serialport::Error,
+    },
+    /// The output file cannot be created.
+    #[error("cannot create {}: {error}: check that the directory exists and is writable", path.display())]
+    CreateFile {
+        /// The file asked for.
+        path: PathBuf,
+        /// What the system said.
+        error: io::Error,
+    },
+    /// No pseudo-terminal pair can be made.
+    #[error("cannot create a pseudo-terminal: {0}: is /dev/ptmx there?")]
+    PtyCreate(serialport::Error),
+    /// The pseudo-terminal refused its read time-out.
+    #[error("cannot configure the pseudo-terminal: {0}: check that /dev/pts is mounted, or use --sink file:PATH")]
+    PtyConfigure(serialport::Error),
+    /// The pseudo-terminal's master side cannot be shared with the reader.
+    #[error("cannot share the pseudo-terminal: {0}: check that /dev/pts is mounted, or use --sink file:PATH")]
+    PtyShare(serialport::Error),
+}
 
 /// An opened sink.
 pub struct Link {
@@ -28,8 +91,7 @@ pub struct Link {
 const READ_TIMEOUT: Duration = Duration::from_millis(200);
 
 /// Turns a serial-port error into a cause and a fix.
-pub fn serial_error(path: &Path, baud: u32, e: &serialport::Error) -> String {
-    let p = path.display();
+pub fn serial_error(path: &Path, baud: u32, e: serialport::Error) -> SinkError {
     let text = e.to_string();
     let io_kind = match e.kind() {
         serialport::ErrorKind::Io(k) => Some(k),
@@ -40,32 +102,36 @@ pub fn serial_error(path: &Path, baud: u32, e: &serialport::Error) -> String {
         || text.contains("No such file"))
         && !path.exists()
     {
-        {
-            return format!(
-                "serial port {p} does not exist: for the USB gadget load g_serial (see docs/build-guide.md), for a UART enable it in /boot/config.txt, or pass --sink serial:/dev/ttyUSB0"
-            );
-        }
+        return SinkError::SerialMissing {
+            path: path.to_path_buf(),
+        };
     }
     if io_kind == Some(io::ErrorKind::PermissionDenied) || text.contains("Permission denied") {
-        return format!(
-            "no permission to open serial port {p}: add yourself to the dialout group (`sudo usermod -aG dialout $USER`, then log in again) or install board-config/udev/99-traxbox.rules"
-        );
+        return SinkError::SerialPermission {
+            path: path.to_path_buf(),
+        };
     }
     if matches!(e.kind(), serialport::ErrorKind::InvalidInput) || text.contains("baud") {
-        return format!(
-            "serial port {p} refused {baud} baud ({text}): use a rate the port supports, e.g. 115200 or 921600"
-        );
+        return SinkError::SerialBaud {
+            path: path.to_path_buf(),
+            baud,
+            error: e,
+        };
     }
     if text.contains("busy") || text.contains("Device or resource busy") {
-        return format!(
-            "serial port {p} is busy: another program has it open; find it with `fuser -v {p}`"
-        );
+        return SinkError::SerialBusy {
+            path: path.to_path_buf(),
+        };
     }
-    format!("cannot open serial port {p} at {baud} baud: {text}: check it with `traxbox doctor`")
+    SinkError::Serial {
+        path: path.to_path_buf(),
+        baud,
+        error: e,
+    }
 }
 
 /// Opens the sink; `default_baud` is used when a serial spec names no rate.
-pub fn open(spec: &SinkSpec, default_baud: u32) -> Result<Link, String> {
+pub fn open(spec: &SinkSpec, default_baud: u32) -> Result<Link, SinkError> {
     match spec {
         SinkSpec::Stdout => Ok(Link {
             out: Box::new(io::stdout()),
@@ -75,11 +141,9 @@ pub fn open(spec: &SinkSpec, default_baud: u32) -> Result<Link, String> {
             _keep: None,
         }),
         SinkSpec::File(path) => {
-            let f = File::create(path).map_err(|e| {
-                format!(
-                    "cannot create {}: {e}: check that the directory exists and is writable",
-                    path.display()
-                )
+            let f = File::create(path).map_err(|error| SinkError::CreateFile {
+                path: path.clone(),
+                error,
             })?;
             Ok(Link {
                 out: Box::new(io::BufWriter::with_capacity(1 << 16, f)),
@@ -94,10 +158,10 @@ pub fn open(spec: &SinkSpec, default_baud: u32) -> Result<Link, String> {
             let port = serialport::new(path.to_string_lossy(), baud)
                 .timeout(READ_TIMEOUT)
                 .open_native()
-                .map_err(|e| serial_error(path, baud, &e))?;
+                .map_err(|e| serial_error(path, baud, e))?;
             let reader = port
                 .try_clone_native()
-                .map_err(|e| serial_error(path, baud, &e))?;
+                .map_err(|e| serial_error(path, baud, e))?;
             Ok(Link {
                 out: Box::new(port),
                 input: Some(Box::new(reader)),
@@ -107,15 +171,11 @@ pub fn open(spec: &SinkSpec, default_baud: u32) -> Result<Link, String> {
             })
         }
         SinkSpec::Pty => {
-            let (mut master, slave) = TTYPort::pair().map_err(|e| {
-                format!("cannot create a pseudo-terminal: {e}: is /dev/ptmx there?")
-            })?;
+            let (mut master, slave) = TTYPort::pair().map_err(SinkError::PtyCreate)?;
             master
                 .set_timeout(READ_TIMEOUT)
-                .map_err(|e| format!("cannot configure the pseudo-terminal: {e}"))?;
-            let reader = master
-                .try_clone_native()
-                .map_err(|e| format!("cannot share the pseudo-terminal: {e}"))?;
+                .map_err(SinkError::PtyConfigure)?;
+            let reader = master.try_clone_native().map_err(SinkError::PtyShare)?;
             let path = slave.name().unwrap_or_else(|| "(unnamed pty)".into());
             Ok(Link {
                 out: Box::new(master),
@@ -159,6 +219,8 @@ mod tests {
             baud: None,
         };
         let e = open(&spec, 115_200).err().unwrap();
+        assert!(matches!(&e, SinkError::SerialMissing { path } if path.as_os_str() == "/dev/ttyNOPE9"), "{e:?}");
+        let e = e.to_string();
         assert!(
             e.contains("/dev/ttyNOPE9 does not exist") && e.contains("g_serial"),
             "{e}"
@@ -170,6 +232,11 @@ mod tests {
         let e = open(&SinkSpec::File("/nonexistent/dir/x.bin".into()), 0)
             .err()
             .unwrap();
-        assert!(e.contains("cannot create /nonexistent/dir/x.bin"), "{e}");
+        assert!(matches!(e, SinkError::CreateFile { .. }), "{e:?}");
+        assert!(
+            e.to_string()
+                .starts_with("cannot create /nonexistent/dir/x.bin: "),
+            "{e}"
+        );
     }
 }

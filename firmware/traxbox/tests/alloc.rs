@@ -9,7 +9,7 @@ use std::sync::atomic::{AtomicBool, AtomicU64, Ordering};
 use trax_tracker::source::{Frame, FrameSource};
 use trax_tracker::GrayView;
 use traxbox::daemon::{Daemon, Options, Step};
-use traxbox::source::{SimFrames, SourceError};
+use traxbox::source::{sim, SourceError};
 
 struct Counting;
 static COUNTING: AtomicBool = AtomicBool::new(false);
@@ -66,7 +66,7 @@ impl FrameSource for Replay {
 
 #[test]
 fn per_frame_loop_allocates_nothing() {
-    let mut sim = SimFrames::open(None, 30, 7).unwrap();
+    let mut sim = sim::open(None, 30, 7).unwrap();
     let size = sim.size();
     let mut frames = Vec::new();
     for _ in 0..8 {

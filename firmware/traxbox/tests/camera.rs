@@ -2,7 +2,7 @@
 #![cfg(feature = "camera")]
 
 use trax_tracker::source::FrameSource;
-use traxbox::camera::{list_cameras, CameraRequest, V4lSource};
+use traxbox::source::v4l::{list_cameras, CameraRequest, V4lSource};
 
 #[test]
 fn first_capture_device_delivers_frames_of_the_granted_size() {
@@ -28,7 +28,7 @@ fn first_capture_device_delivers_frames_of_the_granted_size() {
             eprintln!(
                 "SKIPPED: {} cannot stream 640x480 GREY/YUYV: {}",
                 cam.path.display(),
-                e.message
+                e
             );
             return;
         }

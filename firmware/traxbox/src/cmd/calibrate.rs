@@ -151,7 +151,7 @@ fn live_views(src: &str, layout: &Layout, n: usize) -> Result<Vec<GreyImage>> {
         .parse()
         .map_err(|e: traxbox::spec::SpecError| anyhow!("{}", e.0))?;
     let camera = board_config::Camera::default();
-    let mut source = AnySource::open(&spec, &camera).map_err(|e| anyhow!(e.message))?;
+    let mut source = AnySource::open(&spec, &camera)?;
     let (w, h) = source.size();
     let mut det = calib::sheet_detector(w, h);
     println!(
@@ -169,7 +169,7 @@ fn live_views(src: &str, layout: &Layout, n: usize) -> Result<Vec<GreyImage>> {
                 kept.len(),
                 kept.len().max(calib::MIN_VIEWS)
             ),
-            Err(e) => bail!("{}", e.message),
+            Err(e) => bail!("{e}"),
         };
         frames += 1;
         let v = frame.view;

@@ -167,7 +167,7 @@ pub fn main(args: DoctorArgs) -> Result<()> {
                 match serialport::new(path.to_string_lossy(), baud).open() {
                     Ok(_) => r.ok(&format!("{} opens at {baud} baud", path.display())),
                     Err(e) => r.bad(
-                        &traxbox::sink::serial_error(&path, baud, &e),
+                        &traxbox::sink::serial_error(&path, baud, e).to_string(),
                         "see the cause above",
                     ),
                 }
@@ -189,7 +189,7 @@ pub fn main(args: DoctorArgs) -> Result<()> {
 
 #[cfg(feature = "camera")]
 fn list_cameras(r: &mut Report) {
-    let cams = traxbox::camera::list_cameras();
+    let cams = traxbox::source::v4l::list_cameras();
     if cams.is_empty() {
         r.note("no /dev/video* devices: plug in the webcam (check `dmesg | tail`)");
     }
@@ -206,7 +206,7 @@ fn list_cameras(r: &mut Report) {
                 c.path.display(),
                 c.card
             )),
-            Err(e) => r.note(&e),
+            Err(e) => r.note(&e.to_string()),
         }
     }
 }
@@ -236,14 +236,14 @@ fn check_camera(r: &mut Report, path: &Path, p: &board_config::Profile) {
         );
         return;
     }
-    let req = traxbox::camera::CameraRequest {
+    let req = traxbox::source::v4l::CameraRequest {
         path: path.to_path_buf(),
         size: (p.camera.width, p.camera.height),
         fps: p.camera.fps,
         formats: p.camera.formats.clone(),
         controls: p.camera.controls,
     };
-    match traxbox::camera::check(&req) {
+    match traxbox::source::v4l::check(&req) {
         Ok(g) => r.ok(&format!(
             "{} delivers {}x{} {} at {:.1} fps",
             path.display(),
@@ -252,7 +252,7 @@ fn check_camera(r: &mut Report, path: &Path, p: &board_config::Profile) {
             g.layout.format,
             g.fps
         )),
-        Err(e) => r.bad(&e.message, "see the cause above"),
+        Err(e) => r.bad(&e.to_string(), "see the cause above"),
     }
 }
 

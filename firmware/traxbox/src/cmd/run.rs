@@ -46,13 +46,13 @@ pub fn load_profile(path: Option<&Path>) -> Result<(Profile, String)> {
         ),
         None => (Profile::default(), "(built-in defaults)".to_string()),
     };
-    traxbox::profile::check_tag_ids(&profile, &name).map_err(|e| anyhow!(e))?;
+    traxbox::profile::check_tag_ids(&profile, &name)?;
     Ok((profile, name))
 }
 
 /// Runs `traxbox run`.
 pub fn main(args: RunArgs) -> Result<()> {
-    traxbox::log::set_level(Level::parse(&args.log_level).map_err(|e| anyhow!(e))?);
+    traxbox::log::set_level(Level::parse(&args.log_level)?);
     let (mut profile, profile_name) = load_profile(args.profile.as_deref())?;
     let source_text = args
         .source
@@ -77,7 +77,7 @@ pub fn main(args: RunArgs) -> Result<()> {
         .map_err(|e| anyhow!("{e}{}", from(args.sink.is_some(), "link.sink")))?;
     traxbox::info!("profile {profile_name}; source {source_text}; sink {sink_text}");
 
-    let mut src = AnySource::open(&source, &profile.camera).map_err(|e| anyhow!(e.message))?;
+    let mut src = AnySource::open(&source, &profile.camera)?;
     src.calibrate(&mut profile.camera);
     if !profile.camera.is_calibrated() {
         traxbox::warn!(
@@ -85,7 +85,7 @@ pub fn main(args: RunArgs) -> Result<()> {
             profile.camera.hfov_deg
         );
     }
-    let link = traxbox::sink::open(&sink, profile.link.baud).map_err(|e| anyhow!(e))?;
+    let link = traxbox::sink::open(&sink, profile.link.baud)?;
     if let Some(path) = &link.pty_path {
         // The host needs this path; stdout is free when the sink is a pty.
         println!("{path}");
@@ -96,7 +96,7 @@ pub fn main(args: RunArgs) -> Result<()> {
         print_stats: args.stats,
         ..Options::default()
     };
-    let mut daemon = Daemon::new(&profile, src.size(), link, opts).map_err(|e| anyhow!(e))?;
+    let mut daemon = Daemon::new(&profile, src.size(), link, opts)?;
     let stop = AtomicBool::new(false);
     let result = daemon.run(&mut src, args.frames, &stop);
     let summary = daemon.finish();
@@ -105,5 +105,5 @@ pub fn main(args: RunArgs) -> Result<()> {
     } else {
         traxbox::info!("{} frames, {} bytes written", summary.frames, summary.bytes);
     }
-    result.map_err(|e| anyhow!(e.message))
+    Ok(result?)
 }

@@ -3,10 +3,10 @@
 //! Opening negotiates the profile's size and rate in the first format of the preference list
 //! the driver grants (GREY, else YUYV), and reports what it granted; manual exposure, gain and
 //! focus are set where the camera has them. When the camera goes away (unplugged, USB reset)
-//! `next_frame` reports [`SourceErrorKind::Gone`] once, then reopens with back-off.
+//! `next_frame` reports the loss once (an error for which [`CameraError::is_gone`] holds),
+//! then reopens with back-off.
 
-use crate::capture::Layout;
-use crate::source::{SourceError, SourceErrorKind};
+use crate::capture::{BufferError, Layout};
 use board_config::{Controls, PixelFormat};
 use std::io;
 use std::path::{Path, PathBuf};
@@ -56,6 +56,126 @@ pub struct Granted {
     pub fps: f32,
 }
 
+/// Why the camera cannot be opened or a frame cannot be taken; each message names the fix.
+///
+/// The system's error is part of the message rather than a separate
+/// [`std::error::Error::source`], so that the CLI's one line reads as before.
+#[derive(Debug, thiserror::Error)]
+pub enum CameraError {
+    /// No device at the path, or it went away (unplugged): the source reopens it.
+    #[error("no camera at {} ({what}: {error}): plug it in, list cameras with `traxbox doctor`, or pass --source sim to run without one", path.display())]
+    Missing {
+        /// Device path.
+        path: PathBuf,
+        /// The step that failed, e.g. `open`.
+        what: &'static str,
+        /// What the system said.
+        error: io::Error,
+    },
+    /// This user may not open the device.
+    #[error("no permission to open {}: add yourself to the video group (`sudo usermod -aG video $USER`, then log in again) or install board-config/udev/99-traxbox.rules", path.display())]
+    Permission {
+        /// Device path.
+        path: PathBuf,
+        /// The step that failed.
+        what: &'static str,
+        /// What the system said.
+        error: io::Error,
+    },
+    /// Another program holds the device.
+    #[error("camera {p} is busy ({what}): another program is using it; find it with `fuser -v {p}` and stop it", p = path.display())]
+    Busy {
+        /// Device path.
+        path: PathBuf,
+        /// The step that failed.
+        what: &'static str,
+        /// What the system said.
+        error: io::Error,
+    },
+    /// The device stopped answering (a time-out or an I/O error): the source reopens it.
+    #[error("camera {} stopped delivering frames ({what}: {error}): check the cable and the power supply", path.display())]
+    Stalled {
+        /// Device path.
+        path: PathBuf,
+        /// The step that failed.
+        what: &'static str,
+        /// What the system said.
+        error: io::Error,
+    },
+    /// Any other failure of a V4L2 call.
+    #[error("camera {}: {what} failed: {error}: check it with `traxbox doctor`", path.display())]
+    Failed {
+        /// Device path.
+        path: PathBuf,
+        /// The step that failed.
+        what: &'static str,
+        /// What the system said.
+        error: io::Error,
+    },
+    /// The device cannot stream video (a metadata node, an output device).
+    #[error("{} ({card}) is not a streaming capture device: pick another /dev/video* from `traxbox doctor`", path.display())]
+    NotCapture {
+        /// Device path.
+        path: PathBuf,
+        /// The driver's name for the card.
+        card: String,
+    },
+    /// None of the profile's formats is offered at the profile's size.
+    #[error("camera {} does not offer {}x{} in {wanted}: the driver answered {offered}; set camera.width/height/formats in the profile to a mode `traxbox doctor` lists", path.display(), size.0, size.1)]
+    NoMode {
+        /// Device path.
+        path: PathBuf,
+        /// Width and height asked for.
+        size: (u32, u32),
+        /// The formats asked for, e.g. `GREY or YUYV`.
+        wanted: String,
+        /// What the driver answered to each, e.g. `640x480 YUYV, 640x480 YUYV`.
+        offered: String,
+    },
+    /// The camera came back from a loss with another format than the loop was built for.
+    #[error("camera {} came back with another format ({}x{} {}): restart traxbox", path.display(), layout.width, layout.height, layout.format)]
+    FormatChanged {
+        /// Device path.
+        path: PathBuf,
+        /// What the driver granted this time.
+        layout: Layout,
+    },
+    /// No stream is open (a reopen is pending): the source reopens it.
+    #[error("camera {} is not open: it is reopened on the next frame", path.display())]
+    NotOpen {
+        /// Device path.
+        path: PathBuf,
+    },
+    /// A frame's buffer does not hold the negotiated frame: this frame is skipped.
+    #[error(transparent)]
+    Buffer(#[from] BufferError),
+}
+
+impl CameraError {
+    /// Whether the device went away and the source will reopen it (the loop carries on).
+    pub fn is_gone(&self) -> bool {
+        matches!(
+            self,
+            CameraError::Missing { .. } | CameraError::Stalled { .. } | CameraError::NotOpen { .. }
+        )
+    }
+
+    /// Whether only this frame is unusable (the loop carries on).
+    pub fn is_skip(&self) -> bool {
+        matches!(self, CameraError::Buffer(_))
+    }
+}
+
+/// A device that [`list_cameras`] could not query, with the reason.
+#[derive(Debug, thiserror::Error)]
+#[error("{}: {error}", path.display())]
+pub struct QueryError {
+    /// Device path.
+    pub path: PathBuf,
+    /// Why it could not be queried.
+    pub error: CameraError,
+}
+
 /// A V4L2 camera as a [`FrameSource`].
 pub struct V4lSource {
     request: CameraRequest,
@@ -65,31 +185,16 @@ pub struct V4lSource {
     backoff: Duration,
 }
 
-fn classify(path: &Path, what: &str, e: &io::Error) -> SourceError {
-    let p = path.display();
-    let (kind, msg) = match (e.kind(), e.raw_os_error()) {
-        (io::ErrorKind::NotFound, _) | (_, Some(19)) => (
-            SourceErrorKind::Gone,
-            format!("no camera at {p} ({what}: {e}): plug it in, or list cameras with `traxbox doctor`"),
-        ),
-        (io::ErrorKind::PermissionDenied, _) => (
-            SourceErrorKind::Fatal,
-            format!("no permission to open {p}: add yourself to the video group (`sudo usermod -aG video $USER`, then log in again) or install board-config/udev/99-traxbox.rules"),
-        ),
-        (_, Some(16)) => (
-            SourceErrorKind::Fatal,
-            format!("camera {p} is busy ({what}): another program is using it; find it with `fuser -v {p}` and stop it"),
-        ),
-        (io::ErrorKind::TimedOut, _) | (_, Some(5)) => (
-            SourceErrorKind::Gone,
-            format!("camera {p} stopped delivering frames ({what}: {e}): check the cable and the power supply"),
-        ),
-        _ => (
-            SourceErrorKind::Fatal,
-            format!("camera {p}: {what} failed: {e}: check it with `traxbox doctor`"),
-        ),
-    };
-    SourceError { kind, message: msg }
+/// Sorts a failed V4L2 call by its errno: ENODEV (19) and EIO (5) are a lost device.
+fn classify(path: &Path, what: &'static str, error: io::Error) -> CameraError {
+    let path = path.to_path_buf();
+    match (error.kind(), error.raw_os_error()) {
+        (io::ErrorKind::NotFound, _) | (_, Some(19)) => CameraError::Missing { path, what, error },
+        (io::ErrorKind::PermissionDenied, _) => CameraError::Permission { path, what, error },
+        (_, Some(16)) => CameraError::Busy { path, what, error },
+        (io::ErrorKind::TimedOut, _) | (_, Some(5)) => CameraError::Stalled { path, what, error },
+        _ => CameraError::Failed { path, what, error },
+    }
 }
 
 fn pixel_format_of(fourcc: FourCC) -> Option<PixelFormat> {
@@ -103,7 +208,7 @@ fn pixel_format_of(fourcc: FourCC) -> Option<PixelFormat> {
 impl V4lSource {
     /// Opens the camera, negotiates a format and starts nothing yet (streaming starts with
     /// the first frame). Errors carry the cause and the fix.
-    pub fn open(request: CameraRequest) -> Result<V4lSource, SourceError> {
+    pub fn open(request: CameraRequest) -> Result<V4lSource, CameraError> {
         let (stream, granted) = open_stream(&request)?;
         Ok(V4lSource {
             request,
@@ -120,22 +225,16 @@ impl V4lSource {
     }
 
     /// Reopens after the camera went away, waiting longer after each failed attempt (up to 8 s).
-    fn reopen(&mut self) -> Result<(), SourceError> {
+    fn reopen(&mut self) -> Result<(), CameraError> {
         self.stream = None;
         loop {
             std::thread::sleep(self.backoff);
             match open_stream(&self.request) {
                 Ok((stream, granted)) => {
                     if granted.layout != self.granted.layout {
-                        return Err(SourceError {
-                            kind: SourceErrorKind::Fatal,
-                            message: format!(
-                                "camera {} came back with another format ({}x{} {}): restart traxbox",
-                                self.request.path.display(),
-                                granted.layout.width,
-                                granted.layout.height,
-                                granted.layout.format
-                            ),
+                        return Err(CameraError::FormatChanged {
+                            path: self.request.path.clone(),
+                            layout: granted.layout,
                         });
                     }
                     crate::info!("camera {} is back", self.request.path.display());
@@ -143,8 +242,8 @@ impl V4lSource {
                     self.backoff = Duration::from_millis(250);
                     return Ok(());
                 }
-                Err(e) if e.kind == SourceErrorKind::Gone => {
-                    crate::debug!("{}; retrying in {:?}", e.message, self.backoff * 2);
+                Err(e) if e.is_gone() => {
+                    crate::debug!("{e}; retrying in {:?}", self.backoff * 2);
                     self.backoff = (self.backoff * 2).min(Duration::from_secs(8));
                 }
                 Err(e) => return Err(e),
@@ -153,21 +252,17 @@ impl V4lSource {
     }
 }
 
-fn open_stream(req: &CameraRequest) -> Result<(Stream<'static>, Granted), SourceError> {
+fn open_stream(req: &CameraRequest) -> Result<(Stream<'static>, Granted), CameraError> {
     let path = &req.path;
-    let dev = Device::with_path(path).map_err(|e| classify(path, "open", &e))?;
+    let dev = Device::with_path(path).map_err(|e| classify(path, "open", e))?;
     let caps = dev
         .query_caps()
-        .map_err(|e| classify(path, "query capabilities", &e))?;
+        .map_err(|e| classify(path, "query capabilities", e))?;
     // V4L2_CAP_VIDEO_CAPTURE | V4L2_CAP_STREAMING
     if caps.capabilities.bits() & 0x1 == 0 || caps.capabilities.bits() & 0x0400_0000 == 0 {
-        return Err(SourceError {
-            kind: SourceErrorKind::Fatal,
-            message: format!(
-                "{} ({}) is not a streaming capture device: pick another /dev/video* from `traxbox doctor`",
-                path.display(),
-                caps.card
-            ),
+        return Err(CameraError::NotCapture {
+            path: path.clone(),
+            card: caps.card,
         });
     }
     let mut granted = None;
@@ -176,7 +271,7 @@ fn open_stream(req: &CameraRequest) -> Result<(Stream<'static>, Granted), Source
         let fmt = v4l::Format::new(req.size.0, req.size.1, FourCC::new(&want.fourcc()));
         let got = dev
             .set_format(&fmt)
-            .map_err(|e| classify(path, "set format", &e))?;
+            .map_err(|e| classify(path, "set format", e))?;
         offered.push(format!("{}x{} {}", got.width, got.height, got.fourcc));
         if pixel_format_of(got.fourcc) != Some(want) || (got.width, got.height) != req.size {
             // Webcams without GREY answer YUYV here; say so, as the next format is tried.
@@ -201,21 +296,21 @@ fn open_stream(req: &CameraRequest) -> Result<(Stream<'static>, Granted), Source
         }
     }
     let Some(layout) = granted else {
-        return Err(SourceError {
-            kind: SourceErrorKind::Fatal,
-            message: format!(
-                "camera {} does not offer {}x{} in {}: the driver answered {}; set camera.width/height/formats in the profile to a mode `traxbox doctor` lists",
-                path.display(),
-                req.size.0,
-                req.size.1,
-                req.formats.iter().map(|f| f.to_string()).collect::<Vec<_>>().join(" or "),
-                offered.join(", ")
-            ),
+        return Err(CameraError::NoMode {
+            path: path.clone(),
+            size: req.size,
+            wanted: req
+                .formats
+                .iter()
+                .map(|f| f.to_string())
+                .collect::<Vec<_>>()
+                .join(" or "),
+            offered: offered.join(", "),
         });
     };
     let params = dev
         .set_params(&v4l::video::capture::Parameters::with_fps(req.fps))
-        .map_err(|e| classify(path, "set frame rate", &e))?;
+        .map_err(|e| classify(path, "set frame rate", e))?;
     let fps = if params.interval.numerator == 0 {
         0.0
     } else {
@@ -223,7 +318,7 @@ fn open_stream(req: &CameraRequest) -> Result<(Stream<'static>, Granted), Source
     };
     apply_controls(&dev, path, &req.controls);
     let mut stream = Stream::with_buffers(&dev, Type::VideoCapture, BUFFERS)
-        .map_err(|e| classify(path, "map buffers", &e))?;
+        .map_err(|e| classify(path, "map buffers", e))?;
     stream.set_timeout(FRAME_TIMEOUT);
     // Many drivers (HDMI inputs, fixed-rate sensors) keep their own rate: say what it is.
     let asked = if (fps - req.fps as f32).abs() > 0.5 {
@@ -288,9 +383,9 @@ fn apply_controls(dev: &Device, path: &Path, c: &Controls) {
 }
 
 impl FrameSource for V4lSource {
-    type Error = SourceError;
+    type Error = CameraError;
 
-    fn next_frame(&mut self) -> Result<Option<Frame<'_>>, SourceError> {
+    fn next_frame(&mut self) -> Result<Option<Frame<'_>>, CameraError> {
         if self.broken || self.stream.is_none() {
             self.reopen()?;
             self.broken = false;
@@ -298,18 +393,12 @@ impl FrameSource for V4lSource {
         let layout = self.granted.layout;
         let path = &self.request.path;
         let Some(stream) = self.stream.as_mut() else {
-            return Err(SourceError {
-                kind: SourceErrorKind::Gone,
-                message: format!("camera {} is not open", path.display()),
-            });
+            return Err(CameraError::NotOpen { path: path.clone() });
         };
         match CaptureStream::next(stream) {
             Ok((buf, meta)) => {
                 let used = (meta.bytesused as usize).min(buf.len());
-                let view = layout.view(&buf[..used]).map_err(|e| SourceError {
-                    kind: SourceErrorKind::Skip,
-                    message: e.0,
-                })?;
+                let view = layout.view(&buf[..used])?;
                 let timestamp_us =
                     meta.timestamp.sec as u64 * 1_000_000 + meta.timestamp.usec as u64;
                 Ok(Some(Frame {
@@ -321,7 +410,7 @@ impl FrameSource for V4lSource {
             Err(e) => {
                 // Field-disjoint from the stream borrow: the reopen happens on the next call.
                 self.broken = true;
-                Err(classify(path, "capture", &e))
+                Err(classify(path, "capture", e))
             }
         }
     }
@@ -345,7 +434,7 @@ pub struct CameraInfo {
 }
 
 /// Lists `/dev/video*` with their formats; a device that cannot be queried gets the reason.
-pub fn list_cameras() -> Vec<Result<CameraInfo, String>> {
+pub fn list_cameras() -> Vec<Result<CameraInfo, QueryError>> {
     let mut paths: Vec<PathBuf> = std::fs::read_dir("/dev")
         .map(|d| {
             d.flatten()
@@ -361,16 +450,16 @@ pub fn list_cameras() -> Vec<Result<CameraInfo, String>> {
     paths.sort();
     paths
         .into_iter()
-        .map(|p| describe(&p).map_err(|e| format!("{}: {}", p.display(), e.message)))
+        .map(|p| describe(&p).map_err(|error| QueryError { path: p, error }))
         .collect()
 }
 
 /// Queries one device for `traxbox doctor`.
-pub fn describe(path: &Path) -> Result<CameraInfo, SourceError> {
-    let dev = Device::with_path(path).map_err(|e| classify(path, "open", &e))?;
+pub fn describe(path: &Path) -> Result<CameraInfo, CameraError> {
+    let dev = Device::with_path(path).map_err(|e| classify(path, "open", e))?;
     let caps = dev
         .query_caps()
-        .map_err(|e| classify(path, "query capabilities", &e))?;
+        .map_err(|e| classify(path, "query capabilities", e))?;
     let capture = caps.capabilities.bits() & 0x1 != 0;
     let mut formats = Vec::new();
     if capture {
@@ -410,7 +499,7 @@ fn size_text(size: &v4l::framesize::FrameSizeEnum) -> String {
 }
 
 /// Opens the camera once and reads one frame: `traxbox doctor`'s check of the configured one.
-pub fn check(request: &CameraRequest) -> Result<Granted, SourceError> {
+pub fn check(request: &CameraRequest) -> Result<Granted, CameraError> {
     let started = Instant::now();
     let mut src = V4lSource::open(request.clone())?;
     let granted = src.granted();
