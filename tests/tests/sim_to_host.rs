@@ -12,7 +12,7 @@ use std::time::{Duration, Instant};
 use trax_tracker::source::FrameSource;
 use trax_wire::{Msg, TagState};
 use traxbox::daemon::{Daemon, Options};
-use traxbox::source::SimFrames;
+use traxbox::source::sim;
 
 /// Board frame of `Scene::board_default`: origin at the upper-left tag (-210, 150) on the
 /// table, x toward the upper-right tag, y toward the lower side (table -y).
@@ -31,8 +31,8 @@ fn board_scene_arrives_at_the_host_with_true_ids_and_planar_poses() {
     let sink: traxbox::spec::SinkSpec = "pty".parse().expect("pty sink spec");
     let link = traxbox::sink::open(&sink, 115_200).expect("open a pty");
     let pty = link.pty_path.clone().expect("pty path");
-    let mut src = SimFrames::open(None, 30, 11).expect("simulator");
-    src.calibrate(&mut profile.camera);
+    let mut src = sim::open(None, 30, 11).expect("simulator");
+    sim::calibrate(&src, &mut profile.camera);
     let size = src.size();
     let frames = 60u64;
     let board_thread = std::thread::spawn(move || {
@@ -43,7 +43,7 @@ fn board_scene_arrives_at_the_host_with_true_ids_and_planar_poses() {
             daemon
                 .run(&mut src, Some(truths.len() as u64 + 1), &stop)
                 .expect("step");
-            truths.push(src.sim().last_truth().clone());
+            truths.push(src.last_truth().clone());
             // Keep to about the camera's pace so the pty never backs up.
             std::thread::sleep(Duration::from_millis(5));
         }

@@ -9,7 +9,6 @@
 use crate::profile;
 use crate::sink::Link;
 use crate::source::{SourceError, SourceErrorKind};
-use trax_tracker::detector::DetectError;
 use crate::stats::{LimitCounts, Summary, Timing};
 use crate::writer::{Priority, Writer};
 use board_config::Profile;
@@ -19,6 +18,7 @@ use std::sync::mpsc::{sync_channel, Receiver, TryRecvError};
 use std::sync::Arc;
 use std::time::{Duration, Instant};
 use trax_tracker::camera::CameraModel;
+use trax_tracker::detector::DetectError;
 use trax_tracker::pipeline::Pipeline;
 use trax_tracker::source::FrameSource;
 use trax_tracker::table::{Roles, TableFrame};
@@ -190,8 +190,8 @@ impl Daemon {
             roles,
             TrackParams::default(),
         );
-        let writer = Writer::spawn(link.out, QUEUE_SLOTS, MAX_PACKET)
-            .map_err(DaemonError::WriterThread)?;
+        let writer =
+            Writer::spawn(link.out, QUEUE_SLOTS, MAX_PACKET).map_err(DaemonError::WriterThread)?;
         let reader_stop = Arc::new(AtomicBool::new(false));
         let link_errors = Arc::new(std::sync::atomic::AtomicU64::new(0));
         let commands = match link.input {

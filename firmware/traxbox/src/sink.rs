@@ -219,7 +219,10 @@ mod tests {
             baud: None,
         };
         let e = open(&spec, 115_200).err().unwrap();
-        assert!(matches!(&e, SinkError::SerialMissing { path } if path.as_os_str() == "/dev/ttyNOPE9"), "{e:?}");
+        assert!(
+            matches!(&e, SinkError::SerialMissing { path } if path.as_os_str() == "/dev/ttyNOPE9"),
+            "{e:?}"
+        );
         let e = e.to_string();
         assert!(
             e.contains("/dev/ttyNOPE9 does not exist") && e.contains("g_serial"),

@@ -138,7 +138,8 @@ impl VirtualBox {
         let sim = SimSource::new(scene, seed)
             .and_then(|s| s.with_fps(30.0))
             .map_err(|e| format!("virtual camera: {e}"))?;
-        let link = traxbox::sink::open(&traxbox::spec::SinkSpec::Pty, profile.link.baud)?;
+        let link = traxbox::sink::open(&traxbox::spec::SinkSpec::Pty, profile.link.baud)
+            .map_err(|e| e.to_string())?;
         let pty_path = link
             .pty_path
             .clone()
@@ -175,7 +176,7 @@ impl VirtualBox {
                             match daemon.step(&mut camera) {
                                 Ok(Step::End) => break,
                                 Ok(_) => {}
-                                Err(e) => return Err(e.message),
+                                Err(e) => return Err(e),
                             }
                             let (frames, with_table) = daemon.frames();
                             sh.frames.store(frames, Ordering::Relaxed);
@@ -186,7 +187,7 @@ impl VirtualBox {
                         Ok(())
                     });
                 if let Err(e) = result {
-                    *sh.error.lock().unwrap_or_else(|p| p.into_inner()) = Some(e);
+                    *sh.error.lock().unwrap_or_else(|p| p.into_inner()) = Some(e.to_string());
                 }
             })
             .map_err(|e| format!("cannot start the virtual box thread: {e}"))?;

@@ -55,7 +55,7 @@ pub fn main(args: CalibrateArgs) -> Result<()> {
                     p.display()
                 )
             })?;
-            Layout::from_json(&text, &p.display().to_string()).map_err(|e| anyhow!(e))?
+            Layout::from_json(&text, &p.display().to_string())?
         }
         // The A3 sheet holds the A4 and Letter ones (same pattern, same pitch): any of them
         // matches it, shifted by a few millimetres, which the poses absorb.

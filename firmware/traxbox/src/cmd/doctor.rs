@@ -69,9 +69,26 @@ fn group_name(gid: u32) -> String {
         .unwrap_or_else(|| gid.to_string())
 }
 
+/// Why this process may not read and write a device; the message is the fix.
+#[derive(Debug, thiserror::Error)]
+enum AccessError {
+    /// The device's metadata cannot be read (it is missing, or a directory is closed).
+    #[error("{}: {error}", path.display())]
+    Metadata {
+        path: PathBuf,
+        error: std::io::Error,
+    },
+    /// Neither owner, group nor other permissions let this user read and write it.
+    #[error("add yourself to group {group}: `sudo usermod -aG {group} $USER`, then log out and in (or install board-config/udev/99-traxbox.rules)")]
+    Group { group: String },
+}
+
 /// Whether this process may read and write `path`; on failure, the fix names the group.
-fn access(path: &Path) -> Result<(), String> {
-    let md = std::fs::metadata(path).map_err(|e| format!("{}: {e}", path.display()))?;
+fn access(path: &Path) -> Result<(), AccessError> {
+    let md = std::fs::metadata(path).map_err(|error| AccessError::Metadata {
+        path: path.to_path_buf(),
+        error,
+    })?;
     let uid = std::fs::metadata("/proc/self")
         .map(|m| m.uid())
         .unwrap_or(u32::MAX);
@@ -84,10 +101,9 @@ fn access(path: &Path) -> Result<(), String> {
     if ok {
         Ok(())
     } else {
-        let g = group_name(md.gid());
-        Err(format!(
-            "add yourself to group {g}: `sudo usermod -aG {g} $USER`, then log out and in (or install board-config/udev/99-traxbox.rules)"
-        ))
+        Err(AccessError::Group {
+            group: group_name(md.gid()),
+        })
     }
 }
 
@@ -161,7 +177,7 @@ pub fn main(args: DoctorArgs) -> Result<()> {
             } else if let Err(fix) = access(&path) {
                 r.bad(
                     &format!("no read/write permission on {}", path.display()),
-                    &fix,
+                    &fix.to_string(),
                 );
             } else {
                 match serialport::new(path.to_string_lossy(), baud).open() {
@@ -232,7 +248,7 @@ fn check_camera(r: &mut Report, path: &Path, p: &board_config::Profile) {
     if let Err(fix) = access(path).or_else(|e| if path.exists() { Err(e) } else { Ok(()) }) {
         r.bad(
             &format!("no read/write permission on {}", path.display()),
-            &fix,
+            &fix.to_string(),
         );
         return;
     }

@@ -143,11 +143,12 @@ impl DirSource {
             file: file(),
             error,
         })?;
-        let dec = image::codecs::png::PngDecoder::new(std::io::BufReader::new(handle))
-            .map_err(|error| DirError::NotPng {
+        let dec = image::codecs::png::PngDecoder::new(std::io::BufReader::new(handle)).map_err(
+            |error| DirError::NotPng {
                 file: file(),
                 error,
-            })?;
+            },
+        )?;
         let (w, h) = dec.dimensions();
         if (w as usize, h as usize) != (self.width, self.height) {
             return Err(DirError::WrongSize {
@@ -251,7 +252,14 @@ mod tests {
         let mut src = DirSource::open(&d, 8, 4, 30).unwrap();
         let e = src.next_frame().err().unwrap();
         assert!(
-            matches!(e, DirError::WrongSize { got: (10, 4), want: (8, 4), .. }),
+            matches!(
+                e,
+                DirError::WrongSize {
+                    got: (10, 4),
+                    want: (8, 4),
+                    ..
+                }
+            ),
             "{e:?}"
         );
         assert!(
@@ -262,7 +270,10 @@ mod tests {
         src.next = 1;
         let e = src.next_frame().err().unwrap();
         assert!(matches!(e, DirError::NotPng { .. }), "{e:?}");
-        assert!(e.to_string().contains("b.png: is not a readable PNG"), "{e}");
+        assert!(
+            e.to_string().contains("b.png: is not a readable PNG"),
+            "{e}"
+        );
         let e = DirSource::open(&d.join("none"), 8, 4, 30).err().unwrap();
         assert!(e.to_string().contains("cannot read frame directory"), "{e}");
         let empty = tmpdir("empty");

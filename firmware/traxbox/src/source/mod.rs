@@ -117,15 +117,15 @@ impl AnySource {
             }),
             SourceSpec::Dir(dir) => Ok(AnySource::Dir(DirSource::open(dir, w, h, camera.fps)?)),
             #[cfg(feature = "camera")]
-            SourceSpec::V4l(path) => Ok(AnySource::V4l(v4l::V4lSource::open(
-                v4l::CameraRequest {
+            SourceSpec::V4l(path) => {
+                Ok(AnySource::V4l(v4l::V4lSource::open(v4l::CameraRequest {
                     path: path.clone(),
                     size: (camera.width, camera.height),
                     fps: camera.fps,
                     formats: camera.formats.clone(),
                     controls: camera.controls,
-                },
-            )?)),
+                })?))
+            }
             #[cfg(not(feature = "camera"))]
             SourceSpec::V4l(p) => Err(SourceError::NoCameraSupport { path: p.clone() }),
         }
@@ -227,10 +227,17 @@ mod tests {
             assert_eq!((f.sequence, f.timestamp_us), (k, (k * 1_000_000 + 15) / 30));
         }
         // Three frames at 30 fps: the third is due 2/30 s after the start.
-        assert!(t.elapsed() >= std::time::Duration::from_millis(66), "{:?}", t.elapsed());
+        assert!(
+            t.elapsed() >= std::time::Duration::from_millis(66),
+            "{:?}",
+            t.elapsed()
+        );
         let e = AnySource::open(&"sim:disco".parse().unwrap(), &camera)
             .err()
             .unwrap();
-        assert!(matches!(e, SourceError::Sim(SimCameraError::Scenario { .. })), "{e:?}");
+        assert!(
+            matches!(e, SourceError::Sim(SimCameraError::Scenario { .. })),
+            "{e:?}"
+        );
     }
 }

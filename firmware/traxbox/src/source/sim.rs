@@ -140,7 +140,10 @@ mod tests {
         );
         let e = open(None, 5000, 1).err().unwrap();
         assert!(matches!(e, SimCameraError::Simulator(_)), "{e:?}");
-        assert!(e.to_string().starts_with("simulator: frame rate 5000"), "{e}");
+        assert_eq!(
+            e.to_string(),
+            "simulator: bad camera: frame rate 5000 fps must be 1..=1000"
+        );
     }
 
     #[test]
