@@ -240,4 +240,36 @@ mod tests {
             "{e:?}"
         );
     }
+
+    #[cfg(feature = "camera")]
+    #[test]
+    fn source_error_kind_follows_the_camera_error() {
+        use crate::capture::{BufferError, Layout};
+        use crate::source::v4l::CameraError;
+        let path = PathBuf::from("/dev/video7");
+        let error = || std::io::Error::from_raw_os_error(19);
+        let gone = SourceError::from(CameraError::Missing {
+            path: path.clone(),
+            what: "open",
+            error: error(),
+        });
+        assert_eq!(gone.kind(), SourceErrorKind::Gone);
+        let busy = SourceError::from(CameraError::Busy {
+            path,
+            what: "open",
+            error: error(),
+        });
+        assert_eq!(busy.kind(), SourceErrorKind::Fatal);
+        let skip = SourceError::from(CameraError::Buffer(BufferError::Short {
+            got: 0,
+            needed: 16,
+            layout: Layout {
+                format: board_config::PixelFormat::Grey,
+                width: 4,
+                height: 4,
+                bytes_per_line: 0,
+            },
+        }));
+        assert_eq!(skip.kind(), SourceErrorKind::Skip);
+    }
 }

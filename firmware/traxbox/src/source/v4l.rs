@@ -507,3 +507,69 @@ pub fn check(request: &CameraRequest) -> Result<Granted, CameraError> {
     crate::debug!("first frame after {:?}", started.elapsed());
     Ok(granted)
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn errno_sorts_lost_from_fatal_and_keeps_the_fix() {
+        let p = Path::new("/dev/video7");
+        let e = classify(p, "open", io::Error::from_raw_os_error(19));
+        assert!(
+            matches!(e, CameraError::Missing { what: "open", .. }),
+            "{e:?}"
+        );
+        assert!(e.is_gone() && !e.is_skip());
+        assert!(
+            e.to_string()
+                .starts_with("no camera at /dev/video7 (open: ")
+                && e.to_string()
+                    .ends_with("or pass --source sim to run without one"),
+            "{e}"
+        );
+        let e = classify(p, "capture", io::Error::from_raw_os_error(5));
+        assert!(
+            matches!(e, CameraError::Stalled { .. }) && e.is_gone(),
+            "{e:?}"
+        );
+        let e = classify(p, "open", io::Error::from_raw_os_error(16));
+        assert!(
+            matches!(e, CameraError::Busy { .. }) && !e.is_gone(),
+            "{e:?}"
+        );
+        assert_eq!(
+            e.to_string(),
+            "camera /dev/video7 is busy (open): another program is using it; find it with `fuser -v /dev/video7` and stop it"
+        );
+        let e = classify(p, "open", io::Error::from_raw_os_error(13));
+        assert!(
+            matches!(e, CameraError::Permission { .. }) && !e.is_gone(),
+            "{e:?}"
+        );
+        let e = classify(p, "set format", io::Error::from_raw_os_error(22));
+        assert!(
+            matches!(
+                e,
+                CameraError::Failed {
+                    what: "set format",
+                    ..
+                }
+            ),
+            "{e:?}"
+        );
+        let layout = Layout {
+            format: PixelFormat::Yuyv,
+            width: 4,
+            height: 2,
+            bytes_per_line: 8,
+        };
+        let e = CameraError::from(layout.view(&[0u8; 10]).unwrap_err());
+        assert!(e.is_skip() && !e.is_gone(), "{e:?}");
+        assert!(
+            e.to_string()
+                .starts_with("camera delivered a 10 byte buffer"),
+            "{e}"
+        );
+    }
+}
