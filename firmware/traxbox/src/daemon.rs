@@ -18,6 +18,7 @@ use std::sync::mpsc::{sync_channel, Receiver, TryRecvError};
 use std::sync::Arc;
 use std::time::{Duration, Instant};
 use trax_tracker::camera::CameraModel;
+use trax_tracker::detector::DetectError;
 use trax_tracker::pipeline::Pipeline;
 use trax_tracker::source::FrameSource;
 use trax_tracker::table::{Roles, TableFrame};
@@ -41,6 +42,26 @@ fn board_msg(t: &TableFrame) -> Option<trax_wire::Board> {
         camera_from_board,
         corners,
     })
+}
+
+/// Why the daemon cannot start or cannot go on; each message names the fix.
+#[derive(Debug, thiserror::Error)]
+pub enum DaemonError {
+    /// The thread that writes packets to the sink could not be started.
+    #[error("cannot start the writer thread: {0}: the system is out of threads or memory; stop other programs or raise the limit (`ulimit -u`)")]
+    WriterThread(std::io::Error),
+    /// The thread that reads host commands could not be started.
+    #[error("cannot start the reader thread: {0}: the system is out of threads or memory; stop other programs or raise the limit (`ulimit -u`)")]
+    ReaderThread(std::io::Error),
+    /// The frame source stopped (a fatal [`SourceError`]; skips and losses are logged).
+    #[error(transparent)]
+    Source(#[from] SourceError),
+    /// The tracker refused a frame (a source whose frame size changed).
+    #[error(transparent)]
+    Tracker(#[from] DetectError),
+    /// The tracker's buffers could not be set up for this resolution and these limits.
+    #[error("cannot build the tracker: {0}: lower `[tracker]` limits in the profile or the camera resolution")]
+    Storage(trax_tracker::storage::StorageError),
 }
 
 /// How often Hello is repeated.
@@ -114,7 +135,7 @@ impl Daemon {
         size: (usize, usize),
         link: Link,
         opts: Options,
-    ) -> Result<Daemon, String> {
+    ) -> Result<Daemon, DaemonError> {
         let (w, h) = size;
         let k = profile.camera.effective_intrinsics();
         let d = profile.camera.distortion;
@@ -146,9 +167,9 @@ impl Daemon {
             roles,
             TrackParams::default(),
         )
-        .map_err(|e| format!("cannot build the tracker: {e}"))?;
-        let writer = Writer::spawn(link.out, QUEUE_SLOTS, MAX_PACKET)
-            .map_err(|e| format!("cannot start the writer thread: {e}"))?;
+        .map_err(DaemonError::Storage)?;
+        let writer =
+            Writer::spawn(link.out, QUEUE_SLOTS, MAX_PACKET).map_err(DaemonError::WriterThread)?;
         let reader_stop = Arc::new(AtomicBool::new(false));
         let link_errors = Arc::new(std::sync::atomic::AtomicU64::new(0));
         let commands = match link.input {
@@ -220,10 +241,16 @@ impl Daemon {
 
     /// Takes one frame from `src`, tracks it and queues its packet; answers pending host
     /// commands and sends Stats when a period is over. Allocates nothing.
-    pub fn step<S: FrameSource<Error = SourceError>>(
-        &mut self,
-        src: &mut S,
-    ) -> Result<Step, SourceError> {
+    ///
+    /// Any source whose error converts into a [`SourceError`] will do: the daemon's own
+    /// sources, [`trax_sim::SimSource`] itself, or another crate's source that uses
+    /// [`SourceError::fatal`]. A skipped frame or a lost camera is logged and the loop
+    /// carries on; a fatal source error or a frame the tracker refuses ends it.
+    pub fn step<S>(&mut self, src: &mut S) -> Result<Step, DaemonError>
+    where
+        S: FrameSource,
+        S::Error: Into<SourceError>,
+    {
         self.handle_commands();
         let outcome = match src.next_frame() {
             Ok(None) => Step::End,
@@ -233,10 +260,7 @@ impl Daemon {
                     self.skipped += frame.sequence.saturating_sub(last + 1);
                 }
                 self.last_seq = Some(frame.sequence);
-                let report = match self.pipeline.process(&frame.view, frame.timestamp_us) {
-                    Ok(r) => r,
-                    Err(e) => return Err(SourceError::fatal(e.to_string())),
-                };
+                let report = self.pipeline.process(&frame.view, frame.timestamp_us)?;
                 let processing = arrived.elapsed();
                 self.window.add(processing);
                 self.total.add(processing);
@@ -310,15 +334,15 @@ impl Daemon {
                 }
                 Step::Frame
             }
-            Err(e) if e.kind == SourceErrorKind::Fatal => return Err(e),
             Err(e) => {
-                self.skipped += 1;
-                let level = if e.kind == SourceErrorKind::Gone {
-                    LogLevel::Warn
-                } else {
-                    LogLevel::Debug
+                let e: SourceError = e.into();
+                let level = match e.kind() {
+                    SourceErrorKind::Fatal => return Err(e.into()),
+                    SourceErrorKind::Gone => LogLevel::Warn,
+                    SourceErrorKind::Skip => LogLevel::Debug,
                 };
-                self.log(level, &e.message);
+                self.skipped += 1;
+                self.log(level, &e.to_string());
                 Step::Skipped
             }
         };
@@ -439,13 +463,18 @@ impl Daemon {
         self.streaming
     }
 
-    /// Runs until the source ends, `frames` are processed or `stop` is set.
-    pub fn run<S: FrameSource<Error = SourceError>>(
+    /// Runs until the source ends, `frames` are processed or `stop` is set; errors as
+    /// [`Daemon::step`].
+    pub fn run<S>(
         &mut self,
         src: &mut S,
         frames: Option<u64>,
         stop: &AtomicBool,
-    ) -> Result<(), SourceError> {
+    ) -> Result<(), DaemonError>
+    where
+        S: FrameSource,
+        S::Error: Into<SourceError>,
+    {
         while frames.is_none_or(|n| self.total.frames < n) && !stop.load(Ordering::Relaxed) {
             if self.step(src)? == Step::End {
                 break;
@@ -492,7 +521,7 @@ fn spawn_reader(
     mut input: Box<dyn Read + Send>,
     stop: Arc<AtomicBool>,
     errors: Arc<std::sync::atomic::AtomicU64>,
-) -> Result<Receiver<Msg>, String> {
+) -> Result<Receiver<Msg>, DaemonError> {
     let (tx, rx) = sync_channel::<Msg>(16);
     std::thread::Builder::new()
         .name("traxbox-reader".into())
@@ -534,6 +563,6 @@ fn spawn_reader(
                 }
             }
         })
-        .map_err(|e| format!("cannot start the reader thread: {e}"))?;
+        .map_err(DaemonError::ReaderThread)?;
     Ok(rx)
 }
