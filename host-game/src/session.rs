@@ -1,12 +1,7 @@
-//! The no-hardware demo and the host's frame loop: a virtual box, a demo player, and the
-//! session that turns link messages into game ticks and a summary of the games played.
+//! The session: link messages in, game ticks and a summary of the games played out.
 //!
-//! - [`vbox`]: simulator + tracker in a thread, speaking the wire protocol on a pty;
-//! - [`player`]: the scripted player that moves virtual tags in the simulator's scene;
-//! - [`Session`]: table model + game + the record of every game, shared by all modes.
-
-pub mod player;
-pub mod vbox;
+//! [`Session`] is the body of the host's frame loop ([`crate::app`]), the same for a camera
+//! box, a replay and the demo's virtual box: table model + game + the record of every game.
 
 use serde::Serialize;
 use trax_wire::Msg;

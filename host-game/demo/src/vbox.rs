@@ -107,9 +107,11 @@ impl FrameSource for SceneCamera {
     }
 }
 
-/// The box's profile for a simulator camera: its exact lens, the default tag roles.
-fn profile_for(camera: &trax_sim::Camera) -> board_config::Profile {
-    let mut p = board_config::Profile::default();
+/// The box's profile for a simulator camera: `base` (its roles, tracker and link sections)
+/// with the simulator's exact lens and the simulator's printed tag size, since that is what
+/// the virtual camera sees whatever the profile says.
+fn profile_for(camera: &trax_sim::Camera, base: &board_config::Profile) -> board_config::Profile {
+    let mut p = base.clone();
     p.camera.width = camera.width as u32;
     p.camera.height = camera.height as u32;
     p.camera.intrinsics = Some(board_config::Intrinsics {
@@ -123,17 +125,31 @@ fn profile_for(camera: &trax_sim::Camera) -> board_config::Profile {
     p
 }
 
-/// The box's Hello for a simulator camera (what the daemon sends with its profile).
+/// The box's Hello for a simulator camera (what the daemon sends with the default profile
+/// and `tag_mm` tags).
 pub fn hello_for(camera: &trax_sim::Camera, tag_mm: f32) -> trax_wire::Hello {
-    let mut profile = profile_for(camera);
+    let mut profile = profile_for(camera, &board_config::Profile::default());
     profile.tags.tag_mm = tag_mm as f64;
     traxbox::profile::hello(&profile, camera.width, camera.height)
 }
 
 impl VirtualBox {
-    /// Starts the box on `scene` with noise seed `seed`; the host opens [`VirtualBox::pty_path`].
+    /// Starts the box on `scene` with noise seed `seed` and the default profile; the host
+    /// opens [`VirtualBox::pty_path`].
     pub fn start(scene: Scene, seed: u64, pacing: Pacing) -> Result<VirtualBox, String> {
-        let profile = profile_for(&scene.camera);
+        Self::start_with(scene, seed, pacing, &board_config::Profile::default())
+    }
+
+    /// As [`VirtualBox::start`], with the box running `profile` (the same file the host
+    /// reads): its tag roles, tracker parameters and link; the camera section and the tag
+    /// size are the simulator's.
+    pub fn start_with(
+        scene: Scene,
+        seed: u64,
+        pacing: Pacing,
+        profile: &board_config::Profile,
+    ) -> Result<VirtualBox, String> {
+        let profile = profile_for(&scene.camera, profile);
         let shared_scene: SharedScene = Arc::new(Mutex::new(scene.clone()));
         let sim = SimSource::new(scene, seed)
             .and_then(|s| s.with_fps(30.0))
@@ -256,7 +272,7 @@ mod tests {
             [2.9, 0.3, -0.2],
             [0.0, 0.0, 0.0],
         ] {
-            let m = crate::table::rotvec_to_matrix(rv);
+            let m = host_game::table::rotvec_to_matrix(rv);
             let back = traxbox::daemon::rotvec(&m);
             for i in 0..3 {
                 assert!((back[i] - rv[i]).abs() < 2e-3, "{rv:?} -> {back:?}");

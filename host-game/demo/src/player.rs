@@ -11,8 +11,8 @@
 
 use trax_sim::{Hand, Ink, Scenario, Scene, TagPlacement};
 
-use crate::game::autoplay::{AutoParams, AutoPlayer};
-use crate::game::{GameState, Phase, PieceId, Rng, Vec2};
+use host_game::game::autoplay::{AutoParams, AutoPlayer};
+use host_game::game::{GameState, Phase, PieceId, Rng, Vec2};
 
 /// Sliding speed of a tag moved by the player (mm/s): slow enough for the tracker to
 /// follow it frame by frame (about 20 mm per frame at 30 fps).
@@ -293,7 +293,7 @@ impl DemoPlayer {
     }
 
     /// Starts sliding the tag a placement names to its target, unless it is on its way.
-    fn lay(&mut self, state: &GameState, scene: &mut Scene, p: crate::game::autoplay::Placement) {
+    fn lay(&mut self, state: &GameState, scene: &mut Scene, p: host_game::game::autoplay::Placement) {
         let Some(piece) = state.piece(PieceId::Tag(p.tag)) else {
             return;
         };
