@@ -5,7 +5,7 @@
 #   scripts/window-check.sh [SECONDS]      (default 12: the first game starts after ~7 s)
 #
 # Needs xvfb-run, xauth and xwd (apt-get install xvfb xauth x11-apps); installs them when
-# run as root and they are missing. TRAX_GAME=path/to/trax-game skips the build.
+# run as root and they are missing. TRAX_DEMO=path/to/trax-demo skips the build.
 set -eu
 cd "$(dirname "$0")/.."
 secs=${1:-12}
@@ -17,15 +17,15 @@ if ! command -v xvfb-run >/dev/null || ! command -v xwd >/dev/null; then
         exit 2
     fi
 fi
-if [ -z "${TRAX_GAME:-}" ]; then
-    cargo build --release -p host-game --bin trax-game
-    TRAX_GAME=${CARGO_TARGET_DIR:-target}/release/trax-game
+if [ -z "${TRAX_DEMO:-}" ]; then
+    cargo build --release -p trax-demo --bin trax-demo
+    TRAX_DEMO=${CARGO_TARGET_DIR:-target}/release/trax-demo
 fi
 out=$(mktemp -d)
 trap 'rm -rf "$out"' EXIT
 # Inside the X server: the demo in the background, a screenshot shortly before it ends.
 xvfb-run -a -s "-screen 0 1024x768x24" sh -c "
-    '$TRAX_GAME' --demo --seconds $secs > '$out/game.log' 2>&1 &
+    '$TRAX_DEMO' --seconds $secs > '$out/game.log' 2>&1 &
     pid=\$!
     sleep $((secs - 2))
     xwd -root -silent > '$out/shot.xwd'

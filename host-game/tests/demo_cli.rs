@@ -1,4 +1,5 @@
-//! The trax-game command line: clear errors, never a panic.
+//! The trax-game command line: clear errors, never a panic. (The demo's own command line is
+//! tested in host-game/demo/tests.)
 
 use std::process::Command;
 
@@ -7,9 +8,22 @@ fn bin() -> Command {
 }
 
 #[test]
+fn the_old_demo_flag_names_the_new_command() {
+    for args in [&["--demo"][..], &["--demo", "--headless", "--seconds", "5"]] {
+        let out = bin().args(args).output().unwrap();
+        assert_eq!(out.status.code(), Some(1));
+        let err = String::from_utf8_lossy(&out.stderr);
+        assert!(
+            err.contains("cargo run --release -p trax-demo") && !err.contains("panicked"),
+            "{err}"
+        );
+    }
+}
+
+#[test]
 fn window_mode_without_a_display_says_how_to_run_headless() {
     let out = bin()
-        .args(["--demo", "--seconds", "1"])
+        .args(["--replay", "/nonexistent/x.bin", "--seconds", "1"])
         .env_remove("DISPLAY")
         .env_remove("WAYLAND_DISPLAY")
         .output()
@@ -56,9 +70,13 @@ fn link_stats_of_a_missing_file_is_a_clear_error_and_of_garbage_is_zero() {
 fn no_source_and_bad_seconds_are_named() {
     let out = bin().arg("--headless").output().unwrap();
     assert_eq!(out.status.code(), Some(1));
-    assert!(String::from_utf8_lossy(&out.stderr).contains("choose a source"));
+    let err = String::from_utf8_lossy(&out.stderr).to_string();
+    assert!(
+        err.contains("choose a source") && err.contains("-p trax-demo"),
+        "{err}"
+    );
     let out = bin()
-        .args(["--headless", "--demo", "--seconds", "NaN"])
+        .args(["--headless", "--replay", "/nonexistent/x.bin", "--seconds", "NaN"])
         .output()
         .unwrap();
     assert_eq!(out.status.code(), Some(1));

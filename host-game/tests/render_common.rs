@@ -92,11 +92,36 @@ pub fn join(pieces: &mut [Piece], a: usize, ea: u8, b: usize, eb: u8) {
     }
 }
 
+/// The Hello of a box with the reference webcam (640 x 480 px, 560 px focal length, mild
+/// barrel distortion) and 50 mm tags, written out by hand: the host's tests need no box.
+/// Its 13 codes are placeholders (the host only counts them).
+pub fn hello_640x480() -> trax_wire::Hello {
+    let mut family = trax_wire::heapless::String::new();
+    let _ = family.push_str("trax9");
+    let mut codes = trax_wire::heapless::Vec::new();
+    for c in 0..13u16 {
+        let _ = codes.push(c);
+    }
+    trax_wire::Hello {
+        protocol: trax_wire::PROTOCOL_VERSION,
+        firmware: trax_wire::heapless::String::new(),
+        width: 640,
+        height: 480,
+        fx: 560.0,
+        fy: 560.0,
+        cx: 319.5,
+        cy: 239.5,
+        dist: [-0.05, 0.01, 0.0005, -0.0004, 0.0],
+        tag_size_mm: 50.0,
+        family,
+        codes,
+    }
+}
+
 /// A table model whose box looks straight down from 700 mm above the board centre.
 pub fn table_with_camera() -> TableModel {
     let mut t = TableModel::new();
-    let hello = host_game::demo::vbox::hello_for(&trax_sim::Camera::default_640x480(), 50.0);
-    t.apply(&Msg::Hello(hello));
+    t.apply(&Msg::Hello(hello_640x480()));
     t.apply(&Msg::Board(Board {
         camera_from_board: CameraPose::from_rotvec_mm([0.0; 3], [-210.0, -150.0, 700.0])
             .expect("in range"),

@@ -1,10 +1,11 @@
 //! The headless demo end to end through the binary: simulator -> tracker -> wire -> pty ->
-//! link -> table model -> game -> renderer, with simulated time, plus the recorded stream.
+//! link -> table model -> game -> renderer, with simulated time, plus the recorded stream;
+//! and the demo's command line.
 
 use std::process::Command;
 
 fn bin() -> Command {
-    Command::new(env!("CARGO_BIN_EXE_trax-game"))
+    Command::new(env!("CARGO_BIN_EXE_trax-demo"))
 }
 
 #[test]
@@ -14,7 +15,7 @@ fn twenty_second_demo_starts_a_game_and_records_pngs_and_stream() {
     let stream = dir.join("stream.trxrec");
     std::fs::create_dir_all(&dir).unwrap();
     let out = bin()
-        .args(["--headless", "--demo", "--seconds", "20", "--record"])
+        .args(["--headless", "--seconds", "20", "--record"])
         .arg(&dir)
         .arg("--record-stream")
         .arg(&stream)
@@ -54,16 +55,75 @@ fn twenty_second_demo_starts_a_game_and_records_pngs_and_stream() {
     assert!(count(host_game::render::TRAIN) > 50, "train pixels");
     assert!(count(host_game::render::TRACK) > 200, "track pixels");
     // The saved stream replays to the same frame count, undamaged.
-    let out = bin()
-        .arg("--replay")
-        .arg(&stream)
-        .arg("--link-stats")
-        .output()
-        .unwrap();
-    assert!(out.status.success());
-    let st: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
+    let st = serde_json::to_value(host_game::link::link_stats(&stream).unwrap()).unwrap();
     assert_eq!(st["frames_ok"], 600, "{st}");
     assert_eq!(st["rejected"], 0, "{st}");
     assert_eq!(st["format"], "recording");
     let _ = std::fs::remove_dir_all(&dir);
+}
+
+#[test]
+fn old_demo_flag_is_accepted_and_the_same_seed_plays_the_same_games() {
+    // `--demo` from scripts written for `trax-game --demo` is a no-op: both runs are the
+    // same deterministic stepped demo.
+    let run = |extra: &[&str]| {
+        let out = bin()
+            .args(["--headless", "--seconds", "4", "--seed", "77"])
+            .args(extra)
+            .output()
+            .unwrap();
+        let err = String::from_utf8_lossy(&out.stderr).to_string();
+        assert!(out.status.success(), "{err}");
+        assert!(err.contains("trax-demo: seed 77"), "{err}");
+        let s: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
+        s
+    };
+    let a = run(&[]);
+    let b = run(&["--demo"]);
+    assert_eq!(a["frames"], 120, "{a}");
+    assert_eq!(a["seed"], 77);
+    assert_eq!(a["frames"], b["frames"]);
+    assert_eq!(a["board"], b["board"]);
+    assert_eq!(a["games"], b["games"]);
+}
+
+#[test]
+fn command_line_errors_are_clear() {
+    // A window without a display says how to run headless.
+    let out = bin()
+        .args(["--seconds", "1"])
+        .env_remove("DISPLAY")
+        .env_remove("WAYLAND_DISPLAY")
+        .output()
+        .unwrap();
+    assert_eq!(out.status.code(), Some(1));
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(
+        err.contains("no display found") && err.contains("--headless --record DIR"),
+        "{err}"
+    );
+    assert!(!err.contains("panicked"), "{err}");
+    let out = bin()
+        .args(["--headless", "--seconds", "NaN"])
+        .output()
+        .unwrap();
+    assert_eq!(out.status.code(), Some(1));
+    assert!(String::from_utf8_lossy(&out.stderr).contains("--seconds NaN"));
+    // A profile whose roles the printed demo set does not have is refused, naming the file.
+    let dir = std::env::temp_dir().join(format!("trax-demo-roles-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let p = dir.join("other.toml");
+    std::fs::write(&p, "[tags]\nstart = 20\n").unwrap();
+    let out = bin()
+        .args(["--headless", "--seconds", "1", "--profile"])
+        .arg(&p)
+        .output()
+        .unwrap();
+    let _ = std::fs::remove_dir_all(&dir);
+    assert_eq!(out.status.code(), Some(1));
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(
+        err.contains("other.toml") && err.contains("start tag 3") && !err.contains("panicked"),
+        "{err}"
+    );
 }

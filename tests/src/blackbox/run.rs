@@ -7,9 +7,9 @@
 
 use std::time::{Duration, Instant};
 
-use host_game::demo::player::BoardFrame;
-use host_game::demo::vbox::{Pacing, VirtualBox};
-use host_game::demo::Session;
+use trax_demo::player::BoardFrame;
+use trax_demo::vbox::{Pacing, VirtualBox};
+use host_game::session::Session;
 use host_game::game::{Event, GameConfig, GameState, NextConnection, Phase};
 use host_game::link::{Endpoint, Link, LinkConfig, LinkState};
 use host_game::table::Applied;

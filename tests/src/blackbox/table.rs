@@ -6,7 +6,7 @@
 //! from [`trax_sim::Domain`], and a camera height and tilt from a few typical set-ups,
 //! raised when the lens is too narrow to see the whole set.
 
-use host_game::demo::player::{BoardFrame, DemoPlayer};
+use trax_demo::player::{BoardFrame, DemoPlayer};
 use trax_sim::{Domain, Scenario, Scene};
 
 /// Camera heights the set-ups start from (mm): the box on a shelf to the box on a stand.
