@@ -6,10 +6,16 @@
 use serde::Serialize;
 use trax_wire::Msg;
 
-use crate::game::{tile_for_tag, ConfigError, EndCause, Event, Game, GameConfig, Phase, TagInput};
+use crate::game::{
+    role_ids, tile_for_tag, ConfigError, EndCause, Event, Game, GameConfig, Phase, TagInput,
+};
 use crate::link;
 use crate::render::ending_label;
 use crate::table::{Applied, TableModel};
+
+/// The dictionary a profile's tag IDs are indices into: the project's printed tags
+/// (TAG-SPEC). A box reporting another family in its Hello gets a note.
+pub const ROLES_FAMILY: &str = "trax9";
 
 /// One game as summary.json records it.
 #[derive(Clone, Debug, PartialEq, Serialize)]
@@ -110,7 +116,8 @@ impl Session {
     }
 
     /// The box's Hello: its tag size sets the tile (the box measured with it, so it wins
-    /// over the profile), and its dictionary must hold every role's ID.
+    /// over the profile), and its dictionary (family and codes) must be the one the roles
+    /// are written for and hold every role's ID; a mismatch is a note for the operator.
     fn apply_hello(&mut self, h: &trax_wire::Hello) {
         let tile = tile_for_tag(h.tag_size_mm);
         let now = self.game.config().tag_size_mm;
@@ -129,12 +136,16 @@ impl Session {
                 )),
             }
         }
-        let roles = &self.game.config().roles;
         let codes = h.codes.len();
-        let mut ids: Vec<u16> = roles.board.to_vec();
-        ids.push(roles.start);
-        ids.extend_from_slice(&roles.tracks);
-        let outside: Vec<u16> = ids
+        if h.family.as_str() != ROLES_FAMILY {
+            self.notes.push(format!(
+                "the box reads the `{}` dictionary ({codes} codes), not {ROLES_FAMILY}: the tag \
+                 IDs in [tags] name {ROLES_FAMILY} tags, so the roles may fall on other tags; \
+                 run the box with {ROLES_FAMILY} or print the set from its dictionary",
+                h.family.as_str()
+            ));
+        }
+        let outside: Vec<u16> = role_ids(&self.game.config().roles)
             .into_iter()
             .filter(|&i| usize::from(i) >= codes)
             .collect();
@@ -232,12 +243,16 @@ mod tests {
     use super::*;
 
     fn hello(tag_mm: f32, codes: usize) -> Msg {
+        hello_of("trax9", tag_mm, codes)
+    }
+
+    fn hello_of(family_name: &str, tag_mm: f32, codes: usize) -> Msg {
         let mut c = trax_wire::heapless::Vec::new();
         for i in 0..codes {
             let _ = c.push(i as u16);
         }
         let mut family = trax_wire::heapless::String::new();
-        let _ = family.push_str("trax9");
+        let _ = family.push_str(family_name);
         Msg::Hello(trax_wire::Hello {
             protocol: trax_wire::PROTOCOL_VERSION,
             firmware: trax_wire::heapless::String::new(),
@@ -284,5 +299,33 @@ mod tests {
         s.take(&hello(f32::NAN, 13));
         assert_eq!(s.game().config().tag_size_mm, 48.0);
         assert_eq!(s.drain_notes().len(), 1);
+    }
+
+    #[test]
+    fn hello_from_a_box_with_another_dictionary_is_named() {
+        let cfg = GameConfig::default()
+            .with_profile(&board_config::Profile::default())
+            .unwrap();
+        let mut s = Session::new(cfg).unwrap();
+        // Another family with 32 codes: the roles fit, but they name other tags.
+        s.take(&hello_of("tag16h5", 50.0, 32));
+        let notes = s.drain_notes();
+        assert!(
+            notes.len() == 1
+                && notes[0].contains("`tag16h5` dictionary (32 codes), not trax9")
+                && notes[0].contains("[tags]"),
+            "{notes:?}"
+        );
+        // Another family with 8 codes: both the family and tags 8..=12 are named.
+        s.take(&hello_of("tiny", 50.0, 8));
+        let notes = s.drain_notes();
+        assert_eq!(notes.len(), 2, "{notes:?}");
+        assert!(notes[0].contains("`tiny`"), "{notes:?}");
+        assert!(
+            notes[1].contains("[8, 9, 10, 11, 12]") && notes[1].contains("IDs 0..=7"),
+            "{notes:?}"
+        );
+        // The tile stayed: both boxes said 50 mm, as the profile.
+        assert_eq!(s.game().config().tag_size_mm, 60.0);
     }
 }

@@ -1190,10 +1190,10 @@ fn deal_counted_over_1000_starts_is_exactly_the_thesis_set_and_every_permutation
     );
 
     // Every permutation reachable: four pieces over four IDs, all 24 orders come up.
-    use TrackKind::*;
+    use board_config::TrackKind::*;
     let four = GameConfig {
         roles: host_game::game::TagRoles {
-            tracks: vec![4, 5, 6, 7],
+            track: vec![4, 5, 6, 7],
             ..Default::default()
         },
         deck: vec![Straight, Turn, Crossing, Random],
@@ -1207,7 +1207,7 @@ fn deal_counted_over_1000_starts_is_exactly_the_thesis_set_and_every_permutation
 fn deal_extra_track_ids_are_what_the_config_says() {
     let d = deals(
         GameConfig {
-            extra_tracks: Some(TrackKind::Straight),
+            extra_tracks: board_config::ExtraTracks::Straight,
             ..GameConfig::default()
         },
         20,
@@ -1220,7 +1220,7 @@ fn deal_extra_track_ids_are_what_the_config_says() {
     // Too few track IDs for the deck is a configuration error naming both keys.
     let e = Game::new(GameConfig {
         roles: host_game::game::TagRoles {
-            tracks: vec![4, 5, 6],
+            track: vec![4, 5, 6],
             ..Default::default()
         },
         ..GameConfig::default()
@@ -1679,7 +1679,7 @@ fn start_trigger_track_ahead_is_reachable_from_a_profile() {
     let cfg = GameConfig::default().with_profile(&profile).unwrap();
     assert_eq!(cfg.start_trigger, StartTrigger::TrackAhead);
     assert_eq!((cfg.start_hold_s, cfg.carry_timeout_s), (2.0, 3.0));
-    assert_eq!(cfg.roles.tracks.len(), 8);
+    assert_eq!(cfg.roles.track, (4..=11).collect::<Vec<u16>>());
     assert_eq!(cfg.tag_size_mm, 60.0);
     let mut t = Table::new(GameConfig {
         tag_size_mm: S,

@@ -6,6 +6,7 @@ use anyhow::{bail, Result};
 use clap::Parser;
 
 use host_game::app::{self, App, RunArgs};
+use host_game::game::{board_ids, role_ids};
 use host_game::link::{Endpoint, Link, LinkConfig};
 use host_game::session::Session;
 use trax_demo::driver::DemoDriver;
@@ -81,27 +82,17 @@ fn run(cli: Cli) -> Result<()> {
 
 /// The demo's printed set has the default roles; a profile with others cannot play it.
 fn check_roles(args: &RunArgs, profile: &board_config::Profile) -> Result<()> {
-    let (Some(path), d) = (&args.profile, board_config::Tags::default()) else {
-        return Ok(());
-    };
-    let t = &profile.tags;
-    let ids = |t: &board_config::Tags| {
-        (
-            [t.board_ul, t.board_ur, t.board_lr],
-            t.start,
-            t.track.clone(),
-        )
-    };
-    if ids(t) != ids(&d) {
-        bail!(
+    let d = board_config::Tags::default();
+    match &args.profile {
+        Some(path) if role_ids(&profile.tags) != role_ids(&d) => bail!(
             "{}: the demo's printed set has board tags {:?}, start tag {} and track tags {:?}; \
              this profile gives other roles: use it with trax-game --port, or give the demo a \
              profile with these roles (e.g. board-config/profiles/sim.toml)",
             path.display(),
-            [d.board_ul, d.board_ur, d.board_lr],
+            board_ids(&d),
             d.start,
             d.track
-        );
+        ),
+        _ => Ok(()),
     }
-    Ok(())
 }

@@ -1,50 +1,36 @@
 //! Game configuration: tag roles, tag size, connection thresholds, timings and speeds.
 //!
-//! Which IDs play which role is configuration, not code: a board-config profile fills
-//! [`TagRoles`]; the defaults match the printed set (board 0, 1, 2; start 3; tracks 4..=12).
+//! Which IDs play which role is configuration, not code, and it is board-config's: the
+//! roles are a profile's `[tags]` section ([`TagRoles`] is `board_config::Tags`), the start
+//! trigger and the deck its `[game]` section, so the box and the host read one definition.
+//! The defaults match the printed set (board 0, 1, 2; start 3; tracks 4..=12).
 
 use super::track::TrackKind;
 
-/// Which tag IDs play which role on the table.
-#[derive(Clone, Debug, PartialEq)]
-pub struct TagRoles {
-    /// Board tags marking the upper-left, upper-right and lower-right corners, in that order.
-    pub board: [u16; 3],
-    /// The start tag: held in view for [`GameConfig::start_hold_s`] it starts a game.
-    pub start: u16,
-    /// Track tags. At every start the deck is dealt to as many of them, drawn at random;
-    /// the rest get [`GameConfig::extra_tracks`] (spares by default: not dealt).
-    pub tracks: Vec<u16>,
+/// Which tag IDs play which role on the table: a profile's `[tags]` section. The game reads
+/// its IDs; its `tag_mm` is the printed size the tile ([`GameConfig::tag_size_mm`]) was made
+/// from by [`GameConfig::with_profile`].
+pub type TagRoles = board_config::Tags;
+
+/// What makes the train leave the station: a profile's `[game] start_trigger`. With
+/// `StartTag` (the thesis rule) the start tag held for `start_hold_s` sets up a game and the
+/// train leaves after `station_wait_s`; with `TrackAhead` the station is set up as soon as
+/// the board is known (and again `restart_after_s` after a game ends), and laying a track
+/// joined in front of the train starts it (the start tag still restarts a game).
+pub use board_config::StartTrigger;
+
+/// The board tags' IDs: upper-left, upper-right, lower-right, in that order.
+pub fn board_ids(roles: &TagRoles) -> [u16; 3] {
+    [roles.board_ul, roles.board_ur, roles.board_lr]
 }
 
-impl Default for TagRoles {
-    fn default() -> Self {
-        Self {
-            board: [0, 1, 2],
-            start: 3,
-            tracks: (4..=12).collect(),
-        }
-    }
-}
-
-impl TagRoles {
-    /// True when `id` is one of the track tags.
-    pub fn is_track(&self, id: u16) -> bool {
-        self.tracks.contains(&id)
-    }
-}
-
-/// What makes the train leave the station.
-#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
-pub enum StartTrigger {
-    /// The thesis rule: the start tag held for `start_hold_s` sets up a game; the train
-    /// leaves the station after `station_wait_s`.
-    #[default]
-    StartTag,
-    /// A tester's suggestion: the station is set up as soon as the board is known (and again
-    /// `restart_after_s` after a game ends); laying a track joined in front of the train
-    /// starts it. The start tag still restarts a game.
-    TrackAhead,
+/// Every ID with a role: the board tags, the start tag, then the track tags (in the
+/// profile's order, repeats kept).
+pub fn role_ids(roles: &TagRoles) -> Vec<u16> {
+    let mut ids = board_ids(roles).to_vec();
+    ids.push(roles.start);
+    ids.extend_from_slice(&roles.track);
+    ids
 }
 
 /// Every tunable of the game, with units. `Default` gives the values the tests and the demo use.
@@ -60,11 +46,12 @@ pub struct GameConfig {
     pub seed: u64,
     /// The pieces dealt at every start, each to one track ID drawn at random (every
     /// assignment of pieces to IDs equally likely). Thesis: three straights, three turns,
-    /// one crossing, one random. Needs at least as many track IDs as pieces.
-    pub deck: Vec<TrackKind>,
-    /// What the track IDs beyond the deck's length are: None (default) leaves them spares
-    /// that are not dealt (the game ignores them); Some(kind) deals them all as `kind`.
-    pub extra_tracks: Option<TrackKind>,
+    /// one crossing, one random (`board_config::THESIS_DECK`). Needs at least as many
+    /// track IDs as pieces.
+    pub deck: Vec<board_config::TrackKind>,
+    /// What the track IDs beyond the deck's length are: `Spare` (default) leaves them
+    /// undealt (the game ignores them); a kind deals them all as that kind.
+    pub extra_tracks: board_config::ExtraTracks,
     /// Two free connectors join when closer than this (mm). Typical 8.
     pub join_distance_mm: f32,
     /// ... and facing each other within this many degrees. Typical 20.
@@ -107,16 +94,13 @@ pub struct GameConfig {
 
 impl Default for GameConfig {
     fn default() -> Self {
-        use TrackKind::*;
         Self {
             roles: TagRoles::default(),
             tag_size_mm: 50.0,
             dt_s: 1.0 / 60.0,
             seed: 1,
-            deck: vec![
-                Straight, Straight, Straight, Turn, Turn, Turn, Crossing, Random,
-            ],
-            extra_tracks: None,
+            deck: board_config::THESIS_DECK.to_vec(),
+            extra_tracks: board_config::ExtraTracks::Spare,
             join_distance_mm: 8.0,
             join_angle_deg: 20.0,
             break_distance_mm: 15.0,
@@ -143,7 +127,7 @@ pub enum ConfigError {
     NotPositive(&'static str),
     /// A break threshold does not exceed its join threshold: the link would flicker.
     NoHysteresis(&'static str),
-    /// The deck is empty or contains the station.
+    /// The deck is empty.
     BadDeck,
     /// A tag ID has two roles.
     RoleClash(u16),
@@ -154,8 +138,6 @@ pub enum ConfigError {
         /// Pieces in the deck.
         pieces: usize,
     },
-    /// The extra tracks are dealt as the station.
-    BadExtra,
 }
 
 impl core::fmt::Display for ConfigError {
@@ -179,10 +161,6 @@ impl core::fmt::Display for ConfigError {
                 f,
                 "game config: {ids} track IDs (tags.track) for a deck of {pieces} pieces (game.deck); \
                  list at least {pieces} track IDs or shorten the deck"
-            ),
-            ConfigError::BadExtra => write!(
-                f,
-                "game config: extra tracks must be spares or one of straight, turn, crossing, random"
             ),
         }
     }
@@ -229,13 +207,10 @@ impl GameConfig {
         if self.break_angle_deg <= self.join_angle_deg {
             return Err(ConfigError::NoHysteresis("break_angle_deg"));
         }
-        if self.deck.is_empty() || self.deck.contains(&TrackKind::Station) {
+        if self.deck.is_empty() {
             return Err(ConfigError::BadDeck);
         }
-        if self.extra_tracks == Some(TrackKind::Station) {
-            return Err(ConfigError::BadExtra);
-        }
-        let mut tracks = self.roles.tracks.clone();
+        let mut tracks = self.roles.track.clone();
         tracks.sort_unstable();
         tracks.dedup();
         if tracks.len() < self.deck.len() {
@@ -244,11 +219,7 @@ impl GameConfig {
                 pieces: self.deck.len(),
             });
         }
-        let r = &self.roles;
-        let mut ids: Vec<u16> = r.board.to_vec();
-        ids.push(r.start);
-        ids.extend_from_slice(&r.tracks);
-        let mut sorted = ids.clone();
+        let mut sorted = role_ids(&self.roles);
         sorted.sort_unstable();
         if let Some(w) = sorted.windows(2).find(|w| w[0] == w[1]) {
             return Err(ConfigError::RoleClash(w[0]));
@@ -263,30 +234,25 @@ impl GameConfig {
     /// card: the printed tag plus its quiet zone on both sides (TAG-SPEC: 5 mm for 50 mm),
     /// so cards laid edge to edge join. Checked with [`GameConfig::validate`].
     pub fn with_profile(mut self, p: &board_config::Profile) -> Result<Self, ConfigError> {
-        let t = &p.tags;
-        self.roles = TagRoles {
-            board: [t.board_ul, t.board_ur, t.board_lr],
-            start: t.start,
-            tracks: t.track.clone(),
-        };
-        self.tag_size_mm = tile_for_tag(t.tag_mm as f32);
+        self.roles = p.tags.clone();
+        self.tag_size_mm = tile_for_tag(p.tags.tag_mm as f32);
         let g = &p.game;
-        self.start_trigger = match g.start_trigger {
-            board_config::StartTrigger::StartTag => StartTrigger::StartTag,
-            board_config::StartTrigger::TrackAhead => StartTrigger::TrackAhead,
-        };
+        self.start_trigger = g.start_trigger;
         self.start_hold_s = g.start_hold_s as f32;
-        self.deck = g.deck.iter().map(|&k| kind_from_profile(k)).collect();
-        self.extra_tracks = match g.extra_tracks {
-            board_config::ExtraTracks::Spare => None,
-            board_config::ExtraTracks::Straight => Some(TrackKind::Straight),
-            board_config::ExtraTracks::Turn => Some(TrackKind::Turn),
-            board_config::ExtraTracks::Crossing => Some(TrackKind::Crossing),
-            board_config::ExtraTracks::Random => Some(TrackKind::Random),
-        };
+        self.deck = g.deck.clone();
+        self.extra_tracks = g.extra_tracks;
         self.carry_timeout_s = g.carry_timeout_s as f32;
         self.validate()?;
         Ok(self)
+    }
+
+    /// The kind dealt to track ID number `i` of a shuffled deal: the deck's `i`-th piece,
+    /// past the deck the extra kind, or None for a spare.
+    pub fn dealt_kind(&self, i: usize) -> Option<TrackKind> {
+        match self.deck.get(i) {
+            Some(&k) => Some(k.into()),
+            None => extra_kind(self.extra_tracks),
+        }
     }
 }
 
@@ -297,11 +263,13 @@ pub fn tile_for_tag(tag_mm: f32) -> f32 {
     tag_mm * 6.0 / 5.0
 }
 
-fn kind_from_profile(k: board_config::TrackKind) -> TrackKind {
-    match k {
-        board_config::TrackKind::Straight => TrackKind::Straight,
-        board_config::TrackKind::Turn => TrackKind::Turn,
-        board_config::TrackKind::Crossing => TrackKind::Crossing,
-        board_config::TrackKind::Random => TrackKind::Random,
+/// The piece kind `[game] extra_tracks` deals, or None for spares.
+pub fn extra_kind(e: board_config::ExtraTracks) -> Option<TrackKind> {
+    match e {
+        board_config::ExtraTracks::Spare => None,
+        board_config::ExtraTracks::Straight => Some(TrackKind::Straight),
+        board_config::ExtraTracks::Turn => Some(TrackKind::Turn),
+        board_config::ExtraTracks::Crossing => Some(TrackKind::Crossing),
+        board_config::ExtraTracks::Random => Some(TrackKind::Random),
     }
 }

@@ -24,7 +24,9 @@ pub mod track;
 mod train;
 
 pub use board::{BoardCorners, BoardError, BoardGrid, Tile};
-pub use config::{tile_for_tag, ConfigError, GameConfig, StartTrigger, TagRoles};
+pub use config::{
+    board_ids, role_ids, tile_for_tag, ConfigError, GameConfig, StartTrigger, TagRoles,
+};
 pub use events::{EndCause, Ending, Event};
 pub use geom::{Pose, Vec2};
 pub use joins::mismatch;
@@ -492,7 +494,7 @@ impl Game {
                     .and_then(|t| t.pose())
                     .map(|p| p.pos)
             };
-            let [a, b, c] = self.cfg.roles.board;
+            let [a, b, c] = board_ids(&self.cfg.roles);
             Some(BoardCorners::from_three(find(a)?, find(b)?, find(c)?))
         });
         let Some(corners) = corners else {
@@ -647,7 +649,7 @@ impl Game {
     /// pieces in order, so every assignment of pieces to IDs is equally likely; the IDs
     /// left over get the extra kind, or nothing (spares). Sorted by ID.
     fn deal(&mut self) -> Vec<(u16, TrackKind)> {
-        let mut ids = self.cfg.roles.tracks.clone();
+        let mut ids = self.cfg.roles.track.clone();
         ids.sort_unstable();
         ids.dedup();
         self.rng.shuffle(&mut ids);
@@ -655,7 +657,7 @@ impl Game {
             .iter()
             .enumerate()
             .filter_map(|(i, &id)| {
-                let kind = self.cfg.deck.get(i).copied().or(self.cfg.extra_tracks)?;
+                let kind = self.cfg.dealt_kind(i)?;
                 Some((id, kind))
             })
             .collect();

@@ -13,7 +13,8 @@ use super::TagKey;
 /// Edge index of a tile: 0 = +u, 1 = +v, 2 = -u, 3 = -v (local frame).
 pub type Edge = u8;
 
-/// The type of a track piece.
+/// The type of a piece on the board: the kinds a profile deals
+/// ([`board_config::TrackKind`], converted with `From`) and the station.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, PartialOrd, Ord, Hash)]
 pub enum TrackKind {
     /// Two connectors on opposite edges (0 and 2). Scores 100.
@@ -28,6 +29,17 @@ pub enum TrackKind {
     /// The station the train starts from: one connector (edge 0) facing the middle of the
     /// board; the train starts at the tile centre heading for it. Scores nothing.
     Station,
+}
+
+impl From<board_config::TrackKind> for TrackKind {
+    fn from(k: board_config::TrackKind) -> Self {
+        match k {
+            board_config::TrackKind::Straight => TrackKind::Straight,
+            board_config::TrackKind::Turn => TrackKind::Turn,
+            board_config::TrackKind::Crossing => TrackKind::Crossing,
+            board_config::TrackKind::Random => TrackKind::Random,
+        }
+    }
 }
 
 /// Where the train leaves a random track, relative to where it came in.
