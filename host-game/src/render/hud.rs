@@ -2,8 +2,8 @@
 
 use tiny_skia::Pixmap;
 
-use super::{ending_label, fill_rect, phase_line, text, Area, Scene, NEXT};
-use crate::game::{Phase, TrackKind};
+use super::{ending_label, fill_rect, text, Area, Scene, NEXT};
+use crate::game::{GameState, Phase, TrackKind};
 use crate::link;
 
 fn kind_name(k: TrackKind) -> &'static str {
@@ -205,4 +205,40 @@ fn wrap(s: &str, cols: usize) -> Vec<String> {
         out.push(line);
     }
     out
+}
+
+/// The phase as one HUD line.
+pub fn phase_line(game: &GameState) -> String {
+    match game.phase {
+        Phase::WaitingForBoard => match game.board_error {
+            Some(e) => format!("board: {e}"),
+            None => "lay the three board tags".into(),
+        },
+        Phase::WaitingForStart { progress } if game.start_armed => {
+            format!("hold the start tag in view: {:.0}%", progress * 100.0)
+        }
+        Phase::WaitingForStart { .. } => "take the start tag away, then show it again".into(),
+        Phase::Station { departs_in_s } => match departs_in_s {
+            Some(s) => format!("station: train leaves in {s:.1} s"),
+            None => "station: lay a track in front of the train".into(),
+        },
+        Phase::Running => match game.carry_left_s {
+            Some(s) => format!("put the train's track down: {s:.1} s left"),
+            None => "running".into(),
+        },
+        Phase::Over { ending } => {
+            let next = if !game.start_armed {
+                "take the start tag away, then show it again".to_string()
+            } else if game.start_progress > 0.0 {
+                format!("new game {:.0}%", game.start_progress * 100.0)
+            } else {
+                "hold the start tag in view for a new game".to_string()
+            };
+            format!(
+                "game over: {} (score {}); {next}",
+                ending_label(&ending.cause),
+                ending.score
+            )
+        }
+    }
 }
