@@ -208,7 +208,10 @@ pub fn game_config(
             board_config::Profile::load(p).map_err(ProfileConfigError::Profile)?,
             p.to_path_buf(),
         ),
-        None => (board_config::Profile::default(), PathBuf::from("(default profile)")),
+        None => (
+            board_config::Profile::default(),
+            PathBuf::from("(default profile)"),
+        ),
     };
     let cfg = base
         .with_profile(&profile)

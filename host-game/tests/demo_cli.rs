@@ -76,7 +76,13 @@ fn no_source_and_bad_seconds_are_named() {
         "{err}"
     );
     let out = bin()
-        .args(["--headless", "--replay", "/nonexistent/x.bin", "--seconds", "NaN"])
+        .args([
+            "--headless",
+            "--replay",
+            "/nonexistent/x.bin",
+            "--seconds",
+            "NaN",
+        ])
         .output()
         .unwrap();
     assert_eq!(out.status.code(), Some(1));

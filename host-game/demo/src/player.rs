@@ -293,7 +293,12 @@ impl DemoPlayer {
     }
 
     /// Starts sliding the tag a placement names to its target, unless it is on its way.
-    fn lay(&mut self, state: &GameState, scene: &mut Scene, p: host_game::game::autoplay::Placement) {
+    fn lay(
+        &mut self,
+        state: &GameState,
+        scene: &mut Scene,
+        p: host_game::game::autoplay::Placement,
+    ) {
         let Some(piece) = state.piece(PieceId::Tag(p.tag)) else {
             return;
         };

@@ -325,5 +325,4 @@ impl Renderer {
         };
         BoardView::fit(self.board_area, min, max)
     }
-
 }

@@ -88,7 +88,15 @@ impl Renderer {
     /// Adds the path from edge `a` to edge `b` of piece `p`, shifted sideways by `off` mm
     /// (positive to the left of travel from `a`), to `pb`: a line for opposite edges, a
     /// quarter circle as one cubic Bezier for adjacent ones.
-    pub(super) fn add_segment(&self, pb: &mut PathBuilder, p: &Piece, a: u8, b: u8, tile: f32, off: f32) {
+    pub(super) fn add_segment(
+        &self,
+        pb: &mut PathBuilder,
+        p: &Piece,
+        a: u8,
+        b: u8,
+        tile: f32,
+        off: f32,
+    ) {
         use crate::game::track::edge_dir;
         let h = tile / 2.0;
         let (da, db) = (edge_dir(a), edge_dir(b));

@@ -7,12 +7,12 @@
 
 use std::time::{Duration, Instant};
 
-use trax_demo::player::BoardFrame;
-use trax_demo::vbox::{Pacing, VirtualBox};
-use host_game::session::Session;
 use host_game::game::{Event, GameConfig, GameState, NextConnection, Phase};
 use host_game::link::{Endpoint, Link, LinkConfig, LinkState};
+use host_game::session::Session;
 use host_game::table::Applied;
+use trax_demo::player::BoardFrame;
+use trax_demo::vbox::{Pacing, VirtualBox};
 use trax_wire::Msg;
 
 use super::judge::{classify, Class, Evidence, Verdict};

@@ -9,11 +9,11 @@
 //! carries it elsewhere. It keeps the truth the judge needs: when each tag last moved,
 //! whether it has lain still and in view, and what it did on purpose.
 
-use trax_demo::player::BoardFrame;
 use host_game::game::autoplay::{AutoParams, AutoPlayer, Placement};
 use host_game::game::{
     ConnectorRef, GameState, Phase, Piece, PieceId, Pose, Presence, Rng, TrackKind, Vec2,
 };
+use trax_demo::player::BoardFrame;
 use trax_sim::{Hand, Scene};
 
 use super::table::{Table, AWAY};
