@@ -127,3 +127,32 @@ fn command_line_errors_are_clear() {
         "{err}"
     );
 }
+
+#[test]
+fn demo_reads_the_profile_and_the_box_hello_overrides_its_tag_size() {
+    // The profile says 40 mm tags (48 mm tiles); the virtual box renders the simulator's
+    // 50 mm tags and says so in its Hello, which wins: 60 mm tiles, and a note naming the key.
+    let dir = std::env::temp_dir().join(format!("trax-demo-profile-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let p = dir.join("small.toml");
+    std::fs::write(&p, "[tags]\ntag_mm = 40.0\n[game]\ncarry_timeout_s = 3.0\n").unwrap();
+    let out = bin()
+        .args(["--headless", "--seconds", "4", "--seed", "5", "--profile"])
+        .arg(&p)
+        .output()
+        .unwrap();
+    let _ = std::fs::remove_dir_all(&dir);
+    let err = String::from_utf8_lossy(&out.stderr).to_string();
+    assert!(out.status.success(), "{err}");
+    assert!(
+        err.contains("the box's tags are 50 mm (Hello): tiles of 60 mm, not 48 mm")
+            && err.contains("tag_mm = 50"),
+        "{err}"
+    );
+    let s: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
+    assert_eq!(s["frames"], 120, "{s}");
+    // 420 x 300 mm between the board tag centres in 60 mm tiles, as with the default profile.
+    let cols = s["board"]["cols"].as_u64().unwrap_or(0);
+    let rows = s["board"]["rows"].as_u64().unwrap_or(0);
+    assert!((6..=7).contains(&cols) && (4..=5).contains(&rows), "{s}");
+}
