@@ -300,6 +300,8 @@ pub struct App {
     record: Option<PathBuf>,
     pngs: u32,
     debug: bool,
+    /// No window (a build without the `window` feature never opens one).
+    #[cfg(feature = "window")]
     headless: bool,
     seconds: Option<f64>,
     sound: Sound,
@@ -315,6 +317,7 @@ impl App {
             record: args.record.clone(),
             pngs: 0,
             debug: args.debug_overlay,
+            #[cfg(feature = "window")]
             headless: args.headless,
             seconds: args.seconds,
             sound: Sound::open(!args.mute && !args.headless),
