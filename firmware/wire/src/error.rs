@@ -10,6 +10,9 @@ pub enum EncodeError {
     BufferTooSmall,
     /// A `SetConfig`/`Config` carries a value outside its documented range.
     BadConfig(ConfigError),
+    /// A `PreviewChunk` fails [`crate::PreviewChunk::is_valid`] (count 0, index not below
+    /// count, width or height 0, or no data).
+    BadPreviewChunk,
     /// The serializer refused the message (cannot happen for messages built from this crate's
     /// types; kept so a serializer failure is an error, not a panic).
     Serialize,
@@ -67,6 +70,10 @@ impl fmt::Display for EncodeError {
                 f.write_str("output buffer too small for the packet: use a [u8; MAX_PACKET]")
             }
             EncodeError::BadConfig(e) => write!(f, "config not sent: {e}"),
+            EncodeError::BadPreviewChunk => f.write_str(
+                "preview chunk not sent: it needs count >= 1, index < count, a size of at least \
+                 1 x 1 and 1..=96 data bytes",
+            ),
             EncodeError::Serialize => f.write_str("message could not be serialized"),
         }
     }
@@ -77,15 +84,104 @@ impl fmt::Display for DecodeError {
         match self {
             DecodeError::BadCrc => f.write_str("bad CRC (noise on the line or a cut packet)"),
             DecodeError::BadCobs => f.write_str("bad COBS framing (noise or a cut packet)"),
-            DecodeError::UnknownVersion(v) => write!(
-                f,
-                "protocol version {v}, expected {}: update the camera box or the game so both match",
-                crate::PROTOCOL_VERSION
-            ),
+            DecodeError::UnknownVersion(v) => {
+                let ours = crate::PROTOCOL_VERSION;
+                if *v > ours {
+                    write!(
+                        f,
+                        "the other side speaks protocol {v}, this side {ours}: it is newer, \
+                         update this side (the game or the camera box) to protocol {v}"
+                    )
+                } else {
+                    write!(
+                        f,
+                        "the other side speaks protocol {v}, this side {ours}: it is older, \
+                         update the other side (the camera box or the game) to protocol {ours}"
+                    )
+                }
+            }
             DecodeError::Truncated => f.write_str("truncated packet"),
             DecodeError::Malformed => f.write_str("malformed payload"),
             DecodeError::TooLong => f.write_str("packet too long (no delimiter in MAX_PACKET bytes)"),
             DecodeError::BadConfig(e) => write!(f, "config rejected: {e}"),
+        }
+    }
+}
+
+/// Which end of the link a program is, for [`DecodeError::version_mismatch`].
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
+pub enum Side {
+    /// The camera box (the board daemon).
+    Box,
+    /// The PC (the game or a tool).
+    Host,
+}
+
+impl Side {
+    fn name(self) -> &'static str {
+        match self {
+            Side::Box => "box",
+            Side::Host => "host",
+        }
+    }
+
+    fn other(self) -> Side {
+        match self {
+            Side::Box => Side::Host,
+            Side::Host => Side::Box,
+        }
+    }
+}
+
+/// A packet from another protocol release, told from one side: its `Display` says which
+/// side speaks what and which one to update, e.g. "box speaks protocol 3, this host 2:
+/// update the host".
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
+pub struct VersionMismatch {
+    /// The side that reads the message (where the packet arrived).
+    pub this: Side,
+    /// The protocol version of the packet (the other side's).
+    pub theirs: u8,
+    /// This side's [`crate::PROTOCOL_VERSION`].
+    pub ours: u8,
+}
+
+impl VersionMismatch {
+    /// The side that has to be updated: the one with the lower version.
+    pub fn outdated(&self) -> Side {
+        if self.theirs > self.ours {
+            self.this
+        } else {
+            self.this.other()
+        }
+    }
+}
+
+impl fmt::Display for VersionMismatch {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        write!(
+            f,
+            "{} speaks protocol {}, this {} {}: update the {}",
+            self.this.other().name(),
+            self.theirs,
+            self.this.name(),
+            self.ours,
+            self.outdated().name()
+        )
+    }
+}
+
+impl DecodeError {
+    /// For [`DecodeError::UnknownVersion`], the mismatch as seen from `this` side (a message
+    /// naming the side to update); `None` for every other error.
+    pub fn version_mismatch(&self, this: Side) -> Option<VersionMismatch> {
+        match *self {
+            DecodeError::UnknownVersion(theirs) => Some(VersionMismatch {
+                this,
+                theirs,
+                ours: crate::PROTOCOL_VERSION,
+            }),
+            _ => None,
         }
     }
 }
@@ -149,8 +245,177 @@ impl fmt::Display for ConfigError {
     }
 }
 
+/// Why [`crate::preview::downscale`] cannot shrink a view.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
+#[non_exhaustive]
+pub enum DownscaleError {
+    /// Width, height or step is zero.
+    Empty,
+    /// The view is smaller than one block of the divisor (the preview would have no pixel).
+    TooSmall {
+        /// View width in pixels.
+        width: usize,
+        /// View height in pixels.
+        height: usize,
+        /// The divisor asked for.
+        divisor: usize,
+    },
+    /// The preview would be wider or higher than 65535 pixels.
+    TooLarge,
+    /// The source slice ends before the view's last pixel.
+    SourceTooShort {
+        /// Bytes the view needs: `(height - 1) * stride + (width - 1) * step + 1`.
+        needed: usize,
+        /// Bytes given.
+        len: usize,
+    },
+    /// The output slice is smaller than the preview.
+    OutputTooSmall {
+        /// Preview pixels.
+        needed: usize,
+        /// Bytes given.
+        len: usize,
+    },
+}
+
+/// Why a [`crate::preview::PreviewEncoder`] cannot be made for an image.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
+#[non_exhaustive]
+pub enum PreviewEncodeError {
+    /// Width or height is zero.
+    Empty,
+    /// The pixel slice does not hold exactly width x height bytes.
+    SizeMismatch {
+        /// width x height.
+        expected: usize,
+        /// Bytes given.
+        len: usize,
+    },
+    /// The codec stream would need more than 65535 chunks; send a smaller preview size.
+    TooManyChunks,
+}
+
+/// Why a preview was not assembled; each is about one preview, and the next one starts clean.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
+#[non_exhaustive]
+pub enum PreviewError {
+    /// A chunk of preview `id` did not arrive (lost to noise or a full link): the preview
+    /// is dropped and the next one replaces it.
+    Incomplete {
+        /// The preview's id.
+        id: u8,
+        /// The first chunk index that did not arrive.
+        missing: u16,
+        /// Chunks in that preview.
+        count: u16,
+    },
+    /// Preview `id` is larger than the assembler's buffer.
+    TooLarge {
+        /// The preview's id.
+        id: u8,
+        /// Preview width in pixels.
+        width: u16,
+        /// Preview height in pixels.
+        height: u16,
+        /// Buffer bytes.
+        capacity: usize,
+    },
+    /// The codec stream of preview `id` does not decode (a sender bug: every chunk passed
+    /// its CRC): too short, too long, a code out of range, or padding bits not zero.
+    Corrupt {
+        /// The preview's id.
+        id: u8,
+    },
+    /// A chunk header fails [`crate::PreviewChunk::is_valid`].
+    BadChunk {
+        /// The chunk's preview id.
+        id: u8,
+    },
+}
+
+impl fmt::Display for DownscaleError {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        match self {
+            DownscaleError::Empty => f.write_str("grey view has a zero width, height or step"),
+            DownscaleError::TooSmall {
+                width,
+                height,
+                divisor,
+            } => write!(
+                f,
+                "a {width} x {height} view has no {divisor} x {divisor} block: \
+                 use a smaller divisor"
+            ),
+            DownscaleError::TooLarge => {
+                f.write_str("the preview would exceed 65535 pixels a side: use a larger divisor")
+            }
+            DownscaleError::SourceTooShort { needed, len } => write!(
+                f,
+                "grey view needs {needed} bytes but the slice has {len}: check stride and step"
+            ),
+            DownscaleError::OutputTooSmall { needed, len } => write!(
+                f,
+                "preview needs {needed} bytes but the output slice has {len}"
+            ),
+        }
+    }
+}
+
+impl fmt::Display for PreviewEncodeError {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        match self {
+            PreviewEncodeError::Empty => f.write_str("preview has a zero width or height"),
+            PreviewEncodeError::SizeMismatch { expected, len } => write!(
+                f,
+                "preview pixels: {len} bytes given, width x height is {expected}"
+            ),
+            PreviewEncodeError::TooManyChunks => f.write_str(
+                "preview needs more than 65535 chunks: ask for a smaller preview size",
+            ),
+        }
+    }
+}
+
+impl fmt::Display for PreviewError {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        match self {
+            PreviewError::Incomplete { id, missing, count } => write!(
+                f,
+                "preview {id} is incomplete (chunk {missing} of {count} did not arrive): \
+                 dropped, waiting for the next preview"
+            ),
+            PreviewError::TooLarge {
+                id,
+                width,
+                height,
+                capacity,
+            } => write!(
+                f,
+                "preview {id} is {width} x {height} but the buffer holds {capacity} pixels: \
+                 ask for a smaller preview size or give a larger buffer"
+            ),
+            PreviewError::Corrupt { id } => write!(
+                f,
+                "preview {id} does not decode although its chunks passed the CRC: \
+                 the box's encoder is broken, report it"
+            ),
+            PreviewError::BadChunk { id } => write!(
+                f,
+                "a chunk of preview {id} has an unusable header (count 0, index past count, \
+                 zero size or no data)"
+            ),
+        }
+    }
+}
+
 #[cfg(feature = "std")]
 impl std::error::Error for EncodeError {}
+#[cfg(feature = "std")]
+impl std::error::Error for DownscaleError {}
+#[cfg(feature = "std")]
+impl std::error::Error for PreviewEncodeError {}
+#[cfg(feature = "std")]
+impl std::error::Error for PreviewError {}
 #[cfg(feature = "std")]
 impl std::error::Error for DecodeError {}
 #[cfg(feature = "std")]

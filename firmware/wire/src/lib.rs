@@ -6,7 +6,9 @@
 //! - packet: a protocol version byte, the payload, a CRC-32 ([`packet::CRC`]);
 //! - payload: one [`Msg`] in postcard encoding (varints, zigzag for signed integers);
 //! - messages ([`msg`]) with fixed-point quantisation (0.1 mm, 0.01 degree), sized so that a
-//!   frame of 16 tags on the board stays under 250 bytes.
+//!   frame of 16 tags on the board stays under 250 bytes;
+//! - camera previews ([`preview`]): a downscaled grey frame, losslessly coded and cut into
+//!   chunks that fit between two Frames on a 115200 baud UART.
 //!
 //! Nothing allocates: [`encode`] writes into a caller's buffer of [`MAX_PACKET`] bytes and the
 //! [`Decoder`] holds one fixed buffer. `no_std` unless the `std` feature adds
@@ -22,18 +24,26 @@ mod decoder;
 mod error;
 pub mod msg;
 pub mod packet;
+pub mod preview;
 
 /// The heapless version the message types use, so users need not match it themselves.
 pub use heapless;
 
 pub use config::Config;
 pub use decoder::{Decoder, DecoderStats, Feed};
-pub use error::{ConfigError, DecodeError, EncodeError};
+pub use error::{
+    ConfigError, DecodeError, DownscaleError, EncodeError, PreviewEncodeError, PreviewError,
+    Side, VersionMismatch,
+};
 pub use msg::{
-    Board, CameraPose, Frame, Hello, Log, LogLevel, Msg, PlanarPose, Stats, TagEntry, TagState,
-    MAX_CODES, MAX_FAMILY_LEN, MAX_LOG_LEN, MAX_TAGS, MAX_VERSION_LEN,
+    Board, CameraPose, Frame, Hello, Log, LogLevel, Msg, PlanarPose, PreviewChunk, PreviewCodec,
+    PreviewRate, PreviewRequest, PreviewSize, Stats, TagEntry, TagState, MAX_CODES,
+    MAX_FAMILY_LEN, MAX_LOG_LEN, MAX_TAGS, MAX_VERSION_LEN, PREVIEW_DATA_MAX,
 };
 pub use packet::{decode, encode, MAX_ENCODED, MAX_PACKET, MAX_PAYLOAD, PROTOCOL_VERSION};
+pub use preview::{
+    downscale, PreviewAssembler, PreviewEncoder, PreviewImage, Progress, PREVIEW_PACKET_MAX,
+};
 
 /// Encodes `msg` and writes the whole packet to `w` (one `write_all`, so a packet is never
 /// interleaved with another writer's bytes when `w` is behind a lock); returns its length.

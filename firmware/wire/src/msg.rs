@@ -19,6 +19,10 @@ pub const MAX_FAMILY_LEN: usize = 16;
 pub const MAX_VERSION_LEN: usize = 24;
 /// Longest [`Log`] text in bytes (UTF-8).
 pub const MAX_LOG_LEN: usize = 96;
+/// Most codec bytes in one [`PreviewChunk`]: sized so that a chunk packet
+/// ([`crate::preview::PREVIEW_PACKET_MAX`] bytes) and a 16-tag [`Frame`] fit together in one
+/// frame period of a 115200 baud UART (docs/wire.md section 11.5).
+pub const PREVIEW_DATA_MAX: usize = 96;
 
 /// Planar position step: 0.1 mm per unit.
 pub const MM_PER_UNIT: f32 = 0.1;
@@ -76,6 +80,10 @@ pub enum Msg {
     Start,
     /// Host -> board: stop streaming frames.
     Stop,
+    /// Host -> board: send camera previews at this rate and size (protocol 3).
+    PreviewRequest(PreviewRequest),
+    /// Board -> host: one piece of a camera preview (protocol 3).
+    PreviewChunk(PreviewChunk),
 }
 
 /// Identity and optics of the camera box.
@@ -297,5 +305,100 @@ impl Log {
         // Cannot fail: `end` bytes fit by construction.
         let _ = s.push_str(&text[..end]);
         Log { level, text: s }
+    }
+}
+
+/// How often the board sends a camera preview.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, Serialize, Deserialize)]
+pub enum PreviewRate {
+    /// No previews; a preview being sent is abandoned (its remaining chunks are not sent).
+    Off,
+    /// One preview of the next camera frame, then [`PreviewRate::Off`].
+    Once,
+    /// A preview every this many milliseconds, each started no earlier than the last one's
+    /// final chunk was sent (so 0 means "as fast as the link allows").
+    EveryMs(u32),
+}
+
+/// How far the board shrinks the camera frame for a preview (box filter, section 11.3).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, Serialize, Deserialize)]
+pub enum PreviewSize {
+    /// A quarter of the width and height: 160 x 120 from 640 x 480.
+    Quarter,
+    /// Half the width and height: 320 x 240 from 640 x 480.
+    Half,
+    /// The frame as captured: 640 x 480.
+    Full,
+}
+
+impl PreviewSize {
+    /// The divisor of width and height: 4, 2 or 1.
+    pub const fn divisor(self) -> usize {
+        match self {
+            PreviewSize::Quarter => 4,
+            PreviewSize::Half => 2,
+            PreviewSize::Full => 1,
+        }
+    }
+
+    /// Preview width and height for a camera frame of `width` x `height` (each side divided
+    /// and rounded down: the last columns and rows that do not fill a block are left out).
+    pub const fn dims(self, width: usize, height: usize) -> (usize, usize) {
+        (width / self.divisor(), height / self.divisor())
+    }
+}
+
+/// Host -> board: which previews to send. Every value is valid; the newest request replaces
+/// the earlier one.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, Serialize, Deserialize)]
+pub struct PreviewRequest {
+    /// How often.
+    pub rate: PreviewRate,
+    /// How large (applies from the next preview on).
+    pub size: PreviewSize,
+}
+
+/// How a preview's pixels are turned into bytes (docs/wire.md section 11.4).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, Serialize, Deserialize)]
+pub enum PreviewCodec {
+    /// One byte per pixel, rows top to bottom, each left to right.
+    Raw,
+    /// Lossless: MED (LOCO-I) prediction, 8 gradient contexts, adaptive Rice codes.
+    MedRice,
+}
+
+/// Board -> host: one chunk of a camera preview. The chunks of a preview share every field
+/// but `index` and `data`; their `data` in index order is the codec stream.
+#[derive(Debug, Clone, PartialEq, Eq, Hash, Serialize, Deserialize)]
+pub struct PreviewChunk {
+    /// Preview number, +1 per preview (wraps): tells one preview's chunks from the next's.
+    pub id: u8,
+    /// This chunk's place, `0..count`.
+    pub index: u16,
+    /// Chunks in this preview, at least 1.
+    pub count: u16,
+    /// Preview width in pixels, at least 1.
+    pub width: u16,
+    /// Preview height in pixels, at least 1.
+    pub height: u16,
+    /// How `data` encodes the pixels.
+    pub codec: PreviewCodec,
+    /// [`Frame::seq`] of the camera frame the preview was taken from, so the host can draw
+    /// that frame's tags over it.
+    pub seq: u32,
+    /// This chunk's part of the codec stream, 1 to [`PREVIEW_DATA_MAX`] bytes.
+    pub data: Vec<u8, PREVIEW_DATA_MAX>,
+}
+
+impl PreviewChunk {
+    /// Whether the header is usable: `count >= 1`, `index < count`, width and height at
+    /// least 1 and `data` not empty; a received chunk failing it is
+    /// [`crate::DecodeError::Malformed`].
+    pub fn is_valid(&self) -> bool {
+        self.count >= 1
+            && self.index < self.count
+            && self.width >= 1
+            && self.height >= 1
+            && !self.data.is_empty()
     }
 }

@@ -7,12 +7,13 @@
 
 use crc::{Crc, CRC_32_ISO_HDLC};
 
-use crate::{DecodeError, EncodeError, Msg, MAX_TAGS};
+use crate::{DecodeError, EncodeError, Msg, MAX_TAGS, PREVIEW_DATA_MAX};
 
 /// The protocol version in every packet header and in [`crate::Hello`].
 ///
-/// 2: Stats gained five limit counters at its end (docs/wire.md section 10).
-pub const PROTOCOL_VERSION: u8 = 2;
+/// 2: Stats gained five limit counters at its end; 3: camera previews (PreviewRequest,
+/// PreviewChunk) (docs/wire.md section 10).
+pub const PROTOCOL_VERSION: u8 = 3;
 
 /// The packet delimiter.
 pub const DELIMITER: u8 = 0x00;
@@ -47,6 +48,11 @@ const HELLO_MAX: usize = 1
     + 4
     + (LEN_SMALL + crate::MAX_FAMILY_LEN)
     + (LEN_SMALL + crate::MAX_CODES * VARINT_U16);
+/// Msg index, id, index, count, width, height, codec, seq, data length, data.
+pub(crate) const PREVIEW_CHUNK_MAX: usize =
+    1 + 1 + 4 * VARINT_U16 + 1 + VARINT_U32 + LEN_SMALL + PREVIEW_DATA_MAX;
+// The data length prefix is one byte only below 128.
+const _: () = assert!(PREVIEW_DATA_MAX < 128);
 
 const fn max(a: usize, b: usize) -> usize {
     if a > b {
@@ -58,7 +64,7 @@ const fn max(a: usize, b: usize) -> usize {
 
 /// Largest postcard payload of any [`Msg`] (a [`crate::Frame`] of [`MAX_TAGS`] tags with camera
 /// poses and every varint at its longest); the small messages are far below it.
-pub const MAX_PAYLOAD: usize = max(FRAME_MAX, HELLO_MAX);
+pub const MAX_PAYLOAD: usize = max(max(FRAME_MAX, HELLO_MAX), PREVIEW_CHUNK_MAX);
 
 /// Largest raw packet: version + payload + CRC.
 pub const MAX_RAW: usize = HEADER_LEN + MAX_PAYLOAD + CRC_LEN;
@@ -132,8 +138,10 @@ fn cobs_decode_in_place(buf: &mut [u8]) -> Option<usize> {
 /// Encodes `msg` as one packet (`0x00`, COBS body, `0x00`) into `out`, returning the bytes
 /// written; `out` of [`MAX_PACKET`] bytes always suffices.
 pub fn encode<'a>(msg: &Msg, out: &'a mut [u8]) -> Result<&'a [u8], EncodeError> {
-    if let Msg::Config(c) | Msg::SetConfig(c) = msg {
-        c.validate().map_err(EncodeError::BadConfig)?;
+    match msg {
+        Msg::Config(c) | Msg::SetConfig(c) => c.validate().map_err(EncodeError::BadConfig)?,
+        Msg::PreviewChunk(c) if !c.is_valid() => return Err(EncodeError::BadPreviewChunk),
+        _ => {}
     }
     let mut raw = [0u8; MAX_RAW];
     raw[0] = PROTOCOL_VERSION;
@@ -181,8 +189,10 @@ pub(crate) fn decode_body(body: &mut [u8]) -> Result<Msg, DecodeError> {
     if !rest.is_empty() {
         return Err(DecodeError::Malformed);
     }
-    if let Msg::Config(c) | Msg::SetConfig(c) = &msg {
-        c.validate().map_err(DecodeError::BadConfig)?;
+    match &msg {
+        Msg::Config(c) | Msg::SetConfig(c) => c.validate().map_err(DecodeError::BadConfig)?,
+        Msg::PreviewChunk(c) if !c.is_valid() => return Err(DecodeError::Malformed),
+        _ => {}
     }
     Ok(msg)
 }
