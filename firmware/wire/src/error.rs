@@ -102,7 +102,9 @@ impl fmt::Display for DecodeError {
             }
             DecodeError::Truncated => f.write_str("truncated packet"),
             DecodeError::Malformed => f.write_str("malformed payload"),
-            DecodeError::TooLong => f.write_str("packet too long (no delimiter in MAX_PACKET bytes)"),
+            DecodeError::TooLong => {
+                f.write_str("packet too long (no delimiter in MAX_PACKET bytes)")
+            }
             DecodeError::BadConfig(e) => write!(f, "config rejected: {e}"),
         }
     }
@@ -369,9 +371,9 @@ impl fmt::Display for PreviewEncodeError {
                 f,
                 "preview pixels: {len} bytes given, width x height is {expected}"
             ),
-            PreviewEncodeError::TooManyChunks => f.write_str(
-                "preview needs more than 65535 chunks: ask for a smaller preview size",
-            ),
+            PreviewEncodeError::TooManyChunks => {
+                f.write_str("preview needs more than 65535 chunks: ask for a smaller preview size")
+            }
         }
     }
 }

@@ -32,13 +32,13 @@ pub use heapless;
 pub use config::Config;
 pub use decoder::{Decoder, DecoderStats, Feed};
 pub use error::{
-    ConfigError, DecodeError, DownscaleError, EncodeError, PreviewEncodeError, PreviewError,
-    Side, VersionMismatch,
+    ConfigError, DecodeError, DownscaleError, EncodeError, PreviewEncodeError, PreviewError, Side,
+    VersionMismatch,
 };
 pub use msg::{
     Board, CameraPose, Frame, Hello, Log, LogLevel, Msg, PlanarPose, PreviewChunk, PreviewCodec,
-    PreviewRate, PreviewRequest, PreviewSize, Stats, TagEntry, TagState, MAX_CODES,
-    MAX_FAMILY_LEN, MAX_LOG_LEN, MAX_TAGS, MAX_VERSION_LEN, PREVIEW_DATA_MAX,
+    PreviewRate, PreviewRequest, PreviewSize, Stats, TagEntry, TagState, MAX_CODES, MAX_FAMILY_LEN,
+    MAX_LOG_LEN, MAX_TAGS, MAX_VERSION_LEN, PREVIEW_DATA_MAX,
 };
 pub use packet::{decode, encode, MAX_ENCODED, MAX_PACKET, MAX_PAYLOAD, PROTOCOL_VERSION};
 pub use preview::{

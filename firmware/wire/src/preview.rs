@@ -509,7 +509,11 @@ enum State {
     /// No preview started (or the last one was taken apart by an error already reported).
     Idle,
     /// Chunks `0..next` of a preview decoded into the buffer.
-    Receiving { header: Header, next: u16, stream: Stream },
+    Receiving {
+        header: Header,
+        next: u16,
+        stream: Stream,
+    },
     /// Chunks of this preview are ignored: its loss has been reported.
     Lost { id: u8 },
     /// The buffer holds this preview.
@@ -704,9 +708,9 @@ impl<B: AsRef<[u8]> + AsMut<[u8]>> PreviewAssembler<B> {
             };
         }
         match &self.state {
-            State::Receiving { header: h, next, .. } if *h == header && *next == chunk.index => {
-                self.take(header, chunk)
-            }
+            State::Receiving {
+                header: h, next, ..
+            } if *h == header && *next == chunk.index => self.take(header, chunk),
             State::Lost { id } if *id == chunk.id => Ok(Progress::Skipped { id: chunk.id }),
             _ => {
                 // A gap: the preview being received (or, joining mid-preview, this one)
@@ -730,7 +734,13 @@ impl<B: AsRef<[u8]> + AsMut<[u8]>> PreviewAssembler<B> {
         let last = chunk.index + 1 == header.count;
         let img = &mut self.buf.as_mut()[..header.pixels()];
         if stream
-            .feed(header.codec, &chunk.data, img, usize::from(header.width), last)
+            .feed(
+                header.codec,
+                &chunk.data,
+                img,
+                usize::from(header.width),
+                last,
+            )
             .is_err()
         {
             self.state = State::Lost { id: header.id };

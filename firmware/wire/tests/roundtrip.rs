@@ -112,7 +112,7 @@ fn out_of_range_config_on_the_wire_is_bad_config() {
 
 #[test]
 fn other_version_is_unknown_version() {
-    for v in [1u8, 3] {
+    for v in [1u8, 2, 4] {
         let mut raw = std::vec![v];
         raw.extend(postcard::to_allocvec(&Msg::Ping(7)).unwrap());
         raw.extend(packet::CRC.checksum(&raw).to_le_bytes());
@@ -153,7 +153,7 @@ fn trailing_payload_bytes_are_malformed() {
 
 #[test]
 fn unknown_message_tag_is_malformed_and_short_packet_truncated() {
-    let mut raw = std::vec![PROTOCOL_VERSION, 12];
+    let mut raw = std::vec![PROTOCOL_VERSION, 14];
     raw.extend(packet::CRC.checksum(&raw).to_le_bytes());
     assert_eq!(decode(&cobs_frame(&raw)), Err(DecodeError::Malformed));
     // Frame tag with nothing after it: the payload ends inside the first field.

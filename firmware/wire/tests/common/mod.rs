@@ -205,5 +205,47 @@ pub fn msg() -> impl Strategy<Value = Msg> {
         config().prop_map(Msg::SetConfig),
         Just(Msg::Start),
         Just(Msg::Stop),
+        preview_request().prop_map(Msg::PreviewRequest),
+        preview_chunk().prop_map(Msg::PreviewChunk),
     ]
+}
+
+fn preview_request() -> impl Strategy<Value = PreviewRequest> {
+    (
+        prop_oneof![
+            Just(PreviewRate::Off),
+            Just(PreviewRate::Once),
+            any::<u32>().prop_map(PreviewRate::EveryMs)
+        ],
+        prop_oneof![
+            Just(PreviewSize::Quarter),
+            Just(PreviewSize::Half),
+            Just(PreviewSize::Full)
+        ],
+    )
+        .prop_map(|(rate, size)| PreviewRequest { rate, size })
+}
+
+/// A chunk with a valid header and arbitrary data.
+pub fn preview_chunk() -> impl Strategy<Value = PreviewChunk> {
+    (
+        any::<u8>(),
+        (1u16.., any::<prop::sample::Index>()),
+        (1u16.., 1u16..),
+        prop_oneof![Just(PreviewCodec::Raw), Just(PreviewCodec::MedRice)],
+        any::<u32>(),
+        vec(any::<u8>(), 1..=PREVIEW_DATA_MAX),
+    )
+        .prop_map(
+            |(id, (count, index), (width, height), codec, seq, data)| PreviewChunk {
+                id,
+                index: index.index(usize::from(count)) as u16,
+                count,
+                width,
+                height,
+                codec,
+                seq,
+                data: Vec::from_slice(&data).unwrap(),
+            },
+        )
 }
