@@ -191,7 +191,7 @@ fn fold(x: u8, pred: u8) -> u32 {
 
 /// The inverse of [`fold`].
 fn unfold(m: u32, pred: u8) -> u8 {
-    let e = if m % 2 == 0 {
+    let e = if m & 1 == 0 {
         (m / 2) as u8
     } else {
         0u8.wrapping_sub(m.div_ceil(2) as u8)
@@ -701,7 +701,7 @@ impl<B: AsRef<[u8]> + AsMut<[u8]>> PreviewAssembler<B> {
                 next: 0,
                 stream: Stream::new(),
             };
-            let progress = self.take(header, chunk)?;
+            let progress = self.decode_next(header, chunk)?;
             return match lost {
                 Some(e) => Err(e),
                 None => Ok(progress),
@@ -710,7 +710,7 @@ impl<B: AsRef<[u8]> + AsMut<[u8]>> PreviewAssembler<B> {
         match &self.state {
             State::Receiving {
                 header: h, next, ..
-            } if *h == header && *next == chunk.index => self.take(header, chunk),
+            } if *h == header && *next == chunk.index => self.decode_next(header, chunk),
             State::Lost { id } if *id == chunk.id => Ok(Progress::Skipped { id: chunk.id }),
             _ => {
                 // A gap: the preview being received (or, joining mid-preview, this one)
@@ -727,7 +727,11 @@ impl<B: AsRef<[u8]> + AsMut<[u8]>> PreviewAssembler<B> {
     }
 
     /// Decodes the next chunk of the preview in [`State::Receiving`].
-    fn take(&mut self, header: Header, chunk: &PreviewChunk) -> Result<Progress<'_>, PreviewError> {
+    fn decode_next(
+        &mut self,
+        header: Header,
+        chunk: &PreviewChunk,
+    ) -> Result<Progress<'_>, PreviewError> {
         let State::Receiving { next, stream, .. } = &mut self.state else {
             return Err(PreviewError::Corrupt { id: header.id });
         };

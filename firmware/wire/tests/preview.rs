@@ -504,3 +504,14 @@ proptest! {
         }
     }
 }
+
+#[test]
+fn assembler_and_encoder_hold_little_beside_the_image() {
+    // The receiver's only large storage is the caller's image buffer; the stream is never
+    // kept (a code running over a chunk boundary waits in a 64-bit accumulator).
+    let a = core::mem::size_of::<PreviewAssembler<&mut [u8]>>();
+    let e = core::mem::size_of::<PreviewEncoder<&[u8]>>();
+    println!("assembler {a} bytes, encoder {e} bytes besides the pixels");
+    assert!(a <= 160, "{a}");
+    assert!(e <= 160, "{e}");
+}
