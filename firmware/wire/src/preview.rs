@@ -676,8 +676,9 @@ impl<B: AsRef<[u8]> + AsMut<[u8]>> PreviewAssembler<B> {
 
     /// Takes one chunk. At chunk 0 a new preview starts; if another was still waiting for
     /// chunks that is reported as [`PreviewError::Incomplete`] and the new one has started
-    /// all the same. A preview too large for the buffer is [`PreviewError::TooLarge`] (it
-    /// takes precedence over reporting the earlier loss).
+    /// all the same. One problem is reported per chunk: a new preview too large for the
+    /// buffer ([`PreviewError::TooLarge`]) or whose chunk 0 does not decode
+    /// ([`PreviewError::Corrupt`]) is reported instead of the earlier loss.
     pub fn push(&mut self, chunk: &PreviewChunk) -> Result<Progress<'_>, PreviewError> {
         if !chunk.is_valid() {
             let lost = self.lost();
