@@ -980,7 +980,8 @@ mod tests {
                 ..TrackParams::default()
             },
             8,
-        ).unwrap();
+        )
+        .unwrap();
         assert_eq!((tr.params().max_tracks, tr.params().window), (256, 1));
         let listed: Vec<_> = tr.clamped().iter().map(|e| (e.field, e.value)).collect();
         assert_eq!(

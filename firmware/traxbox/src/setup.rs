@@ -13,12 +13,11 @@
 //!   black (<= 5), and the paper level of the tags found.
 //! - Board: which of the three board tags were found.
 
-use core::fmt;
 use trax_tracker::table::Roles;
 use trax_tracker::GrayView;
 
 /// Fitted edge blur (Gaussian sigma, px) above which the frame counts as out of focus.
-pub const BLUR_LIMIT_PX: f32 = 1.8;
+pub const BLUR_LIMIT_PX: f32 = trax_wire::SETUP_BLUR_LIMIT_CENTI_PX as f32 / 100.0;
 /// Share of the frame at white (>= 250) above which the frame counts as over-exposed.
 pub const CLIPPED_LIMIT: f32 = 0.08;
 /// Paper level (0-255) of the tags found at or above which their paper counts as washed out.
@@ -35,34 +34,7 @@ pub struct SeenTag {
     pub corners: [[f32; 2]; 4],
 }
 
-/// Which corner of the board a board tag marks.
-#[derive(Debug, Clone, Copy, PartialEq, Eq)]
-pub enum BoardCorner {
-    /// The upper-left tag (the board's origin).
-    UpperLeft,
-    /// The upper-right tag.
-    UpperRight,
-    /// The lower-right tag.
-    LowerRight,
-}
-
-impl BoardCorner {
-    /// The three corners in the order of the profile's `board_ul`, `board_ur`, `board_lr`.
-    pub const ALL: [BoardCorner; 3] = [
-        BoardCorner::UpperLeft,
-        BoardCorner::UpperRight,
-        BoardCorner::LowerRight,
-    ];
-
-    /// "upper-left", "upper-right" or "lower-right".
-    pub fn name(self) -> &'static str {
-        match self {
-            BoardCorner::UpperLeft => "upper-left",
-            BoardCorner::UpperRight => "upper-right",
-            BoardCorner::LowerRight => "lower-right",
-        }
-    }
-}
+pub use trax_wire::{BoardCorner, SetupProblem as Problem};
 
 /// Focus figure of a frame.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -86,85 +58,6 @@ pub struct Exposure {
     pub p99: u8,
     /// Median paper level (0-255) just outside the tags found; `None` without tags.
     pub paper: Option<f32>,
-}
-
-/// One problem the set-up view names, with what to do about it ([`fmt::Display`]).
-#[derive(Debug, Clone, Copy, PartialEq)]
-pub enum Problem {
-    /// A board tag was not found in the frame.
-    BoardTagMissing {
-        /// Which corner.
-        corner: BoardCorner,
-        /// Its ID in the profile.
-        id: u16,
-    },
-    /// The tags' edges are blurred beyond [`BLUR_LIMIT_PX`].
-    OutOfFocus {
-        /// The fitted blur in pixels.
-        blur_px: f32,
-    },
-    /// Too much of the frame is clipped at white, or the tags' paper is washed out.
-    OverExposed {
-        /// Share of the frame at white, 0..=1.
-        clipped_white: f32,
-        /// The tags' paper level, when tags were found.
-        paper: Option<f32>,
-    },
-    /// The frame is too dark to read tags well.
-    TooDark {
-        /// The 99th percentile level.
-        p99: u8,
-    },
-    /// No tag at all was found, so focus cannot be judged.
-    NoTags,
-}
-
-impl fmt::Display for Problem {
-    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
-        match *self {
-            Problem::BoardTagMissing { corner, id } => write!(
-                f,
-                "the {} board tag (ID {id}) is not in view: move the camera back or higher \
-                 until all three board tags are in the picture; if it is in the picture, \
-                 uncover it or give it more light",
-                corner.name()
-            ),
-            Problem::OutOfFocus { blur_px } => write!(
-                f,
-                "the camera is out of focus (tag edges blurred by {blur_px:.1} px, sharp is \
-                 under {BLUR_LIMIT_PX:.1}): turn the lens ring slowly until this figure is \
-                 smallest"
-            ),
-            Problem::OverExposed {
-                clipped_white,
-                paper,
-            } => {
-                write!(
-                    f,
-                    "the picture is over-exposed ({:.0} % of it is pure white",
-                    clipped_white * 100.0
-                )?;
-                if let Some(p) = paper {
-                    write!(f, ", the tags' paper reads {p:.0} of 255")?;
-                }
-                write!(
-                    f,
-                    "): lower the exposure (`[camera] exposure` in the profile), or move the \
-                     lamp so it does not shine on the table from above"
-                )
-            }
-            Problem::TooDark { p99 } => write!(
-                f,
-                "the picture is too dark (the brightest paper reads {p99} of 255): add light \
-                 or raise the exposure (`[camera] exposure` in the profile)"
-            ),
-            Problem::NoTags => write!(
-                f,
-                "no tag is in view: put the board tags on the table under the camera, or \
-                 check the lens cap, the focus and the light"
-            ),
-        }
-    }
 }
 
 /// Everything the set-up view shows about one frame.
@@ -195,12 +88,14 @@ pub fn check(view: &GrayView, tags: &[SeenTag], board: Roles) -> SetupReport {
     let washed = exposure.paper.is_some_and(|p| p >= PAPER_WASHED_OUT);
     if exposure.clipped_white > CLIPPED_LIMIT || washed {
         problems.push(Problem::OverExposed {
-            clipped_white: exposure.clipped_white,
-            paper: exposure.paper,
+            clipped_white_permille: permille(exposure.clipped_white),
+            paper: exposure.paper.map(level),
         });
     }
     match focus.blur_px {
-        Some(b) if b > BLUR_LIMIT_PX => problems.push(Problem::OutOfFocus { blur_px: b }),
+        Some(b) if b > BLUR_LIMIT_PX => problems.push(Problem::OutOfFocus {
+            blur_centi_px: centi(b),
+        }),
         Some(_) => {}
         None => problems.push(Problem::NoTags),
     }
@@ -216,6 +111,50 @@ pub fn check(view: &GrayView, tags: &[SeenTag], board: Roles) -> SetupReport {
         tags_seen: tags.len().min(u16::MAX as usize) as u16,
         problems,
     }
+}
+
+impl SetupReport {
+    /// The report as the wire's [`trax_wire::Setup`] for the frame `seq` (the first
+    /// [`trax_wire::MAX_SETUP_PROBLEMS`] problems).
+    pub fn to_wire(&self, seq: u32) -> trax_wire::Setup {
+        let total: u32 = self.exposure.histogram.iter().sum::<u32>().max(1);
+        let histogram_permille = self
+            .exposure
+            .histogram
+            .map(|n| permille(n as f32 / total as f32));
+        let mut problems = trax_wire::heapless::Vec::new();
+        for p in self.problems.iter().take(trax_wire::MAX_SETUP_PROBLEMS) {
+            // Cannot fail: at most MAX_SETUP_PROBLEMS are taken.
+            let _ = problems.push(*p);
+        }
+        trax_wire::Setup {
+            seq,
+            blur_centi_px: self.focus.blur_px.map(centi),
+            clipped_white_permille: permille(self.exposure.clipped_white),
+            clipped_black_permille: permille(self.exposure.clipped_black),
+            p99: self.exposure.p99,
+            paper: self.exposure.paper.map(level),
+            histogram_permille,
+            board_seen: self.board_seen,
+            tags_seen: self.tags_seen,
+            problems,
+        }
+    }
+}
+
+/// Pixels to 0.01 px, saturating.
+fn centi(px: f32) -> u16 {
+    (px * 100.0).round().clamp(0.0, u16::MAX as f32) as u16
+}
+
+/// A share 0..=1 to 0.1 %.
+fn permille(share: f32) -> u16 {
+    (share * 1000.0).round().clamp(0.0, 1000.0) as u16
+}
+
+/// A grey level to a byte.
+fn level(v: f32) -> u8 {
+    v.round().clamp(0.0, 255.0) as u8
 }
 
 /// Histogram, clipped shares, 99th percentile and the tags' paper level.

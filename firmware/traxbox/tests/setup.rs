@@ -14,7 +14,7 @@ fn judge(scene: &Scene, seed: u64) -> SetupReport {
     let mut renderer = Renderer::new(w, h).unwrap();
     renderer.render(scene, seed).unwrap();
     let view = GrayView::grey(renderer.pixels(), w, h).unwrap();
-    let mut detector = Detector::new(w, h, Params::default(), Limits::default());
+    let mut detector = Detector::boxed(w, h, Params::default(), Limits::default()).unwrap();
     let tags: Vec<SeenTag> = detector
         .detect(&view)
         .unwrap()

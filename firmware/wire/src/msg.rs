@@ -24,6 +24,11 @@ pub const MAX_LOG_LEN: usize = 96;
 /// frame period of a 115200 baud UART (docs/wire.md section 11.5).
 pub const PREVIEW_DATA_MAX: usize = 96;
 
+/// Most problems one [`Setup`] lists.
+pub const MAX_SETUP_PROBLEMS: usize = 8;
+/// Fitted edge blur (Gaussian sigma, 0.01 px) above which a frame is out of focus.
+pub const SETUP_BLUR_LIMIT_CENTI_PX: u16 = 180;
+
 /// Planar position step: 0.1 mm per unit.
 pub const MM_PER_UNIT: f32 = 0.1;
 /// Angle step: 0.01 degree per unit.
@@ -84,6 +89,8 @@ pub enum Msg {
     PreviewRequest(PreviewRequest),
     /// Board -> host: one piece of a camera preview (protocol 3).
     PreviewChunk(PreviewChunk),
+    /// Board -> host: set-up figures of the frame a preview was taken from (protocol 3).
+    Setup(Setup),
 }
 
 /// Identity and optics of the camera box.
@@ -402,4 +409,141 @@ impl PreviewChunk {
             && self.height >= 1
             && !self.data.is_empty()
     }
+}
+
+/// Which corner of the board a board tag marks.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, Serialize, Deserialize)]
+pub enum BoardCorner {
+    /// The upper-left tag (the board's origin; the profile's `board_ul`).
+    UpperLeft,
+    /// The upper-right tag (`board_ur`).
+    UpperRight,
+    /// The lower-right tag (`board_lr`).
+    LowerRight,
+}
+
+impl BoardCorner {
+    /// The three corners in the order of the profile's `board_ul`, `board_ur`, `board_lr`.
+    pub const ALL: [BoardCorner; 3] = [
+        BoardCorner::UpperLeft,
+        BoardCorner::UpperRight,
+        BoardCorner::LowerRight,
+    ];
+
+    /// "upper-left", "upper-right" or "lower-right".
+    pub fn name(self) -> &'static str {
+        match self {
+            BoardCorner::UpperLeft => "upper-left",
+            BoardCorner::UpperRight => "upper-right",
+            BoardCorner::LowerRight => "lower-right",
+        }
+    }
+}
+
+/// One problem with how the box is set up; [`core::fmt::Display`] gives the sentence a
+/// user reads, with the fix (the box's `doctor --preview` and the host print the same).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, Serialize, Deserialize)]
+pub enum SetupProblem {
+    /// A board tag was not found in the frame.
+    BoardTagMissing {
+        /// Which corner.
+        corner: BoardCorner,
+        /// Its ID in the box's profile.
+        id: u16,
+    },
+    /// The tags' edges are blurred beyond [`SETUP_BLUR_LIMIT_CENTI_PX`].
+    OutOfFocus {
+        /// The fitted blur (Gaussian sigma) in 0.01 px.
+        blur_centi_px: u16,
+    },
+    /// Too much of the frame is clipped at white, or the tags' paper is washed out.
+    OverExposed {
+        /// Share of the frame at 250 or above, in 0.1 %.
+        clipped_white_permille: u16,
+        /// The tags' paper level (0-255), when tags were found.
+        paper: Option<u8>,
+    },
+    /// The frame is too dark to read tags well.
+    TooDark {
+        /// The 99th percentile grey level.
+        p99: u8,
+    },
+    /// No tag at all was found, so focus cannot be judged.
+    NoTags,
+}
+
+impl core::fmt::Display for SetupProblem {
+    fn fmt(&self, f: &mut core::fmt::Formatter<'_>) -> core::fmt::Result {
+        match *self {
+            SetupProblem::BoardTagMissing { corner, id } => write!(
+                f,
+                "the {} board tag (ID {id}) is not in view: move the camera back or higher \
+                 until all three board tags are in the picture; if it is in the picture, \
+                 uncover it or give it more light",
+                corner.name()
+            ),
+            SetupProblem::OutOfFocus { blur_centi_px } => write!(
+                f,
+                "the camera is out of focus (tag edges blurred by {:.1} px, sharp is under \
+                 {:.1}): turn the lens ring slowly until this figure is smallest",
+                blur_centi_px as f32 / 100.0,
+                SETUP_BLUR_LIMIT_CENTI_PX as f32 / 100.0
+            ),
+            SetupProblem::OverExposed {
+                clipped_white_permille,
+                paper,
+            } => {
+                write!(
+                    f,
+                    "the picture is over-exposed ({:.0} % of it is pure white",
+                    clipped_white_permille as f32 / 10.0
+                )?;
+                if let Some(p) = paper {
+                    write!(f, ", the tags' paper reads {p} of 255")?;
+                }
+                write!(
+                    f,
+                    "): lower the exposure (`[camera] exposure` in the profile), or move the \
+                     lamp so it does not shine on the table from above"
+                )
+            }
+            SetupProblem::TooDark { p99 } => write!(
+                f,
+                "the picture is too dark (the brightest paper reads {p99} of 255): add light \
+                 or raise the exposure (`[camera] exposure` in the profile)"
+            ),
+            SetupProblem::NoTags => write!(
+                f,
+                "no tag is in view: put the board tags on the table under the camera, or \
+                 check the lens cap, the focus and the light"
+            ),
+        }
+    }
+}
+
+/// Board -> host: how well the box is set up, judged on the full-resolution camera frame a
+/// preview was taken from (sent after that preview's last chunk, and by `doctor`).
+#[derive(Debug, Clone, PartialEq, Eq, Hash, Serialize, Deserialize)]
+pub struct Setup {
+    /// [`Frame::seq`] of the judged frame.
+    pub seq: u32,
+    /// Median fitted blur of the tags' outer edges (Gaussian sigma) in 0.01 px; `None`
+    /// without tags. Sharp webcam images give 50-120.
+    pub blur_centi_px: Option<u16>,
+    /// Share of pixels at 250 or above, in 0.1 %.
+    pub clipped_white_permille: u16,
+    /// Share of pixels at 5 or below, in 0.1 %.
+    pub clipped_black_permille: u16,
+    /// The 99th percentile grey level: about the brightest paper in view.
+    pub p99: u8,
+    /// Median paper level just outside the tags found; `None` without tags.
+    pub paper: Option<u8>,
+    /// Share of pixels in each of 16 bins of 16 grey levels (bin k: 16k..=16k+15), 0.1 %.
+    pub histogram_permille: [u16; 16],
+    /// Whether the upper-left, upper-right and lower-right board tags were found.
+    pub board_seen: [bool; 3],
+    /// Tags found in the frame.
+    pub tags_seen: u16,
+    /// What to fix, most important first; empty when the box is set up well.
+    pub problems: Vec<SetupProblem, MAX_SETUP_PROBLEMS>,
 }

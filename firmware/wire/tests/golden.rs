@@ -208,3 +208,66 @@ fn log_text_is_cut_at_a_char_boundary() {
     assert_eq!(log.text.len(), 96);
     assert!(log.text.chars().all(|c| c == 'é'));
 }
+
+/// The Setup of docs/wire.md section 11.8: the lower-right board tag missing.
+#[test]
+fn setup_with_a_missing_board_tag() {
+    let mut histogram_permille = [0u16; 16];
+    histogram_permille[14] = 1000;
+    let mut problems = heapless::Vec::new();
+    problems
+        .push(SetupProblem::BoardTagMissing {
+            corner: BoardCorner::LowerRight,
+            id: 2,
+        })
+        .unwrap();
+    let setup = Setup {
+        seq: 7,
+        blur_centi_px: Some(65),
+        clipped_white_permille: 0,
+        clipped_black_permille: 0,
+        p99: 224,
+        paper: Some(224),
+        histogram_permille,
+        board_seen: [true, true, false],
+        tags_seen: 15,
+        problems,
+    };
+    let want = "00 06 03 0e 07 01 41 01 04 e0 01 e0 01 01 01 01 01 01 01 01 01 01 01 01 01 03 e8 \
+                07 03 01 01 03 0f 01 07 02 02 14 e8 e6 d3 00";
+    check(Msg::Setup(setup.clone()), want);
+    assert!(setup.problems[0]
+        .to_string()
+        .starts_with("the lower-right board tag (ID 2) is not in view: move the camera"));
+}
+
+/// The largest Setup (every option set, every problem slot used) fits one packet with room
+/// to spare, and fits the link budget's chunk allowance.
+#[test]
+fn the_largest_setup_fits_a_preview_chunks_budget() {
+    let mut problems = heapless::Vec::new();
+    for _ in 0..MAX_SETUP_PROBLEMS {
+        problems
+            .push(SetupProblem::OverExposed {
+                clipped_white_permille: 1000,
+                paper: Some(255),
+            })
+            .unwrap();
+    }
+    let setup = Setup {
+        seq: u32::MAX,
+        blur_centi_px: Some(u16::MAX),
+        clipped_white_permille: 1000,
+        clipped_black_permille: 1000,
+        p99: 255,
+        paper: Some(255),
+        histogram_permille: [1000; 16],
+        board_seen: [true; 3],
+        tags_seen: u16::MAX,
+        problems,
+    };
+    let mut buf = [0u8; MAX_PACKET];
+    let n = encode(&Msg::Setup(setup), &mut buf).unwrap().len();
+    println!("largest Setup packet: {n} bytes");
+    assert!(n <= PREVIEW_PACKET_MAX, "{n} bytes");
+}

@@ -153,7 +153,7 @@ fn trailing_payload_bytes_are_malformed() {
 
 #[test]
 fn unknown_message_tag_is_malformed_and_short_packet_truncated() {
-    let mut raw = std::vec![PROTOCOL_VERSION, 14];
+    let mut raw = std::vec![PROTOCOL_VERSION, 15];
     raw.extend(packet::CRC.checksum(&raw).to_le_bytes());
     assert_eq!(decode(&cobs_frame(&raw)), Err(DecodeError::Malformed));
     // Frame tag with nothing after it: the payload ends inside the first field.
