@@ -8,11 +8,11 @@
 //!
 //! Conventions (shared with the tracker and the tests):
 //! - Table frame: x to the right, y away from the viewer, z up out of the table, millimetres.
-//! - Tag frame (TAG-SPEC): x right, y toward the slot side, z out of the printed face.
+//! - Tag frame (docs/tag-spec.md): x right, y toward the slot side, z out of the printed face.
 //! - Camera frame (OpenCV): x right, y down, z forward; the top-left pixel centre is (0, 0).
 //! - Ground-truth `R`, `t` map the tag frame to the camera frame.
 //!
-//! Modules: [`camera`] (intrinsics and placement), [`tag`] (the TAG-SPEC geometry, used by
+//! Modules: [`camera`] (intrinsics and placement), [`tag`] (the docs/tag-spec.md geometry, used by
 //! the renderer and the print tools), [`scene`] (what is on the table and how it is lit),
 //! [`render`] (the renderer and its ground truth), [`source`] (a frame source for the
 //! tracker), [`sheet`] (printable SVG sheets), [`calibration`] (the camera calibration sheet

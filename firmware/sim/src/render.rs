@@ -46,7 +46,7 @@ pub struct Planar {
 pub struct TagTruth {
     /// Dictionary ID.
     pub id: u16,
-    /// Outer-square corners TL, TR, BR, BL (TAG-SPEC order), distorted pixel coordinates;
+    /// Outer-square corners TL, TR, BR, BL (docs/tag-spec.md order), distorted pixel coordinates;
     /// NaN (null in JSON) for a corner behind the camera or outside the lens model.
     pub corners: [[f64; 2]; 4],
     /// Rotation from the tag frame to the camera frame.

@@ -329,7 +329,7 @@ pub struct TagPlacement {
     pub y_mm: f64,
     /// Angle from table +x to tag +x, counter-clockwise from above, degrees.
     pub theta_deg: f64,
-    /// Side of the outer square, mm (TAG-SPEC: 50).
+    /// Side of the outer square, mm (docs/tag-spec.md: 50).
     pub size_mm: f64,
     /// Height of the tag centre above the table, mm (0 = lying flat).
     pub lift_mm: f64,

@@ -1,4 +1,4 @@
-//! The printed tag: TAG-SPEC geometry, rasterised tags and sheets.
+//! The printed tag: docs/tag-spec.md geometry, rasterised tags and sheets.
 
 use trax_sim::sheet::{sheet_pages, SheetTag};
 use trax_sim::tag::{is_ink, material, rasterize, Material};

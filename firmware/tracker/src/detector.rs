@@ -17,7 +17,7 @@ pub struct Detection {
     /// Tag ID: index in the trax9 dictionary.
     pub id: u16,
     /// Image corners in pixels (distorted, pixel centres at integers), ordered TL, TR, BR, BL
-    /// with "top" the slot side (TAG-SPEC.md).
+    /// with "top" the slot side (docs/tag-spec.md).
     pub corners: [[f32; 2]; 4],
     /// Cells that disagreed with the code (0 or 1).
     pub bit_errors: u8,

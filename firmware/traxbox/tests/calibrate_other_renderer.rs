@@ -1,6 +1,6 @@
 //! Calibration on views that the project's simulator did not render.
 //!
-//! The renderer here is written from TAG-SPEC.md and the OpenCV lens model alone, sharing no
+//! The renderer here is written from docs/tag-spec.md and the OpenCV lens model alone, sharing no
 //! code with `trax_sim`: per pixel it supersamples a 3 x 3 grid (rays undistorted by fixed-point
 //! iteration at every pixel corner and interpolated between them), meets the sheet's plane, paints the tag there (outer square, data
 //! window, 3 x 3 cells, slot) and encodes the light with an sRGB tone curve plus a little
@@ -128,7 +128,7 @@ impl Sheet {
         Sheet { tags, centre, bins }
     }
 
-    /// Reflectance at sheet point (x, y) mm: ink 0.05, paper 0.85 (TAG-SPEC geometry).
+    /// Reflectance at sheet point (x, y) mm: ink 0.05, paper 0.85 (docs/tag-spec.md geometry).
     fn albedo(&self, x: f64, y: f64) -> f64 {
         const INK: f64 = 0.05;
         const PAPER: f64 = 0.85;
