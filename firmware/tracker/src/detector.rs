@@ -4,7 +4,7 @@ use crate::camera::CameraModel;
 use crate::code;
 use crate::contour::{Border, ContourParams, ContourStorage, Contours};
 use crate::corners::{self, Linear};
-use crate::params::{Limits, Params};
+use crate::params::{Limits, ParamError, Params};
 use crate::quad::{self, Quad, QuadParams, QuadScratch, QuadStorage};
 use crate::sampler::{self, TagSampler};
 use crate::storage::{check_frame, Buf, BufferId, List, Sizes, StorageError};
@@ -175,6 +175,7 @@ impl<'a> Detector<'a> {
         storage: DetectorStorage<'a>,
     ) -> Result<Self, StorageError> {
         check_frame(width, height)?;
+        params.validate().map_err(StorageError::Params)?;
         let sizes = Sizes::detector(width, height, &limits);
         let s = storage;
         Ok(Detector {
@@ -213,7 +214,9 @@ impl<'a> Detector<'a> {
 
     /// Replaces the parameters; takes effect from the next frame. A new tile size restarts
     /// the threshold stage in its own storage (sized for any tile): nothing is allocated.
-    pub fn set_params(&mut self, params: Params) {
+    /// Parameters outside their ranges are refused and the old ones kept.
+    pub fn set_params(&mut self, params: Params) -> Result<(), ParamError> {
+        params.validate()?;
         if params.tile_size.clamp(4, 64) as usize != self.thresholder.tile() {
             self.thresholder.set_tile(params.tile_size as usize);
         }
@@ -221,6 +224,7 @@ impl<'a> Detector<'a> {
             self.linear = Linear::new(params.gamma);
         }
         self.params = params;
+        Ok(())
     }
 
     /// Sets the lens the frames come through; with one, edge points are undistorted before

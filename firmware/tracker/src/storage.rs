@@ -211,7 +211,7 @@ impl fmt::Display for BufferId {
 }
 
 /// Why storage cannot be used for a stage.
-#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+#[derive(Debug, Clone, Copy, PartialEq)]
 #[non_exhaustive]
 pub enum StorageError {
     /// A buffer or list holds fewer items than the frame size and limits need.
@@ -237,6 +237,8 @@ pub enum StorageError {
         /// Items it needed.
         needed: usize,
     },
+    /// A detection parameter is outside its range ([`crate::params::Params::validate`]).
+    Params(crate::params::ParamError),
 }
 
 impl fmt::Display for StorageError {
@@ -259,6 +261,10 @@ impl fmt::Display for StorageError {
                 f,
                 "cannot allocate tracker storage `{buffer}` ({needed} items, {} bytes): lower the limits or the frame size",
                 needed.saturating_mul(buffer.item_bytes())
+            ),
+            StorageError::Params(e) => write!(
+                f,
+                "tracker parameter {e} (the profile's `[tracker]` section, or SetConfig)"
             ),
         }
     }

@@ -303,7 +303,7 @@ fn a_new_tile_size_reuses_the_storage_and_matches_a_fresh_detector() {
             tile_size: tile,
             ..Params::default()
         };
-        det.set_params(params);
+        det.set_params(params).unwrap();
         let got = det.detect(&view).expect("detect").to_vec();
         let mut fresh = Detector::boxed(W, H, params, Limits::default()).expect("boxed");
         let want = fresh.detect(&view).expect("detect").to_vec();

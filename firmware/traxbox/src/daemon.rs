@@ -427,7 +427,9 @@ impl Daemon {
                 Msg::SetConfig(c) => {
                     match profile::from_wire(&c, self.pipeline.detector().params()) {
                         Ok(p) => {
-                            self.pipeline.detector().set_params(p);
+                            if let Err(e) = self.pipeline.detector().set_params(p) {
+                                self.log(LogLevel::Warn, &format!("SetConfig refused: {e}"));
+                            }
                             let c = profile::to_wire(self.pipeline.detector().params());
                             self.send(&Msg::Config(c), Priority::Keep);
                         }
