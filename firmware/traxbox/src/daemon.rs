@@ -4,7 +4,14 @@
 //! buffer, the writer's slots) is allocated in [`Daemon::new`]; [`Daemon::step`] allocates
 //! nothing, which `tests/alloc.rs` checks with a counting allocator. Hello goes out first,
 //! Stats once per period, Log for warnings; host commands (Ping, GetConfig, SetConfig,
-//! Start, Stop) are answered between frames when the sink is bidirectional.
+//! Start, Stop, PreviewRequest) are answered between frames when the sink is bidirectional.
+//!
+//! Previews (docs/wire.md section 11): when one is due, the step downscales the camera frame
+//! into a pixel buffer allocated at start-up (large enough for a full-size preview), judges
+//! the full frame with [`crate::setup::check`], and after each Frame sends as many chunks as
+//! fit the link budget of the frame period (11.5: the bytes a frame period carries at the
+//! link's baud, less everything already sent in the period); after the last chunk the Setup.
+//! Frames always go first: a chunk that does not fit waits for the next frame.
 
 use crate::profile;
 use crate::sink::Link;
@@ -23,7 +30,10 @@ use trax_tracker::pipeline::Pipeline;
 use trax_tracker::source::FrameSource;
 use trax_tracker::table::{Roles, TableFrame};
 use trax_tracker::track::{TrackParams, TrackState};
-use trax_wire::{CameraPose, LogLevel, Msg, PlanarPose, TagEntry, TagState, MAX_PACKET};
+use trax_wire::{
+    CameraPose, LogLevel, Msg, PlanarPose, PreviewEncoder, PreviewRate, PreviewRequest,
+    PreviewSize, TagEntry, TagState, MAX_PACKET,
+};
 
 /// Rotation vector (axis times angle, radians) of a rotation matrix: the model crate's
 /// conversion, the inverse of the host's.
@@ -77,6 +87,9 @@ pub struct Options {
     pub stats_period: Duration,
     /// Print a statistics line to stderr each period.
     pub print_stats: bool,
+    /// Baud rate of the link for the preview budget (docs/wire.md 11.5); `None` takes
+    /// [`PTY_BAUD`] for a pty and the profile's `link.baud` for any other sink.
+    pub link_baud: Option<u32>,
 }
 
 impl Default for Options {
@@ -84,6 +97,266 @@ impl Default for Options {
         Options {
             stats_period: Duration::from_secs(1),
             print_stats: false,
+            link_baud: None,
+        }
+    }
+}
+
+/// The baud rate a pty is budgeted at: a pty has none, and the host behind it may be a UART
+/// bridge, so previews are paced as on the slowest supported link (115200 baud).
+pub const PTY_BAUD: u32 = 115_200;
+
+/// Bytes a link of `baud` (8N1: 10 bits a byte) carries in one frame period at `fps`
+/// (384 at 115200 baud and 30 fps); at least one largest preview packet, so a preview always
+/// gets through.
+pub fn link_bytes_per_frame(baud: u32, fps: u32) -> usize {
+    let bytes = u64::from(baud) / 10 / u64::from(fps.max(1));
+    (bytes as usize).max(trax_wire::PREVIEW_PACKET_MAX)
+}
+
+/// What the preview sender has done since start (see [`Daemon::preview_counters`]).
+#[derive(Debug, Clone, Copy, Default, PartialEq, Eq)]
+pub struct PreviewCounters {
+    /// Previews started (a frame downscaled and judged).
+    pub started: u64,
+    /// Previews whose every chunk and Setup were handed to the writer.
+    pub completed: u64,
+    /// Previews abandoned by a PreviewRequest with rate Off.
+    pub abandoned: u64,
+    /// Chunk packets handed to the writer.
+    pub chunks: u64,
+    /// Setup packets handed to the writer.
+    pub setups: u64,
+    /// The most bytes handed to the writer in one frame period (every packet, Frames too).
+    pub max_period_bytes: usize,
+    /// The link budget of a frame period in bytes.
+    pub budget: usize,
+}
+
+/// A preview's pixels: a buffer for the largest preview, of which the first `len` bytes are
+/// the preview being sent, so one allocation serves every size.
+#[derive(Debug)]
+struct Pixels {
+    buf: Box<[u8]>,
+    len: usize,
+}
+
+impl AsRef<[u8]> for Pixels {
+    fn as_ref(&self) -> &[u8] {
+        &self.buf[..self.len.min(self.buf.len())]
+    }
+}
+
+/// The packet waiting for room in the link budget.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+enum Pending {
+    /// Nothing is waiting.
+    None,
+    /// A chunk of `usize` bytes is in the preview packet buffer.
+    Chunk(usize),
+    /// The preview's Setup, `usize` bytes, is in the preview packet buffer.
+    Setup(usize),
+}
+
+/// The preview sender's state: the request, the preview being sent and the link budget.
+struct PreviewState {
+    request: PreviewRequest,
+    /// The preview being sent; `None` when idle (the pixels are then in `idle`).
+    encoder: Option<PreviewEncoder<Pixels>>,
+    /// The pixel buffer while no preview is being sent.
+    idle: Option<Pixels>,
+    /// The Setup to send after the last chunk.
+    setup: Option<trax_wire::Setup>,
+    /// Encoded next packet, waiting for room.
+    pending: Pending,
+    packet: Box<[u8; MAX_PACKET]>,
+    next_id: u8,
+    /// Capture time of the frame whose preview was finished last, for `EveryMs`.
+    last_done_us: Option<u64>,
+    /// Board tag roles for the set-up check.
+    roles: Roles,
+    /// The tags found in the frame being judged (capacity from the tracker's limits).
+    seen: Vec<crate::setup::SeenTag>,
+    /// Bytes a frame period carries.
+    budget: usize,
+    /// Bytes handed to the writer in this frame period.
+    period_bytes: usize,
+    /// Bytes of earlier periods beyond their budget (kept packets may overrun it), still on
+    /// the line when this period starts.
+    debt: usize,
+    counters: PreviewCounters,
+}
+
+impl PreviewState {
+    fn new(budget: usize, width: usize, height: usize, roles: Roles, max_tags: usize) -> Self {
+        let (w, h) = PreviewSize::Full.dims(width, height);
+        PreviewState {
+            request: PreviewRequest {
+                rate: PreviewRate::Off,
+                size: PreviewSize::Quarter,
+            },
+            encoder: None,
+            idle: Some(Pixels {
+                buf: vec![0u8; w * h].into_boxed_slice(),
+                len: 0,
+            }),
+            setup: None,
+            pending: Pending::None,
+            packet: Box::new([0u8; MAX_PACKET]),
+            next_id: 0,
+            last_done_us: None,
+            roles,
+            seen: Vec::with_capacity(max_tags),
+            budget,
+            period_bytes: 0,
+            debt: 0,
+            counters: PreviewCounters {
+                budget,
+                ..PreviewCounters::default()
+            },
+        }
+    }
+
+    /// Whether a preview is being sent (chunks or its Setup still to go).
+    fn busy(&self) -> bool {
+        self.encoder.is_some() || self.setup.is_some() || self.pending != Pending::None
+    }
+
+    /// Takes a new request; rate Off abandons the preview being sent.
+    fn request(&mut self, r: PreviewRequest) {
+        if r.rate == PreviewRate::Off && self.busy() {
+            self.abandon();
+            self.counters.abandoned += 1;
+        }
+        self.request = r;
+    }
+
+    /// Drops the preview being sent and takes its pixel buffer back.
+    fn abandon(&mut self) {
+        if let Some(e) = self.encoder.take() {
+            self.idle = Some(e.into_pixels());
+        }
+        self.setup = None;
+        self.pending = Pending::None;
+    }
+
+    /// Whether a preview of the frame captured at `now_us` is due.
+    fn due(&self, now_us: u64) -> bool {
+        if self.busy() || self.idle.is_none() {
+            return false;
+        }
+        match self.request.rate {
+            PreviewRate::Off => false,
+            PreviewRate::Once => true,
+            PreviewRate::EveryMs(ms) => self
+                .last_done_us
+                .is_none_or(|t| now_us.saturating_sub(t) >= u64::from(ms) * 1000),
+        }
+    }
+
+    /// Starts a preview of `view` (Frame `seq`): downscales it, judges the full frame with
+    /// the tags of `report`. Allocates nothing but what the set-up check needs.
+    fn start(
+        &mut self,
+        view: &trax_tracker::GrayView,
+        report: &trax_tracker::pipeline::FrameReport,
+        seq: u32,
+    ) -> Result<(), String> {
+        let Some(mut pixels) = self.idle.take() else {
+            return Ok(());
+        };
+        let (data, stride, step) = view.raw();
+        let size = self.request.size;
+        let dims = trax_wire::downscale(
+            data,
+            view.width(),
+            view.height(),
+            stride,
+            step,
+            size,
+            &mut pixels.buf,
+        );
+        let (w, h) = match dims {
+            Ok(d) => d,
+            Err(e) => {
+                self.idle = Some(pixels);
+                self.request.rate = PreviewRate::Off;
+                return Err(format!(
+                    "cannot make a {size:?} preview of a {}x{} frame: {e:?}; previews are off until the host asks again with another size",
+                    view.width(),
+                    view.height()
+                ));
+            }
+        };
+        pixels.len = usize::from(w) * usize::from(h);
+        let id = self.next_id;
+        match PreviewEncoder::new(pixels, w, h, id, seq) {
+            Ok(e) => self.encoder = Some(e),
+            Err(e) => {
+                // Cannot happen for a frame the tracker takes (under 65535 chunks); the
+                // pixels went with the encoder, so the buffer is made again (rare path).
+                let (fw, fh) = PreviewSize::Full.dims(view.width(), view.height());
+                self.idle = Some(Pixels {
+                    buf: vec![0u8; fw * fh].into_boxed_slice(),
+                    len: 0,
+                });
+                self.request.rate = PreviewRate::Off;
+                return Err(format!(
+                    "cannot code a {w}x{h} preview: {e:?}; previews are off until the host asks again"
+                ));
+            }
+        }
+        self.next_id = self.next_id.wrapping_add(1);
+        if self.request.rate == PreviewRate::Once {
+            self.request.rate = PreviewRate::Off;
+        }
+        self.seen.clear();
+        for d in report.detections() {
+            if self.seen.len() == self.seen.capacity() {
+                break;
+            }
+            self.seen.push(crate::setup::SeenTag {
+                id: d.detection.id,
+                corners: d.detection.corners,
+            });
+        }
+        let judged = crate::setup::check(view, &self.seen, self.roles);
+        self.setup = Some(judged.to_wire(seq));
+        self.counters.started += 1;
+        Ok(())
+    }
+
+    /// Encodes the next packet of the preview being sent into `packet`, if none is waiting;
+    /// finishes the preview when its Setup has gone. `now_us` is the frame's capture time.
+    fn fill(&mut self, now_us: u64) {
+        if self.pending != Pending::None {
+            return;
+        }
+        if let Some(enc) = self.encoder.as_mut() {
+            if !enc.is_done() {
+                match enc.next_packet(&mut self.packet[..]) {
+                    Ok(Some(p)) => {
+                        self.pending = Pending::Chunk(p.len());
+                        return;
+                    }
+                    Ok(None) => {}
+                    Err(e) => {
+                        crate::warn!("cannot encode a preview chunk: {e:?}; preview abandoned");
+                        self.abandon();
+                        return;
+                    }
+                }
+            }
+        }
+        if let Some(e) = self.encoder.take() {
+            self.idle = Some(e.into_pixels());
+        }
+        if let Some(setup) = self.setup.take() {
+            match trax_wire::encode(&Msg::Setup(setup), &mut self.packet[..]) {
+                Ok(p) => self.pending = Pending::Setup(p.len()),
+                Err(e) => crate::warn!("cannot encode a Setup packet: {e:?}"),
+            }
+            self.last_done_us = Some(now_us);
         }
     }
 }
@@ -126,6 +399,7 @@ pub struct Daemon {
     latency_max_us: u64,
     seq: u32,
     limits: LimitCounts,
+    preview: PreviewState,
 }
 
 impl Daemon {
@@ -168,6 +442,18 @@ impl Daemon {
             TrackParams::default(),
         )
         .map_err(DaemonError::Storage)?;
+        let baud = opts.link_baud.unwrap_or(if link.pty_path.is_some() {
+            PTY_BAUD
+        } else {
+            profile.link.baud
+        });
+        let preview = PreviewState::new(
+            link_bytes_per_frame(baud, profile.camera.fps),
+            w,
+            h,
+            roles,
+            profile::limits(&profile.tracker).max_tags,
+        );
         let writer =
             Writer::spawn(link.out, QUEUE_SLOTS, MAX_PACKET).map_err(DaemonError::WriterThread)?;
         let reader_stop = Arc::new(AtomicBool::new(false));
@@ -212,6 +498,7 @@ impl Daemon {
             latency_max_us: 0,
             seq: 0,
             limits: LimitCounts::default(),
+            preview,
         };
         let hello = d.hello.clone();
         d.send(&hello, Priority::Keep);
@@ -221,6 +508,7 @@ impl Daemon {
     fn send(&mut self, msg: &Msg, priority: Priority) {
         match trax_wire::encode(msg, &mut self.buf[..]) {
             Ok(packet) => {
+                self.preview.period_bytes += packet.len();
                 self.writer.push(packet, priority, Instant::now());
             }
             Err(e) => crate::warn!("cannot encode a packet: {e:?}"),
@@ -240,7 +528,8 @@ impl Daemon {
     }
 
     /// Takes one frame from `src`, tracks it and queues its packet; answers pending host
-    /// commands and sends Stats when a period is over. Allocates nothing.
+    /// commands, sends Stats when a period is over, then what fits of a preview. Allocates
+    /// nothing, but for the set-up check of a frame whose preview starts.
     ///
     /// Any source whose error converts into a [`SourceError`] will do: the daemon's own
     /// sources, [`trax_sim::SimSource`] itself, or another crate's source that uses
@@ -251,7 +540,10 @@ impl Daemon {
         S: FrameSource,
         S::Error: Into<SourceError>,
     {
+        // A frame period starts: what the line still carries of earlier periods is debt.
+        self.preview.period_bytes = 0;
         self.handle_commands();
+        let mut frame_us = None;
         let outcome = match src.next_frame() {
             Ok(None) => Step::End,
             Ok(Some(frame)) => {
@@ -326,12 +618,20 @@ impl Daemon {
                         self.board_corners = Some(table.corners_mm);
                     }
                 }
+                let seq = self.seq;
                 self.seq = self.seq.wrapping_add(1);
                 if self.streaming {
                     if let Ok(packet) = trax_wire::encode(&self.msg, &mut self.buf[..]) {
+                        self.preview.period_bytes += packet.len();
                         self.writer.push(packet, Priority::Droppable, arrived);
                     }
                 }
+                if self.preview.due(frame.timestamp_us) {
+                    if let Err(e) = self.preview.start(&frame.view, self.pipeline.report(), seq) {
+                        self.log(LogLevel::Warn, &e);
+                    }
+                }
+                frame_us = Some(frame.timestamp_us);
                 Step::Frame
             }
             Err(e) => {
@@ -355,7 +655,50 @@ impl Daemon {
             self.send(&hello, Priority::Keep);
             self.hello_sent = Instant::now();
         }
+        if let Some(us) = frame_us {
+            self.send_preview(us);
+        }
+        let p = &mut self.preview;
+        p.counters.max_period_bytes = p.counters.max_period_bytes.max(p.period_bytes);
+        p.debt = (p.debt + p.period_bytes).saturating_sub(p.budget);
         Ok(outcome)
+    }
+
+    /// After the frame's packets: the preview's next chunks (and at its end the Setup), as
+    /// many as fit in what the period's budget has left. A packet that does not fit waits
+    /// for the next frame, so no Frame is ever delayed by a preview.
+    fn send_preview(&mut self, frame_us: u64) {
+        loop {
+            let p = &mut self.preview;
+            p.fill(frame_us);
+            let (len, setup) = match p.pending {
+                Pending::None => return,
+                Pending::Chunk(n) => (n, false),
+                Pending::Setup(n) => (n, true),
+            };
+            if p.debt + p.period_bytes + len > p.budget {
+                return;
+            }
+            // A link behind its budget (a slow pty reader) keeps its slots for Frames.
+            if self.writer.queued() >= QUEUE_SLOTS / 2 {
+                return;
+            }
+            self.writer
+                .push(&p.packet[..len], Priority::Preview, Instant::now());
+            p.period_bytes += len;
+            p.pending = Pending::None;
+            if setup {
+                p.counters.setups += 1;
+                p.counters.completed += 1;
+            } else {
+                p.counters.chunks += 1;
+            }
+        }
+    }
+
+    /// What the preview sender has done so far.
+    pub fn preview_counters(&self) -> PreviewCounters {
+        self.preview.counters
     }
 
     fn report(&mut self) {
@@ -443,6 +786,7 @@ impl Daemon {
                 }
                 Msg::Start => self.streaming = true,
                 Msg::Stop => self.streaming = false,
+                Msg::PreviewRequest(r) => self.preview.request(r),
                 other => crate::debug!("ignoring a board-to-host message from the host: {other:?}"),
             }
         }

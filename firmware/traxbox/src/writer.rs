@@ -1,8 +1,9 @@
 //! The sending thread: packets in through a bounded queue, bytes out to the sink.
 //!
 //! Capture must never wait for a slow link, so [`Writer::push`] only copies the packet into a
-//! slot allocated at start-up and returns. When every slot is taken, the oldest droppable
-//! packet (a Frame) gives way and is counted; Hello, Board, Stats and Log are kept. The thread
+//! slot allocated at start-up and returns. When every slot is taken, the oldest preview packet
+//! gives way first, then the oldest droppable packet (a Frame), and each is counted; Hello,
+//! Board, Stats and Log are kept. The thread
 //! swaps the slot's buffer with its own before writing, so neither side allocates per packet.
 
 use std::io::Write;
@@ -18,6 +19,9 @@ pub enum Priority {
     Droppable,
     /// A message the host needs (Hello, Board, Stats, Log, answers to commands).
     Keep,
+    /// A preview chunk or its Setup: the first to go when the queue is full (Frames go first;
+    /// the host reports the preview incomplete and the next one starts clean).
+    Preview,
 }
 
 /// What happened to a pushed packet.
@@ -25,9 +29,10 @@ pub enum Priority {
 pub enum Pushed {
     /// Queued with room to spare.
     Queued,
-    /// Queued; an older frame was dropped to make room.
+    /// Queued; an older preview packet or frame was dropped to make room.
     DroppedOldest,
-    /// Not queued: the queue held only packets that must be kept, or it is larger than a slot.
+    /// Not queued: the queue held only packets that must be kept (or, for a preview packet,
+    /// only Frames and kept packets), or it is larger than a slot.
     Rejected,
 }
 
@@ -40,6 +45,8 @@ pub struct WriterCounters {
     pub packets: AtomicU64,
     /// Frames dropped from the queue because the link was slower than the camera.
     pub dropped: AtomicU64,
+    /// Preview packets dropped from the queue to make room (each loses its preview).
+    pub previews_dropped: AtomicU64,
     /// Packets the sink refused (write errors).
     pub write_errors: AtomicU64,
     /// Sum of capture-to-send latencies of the frames written since the last `take_latency`.
@@ -140,16 +147,31 @@ impl Writer {
         let cap = ring.slots.len();
         let mut outcome = Pushed::Queued;
         if ring.len == cap {
-            // Find the oldest droppable packet and close the gap it leaves.
-            let Some(k) = (0..ring.len).find(|&k| {
-                let i = (ring.head + k) % cap;
-                ring.slots[i].priority == Priority::Droppable
-            }) else {
-                if priority == Priority::Droppable {
-                    self.shared.counters.dropped.fetch_add(1, Ordering::Relaxed);
+            // Find the oldest preview packet, else the oldest droppable one, and close the
+            // gap it leaves. A preview packet never pushes a Frame out.
+            let oldest = |p: Priority| {
+                (0..ring.len).find(|&k| ring.slots[(ring.head + k) % cap].priority == p)
+            };
+            let victim = match priority {
+                Priority::Preview => oldest(Priority::Preview),
+                _ => oldest(Priority::Preview).or_else(|| oldest(Priority::Droppable)),
+            };
+            let Some(k) = victim else {
+                match priority {
+                    Priority::Droppable => {
+                        self.shared.counters.dropped.fetch_add(1, Ordering::Relaxed);
+                    }
+                    Priority::Preview => {
+                        self.shared
+                            .counters
+                            .previews_dropped
+                            .fetch_add(1, Ordering::Relaxed);
+                    }
+                    Priority::Keep => {}
                 }
                 return Pushed::Rejected;
             };
+            let victim_priority = ring.slots[(ring.head + k) % cap].priority;
             for j in (0..k).rev() {
                 let a = (ring.head + j) % cap;
                 let b = (ring.head + j + 1) % cap;
@@ -157,7 +179,11 @@ impl Writer {
             }
             ring.head = (ring.head + 1) % cap;
             ring.len -= 1;
-            self.shared.counters.dropped.fetch_add(1, Ordering::Relaxed);
+            let counter = match victim_priority {
+                Priority::Preview => &self.shared.counters.previews_dropped,
+                _ => &self.shared.counters.dropped,
+            };
+            counter.fetch_add(1, Ordering::Relaxed);
             outcome = Pushed::DroppedOldest;
         }
         let tail = (ring.head + ring.len) % cap;
@@ -349,5 +375,37 @@ mod tests {
         w.finish(Duration::from_secs(2));
         let got = got.lock().unwrap().clone();
         assert!(got.iter().all(|&b| b == b'K'), "{got:?}");
+    }
+    #[test]
+    fn preview_packets_give_way_before_frames_and_never_push_a_frame_out() {
+        let got = Arc::new(Mutex::new(Vec::new()));
+        let w = Writer::spawn(
+            Box::new(Slow {
+                delay: Duration::from_millis(200),
+                got: Arc::clone(&got),
+            }),
+            3,
+            4,
+        )
+        .unwrap();
+        let now = Instant::now();
+        // The thread takes the first packet and sits in its 200 ms write.
+        w.push(b"0", Priority::Keep, now);
+        std::thread::sleep(Duration::from_millis(50));
+        w.push(b"f", Priority::Droppable, now);
+        w.push(b"p", Priority::Preview, now);
+        w.push(b"q", Priority::Preview, now);
+        // Full: a Frame pushes the oldest preview packet out, not the older Frame.
+        assert_eq!(w.push(b"g", Priority::Droppable, now), Pushed::DroppedOldest);
+        // Full of one Frame, one preview and one Frame: a preview packet replaces a preview.
+        assert_eq!(w.push(b"r", Priority::Preview, now), Pushed::DroppedOldest);
+        w.push(b"h", Priority::Droppable, now);
+        // Now Frames only: a preview packet is refused (and counted as lost).
+        assert_eq!(w.push(b"s", Priority::Preview, now), Pushed::Rejected);
+        let c = w.counters();
+        assert_eq!(c.previews_dropped.load(Ordering::Relaxed), 4);
+        assert_eq!(c.dropped.load(Ordering::Relaxed), 0);
+        w.finish(Duration::from_secs(3));
+        assert_eq!(got.lock().unwrap().as_slice(), b"0fgh");
     }
 }

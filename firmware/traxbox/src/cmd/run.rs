@@ -92,8 +92,15 @@ pub fn main(args: RunArgs) -> Result<()> {
         traxbox::info!("pty ready: connect the game with `trax-game --port {path}`");
     }
     traxbox::info!("streaming to {}", link.name);
+    // The preview budget (docs/wire.md 11.5) follows the link's baud: the spec's, else the
+    // profile's; a pty is budgeted as a 115200 baud UART.
+    let link_baud = match &sink {
+        SinkSpec::Serial { baud, .. } => Some(baud.unwrap_or(profile.link.baud)),
+        _ => None,
+    };
     let opts = Options {
         print_stats: args.stats,
+        link_baud,
         ..Options::default()
     };
     let mut daemon = Daemon::new(&profile, src.size(), link, opts)?;
