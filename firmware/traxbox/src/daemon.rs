@@ -74,6 +74,48 @@ pub enum DaemonError {
     Storage(trax_tracker::storage::StorageError),
 }
 
+/// The board tag roles of `profile`.
+pub fn roles(profile: &Profile) -> Roles {
+    Roles {
+        board_ul: profile.tags.board_ul,
+        board_ur: profile.tags.board_ur,
+        board_lr: profile.tags.board_lr,
+    }
+}
+
+/// The tracker the daemon runs for `size` frames under `profile` (lens, tag size, board
+/// roles, detector parameters and limits), with its buffers allocated here.
+pub fn pipeline(profile: &Profile, size: (usize, usize)) -> Result<Pipeline<'static>, DaemonError> {
+    let (w, h) = size;
+    let k = profile.camera.effective_intrinsics();
+    let d = profile.camera.distortion;
+    let camera = CameraModel {
+        fx: k.fx as f32,
+        fy: k.fy as f32,
+        cx: k.cx as f32,
+        cy: k.cy as f32,
+        dist: [
+            d[0] as f32,
+            d[1] as f32,
+            d[2] as f32,
+            d[3] as f32,
+            d[4] as f32,
+        ],
+    };
+    let roles = roles(profile);
+    Pipeline::boxed(
+        w,
+        h,
+        profile::params(&profile.tracker),
+        profile::limits(&profile.tracker),
+        camera,
+        profile.tags.tag_mm as f32,
+        roles,
+        TrackParams::default(),
+    )
+    .map_err(DaemonError::Storage)
+}
+
 /// How often Hello is repeated.
 const HELLO_PERIOD: Duration = Duration::from_secs(2);
 
@@ -411,37 +453,8 @@ impl Daemon {
         opts: Options,
     ) -> Result<Daemon, DaemonError> {
         let (w, h) = size;
-        let k = profile.camera.effective_intrinsics();
-        let d = profile.camera.distortion;
-        let camera = CameraModel {
-            fx: k.fx as f32,
-            fy: k.fy as f32,
-            cx: k.cx as f32,
-            cy: k.cy as f32,
-            dist: [
-                d[0] as f32,
-                d[1] as f32,
-                d[2] as f32,
-                d[3] as f32,
-                d[4] as f32,
-            ],
-        };
-        let roles = Roles {
-            board_ul: profile.tags.board_ul,
-            board_ur: profile.tags.board_ur,
-            board_lr: profile.tags.board_lr,
-        };
-        let pipeline = Pipeline::boxed(
-            w,
-            h,
-            profile::params(&profile.tracker),
-            profile::limits(&profile.tracker),
-            camera,
-            profile.tags.tag_mm as f32,
-            roles,
-            TrackParams::default(),
-        )
-        .map_err(DaemonError::Storage)?;
+        let pipeline = pipeline(profile, size)?;
+        let roles = roles(profile);
         let baud = opts.link_baud.unwrap_or(if link.pty_path.is_some() {
             PTY_BAUD
         } else {

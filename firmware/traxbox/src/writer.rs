@@ -396,7 +396,10 @@ mod tests {
         w.push(b"p", Priority::Preview, now);
         w.push(b"q", Priority::Preview, now);
         // Full: a Frame pushes the oldest preview packet out, not the older Frame.
-        assert_eq!(w.push(b"g", Priority::Droppable, now), Pushed::DroppedOldest);
+        assert_eq!(
+            w.push(b"g", Priority::Droppable, now),
+            Pushed::DroppedOldest
+        );
         // Full of one Frame, one preview and one Frame: a preview packet replaces a preview.
         assert_eq!(w.push(b"r", Priority::Preview, now), Pushed::DroppedOldest);
         w.push(b"h", Priority::Droppable, now);

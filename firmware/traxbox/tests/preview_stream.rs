@@ -248,7 +248,10 @@ fn previews(r: &Run) -> (Vec<Received>, Vec<PreviewError>) {
         match m {
             Msg::Frame(_) => frame_index += 1,
             Msg::PreviewChunk(c) => {
-                assert!(!awaiting_setup, "a chunk came between a preview and its Setup");
+                assert!(
+                    !awaiting_setup,
+                    "a chunk came between a preview and its Setup"
+                );
                 if c.index == 0 {
                     first_chunk_at = frame_index;
                     chunks = 0;
@@ -305,10 +308,12 @@ fn psnr(a: &[u8], b: &[u8]) -> f64 {
 
 /// Checks a received preview against the downscale of the frame it names.
 fn check_pixels(r: &Run, p: &Received) -> f64 {
-    let frame = r
-        .previewed
-        .get(&p.seq)
-        .unwrap_or_else(|| panic!("preview {} names frame {}, which was not previewed", p.id, p.seq));
+    let frame = r.previewed.get(&p.seq).unwrap_or_else(|| {
+        panic!(
+            "preview {} names frame {}, which was not previewed",
+            p.id, p.seq
+        )
+    });
     let size = match p.width {
         160 => PreviewSize::Quarter,
         320 => PreviewSize::Half,
@@ -321,7 +326,12 @@ fn check_pixels(r: &Run, p: &Received) -> f64 {
     let want = &want[..w as usize * h as usize];
     let db = psnr(&p.pixels, want);
     assert!(db >= 35.0, "preview {}: PSNR {db:.1} dB", p.id);
-    assert_eq!(&p.pixels[..], want, "lossless: preview {} is the exact downscale", p.id);
+    assert_eq!(
+        &p.pixels[..],
+        want,
+        "lossless: preview {} is the exact downscale",
+        p.id
+    );
     db
 }
 
@@ -382,7 +392,10 @@ fn previews_decode_exactly_and_frames_keep_their_pace() {
             );
         }
     }
-    assert_eq!(c.max_period_bytes, max_all, "the daemon's count is the wire's");
+    assert_eq!(
+        c.max_period_bytes, max_all,
+        "the daemon's count is the wire's"
+    );
 
     // Previews: 0 (Quarter) and 2 (Half) complete and exact; 1 abandoned by Off.
     let (got, lost) = previews(&with);
@@ -433,7 +446,10 @@ fn previews_decode_exactly_and_frames_keep_their_pace() {
     let plain = frames_of(&without);
     assert_eq!(plain.len(), frames.len());
     for (a, b) in frames.iter().zip(&plain) {
-        assert_eq!((a.seq, a.capture_us, &a.tags), (b.seq, b.capture_us, &b.tags));
+        assert_eq!(
+            (a.seq, a.capture_us, &a.tags),
+            (b.seq, b.capture_us, &b.tags)
+        );
     }
     let max_plain = windows(&without).iter().map(|w| w.bytes).max().unwrap();
     println!(

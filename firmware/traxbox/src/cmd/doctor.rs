@@ -1,4 +1,10 @@
 //! `traxbox doctor`: checks cameras, the serial port and the profile, and says what to fix.
+//!
+//! `traxbox doctor --preview FILE.png` instead looks through the camera: it grabs a few
+//! frames (so auto exposure settles), runs the tracker on the last one, judges it with
+//! [`traxbox::setup::check`] (focus, exposure, board tags) and writes the frame with the tags
+//! outlined and the advice under it as a PNG; the same sentences are printed. Problems are
+//! advice (exit 0); a source that cannot be opened ends with exit status 2.
 
 use anyhow::{anyhow, Result};
 use std::os::unix::fs::{MetadataExt, PermissionsExt};
@@ -11,7 +17,28 @@ pub struct DoctorArgs {
     /// Profile to check (default /etc/traxbox/profile.toml when it exists).
     #[arg(long)]
     profile: Option<PathBuf>,
+    /// Look through the camera instead: write the last frame, annotated with the set-up
+    /// checks (focus, exposure, board tags) and their advice, to this PNG file.
+    #[arg(long, value_name = "FILE.png")]
+    preview: Option<PathBuf>,
+    /// With --preview: the frame source, v4l:/dev/videoN, sim[:SCENARIO] or dir:PATH
+    /// (default: camera.device of the profile).
+    #[arg(long, requires = "preview")]
+    source: Option<String>,
+    /// With --preview: frames to grab before judging the last (auto exposure settles).
+    #[arg(long, default_value_t = PREVIEW_FRAMES, requires = "preview")]
+    frames: u32,
+    /// With --preview and a sim source: blur the simulated lens by this Gaussian sigma in
+    /// pixels (to see the focus advice).
+    #[arg(long, hide = true, requires = "preview")]
+    sim_defocus: Option<f64>,
 }
+
+/// Frames `doctor --preview` grabs by default before judging the last one.
+pub const PREVIEW_FRAMES: u32 = 10;
+
+/// Exit status of `doctor --preview` when the source cannot be opened or gives no frame.
+pub const NO_SOURCE_STATUS: i32 = 2;
 
 struct Report {
     problems: Vec<String>,
@@ -107,8 +134,155 @@ fn access(path: &Path) -> Result<(), AccessError> {
     }
 }
 
+/// Why `doctor --preview` has no frame to judge; each message names the fix.
+#[derive(Debug, thiserror::Error)]
+enum PreviewSourceError {
+    /// The source spec does not parse.
+    #[error("{0}{1}")]
+    Spec(String, String),
+    /// The source would not open.
+    #[error("cannot open the frame source {spec}: {error}")]
+    Open {
+        spec: String,
+        error: traxbox::source::SourceError,
+    },
+    /// The source failed while frames were grabbed.
+    #[error("the frame source {spec} failed after {frames} frame(s): {error}")]
+    Grab {
+        spec: String,
+        frames: u32,
+        error: traxbox::source::SourceError,
+    },
+    /// A finite source (a directory) ran out before the frame to judge.
+    #[error("the frame source {spec} ended after {frames} frame(s): add frames to it, or use --source sim")]
+    Ended { spec: String, frames: u32 },
+    /// `--sim-defocus` with a source that is not the simulator.
+    #[error("--sim-defocus works with --source sim only (the source is {spec})")]
+    DefocusNeedsSim { spec: String },
+    /// The tracker cannot be built for this source.
+    #[error(transparent)]
+    Tracker(#[from] traxbox::daemon::DaemonError),
+}
+
+/// `doctor --preview`: grabs frames, judges the last, writes the annotated PNG and prints the
+/// summary and every problem's sentence. `Err` only when no frame could be judged.
+fn preview(args: &DoctorArgs, file: &Path) -> Result<Result<(), PreviewSourceError>> {
+    use trax_tracker::source::FrameSource;
+    let (mut profile, name) = super::run::load_profile(args.profile.as_deref())?;
+    let spec_text = args
+        .source
+        .clone()
+        .unwrap_or_else(|| profile.camera.device.clone());
+    let spec: SourceSpec = match spec_text.parse() {
+        Ok(s) => s,
+        Err(e) => {
+            let from = if args.source.is_some() {
+                String::new()
+            } else {
+                format!(" (from camera.device in {name})")
+            };
+            return Ok(Err(PreviewSourceError::Spec(
+                traxbox::spec::SpecError::to_string(&e),
+                from,
+            )));
+        }
+    };
+    let mut src = match traxbox::source::AnySource::open(&spec, &profile.camera) {
+        Ok(s) => s,
+        Err(error) => {
+            return Ok(Err(PreviewSourceError::Open {
+                spec: spec_text,
+                error,
+            }))
+        }
+    };
+    if let Some(px) = args.sim_defocus {
+        match &mut src {
+            traxbox::source::AnySource::Sim { sim, .. } => sim.scene_mut().defocus_px = px,
+            _ => {
+                return Ok(Err(PreviewSourceError::DefocusNeedsSim { spec: spec_text }));
+            }
+        }
+    }
+    src.calibrate(&mut profile.camera);
+    let roles = traxbox::daemon::roles(&profile);
+    let mut pipeline = match traxbox::daemon::pipeline(&profile, src.size()) {
+        Ok(p) => p,
+        Err(e) => return Ok(Err(e.into())),
+    };
+    // A directory holds what it holds: its last frame is judged.
+    let wanted = match &src {
+        traxbox::source::AnySource::Dir(d) => args.frames.clamp(1, d.len().max(1) as u32),
+        _ => args.frames.max(1),
+    };
+    let mut grabbed = 0u32;
+    loop {
+        let frame = match src.next_frame() {
+            Ok(Some(f)) => f,
+            Ok(None) => {
+                return Ok(Err(PreviewSourceError::Ended {
+                    spec: spec_text,
+                    frames: grabbed,
+                }))
+            }
+            Err(error) => {
+                return Ok(Err(PreviewSourceError::Grab {
+                    spec: spec_text,
+                    frames: grabbed,
+                    error,
+                }))
+            }
+        };
+        grabbed += 1;
+        let report = pipeline.process(&frame.view, frame.timestamp_us)?;
+        if grabbed < wanted {
+            continue;
+        }
+        let tags: Vec<traxbox::setup::SeenTag> = report
+            .detections()
+            .iter()
+            .map(|d| traxbox::setup::SeenTag {
+                id: d.detection.id,
+                corners: d.detection.corners,
+            })
+            .collect();
+        let judged = traxbox::setup::check(&frame.view, &tags, roles);
+        let img = traxbox::setup::annotate(&frame.view, &tags, roles, &judged);
+        img.save_with_format(file, image::ImageFormat::Png)
+            .map_err(|e| {
+                anyhow!(
+                    "cannot write {}: {e}: check the directory exists and is writable",
+                    file.display()
+                )
+            })?;
+        println!(
+            "traxbox doctor --preview: frame {grabbed} of {spec_text}, written to {} ({}x{})",
+            file.display(),
+            img.width(),
+            img.height()
+        );
+        println!("{}", traxbox::setup::summary(&judged));
+        if judged.problems.is_empty() {
+            println!("no problem: the box is set up well");
+        }
+        for p in &judged.problems {
+            println!("problem: {p}");
+        }
+        return Ok(Ok(()));
+    }
+}
+
 /// Runs `traxbox doctor`; exits with an error when something must be fixed.
 pub fn main(args: DoctorArgs) -> Result<()> {
+    if let Some(file) = args.preview.clone() {
+        return match preview(&args, &file)? {
+            Ok(()) => Ok(()),
+            Err(e) => {
+                eprintln!("traxbox: error: {e}");
+                std::process::exit(NO_SOURCE_STATUS);
+            }
+        };
+    }
     let mut r = Report {
         problems: Vec::new(),
     };
