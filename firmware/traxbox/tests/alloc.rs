@@ -90,6 +90,7 @@ fn per_frame_loop_allocates_nothing() {
     let opts = Options {
         stats_period: std::time::Duration::from_millis(100),
         print_stats: false,
+        ..Options::default()
     };
     let profile = board_config::Profile::default();
     let mut daemon = Daemon::new(&profile, size, link, opts).unwrap();

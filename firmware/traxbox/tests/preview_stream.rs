@@ -144,7 +144,7 @@ fn run(
             after_done = Some(n);
         }
         // Keep roughly to the pty reader's pace.
-        if n % 8 == 0 {
+        if n.is_multiple_of(8) {
             std::thread::sleep(Duration::from_millis(2));
         }
     }
