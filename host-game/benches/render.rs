@@ -49,6 +49,8 @@ fn bench(c: &mut Criterion) {
                     debug,
                     source: "bench",
                     host: Some((60.0, 2.0)),
+                    preview: None,
+                    setup: None,
                 })
             })
         });

@@ -14,6 +14,8 @@ use std::time::{Duration, Instant};
 
 use crate::game::{ConfigError, GameConfig, GameState, Vec2};
 use crate::link::{Link, LinkState};
+use crate::preview::{GAME_PREVIEW, SETUP_PREVIEW};
+use trax_wire::PreviewRequest;
 use crate::render::{RenderError, Renderer, Scene};
 use crate::session::Session;
 use crate::sound::Sound;
@@ -60,6 +62,14 @@ pub struct RunArgs {
     /// No sound (sound plays only in builds with the `sound` feature; never when headless).
     #[arg(long)]
     pub mute: bool,
+    /// The set-up view: a large live camera preview with the box's focus, exposure and
+    /// board-tag figures and a sentence for each problem (with --headless --record DIR the
+    /// frames go to PNGs); asks the box for 320 x 240 previews as fast as the link allows.
+    #[arg(long)]
+    pub setup: bool,
+    /// Do not ask the box for camera previews (the camera view stays a schematic).
+    #[arg(long, conflicts_with = "setup")]
+    pub no_preview: bool,
 }
 
 impl RunArgs {
@@ -85,6 +95,18 @@ impl RunArgs {
             check_display()?;
         }
         Ok(())
+    }
+
+    /// The previews to ask the box for when the link opens: [`SETUP_PREVIEW`] with
+    /// `--setup`, none with `--no-preview`, else [`GAME_PREVIEW`] (the camera view).
+    pub fn preview_request(&self) -> Option<PreviewRequest> {
+        if self.setup {
+            Some(SETUP_PREVIEW)
+        } else if self.no_preview {
+            None
+        } else {
+            Some(GAME_PREVIEW)
+        }
     }
 
     /// The seed to play with: `--seed`, or a fresh one.
@@ -300,6 +322,7 @@ pub struct App {
     record: Option<PathBuf>,
     pngs: u32,
     debug: bool,
+    setup: bool,
     /// No window (a build without the `window` feature never opens one).
     #[cfg(feature = "window")]
     headless: bool,
@@ -317,11 +340,17 @@ impl App {
             record: args.record.clone(),
             pngs: 0,
             debug: args.debug_overlay,
+            setup: args.setup,
             #[cfg(feature = "window")]
             headless: args.headless,
             seconds: args.seconds,
             sound: Sound::open(!args.mute && !args.headless),
         })
+    }
+
+    /// The renderer (the last frame drawn).
+    pub fn renderer(&self) -> &Renderer {
+        &self.renderer
     }
 
     /// The session (what was played so far).
@@ -337,8 +366,14 @@ impl App {
             debug: self.debug,
             source,
             host,
+            preview: self.session.previews().latest(),
+            setup: self.session.previews().setup(),
         };
-        self.renderer.render(&scene);
+        if self.setup {
+            self.renderer.render_setup(&scene);
+        } else {
+            self.renderer.render(&scene);
+        }
     }
 
     fn print_notes(&mut self) {

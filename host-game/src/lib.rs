@@ -4,6 +4,7 @@
 //!   staleness, reconnects, recording and replay;
 //! - [`table`]: wire frames -> the tags on the board in board coordinates;
 //! - [`game`]: Train Trax rules on a fixed time step, deterministic from a seed;
+//! - [`preview`]: camera preview chunks -> the latest preview and set-up report;
 //! - [`session`]: link messages -> game ticks and the record of the games played;
 //! - [`app`]: the frame loop (window or headless, paced or stepped) shared by `trax-game`
 //!   and the demo (crate `trax-demo`, which brings the virtual box);
@@ -15,6 +16,7 @@
 pub mod app;
 pub mod game;
 pub mod link;
+pub mod preview;
 pub mod render;
 pub mod session;
 pub mod sound;

@@ -92,6 +92,7 @@ fn run(cli: Cli) -> Result<()> {
     };
     let link_cfg = LinkConfig {
         record_to: cli.run.record_stream.clone(),
+        preview: cli.run.preview_request(),
         ..LinkConfig::default()
     };
     let link = Link::open(endpoint, link_cfg)?;

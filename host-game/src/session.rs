@@ -10,6 +10,7 @@ use crate::game::{
     role_ids, tile_for_tag, ConfigError, EndCause, Event, Game, GameConfig, Phase, TagInput,
 };
 use crate::link;
+use crate::preview::{PreviewCounters, Previews};
 use crate::render::ending_label;
 use crate::table::{Applied, TableModel};
 
@@ -69,6 +70,8 @@ pub struct Summary {
     pub pngs: u32,
     /// Link counters at the end.
     pub link: Option<link::LinkCounters>,
+    /// Camera previews and set-up reports received.
+    pub previews: PreviewCounters,
 }
 
 /// Table model + game + record: the host's loop body, the same for every source.
@@ -78,6 +81,7 @@ pub struct Session {
     inputs: Vec<TagInput>,
     summary: Summary,
     notes: Vec<String>,
+    previews: Previews,
 }
 
 impl Session {
@@ -93,6 +97,7 @@ impl Session {
                 ..Summary::default()
             },
             notes: Vec::new(),
+            previews: Previews::new(),
         })
     }
 
@@ -110,9 +115,21 @@ impl Session {
                     self.apply_hello(h);
                 }
             }
-            _ => {}
+            _ => {
+                if matches!(msg, Msg::PreviewChunk(_) | Msg::Setup(_)) {
+                    if let Some(n) = self.previews.take(msg) {
+                        self.notes.push(n);
+                    }
+                    self.summary.previews = self.previews.counters();
+                }
+            }
         }
         a
+    }
+
+    /// The camera previews and set-up reports from the box (the latest of each).
+    pub fn previews(&self) -> &Previews {
+        &self.previews
     }
 
     /// The box's Hello: its tag size sets the tile (the box measured with it, so it wins

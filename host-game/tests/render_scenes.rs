@@ -23,6 +23,8 @@ fn draw(
         debug,
         source: "test",
         host: None,
+        preview: None,
+        setup: None,
     });
 }
 

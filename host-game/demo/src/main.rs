@@ -59,6 +59,8 @@ fn run(cli: Cli) -> Result<()> {
         },
         LinkConfig {
             record_to: args.record_stream.clone(),
+            // The camera view shows the simulator's real frames once the box sends previews.
+            preview: args.preview_request(),
             ..LinkConfig::default()
         },
     )?;

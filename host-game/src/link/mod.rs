@@ -23,7 +23,7 @@ use std::thread::{self, JoinHandle};
 use std::time::{Duration, Instant};
 
 use serde::Serialize;
-use trax_wire::{Config, EncodeError, Msg};
+use trax_wire::{Config, EncodeError, Msg, PreviewRequest};
 
 pub use pipeline::LinkCounters;
 use pipeline::Pipeline;
@@ -86,6 +86,9 @@ pub struct LinkConfig {
     /// Messages held for the game; a live link drops new ones when full (counted in
     /// [`LinkCounters::queue_full`]), a replay waits (default 256).
     pub queue: usize,
+    /// Sent to the box each time the port (re)opens, so previews come whenever the box is
+    /// there (default None: no previews asked for).
+    pub preview: Option<PreviewRequest>,
 }
 
 impl Default for LinkConfig {
@@ -98,6 +101,7 @@ impl Default for LinkConfig {
             record_to: None,
             log_rejections: true,
             queue: 256,
+            preview: None,
         }
     }
 }
@@ -189,6 +193,20 @@ impl Shared {
 
     fn set_writer(&self, w: Option<Writer>) {
         *self.writer.lock().unwrap_or_else(|p| p.into_inner()) = w;
+    }
+
+    /// Encodes `msg` and writes it to the port, if one is open.
+    fn send(&self, msg: &Msg) -> Result<(), SendError> {
+        if !self.writable {
+            return Err(SendError::ReadOnly);
+        }
+        let mut buf = [0u8; trax_wire::MAX_PACKET];
+        let packet = trax_wire::encode(msg, &mut buf).map_err(SendError::Encode)?;
+        let mut w = self.writer.lock().unwrap_or_else(|p| p.into_inner());
+        let w = w.as_mut().ok_or(SendError::NotConnected)?;
+        w.write_all(packet)
+            .and_then(|()| w.flush())
+            .map_err(SendError::Io)
     }
 
     fn stopped(&self) -> bool {
@@ -469,16 +487,13 @@ impl Link {
     /// Sends one message (normally a command: Ping, GetConfig, SetConfig, Start, Stop) to
     /// the board over the same port; the answer arrives through [`Link::poll`].
     pub fn send(&self, msg: &Msg) -> Result<(), SendError> {
-        if !self.shared.writable {
-            return Err(SendError::ReadOnly);
-        }
-        let mut buf = [0u8; trax_wire::MAX_PACKET];
-        let packet = trax_wire::encode(msg, &mut buf).map_err(SendError::Encode)?;
-        let mut w = self.shared.writer.lock().unwrap_or_else(|p| p.into_inner());
-        let w = w.as_mut().ok_or(SendError::NotConnected)?;
-        w.write_all(packet)
-            .and_then(|()| w.flush())
-            .map_err(SendError::Io)
+        self.shared.send(msg)
+    }
+
+    /// Asks the board for camera previews (replacing the last request); they arrive as
+    /// PreviewChunk messages through [`Link::poll`].
+    pub fn request_preview(&self, req: PreviewRequest) -> Result<(), SendError> {
+        self.send(&Msg::PreviewRequest(req))
     }
 
     /// Sends `Ping(n)`; the board answers `Pong(n)`.
@@ -624,6 +639,11 @@ fn run_serial(sink: &mut Sink, path: &Path, baud: u32) {
         ever_open = true;
         sink.pipeline.reset();
         sink.shared.set_state(LinkState::Connected);
+        if let Some(req) = config.preview {
+            if let Err(e) = sink.shared.send(&Msg::PreviewRequest(req)) {
+                eprintln!("trax link {}: preview request not sent: {e}", path.display());
+            }
+        }
         let lost = loop {
             if sink.shared.stopped() {
                 return;

@@ -1,18 +1,40 @@
-//! The camera view: the board scene projected through the box's camera, as the box sees it.
+//! The camera view: the box's camera preview with the board scene drawn over it in
+//! perspective (an AR view), or the scene alone (a schematic) until a preview arrives.
 //!
 //! Board points (mm, z into the table) go through the Board message's camera-from-board
 //! transform and the Hello intrinsics with all five distortion coefficients (the model
-//! crate's lens, the one the box measured with), then scale from the camera's image into
-//! the view's area.
+//! crate's lens, the one the box measured with) to camera pixels, then scale from the
+//! camera's image into the view's area. A preview is a downscaled copy of the camera's
+//! image, so it is stretched over the same rectangle: preview pixel (i, j) of a preview
+//! `d` times smaller covers camera pixels `d i .. d (i + 1)`.
 
 use tiny_skia::Pixmap;
 
 use super::{fill_poly, fill_rect, kind_colour, polyline, text, Area, Scene};
 use super::{BACKGROUND, BOARD, GHOST_ALPHA, JOINED, NEXT, RAIL, TRACK, TRAIN};
-use crate::game::{Presence, TrackKind, Vec2};
+use crate::game::{Presence, TagState, TrackKind, Vec2};
+use crate::preview::Preview;
 use crate::table::{rotvec_to_matrix, TableModel};
 use trax_model::board::board_to_camera;
 use trax_model::CameraModel;
+
+/// Outline colour of a tag the box sees.
+pub const TAG_SEEN: [u8; 3] = [40, 255, 60];
+/// Outline colour of a covered tag (its last pose).
+pub const TAG_OCCLUDED: [u8; 3] = [255, 170, 30];
+/// Outline colour of a tag picked up off the table.
+pub const TAG_LIFTED: [u8; 3] = [80, 200, 255];
+/// Outline colour of the board in the AR view.
+pub const BOARD_OUTLINE: [u8; 3] = [255, 60, 220];
+
+/// The outline colour of a tag in `state`.
+pub fn tag_colour(state: TagState) -> [u8; 3] {
+    match state {
+        TagState::Seen => TAG_SEEN,
+        TagState::Occluded => TAG_OCCLUDED,
+        TagState::Lifted => TAG_LIFTED,
+    }
+}
 
 /// Board mm -> camera-view pixels for one frame.
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -20,6 +42,7 @@ pub struct CameraProjection {
     r: [[f32; 3]; 3],
     t: [f32; 3],
     lens: CameraModel<f32>,
+    frame: (f32, f32),
     scale: f32,
     offset: (f32, f32),
 }
@@ -39,30 +62,58 @@ impl CameraProjection {
         if !(lens.is_valid() && h.width > 0 && h.height > 0) {
             return None;
         }
-        let scale = (area.w / f32::from(h.width)).min(area.h / f32::from(h.height));
+        let frame = (f32::from(h.width), f32::from(h.height));
+        let scale = (area.w / frame.0).min(area.h / frame.1);
         Some(Self {
             r: rotvec_to_matrix(b.camera_from_board.rotvec_rad()),
             t: b.camera_from_board.t_mm(),
             lens,
+            frame,
             scale,
             offset: (
-                area.x + (area.w - f32::from(h.width) * scale) / 2.0,
-                area.y + (area.h - f32::from(h.height) * scale) / 2.0,
+                area.x + (area.w - frame.0 * scale) / 2.0,
+                area.y + (area.h - frame.1 * scale) / 2.0,
             ),
         })
     }
 
-    /// View pixel of board point (x, y, z) (z into the table), or None behind the camera.
-    pub fn project(&self, p: [f32; 3]) -> Option<(f32, f32)> {
+    /// Camera-image pixel (full frame, as the box captures it) of board point (x, y, z)
+    /// (z into the table), or None behind the camera.
+    pub fn frame_pixel(&self, p: [f32; 3]) -> Option<(f32, f32)> {
         let c = board_to_camera(&self.r, self.t, p);
         if c[2] < 1.0 {
             return None;
         }
         let [u, v] = self.lens.project(c);
-        Some((
+        (u.is_finite() && v.is_finite()).then_some((u, v))
+    }
+
+    /// View pixel of camera-image pixel (u, v).
+    pub fn frame_to_view(&self, (u, v): (f32, f32)) -> (f32, f32) {
+        (
             self.offset.0 + u * self.scale,
             self.offset.1 + v * self.scale,
-        ))
+        )
+    }
+
+    /// View pixel of board point (x, y, z) (z into the table), or None behind the camera.
+    pub fn project(&self, p: [f32; 3]) -> Option<(f32, f32)> {
+        self.frame_pixel(p).map(|f| self.frame_to_view(f))
+    }
+
+    /// View pixels per camera pixel.
+    pub fn scale(&self) -> f32 {
+        self.scale
+    }
+
+    /// Where the camera's whole image lies in the view.
+    pub fn image_rect(&self) -> Area {
+        Area {
+            x: self.offset.0,
+            y: self.offset.1,
+            w: self.frame.0 * self.scale,
+            h: self.frame.1 * self.scale,
+        }
     }
 
     fn flat(&self, p: Vec2) -> Option<(f32, f32)> {
@@ -70,33 +121,174 @@ impl CameraProjection {
     }
 }
 
+/// One tag as the AR overlay outlines it.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct TagOutline {
+    /// Dictionary ID.
+    pub id: u16,
+    /// The box's track number.
+    pub track: u16,
+    /// Seen, occluded or lifted (the outline's colour).
+    pub state: TagState,
+    /// The outer square's corners in camera-image pixels (full frame), in the order of the
+    /// tag frame's (-s, +s), (+s, +s), (+s, -s), (-s, -s) (s = half the side).
+    pub frame_px: [(f32, f32); 4],
+    /// The same corners in view pixels.
+    pub view_px: [(f32, f32); 4],
+}
+
+/// The outline of every tag of the last Frame with a board pose: its planar pose (x, y,
+/// theta) in the board frame, its side from the Hello's tag size, projected through `proj`.
+/// A tag without a pose, or with a corner behind the camera, is left out.
+pub fn tag_outlines(table: &TableModel, proj: &CameraProjection) -> Vec<TagOutline> {
+    let Some(side) = table
+        .hello()
+        .map(|h| h.tag_size_mm)
+        .filter(|s| s.is_finite() && *s > 0.0)
+    else {
+        return Vec::new();
+    };
+    let h = side / 2.0;
+    table
+        .tags()
+        .iter()
+        .filter_map(|t| {
+            let [x, y, th] = t.planar?;
+            let pose = crate::game::Pose::new(x, y, th);
+            let mut frame_px = [(0.0, 0.0); 4];
+            for (i, (u, v)) in [(-h, h), (h, h), (h, -h), (-h, -h)].into_iter().enumerate() {
+                let b = pose.apply(Vec2::new(u, v));
+                frame_px[i] = proj.frame_pixel([b.x, b.y, 0.0])?;
+            }
+            Some(TagOutline {
+                id: t.id,
+                track: t.track,
+                state: t.state,
+                frame_px,
+                view_px: frame_px.map(|f| proj.frame_to_view(f)),
+            })
+        })
+        .collect()
+}
+
 fn project_all(proj: &CameraProjection, pts: &[Vec2]) -> Option<Vec<(f32, f32)>> {
     pts.iter().map(|p| proj.flat(*p)).collect()
 }
 
-/// Draws the camera view into `area`.
+/// Draws `pre` stretched over `rect` (nearest pixel), clipped to `clip` and the pixmap.
+pub(super) fn blit_preview(p: &mut Pixmap, rect: Area, clip: Area, pre: &Preview) {
+    let (pw, ph) = (u32::from(pre.width), u32::from(pre.height));
+    if pw == 0 || ph == 0 || rect.w <= 0.0 || rect.h <= 0.0 {
+        return;
+    }
+    let (w, h) = (p.width() as i64, p.height() as i64);
+    let x0 = rect.x.max(clip.x).max(0.0).floor() as i64;
+    let y0 = rect.y.max(clip.y).max(0.0).floor() as i64;
+    let x1 = ((rect.x + rect.w).min(clip.x + clip.w).ceil() as i64).min(w);
+    let y1 = ((rect.y + rect.h).min(clip.y + clip.h).ceil() as i64).min(h);
+    let data = p.data_mut();
+    for y in y0..y1 {
+        let sy = ((y as f32 + 0.5 - rect.y) / rect.h * ph as f32).floor();
+        if !(0.0..ph as f32).contains(&sy) {
+            continue;
+        }
+        for x in x0..x1 {
+            let sx = ((x as f32 + 0.5 - rect.x) / rect.w * pw as f32).floor();
+            if !(0.0..pw as f32).contains(&sx) {
+                continue;
+            }
+            let g = pre.at(sx as u32, sy as u32).unwrap_or(0);
+            let i = ((y * w + x) * 4) as usize;
+            data[i..i + 4].copy_from_slice(&[g, g, g, 255]);
+        }
+    }
+}
+
+/// The rectangle of `area` a preview of `pre`'s shape fills, centred.
+fn fit(area: Area, pre: &Preview) -> Area {
+    let (pw, ph) = (f32::from(pre.width), f32::from(pre.height));
+    let s = (area.w / pw).min(area.h / ph);
+    Area {
+        x: area.x + (area.w - pw * s) / 2.0,
+        y: area.y + (area.h - ph * s) / 2.0,
+        w: pw * s,
+        h: ph * s,
+    }
+}
+
+/// Draws the camera view into `area`: the AR view over the latest preview, or the
+/// schematic without one.
 pub(super) fn draw(p: &mut Pixmap, area: Area, proj: Option<&CameraProjection>, scene: &Scene<'_>) {
     fill_rect(p, area, [10, 10, 12], 255);
-    let Some(proj) = proj else {
-        text::draw(
-            p,
-            area.x as i32 + 8,
-            (area.y + area.h / 2.0) as i32,
-            1,
-            [160, 160, 160],
-            "camera view: waiting for",
-        );
-        text::draw(
-            p,
-            area.x as i32 + 8,
-            (area.y + area.h / 2.0) as i32 + 10,
-            1,
-            [160, 160, 160],
-            "the box's optics and board",
-        );
-        return;
+    let label = match (scene.preview, proj) {
+        (Some(pre), Some(proj)) => {
+            blit_preview(p, proj.image_rect(), area, pre);
+            layers(p, proj, scene, true);
+            format!("camera preview, frame {}", pre.seq)
+        }
+        (Some(pre), None) => {
+            blit_preview(p, fit(area, pre), area, pre);
+            text::draw(
+                p,
+                area.x as i32 + 8,
+                (area.y + area.h) as i32 - 14,
+                1,
+                [255, 220, 40],
+                "no overlay: waiting for the box's optics and board",
+            );
+            format!("camera preview, frame {}", pre.seq)
+        }
+        (None, Some(proj)) => {
+            fill_rect(p, area, BACKGROUND, 255);
+            layers(p, proj, scene, false);
+            "camera view (schematic: no preview yet)".into()
+        }
+        (None, None) => {
+            text::draw(
+                p,
+                area.x as i32 + 8,
+                (area.y + area.h / 2.0) as i32,
+                1,
+                [160, 160, 160],
+                "camera view: waiting for",
+            );
+            text::draw(
+                p,
+                area.x as i32 + 8,
+                (area.y + area.h / 2.0) as i32 + 10,
+                1,
+                [160, 160, 160],
+                "the box's optics and board",
+            );
+            return;
+        }
     };
-    fill_rect(p, area, BACKGROUND, 255);
+    polyline(
+        p,
+        &[
+            (area.x, area.y),
+            (area.x + area.w, area.y),
+            (area.x + area.w, area.y + area.h),
+            (area.x, area.y + area.h),
+        ],
+        true,
+        [90, 90, 100],
+        255,
+        1.0,
+    );
+    text::draw(p, area.x as i32 + 4, area.y as i32 + 4, 1, [0, 0, 0], &label);
+    text::draw(
+        p,
+        area.x as i32 + 3,
+        area.y as i32 + 3,
+        1,
+        [230, 230, 230],
+        &label,
+    );
+}
+
+/// The board scene through `proj`: filled (schematic) or outlined over a preview (`ar`).
+fn layers(p: &mut Pixmap, proj: &CameraProjection, scene: &Scene<'_>, ar: bool) {
     let game = scene.game;
     let tile = game.board.map(|g| g.tile_mm).unwrap_or(50.0);
     if let Some(c) = game
@@ -108,8 +300,12 @@ pub(super) fn draw(p: &mut Pixmap, area: Area, proj: Option<&CameraProjection>, 
             proj,
             &[c.upper_left, c.upper_right, c.lower_right, c.lower_left],
         ) {
-            fill_poly(p, &q, BOARD, 255);
-            polyline(p, &q, true, [200, 210, 200], 255, 1.5);
+            if ar {
+                polyline(p, &q, true, BOARD_OUTLINE, 230, 2.0);
+            } else {
+                fill_poly(p, &q, BOARD, 255);
+                polyline(p, &q, true, [200, 210, 200], 255, 1.5);
+            }
         }
     }
     let h = tile / 2.0;
@@ -121,8 +317,10 @@ pub(super) fn draw(p: &mut Pixmap, area: Area, proj: Option<&CameraProjection>, 
         };
         let corners =
             [(-h, -h), (h, -h), (h, h), (-h, h)].map(|(u, v)| piece.pose.apply(Vec2::new(u, v)));
-        if let Some(q) = project_all(proj, &corners) {
-            fill_poly(p, &q, kind_colour(piece.kind), alpha);
+        if !ar {
+            if let Some(q) = project_all(proj, &corners) {
+                fill_poly(p, &q, kind_colour(piece.kind), alpha);
+            }
         }
         let paths: &[(u8, u8)] = match piece.kind {
             TrackKind::Straight => &[(0, 2)],
@@ -130,6 +328,8 @@ pub(super) fn draw(p: &mut Pixmap, area: Area, proj: Option<&CameraProjection>, 
             TrackKind::Crossing | TrackKind::Random => &[(0, 2), (1, 3)],
             TrackKind::Station => &[(2, 0)],
         };
+        // Over a preview the tracks are drawn see-through, so the tags under them show.
+        let alpha = if ar { alpha.min(170) } else { alpha };
         for &(a, b) in paths {
             let seg = crate::game::Segment::new(a, b, tile);
             let n = 8;
@@ -146,6 +346,7 @@ pub(super) fn draw(p: &mut Pixmap, area: Area, proj: Option<&CameraProjection>, 
                     .zip(pts.last())
                     .map(|(a, b)| ((a.0 - b.0).hypot(a.1 - b.1) * 0.3).clamp(1.0, 12.0))
                     .unwrap_or(2.0);
+                let w = if ar { (w * 0.5).max(1.0) } else { w };
                 polyline(p, &pts, false, TRACK, alpha, w);
                 polyline(p, &pts, false, RAIL, alpha, (w * 0.2).max(1.0));
             }
@@ -197,43 +398,24 @@ pub(super) fn draw(p: &mut Pixmap, area: Area, proj: Option<&CameraProjection>, 
             fill_poly(p, &r, TRAIN, 255);
         }
     }
-    if scene.debug {
-        for t in scene.table.tags() {
-            if let Some([x, y, _]) = t.planar {
-                if let Some((u, v)) = proj.flat(Vec2::new(x, y)) {
-                    text::draw(
-                        p,
-                        u as i32 + 3,
-                        v as i32 - 3,
-                        1,
-                        [0, 255, 255],
-                        &format!("{}", t.id),
-                    );
-                }
+    if ar || scene.debug {
+        for t in tag_outlines(scene.table, proj) {
+            let rgb = tag_colour(t.state);
+            if ar {
+                polyline(p, &t.view_px, true, rgb, 255, 1.5);
             }
+            let (x, y) = t
+                .view_px
+                .iter()
+                .fold((f32::MAX, f32::MAX), |m, q| (m.0.min(q.0), m.1.min(q.1)));
+            let label = match t.state {
+                TagState::Seen => format!("{}", t.id),
+                TagState::Occluded => format!("{} occl", t.id),
+                TagState::Lifted => format!("{} lifted", t.id),
+            };
+            text::draw(p, x as i32, y as i32 - 10, 1, rgb, &label);
         }
     }
-    polyline(
-        p,
-        &[
-            (area.x, area.y),
-            (area.x + area.w, area.y),
-            (area.x + area.w, area.y + area.h),
-            (area.x, area.y + area.h),
-        ],
-        true,
-        [90, 90, 100],
-        255,
-        1.0,
-    );
-    text::draw(
-        p,
-        area.x as i32 + 4,
-        area.y as i32 + 4,
-        1,
-        [200, 200, 200],
-        "camera view",
-    );
 }
 
 #[cfg(test)]

@@ -183,7 +183,7 @@ pub(super) fn draw(p: &mut Pixmap, area: Area, board: Area, scene: &Scene<'_>) {
 }
 
 /// Splits `s` into lines of at most `cols` characters, at spaces where possible.
-fn wrap(s: &str, cols: usize) -> Vec<String> {
+pub(super) fn wrap(s: &str, cols: usize) -> Vec<String> {
     let mut out = Vec::new();
     let mut line = String::new();
     for word in s.split(' ') {

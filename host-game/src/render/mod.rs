@@ -11,13 +11,15 @@
 //! Modules, by responsibility: this file holds the layout (areas, the board view, the
 //! frame); `draw` the pixel primitives; `board` the board view's board, grid and tags;
 //! `tracks` the pieces, joins and the next connection; `train` the train and its score
-//! popup; `overlay` the debug overlay; `camera` the camera view; `hud` the side panel.
+//! popup; `overlay` the debug overlay; `camera` the camera view (the AR view over the box's preview, or a
+//! schematic); `hud` the side panel; `setup` the `--setup` view's panel.
 
 mod board;
 mod camera;
 mod draw;
 mod hud;
 mod overlay;
+mod setup;
 pub mod text;
 mod tracks;
 mod train;
@@ -28,7 +30,11 @@ use crate::game::{EndCause, GameState, TrackKind, Vec2};
 use crate::link;
 use crate::table::TableModel;
 
-pub use camera::CameraProjection;
+pub use camera::{
+    tag_colour, tag_outlines, CameraProjection, TagOutline, BOARD_OUTLINE, TAG_LIFTED,
+    TAG_OCCLUDED, TAG_SEEN,
+};
+pub use setup::{setup_lines, LineKind};
 pub(crate) use draw::{fill_poly, fill_rect, polyline};
 pub use hud::phase_line;
 
@@ -115,6 +121,10 @@ pub struct Scene<'a> {
     pub source: &'a str,
     /// Host frame rate and render time (ms), when measured.
     pub host: Option<(f32, f32)>,
+    /// The box's latest camera preview: the camera view draws over it (None: schematic).
+    pub preview: Option<&'a crate::preview::Preview>,
+    /// The box's latest set-up report (shown by the set-up view).
+    pub setup: Option<&'a trax_wire::Setup>,
 }
 
 /// A rectangle of the frame, pixels.
@@ -283,6 +293,47 @@ impl Renderer {
     /// The camera view's area.
     pub fn camera_area(&self) -> Area {
         self.camera_area
+    }
+
+    /// The area the set-up view's large preview fills (the board view's place).
+    pub fn setup_area(&self) -> Area {
+        Area {
+            x: self.board_area.x + 8.0,
+            y: self.board_area.y + 8.0,
+            w: self.board_area.w - 16.0,
+            h: self.board_area.h - 16.0,
+        }
+    }
+
+    /// The tag outlines the camera view draws for `scene` (the set-up view's when `setup`),
+    /// or none until the Hello and Board have arrived.
+    pub fn tag_outlines(&self, scene: &Scene<'_>, setup: bool) -> Vec<TagOutline> {
+        let area = if setup {
+            self.setup_area()
+        } else {
+            self.camera_area
+        };
+        CameraProjection::from_table(scene.table, area)
+            .map(|proj| tag_outlines(scene.table, &proj))
+            .unwrap_or_default()
+    }
+
+    /// Draws one frame of the set-up view (`trax-game --setup`): the camera view large
+    /// (preview and AR overlay) and the box's set-up figures and problems beside it.
+    pub fn render_setup(&mut self, scene: &Scene<'_>) {
+        self.pixmap.fill(tiny_skia::Color::from_rgba8(
+            PANEL[0], PANEL[1], PANEL[2], 255,
+        ));
+        let area = self.setup_area();
+        let proj = CameraProjection::from_table(scene.table, area);
+        camera::draw(&mut self.pixmap, area, proj.as_ref(), scene);
+        let panel = Area {
+            x: self.camera_area.x,
+            y: 8.0,
+            w: self.camera_area.w,
+            h: self.pixmap.height() as f32 - 16.0,
+        };
+        setup::draw(&mut self.pixmap, panel, scene);
     }
 
     /// Draws one frame.
