@@ -15,11 +15,11 @@ use std::time::{Duration, Instant};
 use crate::game::{ConfigError, GameConfig, GameState, Vec2};
 use crate::link::{Link, LinkState};
 use crate::preview::{GAME_PREVIEW, SETUP_PREVIEW};
-use trax_wire::PreviewRequest;
 use crate::render::{RenderError, Renderer, Scene};
 use crate::session::Session;
 use crate::sound::Sound;
 use crate::table::Applied;
+use trax_wire::PreviewRequest;
 
 /// Frame size of the window and the recorded PNGs (px).
 pub const SIZE: (u32, u32) = (1024, 640);

@@ -330,8 +330,13 @@ fn setup_view_shows_the_preview_large_and_names_a_missing_board_tag() {
     assert!(text.contains(&format!("- {sentence}").as_str()), "{text:?}");
     assert!(text.contains(&"board tag lower-right: MISSING"), "{text:?}");
     assert!(text.contains(&"board tag upper-left: visible"), "{text:?}");
-    assert!(text.contains(&"focus: edge blur 3.10 px (sharp under 1.80)"), "{text:?}");
-    assert!(text.iter().any(|l| l.contains("the camera is out of focus")));
+    assert!(
+        text.contains(&"focus: edge blur 3.10 px (sharp under 1.80)"),
+        "{text:?}"
+    );
+    assert!(text
+        .iter()
+        .any(|l| l.contains("the camera is out of focus")));
     assert!(text.contains(&"tags seen: 5"), "{text:?}");
     assert!(lines
         .iter()
@@ -363,7 +368,10 @@ fn setup_view_shows_the_preview_large_and_names_a_missing_board_tag() {
         }
     }
     let share = f64::from(same) / f64::from(n);
-    eprintln!("setup view: {:.1} % of the preview's pixels shown unchanged", share * 100.0);
+    eprintln!(
+        "setup view: {:.1} % of the preview's pixels shown unchanged",
+        share * 100.0
+    );
     assert!(share > 0.9, "{share}");
     // The overlay in the big view is within 2 px too.
     assert!(worst_corner_error(&r.tag_outlines(&sc, true)) < 2.0);

@@ -232,3 +232,51 @@ fn stale_after_a_second_without_frames_then_connected_again() {
     recv_until(&link, Duration::from_secs(2), |m| seq_of(m) == Some(6));
     assert_eq!(link.state(), LinkState::Connected);
 }
+
+#[test]
+fn preview_request_is_sent_on_connect_and_chunks_become_the_sessions_preview() {
+    let (mut master, path) = open_pair();
+    let mut cfg = quiet();
+    cfg.preview = Some(host_game::preview::SETUP_PREVIEW);
+    let link = Link::open(
+        Endpoint::Serial {
+            path: path.into(),
+            baud: 115_200,
+        },
+        cfg,
+    )
+    .unwrap();
+    wait_state(&link, LinkState::Connected, Duration::from_secs(2));
+    // The first thing the box hears is the request.
+    let mut d = Decoder::new();
+    let mut buf = [0u8; 64];
+    let mut cmd = None;
+    while cmd.is_none() {
+        let n = std::io::Read::read(&mut master, &mut buf).expect("the request packet");
+        cmd = d.feed(&buf[..n]).next();
+    }
+    assert_eq!(
+        cmd,
+        Some(Ok(Msg::PreviewRequest(host_game::preview::SETUP_PREVIEW)))
+    );
+    // A 160 x 120 preview in chunks between Frames reaches the session whole.
+    let img: Vec<u8> = (0..160 * 120).map(|i| ((i / 160) * 2) as u8).collect();
+    let mut enc = trax_wire::PreviewEncoder::new(img.clone(), 160, 120, 3, 9).unwrap();
+    let mut seq = 0;
+    while let Some(c) = enc.next_chunk() {
+        write_all(&mut master, &packet(&Msg::PreviewChunk(c)));
+        write_all(&mut master, &packet(&frame(seq)));
+        seq += 1;
+    }
+    let mut session =
+        host_game::session::Session::new(host_game::game::GameConfig::default()).unwrap();
+    recv_until(&link, Duration::from_secs(5), |m| {
+        session.take(m);
+        seq_of(m) == Some(seq - 1)
+    });
+    let p = session.previews().latest().expect("the preview");
+    assert_eq!((p.width, p.height, p.seq), (160, 120, 9));
+    assert_eq!(p.pixels, img);
+    assert_eq!(session.summary().previews.complete, 1);
+    assert_eq!(session.summary().previews.lost, 0);
+}

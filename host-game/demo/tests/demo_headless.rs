@@ -156,3 +156,77 @@ fn demo_reads_the_profile_and_the_box_hello_overrides_its_tag_size() {
     let rows = s["board"]["rows"].as_u64().unwrap_or(0);
     assert!((6..=7).contains(&cols) && (4..=5).contains(&rows), "{s}");
 }
+
+/// Runs `trax-demo --setup --headless --seconds N --record DIR`; its summary and PNGs.
+fn setup_run(seconds: &str, tag: &str) -> (serde_json::Value, Vec<std::path::PathBuf>, String) {
+    let dir = std::env::temp_dir().join(format!("trax-demo-{tag}-{}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&dir);
+    let out = bin()
+        .args([
+            "--setup",
+            "--headless",
+            "--seed",
+            "3",
+            "--seconds",
+            seconds,
+            "--record",
+        ])
+        .arg(&dir)
+        .output()
+        .unwrap();
+    let err = String::from_utf8_lossy(&out.stderr).to_string();
+    assert!(out.status.success(), "{err}");
+    let s: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(dir.join("summary.json")).unwrap()).unwrap();
+    let mut pngs: Vec<_> = std::fs::read_dir(&dir)
+        .unwrap()
+        .flatten()
+        .map(|e| e.path())
+        .filter(|p| p.extension().is_some_and(|x| x == "png"))
+        .collect();
+    pngs.sort();
+    let keep = std::env::temp_dir().join(format!("trax-demo-{tag}-last.png"));
+    if let Some(last) = pngs.last() {
+        let _ = std::fs::copy(last, &keep);
+    }
+    let _ = std::fs::remove_dir_all(&dir);
+    (s, pngs, err)
+}
+
+#[test]
+fn setup_view_runs_headless_and_records_pngs() {
+    // Without a box that answers PreviewRequest the view waits for a preview and says so;
+    // the run, its frames and its PNGs are those of the game.
+    let (s, pngs, err) = setup_run("4", "setup");
+    assert_eq!(s["frames"], 120, "{s}");
+    assert_eq!(s["link"]["rejected_crc"], 0, "{s}");
+    assert_eq!(s["link"]["rejected_malformed"], 0, "{s}");
+    assert!(s["previews"]["complete"].is_u64(), "{s}");
+    assert_eq!(pngs.len(), 3, "{pngs:?}");
+    assert!(!err.contains("panicked"), "{err}");
+}
+
+#[test]
+#[ignore = "needs the daemon to answer PreviewRequest (issue 16, box side: firmware/traxbox)"]
+fn setup_view_shows_the_simulators_real_frame_through_the_virtual_box() {
+    let (s, pngs, _) = setup_run("20", "setup-e2e");
+    assert!(s["previews"]["complete"].as_u64().unwrap() >= 1, "{s}");
+    assert!(s["previews"]["setups"].as_u64().unwrap() >= 1, "{s}");
+    // The last PNG's large preview is the sim frame (grey table, dark tags), not the
+    // schematic's background colour.
+    let img = image::open(pngs.last().unwrap()).unwrap().to_rgb8();
+    let (mut grey, mut schematic, mut n) = (0u32, 0u32, 0u32);
+    for y in 80..560 {
+        for x in 20..650 {
+            let p = img.get_pixel(x, y).0;
+            n += 1;
+            grey += u32::from(p[0] == p[1] && p[1] == p[2] && p[0] > 100);
+            schematic += u32::from(p == host_game::render::BACKGROUND);
+        }
+    }
+    assert!(
+        f64::from(grey) / f64::from(n) > 0.5,
+        "{grey} of {n} table-grey pixels"
+    );
+    assert_eq!(schematic, 0);
+}

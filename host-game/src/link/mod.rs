@@ -641,7 +641,10 @@ fn run_serial(sink: &mut Sink, path: &Path, baud: u32) {
         sink.shared.set_state(LinkState::Connected);
         if let Some(req) = config.preview {
             if let Err(e) = sink.shared.send(&Msg::PreviewRequest(req)) {
-                eprintln!("trax link {}: preview request not sent: {e}", path.display());
+                eprintln!(
+                    "trax link {}: preview request not sent: {e}",
+                    path.display()
+                );
             }
         }
         let lost = loop {

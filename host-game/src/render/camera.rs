@@ -217,13 +217,19 @@ fn fit(area: Area, pre: &Preview) -> Area {
 }
 
 /// Draws the camera view into `area`: the AR view over the latest preview, or the
-/// schematic without one.
-pub(super) fn draw(p: &mut Pixmap, area: Area, proj: Option<&CameraProjection>, scene: &Scene<'_>) {
+/// schematic without one (with the tags outlined too when `outline_tags`).
+pub(super) fn draw(
+    p: &mut Pixmap,
+    area: Area,
+    proj: Option<&CameraProjection>,
+    scene: &Scene<'_>,
+    outline_tags: bool,
+) {
     fill_rect(p, area, [10, 10, 12], 255);
     let label = match (scene.preview, proj) {
         (Some(pre), Some(proj)) => {
             blit_preview(p, proj.image_rect(), area, pre);
-            layers(p, proj, scene, true);
+            layers(p, proj, scene, true, true);
             format!("camera preview, frame {}", pre.seq)
         }
         (Some(pre), None) => {
@@ -240,7 +246,7 @@ pub(super) fn draw(p: &mut Pixmap, area: Area, proj: Option<&CameraProjection>, 
         }
         (None, Some(proj)) => {
             fill_rect(p, area, BACKGROUND, 255);
-            layers(p, proj, scene, false);
+            layers(p, proj, scene, false, outline_tags);
             "camera view (schematic: no preview yet)".into()
         }
         (None, None) => {
@@ -276,7 +282,14 @@ pub(super) fn draw(p: &mut Pixmap, area: Area, proj: Option<&CameraProjection>, 
         255,
         1.0,
     );
-    text::draw(p, area.x as i32 + 4, area.y as i32 + 4, 1, [0, 0, 0], &label);
+    text::draw(
+        p,
+        area.x as i32 + 4,
+        area.y as i32 + 4,
+        1,
+        [0, 0, 0],
+        &label,
+    );
     text::draw(
         p,
         area.x as i32 + 3,
@@ -287,8 +300,9 @@ pub(super) fn draw(p: &mut Pixmap, area: Area, proj: Option<&CameraProjection>, 
     );
 }
 
-/// The board scene through `proj`: filled (schematic) or outlined over a preview (`ar`).
-fn layers(p: &mut Pixmap, proj: &CameraProjection, scene: &Scene<'_>, ar: bool) {
+/// The board scene through `proj`: filled (schematic) or outlined over a preview (`ar`);
+/// the tags outlined when `outline` (their IDs also with the debug overlay).
+fn layers(p: &mut Pixmap, proj: &CameraProjection, scene: &Scene<'_>, ar: bool, outline: bool) {
     let game = scene.game;
     let tile = game.board.map(|g| g.tile_mm).unwrap_or(50.0);
     if let Some(c) = game
@@ -398,10 +412,10 @@ fn layers(p: &mut Pixmap, proj: &CameraProjection, scene: &Scene<'_>, ar: bool) 
             fill_poly(p, &r, TRAIN, 255);
         }
     }
-    if ar || scene.debug {
+    if outline || scene.debug {
         for t in tag_outlines(scene.table, proj) {
             let rgb = tag_colour(t.state);
-            if ar {
+            if outline {
                 polyline(p, &t.view_px, true, rgb, 255, 1.5);
             }
             let (x, y) = t

@@ -34,9 +34,9 @@ pub use camera::{
     tag_colour, tag_outlines, CameraProjection, TagOutline, BOARD_OUTLINE, TAG_LIFTED,
     TAG_OCCLUDED, TAG_SEEN,
 };
-pub use setup::{setup_lines, LineKind};
 pub(crate) use draw::{fill_poly, fill_rect, polyline};
 pub use hud::phase_line;
+pub use setup::{setup_lines, LineKind};
 
 /// Table (outside the board) colour.
 pub const BACKGROUND: [u8; 3] = [34, 40, 38];
@@ -326,7 +326,7 @@ impl Renderer {
         ));
         let area = self.setup_area();
         let proj = CameraProjection::from_table(scene.table, area);
-        camera::draw(&mut self.pixmap, area, proj.as_ref(), scene);
+        camera::draw(&mut self.pixmap, area, proj.as_ref(), scene, true);
         let panel = Area {
             x: self.camera_area.x,
             y: 8.0,
@@ -344,7 +344,13 @@ impl Renderer {
         self.view = self.fit_view(scene);
         self.draw_board_view(scene);
         let proj = CameraProjection::from_table(scene.table, self.camera_area);
-        camera::draw(&mut self.pixmap, self.camera_area, proj.as_ref(), scene);
+        camera::draw(
+            &mut self.pixmap,
+            self.camera_area,
+            proj.as_ref(),
+            scene,
+            false,
+        );
         hud::draw(&mut self.pixmap, self.hud_area, self.board_area, scene);
     }
 

@@ -41,8 +41,7 @@ pub fn setup_lines(setup: Option<&Setup>, have_preview: bool) -> Vec<(LineKind, 
     if !have_preview {
         out.push((
             LineKind::Note,
-            "no camera preview yet: the box sends one when asked (traxbox with previews)"
-                .into(),
+            "no camera preview yet: the box sends one when asked (traxbox with previews)".into(),
         ));
     }
     let Some(s) = setup else {
@@ -68,10 +67,7 @@ pub fn setup_lines(setup: Option<&Setup>, have_preview: bool) -> Vec<(LineKind, 
         )),
         None => out.push((LineKind::Bad, "focus: no tags to judge it on".into())),
     }
-    let paper = s
-        .paper
-        .map(|p| format!(", paper {p}"))
-        .unwrap_or_default();
+    let paper = s.paper.map(|p| format!(", paper {p}")).unwrap_or_default();
     out.push((
         LineKind::Note,
         format!(
