@@ -263,3 +263,85 @@ fn profile_errors_name_the_file_and_the_key() {
     );
     let _ = std::fs::remove_dir_all(&dir);
 }
+
+#[test]
+fn setup_view_of_a_replay_writes_the_preview_and_the_problem_sentences_to_pngs() {
+    // A stream with one Frame, a 320 x 240 preview (a vertical gradient) and a Setup
+    // saying the lower-right board tag is out of view, as `--setup` would receive it.
+    use trax_wire::{BoardCorner, Msg, Setup, SetupProblem};
+    let mut bytes = Vec::new();
+    let f = Msg::Frame(trax_wire::Frame {
+        seq: 0,
+        capture_us: 0,
+        processing_us: 1000,
+        tags: trax_wire::heapless::Vec::new(),
+    });
+    trax_wire::write_msg(&mut bytes, &f).unwrap();
+    let img: Vec<u8> = (0..320 * 240)
+        .map(|i| (20 + (i / 320) * 200 / 240) as u8)
+        .collect();
+    let mut enc = trax_wire::PreviewEncoder::new(img.clone(), 320, 240, 1, 0).unwrap();
+    while let Some(c) = enc.next_chunk() {
+        trax_wire::write_msg(&mut bytes, &Msg::PreviewChunk(c)).unwrap();
+    }
+    let mut problems = trax_wire::heapless::Vec::new();
+    let _ = problems.push(SetupProblem::BoardTagMissing {
+        corner: BoardCorner::LowerRight,
+        id: 2,
+    });
+    let setup = Setup {
+        seq: 0,
+        blur_centi_px: Some(90),
+        clipped_white_permille: 0,
+        clipped_black_permille: 0,
+        p99: 215,
+        paper: None,
+        histogram_permille: [62; 16],
+        board_seen: [true, true, false],
+        tags_seen: 2,
+        problems,
+    };
+    trax_wire::write_msg(&mut bytes, &Msg::Setup(setup)).unwrap();
+    let dir = std::env::temp_dir().join(format!("trax-setup-replay-{}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&dir);
+    std::fs::create_dir_all(&dir).unwrap();
+    let path = dir.join("raw.bin");
+    std::fs::write(&path, &bytes).unwrap();
+    let rec = dir.join("rec");
+    let out = bin()
+        .args(["--setup", "--headless", "--replay"])
+        .arg(&path)
+        .arg("--record")
+        .arg(&rec)
+        .output()
+        .unwrap();
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let s: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(rec.join("summary.json")).unwrap()).unwrap();
+    assert_eq!(s["previews"]["complete"], 1, "{s}");
+    assert_eq!(s["previews"]["setups"], 1, "{s}");
+    let png = image::open(rec.join("frame-0000.png")).unwrap().to_rgb8();
+    let _ = std::fs::remove_dir_all(&dir);
+    // Without optics the preview fills the set-up area by its own shape (8, 72.5, 660 x
+    // 495 of a 1024 x 640 frame): the gradient shows row for row.
+    let mut worst = 0i32;
+    for j in (10..230).step_by(20) {
+        let y = 72.5 + (j as f32 + 0.5) * 495.0 / 240.0;
+        let p = png.get_pixel(338, y as u32).0;
+        let want = img[j * 320 + 160];
+        assert!(p[0] == p[1] && p[1] == p[2], "{p:?}");
+        worst = worst.max((i32::from(p[0]) - i32::from(want)).abs());
+    }
+    assert!(worst <= 1, "grey off by {worst}");
+    // The problem's sentence is drawn in the problem colour (the HUD's NEXT yellow) in
+    // the panel.
+    let yellow = (680..1024)
+        .flat_map(|x| (0..640).map(move |y| (x, y)))
+        .filter(|&(x, y)| png.get_pixel(x, y).0 == host_game::render::NEXT)
+        .count();
+    assert!(yellow > 500, "{yellow} sentence pixels");
+}
