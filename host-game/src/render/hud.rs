@@ -94,6 +94,20 @@ pub(super) fn draw(p: &mut Pixmap, area: Area, board: Area, scene: &Scene<'_>) {
         ),
     );
     y += 10;
+    if let Some(pre) = scene.preview {
+        text::draw(
+            p,
+            x,
+            y,
+            1,
+            grey,
+            &format!(
+                "camera preview {} x {} of frame {}",
+                pre.width, pre.height, pre.seq
+            ),
+        );
+        y += 10;
+    }
     if let Some((fps, ms)) = scene.host {
         text::draw(
             p,
