@@ -94,6 +94,20 @@ pub(super) fn draw(p: &mut Pixmap, area: Area, board: Area, scene: &Scene<'_>) {
         ),
     );
     y += 10;
+    if let Some(pre) = scene.preview {
+        text::draw(
+            p,
+            x,
+            y,
+            1,
+            grey,
+            &format!(
+                "camera preview {} x {} of frame {}",
+                pre.width, pre.height, pre.seq
+            ),
+        );
+        y += 10;
+    }
     if let Some((fps, ms)) = scene.host {
         text::draw(
             p,
@@ -183,7 +197,7 @@ pub(super) fn draw(p: &mut Pixmap, area: Area, board: Area, scene: &Scene<'_>) {
 }
 
 /// Splits `s` into lines of at most `cols` characters, at spaces where possible.
-fn wrap(s: &str, cols: usize) -> Vec<String> {
+pub(super) fn wrap(s: &str, cols: usize) -> Vec<String> {
     let mut out = Vec::new();
     let mut line = String::new();
     for word in s.split(' ') {
