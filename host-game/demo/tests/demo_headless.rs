@@ -195,8 +195,8 @@ fn setup_run(seconds: &str, tag: &str) -> (serde_json::Value, Vec<std::path::Pat
 
 #[test]
 fn setup_view_runs_headless_and_records_pngs() {
-    // Without a box that answers PreviewRequest the view waits for a preview and says so;
-    // the run, its frames and its PNGs are those of the game.
+    // 4 s are too short for a 320 x 240 preview (about 12 s at 115200 baud): the view waits
+    // for one and says so; the run, its frames and its PNGs are those of the game.
     let (s, pngs, err) = setup_run("4", "setup");
     assert_eq!(s["frames"], 120, "{s}");
     assert_eq!(s["link"]["rejected_crc"], 0, "{s}");
@@ -207,14 +207,15 @@ fn setup_view_runs_headless_and_records_pngs() {
 }
 
 #[test]
-#[ignore = "needs the daemon to answer PreviewRequest (issue 16, box side: firmware/traxbox)"]
 fn setup_view_shows_the_simulators_real_frame_through_the_virtual_box() {
-    let (s, pngs, _) = setup_run("20", "setup-e2e");
+    let (s, _, _) = setup_run("20", "setup-e2e");
     assert!(s["previews"]["complete"].as_u64().unwrap() >= 1, "{s}");
     assert!(s["previews"]["setups"].as_u64().unwrap() >= 1, "{s}");
     // The last PNG's large preview is the sim frame (grey table, dark tags), not the
     // schematic's background colour.
-    let img = image::open(pngs.last().unwrap()).unwrap().to_rgb8();
+    // setup_run keeps a copy of the last PNG (the run's directory is removed).
+    let last = std::env::temp_dir().join("trax-demo-setup-e2e-last.png");
+    let img = image::open(&last).unwrap().to_rgb8();
     let (mut grey, mut schematic, mut n) = (0u32, 0u32, 0u32);
     for y in 80..560 {
         for x in 20..650 {
