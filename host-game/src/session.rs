@@ -15,8 +15,9 @@ use crate::render::ending_label;
 use crate::table::{Applied, TableModel};
 
 /// The dictionary a profile's tag IDs are indices into: the project's printed tags
-/// (TAG-SPEC). A box reporting another family in its Hello gets a note.
-pub const ROLES_FAMILY: &str = "trax9";
+/// (docs/tag-spec.md, defined once in trax-model). A box reporting another family in its
+/// Hello gets a note.
+pub const ROLES_FAMILY: &str = trax_model::dictionary::FAMILY;
 
 /// One game as summary.json records it.
 #[derive(Clone, Debug, PartialEq, Serialize)]

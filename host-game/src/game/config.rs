@@ -231,7 +231,7 @@ impl GameConfig {
 impl GameConfig {
     /// This configuration with the `[tags]` and `[game]` sections of a board-config profile:
     /// roles, start trigger, start hold, deck, extra tracks and carry time. The tile is one
-    /// card: the printed tag plus its quiet zone on both sides (TAG-SPEC: 5 mm for 50 mm),
+    /// card: the printed tag plus its quiet zone on both sides (docs/tag-spec.md: 5 mm for 50 mm),
     /// so cards laid edge to edge join. Checked with [`GameConfig::validate`].
     pub fn with_profile(mut self, p: &board_config::Profile) -> Result<Self, ConfigError> {
         self.roles = p.tags.clone();
@@ -257,7 +257,7 @@ impl GameConfig {
 }
 
 /// The tile side (mm) for a printed tag side: the tag and a quiet zone of a tenth of its
-/// side on each end (TAG-SPEC: 5 mm around a 50 mm tag, so 60 mm).
+/// side on each end (docs/tag-spec.md: 5 mm around a 50 mm tag, so 60 mm).
 pub fn tile_for_tag(tag_mm: f32) -> f32 {
     // Times 6, then divided by 5: exact for whole millimetres (1.2 is not a binary fraction).
     tag_mm * 6.0 / 5.0
