@@ -218,6 +218,8 @@ fn focus(view: &GrayView, tags: &[SeenTag]) -> Focus {
     }
 }
 
+/// Most samples in one edge profile (10 px each way at 4 samples per pixel).
+const PROFILE_LEN: usize = 81;
 /// Samples per pixel along an edge profile.
 const PROFILE_STEP: f32 = 0.25;
 
@@ -234,7 +236,7 @@ fn edge_blur(view: &GrayView, t: &SeenTag) -> Option<f32> {
         return None;
     }
     let n = (2.0 * reach / PROFILE_STEP) as usize + 1;
-    let mut profile = [0f32; 81];
+    let mut profile = [0f32; PROFILE_LEN];
     let n = n.min(profile.len());
     let mut count = 0u32;
     let c = centre(t);
@@ -251,7 +253,7 @@ fn edge_blur(view: &GrayView, t: &SeenTag) -> Option<f32> {
         // Along the side away from the corners and from the slot (the middle 36 %).
         for s in [0.14f32, 0.2, 0.26, 0.74, 0.8, 0.86] {
             let base = [a[0] + (b[0] - a[0]) * s, a[1] + (b[1] - a[1]) * s];
-            let mut row = [0f32; 81];
+            let mut row = [0f32; PROFILE_LEN];
             let mut ok = true;
             for (i, r) in row.iter_mut().enumerate().take(n) {
                 let d = -reach + i as f32 * PROFILE_STEP;
@@ -283,6 +285,7 @@ fn edge_blur(view: &GrayView, t: &SeenTag) -> Option<f32> {
 /// Least-squares fit of `a + b * Phi(d / sigma)` over sigma (grid, then refined); `None`
 /// when the profile has no contrast.
 fn fit_step(profile: &[f32], reach: f32) -> Option<f32> {
+    let profile = &profile[..profile.len().min(PROFILE_LEN)];
     let lo = profile.iter().cloned().fold(f32::MAX, f32::min);
     let hi = profile.iter().cloned().fold(f32::MIN, f32::max);
     if hi - lo < 8.0 {
@@ -292,9 +295,11 @@ fn fit_step(profile: &[f32], reach: f32) -> Option<f32> {
         // Linear least squares for a and b given the step shape.
         let (mut sx, mut sy, mut sxx, mut sxy) = (0f32, 0f32, 0f32, 0f32);
         let m = profile.len() as f32;
-        let shape: Vec<f32> = (0..profile.len())
-            .map(|i| phi((-reach + i as f32 * PROFILE_STEP) / sigma))
-            .collect();
+        let mut shape = [0f32; PROFILE_LEN];
+        for (i, x) in shape.iter_mut().enumerate().take(profile.len()) {
+            *x = phi((-reach + i as f32 * PROFILE_STEP) / sigma);
+        }
+        let shape = &shape[..profile.len()];
         for (x, y) in shape.iter().zip(profile) {
             sx += x;
             sy += y;
