@@ -193,8 +193,9 @@ impl Domain {
             l.full_well_e = (s_paper / (sigma_s * sigma_s)).clamp(50.0, 20000.0);
             l.read_noise_e = rng.range(0.5, 2.0);
         }
-        if rng.f64() < self.gloss_chance {
-            let t = &scene.tags[(rng.next_u64() % scene.tags.len().max(1) as u64) as usize];
+        // A highlight sits near a tag; a table without tags has none.
+        if rng.f64() < self.gloss_chance && !scene.tags.is_empty() {
+            let t = &scene.tags[(rng.next_u64() % scene.tags.len() as u64) as usize];
             scene.gloss = Some(Gloss {
                 center_mm: [
                     t.x_mm + rng.range(-30.0, 30.0),

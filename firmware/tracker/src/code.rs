@@ -17,8 +17,11 @@ pub use trax_model::dictionary::{
 
 /// Unit-square position of the slot centre line (20 mm from the centre of a 50 mm tag).
 const SLOT_T: f32 = UNIT_SLOT_T;
-/// Positions across the slot's length (the slot spans 0.32..0.68).
-const SLOT_POS: [f32; 5] = [0.38, 0.44, 0.5, 0.56, 0.62];
+/// Positions across the slot's length (the slot spans 0.32..0.68): every 0.03, so that a
+/// thin slot in a noisy frame is judged on the mean of eleven samples.
+const SLOT_POS: [f32; 11] = [
+    0.35, 0.38, 0.41, 0.44, 0.47, 0.5, 0.53, 0.56, 0.59, 0.62, 0.65,
+];
 
 /// Where the orientation slot is: the side (0..4, side k runs from corner k to k + 1) and how
 /// clearly (slot level 0 = ink, 1 = paper, for the best and the second best side).

@@ -357,6 +357,12 @@ impl<'a> Detector<'a> {
 /// Bow (sagitta, pixels) below which a side is fitted as a straight line in the raw frame.
 const MIN_BOW_PX: f32 = 0.1;
 
+/// A tag below `min_tag_contrast` but above this share of it is read when its code is exact
+/// and clear (tuned on the tuning seeds' dim scenes).
+const FAINT_SHARE: f32 = 0.6;
+/// How far from the ink/paper midpoint every cell of a faint tag must read (0..0.5).
+const FAINT_MARGIN: f32 = 0.25;
+
 /// How far the lens bows the sides of quad `q` off straight, in pixels: the sagitta of a side
 /// as long as the quad's longest, at the quad's distance from the principal point, from the
 /// radial terms' curvature (d^2/dr^2 of k1 r^3 + k2 r^5 + k3 r^7).
@@ -469,9 +475,12 @@ fn decode(
     quad::check_shape(&q).ok()?;
     let sampler = TagSampler::new(levels, &q)?;
     let contrast = sampler.contrast();
-    if contrast < min_contrast || sampler.border_error > 0.55 {
+    // A faint tag (a dim room, a weak print) is read only if its code reads exactly and
+    // every cell stands clear of the midpoint; down to FAINT_SHARE of the contrast limit.
+    if contrast < min_contrast * FAINT_SHARE || sampler.border_error > 0.55 {
         return None;
     }
+    let faint = contrast < min_contrast;
     let slot = code::find_slot(&sampler)?;
     // Where the slot is large enough to survive thresholding (about 2 px wide), it must
     // also be a hole of the right size in the border band. The thesis took tag/hole area
@@ -497,6 +506,9 @@ fn decode(
     let word = code::read_word(&sampler, slot.side);
     let m = code::lookup(word.bits, params.max_bit_errors as u32)?;
     if !word.accepts(&m, code::code_of(m.id)?, 0.15) {
+        return None;
+    }
+    if faint && (m.bit_errors > 0 || word.min_margin < FAINT_MARGIN) {
         return None;
     }
     let k = slot.side;

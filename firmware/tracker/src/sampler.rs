@@ -101,6 +101,8 @@ pub const BAND: f32 = 0.1;
 /// clear of the blurred edge even on small tags).
 pub const QUIET: f32 = 0.07;
 
+/// Spacing along the side of the three samples averaged into each ink or paper sample.
+const ALONG: f32 = 0.05;
 /// Positions along a side where ink (band) samples are taken, clear of the slot.
 const BAND_POS: [f32; 4] = [0.12, 0.24, 0.76, 0.88];
 /// Positions along a side where paper (quiet zone) samples are taken.
@@ -139,15 +141,25 @@ impl<'v, 'a> TagSampler<'v, 'a> {
         let mut paper = [[0.0f32; 3]; 20];
         let mut ni = 0;
         let mut np = 0;
+        // Each ink and paper sample is the mean of three along the side: in a dim, noisy
+        // frame single samples bend the planes, and the corners' contrast with them.
+        let mean3 = |k: usize, u: f32, t: f32| -> f32 {
+            let mut acc = 0.0;
+            for du in [-ALONG, 0.0, ALONG] {
+                let (s, t) = rot(k, u + du, t);
+                acc += sample(view, &map, s, t);
+            }
+            acc / 3.0
+        };
         for k in 0..4 {
             for &u in &BAND_POS {
                 let (s, t) = rot(k, u, BAND);
-                ink[ni] = [s, t, sample(view, &map, s, t)];
+                ink[ni] = [s, t, mean3(k, u, BAND)];
                 ni += 1;
             }
             for &u in &QUIET_POS {
                 let (s, t) = rot(k, u, -QUIET);
-                paper[np] = [s, t, sample(view, &map, s, t)];
+                paper[np] = [s, t, mean3(k, u, -QUIET)];
                 np += 1;
             }
         }

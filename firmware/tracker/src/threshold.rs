@@ -202,6 +202,9 @@ const CLIP_BLACK: u8 = 16;
 /// Flat tiles at or above this level are taken as saturated.
 const CLIP_WHITE: u8 = 250;
 
+/// A neighbourhood whose darkest level is at least this share of its brightest is split at
+/// the middle whatever `split_percent` says (tuned on the tuning seeds: 20-30 all did as well).
+const SHALLOW_RANGE_PERCENT: u16 = 25;
 /// Marks a tile without enough contrast to set its own threshold.
 const NO_THRESHOLD: u16 = u16::MAX;
 
@@ -528,8 +531,18 @@ impl<'a> Thresholder<'a> {
                         }
                     } else {
                         // Below the middle only where the contrast stands well clear of the
-                        // noise: with heavy noise the ink's own spread needs the middle.
-                        let at = if d >= 4 * noise.max(1) { split } else { 50 };
+                        // noise (with heavy noise the ink's own spread needs the middle), and
+                        // only where the range is deep: ink beside lit paper, or a shadow edge
+                        // whose shaded paper sits low in the range. Where the darkest level
+                        // is still a good fraction of the brightest (a dim room, or the thin
+                        // blurred border of a small tag that never reaches full ink) the
+                        // middle keeps that border whole.
+                        let deep = (lo as u16) * 100 < hi as u16 * SHALLOW_RANGE_PERCENT;
+                        let at = if d >= 4 * noise.max(1) && deep {
+                            split
+                        } else {
+                            50
+                        };
                         lo as u16 + (d * at).div_ceil(100)
                     }
                 } else {

@@ -216,3 +216,50 @@ fn yuyv_frames_give_the_same_tags_as_grey() {
     assert_eq!(a.len(), 2);
     assert_eq!(a, b);
 }
+
+/// Frames with no tag in them report none: tables of every randomised room (wood grain,
+/// hot spots, shadows, dim noise, JPEG blocks) and pure noise at dim and mid levels. The
+/// faint-tag rule (a code read below the contrast limit) must not turn noise into tags.
+#[test]
+fn frames_without_tags_report_none() {
+    let mut r = Renderer::new(W, H).unwrap();
+    let mut det =
+        Detector::boxed(W, H, Params::default(), Limits::default()).expect("tracker storage");
+    let mut frames = 0;
+    for scenario in Scenario::ALL {
+        for k in 0..6u64 {
+            let seed = 9_000_017 + 7_919 * k + 104_729 * scenario as u64;
+            let scene = trax_sim::Domain::default()
+                .scene(seed, scenario, 0, W, H)
+                .expect("scene");
+            r.render(&scene, seed).unwrap();
+            let view = GrayView::grey(r.pixels(), W, H).unwrap();
+            let found = det.detect(&view).unwrap();
+            assert!(
+                found.is_empty(),
+                "{} seed {seed}: {found:?}",
+                scenario.name()
+            );
+            frames += 1;
+        }
+    }
+    // Noise: a small LCG, uniform around a mean, at the levels of a dim room and a lit one.
+    let mut state = 0x2545_f491_4f6c_dd1du64;
+    let mut px = vec![0u8; W * H];
+    for (mean, spread) in [(30u32, 12u32), (35, 24), (120, 60), (128, 255)] {
+        for _ in 0..3 {
+            for p in px.iter_mut() {
+                state = state
+                    .wrapping_mul(6_364_136_223_846_793_005)
+                    .wrapping_add(1_442_695_040_888_963_407);
+                let u = (state >> 33) as u32 % (spread + 1);
+                *p = (mean + u).saturating_sub(spread / 2).min(255) as u8;
+            }
+            let view = GrayView::grey(&px, W, H).unwrap();
+            let found = det.detect(&view).unwrap();
+            assert!(found.is_empty(), "noise {mean}+-{}: {found:?}", spread / 2);
+            frames += 1;
+        }
+    }
+    assert_eq!(frames, 48);
+}
