@@ -212,7 +212,10 @@ fn main() {
                             break;
                         };
                         let slot = code::find_slot(&s);
-                        why = format!(
+                        if slot.is_none() {
+                            why += &format!("scores {:.2?} ", code::slot_scores(&s));
+                        }
+                        why += &format!(
                             "contrast {:.1} border_err {:.2} slot {:?}",
                             s.contrast(),
                             s.border_error,

@@ -38,6 +38,48 @@ pub struct Slot {
 /// Looks for the slot in the border band of every side; `None` unless exactly one side
 /// clearly has it (the thesis took any hole and sometimes read tags rotated).
 pub fn find_slot(s: &TagSampler) -> Option<Slot> {
+    let (global, local, local_ok) = slot_scores(s);
+    let by_planes = decide_slot(&global);
+    let by_neighbours = if local_ok { decide_slot(&local) } else { None };
+    match (by_planes, by_neighbours) {
+        (Some(a), Some(b)) if a.side != b.side => None,
+        (Some(a), _) => Some(a),
+        (None, b) => b,
+    }
+}
+
+/// The slot where [`find_slot`] sees two candidates (on a small, foreshortened or blurred tag
+/// a paper cell beside a thin border brightens the slot line of another side): the best side
+/// if it scores at least 0.45, the runner-up less than 0.7 of it and no other side more than
+/// 0.25, and the code settles it: read from the best side it is exactly a code with every
+/// cell clear of the midpoint, read from the runner-up it is no code even with one bit
+/// corrected (so a code that reads the same from both sides is never oriented this way).
+pub fn find_slot_by_code(s: &TagSampler) -> Option<Slot> {
+    let (global, _, _) = slot_scores(s);
+    let mut order = [0usize, 1, 2, 3];
+    order.sort_unstable_by(|&a, &b| global[b].total_cmp(&global[a]));
+    let (best, second, third) = (global[order[0]], global[order[1]], global[order[2]]);
+    if best < 0.45 || second >= 0.7 * best || third > 0.25 {
+        return None;
+    }
+    let w = read_word(s, order[0]);
+    if w.min_margin < 0.2 || lookup(w.bits, 0).is_none() {
+        return None;
+    }
+    if lookup(read_word(s, order[1]).bits, MAX_CORRECTABLE).is_some() {
+        return None;
+    }
+    Some(Slot {
+        side: order[0],
+        score: best,
+        runner_up: second,
+    })
+}
+
+/// The slot scores of the four sides, judged against the tag's level planes and against the
+/// slot's neighbours, and whether the neighbours are clear enough to judge by
+/// (what [`find_slot`] decides from).
+pub fn slot_scores(s: &TagSampler) -> ([f32; 4], [f32; 4], bool) {
     // The slot is judged twice: against the tag's level planes, and against the ink and
     // paper right beside it (the band on either side of it, the quiet zone outside it). A
     // hard shadow edge across the tag bends no plane, but the slot's neighbours share its
@@ -69,13 +111,7 @@ pub fn find_slot(s: &TagSampler) -> Option<Slot> {
         global[k] = sum / SLOT_POS.len() as f32;
         local[k] = sum_local / SLOT_POS.len() as f32;
     }
-    let by_planes = decide_slot(&global);
-    let by_neighbours = if local_ok { decide_slot(&local) } else { None };
-    match (by_planes, by_neighbours) {
-        (Some(a), Some(b)) if a.side != b.side => None,
-        (Some(a), _) => Some(a),
-        (None, b) => b,
-    }
+    (global, local, local_ok)
 }
 
 /// The side whose slot score stands out clearly from all three others, if one does.
