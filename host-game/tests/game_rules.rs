@@ -847,7 +847,8 @@ fn hysteresis_pose_noise_never_breaks_resting_joins_but_separation_does() {
 
 #[test]
 fn end_causes_no_track_not_joined_tag_lost_box_disconnected() {
-    // No track ahead: the train leaves the station and stops at its exit.
+    // No track ahead: the train leaves the station, stops at its exit (at 4.25 s) and runs
+    // off once the end-of-line grace (0.5 s) is over.
     let mut t = Table::with_seed(30);
     t.start();
     let exit = t.next().pos;
@@ -857,7 +858,7 @@ fn end_causes_no_track_not_joined_tag_lost_box_disconnected() {
         panic!()
     };
     assert!(
-        (over.time_s - 4.25).abs() < 0.05,
+        (over.time_s - 4.75).abs() < 0.05,
         "ended at {}",
         over.time_s
     );
@@ -1693,4 +1694,81 @@ fn start_trigger_track_ahead_is_reachable_from_a_profile() {
     let short = board_config::Profile::from_toml("[tags]\ntrack = [4, 5]\n", "p.toml").unwrap();
     let e = GameConfig::default().with_profile(&short).unwrap_err();
     assert!(e.to_string().contains("2 track IDs"), "{e}");
+}
+
+/// The train at the end of its line waits `end_grace_s` for a track: one set down in that
+/// time (the box confirms a new tag a few frames after it lands) carries it on, the station
+/// is scored once however long it waited, and without a track the game ends when the
+/// grace is over, not before, with the countdown shown meanwhile.
+#[test]
+fn a_track_set_down_while_the_train_waits_at_the_end_of_the_line_carries_it_on() {
+    // Reference: with no grace the same table ends the moment the train reaches the exit.
+    let mut t = Table::new(GameConfig {
+        seed: 30,
+        end_grace_s: 0.0,
+        ..GameConfig::default()
+    });
+    t.start();
+    let ev = t.run(10.0);
+    assert_eq!(ending(&ev), Some(EndCause::NoTrackAhead));
+    let Phase::Over { ending: over } = t.game.state().phase else {
+        panic!()
+    };
+    let arrival = over.time_s;
+    assert!((arrival - 4.25).abs() < 0.05, "arrived at {arrival}");
+
+    // With the default grace (0.5 s): 0.3 s after arriving the train still stands there,
+    // the countdown says how long is left, and a straight laid now is joined and taken.
+    let mut t = Table::with_seed(30);
+    t.start();
+    let start_s = t.game.state().time_s;
+    let ev = t.run(arrival - start_s + 0.3);
+    assert_eq!(ending(&ev), None);
+    let left = t
+        .game
+        .state()
+        .end_grace_left_s
+        .expect("the countdown is shown");
+    assert!((left - 0.2).abs() < 0.03, "left {left}");
+    let before = t.game.state().score;
+    t.lay(TrackKind::Straight, 1, Lay::Straight);
+    let sid = t.id_of(TrackKind::Straight);
+    let ev = t.run(1.0);
+    assert_eq!(ending(&ev), None, "the train went on");
+    assert!(t.game.state().end_grace_left_s.is_none());
+    let train = t.game.state().train.expect("train");
+    assert_eq!(train.piece, key(sid, 1), "the train is on the new straight");
+    assert!(train.speed_mm_s > 0.0);
+    // Waiting scored nothing twice: the station scores 0 and the straight not yet.
+    assert_eq!(t.game.state().score, before);
+    assert_eq!(t.game.state().pieces_crossed, 0);
+    // At the straight's own end the train waits again; the straight counts once.
+    let mut waited = 0;
+    for _ in 0..60 * 30 {
+        t.step();
+        if t.game.state().end_grace_left_s.is_some() {
+            waited += 1;
+            if waited == 20 {
+                break;
+            }
+        }
+    }
+    assert_eq!(waited, 20, "the train never reached the straight's end");
+    assert_eq!(t.game.state().pieces_crossed, 1);
+    assert_eq!(t.game.state().score, before + TrackKind::Straight.score());
+
+    // Laid too late (0.6 s after arriving): the game is over at arrival + 0.5 s.
+    let mut t = Table::with_seed(30);
+    t.start();
+    let start_s = t.game.state().time_s;
+    let ev = t.run(arrival - start_s + 0.6);
+    assert_eq!(ending(&ev), Some(EndCause::NoTrackAhead));
+    let Phase::Over { ending: over } = t.game.state().phase else {
+        panic!()
+    };
+    assert!(
+        (over.time_s - arrival - 0.5).abs() < 0.03,
+        "ended at {}",
+        over.time_s
+    );
 }

@@ -29,6 +29,7 @@ pub fn state(pieces: Vec<Piece>, train: Option<TrainState>) -> GameState {
         start_progress: 0.0,
         start_armed: true,
         carry_left_s: None,
+        end_grace_left_s: None,
         broken_joins: Vec::new(),
         tick: 100,
         time_s: 10.0,

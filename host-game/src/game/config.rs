@@ -90,6 +90,10 @@ pub struct GameConfig {
     pub carry_timeout_s: f32,
     /// With [`StartTrigger::TrackAhead`], a new station is set up this long after an ending (s).
     pub restart_after_s: f32,
+    /// The train that reaches the end of its line waits there this long before it runs off
+    /// (s): a track set down just in time is on the table before the box has confirmed it
+    /// (a few frames) and joined, and should carry the train on. 0 ends at once. Typical 0.5.
+    pub end_grace_s: f32,
 }
 
 impl Default for GameConfig {
@@ -116,6 +120,7 @@ impl Default for GameConfig {
             station_vanish_s: 4.0,
             carry_timeout_s: 5.0,
             restart_after_s: 5.0,
+            end_grace_s: 0.5,
         }
     }
 }
@@ -195,6 +200,7 @@ impl GameConfig {
             ("station_vanish_s", self.station_vanish_s),
             ("carry_timeout_s", self.carry_timeout_s),
             ("restart_after_s", self.restart_after_s),
+            ("end_grace_s", self.end_grace_s),
         ];
         for (name, v) in non_negative {
             if !(v.is_finite() && v >= 0.0) {

@@ -91,6 +91,9 @@ pub struct Game {
     /// When each tag piece appeared and was last seen (ticks since `new`), for adoption.
     meta: BTreeMap<TagKey, PieceMeta>,
     over_since: Option<u64>,
+    /// Game tick at which the train reached the unjoined end of its line (see
+    /// `GameConfig::end_grace_s`); None while it runs.
+    at_end_since: Option<u64>,
     carried: bool,
     distance_mm: f64,
 }
@@ -107,6 +110,7 @@ impl Game {
                 start_progress: 0.0,
                 start_armed: true,
                 carry_left_s: None,
+                end_grace_left_s: None,
                 broken_joins: Vec::new(),
                 tick: 0,
                 time_s: 0.0,
@@ -137,6 +141,7 @@ impl Game {
             aliases: Vec::new(),
             meta: BTreeMap::new(),
             over_since: None,
+            at_end_since: None,
             carried: false,
             distance_mm: 0.0,
         })

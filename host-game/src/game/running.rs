@@ -1,7 +1,7 @@
 //! The running game: the station's wait and departure, the train's speed, and the
 //! station taken away once the train is on player track.
 
-use super::events::Event;
+use super::events::{EndCause, Event};
 use super::state::Phase;
 use super::track::{ConnectorRef, PieceId, Presence};
 use super::Game;
@@ -71,12 +71,39 @@ impl Game {
         if carried {
             return;
         }
-        if self.first_track_tick.is_some() {
+        // At the end of the line the train stands (and does not speed up) while it waits.
+        let waiting = self.at_end_since.is_some();
+        if self.first_track_tick.is_some() && !waiting {
             self.accel_ticks += 1;
         }
-        let dist = f64::from(self.speed()) * self.dt();
-        if let Err(cause) = self.advance(dist as f32) {
-            self.end(cause);
+        let dist = if waiting {
+            0.0
+        } else {
+            f64::from(self.speed()) * self.dt()
+        };
+        match self.advance(dist as f32) {
+            Ok(()) => {
+                self.at_end_since = None;
+                self.state.end_grace_left_s = None;
+            }
+            Err(cause @ (EndCause::NoTrackAhead | EndCause::NotJoined { .. })) => {
+                let since = *self.at_end_since.get_or_insert(self.game_ticks);
+                let grace = self.ticks_for(self.cfg.end_grace_s);
+                let waited = self.game_ticks - since;
+                if waited >= grace {
+                    self.at_end_since = None;
+                    self.state.end_grace_left_s = None;
+                    self.end(cause);
+                } else {
+                    self.state.end_grace_left_s =
+                        Some(((grace - waited) as f64 * self.dt()) as f32);
+                }
+            }
+            Err(cause) => {
+                self.at_end_since = None;
+                self.state.end_grace_left_s = None;
+                self.end(cause);
+            }
         }
     }
 

@@ -150,6 +150,8 @@ impl Game {
         self.state.pieces_crossed = 0;
         self.state.last_piece = None;
         self.state.carry_left_s = None;
+        self.state.end_grace_left_s = None;
+        self.at_end_since = None;
         self.state.broken_joins.clear();
         self.game_ticks = 0;
         self.first_track_tick = None;

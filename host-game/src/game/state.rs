@@ -196,6 +196,9 @@ pub struct GameState {
     /// While the train's track is off the table (lifted, or gone from the box's report): the
     /// seconds left before the game ends.
     pub carry_left_s: Option<f32>,
+    /// While the train waits at the end of its line for a track ([`super::GameConfig::end_grace_s`]):
+    /// the time left before it runs off (s).
+    pub end_grace_left_s: Option<f32>,
     /// Joins that broke in the last [`BROKEN_JOIN_SHOW_S`] seconds, oldest first, for display.
     pub broken_joins: Vec<BrokenJoin>,
     /// Ticks since [`Game::new`].

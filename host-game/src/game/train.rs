@@ -160,8 +160,11 @@ impl Game {
                     };
                     let joined = p.connector(seg.exit).and_then(|c| c.joined);
                     // The piece is crossed once the train reaches its exit, even if the
-                    // game ends there.
-                    self.score_piece(piece);
+                    // game ends there; a train waiting at the exit for a track (it stands
+                    // at the end already) has scored it.
+                    if s < len {
+                        self.score_piece(piece);
+                    }
                     let Some(to) = joined else {
                         return Err(self.stop_cause(here));
                     };

@@ -164,6 +164,13 @@ pub(super) fn draw(p: &mut Pixmap, area: Area, board: Area, scene: &Scene<'_>) {
             ),
             [200, 120, 20],
         )),
+        Phase::Running if g.end_grace_left_s.is_some() => Some((
+            format!(
+                "END OF THE LINE: {:.1} s",
+                g.end_grace_left_s.unwrap_or_default()
+            ),
+            [200, 60, 20],
+        )),
         Phase::WaitingForStart { progress } if progress > 0.0 => Some((
             format!("starting... {:.0}%", progress * 100.0),
             [40, 110, 40],
@@ -236,9 +243,10 @@ pub fn phase_line(game: &GameState) -> String {
             Some(s) => format!("station: train leaves in {s:.1} s"),
             None => "station: lay a track in front of the train".into(),
         },
-        Phase::Running => match game.carry_left_s {
-            Some(s) => format!("put the train's track down: {s:.1} s left"),
-            None => "running".into(),
+        Phase::Running => match (game.carry_left_s, game.end_grace_left_s) {
+            (Some(s), _) => format!("put the train's track down: {s:.1} s left"),
+            (None, Some(s)) => format!("end of the line: a track in {s:.1} s or it runs off"),
+            (None, None) => "running".into(),
         },
         Phase::Over { ending } => {
             let next = if !game.start_armed {
