@@ -752,8 +752,8 @@ fn hysteresis_pose_noise_never_breaks_resting_joins_but_separation_does() {
     t.step();
     assert!(matches!(t.game.state().phase, Phase::Station { .. }));
     let sid = t.id_of(TrackKind::Straight);
-    // A sloppy chain of six straights away from the station: each 7.2 mm short of flush and
-    // turned by 15 degrees, close to the 8 mm / 20 degree join limits.
+    // A sloppy chain of six straights away from the station: each 0.8 mm inside the join
+    // distance (11 mm) short of flush and turned by 15 degrees (limit 20).
     let mut rest = Vec::new();
     let mut pos = Vec2::new(150.0, 200.0);
     let mut theta = 0.0f32;
@@ -766,7 +766,7 @@ fn hysteresis_pose_noise_never_breaks_resting_joins_but_separation_does() {
         let turn = if i % 2 == 0 { 15.0 } else { -15.0 };
         let next_theta = theta + turn;
         let next_dir = Vec2::from_angle_deg(next_theta);
-        pos = pos + dir * 25.0 + dir * 7.2 + next_dir * 25.0;
+        pos = pos + dir * 25.0 + dir * (cfg.join_distance_mm - 0.8) + next_dir * 25.0;
         theta = next_theta;
     }
     for (i, p) in rest.iter().enumerate() {
@@ -807,7 +807,8 @@ fn hysteresis_pose_noise_never_breaks_resting_joins_but_separation_does() {
         "the noise never reached the join limit ({beyond_join})"
     );
 
-    // A clear separation (20 mm) breaks; 12 mm (between the thresholds) does not rejoin.
+    // A clear separation (20 mm more: 30 mm) breaks; 5.5 mm more (15.7 mm, between the
+    // thresholds) does not rejoin.
     let last = rest[5];
     let dir = Vec2::from_angle_deg(last.theta_deg);
     t.put(

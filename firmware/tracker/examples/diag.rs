@@ -182,7 +182,7 @@ fn main() {
                     && (b.bbox[2] as f64) > c[0]
                     && (b.bbox[1] as f64) < c[1]
                     && (b.bbox[3] as f64) > c[1]
-                    && ((b.bbox[2] - b.bbox[0]) as f64) < 2.0 * side
+                    && ((b.bbox[2] - b.bbox[0]) as f64) < 4.0 * side
             });
             let mut why = String::from("no border");
             for (_, b) in cand {

@@ -41,6 +41,9 @@ fn main() {
     if let Some(v) = env("MINTC") {
         params.min_tag_contrast = v as u8;
     }
+    if let Some(v) = env("MINAREA") {
+        params.min_area_px = v as u32;
+    }
     if let Some(v) = env("MINCP") {
         params.min_contrast_percent = v as u8;
     }

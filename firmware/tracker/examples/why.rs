@@ -26,6 +26,22 @@ fn main() {
     let mut det = Detector::boxed(w, h, params, Limits::default()).expect("tracker storage");
     let n = det.detect(&view).expect("detect").len();
     println!("{n} tags");
+    if let Ok(out) = std::env::var("WHY_BINARY") {
+        let b = det.binary();
+        let px: Vec<u8> = (0..h)
+            .flat_map(|y| (0..w).map(move |x| (x, y)))
+            .map(|(x, y)| {
+                if b.get(x as isize, y as isize) {
+                    0
+                } else {
+                    255
+                }
+            })
+            .collect();
+        if let Some(img) = image::GrayImage::from_raw(w as u32, h as u32, px) {
+            let _ = img.save(&out);
+        }
+    }
     let lin = Linear::new(params.gamma);
     let mut scratch = QuadScratch::boxed(h).expect("tracker storage");
     let qp = QuadParams {

@@ -52,11 +52,13 @@ pub struct GameConfig {
     /// What the track IDs beyond the deck's length are: `Spare` (default) leaves them
     /// undealt (the game ignores them); a kind deals them all as that kind.
     pub extra_tracks: board_config::ExtraTracks,
-    /// Two free connectors join when closer than this (mm). Typical 8.
+    /// Two free connectors join when closer than this (mm). Typical 11: a player's few mm of
+    /// placement plus the box's pose error on both pieces, up to 3-4 mm each on a small far
+    /// tag in a dim room, must still join (8 left well-placed tracks unjoined).
     pub join_distance_mm: f32,
     /// ... and facing each other within this many degrees. Typical 20.
     pub join_angle_deg: f32,
-    /// A join breaks only beyond this distance (mm); must exceed `join_distance_mm`. Typical 15.
+    /// A join breaks only beyond this distance (mm); must exceed `join_distance_mm`. Typical 18.
     pub break_distance_mm: f32,
     /// ... or beyond this facing error (degrees); must exceed `join_angle_deg`. Typical 35.
     pub break_angle_deg: f32,
@@ -105,9 +107,9 @@ impl Default for GameConfig {
             seed: 1,
             deck: board_config::THESIS_DECK.to_vec(),
             extra_tracks: board_config::ExtraTracks::Spare,
-            join_distance_mm: 8.0,
+            join_distance_mm: 11.0,
             join_angle_deg: 20.0,
-            break_distance_mm: 15.0,
+            break_distance_mm: 18.0,
             break_angle_deg: 35.0,
             near_miss_mm: 60.0,
             start_trigger: StartTrigger::StartTag,

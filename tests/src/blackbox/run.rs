@@ -282,6 +282,40 @@ impl Rig {
                             self.seed, k.id
                         );
                     }
+                    if let Some(last) = self.history.back() {
+                        eprintln!(
+                            "game {}: the box's last report (id, track, state): {last:?}",
+                            self.seed
+                        );
+                    }
+                    let truth: Vec<String> = scene
+                        .tags
+                        .iter()
+                        .map(|t| {
+                            format!(
+                                "{} at ({:.0}, {:.0}) {:.0} deg",
+                                t.id, t.x_mm, t.y_mm, t.theta_deg
+                            )
+                        })
+                        .collect();
+                    eprintln!("game {}: on the table: {truth:?}", self.seed);
+                    if let Ok(dir) = std::env::var("BLACKBOX_DUMP") {
+                        if let Ok(mut r) =
+                            trax_sim::Renderer::new(scene.camera.width, scene.camera.height)
+                        {
+                            if r.render(&scene, self.seed).is_ok() {
+                                let path = format!("{dir}/game-{}.pgm", self.seed);
+                                let mut out = format!(
+                                    "P5 {} {} 255\n",
+                                    scene.camera.width, scene.camera.height
+                                )
+                                .into_bytes();
+                                out.extend_from_slice(r.pixels());
+                                let _ = std::fs::write(&path, out);
+                                eprintln!("game {}: last frame in {path}", self.seed);
+                            }
+                        }
+                    }
                     eprintln!(
                         "game {}: {} after {} pieces, score {} ({:?}): {} ({})",
                         self.seed,
