@@ -226,6 +226,43 @@ impl Rig {
             }
         }
         self.frames += 1;
+        if let Some((dir, a, b)) = dump_range() {
+            if (a..=b).contains(&self.frames) {
+                let shared = self.vb.scene();
+                let scene = shared.lock().unwrap_or_else(|p| p.into_inner());
+                if let Ok(mut r) = trax_sim::Renderer::new(scene.camera.width, scene.camera.height)
+                {
+                    let noise = self.seed.wrapping_mul(0x9e37_79b9_7f4a_7c15) ^ self.frames;
+                    if r.render(&scene, noise).is_ok() {
+                        let mut out =
+                            format!("P5 {} {} 255\n", scene.camera.width, scene.camera.height)
+                                .into_bytes();
+                        out.extend_from_slice(r.pixels());
+                        let _ = std::fs::write(
+                            format!("{dir}/game-{}-{:04}.pgm", self.seed, self.frames),
+                            out,
+                        );
+                        let m = scene.camera.model();
+                        let _ = std::fs::write(
+                            format!("{dir}/camera.txt"),
+                            format!(
+                                "{} {} {} {} {} {} {} {} {} {}",
+                                m.fx,
+                                m.fy,
+                                m.cx,
+                                m.cy,
+                                m.dist[0],
+                                m.dist[1],
+                                m.dist[2],
+                                m.dist[3],
+                                m.dist[4],
+                                scene.tags[0].size_mm
+                            ),
+                        );
+                    }
+                }
+            }
+        }
         let mut ended = Vec::new();
         for _ in 0..TICKS_PER_FRAME {
             let state = self.session.game().state();
@@ -299,6 +336,19 @@ impl Rig {
                         })
                         .collect();
                     eprintln!("game {}: on the table: {truth:?}", self.seed);
+                    let mut counts = std::collections::BTreeMap::new();
+                    for f in &self.history {
+                        for t in f {
+                            *counts
+                                .entry((t.0, t.1, format!("{:?}", t.2)))
+                                .or_insert(0u32) += 1;
+                        }
+                    }
+                    eprintln!(
+                        "game {}: reports (id, track, state) in the last {} frames: {counts:?}",
+                        self.seed,
+                        self.history.len()
+                    );
                     if let Ok(dir) = std::env::var("BLACKBOX_DUMP") {
                         if let Ok(mut r) =
                             trax_sim::Renderer::new(scene.camera.width, scene.camera.height)
@@ -348,6 +398,15 @@ impl Rig {
         }
         Ok((ended, cost))
     }
+}
+
+/// `BLACKBOX_FRAMES=DIR:FROM-TO`: frames FROM..=TO of each game are written to DIR (PGM),
+/// for looking at what the box saw.
+fn dump_range() -> Option<(String, u64, u64)> {
+    let v = std::env::var("BLACKBOX_FRAMES").ok()?;
+    let (dir, range) = v.rsplit_once(':')?;
+    let (a, b) = range.split_once('-')?;
+    Some((dir.to_string(), a.parse().ok()?, b.parse().ok()?))
 }
 
 /// Plays game `spec` to its first ending and judges it.
