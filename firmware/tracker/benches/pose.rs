@@ -51,6 +51,7 @@ fn geometry(c: &mut Criterion) {
                 id,
                 pose: estimate_pose(&cam, &px, 50.0).expect("pose"),
                 norm: px.map(|p| cam.undistort(p)),
+                depth_slack_mm: 0.0,
             }
         })
         .collect();

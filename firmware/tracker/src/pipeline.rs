@@ -466,6 +466,7 @@ pub fn measure_into(
                     id: d.id,
                     pose,
                     norm,
+                    depth_slack_mm: table_params.depth_slack_mm(&pose, camera.fx, tag_mm),
                 });
             }
         }

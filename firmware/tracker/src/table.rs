@@ -41,6 +41,20 @@ pub struct TableParams {
     pub lift_deg: f32,
 }
 
+impl TableParams {
+    /// How far the single-view depth of `pose` may be off with `lift_corner_px` of corner
+    /// error, mm: z^2 e / (f S) for distance z, focal length `focal_px` and tag side
+    /// `tag_mm` (0 when either is not positive).
+    pub fn depth_slack_mm(&self, pose: &TagPose, focal_px: f32, tag_mm: f32) -> f32 {
+        let z = libm::sqrtf(dot(pose.t, pose.t));
+        if focal_px > 0.0 && tag_mm > 0.0 {
+            self.lift_corner_px * z * z / (focal_px * tag_mm)
+        } else {
+            0.0
+        }
+    }
+}
+
 impl Default for TableParams {
     fn default() -> Self {
         TableParams {
@@ -72,6 +86,9 @@ pub struct TagGeometry {
     pub pose: TagPose,
     /// Its corners undistorted to normalised coordinates (TL, TR, BR, BL).
     pub norm: [[f32; 2]; 4],
+    /// How far its single-view depth may be off, mm ([`TableParams::depth_slack_mm`]): a
+    /// board tag this far off the plane still counts as lying on it.
+    pub depth_slack_mm: f32,
 }
 
 /// Why no table frame could be built from a frame's tags.
@@ -153,8 +170,11 @@ impl TableFrame {
             let mut best_d = f32::INFINITY;
             let mut seen = 0;
             // A board tag picked up off the table is not where the board corner is.
-            let on_table =
-                |t: &&TagGeometry| libm::fabsf(dot(normal, t.pose.t) - dist) <= params.lift_mm;
+            // A far or small tag's depth is uncertain (a hot spot thins its border, moving
+            // it tens of mm): its own slack applies, as in the lifted test.
+            let on_table = |t: &&TagGeometry| {
+                libm::fabsf(dot(normal, t.pose.t) - dist) <= params.lift_mm.max(t.depth_slack_mm)
+            };
             for tag in tags.iter().filter(|t| t.id == id).filter(on_table) {
                 let Some(c) = plane_centre(normal, dist, &tag.norm) else {
                     continue;
@@ -306,12 +326,7 @@ impl TableFrame {
         focal_px: f32,
         tag_mm: f32,
     ) -> bool {
-        let z = libm::sqrtf(dot(pose.t, pose.t));
-        let depth_slack = if focal_px > 0.0 && tag_mm > 0.0 {
-            params.lift_corner_px * z * z / (focal_px * tag_mm)
-        } else {
-            0.0
-        };
+        let depth_slack = params.depth_slack_mm(pose, focal_px, tag_mm);
         let allowed = params.lift_mm.max(depth_slack);
         // The tilt of a pose that is as uncertain as that, or whose mirror candidate fitted
         // almost as well, says nothing: the mirror pose tilts the tag the other way.

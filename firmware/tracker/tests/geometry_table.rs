@@ -150,6 +150,7 @@ fn geometry(cam: &CameraModel, px: &[[f32; 2]; 4], id: u16) -> Option<TagGeometr
         id,
         pose,
         norm: px.map(|p| cam.undistort(p)),
+        depth_slack_mm: TableParams::default().depth_slack_mm(&pose, cam.fx, TAG_MM as f32),
     })
 }
 
@@ -378,5 +379,63 @@ fn a_board_tag_picked_up_counts_as_missing() {
         })
         .collect();
     let r = TableFrame::from_tags(&geo, &Roles::default(), &TableParams::default(), None);
+    assert_eq!(r, Err(TableError::MissingBoardTag(1)));
+}
+
+/// Black-box game 64 (hot spot, camera 830 mm up): the upper-right board tag sat in a lamp's
+/// glare, its ink border thinned by a pixel, its single-view depth 28 mm too far, and the
+/// board was never found (that tag counted as picked up). A board tag within its own depth
+/// uncertainty of the plane lies on it, and the board corner (a ray through the plane) is
+/// still where it belongs; with no allowance for that uncertainty it is missing.
+#[test]
+fn a_far_board_tag_whose_depth_is_off_by_its_uncertainty_still_makes_the_board() {
+    let (_, cam) = cameras()[0];
+    let mut rng = Rng(31);
+    let (rcb, tcb) = camera_pose(20.0, 950.0);
+    let truth = scene(&mut rng, 8);
+    let mut geo: Vec<TagGeometry> = truth
+        .iter()
+        .map(|t| {
+            let mut px = corners(&cam, &rcb, tcb, t, &mut rng, 0.05).expect("in view");
+            if t.id == 1 {
+                // The glare eats a pixel of ink all round: every corner 1 px nearer the centre.
+                let c = [
+                    px.iter().map(|p| p[0]).sum::<f32>() / 4.0,
+                    px.iter().map(|p| p[1]).sum::<f32>() / 4.0,
+                ];
+                for p in px.iter_mut() {
+                    let (dx, dy) = (p[0] - c[0], p[1] - c[1]);
+                    let n = dx.hypot(dy);
+                    *p = [p[0] - dx / n * 1.4, p[1] - dy / n * 1.4];
+                }
+            }
+            geometry(&cam, &px, t.id).expect("pose")
+        })
+        .collect();
+    let params = TableParams::default();
+    let t = TableFrame::from_tags(&geo, &Roles::default(), &params, None).expect("board found");
+    // The board spans W x H mm: the upper-right corner within 3 mm of that.
+    let ur = t.corners_mm[1];
+    assert!(
+        (ur[0] as f64 - W).abs() < 3.0 && (ur[1] as f64).abs() < 3.0,
+        "upper-right corner at {ur:?}"
+    );
+    // The same tags without the allowance: the thinned tag reads as picked up.
+    let off = {
+        let g = geo.iter().find(|g| g.id == 1).expect("tag 1");
+        let n = [t.r[0][2], t.r[1][2], t.r[2][2]];
+        let d = n[0] * (g.pose.t[0] - t.t[0])
+            + n[1] * (g.pose.t[1] - t.t[1])
+            + n[2] * (g.pose.t[2] - t.t[2]);
+        d.abs()
+    };
+    assert!(
+        off > params.lift_mm,
+        "the thinned tag is only {off} mm off: no test"
+    );
+    for g in geo.iter_mut() {
+        g.depth_slack_mm = 0.0;
+    }
+    let r = TableFrame::from_tags(&geo, &Roles::default(), &params, None);
     assert_eq!(r, Err(TableError::MissingBoardTag(1)));
 }

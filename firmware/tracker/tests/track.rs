@@ -74,6 +74,7 @@ impl World {
                 id,
                 pose,
                 norm: px.map(|p| w.cam.undistort(p)),
+                depth_slack_mm: 0.0,
             }
         })
         .collect();

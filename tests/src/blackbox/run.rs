@@ -450,6 +450,15 @@ pub fn run_game(spec: &GameSpec, opts: &RunOptions) -> Result<GameOutcome, Strin
         }
     }
     let state = rig.session.game().state();
+    if opts.verbose {
+        eprintln!(
+            "game {}: ended in {:?}, board error {:?}; the box's last report: {:?}",
+            spec.seed,
+            state.phase,
+            state.board_error,
+            rig.history.back()
+        );
+    }
     let cause = match state.phase {
         Phase::WaitingForBoard => "board never found",
         Phase::WaitingForStart { .. } => "game never started",

@@ -447,6 +447,14 @@ impl Script {
             };
         }
         let to = [xy[0] + r * a.cos(), xy[1] + r * a.sin(), wrap(th)];
+        // Nobody sets a track down under their own resting hand: the hand lifts first.
+        let reach = scene.tags[idx].size_mm * 0.75;
+        if scene.hands.iter().any(|h| h.sdf(to[0], to[1]) < reach) {
+            scene.hands.clear();
+            self.hand_until = None;
+            self.notes
+                .push("lifts the resting hand to lay a track there".into());
+        }
         let t = &scene.tags[idx];
         let dist = (t.x_mm - to[0]).hypot(t.y_mm - to[1]);
         self.slide(scene, idx, to, 0.0, 0.0, (dist / SLIDE_MM_S).max(0.3));
