@@ -17,9 +17,11 @@ pub use trax_model::dictionary::{
 
 /// Unit-square position of the slot centre line (20 mm from the centre of a 50 mm tag).
 const SLOT_T: f32 = UNIT_SLOT_T;
-/// Positions across the slot's length (the slot spans 0.32..0.68): every 0.03, so that a
-/// thin slot in a noisy frame is judged on the mean of eleven samples.
-const SLOT_POS: [f32; 11] = [
+/// Positions across the slot's length (the slot spans 0.32..0.68).
+const SLOT_POS: [f32; 5] = [0.38, 0.44, 0.5, 0.56, 0.62];
+/// The same every 0.03 for a noisy frame, so that a thin slot is judged on the mean of
+/// eleven samples.
+const SLOT_POS_NOISY: [f32; 11] = [
     0.35, 0.38, 0.41, 0.44, 0.47, 0.5, 0.53, 0.56, 0.59, 0.62, 0.65,
 ];
 
@@ -96,7 +98,8 @@ pub fn slot_scores(s: &TagSampler) -> ([f32; 4], [f32; 4], bool) {
         let paper = raw(0.5, -crate::sampler::QUIET);
         local_ok &= paper - ink > 0.5 * (s.paper.at(0.5, 0.5) - s.ink.at(0.5, 0.5)).max(2.0);
         let (mut sum, mut sum_local) = (0.0, 0.0);
-        for &u in &SLOT_POS {
+        let positions: &[f32] = if s.noisy { &SLOT_POS_NOISY } else { &SLOT_POS };
+        for &u in positions {
             // The brightest of three rows across the 2 mm slot tolerates small corner errors.
             let (mut best, mut best_raw) = (f32::MIN, f32::MIN);
             for dt in [-0.012f32, 0.0, 0.012] {
@@ -108,8 +111,8 @@ pub fn slot_scores(s: &TagSampler) -> ([f32; 4], [f32; 4], bool) {
             sum += best;
             sum_local += (best_raw - ink) / (paper - ink).max(1.0);
         }
-        global[k] = sum / SLOT_POS.len() as f32;
-        local[k] = sum_local / SLOT_POS.len() as f32;
+        global[k] = sum / positions.len() as f32;
+        local[k] = sum_local / positions.len() as f32;
     }
     (global, local, local_ok)
 }

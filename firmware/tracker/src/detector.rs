@@ -473,7 +473,9 @@ fn decode(
         *rough
     };
     quad::check_shape(&q).ok()?;
-    let sampler = TagSampler::new(levels, &q)?;
+    // `levels` is the smoothed copy exactly when the frame was noisy.
+    let noisy = !core::ptr::eq(levels, view);
+    let sampler = TagSampler::sampled(levels, &q, noisy)?;
     let contrast = sampler.contrast();
     // A faint tag (a dim room, a weak print) is read only if its code reads exactly and
     // every cell stands clear of the midpoint; down to FAINT_SHARE of the contrast limit.

@@ -131,19 +131,31 @@ pub struct TagSampler<'v, 'a> {
     /// Worst disagreement of a band or quiet-zone sample with its class, as a fraction of the
     /// local contrast (0 = clean; near or above 0.5 = something covers the border).
     pub border_error: f32,
+    /// Built for a noisy frame (see [`TagSampler::sampled`]): readers average more samples.
+    pub noisy: bool,
 }
 
 impl<'v, 'a> TagSampler<'v, 'a> {
     /// Builds the map and the level models; `None` for a degenerate quad.
     pub fn new(view: &'v GrayView<'a>, q: &Quad) -> Option<Self> {
+        Self::sampled(view, q, false)
+    }
+
+    /// [`TagSampler::new`], each ink and paper sample the mean of three along the side when
+    /// `noisy` (a dim frame: single samples bend the level planes).
+    pub fn sampled(view: &'v GrayView<'a>, q: &Quad, noisy: bool) -> Option<Self> {
         let map = SquareMap::new(q)?;
         let mut ink = [[0.0f32; 3]; 16];
         let mut paper = [[0.0f32; 3]; 20];
         let mut ni = 0;
         let mut np = 0;
-        // Each ink and paper sample is the mean of three along the side: in a dim, noisy
-        // frame single samples bend the planes, and the corners' contrast with them.
+        // In a noisy frame each ink and paper sample is the mean of three along the side:
+        // single samples bend the planes, and the corners' contrast with them.
         let mean3 = |k: usize, u: f32, t: f32| -> f32 {
+            if !noisy {
+                let (s, t) = rot(k, u, t);
+                return sample(view, &map, s, t);
+            }
             let mut acc = 0.0;
             for du in [-ALONG, 0.0, ALONG] {
                 let (s, t) = rot(k, u + du, t);
@@ -180,6 +192,7 @@ impl<'v, 'a> TagSampler<'v, 'a> {
             ink: ink_plane,
             paper: paper_plane,
             border_error: worst,
+            noisy,
         })
     }
 

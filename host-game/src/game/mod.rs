@@ -6,8 +6,10 @@
 //! dealt types, station, scores, continuous joining, train path), plus what its testers
 //! asked for: covered tracks that stay while covered, a track picked up and laid anywhere
 //! kept as the same piece, a countdown while the train's track is off the table,
-//! hysteretic joins, gliding across small gaps, the next required connection, per-piece
-//! scores, sound events, an optional track-ahead start and a recorded cause for every ending.
+//! hysteretic joins wide enough for the box's pose error, gliding across small gaps, a
+//! short wait at the end of the line for a track just set down, the next required
+//! connection, per-piece scores, sound events, an optional track-ahead start and a recorded
+//! cause for every ending.
 //!
 //! Modules, by responsibility:
 //! - this file: the [`Game`] state machine (one [`Game::step`] calls the stages in order,
