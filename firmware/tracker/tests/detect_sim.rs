@@ -56,8 +56,8 @@ fn reference_scenes_meet_the_detection_targets() {
 }
 
 /// Held-out randomised scenes: what the box does on cameras and rooms it was not tuned on.
-/// On these 12 frames a scenario (1152 tags) the detector finds 0.947 (indirect 1.000, dim
-/// 0.870, the rest 0.93-0.97) with 0.260 px corner error and never a wrong answer; the
+/// On these 12 frames a scenario (1152 tags) the detector finds 0.946 (indirect 1.000, dim
+/// 0.870, the rest 0.93-0.97) with 0.259 px corner error and never a wrong answer; the
 /// bounds hold that level. The targets (0.98 overall, 0.95 each, 0.25 px) are met
 /// on the reference scenes above but not yet here: dim rooms and hard shadows are the gap.
 #[test]
