@@ -315,6 +315,44 @@ impl<'a> Contours<'a> {
         }
     }
 
+    /// The ink bits of the eight neighbours of (x, y), bit d for direction d ([`DX`],
+    /// [`DY`]); pixels outside the frame are paper.
+    #[inline(always)]
+    fn neighbours(&self, bin: &BinaryImage<'_>, x: i32, y: i32) -> u8 {
+        let (w, h) = (self.width as i32, self.height as i32);
+        let (xs, ys) = (x as usize, y as usize);
+        let (wi, b) = (xs / 64, xs % 64);
+        if b >= 1 && b <= 62 && y >= 1 && y + 1 < h && x + 1 < w {
+            // Inside the frame and inside one word: three shifts.
+            let at = |yy: usize| (bin.row(yy)[wi] >> (b - 1)) as usize & 0b111;
+            let idx = at(ys - 1) | at(ys) << 3 | at(ys + 1) << 6;
+            return NEIGHBOURS[idx];
+        }
+        // Bits 0, 1, 2: pixels x - 1, x, x + 1 of row `yy`.
+        let three = |yy: i32| -> u32 {
+            if yy < 0 || yy >= h {
+                return 0;
+            }
+            let row = bin.row(yy as usize);
+            let cur = row[wi];
+            let mut t = if b == 0 {
+                ((cur << 1) as u32 & 0b110)
+                    | (wi.checked_sub(1).map_or(0, |p| (row[p] >> 63) as u32))
+            } else {
+                (cur >> (b - 1)) as u32 & 0b111
+            };
+            if b == 63 {
+                t |= row.get(wi + 1).map_or(0, |&n| (n as u32 & 1) << 2);
+            }
+            if x + 1 >= w {
+                t &= 0b011;
+            }
+            t
+        };
+        let idx = three(y - 1) | three(y) << 3 | three(y + 1) << 6;
+        NEIGHBOURS[idx as usize]
+    }
+
     /// Labels are NBD + 1 so that NBD 0 can stand for the frame and 1 stays "unvisited ink".
     #[allow(clippy::too_many_arguments)]
     fn trace(
@@ -390,15 +428,18 @@ impl<'a> Contours<'a> {
             }
         };
 
+        // Labels are only ever set on ink pixels, so a pixel is nonzero (in Suzuki-Abe's
+        // sense) exactly where the binary image has ink: the neighbour searches read the
+        // packed bits alone, eight neighbours at a time.
         // (3.1) Clockwise from the zero neighbour, look for a nonzero pixel.
-        let mut found = None;
-        for k in 0..8 {
-            let d = (dir0 + 8 - k) % 8;
-            if self.f(bin, x0 + DX[d], y0 + DY[d]) != 0 {
-                found = Some(d);
-                break;
-            }
-        }
+        let m0 = self.neighbours(bin, x0, y0);
+        let found = if m0 == 0 {
+            None
+        } else {
+            // Bit j of the rotated mask is direction (dir0 - j) mod 8.
+            let rev = m0.reverse_bits().rotate_left(dir0 as u32 + 1);
+            Some((dir0 + 8 - rev.trailing_zeros() as usize) % 8)
+        };
         let idx0 = y0 as usize * self.width + x0 as usize;
         match found {
             None => {
@@ -410,28 +451,25 @@ impl<'a> Contours<'a> {
                 let (x1, y1) = (x0 + DX[d1], y0 + DY[d1]);
                 let (mut x2, mut y2) = (x1, y1);
                 let (mut x3, mut y3) = (x0, y0);
+                // Direction from (x3, y3) to (x2, y2).
+                let mut dprev = d1;
                 let mut guard = 4 * self.width * self.height + 16;
                 loop {
-                    // (3.3) Counter-clockwise around (x3, y3), starting after (x2, y2).
-                    let dprev = dir_of(x2 - x3, y2 - y3);
-                    let mut east_zero = false;
-                    let mut d4 = dprev;
-                    for k in 1..=8 {
-                        let d = (dprev + k) % 8;
-                        if self.f(bin, x3 + DX[d], y3 + DY[d]) != 0 {
-                            d4 = d;
-                            break;
-                        }
-                        if d == 0 {
-                            east_zero = true;
-                        }
-                    }
+                    // (3.3) Counter-clockwise around (x3, y3), starting after (x2, y2):
+                    // bit j of the rotated mask is direction (dprev + 1 + j) mod 8, and the
+                    // neighbour (x2, y2) itself is ink, so some bit is set.
+                    let m = self.neighbours(bin, x3, y3);
+                    let rot = m.rotate_right(dprev as u32 + 1);
+                    let j = rot.trailing_zeros() as usize;
+                    let d4 = (dprev + 1 + j) % 8;
+                    // East was examined (and zero) before the ink neighbour was found.
+                    let east_zero = 7 - dprev < j;
                     let (x4, y4) = (x3 + DX[d4], y3 + DY[d4]);
                     // (3.4) Mark the pixel.
                     let i3 = y3 as usize * self.width + x3 as usize;
                     if east_zero {
                         self.mark(i3, -label);
-                    } else if self.f(bin, x3, y3) == 1 {
+                    } else if self.labels[i3] == 0 {
                         self.mark(i3, label);
                     }
                     push(self, x3, y3, x2, y2);
@@ -443,6 +481,7 @@ impl<'a> Contours<'a> {
                     y2 = y3;
                     x3 = x4;
                     y3 = y4;
+                    dprev = (d4 + 4) % 8;
                     guard -= 1;
                     if guard == 0 {
                         self.truncated = true;
@@ -493,19 +532,29 @@ impl<'a> Contours<'a> {
     }
 }
 
-#[inline]
-fn dir_of(dx: i32, dy: i32) -> usize {
-    match (dx, dy) {
-        (1, 0) => 0,
-        (1, -1) => 1,
-        (0, -1) => 2,
-        (-1, -1) => 3,
-        (-1, 0) => 4,
-        (-1, 1) => 5,
-        (0, 1) => 6,
-        _ => 7,
-    }
+/// Bit `k` of `i`.
+const fn bit(i: usize, k: usize) -> u8 {
+    ((i >> k) & 1) as u8
 }
+
+/// The neighbour mask (bit d for direction d) of a 3 x 3 window given as three rows of
+/// three bits (bit 0 = x - 1), the row above in bits 0..3, the pixel's in 3..6, below in 6..9.
+const NEIGHBOURS: [u8; 512] = {
+    let mut t = [0u8; 512];
+    let mut i = 0;
+    while i < 512 {
+        t[i] = bit(i, 5)
+            | bit(i, 2) << 1
+            | bit(i, 1) << 2
+            | bit(i, 0) << 3
+            | bit(i, 3) << 4
+            | bit(i, 6) << 5
+            | bit(i, 7) << 6
+            | bit(i, 8) << 7;
+        i += 1;
+    }
+    t
+};
 
 #[cfg(test)]
 mod tests {
