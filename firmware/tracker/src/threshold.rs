@@ -394,7 +394,18 @@ impl<'a> Thresholder<'a> {
             }
             let lo_row = &mut self.tmin[j * tx..(j + 1) * tx];
             let hi_row = &mut self.tmax[j * tx..(j + 1) * tx];
-            if t == 8 && step == 1 && n == self.width {
+            if t == 8 && step == 1 && n == self.width && n % 8 == 0 {
+                // Whole tiles only: each tile's eight columns reduced as one small array
+                // (a horizontal vector minimum and maximum).
+                for ((lo, hi), (a, b)) in lo_row
+                    .iter_mut()
+                    .zip(hi_row.iter_mut())
+                    .zip(cmin.chunks_exact(8).zip(cmax.chunks_exact(8)))
+                {
+                    *lo = a.iter().copied().fold(u8::MAX, u8::min);
+                    *hi = b.iter().copied().fold(0, u8::max);
+                }
+            } else if t == 8 && step == 1 && n == self.width {
                 // Eight pixels per tile: one 64-bit word each, folded in three steps.
                 for (i, (lo, hi)) in lo_row.iter_mut().zip(hi_row.iter_mut()).enumerate() {
                     let a = word_at(cmin, 8 * i);
@@ -606,36 +617,51 @@ impl<'a> Thresholder<'a> {
         let wpr = out.words_per_row;
         let step = view.step();
         let full = self.width / 8;
-        for y in 0..self.height {
-            let row = view.row(y);
-            let trow = &self.thresh[(y / 8) * tx..(y / 8) * tx + tx];
-            let orow = &mut out.bits[y * wpr..(y + 1) * wpr];
-            // Eight tiles make one output word.
-            for (wi, word) in orow.iter_mut().enumerate() {
+        for j in 0..self.tiles_y {
+            let trow = &self.thresh[j * tx..j * tx + tx];
+            let (y0, y1) = (8 * j, (8 * j + 8).min(self.height));
+            // Eight tiles make one output word, the same eight for the tile's rows: flat
+            // tiles (most of a table) are all paper or all ink and need no pixel read.
+            for wi in 0..wpr {
                 let first = wi * 8;
                 let last = (first + 8).min(full);
-                let mut acc = 0u64;
-                for (i, &th) in trow.iter().enumerate().take(last).skip(first) {
-                    // Flat tiles (most of a table) are all paper or all ink: no pixel to read.
-                    let m = if th == 0 {
-                        continue;
-                    } else if th > 255 {
-                        0xff
-                    } else if step == 1 {
-                        less8(word_at(row, 8 * i), th as u8)
-                    } else {
-                        let lo = less8(word_at(row, 16 * i), th as u8);
-                        let hi = less8(word_at(row, 16 * i + 8), th as u8);
-                        even_bits(lo) | (even_bits(hi) << 4)
-                    };
-                    acc |= (m as u64) << (8 * (i - first));
+                let (mut ink, mut read) = (0u64, 0u8);
+                for (k, &th) in trow.iter().enumerate().take(last).skip(first) {
+                    if th > 255 {
+                        ink |= 0xff << (8 * (k - first));
+                    } else if th != 0 {
+                        read |= 1 << (k - first);
+                    }
                 }
-                *word = acc;
+                for y in y0..y1 {
+                    let row = view.row(y);
+                    let mut acc = ink;
+                    let mut r = read;
+                    while r != 0 {
+                        let k = r.trailing_zeros() as usize;
+                        r &= r - 1;
+                        let i = first + k;
+                        let th = trow[i] as u8;
+                        let m = if step == 1 {
+                            less8(word_at(row, 8 * i), th)
+                        } else {
+                            let lo = less8(word_at(row, 16 * i), th);
+                            let hi = less8(word_at(row, 16 * i + 8), th);
+                            even_bits(lo) | (even_bits(hi) << 4)
+                        };
+                        acc |= (m as u64) << (8 * k);
+                    }
+                    out.bits[y * wpr + wi] = acc;
+                }
             }
             // A last, partial tile.
-            for x in full * 8..self.width {
-                if (row[x * step] as u16) < trow[x / 8] {
-                    orow[x / 64] |= 1 << (x % 64);
+            for y in y0..y1 {
+                let row = view.row(y);
+                let orow = &mut out.bits[y * wpr..(y + 1) * wpr];
+                for x in full * 8..self.width {
+                    if (row[x * step] as u16) < trow[x / 8] {
+                        orow[x / 64] |= 1 << (x % 64);
+                    }
                 }
             }
         }
