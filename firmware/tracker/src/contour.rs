@@ -222,19 +222,6 @@ impl<'a> Contours<'a> {
         self.labels[i] = label;
     }
 
-    #[inline]
-    fn f(&self, bin: &BinaryImage<'_>, x: i32, y: i32) -> i32 {
-        if x < 0 || y < 0 || x as usize >= self.width || y as usize >= self.height {
-            return 0;
-        }
-        let l = self.labels[y as usize * self.width + x as usize];
-        if l != 0 {
-            l
-        } else {
-            bin.get(x as isize, y as isize) as i32
-        }
-    }
-
     /// Traces every border of `bin` (which must have the size this stage was built for).
     pub fn run(&mut self, bin: &BinaryImage<'_>, params: &ContourParams) {
         for &i in &self.dirty[..self.dirty_len] {
@@ -295,7 +282,13 @@ impl<'a> Contours<'a> {
         lnbd: &mut u32,
         params: &ContourParams,
     ) {
-        let fxy = self.f(bin, x, y);
+        // (x, y) is ink: its value is its label, or 1 while it has none.
+        let i = y as usize * self.width + x as usize;
+        let label = |this: &Self| match this.labels[i] {
+            0 => 1,
+            l => l,
+        };
+        let fxy = label(self);
         let start = if left_end && fxy == 1 {
             Some((false, 4usize)) // outer border; the zero pixel is to the west
         } else if right_end && fxy >= 1 {
@@ -309,7 +302,7 @@ impl<'a> Contours<'a> {
         if let Some((is_hole, dir0)) = start {
             self.trace(bin, x, y, is_hole, dir0, *lnbd, params);
         }
-        let f = self.f(bin, x, y);
+        let f = label(self);
         if f != 1 {
             *lnbd = f.unsigned_abs() - 1;
         }
@@ -409,6 +402,10 @@ impl<'a> Contours<'a> {
         let (mut sx, mut sy) = (0i64, 0i64);
         let mut bbox = [u16::MAX, u16::MAX, 0, 0];
         let mut push = |this: &mut Self, x: i32, y: i32, px: i32, py: i32| {
+            // A border that is not recorded leaves only its marks.
+            if !want_record {
+                return;
+            }
             perim += 1;
             area2 += (px as i64) * (y as i64) - (x as i64) * (py as i64);
             sx += x as i64;
