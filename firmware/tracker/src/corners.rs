@@ -286,18 +286,38 @@ fn edge_crossing(
         // The whole profile lies inside the frame (the usual case): walk it without clamps.
         let (data, stride, step) = view.raw();
         let (dx, dy) = (n[0] * h, n[1] * h);
-        for (k, v) in prof.iter_mut().enumerate() {
-            let (x, y) = (x0 + dx * k as f32, y0 + dy * k as f32);
-            let (xi, yi) = (x as u32 as usize, y as u32 as usize);
-            let (ax, ay) = (x - xi as f32, y - yi as f32);
-            let i = yi * stride + xi * step;
-            let p = data.get(i..=i + stride + step)?;
-            let l = &lin.lut;
-            let (a, b) = (l[p[0] as usize], l[p[step] as usize]);
-            let (c, d) = (l[p[stride] as usize], l[p[stride + step] as usize]);
-            let top = a + (b - a) * ax;
-            let bot = c + (d - c) * ax;
-            *v = top + (bot - top) * ay;
+        let l = &lin.lut;
+        if step == 1 {
+            // Grey frames: the two pixel pairs as two short slices (one check each).
+            for (k, v) in prof.iter_mut().enumerate() {
+                let (x, y) = (x0 + dx * k as f32, y0 + dy * k as f32);
+                let (xi, yi) = (x as u32 as usize, y as u32 as usize);
+                let (ax, ay) = (x - xi as f32, y - yi as f32);
+                let i = yi * stride + xi;
+                // The lower pair fits exactly when the whole 2 x 2 block does.
+                let (Some(t), Some(u)) = (data.get(i..i + 2), data.get(i + stride..i + stride + 2))
+                else {
+                    return None;
+                };
+                let (a, b) = (l[t[0] as usize], l[t[1] as usize]);
+                let (c, d) = (l[u[0] as usize], l[u[1] as usize]);
+                let top = a + (b - a) * ax;
+                let bot = c + (d - c) * ax;
+                *v = top + (bot - top) * ay;
+            }
+        } else {
+            for (k, v) in prof.iter_mut().enumerate() {
+                let (x, y) = (x0 + dx * k as f32, y0 + dy * k as f32);
+                let (xi, yi) = (x as u32 as usize, y as u32 as usize);
+                let (ax, ay) = (x - xi as f32, y - yi as f32);
+                let i = yi * stride + xi * step;
+                let p = data.get(i..=i + stride + step)?;
+                let (a, b) = (l[p[0] as usize], l[p[step] as usize]);
+                let (c, d) = (l[p[stride] as usize], l[p[stride + step] as usize]);
+                let top = a + (b - a) * ax;
+                let bot = c + (d - c) * ax;
+                *v = top + (bot - top) * ay;
+            }
         }
     } else {
         for (k, v) in prof.iter_mut().enumerate() {

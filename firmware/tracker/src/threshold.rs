@@ -633,6 +633,12 @@ impl<'a> Thresholder<'a> {
                         read |= 1 << (k - first);
                     }
                 }
+                if read == 0 {
+                    for y in y0..y1 {
+                        out.bits[y * wpr + wi] = ink;
+                    }
+                    continue;
+                }
                 for y in y0..y1 {
                     let row = view.row(y);
                     let mut acc = ink;
@@ -810,9 +816,16 @@ fn word_at(row: &[u8], at: usize) -> u64 {
 /// Bit k set when byte k of `x` is below `th` (unsigned, byte-wise, no branches).
 #[inline]
 fn less8(x: u64, th: u8) -> u8 {
-    // The high bit of each byte of (x | H) - (y & !H) says the low seven bits of x are >=
-    // those of y; no borrow crosses bytes, as every byte of (x | H) is at least 0x80.
-    let lt = lt_bytes(x, u64::from_ne_bytes([th; 8]));
+    // With t = th or th - 128 (whichever is below 128, or 128), every byte of (x | H) - t
+    // is 128 + (low seven bits of x) - t, in 0..=254: no borrow crosses bytes, and its high
+    // bit says the low seven bits are >= t. A byte is below th <= 128 when neither its own
+    // high bit nor that one is set, and below th > 128 when not both are.
+    const H: u64 = 0x8080_8080_8080_8080;
+    let lt = if th <= 128 {
+        !(x | ((x | H) - u64::from_ne_bytes([th; 8]))) & H
+    } else {
+        !(x & ((x | H) - u64::from_ne_bytes([th - 128; 8]))) & H
+    };
     // Gather the eight high bits into one byte: byte k's bit lands at bit 56 + k.
     (((lt >> 7).wrapping_mul(0x0102_0408_1020_4080)) >> 56) as u8
 }
