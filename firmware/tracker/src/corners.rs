@@ -275,7 +275,6 @@ fn edge_crossing(
     lin: &Linear,
     mid: Option<f32>,
 ) -> Option<(f32, f32)> {
-    const STEPS: usize = 9;
     let mut prof = [0.0f32; STEPS];
     let h = 2.0 * reach / (STEPS - 1) as f32;
     let (x0, y0) = (base[0] - n[0] * reach, base[1] - n[1] * reach);
@@ -286,38 +285,41 @@ fn edge_crossing(
         // The whole profile lies inside the frame (the usual case): walk it without clamps.
         let (data, stride, step) = view.raw();
         let (dx, dy) = (n[0] * h, n[1] * h);
-        let l = &lin.lut;
-        if step == 1 {
-            // Grey frames: the two pixel pairs as two short slices (one check each).
-            for (k, v) in prof.iter_mut().enumerate() {
-                let (x, y) = (x0 + dx * k as f32, y0 + dy * k as f32);
-                let (xi, yi) = (x as u32 as usize, y as u32 as usize);
-                let (ax, ay) = (x - xi as f32, y - yi as f32);
-                let i = yi * stride + xi;
-                // The lower pair fits exactly when the whole 2 x 2 block does.
-                let (Some(t), Some(u)) = (data.get(i..i + 2), data.get(i + stride..i + stride + 2))
-                else {
-                    return None;
-                };
-                let (a, b) = (l[t[0] as usize], l[t[1] as usize]);
-                let (c, d) = (l[u[0] as usize], l[u[1] as usize]);
-                let top = a + (b - a) * ax;
-                let bot = c + (d - c) * ax;
-                *v = top + (bot - top) * ay;
+        let walk = Walk {
+            data,
+            stride,
+            step,
+            lut: &lin.lut,
+            start: [x0, y0],
+            delta: [dx, dy],
+        };
+        let sample = |k: usize| walk.sample(k);
+        // The samples lie in order along the profile (both coordinates are monotonic in
+        // k): with the last one strictly inside too, every block is inside the frame and
+        // no sample can fail, so they may be taken lazily, in any order, with the result
+        // they give when all are taken first.
+        let last = (x0 + dx * (STEPS - 1) as f32, y0 + dy * (STEPS - 1) as f32);
+        if inside(last.0, last.1) {
+            for k in [0, 1, STEPS - 2, STEPS - 1] {
+                prof[k] = sample(k)?;
             }
-        } else {
-            for (k, v) in prof.iter_mut().enumerate() {
-                let (x, y) = (x0 + dx * k as f32, y0 + dy * k as f32);
-                let (xi, yi) = (x as u32 as usize, y as u32 as usize);
-                let (ax, ay) = (x - xi as f32, y - yi as f32);
-                let i = yi * stride + xi * step;
-                let p = data.get(i..=i + stride + step)?;
-                let (a, b) = (l[p[0] as usize], l[p[step] as usize]);
-                let (c, d) = (l[p[stride] as usize], l[p[stride + step] as usize]);
-                let top = a + (b - a) * ax;
-                let bot = c + (d - c) * ax;
-                *v = top + (bot - top) * ay;
+            let (contrast, mid) = contrast_and_mid(&prof, lin, mid)?;
+            for k in 3..=5 {
+                prof[k] = sample(k)?;
             }
+            // The two intervals around the middle first: a crossing there nearer the
+            // middle than any outer interval can be is the one the full search finds.
+            let near = nearest_crossing(&prof, mid, reach, h, 3..5);
+            let bound = (-(-reach + h * 3.0)).min(-reach + h * 5.0);
+            if let Some(s) = near.filter(|s| libm::fabsf(*s) < bound) {
+                return Some((s, contrast));
+            }
+            prof[2] = sample(2)?;
+            prof[6] = sample(6)?;
+            return nearest_crossing(&prof, mid, reach, h, 0..STEPS - 1).map(|s| (s, contrast));
+        }
+        for (k, v) in prof.iter_mut().enumerate() {
+            *v = sample(k)?;
         }
     } else {
         for (k, v) in prof.iter_mut().enumerate() {
@@ -325,6 +327,62 @@ fn edge_crossing(
             *v = lin.sample(view, base[0] + n[0] * s, base[1] + n[1] * s);
         }
     }
+    let (contrast, mid) = contrast_and_mid(&prof, lin, mid)?;
+    nearest_crossing(&prof, mid, reach, h, 0..STEPS - 1).map(|s| (s, contrast))
+}
+
+/// Samples across an edge in [`edge_crossing`].
+const STEPS: usize = 9;
+
+/// A profile inside the frame: sample k is at `start + k delta`.
+struct Walk<'a> {
+    data: &'a [u8],
+    stride: usize,
+    step: usize,
+    lut: &'a [f32; 256],
+    start: [f32; 2],
+    delta: [f32; 2],
+}
+
+impl Walk<'_> {
+    /// Sample k in linear light (bilinear); `None` where its 2 x 2 block leaves the buffer.
+    #[inline(always)]
+    fn sample(&self, k: usize) -> Option<f32> {
+        let (data, stride, step, l) = (self.data, self.stride, self.step, self.lut);
+        let x = self.start[0] + self.delta[0] * k as f32;
+        let y = self.start[1] + self.delta[1] * k as f32;
+        let (xi, yi) = (x as u32 as usize, y as u32 as usize);
+        let (ax, ay) = (x - xi as f32, y - yi as f32);
+        let i = yi * stride + xi * step;
+        let (a, b, c, d) = if step == 1 {
+            // Grey frames: one check for the block, whose length (stride + 2) bounds the
+            // four reads.
+            let p = data.get(i..i + stride + 2)?;
+            (
+                l[p[0] as usize],
+                l[p[1] as usize],
+                l[p[stride] as usize],
+                l[p[stride + 1] as usize],
+            )
+        } else {
+            let p = data.get(i..=i + stride + step)?;
+            (
+                l[p[0] as usize],
+                l[p[step] as usize],
+                l[p[stride] as usize],
+                l[p[stride + step] as usize],
+            )
+        };
+        let top = a + (b - a) * ax;
+        let bot = c + (d - c) * ax;
+        Some(top + (bot - top) * ay)
+    }
+}
+
+/// The profile's contrast (its outer end over its inner end) and the level to locate the
+/// edge at (`mid`, or midway between the ends); `None` when the contrast is too low.
+#[inline(always)]
+fn contrast_and_mid(prof: &[f32; STEPS], lin: &Linear, mid: Option<f32>) -> Option<(f32, f32)> {
     let inner = (prof[0] + prof[1]) * 0.5;
     let outer = (prof[STEPS - 1] + prof[STEPS - 2]) * 0.5;
     let contrast = outer - inner;
@@ -333,10 +391,22 @@ fn edge_crossing(
     if contrast < 0.1 * outer || contrast < 0.3 * lin.contrast_scale {
         return None;
     }
-    let mid = mid.unwrap_or((inner + outer) * 0.5);
-    // The crossing nearest the middle of the profile (the rough edge).
+    Some((contrast, mid.unwrap_or((inner + outer) * 0.5)))
+}
+
+/// Among the intervals `ks` (interval k spans samples k and k + 1), the crossing of `mid`
+/// nearest the middle of the profile (the rough edge), as an offset from the middle; the
+/// first of equally near ones.
+#[inline(always)]
+fn nearest_crossing(
+    prof: &[f32; STEPS],
+    mid: f32,
+    reach: f32,
+    h: f32,
+    ks: core::ops::Range<usize>,
+) -> Option<f32> {
     let mut best: Option<f32> = None;
-    for k in 0..STEPS - 1 {
+    for k in ks {
         let (v0, v1) = (prof[k], prof[k + 1]);
         if (v0 - mid) * (v1 - mid) <= 0.0 && v0 != v1 {
             let f = (mid - v0) / (v1 - v0);
@@ -346,7 +416,7 @@ fn edge_crossing(
             }
         }
     }
-    best.map(|s| (s, contrast))
+    best
 }
 
 /// Weighted total least squares: the line through the weighted centroid along the principal axis.
