@@ -255,56 +255,32 @@ impl<'a> Contours<'a> {
                     if x >= w {
                         break;
                     }
+                    // (x, y) is ink: its value f is its label, or 1 while it has none.
+                    let i = y * w + x;
+                    let l = self.labels[i];
+                    if l < 0 {
+                        // Traced, and the right end of its border: no border starts here.
+                        lnbd = l.unsigned_abs() - 1;
+                        continue;
+                    }
                     let is_left_end = (cur & !left) >> bit & 1 == 1;
                     let is_right_end = (cur & !right) >> bit & 1 == 1;
-                    self.visit(
-                        bin,
-                        x as i32,
-                        y as i32,
-                        is_left_end,
-                        is_right_end,
-                        &mut lnbd,
-                        params,
-                    );
+                    if is_left_end && l == 0 {
+                        // f = 1 with paper to the west: an outer border.
+                        self.trace(bin, x as i32, y as i32, false, 4, lnbd, params);
+                    } else if is_right_end {
+                        // f >= 1 with paper to the east: a hole border.
+                        if l > 0 {
+                            lnbd = l as u32 - 1;
+                        }
+                        self.trace(bin, x as i32, y as i32, true, 0, lnbd, params);
+                    }
+                    let l = self.labels[i];
+                    if l != 0 {
+                        lnbd = l.unsigned_abs() - 1;
+                    }
                 }
             }
-        }
-    }
-
-    #[allow(clippy::too_many_arguments)]
-    fn visit(
-        &mut self,
-        bin: &BinaryImage,
-        x: i32,
-        y: i32,
-        left_end: bool,
-        right_end: bool,
-        lnbd: &mut u32,
-        params: &ContourParams,
-    ) {
-        // (x, y) is ink: its value is its label, or 1 while it has none.
-        let i = y as usize * self.width + x as usize;
-        let label = |this: &Self| match this.labels[i] {
-            0 => 1,
-            l => l,
-        };
-        let fxy = label(self);
-        let start = if left_end && fxy == 1 {
-            Some((false, 4usize)) // outer border; the zero pixel is to the west
-        } else if right_end && fxy >= 1 {
-            if fxy > 1 {
-                *lnbd = fxy as u32 - 1;
-            }
-            Some((true, 0usize)) // hole border; the zero pixel is to the east
-        } else {
-            None
-        };
-        if let Some((is_hole, dir0)) = start {
-            self.trace(bin, x, y, is_hole, dir0, *lnbd, params);
-        }
-        let f = label(self);
-        if f != 1 {
-            *lnbd = f.unsigned_abs() - 1;
         }
     }
 
@@ -348,6 +324,7 @@ impl<'a> Contours<'a> {
 
     /// Labels are NBD + 1 so that NBD 0 can stand for the frame and 1 stays "unvisited ink".
     #[allow(clippy::too_many_arguments)]
+    #[inline(never)]
     fn trace(
         &mut self,
         bin: &BinaryImage,
@@ -402,10 +379,6 @@ impl<'a> Contours<'a> {
         let (mut sx, mut sy) = (0i64, 0i64);
         let mut bbox = [u16::MAX, u16::MAX, 0, 0];
         let mut push = |this: &mut Self, x: i32, y: i32, px: i32, py: i32| {
-            // A border that is not recorded leaves only its marks.
-            if !want_record {
-                return;
-            }
             perim += 1;
             area2 += (px as i64) * (y as i64) - (x as i64) * (py as i64);
             sx += x as i64;
@@ -437,47 +410,55 @@ impl<'a> Contours<'a> {
             let rev = m0.reverse_bits().rotate_left(dir0 as u32 + 1);
             Some((dir0 + 8 - rev.trailing_zeros() as usize) % 8)
         };
-        let idx0 = y0 as usize * self.width + x0 as usize;
+        let w = self.width;
+        let idx0 = y0 as usize * w + x0 as usize;
         match found {
             None => {
                 // An isolated pixel.
                 self.mark(idx0, -label);
-                push(self, x0, y0, x0, y0);
+                if want_record {
+                    push(self, x0, y0, x0, y0);
+                }
             }
             Some(d1) => {
+                // Index offset of each direction.
+                let off: [isize; 8] =
+                    core::array::from_fn(|d| DY[d] as isize * w as isize + DX[d] as isize);
                 let (x1, y1) = (x0 + DX[d1], y0 + DY[d1]);
+                let idx1 = y1 as usize * w + x1 as usize;
                 let (mut x2, mut y2) = (x1, y1);
                 let (mut x3, mut y3) = (x0, y0);
+                let mut i3 = idx0;
                 // Direction from (x3, y3) to (x2, y2).
                 let mut dprev = d1;
                 let mut guard = 4 * self.width * self.height + 16;
                 loop {
                     // (3.3) Counter-clockwise around (x3, y3), starting after (x2, y2):
-                    // bit j of the rotated mask is direction (dprev + 1 + j) mod 8, and the
-                    // neighbour (x2, y2) itself is ink, so some bit is set.
+                    // the first ink neighbour, and whether east was examined (and zero)
+                    // before it (see `FOLLOW`).
                     let m = self.neighbours(bin, x3, y3);
-                    let rot = m.rotate_right(dprev as u32 + 1);
-                    let j = rot.trailing_zeros() as usize;
-                    let d4 = (dprev + 1 + j) % 8;
-                    // East was examined (and zero) before the ink neighbour was found.
-                    let east_zero = 7 - dprev < j;
-                    let (x4, y4) = (x3 + DX[d4], y3 + DY[d4]);
+                    let next = FOLLOW[dprev * 256 + m as usize];
+                    let d4 = (next & 7) as usize;
                     // (3.4) Mark the pixel.
-                    let i3 = y3 as usize * self.width + x3 as usize;
-                    if east_zero {
+                    if next & 8 != 0 {
                         self.mark(i3, -label);
                     } else if self.labels[i3] == 0 {
                         self.mark(i3, label);
                     }
-                    push(self, x3, y3, x2, y2);
+                    // A border that is not recorded leaves only its marks.
+                    if want_record {
+                        push(self, x3, y3, x2, y2);
+                    }
+                    let i4 = i3.wrapping_add_signed(off[d4]);
                     // (3.5) Back at the start, about to repeat the first move: done.
-                    if x4 == x0 && y4 == y0 && x3 == x1 && y3 == y1 {
+                    if i4 == idx0 && i3 == idx1 {
                         break;
                     }
                     x2 = x3;
                     y2 = y3;
-                    x3 = x4;
-                    y3 = y4;
+                    x3 += DX[d4];
+                    y3 += DY[d4];
+                    i3 = i4;
                     dprev = (d4 + 4) % 8;
                     guard -= 1;
                     if guard == 0 {
@@ -528,6 +509,36 @@ impl<'a> Contours<'a> {
         }
     }
 }
+
+/// The step of the border follower (3.3) for each direction back (`dprev`, times 256) and
+/// neighbour mask: counter-clockwise from the neighbour after `dprev`, the first ink one's
+/// direction (bits 0..3) and whether east was examined and zero before it (bit 3). The
+/// neighbour at `dprev` is ink, so some bit of the mask is set.
+const FOLLOW: [u8; 8 * 256] = {
+    let mut t = [0u8; 8 * 256];
+    let mut dprev = 0;
+    while dprev < 8 {
+        let mut m = 1;
+        while m < 256 {
+            let mut k = 1;
+            let mut east_zero = 0;
+            while k <= 8 {
+                let d = (dprev + k) % 8;
+                if (m >> d) & 1 == 1 {
+                    t[dprev * 256 + m] = d as u8 | east_zero;
+                    break;
+                }
+                if d == 0 {
+                    east_zero = 8;
+                }
+                k += 1;
+            }
+            m += 1;
+        }
+        dprev += 1;
+    }
+    t
+};
 
 /// Bit `k` of `i`.
 const fn bit(i: usize, k: usize) -> u8 {
