@@ -327,7 +327,9 @@ impl<'a> Pipeline<'a> {
         let r = &mut self.report;
         r.timestamp_us = timestamp_us;
         r.table_changed = false;
-        let estimate = measure_into(
+        // The planar poses against this frame's estimate are not needed: they are taken
+        // against the kept table below, which exists whenever the estimate does.
+        let estimate = measure_poses(
             &self.camera,
             self.tag_mm,
             &self.roles,
@@ -455,6 +457,38 @@ pub fn measure_into(
     geometry: &mut List<'_, TagGeometry>,
     out: &mut List<'_, DetectionReport>,
 ) -> Result<TableFrame, TableError> {
+    let table = measure_poses(
+        camera,
+        tag_mm,
+        roles,
+        table_params,
+        prior,
+        detections,
+        geometry,
+        out,
+    )?;
+    for d in out.iter_mut() {
+        let norm = d.detection.corners.map(|p| camera.undistort(p));
+        d.planar = table.planar(&norm, tag_mm).map(|p| p.0);
+        d.lifted = d
+            .pose
+            .is_some_and(|p| table.is_lifted(&p, table_params, camera.fx, tag_mm));
+    }
+    Ok(table)
+}
+
+/// [`measure_into`] without the planar poses: poses for all and the table frame.
+#[allow(clippy::too_many_arguments)] // as measure_into
+fn measure_poses(
+    camera: &CameraModel,
+    tag_mm: f32,
+    roles: &Roles,
+    table_params: &TableParams,
+    prior: Option<&TableFrame>,
+    detections: &[Detection],
+    geometry: &mut List<'_, TagGeometry>,
+    out: &mut List<'_, DetectionReport>,
+) -> Result<TableFrame, TableError> {
     geometry.clear();
     out.clear();
     for d in detections.iter().take(out.capacity()) {
@@ -477,15 +511,7 @@ pub fn measure_into(
             lifted: false,
         });
     }
-    let table = TableFrame::from_tags(geometry, roles, table_params, prior)?;
-    for d in out.iter_mut() {
-        let norm = d.detection.corners.map(|p| camera.undistort(p));
-        d.planar = table.planar(&norm, tag_mm).map(|p| p.0);
-        d.lifted = d
-            .pose
-            .is_some_and(|p| table.is_lifted(&p, table_params, camera.fx, tag_mm));
-    }
-    Ok(table)
+    TableFrame::from_tags(geometry, roles, table_params, prior)
 }
 
 /// [`measure_into`] for one-off use (e.g. `traxbox detect` on a single image): allocates

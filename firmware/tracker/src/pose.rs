@@ -276,12 +276,19 @@ fn refine(
                     jr[k] = dot(row, dp_dw[k]);
                     jr[3 + k] = row[k] * depth;
                 }
+                // The upper triangle only: the lower one sums the same products in the
+                // same order, so it is mirrored once below.
                 for a in 0..6 {
-                    for b in 0..6 {
+                    for b in a..6 {
                         jtj[(a, b)] += jr[a] * jr[b];
                     }
                     jtr[a] += jr[a] * ri;
                 }
+            }
+        }
+        for a in 0..6 {
+            for b in 0..a {
+                jtj[(a, b)] = jtj[(b, a)];
             }
         }
         let mut improved = false;
