@@ -385,10 +385,8 @@ impl<'a> Thresholder<'a> {
             cmax.copy_from_slice(view.row(y0));
             for y in y0 + 1..y1 {
                 let row = &view.row(y)[..n];
-                for (lo, &p) in cmin.iter_mut().zip(row) {
+                for ((lo, hi), &p) in cmin.iter_mut().zip(cmax.iter_mut()).zip(row) {
                     *lo = (*lo).min(p);
-                }
-                for (hi, &p) in cmax.iter_mut().zip(row) {
                     *hi = (*hi).max(p);
                 }
             }
@@ -620,6 +618,11 @@ impl<'a> Thresholder<'a> {
         for j in 0..self.tiles_y {
             let trow = &self.thresh[j * tx..j * tx + tx];
             let (y0, y1) = (8 * j, (8 * j + 8).min(self.height));
+            let mut rows: [&[u8]; 8] = [&[]; 8];
+            for (k, r) in rows.iter_mut().enumerate().take(y1 - y0) {
+                *r = view.row(y0 + k);
+            }
+            let rows = &rows[..y1 - y0];
             // Eight tiles make one output word, the same eight for the tile's rows: flat
             // tiles (most of a table) are all paper or all ink and need no pixel read.
             for wi in 0..wpr {
@@ -633,21 +636,17 @@ impl<'a> Thresholder<'a> {
                         read |= 1 << (k - first);
                     }
                 }
-                if read == 0 {
-                    for y in y0..y1 {
-                        out.bits[y * wpr + wi] = ink;
-                    }
-                    continue;
-                }
                 for y in y0..y1 {
-                    let row = view.row(y);
-                    let mut acc = ink;
-                    let mut r = read;
-                    while r != 0 {
-                        let k = r.trailing_zeros() as usize;
-                        r &= r - 1;
-                        let i = first + k;
-                        let th = trow[i] as u8;
+                    out.bits[y * wpr + wi] = ink;
+                }
+                // Tile by tile down its rows, the tile's threshold held throughout.
+                let mut r = read;
+                while r != 0 {
+                    let k = r.trailing_zeros() as usize;
+                    r &= r - 1;
+                    let i = first + k;
+                    let th = trow[i] as u8;
+                    for (y, row) in (y0..y1).zip(rows.iter()) {
                         let m = if step == 1 {
                             less8(word_at(row, 8 * i), th)
                         } else {
@@ -655,14 +654,12 @@ impl<'a> Thresholder<'a> {
                             let hi = less8(word_at(row, 16 * i + 8), th);
                             even_bits(lo) | (even_bits(hi) << 4)
                         };
-                        acc |= (m as u64) << (8 * k);
+                        out.bits[y * wpr + wi] |= (m as u64) << (8 * k);
                     }
-                    out.bits[y * wpr + wi] = acc;
                 }
             }
             // A last, partial tile.
-            for y in y0..y1 {
-                let row = view.row(y);
+            for (y, row) in (y0..y1).zip(rows.iter()) {
                 let orow = &mut out.bits[y * wpr..(y + 1) * wpr];
                 for x in full * 8..self.width {
                     if (row[x * step] as u16) < trow[x / 8] {
