@@ -284,47 +284,8 @@ impl<'a> Contours<'a> {
         }
     }
 
-    /// The ink bits of the eight neighbours of (x, y), bit d for direction d ([`DX`],
-    /// [`DY`]); pixels outside the frame are paper.
-    #[inline(always)]
-    fn neighbours(&self, bin: &BinaryImage<'_>, x: i32, y: i32) -> u8 {
-        let (w, h) = (self.width as i32, self.height as i32);
-        let (xs, ys) = (x as usize, y as usize);
-        let (wi, b) = (xs / 64, xs % 64);
-        if b >= 1 && b <= 62 && y >= 1 && y + 1 < h && x + 1 < w {
-            // Inside the frame and inside one word: three shifts.
-            let at = |yy: usize| (bin.row(yy)[wi] >> (b - 1)) as usize & 0b111;
-            let idx = at(ys - 1) | at(ys) << 3 | at(ys + 1) << 6;
-            return NEIGHBOURS[idx];
-        }
-        // Bits 0, 1, 2: pixels x - 1, x, x + 1 of row `yy`.
-        let three = |yy: i32| -> u32 {
-            if yy < 0 || yy >= h {
-                return 0;
-            }
-            let row = bin.row(yy as usize);
-            let cur = row[wi];
-            let mut t = if b == 0 {
-                ((cur << 1) as u32 & 0b110)
-                    | (wi.checked_sub(1).map_or(0, |p| (row[p] >> 63) as u32))
-            } else {
-                (cur >> (b - 1)) as u32 & 0b111
-            };
-            if b == 63 {
-                t |= row.get(wi + 1).map_or(0, |&n| (n as u32 & 1) << 2);
-            }
-            if x + 1 >= w {
-                t &= 0b011;
-            }
-            t
-        };
-        let idx = three(y - 1) | three(y) << 3 | three(y + 1) << 6;
-        NEIGHBOURS[idx as usize]
-    }
-
     /// Labels are NBD + 1 so that NBD 0 can stand for the frame and 1 stays "unvisited ink".
     #[allow(clippy::too_many_arguments)]
-    #[inline(never)]
     fn trace(
         &mut self,
         bin: &BinaryImage,
@@ -373,101 +334,57 @@ impl<'a> Contours<'a> {
         let want_points = !is_hole;
         let want_record = !is_hole || parent_record != NONE;
         let pstart = self.points_len;
-        let mut arena_full = false;
-        let mut perim = 0u32;
-        let mut area2 = 0i64;
-        let (mut sx, mut sy) = (0i64, 0i64);
-        let mut bbox = [u16::MAX, u16::MAX, 0, 0];
-        let mut push = |this: &mut Self, x: i32, y: i32, px: i32, py: i32| {
-            perim += 1;
-            area2 += (px as i64) * (y as i64) - (x as i64) * (py as i64);
-            sx += x as i64;
-            sy += y as i64;
-            bbox[0] = bbox[0].min(x as u16);
-            bbox[1] = bbox[1].min(y as u16);
-            bbox[2] = bbox[2].max(x as u16);
-            bbox[3] = bbox[3].max(y as u16);
-            if want_points && !arena_full {
-                if this.points_len < this.max_points && perim <= params.max_outer_perimeter {
-                    // Room checked just above (`max_points` is the arena's length).
-                    this.points[this.points_len] = [x as u16, y as u16];
-                    this.points_len += 1;
-                } else {
-                    arena_full = this.points_len >= this.max_points;
-                }
-            }
-        };
-
-        // Labels are only ever set on ink pixels, so a pixel is nonzero (in Suzuki-Abe's
-        // sense) exactly where the binary image has ink: the neighbour searches read the
-        // packed bits alone, eight neighbours at a time.
-        // (3.1) Clockwise from the zero neighbour, look for a nonzero pixel.
-        let m0 = self.neighbours(bin, x0, y0);
-        let found = if m0 == 0 {
+        // (3.1) Clockwise from the zero neighbour, look for a nonzero pixel. Labels are only
+        // ever set on ink pixels, so a pixel is nonzero (in Suzuki-Abe's sense) exactly
+        // where the binary image has ink: the searches read the packed bits alone, eight
+        // neighbours at a time.
+        let m0 = neighbours(bin, self.width, self.height, x0, y0);
+        let d1 = if m0 == 0 {
             None
         } else {
             // Bit j of the rotated mask is direction (dir0 - j) mod 8.
             let rev = m0.reverse_bits().rotate_left(dir0 as u32 + 1);
             Some((dir0 + 8 - rev.trailing_zeros() as usize) % 8)
         };
-        let w = self.width;
-        let idx0 = y0 as usize * w + x0 as usize;
-        match found {
-            None => {
-                // An isolated pixel.
-                self.mark(idx0, -label);
-                if want_record {
-                    push(self, x0, y0, x0, y0);
-                }
-            }
-            Some(d1) => {
-                // Index offset of each direction.
-                let off: [isize; 8] =
-                    core::array::from_fn(|d| DY[d] as isize * w as isize + DX[d] as isize);
-                let (x1, y1) = (x0 + DX[d1], y0 + DY[d1]);
-                let idx1 = y1 as usize * w + x1 as usize;
-                let (mut x2, mut y2) = (x1, y1);
-                let (mut x3, mut y3) = (x0, y0);
-                let mut i3 = idx0;
-                // Direction from (x3, y3) to (x2, y2).
-                let mut dprev = d1;
-                let mut guard = 4 * self.width * self.height + 16;
-                loop {
-                    // (3.3) Counter-clockwise around (x3, y3), starting after (x2, y2):
-                    // the first ink neighbour, and whether east was examined (and zero)
-                    // before it (see `FOLLOW`).
-                    let m = self.neighbours(bin, x3, y3);
-                    let next = FOLLOW[dprev * 256 + m as usize];
-                    let d4 = (next & 7) as usize;
-                    // (3.4) Mark the pixel.
-                    if next & 8 != 0 {
-                        self.mark(i3, -label);
-                    } else if self.labels[i3] == 0 {
-                        self.mark(i3, label);
-                    }
-                    // A border that is not recorded leaves only its marks.
-                    if want_record {
-                        push(self, x3, y3, x2, y2);
-                    }
-                    let i4 = i3.wrapping_add_signed(off[d4]);
-                    // (3.5) Back at the start, about to repeat the first move: done.
-                    if i4 == idx0 && i3 == idx1 {
-                        break;
-                    }
-                    x2 = x3;
-                    y2 = y3;
-                    x3 += DX[d4];
-                    y3 += DY[d4];
-                    i3 = i4;
-                    dprev = (d4 + 4) % 8;
-                    guard -= 1;
-                    if guard == 0 {
-                        self.truncated = true;
-                        break;
-                    }
-                }
-            }
+        let mut f = Follower {
+            bin,
+            width: self.width,
+            height: self.height,
+            labels: &mut self.labels,
+            dirty: &mut self.dirty,
+            dirty_len: self.dirty_len,
+            points: &mut self.points,
+            points_len: self.points_len,
+            max_points: self.max_points,
+            max_perimeter: params.max_outer_perimeter,
+            label,
+            sums: Sums::default(),
+            arena_full: false,
+            truncated: false,
+        };
+        match (want_record, want_points) {
+            (false, _) => f.follow::<false, false>(x0, y0, d1),
+            (true, false) => f.follow::<true, false>(x0, y0, d1),
+            (true, true) => f.follow::<true, true>(x0, y0, d1),
         }
+        let Follower {
+            dirty_len,
+            points_len,
+            sums,
+            arena_full,
+            truncated,
+            ..
+        } = f;
+        self.dirty_len = dirty_len;
+        self.points_len = points_len;
+        self.truncated |= truncated;
+        let Sums {
+            perim,
+            area2,
+            sx,
+            sy,
+            bbox,
+        } = sums;
         let perimeter = perim;
         let keep_outer = !is_hole
             && perimeter >= params.min_outer_perimeter
@@ -508,6 +425,188 @@ impl<'a> Contours<'a> {
             }
         }
     }
+}
+
+/// Running sums over a border's pixels.
+#[derive(Debug, Clone, Copy)]
+struct Sums {
+    perim: u32,
+    area2: i64,
+    sx: i64,
+    sy: i64,
+    bbox: [u16; 4],
+}
+
+impl Default for Sums {
+    fn default() -> Self {
+        Sums {
+            perim: 0,
+            area2: 0,
+            sx: 0,
+            sy: 0,
+            bbox: [u16::MAX, u16::MAX, 0, 0],
+        }
+    }
+}
+
+/// One border follow's state, apart from the stage so that it lives in registers.
+struct Follower<'b, 's> {
+    bin: &'b BinaryImage<'b>,
+    width: usize,
+    height: usize,
+    labels: &'s mut [i32],
+    dirty: &'s mut [u32],
+    dirty_len: usize,
+    points: &'s mut [[u16; 2]],
+    points_len: usize,
+    max_points: usize,
+    max_perimeter: u32,
+    label: i32,
+    sums: Sums,
+    arena_full: bool,
+    truncated: bool,
+}
+
+impl Follower<'_, '_> {
+    /// Sets a label, remembering the pixel for the next frame's clearing.
+    #[inline(always)]
+    fn mark(&mut self, i: usize, label: i32) {
+        if self.labels[i] == 0 {
+            // A pixel is listed once, when its label leaves 0, and the list holds one
+            // entry per pixel: there is always room.
+            if let Some(slot) = self.dirty.get_mut(self.dirty_len) {
+                *slot = i as u32;
+                self.dirty_len += 1;
+            }
+        }
+        self.labels[i] = label;
+    }
+
+    /// Adds border pixel (x, y), reached from (px, py), to the sums (and its point).
+    #[inline(always)]
+    fn push<const POINTS: bool>(&mut self, x: i32, y: i32, px: i32, py: i32) {
+        let s = &mut self.sums;
+        s.perim += 1;
+        s.area2 += (px as i64) * (y as i64) - (x as i64) * (py as i64);
+        s.sx += x as i64;
+        s.sy += y as i64;
+        s.bbox[0] = s.bbox[0].min(x as u16);
+        s.bbox[1] = s.bbox[1].min(y as u16);
+        s.bbox[2] = s.bbox[2].max(x as u16);
+        s.bbox[3] = s.bbox[3].max(y as u16);
+        if POINTS && !self.arena_full {
+            if self.points_len < self.max_points && s.perim <= self.max_perimeter {
+                // Room checked just above (`max_points` is the arena's length).
+                self.points[self.points_len] = [x as u16, y as u16];
+                self.points_len += 1;
+            } else {
+                self.arena_full = self.points_len >= self.max_points;
+            }
+        }
+    }
+
+    /// Steps (3.2) to (3.5) from (x0, y0), whose first nonzero neighbour is in direction
+    /// `d1` (`None`: an isolated pixel). `RECORD`: keep the sums; `POINTS`: and the points.
+    #[inline(always)]
+    fn follow<const RECORD: bool, const POINTS: bool>(
+        &mut self,
+        x0: i32,
+        y0: i32,
+        d1: Option<usize>,
+    ) {
+        let w = self.width;
+        let label = self.label;
+        let idx0 = y0 as usize * w + x0 as usize;
+        let Some(d1) = d1 else {
+            // An isolated pixel.
+            self.mark(idx0, -label);
+            if RECORD {
+                self.push::<POINTS>(x0, y0, x0, y0);
+            }
+            return;
+        };
+        // Index offset of each direction.
+        let off: [isize; 8] =
+            core::array::from_fn(|d| DY[d] as isize * w as isize + DX[d] as isize);
+        let (x1, y1) = (x0 + DX[d1], y0 + DY[d1]);
+        let idx1 = y1 as usize * w + x1 as usize;
+        let (mut x2, mut y2) = (x1, y1);
+        let (mut x3, mut y3) = (x0, y0);
+        let mut i3 = idx0;
+        // Direction from (x3, y3) to (x2, y2).
+        let mut dprev = d1;
+        let mut guard = 4 * self.width * self.height + 16;
+        loop {
+            // (3.3) Counter-clockwise around (x3, y3), starting after (x2, y2): the first
+            // ink neighbour, and whether east was examined (and zero) before it.
+            let m = neighbours(self.bin, w, self.height, x3, y3);
+            let next = FOLLOW[dprev * 256 + m as usize];
+            let d4 = (next & 7) as usize;
+            // (3.4) Mark the pixel.
+            if next & 8 != 0 {
+                self.mark(i3, -label);
+            } else if self.labels[i3] == 0 {
+                self.mark(i3, label);
+            }
+            // A border that is not recorded leaves only its marks.
+            if RECORD {
+                self.push::<POINTS>(x3, y3, x2, y2);
+            }
+            let i4 = i3.wrapping_add_signed(off[d4]);
+            // (3.5) Back at the start, about to repeat the first move: done.
+            if i4 == idx0 && i3 == idx1 {
+                break;
+            }
+            x2 = x3;
+            y2 = y3;
+            x3 += DX[d4];
+            y3 += DY[d4];
+            i3 = i4;
+            dprev = (d4 + 4) % 8;
+            guard -= 1;
+            if guard == 0 {
+                self.truncated = true;
+                break;
+            }
+        }
+    }
+}
+
+/// The ink bits of the eight neighbours of (x, y), bit d for direction d ([`DX`],
+/// [`DY`]); pixels outside the frame are paper.
+#[inline(always)]
+fn neighbours(bin: &BinaryImage<'_>, width: usize, height: usize, x: i32, y: i32) -> u8 {
+    let (w, h) = (width as i32, height as i32);
+    let (xs, ys) = (x as usize, y as usize);
+    let (wi, b) = (xs / 64, xs % 64);
+    if b >= 1 && b <= 62 && y >= 1 && y + 1 < h && x + 1 < w {
+        // Inside the frame and inside one word: three shifts.
+        let at = |yy: usize| (bin.row(yy)[wi] >> (b - 1)) as usize & 0b111;
+        let idx = at(ys - 1) | at(ys) << 3 | at(ys + 1) << 6;
+        return NEIGHBOURS[idx];
+    }
+    // Bits 0, 1, 2: pixels x - 1, x, x + 1 of row `yy`.
+    let three = |yy: i32| -> u32 {
+        if yy < 0 || yy >= h {
+            return 0;
+        }
+        let row = bin.row(yy as usize);
+        let cur = row[wi];
+        let mut t = if b == 0 {
+            ((cur << 1) as u32 & 0b110) | (wi.checked_sub(1).map_or(0, |p| (row[p] >> 63) as u32))
+        } else {
+            (cur >> (b - 1)) as u32 & 0b111
+        };
+        if b == 63 {
+            t |= row.get(wi + 1).map_or(0, |&n| (n as u32 & 1) << 2);
+        }
+        if x + 1 >= w {
+            t &= 0b011;
+        }
+        t
+    };
+    let idx = three(y - 1) | three(y) << 3 | three(y + 1) << 6;
+    NEIGHBOURS[idx as usize]
 }
 
 /// The step of the border follower (3.3) for each direction back (`dprev`, times 256) and
