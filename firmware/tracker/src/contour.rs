@@ -383,8 +383,15 @@ impl<'a> Contours<'a> {
             area2,
             sx,
             sy,
-            bbox,
+            ..
         } = sums;
+        // Pixel coordinates fit u16 (frames are at most MAX_SIDE a side).
+        let bbox = [
+            sums.x_min as u16,
+            sums.y_min as u16,
+            sums.x_max as u16,
+            sums.y_max as u16,
+        ];
         let perimeter = perim;
         let keep_outer = !is_hole
             && perimeter >= params.min_outer_perimeter
@@ -434,7 +441,11 @@ struct Sums {
     area2: i64,
     sx: i64,
     sy: i64,
-    bbox: [u16; 4],
+    /// Bounding box: min x, min y, max x, max y (kept apart, as plain integers).
+    x_min: i32,
+    y_min: i32,
+    x_max: i32,
+    y_max: i32,
 }
 
 impl Default for Sums {
@@ -444,7 +455,10 @@ impl Default for Sums {
             area2: 0,
             sx: 0,
             sy: 0,
-            bbox: [u16::MAX, u16::MAX, 0, 0],
+            x_min: u16::MAX as i32,
+            y_min: u16::MAX as i32,
+            x_max: 0,
+            y_max: 0,
         }
     }
 }
@@ -490,10 +504,10 @@ impl Follower<'_, '_> {
         s.area2 += (px as i64) * (y as i64) - (x as i64) * (py as i64);
         s.sx += x as i64;
         s.sy += y as i64;
-        s.bbox[0] = s.bbox[0].min(x as u16);
-        s.bbox[1] = s.bbox[1].min(y as u16);
-        s.bbox[2] = s.bbox[2].max(x as u16);
-        s.bbox[3] = s.bbox[3].max(y as u16);
+        s.x_min = s.x_min.min(x);
+        s.y_min = s.y_min.min(y);
+        s.x_max = s.x_max.max(x);
+        s.y_max = s.y_max.max(y);
         if POINTS && !self.arena_full {
             if self.points_len < self.max_points && s.perim <= self.max_perimeter {
                 // Room checked just above (`max_points` is the arena's length).
