@@ -411,12 +411,14 @@ fn patch(view: &GrayView, x: f32, y: f32) -> f32 {
     // Float-to-int casts saturate (NaN gives 0), so any input lands inside the frame.
     let cx = ((x + 0.5) as usize).clamp(1, w - 2);
     let cy = ((y + 0.5) as usize).clamp(1, h - 2);
-    let step = view.step();
-    let i = (cx - 1) * step;
+    let (data, stride, step) = view.raw();
     let mut sum = 0u32;
     for yy in cy - 1..=cy + 1 {
-        let row = view.row(yy);
-        sum += row[i] as u32 + row[i + step] as u32 + row[i + 2 * step] as u32;
+        // The three pixels of this row as one short slice (one bounds check).
+        let at = yy * stride + (cx - 1) * step;
+        if let Some(p) = data.get(at..=at + 2 * step) {
+            sum += p[0] as u32 + p[step] as u32 + p[2 * step] as u32;
+        }
     }
     sum as f32 * (1.0 / 9.0)
 }
