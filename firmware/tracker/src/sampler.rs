@@ -205,7 +205,42 @@ impl<'v, 'a> TagSampler<'v, 'a> {
 #[inline]
 fn sample(view: &GrayView, map: &SquareMap, s: f32, t: f32) -> f32 {
     let p = map.map(s, t);
-    view.sample(p[0], p[1])
+    bilinear(view, p[0], p[1])
+}
+
+/// [`GrayView::sample`] (the same arithmetic, so the same value), with the pixel block read
+/// inline.
+#[inline(always)]
+pub(crate) fn bilinear(view: &GrayView, x: f32, y: f32) -> f32 {
+    let xf = x.clamp(0.0, (view.width() - 1) as f32);
+    let yf = y.clamp(0.0, (view.height() - 1) as f32);
+    let x0 = xf as usize;
+    let y0 = yf as usize;
+    let ax = xf - x0 as f32;
+    let ay = yf - y0 as f32;
+    let [p00, p10, p01, p11] = block(view, x0, y0).map(f32::from);
+    let top = p00 + (p10 - p00) * ax;
+    let bot = p01 + (p11 - p01) * ax;
+    top + (bot - top) * ay
+}
+
+/// [`GrayView::quad`]: pixels (x0, y0), (x0 + 1, y0), (x0, y0 + 1), (x0 + 1, y0 + 1); inside
+/// the frame read here as one slice (grey frames: its length bounds the four reads),
+/// elsewhere clamped by the view.
+#[inline(always)]
+pub(crate) fn block(view: &GrayView, x0: usize, y0: usize) -> [u8; 4] {
+    if x0 + 1 < view.width() && y0 + 1 < view.height() {
+        let (data, stride, step) = view.raw();
+        let i = y0 * stride + x0 * step;
+        if step == 1 {
+            if let Some(b) = data.get(i..i + stride + 2) {
+                return [b[0], b[1], b[stride], b[stride + 1]];
+            }
+        } else if let Some(b) = data.get(i..=i + stride + step) {
+            return [b[0], b[step], b[stride], b[stride + step]];
+        }
+    }
+    view.quad(x0, y0)
 }
 
 #[cfg(test)]
