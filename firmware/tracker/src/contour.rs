@@ -361,6 +361,9 @@ impl<'a> Contours<'a> {
             sums: Sums::default(),
             arena_full: false,
             truncated: false,
+            win: [0; 3],
+            win_y: i32::MIN,
+            win_wi: usize::MAX,
         };
         match (want_record, want_points) {
             (false, _) => f.follow::<false, false>(x0, y0, d1),
@@ -479,9 +482,46 @@ struct Follower<'b, 's> {
     sums: Sums,
     arena_full: bool,
     truncated: bool,
+    /// Words `win_wi` of rows `win_y - 1`, `win_y`, `win_y + 1` (0 outside the frame).
+    win: [u64; 3],
+    win_y: i32,
+    win_wi: usize,
 }
 
 impl Follower<'_, '_> {
+    /// Word `wi` of row `y`, 0 outside the frame.
+    #[inline(always)]
+    fn word(&self, y: i32, wi: usize) -> u64 {
+        if y < 0 || y >= self.height as i32 {
+            return 0;
+        }
+        self.bin.row(y as usize)[wi]
+    }
+
+    /// [`neighbours`], from the three words around the pixel kept from the last step when
+    /// the pixel is in the middle of a word (the border moved along the row, or one row).
+    #[inline(always)]
+    fn neighbours(&mut self, x: i32, y: i32) -> u8 {
+        let xs = x as usize;
+        let (wi, b) = (xs / 64, xs % 64);
+        if !(1..=62).contains(&b) || x + 1 >= self.width as i32 {
+            return neighbours(self.bin, self.width, self.height, x, y);
+        }
+        if wi != self.win_wi || y != self.win_y {
+            self.win = if wi == self.win_wi && y == self.win_y + 1 {
+                [self.win[1], self.win[2], self.word(y + 1, wi)]
+            } else if wi == self.win_wi && y + 1 == self.win_y {
+                [self.word(y - 1, wi), self.win[0], self.win[1]]
+            } else {
+                [self.word(y - 1, wi), self.word(y, wi), self.word(y + 1, wi)]
+            };
+            self.win_y = y;
+            self.win_wi = wi;
+        }
+        let at = |w: u64| (w >> (b - 1)) as usize & 0b111;
+        NEIGHBOURS[at(self.win[0]) | at(self.win[1]) << 3 | at(self.win[2]) << 6]
+    }
+
     /// Sets a label, remembering the pixel for the next frame's clearing.
     #[inline(always)]
     fn mark(&mut self, i: usize, label: i32) {
@@ -553,7 +593,7 @@ impl Follower<'_, '_> {
         loop {
             // (3.3) Counter-clockwise around (x3, y3), starting after (x2, y2): the first
             // ink neighbour, and whether east was examined (and zero) before it.
-            let m = neighbours(self.bin, w, self.height, x3, y3);
+            let m = self.neighbours(x3, y3);
             let next = FOLLOW[dprev * 256 + m as usize];
             let d4 = (next & 7) as usize;
             // (3.4) Mark the pixel.
