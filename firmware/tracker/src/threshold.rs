@@ -383,7 +383,17 @@ impl<'a> Thresholder<'a> {
             let cmax = &mut self.col_max[..n];
             cmin.copy_from_slice(view.row(y0));
             cmax.copy_from_slice(view.row(y0));
-            for y in y0 + 1..y1 {
+            // Two rows at a time: their own minimum and maximum first, then the columns'.
+            let mut y = y0 + 1;
+            while y + 1 < y1 {
+                let (ra, rb) = (&view.row(y)[..n], &view.row(y + 1)[..n]);
+                for (((lo, hi), &a), &b) in cmin.iter_mut().zip(cmax.iter_mut()).zip(ra).zip(rb) {
+                    *lo = (*lo).min(a.min(b));
+                    *hi = (*hi).max(a.max(b));
+                }
+                y += 2;
+            }
+            if y < y1 {
                 let row = &view.row(y)[..n];
                 for ((lo, hi), &p) in cmin.iter_mut().zip(cmax.iter_mut()).zip(row) {
                     *lo = (*lo).min(p);
