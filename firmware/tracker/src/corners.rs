@@ -89,6 +89,7 @@ pub fn refine(
         d: [1.0, 0.0],
     }; 4];
     let (sides, scale, reach) = measure(q);
+    let fr = Frame::new(view);
     for i in 0..4 {
         let (a, b) = (q[i], q[(i + 1) % 4]);
         let len = sides[i];
@@ -111,7 +112,7 @@ pub fn refine(
         for k in 0..probes {
             let t = 0.15 + 0.7 * (k as f32 + 0.5) / probes as f32;
             let base = [a[0] + d[0] * len * t, a[1] + d[1] * len * t];
-            if let Some((s, w)) = edge_offset(view, base, nrm, reach, min_contrast, lin) {
+            if let Some((s, w)) = edge_offset(&fr, base, nrm, reach, min_contrast, lin) {
                 sum += s * w;
                 wsum += w;
             }
@@ -127,7 +128,7 @@ pub fn refine(
                 a[0] + d[0] * len * t + nrm[0] * shift,
                 a[1] + d[1] * len * t + nrm[1] * shift,
             ];
-            if let Some((s, w)) = edge_offset(view, base, nrm, reach, min_contrast, lin) {
+            if let Some((s, w)) = edge_offset(&fr, base, nrm, reach, min_contrast, lin) {
                 let p = [base[0] + nrm[0] * s, base[1] + nrm[1] * s];
                 // Through a distorting lens the side is straight only in ideal pixels.
                 let p = lens.map_or(p, |l| ideal(l, p));
@@ -165,6 +166,7 @@ pub fn refine_levels(
         d: [1.0, 0.0],
     }; 4];
     let (sides, scale, reach) = measure(q);
+    let fr = Frame::new(view);
     for i in 0..4 {
         let (a, b) = (q[i], q[(i + 1) % 4]);
         let len = sides[i];
@@ -184,7 +186,7 @@ pub fn refine_levels(
         for k in 0..count {
             let t = 0.15 + 0.7 * (k as f32 + 0.5) / count as f32;
             let base = [a[0] + d[0] * len * t, a[1] + d[1] * len * t];
-            if let Some((s, w)) = edge_crossing(view, base, nrm, reach, lin, mid) {
+            if let Some((s, w)) = edge_crossing(&fr, base, nrm, reach, lin, mid) {
                 // Only the crossing near the first pass's edge is this edge.
                 if libm::fabsf(s) > 0.75 * reach {
                     continue;
@@ -255,7 +257,7 @@ fn distorted(lens: &CameraModel, p: [f32; 2]) -> [f32; 2] {
 
 /// Offset along `n` (from `base`) where the profile crosses mid level, and its contrast.
 fn edge_offset(
-    view: &GrayView,
+    view: &Frame,
     base: [f32; 2],
     n: [f32; 2],
     reach: f32,
@@ -268,7 +270,7 @@ fn edge_offset(
 /// Offset along `n` (from `base`) where the profile crosses `mid` (linear light), or, without
 /// one, midway between the profile's own ends; and the profile's contrast.
 fn edge_crossing(
-    view: &GrayView,
+    frame: &Frame,
     base: [f32; 2],
     n: [f32; 2],
     reach: f32,
@@ -279,11 +281,12 @@ fn edge_crossing(
     let h = 2.0 * reach / (STEPS - 1) as f32;
     let (x0, y0) = (base[0] - n[0] * reach, base[1] - n[1] * reach);
     let (x1, y1) = (base[0] + n[0] * reach, base[1] + n[1] * reach);
-    let (wmax, hmax) = ((view.width() - 1) as f32, (view.height() - 1) as f32);
+    let (wmax, hmax) = (frame.wmax, frame.hmax);
     let inside = |x: f32, y: f32| x >= 0.0 && y >= 0.0 && x < wmax && y < hmax;
+    let view = frame.view;
     if inside(x0, y0) && inside(x1, y1) {
         // The whole profile lies inside the frame (the usual case): walk it without clamps.
-        let (data, stride, step) = view.raw();
+        let (data, stride, step) = (frame.data, frame.stride, frame.step);
         let (dx, dy) = (n[0] * h, n[1] * h);
         let walk = Walk {
             data,
@@ -329,6 +332,31 @@ fn edge_crossing(
     }
     let (contrast, mid) = contrast_and_mid(&prof, lin, mid)?;
     nearest_crossing(&prof, mid, reach, h, 0..STEPS - 1).map(|s| (s, contrast))
+}
+
+/// The frame as the edge profiles read it, unpacked once per quad.
+struct Frame<'v, 'a> {
+    view: &'v GrayView<'a>,
+    data: &'a [u8],
+    stride: usize,
+    step: usize,
+    /// Largest coordinates whose 2 x 2 block lies inside (width - 1, height - 1).
+    wmax: f32,
+    hmax: f32,
+}
+
+impl<'v, 'a> Frame<'v, 'a> {
+    fn new(view: &'v GrayView<'a>) -> Self {
+        let (data, stride, step) = view.raw();
+        Frame {
+            view,
+            data,
+            stride,
+            step,
+            wmax: (view.width() - 1) as f32,
+            hmax: (view.height() - 1) as f32,
+        }
+    }
 }
 
 /// Samples across an edge in [`edge_crossing`].
