@@ -383,14 +383,15 @@ impl Walk<'_> {
         let (ax, ay) = (x - xi as f32, y - yi as f32);
         let i = yi * stride + xi * step;
         let (a, b, c, d) = if step == 1 {
-            // Grey frames: one check for the block, whose length (stride + 2) bounds the
-            // four reads.
-            let p = data.get(i..i + stride + 2)?;
+            // Grey frames: each pixel pair as a two-byte array; the lower pair fits exactly
+            // when the whole 2 x 2 block does.
+            let (t, _) = data.get(i..)?.split_first_chunk::<2>()?;
+            let (u, _) = data.get(i + stride..)?.split_first_chunk::<2>()?;
             (
-                l[p[0] as usize],
-                l[p[1] as usize],
-                l[p[stride] as usize],
-                l[p[stride + 1] as usize],
+                l[t[0] as usize],
+                l[t[1] as usize],
+                l[u[0] as usize],
+                l[u[1] as usize],
             )
         } else {
             let p = data.get(i..=i + stride + step)?;
