@@ -770,8 +770,14 @@ fn box3(view: &GrayView, ring: &mut [u16], out: &mut [u8]) {
         if step == 1 {
             let row = &row[..w];
             out[0] = 2 * row[0] as u16 + row[1] as u16;
-            for (o, p) in out[1..w - 1].iter_mut().zip(row.windows(3)) {
-                *o = p[0] as u16 + p[1] as u16 + p[2] as u16;
+            // Three shifted slices (vector adds), not windows.
+            for (((o, &a), &b), &c) in out[1..w - 1]
+                .iter_mut()
+                .zip(&row[..w - 2])
+                .zip(&row[1..w - 1])
+                .zip(&row[2..])
+            {
+                *o = a as u16 + b as u16 + c as u16;
             }
             out[w - 1] = row[w - 2] as u16 + 2 * row[w - 1] as u16;
         } else {
@@ -798,8 +804,13 @@ fn box3(view: &GrayView, ring: &mut [u16], out: &mut [u8]) {
             &ring[c * w..(c + 1) * w],
         );
         for (((o, &p), &q), &r) in o.iter_mut().zip(ra).zip(rb).zip(rc) {
-            // Division by 9 as a multiply: 7282 / 65536 = 1 / 9 to 4e-5.
-            *o = (((p + q + r) as u32 * 7282 + 32768) >> 16) as u8;
+            // Division by 9 as a multiply: 7282 / 65536 = 1 / 9 to 4e-5, rounded:
+            // (s * 7282 + 32768) >> 16, from the product's high and low 16 bits (vector
+            // 16-bit multiplies; the sum of nine pixels is below 2^12).
+            let s = p + q + r;
+            let hi = ((s as u32 * 7282) >> 16) as u16;
+            let lo = s.wrapping_mul(7282);
+            *o = (hi + (lo >> 15)) as u8;
         }
     }
 }
