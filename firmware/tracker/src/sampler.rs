@@ -212,13 +212,15 @@ fn sample(view: &GrayView, map: &SquareMap, s: f32, t: f32) -> f32 {
 /// inline.
 #[inline(always)]
 pub(crate) fn bilinear(view: &GrayView, x: f32, y: f32) -> f32 {
-    let xf = x.clamp(0.0, (view.width() - 1) as f32);
-    let yf = y.clamp(0.0, (view.height() - 1) as f32);
-    let x0 = xf as usize;
-    let y0 = yf as usize;
+    // Sides are at most MAX_SIDE: every conversion below goes through u32 with the value
+    // the usize one gives (a NaN position still reads pixel 0), more cheaply.
+    let xf = x.clamp(0.0, (view.width() - 1) as u32 as f32);
+    let yf = y.clamp(0.0, (view.height() - 1) as u32 as f32);
+    let x0 = xf as u32;
+    let y0 = yf as u32;
     let ax = xf - x0 as f32;
     let ay = yf - y0 as f32;
-    let [p00, p10, p01, p11] = block(view, x0, y0).map(f32::from);
+    let [p00, p10, p01, p11] = block(view, x0 as usize, y0 as usize).map(f32::from);
     let top = p00 + (p10 - p00) * ax;
     let bot = p01 + (p11 - p01) * ax;
     top + (bot - top) * ay
@@ -233,8 +235,14 @@ pub(crate) fn block(view: &GrayView, x0: usize, y0: usize) -> [u8; 4] {
         let (data, stride, step) = view.raw();
         let i = y0 * stride + x0 * step;
         if step == 1 {
-            if let Some(b) = data.get(i..i + stride + 2) {
-                return [b[0], b[1], b[stride], b[stride + 1]];
+            // Each pixel pair as a two-byte array; the lower pair fits exactly when the
+            // whole block does.
+            let top = data.get(i..).and_then(|r| r.split_first_chunk::<2>());
+            let bot = data
+                .get(i + stride..)
+                .and_then(|r| r.split_first_chunk::<2>());
+            if let (Some((t, _)), Some((u, _))) = (top, bot) {
+                return [t[0], t[1], u[0], u[1]];
             }
         } else if let Some(b) = data.get(i..=i + stride + step) {
             return [b[0], b[step], b[stride], b[stride + step]];
