@@ -47,11 +47,13 @@ impl Linear {
     /// Bilinear sample at (x, y) in linear light (the four pixels are linearised first).
     #[inline]
     pub fn sample(&self, view: &GrayView, x: f32, y: f32) -> f32 {
-        let xf = x.clamp(0.0, (view.width() - 1) as f32);
-        let yf = y.clamp(0.0, (view.height() - 1) as f32);
-        let (x0, y0) = (xf as usize, yf as usize);
+        // Sides are at most MAX_SIDE: the conversions go through u32, with the same values.
+        let xf = x.clamp(0.0, (view.width() - 1) as u32 as f32);
+        let yf = y.clamp(0.0, (view.height() - 1) as u32 as f32);
+        let (x0, y0) = (xf as u32, yf as u32);
         let (ax, ay) = (xf - x0 as f32, yf - y0 as f32);
-        let [a, b, c, d] = view.quad(x0, y0).map(|v| self.lut[v as usize]);
+        let [a, b, c, d] =
+            crate::sampler::block(view, x0 as usize, y0 as usize).map(|v| self.lut[v as usize]);
         let top = a + (b - a) * ax;
         let bot = c + (d - c) * ax;
         top + (bot - top) * ay
