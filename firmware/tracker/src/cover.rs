@@ -409,8 +409,9 @@ fn patch(view: &GrayView, x: f32, y: f32) -> f32 {
         return view.sample(x, y);
     }
     // Float-to-int casts saturate (NaN gives 0), so any input lands inside the frame.
-    let cx = ((x + 0.5) as usize).clamp(1, w - 2);
-    let cy = ((y + 0.5) as usize).clamp(1, h - 2);
+    // Through u32 (cheaper, and the same once clamped: sides are at most MAX_SIDE).
+    let cx = ((x + 0.5) as u32 as usize).clamp(1, w - 2);
+    let cy = ((y + 0.5) as u32 as usize).clamp(1, h - 2);
     let (data, stride, step) = view.raw();
     let mut sum = 0u32;
     for yy in cy - 1..=cy + 1 {
