@@ -633,7 +633,7 @@ fn neighbours(bin: &BinaryImage<'_>, width: usize, height: usize, x: i32, y: i32
     let (w, h) = (width as i32, height as i32);
     let (xs, ys) = (x as usize, y as usize);
     let (wi, b) = (xs / 64, xs % 64);
-    if b >= 1 && b <= 62 && y >= 1 && y + 1 < h && x + 1 < w {
+    if (1..=62).contains(&b) && y >= 1 && y + 1 < h && x + 1 < w {
         // Inside the frame and inside one word: three shifts.
         let at = |yy: usize| (bin.row(yy)[wi] >> (b - 1)) as usize & 0b111;
         let idx = at(ys - 1) | at(ys) << 3 | at(ys + 1) << 6;

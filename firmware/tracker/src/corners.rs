@@ -309,6 +309,7 @@ fn edge_crossing(
                 prof[k] = sample(k)?;
             }
             let (contrast, mid) = contrast_and_mid(&prof, lin, mid)?;
+            #[allow(clippy::needless_range_loop)] // the middle samples, by their index
             for k in 3..=5 {
                 prof[k] = sample(k)?;
             }

@@ -402,7 +402,7 @@ impl<'a> Thresholder<'a> {
             }
             let lo_row = &mut self.tmin[j * tx..(j + 1) * tx];
             let hi_row = &mut self.tmax[j * tx..(j + 1) * tx];
-            if t == 8 && step == 1 && n == self.width && n % 8 == 0 {
+            if t == 8 && step == 1 && n == self.width && n & 7 == 0 {
                 // Whole tiles only: each tile's eight columns reduced as one small array
                 // (a horizontal vector minimum and maximum).
                 for ((lo, hi), (a, b)) in lo_row
