@@ -52,6 +52,35 @@ fn main() {
             }
         }
     }
+    // The same frames as YUYV (luma interleaved with chroma) and as an odd-sized crop
+    // (629 x 471, the rows keeping their 640-byte stride): the paths for a pixel step of 2,
+    // partial tiles and partial words.
+    let (cw, ch) = (629, 471);
+    let mut yuyv_det =
+        Detector::boxed(w, h, Params::default(), Limits::default()).expect("storage");
+    let mut crop_det =
+        Detector::boxed(cw, ch, Params::default(), Limits::default()).expect("storage");
+    for s in Scenario::ALL {
+        for k in 0..frames.min(6) {
+            let sd = seed(TUNE, s, k);
+            let (sc, _) = scene(Scenes::Randomised, s, sd);
+            renderer.render(&sc, sd).expect("render");
+            let px = renderer.pixels();
+            let yuyv: Vec<u8> = px.iter().flat_map(|&p| [p, 128]).collect();
+            let yv = GrayView::yuyv(&yuyv, w, h).expect("view");
+            let found = yuyv_det.detect(&yv).expect("detect").to_vec();
+            println!("yuyv {} seed {sd}: {:?}", s.name(), yuyv_det.stats());
+            for d in &found {
+                println!("  {d:?}");
+            }
+            let cv = GrayView::new(&px[3 * w + 5..], cw, ch, w, 1).expect("view");
+            let found = crop_det.detect(&cv).expect("detect").to_vec();
+            println!("crop {} seed {sd}: {:?}", s.name(), crop_det.stats());
+            for d in &found {
+                println!("  {d:?}");
+            }
+        }
+    }
     for s in Scenario::ALL {
         let mut sc = Scene::board_default(s);
         let camera = sc.camera.model();
