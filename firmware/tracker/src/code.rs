@@ -19,6 +19,11 @@ pub use trax_model::dictionary::{
 const SLOT_T: f32 = UNIT_SLOT_T;
 /// Positions across the slot's length (the slot spans 0.32..0.68).
 const SLOT_POS: [f32; 5] = [0.38, 0.44, 0.5, 0.56, 0.62];
+/// The same every 0.03 for a noisy frame, so that a thin slot is judged on the mean of
+/// eleven samples.
+const SLOT_POS_NOISY: [f32; 11] = [
+    0.35, 0.38, 0.41, 0.44, 0.47, 0.5, 0.53, 0.56, 0.59, 0.62, 0.65,
+];
 
 /// Where the orientation slot is: the side (0..4, side k runs from corner k to k + 1) and how
 /// clearly (slot level 0 = ink, 1 = paper, for the best and the second best side).
@@ -35,6 +40,48 @@ pub struct Slot {
 /// Looks for the slot in the border band of every side; `None` unless exactly one side
 /// clearly has it (the thesis took any hole and sometimes read tags rotated).
 pub fn find_slot(s: &TagSampler) -> Option<Slot> {
+    let (global, local, local_ok) = slot_scores(s);
+    let by_planes = decide_slot(&global);
+    let by_neighbours = if local_ok { decide_slot(&local) } else { None };
+    match (by_planes, by_neighbours) {
+        (Some(a), Some(b)) if a.side != b.side => None,
+        (Some(a), _) => Some(a),
+        (None, b) => b,
+    }
+}
+
+/// The slot where [`find_slot`] sees two candidates (on a small, foreshortened or blurred tag
+/// a paper cell beside a thin border brightens the slot line of another side): the best side
+/// if it scores at least 0.45, the runner-up less than 0.7 of it and no other side more than
+/// 0.25, and the code settles it: read from the best side it is exactly a code with every
+/// cell clear of the midpoint, read from the runner-up it is no code even with one bit
+/// corrected (so a code that reads the same from both sides is never oriented this way).
+pub fn find_slot_by_code(s: &TagSampler) -> Option<Slot> {
+    let (global, _, _) = slot_scores(s);
+    let mut order = [0usize, 1, 2, 3];
+    order.sort_unstable_by(|&a, &b| global[b].total_cmp(&global[a]));
+    let (best, second, third) = (global[order[0]], global[order[1]], global[order[2]]);
+    if best < 0.45 || second >= 0.7 * best || third > 0.25 {
+        return None;
+    }
+    let w = read_word(s, order[0]);
+    if w.min_margin < 0.2 || lookup(w.bits, 0).is_none() {
+        return None;
+    }
+    if lookup(read_word(s, order[1]).bits, MAX_CORRECTABLE).is_some() {
+        return None;
+    }
+    Some(Slot {
+        side: order[0],
+        score: best,
+        runner_up: second,
+    })
+}
+
+/// The slot scores of the four sides, judged against the tag's level planes and against the
+/// slot's neighbours, and whether the neighbours are clear enough to judge by
+/// (what [`find_slot`] decides from).
+pub fn slot_scores(s: &TagSampler) -> ([f32; 4], [f32; 4], bool) {
     // The slot is judged twice: against the tag's level planes, and against the ink and
     // paper right beside it (the band on either side of it, the quiet zone outside it). A
     // hard shadow edge across the tag bends no plane, but the slot's neighbours share its
@@ -51,7 +98,8 @@ pub fn find_slot(s: &TagSampler) -> Option<Slot> {
         let paper = raw(0.5, -crate::sampler::QUIET);
         local_ok &= paper - ink > 0.5 * (s.paper.at(0.5, 0.5) - s.ink.at(0.5, 0.5)).max(2.0);
         let (mut sum, mut sum_local) = (0.0, 0.0);
-        for &u in &SLOT_POS {
+        let positions: &[f32] = if s.noisy { &SLOT_POS_NOISY } else { &SLOT_POS };
+        for &u in positions {
             // The brightest of three rows across the 2 mm slot tolerates small corner errors.
             let (mut best, mut best_raw) = (f32::MIN, f32::MIN);
             for dt in [-0.012f32, 0.0, 0.012] {
@@ -63,16 +111,10 @@ pub fn find_slot(s: &TagSampler) -> Option<Slot> {
             sum += best;
             sum_local += (best_raw - ink) / (paper - ink).max(1.0);
         }
-        global[k] = sum / SLOT_POS.len() as f32;
-        local[k] = sum_local / SLOT_POS.len() as f32;
+        global[k] = sum / positions.len() as f32;
+        local[k] = sum_local / positions.len() as f32;
     }
-    let by_planes = decide_slot(&global);
-    let by_neighbours = if local_ok { decide_slot(&local) } else { None };
-    match (by_planes, by_neighbours) {
-        (Some(a), Some(b)) if a.side != b.side => None,
-        (Some(a), _) => Some(a),
-        (None, b) => b,
-    }
+    (global, local, local_ok)
 }
 
 /// The side whose slot score stands out clearly from all three others, if one does.

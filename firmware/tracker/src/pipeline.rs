@@ -500,6 +500,7 @@ fn measure_poses(
                     id: d.id,
                     pose,
                     norm,
+                    depth_slack_mm: table_params.depth_slack_mm(&pose, camera.fx, tag_mm),
                 });
             }
         }

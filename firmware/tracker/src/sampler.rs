@@ -101,6 +101,8 @@ pub const BAND: f32 = 0.1;
 /// clear of the blurred edge even on small tags).
 pub const QUIET: f32 = 0.07;
 
+/// Spacing along the side of the three samples averaged into each ink or paper sample.
+const ALONG: f32 = 0.05;
 /// Positions along a side where ink (band) samples are taken, clear of the slot.
 const BAND_POS: [f32; 4] = [0.12, 0.24, 0.76, 0.88];
 /// Positions along a side where paper (quiet zone) samples are taken.
@@ -129,25 +131,47 @@ pub struct TagSampler<'v, 'a> {
     /// Worst disagreement of a band or quiet-zone sample with its class, as a fraction of the
     /// local contrast (0 = clean; near or above 0.5 = something covers the border).
     pub border_error: f32,
+    /// Built for a noisy frame (see [`TagSampler::sampled`]): readers average more samples.
+    pub noisy: bool,
 }
 
 impl<'v, 'a> TagSampler<'v, 'a> {
     /// Builds the map and the level models; `None` for a degenerate quad.
     pub fn new(view: &'v GrayView<'a>, q: &Quad) -> Option<Self> {
+        Self::sampled(view, q, false)
+    }
+
+    /// [`TagSampler::new`], each ink and paper sample the mean of three along the side when
+    /// `noisy` (a dim frame: single samples bend the level planes).
+    pub fn sampled(view: &'v GrayView<'a>, q: &Quad, noisy: bool) -> Option<Self> {
         let map = SquareMap::new(q)?;
         let mut ink = [[0.0f32; 3]; 16];
         let mut paper = [[0.0f32; 3]; 20];
         let mut ni = 0;
         let mut np = 0;
+        // In a noisy frame each ink and paper sample is the mean of three along the side:
+        // single samples bend the planes, and the corners' contrast with them.
+        let mean3 = |k: usize, u: f32, t: f32| -> f32 {
+            if !noisy {
+                let (s, t) = rot(k, u, t);
+                return sample(view, &map, s, t);
+            }
+            let mut acc = 0.0;
+            for du in [-ALONG, 0.0, ALONG] {
+                let (s, t) = rot(k, u + du, t);
+                acc += sample(view, &map, s, t);
+            }
+            acc / 3.0
+        };
         for k in 0..4 {
             for &u in &BAND_POS {
                 let (s, t) = rot(k, u, BAND);
-                ink[ni] = [s, t, sample(view, &map, s, t)];
+                ink[ni] = [s, t, mean3(k, u, BAND)];
                 ni += 1;
             }
             for &u in &QUIET_POS {
                 let (s, t) = rot(k, u, -QUIET);
-                paper[np] = [s, t, sample(view, &map, s, t)];
+                paper[np] = [s, t, mean3(k, u, -QUIET)];
                 np += 1;
             }
         }
@@ -168,6 +192,7 @@ impl<'v, 'a> TagSampler<'v, 'a> {
             ink: ink_plane,
             paper: paper_plane,
             border_error: worst,
+            noisy,
         })
     }
 

@@ -52,11 +52,13 @@ pub struct GameConfig {
     /// What the track IDs beyond the deck's length are: `Spare` (default) leaves them
     /// undealt (the game ignores them); a kind deals them all as that kind.
     pub extra_tracks: board_config::ExtraTracks,
-    /// Two free connectors join when closer than this (mm). Typical 8.
+    /// Two free connectors join when closer than this (mm). Typical 11: a player's few mm of
+    /// placement plus the box's pose error on both pieces, up to 3-4 mm each on a small far
+    /// tag in a dim room, must still join (8 left well-placed tracks unjoined).
     pub join_distance_mm: f32,
     /// ... and facing each other within this many degrees. Typical 20.
     pub join_angle_deg: f32,
-    /// A join breaks only beyond this distance (mm); must exceed `join_distance_mm`. Typical 15.
+    /// A join breaks only beyond this distance (mm); must exceed `join_distance_mm`. Typical 18.
     pub break_distance_mm: f32,
     /// ... or beyond this facing error (degrees); must exceed `join_angle_deg`. Typical 35.
     pub break_angle_deg: f32,
@@ -90,6 +92,10 @@ pub struct GameConfig {
     pub carry_timeout_s: f32,
     /// With [`StartTrigger::TrackAhead`], a new station is set up this long after an ending (s).
     pub restart_after_s: f32,
+    /// The train that reaches the end of its line waits there this long before it runs off
+    /// (s): a track set down just in time is on the table before the box has confirmed it
+    /// (a few frames) and joined, and should carry the train on. 0 ends at once. Typical 0.5.
+    pub end_grace_s: f32,
 }
 
 impl Default for GameConfig {
@@ -101,9 +107,9 @@ impl Default for GameConfig {
             seed: 1,
             deck: board_config::THESIS_DECK.to_vec(),
             extra_tracks: board_config::ExtraTracks::Spare,
-            join_distance_mm: 8.0,
+            join_distance_mm: 11.0,
             join_angle_deg: 20.0,
-            break_distance_mm: 15.0,
+            break_distance_mm: 18.0,
             break_angle_deg: 35.0,
             near_miss_mm: 60.0,
             start_trigger: StartTrigger::StartTag,
@@ -116,6 +122,7 @@ impl Default for GameConfig {
             station_vanish_s: 4.0,
             carry_timeout_s: 5.0,
             restart_after_s: 5.0,
+            end_grace_s: 0.5,
         }
     }
 }
@@ -195,6 +202,7 @@ impl GameConfig {
             ("station_vanish_s", self.station_vanish_s),
             ("carry_timeout_s", self.carry_timeout_s),
             ("restart_after_s", self.restart_after_s),
+            ("end_grace_s", self.end_grace_s),
         ];
         for (name, v) in non_negative {
             if !(v.is_finite() && v >= 0.0) {

@@ -6,8 +6,10 @@
 //! dealt types, station, scores, continuous joining, train path), plus what its testers
 //! asked for: covered tracks that stay while covered, a track picked up and laid anywhere
 //! kept as the same piece, a countdown while the train's track is off the table,
-//! hysteretic joins, gliding across small gaps, the next required connection, per-piece
-//! scores, sound events, an optional track-ahead start and a recorded cause for every ending.
+//! hysteretic joins wide enough for the box's pose error, gliding across small gaps, a
+//! short wait at the end of the line for a track just set down, the next required
+//! connection, per-piece scores, sound events, an optional track-ahead start and a recorded
+//! cause for every ending.
 //!
 //! Modules, by responsibility:
 //! - this file: the [`Game`] state machine (one [`Game::step`] calls the stages in order,
@@ -91,6 +93,9 @@ pub struct Game {
     /// When each tag piece appeared and was last seen (ticks since `new`), for adoption.
     meta: BTreeMap<TagKey, PieceMeta>,
     over_since: Option<u64>,
+    /// Game tick at which the train reached the unjoined end of its line (see
+    /// `GameConfig::end_grace_s`); None while it runs.
+    at_end_since: Option<u64>,
     carried: bool,
     distance_mm: f64,
 }
@@ -107,6 +112,7 @@ impl Game {
                 start_progress: 0.0,
                 start_armed: true,
                 carry_left_s: None,
+                end_grace_left_s: None,
                 broken_joins: Vec::new(),
                 tick: 0,
                 time_s: 0.0,
@@ -137,6 +143,7 @@ impl Game {
             aliases: Vec::new(),
             meta: BTreeMap::new(),
             over_since: None,
+            at_end_since: None,
             carried: false,
             distance_mm: 0.0,
         })
