@@ -222,19 +222,6 @@ impl<'a> Contours<'a> {
         self.labels[i] = label;
     }
 
-    #[inline]
-    fn f(&self, bin: &BinaryImage<'_>, x: i32, y: i32) -> i32 {
-        if x < 0 || y < 0 || x as usize >= self.width || y as usize >= self.height {
-            return 0;
-        }
-        let l = self.labels[y as usize * self.width + x as usize];
-        if l != 0 {
-            l
-        } else {
-            bin.get(x as isize, y as isize) as i32
-        }
-    }
-
     /// Traces every border of `bin` (which must have the size this stage was built for).
     pub fn run(&mut self, bin: &BinaryImage<'_>, params: &ContourParams) {
         for &i in &self.dirty[..self.dirty_len] {
@@ -268,50 +255,32 @@ impl<'a> Contours<'a> {
                     if x >= w {
                         break;
                     }
+                    // (x, y) is ink: its value f is its label, or 1 while it has none.
+                    let i = y * w + x;
+                    let l = self.labels[i];
+                    if l < 0 {
+                        // Traced, and the right end of its border: no border starts here.
+                        lnbd = l.unsigned_abs() - 1;
+                        continue;
+                    }
                     let is_left_end = (cur & !left) >> bit & 1 == 1;
                     let is_right_end = (cur & !right) >> bit & 1 == 1;
-                    self.visit(
-                        bin,
-                        x as i32,
-                        y as i32,
-                        is_left_end,
-                        is_right_end,
-                        &mut lnbd,
-                        params,
-                    );
+                    if is_left_end && l == 0 {
+                        // f = 1 with paper to the west: an outer border.
+                        self.trace(bin, x as i32, y as i32, false, 4, lnbd, params);
+                    } else if is_right_end {
+                        // f >= 1 with paper to the east: a hole border.
+                        if l > 0 {
+                            lnbd = l as u32 - 1;
+                        }
+                        self.trace(bin, x as i32, y as i32, true, 0, lnbd, params);
+                    }
+                    let l = self.labels[i];
+                    if l != 0 {
+                        lnbd = l.unsigned_abs() - 1;
+                    }
                 }
             }
-        }
-    }
-
-    #[allow(clippy::too_many_arguments)]
-    fn visit(
-        &mut self,
-        bin: &BinaryImage,
-        x: i32,
-        y: i32,
-        left_end: bool,
-        right_end: bool,
-        lnbd: &mut u32,
-        params: &ContourParams,
-    ) {
-        let fxy = self.f(bin, x, y);
-        let start = if left_end && fxy == 1 {
-            Some((false, 4usize)) // outer border; the zero pixel is to the west
-        } else if right_end && fxy >= 1 {
-            if fxy > 1 {
-                *lnbd = fxy as u32 - 1;
-            }
-            Some((true, 0usize)) // hole border; the zero pixel is to the east
-        } else {
-            None
-        };
-        if let Some((is_hole, dir0)) = start {
-            self.trace(bin, x, y, is_hole, dir0, *lnbd, params);
-        }
-        let f = self.f(bin, x, y);
-        if f != 1 {
-            *lnbd = f.unsigned_abs() - 1;
         }
     }
 
@@ -365,92 +334,67 @@ impl<'a> Contours<'a> {
         let want_points = !is_hole;
         let want_record = !is_hole || parent_record != NONE;
         let pstart = self.points_len;
-        let mut arena_full = false;
-        let mut perim = 0u32;
-        let mut area2 = 0i64;
-        let (mut sx, mut sy) = (0i64, 0i64);
-        let mut bbox = [u16::MAX, u16::MAX, 0, 0];
-        let mut push = |this: &mut Self, x: i32, y: i32, px: i32, py: i32| {
-            perim += 1;
-            area2 += (px as i64) * (y as i64) - (x as i64) * (py as i64);
-            sx += x as i64;
-            sy += y as i64;
-            bbox[0] = bbox[0].min(x as u16);
-            bbox[1] = bbox[1].min(y as u16);
-            bbox[2] = bbox[2].max(x as u16);
-            bbox[3] = bbox[3].max(y as u16);
-            if want_points && !arena_full {
-                if this.points_len < this.max_points && perim <= params.max_outer_perimeter {
-                    // Room checked just above (`max_points` is the arena's length).
-                    this.points[this.points_len] = [x as u16, y as u16];
-                    this.points_len += 1;
-                } else {
-                    arena_full = this.points_len >= this.max_points;
-                }
-            }
+        // (3.1) Clockwise from the zero neighbour, look for a nonzero pixel. Labels are only
+        // ever set on ink pixels, so a pixel is nonzero (in Suzuki-Abe's sense) exactly
+        // where the binary image has ink: the searches read the packed bits alone, eight
+        // neighbours at a time.
+        let m0 = neighbours(bin, self.width, self.height, x0, y0);
+        let d1 = if m0 == 0 {
+            None
+        } else {
+            // Bit j of the rotated mask is direction (dir0 - j) mod 8.
+            let rev = m0.reverse_bits().rotate_left(dir0 as u32 + 1);
+            Some((dir0 + 8 - rev.trailing_zeros() as usize) % 8)
         };
-
-        // (3.1) Clockwise from the zero neighbour, look for a nonzero pixel.
-        let mut found = None;
-        for k in 0..8 {
-            let d = (dir0 + 8 - k) % 8;
-            if self.f(bin, x0 + DX[d], y0 + DY[d]) != 0 {
-                found = Some(d);
-                break;
-            }
+        let mut f = Follower {
+            bin,
+            width: self.width,
+            height: self.height,
+            labels: &mut self.labels,
+            dirty: &mut self.dirty,
+            dirty_len: self.dirty_len,
+            points: &mut self.points,
+            points_len: self.points_len,
+            max_points: self.max_points,
+            max_perimeter: params.max_outer_perimeter,
+            label,
+            sums: Sums::default(),
+            arena_full: false,
+            truncated: false,
+            win: [0; 3],
+            win_y: i32::MIN,
+            win_wi: usize::MAX,
+        };
+        match (want_record, want_points) {
+            (false, _) => f.follow::<false, false>(x0, y0, d1),
+            (true, false) => f.follow::<true, false>(x0, y0, d1),
+            (true, true) => f.follow::<true, true>(x0, y0, d1),
         }
-        let idx0 = y0 as usize * self.width + x0 as usize;
-        match found {
-            None => {
-                // An isolated pixel.
-                self.mark(idx0, -label);
-                push(self, x0, y0, x0, y0);
-            }
-            Some(d1) => {
-                let (x1, y1) = (x0 + DX[d1], y0 + DY[d1]);
-                let (mut x2, mut y2) = (x1, y1);
-                let (mut x3, mut y3) = (x0, y0);
-                let mut guard = 4 * self.width * self.height + 16;
-                loop {
-                    // (3.3) Counter-clockwise around (x3, y3), starting after (x2, y2).
-                    let dprev = dir_of(x2 - x3, y2 - y3);
-                    let mut east_zero = false;
-                    let mut d4 = dprev;
-                    for k in 1..=8 {
-                        let d = (dprev + k) % 8;
-                        if self.f(bin, x3 + DX[d], y3 + DY[d]) != 0 {
-                            d4 = d;
-                            break;
-                        }
-                        if d == 0 {
-                            east_zero = true;
-                        }
-                    }
-                    let (x4, y4) = (x3 + DX[d4], y3 + DY[d4]);
-                    // (3.4) Mark the pixel.
-                    let i3 = y3 as usize * self.width + x3 as usize;
-                    if east_zero {
-                        self.mark(i3, -label);
-                    } else if self.f(bin, x3, y3) == 1 {
-                        self.mark(i3, label);
-                    }
-                    push(self, x3, y3, x2, y2);
-                    // (3.5) Back at the start, about to repeat the first move: done.
-                    if x4 == x0 && y4 == y0 && x3 == x1 && y3 == y1 {
-                        break;
-                    }
-                    x2 = x3;
-                    y2 = y3;
-                    x3 = x4;
-                    y3 = y4;
-                    guard -= 1;
-                    if guard == 0 {
-                        self.truncated = true;
-                        break;
-                    }
-                }
-            }
-        }
+        let Follower {
+            dirty_len,
+            points_len,
+            sums,
+            arena_full,
+            truncated,
+            ..
+        } = f;
+        self.dirty_len = dirty_len;
+        self.points_len = points_len;
+        self.truncated |= truncated;
+        let Sums {
+            perim,
+            area2,
+            sx,
+            sy,
+            ..
+        } = sums;
+        // Pixel coordinates fit u16 (frames are at most MAX_SIDE a side).
+        let bbox = [
+            sums.x_min as u16,
+            sums.y_min as u16,
+            sums.x_max as u16,
+            sums.y_max as u16,
+        ];
         let perimeter = perim;
         let keep_outer = !is_hole
             && perimeter >= params.min_outer_perimeter
@@ -493,19 +437,285 @@ impl<'a> Contours<'a> {
     }
 }
 
-#[inline]
-fn dir_of(dx: i32, dy: i32) -> usize {
-    match (dx, dy) {
-        (1, 0) => 0,
-        (1, -1) => 1,
-        (0, -1) => 2,
-        (-1, -1) => 3,
-        (-1, 0) => 4,
-        (-1, 1) => 5,
-        (0, 1) => 6,
-        _ => 7,
+/// Running sums over a border's pixels.
+#[derive(Debug, Clone, Copy)]
+struct Sums {
+    perim: u32,
+    area2: i64,
+    sx: i64,
+    sy: i64,
+    /// Bounding box: min x, min y, max x, max y (kept apart, as plain integers).
+    x_min: i32,
+    y_min: i32,
+    x_max: i32,
+    y_max: i32,
+}
+
+impl Default for Sums {
+    fn default() -> Self {
+        Sums {
+            perim: 0,
+            area2: 0,
+            sx: 0,
+            sy: 0,
+            x_min: u16::MAX as i32,
+            y_min: u16::MAX as i32,
+            x_max: 0,
+            y_max: 0,
+        }
     }
 }
+
+/// One border follow's state, apart from the stage so that it lives in registers.
+struct Follower<'b, 's> {
+    bin: &'b BinaryImage<'b>,
+    width: usize,
+    height: usize,
+    labels: &'s mut [i32],
+    dirty: &'s mut [u32],
+    dirty_len: usize,
+    points: &'s mut [[u16; 2]],
+    points_len: usize,
+    max_points: usize,
+    max_perimeter: u32,
+    label: i32,
+    sums: Sums,
+    arena_full: bool,
+    truncated: bool,
+    /// Words `win_wi` of rows `win_y - 1`, `win_y`, `win_y + 1` (0 outside the frame).
+    win: [u64; 3],
+    win_y: i32,
+    win_wi: usize,
+}
+
+impl Follower<'_, '_> {
+    /// Word `wi` of row `y`, 0 outside the frame.
+    #[inline(always)]
+    fn word(&self, y: i32, wi: usize) -> u64 {
+        if y < 0 || y >= self.height as i32 {
+            return 0;
+        }
+        self.bin.row(y as usize)[wi]
+    }
+
+    /// [`neighbours`], from the three words around the pixel kept from the last step when
+    /// the pixel is in the middle of a word (the border moved along the row, or one row).
+    #[inline(always)]
+    fn neighbours(&mut self, x: i32, y: i32) -> u8 {
+        let xs = x as usize;
+        let (wi, b) = (xs / 64, xs % 64);
+        if !(1..=62).contains(&b) || x + 1 >= self.width as i32 {
+            return neighbours(self.bin, self.width, self.height, x, y);
+        }
+        if wi != self.win_wi || y != self.win_y {
+            self.win = if wi == self.win_wi && y == self.win_y + 1 {
+                [self.win[1], self.win[2], self.word(y + 1, wi)]
+            } else if wi == self.win_wi && y + 1 == self.win_y {
+                [self.word(y - 1, wi), self.win[0], self.win[1]]
+            } else {
+                [self.word(y - 1, wi), self.word(y, wi), self.word(y + 1, wi)]
+            };
+            self.win_y = y;
+            self.win_wi = wi;
+        }
+        let at = |w: u64| (w >> (b - 1)) as usize & 0b111;
+        NEIGHBOURS[at(self.win[0]) | at(self.win[1]) << 3 | at(self.win[2]) << 6]
+    }
+
+    /// Sets a label, remembering the pixel for the next frame's clearing.
+    #[inline(always)]
+    fn mark(&mut self, i: usize, label: i32) {
+        if self.labels[i] == 0 {
+            // A pixel is listed once, when its label leaves 0, and the list holds one
+            // entry per pixel: there is always room.
+            if let Some(slot) = self.dirty.get_mut(self.dirty_len) {
+                *slot = i as u32;
+                self.dirty_len += 1;
+            }
+        }
+        self.labels[i] = label;
+    }
+
+    /// Adds border pixel (x, y), reached from (px, py), to the sums (and its point).
+    #[inline(always)]
+    fn push<const POINTS: bool>(&mut self, x: i32, y: i32, px: i32, py: i32) {
+        let s = &mut self.sums;
+        s.perim += 1;
+        s.area2 += (px as i64) * (y as i64) - (x as i64) * (py as i64);
+        s.sx += x as i64;
+        s.sy += y as i64;
+        s.x_min = s.x_min.min(x);
+        s.y_min = s.y_min.min(y);
+        s.x_max = s.x_max.max(x);
+        s.y_max = s.y_max.max(y);
+        if POINTS && !self.arena_full {
+            if self.points_len < self.max_points && s.perim <= self.max_perimeter {
+                // Room checked just above (`max_points` is the arena's length).
+                self.points[self.points_len] = [x as u16, y as u16];
+                self.points_len += 1;
+            } else {
+                self.arena_full = self.points_len >= self.max_points;
+            }
+        }
+    }
+
+    /// Steps (3.2) to (3.5) from (x0, y0), whose first nonzero neighbour is in direction
+    /// `d1` (`None`: an isolated pixel). `RECORD`: keep the sums; `POINTS`: and the points.
+    #[inline(always)]
+    fn follow<const RECORD: bool, const POINTS: bool>(
+        &mut self,
+        x0: i32,
+        y0: i32,
+        d1: Option<usize>,
+    ) {
+        let w = self.width;
+        let label = self.label;
+        let idx0 = y0 as usize * w + x0 as usize;
+        let Some(d1) = d1 else {
+            // An isolated pixel.
+            self.mark(idx0, -label);
+            if RECORD {
+                self.push::<POINTS>(x0, y0, x0, y0);
+            }
+            return;
+        };
+        // Index offset of each direction.
+        let off: [isize; 8] =
+            core::array::from_fn(|d| DY[d] as isize * w as isize + DX[d] as isize);
+        let (x1, y1) = (x0 + DX[d1], y0 + DY[d1]);
+        let idx1 = y1 as usize * w + x1 as usize;
+        let (mut x2, mut y2) = (x1, y1);
+        let (mut x3, mut y3) = (x0, y0);
+        let mut i3 = idx0;
+        // Direction from (x3, y3) to (x2, y2).
+        let mut dprev = d1;
+        let mut guard = 4 * self.width * self.height + 16;
+        loop {
+            // (3.3) Counter-clockwise around (x3, y3), starting after (x2, y2): the first
+            // ink neighbour, and whether east was examined (and zero) before it.
+            let m = self.neighbours(x3, y3);
+            let next = FOLLOW[dprev * 256 + m as usize];
+            let d4 = (next & 7) as usize;
+            // (3.4) Mark the pixel.
+            if next & 8 != 0 {
+                self.mark(i3, -label);
+            } else if self.labels[i3] == 0 {
+                self.mark(i3, label);
+            }
+            // A border that is not recorded leaves only its marks.
+            if RECORD {
+                self.push::<POINTS>(x3, y3, x2, y2);
+            }
+            let i4 = i3.wrapping_add_signed(off[d4]);
+            // (3.5) Back at the start, about to repeat the first move: done.
+            if i4 == idx0 && i3 == idx1 {
+                break;
+            }
+            x2 = x3;
+            y2 = y3;
+            x3 += DX[d4];
+            y3 += DY[d4];
+            i3 = i4;
+            dprev = (d4 + 4) % 8;
+            guard -= 1;
+            if guard == 0 {
+                self.truncated = true;
+                break;
+            }
+        }
+    }
+}
+
+/// The ink bits of the eight neighbours of (x, y), bit d for direction d ([`DX`],
+/// [`DY`]); pixels outside the frame are paper.
+#[inline(always)]
+fn neighbours(bin: &BinaryImage<'_>, width: usize, height: usize, x: i32, y: i32) -> u8 {
+    let (w, h) = (width as i32, height as i32);
+    let (xs, ys) = (x as usize, y as usize);
+    let (wi, b) = (xs / 64, xs % 64);
+    if (1..=62).contains(&b) && y >= 1 && y + 1 < h && x + 1 < w {
+        // Inside the frame and inside one word: three shifts.
+        let at = |yy: usize| (bin.row(yy)[wi] >> (b - 1)) as usize & 0b111;
+        let idx = at(ys - 1) | at(ys) << 3 | at(ys + 1) << 6;
+        return NEIGHBOURS[idx];
+    }
+    // Bits 0, 1, 2: pixels x - 1, x, x + 1 of row `yy`.
+    let three = |yy: i32| -> u32 {
+        if yy < 0 || yy >= h {
+            return 0;
+        }
+        let row = bin.row(yy as usize);
+        let cur = row[wi];
+        let mut t = if b == 0 {
+            ((cur << 1) as u32 & 0b110) | (wi.checked_sub(1).map_or(0, |p| (row[p] >> 63) as u32))
+        } else {
+            (cur >> (b - 1)) as u32 & 0b111
+        };
+        if b == 63 {
+            t |= row.get(wi + 1).map_or(0, |&n| (n as u32 & 1) << 2);
+        }
+        if x + 1 >= w {
+            t &= 0b011;
+        }
+        t
+    };
+    let idx = three(y - 1) | three(y) << 3 | three(y + 1) << 6;
+    NEIGHBOURS[idx as usize]
+}
+
+/// The step of the border follower (3.3) for each direction back (`dprev`, times 256) and
+/// neighbour mask: counter-clockwise from the neighbour after `dprev`, the first ink one's
+/// direction (bits 0..3) and whether east was examined and zero before it (bit 3). The
+/// neighbour at `dprev` is ink, so some bit of the mask is set.
+const FOLLOW: [u8; 8 * 256] = {
+    let mut t = [0u8; 8 * 256];
+    let mut dprev = 0;
+    while dprev < 8 {
+        let mut m = 1;
+        while m < 256 {
+            let mut k = 1;
+            let mut east_zero = 0;
+            while k <= 8 {
+                let d = (dprev + k) % 8;
+                if (m >> d) & 1 == 1 {
+                    t[dprev * 256 + m] = d as u8 | east_zero;
+                    break;
+                }
+                if d == 0 {
+                    east_zero = 8;
+                }
+                k += 1;
+            }
+            m += 1;
+        }
+        dprev += 1;
+    }
+    t
+};
+
+/// Bit `k` of `i`.
+const fn bit(i: usize, k: usize) -> u8 {
+    ((i >> k) & 1) as u8
+}
+
+/// The neighbour mask (bit d for direction d) of a 3 x 3 window given as three rows of
+/// three bits (bit 0 = x - 1), the row above in bits 0..3, the pixel's in 3..6, below in 6..9.
+const NEIGHBOURS: [u8; 512] = {
+    let mut t = [0u8; 512];
+    let mut i = 0;
+    while i < 512 {
+        t[i] = bit(i, 5)
+            | bit(i, 2) << 1
+            | bit(i, 1) << 2
+            | bit(i, 0) << 3
+            | bit(i, 3) << 4
+            | bit(i, 6) << 5
+            | bit(i, 7) << 6
+            | bit(i, 8) << 7;
+        i += 1;
+    }
+    t
+};
 
 #[cfg(test)]
 mod tests {

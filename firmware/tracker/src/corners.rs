@@ -47,11 +47,13 @@ impl Linear {
     /// Bilinear sample at (x, y) in linear light (the four pixels are linearised first).
     #[inline]
     pub fn sample(&self, view: &GrayView, x: f32, y: f32) -> f32 {
-        let xf = x.clamp(0.0, (view.width() - 1) as f32);
-        let yf = y.clamp(0.0, (view.height() - 1) as f32);
-        let (x0, y0) = (xf as usize, yf as usize);
+        // Sides are at most MAX_SIDE: the conversions go through u32, with the same values.
+        let xf = x.clamp(0.0, (view.width() - 1) as u32 as f32);
+        let yf = y.clamp(0.0, (view.height() - 1) as u32 as f32);
+        let (x0, y0) = (xf as u32, yf as u32);
         let (ax, ay) = (xf - x0 as f32, yf - y0 as f32);
-        let [a, b, c, d] = view.quad(x0, y0).map(|v| self.lut[v as usize]);
+        let [a, b, c, d] =
+            crate::sampler::block(view, x0 as usize, y0 as usize).map(|v| self.lut[v as usize]);
         let top = a + (b - a) * ax;
         let bot = c + (d - c) * ax;
         top + (bot - top) * ay
@@ -89,6 +91,7 @@ pub fn refine(
         d: [1.0, 0.0],
     }; 4];
     let (sides, scale, reach) = measure(q);
+    let fr = Frame::new(view);
     for i in 0..4 {
         let (a, b) = (q[i], q[(i + 1) % 4]);
         let len = sides[i];
@@ -111,7 +114,7 @@ pub fn refine(
         for k in 0..probes {
             let t = 0.15 + 0.7 * (k as f32 + 0.5) / probes as f32;
             let base = [a[0] + d[0] * len * t, a[1] + d[1] * len * t];
-            if let Some((s, w)) = edge_offset(view, base, nrm, reach, min_contrast, lin) {
+            if let Some((s, w)) = edge_offset(&fr, base, nrm, reach, min_contrast, lin) {
                 sum += s * w;
                 wsum += w;
             }
@@ -127,7 +130,7 @@ pub fn refine(
                 a[0] + d[0] * len * t + nrm[0] * shift,
                 a[1] + d[1] * len * t + nrm[1] * shift,
             ];
-            if let Some((s, w)) = edge_offset(view, base, nrm, reach, min_contrast, lin) {
+            if let Some((s, w)) = edge_offset(&fr, base, nrm, reach, min_contrast, lin) {
                 let p = [base[0] + nrm[0] * s, base[1] + nrm[1] * s];
                 // Through a distorting lens the side is straight only in ideal pixels.
                 let p = lens.map_or(p, |l| ideal(l, p));
@@ -165,6 +168,7 @@ pub fn refine_levels(
         d: [1.0, 0.0],
     }; 4];
     let (sides, scale, reach) = measure(q);
+    let fr = Frame::new(view);
     for i in 0..4 {
         let (a, b) = (q[i], q[(i + 1) % 4]);
         let len = sides[i];
@@ -184,7 +188,7 @@ pub fn refine_levels(
         for k in 0..count {
             let t = 0.15 + 0.7 * (k as f32 + 0.5) / count as f32;
             let base = [a[0] + d[0] * len * t, a[1] + d[1] * len * t];
-            if let Some((s, w)) = edge_crossing(view, base, nrm, reach, lin, mid) {
+            if let Some((s, w)) = edge_crossing(&fr, base, nrm, reach, lin, mid) {
                 // Only the crossing near the first pass's edge is this edge.
                 if libm::fabsf(s) > 0.75 * reach {
                     continue;
@@ -255,7 +259,7 @@ fn distorted(lens: &CameraModel, p: [f32; 2]) -> [f32; 2] {
 
 /// Offset along `n` (from `base`) where the profile crosses mid level, and its contrast.
 fn edge_offset(
-    view: &GrayView,
+    view: &Frame,
     base: [f32; 2],
     n: [f32; 2],
     reach: f32,
@@ -268,36 +272,60 @@ fn edge_offset(
 /// Offset along `n` (from `base`) where the profile crosses `mid` (linear light), or, without
 /// one, midway between the profile's own ends; and the profile's contrast.
 fn edge_crossing(
-    view: &GrayView,
+    frame: &Frame,
     base: [f32; 2],
     n: [f32; 2],
     reach: f32,
     lin: &Linear,
     mid: Option<f32>,
 ) -> Option<(f32, f32)> {
-    const STEPS: usize = 9;
     let mut prof = [0.0f32; STEPS];
     let h = 2.0 * reach / (STEPS - 1) as f32;
     let (x0, y0) = (base[0] - n[0] * reach, base[1] - n[1] * reach);
     let (x1, y1) = (base[0] + n[0] * reach, base[1] + n[1] * reach);
-    let (wmax, hmax) = ((view.width() - 1) as f32, (view.height() - 1) as f32);
+    let (wmax, hmax) = (frame.wmax, frame.hmax);
     let inside = |x: f32, y: f32| x >= 0.0 && y >= 0.0 && x < wmax && y < hmax;
+    let view = frame.view;
     if inside(x0, y0) && inside(x1, y1) {
         // The whole profile lies inside the frame (the usual case): walk it without clamps.
-        let (data, stride, step) = view.raw();
+        let (data, stride, step) = (frame.data, frame.stride, frame.step);
         let (dx, dy) = (n[0] * h, n[1] * h);
+        let walk = Walk {
+            data,
+            stride,
+            step,
+            lut: &lin.lut,
+            start: [x0, y0],
+            delta: [dx, dy],
+        };
+        let sample = |k: usize| walk.sample(k);
+        // The samples lie in order along the profile (both coordinates are monotonic in
+        // k): with the last one strictly inside too, every block is inside the frame and
+        // no sample can fail, so they may be taken lazily, in any order, with the result
+        // they give when all are taken first.
+        let last = (x0 + dx * (STEPS - 1) as f32, y0 + dy * (STEPS - 1) as f32);
+        if inside(last.0, last.1) {
+            for k in [0, 1, STEPS - 2, STEPS - 1] {
+                prof[k] = sample(k)?;
+            }
+            let (contrast, mid) = contrast_and_mid(&prof, lin, mid)?;
+            #[allow(clippy::needless_range_loop)] // the middle samples, by their index
+            for k in 3..=5 {
+                prof[k] = sample(k)?;
+            }
+            // The two intervals around the middle first: a crossing there nearer the
+            // middle than any outer interval can be is the one the full search finds.
+            let near = nearest_crossing(&prof, mid, reach, h, 3..5);
+            let bound = (-(-reach + h * 3.0)).min(-reach + h * 5.0);
+            if let Some(s) = near.filter(|s| libm::fabsf(*s) < bound) {
+                return Some((s, contrast));
+            }
+            prof[2] = sample(2)?;
+            prof[6] = sample(6)?;
+            return nearest_crossing(&prof, mid, reach, h, 0..STEPS - 1).map(|s| (s, contrast));
+        }
         for (k, v) in prof.iter_mut().enumerate() {
-            let (x, y) = (x0 + dx * k as f32, y0 + dy * k as f32);
-            let (xi, yi) = (x as u32 as usize, y as u32 as usize);
-            let (ax, ay) = (x - xi as f32, y - yi as f32);
-            let i = yi * stride + xi * step;
-            let p = data.get(i..=i + stride + step)?;
-            let l = &lin.lut;
-            let (a, b) = (l[p[0] as usize], l[p[step] as usize]);
-            let (c, d) = (l[p[stride] as usize], l[p[stride + step] as usize]);
-            let top = a + (b - a) * ax;
-            let bot = c + (d - c) * ax;
-            *v = top + (bot - top) * ay;
+            *v = sample(k)?;
         }
     } else {
         for (k, v) in prof.iter_mut().enumerate() {
@@ -305,6 +333,88 @@ fn edge_crossing(
             *v = lin.sample(view, base[0] + n[0] * s, base[1] + n[1] * s);
         }
     }
+    let (contrast, mid) = contrast_and_mid(&prof, lin, mid)?;
+    nearest_crossing(&prof, mid, reach, h, 0..STEPS - 1).map(|s| (s, contrast))
+}
+
+/// The frame as the edge profiles read it, unpacked once per quad.
+struct Frame<'v, 'a> {
+    view: &'v GrayView<'a>,
+    data: &'a [u8],
+    stride: usize,
+    step: usize,
+    /// Largest coordinates whose 2 x 2 block lies inside (width - 1, height - 1).
+    wmax: f32,
+    hmax: f32,
+}
+
+impl<'v, 'a> Frame<'v, 'a> {
+    fn new(view: &'v GrayView<'a>) -> Self {
+        let (data, stride, step) = view.raw();
+        Frame {
+            view,
+            data,
+            stride,
+            step,
+            wmax: (view.width() - 1) as f32,
+            hmax: (view.height() - 1) as f32,
+        }
+    }
+}
+
+/// Samples across an edge in [`edge_crossing`].
+const STEPS: usize = 9;
+
+/// A profile inside the frame: sample k is at `start + k delta`.
+struct Walk<'a> {
+    data: &'a [u8],
+    stride: usize,
+    step: usize,
+    lut: &'a [f32; 256],
+    start: [f32; 2],
+    delta: [f32; 2],
+}
+
+impl Walk<'_> {
+    /// Sample k in linear light (bilinear); `None` where its 2 x 2 block leaves the buffer.
+    #[inline(always)]
+    fn sample(&self, k: usize) -> Option<f32> {
+        let (data, stride, step, l) = (self.data, self.stride, self.step, self.lut);
+        let x = self.start[0] + self.delta[0] * k as f32;
+        let y = self.start[1] + self.delta[1] * k as f32;
+        let (xi, yi) = (x as u32 as usize, y as u32 as usize);
+        let (ax, ay) = (x - xi as f32, y - yi as f32);
+        let i = yi * stride + xi * step;
+        let (a, b, c, d) = if step == 1 {
+            // Grey frames: each pixel pair as a two-byte array; the lower pair fits exactly
+            // when the whole 2 x 2 block does.
+            let (t, _) = data.get(i..)?.split_first_chunk::<2>()?;
+            let (u, _) = data.get(i + stride..)?.split_first_chunk::<2>()?;
+            (
+                l[t[0] as usize],
+                l[t[1] as usize],
+                l[u[0] as usize],
+                l[u[1] as usize],
+            )
+        } else {
+            let p = data.get(i..=i + stride + step)?;
+            (
+                l[p[0] as usize],
+                l[p[step] as usize],
+                l[p[stride] as usize],
+                l[p[stride + step] as usize],
+            )
+        };
+        let top = a + (b - a) * ax;
+        let bot = c + (d - c) * ax;
+        Some(top + (bot - top) * ay)
+    }
+}
+
+/// The profile's contrast (its outer end over its inner end) and the level to locate the
+/// edge at (`mid`, or midway between the ends); `None` when the contrast is too low.
+#[inline(always)]
+fn contrast_and_mid(prof: &[f32; STEPS], lin: &Linear, mid: Option<f32>) -> Option<(f32, f32)> {
     let inner = (prof[0] + prof[1]) * 0.5;
     let outer = (prof[STEPS - 1] + prof[STEPS - 2]) * 0.5;
     let contrast = outer - inner;
@@ -313,10 +423,22 @@ fn edge_crossing(
     if contrast < 0.1 * outer || contrast < 0.3 * lin.contrast_scale {
         return None;
     }
-    let mid = mid.unwrap_or((inner + outer) * 0.5);
-    // The crossing nearest the middle of the profile (the rough edge).
+    Some((contrast, mid.unwrap_or((inner + outer) * 0.5)))
+}
+
+/// Among the intervals `ks` (interval k spans samples k and k + 1), the crossing of `mid`
+/// nearest the middle of the profile (the rough edge), as an offset from the middle; the
+/// first of equally near ones.
+#[inline(always)]
+fn nearest_crossing(
+    prof: &[f32; STEPS],
+    mid: f32,
+    reach: f32,
+    h: f32,
+    ks: core::ops::Range<usize>,
+) -> Option<f32> {
     let mut best: Option<f32> = None;
-    for k in 0..STEPS - 1 {
+    for k in ks {
         let (v0, v1) = (prof[k], prof[k + 1]);
         if (v0 - mid) * (v1 - mid) <= 0.0 && v0 != v1 {
             let f = (mid - v0) / (v1 - v0);
@@ -326,7 +448,7 @@ fn edge_crossing(
             }
         }
     }
-    best.map(|s| (s, contrast))
+    best
 }
 
 /// Weighted total least squares: the line through the weighted centroid along the principal axis.

@@ -386,18 +386,37 @@ impl<'a> Thresholder<'a> {
             let cmax = &mut self.col_max[..n];
             cmin.copy_from_slice(view.row(y0));
             cmax.copy_from_slice(view.row(y0));
-            for y in y0 + 1..y1 {
-                let row = &view.row(y)[..n];
-                for (lo, &p) in cmin.iter_mut().zip(row) {
-                    *lo = (*lo).min(p);
+            // Two rows at a time: their own minimum and maximum first, then the columns'.
+            let mut y = y0 + 1;
+            while y + 1 < y1 {
+                let (ra, rb) = (&view.row(y)[..n], &view.row(y + 1)[..n]);
+                for (((lo, hi), &a), &b) in cmin.iter_mut().zip(cmax.iter_mut()).zip(ra).zip(rb) {
+                    *lo = (*lo).min(a.min(b));
+                    *hi = (*hi).max(a.max(b));
                 }
-                for (hi, &p) in cmax.iter_mut().zip(row) {
+                y += 2;
+            }
+            if y < y1 {
+                let row = &view.row(y)[..n];
+                for ((lo, hi), &p) in cmin.iter_mut().zip(cmax.iter_mut()).zip(row) {
+                    *lo = (*lo).min(p);
                     *hi = (*hi).max(p);
                 }
             }
             let lo_row = &mut self.tmin[j * tx..(j + 1) * tx];
             let hi_row = &mut self.tmax[j * tx..(j + 1) * tx];
-            if t == 8 && step == 1 && n == self.width {
+            if t == 8 && step == 1 && n == self.width && n & 7 == 0 {
+                // Whole tiles only: each tile's eight columns reduced as one small array
+                // (a horizontal vector minimum and maximum).
+                for ((lo, hi), (a, b)) in lo_row
+                    .iter_mut()
+                    .zip(hi_row.iter_mut())
+                    .zip(cmin.chunks_exact(8).zip(cmax.chunks_exact(8)))
+                {
+                    *lo = a.iter().copied().fold(u8::MAX, u8::min);
+                    *hi = b.iter().copied().fold(0, u8::max);
+                }
+            } else if t == 8 && step == 1 && n == self.width {
                 // Eight pixels per tile: one 64-bit word each, folded in three steps.
                 for (i, (lo, hi)) in lo_row.iter_mut().zip(hi_row.iter_mut()).enumerate() {
                     let a = word_at(cmin, 8 * i);
@@ -619,36 +638,56 @@ impl<'a> Thresholder<'a> {
         let wpr = out.words_per_row;
         let step = view.step();
         let full = self.width / 8;
-        for y in 0..self.height {
-            let row = view.row(y);
-            let trow = &self.thresh[(y / 8) * tx..(y / 8) * tx + tx];
-            let orow = &mut out.bits[y * wpr..(y + 1) * wpr];
-            // Eight tiles make one output word.
-            for (wi, word) in orow.iter_mut().enumerate() {
+        for j in 0..self.tiles_y {
+            let trow = &self.thresh[j * tx..j * tx + tx];
+            let (y0, y1) = (8 * j, (8 * j + 8).min(self.height));
+            let mut rows: [&[u8]; 8] = [&[]; 8];
+            for (k, r) in rows.iter_mut().enumerate().take(y1 - y0) {
+                *r = view.row(y0 + k);
+            }
+            let rows = &rows[..y1 - y0];
+            // Eight tiles make one output word, the same eight for the tile's rows: flat
+            // tiles (most of a table) are all paper or all ink and need no pixel read.
+            for wi in 0..wpr {
                 let first = wi * 8;
                 let last = (first + 8).min(full);
-                let mut acc = 0u64;
-                for (i, &th) in trow.iter().enumerate().take(last).skip(first) {
-                    // Flat tiles (most of a table) are all paper or all ink: no pixel to read.
-                    let m = if th == 0 {
-                        continue;
-                    } else if th > 255 {
-                        0xff
-                    } else if step == 1 {
-                        less8(word_at(row, 8 * i), th as u8)
-                    } else {
-                        let lo = less8(word_at(row, 16 * i), th as u8);
-                        let hi = less8(word_at(row, 16 * i + 8), th as u8);
-                        even_bits(lo) | (even_bits(hi) << 4)
-                    };
-                    acc |= (m as u64) << (8 * (i - first));
+                let (mut ink, mut read) = (0u64, 0u8);
+                for (k, &th) in trow.iter().enumerate().take(last).skip(first) {
+                    if th > 255 {
+                        ink |= 0xff << (8 * (k - first));
+                    } else if th != 0 {
+                        read |= 1 << (k - first);
+                    }
                 }
-                *word = acc;
+                for y in y0..y1 {
+                    out.bits[y * wpr + wi] = ink;
+                }
+                // Tile by tile down its rows, the tile's threshold held throughout.
+                let mut r = read;
+                while r != 0 {
+                    let k = r.trailing_zeros() as usize;
+                    r &= r - 1;
+                    let i = first + k;
+                    let th = trow[i] as u8;
+                    for (y, row) in (y0..y1).zip(rows.iter()) {
+                        let m = if step == 1 {
+                            less8(word_at(row, 8 * i), th)
+                        } else {
+                            let lo = less8(word_at(row, 16 * i), th);
+                            let hi = less8(word_at(row, 16 * i + 8), th);
+                            even_bits(lo) | (even_bits(hi) << 4)
+                        };
+                        out.bits[y * wpr + wi] |= (m as u64) << (8 * k);
+                    }
+                }
             }
             // A last, partial tile.
-            for x in full * 8..self.width {
-                if (row[x * step] as u16) < trow[x / 8] {
-                    orow[x / 64] |= 1 << (x % 64);
+            for (y, row) in (y0..y1).zip(rows.iter()) {
+                let orow = &mut out.bits[y * wpr..(y + 1) * wpr];
+                for x in full * 8..self.width {
+                    if (row[x * step] as u16) < trow[x / 8] {
+                        orow[x / 64] |= 1 << (x % 64);
+                    }
                 }
             }
         }
@@ -744,8 +783,14 @@ fn box3(view: &GrayView, ring: &mut [u16], out: &mut [u8]) {
         if step == 1 {
             let row = &row[..w];
             out[0] = 2 * row[0] as u16 + row[1] as u16;
-            for (o, p) in out[1..w - 1].iter_mut().zip(row.windows(3)) {
-                *o = p[0] as u16 + p[1] as u16 + p[2] as u16;
+            // Three shifted slices (vector adds), not windows.
+            for (((o, &a), &b), &c) in out[1..w - 1]
+                .iter_mut()
+                .zip(&row[..w - 2])
+                .zip(&row[1..w - 1])
+                .zip(&row[2..])
+            {
+                *o = a as u16 + b as u16 + c as u16;
             }
             out[w - 1] = row[w - 2] as u16 + 2 * row[w - 1] as u16;
         } else {
@@ -772,8 +817,13 @@ fn box3(view: &GrayView, ring: &mut [u16], out: &mut [u8]) {
             &ring[c * w..(c + 1) * w],
         );
         for (((o, &p), &q), &r) in o.iter_mut().zip(ra).zip(rb).zip(rc) {
-            // Division by 9 as a multiply: 7282 / 65536 = 1 / 9 to 4e-5.
-            *o = (((p + q + r) as u32 * 7282 + 32768) >> 16) as u8;
+            // Division by 9 as a multiply: 7282 / 65536 = 1 / 9 to 4e-5, rounded:
+            // (s * 7282 + 32768) >> 16, from the product's high and low 16 bits (vector
+            // 16-bit multiplies; the sum of nine pixels is below 2^12).
+            let s = p + q + r;
+            let hi = ((s as u32 * 7282) >> 16) as u16;
+            let lo = s.wrapping_mul(7282);
+            *o = (hi + (lo >> 15)) as u8;
         }
     }
 }
@@ -797,9 +847,16 @@ fn word_at(row: &[u8], at: usize) -> u64 {
 /// Bit k set when byte k of `x` is below `th` (unsigned, byte-wise, no branches).
 #[inline]
 fn less8(x: u64, th: u8) -> u8 {
-    // The high bit of each byte of (x | H) - (y & !H) says the low seven bits of x are >=
-    // those of y; no borrow crosses bytes, as every byte of (x | H) is at least 0x80.
-    let lt = lt_bytes(x, u64::from_ne_bytes([th; 8]));
+    // With t = th or th - 128 (whichever is below 128, or 128), every byte of (x | H) - t
+    // is 128 + (low seven bits of x) - t, in 0..=254: no borrow crosses bytes, and its high
+    // bit says the low seven bits are >= t. A byte is below th <= 128 when neither its own
+    // high bit nor that one is set, and below th > 128 when not both are.
+    const H: u64 = 0x8080_8080_8080_8080;
+    let lt = if th <= 128 {
+        !(x | ((x | H) - u64::from_ne_bytes([th; 8]))) & H
+    } else {
+        !(x & ((x | H) - u64::from_ne_bytes([th - 128; 8]))) & H
+    };
     // Gather the eight high bits into one byte: byte k's bit lands at bit 56 + k.
     (((lt >> 7).wrapping_mul(0x0102_0408_1020_4080)) >> 56) as u8
 }
