@@ -630,6 +630,19 @@ impl<'a> Tracker<'a> {
             }
             t.missed = t.missed.saturating_add(1);
             t.suspect = None;
+            // Another tag seen where this one lay (its centre within half a side, on the
+            // table): this one was taken away and the other laid in its place; a tag does
+            // not rest under another.
+            let c = Track::centre(&t.last.corners);
+            let half = 0.5 * Track::side(&t.last.corners);
+            let replaced = observations.iter().any(|o| {
+                let oc = Track::centre(&o.corners);
+                o.id != t.id && !o.lifted && libm::hypotf(oc[0] - c[0], oc[1] - c[1]) < half
+            });
+            if replaced {
+                removed += 1;
+                return false;
+            }
             let look = view.map_or(Look::Unknown, |v| t.surround.judge(v));
             match look {
                 Look::Bare => t.bare_run = t.bare_run.saturating_add(1),

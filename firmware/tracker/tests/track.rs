@@ -177,6 +177,38 @@ fn vanished_tag_is_occluded_with_its_last_pose_then_dropped() {
     assert_eq!((r[0].track, r[0].state), (number, TrackState::Seen));
 }
 
+/// A tag taken away while its place reads as covered, and another laid there (the soak's
+/// crowded table: the game then saw the old ID where the new tag lay, "tag mistaken for
+/// another"): once the other tag is seen on that place, the old track goes at once; a tag
+/// does not rest under another. A tag seen beside it (more than half a side away) does not
+/// drop it.
+#[test]
+fn a_tag_seen_where_an_occluded_one_lay_replaces_it() {
+    let w = World::new();
+    let mut rng = Rng(8);
+    let mut tr = Tracker::boxed(TrackParams::default(), 32).expect("tracker storage");
+    for _ in 0..10 {
+        tr.update(&[w.observe(7, w.corners(200.0, 150.0, 30.0, &mut rng, 0.1))]);
+    }
+    let old = tr.reports()[0].track;
+    // Missed (no view given: the place cannot be judged, so it stays occluded).
+    for _ in 0..3 {
+        let r = tr.update(&[]);
+        assert_eq!((r.len(), r[0].state), (1, TrackState::Occluded));
+    }
+    // Another tag right beside it (a side away) leaves it occluded.
+    let beside = w.observe(9, w.corners(200.0 + 50.0, 150.0, 0.0, &mut rng, 0.1));
+    let r = tr.update(&[beside]);
+    assert!(r
+        .iter()
+        .any(|t| t.track == old && t.state == TrackState::Occluded));
+    // Another tag laid on its place (5 mm off, turned): the old track is gone at once.
+    let on = w.observe(5, w.corners(205.0, 152.0, 80.0, &mut rng, 0.1));
+    let r = tr.update(&[on]);
+    assert!(r.iter().all(|t| t.track != old), "old track kept: {r:?}");
+    assert!(tr.removed() >= 1);
+}
+
 #[test]
 fn one_id_at_two_places_gives_two_tracks_and_duplicates_do_not() {
     let w = World::new();
