@@ -38,6 +38,22 @@ fn counts() -> bool {
         && std::thread::current().name() != Some("traxbox-reader")
 }
 
+/// Checks that an allocation on this (the test's) thread is counted, so that the threads
+/// left out above never include the one the loop runs on.
+fn counting_sees_this_thread() {
+    ALLOCS.store(0, Ordering::Relaxed);
+    COUNTING.store(true, Ordering::Relaxed);
+    let b = std::hint::black_box(Box::new(7u64));
+    COUNTING.store(false, Ordering::Relaxed);
+    drop(b);
+    assert_eq!(
+        ALLOCS.load(Ordering::Relaxed),
+        1,
+        "the counter misses the test's thread"
+    );
+    ALLOCS.store(0, Ordering::Relaxed);
+}
+
 // SAFETY: forwards to the system allocator unchanged; only counts calls.
 #[allow(unsafe_code)]
 unsafe impl GlobalAlloc for Counting {
@@ -128,6 +144,7 @@ fn per_frame_loop_allocates_nothing() {
     for _ in 0..3 {
         assert_eq!(daemon.step(&mut src).unwrap(), Step::Frame);
     }
+    counting_sees_this_thread();
     ALLOCS.store(0, Ordering::Relaxed);
     COUNTING.store(true, Ordering::Relaxed);
     let t = std::time::Instant::now();
@@ -185,6 +202,7 @@ fn sending_previews_allocates_nothing_per_frame() {
         assert_eq!(daemon.step(&mut src).unwrap(), Step::Frame);
     }
     assert_eq!(daemon.preview_counters().started, 1, "the request arrived");
+    counting_sees_this_thread();
     let mut counted = 0u64;
     let mut allocs = 0u64;
     for _ in 0..250 {
@@ -202,6 +220,13 @@ fn sending_previews_allocates_nothing_per_frame() {
     let _summary = daemon.finish();
     stop.store(true, Ordering::Relaxed);
     let bytes = host.join().unwrap();
+    // On a loaded machine the writer may still hold queued chunks when `finish` gives up
+    // waiting; it is left to fail them once the host stops reading, and that failure logs
+    // a formatted message. Two allocations (14 and 1283 bytes) on a "traxbox-writer"
+    // thread were seen in the other test's counted region under load: give a left-behind
+    // writer time to do that before the lock lets the other test start. (Under two busy
+    // loops 1 run in 14 still failed: the source of the rest is not found yet.)
+    std::thread::sleep(std::time::Duration::from_millis(500));
     eprintln!("{counted} counted frames, {allocs} allocations; {c:?}; {bytes} bytes read");
     assert!(c.completed >= 2, "{c:?}");
     assert!(c.chunks >= 180, "{c:?}");
