@@ -40,9 +40,25 @@ pub struct Slot {
 /// Looks for the slot in the border band of every side; `None` unless exactly one side
 /// clearly has it (the thesis took any hole and sometimes read tags rotated).
 pub fn find_slot(s: &TagSampler) -> Option<Slot> {
-    let (global, local, local_ok) = slot_scores(s);
-    let by_planes = decide_slot(&global);
-    let by_neighbours = if local_ok { decide_slot(&local) } else { None };
+    decide(&slot_scores(s))
+}
+
+/// [`find_slot`], and where it sees two candidates (on a small, foreshortened or blurred tag
+/// a paper cell beside a thin border brightens the slot line of another side) the code
+/// settles it: the best side if it scores at least 0.45, the runner-up less than 0.7 of it
+/// and no other side more than 0.25, and read from the best side the cells are exactly a
+/// code with every cell clear of the midpoint, read from the runner-up no code even with
+/// one bit corrected (so a code that reads the same from both sides is never oriented this
+/// way). The scores are sampled once for both.
+pub fn find_slot_or_code(s: &TagSampler) -> Option<Slot> {
+    let scores = slot_scores(s);
+    decide(&scores).or_else(|| by_code(s, &scores.0))
+}
+
+/// What [`find_slot`] decides from the scores of [`slot_scores`].
+fn decide((global, local, local_ok): &([f32; 4], [f32; 4], bool)) -> Option<Slot> {
+    let by_planes = decide_slot(global);
+    let by_neighbours = if *local_ok { decide_slot(local) } else { None };
     match (by_planes, by_neighbours) {
         (Some(a), Some(b)) if a.side != b.side => None,
         (Some(a), _) => Some(a),
@@ -50,14 +66,8 @@ pub fn find_slot(s: &TagSampler) -> Option<Slot> {
     }
 }
 
-/// The slot where [`find_slot`] sees two candidates (on a small, foreshortened or blurred tag
-/// a paper cell beside a thin border brightens the slot line of another side): the best side
-/// if it scores at least 0.45, the runner-up less than 0.7 of it and no other side more than
-/// 0.25, and the code settles it: read from the best side it is exactly a code with every
-/// cell clear of the midpoint, read from the runner-up it is no code even with one bit
-/// corrected (so a code that reads the same from both sides is never oriented this way).
-pub fn find_slot_by_code(s: &TagSampler) -> Option<Slot> {
-    let (global, _, _) = slot_scores(s);
+/// The code's part of [`find_slot_or_code`], on the sides' scores against the level planes.
+fn by_code(s: &TagSampler, global: &[f32; 4]) -> Option<Slot> {
     let mut order = [0usize, 1, 2, 3];
     order.sort_unstable_by(|&a, &b| global[b].total_cmp(&global[a]));
     let (best, second, third) = (global[order[0]], global[order[1]], global[order[2]]);

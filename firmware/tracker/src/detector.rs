@@ -483,7 +483,7 @@ fn decode(
         return None;
     }
     let faint = contrast < min_contrast;
-    let slot = code::find_slot(&sampler).or_else(|| code::find_slot_by_code(&sampler))?;
+    let slot = code::find_slot_or_code(&sampler)?;
     // Where the slot is large enough to survive thresholding (about 2 px wide), it must
     // also be a hole of the right size in the border band. The thesis took tag/hole area
     // 40..140; a hole's border chain runs through the ink pixels around it, so a thin slot
