@@ -81,27 +81,22 @@ impl Game {
         } else {
             f64::from(self.speed()) * self.dt()
         };
-        match self.advance(dist as f32) {
-            Ok(()) => {
-                self.at_end_since = None;
-                self.state.end_grace_left_s = None;
-            }
-            Err(cause @ (EndCause::NoTrackAhead | EndCause::NotJoined { .. })) => {
+        let result = self.advance(dist as f32);
+        // Still waiting at the end of the line, with this much of the grace left (ticks).
+        let left = match result {
+            Err(EndCause::NoTrackAhead | EndCause::NotJoined { .. }) => {
                 let since = *self.at_end_since.get_or_insert(self.game_ticks);
                 let grace = self.ticks_for(self.cfg.end_grace_s);
-                let waited = self.game_ticks - since;
-                if waited >= grace {
-                    self.at_end_since = None;
-                    self.state.end_grace_left_s = None;
-                    self.end(cause);
-                } else {
-                    self.state.end_grace_left_s =
-                        Some(((grace - waited) as f64 * self.dt()) as f32);
-                }
+                grace
+                    .checked_sub(self.game_ticks - since)
+                    .filter(|&l| l > 0)
             }
-            Err(cause) => {
-                self.at_end_since = None;
-                self.state.end_grace_left_s = None;
+            _ => None,
+        };
+        self.state.end_grace_left_s = left.map(|l| (l as f64 * self.dt()) as f32);
+        if left.is_none() {
+            self.at_end_since = None;
+            if let Err(cause) = result {
                 self.end(cause);
             }
         }
