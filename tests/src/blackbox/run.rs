@@ -230,36 +230,27 @@ impl Rig {
             if (a..=b).contains(&self.frames) {
                 let shared = self.vb.scene();
                 let scene = shared.lock().unwrap_or_else(|p| p.into_inner());
-                if let Ok(mut r) = trax_sim::Renderer::new(scene.camera.width, scene.camera.height)
-                {
-                    let noise = self.seed.wrapping_mul(0x9e37_79b9_7f4a_7c15) ^ self.frames;
-                    if r.render(&scene, noise).is_ok() {
-                        let mut out =
-                            format!("P5 {} {} 255\n", scene.camera.width, scene.camera.height)
-                                .into_bytes();
-                        out.extend_from_slice(r.pixels());
-                        let _ = std::fs::write(
-                            format!("{dir}/game-{}-{:04}.pgm", self.seed, self.frames),
-                            out,
-                        );
-                        let m = scene.camera.model();
-                        let _ = std::fs::write(
-                            format!("{dir}/camera.txt"),
-                            format!(
-                                "{} {} {} {} {} {} {} {} {} {}",
-                                m.fx,
-                                m.fy,
-                                m.cx,
-                                m.cy,
-                                m.dist[0],
-                                m.dist[1],
-                                m.dist[2],
-                                m.dist[3],
-                                m.dist[4],
-                                scene.tags[0].size_mm
-                            ),
-                        );
-                    }
+                let noise = self.seed.wrapping_mul(0x9e37_79b9_7f4a_7c15) ^ self.frames;
+                let path = format!("{dir}/game-{}-{:04}.pgm", self.seed, self.frames);
+                if write_pgm(&scene, noise, &path) && self.frames == a {
+                    let m = scene.camera.model();
+                    let d = m.dist;
+                    let _ = std::fs::write(
+                        format!("{dir}/camera.txt"),
+                        format!(
+                            "{} {} {} {} {} {} {} {} {} {}",
+                            m.fx,
+                            m.fy,
+                            m.cx,
+                            m.cy,
+                            d[0],
+                            d[1],
+                            d[2],
+                            d[3],
+                            d[4],
+                            scene.tags[0].size_mm
+                        ),
+                    );
                 }
             }
         }
@@ -350,20 +341,9 @@ impl Rig {
                         self.history.len()
                     );
                     if let Ok(dir) = std::env::var("BLACKBOX_DUMP") {
-                        if let Ok(mut r) =
-                            trax_sim::Renderer::new(scene.camera.width, scene.camera.height)
-                        {
-                            if r.render(&scene, self.seed).is_ok() {
-                                let path = format!("{dir}/game-{}.pgm", self.seed);
-                                let mut out = format!(
-                                    "P5 {} {} 255\n",
-                                    scene.camera.width, scene.camera.height
-                                )
-                                .into_bytes();
-                                out.extend_from_slice(r.pixels());
-                                let _ = std::fs::write(&path, out);
-                                eprintln!("game {}: last frame in {path}", self.seed);
-                            }
+                        let path = format!("{dir}/game-{}.pgm", self.seed);
+                        if write_pgm(&scene, self.seed, &path) {
+                            eprintln!("game {}: last frame in {path}", self.seed);
                         }
                     }
                     eprintln!(
@@ -398,6 +378,21 @@ impl Rig {
         }
         Ok((ended, cost))
     }
+}
+
+/// Renders `scene` with sensor noise `seed` and writes it to `path` as a PGM; false when
+/// either fails (a diagnostic: the game goes on).
+fn write_pgm(scene: &trax_sim::Scene, seed: u64, path: &str) -> bool {
+    let (w, h) = (scene.camera.width, scene.camera.height);
+    let Ok(mut r) = trax_sim::Renderer::new(w, h) else {
+        return false;
+    };
+    if r.render(scene, seed).is_err() {
+        return false;
+    }
+    let mut out = format!("P5 {w} {h} 255\n").into_bytes();
+    out.extend_from_slice(r.pixels());
+    std::fs::write(path, out).is_ok()
 }
 
 /// `BLACKBOX_FRAMES=DIR:FROM-TO`: frames FROM..=TO of each game are written to DIR (PGM),
