@@ -23,7 +23,10 @@
 //!   unreadable, no cup of another brightness).
 //!
 //! When all hold, the verdict is [`Look::Bare`] if the learnt texture stands out of the noise
-//! (at least twice it): a match then proves the table is bare. Otherwise (a plain table in
+//! (at least twice it), at least [`PROOF_FRAMES`] missed frames are averaged and the rings
+//! differ from the learnt texture by at most [`EXPLAINED`] of it: a match then proves the
+//! table is bare. (A palm of the table's brightness over part of the rings leaves a mismatch
+//! of about that part of the texture, which one noisy frame in dim light hides.) Otherwise (a plain table in
 //! dim light, a ring burnt out by a hot spot) a cover of the table's brightness would look
 //! the same, and the verdict is [`Look::Unknown`], as for a track without a learnt surround
 //! or whose rings leave the image. All levels are ratios to a local median, so dim and
@@ -64,6 +67,12 @@ pub const AVERAGE_FRAMES: u16 = 8;
 /// The learnt texture (mean absolute deviation of the normalised rings) must be this many
 /// times the noise for a match to prove bare table; below, the verdict is Unknown.
 const INFORMATIVE: f32 = 2.0;
+/// Missed frames averaged before a match can prove bare table: one frame's noise can hide
+/// a plain cover over part of the rings (a hand of the table's brightness in dim light).
+pub const PROOF_FRAMES: u16 = 4;
+/// Largest share of the learnt texture that the averaged rings may still differ by for bare
+/// table: a plain cover over part of the rings leaves about that part of the texture.
+pub const EXPLAINED: f32 = 0.6;
 /// Smallest learnt texture that can prove bare table at all: a ring burnt out by a lamp's
 /// hot spot (or a perfectly plain table) has none.
 const TEXTURE_FLOOR: f32 = 0.004;
@@ -336,6 +345,11 @@ impl Surround {
         } else if texture < (INFORMATIVE * noise).max(TEXTURE_FLOOR) {
             // Nothing contradicts bare table, but the table's texture is below the noise
             // (or burnt out): a cover of the table's brightness would look the same.
+            Look::Unknown
+        } else if averaged < PROOF_FRAMES as f32 || d > EXPLAINED * texture {
+            // The match does not yet prove it: a plain cover of the table's brightness over
+            // part of the rings leaves a mismatch of about that part of the texture, which
+            // one or two noisy frames cannot tell from noise.
             Look::Unknown
         } else {
             Look::Bare

@@ -815,6 +815,60 @@ mod covered {
         assert!(unknown_removed.len() <= 2, "{unknown_removed:?}");
     }
 
+    /// The rule: a plain cover of the table's brightness over a tag and part of its rings
+    /// (a palm resting on the card, as players do) is never proven bare table in the first
+    /// missed frames, when one noisy frame's match cannot tell it from the table. Palms of
+    /// three skin tones (one near each table's brightness) rest 12 mm above each of the
+    /// board's track tags in turn, in every lighting and on every table; no hidden place may
+    /// see the run of 3 Bare verdicts that drops a track.
+    #[test]
+    fn a_plain_cover_of_the_tables_brightness_is_not_taken_for_bare_table() {
+        let mut worst = (0usize, String::new());
+        let mut judged_places = 0;
+        for scenario in Scenario::ALL {
+            for surface in Surface::ALL {
+                for (k, albedo) in [0.2, 0.42, 0.6].into_iter().enumerate() {
+                    let hidden = judged(scenario, surface, |s| {
+                        // Every third track tag (the row of tags under one palm apart).
+                        let at: Vec<(f64, f64)> = s
+                            .tags
+                            .iter()
+                            .skip(4 + k)
+                            .step_by(3)
+                            .map(|t| (t.x_mm, t.y_mm))
+                            .collect();
+                        for (x, y) in at {
+                            let mut h = Hand::new(x, y, 90.0);
+                            h.height_mm = 12.0;
+                            h.albedo = albedo;
+                            s.hands.push(h);
+                        }
+                    });
+                    judged_places += hidden.len();
+                    for (i, _, _, run, _) in &hidden {
+                        if *run > worst.0 {
+                            worst = (
+                                *run,
+                                format!("{scenario:?} {surface:?} albedo {albedo} tag {i}"),
+                            );
+                        }
+                    }
+                }
+            }
+        }
+        eprintln!(
+            "{judged_places} places under a resting palm judged 12 frames each: longest run of Bare {} ({})",
+            worst.0, worst.1
+        );
+        assert!(judged_places >= 100, "{judged_places}");
+        assert!(
+            worst.0 < 3,
+            "a palm taken for bare table: {} Bare in a row, {}",
+            worst.0,
+            worst.1
+        );
+    }
+
     /// A uniform disc (a cup seen from above) of grey `level` with a little noise, over tag
     /// `i`, on a table without board tags (so no table frame: planar poses are absent).
     fn cup_stays_covered(level: u8) {
