@@ -127,9 +127,19 @@ impl Writer {
             counters: WriterCounters::default(),
         });
         let s = Arc::clone(&shared);
+        // The thread's own start-up (its name, its thread-locals, its packet buffer)
+        // allocates: spawning waits until that is done, so that none of it can land in the
+        // frame loop on a loaded machine where the thread starts late.
+        let started = Arc::new(std::sync::Barrier::new(2));
+        let go = Arc::clone(&started);
         let thread = std::thread::Builder::new()
             .name("traxbox-writer".into())
-            .spawn(move || drain(s, out, slot_bytes))?;
+            .spawn(move || {
+                let local = Vec::with_capacity(slot_bytes);
+                go.wait();
+                drain(s, out, local)
+            })?;
+        started.wait();
         Ok(Writer {
             shared,
             slot_bytes,
@@ -245,8 +255,8 @@ impl Drop for Writer {
     }
 }
 
-fn drain(shared: Arc<Shared>, mut out: Box<dyn Write + Send>, slot_bytes: usize) {
-    let mut local: Vec<u8> = Vec::with_capacity(slot_bytes);
+/// The writer thread's loop; `local` is its packet buffer, as large as a queue slot.
+fn drain(shared: Arc<Shared>, mut out: Box<dyn Write + Send>, mut local: Vec<u8>) {
     let mut failing = false;
     loop {
         let (priority, captured) = {
