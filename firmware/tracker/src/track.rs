@@ -220,6 +220,8 @@ pub struct Track {
     bare_run: u8,
     /// Consecutive missed frames whose place could not be judged.
     unknown_run: u16,
+    /// Missed, with another tag resting on its place this frame: it was taken away.
+    replaced: bool,
 }
 
 impl Track {
@@ -244,6 +246,7 @@ impl Track {
             surround: Surround::new(),
             bare_run: 0,
             unknown_run: 0,
+            replaced: false,
         };
         t.restart(obs);
         t
@@ -617,6 +620,28 @@ impl<'a> Tracker<'a> {
                 }
             }
         }
+        // Another tag resting where a missed one lay (its centre within half a side, on the
+        // table, still for SETTLE_FRAMES frames): the missed one was taken away and the other
+        // laid in its place, since a tag does not rest under another. A tag slid across
+        // the place on its way elsewhere is not resting there and replaces nothing.
+        for i in 0..self.tracks.len() {
+            let t = &self.tracks[i];
+            if t.matched || !t.confirmed {
+                continue;
+            }
+            let c = Track::centre(&t.last.corners);
+            let half = 0.5 * Track::side(&t.last.corners);
+            let id = t.id;
+            let replaced = self.tracks.iter().any(|u| {
+                let uc = Track::centre(&u.last.corners);
+                u.matched
+                    && u.id != id
+                    && u.still >= SETTLE_FRAMES
+                    && !u.last.lifted
+                    && libm::hypotf(uc[0] - c[0], uc[1] - c[1]) < half
+            });
+            self.tracks[i].replaced = replaced;
+        }
         // Tracks not seen: tentative ones go, confirmed ones turn occluded and stay while
         // their place shows a cover; bare table (or the time limit) drops them.
         let params = self.params;
@@ -630,16 +655,7 @@ impl<'a> Tracker<'a> {
             }
             t.missed = t.missed.saturating_add(1);
             t.suspect = None;
-            // Another tag seen where this one lay (its centre within half a side, on the
-            // table): this one was taken away and the other laid in its place; a tag does
-            // not rest under another.
-            let c = Track::centre(&t.last.corners);
-            let half = 0.5 * Track::side(&t.last.corners);
-            let replaced = observations.iter().any(|o| {
-                let oc = Track::centre(&o.corners);
-                o.id != t.id && !o.lifted && libm::hypotf(oc[0] - c[0], oc[1] - c[1]) < half
-            });
-            if replaced {
+            if t.replaced {
                 removed += 1;
                 return false;
             }

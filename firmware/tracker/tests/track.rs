@@ -5,7 +5,7 @@
 use trax_tracker::camera::CameraModel;
 use trax_tracker::pose::{estimate_pose, object_points};
 use trax_tracker::table::{wrap_deg, Roles, TableFrame, TableParams, TagGeometry};
-use trax_tracker::track::{Observation, TrackParams, TrackState, Tracker};
+use trax_tracker::track::{Observation, TrackParams, TrackState, Tracker, SETTLE_FRAMES};
 
 struct Rng(u64);
 
@@ -183,7 +183,7 @@ fn vanished_tag_is_occluded_with_its_last_pose_then_dropped() {
 /// does not rest under another. A tag seen beside it (more than half a side away) does not
 /// drop it.
 #[test]
-fn a_tag_seen_where_an_occluded_one_lay_replaces_it() {
+fn a_tag_resting_where_an_occluded_one_lay_replaces_it_and_one_slid_across_does_not() {
     let w = World::new();
     let mut rng = Rng(8);
     let mut tr = Tracker::boxed(TrackParams::default(), 32).expect("tracker storage");
@@ -202,10 +202,31 @@ fn a_tag_seen_where_an_occluded_one_lay_replaces_it() {
     assert!(r
         .iter()
         .any(|t| t.track == old && t.state == TrackState::Occluded));
-    // Another tag laid on its place (5 mm off, turned): the old track is gone at once.
-    let on = w.observe(5, w.corners(205.0, 152.0, 80.0, &mut rng, 0.1));
-    let r = tr.update(&[on]);
-    assert!(r.iter().all(|t| t.track != old), "old track kept: {r:?}");
+    // Another tag slid across its place on the way elsewhere (12 px a frame): it rests
+    // nowhere near, so the old track stays occluded.
+    for k in 0..12 {
+        let x = 140.0 + 12.0 * k as f64;
+        let passing = w.observe(5, w.corners(x, 151.0, 10.0, &mut rng, 0.1));
+        let r = tr.update(&[passing]);
+        assert!(
+            r.iter()
+                .any(|t| t.track == old && t.state == TrackState::Occluded),
+            "a tag sliding across dropped the occluded one at x {x}: {r:?}"
+        );
+    }
+    // Another tag laid on its place (5 mm off, turned): the old track is gone once the new
+    // one has rested there for SETTLE_FRAMES frames.
+    let mut gone_after = None;
+    for f in 1..=10 {
+        let on = w.observe(6, w.corners(205.0, 152.0, 80.0, &mut rng, 0.1));
+        let r = tr.update(&[on]);
+        if r.iter().all(|t| t.track != old) {
+            gone_after = Some(f);
+            break;
+        }
+    }
+    let gone_after = gone_after.expect("old track kept under a resting tag");
+    assert!(gone_after <= 1 + SETTLE_FRAMES as usize, "{gone_after}");
     assert!(tr.removed() >= 1);
 }
 
