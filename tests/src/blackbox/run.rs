@@ -327,6 +327,28 @@ impl Rig {
                         })
                         .collect();
                     eprintln!("game {}: on the table: {truth:?}", self.seed);
+                    // The game's own view, in the same table mm, to set beside the truth.
+                    let frame = self.script.frame();
+                    let pieces: Vec<String> = last
+                        .pieces
+                        .iter()
+                        .map(|p| {
+                            let at = frame.to_table(p.pose.pos);
+                            format!(
+                                "{:?} {:?} at ({:.0}, {:.0}) {:.0} deg {:?}",
+                                p.id,
+                                p.kind,
+                                at[0],
+                                at[1],
+                                frame.to_table_deg(p.pose.theta_deg),
+                                p.presence
+                            )
+                        })
+                        .collect();
+                    eprintln!(
+                        "game {}: the game's pieces: {pieces:?}; train {:?}; route ahead {:?}",
+                        self.seed, last.train, last.route_ahead
+                    );
                     let mut counts = std::collections::BTreeMap::new();
                     for f in &self.history {
                         for t in f {

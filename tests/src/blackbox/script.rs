@@ -447,6 +447,7 @@ impl Script {
             };
         }
         let to = [xy[0] + r * a.cos(), xy[1] + r * a.sin(), wrap(th)];
+        let to = self.clear_of_cards(scene, idx, to);
         // Nobody sets a track down under their own resting hand: the hand lifts first.
         let reach = scene.tags[idx].size_mm * 0.75;
         if scene.hands.iter().any(|h| h.sdf(to[0], to[1]) < reach) {
@@ -459,6 +460,43 @@ impl Script {
         let dist = (t.x_mm - to[0]).hypot(t.y_mm - to[1]);
         self.slide(scene, idx, to, 0.0, 0.0, (dist / SLIDE_MM_S).max(0.3));
         true
+    }
+
+    /// `to` moved, if the card would overlap another card (resting, or on its way to a
+    /// place), until the two just abut: cards are flat and a player pushes a new one up
+    /// against its neighbour rather than onto it. Within a few mm of the aim, as before.
+    fn clear_of_cards(&self, scene: &Scene, idx: usize, mut to: [f64; 3]) -> [f64; 3] {
+        let size = scene.tags[idx].size_mm;
+        for _ in 0..3 {
+            for (j, t) in scene.tags.iter().enumerate() {
+                if j == idx {
+                    continue;
+                }
+                let at = self
+                    .slides
+                    .iter()
+                    .find(|s| s.tag == j)
+                    .map_or([t.x_mm, t.y_mm, t.theta_deg], |s| s.to);
+                // In the other card's frame; a card turned off its grid reaches further.
+                let (sn, cs) = at[2].to_radians().sin_cos();
+                let (dx, dy) = (to[0] - at[0], to[1] - at[1]);
+                let (u, v) = (cs * dx + sn * dy, -sn * dx + cs * dy);
+                let from_45 = (wrap(to[2] - at[2]).rem_euclid(90.0) - 45.0).abs();
+                let reach =
+                    0.5 * (size + t.size_mm) * if from_45 < 25.0 { 1.21 } else { 1.0 } + 0.5;
+                if u.abs() >= reach || v.abs() >= reach {
+                    continue;
+                }
+                let (u, v) = if reach - u.abs() < reach - v.abs() {
+                    (reach.copysign(u), v)
+                } else {
+                    (u, reach.copysign(v))
+                };
+                to[0] = at[0] + cs * u - sn * v;
+                to[1] = at[1] + sn * u + cs * v;
+            }
+        }
+        to
     }
 
     /// Where connector `c` of a tag piece really is (board mm, outward direction): from its
