@@ -477,13 +477,14 @@ impl Script {
                     .iter()
                     .find(|s| s.tag == j)
                     .map_or([t.x_mm, t.y_mm, t.theta_deg], |s| s.to);
-                // In the other card's frame; a card turned off its grid reaches further.
+                // In the other card's frame, where that card spans half its side either
+                // way and the new one, turned by `turn` against it, half its side times
+                // |cos| + |sin| of the turn.
                 let (sn, cs) = at[2].to_radians().sin_cos();
                 let (dx, dy) = (to[0] - at[0], to[1] - at[1]);
                 let (u, v) = (cs * dx + sn * dy, -sn * dx + cs * dy);
-                let from_45 = (wrap(to[2] - at[2]).rem_euclid(90.0) - 45.0).abs();
-                let reach =
-                    0.5 * (size + t.size_mm) * if from_45 < 25.0 { 1.21 } else { 1.0 } + 0.5;
+                let turn = (to[2] - at[2]).to_radians();
+                let reach = 0.5 * (t.size_mm + size * (turn.cos().abs() + turn.sin().abs())) + 0.5;
                 if u.abs() >= reach || v.abs() >= reach {
                     continue;
                 }
