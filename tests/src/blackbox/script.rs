@@ -466,7 +466,9 @@ impl Script {
     /// place), until the two just abut: cards are flat and a player pushes a new one up
     /// against its neighbour rather than onto it. Within a few mm of the aim, as before.
     fn clear_of_cards(&self, scene: &Scene, idx: usize, mut to: [f64; 3]) -> [f64; 3] {
-        let size = scene.tags[idx].size_mm;
+        // Cards are the tag and its quiet zone: 60 mm for a 50 mm tag.
+        let card = |size_mm: f64| 2.0 * trax_sim::tag::PAPER_HALF_FRACTION * size_mm;
+        let size = card(scene.tags[idx].size_mm);
         for _ in 0..3 {
             for (j, t) in scene.tags.iter().enumerate() {
                 if j == idx {
@@ -484,7 +486,8 @@ impl Script {
                 let (dx, dy) = (to[0] - at[0], to[1] - at[1]);
                 let (u, v) = (cs * dx + sn * dy, -sn * dx + cs * dy);
                 let turn = (to[2] - at[2]).to_radians();
-                let reach = 0.5 * (t.size_mm + size * (turn.cos().abs() + turn.sin().abs())) + 0.5;
+                let reach =
+                    0.5 * (card(t.size_mm) + size * (turn.cos().abs() + turn.sin().abs())) + 0.5;
                 if u.abs() >= reach || v.abs() >= reach {
                     continue;
                 }
