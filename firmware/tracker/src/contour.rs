@@ -47,6 +47,8 @@ pub struct Trace {
     parent: u32,
     /// Recorded index or NONE.
     record: BorderId,
+    /// An outer border with more pixels than [`ContourParams::max_outer_perimeter`].
+    big: bool,
 }
 
 /// Which borders to record.
@@ -56,6 +58,11 @@ pub struct ContourParams {
     pub min_outer_perimeter: u32,
     /// Outer borders with more border pixels are traced but not recorded.
     pub max_outer_perimeter: u32,
+    /// Holes directly inside such a large outer border are recorded (without a parent, as
+    /// [`NONE`]) from this many border pixels: a tag whose border has joined a dark table
+    /// through a broken quiet zone still shows its interior as a hole there. `u32::MAX`
+    /// records none of them.
+    pub min_loose_hole_perimeter: u32,
 }
 
 /// The border-following stage's memory; each buffer needs [`Sizes::len`] of its
@@ -318,21 +325,28 @@ impl<'a> Contours<'a> {
                 lnbd
             }
         };
-        let parent_record = if parent == 0 {
-            NONE
+        let (parent_record, parent_big) = if parent == 0 {
+            (NONE, false)
         } else {
-            self.traces[parent as usize - 1].record
+            let p = self.traces[parent as usize - 1];
+            (p.record, p.big)
         };
         // Room was checked above (`max_traces` is the list's capacity).
         let _ = self.traces.push(Trace {
             is_hole,
             parent,
             record: NONE,
+            big: false,
         });
 
-        // Candidates to record: outer borders, and holes directly inside a recorded outer one.
+        // Candidates to record: outer borders, and holes directly inside a recorded outer one
+        // (or inside a large one, see `min_loose_hole_perimeter`).
         let want_points = !is_hole;
-        let want_record = !is_hole || parent_record != NONE;
+        let loose = is_hole
+            && parent_record == NONE
+            && parent_big
+            && params.min_loose_hole_perimeter != u32::MAX;
+        let want_record = !is_hole || parent_record != NONE || loose;
         let pstart = self.points_len;
         // (3.1) Clockwise from the zero neighbour, look for a nonzero pixel. Labels are only
         // ever set on ink pixels, so a pixel is nonzero (in Suzuki-Abe's sense) exactly
@@ -403,6 +417,12 @@ impl<'a> Contours<'a> {
         if !is_hole && !keep_outer {
             self.points_len = pstart;
         }
+        if !is_hole && perimeter > params.max_outer_perimeter {
+            if let Some(t) = self.traces.last_mut() {
+                t.big = true;
+            }
+        }
+        let want_record = want_record && !(loose && perimeter < params.min_loose_hole_perimeter);
         if arena_full {
             self.truncated = true;
             self.points_full = true;
@@ -736,6 +756,7 @@ mod tests {
     const ALL: ContourParams = ContourParams {
         min_outer_perimeter: 1,
         max_outer_perimeter: u32::MAX,
+        min_loose_hole_perimeter: u32::MAX,
     };
 
     #[test]

@@ -6,6 +6,7 @@ use crate::contour::{Border, ContourParams, ContourStorage, Contours};
 use crate::corners::{self, Linear};
 use crate::params::{Limits, ParamError, Params};
 use crate::quad::{self, Quad, QuadParams, QuadScratch, QuadStorage};
+use crate::rescue::{Rescue, Window, WindowStorage};
 use crate::sampler::{self, TagSampler};
 use crate::storage::{check_frame, Buf, BufferId, List, Sizes, StorageError};
 use crate::threshold::{BinaryImage, ThresholdStorage, Thresholder};
@@ -44,6 +45,11 @@ pub struct FrameStats {
     pub edge_range: u16,
     /// The frame was thresholded from its 3 x 3 average because of heavy noise.
     pub smoothed: bool,
+    /// Second-chance windows thresholded again around unexplained holes (see
+    /// [`crate::rescue`]; at most [`MAX_WINDOWS`]).
+    pub windows: u32,
+    /// Tags found in those windows (included in `tags`).
+    pub rescued: u32,
     /// Which limits were hit (each also sets `truncated`).
     pub limits: LimitHits,
     /// Time per stage (zero unless timed).
@@ -103,6 +109,8 @@ pub struct DetectorStorage<'a> {
     pub quad: QuadStorage<'a>,
     /// [`BufferId::Detections`]: the tags of a frame.
     pub detections: List<'a, Detection>,
+    /// The second-chance window's buffers ([`Sizes::window`]).
+    pub window: WindowStorage<'a>,
 }
 
 #[cfg(feature = "alloc")]
@@ -115,6 +123,7 @@ impl DetectorStorage<'static> {
             contours: ContourStorage::boxed(sizes)?,
             quad: QuadStorage::boxed(sizes)?,
             detections: List::with_capacity(BufferId::Detections, sizes.len(BufferId::Detections))?,
+            window: WindowStorage::boxed(sizes)?,
         })
     }
 }
@@ -131,6 +140,7 @@ pub struct Detector<'a> {
     linear: Linear,
     quad_scratch: QuadScratch<'a>,
     detections: List<'a, Detection>,
+    rescue: Rescue<'a>,
     stats: FrameStats,
     lens: Option<CameraModel>,
 }
@@ -197,6 +207,7 @@ impl<'a> Detector<'a> {
             detections: s
                 .detections
                 .fit(BufferId::Detections, sizes.len(BufferId::Detections))?,
+            rescue: Rescue::new(&sizes, s.window)?,
             stats: FrameStats::default(),
             lens: None,
         })
@@ -285,6 +296,7 @@ impl<'a> Detector<'a> {
         let cp = ContourParams {
             min_outer_perimeter: (3.0 * min_side) as u32,
             max_outer_perimeter: (5.0 * libm::sqrtf(max_area)) as u32 + 16,
+            min_loose_hole_perimeter: MIN_LOOSE_HOLE_PERIMETER,
         };
         self.contours.run(&self.binary, &cp);
         let t2 = clock();
@@ -320,6 +332,7 @@ impl<'a> Detector<'a> {
                 self.lens.as_ref(),
                 borders,
                 bi as u32,
+                [0.0; 2],
             ) else {
                 continue;
             };
@@ -328,6 +341,90 @@ impl<'a> Detector<'a> {
                 truncated = true;
                 tags_full = true;
                 break;
+            }
+        }
+        // Step 4. A second chance around holes that no tag found explains: a tag whose
+        // quiet zone broke (its border joined the table) still shows its interior as a hole.
+        let (mut windows, mut rescued) = (0u32, 0u32);
+        let wcp = ContourParams {
+            min_loose_hole_perimeter: u32::MAX,
+            ..cp
+        };
+        let min_hole = (MIN_HOLE_SHARE * qp.min_area).max(6.0);
+        let (max_w, max_h) = self.rescue.max_size();
+        for h in borders.iter() {
+            if tags_full || windows >= MAX_WINDOWS {
+                break;
+            }
+            if !h.is_hole || h.area < min_hole {
+                continue;
+            }
+            let ext = (h.bbox[2] - h.bbox[0]).max(h.bbox[3] - h.bbox[1]) as usize + 1;
+            if ext < 3
+                || self
+                    .detections
+                    .iter()
+                    .any(|d| inside(&d.corners, h.centroid))
+            {
+                continue;
+            }
+            let cx = (h.bbox[0] as usize + h.bbox[2] as usize) / 2;
+            let cy = (h.bbox[1] as usize + h.bbox[3] as usize) / 2;
+            let half = ext * WINDOW_SCALE / 200 + 4;
+            let (ww, wh) = ((2 * half + 1).min(max_w), (2 * half + 1).min(max_h));
+            let win = Window {
+                x0: cx.saturating_sub(ww / 2).min(self.width - ww),
+                y0: cy.saturating_sub(wh / 2).min(self.height - wh),
+                w: ww,
+                h: wh,
+            };
+            let radius = (ext / RADIUS_DIV).clamp(2, 12);
+            windows += 1;
+            self.rescue.run(levels, win, radius, RESCUE_PERCENT, &wcp);
+            let origin = [win.x0 as f32, win.y0 as f32];
+            let local = [h.centroid[0] - origin[0], h.centroid[1] - origin[1]];
+            let wc = self.rescue.contours();
+            let wborders = wc.borders();
+            for (wi, b) in wborders.iter().enumerate() {
+                if b.is_hole
+                    || b.len == 0
+                    || local[0] < b.bbox[0] as f32
+                    || local[0] > b.bbox[2] as f32
+                    || local[1] < b.bbox[1] as f32
+                    || local[1] > b.bbox[3] as f32
+                {
+                    continue;
+                }
+                let Ok(mut rough) = quad::fit(wc.points(b), &qp, &mut self.quad_scratch) else {
+                    continue;
+                };
+                for c in rough.iter_mut() {
+                    c[0] += origin[0];
+                    c[1] += origin[1];
+                }
+                let Some(det) = decode(
+                    view,
+                    levels,
+                    &rough,
+                    &self.params,
+                    &self.linear,
+                    self.lens.as_ref(),
+                    wborders,
+                    wi as u32,
+                    origin,
+                ) else {
+                    continue;
+                };
+                let centre = quad_centre(&det.corners);
+                if self.detections.iter().any(|d| inside(&d.corners, centre)) {
+                    continue;
+                }
+                if self.detections.push(det).is_err() {
+                    truncated = true;
+                    tags_full = true;
+                    break;
+                }
+                rescued += 1;
             }
         }
         let t3 = clock();
@@ -339,6 +436,8 @@ impl<'a> Detector<'a> {
             noise: self.thresholder.noise(),
             edge_range: self.thresholder.edge_range(),
             smoothed: self.thresholder.smoothed(),
+            windows,
+            rescued,
             limits: LimitHits {
                 tags: tags_full,
                 contours: self.contours.truncated() && !self.contours.points_full(),
@@ -352,6 +451,45 @@ impl<'a> Detector<'a> {
         };
         Ok(&self.detections)
     }
+}
+
+/// Second-chance windows per frame at most (each costs about a tenth of a frame's threshold
+/// and borders).
+pub const MAX_WINDOWS: u32 = 16;
+/// Holes inside an ink region too large to be recorded are kept from this many border
+/// pixels on, as second-chance seeds.
+const MIN_LOOSE_HOLE_PERIMETER: u32 = 8;
+/// Smallest hole, as a share of the smallest tag area, that seeds a second chance.
+const MIN_HOLE_SHARE: f32 = 0.04;
+/// Side of a second-chance window, in percent of the seed hole's extent (plus 8 px).
+const WINDOW_SCALE: usize = 220;
+/// The window's mean box radius is the seed hole's extent over this (2..=12 px).
+const RADIUS_DIV: usize = 4;
+/// A window pixel is ink this many percent below its box mean.
+const RESCUE_PERCENT: u32 = 10;
+
+/// Centre of four corners.
+fn quad_centre(q: &Quad) -> [f32; 2] {
+    [
+        0.25 * (q[0][0] + q[1][0] + q[2][0] + q[3][0]),
+        0.25 * (q[0][1] + q[1][1] + q[2][1] + q[3][1]),
+    ]
+}
+
+/// Whether `p` lies inside the convex quad `q` (either winding).
+fn inside(q: &Quad, p: [f32; 2]) -> bool {
+    let mut sign = 0.0f32;
+    for i in 0..4 {
+        let (a, b) = (q[i], q[(i + 1) % 4]);
+        let c = (b[0] - a[0]) * (p[1] - a[1]) - (b[1] - a[1]) * (p[0] - a[0]);
+        if c * sign < 0.0 {
+            return false;
+        }
+        if c != 0.0 {
+            sign = c;
+        }
+    }
+    true
 }
 
 /// Bow (sagitta, pixels) below which a side is fitted as a straight line in the raw frame.
@@ -451,7 +589,8 @@ fn plateau_levels(
 /// Corners, slot and code of one rough quad; `None` unless everything checks out. `levels`
 /// is the frame or, when it was smoothed against noise, its smoothed copy: the first, coarse
 /// corner pass, the border levels, the slot and the cells are read there; the final corners
-/// are located on the frame itself (`view`).
+/// are located on the frame itself (`view`). `borders` are in frame coordinates less
+/// `origin` (a second-chance window's).
 #[allow(clippy::too_many_arguments)] // the stage's inputs, each used once
 fn decode(
     view: &GrayView,
@@ -462,6 +601,7 @@ fn decode(
     lens: Option<&CameraModel>,
     borders: &[Border],
     outer: u32,
+    origin: [f32; 2],
 ) -> Option<Detection> {
     let min_contrast = params.min_tag_contrast as f32;
     // Straightening edge points through the lens costs a Newton solve each: only worth it
@@ -493,6 +633,7 @@ fn decode(
     if side_px * 0.04 >= 2.5 {
         let (s, t) = sampler::rot(slot.side, 0.5, 0.1);
         let c = sampler.map().map(s, t);
+        let c = [c[0] - origin[0], c[1] - origin[1]];
         let tol = 0.08 * side_px;
         let found = borders.iter().any(|h| {
             h.is_hole

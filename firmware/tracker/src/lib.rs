@@ -6,6 +6,8 @@
 //! - [`threshold`]: adaptive threshold in fixed point -> packed binary image;
 //! - [`contour`]: border following (Suzuki-Abe) with a parent/child hierarchy;
 //! - [`quad`]: polygon fit, convexity, size and the orientation slot;
+//! - [`rescue`]: a second chance for a tag whose quiet zone broke: one window thresholded
+//!   against its own local mean;
 //! - [`corners`]: sub-pixel corners from fitted edge lines, ordered from the slot;
 //! - [`sampler`]: tag coordinates to grey levels, against the tag's own ink and paper;
 //! - [`code`]: the trax9 dictionary and the reading of the 3x3 cells;
@@ -45,6 +47,7 @@ pub mod params;
 pub mod pipeline;
 pub mod pose;
 pub mod quad;
+pub mod rescue;
 pub mod sampler;
 pub mod source;
 pub mod storage;

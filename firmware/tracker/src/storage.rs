@@ -337,6 +337,26 @@ impl Sizes {
         s
     }
 
+    /// Sizes of the second-chance window's buffers ([`crate::rescue::WindowStorage`]) for a
+    /// detector of these sizes: a frame of [`crate::rescue::WINDOW`] pixels a side (or the
+    /// frame's, if smaller) with the window's own contour limits; only the
+    /// [`BufferId::Binary`] and contour buffers are used.
+    pub const fn window(&self) -> Sizes {
+        let side = crate::rescue::WINDOW;
+        Sizes {
+            width: if self.width < side { self.width } else { side },
+            height: if self.height < side {
+                self.height
+            } else {
+                side
+            },
+            max_tags: 0,
+            max_contour_points: crate::rescue::WINDOW_POINTS,
+            max_contours: crate::rescue::WINDOW_BORDERS,
+            max_tracks: 0,
+        }
+    }
+
     /// Items buffer `b` must hold.
     pub const fn len(&self, b: BufferId) -> usize {
         let (w, h) = (self.width, self.height);
@@ -391,12 +411,26 @@ impl Sizes {
     }
 
     /// Bytes of all the storage these sizes describe (the tracker buffers only when
-    /// `max_tracks` is set).
+    /// `max_tracks` is set), with the second-chance window's ([`Sizes::window`]).
     pub const fn total_bytes(&self) -> usize {
         let mut sum = 0usize;
         let mut i = 0;
         while i < BufferId::ALL.len() {
             sum = sum.saturating_add(self.bytes(BufferId::ALL[i]));
+            i += 1;
+        }
+        let w = self.window();
+        let window = [
+            BufferId::Binary,
+            BufferId::Labels,
+            BufferId::Dirty,
+            BufferId::Traces,
+            BufferId::Borders,
+            BufferId::ContourPoints,
+        ];
+        let mut i = 0;
+        while i < window.len() {
+            sum = sum.saturating_add(w.bytes(window[i]));
             i += 1;
         }
         sum

@@ -71,6 +71,12 @@ impl<'a> BinaryImage<'a> {
         self.bits[y * self.words_per_row + x / 64] >> (x % 64) & 1 == 1
     }
 
+    /// Sets word `wi` of row `y` (pixels `64 wi..64 wi + 64`; inside the image).
+    #[inline]
+    pub(crate) fn set_word(&mut self, y: usize, wi: usize, bits: u64) {
+        self.bits[y * self.words_per_row + wi] = bits;
+    }
+
     /// Sets pixel (x, y) (inside the image) to ink or paper.
     pub fn set(&mut self, x: usize, y: usize, ink: bool) {
         let w = &mut self.bits[y * self.words_per_row + x / 64];

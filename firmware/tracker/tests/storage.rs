@@ -9,6 +9,7 @@ use trax_tracker::contour::{Border, ContourStorage, Trace};
 use trax_tracker::detector::DetectorStorage;
 use trax_tracker::pipeline::{DetectionReport, PipelineStorage, TagReport};
 use trax_tracker::quad::QuadStorage;
+use trax_tracker::rescue::WindowStorage;
 use trax_tracker::storage::{Buf, BufferId, List, Sizes, StorageError};
 use trax_tracker::table::TagGeometry;
 use trax_tracker::threshold::ThresholdStorage;
@@ -26,6 +27,8 @@ const S: Sizes = Sizes {
     max_contours: 8192,
     max_tracks: 64,
 };
+/// The second-chance window's sizes.
+const WS: Sizes = S.window();
 
 /// Every buffer of a 640x480 pipeline with the default limits, as a board keeps it.
 struct Memory {
@@ -58,6 +61,12 @@ struct Memory {
     observations: heapless::Vec<Observation, { S.len(BufferId::Observations) }>,
     tags: heapless::Vec<TagReport, { S.len(BufferId::TagReports) }>,
     detection_reports: heapless::Vec<DetectionReport, { S.len(BufferId::DetectionReports) }>,
+    window_binary: [u64; WS.len(BufferId::Binary)],
+    window_labels: [i32; WS.len(BufferId::Labels)],
+    window_dirty: [u32; WS.len(BufferId::Dirty)],
+    window_traces: heapless::Vec<Trace, { WS.len(BufferId::Traces) }>,
+    window_borders: heapless::Vec<Border, { WS.len(BufferId::Borders) }>,
+    window_points: [[u16; 2]; WS.len(BufferId::ContourPoints)],
 }
 
 impl Memory {
@@ -93,6 +102,12 @@ impl Memory {
             observations: heapless::Vec::new(),
             tags: heapless::Vec::new(),
             detection_reports: heapless::Vec::new(),
+            window_binary: [u64::MAX; WS.len(BufferId::Binary)],
+            window_labels: [7; WS.len(BufferId::Labels)],
+            window_dirty: [7; WS.len(BufferId::Dirty)],
+            window_traces: heapless::Vec::new(),
+            window_borders: heapless::Vec::new(),
+            window_points: [[7; 2]; WS.len(BufferId::ContourPoints)],
         }
     }
 
@@ -127,6 +142,16 @@ impl Memory {
                     hull: Buf::from(&mut self.hull),
                 },
                 detections: List::from(&mut self.detections),
+                window: WindowStorage {
+                    binary: Buf::from(&mut self.window_binary),
+                    contours: ContourStorage {
+                        labels: Buf::from(&mut self.window_labels),
+                        dirty: Buf::from(&mut self.window_dirty),
+                        traces: List::from(&mut self.window_traces),
+                        borders: List::from(&mut self.window_borders),
+                        points: Buf::from(&mut self.window_points),
+                    },
+                },
             },
             tracker: TrackerStorage {
                 tracks: List::from(&mut self.tracks),
@@ -153,7 +178,7 @@ fn bench_frame() -> Vec<u8> {
 }
 
 #[test]
-fn the_const_sizes_are_the_default_ones_and_a_detector_takes_5_57_mb() {
+fn the_const_sizes_are_the_default_ones_and_a_detector_takes_5_94_mb() {
     let limits = Limits::default();
     assert_eq!(S, Sizes::pipeline(W, H, &limits, &TrackParams::default()));
     let d = Sizes::detector(W, H, &limits);
@@ -163,7 +188,9 @@ fn the_const_sizes_are_the_default_ones_and_a_detector_takes_5_57_mb() {
     assert_eq!(d.len(BufferId::Binary), 10 * 480);
     assert_eq!(d.len(BufferId::Tracks), 0);
     assert_eq!(d.bytes(BufferId::Labels), 1_228_800);
-    assert_eq!(d.total_bytes(), 5_570_336);
+    assert_eq!(d.total_bytes(), 5_941_792);
+    // Of which the second-chance window (160 x 160 pixels, its own contours) takes 0.37 MB.
+    assert_eq!(d.window().width, 160);
     // The tracker's share (64 tracks with their averaging windows, the frame report) is
     // about 120 kB on top; item sizes there differ between 32- and 64-bit targets.
     assert!(

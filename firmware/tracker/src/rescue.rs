@@ -1,0 +1,167 @@
+//! Second chance: a window around a hole of a likely lost tag in, that window's borders out,
+//! thresholded against the window's own local mean.
+//!
+//! The frame's tile threshold sees 8 x 8 tiles and their 3 x 3 neighbourhood. Where that
+//! neighbourhood spans a shadow edge, a hot spot or a noisy dim patch, a tag's thin quiet
+//! zone can read as ink in places; the tag's border then joins the table and no closed
+//! border surrounds the tag, though its interior still shows as a hole. Around such a hole
+//! (one that no tag of the frame explains) this stage thresholds a small window again, each
+//! pixel against the mean of a box about a cell wide around it, so the quiet zone is paper
+//! wherever it is brighter than its own surroundings, and traces that window's borders for
+//! the detector to fit and decode as usual. It runs only where the first pass left such a
+//! hole, so a clean frame costs nothing here.
+
+use crate::contour::{ContourParams, ContourStorage, Contours};
+use crate::storage::{Buf, BufferId, Sizes, StorageError};
+use crate::threshold::BinaryImage;
+use crate::view::GrayView;
+
+/// Side of the largest window, pixels: a tag of about 110 px with its quiet zone, or one
+/// of 75 px seen corner-on.
+pub const WINDOW: usize = 160;
+/// Recorded border points of one window.
+pub const WINDOW_POINTS: usize = 16_384;
+/// Recorded borders of one window.
+pub const WINDOW_BORDERS: usize = 512;
+
+/// The second-chance window's memory, sized by [`Sizes::window`] of the detector's sizes.
+#[derive(Debug)]
+pub struct WindowStorage<'a> {
+    /// [`BufferId::Binary`] of the window: the window thresholded again.
+    pub binary: Buf<'a, u64>,
+    /// The window's border-following buffers.
+    pub contours: ContourStorage<'a>,
+}
+
+#[cfg(feature = "alloc")]
+impl WindowStorage<'static> {
+    /// Every buffer of the window of `sizes` (a detector's) in its own allocation, made once.
+    pub fn boxed(sizes: &Sizes) -> Result<Self, StorageError> {
+        let w = sizes.window();
+        Ok(WindowStorage {
+            binary: Buf::filled(BufferId::Binary, w.len(BufferId::Binary), 0)?,
+            contours: ContourStorage::boxed(&w)?,
+        })
+    }
+}
+
+/// A window of the frame: top-left pixel and size.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct Window {
+    /// Frame column of the window's first pixel.
+    pub x0: usize,
+    /// Frame row of the window's first pixel.
+    pub y0: usize,
+    /// Width in pixels (at most [`WINDOW`]).
+    pub w: usize,
+    /// Height in pixels (at most [`WINDOW`]).
+    pub h: usize,
+}
+
+/// The second-chance stage: thresholds and traces one window at a time.
+#[derive(Debug)]
+pub struct Rescue<'a> {
+    binary: BinaryImage<'a>,
+    contours: Contours<'a>,
+    /// Column sums of the box around the current row.
+    columns: [u32; WINDOW],
+}
+
+impl<'a> Rescue<'a> {
+    /// The stage for frames of the detector sizes `sizes`, in `storage`; checks each buffer.
+    pub fn new(sizes: &Sizes, storage: WindowStorage<'a>) -> Result<Self, StorageError> {
+        let w = sizes.window();
+        Ok(Rescue {
+            binary: BinaryImage::new(w.width, w.height, storage.binary)?,
+            contours: Contours::new(
+                w.width,
+                w.height,
+                w.max_contour_points,
+                w.max_contours,
+                storage.contours,
+            )?,
+            columns: [0; WINDOW],
+        })
+    }
+
+    /// The largest window this stage takes: (width, height).
+    pub fn max_size(&self) -> (usize, usize) {
+        (self.binary.width(), self.binary.height())
+    }
+
+    /// The borders of the last window, in window coordinates.
+    pub fn contours(&self) -> &Contours<'a> {
+        &self.contours
+    }
+
+    /// Thresholds `win` of `view` (inside it, no larger than [`Rescue::max_size`]): a pixel
+    /// is ink where it lies `percent` % below the mean of the box of `radius` pixels around
+    /// it (cut to the window); then traces the window's borders with `params`.
+    pub fn run(
+        &mut self,
+        view: &GrayView,
+        win: Window,
+        radius: usize,
+        percent: u32,
+        params: &ContourParams,
+    ) {
+        let (bw, bh) = self.max_size();
+        let (w, h) = (win.w.min(bw), win.h.min(bh));
+        let wpr = self.binary.words_per_row();
+        let step = view.step();
+        let keep = 100u32.saturating_sub(percent.min(99));
+        for y in 0..bh {
+            for wi in 0..wpr {
+                self.binary.set_word(y, wi, 0);
+            }
+        }
+        let cols = &mut self.columns[..w];
+        cols.fill(0);
+        let px = |y: usize| &view.row(win.y0 + y)[win.x0 * step..];
+        let r = radius.max(1);
+        // Rows lo..hi of the window are in the column sums.
+        let (mut lo, mut hi) = (0usize, 0usize);
+        for y in 0..h {
+            while hi < h.min(y + r + 1) {
+                let row = px(hi);
+                for (x, c) in cols.iter_mut().enumerate() {
+                    *c += row[x * step] as u32;
+                }
+                hi += 1;
+            }
+            while lo < y.saturating_sub(r) {
+                let row = px(lo);
+                for (x, c) in cols.iter_mut().enumerate() {
+                    *c -= row[x * step] as u32;
+                }
+                lo += 1;
+            }
+            let rows = (hi - lo) as u32;
+            let row = px(y);
+            // Columns a..b of the window are in the running sum.
+            let (mut a, mut b) = (0usize, 0usize);
+            let mut sum = 0u32;
+            let mut word = 0u64;
+            for x in 0..w {
+                while b < w.min(x + r + 1) {
+                    sum += cols[b];
+                    b += 1;
+                }
+                while a < x.saturating_sub(r) {
+                    sum -= cols[a];
+                    a += 1;
+                }
+                let n = rows * (b - a) as u32;
+                let p = row[x * step] as u32;
+                if p * n * 100 < sum * keep {
+                    word |= 1 << (x % 64);
+                }
+                if x % 64 == 63 || x + 1 == w {
+                    self.binary.set_word(y, x / 64, word);
+                    word = 0;
+                }
+            }
+        }
+        self.contours.run(&self.binary, params);
+    }
+}
