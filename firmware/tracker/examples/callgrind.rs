@@ -161,9 +161,11 @@ fn main() -> ExitCode {
     let warm = det.detect(&view).map_or(0, |d| d.len());
     let tags = measured_detect(&mut det, &view);
     println!(
-        "{}: seed {seed}, {tags} tags (warm-up {warm}), {} borders traced",
+        "{}: seed {seed}, {tags} tags (warm-up {warm}), {} borders traced, {} second-chance windows ({} tags)",
         scenario.name(),
-        det.stats().contours
+        det.stats().contours,
+        det.stats().windows,
+        det.stats().rescued
     );
     ExitCode::SUCCESS
 }

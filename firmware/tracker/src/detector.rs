@@ -50,6 +50,9 @@ pub struct FrameStats {
     pub windows: u32,
     /// Tags found in those windows (included in `tags`).
     pub rescued: u32,
+    /// Holes left without a window because the frame's window budget
+    /// ([`MAX_WINDOW_PIXELS`]) or window count ([`MAX_WINDOWS`]) was spent.
+    pub windows_skipped: u32,
     /// Which limits were hit (each also sets `truncated`).
     pub limits: LimitHits,
     /// Time per stage (zero unless timed).
@@ -352,8 +355,11 @@ impl<'a> Detector<'a> {
         };
         let min_hole = (MIN_HOLE_SHARE * qp.min_area).max(6.0);
         let (max_w, max_h) = self.rescue.max_size();
+        let tile = self.thresholder.tile() as u16;
+        let mut budget = MAX_WINDOW_PIXELS;
+        let mut skipped = 0u32;
         for h in borders.iter() {
-            if tags_full || windows >= MAX_WINDOWS {
+            if tags_full {
                 break;
             }
             if !h.is_hole || h.area < min_hole {
@@ -361,6 +367,8 @@ impl<'a> Detector<'a> {
             }
             let ext = (h.bbox[2] - h.bbox[0]).max(h.bbox[3] - h.bbox[1]) as usize + 1;
             if ext < 3
+                || ext > max_w.min(max_h).saturating_sub(20)
+                || tile_block(&h.bbox, tile)
                 || self
                     .detections
                     .iter()
@@ -378,7 +386,12 @@ impl<'a> Detector<'a> {
                 w: ww,
                 h: wh,
             };
-            let radius = (ext / RADIUS_DIV).clamp(2, 12);
+            if ww * wh > budget || windows >= MAX_WINDOWS {
+                skipped += 1;
+                continue;
+            }
+            budget -= ww * wh;
+            let radius = (ext / RADIUS_DIV).clamp(2, 4);
             windows += 1;
             self.rescue.run(levels, win, radius, RESCUE_PERCENT, &wcp);
             let origin = [win.x0 as f32, win.y0 as f32];
@@ -438,6 +451,7 @@ impl<'a> Detector<'a> {
             smoothed: self.thresholder.smoothed(),
             windows,
             rescued,
+            windows_skipped: skipped,
             limits: LimitHits {
                 tags: tags_full,
                 contours: self.contours.truncated() && !self.contours.points_full(),
@@ -453,9 +467,11 @@ impl<'a> Detector<'a> {
     }
 }
 
-/// Second-chance windows per frame at most (each costs about a tenth of a frame's threshold
-/// and borders).
-pub const MAX_WINDOWS: u32 = 16;
+/// Second-chance windows per frame at most.
+pub const MAX_WINDOWS: u32 = 32;
+/// Window pixels per frame at most, over all its second-chance windows (four of the
+/// largest): bounds the stage's cost on a frame full of unexplained holes.
+pub const MAX_WINDOW_PIXELS: usize = 4 * crate::rescue::WINDOW * crate::rescue::WINDOW;
 /// Holes inside an ink region too large to be recorded are kept from this many border
 /// pixels on, as second-chance seeds.
 const MIN_LOOSE_HOLE_PERIMETER: u32 = 8;
@@ -463,10 +479,21 @@ const MIN_LOOSE_HOLE_PERIMETER: u32 = 8;
 const MIN_HOLE_SHARE: f32 = 0.04;
 /// Side of a second-chance window, in percent of the seed hole's extent (plus 8 px).
 const WINDOW_SCALE: usize = 220;
-/// The window's mean box radius is the seed hole's extent over this (2..=12 px).
-const RADIUS_DIV: usize = 4;
-/// A window pixel is ink this many percent below its box mean.
-const RESCUE_PERCENT: u32 = 10;
+/// The window's mean box radius is the seed hole's extent over this, 2..=4 px: about the
+/// quiet zone's width, so that the box mean at the quiet zone falls between its paper and
+/// the ink on either side (tuned on the tuning seeds: 2..=4 px did as well, 12 px lost a
+/// third of the gain).
+const RADIUS_DIV: usize = 12;
+/// A window pixel is ink this many percent below its box mean (tuned: 3; 0 with a 2-level
+/// margin did as well, 10 and above lost tags).
+const RESCUE_PERCENT: u32 = 3;
+
+/// Whether a hole's box `bbox` (of the chain through the ink around it) is exactly a block
+/// of whole threshold tiles of `tile` pixels: a flat paper tile beside ink, not a tag.
+fn tile_block(bbox: &[u16; 4], tile: u16) -> bool {
+    let t = tile.max(1);
+    (bbox[0] + 1) % t == 0 && (bbox[1] + 1) % t == 0 && bbox[2] % t == 0 && bbox[3] % t == 0
+}
 
 /// Centre of four corners.
 fn quad_centre(q: &Quad) -> [f32; 2] {

@@ -65,6 +65,8 @@ pub struct Rescue<'a> {
     contours: Contours<'a>,
     /// Column sums of the box around the current row.
     columns: [u32; WINDOW],
+    /// Running sums of `columns` along the row (entry x: columns 0..x).
+    prefix: [u32; WINDOW + 1],
 }
 
 impl<'a> Rescue<'a> {
@@ -81,12 +83,18 @@ impl<'a> Rescue<'a> {
                 storage.contours,
             )?,
             columns: [0; WINDOW],
+            prefix: [0; WINDOW + 1],
         })
     }
 
     /// The largest window this stage takes: (width, height).
     pub fn max_size(&self) -> (usize, usize) {
         (self.binary.width(), self.binary.height())
+    }
+
+    /// The last window thresholded (for debugging views), in window coordinates.
+    pub fn binary(&self) -> &BinaryImage<'a> {
+        &self.binary
     }
 
     /// The borders of the last window, in window coordinates.
@@ -117,42 +125,58 @@ impl<'a> Rescue<'a> {
         }
         let cols = &mut self.columns[..w];
         cols.fill(0);
-        let px = |y: usize| &view.row(win.y0 + y)[win.x0 * step..];
+        let row_at = |y: usize| &view.row(win.y0 + y)[win.x0 * step..];
+        // Adds (`sign` true) or takes row `y` of the window from the column sums.
+        let update = |cols: &mut [u32], y: usize, add: bool| {
+            let row = row_at(y);
+            if step == 1 {
+                let row = &row[..cols.len()];
+                if add {
+                    for (c, &p) in cols.iter_mut().zip(row) {
+                        *c += p as u32;
+                    }
+                } else {
+                    for (c, &p) in cols.iter_mut().zip(row) {
+                        *c -= p as u32;
+                    }
+                }
+            } else {
+                for (c, &p) in cols.iter_mut().zip(row.iter().step_by(step)) {
+                    if add {
+                        *c += p as u32;
+                    } else {
+                        *c -= p as u32;
+                    }
+                }
+            }
+        };
         let r = radius.max(1);
         // Rows lo..hi of the window are in the column sums.
         let (mut lo, mut hi) = (0usize, 0usize);
+        let prefix = &mut self.prefix[..w + 1];
         for y in 0..h {
             while hi < h.min(y + r + 1) {
-                let row = px(hi);
-                for (x, c) in cols.iter_mut().enumerate() {
-                    *c += row[x * step] as u32;
-                }
+                update(cols, hi, true);
                 hi += 1;
             }
             while lo < y.saturating_sub(r) {
-                let row = px(lo);
-                for (x, c) in cols.iter_mut().enumerate() {
-                    *c -= row[x * step] as u32;
-                }
+                update(cols, lo, false);
                 lo += 1;
             }
             let rows = (hi - lo) as u32;
-            let row = px(y);
-            // Columns a..b of the window are in the running sum.
-            let (mut a, mut b) = (0usize, 0usize);
-            let mut sum = 0u32;
+            let mut acc = 0u32;
+            for (p, &c) in prefix[1..].iter_mut().zip(cols.iter()) {
+                acc += c;
+                *p = acc;
+            }
+            let row = row_at(y);
             let mut word = 0u64;
             for x in 0..w {
-                while b < w.min(x + r + 1) {
-                    sum += cols[b];
-                    b += 1;
-                }
-                while a < x.saturating_sub(r) {
-                    sum -= cols[a];
-                    a += 1;
-                }
+                let (a, b) = (x.saturating_sub(r), (x + r + 1).min(w));
+                let sum = prefix[b] - prefix[a];
                 let n = rows * (b - a) as u32;
                 let p = row[x * step] as u32;
+                // p < mean * keep / 100, times 100 n.
                 if p * n * 100 < sum * keep {
                     word |= 1 << (x % 64);
                 }

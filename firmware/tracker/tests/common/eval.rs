@@ -175,8 +175,8 @@ pub fn evaluate(
         if std::env::var("NOISE").is_ok() {
             let st = det.stats();
             eprintln!(
-                "seed {seed} noise {} edge {} smoothed {} tags {}",
-                st.noise, st.edge_range, st.smoothed, st.tags
+                "seed {seed} noise {} edge {} smoothed {} tags {} windows {} rescued {}",
+                st.noise, st.edge_range, st.smoothed, st.tags, st.windows, st.rescued
             );
         }
         let found = det.detect(&view).expect("detect");
