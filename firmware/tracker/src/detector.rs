@@ -428,6 +428,9 @@ impl<'a> Detector<'a> {
                 ) else {
                     continue;
                 };
+                if det.area < RESCUE_MIN_SIDE * RESCUE_MIN_SIDE {
+                    continue;
+                }
                 let centre = quad_centre(&det.corners);
                 if self.detections.iter().any(|d| inside(&d.corners, centre)) {
                     continue;
@@ -494,6 +497,11 @@ fn tile_block(bbox: &[u16; 4], tile: u16) -> bool {
     let t = tile.max(1);
     (bbox[0] + 1) % t == 0 && (bbox[1] + 1) % t == 0 && bbox[2] % t == 0 && bbox[3] % t == 0
 }
+
+/// Smallest side of a tag found in a second-chance window, pixels: below it the quiet zone
+/// is a pixel or two wide and blurred into the table, and the corners come out about a
+/// pixel off (0.8 px rms on the tuning seeds, against 0.3 px for tags read in the first pass).
+const RESCUE_MIN_SIDE: f32 = 22.0;
 
 /// Centre of four corners.
 fn quad_centre(q: &Quad) -> [f32; 2] {
