@@ -495,7 +495,10 @@ const RESCUE_PERCENT: u32 = 3;
 /// of whole threshold tiles of `tile` pixels: a flat paper tile beside ink, not a tag.
 fn tile_block(bbox: &[u16; 4], tile: u16) -> bool {
     let t = tile.max(1);
-    (bbox[0] + 1) % t == 0 && (bbox[1] + 1) % t == 0 && bbox[2] % t == 0 && bbox[3] % t == 0
+    (bbox[0] + 1).is_multiple_of(t)
+        && (bbox[1] + 1).is_multiple_of(t)
+        && bbox[2].is_multiple_of(t)
+        && bbox[3].is_multiple_of(t)
 }
 
 /// Smallest side of a tag found in a second-chance window, pixels: below it the quiet zone
