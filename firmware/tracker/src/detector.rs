@@ -5,7 +5,7 @@ use crate::code;
 use crate::contour::{Border, ContourParams, ContourStorage, Contours};
 use crate::corners::{self, Linear};
 use crate::params::{Limits, ParamError, Params};
-use crate::quad::{self, Quad, QuadParams, QuadScratch, QuadStorage};
+use crate::quad::{self, Quad, QuadParams, QuadReject, QuadScratch, QuadStorage};
 use crate::rescue::{Rescue, Window, WindowStorage};
 use crate::sampler::{self, TagSampler};
 use crate::storage::{check_frame, Buf, BufferId, List, Sizes, StorageError};
@@ -318,12 +318,24 @@ impl<'a> Detector<'a> {
         let mut truncated = self.contours.truncated();
         let mut tags_full = false;
         let mut quads = 0u32;
+        // Outer borders of a tag's size that are not quite a quad (a spur where the quiet
+        // zone broke, noise along a dim edge): second-chance seeds.
+        let mut failed = [0u32; MAX_FAILED_SEEDS];
+        let mut n_failed = 0usize;
         for (bi, b) in borders.iter().enumerate() {
             if b.is_hole || b.len == 0 {
                 continue;
             }
-            let Ok(rough) = quad::fit(self.contours.points(b), &qp, &mut self.quad_scratch) else {
-                continue;
+            let rough = match quad::fit(self.contours.points(b), &qp, &mut self.quad_scratch) {
+                Ok(q) => q,
+                Err(QuadReject::NotStraight | QuadReject::NotQuad | QuadReject::NotConvex) => {
+                    if let Some(f) = failed.get_mut(n_failed) {
+                        *f = bi as u32;
+                        n_failed += 1;
+                    }
+                    continue;
+                }
+                Err(_) => continue,
             };
             quads += 1;
             let Some(det) = decode(
@@ -358,11 +370,22 @@ impl<'a> Detector<'a> {
         let tile = self.thresholder.tile() as u16;
         let mut budget = MAX_WINDOW_PIXELS;
         let mut skipped = 0u32;
-        for h in borders.iter() {
+        let seeds = borders.iter().map(|b| (b, false)).chain(
+            failed[..n_failed]
+                .iter()
+                .filter(|&&i| {
+                    // A tag's border holds its interior: blobs without a hole are no tag.
+                    borders
+                        .iter()
+                        .any(|h| h.is_hole && h.parent == i && h.area >= min_hole)
+                })
+                .map(|&i| (&borders[i as usize], true)),
+        );
+        for (h, outer_seed) in seeds {
             if tags_full {
                 break;
             }
-            if !h.is_hole || h.area < min_hole {
+            if !outer_seed && (!h.is_hole || h.area < min_hole) {
                 continue;
             }
             let ext = (h.bbox[2] - h.bbox[0]).max(h.bbox[3] - h.bbox[1]) as usize + 1;
@@ -378,7 +401,14 @@ impl<'a> Detector<'a> {
             }
             let cx = (h.bbox[0] as usize + h.bbox[2] as usize) / 2;
             let cy = (h.bbox[1] as usize + h.bbox[3] as usize) / 2;
-            let half = ext * WINDOW_SCALE / 200 + 4;
+            // A hole may be a tag's interior (0.6 of its side): the window reaches well past
+            // it. An outer border is the tag already.
+            let scale = if outer_seed {
+                OUTER_WINDOW_SCALE
+            } else {
+                WINDOW_SCALE
+            };
+            let half = ext * scale / 200 + 4;
             let (ww, wh) = ((2 * half + 1).min(max_w), (2 * half + 1).min(max_h));
             let win = Window {
                 x0: cx.saturating_sub(ww / 2).min(self.width - ww),
@@ -391,7 +421,13 @@ impl<'a> Detector<'a> {
                 continue;
             }
             budget -= ww * wh;
-            let radius = (ext / RADIUS_DIV).clamp(2, 4);
+            let radius = (ext
+                / if outer_seed {
+                    2 * RADIUS_DIV
+                } else {
+                    RADIUS_DIV
+                })
+            .clamp(2, 4);
             windows += 1;
             self.rescue.run(levels, win, radius, RESCUE_PERCENT, &wcp);
             let origin = [win.x0 as f32, win.y0 as f32];
@@ -480,6 +516,11 @@ pub const MAX_WINDOW_PIXELS: usize = 4 * crate::rescue::WINDOW * crate::rescue::
 const MIN_LOOSE_HOLE_PERIMETER: u32 = 8;
 /// Smallest hole, as a share of the smallest tag area, that seeds a second chance.
 const MIN_HOLE_SHARE: f32 = 0.04;
+/// Outer borders that failed the quad fit kept per frame as second-chance seeds.
+const MAX_FAILED_SEEDS: usize = 32;
+/// Side of a second-chance window around a failed outer border, in percent of its extent
+/// (plus 8 px).
+const OUTER_WINDOW_SCALE: usize = 130;
 /// Side of a second-chance window, in percent of the seed hole's extent (plus 8 px).
 const WINDOW_SCALE: usize = 220;
 /// The window's mean box radius is the seed hole's extent over this, 2..=4 px: about the
