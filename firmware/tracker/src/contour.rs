@@ -4,7 +4,9 @@
 //! 8-connectivity. Every border is traced, so the marks it leaves stay correct, but only
 //! borders that can matter are recorded: outer borders large enough to hold a tag keep their
 //! points in a fixed arena, and holes directly inside a recorded outer border keep their area,
-//! centroid and box (the orientation slot is one of them). The raster scan visits only the
+//! centroid and box (the orientation slot is one of them). Holes of tag size inside an outer
+//! border too large to record are kept the same way, without a parent: the interior of a tag
+//! whose border has joined the table, for the detector's second chance. The raster scan visits only the
 //! ends of ink runs, found from the packed bits: a run's interior can start no border, and
 //! every border label it could hold belongs to the same component as the run's ends.
 

@@ -156,7 +156,7 @@ pub struct StageTimes {
     pub threshold: u64,
     /// Border following.
     pub contours: u64,
-    /// Quad fit, corner refinement, slot and code reading.
+    /// Quad fit, corner refinement, slot and code reading, and the second-chance windows.
     pub decode: u64,
 }
 
@@ -421,6 +421,7 @@ impl<'a> Detector<'a> {
                 continue;
             }
             budget -= ww * wh;
+            // An outer border spans the whole tag, twice a hole's share of it.
             let radius = (ext
                 / if outer_seed {
                     2 * RADIUS_DIV

@@ -1,0 +1,65 @@
+//! The second chance (issue 12): a tag whose thin quiet zone broke in the frame's threshold,
+//! so that its border joined the shaded table, is found in a window thresholded against its
+//! own local mean, with accurate corners; a clean frame opens no window.
+
+mod common;
+
+use common::eval::{model, scene, seed, Scenes, TUNE};
+use trax_sim::{Renderer, Scenario, Scene};
+use trax_tracker::{Detector, GrayView, Limits, Params};
+
+const W: usize = 640;
+const H: usize = 480;
+
+#[test]
+fn a_tag_whose_quiet_zone_joined_the_shaded_table_is_found_in_a_window() {
+    // Tuning frame 25 of the hard shadow edge: tag 2 at (427, 427) straddles the edge and
+    // has no closed border in the frame's threshold.
+    let s = seed(TUNE, Scenario::HalfShadow, 25);
+    let (scene, nominal) = scene(Scenes::Randomised, Scenario::HalfShadow, s);
+    let mut r = Renderer::new(W, H).expect("renderer");
+    let truth = r.render(&scene, s).expect("render");
+    let view = GrayView::grey(r.pixels(), W, H).expect("view");
+    let mut det = Detector::boxed(W, H, Params::default(), Limits::default()).expect("storage");
+    det.set_lens(Some(model(&nominal)));
+    let found = det.detect(&view).expect("detect").to_vec();
+    let stats = *det.stats();
+    assert!(stats.windows >= 1 && stats.rescued >= 1, "{stats:?}");
+    let first_pass = found.len() - stats.rescued as usize;
+    let t = truth
+        .tags
+        .iter()
+        .find(|t| {
+            let c = t
+                .corners
+                .iter()
+                .fold([0.0; 2], |a, c| [a[0] + c[0], a[1] + c[1]]);
+            t.id == 2 && (c[0] / 4.0 - 427.0).abs() < 5.0 && (c[1] / 4.0 - 427.0).abs() < 5.0
+        })
+        .expect("tag 2 at (427, 427)");
+    let d = found[first_pass..]
+        .iter()
+        .find(|d| d.id == 2)
+        .expect("tag 2 found in a second-chance window");
+    for k in 0..4 {
+        let e = (d.corners[k][0] as f64 - t.corners[k][0])
+            .hypot(d.corners[k][1] as f64 - t.corners[k][1]);
+        assert!(e < 0.5, "corner {k} is {e:.2} px off");
+    }
+    // Every detection is a true tag with its own ID.
+    for d in &found {
+        assert!(truth.tags.iter().any(|t| t.id == d.id), "{d:?}");
+    }
+}
+
+#[test]
+fn a_clean_frame_opens_no_window() {
+    // The benchmark frame: 16 tags in indirect light, all found in the first pass.
+    let scene = Scene::random(7, Scenario::Indirect, 16, W, H).expect("scene");
+    let mut r = Renderer::new(W, H).expect("renderer");
+    r.render(&scene, 7).expect("render");
+    let view = GrayView::grey(r.pixels(), W, H).expect("view");
+    let mut det = Detector::boxed(W, H, Params::default(), Limits::default()).expect("storage");
+    assert_eq!(det.detect(&view).expect("detect").len(), 16);
+    assert_eq!((det.stats().windows, det.stats().rescued), (0, 0));
+}
