@@ -163,6 +163,19 @@ pub fn refine_levels(
     lin: &Linear,
     lens: Option<&CameraModel>,
 ) -> Option<Quad> {
+    refine_levels_within(view, q, levels, lin, lens, 1.0)
+}
+
+/// [`refine_levels`], letting a corner move up to `max_move` px plus 2 % of the side (1 px in
+/// [`refine_levels`]): a first pass biased by a blurred, narrow quiet zone may be further off.
+pub fn refine_levels_within(
+    view: &GrayView,
+    q: &Quad,
+    levels: Option<&[(f32, f32); 4]>,
+    lin: &Linear,
+    lens: Option<&CameraModel>,
+    max_move: f32,
+) -> Option<Quad> {
     let mut lines = [Line {
         p: [0.0; 2],
         d: [1.0, 0.0],
@@ -205,7 +218,7 @@ pub fn refine_levels(
         lines[i] = fit_line(&pts[..m])?;
     }
     // The first pass already found the corners: a second that moves one far is wrong.
-    corners_of(&lines, q, lens, 1.0 + 0.02 * scale)
+    corners_of(&lines, q, lens, max_move + 0.02 * scale)
 }
 
 /// Side lengths of `q`, their mean (at least 1 px), and the search half-width across an edge

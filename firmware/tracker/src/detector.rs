@@ -347,7 +347,7 @@ impl<'a> Detector<'a> {
                 self.lens.as_ref(),
                 borders,
                 bi as u32,
-                [0.0; 2],
+                None,
             ) else {
                 continue;
             };
@@ -461,7 +461,7 @@ impl<'a> Detector<'a> {
                     self.lens.as_ref(),
                     wborders,
                     wi as u32,
-                    origin,
+                    Some(origin),
                 ) else {
                     continue;
                 };
@@ -546,7 +546,12 @@ fn tile_block(bbox: &[u16; 4], tile: u16) -> bool {
 /// Smallest side of a tag found in a second-chance window, pixels: below it the quiet zone
 /// is a pixel or two wide and blurred into the table, and the corners come out about a
 /// pixel off (0.8 px rms on the tuning seeds, against 0.3 px for tags read in the first pass).
-const RESCUE_MIN_SIDE: f32 = 22.0;
+const RESCUE_MIN_SIDE: f32 = 20.0;
+/// How far (px, plus 2 % of the side) the final edge pass may move a corner of a tag found
+/// in a second-chance window (1 px in the first pass): there the first pass sits on a
+/// quiet zone blurred into the table and is pulled inward by up to a pixel and a half,
+/// which the second pass, against the paper cells' level, corrects.
+const RESCUE_MAX_MOVE_PX: f32 = 2.0;
 
 /// Centre of four corners.
 fn quad_centre(q: &Quad) -> [f32; 2] {
@@ -669,8 +674,9 @@ fn plateau_levels(
 /// Corners, slot and code of one rough quad; `None` unless everything checks out. `levels`
 /// is the frame or, when it was smoothed against noise, its smoothed copy: the first, coarse
 /// corner pass, the border levels, the slot and the cells are read there; the final corners
-/// are located on the frame itself (`view`). `borders` are in frame coordinates less
-/// `origin` (a second-chance window's).
+/// are located on the frame itself (`view`). For a quad found in a second-chance window,
+/// `window` is that window's origin: `borders` are in frame coordinates less it, and the
+/// final corners may move further from the first pass (see [`RESCUE_MAX_MOVE_PX`]).
 #[allow(clippy::too_many_arguments)] // the stage's inputs, each used once
 fn decode(
     view: &GrayView,
@@ -681,8 +687,9 @@ fn decode(
     lens: Option<&CameraModel>,
     borders: &[Border],
     outer: u32,
-    origin: [f32; 2],
+    window: Option<[f32; 2]>,
 ) -> Option<Detection> {
+    let origin = window.unwrap_or([0.0; 2]);
     let min_contrast = params.min_tag_contrast as f32;
     // Straightening edge points through the lens costs a Newton solve each: only worth it
     // where the lens bows this tag's sides measurably.
@@ -740,7 +747,13 @@ fn decode(
     let q = if params.refine_edges {
         let plateaus =
             code::code_of(m.id).and_then(|code| plateau_levels(levels, &sampler, code, k, linear));
-        corners::refine_levels(view, &q, plateaus.as_ref(), linear, lens).unwrap_or(q)
+        let max_move = if window.is_some() {
+            RESCUE_MAX_MOVE_PX
+        } else {
+            1.0
+        };
+        corners::refine_levels_within(view, &q, plateaus.as_ref(), linear, lens, max_move)
+            .unwrap_or(q)
     } else {
         q
     };
