@@ -5,7 +5,8 @@ use crate::code;
 use crate::contour::{Border, ContourParams, ContourStorage, Contours};
 use crate::corners::{self, Linear};
 use crate::params::{Limits, ParamError, Params};
-use crate::quad::{self, Quad, QuadParams, QuadScratch, QuadStorage};
+use crate::quad::{self, Quad, QuadParams, QuadReject, QuadScratch, QuadStorage};
+use crate::rescue::{Rescue, Window, WindowStorage};
 use crate::sampler::{self, TagSampler};
 use crate::storage::{check_frame, Buf, BufferId, List, Sizes, StorageError};
 use crate::threshold::{BinaryImage, ThresholdStorage, Thresholder};
@@ -44,6 +45,14 @@ pub struct FrameStats {
     pub edge_range: u16,
     /// The frame was thresholded from its 3 x 3 average because of heavy noise.
     pub smoothed: bool,
+    /// Second-chance windows thresholded again around unexplained holes (see
+    /// [`crate::rescue`]; at most [`MAX_WINDOWS`]).
+    pub windows: u32,
+    /// Tags found in those windows (included in `tags`).
+    pub rescued: u32,
+    /// Holes left without a window because the frame's window budget
+    /// ([`MAX_WINDOW_PIXELS`]) or window count ([`MAX_WINDOWS`]) was spent.
+    pub windows_skipped: u32,
     /// Which limits were hit (each also sets `truncated`).
     pub limits: LimitHits,
     /// Time per stage (zero unless timed).
@@ -103,6 +112,8 @@ pub struct DetectorStorage<'a> {
     pub quad: QuadStorage<'a>,
     /// [`BufferId::Detections`]: the tags of a frame.
     pub detections: List<'a, Detection>,
+    /// The second-chance window's buffers ([`Sizes::window`]).
+    pub window: WindowStorage<'a>,
 }
 
 #[cfg(feature = "alloc")]
@@ -115,6 +126,7 @@ impl DetectorStorage<'static> {
             contours: ContourStorage::boxed(sizes)?,
             quad: QuadStorage::boxed(sizes)?,
             detections: List::with_capacity(BufferId::Detections, sizes.len(BufferId::Detections))?,
+            window: WindowStorage::boxed(sizes)?,
         })
     }
 }
@@ -131,6 +143,7 @@ pub struct Detector<'a> {
     linear: Linear,
     quad_scratch: QuadScratch<'a>,
     detections: List<'a, Detection>,
+    rescue: Rescue<'a>,
     stats: FrameStats,
     lens: Option<CameraModel>,
 }
@@ -143,7 +156,7 @@ pub struct StageTimes {
     pub threshold: u64,
     /// Border following.
     pub contours: u64,
-    /// Quad fit, corner refinement, slot and code reading.
+    /// Quad fit, corner refinement, slot and code reading, and the second-chance windows.
     pub decode: u64,
 }
 
@@ -197,6 +210,7 @@ impl<'a> Detector<'a> {
             detections: s
                 .detections
                 .fit(BufferId::Detections, sizes.len(BufferId::Detections))?,
+            rescue: Rescue::new(&sizes, s.window)?,
             stats: FrameStats::default(),
             lens: None,
         })
@@ -285,6 +299,7 @@ impl<'a> Detector<'a> {
         let cp = ContourParams {
             min_outer_perimeter: (3.0 * min_side) as u32,
             max_outer_perimeter: (5.0 * libm::sqrtf(max_area)) as u32 + 16,
+            min_loose_hole_perimeter: MIN_LOOSE_HOLE_PERIMETER,
         };
         self.contours.run(&self.binary, &cp);
         let t2 = clock();
@@ -303,12 +318,24 @@ impl<'a> Detector<'a> {
         let mut truncated = self.contours.truncated();
         let mut tags_full = false;
         let mut quads = 0u32;
+        // Outer borders of a tag's size that are not quite a quad (a spur where the quiet
+        // zone broke, noise along a dim edge): second-chance seeds.
+        let mut failed = [0u32; MAX_FAILED_SEEDS];
+        let mut n_failed = 0usize;
         for (bi, b) in borders.iter().enumerate() {
             if b.is_hole || b.len == 0 {
                 continue;
             }
-            let Ok(rough) = quad::fit(self.contours.points(b), &qp, &mut self.quad_scratch) else {
-                continue;
+            let rough = match quad::fit(self.contours.points(b), &qp, &mut self.quad_scratch) {
+                Ok(q) => q,
+                Err(QuadReject::NotStraight | QuadReject::NotQuad | QuadReject::NotConvex) => {
+                    if let Some(f) = failed.get_mut(n_failed) {
+                        *f = bi as u32;
+                        n_failed += 1;
+                    }
+                    continue;
+                }
+                Err(_) => continue,
             };
             quads += 1;
             let Some(det) = decode(
@@ -320,6 +347,7 @@ impl<'a> Detector<'a> {
                 self.lens.as_ref(),
                 borders,
                 bi as u32,
+                None,
             ) else {
                 continue;
             };
@@ -328,6 +356,128 @@ impl<'a> Detector<'a> {
                 truncated = true;
                 tags_full = true;
                 break;
+            }
+        }
+        // Step 4. A second chance around holes that no tag found explains: a tag whose
+        // quiet zone broke (its border joined the table) still shows its interior as a hole.
+        let (mut windows, mut rescued) = (0u32, 0u32);
+        let wcp = ContourParams {
+            min_loose_hole_perimeter: u32::MAX,
+            ..cp
+        };
+        let min_hole = (MIN_HOLE_SHARE * qp.min_area).max(6.0);
+        let (max_w, max_h) = self.rescue.max_size();
+        let tile = self.thresholder.tile() as u16;
+        let mut budget = MAX_WINDOW_PIXELS;
+        let mut skipped = 0u32;
+        let seeds = borders.iter().map(|b| (b, false)).chain(
+            failed[..n_failed]
+                .iter()
+                .filter(|&&i| {
+                    // A tag's border holds its interior: blobs without a hole are no tag.
+                    borders
+                        .iter()
+                        .any(|h| h.is_hole && h.parent == i && h.area >= min_hole)
+                })
+                .map(|&i| (&borders[i as usize], true)),
+        );
+        for (h, outer_seed) in seeds {
+            if tags_full {
+                break;
+            }
+            if !outer_seed && (!h.is_hole || h.area < min_hole) {
+                continue;
+            }
+            let ext = (h.bbox[2] - h.bbox[0]).max(h.bbox[3] - h.bbox[1]) as usize + 1;
+            if ext < 3
+                || ext > max_w.min(max_h).saturating_sub(20)
+                || tile_block(&h.bbox, tile)
+                || self
+                    .detections
+                    .iter()
+                    .any(|d| inside(&d.corners, h.centroid))
+            {
+                continue;
+            }
+            let cx = (h.bbox[0] as usize + h.bbox[2] as usize) / 2;
+            let cy = (h.bbox[1] as usize + h.bbox[3] as usize) / 2;
+            // A hole may be a tag's interior (0.6 of its side): the window reaches well past
+            // it. An outer border is the tag already.
+            let scale = if outer_seed {
+                OUTER_WINDOW_SCALE
+            } else {
+                WINDOW_SCALE
+            };
+            let half = ext * scale / 200 + 4;
+            let (ww, wh) = ((2 * half + 1).min(max_w), (2 * half + 1).min(max_h));
+            let win = Window {
+                x0: cx.saturating_sub(ww / 2).min(self.width - ww),
+                y0: cy.saturating_sub(wh / 2).min(self.height - wh),
+                w: ww,
+                h: wh,
+            };
+            if ww * wh > budget || windows >= MAX_WINDOWS {
+                skipped += 1;
+                continue;
+            }
+            budget -= ww * wh;
+            // An outer border spans the whole tag, twice a hole's share of it.
+            let radius = (ext
+                / if outer_seed {
+                    2 * RADIUS_DIV
+                } else {
+                    RADIUS_DIV
+                })
+            .clamp(2, 4);
+            windows += 1;
+            self.rescue.run(levels, win, radius, RESCUE_PERCENT, &wcp);
+            let origin = [win.x0 as f32, win.y0 as f32];
+            let local = [h.centroid[0] - origin[0], h.centroid[1] - origin[1]];
+            let wc = self.rescue.contours();
+            let wborders = wc.borders();
+            for (wi, b) in wborders.iter().enumerate() {
+                if b.is_hole
+                    || b.len == 0
+                    || local[0] < b.bbox[0] as f32
+                    || local[0] > b.bbox[2] as f32
+                    || local[1] < b.bbox[1] as f32
+                    || local[1] > b.bbox[3] as f32
+                {
+                    continue;
+                }
+                let Ok(mut rough) = quad::fit(wc.points(b), &qp, &mut self.quad_scratch) else {
+                    continue;
+                };
+                for c in rough.iter_mut() {
+                    c[0] += origin[0];
+                    c[1] += origin[1];
+                }
+                let Some(det) = decode(
+                    view,
+                    levels,
+                    &rough,
+                    &self.params,
+                    &self.linear,
+                    self.lens.as_ref(),
+                    wborders,
+                    wi as u32,
+                    Some(origin),
+                ) else {
+                    continue;
+                };
+                if det.area < RESCUE_MIN_SIDE * RESCUE_MIN_SIDE {
+                    continue;
+                }
+                let centre = quad_centre(&det.corners);
+                if self.detections.iter().any(|d| inside(&d.corners, centre)) {
+                    continue;
+                }
+                if self.detections.push(det).is_err() {
+                    truncated = true;
+                    tags_full = true;
+                    break;
+                }
+                rescued += 1;
             }
         }
         let t3 = clock();
@@ -339,6 +489,9 @@ impl<'a> Detector<'a> {
             noise: self.thresholder.noise(),
             edge_range: self.thresholder.edge_range(),
             smoothed: self.thresholder.smoothed(),
+            windows,
+            rescued,
+            windows_skipped: skipped,
             limits: LimitHits {
                 tags: tags_full,
                 contours: self.contours.truncated() && !self.contours.points_full(),
@@ -352,6 +505,76 @@ impl<'a> Detector<'a> {
         };
         Ok(&self.detections)
     }
+}
+
+/// Second-chance windows per frame at most.
+pub const MAX_WINDOWS: u32 = 32;
+/// Window pixels per frame at most, over all its second-chance windows (four of the
+/// largest): bounds the stage's cost on a frame full of unexplained holes.
+pub const MAX_WINDOW_PIXELS: usize = 4 * crate::rescue::WINDOW * crate::rescue::WINDOW;
+/// Holes inside an ink region too large to be recorded are kept from this many border
+/// pixels on, as second-chance seeds.
+const MIN_LOOSE_HOLE_PERIMETER: u32 = 8;
+/// Smallest hole, as a share of the smallest tag area, that seeds a second chance.
+const MIN_HOLE_SHARE: f32 = 0.04;
+/// Outer borders that failed the quad fit kept per frame as second-chance seeds.
+const MAX_FAILED_SEEDS: usize = 32;
+/// Side of a second-chance window around a failed outer border, in percent of its extent
+/// (plus 8 px).
+const OUTER_WINDOW_SCALE: usize = 130;
+/// Side of a second-chance window, in percent of the seed hole's extent (plus 8 px).
+const WINDOW_SCALE: usize = 220;
+/// The window's mean box radius is the seed hole's extent over this, 2..=4 px: about the
+/// quiet zone's width, so that the box mean at the quiet zone falls between its paper and
+/// the ink on either side (tuned on the tuning seeds: 2..=4 px did as well, 12 px lost a
+/// third of the gain).
+const RADIUS_DIV: usize = 12;
+/// A window pixel is ink this many percent below its box mean (tuned: 3; 0 with a 2-level
+/// margin did as well, 10 and above lost tags).
+const RESCUE_PERCENT: u32 = 3;
+
+/// Whether a hole's box `bbox` (of the chain through the ink around it) is exactly a block
+/// of whole threshold tiles of `tile` pixels: a flat paper tile beside ink, not a tag.
+fn tile_block(bbox: &[u16; 4], tile: u16) -> bool {
+    let t = tile.max(1);
+    (bbox[0] + 1).is_multiple_of(t)
+        && (bbox[1] + 1).is_multiple_of(t)
+        && bbox[2].is_multiple_of(t)
+        && bbox[3].is_multiple_of(t)
+}
+
+/// Smallest side of a tag found in a second-chance window, pixels: below it the quiet zone
+/// is a pixel or two wide and blurred into the table, and the corners come out about a
+/// pixel off (0.8 px rms on the tuning seeds, against 0.3 px for tags read in the first pass).
+const RESCUE_MIN_SIDE: f32 = 20.0;
+/// How far (px, plus 2 % of the side) the final edge pass may move a corner of a tag found
+/// in a second-chance window (1 px in the first pass): there the first pass sits on a
+/// quiet zone blurred into the table and is pulled inward by up to a pixel and a half,
+/// which the second pass, against the paper cells' level, corrects.
+const RESCUE_MAX_MOVE_PX: f32 = 2.0;
+
+/// Centre of four corners.
+fn quad_centre(q: &Quad) -> [f32; 2] {
+    [
+        0.25 * (q[0][0] + q[1][0] + q[2][0] + q[3][0]),
+        0.25 * (q[0][1] + q[1][1] + q[2][1] + q[3][1]),
+    ]
+}
+
+/// Whether `p` lies inside the convex quad `q` (either winding).
+fn inside(q: &Quad, p: [f32; 2]) -> bool {
+    let mut sign = 0.0f32;
+    for i in 0..4 {
+        let (a, b) = (q[i], q[(i + 1) % 4]);
+        let c = (b[0] - a[0]) * (p[1] - a[1]) - (b[1] - a[1]) * (p[0] - a[0]);
+        if c * sign < 0.0 {
+            return false;
+        }
+        if c != 0.0 {
+            sign = c;
+        }
+    }
+    true
 }
 
 /// Bow (sagitta, pixels) below which a side is fitted as a straight line in the raw frame.
@@ -451,7 +674,9 @@ fn plateau_levels(
 /// Corners, slot and code of one rough quad; `None` unless everything checks out. `levels`
 /// is the frame or, when it was smoothed against noise, its smoothed copy: the first, coarse
 /// corner pass, the border levels, the slot and the cells are read there; the final corners
-/// are located on the frame itself (`view`).
+/// are located on the frame itself (`view`). For a quad found in a second-chance window,
+/// `window` is that window's origin: `borders` are in frame coordinates less it, and the
+/// final corners may move further from the first pass (see [`RESCUE_MAX_MOVE_PX`]).
 #[allow(clippy::too_many_arguments)] // the stage's inputs, each used once
 fn decode(
     view: &GrayView,
@@ -462,7 +687,9 @@ fn decode(
     lens: Option<&CameraModel>,
     borders: &[Border],
     outer: u32,
+    window: Option<[f32; 2]>,
 ) -> Option<Detection> {
+    let origin = window.unwrap_or([0.0; 2]);
     let min_contrast = params.min_tag_contrast as f32;
     // Straightening edge points through the lens costs a Newton solve each: only worth it
     // where the lens bows this tag's sides measurably.
@@ -493,6 +720,7 @@ fn decode(
     if side_px * 0.04 >= 2.5 {
         let (s, t) = sampler::rot(slot.side, 0.5, 0.1);
         let c = sampler.map().map(s, t);
+        let c = [c[0] - origin[0], c[1] - origin[1]];
         let tol = 0.08 * side_px;
         let found = borders.iter().any(|h| {
             h.is_hole
@@ -519,7 +747,13 @@ fn decode(
     let q = if params.refine_edges {
         let plateaus =
             code::code_of(m.id).and_then(|code| plateau_levels(levels, &sampler, code, k, linear));
-        corners::refine_levels(view, &q, plateaus.as_ref(), linear, lens).unwrap_or(q)
+        let max_move = if window.is_some() {
+            RESCUE_MAX_MOVE_PX
+        } else {
+            1.0
+        };
+        corners::refine_levels_within(view, &q, plateaus.as_ref(), linear, lens, max_move)
+            .unwrap_or(q)
     } else {
         q
     };
