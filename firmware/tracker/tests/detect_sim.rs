@@ -56,22 +56,22 @@ fn reference_scenes_meet_the_detection_targets() {
 }
 
 /// Held-out randomised scenes: what the box does on cameras and rooms it was not tuned on.
-/// On these 12 frames a scenario (1152 tags) the detector finds 0.946 (indirect 1.000, dim
-/// 0.870, the rest 0.93-0.97) with 0.259 px corner error and never a wrong answer; the
-/// bounds hold that level. The targets (0.98 overall, 0.95 each, 0.25 px) are met
+/// On these 12 frames a scenario (1152 tags) the detector finds 0.960 (indirect 1.000, dim
+/// 0.901, the rest 0.953-0.974) with 0.262 px corner error and never a wrong answer (it
+/// found 0.946, dim 0.870, before the second-chance windows); the bounds hold that level. The targets (0.98 overall, 0.95 each, 0.25 px) are met
 /// on the reference scenes above but not yet here: dim rooms and hard shadows are the gap.
 #[test]
 fn held_out_randomised_scenes_are_detected_without_wrong_answers() {
     let (rows, total, report) = table(Scenes::Randomised, HELD_OUT, 12);
     for (s, sc) in &rows {
         assert!(
-            sc.rate() >= if *s == Scenario::Dim { 0.84 } else { 0.92 },
+            sc.rate() >= if *s == Scenario::Dim { 0.88 } else { 0.94 },
             "{}: detection {:.3}\n{report}",
             s.name(),
             sc.rate()
         );
     }
-    assert!(total.rate() >= 0.94, "overall detection\n{report}");
+    assert!(total.rate() >= 0.95, "overall detection\n{report}");
     assert_eq!(total.wrong_id, 0, "misidentified tags\n{report}");
     assert_eq!(total.rotated, 0, "tags read rotated\n{report}");
     assert_eq!(total.false_pos, 0, "false positives\n{report}");
