@@ -41,8 +41,9 @@ echo "== smoke test: the aarch64 daemon under qemu"
 qemu-aarch64 -L /usr/aarch64-linux-gnu "$OUT" --version
 
 echo "== tracker and wire tests under qemu"
-# The judge of covered and removed places over six lightings and three tables renders
-# hundreds of frames: under emulation it alone takes longer than the rest together, and it
-# runs natively in the workspace tests. Everything else runs here.
+# The two judges of covered and removed places over six lightings and three tables render
+# hundreds of frames each: under emulation either takes longer than the rest together, and
+# both run natively in the workspace tests. Everything else runs here.
 cargo test --target "$TARGET" -p trax-tracker -p trax-wire -- \
-    --skip covered_and_removed_places_are_told_apart_in_every_lighting
+    --skip covered_and_removed_places_are_told_apart_in_every_lighting \
+    --skip a_plain_cover_of_the_tables_brightness_is_not_taken_for_bare_table
