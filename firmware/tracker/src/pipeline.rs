@@ -372,13 +372,13 @@ impl<'a> Pipeline<'a> {
         r.table = self.table;
         // Planar poses against the kept (smoothed) table, not this frame's estimate.
         if let Some(table) = &self.table {
-            for d in r.detections.iter_mut() {
-                let norm = d.detection.corners.map(|p| self.camera.undistort(p));
-                d.planar = table.planar(&norm, self.tag_mm).map(|p| p.0);
-                d.lifted = d.pose.is_some_and(|p| {
-                    table.is_lifted(&p, &self.table_params, self.camera.fx, self.tag_mm)
-                });
-            }
+            set_planar(
+                table,
+                &self.camera,
+                &self.table_params,
+                self.tag_mm,
+                &mut r.detections,
+            );
         }
         let t2 = clock();
         self.observations.clear();
@@ -467,14 +467,25 @@ pub fn measure_into(
         geometry,
         out,
     )?;
-    for d in out.iter_mut() {
+    set_planar(&table, camera, table_params, tag_mm, out);
+    Ok(table)
+}
+
+/// Fills each report's planar pose and lifted flag against `table`.
+fn set_planar(
+    table: &TableFrame,
+    camera: &CameraModel,
+    table_params: &TableParams,
+    tag_mm: f32,
+    reports: &mut [DetectionReport],
+) {
+    for d in reports.iter_mut() {
         let norm = d.detection.corners.map(|p| camera.undistort(p));
         d.planar = table.planar(&norm, tag_mm).map(|p| p.0);
         d.lifted = d
             .pose
             .is_some_and(|p| table.is_lifted(&p, table_params, camera.fx, tag_mm));
     }
-    Ok(table)
 }
 
 /// [`measure_into`] without the planar poses: poses for all and the table frame.
