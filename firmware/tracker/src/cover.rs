@@ -39,6 +39,7 @@
 //! 50 mm tag) makes the sheet's paper the "table", so its removal reads as a cover.
 
 use crate::homography::Homography;
+use crate::quad::centre;
 use crate::view::GrayView;
 
 /// Sample points on the two rings around a tag (24 per ring, 6 per side).
@@ -404,13 +405,6 @@ fn sample_area(view: &GrayView, corners: &[[f32; 2]; 4]) -> Option<[f32; AREA_PO
         }
     }
     Some(area)
-}
-
-fn centre(c: &[[f32; 2]; 4]) -> [f32; 2] {
-    [
-        (c[0][0] + c[1][0] + c[2][0] + c[3][0]) * 0.25,
-        (c[0][1] + c[1][1] + c[2][1] + c[3][1]) * 0.25,
-    ]
 }
 
 /// Mean of the 3 x 3 pixels around the pixel nearest (x, y) (moved inside the frame's

@@ -468,7 +468,7 @@ impl<'a> Detector<'a> {
                 if det.area < RESCUE_MIN_SIDE * RESCUE_MIN_SIDE {
                     continue;
                 }
-                let centre = quad_centre(&det.corners);
+                let centre = quad::centre(&det.corners);
                 if self.detections.iter().any(|d| inside(&d.corners, centre)) {
                     continue;
                 }
@@ -552,14 +552,6 @@ const RESCUE_MIN_SIDE: f32 = 20.0;
 /// quiet zone blurred into the table and is pulled inward by up to a pixel and a half,
 /// which the second pass, against the paper cells' level, corrects.
 const RESCUE_MAX_MOVE_PX: f32 = 2.0;
-
-/// Centre of four corners.
-fn quad_centre(q: &Quad) -> [f32; 2] {
-    [
-        0.25 * (q[0][0] + q[1][0] + q[2][0] + q[3][0]),
-        0.25 * (q[0][1] + q[1][1] + q[2][1] + q[3][1]),
-    ]
-}
 
 /// Whether `p` lies inside the convex quad `q` (either winding).
 fn inside(q: &Quad, p: [f32; 2]) -> bool {

@@ -36,6 +36,14 @@ pub struct QuadParams {
 /// Four corners, clockwise on screen (image y grows downward), first corner arbitrary.
 pub type Quad = [[f32; 2]; 4];
 
+/// The mean of a quad's four corners.
+pub fn centre(q: &Quad) -> [f32; 2] {
+    [
+        (q[0][0] + q[1][0] + q[2][0] + q[3][0]) * 0.25,
+        (q[0][1] + q[1][1] + q[2][1] + q[3][1]) * 0.25,
+    ]
+}
+
 fn dist2(a: [f32; 2], b: [f32; 2]) -> f32 {
     let (dx, dy) = (a[0] - b[0], a[1] - b[1]);
     dx * dx + dy * dy

@@ -252,13 +252,6 @@ impl Track {
         t
     }
 
-    fn centre(c: &[[f32; 2]; 4]) -> [f32; 2] {
-        [
-            (c[0][0] + c[1][0] + c[2][0] + c[3][0]) * 0.25,
-            (c[0][1] + c[1][1] + c[2][1] + c[3][1]) * 0.25,
-        ]
-    }
-
     fn side(c: &[[f32; 2]; 4]) -> f32 {
         let mut s = 0.0;
         for i in 0..4 {
@@ -569,12 +562,12 @@ impl<'a> Tracker<'a> {
                 if self.assignment[oi].is_some() {
                     continue;
                 }
-                let c = Track::centre(&obs.corners);
+                let c = crate::quad::centre(&obs.corners);
                 for (ti, t) in self.tracks.iter().enumerate() {
                     if t.matched || t.id != obs.id {
                         continue;
                     }
-                    let tc = Track::centre(&t.last.corners);
+                    let tc = crate::quad::centre(&t.last.corners);
                     let d = libm::hypotf(c[0] - tc[0], c[1] - tc[1]);
                     if d < self.gate(t) && best.is_none_or(|b| d < b.2) {
                         best = Some((oi, ti, d));
@@ -629,11 +622,11 @@ impl<'a> Tracker<'a> {
             if t.matched || !t.confirmed {
                 continue;
             }
-            let c = Track::centre(&t.last.corners);
+            let c = crate::quad::centre(&t.last.corners);
             let half = 0.5 * Track::side(&t.last.corners);
             let id = t.id;
             let replaced = self.tracks.iter().any(|u| {
-                let uc = Track::centre(&u.last.corners);
+                let uc = crate::quad::centre(&u.last.corners);
                 u.matched
                     && u.id != id
                     && u.still >= SETTLE_FRAMES
@@ -684,9 +677,9 @@ impl<'a> Tracker<'a> {
             if self.assignment[oi].is_some() {
                 continue;
             }
-            let c = Track::centre(&obs.corners);
+            let c = crate::quad::centre(&obs.corners);
             let duplicate = self.tracks.iter().any(|t| {
-                let tc = Track::centre(&t.last.corners);
+                let tc = crate::quad::centre(&t.last.corners);
                 t.matched
                     && t.id == obs.id
                     && libm::hypotf(c[0] - tc[0], c[1] - tc[1]) < self.gate(t)
@@ -891,7 +884,7 @@ mod tests {
             for (k, p) in places.iter_mut().enumerate() {
                 let (x, y) = centre(k);
                 let at = reports.iter().find(|r| {
-                    let c = Track::centre(&r.corners);
+                    let c = crate::quad::centre(&r.corners);
                     libm::hypotf(c[0] - x, c[1] - y) < 1.0
                 });
                 match (*p, at) {
