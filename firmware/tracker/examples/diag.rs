@@ -215,8 +215,9 @@ fn main() {
                         if slot.is_none() {
                             why += &format!("scores {:.2?} ", code::slot_scores(&s));
                         }
+                        let (ratio, gap) = s.border_pairs();
                         why += &format!(
-                            "contrast {:.1} border_err {:.2} slot {:?}",
+                            "contrast {:.1} border_err {:.2} pairs {ratio:.2}/{gap:.0} slot {:?}",
                             s.contrast(),
                             s.border_error,
                             slot

@@ -11,7 +11,7 @@ use crate::quad::Quad;
 use crate::view::GrayView;
 
 /// Most edge samples taken along one side.
-pub const MAX_EDGE_SAMPLES: usize = 32;
+pub const MAX_EDGE_SAMPLES: usize = 64;
 
 /// Grey level to linear light, as a 256-entry table built once from the camera's gamma.
 #[derive(Debug, Clone)]
@@ -163,11 +163,16 @@ pub fn refine_levels(
     lin: &Linear,
     lens: Option<&CameraModel>,
 ) -> Option<Quad> {
-    refine_levels_within(view, q, levels, lin, lens, 1.0)
+    refine_levels_within(view, q, levels, lin, lens, 1.0, SAMPLES_PER_PX)
 }
 
+/// Edge profiles per pixel of side in [`refine_levels`] (at most [`MAX_EDGE_SAMPLES`]).
+pub const SAMPLES_PER_PX: f32 = 0.5;
+
 /// [`refine_levels`], letting a corner move up to `max_move` px plus 2 % of the side (1 px in
-/// [`refine_levels`]): a first pass biased by a blurred, narrow quiet zone may be further off.
+/// [`refine_levels`]): a first pass biased by a blurred, narrow quiet zone may be further off;
+/// and taking `per_px` profiles per pixel of side ([`SAMPLES_PER_PX`] there): a noisy frame
+/// takes more, to average its noise down.
 pub fn refine_levels_within(
     view: &GrayView,
     q: &Quad,
@@ -175,6 +180,7 @@ pub fn refine_levels_within(
     lin: &Linear,
     lens: Option<&CameraModel>,
     max_move: f32,
+    per_px: f32,
 ) -> Option<Quad> {
     let mut lines = [Line {
         p: [0.0; 2],
@@ -195,7 +201,7 @@ pub fn refine_levels_within(
         };
         let d = [(b[0] - a[0]) / len, (b[1] - a[1]) / len];
         let nrm = [d[1], -d[0]];
-        let count = ((len / 2.0) as usize).clamp(4, MAX_EDGE_SAMPLES);
+        let count = ((len * per_px) as usize).clamp(4, MAX_EDGE_SAMPLES);
         let mut pts = [[0.0f32; 3]; MAX_EDGE_SAMPLES];
         let mut m = 0;
         for k in 0..count {

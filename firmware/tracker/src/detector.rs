@@ -374,10 +374,12 @@ impl<'a> Detector<'a> {
             failed[..n_failed]
                 .iter()
                 .filter(|&&i| {
-                    // A tag's border holds its interior: blobs without a hole are no tag.
-                    borders
-                        .iter()
-                        .any(|h| h.is_hole && h.parent == i && h.area >= min_hole)
+                    // A tag's border holds its interior: blobs without a hole are no tag,
+                    // except in a noisy frame, where the interior's holes break open too.
+                    smoothed.is_some()
+                        || borders
+                            .iter()
+                            .any(|h| h.is_hole && h.parent == i && h.area >= min_hole)
                 })
                 .map(|&i| (&borders[i as usize], true)),
         );
@@ -403,12 +405,14 @@ impl<'a> Detector<'a> {
             let cy = (h.bbox[1] as usize + h.bbox[3] as usize) / 2;
             // A hole may be a tag's interior (0.6 of its side): the window reaches well past
             // it. An outer border is the tag already.
-            let scale = if outer_seed {
-                OUTER_WINDOW_SCALE
+            let half = if outer_seed {
+                ext * OUTER_WINDOW_SCALE / 200
             } else {
-                WINDOW_SCALE
-            };
-            let half = ext * scale / 200 + 4;
+                // A small hole may be a single code cell, a fifth of the side.
+                (ext * CELL_WINDOW_SCALE / 200)
+                    .min(CELL_WINDOW_HALF)
+                    .max(ext * WINDOW_SCALE / 200)
+            } + 4;
             let (ww, wh) = ((2 * half + 1).min(max_w), (2 * half + 1).min(max_h));
             let win = Window {
                 x0: cx.saturating_sub(ww / 2).min(self.width - ww),
@@ -524,6 +528,12 @@ const MAX_FAILED_SEEDS: usize = 32;
 const OUTER_WINDOW_SCALE: usize = 130;
 /// Side of a second-chance window, in percent of the seed hole's extent (plus 8 px).
 const WINDOW_SCALE: usize = 220;
+/// Side of a second-chance window around a hole that may be one code cell, in percent of
+/// the hole's extent (plus 8 px), and at most [`CELL_WINDOW_HALF`] px either side of it
+/// (tuned: +5 tags; 600 % did no better, and a cap of 30 or 50 px the same).
+const CELL_WINDOW_SCALE: usize = 500;
+/// See [`CELL_WINDOW_SCALE`].
+const CELL_WINDOW_HALF: usize = 40;
 /// The window's mean box radius is the seed hole's extent over this, 2..=4 px: about the
 /// quiet zone's width, so that the box mean at the quiet zone falls between its paper and
 /// the ink on either side (tuned on the tuning seeds: 2..=4 px did as well, 12 px lost a
@@ -577,6 +587,12 @@ const MIN_BOW_PX: f32 = 0.1;
 const FAINT_SHARE: f32 = 0.6;
 /// How far from the ink/paper midpoint every cell of a faint tag must read (0..0.5).
 const FAINT_MARGIN: f32 = 0.25;
+/// Edge profiles per pixel of side in the final corner pass on a noisy (smoothed) frame (tuned:
+/// 1.0 took the dim scenes' corner error from 0.386 to 0.377 px; 1.5 did no better).
+const NOISY_SAMPLES_PER_PX: f32 = 1.0;
+/// Largest band / quiet-zone ratio (raw grey) of any pair across the border of a tag whose
+/// border the level planes do not fit (see [`TagSampler::border_pairs`]).
+const STEP_RATIO: f32 = 0.6;
 
 /// How far the lens bows the sides of quad `q` off straight, in pixels: the sagitta of a side
 /// as long as the quad's longest, at the quad's distance from the principal point, from the
@@ -698,8 +714,17 @@ fn decode(
     let contrast = sampler.contrast();
     // A faint tag (a dim room, a weak print) is read only if its code reads exactly and
     // every cell stands clear of the midpoint; down to FAINT_SHARE of the contrast limit.
-    if contrast < min_contrast * FAINT_SHARE || sampler.border_error > 0.55 {
+    if contrast < min_contrast * FAINT_SHARE {
         return None;
+    }
+    // A border that the level planes do not fit is either covered in part (a finger) or
+    // lit in a step (a shadow edge across the tag). Under a step every band sample is
+    // still far darker than the quiet zone just outside it; under a cover it is not.
+    if sampler.border_error > 0.55 {
+        let (ratio, gap) = sampler.border_pairs();
+        if ratio > STEP_RATIO || gap < min_contrast * FAINT_SHARE {
+            return None;
+        }
     }
     let faint = contrast < min_contrast;
     let slot = code::find_slot_or_code(&sampler)?;
@@ -744,7 +769,21 @@ fn decode(
         } else {
             1.0
         };
-        corners::refine_levels_within(view, &q, plateaus.as_ref(), linear, lens, max_move)
+        // In a noisy frame each edge profile is more noise than edge: take one a pixel.
+        let per_px = if noisy {
+            NOISY_SAMPLES_PER_PX
+        } else {
+            corners::SAMPLES_PER_PX
+        };
+        corners::refine_levels_within(
+            view,
+            &q,
+            plateaus.as_ref(),
+            linear,
+            lens,
+            max_move,
+            per_px,
+        )
             .unwrap_or(q)
     } else {
         q

@@ -196,6 +196,35 @@ impl<'v, 'a> TagSampler<'v, 'a> {
         })
     }
 
+    /// The border read pair by pair, for light that changes in a step across the tag (a
+    /// shadow edge), which the level planes cannot follow: at four places along each side
+    /// the band's level and the quiet zone's level just outside it, both scaled alike by the
+    /// light there. Returns the worst band / quiet ratio and the smallest quiet - band
+    /// difference (raw grey levels) over the 16 pairs.
+    pub fn border_pairs(&self) -> (f32, f32) {
+        let read = |k: usize, u: f32, t: f32| -> f32 {
+            if !self.noisy {
+                let (s, t) = rot(k, u, t);
+                return sample(self.view, &self.map, s, t);
+            }
+            let mut acc = 0.0;
+            for du in [-ALONG, 0.0, ALONG] {
+                let (s, t) = rot(k, u + du, t);
+                acc += sample(self.view, &self.map, s, t);
+            }
+            acc / 3.0
+        };
+        let (mut ratio, mut gap) = (0.0f32, f32::MAX);
+        for k in 0..4 {
+            for &u in &BAND_POS {
+                let (ink, paper) = (read(k, u, BAND), read(k, u, -QUIET));
+                ratio = ratio.max(ink / paper.max(1.0));
+                gap = gap.min(paper - ink);
+            }
+        }
+        (ratio, gap)
+    }
+
     /// Smallest paper-minus-ink contrast over the tag's corners, in grey levels.
     pub fn contrast(&self) -> f32 {
         let mut c = f32::MAX;
