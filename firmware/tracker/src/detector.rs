@@ -590,9 +590,11 @@ const FAINT_MARGIN: f32 = 0.25;
 /// Edge profiles per pixel of side in the final corner pass on a noisy (smoothed) frame (tuned:
 /// 1.0 took the dim scenes' corner error from 0.386 to 0.377 px; 1.5 did no better).
 const NOISY_SAMPLES_PER_PX: f32 = 1.0;
-/// Largest band / quiet-zone ratio (raw grey) of any pair across the border of a tag whose
-/// border the level planes do not fit (see [`TagSampler::border_pairs`]).
-const STEP_RATIO: f32 = 0.6;
+/// Farthest a border pair may lie off the line of the light's scaling, over its own
+/// paper - ink difference, on a tag whose border the level planes do not fit (see
+/// [`TagSampler::border_pairs`]; tuned: 0.25, +13 tags on 288 tuning frames a scenario
+/// over the plain ratio test; 0.15-0.35 did about as well).
+const STEP_OFF_LINE: f32 = 0.25;
 
 /// How far the lens bows the sides of quad `q` off straight, in pixels: the sagitta of a side
 /// as long as the quad's longest, at the quad's distance from the principal point, from the
@@ -711,21 +713,20 @@ fn decode(
     // `levels` is the smoothed copy exactly when the frame was noisy.
     let noisy = !core::ptr::eq(levels, view);
     let sampler = TagSampler::sampled(levels, &q, noisy)?;
-    let contrast = sampler.contrast();
-    // A faint tag (a dim room, a weak print) is read only if its code reads exactly and
-    // every cell stands clear of the midpoint; down to FAINT_SHARE of the contrast limit.
-    if contrast < min_contrast * FAINT_SHARE {
-        return None;
-    }
+    let mut contrast = sampler.contrast();
     // A border that the level planes do not fit is either covered in part (a finger) or
-    // lit in a step (a shadow edge across the tag). Under a step every band sample is
-    // still far darker than the quiet zone just outside it; under a cover it is not.
-    if sampler.border_error > 0.55 {
-        let (ratio, gap) = sampler.border_pairs();
-        if ratio > STEP_RATIO || gap < min_contrast * FAINT_SHARE {
+    // lit in a step (a shadow edge across the tag): read pair by pair, a step leaves every
+    // pair on the line of the light's scaling, a cover does not. Under a step the planes'
+    // contrast at a corner says little, the pairs' smallest difference does.
+    if sampler.border_error > 0.55 || contrast < min_contrast * FAINT_SHARE {
+        let (off_line, gap) = sampler.border_pairs();
+        if off_line > STEP_OFF_LINE || gap < min_contrast * FAINT_SHARE {
             return None;
         }
+        contrast = gap;
     }
+    // A faint tag (a dim room, a weak print) is read only if its code reads exactly and
+    // every cell stands clear of the midpoint; down to FAINT_SHARE of the contrast limit.
     let faint = contrast < min_contrast;
     let slot = code::find_slot_or_code(&sampler)?;
     // Where the slot is large enough to survive thresholding (about 2 px wide), it must
@@ -775,15 +776,7 @@ fn decode(
         } else {
             corners::SAMPLES_PER_PX
         };
-        corners::refine_levels_within(
-            view,
-            &q,
-            plateaus.as_ref(),
-            linear,
-            lens,
-            max_move,
-            per_px,
-        )
+        corners::refine_levels_within(view, &q, plateaus.as_ref(), linear, lens, max_move, per_px)
             .unwrap_or(q)
     } else {
         q

@@ -151,18 +151,7 @@ impl<'v, 'a> TagSampler<'v, 'a> {
         let mut np = 0;
         // In a noisy frame each ink and paper sample is the mean of three along the side:
         // single samples bend the planes, and the corners' contrast with them.
-        let mean3 = |k: usize, u: f32, t: f32| -> f32 {
-            if !noisy {
-                let (s, t) = rot(k, u, t);
-                return sample(view, &map, s, t);
-            }
-            let mut acc = 0.0;
-            for du in [-ALONG, 0.0, ALONG] {
-                let (s, t) = rot(k, u + du, t);
-                acc += sample(view, &map, s, t);
-            }
-            acc / 3.0
-        };
+        let mean3 = |k: usize, u: f32, t: f32| along(view, &map, noisy, k, u, t);
         for k in 0..4 {
             for &u in &BAND_POS {
                 let (s, t) = rot(k, u, BAND);
@@ -198,31 +187,44 @@ impl<'v, 'a> TagSampler<'v, 'a> {
 
     /// The border read pair by pair, for light that changes in a step across the tag (a
     /// shadow edge), which the level planes cannot follow: at four places along each side
-    /// the band's level and the quiet zone's level just outside it, both scaled alike by the
-    /// light there. Returns the worst band / quiet ratio and the smallest quiet - band
-    /// difference (raw grey levels) over the 16 pairs.
+    /// the band's level and the quiet zone's level just outside it. Light scales ink and
+    /// paper alike, so under any light the pairs lie on one line ink = a + b paper (a the
+    /// camera's black level and toe); a cover over the band or the quiet zone pulls its
+    /// pairs off that line. Returns the worst distance of a pair from the line fitted
+    /// through all of them, over that pair's own paper - ink difference, and the smallest
+    /// such difference (raw grey levels).
     pub fn border_pairs(&self) -> (f32, f32) {
-        let read = |k: usize, u: f32, t: f32| -> f32 {
-            if !self.noisy {
-                let (s, t) = rot(k, u, t);
-                return sample(self.view, &self.map, s, t);
-            }
-            let mut acc = 0.0;
-            for du in [-ALONG, 0.0, ALONG] {
-                let (s, t) = rot(k, u + du, t);
-                acc += sample(self.view, &self.map, s, t);
-            }
-            acc / 3.0
-        };
-        let (mut ratio, mut gap) = (0.0f32, f32::MAX);
-        for k in 0..4 {
-            for &u in &BAND_POS {
-                let (ink, paper) = (read(k, u, BAND), read(k, u, -QUIET));
-                ratio = ratio.max(ink / paper.max(1.0));
-                gap = gap.min(paper - ink);
+        let mut pairs = [[0.0f32; 2]; 16];
+        for (k, side) in pairs.chunks_exact_mut(BAND_POS.len()).enumerate() {
+            for (p, &u) in side.iter_mut().zip(&BAND_POS) {
+                let at = |t| along(self.view, &self.map, self.noisy, k, u, t);
+                *p = [at(-QUIET), at(BAND)];
             }
         }
-        (ratio, gap)
+        let gap = pairs.iter().map(|p| p[0] - p[1]).fold(f32::MAX, f32::min);
+        let off = |(a, b): (f32, f32)| {
+            pairs.map(|p| libm::fabsf(p[1] - (a + b * p[0])) / (p[0] - p[1]).max(1.0))
+        };
+        // Where the shadow's edge crosses the border a pair may straddle it: the line is
+        // fitted again without the two pairs farthest from the first fit, which are let off.
+        let mut first = off(fit_pairs(&pairs, &[usize::MAX; 2]));
+        let mut skip = [0usize; 2];
+        for s in &mut skip {
+            let mut far = 0;
+            for (i, &o) in first.iter().enumerate() {
+                if o >= first[far] {
+                    far = i;
+                }
+            }
+            *s = far;
+            first[far] = -1.0;
+        }
+        let worst = off(fit_pairs(&pairs, &skip))
+            .iter()
+            .enumerate()
+            .filter(|(i, _)| !skip.contains(i))
+            .fold(0.0f32, |w, (_, &o)| w.max(o));
+        (worst, gap)
     }
 
     /// Smallest paper-minus-ink contrast over the tag's corners, in grey levels.
@@ -254,6 +256,44 @@ impl<'v, 'a> TagSampler<'v, 'a> {
     pub fn map(&self) -> &SquareMap {
         &self.map
     }
+}
+
+/// Level at unit-square point `u` along side `k` (rotated as [`rot`]), `t` off it; when
+/// `noisy` the mean of three samples [`ALONG`] apart along the side.
+#[inline(always)]
+fn along(view: &GrayView, map: &SquareMap, noisy: bool, k: usize, u: f32, t: f32) -> f32 {
+    if !noisy {
+        let (s, t) = rot(k, u, t);
+        return sample(view, map, s, t);
+    }
+    let mut acc = 0.0;
+    for du in [-ALONG, 0.0, ALONG] {
+        let (s, t) = rot(k, u + du, t);
+        acc += sample(view, map, s, t);
+    }
+    acc / 3.0
+}
+
+/// Least-squares line ink = a + b paper through the (paper, ink) `pairs` but those in `skip`.
+fn fit_pairs(pairs: &[[f32; 2]; 16], skip: &[usize; 2]) -> (f32, f32) {
+    let (mut n, mut sp, mut si) = (0.0f32, 0.0f32, 0.0f32);
+    for (i, p) in pairs.iter().enumerate() {
+        if !skip.contains(&i) {
+            n += 1.0;
+            sp += p[0];
+            si += p[1];
+        }
+    }
+    let (mp, mi) = (sp / n, si / n);
+    let (mut spp, mut spi) = (0.0f32, 0.0f32);
+    for (i, p) in pairs.iter().enumerate() {
+        if !skip.contains(&i) {
+            spp += (p[0] - mp) * (p[0] - mp);
+            spi += (p[0] - mp) * (p[1] - mi);
+        }
+    }
+    let b = if spp > 1e-3 { spi / spp } else { 0.0 };
+    (mi - b * mp, b)
 }
 
 #[inline]

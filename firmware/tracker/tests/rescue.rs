@@ -1,6 +1,7 @@
 //! The second chance (issue 12): a tag whose thin quiet zone broke in the frame's threshold,
 //! so that its border joined the shaded table, is found in a window thresholded against its
-//! own local mean, with accurate corners; a clean frame opens no window.
+//! own local mean, with accurate corners; a clean frame opens no window; tags a shadow edge
+//! crosses are read pair by pair.
 
 mod common;
 
@@ -62,4 +63,55 @@ fn a_clean_frame_opens_no_window() {
     let mut det = Detector::boxed(W, H, Params::default(), Limits::default()).expect("storage");
     assert_eq!(det.detect(&view).expect("detect").len(), 16);
     assert_eq!((det.stats().windows, det.stats().rescued), (0, 0));
+}
+
+/// Tags that a hard shadow edge crosses (tuning frames of `half_shadow`): the level planes
+/// cannot follow the step, so the border is read pair by pair (issue 12). Each is found, with
+/// its corners within 0.5 px, and nothing else is reported.
+#[test]
+fn tags_across_a_shadow_edge_are_read_pair_by_pair() {
+    for (frame, id, at) in [
+        (32, 12, [165.0, 324.0]),
+        (82, 11, [349.0, 241.0]),
+        (92, 6, [285.0, 337.0]),
+    ] {
+        let s = seed(TUNE, Scenario::HalfShadow, frame);
+        let (scene, nominal) = scene(Scenes::Randomised, Scenario::HalfShadow, s);
+        let mut r = Renderer::new(W, H).expect("renderer");
+        let truth = r.render(&scene, s).expect("render");
+        let view = GrayView::grey(r.pixels(), W, H).expect("view");
+        let mut det = Detector::boxed(W, H, Params::default(), Limits::default()).expect("storage");
+        det.set_lens(Some(model(&nominal)));
+        let found = det.detect(&view).expect("detect").to_vec();
+        let centre = |c: &[[f64; 2]; 4]| {
+            let s = c.iter().fold([0.0; 2], |a, c| [a[0] + c[0], a[1] + c[1]]);
+            [s[0] / 4.0, s[1] / 4.0]
+        };
+        let t = truth
+            .tags
+            .iter()
+            .find(|t| {
+                let c = centre(&t.corners);
+                t.id == id && (c[0] - at[0]).abs() < 5.0 && (c[1] - at[1]).abs() < 5.0
+            })
+            .unwrap_or_else(|| panic!("frame {frame}: tag {id} at {at:?}"));
+        let d = found
+            .iter()
+            .find(|d| {
+                let c = centre(&d.corners.map(|c| [c[0] as f64, c[1] as f64]));
+                d.id == id && (c[0] - at[0]).abs() < 5.0 && (c[1] - at[1]).abs() < 5.0
+            })
+            .unwrap_or_else(|| panic!("frame {frame}: tag {id} across the edge not found"));
+        for k in 0..4 {
+            let e = (d.corners[k][0] as f64 - t.corners[k][0])
+                .hypot(d.corners[k][1] as f64 - t.corners[k][1]);
+            assert!(
+                e < 0.5,
+                "frame {frame} tag {id}: corner {k} is {e:.2} px off"
+            );
+        }
+        for d in &found {
+            assert!(truth.tags.iter().any(|t| t.id == d.id), "{d:?}");
+        }
+    }
 }
