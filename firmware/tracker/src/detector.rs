@@ -592,7 +592,7 @@ const FAINT_MARGIN: f32 = 0.25;
 const NOISY_SAMPLES_PER_PX: f32 = 1.0;
 /// Farthest a border pair may lie off the line of the light's scaling, over its own
 /// paper - ink difference, on a tag whose border the level planes do not fit (see
-/// [`TagSampler::border_pairs`]; tuned: 0.25, +13 tags on 288 tuning frames a scenario
+/// [`TagSampler::border_pairs`]; tuned: 0.25, +10 tags on 288 tuning frames a scenario
 /// over the plain ratio test; 0.15-0.35 did about as well).
 const STEP_OFF_LINE: f32 = 0.25;
 
