@@ -555,8 +555,11 @@ fn tile_block(bbox: &[u16; 4], tile: u16) -> bool {
 
 /// Smallest side of a tag found in a second-chance window, pixels: below it the quiet zone
 /// is a pixel or two wide and blurred into the table, and the corners come out about a
-/// pixel off (0.8 px rms on the tuning seeds, against 0.3 px for tags read in the first pass).
-const RESCUE_MIN_SIDE: f32 = 20.0;
+/// pixel off (0.8 px rms on the tuning seeds, against 0.3 px for tags read in the first
+/// pass). 20 px until the cells' level stopped placing edges under uneven light
+/// ([`QUIET_VS_CELLS`]); 17 px gains 13 tags on 96 tuning frames a scenario at +0.002 px of
+/// corner RMSE (15 px: 16 tags, the same RMSE).
+const RESCUE_MIN_SIDE: f32 = 17.0;
 /// How far (px, plus 2 % of the side) the final edge pass may move a corner of a tag found
 /// in a second-chance window (1 px in the first pass): there the first pass sits on a
 /// quiet zone blurred into the table and is pulled inward by up to a pixel and a half,
@@ -587,6 +590,12 @@ const MIN_BOW_PX: f32 = 0.1;
 const FAINT_SHARE: f32 = 0.6;
 /// How far from the ink/paper midpoint every cell of a faint tag must read (0..0.5).
 const FAINT_MARGIN: f32 = 0.25;
+/// Largest ratio (either way, linear light) between the quiet zone's level anywhere along
+/// the border and the paper cells' for the cells' levels to place the final edges (tuned:
+/// 1.5 took the corner RMSE on the tuning seeds from 0.248 to 0.239 px, half_shadow 0.201 ->
+/// 0.185; 1.3 refused them on small tags whose quiet zone is blurred into the table, 2.0
+/// gained less).
+const QUIET_VS_CELLS: f32 = 1.5;
 /// Edge profiles per pixel of side in the final corner pass on a noisy (smoothed) frame (tuned:
 /// 1.0 took the dim scenes' corner error from 0.386 to 0.377 px; 1.5 did no better).
 const NOISY_SAMPLES_PER_PX: f32 = 1.0;
@@ -667,6 +676,18 @@ fn plateau_levels(
     // the better reference. Saturated paper says nothing of the level either.
     if hi - lo > 0.12 * paper || hi >= 0.98 * lin.max() {
         return None;
+    }
+    // Nor where the light across the tag changes in a step that the cells do not see (a
+    // shadow's edge across the border only): the quiet zone along every side must be lit
+    // like the cells.
+    for k in 0..4 {
+        for u in [0.1f32, 0.5, 0.9] {
+            let (s, t) = sampler::rot(k, u, -sampler::QUIET);
+            let q = at(s, t);
+            if q > QUIET_VS_CELLS * paper || q * QUIET_VS_CELLS < paper {
+                return None;
+            }
+        }
     }
     let mut out = [(0.0f32, paper); 4];
     for (k, o) in out.iter_mut().enumerate() {

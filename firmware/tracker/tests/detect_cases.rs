@@ -263,3 +263,43 @@ fn frames_without_tags_report_none() {
     }
     assert_eq!(frames, 48);
 }
+
+/// A hard shadow edge (4.5x light ratio, 1.5 mm penumbra) through a tag at several angles
+/// and offsets: found, and its corners within 0.5 px. The paper cells may all lie on one
+/// side of the edge, so their level is no reference for the edges on the other (issue 12:
+/// 1.8 px off before, when the cells' level placed every edge).
+#[test]
+fn a_tag_across_a_hard_shadow_edge_keeps_its_corners() {
+    for (k, (angle, offset_mm)) in [
+        (0.0, 0.0),
+        (20.0, 8.0),
+        (45.0, -6.0),
+        (70.0, 12.0),
+        (100.0, -12.0),
+        (135.0, 4.0),
+        (160.0, -9.0),
+        (200.0, 0.0),
+    ]
+    .into_iter()
+    .enumerate()
+    {
+        let mut s = scene(420.0, 20.0);
+        let (x, y) = (10.0, -5.0);
+        s.tags
+            .push(TagPlacement::new(5, x, y, 17.0 + 11.0 * k as f64));
+        let (sn, cs) = f64::to_radians(angle).sin_cos();
+        s.lighting.shadow = Some(trax_sim::ShadowEdge {
+            point_mm: [x + offset_mm * cs, y + offset_mm * sn],
+            normal_deg: angle,
+            dark: 0.22,
+            penumbra_mm: 1.5,
+        });
+        let (truth, found) = run(&s, 40 + k as u64);
+        let e = corner_error(&truth, &found, 5)
+            .unwrap_or_else(|| panic!("edge at {angle} deg, {offset_mm} mm: not found"));
+        assert!(
+            e < 0.5,
+            "edge at {angle} deg, {offset_mm} mm: corner {e:.2} px off"
+        );
+    }
+}
