@@ -12,7 +12,9 @@
 //! hole, so a clean frame costs nothing here.
 
 use crate::contour::{ContourParams, ContourStorage, Contours};
-use crate::storage::{Buf, BufferId, Sizes, StorageError};
+#[cfg(feature = "alloc")]
+use crate::storage::BufferId;
+use crate::storage::{Buf, Sizes, StorageError};
 use crate::threshold::BinaryImage;
 use crate::view::GrayView;
 
@@ -27,7 +29,7 @@ pub const WINDOW_BORDERS: usize = 512;
 /// The second-chance window's memory, sized by [`Sizes::window`] of the detector's sizes.
 #[derive(Debug)]
 pub struct WindowStorage<'a> {
-    /// [`BufferId::Binary`] of the window: the window thresholded again.
+    /// [`crate::storage::BufferId::Binary`] of the window: the window thresholded again.
     pub binary: Buf<'a, u64>,
     /// The window's border-following buffers.
     pub contours: ContourStorage<'a>,
