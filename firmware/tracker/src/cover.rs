@@ -20,7 +20,9 @@
 //!   has no wood grain or cardboard mottle),
 //! - the quad's median is within [`AREA_RATIO`] of the rings' and its spread is no larger
 //!   than twice the table's own (no ink-and-paper contrast of a tag that is there but
-//!   unreadable, no cup of another brightness).
+//!   unreadable, no cup of another brightness); the quad's grid is averaged over the missed
+//!   frames like the rings, and the table's spread is taken from the rings' interquartile
+//!   range, since the rings of tracks laid edge to edge cross the neighbouring cards.
 //!
 //! When all hold, the verdict is [`Look::Bare`] if the learnt texture stands out of the noise
 //! (at least twice it), at least [`PROOF_FRAMES`] missed frames are averaged and the rings
@@ -136,6 +138,10 @@ pub struct Surround {
     average: [f32; RING_POINTS],
     /// Missed frames judged since the tag was last seen.
     missed_n: u16,
+    /// Normalised quad grids averaged over the missed frames whose rings passed.
+    area_average: [f32; AREA_POINTS],
+    /// Quad grids in `area_average`.
+    area_n: u16,
     /// Resting frames skipped since the last blended one.
     skip: u8,
 }
@@ -160,6 +166,8 @@ impl Surround {
             corners: [[0.0; 2]; 4],
             average: [1.0; RING_POINTS],
             missed_n: 0,
+            area_average: [1.0; AREA_POINTS],
+            area_n: 0,
             skip: 0,
         }
     }
@@ -232,7 +240,7 @@ impl Surround {
                 a[0] += (b[0] - a[0]) * BLEND;
                 a[1] += (b[1] - a[1]) * BLEND;
             }
-            self.spread = spread(&self.ring);
+            self.spread = table_spread(&self.ring);
             self.frames = self.frames.saturating_add(1);
             self.disagree = 0;
         } else {
@@ -248,7 +256,7 @@ impl Surround {
         self.corners = *corners;
         self.level = level;
         self.residual = RESIDUAL_START;
-        self.spread = spread(ring);
+        self.spread = table_spread(ring);
         self.frames = 1;
         self.disagree = 0;
         self.valid = true;
@@ -295,6 +303,9 @@ impl Surround {
         if self.missed_n > 0 && d_now + MATCH_NOISE * self.residual < d_avg {
             self.missed_n = 0;
         }
+        if self.missed_n == 0 {
+            self.area_n = 0;
+        }
         self.missed_n = self.missed_n.saturating_add(1);
         let w = 1.0 / (self.missed_n.min(AVERAGE_FRAMES) as f32);
         for (a, b) in self.average.iter_mut().zip(ring.iter()) {
@@ -328,15 +339,25 @@ impl Surround {
         let Some(mut area) = sample_area(view, &self.corners) else {
             return (Look::Unknown, figures);
         };
-        for v in area.iter_mut() {
+        // The quad's grid is averaged over the missed frames like the rings: a tag that is
+        // there but unreadable (half under a hand) keeps its ink-and-paper spread while the
+        // sensor noise, a large part of the level on a dark table in dim light, averages out.
+        self.area_n = self.area_n.saturating_add(1);
+        let wa = 1.0 / (self.area_n.min(AVERAGE_FRAMES) as f32);
+        for (a, v) in self.area_average.iter_mut().zip(area.iter_mut()) {
             *v /= level;
+            *a = if self.area_n == 1 {
+                *v
+            } else {
+                *a + (*v - *a) * wa
+            };
         }
+        let area = self.area_average;
         let area_level = median(&area);
         let area_spread = spread(&area);
-        // The quad is one frame's samples: its spread holds the sensor noise as well, which
-        // on a dark table in dim light is a large part of the level.
+        let area_noise = self.residual / libm::sqrtf(((2.0 - wa) / wa).min(self.area_n as f32));
         let area_max = (2.0 * self.spread)
-            .max(AREA_NOISE * self.residual)
+            .max(AREA_NOISE * area_noise)
             .max(AREA_SPREAD_FLOOR);
         figures[3..6].copy_from_slice(&[area_level, area_spread, area_max]);
         let covered =
@@ -463,6 +484,17 @@ fn spread<const N: usize>(v: &[f32; N]) -> f32 {
     let (below, _) = s.split_at_mut(N * 9 / 10);
     let lo = *below.select_nth_unstable_by(N / 10, f32::total_cmp).1;
     hi - lo
+}
+
+/// The table's own spread on the rings: 1.9 times their interquartile range, which is
+/// the 90th - 10th percentile spread of noise or an even texture but leaves out a
+/// neighbouring card that the rings cross (tracks are laid edge to edge).
+fn table_spread<const N: usize>(v: &[f32; N]) -> f32 {
+    let mut s = *v;
+    let hi = kth(&mut s, N * 3 / 4);
+    let (below, _) = s.split_at_mut(N * 3 / 4);
+    let lo = *below.select_nth_unstable_by(N / 4, f32::total_cmp).1;
+    1.9 * (hi - lo)
 }
 
 fn mean_abs_diff<const N: usize>(a: &[f32; N], b: &[f32; N]) -> f32 {

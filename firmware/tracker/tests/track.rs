@@ -407,7 +407,7 @@ fn capacity_is_fixed_and_overflow_is_counted() {
 
 mod covered {
     use trax_sim::render::{FrameTruth, Renderer};
-    use trax_sim::scene::{Hand, Scenario, Scene, Surface, BOARD_AREA_MM};
+    use trax_sim::scene::{Hand, Scenario, Scene, Surface, TagPlacement, BOARD_AREA_MM};
     use trax_tracker::params::{Limits, Params};
     use trax_tracker::pipeline::{Pipeline, TagReport};
     use trax_tracker::table::Roles;
@@ -704,9 +704,22 @@ mod covered {
         surface: Surface,
         change: impl Fn(&mut Scene),
     ) -> Vec<(usize, trax_tracker::cover::Look, [f32; 8], usize, usize)> {
+        judged_on(scenario, surface, |_| {}, change, 0.5)
+    }
+
+    /// [`judged`] on the default board changed by `base` before anything is learnt, judging
+    /// every tag at most `max_visible` visible after `change`.
+    fn judged_on(
+        scenario: Scenario,
+        surface: Surface,
+        base: impl Fn(&mut Scene),
+        change: impl Fn(&mut Scene),
+        max_visible: f64,
+    ) -> Vec<(usize, trax_tracker::cover::Look, [f32; 8], usize, usize)> {
         use trax_tracker::cover::Surround;
         let mut scene = Scene::board_default(scenario);
         scene.surface = surface;
+        base(&mut scene);
         let mut renderer = Renderer::new(W, H).expect("renderer");
         let corners: Vec<[[f32; 2]; 4]> = trax_sim::render::truth(&scene)
             .tags
@@ -731,7 +744,7 @@ mod covered {
                     .tags
                     .iter()
                     .position(|c| c.id == t.id && c.x_mm == t.x_mm && c.y_mm == t.y_mm);
-                still_there.map_or(0.0, |j| truth.tags[j].visible) <= 0.5
+                still_there.map_or(0.0, |j| truth.tags[j].visible) <= max_visible
             })
             .collect();
         // The frames of a missed tag, judged as the tracker does: every frame, the last
@@ -885,6 +898,58 @@ mod covered {
         assert!(
             worst.0 < 3,
             "a palm taken for bare table: {} Bare in a row, {}",
+            worst.0,
+            worst.1
+        );
+    }
+
+    /// Tracks laid edge to edge (cards abutting, as players lay them), a resting palm over
+    /// part of a row: the rings of each tag cross its neighbours' cards, so the rings'
+    /// spread is no measure of the table's, and the grid over a tag half under the palm
+    /// still shows its ink and paper. Black-box game 68 (dim, 690 mm) lost such a track:
+    /// judged bare table in its 4th missed frame. No tag at most 0.8 visible may get a
+    /// single Bare verdict (before the fix: one, on a dim cardboard table).
+    #[test]
+    fn a_tag_half_under_a_palm_among_edge_to_edge_cards_is_not_taken_for_bare_table() {
+        let mut worst = (0usize, String::new());
+        let mut judged_places = 0;
+        for scenario in Scenario::ALL {
+            for surface in Surface::ALL {
+                for (k, dy) in [-52.0, -40.0, 40.0].into_iter().enumerate() {
+                    let hidden = judged_on(
+                        scenario,
+                        surface,
+                        |s| {
+                            s.tags.retain(|t| t.id <= 3);
+                            for (j, x) in [-120.0, -60.0, 0.0, 60.0, 120.0].into_iter().enumerate()
+                            {
+                                s.tags.push(TagPlacement::new(4 + j as u16, x, -20.0, 0.0));
+                            }
+                        },
+                        |s| {
+                            let mut h = Hand::new(25.0 * k as f64 - 25.0, -20.0 + dy, 0.0);
+                            h.height_mm = 12.0;
+                            s.hands.push(h);
+                        },
+                        0.8,
+                    );
+                    judged_places += hidden.len();
+                    for (i, _, _, run, _) in &hidden {
+                        if *run > worst.0 {
+                            worst = (*run, format!("{scenario:?} {surface:?} palm {k} tag {i}"));
+                        }
+                    }
+                }
+            }
+        }
+        eprintln!(
+            "{judged_places} places half under a palm judged 12 frames each: longest run of Bare {} ({})",
+            worst.0, worst.1
+        );
+        assert!(judged_places >= 50, "{judged_places}");
+        assert!(
+            worst.0 == 0,
+            "a tag half under a palm taken for bare table: {} Bare in a row, {}",
             worst.0,
             worst.1
         );
