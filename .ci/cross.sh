@@ -41,9 +41,10 @@ echo "== smoke test: the aarch64 daemon under qemu"
 qemu-aarch64 -L /usr/aarch64-linux-gnu "$OUT" --version
 
 echo "== tracker and wire tests under qemu"
-# The two judges of covered and removed places over six lightings and three tables render
-# hundreds of frames each: under emulation either takes longer than the rest together, and
-# both run natively in the workspace tests. Everything else runs here.
+# The three judges of covered and removed places over six lightings and three tables render
+# hundreds of frames each: under emulation any takes longer than the rest together, and all
+# run natively in the workspace tests. Everything else runs here.
 cargo test --target "$TARGET" -p trax-tracker -p trax-wire -- \
     --skip covered_and_removed_places_are_told_apart_in_every_lighting \
-    --skip a_plain_cover_of_the_tables_brightness_is_not_taken_for_bare_table
+    --skip a_plain_cover_of_the_tables_brightness_is_not_taken_for_bare_table \
+    --skip a_tag_half_under_a_palm_among_edge_to_edge_cards_is_not_taken_for_bare_table
