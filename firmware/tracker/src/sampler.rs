@@ -191,8 +191,9 @@ impl<'v, 'a> TagSampler<'v, 'a> {
     /// paper alike, so under any light the pairs lie on one line ink = a + b paper (a the
     /// camera's black level and toe); a cover over the band or the quiet zone pulls its
     /// pairs off that line. Returns the worst distance of a pair from the line fitted
-    /// through all of them, over that pair's own paper - ink difference, and the smallest
-    /// such difference (raw grey levels).
+    /// through all but the two farthest from a first fit (those are left out of the worst
+    /// too), over that pair's own paper - ink difference; and the smallest such difference
+    /// over all 16 pairs (raw grey levels).
     pub fn border_pairs(&self) -> (f32, f32) {
         let mut pairs = [[0.0f32; 2]; 16];
         for (k, side) in pairs.chunks_exact_mut(BAND_POS.len()).enumerate() {
