@@ -307,17 +307,8 @@ impl Surround {
             self.area_n = 0;
         }
         self.missed_n = self.missed_n.saturating_add(1);
-        let w = 1.0 / (self.missed_n.min(AVERAGE_FRAMES) as f32);
-        for (a, b) in self.average.iter_mut().zip(ring.iter()) {
-            *a = if self.missed_n == 1 {
-                *b
-            } else {
-                *a + (b - *a) * w
-            };
-        }
-        // Noise left in the average: the residual over the root of the frames averaged
-        // (an exponential mean of weight w averages about (2 - w) / w frames).
-        let averaged = ((2.0 - w) / w).min(self.missed_n as f32);
+        let averaged = blend(&mut self.average, &ring, self.missed_n);
+        // Noise left in the average: the residual over the root of the frames averaged.
         let noise = self.residual / libm::sqrtf(averaged);
         let threshold = (MATCH_NOISE * noise).max(MATCH_FLOOR);
         let d = mean_abs_diff(&self.average, &self.ring);
@@ -342,20 +333,15 @@ impl Surround {
         // The quad's grid is averaged over the missed frames like the rings: a tag that is
         // there but unreadable (half under a hand) keeps its ink-and-paper spread while the
         // sensor noise, a large part of the level on a dark table in dim light, averages out.
-        self.area_n = self.area_n.saturating_add(1);
-        let wa = 1.0 / (self.area_n.min(AVERAGE_FRAMES) as f32);
-        for (a, v) in self.area_average.iter_mut().zip(area.iter_mut()) {
+        for v in area.iter_mut() {
             *v /= level;
-            *a = if self.area_n == 1 {
-                *v
-            } else {
-                *a + (*v - *a) * wa
-            };
         }
+        self.area_n = self.area_n.saturating_add(1);
+        let area_noise =
+            self.residual / libm::sqrtf(blend(&mut self.area_average, &area, self.area_n));
         let area = self.area_average;
         let area_level = median(&area);
         let area_spread = spread(&area);
-        let area_noise = self.residual / libm::sqrtf(((2.0 - wa) / wa).min(self.area_n as f32));
         let area_max = (2.0 * self.spread)
             .max(AREA_NOISE * area_noise)
             .max(AREA_SPREAD_FLOOR);
@@ -478,23 +464,35 @@ fn median<const N: usize>(v: &[f32; N]) -> f32 {
 
 /// 90th minus 10th percentile.
 fn spread<const N: usize>(v: &[f32; N]) -> f32 {
-    let mut s = *v;
-    let hi = kth(&mut s, N * 9 / 10);
-    // The selection left every element below the 90th percentile in front of it.
-    let (below, _) = s.split_at_mut(N * 9 / 10);
-    let lo = *below.select_nth_unstable_by(N / 10, f32::total_cmp).1;
-    hi - lo
+    between(v, N / 10, N * 9 / 10)
 }
 
 /// The table's own spread on the rings: 1.9 times their interquartile range, which is
 /// the 90th - 10th percentile spread of noise or an even texture but leaves out a
 /// neighbouring card that the rings cross (tracks are laid edge to edge).
 fn table_spread<const N: usize>(v: &[f32; N]) -> f32 {
+    1.9 * between(v, N / 4, N * 3 / 4)
+}
+
+/// The `hi`th smallest of `v` minus the `lo`th (`lo < hi < N`).
+fn between<const N: usize>(v: &[f32; N], lo: usize, hi: usize) -> f32 {
     let mut s = *v;
-    let hi = kth(&mut s, N * 3 / 4);
-    let (below, _) = s.split_at_mut(N * 3 / 4);
-    let lo = *below.select_nth_unstable_by(N / 4, f32::total_cmp).1;
-    1.9 * (hi - lo)
+    let top = kth(&mut s, hi);
+    // The selection left every element below the `hi`th in front of it.
+    let (below, _) = s.split_at_mut(hi);
+    top - *below.select_nth_unstable_by(lo, f32::total_cmp).1
+}
+
+/// Blends `frame` into `average` as the `n`th frame (from 1) since it restarted: a running
+/// mean over the first [`AVERAGE_FRAMES`], an exponential one after, so that a cover that
+/// left is forgotten within a few frames. Returns about how many frames the average holds
+/// (an exponential mean of weight w averages about (2 - w) / w frames).
+fn blend<const N: usize>(average: &mut [f32; N], frame: &[f32; N], n: u16) -> f32 {
+    let w = 1.0 / (n.clamp(1, AVERAGE_FRAMES) as f32);
+    for (a, b) in average.iter_mut().zip(frame.iter()) {
+        *a = if n <= 1 { *b } else { *a + (b - *a) * w };
+    }
+    ((2.0 - w) / w).min(n as f32)
 }
 
 fn mean_abs_diff<const N: usize>(a: &[f32; N], b: &[f32; N]) -> f32 {

@@ -7,16 +7,16 @@ mod common;
 
 use common::eval::{model, scene, seed, Scenes, TUNE};
 use trax_sim::{Renderer, Scenario, Scene};
-use trax_tracker::{Detector, GrayView, Limits, Params};
+use trax_tracker::detector::FrameStats;
+use trax_tracker::{Detection, Detector, GrayView, Limits, Params};
 
 const W: usize = 640;
 const H: usize = 480;
 
-#[test]
-fn a_tag_whose_quiet_zone_joined_the_shaded_table_is_found_in_a_window() {
-    // Tuning frame 25 of the hard shadow edge: tag 2 at (427, 427) straddles the edge and
-    // has no closed border in the frame's threshold.
-    let s = seed(TUNE, Scenario::HalfShadow, 25);
+/// Tuning frame `frame` of the hard shadow edge, rendered and detected with the nominal lens:
+/// the truth, the detections and the frame's stats.
+fn half_shadow_frame(frame: u64) -> (trax_sim::FrameTruth, Vec<Detection>, FrameStats) {
+    let s = seed(TUNE, Scenario::HalfShadow, frame);
     let (scene, nominal) = scene(Scenes::Randomised, Scenario::HalfShadow, s);
     let mut r = Renderer::new(W, H).expect("renderer");
     let truth = r.render(&scene, s).expect("render");
@@ -24,7 +24,14 @@ fn a_tag_whose_quiet_zone_joined_the_shaded_table_is_found_in_a_window() {
     let mut det = Detector::boxed(W, H, Params::default(), Limits::default()).expect("storage");
     det.set_lens(Some(model(&nominal)));
     let found = det.detect(&view).expect("detect").to_vec();
-    let stats = *det.stats();
+    (truth, found, *det.stats())
+}
+
+#[test]
+fn a_tag_whose_quiet_zone_joined_the_shaded_table_is_found_in_a_window() {
+    // Tuning frame 25 of the hard shadow edge: tag 2 at (427, 427) straddles the edge and
+    // has no closed border in the frame's threshold.
+    let (truth, found, stats) = half_shadow_frame(25);
     assert!(stats.windows >= 1 && stats.rescued >= 1, "{stats:?}");
     let first_pass = found.len() - stats.rescued as usize;
     let t = truth
@@ -75,14 +82,7 @@ fn tags_across_a_shadow_edge_are_read_pair_by_pair() {
         (82, 11, [349.0, 241.0]),
         (92, 6, [285.0, 337.0]),
     ] {
-        let s = seed(TUNE, Scenario::HalfShadow, frame);
-        let (scene, nominal) = scene(Scenes::Randomised, Scenario::HalfShadow, s);
-        let mut r = Renderer::new(W, H).expect("renderer");
-        let truth = r.render(&scene, s).expect("render");
-        let view = GrayView::grey(r.pixels(), W, H).expect("view");
-        let mut det = Detector::boxed(W, H, Params::default(), Limits::default()).expect("storage");
-        det.set_lens(Some(model(&nominal)));
-        let found = det.detect(&view).expect("detect").to_vec();
+        let (truth, found, _) = half_shadow_frame(frame);
         let centre = |c: &[[f64; 2]; 4]| {
             let s = c.iter().fold([0.0; 2], |a, c| [a[0] + c[0], a[1] + c[1]]);
             [s[0] / 4.0, s[1] / 4.0]
