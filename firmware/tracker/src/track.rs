@@ -8,8 +8,9 @@
 //!   ([`crate::cover::Surround`]); when the tag is missed, its place is judged in the
 //!   frame: bare table for `removed_frames` frames in a row drops the track, anything else
 //!   (a hand, an arm, a cup, the tag unreadable) keeps it, up to `occluded_max_frames`.
-//!   A track that could not learn its surround (it never rested, or no frame was given)
-//!   keeps the plain time limit of `occluded_frames`. A track keeps its number through a
+//!   A track that could not learn its surround keeps a plain time limit: [`HANDLED_FRAMES`]
+//!   when the tag vanished while sliding on the table (the hand that slid it rests on it),
+//!   `occluded_frames` otherwise (it was carried, or no frame was given). A track keeps its number through a
 //!   cover, and a tag moved a little under the cover comes back as the same track (the
 //!   gate of a missed track is twice as wide).
 //! - Only 13 codes exist but a game set has 16 tags: one ID may be at several places.
@@ -63,6 +64,12 @@ pub const WINDOW: RangeInclusive<usize> = 1..=MAX_WINDOW;
 /// learns the table around it: a tag still being put down is not learnt with the hand.
 pub const SETTLE_FRAMES: u16 = 4;
 
+/// Frames a tag that vanished while a hand slid it on the table (before it lay still at its
+/// new place for [`SETTLE_FRAMES`], so with no surround learnt there) stays reported as
+/// occluded: the hand most likely rests on it. 10 s at 30 fps, the longest rest the thesis's
+/// players asked for; `occluded_max_frames` caps it.
+pub const HANDLED_FRAMES: u16 = 300;
+
 /// Tracking parameters; see each field for unit, typical value and effect.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct TrackParams {
@@ -74,7 +81,8 @@ pub struct TrackParams {
     pub confirm_frames: u8,
     /// Frames a vanished tag whose place cannot be judged (no surround learnt, no frame
     /// given, or the place leaves the image) stays reported as occluded before it is dropped
-    /// (default 30, one second at 30 fps; the thesis used 5).
+    /// (default 30, one second at 30 fps; the thesis used 5); a tag that vanished while
+    /// sliding on the table is held for [`HANDLED_FRAMES`] instead.
     pub occluded_frames: u16,
     /// Frames a vanished tag whose place shows a cover stays reported as occluded
     /// (default 1800, one minute at 30 fps; at least 300 keeps the 10 s a hand may rest).
@@ -250,6 +258,18 @@ impl Track {
         };
         t.restart(obs);
         t
+    }
+
+    /// Missed frames whose place cannot be judged that the track is held for: a tag that
+    /// vanished while sliding on the table (never still where it went, not lifted, no
+    /// surround learnt there) went under the hand that moved it, and is held like a covered
+    /// one for [`HANDLED_FRAMES`]; any other for `occluded_frames`.
+    fn unjudged_hold(&self, params: &TrackParams) -> u16 {
+        if !self.surround.is_valid() && self.still < SETTLE_FRAMES && !self.last.lifted {
+            HANDLED_FRAMES.min(params.occluded_max_frames)
+        } else {
+            params.occluded_frames
+        }
     }
 
     fn side(c: &[[f32; 2]; 4]) -> f32 {
@@ -668,11 +688,13 @@ impl<'a> Tracker<'a> {
                 removed += 1;
                 return false;
             }
-            t.unknown_run <= params.occluded_frames && t.missed <= params.occluded_max_frames
+            t.unknown_run <= t.unjudged_hold(&params) && t.missed <= params.occluded_max_frames
         });
         self.removed += removed;
         // Unmatched observations start tentative tracks, unless they duplicate a track of
-        // the same ID that this frame already updated.
+        // the same ID that this frame already updated: the same tag seen twice, so within
+        // half a side of it (two tags of one ID laid edge to edge are a side apart, which
+        // can be less than the gate when the camera is far).
         for (oi, obs) in observations.iter().enumerate() {
             if self.assignment[oi].is_some() {
                 continue;
@@ -682,7 +704,7 @@ impl<'a> Tracker<'a> {
                 let tc = crate::quad::centre(&t.last.corners);
                 t.matched
                     && t.id == obs.id
-                    && libm::hypotf(c[0] - tc[0], c[1] - tc[1]) < self.gate(t)
+                    && libm::hypotf(c[0] - tc[0], c[1] - tc[1]) < 0.5 * Track::side(&t.last.corners)
             });
             if duplicate {
                 continue;
@@ -714,7 +736,7 @@ impl<'a> Tracker<'a> {
             let hold = if t.surround.is_valid() {
                 params.occluded_max_frames
             } else {
-                params.occluded_frames
+                t.unjudged_hold(&params)
             };
             let fade = 1.0 - t.missed as f32 / (hold as f32 + 1.0);
             // At most one report per track: the lists hold as many.

@@ -257,6 +257,42 @@ fn one_id_at_two_places_gives_two_tracks_and_duplicates_do_not() {
     );
 }
 
+/// Black-box game 152 (dim, camera at 830 mm): a second tag of one ID laid edge to edge
+/// with the first, 1.07 sides apart, lay within the first's 40 px gate and was taken for a
+/// duplicate detection of it, so it was never reported.
+#[test]
+fn two_tags_of_one_id_laid_edge_to_edge_far_from_the_camera_are_two_tracks() {
+    let w = World::new();
+    // 30 px tags (a 50 mm tag seen from about 900 mm), centres 32 px apart: inside the gate.
+    let square = |cx: f32, cy: f32| {
+        [[-15.0, -15.0], [15.0, -15.0], [15.0, 15.0], [-15.0, 15.0]]
+            .map(|d: [f32; 2]| [cx + d[0], cy + d[1]])
+    };
+    let mut tr = Tracker::boxed(TrackParams::default(), 32).expect("tracker storage");
+    for _ in 0..6 {
+        let a = w.observe(6, square(300.0, 200.0));
+        let b = w.observe(6, square(332.0, 200.0));
+        // A second detection of the first tag 3 px off stays a duplicate.
+        let mut dup = a;
+        for c in dup.corners.iter_mut() {
+            c[0] += 3.0;
+        }
+        tr.update(&[a, b, dup]);
+    }
+    let r = tr.reports();
+    assert_eq!(r.len(), 2, "{r:?}");
+    assert_ne!(r[0].track, r[1].track);
+    let mut xs: Vec<f32> = r
+        .iter()
+        .map(|t| t.corners.iter().map(|c| c[0]).sum::<f32>() / 4.0)
+        .collect();
+    xs.sort_by(f32::total_cmp);
+    assert!(
+        (xs[0] - 300.0).abs() < 1.0 && (xs[1] - 332.0).abs() < 1.0,
+        "{xs:?}"
+    );
+}
+
 #[test]
 fn resting_tag_jitter_is_below_a_tenth_of_a_mm_and_005_deg() {
     let w = World::new();
@@ -586,6 +622,44 @@ mod covered {
         eprintln!("hand over a tag for 330 frames: occluded in {occluded}, worst {worst_mm:.2} mm");
         assert_eq!(occluded, 330, "a hidden tag is reported Occluded");
         assert!(worst_mm < 1.0, "{worst_mm} mm");
+        rig.scene.hands.clear();
+        rig.changed();
+        let tags = rig.run(3);
+        assert_eq!(rig.track_of(&tags, i), number, "the track number changed");
+    }
+
+    /// Black-box game 108 (gradient): a tag slid into place with a hand that then rested on
+    /// it before the tag lay still there learnt no surround at its new place, so its place
+    /// could not be judged and the plain 1 s limit dropped it under the resting hand.
+    #[test]
+    fn tag_slid_into_place_and_covered_at_once_stays_while_the_hand_rests() {
+        let mut rig = Rig::new(Scene::board_default(Scenario::Indirect));
+        let i = top_row_tag(&rig.scene);
+        let tags = rig.run(30);
+        let number = rig.track_of(&tags, i);
+        // Slid 40 mm away from the board in five frames, seen in every one of them.
+        for _ in 0..5 {
+            rig.scene.tags[i].y_mm += 8.0;
+            rig.changed();
+            rig.step();
+        }
+        let place = to_board(rig.scene.tags[i].x_mm, rig.scene.tags[i].y_mm);
+        let h = hand_over(&rig.scene, i);
+        rig.scene.hands.push(h);
+        rig.changed();
+        let mut worst_mm = 0.0f64;
+        for f in 0..150 {
+            let tags = rig.step();
+            assert_eq!(rig.truth.tags[i].visible, 0.0, "the hand must hide the tag");
+            let r = tags
+                .iter()
+                .find(|r| r.track == number)
+                .unwrap_or_else(|| panic!("frame {f} of a 5 s rest: track {number} lost"));
+            assert_eq!(r.state, TrackState::Occluded);
+            worst_mm = worst_mm.max(dist(r.planar.expect("planar"), place));
+        }
+        eprintln!("slid and covered at once: held 150 frames, worst {worst_mm:.2} mm off");
+        assert!(worst_mm < 5.0, "{worst_mm} mm");
         rig.scene.hands.clear();
         rig.changed();
         let tags = rig.run(3);
