@@ -75,3 +75,38 @@ fn deliberate_wrong_turn_in_gradient_light_is_a_player_ending_wrong_orientation(
     );
     assert!(g.pieces_crossed >= 2 && g.score > 0, "{g:?}");
 }
+
+/// Black-box game 182 (dim, camera 600 mm up): the player laid the next track past the
+/// lower edge of the camera's view, half of it outside the image, and the judge took the
+/// box's not reading it for the program's fault. A track no camera can see is out of reach.
+#[test]
+fn a_track_laid_past_the_edge_of_the_cameras_view_is_out_of_reach() {
+    use trax_sim::render::Renderer;
+    use trax_sim::scene::Scene;
+    use trax_tests::blackbox::judge::in_camera_view;
+    let mut scene = Scene::board_default(Scenario::Indirect);
+    let (w, h) = (scene.camera.width, scene.camera.height);
+    let mut renderer = Renderer::new(w, h).expect("renderer");
+    let i = 3;
+    let (mut inside, mut outside) = (0, 0);
+    for step in 0..40 {
+        scene.tags[i].y_mm = -10.0 * step as f64;
+        let truth = renderer.render(&scene, 1).expect("render");
+        // The truth: every corner of the outer square projects inside the image.
+        let seen = truth.tags[i].corners.iter().all(|c| {
+            c[0] >= 1.0 && c[1] >= 1.0 && c[0] <= w as f64 - 2.0 && c[1] <= h as f64 - 2.0
+        });
+        assert_eq!(
+            in_camera_view(&scene, i),
+            seen,
+            "tag at y {} mm",
+            scene.tags[i].y_mm
+        );
+        if seen {
+            inside += 1;
+        } else {
+            outside += 1;
+        }
+    }
+    assert!(inside > 5 && outside > 5, "{inside} in view, {outside} out");
+}

@@ -26,6 +26,11 @@ fn main() {
     let mut det = Detector::boxed(w, h, params, Limits::default()).expect("tracker storage");
     let n = det.detect(&view).expect("detect").len();
     println!("{n} tags");
+    let st = det.stats();
+    println!(
+        "noise {} edge range {} smoothed {} windows {} rescued {} skipped {}",
+        st.noise, st.edge_range, st.smoothed, st.windows, st.rescued, st.windows_skipped
+    );
     if let Ok(out) = std::env::var("WHY_BINARY") {
         let b = det.binary();
         let px: Vec<u8> = (0..h)

@@ -3,7 +3,8 @@
 //! The thesis sorted its 73 endings into three kinds, and the harness can do it exactly
 //! because it knows where every tag really is and what the player did:
 //! - [`Class::Player`]: no track in time, a track wrongly turned or misplaced, the next
-//!   track out of reach (off the board or blocked by the route itself);
+//!   track out of reach (off the board, past the edge of the camera's view, or blocked by
+//!   the route itself);
 //! - [`Class::Program`]: a failed transfer between two static, properly placed tracks, a
 //!   tag mistaken for another, a covered (or carried and set down) track lost;
 //! - [`Class::Grey`]: a tag that matters was in motion, held up or hidden from the camera
@@ -195,6 +196,11 @@ fn track_ahead(ev: &Evidence<'_>) -> Verdict {
     if blocking {
         return Verdict::new(Class::Player, "out of reach");
     }
+    // Laid where the camera cannot see all of it (past the edge of its view, which can lie
+    // inside the board when the camera is low): no box could read it.
+    if !in_camera_view(ev.scene, idx) {
+        return Verdict::new(Class::Player, "out of reach");
+    }
     if gap <= PLACED_MM && angle <= PLACED_DEG {
         if covered(ev.scene, idx) {
             return if s.settled(idx) {
@@ -219,6 +225,23 @@ fn track_ahead(ev: &Evidence<'_>) -> Verdict {
         return Verdict::new(Class::Player, "wrong orientation");
     }
     Verdict::new(Class::Player, "misplaced")
+}
+
+/// Whether the camera sees the whole outer square of scene tag `idx`, with a pixel to spare
+/// on every side (its corners project inside the image).
+pub fn in_camera_view(scene: &Scene, idx: usize) -> bool {
+    let Some(t) = scene.tags.get(idx) else {
+        return false;
+    };
+    let h = t.size_mm / 2.0;
+    let (w, ht) = (scene.camera.width as f64, scene.camera.height as f64);
+    [(-h, -h), (h, -h), (h, h), (-h, h)].iter().all(|&(u, v)| {
+        let p = scene.placement.to_camera(t.to_world([u, v, 0.0]));
+        scene
+            .camera
+            .project(p)
+            .is_some_and(|[x, y]| x >= 1.0 && y >= 1.0 && x <= w - 2.0 && y <= ht - 2.0)
+    })
 }
 
 /// The required connector where it really is: the train's piece's connector nearest the
