@@ -230,6 +230,14 @@ fn a_tag_resting_where_an_occluded_one_lay_replaces_it_and_one_slid_across_does_
     assert!(tr.removed() >= 1);
 }
 
+/// `obs` detected again `dx` pixels to the right: a duplicate detection of the same tag.
+fn shifted(mut obs: Observation, dx: f32) -> Observation {
+    for c in obs.corners.iter_mut() {
+        c[0] += dx;
+    }
+    obs
+}
+
 #[test]
 fn one_id_at_two_places_gives_two_tracks_and_duplicates_do_not() {
     let w = World::new();
@@ -240,11 +248,7 @@ fn one_id_at_two_places_gives_two_tracks_and_duplicates_do_not() {
         let a = w.observe(9, w.corners(60.0 + dx, 60.0, 0.0, &mut rng, 0.1));
         let b = w.observe(9, w.corners(330.0 - dx, 220.0, 90.0, &mut rng, 0.1));
         // A duplicate detection of the first tag a few pixels off (e.g. a reflection).
-        let mut dup = a;
-        for c in dup.corners.iter_mut() {
-            c[0] += 6.0;
-        }
-        tr.update(&[b, dup, a]);
+        tr.update(&[b, shifted(a, 6.0), a]);
     }
     let r = tr.reports();
     assert_eq!(r.len(), 2, "{r:?}");
@@ -273,11 +277,7 @@ fn two_tags_of_one_id_laid_edge_to_edge_far_from_the_camera_are_two_tracks() {
         let a = w.observe(6, square(300.0, 200.0));
         let b = w.observe(6, square(332.0, 200.0));
         // A second detection of the first tag 3 px off stays a duplicate.
-        let mut dup = a;
-        for c in dup.corners.iter_mut() {
-            c[0] += 3.0;
-        }
-        tr.update(&[a, b, dup]);
+        tr.update(&[a, b, shifted(a, 3.0)]);
     }
     let r = tr.reports();
     assert_eq!(r.len(), 2, "{r:?}");
