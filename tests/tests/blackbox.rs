@@ -110,3 +110,78 @@ fn a_track_laid_past_the_edge_of_the_cameras_view_is_out_of_reach() {
     }
     assert!(inside > 5 && outside > 5, "{inside} in view, {outside} out");
 }
+
+#[test]
+fn a_track_with_a_corner_under_a_forearm_is_hidden_not_missed() {
+    use trax_sim::render::Renderer;
+    use trax_sim::scene::{Hand, Scene};
+    use trax_tests::blackbox::script::{covered, outline_hidden};
+    use trax_tracker::{Detector, GrayView, Limits, Params};
+    let mut scene = Scene::board_default(Scenario::Indirect);
+    let (w, h) = (scene.camera.width, scene.camera.height);
+    let mut renderer = Renderer::new(w, h).expect("renderer");
+    let mut det = Detector::boxed(w, h, Params::default(), Limits::default()).expect("storage");
+    // (hidden by the rule, read by the box, visible by the old rule: centre or 2 corners).
+    let mut seen = Vec::new();
+    for i in 3..8 {
+        let t = scene.tags[i];
+        let half = t.size_mm / 2.0;
+        let corners = [(-half, -half), (half, -half), (half, half), (-half, half)];
+        let corner = t.to_world([-half, -half, 0.0]);
+        let (dx, dy) = (corner[0] - t.x_mm, corner[1] - t.y_mm);
+        let n = (dx * dx + dy * dy).sqrt();
+        let (ux, uy) = (dx / n, dy / n);
+        // A forearm coming in along the tag's diagonal towards its first corner, 2 mm a step,
+        // until the hand is over the tag's centre.
+        for step in 0..40 {
+            let dist = 140.0 - 2.0 * step as f64;
+            let mut hand = Hand::new(corner[0] + ux * dist, corner[1] + uy * dist, 0.0);
+            hand.angle_deg = (-uy).atan2(-ux).to_degrees();
+            scene.hands = vec![hand];
+            let (centre, points) = outline_hidden(&scene, i).expect("tag");
+            if points == 0 && !centre {
+                continue;
+            }
+            if centre {
+                break;
+            }
+            let truth = renderer.render(&scene, 5).expect("render");
+            let view = GrayView::grey(renderer.pixels(), w, h).expect("view");
+            let tt = &truth.tags[i];
+            let read = det.detect(&view).expect("detect").iter().any(|d| {
+                d.id == tt.id
+                    && (0..4).all(|c| {
+                        let dx = d.corners[c][0] as f64 - tt.corners[c][0];
+                        let dy = d.corners[c][1] as f64 - tt.corners[c][1];
+                        dx * dx + dy * dy < 9.0
+                    })
+            });
+            let old_corners = corners
+                .iter()
+                .filter(|(x, y)| {
+                    let p = t.to_world([*x, *y, 0.0]);
+                    hand.sdf(p[0], p[1]) < 0.0
+                })
+                .count();
+            let old_visible = hand.sdf(t.x_mm, t.y_mm) >= 0.0 && old_corners < 2;
+            seen.push((covered(&scene, i), read, old_visible));
+        }
+    }
+    let count = |f: &dyn Fn(&(bool, bool, bool)) -> bool| seen.iter().filter(|s| f(s)).count();
+    let hidden = count(&|s| s.0);
+    let hidden_read = count(&|s| s.0 && s.1);
+    let touched = count(&|s| !s.0);
+    let touched_read = count(&|s| !s.0 && s.1);
+    let missed_old_visible = count(&|s| !s.1 && s.2);
+    println!(
+        "{} places: hidden {hidden} (read {hidden_read}), tip touched {touched} (read \
+         {touched_read}), unread but visible by the old rule {missed_old_visible}",
+        seen.len()
+    );
+    // Hidden by the rule: the box can rarely read the tag there.
+    assert!(hidden >= 40 && hidden_read * 6 <= hidden, "{seen:?}");
+    // Only a corner's tip under the hand: not hidden, and the box reads most of them.
+    assert!(touched >= 5 && touched_read * 3 >= touched * 2, "{seen:?}");
+    // The old rule blamed the box for tags it could not see.
+    assert!(missed_old_visible >= 40, "{seen:?}");
+}

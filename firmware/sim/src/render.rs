@@ -801,16 +801,7 @@ fn visible_fraction(scene: &Scene, t: &TagPlacement) -> f64 {
             if !in_image {
                 continue;
             }
-            let covered_by_hand = scene.hands.iter().any(|hand| {
-                let z = hand.height_mm;
-                if !(p[2] < z && z < c[2]) {
-                    return false;
-                }
-                let s = (z - c[2]) / (p[2] - c[2]);
-                let x = c[0] + s * (p[0] - c[0]);
-                let y = c[1] + s * (p[1] - c[1]);
-                hand.sdf(x, y) < 0.0
-            });
+            let covered_by_hand = scene.hand_hides(p);
             let covered_by_tag = scene.tags.iter().any(|o| {
                 if std::ptr::eq(o, t) {
                     return false;

@@ -662,6 +662,20 @@ impl Scene {
         Ok(scene)
     }
 
+    /// Whether a hand lies between the camera's optical centre and table-frame point `p`
+    /// (mm), so that the camera sees the hand there and not `p`.
+    pub fn hand_hides(&self, p: [f64; 3]) -> bool {
+        let c = self.placement.center();
+        self.hands.iter().any(|hand| {
+            let z = hand.height_mm;
+            if !(p[2] < z && z < c[2]) {
+                return false;
+            }
+            let s = (z - c[2]) / (p[2] - c[2]);
+            hand.sdf(c[0] + s * (p[0] - c[0]), c[1] + s * (p[1] - c[1])) < 0.0
+        })
+    }
+
     /// The game set as the box sees it at 640x480: board tags 0, 1, 2 at the upper-left,
     /// upper-right and lower-right corners of a 420 x 300 mm play area centred on the table
     /// origin, the start tag 3 near the lower-left corner, and 12 track tags (IDs 4..=12,

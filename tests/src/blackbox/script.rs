@@ -853,23 +853,39 @@ fn in_game(state: &GameState) -> bool {
     matches!(state.phase, Phase::Station { .. } | Phase::Running)
 }
 
-/// Whether a hand covers scene tag `idx`: its centre or two of its corners under a hand.
+/// Whether the camera sees a hand over scene tag `idx`: over its centre, or over at least
+/// [`HIDDEN_POINTS`] points of its printed square's outline (a corner and a few mm of a
+/// side). A square-tag detector needs the whole outline, so such a tag is hidden from any
+/// box; with only the very tip of a corner under a hand the box still reads most tags.
 pub fn covered(scene: &Scene, idx: usize) -> bool {
-    let Some(t) = scene.tags.get(idx) else {
-        return false;
-    };
-    let h = t.size_mm / 2.0;
-    scene.hands.iter().any(|hand| {
-        let corners = [(-h, -h), (h, -h), (h, h), (-h, h)]
-            .iter()
-            .filter(|(x, y)| {
-                let w = t.to_world([*x, *y, 0.0]);
-                hand.sdf(w[0], w[1]) < 0.0
-            })
-            .count();
-        hand.sdf(t.x_mm, t.y_mm) < 0.0 || corners >= 2
-    })
+    outline_hidden(scene, idx).is_some_and(|(centre, points)| centre || points >= HIDDEN_POINTS)
 }
+
+/// Hidden points of the [`OUTLINE_POINTS`] on a tag's outline that make it [`covered`].
+pub const HIDDEN_POINTS: usize = 2;
+
+/// How much of scene tag `idx` the camera sees under a hand: whether its centre is hidden,
+/// and how many of the [`OUTLINE_POINTS`] points of its outline are; `None` if no such tag.
+pub fn outline_hidden(scene: &Scene, idx: usize) -> Option<(bool, usize)> {
+    let t = scene.tags.get(idx)?;
+    let h = t.size_mm / 2.0;
+    let corners = [(-h, -h), (h, -h), (h, h), (-h, h)];
+    let hidden = |x: f64, y: f64| scene.hand_hides(t.to_world([x, y, 0.0]));
+    let points = (0..OUTLINE_POINTS)
+        .filter(|k| {
+            let (side, step) = (k / OUTLINE_STEPS, k % OUTLINE_STEPS);
+            let (a, b) = (corners[side], corners[(side + 1) % 4]);
+            let f = step as f64 / OUTLINE_STEPS as f64;
+            hidden(a.0 + (b.0 - a.0) * f, a.1 + (b.1 - a.1) * f)
+        })
+        .count();
+    Some((hidden(0.0, 0.0), points))
+}
+
+/// Points tested along each side of a tag's outline, from its first corner.
+const OUTLINE_STEPS: usize = 8;
+/// Points tested on a tag's whole outline by [`outline_hidden`].
+pub const OUTLINE_POINTS: usize = 4 * OUTLINE_STEPS;
 
 fn wrap(a: f64) -> f64 {
     (a + 180.0).rem_euclid(360.0) - 180.0
