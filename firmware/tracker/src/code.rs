@@ -45,11 +45,12 @@ pub fn find_slot(s: &TagSampler) -> Option<Slot> {
 
 /// [`find_slot`], and where it sees two candidates (on a small, foreshortened or blurred tag
 /// a paper cell beside a thin border brightens the slot line of another side) the code
-/// settles it: the best side if it scores at least 0.45, the runner-up less than 0.7 of it
-/// and no other side more than 0.25, and read from the best side the cells are exactly a
-/// code with every cell clear of the midpoint, read from the runner-up no code even with
-/// one bit corrected (so a code that reads the same from both sides is never oriented this
-/// way). The scores are sampled once for both.
+/// settles it: the best side must score at least [`BY_CODE_MIN`], read from it the cells
+/// must be exactly a code with every cell at least [`BY_CODE_MARGIN`] from the midpoint, and
+/// read from each other side they must be no code even with one bit corrected, or the same
+/// code (codes 4, 7, 8, 10, 11 and 12 read alike turned) from a side that scores at least
+/// [`SYMMETRIC_MARGIN`] less. Since a codeword and any turn of another differ in 3 bits, a
+/// wrong side then needs three misread cells. The scores are sampled once for both.
 pub fn find_slot_or_code(s: &TagSampler) -> Option<Slot> {
     let scores = slot_scores(s);
     decide(&scores).or_else(|| by_code(s, &scores.0))
@@ -70,16 +71,22 @@ fn decide((global, local, local_ok): &([f32; 4], [f32; 4], bool)) -> Option<Slot
 fn by_code(s: &TagSampler, global: &[f32; 4]) -> Option<Slot> {
     let mut order = [0usize, 1, 2, 3];
     order.sort_unstable_by(|&a, &b| global[b].total_cmp(&global[a]));
-    let (best, second, third) = (global[order[0]], global[order[1]], global[order[2]]);
-    if best < 0.45 || second >= 0.7 * best || third > 0.25 {
+    let (best, second) = (global[order[0]], global[order[1]]);
+    if best < BY_CODE_MIN {
         return None;
     }
     let w = read_word(s, order[0]);
-    if w.min_margin < 0.2 || lookup(w.bits, 0).is_none() {
+    if w.min_margin < BY_CODE_MARGIN {
         return None;
     }
-    if lookup(read_word(s, order[1]).bits, MAX_CORRECTABLE).is_some() {
-        return None;
+    let id = lookup(w.bits, 0)?.id;
+    for &k in &order[1..] {
+        match lookup(read_word(s, k).bits, MAX_CORRECTABLE) {
+            None => {}
+            // A code that reads the same turned: only the slot tells the two sides apart.
+            Some(m) if m.id == id && best - global[k] >= SYMMETRIC_MARGIN => {}
+            Some(_) => return None,
+        }
     }
     Some(Slot {
         side: order[0],
@@ -87,6 +94,18 @@ fn by_code(s: &TagSampler, global: &[f32; 4]) -> Option<Slot> {
         runner_up: second,
     })
 }
+
+/// How far from the ink/paper midpoint every cell must read for [`find_slot_or_code`] to let
+/// the code settle the slot (tuned on 288 tuning frames a scenario: 0.2 -> 0.1 found 51
+/// more tags, none rotated).
+pub const BY_CODE_MARGIN: f32 = 0.1;
+/// Smallest slot score of the side that [`find_slot_or_code`] lets the code confirm (0.3
+/// found 2 more tags than 0.4 on the tuning frames: the slot must still be seen).
+pub const BY_CODE_MIN: f32 = 0.4;
+/// How far the slot side's score must stand above a side from which the code reads the
+/// same: the cells beside both slot lines are then alike, and so is the paper they spill
+/// into them (0.2 found 1 more tag on the tuning frames than 0.25).
+pub const SYMMETRIC_MARGIN: f32 = 0.25;
 
 /// The slot scores of the four sides, judged against the tag's level planes and against the
 /// slot's neighbours, and whether the neighbours are clear enough to judge by
@@ -224,5 +243,19 @@ mod tests {
         assert_eq!(DICTIONARY_LEN, 13);
         assert_eq!(FAMILY, "trax9");
         assert_eq!(lookup(CODES[7] ^ 1, 1).map(|m| m.id), Some(7));
+    }
+
+    #[test]
+    fn the_codes_that_read_alike_turned_are_the_ones_the_slot_rule_names() {
+        // `find_slot_or_code` lets only the slot tell the sides of these apart.
+        let alike: std::vec::Vec<usize> = (0..DICTIONARY_LEN)
+            .filter(|&id| {
+                let c = CODES[id];
+                [rot90(c), rot90(rot90(c)), rot90(rot90(rot90(c)))]
+                    .iter()
+                    .any(|t| lookup(*t, MAX_CORRECTABLE).is_some_and(|m| m.id as usize == id))
+            })
+            .collect();
+        assert_eq!(alike, [4, 7, 8, 10, 11, 12]);
     }
 }

@@ -177,3 +177,59 @@ fn tag_free_textured_frames_give_no_detections() {
         "{false_pos} false detections on {frames} tag-free frames"
     );
 }
+
+/// Small tags of the codes that read alike turned (4, 7, 8, 10, 11, 12), where a paper cell
+/// beside a thin border brightens the slot line of the opposite side too: their slot alone
+/// must orient them, and does, clearly enough to read most of them and never turned.
+#[test]
+fn small_tags_whose_code_reads_alike_turned_are_oriented_by_their_slot() {
+    const ALIKE: [u16; 6] = [4, 7, 8, 10, 11, 12];
+    let (w, h) = (640, 480);
+    let mut renderer = Renderer::new(w, h).unwrap();
+    let mut det =
+        Detector::boxed(w, h, Params::default(), Limits::default()).expect("tracker storage");
+    let (mut small, mut found, mut turned) = (0usize, 0usize, 0usize);
+    for k in 0..120u64 {
+        let seed = 5_100_007 + 7_919 * k;
+        let s = Scenario::ALL[k as usize % Scenario::ALL.len()];
+        let (mut scene, nominal) = common::eval::scene(Scenes::Randomised, s, seed);
+        for (i, t) in scene.tags.iter_mut().enumerate() {
+            t.id = ALIKE[i % ALIKE.len()];
+        }
+        det.set_lens(Some(common::eval::model(&nominal)));
+        let truth = renderer.render(&scene, seed).unwrap();
+        let view = GrayView::grey(renderer.pixels(), w, h).unwrap();
+        let dets = det.detect(&view).unwrap();
+        for t in &truth.tags {
+            let side = (t.corners[0][0] - t.corners[1][0]).hypot(t.corners[0][1] - t.corners[1][1]);
+            if t.visible < 0.999 || t.contrast < 10.0 || side >= 30.0 {
+                continue;
+            }
+            small += 1;
+            let c = t
+                .corners
+                .iter()
+                .fold([0.0; 2], |a, p| [a[0] + p[0] / 4.0, a[1] + p[1] / 4.0]);
+            let Some(d) = dets.iter().find(|d| {
+                let dc = d.corners.iter().fold([0.0; 2], |a, p| {
+                    [a[0] + p[0] as f64 / 4.0, a[1] + p[1] as f64 / 4.0]
+                });
+                (dc[0] - c[0]).hypot(dc[1] - c[1]) < 0.25 * side
+            }) else {
+                continue;
+            };
+            let first = (d.corners[0][0] as f64 - t.corners[0][0])
+                .hypot(d.corners[0][1] as f64 - t.corners[0][1]);
+            if d.id != t.id || first > side / 3.0 {
+                turned += 1;
+            } else {
+                found += 1;
+            }
+        }
+    }
+    let msg = format!("{small} small tags: {found} read, {turned} turned or misread");
+    println!("{msg}");
+    assert!(small >= 200, "{msg}");
+    assert_eq!(turned, 0, "{msg}");
+    assert!(found * 100 >= small * 85, "{msg}");
+}
