@@ -192,10 +192,12 @@ impl Word {
 /// Offsets of the sample points within a cell (unit square; a cell is 0.2 wide).
 const CELL_OFFSETS: [f32; 3] = [-0.05, 0.0, 0.05];
 
-/// The cells' normalised levels (0 = ink, 1 = paper), cell (r, c) at index 3r + c, read with
-/// the slot on `side`: each the mean of 9 samples over its middle half.
-pub fn cell_levels(s: &TagSampler, side: usize) -> [f32; 9] {
-    let mut out = [0.0f32; 9];
+/// Reads the cells with the slot on `side` (see [`find_slot`]).
+pub fn read_word(s: &TagSampler, side: usize) -> Word {
+    let mut bits = 0u16;
+    let mut min_margin = f32::MAX;
+    let mut second_margin = f32::MAX;
+    let mut weakest = 0u8;
     for r in 0..3 {
         for c in 0..3 {
             let (cs, ct) = (
@@ -209,34 +211,18 @@ pub fn cell_levels(s: &TagSampler, side: usize) -> [f32; 9] {
                     sum += s.level(a, b);
                 }
             }
-            out[3 * r + c] = sum / 9.0;
-        }
-    }
-    out
-}
-
-/// Reads the cells with the slot on `side` (see [`find_slot`]).
-pub fn read_word(s: &TagSampler, side: usize) -> Word {
-    word_of(&cell_levels(s, side))
-}
-
-/// The word of cell levels `v` (see [`cell_levels`]).
-pub fn word_of(v: &[f32; 9]) -> Word {
-    let mut bits = 0u16;
-    let mut min_margin = f32::MAX;
-    let mut second_margin = f32::MAX;
-    let mut weakest = 0u8;
-    for (i, &v) in v.iter().enumerate() {
-        if v < 0.5 {
-            bits |= 1 << i;
-        }
-        let margin = libm::fabsf(v - 0.5);
-        if margin < min_margin {
-            second_margin = min_margin;
-            min_margin = margin;
-            weakest = i as u8;
-        } else if margin < second_margin {
-            second_margin = margin;
+            let v = sum / 9.0;
+            if v < 0.5 {
+                bits |= 1 << (3 * r + c);
+            }
+            let margin = libm::fabsf(v - 0.5);
+            if margin < min_margin {
+                second_margin = min_margin;
+                min_margin = margin;
+                weakest = (3 * r + c) as u8;
+            } else if margin < second_margin {
+                second_margin = margin;
+            }
         }
     }
     Word {
@@ -245,37 +231,6 @@ pub fn word_of(v: &[f32; 9]) -> Word {
         weakest,
         second_margin,
     }
-}
-
-/// The code nearest the cell levels `v` in summed level distance (a cell's distance is
-/// |level - 0| to ink, |level - 1| to paper, levels clamped to 0..1), and how much nearer
-/// it is than the next code: the cells where the two codes differ (3 at least) each add
-/// 1 - 2 x their distance to the nearest, so two cells read at the midpoint still leave a
-/// third's clear reading.
-pub fn nearest_code(v: &[f32; 9]) -> (u16, f32) {
-    let (mut best, mut best_d, mut second_d) = (0u16, f32::MAX, f32::MAX);
-    for (id, &code) in CODES.iter().enumerate() {
-        let d: f32 = v
-            .iter()
-            .enumerate()
-            .map(|(i, &l)| {
-                let l = l.clamp(0.0, 1.0);
-                if code >> i & 1 == 1 {
-                    l
-                } else {
-                    1.0 - l
-                }
-            })
-            .sum();
-        if d < best_d {
-            second_d = best_d;
-            best_d = d;
-            best = id as u16;
-        } else if d < second_d {
-            second_d = d;
-        }
-    }
-    (best, second_d - best_d)
 }
 
 #[cfg(test)]
@@ -288,25 +243,6 @@ mod tests {
         assert_eq!(DICTIONARY_LEN, 13);
         assert_eq!(FAMILY, "trax9");
         assert_eq!(lookup(CODES[7] ^ 1, 1).map(|m| m.id), Some(7));
-    }
-
-    #[test]
-    fn nearest_code_reads_two_grey_cells_by_the_clear_ones() {
-        let levels = |code: u16| -> [f32; 9] {
-            core::array::from_fn(|i| if code >> i & 1 == 1 { 0.05 } else { 0.95 })
-        };
-        for (id, &code) in CODES.iter().enumerate() {
-            let mut v = levels(code);
-            let (got, gap) = nearest_code(&v);
-            assert_eq!(got as usize, id);
-            assert!(gap >= 3.0 * 0.9 - 1e-4, "code {id}: gap {gap}");
-            // Two cells at the midpoint, one just on the wrong side: the rest still decide.
-            v[0] = 0.5;
-            v[4] = if code >> 4 & 1 == 1 { 0.55 } else { 0.45 };
-            let (got, gap) = nearest_code(&v);
-            assert_eq!(got as usize, id);
-            assert!(gap > 0.0);
-        }
     }
 
     #[test]

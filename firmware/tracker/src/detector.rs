@@ -20,8 +20,7 @@ pub struct Detection {
     /// Image corners in pixels (distorted, pixel centres at integers), ordered TL, TR, BR, BL
     /// with "top" the slot side (docs/tag-spec.md).
     pub corners: [[f32; 2]; 4],
-    /// Cells that disagreed with the code: 0 or 1, or 2 where the cells' levels settled it
-    /// (see [`Params::max_bit_errors`]).
+    /// Cells that disagreed with the code (0 or 1).
     pub bit_errors: u8,
     /// Paper minus ink level in grey levels, as measured on this tag.
     pub contrast: f32,
@@ -586,17 +585,6 @@ fn inside(q: &Quad, p: [f32; 2]) -> bool {
 /// Bow (sagitta, pixels) below which a side is fitted as a straight line in the raw frame.
 const MIN_BOW_PX: f32 = 0.1;
 
-/// How much nearer (summed cell level distance, see [`code::nearest_code`]) the nearest code
-/// must be than the next for a tag whose cells the bit rule does not accept (tuned on 288
-/// tuning frames a scenario: 1.2 with the 20 px floor found 7 more tags; 1.0 without the
-/// floor 18 more, but on 800 frames one 15 px tag read as another ID).
-const SOFT_GAP: f32 = 1.2;
-/// Most cells a word read by [`code::nearest_code`] may differ from its code.
-const SOFT_MAX_BIT_ERRORS: u32 = 2;
-/// Smallest side (px) of a tag whose cells [`code::nearest_code`] may read: on smaller ones
-/// a cell is under 4 px and blurs into its neighbours.
-const SOFT_MIN_SIDE: f32 = 20.0;
-
 /// A tag below `min_tag_contrast` but above this share of it is read when its code is exact
 /// and clear (tuned on the tuning seeds' dim scenes).
 const FAINT_SHARE: f32 = 0.6;
@@ -784,27 +772,11 @@ fn decode(
             return None;
         }
     }
-    let cells = code::cell_levels(&sampler, slot.side);
-    let word = code::word_of(&cells);
-    let hard = code::lookup(word.bits, params.max_bit_errors as u32)
-        .filter(|m| code::code_of(m.id).is_some_and(|c| word.accepts(m, c, 0.15)));
-    let m = match hard {
-        Some(m) => m,
-        // A small or blurred tag can read two cells near the midpoint (a lone ink cell
-        // among paper ones greys); their levels still say which code is nearest.
-        None if !faint && params.max_bit_errors > 0 && side_px >= SOFT_MIN_SIDE => {
-            let (id, gap) = code::nearest_code(&cells);
-            if gap < SOFT_GAP {
-                return None;
-            }
-            let bit_errors = (word.bits ^ code::code_of(id)?).count_ones();
-            if bit_errors > SOFT_MAX_BIT_ERRORS {
-                return None;
-            }
-            code::Match { id, bit_errors }
-        }
-        None => return None,
-    };
+    let word = code::read_word(&sampler, slot.side);
+    let m = code::lookup(word.bits, params.max_bit_errors as u32)?;
+    if !word.accepts(&m, code::code_of(m.id)?, 0.15) {
+        return None;
+    }
     if faint && (m.bit_errors > 0 || word.min_margin < FAINT_MARGIN) {
         return None;
     }

@@ -187,9 +187,7 @@ pub struct Params {
     /// Largest quad area as a fraction of the frame ([`MAX_AREA_FRAC`]: 0.001..=1, default
     /// 0.5).
     pub max_area_frac: f32,
-    /// Bit errors corrected when reading the code ([`MAX_BIT_ERRORS`]: 0 or 1, default 1);
-    /// with 1, a tag of 20 px or more whose cells the bit rule refuses may still be read by
-    /// the cells' levels ([`crate::code::nearest_code`]), up to 2 cells off the code.
+    /// Bit errors corrected when reading the code ([`MAX_BIT_ERRORS`]: 0 or 1, default 1).
     pub max_bit_errors: u8,
     /// Smallest difference between the tag's white and black levels in grey levels
     /// ([`MIN_TAG_CONTRAST`], default 10).
