@@ -11,7 +11,7 @@
 
 mod common;
 
-use common::eval::{evaluate, Scenes, Score, HELD_OUT, TUNE};
+use common::eval::{centre, dist, evaluate, Scenes, Score, HELD_OUT, TUNE};
 use trax_sim::{Domain, Renderer, Scenario, Scene};
 use trax_tracker::{Detector, GrayView, Limits, Params};
 
@@ -201,25 +201,21 @@ fn small_tags_whose_code_reads_alike_turned_are_oriented_by_their_slot() {
         let view = GrayView::grey(renderer.pixels(), w, h).unwrap();
         let dets = det.detect(&view).unwrap();
         for t in &truth.tags {
-            let side = (t.corners[0][0] - t.corners[1][0]).hypot(t.corners[0][1] - t.corners[1][1]);
+            let side = dist(t.corners[0], t.corners[1]);
             if t.visible < 0.999 || t.contrast < 10.0 || side >= 30.0 {
                 continue;
             }
             small += 1;
-            let c = t
-                .corners
+            let c = centre(&t.corners);
+            let as_f64 =
+                |d: &trax_tracker::Detection| d.corners.map(|p| [p[0] as f64, p[1] as f64]);
+            let Some(d) = dets
                 .iter()
-                .fold([0.0; 2], |a, p| [a[0] + p[0] / 4.0, a[1] + p[1] / 4.0]);
-            let Some(d) = dets.iter().find(|d| {
-                let dc = d.corners.iter().fold([0.0; 2], |a, p| {
-                    [a[0] + p[0] as f64 / 4.0, a[1] + p[1] as f64 / 4.0]
-                });
-                (dc[0] - c[0]).hypot(dc[1] - c[1]) < 0.25 * side
-            }) else {
+                .find(|d| dist(centre(&as_f64(d)), c) < 0.25 * side)
+            else {
                 continue;
             };
-            let first = (d.corners[0][0] as f64 - t.corners[0][0])
-                .hypot(d.corners[0][1] as f64 - t.corners[0][1]);
+            let first = dist(as_f64(d)[0], t.corners[0]);
             if d.id != t.id || first > side / 3.0 {
                 turned += 1;
             } else {

@@ -264,13 +264,15 @@ pub fn evaluate(
     score
 }
 
-fn centre(c: &[[f64; 2]; 4]) -> [f64; 2] {
+/// Mean of the four corners `c`.
+pub fn centre(c: &[[f64; 2]; 4]) -> [f64; 2] {
     [
         (c[0][0] + c[1][0] + c[2][0] + c[3][0]) / 4.0,
         (c[0][1] + c[1][1] + c[2][1] + c[3][1]) / 4.0,
     ]
 }
 
-fn dist(a: [f64; 2], b: [f64; 2]) -> f64 {
+/// Distance between `a` and `b`.
+pub fn dist(a: [f64; 2], b: [f64; 2]) -> f64 {
     ((a[0] - b[0]).powi(2) + (a[1] - b[1]).powi(2)).sqrt()
 }
