@@ -118,6 +118,8 @@ pub fn pipeline(profile: &Profile, size: (usize, usize)) -> Result<Pipeline<'sta
 
 /// How often Hello is repeated.
 const HELLO_PERIOD: Duration = Duration::from_secs(2);
+/// The board goes out again after this much camera time even when it has not moved.
+const BOARD_PERIOD: Duration = Duration::from_secs(2);
 
 /// Packets the writer may hold: a third of a second of frames at 30 fps plus the odd Stats.
 pub const QUEUE_SLOTS: usize = 12;
@@ -417,7 +419,9 @@ pub enum Step {
 /// The running box: tracker, packet buffers, writer and command channel.
 pub struct Daemon {
     pipeline: Pipeline<'static>,
-    board_sent: Option<Instant>,
+    /// Capture time (us) of the frame whose board went out last: the resend period counts
+    /// camera time, so a replayed or stepped source sends the same packets at any speed.
+    board_sent_us: Option<u64>,
     board_corners: Option<[[f32; 2]; 4]>,
     hello: Msg,
     hello_sent: Instant,
@@ -482,7 +486,7 @@ impl Daemon {
         let now = Instant::now();
         let mut d = Daemon {
             pipeline,
-            board_sent: None,
+            board_sent_us: None,
             board_corners: None,
             hello: Msg::Hello(profile::hello(profile, w, h)),
             hello_sent: now,
@@ -580,9 +584,10 @@ impl Daemon {
                     });
                     report.table_changed
                         || moved
-                        || self
-                            .board_sent
-                            .is_none_or(|t| t.elapsed() >= Duration::from_secs(2))
+                        || self.board_sent_us.is_none_or(|t| {
+                            frame.timestamp_us < t
+                                || frame.timestamp_us - t >= BOARD_PERIOD.as_micros() as u64
+                        })
                 });
                 let mut unsent = 0;
                 if let Msg::Frame(f) = &mut self.msg {
@@ -627,7 +632,7 @@ impl Daemon {
                 if let Some(table) = board {
                     if let Some(b) = board_msg(&table) {
                         self.send(&Msg::Board(b), Priority::Keep);
-                        self.board_sent = Some(Instant::now());
+                        self.board_sent_us = Some(frame.timestamp_us);
                         self.board_corners = Some(table.corners_mm);
                     }
                 }
