@@ -14,9 +14,12 @@ use traxbox::source::sim;
 /// Frame rate of the simulated camera.
 const FPS: u64 = 30;
 
+/// A Board packet: the capture time (us) of the Frame after it, and the board's corners.
+type Sent = (u64, [[i32; 2]; 4]);
+
 /// For each Board packet, the capture time (us) of the Frame that follows it, and the
 /// board's corners; also the capture time of the run's last frame.
-fn boards(frames: u64, pause: Duration, tag: &str) -> (Vec<(u64, [[i32; 2]; 4])>, u64) {
+fn boards(frames: u64, pause: Duration, tag: &str) -> (Vec<Sent>, u64) {
     let mut profile = board_config::Profile::default();
     let mut src = sim::open(None, FPS as u32, 11).expect("simulator");
     sim::calibrate(&src, &mut profile.camera);
