@@ -37,6 +37,9 @@ pub struct Domain {
     pub gloss_chance: f64,
     /// Relative error of the nominal focal lengths and principal point (1-2 % in practice).
     pub calibration_error: f64,
+    /// Range of the grey level auto exposure puts lit paper at in dim scenes (28-48: a
+    /// living room at night; lower is a room darker than the box is tuned for).
+    pub dim_paper: [f64; 2],
 }
 
 impl Default for Domain {
@@ -51,6 +54,7 @@ impl Default for Domain {
             jpeg_quality: [55, 92],
             gloss_chance: 0.25,
             calibration_error: 0.015,
+            dim_paper: [28.0, 48.0],
         }
     }
 }
@@ -160,7 +164,7 @@ impl Domain {
         l.read_noise_e = rng.range(2.0, 6.0);
         // Auto exposure: the level the camera puts lit paper at, in delivered grey levels.
         let (paper_lo, paper_hi) = match scene.scenario {
-            Scenario::Dim => (28.0, 48.0),
+            Scenario::Dim => (self.dim_paper[0], self.dim_paper[1]),
             Scenario::DarkBackground => (170.0, 240.0),
             Scenario::DirectSpot => (90.0, 150.0),
             Scenario::HalfShadow => {

@@ -43,9 +43,14 @@ fn main() {
         let mut scene = if args.get(1).map(String::as_str) == Some("board") {
             Scene::board_default(Scenario::Indirect)
         } else if std::env::var("DOMAIN").is_ok() {
-            trax_sim::Domain::default()
-                .scene(seed, scenario, 16, w, h)
-                .unwrap()
+            let mut d = trax_sim::Domain::default();
+            if let Some(lo) = std::env::var("DOM_DIM_PAPER")
+                .ok()
+                .and_then(|v| v.parse::<f64>().ok())
+            {
+                d.dim_paper = [lo, lo + 12.0];
+            }
+            d.scene(seed, scenario, 16, w, h).unwrap()
         } else {
             Scene::random(seed, scenario, 16, w, h).unwrap()
         };

@@ -24,8 +24,14 @@ fn main() {
     let view = GrayView::grey(img.as_raw(), w, h).expect("size");
     let params = Params::default();
     let mut det = Detector::boxed(w, h, params, Limits::default()).expect("tracker storage");
-    let n = det.detect(&view).expect("detect").len();
-    println!("{n} tags");
+    let found = det.detect(&view).expect("detect");
+    println!("{} tags", found.len());
+    for d in found {
+        let c = d.corners;
+        let cx = (c[0][0] + c[1][0] + c[2][0] + c[3][0]) / 4.0;
+        let cy = (c[0][1] + c[1][1] + c[2][1] + c[3][1]) / 4.0;
+        println!("  tag {} at ({cx:.0}, {cy:.0})", d.id);
+    }
     let st = det.stats();
     println!(
         "noise {} edge range {} smoothed {} windows {} rescued {} skipped {}",
@@ -100,6 +106,14 @@ fn main() {
                 wd.min_margin,
                 s.map().map(a, t)
             );
+        }
+        println!();
+        let (global, local, local_ok) = code::slot_scores(&s);
+        print!("    slot scores {global:.2?} local {local:.2?} ok {local_ok}; words");
+        for side in 0..4 {
+            let wd = code::read_word(&s, side);
+            let id = code::lookup(wd.bits, 1).map(|m| (m.id, m.bit_errors));
+            print!(" [{side}: {:09b} m {:.2} {id:?}]", wd.bits, wd.min_margin);
         }
         println!();
     }

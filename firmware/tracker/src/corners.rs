@@ -102,7 +102,9 @@ pub fn refine(
         // Outward normal for a clockwise (on screen) quad.
         let nrm = [d[1], -d[0]];
         // A first, coarse line: the second pass (`refine_levels`) takes the dense samples.
-        let count = ((len / 5.0) as usize).clamp(4, MAX_EDGE_SAMPLES);
+        // At least 8 profiles, so that a short side keeps its quarter (below) when a few
+        // are lost to noise or a hot spot (4 -> 8: 8 more tags found on the 288 tuning frames).
+        let count = ((len / 5.0) as usize).clamp(8, MAX_EDGE_SAMPLES);
         let mut pts = [[0.0f32; 3]; MAX_EDGE_SAMPLES];
         // The binary edge need not sit where the grey edge does (the threshold is not at
         // mid level, blur, shadows): a few profiles first measure how far off it is, then

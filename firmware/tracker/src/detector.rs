@@ -586,10 +586,12 @@ fn inside(q: &Quad, p: [f32; 2]) -> bool {
 const MIN_BOW_PX: f32 = 0.1;
 
 /// A tag below `min_tag_contrast` but above this share of it is read when its code is exact
-/// and clear (tuned on the tuning seeds' dim scenes).
-const FAINT_SHARE: f32 = 0.6;
+/// and clear (tuned on the tuning seeds' dim scenes; 0.6 -> 0.5 with FAINT_MARGIN 0.25 ->
+/// 0.15 found 3062 instead of 3004 of 3791 tags in darker dim rooms, paper at grey 18-30,
+/// and no wrong ID there or on the 800 tuning frames).
+const FAINT_SHARE: f32 = 0.5;
 /// How far from the ink/paper midpoint every cell of a faint tag must read (0..0.5).
-const FAINT_MARGIN: f32 = 0.25;
+const FAINT_MARGIN: f32 = 0.15;
 /// Largest ratio (either way, linear light) between the quiet zone's level anywhere along
 /// the border and the paper cells' for the cells' levels to place the final edges (tuned:
 /// 1.5 took the corner RMSE on the tuning seeds from 0.248 to 0.239 px, half_shadow 0.201 ->

@@ -132,6 +132,13 @@ pub fn scene(kind: Scenes, scenario: Scenario, seed: u64) -> (Scene, trax_sim::C
             if std::env::var("DOM_K1").is_ok() {
                 d.k1 = [-0.3, -0.3];
             }
+            if let Some(lo) = std::env::var("DOM_DIM_PAPER")
+                .ok()
+                .and_then(|v| v.parse::<f64>().ok())
+            {
+                // Dim scenes darker than the domain's: lit paper from `lo` to `lo` + 12.
+                d.dim_paper = [lo, lo + 12.0];
+            }
             if std::env::var("DOM_NOGLOSS").is_ok() {
                 d.gloss_chance = 0.0;
             }
