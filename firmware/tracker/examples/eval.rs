@@ -1,7 +1,7 @@
 //! Detection on domain-randomised (or reference) simulator frames, per scenario, for tuning.
 //!
-//! `cargo run --release -p trax-tracker --example eval -- [tune|held_out] FRAMES [reference]`
-//! prints one row per scenario and, for the tuning seeds, every missed tag (seed, ID, side,
+//! `cargo run --release -p trax-tracker --example eval -- [tune|held_out] FRAMES
+//! [reference|dark]` (dark: dim rooms darker than the domain's, paper at grey 18-30) prints one row per scenario and, for the tuning seeds, every missed tag (seed, ID, side,
 //! contrast). Tune on `tune`; the held-out seeds are for the README and the test only.
 
 #[path = "../tests/common/eval.rs"]
@@ -18,10 +18,10 @@ fn main() {
         _ => TUNE,
     };
     let frames: u64 = args.get(2).and_then(|s| s.parse().ok()).unwrap_or(8);
-    let kind = if args.get(3).map(String::as_str) == Some("reference") {
-        Scenes::Reference
-    } else {
-        Scenes::Randomised
+    let kind = match args.get(3).map(String::as_str) {
+        Some("reference") => Scenes::Reference,
+        Some("dark") => Scenes::DarkRoom,
+        _ => Scenes::Randomised,
     };
     let only = std::env::var("SCENARIO").ok();
     let mut params = Params::default();

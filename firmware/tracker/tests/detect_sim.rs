@@ -229,3 +229,30 @@ fn small_tags_whose_code_reads_alike_turned_are_oriented_by_their_slot() {
     assert_eq!(turned, 0, "{msg}");
     assert!(found * 100 >= small * 85, "{msg}");
 }
+
+/// Black-box game 104: a dim room darker than the tuned ones (paper at grey 25, noise 4)
+/// put a far tag at a measured contrast of 8 with cells 0.19 clear of the midpoint; the
+/// faint rule (down to 0.6 of the contrast limit, cells 0.25 clear) refused it every frame.
+/// Faint tags are read down to half the limit when their code reads exactly with every cell
+/// 0.15 clear: on these 48 held-out frames of rooms with paper at grey 18-30 the detector
+/// finds 512 of 660 tags, 135 of them faint (503 and 129 by the old rule), and never a wrong
+/// one; the bounds sit between the two.
+#[test]
+fn faint_tags_in_a_room_darker_than_tuned_are_read_when_every_cell_is_clear() {
+    let sc = evaluate(
+        Scenes::DarkRoom,
+        Scenario::Dim,
+        HELD_OUT,
+        48,
+        Params::default(),
+        true,
+    );
+    let report = sc.row("darker dim");
+    println!("{report}");
+    assert!(sc.eligible >= 600, "too few tags to judge\n{report}");
+    assert!(sc.faint >= 132, "faint tags read: {}\n{report}", sc.faint);
+    assert!(sc.found >= 508, "detection\n{report}");
+    assert_eq!(sc.wrong_id, 0, "misidentified tags\n{report}");
+    assert_eq!(sc.rotated, 0, "tags read rotated\n{report}");
+    assert_eq!(sc.false_pos, 0, "false positives\n{report}");
+}

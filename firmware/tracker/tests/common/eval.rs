@@ -54,6 +54,8 @@ pub struct Score {
     pub small: usize,
     /// Small tags read rotated.
     pub small_rotated: usize,
+    /// Found tags whose contrast the detector measured under its limit (`min_tag_contrast`).
+    pub faint: usize,
     /// (seed, true ID, side px, contrast) of eligible tags that were missed.
     pub misses: Vec<(u64, u16, f64, f64)>,
     /// (side px, RMS corner error px) of every found tag.
@@ -80,13 +82,14 @@ impl Score {
         self.corners += o.corners;
         self.small += o.small;
         self.small_rotated += o.small_rotated;
+        self.faint += o.faint;
         self.misses.extend_from_slice(&o.misses);
         self.errors.extend_from_slice(&o.errors);
     }
     /// One table row.
     pub fn row(&self, name: &str) -> String {
         format!(
-            "{:<16} found {:>4}/{:<4} ({:.3})  wrong id {}  rotated {}  false pos {}  corner rmse {:.3} px",
+            "{:<16} found {:>4}/{:<4} ({:.3})  wrong id {}  rotated {}  false pos {}  corner rmse {:.3} px  faint {}",
             name,
             self.found,
             self.eligible,
@@ -94,7 +97,8 @@ impl Score {
             self.wrong_id,
             self.rotated,
             self.false_pos,
-            self.rmse()
+            self.rmse(),
+            self.faint
         )
     }
 }
@@ -106,6 +110,8 @@ pub enum Scenes {
     Reference,
     /// Domain-randomised ([`Domain::scene`]); the detector gets the nominal lens.
     Randomised,
+    /// Randomised, with dim rooms darker than the domain's: lit paper at grey 18-30.
+    DarkRoom,
 }
 
 /// The scene of frame `seed`.
@@ -117,8 +123,11 @@ pub fn scene(kind: Scenes, scenario: Scenario, seed: u64) -> (Scene, trax_sim::C
             let c = s.camera;
             (s, c)
         }
-        Scenes::Randomised => {
+        Scenes::Randomised | Scenes::DarkRoom => {
             let mut d = Domain::default();
+            if kind == Scenes::DarkRoom {
+                d.dim_paper = [18.0, 30.0];
+            }
             // Switches for finding what costs accuracy (the tuning example sets them).
             if std::env::var("DOM_NOJPEG").is_ok() {
                 d.jpeg_chance = 0.0;
@@ -243,6 +252,9 @@ pub fn evaluate(
                 score.sq_err += e2;
                 score.corners += 4;
                 score.found += 1;
+                if d.contrast < f32::from(params.min_tag_contrast) {
+                    score.faint += 1;
+                }
             }
             matched[i] = true;
         }
