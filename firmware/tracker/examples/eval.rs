@@ -1,13 +1,13 @@
 //! Detection on domain-randomised (or reference) simulator frames, per scenario, for tuning.
 //!
-//! `cargo run --release -p trax-tracker --example eval -- [tune|held_out] FRAMES
+//! `cargo run --release -p trax-tracker --example eval -- [tune|held_out|verdict] FRAMES
 //! [reference|dark]` (dark: dim rooms darker than the domain's, paper at grey 18-30) prints one row per scenario and, for the tuning seeds, every missed tag (seed, ID, side,
 //! contrast). Tune on `tune`; the held-out seeds are for the README and the test only.
 
 #[path = "../tests/common/eval.rs"]
 mod eval;
 
-use eval::{evaluate, Scenes, Score, HELD_OUT, TUNE};
+use eval::{evaluate, Scenes, Score, HELD_OUT, TUNE, VERDICT};
 use trax_sim::Scenario;
 use trax_tracker::Params;
 
@@ -15,6 +15,7 @@ fn main() {
     let args: Vec<String> = std::env::args().collect();
     let set = match args.get(1).map(String::as_str) {
         Some("held_out") => HELD_OUT,
+        Some("verdict") => VERDICT,
         _ => TUNE,
     };
     let frames: u64 = args.get(2).and_then(|s| s.parse().ok()).unwrap_or(8);

@@ -1,9 +1,11 @@
 //! Detection scoring against the simulator's ground truth, shared by the detection tests and
 //! the tuning example (`examples/eval.rs`).
 //!
-//! Seeds come in two sets: [`TUNE`] frames are the ones parameters were tuned on (the
+//! Seeds come in three sets: [`TUNE`] frames are the ones parameters were tuned on (the
 //! example prints their failures); [`HELD_OUT`] frames were never looked at while tuning,
-//! and the test and the README report them.
+//! and the test and the README report them; [`VERDICT`] frames, a third held-out set, were
+//! fixed with their number (288 a scenario) before they were first run, for issue 12's
+//! verdict.
 #![allow(dead_code)]
 
 use trax_sim::{Domain, Renderer, Scenario, Scene};
@@ -16,12 +18,16 @@ pub enum SeedSet {
     Tune,
     /// Seeds kept out of tuning.
     HeldOut,
+    /// A third set, kept out of tuning and out of every earlier measurement.
+    Verdict,
 }
 
 /// Tuning seeds.
 pub const TUNE: SeedSet = SeedSet::Tune;
 /// Held-out seeds.
 pub const HELD_OUT: SeedSet = SeedSet::HeldOut;
+/// Verdict seeds (held out, run once at 288 frames a scenario).
+pub const VERDICT: SeedSet = SeedSet::Verdict;
 
 /// The seed of frame `k` of `scenario` in `set`.
 pub fn seed(set: SeedSet, scenario: Scenario, k: u64) -> u64 {
@@ -30,6 +36,9 @@ pub fn seed(set: SeedSet, scenario: Scenario, k: u64) -> u64 {
         // A first held-out set (9_000_017 + k * 15_485_863 + scenario * 2_750_159) was run
         // in aggregate during development; this one was first run for the final figures.
         SeedSet::HeldOut => 71_000_003 + k * 19_999_999 + scenario as u64 * 3_333_331,
+        // Fixed after the held-out set's 32 and 288 frames a scenario disagreed about the
+        // targets (0.973 and 0.982 overall); never run before that.
+        SeedSet::Verdict => 523_000_009 + k * 27_644_437 + scenario as u64 * 5_555_567,
     }
 }
 
