@@ -10,7 +10,7 @@
 //!   (a hand, an arm, a cup, the tag unreadable) keeps it, up to `occluded_max_frames`.
 //!   A track that could not learn its surround keeps a plain time limit: [`HANDLED_FRAMES`]
 //!   when the tag vanished while sliding on the table (the hand that slid it rests on it),
-//!   `occluded_frames` otherwise (it was carried, or no frame was given). A track keeps its
+//!   `occluded_frames` otherwise (it was carried or held up, or no frame was given). A track keeps its
 //!   number through a cover, and a tag moved a little under the cover comes back as the
 //!   same track (the gate of a missed track is twice as wide).
 //! - Only 13 codes exist but a game set has 16 tags: one ID may be at several places.
@@ -230,6 +230,8 @@ pub struct Track {
     unknown_run: u16,
     /// Missed, with another tag resting on its place this frame: it was taken away.
     replaced: bool,
+    /// The lifted flags of the last eight observations, the newest in bit 0.
+    lifted_bits: u8,
 }
 
 impl Track {
@@ -255,21 +257,36 @@ impl Track {
             bare_run: 0,
             unknown_run: 0,
             replaced: false,
+            lifted_bits: u8::from(obs.lifted),
         };
         t.restart(obs);
         t
     }
 
     /// Missed frames whose place cannot be judged that the track is held for: a tag that
-    /// vanished while sliding on the table (never still where it went, not lifted, no
+    /// vanished while sliding on the table (never still where it went, not held up, no
     /// surround learnt there) went under the hand that moved it, and is held like a covered
     /// one for [`HANDLED_FRAMES`]; any other for `occluded_frames`.
     fn unjudged_hold(&self, params: &TrackParams) -> u16 {
-        if !self.surround.is_valid() && self.still < SETTLE_FRAMES && !self.last.lifted {
+        if !self.surround.is_valid() && self.still < SETTLE_FRAMES && !self.held_up() {
             HANDLED_FRAMES.min(params.occluded_max_frames)
         } else {
             params.occluded_frames
         }
+    }
+
+    /// Held up in the air when it was last seen: lifted in its last frame, or read flat
+    /// and then lifted again within its last eight. A card held up reads flat now and then
+    /// (its height is measured from one view), so flat last frames do not put it on the
+    /// table; a tag set down goes from lifted to flat once and stays flat.
+    fn held_up(&self) -> bool {
+        // Bit i (newest in bit 0) lifted while bit i + 1, one frame older, was flat; only
+        // bits of frames actually observed, the oldest of them having no older one.
+        let known = u32::from(self.hits.min(8));
+        let mask = ((1u32 << known) - 1) >> 1;
+        let b = u32::from(self.lifted_bits);
+        let relifted = b & !(b >> 1) & mask;
+        self.last.lifted || relifted != 0
     }
 
     fn side(c: &[[f32; 2]; 4]) -> f32 {
@@ -608,6 +625,7 @@ impl<'a> Tracker<'a> {
                     .zip(t.last.corners.iter())
                     .map(|(a, b)| libm::hypotf(a[0] - b[0], a[1] - b[1]))
                     .sum();
+                t.lifted_bits = (t.lifted_bits << 1) | u8::from(obs.lifted);
                 if moved <= params.move_px && !obs.lifted {
                     t.still = t.still.saturating_add(1);
                 } else {

@@ -5,7 +5,9 @@
 use trax_tracker::camera::CameraModel;
 use trax_tracker::pose::{estimate_pose, object_points};
 use trax_tracker::table::{wrap_deg, Roles, TableFrame, TableParams, TagGeometry};
-use trax_tracker::track::{Observation, TrackParams, TrackState, Tracker, SETTLE_FRAMES};
+use trax_tracker::track::{
+    Observation, TrackParams, TrackState, Tracker, HANDLED_FRAMES, SETTLE_FRAMES,
+};
 
 struct Rng(u64);
 
@@ -175,6 +177,74 @@ fn vanished_tag_is_occluded_with_its_last_pose_then_dropped() {
     tr.update(&[]);
     let r = tr.update(&[w.observe(7, w.corners(203.0, 150.0, 30.0, &mut rng, 0.1))]);
     assert_eq!((r[0].track, r[0].state), (number, TrackState::Seen));
+}
+
+/// Frames a tag stays reported after it vanished with no frame to judge its place in.
+fn frames_held_after(tr: &mut Tracker, number: u16) -> usize {
+    (0..400)
+        .take_while(|_| tr.update(&[]).iter().any(|r| r.track == number))
+        .count()
+}
+
+/// The soak's stalled restart: the start tag, held up 30 mm over the table, read Lifted in
+/// most frames and flat every few (its height is near the lifted limit); its last frames
+/// before it was taken away read flat, so the box held it for 10 s as a tag slid under a
+/// hand, and when it was shown again within that time it came back as the same track: the
+/// game, which needs the start tag gone for 0.5 s before a new game, never saw it leave. A
+/// tag held up goes after `occluded_frames` (1 s) whatever its last frames read; a tag set
+/// down (lifted, then flat from then on) and covered at once is still held for the 10 s a
+/// hand may rest on it.
+#[test]
+fn a_tag_held_up_and_taken_away_goes_within_a_second_even_if_its_last_frames_read_flat() {
+    let w = World::new();
+    let mut rng = Rng(21);
+    let params = TrackParams::default();
+    let at = |lifted: bool, rng: &mut Rng| Observation {
+        lifted,
+        ..w.observe(3, w.corners(120.0, 90.0, 8.0, rng, 0.1))
+    };
+    // Held up for 2 s, read flat one frame in three, and flat in the last three frames.
+    let mut tr = Tracker::boxed(params, 32).expect("tracker storage");
+    for k in 0..60 {
+        tr.update(&[at(k % 3 != 2, &mut rng)]);
+    }
+    tr.update(&[at(false, &mut rng)]);
+    tr.update(&[at(false, &mut rng)]);
+    let r = tr.reports()[0];
+    assert_eq!((r.id, r.state), (3, TrackState::Seen));
+    let held = frames_held_after(&mut tr, r.track);
+    eprintln!("held up, last frames flat: reported {held} frames after it went");
+    assert_eq!(
+        held,
+        usize::from(params.occluded_frames),
+        "held up, then taken away"
+    );
+    // Carried down and laid flat: lifted for 1 s, then flat for 3 frames (moving into
+    // place), then a hand covers it: held like a tag slid under the hand.
+    let mut tr = Tracker::boxed(params, 32).expect("tracker storage");
+    for k in 0..30 {
+        tr.update(&[Observation {
+            lifted: true,
+            ..w.observe(
+                3,
+                w.corners(120.0 + 2.0 * k as f64, 90.0, 8.0, &mut rng, 0.1),
+            )
+        }]);
+    }
+    for k in 0..3 {
+        tr.update(&[w.observe(
+            3,
+            w.corners(180.0 + 2.0 * k as f64, 90.0, 8.0, &mut rng, 0.1),
+        )]);
+    }
+    let number = tr.reports()[0].track;
+    let held = frames_held_after(&mut tr, number);
+    eprintln!("set down and covered at once: reported {held} frames after it went");
+    assert_eq!(
+        held,
+        usize::from(HANDLED_FRAMES),
+        "set down flat, then covered"
+    );
 }
 
 /// A tag taken away while its place reads as covered, and another laid there (the soak's

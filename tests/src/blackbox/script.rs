@@ -26,6 +26,9 @@ const CARRY_MM_S: f64 = 200.0;
 pub const SETTLE_S: f64 = 1.0;
 /// The start tag is held this high above the table (mm) while the game counts.
 const START_HOLD_LIFT_MM: f64 = 30.0;
+/// Seconds the player holds the start tag up while the game asks for it to be taken away
+/// first, before doing so.
+const START_HEED_S: f64 = 2.0;
 /// A game ends by the player's choice after this much game time (s): it stops laying.
 pub const DEFAULT_MAX_GAME_S: f64 = 150.0;
 
@@ -131,9 +134,14 @@ struct Slide {
 #[derive(Clone, Copy, Debug, PartialEq)]
 enum Stage {
     Setup,
-    Starting,
+    /// Holding the start tag up since `since`.
+    Starting {
+        since: f64,
+    },
     Playing,
-    Over { since: f64 },
+    Over {
+        since: f64,
+    },
 }
 
 /// The scripted player of the black-box games.
@@ -212,13 +220,20 @@ impl Script {
                 self.lay_board(scene);
                 if self.clock > 1.5 && state.board.is_some() {
                     self.hold_start(scene, true);
-                    self.stage = Stage::Starting;
+                    self.stage = Stage::Starting { since: self.clock };
                 }
             }
-            Stage::Starting => {
+            Stage::Starting { since } => {
                 if in_game(state) {
                     self.hold_start(scene, false);
                     self.begin_game();
+                } else if !state.start_armed && self.clock - since > START_HEED_S {
+                    // The screen says "take the start tag away, then show it again": the
+                    // player does, as a person reading it would.
+                    self.notes
+                        .push("the game asks for the start tag away and back: done".into());
+                    self.hold_start(scene, false);
+                    self.stage = Stage::Over { since: self.clock };
                 }
             }
             Stage::Playing => {
@@ -233,7 +248,7 @@ impl Script {
                     self.begin_game();
                 } else if self.clock - since > 3.0 {
                     self.hold_start(scene, true);
-                    self.stage = Stage::Starting;
+                    self.stage = Stage::Starting { since: self.clock };
                 }
             }
         }
