@@ -905,3 +905,68 @@ pub const OUTLINE_POINTS: usize = 4 * OUTLINE_STEPS;
 fn wrap(a: f64) -> f64 {
     (a + 180.0).rem_euclid(360.0) - 180.0
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::blackbox::table::build;
+    use crate::blackbox::GameSpec;
+    use host_game::game::{BoardCorners, BoardGrid, Game, GameConfig};
+
+    const FPS_TEST: f64 = 30.0;
+
+    /// Frames (30 fps) at which the start tag went up over the table and came away, while
+    /// the game waits for a start with `armed` as given.
+    fn start_tag_moves(armed: bool) -> Vec<(u32, bool)> {
+        let table = build(&GameSpec::nth(1, 0)).expect("table");
+        let mut scene = table.scene.clone();
+        let mut script = Script::new(&table, 1, Faults::default());
+        let mut state = Game::new(GameConfig::default())
+            .expect("game")
+            .state()
+            .clone();
+        let corners = BoardCorners::from_three(
+            Vec2::new(30.0, 30.0),
+            Vec2::new(390.0, 30.0),
+            Vec2::new(390.0, 270.0),
+        );
+        state.board = Some(BoardGrid::fit(corners, 60.0).expect("board"));
+        state.phase = Phase::WaitingForStart { progress: 0.0 };
+        state.start_armed = armed;
+        let mut moves = Vec::new();
+        let mut held = false;
+        for f in 0..30 * 12 {
+            script.update(&state, &mut scene, 1.0 / FPS_TEST);
+            let up = scene.tags[table.start_idx].x_mm != AWAY[0];
+            if up != held {
+                moves.push((f, up));
+                held = up;
+            }
+        }
+        moves
+    }
+
+    /// The soak stalled after 11 games with the start tag held up for good while the screen
+    /// said "take the start tag away, then show it again" (the box still reported the tag
+    /// it had seen taken away; that part is fixed in trax-tracker). A player reads the
+    /// screen: after START_HEED_S the tag goes away, and 3 s later it is shown again. An
+    /// armed game gets the tag held up without a break.
+    #[test]
+    fn the_player_takes_the_start_tag_away_and_back_when_the_game_asks_for_it() {
+        let asked = start_tag_moves(false);
+        let heed = (START_HEED_S * FPS_TEST) as u32;
+        assert!(asked.len() >= 3, "{asked:?}");
+        assert!(asked[0].1, "held up first: {asked:?}");
+        let (up, away, again) = (asked[0].0, asked[1].0, asked[2].0);
+        assert!(!asked[1].1 && asked[2].1, "{asked:?}");
+        assert!((heed..=heed + 2).contains(&(away - up)), "{asked:?}");
+        assert!((90..=92).contains(&(again - away)), "{asked:?}");
+        let armed = start_tag_moves(true);
+        assert_eq!(
+            armed.len(),
+            1,
+            "an armed game: the tag stays up ({armed:?})"
+        );
+        assert!(armed[0].1);
+    }
+}
