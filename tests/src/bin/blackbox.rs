@@ -39,7 +39,7 @@ struct Cli {
     /// and latency per minute.
     #[arg(long, value_name = "MINUTES", value_parser = clap::value_parser!(u32).range(1..=1440))]
     soak_minutes: Option<u32>,
-    /// One line per player action and ending on stderr.
+    /// One line per player action and ending on stderr (games and soak).
     #[arg(long)]
     verbose: bool,
 }
@@ -194,7 +194,7 @@ fn run_soak(cli: &Cli, minutes: u32) -> Result<()> {
     let spec = GameSpec::nth(cli.seed, 0);
     println!("| minute | RSS (MiB) | round trip mean (ms) | p99 (ms) | max (ms) | tracker (ms) | games |");
     println!("| --- | --- | --- | --- | --- | --- | --- |");
-    let report = soak(&spec, minutes, Faults::default(), |m| {
+    let report = soak(&spec, minutes, Faults::default(), cli.verbose, |m| {
         println!(
             "| {} | {:.1} | {:.2} | {:.2} | {:.2} | {:.2} | {} |",
             m.minute,

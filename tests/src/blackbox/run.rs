@@ -526,14 +526,16 @@ pub struct SoakReport {
 
 /// Plays `minutes` minutes at 30 fps in wall time on one table, game after game (the
 /// player starts a new one after each ending), and measures memory and latency per minute.
-/// `progress` is called after each minute.
+/// `progress` is called after each minute; `verbose` prints the player's actions and each
+/// ending's evidence to stderr, as for a game.
 pub fn soak(
     spec: &GameSpec,
     minutes: u32,
     faults: Faults,
+    verbose: bool,
     mut progress: impl FnMut(&SoakMinute),
 ) -> Result<SoakReport, String> {
-    let mut rig = Rig::new(spec, faults, false)?;
+    let mut rig = Rig::new(spec, faults, verbose)?;
     let per_minute = (FPS * 60.0) as u64;
     let frame_period = Duration::from_secs_f64(1.0 / FPS);
     let start = Instant::now();
