@@ -1,8 +1,10 @@
 //! Detection on domain-randomised (or reference) simulator frames, per scenario, for tuning.
 //!
 //! `cargo run --release -p trax-tracker --example eval -- [tune|held_out|verdict] FRAMES
-//! [reference|dark]` (dark: dim rooms darker than the domain's, paper at grey 18-30) prints one row per scenario and, for the tuning seeds, every missed tag (seed, ID, side,
-//! contrast). Tune on `tune`; the held-out seeds are for the README and the test only.
+//! [reference|dark]` (dark: dim rooms darker than the domain's, paper at grey 18-30) prints
+//! one row per scenario and, for the tuning seeds, every missed tag (seed, ID, side,
+//! contrast). Tune on `tune`; the held-out and verdict seeds are for the README and the
+//! tests only.
 
 #[path = "../tests/common/eval.rs"]
 mod eval;

@@ -10,9 +10,9 @@
 //!   (a hand, an arm, a cup, the tag unreadable) keeps it, up to `occluded_max_frames`.
 //!   A track that could not learn its surround keeps a plain time limit: [`HANDLED_FRAMES`]
 //!   when the tag vanished while sliding on the table (the hand that slid it rests on it),
-//!   `occluded_frames` otherwise (it was carried or held up, or no frame was given). A track keeps its
-//!   number through a cover, and a tag moved a little under the cover comes back as the
-//!   same track (the gate of a missed track is twice as wide).
+//!   `occluded_frames` otherwise (it was carried or held up, or no frame was given). A
+//!   track keeps its number through a cover, and a tag moved a little under the cover
+//!   comes back as the same track (the gate of a missed track is twice as wide).
 //! - Only 13 codes exist but a game set has 16 tags: one ID may be at several places.
 //!   Each place is its own track, matched by proximity, with its own track number.
 //! - Track numbers are below [`TRACK_NUMBERS`] (256, so they fit the wire's one-byte field)

@@ -909,11 +909,10 @@ fn wrap(a: f64) -> f64 {
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::blackbox::run::FPS;
     use crate::blackbox::table::build;
     use crate::blackbox::GameSpec;
     use host_game::game::{BoardCorners, BoardGrid, Game, GameConfig};
-
-    const FPS_TEST: f64 = 30.0;
 
     /// Frames (30 fps) at which the start tag went up over the table and came away, while
     /// the game waits for a start with `armed` as given.
@@ -936,7 +935,7 @@ mod tests {
         let mut moves = Vec::new();
         let mut held = false;
         for f in 0..30 * 12 {
-            script.update(&state, &mut scene, 1.0 / FPS_TEST);
+            script.update(&state, &mut scene, 1.0 / FPS);
             let up = scene.tags[table.start_idx].x_mm != AWAY[0];
             if up != held {
                 moves.push((f, up));
@@ -954,7 +953,7 @@ mod tests {
     #[test]
     fn the_player_takes_the_start_tag_away_and_back_when_the_game_asks_for_it() {
         let asked = start_tag_moves(false);
-        let heed = (START_HEED_S * FPS_TEST) as u32;
+        let heed = (START_HEED_S * FPS) as u32;
         assert!(asked.len() >= 3, "{asked:?}");
         assert!(asked[0].1, "held up first: {asked:?}");
         let (up, away, again) = (asked[0].0, asked[1].0, asked[2].0);
