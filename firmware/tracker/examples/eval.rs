@@ -61,6 +61,13 @@ fn main() {
         }
         let sc = evaluate(kind, s, set, frames, params, !nolens);
         println!("{}", sc.row(s.name()));
+        if std::env::var("OUTWARD").is_ok() {
+            let n = sc.outward.len().max(1) as f64;
+            let mean = sc.outward.iter().sum::<f64>() / n;
+            let rms = (sc.outward.iter().map(|o| o * o).sum::<f64>() / n).sqrt();
+            // A uniform outward shift o moves each corner by o: its share of the squared error.
+            println!("    outward per tag: mean {mean:.3} rms {rms:.3} px");
+        }
         if set == TUNE && std::env::var("MISSES").is_ok() {
             for m in &sc.misses {
                 println!(

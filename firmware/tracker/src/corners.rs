@@ -497,3 +497,124 @@ fn fit_line(pts: &[[f32; 3]]) -> Option<Line> {
         d: [libm::cosf(theta), libm::sinf(theta)],
     })
 }
+
+/// Depth of the border band's inner edge (the data window's edge, 15 of the tag's 25 mm
+/// half-side from the centre), as a share of the side.
+pub const INNER_EDGE: f32 = 0.2;
+
+/// A stretch of the border band's inner edge where paper lies inside it (a paper cell
+/// beside the band): quad side `side` (0 = `q[0]`-`q[1]`, clockwise), from `u0` to `u1`
+/// along it as a share of the side (the unit square of [`crate::sampler::rot`]).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct InnerSpan {
+    /// Quad side, 0..4.
+    pub side: u8,
+    /// Start along the side, 0..1.
+    pub u0: f32,
+    /// End along the side, 0..1.
+    pub u1: f32,
+}
+
+/// How far outward (pixels; negative: inward) the fitted sides of `q` lie off the printed
+/// edge, from the border band's inner edge along `spans`. Blur through a tone curve unlike
+/// the assumed one, or an ink or paper level off the true one, moves an edge located at
+/// mid level toward the paper or the ink by the same amount on both edges of the band; the
+/// band's outer edge then lies `b` out and its inner edge `b` in, while the quad scaled by
+/// `b` predicts the inner edge 0.6 `b` out: the inner edge is found 1.6 `b` further in than
+/// predicted. `levels`, `lens` and `per_px` as [`refine_levels_within`] (the same mid level
+/// on both edges); `None` with fewer than [`MIN_INNER_PROFILES`] profiles.
+pub fn band_bias(
+    view: &GrayView,
+    q: &Quad,
+    spans: &[InnerSpan],
+    levels: Option<&[(f32, f32); 4]>,
+    lin: &Linear,
+    lens: Option<&CameraModel>,
+    per_px: f32,
+) -> Option<f32> {
+    // Through a distorting lens the tag is a projective square only in ideal pixels: the
+    // inner edge is predicted there and looked for in the frame.
+    let ideal_q = lens.map_or(*q, |l| q.map(|c| ideal(l, c)));
+    let map = crate::sampler::SquareMap::new(&ideal_q)?;
+    let (sides, _, reach) = measure(q);
+    let fr = Frame::new(view);
+    let (mut sum, mut wsum, mut n) = (0.0f32, 0.0f32, 0usize);
+    for sp in spans {
+        let k = sp.side as usize % 4;
+        let mid = match levels {
+            Some(l) if l[k].1 > l[k].0 => Some(0.5 * (l[k].0 + l[k].1)),
+            Some(_) => return None,
+            None => None,
+        };
+        let at = |u: f32, v: f32| {
+            let (s, t) = crate::sampler::rot(k, u, v);
+            let p = map.map(s, t);
+            lens.map_or(p, |l| distorted(l, p))
+        };
+        // Across a fifth of the side the perspective is as good as affine: the span's ends
+        // are mapped, the profiles' bases lie on the chord between them.
+        let (p0, p1) = (at(sp.u0, INNER_EDGE), at(sp.u1, INNER_EDGE));
+        let len = libm::hypotf(p1[0] - p0[0], p1[1] - p0[1]);
+        if len <= 0.0 {
+            continue;
+        }
+        // The normal toward the tag's centre: the profile runs from the band's ink to the
+        // cell's paper, as an outer edge's runs from ink to the quiet zone.
+        let mut nrm = [-(p1[1] - p0[1]) / len, (p1[0] - p0[0]) / len];
+        let c = at(0.5 * (sp.u0 + sp.u1), INNER_EDGE + 0.1);
+        if nrm[0] * (c[0] - p0[0]) + nrm[1] * (c[1] - p0[1]) < 0.0 {
+            nrm = [-nrm[0], -nrm[1]];
+        }
+        let count = (((sp.u1 - sp.u0) * sides[k] * per_px) as usize).max(1);
+        for j in 0..count {
+            let f = (j as f32 + 0.5) / count as f32;
+            let base = [p0[0] + (p1[0] - p0[0]) * f, p0[1] + (p1[1] - p0[1]) * f];
+            if let Some((s, w)) = edge_crossing(&fr, base, nrm, reach, lin, mid) {
+                if libm::fabsf(s) > 0.75 * reach {
+                    continue;
+                }
+                sum += s * w;
+                wsum += w;
+                n += 1;
+            }
+        }
+    }
+    if n < MIN_INNER_PROFILES || wsum <= 0.0 {
+        return None;
+    }
+    // One bias for the whole tag: judged side by side (solving each side with its opposite,
+    // whose bias scales the prediction too) it did worse on the tuning seeds, 0.213 px of
+    // corner RMSE against 0.209.
+    Some(sum / wsum / 1.6)
+}
+
+/// Fewest inner-edge profiles [`band_bias`] judges a tag's edge bias from.
+pub const MIN_INNER_PROFILES: usize = 6;
+
+/// `q` with every side moved `by` pixels inward (outward when negative), the corners where
+/// the moved sides meet; `None` when two sides are parallel.
+pub fn shrink(q: &Quad, by: f32) -> Option<Quad> {
+    let mut lines = [Line {
+        p: [0.0; 2],
+        d: [1.0, 0.0],
+    }; 4];
+    for (i, l) in lines.iter_mut().enumerate() {
+        let (a, b) = (q[i], q[(i + 1) % 4]);
+        let len = libm::hypotf(b[0] - a[0], b[1] - a[1]);
+        if len <= 0.0 {
+            return None;
+        }
+        let d = [(b[0] - a[0]) / len, (b[1] - a[1]) / len];
+        // Outward normal for a clockwise (on screen) quad, as in `refine`.
+        let nrm = [d[1], -d[0]];
+        *l = Line {
+            p: [a[0] - nrm[0] * by, a[1] - nrm[1] * by],
+            d,
+        };
+    }
+    let mut out = *q;
+    for (i, o) in out.iter_mut().enumerate() {
+        *o = intersect(&lines[(i + 3) % 4], &lines[i])?;
+    }
+    Some(out)
+}

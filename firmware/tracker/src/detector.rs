@@ -511,11 +511,12 @@ impl<'a> Detector<'a> {
     }
 }
 
-/// Second-chance windows per frame at most.
-pub const MAX_WINDOWS: u32 = 32;
-/// Window pixels per frame at most, over all its second-chance windows (four of the
+/// Second-chance windows per frame at most (32 -> 48 with the pixel budget 4 -> 6 of the
+/// largest windows: +9 tags on 288 tuning frames a scenario, twice both +11).
+pub const MAX_WINDOWS: u32 = 48;
+/// Window pixels per frame at most, over all its second-chance windows (six of the
 /// largest): bounds the stage's cost on a frame full of unexplained holes.
-pub const MAX_WINDOW_PIXELS: usize = 4 * crate::rescue::WINDOW * crate::rescue::WINDOW;
+pub const MAX_WINDOW_PIXELS: usize = 6 * crate::rescue::WINDOW * crate::rescue::WINDOW;
 /// Holes inside an ink region too large to be recorded are kept from this many border
 /// pixels on, as second-chance seeds.
 const MIN_LOOSE_HOLE_PERIMETER: u32 = 8;
@@ -558,8 +559,10 @@ fn tile_block(bbox: &[u16; 4], tile: u16) -> bool {
 /// pixel off (0.8 px rms on the tuning seeds, against 0.3 px for tags read in the first
 /// pass). 20 px until the cells' level stopped placing edges under uneven light
 /// ([`QUIET_VS_CELLS`]); 17 px gains 13 tags on 96 tuning frames a scenario at +0.002 px of
-/// corner RMSE (15 px: 16 tags, the same RMSE).
-const RESCUE_MIN_SIDE: f32 = 17.0;
+/// corner RMSE (15 px: 16 tags, the same RMSE). 13 px since the sides are moved back by the
+/// band's edge bias ([`corners::band_bias`]): +28 tags on 288 tuning frames a scenario at
+/// +0.001 px (10 px: no more).
+const RESCUE_MIN_SIDE: f32 = 13.0;
 /// How far (px, plus 2 % of the side) the final edge pass may move a corner of a tag found
 /// in a second-chance window (1 px in the first pass): there the first pass sits on a
 /// quiet zone blurred into the table and is pulled inward by up to a pixel and a half,
@@ -598,6 +601,11 @@ const FAINT_MARGIN: f32 = 0.15;
 /// 0.185; 1.3 refused them on small tags whose quiet zone is blurred into the table, 2.0
 /// gained less).
 const QUIET_VS_CELLS: f32 = 1.5;
+/// Edge profiles per pixel of side along the outer edges in the final corner pass on a clean
+/// frame (the inner edges take [`corners::SAMPLES_PER_PX`]). Tuned with the band's bias
+/// correction: 0.5 -> 0.4 cost 0.001 px of corner RMSE on the tuning seeds (0.3: 0.004) and
+/// saves a fifth of the pass, which pays for the inner edges.
+const CLEAN_SAMPLES_PER_PX: f32 = 0.4;
 /// Edge profiles per pixel of side in the final corner pass on a noisy (smoothed) frame (tuned:
 /// 1.0 took the dim scenes' corner error from 0.386 to 0.377 px; 1.5 did no better).
 const NOISY_SAMPLES_PER_PX: f32 = 1.0;
@@ -627,6 +635,58 @@ fn lens_bow_px(lens: &CameraModel, q: &Quad) -> f32 {
     let r2 = r * r;
     let curvature = 6.0 * k1 * r + 20.0 * k2 * r * r2 + 42.0 * k3 * r * r2 * r2;
     libm::fabsf(curvature) * l * l / 8.0 * f
+}
+
+/// Largest edge bias [`corners::band_bias`] may report, as a share of the side, for the sides
+/// to be moved by it; a larger one is a misread edge.
+const MAX_BAND_BIAS_SHARE: f32 = 0.05;
+
+/// An empty span (fills the unused part of [`inner_spans`]'s list).
+const NO_SPAN: corners::InnerSpan = corners::InnerSpan {
+    side: 0,
+    u0: 0.0,
+    u1: 0.0,
+};
+
+/// Along each cell, how far from its ends the inner-edge profiles stay (a set neighbour turns
+/// the edge there), as a share of the side.
+const SPAN_MARGIN: f32 = 0.05;
+
+/// The stretches of the border band's inner edge with a paper cell inside them, for the tag
+/// with cells `code` read with the slot on quad side `slot_side`; and how many there are.
+/// On the slot's side the stretch beside the slot (0.28..0.72, the slot and its blur) is
+/// left out.
+fn inner_spans(code: u16, slot_side: usize) -> ([corners::InnerSpan; 12], usize) {
+    let mut out = [NO_SPAN; 12];
+    let mut n = 0;
+    for j in 0..4 {
+        let side = ((slot_side + j) % 4) as u8;
+        for m in 0..3 {
+            let uc = 0.3 + 0.2 * m as f32;
+            // The cell beside the band there, in the slot's frame.
+            let (cs, ct) = sampler::rot(j, uc, 0.3);
+            let c = libm::roundf((cs - 0.3) / 0.2) as u16;
+            let r = libm::roundf((ct - 0.3) / 0.2) as u16;
+            if code >> (3 * r + c) & 1 == 1 {
+                continue;
+            }
+            let (u0, u1) = (uc - 0.1 + SPAN_MARGIN, uc + 0.1 - SPAN_MARGIN);
+            let (u0, u1) = if j == 0 {
+                match m {
+                    0 => (u0, u1.min(0.28)),
+                    2 => (u0.max(0.72), u1),
+                    _ => continue,
+                }
+            } else {
+                (u0, u1)
+            };
+            if u1 > u0 {
+                out[n] = corners::InnerSpan { side, u0, u1 };
+                n += 1;
+            }
+        }
+    }
+    (out, n)
 }
 
 /// Ink and paper levels (linear light, read on `view`) for each side of the quad under `sampler`: ink from
@@ -794,13 +854,41 @@ fn decode(
             1.0
         };
         // In a noisy frame each edge profile is more noise than edge: take one a pixel.
-        let per_px = if noisy {
-            NOISY_SAMPLES_PER_PX
+        let (per_px, inner_per_px) = if noisy {
+            (NOISY_SAMPLES_PER_PX, NOISY_SAMPLES_PER_PX)
         } else {
-            corners::SAMPLES_PER_PX
+            (CLEAN_SAMPLES_PER_PX, corners::SAMPLES_PER_PX)
         };
-        corners::refine_levels_within(view, &q, plateaus.as_ref(), linear, lens, max_move, per_px)
-            .unwrap_or(q)
+        let q = corners::refine_levels_within(
+            view,
+            &q,
+            plateaus.as_ref(),
+            linear,
+            lens,
+            max_move,
+            per_px,
+        )
+        .unwrap_or(q);
+        // The same mid level places the band's inner edge: where it lies against the quad's
+        // prediction tells how far out both edges were placed (tone curve, blur), and the
+        // sides move back by that (tuning seeds: corner RMSE 0.248 -> 0.214 px on 288
+        // frames a scenario, every scenario better; 0.8 or 1.25 of the bias did no better).
+        let (spans, n) = code::code_of(m.id).map_or(([NO_SPAN; 12], 0), |c| inner_spans(c, k));
+        let spans = &spans[..n];
+        match corners::band_bias(
+            view,
+            &q,
+            spans,
+            plateaus.as_ref(),
+            linear,
+            lens,
+            inner_per_px,
+        ) {
+            Some(b) if libm::fabsf(b) <= MAX_BAND_BIAS_SHARE * side_px => {
+                corners::shrink(&q, b).unwrap_or(q)
+            }
+            _ => q,
+        }
     } else {
         q
     };

@@ -256,3 +256,38 @@ fn faint_tags_in_a_room_darker_than_tuned_are_read_when_every_cell_is_clear() {
     assert_eq!(sc.rotated, 0, "tags read rotated\n{report}");
     assert_eq!(sc.false_pos, 0, "false positives\n{report}");
 }
+
+/// Blur through a tone curve unlike the assumed 2.2 gamma moves an edge located at mid level
+/// toward the paper or the ink: every side of a tag out or in by the same amount, so the tag
+/// reads too large or too small. The border band's inner edge moves the other way by that
+/// amount, and the detector moves the sides back by it. On held-out randomised scenes (pure
+/// gammas 1.8-2.6, sRGB, Rec.709, defocus 0.3-1.2 px) the mean outward error of each tag's
+/// corners is near zero.
+#[test]
+fn tags_blurred_through_an_unknown_tone_curve_come_out_their_true_size() {
+    let mut total = Score::default();
+    for s in [Scenario::Indirect, Scenario::DirectSpot, Scenario::Gradient] {
+        total.add(&evaluate(
+            Scenes::Randomised,
+            s,
+            HELD_OUT,
+            24,
+            Params::default(),
+            true,
+        ));
+    }
+    let n = total.outward.len();
+    let mean = total.outward.iter().sum::<f64>() / n as f64;
+    let rms = (total.outward.iter().map(|o| o * o).sum::<f64>() / n as f64).sqrt();
+    let report = format!(
+        "{}\noutward error per tag: mean {mean:.3} px, rms {rms:.3} px over {n} tags",
+        total.row("three scenarios")
+    );
+    println!("{report}");
+    assert!(n >= 1000, "too few tags to judge\n{report}");
+    // 72 frames: 0.136 px rms and 0.200 px corner RMSE; with the sides left where the mid
+    // level put them, 0.177 and 0.230.
+    assert!(mean.abs() <= 0.04, "{report}");
+    assert!(rms <= 0.15, "{report}");
+    assert!(total.rmse() <= 0.215, "{report}");
+}

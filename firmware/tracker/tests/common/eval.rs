@@ -69,6 +69,8 @@ pub struct Score {
     pub misses: Vec<(u64, u16, f64, f64)>,
     /// (side px, RMS corner error px) of every found tag.
     pub errors: Vec<(f64, f64)>,
+    /// Mean outward corner error (px, along the centre-to-corner direction) of every found tag.
+    pub outward: Vec<f64>,
 }
 
 impl Score {
@@ -94,6 +96,7 @@ impl Score {
         self.faint += o.faint;
         self.misses.extend_from_slice(&o.misses);
         self.errors.extend_from_slice(&o.errors);
+        self.outward.extend_from_slice(&o.outward);
     }
     /// One table row.
     pub fn row(&self, name: &str) -> String {
@@ -164,6 +167,9 @@ pub fn scene(kind: Scenes, scenario: Scenario, seed: u64) -> (Scene, trax_sim::C
             if std::env::var("DOM_TONE22").is_ok() {
                 s.response.tone = trax_sim::ToneCurve::Gamma(2.2);
                 s.response.black_level = 0.0;
+            }
+            if std::env::var("DOM_NONOISE").is_ok() {
+                s.noise = false;
             }
             let c = d.nominal_camera(&s, seed);
             (s, c)
@@ -257,6 +263,18 @@ pub fn evaluate(
                 continue;
             }
             if eligible && !matched[i] {
+                let tc = centre(&t.corners);
+                let mut out = 0.0;
+                for c in 0..4 {
+                    let (ox, oy) = (t.corners[c][0] - tc[0], t.corners[c][1] - tc[1]);
+                    let n = ox.hypot(oy).max(1e-9);
+                    let (ex, ey) = (
+                        d.corners[c][0] as f64 - t.corners[c][0],
+                        d.corners[c][1] as f64 - t.corners[c][1],
+                    );
+                    out += (ex * ox + ey * oy) / n / 4.0;
+                }
+                score.outward.push(out);
                 score.errors.push((side, (e2 / 4.0).sqrt()));
                 score.sq_err += e2;
                 score.corners += 4;
