@@ -308,6 +308,57 @@ fn station_on_edge_tile_never_corner_facing_middle_then_departs_after_wait() {
     assert!((t.game.state().train.unwrap().speed_mm_s - 20.0).abs() < 1e-3);
 }
 
+/// Cards left from the last game lie on the table when the next starts: the station goes on
+/// an edge tile clear of them (one lying there would sit under the station, and the first
+/// track would not join it), and on any edge tile when none is clear.
+#[test]
+fn station_is_set_on_an_edge_tile_clear_of_cards_left_on_the_table() {
+    let mut chosen = std::collections::BTreeSet::new();
+    for seed in 0..60u64 {
+        let mut t = Table::with_seed(seed);
+        t.step();
+        let grid = t.game.state().board.expect("board");
+        let edges = grid.edge_tiles();
+        // Two tiles left clear, the rest covered by cards a few mm off their centres; cards
+        // on the inner tiles beside the clear ones do not count against them.
+        let clear = [
+            (seed as usize * 7) % edges.len(),
+            (seed as usize * 7 + 5) % edges.len(),
+        ];
+        for (i, (tile, facing)) in edges.iter().enumerate() {
+            let c = grid.tile_centre(*tile);
+            if clear.contains(&i) {
+                let inner = c + *facing * grid.tile_mm;
+                t.put(9, 100 + i as u16, Pose::new(inner.x, inner.y, 10.0));
+            } else {
+                let off = Vec2::new(4.0, -6.0);
+                t.put(9, i as u16, Pose::new(c.x + off.x, c.y + off.y, 30.0));
+            }
+        }
+        t.start();
+        let tile = t.game.state().station_tile.expect("station placed");
+        let at = edges.iter().position(|e| e.0 == tile).expect("edge tile");
+        assert!(
+            clear.contains(&at),
+            "seed {seed}: station on tile {tile:?}, where a card lies (clear: {clear:?})"
+        );
+        chosen.insert(at);
+    }
+    assert!(chosen.len() >= 8, "clear tiles used: {chosen:?}");
+
+    // Every edge tile taken: the station still goes on one.
+    let mut t = Table::with_seed(3);
+    t.step();
+    let grid = t.game.state().board.expect("board");
+    for (i, (tile, _)) in grid.edge_tiles().iter().enumerate() {
+        let c = grid.tile_centre(*tile);
+        t.put(9, i as u16, Pose::new(c.x, c.y, 0.0));
+    }
+    t.start();
+    let tile = t.game.state().station_tile.expect("station placed");
+    assert!(grid.edge_tiles().iter().any(|e| e.0 == tile));
+}
+
 #[test]
 fn random_track_takes_all_three_exits_and_never_goes_back() {
     let mut seen = [0u32; 3];

@@ -1,11 +1,11 @@
 //! Setting up a game: the board found from its tags, the start tag's hold, the station
 //! placed and the deck dealt to the track IDs.
 
-use super::board::{BoardCorners, BoardGrid};
+use super::board::{BoardCorners, BoardGrid, Tile};
 use super::config::{board_ids, StartTrigger};
 use super::events::Event;
-use super::geom::Pose;
-use super::state::{Phase, TagState, TickInput};
+use super::geom::{Pose, Vec2};
+use super::state::{Phase, TagInput, TagState, TickInput};
 use super::track::{Piece, PieceId, Segment, TrackKind};
 use super::train::Loc;
 use super::Game;
@@ -81,7 +81,7 @@ impl Game {
                 Some(t) => self.state.tick - t >= self.ticks_for(self.cfg.restart_after_s),
             };
             if due {
-                self.setup_game();
+                self.setup_game(input.tags);
                 return;
             }
         }
@@ -115,23 +115,38 @@ impl Game {
         if self.start_held_ticks >= need {
             self.start_held_ticks = 0;
             self.state.start_progress = 0.0;
-            self.setup_game();
+            self.setup_game(input.tags);
         } else if let Phase::WaitingForStart { progress: p } = &mut self.state.phase {
             *p = progress;
         }
     }
 
-    /// Deals the track types, places the station with the train and resets the score.
-    pub(super) fn setup_game(&mut self) {
+    /// Deals the track types, places the station with the train and resets the score. The
+    /// station goes on an edge tile that no card in `tags` lies on (a card left from the
+    /// last game would sit under the station and keep the first track from joining it);
+    /// on any edge tile when every one is taken.
+    pub(super) fn setup_game(&mut self, tags: &[TagInput]) {
         let Some(grid) = self.state.board else {
             return;
         };
-        let edges = grid.edge_tiles();
-        if edges.is_empty() {
+        let all = grid.edge_tiles();
+        if all.is_empty() {
             return;
         }
         self.state.dealt = self.deal();
 
+        // A card whose centre lies on the tile or within a quarter of a card of it (one on a
+        // neighbouring tile, a little off its centre, does not count).
+        let reach = 0.5 * grid.tile_mm + 0.25 * self.cfg.tag_size_mm;
+        let taken = |tile: Tile| {
+            let c = grid.tile_centre(tile);
+            tags.iter().any(|t| {
+                let d = Vec2::new(t.x_mm, t.y_mm) - c;
+                d.dot(grid.axis_u).abs() < reach && d.dot(grid.axis_v).abs() < reach
+            })
+        };
+        let free: Vec<(Tile, Vec2)> = all.iter().copied().filter(|e| !taken(e.0)).collect();
+        let edges = if free.is_empty() { &all } else { &free };
         let (tile, facing) = edges[self.rng.below(edges.len() as u32) as usize];
         let centre = grid.tile_centre(tile);
         let pose = Pose {
