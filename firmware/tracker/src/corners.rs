@@ -4,7 +4,10 @@
 //! position where the intensity crosses midway between the ink and paper levels is the edge
 //! point, weighted by its contrast. A weighted total-least-squares line through each side's
 //! points, intersected with its neighbours, gives the corners. The crossing of the mid level
-//! is where an anti-aliased or blurred step edge truly lies, so the corners are unbiased.
+//! is where an anti-aliased or blurred step edge truly lies when the tone curve is the one
+//! assumed; under another one every edge moves toward the paper or the ink alike, and the
+//! border band's inner edge, which moves the other way, measures by how much
+//! ([`band_bias`]; [`shrink`] moves the sides back).
 
 use crate::camera::CameraModel;
 use crate::quad::Quad;
