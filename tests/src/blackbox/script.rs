@@ -171,7 +171,7 @@ pub struct Script {
     carrying: Option<usize>,
     deliberate_done: Option<Deliberate>,
     stopped: bool,
-    loop_since: Option<f64>,
+    loop_wait: LoopPatience,
     tile_mm: f32,
     notes: Vec<String>,
 }
@@ -203,7 +203,7 @@ impl Script {
             carrying: None,
             deliberate_done: None,
             stopped: false,
-            loop_since: None,
+            loop_wait: LoopPatience::default(),
             tile_mm: 60.0,
             notes: Vec::new(),
         }
@@ -281,7 +281,7 @@ impl Script {
         self.conn = None;
         self.stopped = false;
         self.deliberate_done = None;
-        self.loop_since = None;
+        self.loop_wait = LoopPatience::default();
         self.next_hand = if self.faults.hand_every_s > 0.0 {
             self.clock + self.faults.hand_every_s * (0.5 + f64::from(self.rng.unit()))
         } else {
@@ -706,15 +706,10 @@ impl Script {
 
     /// Takes a piece out of a loop the train has been circling for a while, to the tray.
     fn break_loop(&mut self, state: &GameState, scene: &mut Scene) {
-        if state.next_connection.is_some() {
-            self.loop_since = None;
+        let looping = state.next_connection.is_none();
+        if !self.loop_wait.due(self.clock, looping, self.stopped) {
             return;
         }
-        let since = *self.loop_since.get_or_insert(self.clock);
-        if self.clock - since < 15.0 {
-            return;
-        }
-        self.loop_since = None;
         let Some(id) = state.route_ahead.get(3).copied() else {
             return;
         };
@@ -897,6 +892,50 @@ pub fn outline_hidden(scene: &Scene, idx: usize) -> Option<(bool, usize)> {
     Some((hidden(0.0, 0.0), points))
 }
 
+/// How long the player watches the train circle a loop before taking a piece out of it.
+#[derive(Debug, Clone, Copy, Default)]
+struct LoopPatience {
+    /// Since when the train has been circling (the game asks for no track).
+    since: Option<f64>,
+    /// Since when the game has asked for a track again, while `since` still runs.
+    open_since: Option<f64>,
+}
+
+/// Seconds of circling before the player breaks a loop while still playing.
+const LOOP_PATIENCE_S: f64 = 15.0;
+/// The same once the player has stopped laying (the game time limit): they want it over.
+const LOOP_PATIENCE_STOPPED_S: f64 = 5.0;
+/// How long the game must ask for a track again before the player stops counting the loop:
+/// a join lost for a frame or two (a hand over the loop) is still the same loop.
+const LOOP_OPEN_S: f64 = 1.0;
+
+impl LoopPatience {
+    /// Whether to break the loop now, at `clock` s, the train `looping` or not; restarts the
+    /// count when it says so.
+    fn due(&mut self, clock: f64, looping: bool, stopped: bool) -> bool {
+        if looping {
+            self.open_since = None;
+        } else {
+            let open = *self.open_since.get_or_insert(clock);
+            if clock - open >= LOOP_OPEN_S {
+                self.since = None;
+            }
+            return false;
+        }
+        let since = *self.since.get_or_insert(clock);
+        let wait = if stopped {
+            LOOP_PATIENCE_STOPPED_S
+        } else {
+            LOOP_PATIENCE_S
+        };
+        if clock - since < wait {
+            return false;
+        }
+        self.since = None;
+        true
+    }
+}
+
 /// Points tested along each side of a tag's outline, from its first corner.
 const OUTLINE_STEPS: usize = 8;
 /// Points tested on a tag's whole outline by [`outline_hidden`].
@@ -943,6 +982,32 @@ mod tests {
             }
         }
         moves
+    }
+
+    /// Black-box game 2 ran 4 minutes around a loop after the player had stopped laying: a
+    /// hand over the loop lost a join for a frame every few seconds, and each time the
+    /// player began counting the 15 s again. A join lost that briefly is the same loop.
+    #[test]
+    fn the_player_breaks_a_loop_whose_join_flickers_and_sooner_once_stopped() {
+        let breaks = |stopped: bool, gap_frames: u32| {
+            let mut p = LoopPatience::default();
+            let mut out = Vec::new();
+            for f in 0..30 * 40u32 {
+                // Open for `gap_frames` frames every 3 s.
+                let looping = f % 90 >= gap_frames;
+                if p.due(f64::from(f) / FPS, looping, stopped) {
+                    out.push(f);
+                }
+            }
+            out
+        };
+        let playing = breaks(false, 2);
+        assert!(!playing.is_empty(), "never broken");
+        assert!((450..=460).contains(&playing[0]), "{playing:?}");
+        let stopped = breaks(true, 2);
+        assert!((150..=160).contains(&stopped[0]), "{stopped:?}");
+        // A loop opened for 1.5 s every 3 s is no loop to wait on.
+        assert!(breaks(false, 45).is_empty());
     }
 
     /// The soak stalled after 11 games with the start tag held up for good while the screen
