@@ -26,7 +26,8 @@ pub enum SeedSet {
 pub const TUNE: SeedSet = SeedSet::Tune;
 /// Held-out seeds.
 pub const HELD_OUT: SeedSet = SeedSet::HeldOut;
-/// Verdict seeds (held out, 288 frames a scenario: run on 91548a9 and again on 99b8186, never tuned on).
+/// Verdict seeds (held out, 288 frames a scenario: run on 91548a9 and again on 99b8186,
+/// never tuned on).
 pub const VERDICT: SeedSet = SeedSet::Verdict;
 
 /// The seed of frame `k` of `scenario` in `set`.
