@@ -199,11 +199,7 @@ pub fn refine_levels_within(
         if len < 4.0 {
             return None;
         }
-        let mid = match levels {
-            Some(l) if l[i].1 > l[i].0 => Some(0.5 * (l[i].0 + l[i].1)),
-            Some(_) => return None,
-            None => None,
-        };
+        let mid = mid_level(levels, i)?;
         let d = [(b[0] - a[0]) / len, (b[1] - a[1]) / len];
         let nrm = [d[1], -d[0]];
         let count = ((len * per_px) as usize).clamp(4, MAX_EDGE_SAMPLES);
@@ -230,6 +226,17 @@ pub fn refine_levels_within(
     }
     // The first pass already found the corners: a second that moves one far is wrong.
     corners_of(&lines, q, lens, max_move + 0.02 * scale)
+}
+
+/// The level side `i`'s edge is located at: midway between its `(ink, paper)` levels, or
+/// `Some(None)` without levels (each profile's own ends); `None` when the levels are
+/// inverted (no edge to locate).
+fn mid_level(levels: Option<&[(f32, f32); 4]>, i: usize) -> Option<Option<f32>> {
+    match levels {
+        Some(l) if l[i].1 > l[i].0 => Some(Some(0.5 * (l[i].0 + l[i].1))),
+        Some(_) => None,
+        None => Some(None),
+    }
 }
 
 /// Side lengths of `q`, their mean (at least 1 px), and the search half-width across an edge
@@ -544,11 +551,7 @@ pub fn band_bias(
     let (mut sum, mut wsum, mut n) = (0.0f32, 0.0f32, 0usize);
     for sp in spans {
         let k = sp.side as usize % 4;
-        let mid = match levels {
-            Some(l) if l[k].1 > l[k].0 => Some(0.5 * (l[k].0 + l[k].1)),
-            Some(_) => return None,
-            None => None,
-        };
+        let mid = mid_level(levels, k)?;
         let at = |u: f32, v: f32| {
             let (s, t) = crate::sampler::rot(k, u, v);
             let p = map.map(s, t);

@@ -836,7 +836,8 @@ fn decode(
     }
     let word = code::read_word(&sampler, slot.side);
     let m = code::lookup(word.bits, params.max_bit_errors as u32)?;
-    if !word.accepts(&m, code::code_of(m.id)?, 0.15) {
+    let cells = code::code_of(m.id)?;
+    if !word.accepts(&m, cells, 0.15) {
         return None;
     }
     if faint && (m.bit_errors > 0 || word.min_margin < FAINT_MARGIN) {
@@ -846,8 +847,7 @@ fn decode(
     // With the code known, the paper cells give the paper level from inside the tag; a
     // second pass locates the edges against it (see `corners::refine_levels`).
     let q = if params.refine_edges {
-        let plateaus =
-            code::code_of(m.id).and_then(|code| plateau_levels(levels, &sampler, code, k, linear));
+        let plateaus = plateau_levels(levels, &sampler, cells, k, linear);
         let max_move = if window.is_some() {
             RESCUE_MAX_MOVE_PX
         } else {
@@ -873,7 +873,7 @@ fn decode(
         // prediction tells how far out both edges were placed (tone curve, blur), and the
         // sides move back by that (tuning seeds: corner RMSE 0.248 -> 0.214 px on 288
         // frames a scenario, every scenario better; 0.8 or 1.25 of the bias did no better).
-        let (spans, n) = code::code_of(m.id).map_or(([NO_SPAN; 12], 0), |c| inner_spans(c, k));
+        let (spans, n) = inner_spans(cells, k);
         let spans = &spans[..n];
         match corners::band_bias(
             view,
