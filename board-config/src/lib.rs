@@ -7,7 +7,7 @@
 //! against its range with an error that names the file, the key and what is expected.
 //!
 //! This crate knows nothing of the tracker: the `[tracker]` section mirrors its parameters as
-//! plain fields, checked against the ranges `trax_wire::config` defines once for the tracker,
+//! plain fields, checked against the ranges `trax_model::params` defines once for the tracker,
 //! the wire and profiles, and the daemon converts them.
 //!
 //! One module per section (`camera`, `link`, `tracker`, `tags`, `game`), each with its types

@@ -1,9 +1,9 @@
 //! `[tracker]`: the tracker's parameters as a profile sets them, checked against the ranges
-//! defined once in `trax_wire::config`.
+//! defined once in `trax_model::params`.
 
 use serde::{Deserialize, Serialize};
 use std::ops::RangeInclusive;
-use trax_wire::config::{
+use trax_model::params::{
     MAX_AREA_FRAC, MAX_BIT_ERRORS, MIN_AREA_PX, MIN_CONTRAST, MIN_CONTRAST_PERCENT,
     MIN_TAG_CONTRAST, TILE_SIZE, WELLNER_PERCENT, WELLNER_WINDOW,
 };
@@ -14,18 +14,12 @@ use crate::check::Checker;
 /// board asked for more would have to leave some out.
 pub const TAGS_PER_FRAME: RangeInclusive<u16> = 1..=(trax_wire::MAX_TAGS as u16);
 
-/// Adaptive threshold method (mirrors the tracker's `ThresholdMethod`).
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
-#[serde(rename_all = "snake_case")]
-pub enum Threshold {
-    /// Per-tile local minimum and maximum (robust to shadows and hot spots).
-    Tiles,
-    /// Wellner's running row average (cheap).
-    Wellner,
-}
+/// Adaptive threshold method, named `"tiles"` or `"wellner"` in a profile: the model's
+/// [`trax_model::params::ThresholdMethod`], re-exported under the profile's name for it.
+pub use trax_model::params::ThresholdMethod as Threshold;
 
 /// `[tracker]`: detection parameters (units, ranges and effects as in the tracker's
-/// `Params`; each range is the `trax_wire::config` constant named). A key left out takes the
+/// `Params`; each range is the `trax_model::params` constant named). A key left out takes the
 /// tracker's own default, so a profile does not pin values the tracker's tuning may improve;
 /// `max_tags` defaults to 32.
 #[derive(Debug, Clone, Copy, PartialEq, Default, Serialize, Deserialize)]

@@ -1,5 +1,5 @@
 //! The tracker, the wire's Config and a profile accept and refuse the same values at both
-//! edges of every range they share (the ranges are defined once, in trax_wire::config).
+//! edges of every range they share (the ranges are defined once, in trax_model::params).
 
 use board_config::Profile;
 use std::fmt::Debug;

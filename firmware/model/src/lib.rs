@@ -7,6 +7,10 @@
 //!   distort, undistort a point;
 //! - [`rotation`]: rotation matrix <-> rotation vector (Rodrigues), planar angles;
 //! - [`board`]: the board-tag IDs and the board frame's conversions;
+//! - [`params`]: the tracker parameters every side sets or checks: their ranges, defaults and
+//!   the threshold methods;
+//! - [`view`], [`source`]: the borrowed grey frame and the frame sources (camera, simulator,
+//!   files) that yield it;
 //! - [`linalg`], [`real`]: the plain-array vectors and matrices and the float types
 //!   (`f32`, `f64`) the rest is generic over.
 //!
@@ -21,12 +25,17 @@ pub mod board;
 pub mod camera;
 pub mod dictionary;
 pub mod linalg;
+pub mod params;
 pub mod real;
 pub mod rotation;
 mod rules;
+pub mod source;
 pub mod tag;
+pub mod view;
 
 pub use board::{BoardIds, BoardOnTable};
 pub use camera::CameraModel;
 pub use dictionary::{DICTIONARY_LEN, FAMILY};
 pub use real::Real;
+pub use source::{Frame, FrameSource};
+pub use view::{GrayView, ViewError};

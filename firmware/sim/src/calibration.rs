@@ -17,7 +17,7 @@ use crate::scene::{pixel_on_table, Ink, Lighting, Scenario, Scene, Surface, TagP
 use crate::tag::TagGrid;
 use crate::SimError;
 use core::fmt::Write;
-use trax_tracker::code::DICTIONARY_LEN;
+use trax_model::DICTIONARY_LEN;
 
 /// Side of the outer square of every tag on the calibration sheet, mm.
 pub const TAG_MM: f64 = 30.0;
@@ -234,7 +234,7 @@ impl CalibrationSheet {
             .map(|t| serde_json::json!({ "id": t.id, "corners_mm": t.corners_mm(self.tag_mm) }))
             .collect();
         serde_json::json!({
-            "family": trax_tracker::code::FAMILY,
+            "family": trax_model::FAMILY,
             "tag_mm": self.tag_mm,
             "tags": tags,
         })
@@ -258,7 +258,7 @@ impl CalibrationSheet {
 <text x="{left}" y="{y2}" font-size="3">Print at 100 % (actual size, no fit-to-page). Each tag's black square must measure {tag} mm and the bar {bar} mm.</text>
 <text x="{left}" y="{y3}" font-size="3">Keep the sheet flat (glue it to card). Then: traxbox calibrate --images DIR -o camera.toml (docs/build-guide.md).</text>
 </g>"##,
-            fam = trax_tracker::code::FAMILY,
+            fam = trax_model::FAMILY,
             paper = self.paper.name(),
             n = self.tags.len(),
             tag = self.tag_mm,

@@ -60,7 +60,7 @@ impl Camera {
     }
 
     /// The tracker's model of this camera: the same intrinsics and distortion, in `f32`.
-    pub fn model(&self) -> trax_tracker::CameraModel {
+    pub fn model(&self) -> trax_model::CameraModel {
         self.lens().cast()
     }
 

@@ -43,7 +43,7 @@ pub use scene::{
 pub use source::SimSource;
 
 /// Largest frame side the renderer accepts (the tracker's own limit).
-pub const MAX_SIDE: usize = trax_tracker::view::MAX_SIDE;
+pub const MAX_SIDE: usize = trax_model::view::MAX_SIDE;
 
 /// Smallest frame side the renderer accepts: below this no tag is recognisable.
 pub const MIN_SIDE: usize = 16;
@@ -98,8 +98,8 @@ impl core::fmt::Display for SimError {
             SimError::UnknownTagId(id) => write!(
                 f,
                 "tag ID {id} is not in the {} dictionary: valid IDs are 0..={}",
-                trax_tracker::code::FAMILY,
-                trax_tracker::code::DICTIONARY_LEN - 1
+                trax_model::FAMILY,
+                trax_model::DICTIONARY_LEN - 1
             ),
             SimError::TooManyTags { asked, placed } => write!(
                 f,

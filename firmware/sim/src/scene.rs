@@ -8,7 +8,7 @@ use crate::response::Response;
 use crate::rng::Rng;
 use crate::tag::{PAPER_HALF_FRACTION, SPEC_SIZE_MM};
 use crate::SimError;
-use trax_tracker::code::DICTIONARY_LEN;
+use trax_model::DICTIONARY_LEN;
 
 /// Ink colour of a printed tag; all are dark on the Y plane.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, serde::Serialize)]

@@ -66,10 +66,10 @@ pub fn sheet_pages(tags: &[SheetTag]) -> Result<Vec<String>, SimError> {
 </g>
 <rect x="{left}" y="24" width="50" height="2" fill="#000000"/>
 <text x="{:.1}" y="26" font-family="sans-serif" font-size="3">50 mm</text>"##,
-            trax_tracker::code::FAMILY,
+            trax_model::FAMILY,
             page + 1,
             pages,
-            trax_tracker::code::FAMILY,
+            trax_model::FAMILY,
             page + 1,
             pages,
             left + 53.0,

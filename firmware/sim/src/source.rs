@@ -5,8 +5,8 @@ use crate::render::{FrameTruth, Renderer};
 use crate::rng::mix;
 use crate::scene::Scene;
 use crate::SimError;
-use trax_tracker::source::{Frame, FrameSource};
-use trax_tracker::view::GrayView;
+use trax_model::source::{Frame, FrameSource};
+use trax_model::view::GrayView;
 
 /// Changes the scene before frame `index` is rendered (animation, scripted players).
 pub type Script = Box<dyn FnMut(u64, &mut Scene) + Send>;

@@ -3,10 +3,10 @@
 mod common;
 
 use common::clean_scene;
+use trax_model::source::FrameSource;
 use trax_sim::{
     Camera, CameraPlacement, Hand, Renderer, Scenario, Scene, SimError, SimSource, TagPlacement,
 };
-use trax_tracker::source::FrameSource;
 
 const W: usize = 320;
 const H: usize = 240;

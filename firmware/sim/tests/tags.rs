@@ -1,9 +1,9 @@
 //! The printed tag: docs/tag-spec.md geometry, rasterised tags and sheets.
 
+use trax_model::dictionary::{cell_is_ink, DICTIONARY_LEN};
 use trax_sim::sheet::{sheet_pages, SheetTag};
 use trax_sim::tag::{is_ink, material, rasterize, Material};
 use trax_sim::Ink;
-use trax_tracker::code::{cell_is_ink, DICTIONARY_LEN};
 
 #[test]
 fn geometry_matches_tag_spec_for_every_code() {

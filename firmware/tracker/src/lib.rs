@@ -49,12 +49,20 @@ pub mod pose;
 pub mod quad;
 pub mod rescue;
 pub mod sampler;
-pub mod source;
 pub mod storage;
 pub mod table;
 pub mod threshold;
 pub mod track;
-pub mod view;
+
+/// The borrowed grey frame every stage reads: [`trax_model::view`], re-exported here.
+pub mod view {
+    pub use trax_model::view::{GrayView, ViewError, MAX_SIDE};
+}
+
+/// Frame sources (camera, simulator, files): [`trax_model::source`], re-exported here.
+pub mod source {
+    pub use trax_model::source::{Frame, FrameSource};
+}
 
 pub use camera::CameraModel;
 pub use code::{DICTIONARY_LEN, FAMILY};

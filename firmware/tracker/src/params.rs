@@ -2,16 +2,17 @@
 //! ranges.
 //!
 //! Every tunable's range is a named constant, and [`Params::validate`] checks them all. The
-//! ranges a profile or a wire `Config` can set are defined once in `trax_wire::config` (the
-//! crate the tracker, the host and board-config share) and re-exported here; the others are
-//! defined here. [`crate::track::TrackParams::validate`] does the same for tracking.
+//! ranges, defaults and threshold methods of the parameters a profile or a wire `Config` can
+//! set are defined once in [`trax_model::params`] (what the tracker, the wire and
+//! board-config share) and re-exported here; the others are defined here. [`crate::track::TrackParams::validate`] does the same for tracking.
 
 use core::fmt;
 use core::ops::RangeInclusive;
 
-pub use trax_wire::config::{
-    MAX_AREA_FRAC, MAX_BIT_ERRORS, MIN_AREA_PX, MIN_CONTRAST, MIN_CONTRAST_PERCENT,
-    MIN_TAG_CONTRAST, TILE_SIZE, WELLNER_PERCENT, WELLNER_WINDOW,
+use trax_model::params as shared;
+pub use trax_model::params::{
+    ThresholdMethod, MAX_AREA_FRAC, MAX_BIT_ERRORS, MIN_AREA_PX, MIN_CONTRAST,
+    MIN_CONTRAST_PERCENT, MIN_TAG_CONTRAST, TILE_SIZE, WELLNER_PERCENT, WELLNER_WINDOW,
 };
 
 /// Allowed `tile_spread` in tiles (3 spreads over 7 x 7 tiles).
@@ -123,17 +124,6 @@ where
     }
 }
 
-/// Which adaptive threshold turns the grey frame into ink/paper bits.
-#[derive(Debug, Clone, Copy, PartialEq, Eq)]
-pub enum ThresholdMethod {
-    /// Wellner's running average along the row, averaged with the row above (DigitalDesk,
-    /// CyberCode). Cheap; struggles at hard shadow edges and hot spots.
-    Wellner,
-    /// Per-tile local minimum and maximum (as AprilTag 3), pixels below `min_contrast` left out.
-    /// Robust to dark backgrounds, hot spots, shadow edges and gradients.
-    Tiles,
-}
-
 /// User-tunable detection parameters; see each field for unit, range and effect.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct Params {
@@ -204,22 +194,22 @@ pub struct Params {
 impl Default for Params {
     fn default() -> Self {
         Params {
-            threshold: ThresholdMethod::Tiles,
-            wellner_window: 160,
-            wellner_percent: 15,
-            tile_size: 8,
+            threshold: shared::DEFAULT_THRESHOLD,
+            wellner_window: shared::DEFAULT_WELLNER_WINDOW,
+            wellner_percent: shared::DEFAULT_WELLNER_PERCENT,
+            tile_size: shared::DEFAULT_TILE_SIZE,
             tile_spread: 1,
             split_percent: 40,
             smooth_noise: 18,
             smooth_twice: 40,
-            min_contrast: 12,
-            min_contrast_percent: 35,
-            min_area_px: 150,
-            max_area_frac: 0.5,
-            max_bit_errors: 1,
-            min_tag_contrast: 10,
+            min_contrast: shared::DEFAULT_MIN_CONTRAST,
+            min_contrast_percent: shared::DEFAULT_MIN_CONTRAST_PERCENT,
+            min_area_px: shared::DEFAULT_MIN_AREA_PX,
+            max_area_frac: shared::DEFAULT_MAX_AREA_PERMILLE as f32 / 1000.0,
+            max_bit_errors: shared::DEFAULT_MAX_BIT_ERRORS,
+            min_tag_contrast: shared::DEFAULT_MIN_TAG_CONTRAST,
             gamma: 2.2,
-            refine_edges: true,
+            refine_edges: shared::DEFAULT_REFINE_EDGES,
         }
     }
 }

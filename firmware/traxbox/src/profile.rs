@@ -1,7 +1,7 @@
 //! Profile to tracker and wire: board-config's plain values mapped onto the tracker's and the
 //! protocol's types (board-config depends on neither, so the mapping lives here).
 
-use board_config::{Profile, Threshold, Tracker};
+use board_config::{Profile, Tracker};
 use trax_tracker::params::{Limits, Params, ThresholdMethod};
 
 /// The tracker parameters a profile's `[tracker]` section asks for; keys it leaves out keep
@@ -9,11 +9,7 @@ use trax_tracker::params::{Limits, Params, ThresholdMethod};
 pub fn params(t: &Tracker) -> Params {
     let d = Params::default();
     Params {
-        threshold: match t.threshold {
-            Some(Threshold::Tiles) => ThresholdMethod::Tiles,
-            Some(Threshold::Wellner) => ThresholdMethod::Wellner,
-            None => d.threshold,
-        },
+        threshold: t.threshold.unwrap_or(d.threshold),
         wellner_window: t.wellner_window.unwrap_or(d.wellner_window),
         wellner_percent: t.wellner_percent.unwrap_or(d.wellner_percent),
         tile_size: t.tile_size.unwrap_or(d.tile_size),
@@ -43,10 +39,7 @@ pub fn limits(t: &Tracker) -> Limits {
 /// Tracker parameters as a `Config` message carries them.
 pub fn to_wire(p: &Params) -> trax_wire::Config {
     trax_wire::Config {
-        threshold: match p.threshold {
-            ThresholdMethod::Wellner => trax_wire::config::THRESHOLD_WELLNER,
-            ThresholdMethod::Tiles => trax_wire::config::THRESHOLD_TILES,
-        },
+        threshold: p.threshold.wire_code(),
         wellner_window: p.wellner_window,
         wellner_percent: p.wellner_percent,
         tile_size: p.tile_size,
@@ -67,11 +60,8 @@ pub fn from_wire(
 ) -> Result<Params, trax_wire::ConfigError> {
     c.validate()?;
     Ok(Params {
-        threshold: if c.threshold == trax_wire::config::THRESHOLD_WELLNER {
-            ThresholdMethod::Wellner
-        } else {
-            ThresholdMethod::Tiles
-        },
+        // `validate` refused any code that names no method.
+        threshold: ThresholdMethod::from_wire_code(c.threshold).unwrap_or(current.threshold),
         wellner_window: c.wellner_window,
         wellner_percent: c.wellner_percent,
         tile_size: c.tile_size,
@@ -159,7 +149,7 @@ mod tests {
         assert_eq!(limits(&Tracker::default()), Limits::default());
         let t = Tracker {
             tile_size: Some(16),
-            threshold: Some(Threshold::Wellner),
+            threshold: Some(ThresholdMethod::Wellner),
             max_tags: Some(20),
             ..Tracker::default()
         };

@@ -62,9 +62,13 @@ fn log() {
 }
 
 #[test]
-fn set_config_defaults() {
+fn set_config_example() {
+    // The spec's example: the tracker's defaults with `min_area_px` 300.
     check(
-        Msg::SetConfig(Config::default()),
+        Msg::SetConfig(Config {
+            min_area_px: 300,
+            ..Config::default()
+        }),
         "00 14 03 09 01 a0 01 0f 08 0c ac 02 f4 03 01 0a 01 10 3b 82 ff 00",
     );
 }

@@ -55,8 +55,7 @@ impl core::fmt::Display for ViewError {
     }
 }
 
-#[cfg(feature = "std")]
-impl std::error::Error for ViewError {}
+impl core::error::Error for ViewError {}
 
 /// Largest width or height a view may have; keeps every pixel index and fixed-point sum in range.
 pub const MAX_SIDE: usize = 8192;

@@ -1,6 +1,7 @@
 //! Camera previews end to end: a simulator frame -> downscale -> encoder -> packets ->
 //! streaming decoder -> assembler -> the same pixels, with the chunk budget and the losses.
 
+#[path = "../../firmware/wire/tests/common/mod.rs"]
 mod common;
 
 use proptest::prelude::*;
