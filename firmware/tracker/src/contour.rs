@@ -83,18 +83,57 @@ pub struct ContourStorage<'a> {
     pub points: Buf<'a, [u16; 2]>,
 }
 
+impl ContourStorage<'_> {
+    /// Items buffer `b` needs for `sizes`; 0 for the buffers of other stages.
+    pub const fn len(sizes: &Sizes, b: BufferId) -> usize {
+        let (w, h) = (sizes.width, sizes.height);
+        match b {
+            BufferId::Labels | BufferId::Dirty => w * h,
+            BufferId::Traces => {
+                // Each traced border starts at a pixel no other border starts at; a quarter
+                // of the pixels is far more than a real frame traces.
+                let t = w * h / 4;
+                if t < 1024 {
+                    1024
+                } else if t > 1 << 20 {
+                    1 << 20
+                } else {
+                    t
+                }
+            }
+            BufferId::Borders => sizes.max_contours,
+            BufferId::ContourPoints => sizes.max_contour_points,
+            _ => 0,
+        }
+    }
+}
+
 #[cfg(feature = "alloc")]
 impl ContourStorage<'static> {
     /// Every buffer of `sizes` in its own allocation, made once.
     pub fn boxed(sizes: &Sizes) -> Result<Self, StorageError> {
         Ok(ContourStorage {
-            labels: Buf::filled(BufferId::Labels, sizes.len(BufferId::Labels), 0)?,
-            dirty: Buf::filled(BufferId::Dirty, sizes.len(BufferId::Dirty), 0)?,
-            traces: List::with_capacity(BufferId::Traces, sizes.len(BufferId::Traces))?,
-            borders: List::with_capacity(BufferId::Borders, sizes.len(BufferId::Borders))?,
+            labels: Buf::filled(
+                BufferId::Labels,
+                ContourStorage::len(&sizes, BufferId::Labels),
+                0,
+            )?,
+            dirty: Buf::filled(
+                BufferId::Dirty,
+                ContourStorage::len(&sizes, BufferId::Dirty),
+                0,
+            )?,
+            traces: List::with_capacity(
+                BufferId::Traces,
+                ContourStorage::len(&sizes, BufferId::Traces),
+            )?,
+            borders: List::with_capacity(
+                BufferId::Borders,
+                ContourStorage::len(&sizes, BufferId::Borders),
+            )?,
             points: Buf::filled(
                 BufferId::ContourPoints,
-                sizes.len(BufferId::ContourPoints),
+                ContourStorage::len(&sizes, BufferId::ContourPoints),
                 [0; 2],
             )?,
         })
@@ -168,17 +207,21 @@ impl<'a> Contours<'a> {
     ) -> Result<Self, StorageError> {
         check_frame(width, height)?;
         let sizes = contour_sizes(width, height, max_points, max_borders);
-        let max_traces = sizes.len(BufferId::Traces);
+        let max_traces = ContourStorage::len(&sizes, BufferId::Traces);
         let s = storage;
-        let mut labels = s
-            .labels
-            .fit(BufferId::Labels, sizes.len(BufferId::Labels))?;
+        let mut labels = s.labels.fit(
+            BufferId::Labels,
+            ContourStorage::len(&sizes, BufferId::Labels),
+        )?;
         labels.fill(0);
         Ok(Contours {
             width,
             height,
             labels,
-            dirty: s.dirty.fit(BufferId::Dirty, sizes.len(BufferId::Dirty))?,
+            dirty: s.dirty.fit(
+                BufferId::Dirty,
+                ContourStorage::len(&sizes, BufferId::Dirty),
+            )?,
             dirty_len: 0,
             traces: s.traces.fit(BufferId::Traces, max_traces)?,
             borders: s.borders.fit(BufferId::Borders, max_borders)?,

@@ -116,16 +116,34 @@ pub struct DetectorStorage<'a> {
     pub window: WindowStorage<'a>,
 }
 
+impl DetectorStorage<'_> {
+    /// Items buffer `b` needs for `sizes`: the frame's detections; 0 for the buffers of the
+    /// stages the detector runs (each stage's storage says its own).
+    pub const fn len(sizes: &Sizes, b: BufferId) -> usize {
+        match b {
+            BufferId::Detections => sizes.max_tags,
+            _ => 0,
+        }
+    }
+}
+
 #[cfg(feature = "alloc")]
 impl DetectorStorage<'static> {
     /// Every buffer of `sizes` in its own allocation, made once.
     pub fn boxed(sizes: &Sizes) -> Result<Self, StorageError> {
         Ok(DetectorStorage {
-            binary: Buf::filled(BufferId::Binary, sizes.len(BufferId::Binary), 0)?,
+            binary: Buf::filled(
+                BufferId::Binary,
+                ThresholdStorage::len(sizes, BufferId::Binary),
+                0,
+            )?,
             threshold: ThresholdStorage::boxed(sizes)?,
             contours: ContourStorage::boxed(sizes)?,
             quad: QuadStorage::boxed(sizes)?,
-            detections: List::with_capacity(BufferId::Detections, sizes.len(BufferId::Detections))?,
+            detections: List::with_capacity(
+                BufferId::Detections,
+                DetectorStorage::len(sizes, BufferId::Detections),
+            )?,
             window: WindowStorage::boxed(sizes)?,
         })
     }
@@ -207,9 +225,10 @@ impl<'a> Detector<'a> {
             )?,
             linear: Linear::new(params.gamma),
             quad_scratch: QuadScratch::new(height, s.quad)?,
-            detections: s
-                .detections
-                .fit(BufferId::Detections, sizes.len(BufferId::Detections))?,
+            detections: s.detections.fit(
+                BufferId::Detections,
+                DetectorStorage::len(&sizes, BufferId::Detections),
+            )?,
             rescue: Rescue::new(&sizes, s.window)?,
             stats: FrameStats::default(),
             lens: None,

@@ -18,7 +18,8 @@
 //! - [`cover`]: whether a missed tag's place shows a cover or bare table (removed);
 //! - [`pipeline`]: all of the above behind one per-frame call.
 //!
-//! - [`storage`]: the caller-owned memory the stages work in, and its sizes.
+//! - [`storage`]: the buffer and list types the stages work in (the floor: it knows no stage);
+//! - [`sizes`]: every buffer's length and bytes, composed from the stages' own (the roof).
 //!
 //! The core is `no_std` and needs no allocator. Every buffer is the caller's: storage sized
 //! by [`storage::Sizes`] from the resolution and the [`params::Limits`] is handed to
@@ -49,6 +50,7 @@ pub mod pose;
 pub mod quad;
 pub mod rescue;
 pub mod sampler;
+pub mod sizes;
 pub mod storage;
 pub mod table;
 pub mod threshold;

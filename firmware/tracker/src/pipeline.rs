@@ -147,20 +147,49 @@ pub struct PipelineStorage<'a> {
     pub detection_reports: List<'a, DetectionReport>,
 }
 
+impl Sizes {
+    /// Sizes of a [`Pipeline`]'s storage: the detector's, the tracker's and the frame
+    /// report's.
+    pub const fn pipeline(
+        width: usize,
+        height: usize,
+        limits: &Limits,
+        track_params: &TrackParams,
+    ) -> Sizes {
+        let mut s = Sizes::detector(width, height, limits);
+        s.max_tracks = TrackerStorage::tracks(track_params.max_tracks);
+        s
+    }
+}
+
+impl PipelineStorage<'_> {
+    /// Items buffer `b` needs for `sizes`: the per-frame lists of geometry, observations and
+    /// reports; 0 for the buffers of the stages the pipeline runs (each stage's storage says
+    /// its own). A detector alone (`max_tracks` 0) has none.
+    pub const fn len(sizes: &Sizes, b: BufferId) -> usize {
+        let per_frame = if sizes.max_tracks > 0 {
+            sizes.max_tags
+        } else {
+            0
+        };
+        match b {
+            BufferId::Geometry | BufferId::Observations | BufferId::DetectionReports => per_frame,
+            BufferId::TagReports => sizes.max_tracks,
+            _ => 0,
+        }
+    }
+}
+
 #[cfg(feature = "alloc")]
 impl PipelineStorage<'static> {
     /// Every buffer of `sizes` in its own allocation, made once.
     pub fn boxed(sizes: &Sizes) -> Result<Self, StorageError> {
         fn list<T>(sizes: &Sizes, b: BufferId) -> Result<List<'static, T>, StorageError> {
-            List::with_capacity(b, sizes.len(b))
+            List::with_capacity(b, PipelineStorage::len(sizes, b))
         }
         Ok(PipelineStorage {
             detector: DetectorStorage::boxed(sizes)?,
-            tracker: TrackerStorage {
-                tracks: list(sizes, BufferId::Tracks)?,
-                reports: list(sizes, BufferId::TrackReports)?,
-                assignment: list(sizes, BufferId::Assignment)?,
-            },
+            tracker: TrackerStorage::boxed(sizes.max_tracks, sizes.max_tags)?,
             geometry: list(sizes, BufferId::Geometry)?,
             observations: list(sizes, BufferId::Observations)?,
             tags: list(sizes, BufferId::TagReports)?,
@@ -245,12 +274,14 @@ impl<'a> Pipeline<'a> {
             roles,
             table_params: TableParams::default(),
             tracker: Tracker::new(track_params, n, s.tracker)?,
-            geometry: s
-                .geometry
-                .fit(BufferId::Geometry, sizes.len(BufferId::Geometry))?,
-            observations: s
-                .observations
-                .fit(BufferId::Observations, sizes.len(BufferId::Observations))?,
+            geometry: s.geometry.fit(
+                BufferId::Geometry,
+                PipelineStorage::len(&sizes, BufferId::Geometry),
+            )?,
+            observations: s.observations.fit(
+                BufferId::Observations,
+                PipelineStorage::len(&sizes, BufferId::Observations),
+            )?,
             table: None,
             table_far: 0,
             report: FrameReport {
@@ -262,12 +293,13 @@ impl<'a> Pipeline<'a> {
                 limits: FrameLimits::default(),
                 detect_stats: FrameStats::default(),
                 times: PipelineTimes::default(),
-                tags: s
-                    .tags
-                    .fit(BufferId::TagReports, sizes.len(BufferId::TagReports))?,
+                tags: s.tags.fit(
+                    BufferId::TagReports,
+                    PipelineStorage::len(&sizes, BufferId::TagReports),
+                )?,
                 detections: s.detection_reports.fit(
                     BufferId::DetectionReports,
-                    sizes.len(BufferId::DetectionReports),
+                    PipelineStorage::len(&sizes, BufferId::DetectionReports),
                 )?,
             },
         })

@@ -74,14 +74,37 @@ pub struct QuadStorage<'a> {
     pub hull: Buf<'a, [f32; 2]>,
 }
 
+impl QuadStorage<'_> {
+    /// Items buffer `b` needs for `sizes`; 0 for the buffers of other stages.
+    pub const fn len(sizes: &Sizes, b: BufferId) -> usize {
+        match b {
+            BufferId::RowMin | BufferId::RowMax => sizes.height,
+            BufferId::Hull => 4 * sizes.height + 4,
+            _ => 0,
+        }
+    }
+}
+
 #[cfg(feature = "alloc")]
 impl QuadStorage<'static> {
     /// Every buffer of `sizes` in its own allocation, made once.
     pub fn boxed(sizes: &Sizes) -> Result<Self, StorageError> {
         Ok(QuadStorage {
-            row_min: Buf::filled(BufferId::RowMin, sizes.len(BufferId::RowMin), u16::MAX)?,
-            row_max: Buf::filled(BufferId::RowMax, sizes.len(BufferId::RowMax), 0)?,
-            hull: Buf::filled(BufferId::Hull, sizes.len(BufferId::Hull), [0.0; 2])?,
+            row_min: Buf::filled(
+                BufferId::RowMin,
+                QuadStorage::len(&sizes, BufferId::RowMin),
+                u16::MAX,
+            )?,
+            row_max: Buf::filled(
+                BufferId::RowMax,
+                QuadStorage::len(&sizes, BufferId::RowMax),
+                0,
+            )?,
+            hull: Buf::filled(
+                BufferId::Hull,
+                QuadStorage::len(&sizes, BufferId::Hull),
+                [0.0; 2],
+            )?,
         })
     }
 }
@@ -115,10 +138,10 @@ impl<'a> QuadScratch<'a> {
         let sizes = quad_sizes(height);
         let mut row_min = storage
             .row_min
-            .fit(BufferId::RowMin, sizes.len(BufferId::RowMin))?;
+            .fit(BufferId::RowMin, QuadStorage::len(&sizes, BufferId::RowMin))?;
         let mut row_max = storage
             .row_max
-            .fit(BufferId::RowMax, sizes.len(BufferId::RowMax))?;
+            .fit(BufferId::RowMax, QuadStorage::len(&sizes, BufferId::RowMax))?;
         // Rows between borders hold "no point" (fit leaves them so after each border).
         row_min.fill(u16::MAX);
         row_max.fill(0);
@@ -127,7 +150,7 @@ impl<'a> QuadScratch<'a> {
             row_max,
             hull: storage
                 .hull
-                .fit(BufferId::Hull, sizes.len(BufferId::Hull))?,
+                .fit(BufferId::Hull, QuadStorage::len(&sizes, BufferId::Hull))?,
             hull_len: 0,
         })
     }

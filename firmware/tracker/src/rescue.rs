@@ -13,9 +13,9 @@
 
 use crate::contour::{ContourParams, ContourStorage, Contours};
 #[cfg(feature = "alloc")]
-use crate::storage::BufferId;
-use crate::storage::{Buf, Sizes, StorageError};
+use crate::storage::{Buf, BufferId, Sizes, StorageError};
 use crate::threshold::BinaryImage;
+use crate::threshold::ThresholdStorage;
 use crate::view::GrayView;
 
 /// Side of the largest window, pixels: a tag of about 110 px with its quiet zone, or one
@@ -25,6 +25,31 @@ pub const WINDOW: usize = 160;
 pub const WINDOW_POINTS: usize = 16_384;
 /// Recorded borders of one window.
 pub const WINDOW_BORDERS: usize = 512;
+
+impl Sizes {
+    /// Sizes of the second-chance window's buffers ([`WindowStorage`]) for a detector of
+    /// these sizes: a frame of [`WINDOW`] pixels a side (or the frame's, if smaller) with
+    /// the window's own contour limits; only the [`BufferId::Binary`] and contour buffers
+    /// are used.
+    pub const fn window(&self) -> Sizes {
+        Sizes {
+            width: if self.width < WINDOW {
+                self.width
+            } else {
+                WINDOW
+            },
+            height: if self.height < WINDOW {
+                self.height
+            } else {
+                WINDOW
+            },
+            max_tags: 0,
+            max_contour_points: WINDOW_POINTS,
+            max_contours: WINDOW_BORDERS,
+            max_tracks: 0,
+        }
+    }
+}
 
 /// The second-chance window's memory, sized by [`Sizes::window`] of the detector's sizes.
 #[derive(Debug)]
@@ -41,7 +66,11 @@ impl WindowStorage<'static> {
     pub fn boxed(sizes: &Sizes) -> Result<Self, StorageError> {
         let w = sizes.window();
         Ok(WindowStorage {
-            binary: Buf::filled(BufferId::Binary, w.len(BufferId::Binary), 0)?,
+            binary: Buf::filled(
+                BufferId::Binary,
+                ThresholdStorage::len(&w, BufferId::Binary),
+                0,
+            )?,
             contours: ContourStorage::boxed(&w)?,
         })
     }

@@ -1,4 +1,4 @@
-//! Caller-owned memory: the buffers and lists every stage works in, sized once, lent to it.
+//! Caller-owned memory: the buffer and list types every stage works in, sized once, lent to it.
 //!
 //! As in smoltcp, you decide how much memory the tracker gets, allocate it where you like
 //! (statics, a stack frame, or one heap allocation per buffer with the `alloc` feature) and
@@ -13,28 +13,20 @@
 //! one (borders, detections, tracks), borrowed from a `heapless::Vec` of any capacity
 //! (through [`heapless::Vec::as_mut_view`]), so its records need no initial value. With
 //! `alloc`, each stage's `boxed` constructor allocates exactly the sizes, once.
+//!
+//! This module is the floor: it knows no stage. Each stage owns its storage type and says
+//! how long its buffers are (`ThresholdStorage::len`, `ContourStorage::len`, ...); the
+//! [`crate::sizes`] module at the top composes them into [`Sizes::len`] and the byte totals.
 
-use crate::contour::{Border, Trace};
-use crate::detector::Detection;
 use crate::params::Limits;
-use crate::pipeline::{DetectionReport, TagReport};
-use crate::table::TagGeometry;
-use crate::track::{Observation, Track, TrackParams, TrackReport};
-use crate::view::MAX_SIDE;
 use core::fmt;
 use core::mem::size_of;
 use core::ops::{Deref, DerefMut};
 use heapless::vec::VecView;
+use trax_model::view::MAX_SIDE;
 
 #[cfg(feature = "alloc")]
 use alloc::{boxed::Box, vec::Vec};
-
-/// Smallest tile side the threshold accepts: its per-tile buffers are sized for it, so a
-/// new tile size ([`crate::detector::Detector::set_params`]) never needs more memory.
-pub const MIN_TILE: usize = 4;
-
-/// Largest tile side the threshold accepts (larger requests are clamped to it).
-pub const MAX_TILE: usize = 64;
 
 /// Each buffer a stage needs, named as the field of its storage struct.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -168,40 +160,6 @@ impl BufferId {
             BufferId::DetectionReports => "detection_reports",
         }
     }
-
-    /// Bytes of one item of this buffer.
-    pub const fn item_bytes(self) -> usize {
-        match self {
-            BufferId::Binary => size_of::<u64>(),
-            BufferId::TileMin
-            | BufferId::TileMax
-            | BufferId::SpreadMin
-            | BufferId::SpreadMax
-            | BufferId::ColumnMin
-            | BufferId::ColumnMax
-            | BufferId::Smooth
-            | BufferId::SmoothTwice => size_of::<u8>(),
-            BufferId::TileThreshold
-            | BufferId::SmoothRing
-            | BufferId::RowMin
-            | BufferId::RowMax => size_of::<u16>(),
-            BufferId::TileFlat => size_of::<bool>(),
-            BufferId::PreviousRow | BufferId::Dirty => size_of::<u32>(),
-            BufferId::Labels => size_of::<i32>(),
-            BufferId::Traces => size_of::<Trace>(),
-            BufferId::Borders => size_of::<Border>(),
-            BufferId::ContourPoints => size_of::<[u16; 2]>(),
-            BufferId::Hull => size_of::<[f32; 2]>(),
-            BufferId::Detections => size_of::<Detection>(),
-            BufferId::Tracks => size_of::<Track>(),
-            BufferId::TrackReports => size_of::<TrackReport>(),
-            BufferId::Assignment => size_of::<Option<usize>>(),
-            BufferId::Geometry => size_of::<TagGeometry>(),
-            BufferId::Observations => size_of::<Observation>(),
-            BufferId::TagReports => size_of::<TagReport>(),
-            BufferId::DetectionReports => size_of::<DetectionReport>(),
-        }
-    }
 }
 
 impl fmt::Display for BufferId {
@@ -222,6 +180,8 @@ pub enum StorageError {
         needed: usize,
         /// Items it holds.
         got: usize,
+        /// Bytes the needed items take.
+        bytes: usize,
     },
     /// The frame size is outside 1..=[`MAX_SIDE`] pixels on a side.
     FrameSize {
@@ -236,6 +196,8 @@ pub enum StorageError {
         buffer: BufferId,
         /// Items it needed.
         needed: usize,
+        /// Bytes they take.
+        bytes: usize,
     },
     /// A detection parameter is outside its range ([`crate::params::Params::validate`]).
     Params(crate::params::ParamError),
@@ -248,19 +210,22 @@ impl fmt::Display for StorageError {
                 buffer,
                 needed,
                 got,
+                bytes,
             } => write!(
                 f,
-                "tracker storage `{buffer}` holds {got} items but needs {needed} ({} bytes): size it from `Sizes::len(BufferId::{buffer:?})` for this frame size and limits",
-                needed.saturating_mul(buffer.item_bytes())
+                "tracker storage `{buffer}` holds {got} items but needs {needed} ({bytes} bytes): size it from `Sizes::len(BufferId::{buffer:?})` for this frame size and limits"
             ),
             StorageError::FrameSize { width, height } => write!(
                 f,
                 "frame size {width}x{height} is not usable: each side must be 1..={MAX_SIDE} pixels"
             ),
-            StorageError::OutOfMemory { buffer, needed } => write!(
+            StorageError::OutOfMemory {
+                buffer,
+                needed,
+                bytes,
+            } => write!(
                 f,
-                "cannot allocate tracker storage `{buffer}` ({needed} items, {} bytes): lower the limits or the frame size",
-                needed.saturating_mul(buffer.item_bytes())
+                "cannot allocate tracker storage `{buffer}` ({needed} items, {bytes} bytes): lower the limits or the frame size"
             ),
             StorageError::Params(e) => write!(
                 f,
@@ -282,7 +247,8 @@ pub(crate) fn check_frame(width: usize, height: usize) -> Result<(), StorageErro
     }
 }
 
-/// How many items each buffer needs for one frame size, [`Limits`] and track count.
+/// The numbers every buffer's length follows: frame size, [`Limits`] and track count.
+/// [`Sizes::len`] tells how many items each buffer needs.
 ///
 /// Every function is `const`, so storage can be sized at compile time:
 ///
@@ -306,8 +272,8 @@ pub struct Sizes {
     pub max_contour_points: usize,
     /// Recorded borders per frame ([`Limits::max_contours`]).
     pub max_contours: usize,
-    /// Tracks held at once (0 for a detector alone; [`TrackParams::max_tracks`] clamped
-    /// to 1..=4096 for a pipeline).
+    /// Tracks held at once (0 for a detector alone; `TrackParams::max_tracks` clamped into
+    /// `track::MAX_TRACKS` for a pipeline).
     pub max_tracks: usize,
 }
 
@@ -322,134 +288,6 @@ impl Sizes {
             max_contours: limits.max_contours,
             max_tracks: 0,
         }
-    }
-
-    /// Sizes of a [`crate::pipeline::Pipeline`]'s storage: the detector's, the tracker's and
-    /// the frame report's.
-    pub const fn pipeline(
-        width: usize,
-        height: usize,
-        limits: &Limits,
-        track_params: &TrackParams,
-    ) -> Sizes {
-        let mut s = Sizes::detector(width, height, limits);
-        s.max_tracks = clamp_tracks(track_params.max_tracks);
-        s
-    }
-
-    /// Sizes of the second-chance window's buffers ([`crate::rescue::WindowStorage`]) for a
-    /// detector of these sizes: a frame of [`crate::rescue::WINDOW`] pixels a side (or the
-    /// frame's, if smaller) with the window's own contour limits; only the
-    /// [`BufferId::Binary`] and contour buffers are used.
-    pub const fn window(&self) -> Sizes {
-        let side = crate::rescue::WINDOW;
-        Sizes {
-            width: if self.width < side { self.width } else { side },
-            height: if self.height < side {
-                self.height
-            } else {
-                side
-            },
-            max_tags: 0,
-            max_contour_points: crate::rescue::WINDOW_POINTS,
-            max_contours: crate::rescue::WINDOW_BORDERS,
-            max_tracks: 0,
-        }
-    }
-
-    /// Items buffer `b` must hold.
-    pub const fn len(&self, b: BufferId) -> usize {
-        let (w, h) = (self.width, self.height);
-        let tiles = w.div_ceil(MIN_TILE) * h.div_ceil(MIN_TILE);
-        match b {
-            BufferId::Binary => w.div_ceil(64) * h,
-            BufferId::TileMin
-            | BufferId::TileMax
-            | BufferId::SpreadMin
-            | BufferId::SpreadMax
-            | BufferId::TileThreshold
-            | BufferId::TileFlat => tiles,
-            BufferId::ColumnMin | BufferId::ColumnMax => 2 * w,
-            BufferId::PreviousRow => w,
-            BufferId::Smooth | BufferId::SmoothTwice | BufferId::Labels | BufferId::Dirty => w * h,
-            BufferId::SmoothRing => 3 * w,
-            BufferId::Traces => {
-                // Each traced border starts at a pixel no other border starts at; a quarter
-                // of the pixels is far more than a real frame traces.
-                let t = w * h / 4;
-                if t < 1024 {
-                    1024
-                } else if t > 1 << 20 {
-                    1 << 20
-                } else {
-                    t
-                }
-            }
-            BufferId::Borders => self.max_contours,
-            BufferId::ContourPoints => self.max_contour_points,
-            BufferId::RowMin | BufferId::RowMax => h,
-            BufferId::Hull => 4 * h + 4,
-            BufferId::Detections => self.max_tags,
-            // A pipeline's per-frame lists follow the detections; a detector alone has none.
-            BufferId::Geometry
-            | BufferId::Observations
-            | BufferId::DetectionReports
-            | BufferId::Assignment => {
-                if self.max_tracks > 0 {
-                    self.max_tags
-                } else {
-                    0
-                }
-            }
-            BufferId::Tracks | BufferId::TrackReports | BufferId::TagReports => self.max_tracks,
-        }
-    }
-
-    /// Bytes buffer `b` takes.
-    pub const fn bytes(&self, b: BufferId) -> usize {
-        self.len(b).saturating_mul(b.item_bytes())
-    }
-
-    /// Bytes of all the storage these sizes describe (the tracker buffers only when
-    /// `max_tracks` is set), with the second-chance window's ([`Sizes::window`]).
-    pub const fn total_bytes(&self) -> usize {
-        let mut sum = 0usize;
-        let mut i = 0;
-        while i < BufferId::ALL.len() {
-            sum = sum.saturating_add(self.bytes(BufferId::ALL[i]));
-            i += 1;
-        }
-        let w = self.window();
-        let window = [
-            BufferId::Binary,
-            BufferId::Labels,
-            BufferId::Dirty,
-            BufferId::Traces,
-            BufferId::Borders,
-            BufferId::ContourPoints,
-        ];
-        let mut i = 0;
-        while i < window.len() {
-            sum = sum.saturating_add(w.bytes(window[i]));
-            i += 1;
-        }
-        sum
-    }
-}
-
-/// The track count a [`crate::track::Tracker`] holds for `max_tracks`: clamped into
-/// [`crate::track::MAX_TRACKS`], as the tracker does.
-pub(crate) const fn clamp_tracks(max_tracks: usize) -> usize {
-    let (lo, hi) = (
-        *crate::track::MAX_TRACKS.start(),
-        *crate::track::MAX_TRACKS.end(),
-    );
-    if max_tracks < lo {
-        lo
-    } else if max_tracks > hi {
-        hi
-    } else {
-        max_tracks
     }
 }
 
@@ -466,6 +304,11 @@ pub struct Buf<'a, T> {
     data: BufData<'a, T>,
 }
 
+/// Bytes of `n` items of `T`.
+const fn bytes_of<T>(n: usize) -> usize {
+    n.saturating_mul(size_of::<T>())
+}
+
 impl<'a, T> Buf<'a, T> {
     /// The buffer cut to exactly `needed` items, or why it cannot hold them.
     pub(crate) fn fit(self, buffer: BufferId, needed: usize) -> Result<Self, StorageError> {
@@ -475,6 +318,7 @@ impl<'a, T> Buf<'a, T> {
                 buffer,
                 needed,
                 got,
+                bytes: bytes_of::<T>(needed),
             });
         }
         let data = match self.data {
@@ -502,6 +346,7 @@ impl<T: Clone> Buf<'static, T> {
             .map_err(|_| StorageError::OutOfMemory {
                 buffer,
                 needed: len,
+                bytes: bytes_of::<T>(len),
             })?;
         v.resize(len, value);
         Ok(Buf {
@@ -598,6 +443,7 @@ impl<'a, T> List<'a, T> {
                 buffer,
                 needed,
                 got,
+                bytes: bytes_of::<T>(needed),
             });
         }
         self.clear();
@@ -683,6 +529,7 @@ impl<T> List<'static, T> {
             .map_err(|_| StorageError::OutOfMemory {
                 buffer,
                 needed: capacity,
+                bytes: bytes_of::<T>(capacity),
             })?;
         Ok(List {
             data: ListData::Owned(v),

@@ -10,8 +10,17 @@
 //!   instead of dissolving into noise. Robust to hot spots, shadow edges and gradients.
 
 use crate::params::{Params, ThresholdMethod};
-use crate::storage::{check_frame, Buf, BufferId, Sizes, StorageError, MAX_TILE, MIN_TILE};
+use crate::storage::{check_frame, Buf, BufferId, Sizes, StorageError};
 use crate::view::GrayView;
+use trax_model::params::TILE_SIZE;
+
+/// Smallest tile side the threshold accepts ([`TILE_SIZE`]): its per-tile buffers are sized
+/// for it, so a new tile size ([`crate::detector::Detector::set_params`]) never needs more
+/// memory.
+pub const MIN_TILE: usize = *TILE_SIZE.start() as usize;
+
+/// Largest tile side the threshold accepts ([`TILE_SIZE`]; larger requests are clamped to it).
+pub const MAX_TILE: usize = *TILE_SIZE.end() as usize;
 
 /// A packed binary image, one bit per pixel, bit set = ink; rows padded to whole 64-bit words.
 #[derive(Debug)]
@@ -29,7 +38,7 @@ impl<'a> BinaryImage<'a> {
         check_frame(width, height)?;
         let mut bits = bits.fit(
             BufferId::Binary,
-            frame_sizes(width, height).len(BufferId::Binary),
+            ThresholdStorage::len(&frame_sizes(width, height), BufferId::Binary),
         )?;
         bits.fill(0);
         Ok(BinaryImage {
@@ -93,7 +102,7 @@ impl BinaryImage<'static> {
     /// An all-paper image of the given size in one allocation.
     pub fn boxed(width: usize, height: usize) -> Result<Self, StorageError> {
         check_frame(width, height)?;
-        let n = frame_sizes(width, height).len(BufferId::Binary);
+        let n = ThresholdStorage::len(&frame_sizes(width, height), BufferId::Binary);
         BinaryImage::new(width, height, Buf::filled(BufferId::Binary, n, 0)?)
     }
 }
@@ -140,24 +149,51 @@ pub struct ThresholdStorage<'a> {
     pub smooth_ring: Buf<'a, u16>,
 }
 
+impl ThresholdStorage<'_> {
+    /// Items buffer `b` needs for `sizes`: the threshold's own buffers and the packed
+    /// binary image ([`BufferId::Binary`], which the detector and the second-chance window
+    /// hold); 0 for the buffers of other stages.
+    pub const fn len(sizes: &Sizes, b: BufferId) -> usize {
+        let (w, h) = (sizes.width, sizes.height);
+        match b {
+            BufferId::Binary => w.div_ceil(64) * h,
+            BufferId::TileMin
+            | BufferId::TileMax
+            | BufferId::SpreadMin
+            | BufferId::SpreadMax
+            | BufferId::TileThreshold
+            | BufferId::TileFlat => w.div_ceil(MIN_TILE) * h.div_ceil(MIN_TILE),
+            BufferId::ColumnMin | BufferId::ColumnMax => 2 * w,
+            BufferId::PreviousRow => w,
+            BufferId::Smooth | BufferId::SmoothTwice => w * h,
+            BufferId::SmoothRing => 3 * w,
+            _ => 0,
+        }
+    }
+}
+
 #[cfg(feature = "alloc")]
 impl ThresholdStorage<'static> {
     /// Every buffer of `sizes` in its own allocation, made once.
     pub fn boxed(sizes: &Sizes) -> Result<Self, StorageError> {
-        let u8s = |b: BufferId| Buf::filled(b, sizes.len(b), 0u8);
-        let u16s = |b: BufferId| Buf::filled(b, sizes.len(b), 0u16);
+        let u8s = |b: BufferId| Buf::filled(b, ThresholdStorage::len(&sizes, b), 0u8);
+        let u16s = |b: BufferId| Buf::filled(b, ThresholdStorage::len(&sizes, b), 0u16);
         Ok(ThresholdStorage {
             tile_min: u8s(BufferId::TileMin)?,
             tile_max: u8s(BufferId::TileMax)?,
             spread_min: u8s(BufferId::SpreadMin)?,
             spread_max: u8s(BufferId::SpreadMax)?,
             tile_threshold: u16s(BufferId::TileThreshold)?,
-            tile_flat: Buf::filled(BufferId::TileFlat, sizes.len(BufferId::TileFlat), false)?,
+            tile_flat: Buf::filled(
+                BufferId::TileFlat,
+                ThresholdStorage::len(&sizes, BufferId::TileFlat),
+                false,
+            )?,
             column_min: u8s(BufferId::ColumnMin)?,
             column_max: u8s(BufferId::ColumnMax)?,
             previous_row: Buf::filled(
                 BufferId::PreviousRow,
-                sizes.len(BufferId::PreviousRow),
+                ThresholdStorage::len(&sizes, BufferId::PreviousRow),
                 0u32,
             )?,
             smooth: u8s(BufferId::Smooth)?,
@@ -225,7 +261,7 @@ impl<'a> Thresholder<'a> {
     ) -> Result<Self, StorageError> {
         check_frame(width, height)?;
         let sizes = frame_sizes(width, height);
-        let fit8 = |b: Buf<'a, u8>, id| b.fit(id, sizes.len(id));
+        let fit8 = |b: Buf<'a, u8>, id| b.fit(id, ThresholdStorage::len(&sizes, id));
         let s = storage;
         let mut t = Thresholder {
             width,
@@ -235,24 +271,28 @@ impl<'a> Thresholder<'a> {
             tiles_y: 0,
             tmin: fit8(s.tile_min, BufferId::TileMin)?,
             tmax: fit8(s.tile_max, BufferId::TileMax)?,
-            thresh: s
-                .tile_threshold
-                .fit(BufferId::TileThreshold, sizes.len(BufferId::TileThreshold))?,
-            flat: s
-                .tile_flat
-                .fit(BufferId::TileFlat, sizes.len(BufferId::TileFlat))?,
+            thresh: s.tile_threshold.fit(
+                BufferId::TileThreshold,
+                ThresholdStorage::len(&sizes, BufferId::TileThreshold),
+            )?,
+            flat: s.tile_flat.fit(
+                BufferId::TileFlat,
+                ThresholdStorage::len(&sizes, BufferId::TileFlat),
+            )?,
             smin: fit8(s.spread_min, BufferId::SpreadMin)?,
             smax: fit8(s.spread_max, BufferId::SpreadMax)?,
             col_min: fit8(s.column_min, BufferId::ColumnMin)?,
             col_max: fit8(s.column_max, BufferId::ColumnMax)?,
-            prev_row: s
-                .previous_row
-                .fit(BufferId::PreviousRow, sizes.len(BufferId::PreviousRow))?,
+            prev_row: s.previous_row.fit(
+                BufferId::PreviousRow,
+                ThresholdStorage::len(&sizes, BufferId::PreviousRow),
+            )?,
             smooth: fit8(s.smooth, BufferId::Smooth)?,
             smooth2: fit8(s.smooth_twice, BufferId::SmoothTwice)?,
-            ring: s
-                .smooth_ring
-                .fit(BufferId::SmoothRing, sizes.len(BufferId::SmoothRing))?,
+            ring: s.smooth_ring.fit(
+                BufferId::SmoothRing,
+                ThresholdStorage::len(&sizes, BufferId::SmoothRing),
+            )?,
             smoothed: false,
             noise: 0,
             edge_range: 255,

@@ -31,7 +31,7 @@
 use crate::cover::{Look, Surround};
 use crate::params::{check, ParamError};
 use crate::pose::TagPose;
-use crate::storage::{BufferId, List, StorageError};
+use crate::storage::{BufferId, List, Sizes, StorageError};
 use crate::table::{wrap_deg, Planar};
 use crate::view::GrayView;
 use core::ops::RangeInclusive;
@@ -407,6 +407,32 @@ pub struct TrackerStorage<'a> {
     pub reports: List<'a, TrackReport>,
     /// [`BufferId::Assignment`].
     pub assignment: List<'a, Option<usize>>,
+}
+
+impl TrackerStorage<'_> {
+    /// The tracks a [`Tracker`] holds for `max_tracks`: clamped into [`MAX_TRACKS`], as the
+    /// tracker does.
+    pub const fn tracks(max_tracks: usize) -> usize {
+        let (lo, hi) = (*MAX_TRACKS.start(), *MAX_TRACKS.end());
+        if max_tracks < lo {
+            lo
+        } else if max_tracks > hi {
+            hi
+        } else {
+            max_tracks
+        }
+    }
+
+    /// Items buffer `b` needs for `sizes` (`max_tracks` already clamped, `max_tags`
+    /// observations a frame); 0 for the buffers of other stages, and for a detector alone
+    /// (`max_tracks` 0).
+    pub const fn len(sizes: &Sizes, b: BufferId) -> usize {
+        match b {
+            BufferId::Tracks | BufferId::TrackReports => sizes.max_tracks,
+            BufferId::Assignment if sizes.max_tracks > 0 => sizes.max_tags,
+            _ => 0,
+        }
+    }
 }
 
 #[cfg(feature = "alloc")]

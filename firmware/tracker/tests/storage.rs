@@ -263,6 +263,7 @@ fn a_short_buffer_is_named_with_the_length_it_needs() {
             buffer: BufferId::Labels,
             needed: 307_200,
             got: 100,
+            bytes: 1_228_800,
         }
     );
     let text = err.to_string();
@@ -279,6 +280,7 @@ fn a_short_buffer_is_named_with_the_length_it_needs() {
             buffer: BufferId::Detections,
             needed: 32,
             got: 8,
+            bytes: 32 * BufferId::Detections.item_bytes(),
         })
     );
 }
@@ -315,6 +317,7 @@ fn an_unusable_frame_size_is_refused_before_any_allocation() {
         Some(StorageError::OutOfMemory {
             buffer: BufferId::ContourPoints,
             needed: usize::MAX / 8,
+            bytes: (usize::MAX / 8).saturating_mul(BufferId::ContourPoints.item_bytes()),
         })
     );
 }
