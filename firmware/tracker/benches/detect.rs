@@ -92,16 +92,16 @@ fn pipeline(c: &mut Criterion) {
     let mut renderer = Renderer::new(W, H).expect("renderer");
     renderer.render(&scene, SEED).expect("render");
     let view = GrayView::grey(renderer.pixels(), W, H).expect("view");
-    let mut p = Pipeline::boxed(
-        W,
-        H,
-        Params::default(),
-        Limits::default(),
-        camera_model(&scene),
-        scene.tags[0].size_mm as f32,
-        Roles::default(),
-        TrackParams::default(),
-    )
+    let mut p = Pipeline::boxed(&trax_tracker::PipelineConfig {
+        width: W,
+        height: H,
+        params: Params::default(),
+        limits: Limits::default(),
+        camera: camera_model(&scene),
+        tag_mm: scene.tags[0].size_mm as f32,
+        roles: Roles::default(),
+        track: TrackParams::default(),
+    })
     .expect("tracker storage");
     // Settle the tracks and the table frame so the timed frames are steady-state ones.
     let mut t_us = 0u64;

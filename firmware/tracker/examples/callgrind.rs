@@ -56,16 +56,16 @@ fn pipeline() -> ExitCode {
     };
     let c = &scene.camera;
     let camera = c.model();
-    let mut p = Pipeline::boxed(
-        W,
-        H,
-        Params::default(),
-        Limits::default(),
+    let mut p = Pipeline::boxed(&trax_tracker::PipelineConfig {
+        width: W,
+        height: H,
+        params: Params::default(),
+        limits: Limits::default(),
         camera,
-        scene.tags[0].size_mm as f32,
-        Roles::default(),
-        TrackParams::default(),
-    )
+        tag_mm: scene.tags[0].size_mm as f32,
+        roles: Roles::default(),
+        track: TrackParams::default(),
+    })
     .expect("tracker storage");
     let mut t_us = 0;
     for _ in 0..10 {

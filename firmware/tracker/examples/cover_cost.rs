@@ -38,16 +38,16 @@ fn main() -> Result<(), String> {
     let hands = renderer.pixels().to_vec();
     let start = std::time::Instant::now();
     let mut clock = move || start.elapsed().as_nanos() as u64;
-    let mut p = Pipeline::boxed(
-        W,
-        H,
-        Params::default(),
-        Limits::default(),
-        cam,
-        size,
-        Roles::default(),
-        TrackParams::default(),
-    )
+    let mut p = Pipeline::boxed(&trax_tracker::PipelineConfig {
+        width: W,
+        height: H,
+        params: Params::default(),
+        limits: Limits::default(),
+        camera: cam,
+        tag_mm: size,
+        roles: Roles::default(),
+        track: TrackParams::default(),
+    })
     .map_err(|e| e.to_string())?;
     let mut k = 0u64;
     let cases = [

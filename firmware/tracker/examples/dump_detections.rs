@@ -84,16 +84,16 @@ fn main() {
     for s in Scenario::ALL {
         let mut sc = Scene::board_default(s);
         let camera = sc.camera.model();
-        let mut p = Pipeline::boxed(
-            w,
-            h,
-            Params::default(),
-            Limits::default(),
+        let mut p = Pipeline::boxed(&trax_tracker::PipelineConfig {
+            width: w,
+            height: h,
+            params: Params::default(),
+            limits: Limits::default(),
             camera,
-            sc.tags[0].size_mm as f32,
-            Roles::default(),
-            TrackParams::default(),
-        )
+            tag_mm: sc.tags[0].size_mm as f32,
+            roles: Roles::default(),
+            track: TrackParams::default(),
+        })
         .expect("storage");
         let n = sc.tags.len();
         let mut t_us = 0;

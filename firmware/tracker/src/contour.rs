@@ -115,25 +115,25 @@ impl ContourStorage<'static> {
         Ok(ContourStorage {
             labels: Buf::filled(
                 BufferId::Labels,
-                ContourStorage::len(&sizes, BufferId::Labels),
+                ContourStorage::len(sizes, BufferId::Labels),
                 0,
             )?,
             dirty: Buf::filled(
                 BufferId::Dirty,
-                ContourStorage::len(&sizes, BufferId::Dirty),
+                ContourStorage::len(sizes, BufferId::Dirty),
                 0,
             )?,
             traces: List::with_capacity(
                 BufferId::Traces,
-                ContourStorage::len(&sizes, BufferId::Traces),
+                ContourStorage::len(sizes, BufferId::Traces),
             )?,
             borders: List::with_capacity(
                 BufferId::Borders,
-                ContourStorage::len(&sizes, BufferId::Borders),
+                ContourStorage::len(sizes, BufferId::Borders),
             )?,
             points: Buf::filled(
                 BufferId::ContourPoints,
-                ContourStorage::len(&sizes, BufferId::ContourPoints),
+                ContourStorage::len(sizes, BufferId::ContourPoints),
                 [0; 2],
             )?,
         })

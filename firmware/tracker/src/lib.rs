@@ -9,6 +9,7 @@
 //! - [`rescue`]: a second chance for a tag whose quiet zone broke: one window thresholded
 //!   against its own local mean;
 //! - [`corners`]: sub-pixel corners from fitted edge lines, ordered from the slot;
+//! - [`decode`]: a rough quad's corners, slot and code read against the dictionary;
 //! - [`sampler`]: tag coordinates to grey levels, against the tag's own ink and paper;
 //! - [`code`]: the trax9 dictionary and the reading of the 3x3 cells;
 //! - [`detector`]: runs the detection stages over one frame with fixed buffers;
@@ -42,6 +43,7 @@ pub mod code;
 pub mod contour;
 pub mod corners;
 pub mod cover;
+pub mod decode;
 pub mod detector;
 pub mod homography;
 pub mod params;
@@ -70,7 +72,7 @@ pub use camera::CameraModel;
 pub use code::{DICTIONARY_LEN, FAMILY};
 pub use detector::{Detection, Detector};
 pub use params::{Limits, Params};
-pub use pipeline::{FrameReport, Pipeline, TagReport};
+pub use pipeline::{FrameReport, Pipeline, PipelineConfig, TagReport};
 pub use storage::{Sizes, StorageError};
 pub use table::{Planar, Roles, TableFrame};
 pub use track::{TrackParams, TrackState};

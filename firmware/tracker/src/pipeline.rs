@@ -213,25 +213,53 @@ pub struct Pipeline<'a> {
     report: FrameReport<'a>,
 }
 
+/// What a [`Pipeline`] is built for: one value per profile section, fixed at start-up.
+#[derive(Debug, Clone, Copy)]
+pub struct PipelineConfig {
+    /// Frame width in pixels.
+    pub width: usize,
+    /// Frame height in pixels.
+    pub height: usize,
+    /// Detection parameters (changeable later with [`Detector::set_params`]).
+    pub params: Params,
+    /// Capacities (tags, contours, contour points per frame).
+    pub limits: Limits,
+    /// The camera: intrinsics and lens distortion.
+    pub camera: CameraModel,
+    /// The printed tags' outer side in millimetres.
+    pub tag_mm: f32,
+    /// Which IDs are the board's and the start's.
+    pub roles: Roles,
+    /// Tracking parameters.
+    pub track: TrackParams,
+}
+
+impl PipelineConfig {
+    /// The sizes of this pipeline's storage ([`Sizes::pipeline`]).
+    pub const fn sizes(&self) -> Sizes {
+        Sizes::pipeline(self.width, self.height, &self.limits, &self.track)
+    }
+}
+
 #[cfg(feature = "alloc")]
 impl Pipeline<'static> {
-    /// [`Pipeline::new`] with its storage allocated once, here ([`Sizes::pipeline`] tells
-    /// how much).
-    #[allow(clippy::too_many_arguments)] // each is one independent profile section
-    pub fn boxed(
-        width: usize,
-        height: usize,
-        params: Params,
-        limits: Limits,
-        camera: CameraModel,
-        tag_mm: f32,
-        roles: Roles,
-        track_params: TrackParams,
+    /// [`Pipeline::new`] with its storage allocated once, here ([`PipelineConfig::sizes`]
+    /// tells how much).
+    pub fn boxed(config: &PipelineConfig) -> Result<Self, StorageError> {
+        check_frame(config.width, config.height)?;
+        let storage = PipelineStorage::boxed(&config.sizes())?;
+        Pipeline::new(config, storage)
+    }
+}
+
+impl<'a> Pipeline<'a> {
+    /// A pipeline for `config` working in `storage`; checks the frame size and every buffer
+    /// against [`PipelineConfig::sizes`].
+    pub fn new(
+        config: &PipelineConfig,
+        storage: PipelineStorage<'a>,
     ) -> Result<Self, StorageError> {
-        check_frame(width, height)?;
-        let sizes = Sizes::pipeline(width, height, &limits, &track_params);
-        let storage = PipelineStorage::boxed(&sizes)?;
-        Pipeline::new(
+        let PipelineConfig {
             width,
             height,
             params,
@@ -239,30 +267,10 @@ impl Pipeline<'static> {
             camera,
             tag_mm,
             roles,
-            track_params,
-            storage,
-        )
-    }
-}
-
-impl<'a> Pipeline<'a> {
-    /// A pipeline for `width` x `height` frames of a camera with model `camera`, tags of
-    /// side `tag_mm` millimetres, working in `storage`; checks the frame size and every
-    /// buffer against [`Sizes::pipeline`].
-    #[allow(clippy::too_many_arguments)] // each is one independent profile section
-    pub fn new(
-        width: usize,
-        height: usize,
-        params: Params,
-        limits: Limits,
-        camera: CameraModel,
-        tag_mm: f32,
-        roles: Roles,
-        track_params: TrackParams,
-        storage: PipelineStorage<'a>,
-    ) -> Result<Self, StorageError> {
+            track: track_params,
+        } = *config;
         check_frame(width, height)?;
-        let sizes = Sizes::pipeline(width, height, &limits, &track_params);
+        let sizes = config.sizes();
         let n = limits.max_tags;
         let s = storage;
         let mut detector = Detector::new(width, height, params, limits, s.detector)?;

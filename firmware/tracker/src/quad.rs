@@ -92,17 +92,17 @@ impl QuadStorage<'static> {
         Ok(QuadStorage {
             row_min: Buf::filled(
                 BufferId::RowMin,
-                QuadStorage::len(&sizes, BufferId::RowMin),
+                QuadStorage::len(sizes, BufferId::RowMin),
                 u16::MAX,
             )?,
             row_max: Buf::filled(
                 BufferId::RowMax,
-                QuadStorage::len(&sizes, BufferId::RowMax),
+                QuadStorage::len(sizes, BufferId::RowMax),
                 0,
             )?,
             hull: Buf::filled(
                 BufferId::Hull,
-                QuadStorage::len(&sizes, BufferId::Hull),
+                QuadStorage::len(sizes, BufferId::Hull),
                 [0.0; 2],
             )?,
         })

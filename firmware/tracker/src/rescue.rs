@@ -10,11 +10,20 @@
 //! wherever it is brighter than its own surroundings, and traces that window's borders for
 //! the detector to fit and decode as usual. It runs only where the first pass left such a
 //! hole, so a clean frame costs nothing here.
+//!
+//! [`Rescue::second_chances`] is step 4 of the detector: it plans the windows (one per hole of
+//! a tag's size that no tag found explains, and per outer border that was nearly a quad),
+//! spends the frame's window budget ([`MAX_WINDOWS`], [`MAX_WINDOW_PIXELS`]) on them in
+//! border order, and decodes what each window shows.
 
-use crate::contour::{ContourParams, ContourStorage, Contours};
+use crate::contour::{Border, ContourParams, ContourStorage, Contours};
+use crate::decode::{self, Candidate, DecodeConfig, Detection, Frames};
+use crate::quad::{self, Quad, QuadParams, QuadScratch};
 #[cfg(feature = "alloc")]
-use crate::storage::{Buf, BufferId, Sizes, StorageError};
+use crate::storage::BufferId;
+use crate::storage::{Buf, List, Sizes, StorageError};
 use crate::threshold::BinaryImage;
+#[cfg(feature = "alloc")]
 use crate::threshold::ThresholdStorage;
 use crate::view::GrayView;
 
@@ -89,6 +98,35 @@ pub struct Window {
     pub h: usize,
 }
 
+/// Where [`Rescue::second_chances`] looks, and the first pass's settings it reuses.
+#[derive(Debug, Clone, Copy)]
+pub struct Seeds<'b> {
+    /// The frame's borders, as the contour stage traced them.
+    pub borders: &'b [Border],
+    /// Indices into `borders` of outer borders that nearly made a quad.
+    pub failed: &'b [u32],
+    /// The quad stage's size limits.
+    pub quad: &'b QuadParams,
+    /// The contour stage's settings (a window records no loose holes).
+    pub contour: &'b ContourParams,
+    /// The threshold's tile side: a hole that is exactly a block of tiles is a flat paper
+    /// tile beside ink, not a tag.
+    pub tile: u16,
+}
+
+/// What [`Rescue::second_chances`] did in one frame.
+#[derive(Debug, Clone, Copy, Default, PartialEq, Eq)]
+pub struct SecondChances {
+    /// Windows thresholded again.
+    pub windows: u32,
+    /// Tags found in them.
+    pub rescued: u32,
+    /// Seeds left without a window: the window budget or count was spent.
+    pub skipped: u32,
+    /// The detection list filled up.
+    pub tags_full: bool,
+}
+
 /// The second-chance stage: thresholds and traces one window at a time.
 #[derive(Debug)]
 pub struct Rescue<'a> {
@@ -131,6 +169,138 @@ impl<'a> Rescue<'a> {
     /// The borders of the last window, in window coordinates.
     pub fn contours(&self) -> &Contours<'a> {
         &self.contours
+    }
+
+    /// Step 4: a second chance around every hole among the frame's borders (`seeds`) of a
+    /// tag's size that no tag in `detections` explains, and around each outer border that
+    /// nearly made a quad; tags found are added to `detections`. Noisy frames also take
+    /// such borders without a hole.
+    pub fn second_chances(
+        &mut self,
+        frames: &Frames,
+        cfg: &DecodeConfig,
+        seeds: &Seeds,
+        scratch: &mut QuadScratch,
+        detections: &mut List<Detection>,
+    ) -> SecondChances {
+        let (borders, failed, qp, tile) = (seeds.borders, seeds.failed, seeds.quad, seeds.tile);
+        let cp = seeds.contour;
+        let mut out = SecondChances::default();
+        let wcp = ContourParams {
+            min_loose_hole_perimeter: u32::MAX,
+            ..*cp
+        };
+        let min_hole = (MIN_HOLE_SHARE * qp.min_area).max(6.0);
+        let (max_w, max_h) = self.max_size();
+        let (frame_w, frame_h) = (frames.view.width(), frames.view.height());
+        let mut budget = MAX_WINDOW_PIXELS;
+        let seeds = borders.iter().map(|b| (b, false)).chain(
+            failed
+                .iter()
+                .filter(|&&i| {
+                    // A tag's border holds its interior: blobs without a hole are no tag,
+                    // except in a noisy frame, where the interior's holes break open too.
+                    frames.noisy
+                        || borders
+                            .iter()
+                            .any(|h| h.is_hole && h.parent == i && h.area >= min_hole)
+                })
+                .map(|&i| (&borders[i as usize], true)),
+        );
+        for (h, outer_seed) in seeds {
+            if out.tags_full {
+                break;
+            }
+            if !outer_seed && (!h.is_hole || h.area < min_hole) {
+                continue;
+            }
+            let ext = (h.bbox[2] - h.bbox[0]).max(h.bbox[3] - h.bbox[1]) as usize + 1;
+            if ext < 3
+                || ext > max_w.min(max_h).saturating_sub(20)
+                || tile_block(&h.bbox, tile)
+                || detections.iter().any(|d| inside(&d.corners, h.centroid))
+            {
+                continue;
+            }
+            let cx = (h.bbox[0] as usize + h.bbox[2] as usize) / 2;
+            let cy = (h.bbox[1] as usize + h.bbox[3] as usize) / 2;
+            // A hole may be a tag's interior (0.6 of its side): the window reaches well past
+            // it. An outer border is the tag already.
+            let half = if outer_seed {
+                ext * OUTER_WINDOW_SCALE / 200
+            } else {
+                // A small hole may be a single code cell, a fifth of the side.
+                (ext * CELL_WINDOW_SCALE / 200)
+                    .min(CELL_WINDOW_HALF)
+                    .max(ext * WINDOW_SCALE / 200)
+            } + 4;
+            let (ww, wh) = ((2 * half + 1).min(max_w), (2 * half + 1).min(max_h));
+            let win = Window {
+                x0: cx.saturating_sub(ww / 2).min(frame_w - ww),
+                y0: cy.saturating_sub(wh / 2).min(frame_h - wh),
+                w: ww,
+                h: wh,
+            };
+            if ww * wh > budget || out.windows >= MAX_WINDOWS {
+                out.skipped += 1;
+                continue;
+            }
+            budget -= ww * wh;
+            // An outer border spans the whole tag, twice a hole's share of it.
+            let radius = (ext
+                / if outer_seed {
+                    2 * RADIUS_DIV
+                } else {
+                    RADIUS_DIV
+                })
+            .clamp(2, 4);
+            out.windows += 1;
+            self.run(&frames.levels, win, radius, RESCUE_PERCENT, &wcp);
+            let origin = [win.x0 as f32, win.y0 as f32];
+            let local = [h.centroid[0] - origin[0], h.centroid[1] - origin[1]];
+            let wc = &self.contours;
+            let wborders = wc.borders();
+            for (wi, b) in wborders.iter().enumerate() {
+                if b.is_hole
+                    || b.len == 0
+                    || local[0] < b.bbox[0] as f32
+                    || local[0] > b.bbox[2] as f32
+                    || local[1] < b.bbox[1] as f32
+                    || local[1] > b.bbox[3] as f32
+                {
+                    continue;
+                }
+                let Ok(mut rough) = quad::fit(wc.points(b), qp, scratch) else {
+                    continue;
+                };
+                for c in rough.iter_mut() {
+                    c[0] += origin[0];
+                    c[1] += origin[1];
+                }
+                let candidate = Candidate {
+                    rough,
+                    borders: wborders,
+                    outer: wi as u32,
+                    window: Some(origin),
+                };
+                let Some(det) = decode::decode(frames, cfg, &candidate) else {
+                    continue;
+                };
+                if det.area < RESCUE_MIN_SIDE * RESCUE_MIN_SIDE {
+                    continue;
+                }
+                let centre = quad::centre(&det.corners);
+                if detections.iter().any(|d| inside(&d.corners, centre)) {
+                    continue;
+                }
+                if detections.push(det).is_err() {
+                    out.tags_full = true;
+                    break;
+                }
+                out.rescued += 1;
+            }
+        }
+        out
     }
 
     /// Thresholds `win` of `view` (inside it, no larger than [`Rescue::max_size`]): a pixel
@@ -219,4 +389,68 @@ impl<'a> Rescue<'a> {
         }
         self.contours.run(&self.binary, params);
     }
+}
+
+/// Second-chance windows per frame at most (32 -> 48 with the pixel budget 4 -> 6 of the
+/// largest windows: +9 tags on 288 tuning frames a scenario, twice both +11).
+pub const MAX_WINDOWS: u32 = 48;
+/// Window pixels per frame at most, over all its second-chance windows (six of the
+/// largest): bounds the stage's cost on a frame full of unexplained holes.
+pub const MAX_WINDOW_PIXELS: usize = 6 * WINDOW * WINDOW;
+/// Smallest hole, as a share of the smallest tag area, that seeds a second chance.
+const MIN_HOLE_SHARE: f32 = 0.04;
+/// Side of a second-chance window around a failed outer border, in percent of its extent
+/// (plus 8 px).
+const OUTER_WINDOW_SCALE: usize = 130;
+/// Side of a second-chance window, in percent of the seed hole's extent (plus 8 px).
+const WINDOW_SCALE: usize = 220;
+/// Side of a second-chance window around a hole that may be one code cell, in percent of
+/// the hole's extent (plus 8 px), and at most [`CELL_WINDOW_HALF`] px either side of it
+/// (tuned: +5 tags; 600 % did no better, and a cap of 30 or 50 px the same).
+const CELL_WINDOW_SCALE: usize = 500;
+/// See [`CELL_WINDOW_SCALE`].
+const CELL_WINDOW_HALF: usize = 40;
+/// The window's mean box radius is the seed hole's extent over this, 2..=4 px: about the
+/// quiet zone's width, so that the box mean at the quiet zone falls between its paper and
+/// the ink on either side (tuned on the tuning seeds: 2..=4 px did as well, 12 px lost a
+/// third of the gain).
+const RADIUS_DIV: usize = 12;
+/// A window pixel is ink this many percent below its box mean (tuned: 3; 0 with a 2-level
+/// margin did as well, 10 and above lost tags).
+const RESCUE_PERCENT: u32 = 3;
+
+/// Whether a hole's box `bbox` (of the chain through the ink around it) is exactly a block
+/// of whole threshold tiles of `tile` pixels: a flat paper tile beside ink, not a tag.
+fn tile_block(bbox: &[u16; 4], tile: u16) -> bool {
+    let t = tile.max(1);
+    (bbox[0] + 1).is_multiple_of(t)
+        && (bbox[1] + 1).is_multiple_of(t)
+        && bbox[2].is_multiple_of(t)
+        && bbox[3].is_multiple_of(t)
+}
+
+/// Smallest side of a tag found in a second-chance window, pixels: below it the quiet zone
+/// is a pixel or two wide and blurred into the table, and the corners come out about a
+/// pixel off (0.8 px rms on the tuning seeds, against 0.3 px for tags read in the first
+/// pass). 20 px until the cells' level stopped placing edges under uneven light
+/// ([`QUIET_VS_CELLS`]); 17 px gains 13 tags on 96 tuning frames a scenario at +0.002 px of
+/// corner RMSE (15 px: 16 tags, the same RMSE). 13 px since the sides are moved back by the
+/// band's edge bias ([`corners::band_bias`]): +28 tags on 288 tuning frames a scenario at
+/// +0.001 px (10 px: no more).
+const RESCUE_MIN_SIDE: f32 = 13.0;
+
+/// Whether `p` lies inside the convex quad `q` (either winding).
+fn inside(q: &Quad, p: [f32; 2]) -> bool {
+    let mut sign = 0.0f32;
+    for i in 0..4 {
+        let (a, b) = (q[i], q[(i + 1) % 4]);
+        let c = (b[0] - a[0]) * (p[1] - a[1]) - (b[1] - a[1]) * (p[0] - a[0]);
+        if c * sign < 0.0 {
+            return false;
+        }
+        if c != 0.0 {
+            sign = c;
+        }
+    }
+    true
 }

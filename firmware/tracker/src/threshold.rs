@@ -176,8 +176,8 @@ impl ThresholdStorage<'_> {
 impl ThresholdStorage<'static> {
     /// Every buffer of `sizes` in its own allocation, made once.
     pub fn boxed(sizes: &Sizes) -> Result<Self, StorageError> {
-        let u8s = |b: BufferId| Buf::filled(b, ThresholdStorage::len(&sizes, b), 0u8);
-        let u16s = |b: BufferId| Buf::filled(b, ThresholdStorage::len(&sizes, b), 0u16);
+        let u8s = |b: BufferId| Buf::filled(b, ThresholdStorage::len(sizes, b), 0u8);
+        let u16s = |b: BufferId| Buf::filled(b, ThresholdStorage::len(sizes, b), 0u16);
         Ok(ThresholdStorage {
             tile_min: u8s(BufferId::TileMin)?,
             tile_max: u8s(BufferId::TileMax)?,
@@ -186,14 +186,14 @@ impl ThresholdStorage<'static> {
             tile_threshold: u16s(BufferId::TileThreshold)?,
             tile_flat: Buf::filled(
                 BufferId::TileFlat,
-                ThresholdStorage::len(&sizes, BufferId::TileFlat),
+                ThresholdStorage::len(sizes, BufferId::TileFlat),
                 false,
             )?,
             column_min: u8s(BufferId::ColumnMin)?,
             column_max: u8s(BufferId::ColumnMax)?,
             previous_row: Buf::filled(
                 BufferId::PreviousRow,
-                ThresholdStorage::len(&sizes, BufferId::PreviousRow),
+                ThresholdStorage::len(sizes, BufferId::PreviousRow),
                 0u32,
             )?,
             smooth: u8s(BufferId::Smooth)?,

@@ -176,16 +176,16 @@ fn scene() -> Vec<Placed> {
 }
 
 fn pipeline(cam: CameraModel) -> Pipeline<'static> {
-    Pipeline::boxed(
-        W,
-        H,
-        Params::default(),
-        Limits::default(),
-        cam,
-        TAG_MM as f32,
-        Roles::default(),
-        TrackParams::default(),
-    )
+    Pipeline::boxed(&trax_tracker::PipelineConfig {
+        width: W,
+        height: H,
+        params: Params::default(),
+        limits: Limits::default(),
+        camera: cam,
+        tag_mm: TAG_MM as f32,
+        roles: Roles::default(),
+        track: TrackParams::default(),
+    })
     .expect("tracker storage")
 }
 

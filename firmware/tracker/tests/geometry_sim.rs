@@ -38,16 +38,16 @@ fn default_board_planar_poses_match_the_simulator_truth() {
     let mut renderer = Renderer::new(640, 480).expect("renderer");
     let cam = camera_model(&scene);
     let size = scene.tags[0].size_mm as f32;
-    let mut p = Pipeline::boxed(
-        640,
-        480,
-        Params::default(),
-        Limits::default(),
-        cam,
-        size,
-        Roles::default(),
-        TrackParams::default(),
-    )
+    let mut p = Pipeline::boxed(&trax_tracker::PipelineConfig {
+        width: 640,
+        height: 480,
+        params: Params::default(),
+        limits: Limits::default(),
+        camera: cam,
+        tag_mm: size,
+        roles: Roles::default(),
+        track: TrackParams::default(),
+    })
     .expect("tracker storage");
     let mut truth = None;
     for k in 0..10u64 {
@@ -228,16 +228,16 @@ fn resting_tags_on_simulator_frames_are_steady_over_100_frames() {
     let scene = Scene::board_default(Scenario::Indirect);
     let mut renderer = Renderer::new(640, 480).expect("renderer");
     let size = scene.tags[0].size_mm as f32;
-    let mut p = Pipeline::boxed(
-        640,
-        480,
-        Params::default(),
-        Limits::default(),
-        camera_model(&scene),
-        size,
-        Roles::default(),
-        TrackParams::default(),
-    )
+    let mut p = Pipeline::boxed(&trax_tracker::PipelineConfig {
+        width: 640,
+        height: 480,
+        params: Params::default(),
+        limits: Limits::default(),
+        camera: camera_model(&scene),
+        tag_mm: size,
+        roles: Roles::default(),
+        track: TrackParams::default(),
+    })
     .expect("tracker storage");
     // Per track: planar poses over the 100 frames after the first 5.
     let mut series: Vec<(u16, Vec<[f64; 3]>)> = Vec::new();

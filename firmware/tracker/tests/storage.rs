@@ -226,12 +226,33 @@ fn a_pipeline_in_static_memory_reports_what_the_boxed_one_reports() {
     let camera = scene.camera.model();
     let (params, limits, tracks) = (Params::default(), Limits::default(), TrackParams::default());
     let roles = Roles::default();
-    let mut boxed =
-        Pipeline::boxed(W, H, params, limits, camera, 50.0, roles, tracks).expect("boxed pipeline");
+    let mut boxed = Pipeline::boxed(&trax_tracker::PipelineConfig {
+        width: W,
+        height: H,
+        params,
+        limits,
+        camera,
+        tag_mm: 50.0,
+        roles,
+        track: tracks,
+    })
+    .expect("boxed pipeline");
     let mut mem = MEMORY.lock().unwrap_or_else(|e| e.into_inner());
     let storage = mem.storage();
-    let mut borrowed = Pipeline::new(W, H, params, limits, camera, 50.0, roles, tracks, storage)
-        .expect("pipeline in static memory");
+    let mut borrowed = Pipeline::new(
+        &trax_tracker::PipelineConfig {
+            width: W,
+            height: H,
+            params,
+            limits,
+            camera,
+            tag_mm: 50.0,
+            roles,
+            track: tracks,
+        },
+        storage,
+    )
+    .expect("pipeline in static memory");
     let mut tracked = 0;
     for k in 0..4u64 {
         r.render(&scene, 40 + k).expect("render");

@@ -547,16 +547,16 @@ mod covered {
             let size = scene.tags[0].size_mm as f32;
             Rig {
                 renderer: Renderer::new(W, H).expect("renderer"),
-                pipeline: Pipeline::boxed(
-                    W,
-                    H,
-                    Params::default(),
-                    Limits::default(),
-                    cam,
-                    size,
-                    Roles::default(),
-                    TrackParams::default(),
-                )
+                pipeline: Pipeline::boxed(&trax_tracker::PipelineConfig {
+                    width: W,
+                    height: H,
+                    params: Params::default(),
+                    limits: Limits::default(),
+                    camera: cam,
+                    tag_mm: size,
+                    roles: Roles::default(),
+                    track: TrackParams::default(),
+                })
                 .expect("tracker storage"),
                 scene,
                 renders: Vec::new(),
@@ -1229,16 +1229,16 @@ fn each_limit_hit_is_named_in_the_frame_report() {
     let c = &scene.camera;
     let cam = c.model();
     for (limits, want) in cases {
-        let mut p = Pipeline::boxed(
-            640,
-            480,
-            Params::default(),
+        let mut p = Pipeline::boxed(&trax_tracker::PipelineConfig {
+            width: 640,
+            height: 480,
+            params: Params::default(),
             limits,
-            cam,
-            TAG_MM,
-            Roles::default(),
-            TrackParams::default(),
-        )
+            camera: cam,
+            tag_mm: TAG_MM,
+            roles: Roles::default(),
+            track: TrackParams::default(),
+        })
         .expect("tracker storage");
         let r = p.process(&view, 0).expect("frame");
         assert_eq!(r.limits.detector, want, "{limits:?}");
@@ -1246,19 +1246,19 @@ fn each_limit_hit_is_named_in_the_frame_report() {
         assert_eq!(r.truncated, want != none, "{limits:?}");
     }
     // Too few track slots: the observations left over are counted, per frame.
-    let mut p = Pipeline::boxed(
-        640,
-        480,
-        Params::default(),
-        d,
-        cam,
-        TAG_MM,
-        Roles::default(),
-        TrackParams {
+    let mut p = Pipeline::boxed(&trax_tracker::PipelineConfig {
+        width: 640,
+        height: 480,
+        params: Params::default(),
+        limits: d,
+        camera: cam,
+        tag_mm: TAG_MM,
+        roles: Roles::default(),
+        track: TrackParams {
             max_tracks: 10,
             ..TrackParams::default()
         },
-    )
+    })
     .expect("tracker storage");
     let r = p.process(&view, 0).expect("frame");
     let seen = r.detections().len();
@@ -1297,16 +1297,16 @@ fn far_small_resting_tags_are_rarely_reported_lifted() {
         domain.light_scene(40 + k, &mut scene);
         let c = scene.camera;
         let camera = c.model();
-        let mut p = Pipeline::boxed(
-            640,
-            480,
-            Params::default(),
-            Limits::default(),
+        let mut p = Pipeline::boxed(&trax_tracker::PipelineConfig {
+            width: 640,
+            height: 480,
+            params: Params::default(),
+            limits: Limits::default(),
             camera,
-            50.0,
-            Roles::default(),
-            TrackParams::default(),
-        )
+            tag_mm: 50.0,
+            roles: Roles::default(),
+            track: TrackParams::default(),
+        })
         .expect("tracker storage");
         let mut r = Renderer::new(640, 480).unwrap();
         for f in 0..60u64 {

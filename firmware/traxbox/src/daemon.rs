@@ -103,16 +103,16 @@ pub fn pipeline(profile: &Profile, size: (usize, usize)) -> Result<Pipeline<'sta
         ],
     };
     let roles = roles(profile);
-    Pipeline::boxed(
-        w,
-        h,
-        profile::params(&profile.tracker),
-        profile::limits(&profile.tracker),
+    Pipeline::boxed(&trax_tracker::PipelineConfig {
+        width: w,
+        height: h,
+        params: profile::params(&profile.tracker),
+        limits: profile::limits(&profile.tracker),
         camera,
-        profile.tags.tag_mm as f32,
+        tag_mm: profile.tags.tag_mm as f32,
         roles,
-        TrackParams::default(),
-    )
+        track: TrackParams::default(),
+    })
     .map_err(DaemonError::Storage)
 }
 

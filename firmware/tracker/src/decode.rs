@@ -1,0 +1,469 @@
+//! Decoding: a rough quad in; its sub-pixel corners, slot, code and ID out, or nothing.
+//!
+//! Step 3 of the detector ([`crate::detector`]). Each outer border that the quad stage fits
+//! ([`read_borders`]), and each quad of a second-chance window ([`crate::rescue`]), is read
+//! here, in order:
+//! 1. coarse corners from edge lines fitted on the grey frame ([`crate::corners::refine`]);
+//! 2. the tag's ink and paper planes ([`TagSampler`]); a border the planes do not fit is read
+//!    pair by pair, which tells a shadow step across the tag (kept) from a cover (refused);
+//! 3. the slot, which must also be a hole of the right size in the border band where it is
+//!    large enough to survive thresholding;
+//! 4. the nine cells, looked up in the dictionary with the bit-error limit; a faint tag (below
+//!    the contrast limit, down to [`FAINT_SHARE`] of it) only when its code reads exactly and
+//!    every cell stands clear of the midpoint;
+//! 5. the final corners, located against the paper cells' level and moved back by the border
+//!    band's edge bias ([`crate::corners::band_bias`]).
+
+use crate::camera::CameraModel;
+use crate::code;
+use crate::contour::{Border, Contours};
+use crate::corners::{self, Linear};
+use crate::params::Params;
+use crate::quad::{self, Quad, QuadParams, QuadReject, QuadScratch};
+use crate::sampler::{self, TagSampler};
+use crate::storage::List;
+use crate::view::GrayView;
+
+/// One identified tag in one frame.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Detection {
+    /// Tag ID: index in the trax9 dictionary.
+    pub id: u16,
+    /// Image corners in pixels (distorted, pixel centres at integers), ordered TL, TR, BR, BL
+    /// with "top" the slot side (docs/tag-spec.md).
+    pub corners: [[f32; 2]; 4],
+    /// Cells that disagreed with the code (0 or 1).
+    pub bit_errors: u8,
+    /// Paper minus ink level in grey levels, as measured on this tag.
+    pub contrast: f32,
+    /// Quad area in square pixels.
+    pub area: f32,
+}
+
+/// The frames a quad is read on.
+#[derive(Debug, Clone, Copy)]
+pub struct Frames<'v> {
+    /// The frame itself: the final edges are located here.
+    pub view: GrayView<'v>,
+    /// Where the coarse corners, border levels, slot and cells are read: the frame, or its
+    /// smoothed copy when the frame was noisy (each sample then averages nine pixels).
+    pub levels: GrayView<'v>,
+    /// `levels` is the smoothed copy of a noisy frame: edge profiles are taken densely.
+    pub noisy: bool,
+}
+
+/// What decoding needs besides the frames.
+#[derive(Debug, Clone, Copy)]
+pub struct DecodeConfig<'c> {
+    /// The detection parameters (contrast limit, bit errors, edge refinement).
+    pub params: &'c Params,
+    /// Grey level -> linear light, for the camera's gamma.
+    pub linear: &'c Linear,
+    /// The lens, when it bows the sides measurably somewhere in the frame.
+    pub lens: Option<&'c CameraModel>,
+}
+
+/// One quad to read, and the borders it was found among.
+#[derive(Debug, Clone, Copy)]
+pub struct Candidate<'b> {
+    /// The quad stage's corners, in frame pixels.
+    pub rough: Quad,
+    /// The borders of the image the quad was traced in (the frame's or a window's), to find
+    /// the slot's hole among them.
+    pub borders: &'b [Border],
+    /// Index of the quad's outer border in `borders`.
+    pub outer: u32,
+    /// For a quad of a second-chance window: that window's origin in the frame (`borders`
+    /// are in window coordinates).
+    pub window: Option<[f32; 2]>,
+}
+
+/// Outer borders that failed the quad fit kept per frame as second-chance seeds.
+pub const MAX_FAILED_SEEDS: usize = 32;
+
+/// What [`read_borders`] did with one frame's borders.
+#[derive(Debug, Clone, Copy)]
+pub struct FirstPass {
+    /// Convex quads that reached decoding.
+    pub quads: u32,
+    /// Outer borders of a tag's size that were not quite a quad (a spur where the quiet zone
+    /// broke, noise along a dim edge): second-chance seeds, the first `failed_len`.
+    pub failed: [u32; MAX_FAILED_SEEDS],
+    /// Seeds held in `failed`.
+    pub failed_len: usize,
+    /// Such borders beyond [`MAX_FAILED_SEEDS`], left without a second chance.
+    pub failed_dropped: u32,
+    /// The detection list filled up: the rest of the frame was not decoded.
+    pub tags_full: bool,
+}
+
+/// Step 3: fits a quad to every outer border of `contours` and decodes it, adding the tags
+/// to `detections`; stops when the list is full.
+pub fn read_borders(
+    frames: &Frames,
+    cfg: &DecodeConfig,
+    contours: &Contours,
+    qp: &QuadParams,
+    scratch: &mut QuadScratch,
+    detections: &mut List<Detection>,
+) -> FirstPass {
+    let borders = contours.borders();
+    let mut pass = FirstPass {
+        quads: 0,
+        failed: [0; MAX_FAILED_SEEDS],
+        failed_len: 0,
+        failed_dropped: 0,
+        tags_full: false,
+    };
+    for (bi, b) in borders.iter().enumerate() {
+        if b.is_hole || b.len == 0 {
+            continue;
+        }
+        let rough = match quad::fit(contours.points(b), qp, scratch) {
+            Ok(q) => q,
+            Err(QuadReject::NotStraight | QuadReject::NotQuad | QuadReject::NotConvex) => {
+                if let Some(f) = pass.failed.get_mut(pass.failed_len) {
+                    *f = bi as u32;
+                    pass.failed_len += 1;
+                } else {
+                    pass.failed_dropped += 1;
+                }
+                continue;
+            }
+            Err(_) => continue,
+        };
+        pass.quads += 1;
+        let candidate = Candidate {
+            rough,
+            borders,
+            outer: bi as u32,
+            window: None,
+        };
+        let Some(det) = decode(frames, cfg, &candidate) else {
+            continue;
+        };
+        // The list holds `max_tags`: a full one ends the frame's decoding.
+        if detections.push(det).is_err() {
+            pass.tags_full = true;
+            break;
+        }
+    }
+    pass
+}
+
+/// How far (px, plus 2 % of the side) the final edge pass may move a corner of a tag found
+/// in a second-chance window (1 px in the first pass): there the first pass sits on a
+/// quiet zone blurred into the table and is pulled inward by up to a pixel and a half,
+/// which the second pass, against the paper cells' level, corrects.
+pub const RESCUE_MAX_MOVE_PX: f32 = 2.0;
+
+/// Bow (sagitta, pixels) below which a side is fitted as a straight line in the raw frame.
+const MIN_BOW_PX: f32 = 0.1;
+
+/// A tag below `min_tag_contrast` but above this share of it is read when its code is exact
+/// and clear (tuned on the tuning seeds' dim scenes; 0.6 -> 0.5 with FAINT_MARGIN 0.25 ->
+/// 0.15 found 3062 instead of 3004 of 3791 tags in darker dim rooms, paper at grey 18-30,
+/// and no wrong ID there or on the 800 tuning frames).
+const FAINT_SHARE: f32 = 0.5;
+/// How far from the ink/paper midpoint every cell of a faint tag must read (0..0.5).
+const FAINT_MARGIN: f32 = 0.15;
+/// Largest ratio (either way, linear light) between the quiet zone's level anywhere along
+/// the border and the paper cells' for the cells' levels to place the final edges (tuned:
+/// 1.5 took the corner RMSE on the tuning seeds from 0.248 to 0.239 px, half_shadow 0.201 ->
+/// 0.185; 1.3 refused them on small tags whose quiet zone is blurred into the table, 2.0
+/// gained less).
+const QUIET_VS_CELLS: f32 = 1.5;
+/// Edge profiles per pixel of side along the outer edges in the final corner pass on a clean
+/// frame (the inner edges take [`corners::SAMPLES_PER_PX`]). Tuned with the band's bias
+/// correction: 0.5 -> 0.4 cost 0.001 px of corner RMSE on the tuning seeds (0.3: 0.004) and
+/// saves a fifth of the pass, which pays for the inner edges.
+const CLEAN_SAMPLES_PER_PX: f32 = 0.4;
+/// Edge profiles per pixel of side in the final corner pass on a noisy (smoothed) frame (tuned:
+/// 1.0 took the dim scenes' corner error from 0.386 to 0.377 px; 1.5 did no better).
+const NOISY_SAMPLES_PER_PX: f32 = 1.0;
+/// Farthest a border pair may lie off the line of the light's scaling, over its own
+/// paper - ink difference, on a tag whose border the level planes do not fit (see
+/// [`TagSampler::border_pairs`]; tuned: 0.25, +10 tags on 288 tuning frames a scenario
+/// over the plain ratio test; 0.15-0.35 did about as well).
+const STEP_OFF_LINE: f32 = 0.25;
+
+/// How far the lens bows the sides of quad `q` off straight, in pixels: the sagitta of a side
+/// as long as the quad's longest, at the quad's distance from the principal point, from the
+/// radial terms' curvature (d^2/dr^2 of k1 r^3 + k2 r^5 + k3 r^7).
+fn lens_bow_px(lens: &CameraModel, q: &Quad) -> f32 {
+    let [k1, k2, _, _, k3] = lens.dist;
+    let c = [
+        0.25 * (q[0][0] + q[1][0] + q[2][0] + q[3][0]),
+        0.25 * (q[0][1] + q[1][1] + q[2][1] + q[3][1]),
+    ];
+    let f = lens.fx.max(lens.fy).max(1.0);
+    let r = libm::hypotf((c[0] - lens.cx) / lens.fx, (c[1] - lens.cy) / lens.fy);
+    let mut side = 0.0f32;
+    for i in 0..4 {
+        let (a, b) = (q[i], q[(i + 1) % 4]);
+        side = side.max(libm::hypotf(b[0] - a[0], b[1] - a[1]));
+    }
+    let l = side / f;
+    let r2 = r * r;
+    let curvature = 6.0 * k1 * r + 20.0 * k2 * r * r2 + 42.0 * k3 * r * r2 * r2;
+    libm::fabsf(curvature) * l * l / 8.0 * f
+}
+
+/// Largest edge bias [`corners::band_bias`] may report, as a share of the side, for the sides
+/// to be moved by it; a larger one is a misread edge.
+const MAX_BAND_BIAS_SHARE: f32 = 0.05;
+
+/// An empty span (fills the unused part of [`inner_spans`]'s list).
+const NO_SPAN: corners::InnerSpan = corners::InnerSpan {
+    side: 0,
+    u0: 0.0,
+    u1: 0.0,
+};
+
+/// Along each cell, how far from its ends the inner-edge profiles stay (a set neighbour turns
+/// the edge there), as a share of the side.
+const SPAN_MARGIN: f32 = 0.05;
+
+/// The stretches of the border band's inner edge with a paper cell inside them, for the tag
+/// with cells `code` read with the slot on quad side `slot_side`; and how many there are.
+/// On the slot's side the stretch beside the slot (0.28..0.72, the slot and its blur) is
+/// left out.
+fn inner_spans(code: u16, slot_side: usize) -> ([corners::InnerSpan; 12], usize) {
+    let mut out = [NO_SPAN; 12];
+    let mut n = 0;
+    for j in 0..4 {
+        let side = ((slot_side + j) % 4) as u8;
+        for m in 0..3 {
+            let uc = 0.3 + 0.2 * m as f32;
+            // The cell beside the band there, in the slot's frame.
+            let (cs, ct) = sampler::rot(j, uc, 0.3);
+            let c = libm::roundf((cs - 0.3) / 0.2) as u16;
+            let r = libm::roundf((ct - 0.3) / 0.2) as u16;
+            if code >> (3 * r + c) & 1 == 1 {
+                continue;
+            }
+            let (u0, u1) = (uc - 0.1 + SPAN_MARGIN, uc + 0.1 - SPAN_MARGIN);
+            let (u0, u1) = if j == 0 {
+                match m {
+                    0 => (u0, u1.min(0.28)),
+                    2 => (u0.max(0.72), u1),
+                    _ => continue,
+                }
+            } else {
+                (u0, u1)
+            };
+            if u1 > u0 {
+                out[n] = corners::InnerSpan { side, u0, u1 };
+                n += 1;
+            }
+        }
+    }
+    (out, n)
+}
+
+/// Ink and paper levels (linear light, read on `view`) for each side of the quad under `sampler`: ink from
+/// the middle of that side's border band, paper from the centres of the code's paper cells
+/// (`code` read with the slot on `slot_side`), both where the printed areas are wide.
+fn plateau_levels(
+    view: &GrayView,
+    sampler: &TagSampler,
+    code: u16,
+    slot_side: usize,
+    lin: &Linear,
+) -> Option<[(f32, f32); 4]> {
+    let map = sampler.map();
+    let at = |s: f32, t: f32| {
+        let p = map.map(s, t);
+        lin.sample(view, p[0], p[1])
+    };
+    let (mut paper, mut n) = (0.0f32, 0u32);
+    let (mut lo, mut hi) = (f32::MAX, f32::MIN);
+    for r in 0..3 {
+        for c in 0..3 {
+            if code >> (3 * r + c) & 1 == 1 {
+                continue;
+            }
+            let (cs, ct) = (0.3 + 0.2 * c as f32, 0.3 + 0.2 * r as f32);
+            let mut cell = 0.0;
+            for (ds, dt) in [
+                (0.0, 0.0),
+                (-0.04, 0.0),
+                (0.04, 0.0),
+                (0.0, -0.04),
+                (0.0, 0.04),
+            ] {
+                let (s, t) = sampler::rot(slot_side, cs + ds, ct + dt);
+                cell += at(s, t);
+            }
+            paper += cell;
+            n += 5;
+            lo = lo.min(cell * 0.2);
+            hi = hi.max(cell * 0.2);
+        }
+    }
+    if n == 0 {
+        return None;
+    }
+    let paper = paper / n as f32;
+    // The window's paper stands for the paper at the edges only under even light: under a
+    // hot spot, a shadow edge or a highlight across the tag the first pass's local ends are
+    // the better reference. Saturated paper says nothing of the level either.
+    if hi - lo > 0.12 * paper || hi >= 0.98 * lin.max() {
+        return None;
+    }
+    // Nor where the light across the tag changes in a step that the cells do not see (a
+    // shadow's edge across the border only): the quiet zone along every side must be lit
+    // like the cells.
+    for k in 0..4 {
+        for u in [0.1f32, 0.5, 0.9] {
+            let (s, t) = sampler::rot(k, u, -sampler::QUIET);
+            let q = at(s, t);
+            if q > QUIET_VS_CELLS * paper || q * QUIET_VS_CELLS < paper {
+                return None;
+            }
+        }
+    }
+    let mut out = [(0.0f32, paper); 4];
+    for (k, o) in out.iter_mut().enumerate() {
+        // Clear of the slot, which spans 0.32..0.68 of the top side's band.
+        let mut ink = 0.0;
+        for u in [0.16f32, 0.26, 0.74, 0.84] {
+            let (s, t) = sampler::rot(k, u, 0.1);
+            ink += at(s, t);
+        }
+        o.0 = ink / 4.0;
+    }
+    Some(out)
+}
+
+/// Corners, slot and code of one rough quad (`candidate`); `None` unless everything checks
+/// out. The first, coarse corner pass, the border levels, the slot and the cells are read on
+/// `frames.levels`; the final corners are located on the frame itself (`frames.view`). For a
+/// quad found in a second-chance window, the final corners may move further from the first
+/// pass (see [`RESCUE_MAX_MOVE_PX`]).
+pub fn decode(frames: &Frames, cfg: &DecodeConfig, candidate: &Candidate) -> Option<Detection> {
+    let (view, levels, noisy) = (&frames.view, &frames.levels, frames.noisy);
+    let (params, linear) = (cfg.params, cfg.linear);
+    let (rough, borders, outer, window) = (
+        &candidate.rough,
+        candidate.borders,
+        candidate.outer,
+        candidate.window,
+    );
+    let origin = window.unwrap_or([0.0; 2]);
+    let min_contrast = params.min_tag_contrast as f32;
+    // Straightening edge points through the lens costs a Newton solve each: only worth it
+    // where the lens bows this tag's sides measurably.
+    let lens = cfg.lens.filter(|l| lens_bow_px(l, rough) > MIN_BOW_PX);
+    let q = if params.refine_edges {
+        corners::refine(levels, rough, min_contrast, linear, lens)?
+    } else {
+        *rough
+    };
+    quad::check_shape(&q).ok()?;
+    let sampler = TagSampler::sampled(levels, &q, noisy)?;
+    let mut contrast = sampler.contrast();
+    // A border that the level planes do not fit is either covered in part (a finger) or
+    // lit in a step (a shadow edge across the tag): read pair by pair, a step leaves every
+    // pair on the line of the light's scaling, a cover does not. Under a step the planes'
+    // contrast at a corner says little, the pairs' smallest difference does.
+    if sampler.border_error > 0.55 || contrast < min_contrast * FAINT_SHARE {
+        let (off_line, gap) = sampler.border_pairs();
+        if off_line > STEP_OFF_LINE || gap < min_contrast * FAINT_SHARE {
+            return None;
+        }
+        contrast = gap;
+    }
+    // A faint tag (a dim room, a weak print) is read only if its code reads exactly and
+    // every cell stands clear of the midpoint; down to FAINT_SHARE of the contrast limit.
+    let faint = contrast < min_contrast;
+    let slot = code::find_slot_or_code(&sampler)?;
+    // Where the slot is large enough to survive thresholding (about 2 px wide), it must
+    // also be a hole of the right size in the border band. The thesis took tag/hole area
+    // 40..140; a hole's border chain runs through the ink pixels around it, so a thin slot
+    // measures up to half again its area: 25..140 here.
+    let area = quad::signed_area(&q);
+    let side_px = libm::sqrtf(area);
+    if side_px * 0.04 >= 2.5 {
+        let (s, t) = sampler::rot(slot.side, 0.5, 0.1);
+        let c = sampler.map().map(s, t);
+        let c = [c[0] - origin[0], c[1] - origin[1]];
+        let tol = 0.08 * side_px;
+        let found = borders.iter().any(|h| {
+            h.is_hole
+                && h.parent == outer
+                && h.area > 0.0
+                && (25.0..=140.0).contains(&(area / h.area.max(1.0)))
+                && libm::hypotf(h.centroid[0] - c[0], h.centroid[1] - c[1]) <= tol
+        });
+        if !found {
+            return None;
+        }
+    }
+    let word = code::read_word(&sampler, slot.side);
+    let m = code::lookup(word.bits, params.max_bit_errors as u32)?;
+    let cells = code::code_of(m.id)?;
+    if !word.accepts(&m, cells, 0.15) {
+        return None;
+    }
+    if faint && (m.bit_errors > 0 || word.min_margin < FAINT_MARGIN) {
+        return None;
+    }
+    let k = slot.side;
+    // With the code known, the paper cells give the paper level from inside the tag; a
+    // second pass locates the edges against it (see `corners::refine_levels`).
+    let q = if params.refine_edges {
+        let plateaus = plateau_levels(levels, &sampler, cells, k, linear);
+        let max_move = if window.is_some() {
+            RESCUE_MAX_MOVE_PX
+        } else {
+            1.0
+        };
+        // In a noisy frame each edge profile is more noise than edge: take one a pixel.
+        let (per_px, inner_per_px) = if noisy {
+            (NOISY_SAMPLES_PER_PX, NOISY_SAMPLES_PER_PX)
+        } else {
+            (CLEAN_SAMPLES_PER_PX, corners::SAMPLES_PER_PX)
+        };
+        let q = corners::refine_levels_within(
+            view,
+            &q,
+            plateaus.as_ref(),
+            linear,
+            lens,
+            max_move,
+            per_px,
+        )
+        .unwrap_or(q);
+        // The same mid level places the band's inner edge: where it lies against the quad's
+        // prediction tells how far out both edges were placed (tone curve, blur), and the
+        // sides move back by that (tuning seeds: corner RMSE 0.248 -> 0.214 px on 288
+        // frames a scenario, every scenario better; 0.8 or 1.25 of the bias did no better).
+        let (spans, n) = inner_spans(cells, k);
+        let spans = &spans[..n];
+        match corners::band_bias(
+            view,
+            &q,
+            spans,
+            plateaus.as_ref(),
+            linear,
+            lens,
+            inner_per_px,
+        ) {
+            Some(b) if libm::fabsf(b) <= MAX_BAND_BIAS_SHARE * side_px => {
+                corners::shrink(&q, b).unwrap_or(q)
+            }
+            _ => q,
+        }
+    } else {
+        q
+    };
+    let corners = [q[k % 4], q[(k + 1) % 4], q[(k + 2) % 4], q[(k + 3) % 4]];
+    Some(Detection {
+        id: m.id,
+        corners,
+        bit_errors: m.bit_errors as u8,
+        contrast,
+        area,
+    })
+}
