@@ -19,6 +19,7 @@ mod layout;
 mod lens;
 mod matching;
 mod refine;
+mod report;
 mod zhang;
 
 pub use homography::homography;
@@ -27,8 +28,8 @@ pub use layout::{Layout, LayoutError, LayoutTag};
 pub use lens::{Lens, SheetPose};
 pub use matching::{match_layout, Seen, ViewPoints};
 
-use nalgebra::Vector3;
-use refine::{lm, residual_stats, std_errors, Work};
+use nalgebra::{Matrix3, Vector3};
+use refine::{refine, residual_stats, std_errors, Refined, Work};
 use std::fmt;
 use zhang::{fixed_centre_focal, pose_from_homography, zhang};
 
@@ -180,20 +181,8 @@ pub fn calibrate(
     height: usize,
     mut skipped: Vec<(String, String)>,
 ) -> Result<Calibration, CalibError> {
-    let mut usable: Vec<&ViewPoints> = Vec::new();
-    for v in views {
-        if v.tags.len() < MIN_TAGS_PER_VIEW {
-            skipped.push((
-                v.name.clone(),
-                format!(
-                    "{} tag(s) of the sheet identified, {MIN_TAGS_PER_VIEW} needed",
-                    v.tags.len()
-                ),
-            ));
-        } else {
-            usable.push(v);
-        }
-    }
+    // Step 1. Keep the views with enough identified tags.
+    let usable = usable_views(views, &mut skipped);
     if usable.len() < MIN_VIEWS {
         return Err(CalibError::TooFewViews {
             usable: usable.len(),
@@ -201,40 +190,17 @@ pub fn calibrate(
         });
     }
     let (w, h) = (width as f64, height as f64);
-    let mut homs = Vec::with_capacity(usable.len());
-    for v in &usable {
-        let src: Vec<[f64; 2]> = v.points.iter().map(|p| p.0).collect();
-        let dst: Vec<[f64; 2]> = v.points.iter().map(|p| p.1).collect();
-        match homography(&src, &dst) {
-            Some(hm) => homs.push(hm),
-            None => {
-                return Err(CalibError::Diverged(format!(
-                    "{}: its corners do not fit a plane",
-                    v.name
-                )))
-            }
-        }
-    }
-    // Face-on check with a nominal webcam lens: the tilt from a homography depends little on
-    // the focal length.
-    let nominal = Lens {
-        fx: 0.875 * w,
-        fy: 0.875 * w,
-        cx: (w - 1.0) / 2.0,
-        cy: (h - 1.0) / 2.0,
-        dist: [0.0; 5],
-    };
-    let tilted = homs
-        .iter()
-        .filter_map(|hm| pose_from_homography(hm, &nominal))
-        .filter(|p| p.tilt_deg() > FRONTAL_DEG)
-        .count();
+    // Step 2. Each view's sheet-to-image homography.
+    let homs = view_homographies(&usable)?;
+    // Step 3. Refuse views that all face the sheet: they cannot measure the focal length.
+    let tilted = tilted_views(&homs, w, h);
     if tilted < 3 {
         return Err(CalibError::Frontal {
             tilted,
             views: usable.len(),
         });
     }
+    // Step 4. Zhang's closed form: first intrinsics, then each view's pose.
     let init = zhang(&homs, w, h).unwrap_or_else(|| fixed_centre_focal(&homs, w, h));
     let mut work: Vec<Work> = Vec::with_capacity(usable.len());
     for (v, hm) in usable.iter().zip(&homs) {
@@ -247,49 +213,14 @@ pub fn calibrate(
             pose,
         });
     }
-    let mut k = init.to_array();
-    // Stage by stage, so that the distortion starts from a sensible focal length.
-    let stages: [&[usize]; 2] = [&[0, 1, 2, 3, 4], &[0, 1, 2, 3, 4, 5, 6, 7]];
-    for free in stages {
-        lm(&mut k, &mut work, free, 60);
-    }
-    // Drop outlying corners (a misread corner or a wrong match) once, then refit.
-    let (sse0, n0) = residual_stats(&k, &work);
-    let rms0 = (sse0 / n0.max(1) as f64).sqrt();
-    let limit = (4.0 * rms0).max(1.0);
-    for wv in &mut work {
-        let r = wv.pose.rotation();
-        let t = Vector3::from(wv.pose.t);
-        let lens = Lens::from_array(&k);
-        for (p, a) in wv.pts.iter().zip(wv.active.iter_mut()) {
-            let q = lens.project(r * Vector3::new(p.0[0], p.0[1], 0.0) + t);
-            if (q[0] - p.1[0]).hypot(q[1] - p.1[1]) > limit {
-                *a = false;
-            }
-        }
-    }
-    let free8: &[usize] = &[0, 1, 2, 3, 4, 5, 6, 7];
-    let cost8 = lm(&mut k, &mut work, free8, 100);
-    let mut free: Vec<usize> = free8.to_vec();
-    // k3 only when the views show it: significant, and a clear gain in the fit.
-    let mut k_try = k;
-    let mut work_try: Vec<Work> = work
-        .iter()
-        .map(|wv| Work {
-            pts: wv.pts.clone(),
-            active: wv.active.clone(),
-            pose: wv.pose,
-        })
-        .collect();
-    let free9: &[usize] = &[0, 1, 2, 3, 4, 5, 6, 7, 8];
-    let cost9 = lm(&mut k_try, &mut work_try, free9, 100);
-    let se9 = std_errors(&k_try, &work_try, free9);
-    let k3_free = cost9 < 0.98 * cost8 && k_try[8].abs() > 3.0 * se9[8] && se9[8].is_finite();
-    if k3_free {
-        k = k_try;
-        work = work_try;
-        free = free9.to_vec();
-    }
+    // Step 5. Levenberg-Marquardt, staged, outliers dropped once, k3 if the views show it.
+    let Refined {
+        k,
+        work,
+        free,
+        k3_free,
+    } = refine(&init, work);
+    // Step 6. Refuse a result that is no camera of this image, or a resized print.
     let lens = Lens::from_array(&k);
     if !(lens.fx > 0.1 * w && lens.fx < 20.0 * w && lens.fy > 0.1 * w && lens.fy < 20.0 * w)
         || !(lens.cx > 0.0 && lens.cx < w && lens.cy > 0.0 && lens.cy < h)
@@ -304,6 +235,7 @@ pub fn calibrate(
     if (ratio - 1.0).abs() > MAX_SCALE_ERR {
         return Err(CalibError::WrongScale { ratio });
     }
+    // Step 7. Standard errors: refuse a focal length the views do not pin down.
     let std_err = std_errors(&k, &work, &free);
     let (fx_rel, fy_rel) = (std_err[0] / lens.fx, std_err[1] / lens.fy);
     if !(fx_rel <= MAX_FOCAL_REL_ERR && fy_rel <= MAX_FOCAL_REL_ERR) {
@@ -312,74 +244,13 @@ pub fn calibrate(
             fy_rel: if fy_rel.is_finite() { fy_rel } else { 1.0 },
         });
     }
+    // Step 8. The report: per-view fits, coverage, warnings.
     let (sse, n) = residual_stats(&k, &work);
     let rms_px = (sse / n.max(1) as f64).sqrt();
-    let mut fits = Vec::with_capacity(work.len());
-    let mut cells = [false; 48];
-    for (v, wv) in usable.iter().zip(&work) {
-        let r = wv.pose.rotation();
-        let t = Vector3::from(wv.pose.t);
-        let (mut s, mut m, mut mx) = (0.0, 0usize, 0.0f64);
-        for (p, &a) in wv.pts.iter().zip(&wv.active) {
-            if !a {
-                continue;
-            }
-            let q = lens.project(r * Vector3::new(p.0[0], p.0[1], 0.0) + t);
-            let e = (q[0] - p.1[0]).hypot(q[1] - p.1[1]);
-            s += e * e;
-            m += 1;
-            mx = mx.max(e);
-            let gx = ((p.1[0] / w * 8.0) as usize).min(7);
-            let gy = ((p.1[1] / h * 6.0) as usize).min(5);
-            cells[gy * 8 + gx] = true;
-        }
-        fits.push(ViewFit {
-            name: v.name.clone(),
-            points: m,
-            dropped: wv.active.iter().filter(|a| !**a).count(),
-            rms_px: (s / m.max(1) as f64).sqrt(),
-            max_px: mx,
-            pose: wv.pose,
-        });
-    }
-    let coverage = cells.iter().filter(|c| **c).count() as f64 / 48.0;
-    let mut warnings = Vec::new();
-    let corner_cells = [
-        (0, "top-left"),
-        (7, "top-right"),
-        (40, "bottom-left"),
-        (47, "bottom-right"),
-    ];
-    let empty: Vec<&str> = corner_cells
-        .iter()
-        .filter(|(c, _)| !cells[*c])
-        .map(|(_, n)| *n)
-        .collect();
-    if coverage < 0.75 {
-        warnings.push(format!(
-            "the corners cover only {:.0} % of the image: take views with the sheet reaching every edge of the picture, or the distortion is extrapolated there",
-            100.0 * coverage
-        ));
-    }
-    if !empty.is_empty() {
-        warnings.push(format!(
-            "no corner seen in the {} corner(s) of the image: take views that reach them",
-            empty.join(", ")
-        ));
-    }
-    if tilted < 6 {
-        warnings.push(format!(
-            "only {tilted} views are tilted more than {FRONTAL_DEG} degrees: 8 or more, tilted toward different sides, make the focal length sure"
-        ));
-    }
-    for f in &fits {
-        if f.rms_px > 3.0 * rms_px.max(0.1) {
-            warnings.push(format!(
-                "{} fits poorly ({:.2} px RMS against {:.2} px overall): it may be blurred or the sheet bent; consider leaving it out",
-                f.name, f.rms_px, rms_px
-            ));
-        }
-    }
+    let names: Vec<&str> = usable.iter().map(|v| v.name.as_str()).collect();
+    let (fits, cells) = report::view_fits(&names, &work, &lens, w, h);
+    let coverage = report::coverage(&cells);
+    let warnings = report::warnings(&cells, tilted, &fits, rms_px);
     Ok(Calibration {
         width,
         height,
@@ -392,6 +263,64 @@ pub fn calibrate(
         coverage,
         warnings,
     })
+}
+
+/// The views with at least [`MIN_TAGS_PER_VIEW`] identified tags; the others go to
+/// `skipped` with the reason.
+fn usable_views<'a>(
+    views: &'a [ViewPoints],
+    skipped: &mut Vec<(String, String)>,
+) -> Vec<&'a ViewPoints> {
+    let mut usable: Vec<&ViewPoints> = Vec::new();
+    for v in views {
+        if v.tags.len() < MIN_TAGS_PER_VIEW {
+            skipped.push((
+                v.name.clone(),
+                format!(
+                    "{} tag(s) of the sheet identified, {MIN_TAGS_PER_VIEW} needed",
+                    v.tags.len()
+                ),
+            ));
+        } else {
+            usable.push(v);
+        }
+    }
+    usable
+}
+
+/// Each view's sheet-to-image homography; an error names a view whose corners fit no plane.
+fn view_homographies(views: &[&ViewPoints]) -> Result<Vec<Matrix3<f64>>, CalibError> {
+    let mut homs = Vec::with_capacity(views.len());
+    for v in views {
+        let src: Vec<[f64; 2]> = v.points.iter().map(|p| p.0).collect();
+        let dst: Vec<[f64; 2]> = v.points.iter().map(|p| p.1).collect();
+        match homography(&src, &dst) {
+            Some(hm) => homs.push(hm),
+            None => {
+                return Err(CalibError::Diverged(format!(
+                    "{}: its corners do not fit a plane",
+                    v.name
+                )))
+            }
+        }
+    }
+    Ok(homs)
+}
+
+/// Views whose sheet is tilted more than [`FRONTAL_DEG`], judged through a nominal webcam
+/// lens: the tilt from a homography depends little on the focal length.
+fn tilted_views(homs: &[Matrix3<f64>], w: f64, h: f64) -> usize {
+    let nominal = Lens {
+        fx: 0.875 * w,
+        fy: 0.875 * w,
+        cx: (w - 1.0) / 2.0,
+        cy: (h - 1.0) / 2.0,
+        dist: [0.0; 5],
+    };
+    homs.iter()
+        .filter_map(|hm| pose_from_homography(hm, &nominal))
+        .filter(|p| p.tilt_deg() > FRONTAL_DEG)
+        .count()
 }
 
 /// Median of the tags' measured side over their layout side, each corner cast back onto the

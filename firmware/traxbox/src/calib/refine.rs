@@ -5,11 +5,78 @@
 use super::lens::{Lens, SheetPose};
 use nalgebra::{DMatrix, DVector, Vector3};
 
-/// A view with its homography and current pose during the fit.
+/// A view during the fit: its `(sheet mm, pixel)` corners, which of them are still used,
+/// and its current pose.
+#[derive(Clone)]
 pub(super) struct Work {
     pub(super) pts: Vec<([f64; 2], [f64; 2])>,
     pub(super) active: Vec<bool>,
     pub(super) pose: SheetPose,
+}
+
+/// The refined fit: the lens parameters (in [`Lens`]'s array order fx, fy, cx, cy, k1, k2,
+/// p1, p2, k3), the views with their final poses, the parameters left free, and whether k3
+/// was one of them.
+pub(super) struct Refined {
+    pub(super) k: [f64; 9],
+    pub(super) work: Vec<Work>,
+    pub(super) free: Vec<usize>,
+    pub(super) k3_free: bool,
+}
+
+/// Refines `init` and the views' poses: focal lengths, principal point and k1 first, then
+/// k2, p1, p2 as well, so that the distortion starts from a sensible focal length; drops
+/// outlying corners once and refits; frees k3 only when the views show it.
+pub(super) fn refine(init: &Lens, mut work: Vec<Work>) -> Refined {
+    let mut k = init.to_array();
+    let stages: [&[usize]; 2] = [&[0, 1, 2, 3, 4], &[0, 1, 2, 3, 4, 5, 6, 7]];
+    for free in stages {
+        lm(&mut k, &mut work, free, 60);
+    }
+    drop_outliers(&k, &mut work);
+    let free8: &[usize] = &[0, 1, 2, 3, 4, 5, 6, 7];
+    let cost8 = lm(&mut k, &mut work, free8, 100);
+    // k3 only when the views show it: significant, and a clear gain in the fit.
+    let mut k_try = k;
+    let mut work_try = work.clone();
+    let free9: &[usize] = &[0, 1, 2, 3, 4, 5, 6, 7, 8];
+    let cost9 = lm(&mut k_try, &mut work_try, free9, 100);
+    let se9 = std_errors(&k_try, &work_try, free9);
+    let k3_free = cost9 < 0.98 * cost8 && k_try[8].abs() > 3.0 * se9[8] && se9[8].is_finite();
+    if k3_free {
+        Refined {
+            k: k_try,
+            work: work_try,
+            free: free9.to_vec(),
+            k3_free,
+        }
+    } else {
+        Refined {
+            k,
+            work,
+            free: free8.to_vec(),
+            k3_free,
+        }
+    }
+}
+
+/// Stops using the corners more than 4 RMS (and 1 px) off their projection through `k`: a
+/// misread corner or a wrong match.
+fn drop_outliers(k: &[f64; 9], work: &mut [Work]) {
+    let (sse0, n0) = residual_stats(k, work);
+    let rms0 = (sse0 / n0.max(1) as f64).sqrt();
+    let limit = (4.0 * rms0).max(1.0);
+    let lens = Lens::from_array(k);
+    for wv in work {
+        let r = wv.pose.rotation();
+        let t = Vector3::from(wv.pose.t);
+        for (p, a) in wv.pts.iter().zip(wv.active.iter_mut()) {
+            let q = lens.project(r * Vector3::new(p.0[0], p.0[1], 0.0) + t);
+            if (q[0] - p.1[0]).hypot(q[1] - p.1[1]) > limit {
+                *a = false;
+            }
+        }
+    }
 }
 
 /// Sum of squared residuals and the number of corners used.
@@ -135,7 +202,7 @@ fn normal_equations(
 
 /// Levenberg-Marquardt on the reprojection error over the lens parameters in `free` (the
 /// others held) and every view's pose; returns the final sum of squared residuals.
-pub(super) fn lm(k: &mut [f64; 9], work: &mut [Work], free: &[usize], iterations: usize) -> f64 {
+fn lm(k: &mut [f64; 9], work: &mut [Work], free: &[usize], iterations: usize) -> f64 {
     let nf = free.len();
     let mut lambda = 1e-3;
     let (mut a, mut g, mut cost) = normal_equations(k, work, free);
