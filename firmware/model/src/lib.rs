@@ -17,9 +17,14 @@
 #![deny(unsafe_code)]
 #![warn(missing_docs)]
 
+#[cfg(feature = "layout")]
+extern crate alloc;
+
 pub mod board;
 pub mod camera;
 pub mod dictionary;
+#[cfg(feature = "layout")]
+pub mod layout;
 pub mod linalg;
 pub mod real;
 pub mod rotation;
