@@ -17,6 +17,7 @@ use crate::scene::{pixel_on_table, Ink, Lighting, Scenario, Scene, Surface, TagP
 use crate::tag::TagGrid;
 use crate::SimError;
 use core::fmt::Write;
+use trax_model::layout::{Layout, LayoutTag};
 use trax_tracker::code::DICTIONARY_LEN;
 
 /// Side of the outer square of every tag on the calibration sheet, mm.
@@ -225,19 +226,27 @@ impl CalibrationSheet {
         }
     }
 
+    /// The sheet's layout: every tag's ID and corners (TL, TR, BR, BL) in the sheet frame, mm.
+    pub fn layout(&self) -> Layout {
+        Layout {
+            family: trax_tracker::code::FAMILY.into(),
+            tag_mm: self.tag_mm,
+            tags: self
+                .tags
+                .iter()
+                .map(|t| LayoutTag {
+                    corners_mm: t.corners_mm(self.tag_mm),
+                    id: t.id,
+                })
+                .collect(),
+        }
+    }
+
     /// The layout as the JSON value `traxbox tags calibration-sheet --json` prints:
-    /// `{"family", "tag_mm", "tags": [{"id", "corners_mm": [[x, y] x 4]}]}`.
+    /// `{"family", "tag_mm", "tags": [{"corners_mm": [[x, y] x 4], "id"}]}`.
     pub fn layout_json(&self) -> serde_json::Value {
-        let tags: Vec<serde_json::Value> = self
-            .tags
-            .iter()
-            .map(|t| serde_json::json!({ "id": t.id, "corners_mm": t.corners_mm(self.tag_mm) }))
-            .collect();
-        serde_json::json!({
-            "family": trax_tracker::code::FAMILY,
-            "tag_mm": self.tag_mm,
-            "tags": tags,
-        })
+        // Strings, numbers and arrays only: the conversion cannot fail.
+        serde_json::json!(self.layout())
     }
 
     /// The printable page as an SVG document at true scale (user units are mm), with a
@@ -472,5 +481,48 @@ mod tests {
         assert!(Paper::from_name("a5")
             .unwrap_err()
             .contains("a4, a3 or letter"));
+    }
+
+    /// The A4 layout exactly as `traxbox tags calibration-sheet --json` printed it before the
+    /// layout became one serde type; outside tools read this text.
+    const A4_LAYOUT: &str = include_str!("../tests/data/calibration-layout-a4.json");
+
+    #[test]
+    fn layout_json_text_is_pinned() {
+        let sheet = CalibrationSheet::new(Paper::A4);
+        assert_eq!(format!("{}\n", sheet.layout_json()), A4_LAYOUT);
+        // The struct itself prints the same text as its JSON value.
+        let text = serde_json::to_string(&sheet.layout()).expect("serialises");
+        assert_eq!(format!("{text}\n"), A4_LAYOUT);
+    }
+
+    #[test]
+    fn layouts_round_trip_through_json() {
+        let read: Layout = serde_json::from_str(A4_LAYOUT).expect("the pinned text parses");
+        assert_eq!(read, CalibrationSheet::new(Paper::A4).layout());
+        let text = serde_json::to_string(&read).expect("serialises");
+        assert_eq!(format!("{text}\n"), A4_LAYOUT);
+        for paper in Paper::ALL {
+            let layout = CalibrationSheet::new(paper).layout();
+            let text = serde_json::to_string(&layout).expect("serialises");
+            let back: Layout = serde_json::from_str(&text).expect("parses");
+            assert_eq!(
+                (&back.family, back.tag_mm, back.tags.len()),
+                (&layout.family, layout.tag_mm, layout.tags.len())
+            );
+            // serde_json (without its `float_roundtrip` feature) may read a decimal such as
+            // Letter's 12.950000000000003 one unit in the last place off.
+            for (b, t) in back.tags.iter().zip(&layout.tags) {
+                assert_eq!(b.id, t.id, "{paper:?}");
+                for (p, q) in b
+                    .corners_mm
+                    .iter()
+                    .flatten()
+                    .zip(t.corners_mm.iter().flatten())
+                {
+                    assert!((p - q).abs() <= 1e-12 * q.abs(), "{paper:?}: {p} != {q}");
+                }
+            }
+        }
     }
 }
