@@ -12,7 +12,7 @@ use trax_tracker::camera::CameraModel;
 use trax_tracker::pipeline::measure_detections;
 use trax_tracker::table::{wrap_deg, Roles};
 use trax_tracker::view::GrayView;
-use traxbox::calib::{calibrate_images, CalibError, Calibration, GreyImage, Layout};
+use traxbox::calib::{calibrate_images, parse_layout, CalibError, Calibration, GreyImage, Layout};
 
 fn lens(fx: f64, fy: f64, cx: f64, cy: f64, dist: [f64; 5]) -> Camera {
     Camera {
@@ -51,7 +51,7 @@ fn truth_reprojection_rms(
     sheet: &CalibrationSheet,
     views: &[CalibrationView],
 ) -> f64 {
-    let layout = Layout::from_sheet(sheet);
+    let layout = sheet.layout();
     let (mut s, mut n) = (0.0, 0usize);
     for fit in &cal.views {
         let k: usize = fit.name["view-".len()..].parse().expect("view name");
@@ -80,7 +80,7 @@ fn calibrate_lens(name: &str, cam: Camera, n: usize, seed: u64) -> Calibration {
     let sheet = CalibrationSheet::new(Paper::A4);
     let views = calibration_views(&sheet, &cam, n, seed).expect("views");
     let images = render(&views, seed);
-    let cal = calibrate_images(&images, &Layout::from_sheet(&sheet), Vec::new())
+    let cal = calibrate_images(&images, &sheet.layout(), Vec::new())
         .unwrap_or_else(|e| panic!("{name}: {e}"));
     let l = cal.lens;
     let truth_rms = truth_reprojection_rms(&cal, &sheet, &views);
@@ -224,7 +224,7 @@ fn sheet_images(
 }
 
 fn layout() -> Layout {
-    Layout::from_sheet(&CalibrationSheet::new(Paper::A4))
+    CalibrationSheet::new(Paper::A4).layout()
 }
 
 #[test]
@@ -285,4 +285,27 @@ fn images_of_different_sizes_are_refused() {
     let e = calibrate_images(&images, &layout(), Vec::new()).expect_err("refused");
     assert!(matches!(e, CalibError::MixedSizes { .. }), "{e}");
     assert!(e.to_string().contains("big.png is 800x600"), "{e}");
+}
+
+/// The A4 sheet's layout exactly as `traxbox tags calibration-sheet --json` printed it before
+/// the layout became one serde type (trax_model::layout); outside tools read this text.
+const A4_LAYOUT: &str = include_str!("../../sim/tests/data/calibration-layout-a4.json");
+
+#[test]
+fn calibration_sheet_json_is_the_pinned_text_and_reads_back() {
+    let out = std::process::Command::new(env!("CARGO_BIN_EXE_traxbox"))
+        .args(["tags", "calibration-sheet", "--paper", "a4", "--json"])
+        .output()
+        .expect("the binary runs");
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let text = String::from_utf8(out.stdout).expect("UTF-8");
+    assert_eq!(text, A4_LAYOUT);
+    let read = parse_layout(&text, "a4.json").expect("the printed layout reads");
+    assert_eq!(read, layout());
+    let again = serde_json::to_string(&read).expect("serialises");
+    assert_eq!(again + "\n", A4_LAYOUT);
 }

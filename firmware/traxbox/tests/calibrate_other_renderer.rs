@@ -266,7 +266,7 @@ fn views(sheet: &Sheet, n: usize) -> Vec<View> {
 
 fn check(name: &str, lens: Lens, n: usize) {
     let sheet_def = trax_sim::calibration::CalibrationSheet::new(trax_sim::calibration::Paper::A4);
-    let layout = Layout::from_sheet(&sheet_def);
+    let layout = sheet_def.layout();
     let sheet = Sheet::new(&layout);
     let rays = ray_grid(&lens, 640, 480);
     let images: Vec<GreyImage> = views(&sheet, n)

@@ -1,33 +1,13 @@
-//! The calibration sheet's layout: its JSON text in; where every tag is on the sheet, in mm,
-//! out (or an error that names the file and the field).
+//! The calibration sheet's layout: its JSON text in; the checked [`Layout`] (every tag's ID
+//! and corners on the sheet, mm) out, or an error that names the file and the field.
+//!
+//! The format is [`trax_model::layout::Layout`], the one type the simulator also writes the
+//! sheet's layout with (`traxbox tags calibration-sheet --json`); this module only adds what
+//! a calibration needs of it: trax9 tags, a positive size, IDs in the dictionary, 4 tags or
+//! more.
 
-/// One tag of a sheet layout.
-#[derive(Debug, Clone, Copy, PartialEq)]
-pub struct LayoutTag {
-    /// Dictionary ID.
-    pub id: u16,
-    /// Corners TL, TR, BR, BL on the sheet plane, mm.
-    pub corners_mm: [[f64; 2]; 4],
-}
-
-impl LayoutTag {
-    pub(super) fn center(&self) -> [f64; 2] {
-        let c = &self.corners_mm;
-        [
-            (c[0][0] + c[1][0] + c[2][0] + c[3][0]) / 4.0,
-            (c[0][1] + c[1][1] + c[2][1] + c[3][1]) / 4.0,
-        ]
-    }
-}
-
-/// Where the tags of a calibration sheet are.
-#[derive(Debug, Clone, PartialEq)]
-pub struct Layout {
-    /// Nominal side of the tags, mm.
-    pub tag_mm: f64,
-    /// Every tag.
-    pub tags: Vec<LayoutTag>,
-}
+use serde::Deserialize;
+pub use trax_model::layout::{Layout, LayoutTag};
 
 /// Why a sheet layout file cannot be used; each message names the file and what it must hold.
 #[derive(Debug, thiserror::Error)]
@@ -49,7 +29,7 @@ pub enum LayoutError {
     Family {
         /// The file's name as given.
         file: String,
-        /// The family it names.
+        /// The family it names (its JSON text when that is not a string).
         family: String,
     },
     /// `tag_mm` is missing or not a positive number.
@@ -90,90 +70,93 @@ pub enum LayoutError {
     },
 }
 
-impl Layout {
-    /// The layout of a sheet printed by `traxbox tags calibration-sheet`.
-    pub fn from_sheet(sheet: &trax_sim::calibration::CalibrationSheet) -> Layout {
-        Layout {
-            tag_mm: sheet.tag_mm,
-            tags: sheet
-                .tags
-                .iter()
-                .map(|t| LayoutTag {
-                    id: t.id,
-                    corners_mm: t.corners_mm(sheet.tag_mm),
-                })
-                .collect(),
-        }
+/// Reads a sheet layout, `{"family", "tag_mm", "tags": [{"corners_mm", "id"}]}` (a missing
+/// `family` reads as trax9); `file` names the source in errors.
+pub fn parse_layout(text: &str, file: &str) -> Result<Layout, LayoutError> {
+    let value: serde_json::Value =
+        serde_json::from_str(text).map_err(|error| LayoutError::NotJson {
+            file: file.to_string(),
+            error,
+        })?;
+    match Layout::deserialize(&value) {
+        Ok(layout) => check(layout, file),
+        Err(error) => Err(misfit(&value, file).unwrap_or(LayoutError::NotJson {
+            file: file.to_string(),
+            error,
+        })),
     }
+}
 
-    /// Parses `{"family", "tag_mm", "tags": [{"id", "corners_mm"}]}`; `file` names the source
-    /// in errors.
-    pub fn from_json(text: &str, file: &str) -> Result<Layout, LayoutError> {
-        let file = || file.to_string();
-        let v: serde_json::Value =
-            serde_json::from_str(text).map_err(|error| LayoutError::NotJson {
-                file: file(),
-                error,
-            })?;
-        if let Some(f) = v.get("family").and_then(|f| f.as_str()) {
-            if f != trax_tracker::FAMILY {
-                return Err(LayoutError::Family {
-                    file: file(),
-                    family: f.to_string(),
-                });
-            }
-        }
-        let tag_mm = v
-            .get("tag_mm")
-            .and_then(|t| t.as_f64())
-            .filter(|t| t.is_finite() && *t > 0.0)
-            .ok_or_else(|| LayoutError::TagSize { file: file() })?;
-        let list = v
-            .get("tags")
-            .and_then(|t| t.as_array())
-            .ok_or_else(|| LayoutError::NoTags { file: file() })?;
-        let mut tags = Vec::with_capacity(list.len());
-        for (k, t) in list.iter().enumerate() {
-            let id = t
-                .get("id")
-                .and_then(|i| i.as_u64())
-                .filter(|&i| (i as usize) < trax_tracker::DICTIONARY_LEN)
-                .ok_or_else(|| LayoutError::TagId {
-                    file: file(),
-                    index: k,
-                })?;
-            let corners: Option<Vec<[f64; 2]>> = t
-                .get("corners_mm")
-                .and_then(|c| c.as_array())
-                .filter(|c| c.len() == 4)
-                .map(|c| {
-                    c.iter()
-                        .map(|p| {
-                            let p = p.as_array()?;
-                            let x = p.first()?.as_f64()?;
-                            let y = p.get(1)?.as_f64()?;
-                            (p.len() == 2 && x.is_finite() && y.is_finite()).then_some([x, y])
-                        })
-                        .collect()
-                })
-                .unwrap_or(None);
-            let c = corners.ok_or_else(|| LayoutError::Corners {
-                file: file(),
-                index: k,
-            })?;
-            tags.push(LayoutTag {
-                id: id as u16,
-                corners_mm: [c[0], c[1], c[2], c[3]],
-            });
-        }
-        if tags.len() < 4 {
-            return Err(LayoutError::TooFewTags {
-                file: file(),
-                found: tags.len(),
-            });
-        }
-        Ok(Layout { tag_mm, tags })
+/// `layout` if a calibration can use it: of trax9 tags, of a positive size, with dictionary
+/// IDs and finite corners, at least 4 tags.
+fn check(layout: Layout, file: &str) -> Result<Layout, LayoutError> {
+    let file = || file.to_string();
+    if layout.family != trax_tracker::FAMILY {
+        return Err(LayoutError::Family {
+            file: file(),
+            family: layout.family,
+        });
     }
+    if !(layout.tag_mm.is_finite() && layout.tag_mm > 0.0) {
+        return Err(LayoutError::TagSize { file: file() });
+    }
+    for (index, t) in layout.tags.iter().enumerate() {
+        if t.id as usize >= trax_tracker::DICTIONARY_LEN {
+            return Err(LayoutError::TagId {
+                file: file(),
+                index,
+            });
+        }
+        if !t.corners_mm.iter().flatten().all(|c| c.is_finite()) {
+            return Err(LayoutError::Corners {
+                file: file(),
+                index,
+            });
+        }
+    }
+    if layout.tags.len() < 4 {
+        return Err(LayoutError::TooFewTags {
+            file: file(),
+            found: layout.tags.len(),
+        });
+    }
+    Ok(layout)
+}
+
+/// For JSON that is not of the layout's type: the first field that is wrong, in the order
+/// family (another family also counts), tag_mm, tags, then each tag's id and corners_mm.
+fn misfit(value: &serde_json::Value, file: &str) -> Option<LayoutError> {
+    let file = || file.to_string();
+    if let Some(f) = value.get("family") {
+        if f.as_str() != Some(trax_tracker::FAMILY) {
+            let family = f.as_str().map_or_else(|| f.to_string(), str::to_string);
+            return Some(LayoutError::Family {
+                file: file(),
+                family,
+            });
+        }
+    }
+    if value.get("tag_mm").and_then(|t| t.as_f64()).is_none() {
+        return Some(LayoutError::TagSize { file: file() });
+    }
+    let Some(tags) = value.get("tags").and_then(|t| t.as_array()) else {
+        return Some(LayoutError::NoTags { file: file() });
+    };
+    for (index, t) in tags.iter().enumerate() {
+        if t.get("id").and_then(|i| u16::deserialize(i).ok()).is_none() {
+            return Some(LayoutError::TagId {
+                file: file(),
+                index,
+            });
+        }
+        if LayoutTag::deserialize(t).is_err() {
+            return Some(LayoutError::Corners {
+                file: file(),
+                index,
+            });
+        }
+    }
+    None
 }
 
 #[cfg(test)]
@@ -182,14 +165,14 @@ mod tests {
 
     #[test]
     fn layout_json_errors_name_file_and_field() {
-        let e = Layout::from_json("{", "s.json").unwrap_err();
+        let e = parse_layout("{", "s.json").unwrap_err();
         assert!(matches!(e, LayoutError::NotJson { .. }), "{e:?}");
         assert!(
             e.to_string()
                 .starts_with("s.json: not a sheet layout (JSON: "),
             "{e}"
         );
-        let e = Layout::from_json(r#"{"family": "tag36h11", "tag_mm": 30}"#, "s.json").unwrap_err();
+        let e = parse_layout(r#"{"family": "tag36h11", "tag_mm": 30}"#, "s.json").unwrap_err();
         assert_eq!(
             e.to_string(),
             "s.json: family \"tag36h11\" is not \"trax9\": the tracker only reads trax9 tags"
@@ -198,14 +181,72 @@ mod tests {
         let text = format!(
             r#"{{"tag_mm": 30, "tags": [{{"id": 1, "corners_mm": {sq}}}, {{"id": 13, "corners_mm": {sq}}}]}}"#
         );
-        let e = Layout::from_json(&text, "s.json").unwrap_err();
+        let e = parse_layout(&text, "s.json").unwrap_err();
         assert!(matches!(e, LayoutError::TagId { index: 1, .. }), "{e:?}");
         assert_eq!(e.to_string(), "s.json: tags[1].id must be a tag ID 0..=12");
         let text = format!(r#"{{"tag_mm": 30, "tags": [{{"id": 1, "corners_mm": {sq}}}]}}"#);
-        let e = Layout::from_json(&text, "s.json").unwrap_err();
+        let e = parse_layout(&text, "s.json").unwrap_err();
         assert_eq!(
             e.to_string(),
             "s.json: a calibration sheet needs at least 4 tags, the layout has 1"
         );
+    }
+
+    #[test]
+    fn fields_of_the_wrong_type_are_named() {
+        let sq = "[[0,0],[30,0],[30,30],[0,30]]";
+        let tag = format!(r#"{{"id": 1, "corners_mm": {sq}}}"#);
+        let cases = [
+            (
+                r#"{"tag_mm": "thirty", "tags": []}"#.to_string(),
+                "\"tag_mm\" must be a positive number of mm",
+            ),
+            (
+                r#"{"tag_mm": -30, "tags": []}"#.to_string(),
+                "\"tag_mm\" must be a positive number of mm",
+            ),
+            (
+                r#"{"tag_mm": 30}"#.to_string(),
+                "\"tags\" must be a list of {\"id\", \"corners_mm\"}",
+            ),
+            (
+                format!(r#"{{"tag_mm": 30, "tags": [{tag}, {{"id": "2", "corners_mm": {sq}}}]}}"#),
+                "tags[1].id must be a tag ID 0..=12",
+            ),
+            (
+                format!(
+                    r#"{{"tag_mm": 30, "tags": [{tag}, {tag}, {{"id": 2, "corners_mm": [[0,0],[30,0],[30,30]]}}]}}"#
+                ),
+                "tags[2].corners_mm must be four [x, y] pairs in mm (TL, TR, BR, BL)",
+            ),
+            (
+                r#"{"tag_mm": 30, "tags": [{"id": 2, "corners_mm": [[0,0,0],[30,0],[30,30],[0,30]]}]}"#
+                    .to_string(),
+                "tags[0].corners_mm must be four [x, y] pairs in mm (TL, TR, BR, BL)",
+            ),
+            (
+                format!(r#"{{"family": 9, "tag_mm": 30, "tags": [{tag}]}}"#),
+                "family \"9\" is not \"trax9\"",
+            ),
+        ];
+        for (text, want) in cases {
+            let e = parse_layout(&text, "s.json").unwrap_err();
+            assert!(
+                e.to_string().starts_with(&format!("s.json: {want}")),
+                "{text}: {e}"
+            );
+        }
+    }
+
+    #[test]
+    fn a_sheets_layout_reads_back_as_itself() {
+        use trax_sim::calibration::{CalibrationSheet, Paper};
+        let layout = CalibrationSheet::new(Paper::A4).layout();
+        let text = serde_json::to_string(&layout).expect("serialises");
+        assert_eq!(parse_layout(&text, "a4.json").expect("reads"), layout);
+        // Without "family" the layout reads as trax9.
+        let bare = text.replacen(r#""family":"trax9","#, "", 1);
+        assert_ne!(bare, text);
+        assert_eq!(parse_layout(&bare, "a4.json").expect("reads"), layout);
     }
 }

@@ -2,7 +2,7 @@
 //! detection is, and the view's `(sheet mm, pixel)` corner pairs, out.
 
 use super::homography::{apply, homography};
-use super::layout::Layout;
+use super::layout::{Layout, LayoutTag};
 use nalgebra::Matrix3;
 
 /// One detected tag: ID and image corners TL, TR, BR, BL (distorted pixels).
@@ -12,6 +12,15 @@ pub struct Seen {
     pub id: u16,
     /// Corners in pixels.
     pub corners: [[f64; 2]; 4],
+}
+
+/// Centre of a layout tag, mm: the mean of its corners.
+fn centre(t: &LayoutTag) -> [f64; 2] {
+    let c = &t.corners_mm;
+    [
+        (c[0][0] + c[1][0] + c[2][0] + c[3][0]) / 4.0,
+        (c[0][1] + c[1][1] + c[2][1] + c[3][1]) / 4.0,
+    ]
 }
 
 const UNIT_SQUARE: [[f64; 2]; 4] = [[-1.0, 1.0], [1.0, 1.0], [1.0, -1.0], [-1.0, -1.0]];
@@ -31,7 +40,7 @@ pub fn match_layout(layout: &Layout, seen: &[Seen]) -> Vec<Option<usize>> {
             Some((h.try_inverse()?, c))
         })
         .collect();
-    let centres: Vec<[f64; 2]> = layout.tags.iter().map(|t| t.center()).collect();
+    let centres: Vec<[f64; 2]> = layout.tags.iter().map(centre).collect();
     let mut out = vec![None; seen.len()];
     for (i, s) in seen.iter().enumerate() {
         let Some((inv, _)) = &frames[i] else { continue };

@@ -24,7 +24,7 @@ mod zhang;
 
 pub use homography::homography;
 pub use image::{calibrate_images, sheet_detector, sheet_points, GreyImage, MAX_SHEET_TAGS};
-pub use layout::{Layout, LayoutError, LayoutTag};
+pub use layout::{parse_layout, Layout, LayoutError, LayoutTag};
 pub use lens::{Lens, SheetPose};
 pub use matching::{match_layout, Seen, ViewPoints};
 
@@ -374,6 +374,7 @@ fn scale_ratio(lens: &Lens, work: &[Work]) -> f64 {
 #[cfg(test)]
 mod tests {
     use super::*;
+    use trax_sim::calibration::{CalibrationSheet, Paper};
 
     fn synthetic(lens: &Lens, poses: &[SheetPose], layout: &Layout) -> Vec<ViewPoints> {
         poses
@@ -421,9 +422,7 @@ mod tests {
 
     #[test]
     fn exact_points_give_the_lens_back() {
-        let layout = Layout::from_sheet(&trax_sim::calibration::CalibrationSheet::new(
-            trax_sim::calibration::Paper::A4,
-        ));
+        let layout = CalibrationSheet::new(Paper::A4).layout();
         let lens = Lens {
             fx: 540.0,
             fy: 545.0,
@@ -441,9 +440,7 @@ mod tests {
 
     #[test]
     fn face_on_views_are_refused() {
-        let layout = Layout::from_sheet(&trax_sim::calibration::CalibrationSheet::new(
-            trax_sim::calibration::Paper::A4,
-        ));
+        let layout = CalibrationSheet::new(Paper::A4).layout();
         let lens = Lens {
             fx: 560.0,
             fy: 560.0,

@@ -55,11 +55,11 @@ pub fn main(args: CalibrateArgs) -> Result<()> {
                     p.display()
                 )
             })?;
-            Layout::from_json(&text, &p.display().to_string())?
+            calib::parse_layout(&text, &p.display().to_string())?
         }
         // The A3 sheet holds the A4 and Letter ones (same pattern, same pitch): any of them
         // matches it, shifted by a few millimetres, which the poses absorb.
-        None => Layout::from_sheet(&CalibrationSheet::new(Paper::A3)),
+        None => CalibrationSheet::new(Paper::A3).layout(),
     };
     let (images, skipped) = match (&args.images, &args.source) {
         (Some(dir), _) => read_images(dir)?,
