@@ -1,7 +1,8 @@
 //! Lens types: intrinsics and distortion (and the sheet's pose in a view) in; pixels of
 //! camera-frame points, rays of pixels and the pose's tilt out.
 
-use nalgebra::{Matrix3, Rotation3, Vector3};
+use nalgebra::{Matrix3, Vector3};
+use trax_model::rotation::{matrix_from_rotvec, rotvec_from_matrix};
 
 /// Intrinsics and distortion in the OpenCV layout.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -70,8 +71,20 @@ pub struct SheetPose {
 }
 
 impl SheetPose {
+    /// The pose of rotation matrix `r` (orthonormal) and translation `t` (mm); the rotation
+    /// vector by [`trax_model::rotation::rotvec_from_matrix`].
+    pub(super) fn from_rotation(r: &Matrix3<f64>, t: [f64; 3]) -> SheetPose {
+        let rows = core::array::from_fn(|i| core::array::from_fn(|j| r[(i, j)]));
+        SheetPose {
+            rvec: rotvec_from_matrix(&rows),
+            t,
+        }
+    }
+
+    /// The rotation matrix of `rvec`, by [`trax_model::rotation::matrix_from_rotvec`].
     pub(super) fn rotation(&self) -> Matrix3<f64> {
-        Rotation3::new(Vector3::from(self.rvec)).into_inner()
+        let r = matrix_from_rotvec(self.rvec);
+        Matrix3::from_fn(|i, j| r[i][j])
     }
 
     /// Angle between the sheet's normal and the optical axis, degrees (0 = face-on).

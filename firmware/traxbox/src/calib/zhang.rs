@@ -2,7 +2,7 @@
 //! (no distortion) and each view's sheet pose out.
 
 use super::lens::{Lens, SheetPose};
-use nalgebra::{DMatrix, Matrix3, Rotation3};
+use nalgebra::{DMatrix, Matrix3};
 
 /// Zhang's closed form from the homographies (pixel coordinates normalised for
 /// conditioning); `None` when the result is not a plausible camera.
@@ -150,10 +150,5 @@ pub(super) fn pose_from_homography(hm: &Matrix3<f64>, lens: &Lens) -> Option<She
     if r.determinant() < 0.0 {
         r = -r;
     }
-    let rot = Rotation3::from_matrix_unchecked(r);
-    let rv = rot.scaled_axis();
-    Some(SheetPose {
-        rvec: [rv.x, rv.y, rv.z],
-        t: [t.x, t.y, t.z],
-    })
+    Some(SheetPose::from_rotation(&r, [t.x, t.y, t.z]))
 }
