@@ -9,6 +9,10 @@
 
 use crate::real::Real;
 
+/// Focal length per pixel of image width assumed for a camera not yet calibrated
+/// (`fx = fy = DEFAULT_FOCAL_PER_WIDTH * width`): a webcam about 60 degrees across.
+pub const DEFAULT_FOCAL_PER_WIDTH: f64 = 0.875;
+
 /// Intrinsics and distortion of one camera, as a calibration (OpenCV layout) gives them.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct CameraModel<T = f32> {

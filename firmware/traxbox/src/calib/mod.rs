@@ -31,6 +31,7 @@ pub use matching::{match_layout, Seen, ViewPoints};
 use nalgebra::{Matrix3, Vector3};
 use refine::{refine, residual_stats, std_errors, Refined, Work};
 use std::fmt;
+use trax_model::camera::DEFAULT_FOCAL_PER_WIDTH;
 use zhang::{fixed_centre_focal, pose_from_homography, zhang};
 
 /// Views needed for a calibration.
@@ -311,8 +312,8 @@ fn view_homographies(views: &[&ViewPoints]) -> Result<Vec<Matrix3<f64>>, CalibEr
 /// lens: the tilt from a homography depends little on the focal length.
 fn tilted_views(homs: &[Matrix3<f64>], w: f64, h: f64) -> usize {
     let nominal = Lens {
-        fx: 0.875 * w,
-        fy: 0.875 * w,
+        fx: DEFAULT_FOCAL_PER_WIDTH * w,
+        fy: DEFAULT_FOCAL_PER_WIDTH * w,
         cx: (w - 1.0) / 2.0,
         cy: (h - 1.0) / 2.0,
         dist: [0.0; 5],

@@ -3,6 +3,7 @@
 
 use super::lens::{Lens, SheetPose};
 use nalgebra::{DMatrix, Matrix3};
+use trax_model::camera::DEFAULT_FOCAL_PER_WIDTH;
 
 /// Zhang's closed form from the homographies (pixel coordinates normalised for
 /// conditioning); `None` when the result is not a plausible camera.
@@ -105,7 +106,7 @@ pub(super) fn fixed_centre_focal(homs: &[Matrix3<f64>], w: f64, h: f64) -> Lens 
     let f = if x.is_finite() && x > 0.0 {
         1.0 / x.sqrt()
     } else {
-        0.875 * w
+        DEFAULT_FOCAL_PER_WIDTH * w
     };
     Lens {
         fx: f,
