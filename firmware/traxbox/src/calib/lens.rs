@@ -20,6 +20,7 @@ pub struct Lens {
 }
 
 impl Lens {
+    /// The nine parameters in the fit's order: fx, fy, cx, cy, k1, k2, p1, p2, k3.
     pub(super) fn to_array(self) -> [f64; 9] {
         let d = self.dist;
         [
@@ -27,6 +28,7 @@ impl Lens {
         ]
     }
 
+    /// The lens of nine parameters in `Lens::to_array`'s order (`a` holds at least 9).
     pub(super) fn from_array(a: &[f64]) -> Lens {
         Lens {
             fx: a[0],

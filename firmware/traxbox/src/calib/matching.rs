@@ -23,6 +23,7 @@ fn centre(t: &LayoutTag) -> [f64; 2] {
     ]
 }
 
+/// A tag's corners TL, TR, BR, BL in its own frame: half sides, y toward the slot.
 const UNIT_SQUARE: [[f64; 2]; 4] = [[-1.0, 1.0], [1.0, 1.0], [1.0, -1.0], [-1.0, -1.0]];
 
 /// Which layout tag each detection is: `result[i]` is the layout index of `seen[i]`, or

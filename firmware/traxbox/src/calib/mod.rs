@@ -12,6 +12,11 @@
 //! views, views that all face the sheet square on (the focal length is then unobservable),
 //! a focal length the views do not pin down, or tags whose printed size does not match their
 //! spacing on the layout (a resized print or the wrong layout).
+//!
+//! The stages, in the order a calibration runs them: `layout` (the sheet's JSON), `image`
+//! (detect the tags in each picture), `matching` (which sheet tag each detection is),
+//! `homography`, `zhang` (first intrinsics and poses), `refine` (Levenberg-Marquardt) and
+//! `report` (per-view fits, coverage, warnings); `lens` holds the lens and pose types.
 
 mod homography;
 mod image;
