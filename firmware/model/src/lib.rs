@@ -14,16 +14,25 @@
 //! - [`linalg`], [`real`]: the plain-array vectors and matrices and the float types
 //!   (`f32`, `f64`) the rest is generic over.
 //!
-//! The tag itself is specified in docs/tag-spec.md. The crate is `no_std` without `alloc`
-//! and depends on `libm` only, so the tracker on the board, the simulator and the PC host
-//! can all link it.
+//! - [`layout`] (feature `layout`): the calibration sheet's layout, one serde type for the
+//!   simulator that prints the sheet and the calibration that reads it.
+//!
+//! The tag itself is specified in docs/tag-spec.md. The crate is `no_std`; by default it
+//! needs no allocator and depends on `libm` only, so the tracker on the board, the simulator
+//! and the PC host can all link it. The `serde` feature derives serde's traits for the types
+//! a profile names; `layout` adds the layout type, which needs `alloc`.
 #![cfg_attr(not(test), no_std)]
 #![deny(unsafe_code)]
 #![warn(missing_docs)]
 
+#[cfg(feature = "layout")]
+extern crate alloc;
+
 pub mod board;
 pub mod camera;
 pub mod dictionary;
+#[cfg(feature = "layout")]
+pub mod layout;
 pub mod linalg;
 pub mod params;
 pub mod real;
