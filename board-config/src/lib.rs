@@ -26,7 +26,7 @@ mod tracker;
 pub use camera::{Camera, Controls, Intrinsics, PixelFormat};
 pub use error::ProfileError;
 pub use game::{ExtraTracks, Game, StartTrigger, TrackKind, THESIS_DECK};
-pub use link::{baud_list, Link, BAUD_RATES};
+pub use link::{baud_list, Link, BAUD_RATES, DEFAULT_BAUD};
 pub use tags::{Tags, MAX_TAG_ID};
 pub use tracker::{Threshold, Tracker, TAGS_PER_FRAME};
 
@@ -133,7 +133,8 @@ mod tests {
             (p.camera.width, p.camera.height, p.camera.fps),
             (640, 480, 30)
         );
-        assert_eq!(p.link.baud, 921_600);
+        assert_eq!((p.link.baud, DEFAULT_BAUD), (921_600, 921_600));
+        assert_eq!(p.link.port, None);
         assert_eq!(p.tags.track.len(), 9);
         assert_eq!(p.game.deck, THESIS_DECK);
         assert_eq!(p.game.extra_tracks, ExtraTracks::Spare);
@@ -201,6 +202,21 @@ mod tests {
         assert!(e.starts_with("profile.toml:3:10:"), "{e}");
         let e = err("[camera]\nformats = [\"MJPG\"]\n");
         assert!(e.contains("MJPG") && e.contains("GREY"), "{e}");
+    }
+
+    #[test]
+    fn link_port_is_the_game_pcs_end_and_not_empty() {
+        let p = Profile::from_toml("[link]\nport = \"/dev/ttyACM0\"\nbaud = 115200\n", "p.toml")
+            .unwrap();
+        assert_eq!(p.link.port.as_deref(), Some("/dev/ttyACM0"));
+        assert_eq!((p.link.baud, p.link.sink_baud()), (115_200, 115_200));
+        let back = Profile::from_toml(&p.to_toml(), "x").unwrap();
+        assert_eq!(back, p);
+        let e = err("[link]\nport = \" \"\n");
+        assert!(
+            e.starts_with("profile.toml: link.port = \" \": expected the game PC's serial port"),
+            "{e}"
+        );
     }
 
     #[test]
