@@ -50,7 +50,8 @@ pub struct RunArgs {
     /// Tag roles, tag size and game rules from a board-config profile (its [tags] and [game]
     /// sections: board/start/track IDs, start trigger and hold, deck, extra tracks, carry
     /// time), e.g. board-config/profiles/rpi4-usb-webcam.toml. Default: the built-in roles.
-    /// The box's Hello overrides the tag size.
+    /// The box's Hello overrides the tag size. trax-game also takes the serial port and baud
+    /// rate from its [link] (`port`, and the rate the box sets) unless --port or --baud say.
     #[arg(long, value_name = "FILE")]
     pub profile: Option<PathBuf>,
     /// Start with the debug overlay on (raw tag poses, IDs, states); D toggles it.

@@ -16,12 +16,14 @@ use host_game::session::Session;
 #[derive(Parser, Debug)]
 #[command(version, about, long_about = None)]
 struct Cli {
-    /// Serial port of a real camera box (e.g. /dev/ttyACM0 or /dev/traxbox).
+    /// Serial port of a real camera box (e.g. /dev/ttyACM0 or /dev/traxbox). Default: the
+    /// profile's [link] port.
     #[arg(long, value_name = "PATH", conflicts_with = "replay")]
     port: Option<PathBuf>,
-    /// Baud rate for --port (ignored by USB gadgets).
-    #[arg(long, default_value_t = 115_200)]
-    baud: u32,
+    /// Baud rate of the serial port (ignored by USB gadgets). Default: the box's, as the
+    /// profile's [link] gives it (the sink's @BAUD, else baud), else 921600.
+    #[arg(long, value_name = "BAUD")]
+    baud: Option<u32>,
     /// Replay a recorded stream: raw wire bytes or the host's own recording.
     #[arg(long, value_name = "FILE")]
     replay: Option<PathBuf>,
@@ -38,6 +40,41 @@ struct Cli {
 /// What `trax-game --demo` says: where the demo went.
 const DEMO_MOVED: &str = "the demo is its own program now (it brings the virtual camera box): \
     run `cargo run --release -p trax-demo` (or `trax-demo`) with the same flags, without --demo";
+
+/// What `trax-game` says when it is given nothing to read.
+const NO_SOURCE: &str = "choose a source: --port /dev/ttyACM0 (a camera box; or `port` in the \
+    profile's [link]) or --replay FILE; without hardware run the demo: cargo run --release -p trax-demo";
+
+/// The serial port to open and its baud rate, with where the rate came from.
+#[derive(Debug, Clone, PartialEq, Eq)]
+struct SerialSettings {
+    /// `--port`, else the profile's `link.port`.
+    path: PathBuf,
+    /// `--baud`, else the box's rate from the profile ([`board_config::Link::sink_baud`]),
+    /// which is [`board_config::DEFAULT_BAUD`] when the profile says nothing.
+    baud: u32,
+    /// Where `baud` came from, for the start-up line.
+    baud_from: &'static str,
+}
+
+/// The port and baud rate from the flags, each falling back to the profile's `[link]`
+/// (the default profile's when none is given); `None` when neither names a port.
+fn serial_settings(cli: &Cli, link: &board_config::Link) -> Option<SerialSettings> {
+    let path = cli
+        .port
+        .clone()
+        .or_else(|| link.port.as_ref().map(PathBuf::from))?;
+    let (baud, baud_from) = match (cli.baud, &cli.run.profile) {
+        (Some(b), _) => (b, "--baud"),
+        (None, Some(_)) => (link.sink_baud(), "the box's rate in the profile"),
+        (None, None) => (link.sink_baud(), "the box's default rate"),
+    };
+    Some(SerialSettings {
+        path,
+        baud,
+        baud_from,
+    })
+}
 
 fn main() {
     if let Err(e) = run(Cli::parse()) {
@@ -60,22 +97,33 @@ fn run(cli: Cli) -> Result<()> {
         return Ok(());
     }
     cli.run.validate()?;
-    if cli.port.is_none() && cli.replay.is_none() {
-        bail!("choose a source: --port /dev/ttyACM0 (a camera box) or --replay FILE; without hardware run the demo: cargo run --release -p trax-demo");
-    }
-    cli.run.prepare()?;
     let seed = cli.run.seed();
+    // The profile comes first: its [link] may name the port.
+    let (profile, cfg) = app::game_config(cli.run.profile.as_deref(), seed)?;
+    let serial = match &cli.replay {
+        Some(_) => None,
+        None => Some(serial_settings(&cli, &profile.link).context(NO_SOURCE)?),
+    };
+    cli.run.prepare()?;
     eprintln!("trax-game: seed {seed} (replay this deal with --seed {seed})");
-    let (_, cfg) = app::game_config(cli.run.profile.as_deref(), seed)?;
     let mut app = App::new("trax-game", Session::new(cfg)?, &cli.run)?;
-    let (endpoint, name) = match (&cli.port, &cli.replay) {
-        (Some(p), _) => (
-            Endpoint::Serial {
-                path: p.clone(),
-                baud: cli.baud,
-            },
-            p.display().to_string(),
-        ),
+    let (endpoint, name) = match (serial, &cli.replay) {
+        (Some(s), _) => {
+            eprintln!(
+                "trax-game: {} at {} baud ({})",
+                s.path.display(),
+                s.baud,
+                s.baud_from
+            );
+            let name = s.path.display().to_string();
+            (
+                Endpoint::Serial {
+                    path: s.path,
+                    baud: s.baud,
+                },
+                name,
+            )
+        }
         (None, Some(p)) => {
             if !p.exists() {
                 bail!("replay file {} does not exist", p.display());
@@ -88,7 +136,7 @@ fn run(cli: Cli) -> Result<()> {
                 format!("replay {}", p.display()),
             )
         }
-        (None, None) => bail!("no source"),
+        (None, None) => bail!(NO_SOURCE),
     };
     let link_cfg = LinkConfig {
         record_to: cli.run.record_stream.clone(),
@@ -98,4 +146,77 @@ fn run(cli: Cli) -> Result<()> {
     let link = Link::open(endpoint, link_cfg)?;
     app.run_live(&link, &name, &mut NoDriver, cli.replay.is_some())?;
     Ok(())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn cli(args: &[&str]) -> Cli {
+        Cli::try_parse_from(std::iter::once("trax-game").chain(args.iter().copied()))
+            .expect("the flags parse")
+    }
+
+    fn profile(text: &str) -> board_config::Link {
+        board_config::Profile::from_toml(text, "p.toml")
+            .expect("the profile loads")
+            .link
+    }
+
+    #[test]
+    fn without_flags_or_profile_the_baud_is_the_boxs_default() {
+        let c = cli(&["--port", "/dev/ttyACM0"]);
+        let s = serial_settings(&c, &board_config::Link::default()).unwrap();
+        assert_eq!(s.path, PathBuf::from("/dev/ttyACM0"));
+        assert_eq!(s.baud, board_config::DEFAULT_BAUD);
+        // The box's own default sink takes the same rate.
+        assert_eq!(
+            board_config::Profile::default().link.sink_baud(),
+            board_config::DEFAULT_BAUD
+        );
+    }
+
+    #[test]
+    fn the_profiles_link_baud_is_used_and_baud_overrides_it() {
+        let link = profile("[link]\nbaud = 115200\n");
+        let c = cli(&["--profile", "p.toml", "--port", "/dev/ttyACM0"]);
+        let s = serial_settings(&c, &link).unwrap();
+        assert_eq!(
+            (s.baud, s.baud_from),
+            (115_200, "the box's rate in the profile")
+        );
+        let c = cli(&[
+            "--profile",
+            "p.toml",
+            "--port",
+            "/dev/ttyACM0",
+            "--baud",
+            "460800",
+        ]);
+        let s = serial_settings(&c, &link).unwrap();
+        assert_eq!((s.baud, s.baud_from), (460_800, "--baud"));
+        // A sink that names its rate is what the box sets, so the host follows it.
+        let link = profile("[link]\nsink = \"serial:/dev/ttyAMA0@230400\"\nbaud = 115200\n");
+        let c = cli(&["--profile", "p.toml", "--port", "/dev/ttyUSB0"]);
+        assert_eq!(serial_settings(&c, &link).unwrap().baud, 230_400);
+    }
+
+    #[test]
+    fn the_profiles_link_port_is_used_and_port_overrides_it() {
+        let link = profile("[link]\nport = \"/dev/ttyACM3\"\n");
+        let c = cli(&["--profile", "p.toml"]);
+        let s = serial_settings(&c, &link).unwrap();
+        assert_eq!(
+            (s.path, s.baud),
+            (PathBuf::from("/dev/ttyACM3"), board_config::DEFAULT_BAUD)
+        );
+        let c = cli(&["--profile", "p.toml", "--port", "/dev/ttyUSB1"]);
+        assert_eq!(
+            serial_settings(&c, &link).unwrap().path,
+            PathBuf::from("/dev/ttyUSB1")
+        );
+        // Neither names a port: no serial source.
+        let c = cli(&["--profile", "p.toml"]);
+        assert_eq!(serial_settings(&c, &board_config::Link::default()), None);
+    }
 }

@@ -345,3 +345,42 @@ fn setup_view_of_a_replay_writes_the_preview_and_the_problem_sentences_to_pngs()
         .count();
     assert!(yellow > 500, "{yellow} sentence pixels");
 }
+
+#[test]
+fn the_profiles_link_gives_port_and_baud_and_the_flags_override_them() {
+    let p = std::env::temp_dir().join(format!("trax-link-{}.toml", std::process::id()));
+    std::fs::write(&p, "[link]\nport = \"/dev/ttyNOSUCH7\"\nbaud = 115200\n").unwrap();
+    // A port that is not there is waited for; --seconds 0 ends the run at once.
+    let run = |extra: &[&str]| {
+        let out = bin()
+            .args(["--headless", "--seconds", "0", "--profile"])
+            .arg(&p)
+            .args(extra)
+            .output()
+            .unwrap();
+        let err = String::from_utf8_lossy(&out.stderr).to_string();
+        assert!(out.status.success() && !err.contains("panicked"), "{err}");
+        err
+    };
+    let e = run(&[]);
+    assert!(
+        e.contains("trax-game: /dev/ttyNOSUCH7 at 115200 baud (the box's rate in the profile)"),
+        "{e}"
+    );
+    let e = run(&["--port", "/dev/ttyNOSUCH8", "--baud", "57600"]);
+    assert!(
+        e.contains("trax-game: /dev/ttyNOSUCH8 at 57600 baud (--baud)"),
+        "{e}"
+    );
+    let _ = std::fs::remove_file(&p);
+    let out = bin()
+        .args(["--headless", "--seconds", "0", "--port", "/dev/ttyNOSUCH9"])
+        .output()
+        .unwrap();
+    let e = String::from_utf8_lossy(&out.stderr);
+    let default = format!(
+        "/dev/ttyNOSUCH9 at {} baud (the box's default rate)",
+        board_config::DEFAULT_BAUD
+    );
+    assert!(out.status.success() && e.contains(&default), "{e}");
+}

@@ -26,8 +26,6 @@ struct Cli {
 
 /// How often the demo player is too late on purpose (so that games end).
 const MISS_CHANCE: f32 = 0.08;
-/// Baud rate of the pty between the virtual box and the host (a pty ignores it).
-const PTY_BAUD: u32 = 921_600;
 
 fn main() {
     if let Err(e) = run(Cli::parse()) {
@@ -55,7 +53,8 @@ fn run(cli: Cli) -> Result<()> {
     let link = Link::open(
         Endpoint::Serial {
             path: vbox.pty_path().into(),
-            baud: PTY_BAUD,
+            // A pty has no baud rate: any will do, so the one both ends default to.
+            baud: board_config::DEFAULT_BAUD,
         },
         LinkConfig {
             record_to: args.record_stream.clone(),
