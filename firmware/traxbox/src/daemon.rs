@@ -132,7 +132,7 @@ pub struct Options {
     /// Print a statistics line to stderr each period.
     pub print_stats: bool,
     /// Baud rate of the link for the preview budget (docs/wire.md 11.5); `None` takes
-    /// [`PTY_BAUD`] for a pty and the profile's `link.baud` for any other sink.
+    /// [`PTY_BUDGET_BAUD`] for a pty and the profile's `link.baud` for any other sink.
     pub link_baud: Option<u32>,
 }
 
@@ -146,9 +146,11 @@ impl Default for Options {
     }
 }
 
-/// The baud rate a pty is budgeted at: a pty has none, and the host behind it may be a UART
-/// bridge, so previews are paced as on the slowest supported link (115200 baud).
-pub const PTY_BAUD: u32 = 115_200;
+/// The baud rate a pty's preview budget is worked out at (not a rate anything is set to): a
+/// pty has none, and the host behind it may be a UART bridge, so previews are paced as on
+/// the slowest supported link (115200 baud), not at the default rate
+/// ([`board_config::DEFAULT_BAUD`]).
+pub const PTY_BUDGET_BAUD: u32 = 115_200;
 
 /// Bytes a link of `baud` (8N1: 10 bits a byte) carries in one frame period at `fps`
 /// (384 at 115200 baud and 30 fps); at least one largest preview packet, so a preview always
@@ -460,7 +462,7 @@ impl Daemon {
         let pipeline = pipeline(profile, size)?;
         let roles = roles(profile);
         let baud = opts.link_baud.unwrap_or(if link.pty_path.is_some() {
-            PTY_BAUD
+            PTY_BUDGET_BAUD
         } else {
             profile.link.baud
         });

@@ -194,10 +194,10 @@ mod tests {
 
     #[test]
     fn pty_carries_bytes_to_its_slave() {
-        let mut link = open(&SinkSpec::Pty, 921_600).unwrap();
+        let mut link = open(&SinkSpec::Pty, board_config::DEFAULT_BAUD).unwrap();
         let path = link.pty_path.clone().unwrap();
         assert!(path.starts_with("/dev/pts/"), "{path}");
-        let mut host = serialport::new(&path, 921_600)
+        let mut host = serialport::new(&path, board_config::DEFAULT_BAUD)
             .timeout(Duration::from_secs(1))
             .open_native()
             .unwrap();

@@ -93,7 +93,7 @@ pub fn main(args: RunArgs) -> Result<()> {
     }
     traxbox::info!("streaming to {}", link.name);
     // The preview budget (docs/wire.md 11.5) follows the link's baud: the spec's, else the
-    // profile's; a pty is budgeted as a 115200 baud UART.
+    // profile's; a pty is budgeted as a 115200 baud UART (daemon::PTY_BUDGET_BAUD).
     let link_baud = match &sink {
         SinkSpec::Serial { baud, .. } => Some(baud.unwrap_or(profile.link.baud)),
         _ => None,
