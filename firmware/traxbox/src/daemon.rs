@@ -551,7 +551,7 @@ impl Daemon {
     /// nothing, but for the set-up check of a frame whose preview starts.
     ///
     /// Any source whose error converts into a [`SourceError`] will do: the daemon's own
-    /// sources, [`trax_sim::SimSource`] itself, or another crate's source that uses
+    /// sources, trax-sim's `SimSource` itself (`sim` feature), or another crate's source that uses
     /// [`SourceError::fatal`]. A skipped frame or a lost camera is logged and the loop
     /// carries on; a fatal source error or a frame the tracker refuses ends it.
     pub fn step<S>(&mut self, src: &mut S) -> Result<Step, DaemonError>

@@ -15,12 +15,20 @@ struct Cli {
 #[derive(Subcommand)]
 enum Command {
     /// The virtual camera: render simulated frames with ground truth.
+    #[cfg_attr(
+        not(feature = "sim"),
+        command(about = "The virtual camera (not in this build: needs the `sim` feature)")
+    )]
     Sim(cmd::sim::SimCmd),
     /// The trax9 dictionary: list codes, render tags, print sheets.
     Tags(cmd::tags::TagsCmd),
     /// Detect tags in image files and print them as JSON.
     Detect(cmd::detect::DetectArgs),
     /// Calibrate the camera from views of the calibration sheet; writes a camera profile.
+    #[cfg_attr(
+        not(feature = "sim"),
+        command(about = "Calibrate the camera (not in this build: needs the `sim` feature)")
+    )]
     Calibrate(cmd::calibrate::CalibrateArgs),
     /// Run the box: capture, track and stream packets.
     Run(cmd::run::RunArgs),

@@ -1,5 +1,7 @@
 //! Runs the `traxbox` binary: user mistakes end in one line with a cause and a fix, and a
-//! simulated run writes the bytes the link budget allows.
+//! simulated run writes the bytes the link budget allows. Built without the `sim` feature
+//! (`cargo test -p traxbox --no-default-features --test cli`), the commands that need the
+//! simulator name the feature and the others still work.
 
 use std::process::{Command, Output};
 
@@ -47,6 +49,7 @@ fn bad_source_and_sink_syntax() {
         &["run", "--source", "sim", "--sink", "tcp:9000"],
         &["\"tcp:9000\" is not a known sink", "serial:/dev/ttyX"],
     );
+    #[cfg(feature = "sim")]
     fails_with(
         &[
             "run",
@@ -75,6 +78,7 @@ fn wrong_baud_rate_lists_the_good_ones() {
     );
 }
 
+#[cfg(feature = "sim")]
 #[test]
 fn missing_serial_port_says_how_to_get_one() {
     fails_with(
@@ -166,6 +170,7 @@ fn profile_sink_error_says_where_it_came_from() {
     let _ = std::fs::remove_file(&p);
 }
 
+#[cfg(feature = "sim")]
 #[test]
 fn sim_90_frames_fit_the_link_budget() {
     let p = tmp("90.bin");
@@ -208,6 +213,7 @@ fn sim_90_frames_fit_the_link_budget() {
     );
 }
 
+#[cfg(feature = "sim")]
 #[test]
 fn doctor_passes_on_the_sim_profile_and_fails_with_fixes_otherwise() {
     let sim = concat!(
@@ -235,6 +241,7 @@ fn doctor_passes_on_the_sim_profile_and_fails_with_fixes_otherwise() {
     let _ = std::fs::remove_file(&p);
 }
 
+#[cfg(feature = "sim")]
 #[test]
 fn numeric_options_take_negative_values() {
     let dir = tmp("neg");
@@ -270,6 +277,7 @@ fn numeric_options_take_negative_values() {
     let _ = std::fs::remove_dir_all(&dir);
 }
 
+#[cfg(feature = "sim")]
 #[test]
 fn calibration_sheet_layout_has_the_fixed_shape() {
     let out = traxbox(&["tags", "calibration-sheet", "--json"]);
@@ -312,6 +320,7 @@ fn calibration_sheet_layout_has_the_fixed_shape() {
     );
 }
 
+#[cfg(feature = "sim")]
 #[test]
 fn calibrate_writes_a_profile_or_nothing() {
     let dir = tmp("calviews");
@@ -384,4 +393,139 @@ fn calibrate_writes_a_profile_or_nothing() {
     }
     let _ = std::fs::remove_dir_all(&dir);
     let _ = std::fs::remove_file(&profile);
+}
+
+#[test]
+fn tags_list_needs_no_simulator() {
+    let out = traxbox(&["tags", "list", "--json"]);
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let v: serde_json::Value = serde_json::from_slice(&out.stdout).expect("json");
+    assert_eq!(v["family"], "trax9");
+    assert_eq!(v["codes"].as_array().unwrap().len(), 13);
+    let out = traxbox(&["tags", "list"]);
+    let text = String::from_utf8_lossy(&out.stdout);
+    assert!(
+        out.status.success() && text.contains("board upper-left") && text.contains("track"),
+        "{text}"
+    );
+}
+
+/// What a build without the simulator says for everything that needs it.
+#[cfg(not(feature = "sim"))]
+const NO_SIM: [&str; 2] = [
+    "this traxbox was built without the simulator",
+    "needs the `sim` feature (cargo build -p traxbox --features sim)",
+];
+
+#[cfg(not(feature = "sim"))]
+#[test]
+fn without_the_simulator_its_commands_name_the_feature() {
+    let dir = tmp("nosim");
+    let _ = std::fs::remove_dir_all(&dir);
+    std::fs::create_dir_all(&dir).unwrap();
+    let out = |name: &str| dir.join(name).to_str().unwrap().to_string();
+    let sim_profile = concat!(
+        env!("CARGO_MANIFEST_DIR"),
+        "/../../board-config/profiles/sim.toml"
+    );
+    let (png, svg, toml) = (out("tag.png"), out("sheet.svg"), out("cal.toml"));
+    let d = dir.to_str().unwrap();
+    let cases: [(&[&str], &str); 9] = [
+        (
+            &["run", "--source", "sim", "--sink", "stdout"],
+            "`--source sim`",
+        ),
+        (
+            &["run", "--source", "sim:direct_spot", "--sink", "stdout"],
+            "`--source sim`",
+        ),
+        (&["run", "--profile", sim_profile], "`--source sim`"),
+        (
+            &["doctor", "--preview", &png, "--source", "sim"],
+            "`--source sim`",
+        ),
+        (&["sim", "render", "-o", d], "`traxbox sim render`"),
+        (
+            &["tags", "render", "--id", "1", "-o", &png],
+            "`traxbox tags render`",
+        ),
+        (&["tags", "sheet", "-o", &svg], "`tags sheet`"),
+        (
+            &["tags", "calibration-sheet", "--json"],
+            "`tags calibration-sheet`",
+        ),
+        (
+            &["calibrate", "--images", d, "-o", &toml],
+            "`traxbox calibrate`",
+        ),
+    ];
+    for (args, what) in cases {
+        fails_with(args, &[NO_SIM[0], what, NO_SIM[1]]);
+    }
+    // Nothing was written.
+    assert_eq!(std::fs::read_dir(&dir).unwrap().count(), 0);
+    let _ = std::fs::remove_dir_all(&dir);
+}
+
+#[cfg(not(feature = "sim"))]
+#[test]
+fn without_the_simulator_doctor_fails_the_sim_profile_with_the_fix() {
+    let sim = concat!(
+        env!("CARGO_MANIFEST_DIR"),
+        "/../../board-config/profiles/sim.toml"
+    );
+    let out = traxbox(&["doctor", "--profile", sim]);
+    let so = String::from_utf8_lossy(&out.stdout);
+    assert!(!out.status.success(), "{so}");
+    assert!(
+        so.contains(&format!("FAIL  {}", NO_SIM[0])) && so.contains("`sim` feature"),
+        "{so}"
+    );
+}
+
+/// Frames saved on a board (a directory of PNGs) still run, and detect still reads files.
+#[cfg(not(feature = "sim"))]
+#[test]
+fn without_the_simulator_dir_frames_run_and_detect_reads_images() {
+    let dir = tmp("nosim-frames");
+    let _ = std::fs::remove_dir_all(&dir);
+    std::fs::create_dir_all(&dir).unwrap();
+    for k in 0..3 {
+        image::GrayImage::from_pixel(640, 480, image::Luma([200u8]))
+            .save(dir.join(format!("frame-{k:04}.png")))
+            .unwrap();
+    }
+    let bin = tmp("nosim.bin");
+    let out = traxbox(&[
+        "run",
+        "--source",
+        &format!("dir:{}", dir.display()),
+        "--sink",
+        &format!("file:{}", bin.display()),
+        "--log-level",
+        "warn",
+    ]);
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    // Hello and three frames at least, each ending in the 0x00 delimiter.
+    let bytes = std::fs::read(&bin).unwrap();
+    assert!(bytes.iter().filter(|&&b| b == 0).count() >= 4, "{bytes:?}");
+    let frame = dir.join("frame-0000.png");
+    let out = traxbox(&["detect", "--json", frame.to_str().unwrap()]);
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let v: serde_json::Value = serde_json::from_slice(&out.stdout).expect("json");
+    assert_eq!(v["frames"][0]["tags"].as_array().map(Vec::len), Some(0));
+    let _ = std::fs::remove_file(&bin);
+    let _ = std::fs::remove_dir_all(&dir);
 }

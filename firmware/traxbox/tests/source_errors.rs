@@ -4,8 +4,8 @@
 use std::sync::atomic::AtomicBool;
 use trax_tracker::source::{Frame, FrameSource};
 use trax_tracker::GrayView;
-use traxbox::daemon::{Daemon, DaemonError, Options, Step};
-use traxbox::source::{sim, SourceError, SourceErrorKind};
+use traxbox::daemon::{Daemon, DaemonError, Options};
+use traxbox::source::{SourceError, SourceErrorKind};
 
 /// A grey frame `n` times, then the error `fail` makes.
 struct Scripted<E> {
@@ -95,6 +95,7 @@ fn a_frame_of_another_size_is_the_trackers_error() {
 #[cfg(feature = "camera")]
 #[test]
 fn lost_camera_is_skipped_and_counted() {
+    use traxbox::daemon::Step;
     use traxbox::source::v4l::CameraError;
     let mut src = Scripted {
         grey: vec![128; 64 * 48],
@@ -113,8 +114,11 @@ fn lost_camera_is_skipped_and_counted() {
     let _ = std::fs::remove_file(path);
 }
 
+#[cfg(feature = "sim")]
 #[test]
 fn the_simulator_is_a_daemon_source_as_it_is() {
+    use traxbox::daemon::Step;
+    use traxbox::source::sim;
     let mut src = sim::open(None, 30, 3).expect("simulator");
     let mut profile = board_config::Profile::default();
     sim::calibrate(&src, &mut profile.camera);

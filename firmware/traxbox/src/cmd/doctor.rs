@@ -197,11 +197,8 @@ fn preview(args: &DoctorArgs, file: &Path) -> Result<Result<(), PreviewSourceErr
         }
     };
     if let Some(px) = args.sim_defocus {
-        match &mut src {
-            traxbox::source::AnySource::Sim { sim, .. } => sim.scene_mut().defocus_px = px,
-            _ => {
-                return Ok(Err(PreviewSourceError::DefocusNeedsSim { spec: spec_text }));
-            }
+        if !src.defocus(px) {
+            return Ok(Err(PreviewSourceError::DefocusNeedsSim { spec: spec_text }));
         }
     }
     src.calibrate(&mut profile.camera);
@@ -211,9 +208,9 @@ fn preview(args: &DoctorArgs, file: &Path) -> Result<Result<(), PreviewSourceErr
         Err(e) => return Ok(Err(e.into())),
     };
     // A directory holds what it holds: its last frame is judged.
-    let wanted = match &src {
-        traxbox::source::AnySource::Dir(d) => args.frames.clamp(1, d.len().max(1) as u32),
-        _ => args.frames.max(1),
+    let wanted = match src.frames_held() {
+        Some(n) => args.frames.clamp(1, n.max(1) as u32),
+        None => args.frames.max(1),
     };
     let mut grabbed = 0u32;
     loop {
@@ -303,7 +300,10 @@ pub fn main(args: DoctorArgs) -> Result<()> {
         }
     };
     let profile = profile.unwrap_or_default();
-    if profile.camera.device.starts_with("sim") && !profile.camera.is_calibrated() {
+    if traxbox::feature::SIM
+        && profile.camera.device.starts_with("sim")
+        && !profile.camera.is_calibrated()
+    {
         r.ok("the simulator's lens is known exactly: no calibration needed");
     } else if profile.camera.is_calibrated() {
         let i = profile.camera.effective_intrinsics();
@@ -325,7 +325,11 @@ pub fn main(args: DoctorArgs) -> Result<()> {
     match profile.camera.device.parse::<SourceSpec>() {
         Err(e) => r.bad(&e.0, "set camera.device in the profile"),
         Ok(SourceSpec::V4l(path)) => check_camera(&mut r, &path, &profile),
-        Ok(SourceSpec::Sim(_)) => r.ok("the simulator needs no hardware"),
+        Ok(SourceSpec::Sim(_)) if traxbox::feature::SIM => r.ok("the simulator needs no hardware"),
+        Ok(SourceSpec::Sim(_)) => r.bad(
+            &traxbox::feature::NoSim::SOURCE.to_string(),
+            "build traxbox with the `sim` feature, or set camera.device to a camera",
+        ),
         Ok(SourceSpec::Dir(d)) => {
             if d.is_dir() {
                 r.ok(&format!("frame directory {} exists", d.display()))
@@ -450,6 +454,10 @@ fn check_camera(r: &mut Report, path: &Path, p: &board_config::Profile) {
 fn check_camera(r: &mut Report, path: &Path, _p: &board_config::Profile) {
     r.bad(
         &traxbox::source::no_camera_message(path),
-        "build with --features camera, or set camera.device = \"sim\" to run without a camera",
+        if traxbox::feature::SIM {
+            "build with --features camera, or set camera.device = \"sim\" to run without a camera"
+        } else {
+            "build with --features camera, or set camera.device = \"dir:PATH\" to run on saved frames"
+        },
     );
 }

@@ -1,13 +1,23 @@
 //! `traxbox tags`: the trax9 dictionary as data, single tag images and printable sheets.
+//!
+//! The list needs only the dictionary (trax-model's, through the tracker); images and sheets
+//! are drawn by trax-sim, so without the `sim` feature they fail with
+//! [`traxbox::feature::NoSim::TAG_PRINTING`].
 
-use anyhow::{bail, Context};
-use std::path::{Path, PathBuf};
-use trax_sim::calibration::{CalibrationSheet, Paper};
-use trax_sim::sheet::{sheet_pages, SheetTag};
-use trax_sim::Ink;
+use std::path::PathBuf;
 use trax_tracker::code::{CODES, DICTIONARY_LEN, FAMILY};
+#[cfg(not(feature = "sim"))]
+use traxbox::feature::NoSim;
+#[cfg(feature = "sim")]
+use {
+    anyhow::{bail, Context},
+    std::path::Path,
+    trax_sim::calibration::{CalibrationSheet, Paper},
+    trax_sim::sheet::{sheet_pages, SheetTag},
+    trax_sim::Ink,
+};
 
-/// Arguments of `traxbox tags`.
+/// Arguments of `traxbox tags`; without the `sim` feature only `list` runs.
 #[derive(clap::Args)]
 pub struct TagsCmd {
     #[command(subcommand)]
@@ -15,6 +25,7 @@ pub struct TagsCmd {
 }
 
 #[derive(clap::Subcommand)]
+#[cfg_attr(not(feature = "sim"), allow(dead_code))]
 enum TagsSub {
     /// List the dictionary: ID and 9-bit code (bit b = 3 * row + col, set = ink).
     List {
@@ -59,10 +70,17 @@ enum TagsSub {
 pub fn main(args: TagsCmd) -> anyhow::Result<()> {
     match args.command {
         TagsSub::List { json } => list(json),
+        #[cfg(feature = "sim")]
         TagsSub::Render { id, px, out } => render(id, px, &out),
+        #[cfg(feature = "sim")]
         TagsSub::Sheet { out } => sheet(&out),
+        #[cfg(feature = "sim")]
         TagsSub::CalibrationSheet { out, paper, json } => {
             calibration_sheet(out.as_deref(), &paper, json)
+        }
+        #[cfg(not(feature = "sim"))]
+        TagsSub::Render { .. } | TagsSub::Sheet { .. } | TagsSub::CalibrationSheet { .. } => {
+            Err(NoSim::TAG_PRINTING.into())
         }
     }
 }
@@ -98,12 +116,13 @@ fn list(json: bool) -> anyhow::Result<()> {
         println!(
             "{id:>3}  {bits:>3}  0b{bits:09b}  {}  {}",
             rows.join(" "),
-            default_role(id as u16).0
+            default_role(id as u16)
         );
     }
     Ok(())
 }
 
+#[cfg(feature = "sim")]
 fn calibration_sheet(out: Option<&Path>, paper: &str, json: bool) -> anyhow::Result<()> {
     let paper = Paper::from_name(paper).map_err(|e| anyhow::anyhow!("--paper: {e}"))?;
     let sheet = CalibrationSheet::new(paper);
@@ -130,6 +149,7 @@ fn calibration_sheet(out: Option<&Path>, paper: &str, json: bool) -> anyhow::Res
     Ok(())
 }
 
+#[cfg(feature = "sim")]
 fn check_id(id: u16) -> anyhow::Result<()> {
     if id as usize >= DICTIONARY_LEN {
         bail!(
@@ -140,6 +160,7 @@ fn check_id(id: u16) -> anyhow::Result<()> {
     Ok(())
 }
 
+#[cfg(feature = "sim")]
 fn render(id: u16, px: usize, out: &Path) -> anyhow::Result<()> {
     check_id(id)?;
     let (side, pixels) = trax_sim::tag::rasterize(id, px)?;
@@ -151,26 +172,31 @@ fn render(id: u16, px: usize, out: &Path) -> anyhow::Result<()> {
     Ok(())
 }
 
-/// The default tag roles (board-config's tag-roles profile may assign others): role text and
-/// ink. Board and start tags are black; track tags alternate dark blue and dark green.
-pub fn default_role(id: u16) -> (String, Ink) {
+/// The default role of tag `id` (board-config's tag-roles profile may assign others), as
+/// the list and the sheets name it.
+pub fn default_role(id: u16) -> &'static str {
     match id {
-        0 => ("board upper-left".into(), Ink::Black),
-        1 => ("board upper-right".into(), Ink::Black),
-        2 => ("board lower-right".into(), Ink::Black),
-        3 => ("start".into(), Ink::Black),
-        n => (
-            "track".into(),
-            if n % 2 == 0 {
-                Ink::DarkBlue
-            } else {
-                Ink::DarkGreen
-            },
-        ),
+        0 => "board upper-left",
+        1 => "board upper-right",
+        2 => "board lower-right",
+        3 => "start",
+        _ => "track",
+    }
+}
+
+/// The ink a sheet prints tag `id` in: board and start tags black, track tags alternately
+/// dark blue and dark green.
+#[cfg(feature = "sim")]
+pub fn default_ink(id: u16) -> Ink {
+    match id {
+        0..=3 => Ink::Black,
+        n if n % 2 == 0 => Ink::DarkBlue,
+        _ => Ink::DarkGreen,
     }
 }
 
 /// `sheet.svg`, `sheet-2.svg`, ... for page 1, 2, ...
+#[cfg(feature = "sim")]
 fn page_path(out: &Path, page: usize) -> PathBuf {
     if page == 0 {
         return out.to_path_buf();
@@ -179,11 +205,13 @@ fn page_path(out: &Path, page: usize) -> PathBuf {
     out.with_file_name(format!("{stem}-{}.svg", page + 1))
 }
 
+#[cfg(feature = "sim")]
 fn sheet(out: &Path) -> anyhow::Result<()> {
     let tags: Vec<SheetTag> = (0..DICTIONARY_LEN as u16)
-        .map(|id| {
-            let (role, ink) = default_role(id);
-            SheetTag { id, role, ink }
+        .map(|id| SheetTag {
+            id,
+            role: default_role(id).into(),
+            ink: default_ink(id),
         })
         .collect();
     let pages = sheet_pages(&tags)?;

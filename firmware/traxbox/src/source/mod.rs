@@ -2,8 +2,9 @@
 //!
 //! One module per kind, each with its own typed error and no import of this module:
 //!
-//! - [`sim`]: the simulator, which is [`trax_sim::SimSource`] itself (built, calibrated and
-//!   paced here), so the daemon and the demo share one virtual camera;
+//! - `sim`: the simulator, which is trax-sim's `SimSource` itself (built, calibrated and
+//!   paced here), so the daemon and the demo share one virtual camera (`sim` feature;
+//!   without it `sim` sources fail with [`NoSim`]);
 //! - [`dir`]: a directory of PNG frames ([`DirSource`], [`DirError`]);
 //! - [`v4l`]: a V4L2 camera ([`v4l::V4lSource`], [`v4l::CameraError`]; `camera` feature).
 //!
@@ -12,15 +13,19 @@
 //! frame, a camera that went away) or to stop with the message.
 
 pub mod dir;
+#[cfg(feature = "sim")]
 pub mod sim;
 #[cfg(feature = "camera")]
 pub mod v4l;
 
+pub use crate::feature::NoSim;
 pub use dir::{DirError, DirSource};
+#[cfg(feature = "sim")]
 pub use sim::SimCameraError;
 
 use crate::spec::SourceSpec;
 use std::path::{Path, PathBuf};
+#[cfg(feature = "sim")]
 use trax_sim::SimSource;
 use trax_tracker::source::{Frame, FrameSource};
 
@@ -42,8 +47,12 @@ pub enum SourceError {
     #[error(transparent)]
     Dir(#[from] DirError),
     /// The simulator (fatal).
+    #[cfg(feature = "sim")]
     #[error(transparent)]
     Sim(#[from] SimCameraError),
+    /// `sim[:SCENARIO]` asked of a build without the `sim` feature (fatal).
+    #[error(transparent)]
+    NoSim(#[from] NoSim),
     /// The camera: see [`v4l::CameraError::is_gone`] and [`v4l::CameraError::is_skip`].
     #[cfg(feature = "camera")]
     #[error(transparent)]
@@ -78,6 +87,7 @@ impl SourceError {
     }
 }
 
+#[cfg(feature = "sim")]
 impl From<trax_sim::SimError> for SourceError {
     /// A simulator that fails to render: the daemon runs [`SimSource`] directly.
     fn from(e: trax_sim::SimError) -> SourceError {
@@ -88,6 +98,7 @@ impl From<trax_sim::SimError> for SourceError {
 /// Any of the daemon's sources, chosen at run time from a [`SourceSpec`].
 pub enum AnySource {
     /// The simulator, paced like a camera.
+    #[cfg(feature = "sim")]
     Sim {
         /// The virtual camera (boxed: its renderer state is large).
         sim: Box<SimSource>,
@@ -111,10 +122,13 @@ impl AnySource {
         let (w, h) = (camera.width as usize, camera.height as usize);
         match spec {
             // Paced like a camera, so a pty or serial sink sees the real frame rate.
+            #[cfg(feature = "sim")]
             SourceSpec::Sim(name) => Ok(AnySource::Sim {
                 sim: Box::new(sim::open(name.as_deref(), camera.fps, 1)?),
                 pace: sim::Pace::start_now(),
             }),
+            #[cfg(not(feature = "sim"))]
+            SourceSpec::Sim(_) => Err(NoSim::SOURCE.into()),
             SourceSpec::Dir(dir) => Ok(AnySource::Dir(DirSource::open(dir, w, h, camera.fps)?)),
             #[cfg(feature = "camera")]
             SourceSpec::V4l(path) => {
@@ -131,11 +145,38 @@ impl AnySource {
         }
     }
 
-    /// For the simulator, fills in its exact lens calibration (see [`sim::calibrate`]).
+    /// For the simulator, fills in its exact lens calibration (see `sim::calibrate`); any
+    /// other source leaves `camera` as it is.
+    #[cfg_attr(not(feature = "sim"), allow(unused_variables))]
     pub fn calibrate(&self, camera: &mut board_config::Camera) {
+        #[cfg(feature = "sim")]
         if let AnySource::Sim { sim, .. } = self {
             sim::calibrate(sim, camera);
         }
+    }
+
+    /// How many frames a finite source holds (a directory); `None` for a camera or the
+    /// simulator, which go on.
+    pub fn frames_held(&self) -> Option<usize> {
+        match self {
+            AnySource::Dir(d) => Some(d.len()),
+            #[cfg(feature = "sim")]
+            AnySource::Sim { .. } => None,
+            #[cfg(feature = "camera")]
+            AnySource::V4l(_) => None,
+        }
+    }
+
+    /// Blurs the simulator's lens by a Gaussian of sigma `px` pixels; `false`, and nothing
+    /// done, for any other source.
+    #[cfg_attr(not(feature = "sim"), allow(unused_variables))]
+    pub fn defocus(&mut self, px: f64) -> bool {
+        #[cfg(feature = "sim")]
+        if let AnySource::Sim { sim, .. } = self {
+            sim.scene_mut().defocus_px = px;
+            return true;
+        }
+        false
     }
 }
 
@@ -144,6 +185,7 @@ impl FrameSource for AnySource {
 
     fn next_frame(&mut self) -> Result<Option<Frame<'_>>, SourceError> {
         match self {
+            #[cfg(feature = "sim")]
             AnySource::Sim { sim, pace } => {
                 pace.wait(sim);
                 Ok(sim.next_frame()?)
@@ -156,6 +198,7 @@ impl FrameSource for AnySource {
 
     fn size(&self) -> (usize, usize) {
         match self {
+            #[cfg(feature = "sim")]
             AnySource::Sim { sim, .. } => sim.size(),
             AnySource::Dir(s) => s.size(),
             #[cfg(feature = "camera")]
@@ -178,6 +221,8 @@ pub fn check_available(spec: &SourceSpec) -> Result<(), SourceError> {
     match spec {
         #[cfg(not(feature = "camera"))]
         SourceSpec::V4l(p) => Err(SourceError::NoCameraSupport { path: p.clone() }),
+        #[cfg(not(feature = "sim"))]
+        SourceSpec::Sim(_) => Err(NoSim::SOURCE.into()),
         _ => Ok(()),
     }
 }
@@ -209,6 +254,7 @@ mod tests {
         );
     }
 
+    #[cfg(feature = "sim")]
     #[test]
     fn sim_spec_opens_the_paced_simulator_with_its_lens() {
         let spec: SourceSpec = "sim".parse().unwrap();
@@ -239,6 +285,29 @@ mod tests {
             matches!(e, SourceError::Sim(SimCameraError::Scenario { .. })),
             "{e:?}"
         );
+    }
+
+    #[test]
+    fn a_sim_source_without_the_feature_is_a_fatal_error_naming_it() {
+        let e = SourceError::from(NoSim::SOURCE);
+        assert_eq!(e.kind(), SourceErrorKind::Fatal);
+        assert!(
+            e.to_string()
+                .starts_with("this traxbox was built without the simulator: `--source sim`"),
+            "{e}"
+        );
+        #[cfg(not(feature = "sim"))]
+        for spec in ["sim", "sim:direct_spot"] {
+            let spec: SourceSpec = spec.parse().unwrap();
+            assert!(matches!(
+                check_available(&spec),
+                Err(SourceError::NoSim(NoSim::SOURCE))
+            ));
+            let e = AnySource::open(&spec, &board_config::Camera::default())
+                .err()
+                .unwrap();
+            assert!(matches!(e, SourceError::NoSim(NoSim::SOURCE)), "{e:?}");
+        }
     }
 
     #[cfg(feature = "camera")]
