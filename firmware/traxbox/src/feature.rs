@@ -10,6 +10,14 @@ use std::fmt;
 /// Whether this build carries the simulator and renderer (the `sim` feature).
 pub const SIM: bool = cfg!(feature = "sim");
 
+/// How to calibrate the camera with this build, for the warnings of an uncalibrated profile:
+/// the commands themselves, or (without the simulator) where to run them.
+pub const HOW_TO_CALIBRATE: &str = if SIM {
+    "print a sheet with `traxbox tags calibration-sheet -o calib.svg` and run `traxbox calibrate --images DIR -o camera.toml` (docs/build-guide.md)"
+} else {
+    "print a sheet and calibrate with a traxbox built with the `sim` feature (a PC's): `traxbox calibrate --images DIR -o camera.toml` (docs/build-guide.md)"
+};
+
 /// A source or command that needs the simulator, asked of a build without the `sim` feature.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub struct NoSim {

@@ -313,8 +313,9 @@ pub fn main(args: DoctorArgs) -> Result<()> {
         ));
     } else {
         r.note(&format!(
-            "no camera calibration in the profile: poses are approximate (nominal {} deg lens); fix: `traxbox calibrate --images DIR -o camera.toml` (docs/build-guide.md)",
-            profile.camera.hfov_deg
+            "no camera calibration in the profile: poses are approximate (nominal {} deg lens); fix: {}",
+            profile.camera.hfov_deg,
+            traxbox::feature::HOW_TO_CALIBRATE
         ));
     }
 

@@ -81,8 +81,9 @@ pub fn main(args: RunArgs) -> Result<()> {
     src.calibrate(&mut profile.camera);
     if !profile.camera.is_calibrated() {
         traxbox::warn!(
-            "{profile_name} holds no camera calibration: poses are approximate (nominal {} deg lens, no distortion); print a sheet with `traxbox tags calibration-sheet -o calib.svg` and run `traxbox calibrate --images DIR -o camera.toml` (docs/build-guide.md)",
-            profile.camera.hfov_deg
+            "{profile_name} holds no camera calibration: poses are approximate (nominal {} deg lens, no distortion); {}",
+            profile.camera.hfov_deg,
+            traxbox::feature::HOW_TO_CALIBRATE
         );
     }
     let link = traxbox::sink::open(&sink, profile.link.baud)?;
