@@ -10,6 +10,14 @@ use std::fmt;
 /// Whether this build carries the simulator and renderer (the `sim` feature).
 pub const SIM: bool = cfg!(feature = "sim");
 
+/// The source to run on when there is no camera: the simulator when this build has it, else
+/// a directory of saved frames (for the hints of the camera errors).
+pub const NO_CAMERA_SOURCE: &str = if SIM {
+    "--source sim"
+} else {
+    "--source dir:PATH (saved PNG frames)"
+};
+
 /// How to calibrate the camera with this build, for the warnings of an uncalibrated profile:
 /// the commands themselves, or (without the simulator) where to run them.
 pub const HOW_TO_CALIBRATE: &str = if SIM {

@@ -154,7 +154,7 @@ enum PreviewSourceError {
         error: traxbox::source::SourceError,
     },
     /// A finite source (a directory) ran out before the frame to judge.
-    #[error("the frame source {spec} ended after {frames} frame(s): add frames to it, or use --source sim")]
+    #[error("the frame source {spec} ended after {frames} frame(s): add frames to it, or use {way}", way = traxbox::feature::NO_CAMERA_SOURCE)]
     Ended { spec: String, frames: u32 },
     /// `--sim-defocus` with a source that is not the simulator.
     #[error("--sim-defocus works with --source sim only (the source is {spec})")]

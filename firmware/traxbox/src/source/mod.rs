@@ -58,7 +58,7 @@ pub enum SourceError {
     #[error(transparent)]
     Camera(#[from] v4l::CameraError),
     /// `v4l:PATH` asked of a build without the `camera` feature (fatal).
-    #[error("source v4l:{} needs camera support, which this build of traxbox lacks: rebuild with `cargo build --release -p traxbox --features camera` (needs libclang-dev: `sudo apt-get install libclang-dev`), or use --source sim", path.display())]
+    #[error("source v4l:{} needs camera support, which this build of traxbox lacks: rebuild with `cargo build --release -p traxbox --features camera` (needs libclang-dev: `sudo apt-get install libclang-dev`), or use {way}", path.display(), way = crate::feature::NO_CAMERA_SOURCE)]
     NoCameraSupport {
         /// The device asked for.
         path: PathBuf,
@@ -249,7 +249,7 @@ mod tests {
         let msg = no_camera_message(Path::new("/dev/video9"));
         assert!(
             msg.starts_with("source v4l:/dev/video9 needs camera support")
-                && msg.ends_with("or use --source sim"),
+                && msg.ends_with(&format!("or use {}", crate::feature::NO_CAMERA_SOURCE)),
             "{msg}"
         );
     }

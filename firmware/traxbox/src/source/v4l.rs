@@ -63,7 +63,7 @@ pub struct Granted {
 #[derive(Debug, thiserror::Error)]
 pub enum CameraError {
     /// No device at the path, or it went away (unplugged): the source reopens it.
-    #[error("no camera at {} ({what}: {error}): plug it in, list cameras with `traxbox doctor`, or pass --source sim to run without one", path.display())]
+    #[error("no camera at {} ({what}: {error}): plug it in, list cameras with `traxbox doctor`, or pass {way} to run without one", path.display(), way = crate::feature::NO_CAMERA_SOURCE)]
     Missing {
         /// Device path.
         path: PathBuf,
@@ -524,8 +524,10 @@ mod tests {
         assert!(
             e.to_string()
                 .starts_with("no camera at /dev/video7 (open: ")
-                && e.to_string()
-                    .ends_with("or pass --source sim to run without one"),
+                && e.to_string().ends_with(&format!(
+                    "or pass {} to run without one",
+                    crate::feature::NO_CAMERA_SOURCE
+                )),
             "{e}"
         );
         let e = classify(p, "capture", io::Error::from_raw_os_error(5));
