@@ -81,8 +81,9 @@ pub fn main(args: RunArgs) -> Result<()> {
     src.calibrate(&mut profile.camera);
     if !profile.camera.is_calibrated() {
         traxbox::warn!(
-            "{profile_name} holds no camera calibration: poses are approximate (nominal {} deg lens, no distortion); print a sheet with `traxbox tags calibration-sheet -o calib.svg` and run `traxbox calibrate --images DIR -o camera.toml` (docs/build-guide.md)",
-            profile.camera.hfov_deg
+            "{profile_name} holds no camera calibration: poses are approximate (nominal {} deg lens, no distortion); {}",
+            profile.camera.hfov_deg,
+            traxbox::feature::HOW_TO_CALIBRATE
         );
     }
     let link = traxbox::sink::open(&sink, profile.link.baud)?;
@@ -93,7 +94,7 @@ pub fn main(args: RunArgs) -> Result<()> {
     }
     traxbox::info!("streaming to {}", link.name);
     // The preview budget (docs/wire.md 11.5) follows the link's baud: the spec's, else the
-    // profile's; a pty is budgeted as a 115200 baud UART.
+    // profile's; a pty is budgeted as a 115200 baud UART (daemon::PTY_BUDGET_BAUD).
     let link_baud = match &sink {
         SinkSpec::Serial { baud, .. } => Some(baud.unwrap_or(profile.link.baud)),
         _ => None,
