@@ -19,11 +19,11 @@ pub const NO_CAMERA_SOURCE: &str = if SIM {
 };
 
 /// How to calibrate the camera with this build, for the warnings of an uncalibrated profile:
-/// the commands themselves, or (without the simulator) where to run them.
+/// where to print the sheet (a build without the simulator cannot draw it) and the command.
 pub const HOW_TO_CALIBRATE: &str = if SIM {
-    "print a sheet with `traxbox tags calibration-sheet -o calib.svg` and run `traxbox calibrate --images DIR -o camera.toml` (docs/build-guide.md)"
+    "print a sheet with `traxbox tags calibration-sheet -o calib.svg` and run `traxbox calibrate --source v4l:/dev/video0 -o camera.toml` or `--images DIR` (docs/build-guide.md)"
 } else {
-    "print a sheet and calibrate with a traxbox built with the `sim` feature (a PC's): `traxbox calibrate --images DIR -o camera.toml` (docs/build-guide.md)"
+    "print a sheet from a PC (`traxbox tags calibration-sheet -o calib.svg`) and run `traxbox calibrate --source v4l:/dev/video0 -o camera.toml` or `--images DIR` (docs/build-guide.md)"
 };
 
 /// A source or command that needs the simulator, asked of a build without the `sim` feature.
@@ -50,12 +50,6 @@ impl NoSim {
     pub const TAG_PRINTING: NoSim = NoSim {
         what: "printing tags (`traxbox tags render`, `tags sheet`, `tags calibration-sheet`)",
         instead: "or print them from a PC build; `traxbox tags list` works here",
-    };
-    /// `traxbox calibrate`: the project's sheet layout comes from trax-sim.
-    pub const CALIBRATE: NoSim = NoSim {
-        what: "`traxbox calibrate` (it takes the sheet's layout from the simulator)",
-        instead:
-            "or calibrate with a PC build from views saved on the box and copy the [camera] lines",
     };
 }
 
@@ -93,7 +87,7 @@ mod tests {
             "this traxbox was built without the simulator: `traxbox sim render` needs the \
              `sim` feature (cargo build -p traxbox --features sim)"
         );
-        for e in [NoSim::TAG_PRINTING, NoSim::CALIBRATE] {
+        for e in [NoSim::TAG_PRINTING] {
             let text = e.to_string();
             assert!(
                 text.contains(e.what) && text.contains("--features sim") && text.contains("; or "),

@@ -21,7 +21,6 @@
 
 pub mod log;
 
-#[cfg(feature = "sim")]
 pub mod calib;
 pub mod capture;
 pub mod daemon;

@@ -25,10 +25,6 @@ enum Command {
     /// Detect tags in image files and print them as JSON.
     Detect(cmd::detect::DetectArgs),
     /// Calibrate the camera from views of the calibration sheet; writes a camera profile.
-    #[cfg_attr(
-        not(feature = "sim"),
-        command(about = "Calibrate the camera (not in this build: needs the `sim` feature)")
-    )]
     Calibrate(cmd::calibrate::CalibrateArgs),
     /// Run the box: capture, track and stream packets.
     Run(cmd::run::RunArgs),

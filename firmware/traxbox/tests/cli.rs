@@ -434,7 +434,7 @@ fn without_the_simulator_its_commands_name_the_feature() {
     );
     let (png, svg, toml) = (out("tag.png"), out("sheet.svg"), out("cal.toml"));
     let d = dir.to_str().unwrap();
-    let cases: [(&[&str], &str); 9] = [
+    let cases: [(&[&str], &str); 8] = [
         (
             &["run", "--source", "sim", "--sink", "stdout"],
             "`--source sim`",
@@ -457,10 +457,6 @@ fn without_the_simulator_its_commands_name_the_feature() {
         (
             &["tags", "calibration-sheet", "--json"],
             "`tags calibration-sheet`",
-        ),
-        (
-            &["calibrate", "--images", d, "-o", &toml],
-            "`traxbox calibrate`",
         ),
     ];
     for (args, what) in cases {
@@ -527,5 +523,37 @@ fn without_the_simulator_dir_frames_run_and_detect_reads_images() {
     let v: serde_json::Value = serde_json::from_slice(&out.stdout).expect("json");
     assert_eq!(v["frames"][0]["tags"].as_array().map(Vec::len), Some(0));
     let _ = std::fs::remove_file(&bin);
+    let _ = std::fs::remove_dir_all(&dir);
+}
+
+/// A box without the simulator still calibrates, with the project's sheet built in: views
+/// without the sheet are refused for what they lack, not for a missing feature.
+#[cfg(not(feature = "sim"))]
+#[test]
+fn without_the_simulator_calibrate_reads_views_with_the_built_in_sheet() {
+    let dir = tmp("nosim-calib");
+    let _ = std::fs::remove_dir_all(&dir);
+    std::fs::create_dir_all(&dir).unwrap();
+    for k in 0..4 {
+        image::GrayImage::from_pixel(320, 240, image::Luma([180u8]))
+            .save(dir.join(format!("view-{k:04}.png")))
+            .unwrap();
+    }
+    let toml = dir.join("camera.toml");
+    let out = traxbox(&[
+        "calibrate",
+        "--images",
+        dir.to_str().unwrap(),
+        "-o",
+        toml.to_str().unwrap(),
+    ]);
+    let text = String::from_utf8_lossy(&out.stderr);
+    assert!(!out.status.success(), "blank views calibrated: {text}");
+    assert!(!text.contains(NO_SIM[0]), "{text}");
+    assert!(
+        text.contains("4 image(s)") || text.contains("view"),
+        "{text}"
+    );
+    assert!(!toml.exists());
     let _ = std::fs::remove_dir_all(&dir);
 }

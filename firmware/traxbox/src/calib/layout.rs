@@ -238,6 +238,7 @@ mod tests {
         }
     }
 
+    #[cfg(feature = "sim")]
     #[test]
     fn a_sheets_layout_reads_back_as_itself() {
         use trax_sim::calibration::{CalibrationSheet, Paper};

@@ -377,7 +377,7 @@ fn scale_ratio(lens: &Lens, work: &[Work]) -> f64 {
     ratios[ratios.len() / 2]
 }
 
-#[cfg(test)]
+#[cfg(all(test, feature = "sim"))]
 mod tests {
     use super::*;
     use trax_sim::calibration::{CalibrationSheet, Paper};

@@ -8,7 +8,6 @@
 
 use anyhow::{anyhow, bail, Context, Result};
 use std::path::{Path, PathBuf};
-use trax_sim::calibration::{CalibrationSheet, Paper};
 use trax_tracker::source::FrameSource;
 use traxbox::calib::{self, Calibration, GreyImage, Layout};
 use traxbox::source::AnySource;
@@ -45,6 +44,11 @@ pub struct CalibrateArgs {
     out: PathBuf,
 }
 
+/// The project's calibration sheet on A3 paper, as `traxbox tags calibration-sheet --paper a3
+/// --json` prints it: built in, so that a box without the simulator calibrates with the
+/// sheet a PC printed (a test keeps it equal to the simulator's sheet).
+pub const PROJECT_SHEET: &str = include_str!("../../data/calibration-layout-a3.json");
+
 /// Runs `traxbox calibrate`.
 pub fn main(args: CalibrateArgs) -> Result<()> {
     let layout = match &args.sheet {
@@ -59,7 +63,7 @@ pub fn main(args: CalibrateArgs) -> Result<()> {
         }
         // The A3 sheet holds the A4 and Letter ones (same pattern, same pitch): any of them
         // matches it, shifted by a few millimetres, which the poses absorb.
-        None => CalibrationSheet::new(Paper::A3).layout(),
+        None => calib::parse_layout(PROJECT_SHEET, "the project's A3 sheet")?,
     };
     let (images, skipped) = match (&args.images, &args.source) {
         (Some(dir), _) => read_images(dir)?,
@@ -334,4 +338,19 @@ pub fn profile_text(c: &Calibration) -> String {
         l.cx,
         l.cy
     )
+}
+
+#[cfg(all(test, feature = "sim"))]
+mod tests {
+    use super::*;
+    use trax_sim::calibration::{CalibrationSheet, Paper};
+
+    #[test]
+    fn the_built_in_sheet_is_the_simulators_a3_sheet() {
+        let sheet = CalibrationSheet::new(Paper::A3);
+        assert_eq!(PROJECT_SHEET.trim_end(), sheet.layout_json().to_string());
+        let built_in = calib::parse_layout(PROJECT_SHEET, "built in").expect("reads");
+        assert_eq!(built_in, sheet.layout());
+        assert!(built_in.tags.len() >= 50, "{} tags", built_in.tags.len());
+    }
 }

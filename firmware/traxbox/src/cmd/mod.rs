@@ -1,9 +1,8 @@
 //! One module per subcommand: its arguments and its entry point.
 //!
-//! Without the `sim` feature, `sim` and `calibrate` are [`without_sim`]'s stand-ins, which
-//! take any arguments and say which feature the command needs.
+//! Without the `sim` feature, `sim` is [`without_sim`]'s stand-in, which takes any
+//! arguments and says which feature the command needs.
 
-#[cfg(feature = "sim")]
 pub mod calibrate;
 pub mod detect;
 pub mod doctor;
@@ -15,4 +14,4 @@ pub mod tags;
 pub mod without_sim;
 
 #[cfg(not(feature = "sim"))]
-pub use without_sim::{calibrate, sim};
+pub use without_sim::sim;

@@ -1,5 +1,5 @@
-//! `traxbox sim` and `traxbox calibrate` in a build without the simulator: the same names and
-//! entry points, taking any arguments and failing with the [`NoSim`] that says what to build.
+//! `traxbox sim` in a build without the simulator: the same name and entry point, taking any
+//! arguments and failing with the [`NoSim`] that says what to build.
 
 use traxbox::feature::NoSim;
 
@@ -24,32 +24,17 @@ pub mod sim {
     }
 }
 
-/// `traxbox calibrate`: takes the project's sheet layout from trax-sim.
-pub mod calibrate {
-    use super::{AnyArgs, NoSim};
-
-    /// Arguments of `traxbox calibrate` (not read: this build has no simulator).
-    pub type CalibrateArgs = AnyArgs;
-
-    /// Fails with [`NoSim::CALIBRATE`].
-    pub fn main(_args: CalibrateArgs) -> anyhow::Result<()> {
-        Err(NoSim::CALIBRATE.into())
-    }
-}
-
 #[cfg(test)]
 mod tests {
     use super::*;
 
     #[test]
-    fn the_stand_ins_fail_with_the_missing_feature() {
+    fn the_stand_in_fails_with_the_missing_feature() {
         let args = || AnyArgs {
             _args: vec!["render".into(), "-o".into(), "x".into()],
         };
         let e = sim::main(args()).unwrap_err();
         assert_eq!(e.downcast_ref::<NoSim>(), Some(&NoSim::SIM_RENDER));
-        let e = calibrate::main(args()).unwrap_err();
-        assert_eq!(e.downcast_ref::<NoSim>(), Some(&NoSim::CALIBRATE));
         assert!(e.to_string().contains("--features sim"), "{e}");
     }
 }
