@@ -483,8 +483,8 @@ mod tests {
             .contains("a4, a3 or letter"));
     }
 
-    /// The A4 layout exactly as `traxbox tags calibration-sheet --json` printed it before the
-    /// layout became one serde type; outside tools read this text.
+    /// The A4 layout exactly as `traxbox tags calibration-sheet --json` prints it: outside
+    /// tools read this text, so a change to the layout type must print it byte for byte.
     const A4_LAYOUT: &str = include_str!("../tests/data/calibration-layout-a4.json");
 
     #[test]

@@ -122,7 +122,7 @@ impl core::fmt::Display for UnknownScenario {
 impl std::error::Error for UnknownScenario {}
 
 impl Scenario {
-    /// Every scenario, in the order of the issue.
+    /// Every scenario, in the order the README lists their names.
     pub const ALL: [Scenario; 6] = [
         Scenario::Indirect,
         Scenario::Dim,

@@ -2,9 +2,9 @@
 //! tag ID out.
 //!
 //! The dictionary itself (codes, rotations, nearest-code lookup) and the tag geometry are
-//! `trax_model`'s, re-exported here under their old paths: any two codes, and any code and
-//! any 90/180/270-degree rotation of another, differ in at least [`MIN_DISTANCE`] bits, so
-//! one misread cell is corrected and a word two or more bits from every code is rejected.
+//! `trax_model`'s, re-exported here: any two codes, and any code and any 90/180/270-degree
+//! rotation of another, differ in at least [`MIN_DISTANCE`] bits, so one misread cell is
+//! corrected and a word two or more bits from every code is rejected.
 //! The orientation never comes from the code: it comes from the slot.
 
 use crate::sampler::{rot, TagSampler};
@@ -96,15 +96,17 @@ fn by_code(s: &TagSampler, global: &[f32; 4]) -> Option<Slot> {
 }
 
 /// How far from the ink/paper midpoint every cell must read for [`find_slot_or_code`] to let
-/// the code settle the slot (tuned on 288 tuning frames a scenario: 0.2 -> 0.1 found 51
-/// more tags, none rotated).
+/// the code settle the slot. At 0.1 no tag of the tuning frames (288 a scenario) is read
+/// rotated; 0.2 reads markedly fewer tags. Raise it if tags come out rotated.
 pub const BY_CODE_MARGIN: f32 = 0.1;
-/// Smallest slot score of the side that [`find_slot_or_code`] lets the code confirm (0.3
-/// found 2 more tags than 0.4 on the tuning frames: the slot must still be seen).
+/// Smallest slot score of the side that [`find_slot_or_code`] lets the code confirm: the slot
+/// must still be seen, not only the code read. 0.3 reads only a couple more tags on the
+/// tuning frames, with a slot barely seen.
 pub const BY_CODE_MIN: f32 = 0.4;
 /// How far the slot side's score must stand above a side from which the code reads the
 /// same: the cells beside both slot lines are then alike, and so is the paper they spill
-/// into them (0.2 found 1 more tag on the tuning frames than 0.25).
+/// into them. 0.2 reads only one more tag on the tuning frames; lower lets a code that reads
+/// the same turned settle a side whose slot hardly stands out.
 pub const SYMMETRIC_MARGIN: f32 = 0.25;
 
 /// The slot scores of the four sides, judged against the tag's level planes and against the

@@ -106,7 +106,7 @@ pub fn refine(
         let nrm = [d[1], -d[0]];
         // A first, coarse line: the second pass (`refine_levels`) takes the dense samples.
         // At least 8 profiles, so that a short side keeps its quarter (below) when a few
-        // are lost to noise or a hot spot (4 -> 8: 8 more tags found on the 288 tuning frames).
+        // are lost to noise or a hot spot (a floor of 4 loses tags on the tuning frames).
         let count = ((len / 5.0) as usize).clamp(8, MAX_EDGE_SAMPLES);
         let mut pts = [[0.0f32; 3]; MAX_EDGE_SAMPLES];
         // The binary edge need not sit where the grey edge does (the threshold is not at
@@ -589,7 +589,7 @@ pub fn band_bias(
         return None;
     }
     // One bias for the whole tag: judged side by side (solving each side with its opposite,
-    // whose bias scales the prediction too) it did worse on the tuning seeds, 0.213 px of
+    // whose bias scales the prediction too) it does worse on the tuning seeds, 0.213 px of
     // corner RMSE against 0.209.
     Some(sum / wsum / 1.6)
 }

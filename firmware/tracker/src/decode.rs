@@ -161,30 +161,36 @@ pub const RESCUE_MAX_MOVE_PX: f32 = 2.0;
 const MIN_BOW_PX: f32 = 0.1;
 
 /// A tag below `min_tag_contrast` but above this share of it is read when its code is exact
-/// and clear (tuned on the tuning seeds' dim scenes; 0.6 -> 0.5 with FAINT_MARGIN 0.25 ->
-/// 0.15 found 3062 instead of 3004 of 3791 tags in darker dim rooms, paper at grey 18-30,
-/// and no wrong ID there or on the 800 tuning frames).
+/// and clear ([`FAINT_MARGIN`]); set together with that margin on the tuning seeds' dim
+/// scenes. It matters in darker dim rooms (paper at grey 18-30): there, and on the 800
+/// tuning frames, 0.5 with a margin of 0.15 reads no wrong ID, while a higher share or margin
+/// (0.6, 0.25) reads fewer faint tags. Raise either if faint tags come out with wrong IDs.
 const FAINT_SHARE: f32 = 0.5;
 /// How far from the ink/paper midpoint every cell of a faint tag must read (0..0.5).
 const FAINT_MARGIN: f32 = 0.15;
 /// Largest ratio (either way, linear light) between the quiet zone's level anywhere along
-/// the border and the paper cells' for the cells' levels to place the final edges (tuned:
-/// 1.5 took the corner RMSE on the tuning seeds from 0.248 to 0.239 px, half_shadow 0.201 ->
-/// 0.185; 1.3 refused them on small tags whose quiet zone is blurred into the table, 2.0
-/// gained less).
+/// the border and the paper cells' for the cells' levels to place the final edges; beyond it
+/// each edge profile's own ends place them. Of 1.3, 1.5 and 2.0, 1.5 gives the lowest corner
+/// RMSE on the tuning seeds (most clearly in half_shadow): 1.3 refuses the cells' levels on
+/// small tags whose quiet zone is blurred into the table, 2.0 takes them where the light at
+/// the border differs from the cells'.
 const QUIET_VS_CELLS: f32 = 1.5;
 /// Edge profiles per pixel of side along the outer edges in the final corner pass on a clean
-/// frame (the inner edges take [`corners::SAMPLES_PER_PX`]). Tuned with the band's bias
-/// correction: 0.5 -> 0.4 cost 0.001 px of corner RMSE on the tuning seeds (0.3: 0.004) and
-/// saves a fifth of the pass, which pays for the inner edges.
+/// frame (the inner edges take [`corners::SAMPLES_PER_PX`]). With the band's bias
+/// correction, 0.4 costs 0.001 px of corner RMSE on the tuning seeds against 0.5 (0.3:
+/// 0.004 px) and saves a fifth of the pass, which pays for the inner edges. Raise it when
+/// corner accuracy matters more than the pass's time.
 const CLEAN_SAMPLES_PER_PX: f32 = 0.4;
-/// Edge profiles per pixel of side in the final corner pass on a noisy (smoothed) frame (tuned:
-/// 1.0 took the dim scenes' corner error from 0.386 to 0.377 px; 1.5 did no better).
+/// Edge profiles per pixel of side in the final corner pass on a noisy (smoothed) frame: there
+/// each profile is more noise than edge, and one a pixel averages it down. Fewer lose corner
+/// accuracy in the dim scenes; 1.5 does no better.
 const NOISY_SAMPLES_PER_PX: f32 = 1.0;
 /// Farthest a border pair may lie off the line of the light's scaling, over its own
 /// paper - ink difference, on a tag whose border the level planes do not fit (see
-/// [`TagSampler::border_pairs`]; tuned: 0.25, +10 tags on 288 tuning frames a scenario
-/// over the plain ratio test; 0.15-0.35 did about as well).
+/// [`TagSampler::border_pairs`]): a step of light across the tag keeps the pairs on the
+/// line, a cover pulls them off. 0.15-0.35 do about as well on the tuning frames, and all read
+/// more tags than a plain ratio test; lower refuses more tags under a shadow edge, higher
+/// takes more covers for a shadow.
 const STEP_OFF_LINE: f32 = 0.25;
 
 /// How far the lens bows the sides of quad `q` off straight, in pixels: the sagitta of a side
@@ -437,8 +443,9 @@ pub fn decode(frames: &Frames, cfg: &DecodeConfig, candidate: &Candidate) -> Opt
         .unwrap_or(q);
         // The same mid level places the band's inner edge: where it lies against the quad's
         // prediction tells how far out both edges were placed (tone curve, blur), and the
-        // sides move back by that (tuning seeds: corner RMSE 0.248 -> 0.214 px on 288
-        // frames a scenario, every scenario better; 0.8 or 1.25 of the bias did no better).
+        // sides move back by that (on the tuning seeds this lowers the corner RMSE by about
+        // 0.03 px, and in every scenario; moving them by 0.8 or 1.25 of the bias does no
+        // better).
         let (spans, n) = inner_spans(cells, k);
         let spans = &spans[..n];
         match corners::band_bias(

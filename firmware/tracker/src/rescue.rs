@@ -391,8 +391,11 @@ impl<'a> Rescue<'a> {
     }
 }
 
-/// Second-chance windows per frame at most (32 -> 48 with the pixel budget 4 -> 6 of the
-/// largest windows: +9 tags on 288 tuning frames a scenario, twice both +11).
+/// Second-chance windows per frame at most, set together with [`MAX_WINDOW_PIXELS`]. Fewer
+/// (32, with a pixel budget of four of the largest windows) lose tags on the tuning frames;
+/// twice both find hardly more and double the stage's worst case. Raise both when
+/// [`SecondChances::skipped`] is often above zero on frames that matter and the frame time
+/// allows.
 pub const MAX_WINDOWS: u32 = 48;
 /// Window pixels per frame at most, over all its second-chance windows (six of the
 /// largest): bounds the stage's cost on a frame full of unexplained holes.
@@ -405,18 +408,21 @@ const OUTER_WINDOW_SCALE: usize = 130;
 /// Side of a second-chance window, in percent of the seed hole's extent (plus 8 px).
 const WINDOW_SCALE: usize = 220;
 /// Side of a second-chance window around a hole that may be one code cell, in percent of
-/// the hole's extent (plus 8 px), and at most [`CELL_WINDOW_HALF`] px either side of it
-/// (tuned: +5 tags; 600 % did no better, and a cap of 30 or 50 px the same).
+/// the hole's extent (plus 8 px), and at most [`CELL_WINDOW_HALF`] px either side of it (never
+/// smaller than the window of [`WINDOW_SCALE`]): a cell is a fifth of the tag's side, so the
+/// window must reach across the whole tag. The window of [`WINDOW_SCALE`] alone loses a few
+/// tags on the tuning frames; 600 % does no better, nor does a cap of 30 or 50 px.
 const CELL_WINDOW_SCALE: usize = 500;
 /// See [`CELL_WINDOW_SCALE`].
 const CELL_WINDOW_HALF: usize = 40;
 /// The window's mean box radius is the seed hole's extent over this, 2..=4 px: about the
 /// quiet zone's width, so that the box mean at the quiet zone falls between its paper and
-/// the ink on either side (tuned on the tuning seeds: 2..=4 px did as well, 12 px lost a
-/// third of the gain).
+/// the ink on either side. On the tuning seeds any radius in 2..=4 px does about as well; a
+/// 12 px one loses a third of the tags this stage finds.
 const RADIUS_DIV: usize = 12;
-/// A window pixel is ink this many percent below its box mean (tuned: 3; 0 with a 2-level
-/// margin did as well, 10 and above lost tags).
+/// A window pixel is ink this many percent below its box mean: small, so that a blurred
+/// quiet zone is paper wherever it is brighter than its surroundings at all. 0 with a
+/// 2-level margin does as well on the tuning seeds; 10 and above lose tags.
 const RESCUE_PERCENT: u32 = 3;
 
 /// Whether a hole's box `bbox` (of the chain through the ink around it) is exactly a block
@@ -432,11 +438,11 @@ fn tile_block(bbox: &[u16; 4], tile: u16) -> bool {
 /// Smallest side of a tag found in a second-chance window, pixels: below it the quiet zone
 /// is a pixel or two wide and blurred into the table, and the corners come out about a
 /// pixel off (0.8 px rms on the tuning seeds, against 0.3 px for tags read in the first
-/// pass). 20 px until the cells' level stopped placing edges under uneven light
-/// ([`QUIET_VS_CELLS`]); 17 px gains 13 tags on 96 tuning frames a scenario at +0.002 px of
-/// corner RMSE (15 px: 16 tags, the same RMSE). 13 px since the sides are moved back by the
-/// band's edge bias ([`corners::band_bias`]): +28 tags on 288 tuning frames a scenario at
-/// +0.001 px (10 px: no more).
+/// pass). The final edges, placed against the paper cells' level and moved back by the
+/// band's edge bias ([`crate::corners::band_bias`]), hold such tags' corners down to this
+/// size: a larger limit (17 px) loses small tags on the tuning frames and saves only
+/// 0.001 px of corner RMSE; a smaller one (10 px) finds no more. Raise it when the corners of
+/// small tags matter more than finding them.
 const RESCUE_MIN_SIDE: f32 = 13.0;
 
 /// Whether `p` lies inside the convex quad `q` (either winding).

@@ -14,7 +14,7 @@
 
 use crate::pose::{add, cross, dot, from_columns, mat_vec, normalize, scale, sub, TagPose};
 
-/// Which tag IDs mark the board's corners: `trax_model`'s [`BoardIds`] under its old name.
+/// Which tag IDs mark the board's corners: `trax_model`'s [`BoardIds`] under a second name.
 pub use trax_model::board::BoardIds as Roles;
 pub use trax_model::board::BoardIds;
 

@@ -245,7 +245,7 @@ const CLIP_BLACK: u8 = 16;
 const CLIP_WHITE: u8 = 250;
 
 /// A neighbourhood whose darkest level is at least this share of its brightest is split at
-/// the middle whatever `split_percent` says (tuned on the tuning seeds: 20-30 all did as well).
+/// the middle whatever `split_percent` says (20-30 % do about as well on the tuning seeds).
 const SHALLOW_RANGE_PERCENT: u16 = 25;
 /// Marks a tile without enough contrast to set its own threshold.
 const NO_THRESHOLD: u16 = u16::MAX;

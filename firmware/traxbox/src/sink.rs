@@ -13,7 +13,8 @@ use std::time::Duration;
 /// Why a sink cannot be opened; each message names the fix.
 ///
 /// The system's error is part of the message rather than a separate
-/// [`std::error::Error::source`], so that the CLI's one line reads as before.
+/// [`std::error::Error::source`], so that the message names the cause on its own, in the
+/// CLI's one line.
 #[derive(Debug, thiserror::Error)]
 pub enum SinkError {
     /// No serial device at the path.

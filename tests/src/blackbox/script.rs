@@ -479,7 +479,7 @@ impl Script {
 
     /// `to` moved, if the card would overlap another card (resting, or on its way to a
     /// place), until the two just abut: cards are flat and a player pushes a new one up
-    /// against its neighbour rather than onto it. Within a few mm of the aim, as before.
+    /// against its neighbour rather than onto it. The place stays within a few mm of the aim.
     fn clear_of_cards(&self, scene: &Scene, idx: usize, mut to: [f64; 3]) -> [f64; 3] {
         // Cards are the tag and its quiet zone: 60 mm for a 50 mm tag.
         let card = |size_mm: f64| 2.0 * trax_sim::tag::PAPER_HALF_FRACTION * size_mm;

@@ -10,7 +10,8 @@ use trax_tracker::{GrayView, ViewError};
 /// the loop: a replay that skipped frames would no longer be the recording.
 ///
 /// The cause (an I/O or decoder error) is part of the message rather than a separate
-/// [`std::error::Error::source`], so that the CLI's one line reads as before.
+/// [`std::error::Error::source`], so that the message names the cause on its own, in the
+/// CLI's one line.
 #[derive(Debug, thiserror::Error)]
 pub enum DirError {
     /// The directory cannot be listed.

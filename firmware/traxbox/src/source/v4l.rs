@@ -59,7 +59,8 @@ pub struct Granted {
 /// Why the camera cannot be opened or a frame cannot be taken; each message names the fix.
 ///
 /// The system's error is part of the message rather than a separate
-/// [`std::error::Error::source`], so that the CLI's one line reads as before.
+/// [`std::error::Error::source`], so that the message names the cause on its own, in the
+/// CLI's one line.
 #[derive(Debug, thiserror::Error)]
 pub enum CameraError {
     /// No device at the path, or it went away (unplugged): the source reopens it.
