@@ -41,7 +41,8 @@ fn main() {
         .collect();
     let mut dict = Vec::new();
     assert!(search(&mut dict, &cands, 13), "no 13-code trax9 dictionary");
-    let out = PathBuf::from(env::var("OUT_DIR").unwrap()).join("dictionary.rs");
+    let out = PathBuf::from(env::var("OUT_DIR").expect("cargo sets OUT_DIR for build scripts"))
+        .join("dictionary.rs");
     let list: Vec<String> = dict.iter().map(|c| format!("0b{c:09b}")).collect();
     fs::write(
         out,
@@ -51,5 +52,5 @@ fn main() {
             list.join(", ")
         ),
     )
-    .unwrap();
+    .expect("the build's OUT_DIR is writable");
 }

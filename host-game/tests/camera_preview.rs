@@ -1,6 +1,7 @@
 //! The AR camera view and the set-up view from hand-built messages: a test image drawn from
 //! known tag corners, sent as real PreviewChunks (PreviewEncoder) with a Hello, Board, Frame
 //! and Setup into a Session, rendered headless; the overlay must land on the image's tags.
+#![allow(clippy::unwrap_used)] // test code: a failed unwrap is a failed test
 
 use host_game::game::{GameConfig, TagState};
 use host_game::link::LinkState;

@@ -1,5 +1,6 @@
 //! The trax-game command line: clear errors, never a panic. (The demo's own command line is
 //! tested in host-game/demo/tests.)
+#![allow(clippy::unwrap_used)] // test code: a failed unwrap is a failed test
 
 use std::process::Command;
 

@@ -1,4 +1,5 @@
 //! The scripted demo player: it keeps a game going on the board and is late when told to.
+#![allow(clippy::unwrap_used)] // test code: a failed unwrap is a failed test
 
 use host_game::game::autoplay::{AutoParams, AutoPlayer};
 use host_game::game::{

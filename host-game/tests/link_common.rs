@@ -1,5 +1,6 @@
 //! Not a test: shared helpers for the link_* tests (included with `#[path]`).
 #![allow(dead_code)]
+#![allow(clippy::unwrap_used)] // test code: a failed unwrap is a failed test
 
 use std::io::Write;
 use std::path::PathBuf;
@@ -12,9 +13,11 @@ use trax_wire::{encode, Frame, Msg, PlanarPose, TagEntry, TagState, MAX_PACKET};
 pub struct Rng(u64);
 
 impl Rng {
+    /// A generator started from `seed`.
     pub fn new(seed: u64) -> Self {
         Rng(seed.max(1))
     }
+    /// The next 64 random bits.
     pub fn next_u64(&mut self) -> u64 {
         self.0 ^= self.0 >> 12;
         self.0 ^= self.0 << 25;
@@ -56,11 +59,13 @@ pub fn frame(seq: u32) -> Msg {
     })
 }
 
+/// `m` encoded as one packet.
 pub fn packet(m: &Msg) -> Vec<u8> {
     let mut buf = [0u8; MAX_PACKET];
     encode(m, &mut buf).unwrap().to_vec()
 }
 
+/// The sequence number of a Frame, `None` for other messages.
 pub fn seq_of(m: &Msg) -> Option<u32> {
     match m {
         Msg::Frame(f) => Some(f.seq),
@@ -117,6 +122,7 @@ pub fn recv_until(link: &Link, limit: Duration, mut pred: impl FnMut(&Msg) -> bo
     );
 }
 
+/// Writes `bytes` to `w`, failing the test on an error.
 pub fn write_all(w: &mut impl Write, bytes: &[u8]) {
     w.write_all(bytes).unwrap();
     w.flush().unwrap();

@@ -1,4 +1,5 @@
 //! Recording, replay of both file kinds, pacing, and link_stats on damaged files.
+#![allow(clippy::unwrap_used)] // test code: a failed unwrap is a failed test
 
 #[path = "link_common.rs"]
 mod common;

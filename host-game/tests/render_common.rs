@@ -8,8 +8,10 @@ use host_game::game::{
 use host_game::table::TableModel;
 use trax_wire::{Board, CameraPose, Msg};
 
+/// Side of a board tile in the scenes, mm.
 pub const TILE: f32 = 60.0;
 
+/// The key of tag `id` on track `track`.
 pub fn key(id: u16, track: u16) -> TagKey {
     TagKey { id, track }
 }
@@ -48,6 +50,7 @@ pub fn state(pieces: Vec<Piece>, train: Option<TrainState>) -> GameState {
     }
 }
 
+/// A straight piece of tag `id`, track `track`, at (`x`, `y`) mm turned `theta` degrees.
 pub fn straight(id: u16, track: u16, x: f32, y: f32, theta: f32, presence: Presence) -> Piece {
     let mut p = Piece::new(
         PieceId::Tag(key(id, track)),
@@ -59,6 +62,7 @@ pub fn straight(id: u16, track: u16, x: f32, y: f32, theta: f32, presence: Prese
     p
 }
 
+/// A train at (`x`, `y`) mm heading `heading` degrees.
 pub fn train_at(x: f32, y: f32, heading: f32) -> TrainState {
     TrainState {
         pos: Vec2::new(x, y),
@@ -131,6 +135,7 @@ pub fn table_with_camera() -> TableModel {
     t
 }
 
+/// Largest channel difference between two colours.
 pub fn dist(a: [u8; 3], b: [u8; 3]) -> i32 {
     (0..3)
         .map(|i| (a[i] as i32 - b[i] as i32).abs())

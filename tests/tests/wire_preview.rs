@@ -1,5 +1,6 @@
 //! Camera previews end to end: a simulator frame -> downscale -> encoder -> packets ->
 //! streaming decoder -> assembler -> the same pixels, with the chunk budget and the losses.
+#![allow(clippy::unwrap_used)] // test code: a failed unwrap is a failed test
 
 #[path = "../../firmware/wire/tests/common/mod.rs"]
 mod common;

@@ -1,6 +1,7 @@
 //! Diagnoses missed tags on simulator frames: which stage rejected each one.
 //!
 //! `cargo run --release -p trax-tracker --example diag -- SCENARIO FRAMES`
+#![allow(clippy::unwrap_used)] // test code: a failed unwrap is a failed test
 
 use trax_sim::{Renderer, Scenario, Scene};
 use trax_tracker::code;

@@ -9,7 +9,7 @@
 //! 3. the slot, which must also be a hole of the right size in the border band where it is
 //!    large enough to survive thresholding;
 //! 4. the nine cells, looked up in the dictionary with the bit-error limit; a faint tag (below
-//!    the contrast limit, down to [`FAINT_SHARE`] of it) only when its code reads exactly and
+//!    the contrast limit, down to half of it, `FAINT_SHARE`) only when its code reads exactly and
 //!    every cell stands clear of the midpoint;
 //! 5. the final corners, located against the paper cells' level and moved back by the border
 //!    band's edge bias ([`crate::corners::band_bias`]).

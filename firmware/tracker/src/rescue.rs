@@ -38,7 +38,7 @@ pub const WINDOW_BORDERS: usize = 512;
 impl Sizes {
     /// Sizes of the second-chance window's buffers ([`WindowStorage`]) for a detector of
     /// these sizes: a frame of [`WINDOW`] pixels a side (or the frame's, if smaller) with
-    /// the window's own contour limits; only the [`BufferId::Binary`] and contour buffers
+    /// the window's own contour limits; only the [`crate::storage::BufferId::Binary`] and contour buffers
     /// are used.
     pub const fn window(&self) -> Sizes {
         Sizes {

@@ -34,7 +34,7 @@ use alloc::{boxed::Box, vec::Vec};
 pub enum BufferId {
     /// Packed binary image, one `u64` per 64 pixels of each row.
     Binary,
-    /// Threshold: minimum of each tile (`u8` per tile of [`MIN_TILE`] pixels).
+    /// Threshold: minimum of each tile (`u8` per tile of [`crate::threshold::MIN_TILE`] pixels).
     TileMin,
     /// Threshold: maximum of each tile.
     TileMax,
@@ -76,7 +76,7 @@ pub enum BufferId {
     Hull,
     /// Detector: tags found in a frame ([`Limits::max_tags`]).
     Detections,
-    /// Tracker: live tracks ([`TrackParams::max_tracks`]).
+    /// Tracker: live tracks ([`crate::track::TrackParams::max_tracks`]).
     Tracks,
     /// Tracker: confirmed tracks reported per frame.
     TrackReports,

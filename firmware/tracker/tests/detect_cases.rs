@@ -1,5 +1,6 @@
 //! Detection in the cases issue 3 names: every quarter turn, tilts up to 60 degrees, tags
 //! from 40 to 200 px, a corner covered by a hand, and frames of the wrong size or stride.
+#![allow(clippy::unwrap_used)] // test code: a failed unwrap is a failed test
 
 use trax_sim::{Camera, CameraPlacement, Hand, Renderer, Scenario, Scene, TagPlacement};
 use trax_tracker::detector::DetectError;

@@ -87,13 +87,12 @@ mod tests {
             "this traxbox was built without the simulator: `traxbox sim render` needs the \
              `sim` feature (cargo build -p traxbox --features sim)"
         );
-        for e in [NoSim::TAG_PRINTING] {
-            let text = e.to_string();
-            assert!(
-                text.contains(e.what) && text.contains("--features sim") && text.contains("; or "),
-                "{text}"
-            );
-        }
+        let e = NoSim::TAG_PRINTING;
+        let text = e.to_string();
+        assert!(
+            text.contains(e.what) && text.contains("--features sim") && text.contains("; or "),
+            "{text}"
+        );
         assert_eq!(SIM, cfg!(feature = "sim"));
     }
 }

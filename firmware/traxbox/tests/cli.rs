@@ -432,7 +432,7 @@ fn without_the_simulator_its_commands_name_the_feature() {
         env!("CARGO_MANIFEST_DIR"),
         "/../../board-config/profiles/sim.toml"
     );
-    let (png, svg, toml) = (out("tag.png"), out("sheet.svg"), out("cal.toml"));
+    let (png, svg) = (out("tag.png"), out("sheet.svg"));
     let d = dir.to_str().unwrap();
     let cases: [(&[&str], &str); 8] = [
         (

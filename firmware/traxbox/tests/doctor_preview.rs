@@ -1,6 +1,7 @@
 //! `traxbox doctor --preview FILE.png`: the binary looks through the simulator, writes the
 //! annotated frame and prints the figures and every problem's sentence; problems are advice
 //! (exit 0), a source that cannot be opened is exit 2 with one clear line.
+#![allow(clippy::unwrap_used)] // test code: a failed unwrap is a failed test
 
 use std::path::PathBuf;
 use std::process::{Command, Output};

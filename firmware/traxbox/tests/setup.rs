@@ -1,5 +1,6 @@
 //! The set-up checks on simulator scenes: a good table passes, and each fault is named:
 //! a board tag out of view, a defocused camera (blur sigma 3 px), an over-exposed frame.
+#![allow(clippy::unwrap_used)] // test code: a failed unwrap is a failed test
 
 use trax_sim::{Renderer, Scenario, Scene};
 use trax_tracker::detector::Detector;

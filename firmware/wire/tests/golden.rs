@@ -1,4 +1,5 @@
 //! Golden bytes: the exact packets of docs/wire.md. A change here is a protocol change.
+#![allow(clippy::unwrap_used)] // test code: a failed unwrap is a failed test
 
 mod common;
 

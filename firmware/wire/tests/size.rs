@@ -1,4 +1,5 @@
 //! Bytes per frame on the wire: the 250-byte budget for 16 tags (30 fps under 7.5 kB/s).
+#![allow(clippy::unwrap_used)] // test code: a failed unwrap is a failed test
 
 mod common;
 

@@ -3,6 +3,7 @@
 //! preview (downscale + PreviewEncoder chunks) with a Hello for the simulator's lens and a
 //! Board and Frame made from the truth's poses, and the overlay's tag corners must lie on
 //! the simulator's true corners.
+#![allow(clippy::unwrap_used)] // test code: a failed unwrap is a failed test
 
 use host_game::game::GameConfig;
 use host_game::link::LinkState;

@@ -1,6 +1,7 @@
 //! The headless demo end to end through the binary: simulator -> tracker -> wire -> pty ->
 //! link -> table model -> game -> renderer, with simulated time, plus the recorded stream;
 //! and the demo's command line.
+#![allow(clippy::unwrap_used)] // test code: a failed unwrap is a failed test
 
 use std::process::Command;
 

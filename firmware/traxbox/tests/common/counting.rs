@@ -2,6 +2,7 @@
 //! Each test file that uses it is its own process, so a thread left behind by one test (a
 //! writer stuck on a pty nobody reads) cannot allocate inside another's counted region.
 #![allow(dead_code)]
+#![allow(clippy::unwrap_used)] // test code: a failed unwrap is a failed test
 
 use std::alloc::{GlobalAlloc, Layout, System};
 use std::sync::atomic::{AtomicBool, AtomicU64, Ordering};

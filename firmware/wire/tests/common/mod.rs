@@ -1,5 +1,6 @@
 //! Shared test data: realistic frames and proptest strategies for every message.
 #![allow(dead_code)]
+#![allow(clippy::unwrap_used)] // test code: a failed unwrap is a failed test
 
 use heapless::{String, Vec};
 use proptest::collection::vec;
