@@ -46,6 +46,7 @@ fn pixel_to_unit(q: &[[f64; 2]; 4]) -> Option<[[f64; 3]; 3]> {
 
 /// Ink (true) / paper (false) grid of tag36h11 code `idx`, from the C library's own
 /// renderer so the layout is the family's.
+#[allow(unsafe_code)] // the C library's renderer, for the comparison bench only
 fn tag_cells(idx: i32) -> [[bool; CELLS]; CELLS] {
     let mut cells = [[false; CELLS]; CELLS];
     // SAFETY: the family and image come from the library's constructors, are checked for
