@@ -42,8 +42,8 @@ pub use scene::{
 };
 pub use source::SimSource;
 
-/// Largest frame side the renderer accepts (the tracker's own limit).
-pub const MAX_SIDE: usize = trax_model::view::MAX_SIDE;
+/// Largest frame side the renderer accepts: a frame view's ([`trax_model::view::MAX_SIDE`]).
+pub use trax_model::view::MAX_SIDE;
 
 /// Smallest frame side the renderer accepts: below this no tag is recognisable.
 pub const MIN_SIDE: usize = 16;

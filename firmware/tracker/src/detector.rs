@@ -14,7 +14,7 @@ use crate::params::{Limits, ParamError, Params};
 use crate::quad::{QuadParams, QuadScratch, QuadStorage};
 use crate::rescue::{Rescue, SecondChances, Seeds, WindowStorage};
 use crate::storage::{check_frame, Buf, BufferId, List, Sizes, StorageError};
-use crate::threshold::{BinaryImage, ThresholdStorage, Thresholder};
+use crate::threshold::{BinaryImage, ThresholdStorage, Thresholder, MAX_TILE, MIN_TILE};
 use crate::view::GrayView;
 
 pub use crate::decode::Detection;
@@ -247,7 +247,7 @@ impl<'a> Detector<'a> {
     /// Parameters outside their ranges are refused and the old ones kept.
     pub fn set_params(&mut self, params: Params) -> Result<(), ParamError> {
         params.validate()?;
-        if params.tile_size.clamp(4, 64) as usize != self.thresholder.tile() {
+        if (params.tile_size as usize).clamp(MIN_TILE, MAX_TILE) != self.thresholder.tile() {
             self.thresholder.set_tile(params.tile_size as usize);
         }
         if params.gamma != self.params.gamma {
