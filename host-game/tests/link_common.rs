@@ -8,29 +8,6 @@ use std::time::{Duration, Instant};
 use host_game::link::{Link, LinkConfig, LinkState};
 use trax_wire::{encode, Frame, Msg, PlanarPose, TagEntry, TagState, MAX_PACKET};
 
-/// A deterministic xorshift64* generator: seeded faults without a rand dependency.
-pub struct Rng(u64);
-
-impl Rng {
-    pub fn new(seed: u64) -> Self {
-        Rng(seed.max(1))
-    }
-    pub fn next_u64(&mut self) -> u64 {
-        self.0 ^= self.0 >> 12;
-        self.0 ^= self.0 << 25;
-        self.0 ^= self.0 >> 27;
-        self.0.wrapping_mul(0x2545_F491_4F6C_DD1D)
-    }
-    /// Uniform in 0..n.
-    pub fn below(&mut self, n: u64) -> u64 {
-        self.next_u64() % n
-    }
-    /// True with probability p.
-    pub fn chance(&mut self, p: f64) -> bool {
-        (self.next_u64() >> 11) as f64 / (1u64 << 53) as f64 <= p
-    }
-}
-
 /// Frame `seq` with 16 tags on the board (about 220 bytes on the wire).
 pub fn frame(seq: u32) -> Msg {
     let mut tags = trax_wire::heapless::Vec::new();

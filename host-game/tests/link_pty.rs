@@ -9,6 +9,7 @@ use std::time::Duration;
 use common::*;
 use host_game::link::{Endpoint, Link, LinkState};
 use serialport::{SerialPort, TTYPort};
+use trax_testkit::XorShift64Star;
 use trax_wire::{Decoder, Msg};
 
 /// One way to damage the stream for a stretch of frames.
@@ -22,7 +23,7 @@ enum Fault {
 }
 
 /// Applies `fault` to one packet's bytes (the in-test proxy).
-fn damage(fault: Fault, rng: &mut Rng, p: &[u8]) -> Vec<u8> {
+fn damage(fault: Fault, rng: &mut XorShift64Star, p: &[u8]) -> Vec<u8> {
     let mut out = Vec::with_capacity(p.len() + 64);
     match fault {
         Fault::BitFlips => {
@@ -87,7 +88,7 @@ fn faults_never_pass_a_corrupted_packet_and_the_next_frame_gets_through() {
     .unwrap();
     wait_state(&link, LinkState::Connected, Duration::from_secs(2));
 
-    let mut rng = Rng::new(0x7EA_C0DE);
+    let mut rng = XorShift64Star::new(0x7EA_C0DE);
     let mut sent: HashMap<u32, Msg> = HashMap::new();
     let mut must_arrive = Vec::new();
     let mut seq = 0u32;

@@ -238,15 +238,8 @@ fn a_preview_larger_than_the_buffer_is_too_large() {
 #[test]
 fn noise_falls_back_to_raw_and_tiny_images_work() {
     // A xorshift noise image does not compress: the encoder sends it raw, 8 bits a pixel.
-    let mut x = 0x1234_5678u32;
-    let noise: std::vec::Vec<u8> = (0..64 * 48)
-        .map(|_| {
-            x ^= x << 13;
-            x ^= x >> 17;
-            x ^= x << 5;
-            x as u8
-        })
-        .collect();
+    let mut x = trax_testkit::XorShift32::new(0x1234_5678);
+    let noise: std::vec::Vec<u8> = (0..64 * 48).map(|_| x.next_u32() as u8).collect();
     let mut enc = PreviewEncoder::new(noise.clone(), 64, 48, 3, 0).unwrap();
     assert_eq!(enc.codec(), PreviewCodec::Raw);
     assert_eq!(enc.bits_per_pixel(), 8.0);

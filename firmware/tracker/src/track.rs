@@ -850,18 +850,6 @@ mod tests {
         }
     }
 
-    /// Deterministic xorshift, so a failure replays.
-    struct Rng(u64);
-
-    impl Rng {
-        fn below(&mut self, n: u64) -> u64 {
-            self.0 ^= self.0 << 13;
-            self.0 ^= self.0 >> 7;
-            self.0 ^= self.0 << 17;
-            self.0 % n
-        }
-    }
-
     /// Who occupies a place: the tag, frames left in view, and the track number once reported.
     #[derive(Clone, Copy)]
     enum Place {
@@ -894,7 +882,8 @@ mod tests {
                 number: None,
             };
         }
-        let mut rng = Rng(0x9E37_79B9_7F4A_7C15);
+        // Deterministic, so a failure replays.
+        let mut rng = trax_testkit::XorShift64::new(0x9E37_79B9_7F4A_7C15);
         let mut started = 4usize;
         let mut ended = 0usize;
         let mut max_live = 0usize;

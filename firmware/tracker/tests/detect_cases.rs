@@ -2,6 +2,7 @@
 //! from 40 to 200 px, a corner covered by a hand, and frames of the wrong size or stride.
 
 use trax_sim::{Camera, CameraPlacement, Hand, Renderer, Scenario, Scene, TagPlacement};
+use trax_testkit::XorShift32;
 use trax_tracker::detector::DetectError;
 use trax_tracker::{Detection, Detector, GrayView, Limits, Params, ViewError};
 
@@ -179,15 +180,8 @@ fn frames_of_the_wrong_size_or_stride_are_clear_errors() {
         .detect(&GrayView::grey(&black, W, H).unwrap())
         .unwrap()
         .is_empty());
-    let mut x = 12345u32;
-    let noise: Vec<u8> = (0..W * H)
-        .map(|_| {
-            x ^= x << 13;
-            x ^= x >> 17;
-            x ^= x << 5;
-            (x >> 24) as u8
-        })
-        .collect();
+    let mut x = XorShift32::new(12345);
+    let noise: Vec<u8> = (0..W * H).map(|_| (x.next_u32() >> 24) as u8).collect();
     assert!(det
         .detect(&GrayView::grey(&noise, W, H).unwrap())
         .unwrap()

@@ -4,32 +4,10 @@
 //! Corners come from the crate's own projection of known poses (f64 truth where it matters),
 //! so these tests do not depend on the detector. Figures are printed with `--nocapture`.
 
+use trax_testkit::XorShift64Star;
 use trax_tracker::camera::CameraModel;
 use trax_tracker::homography::{Homography, UNIT_SQUARE};
 use trax_tracker::pose::{estimate_pose, object_points, TagPose};
-
-/// Small deterministic generator (xorshift64*) so that every run measures the same poses.
-struct Rng(u64);
-
-impl Rng {
-    fn next_u64(&mut self) -> u64 {
-        self.0 ^= self.0 >> 12;
-        self.0 ^= self.0 << 25;
-        self.0 ^= self.0 >> 27;
-        self.0.wrapping_mul(0x2545_F491_4F6C_DD1D)
-    }
-    fn uniform(&mut self) -> f64 {
-        (self.next_u64() >> 11) as f64 / (1u64 << 53) as f64
-    }
-    fn range(&mut self, a: f64, b: f64) -> f64 {
-        a + (b - a) * self.uniform()
-    }
-    fn gauss(&mut self) -> f64 {
-        let u1 = self.uniform().max(1e-300);
-        let u2 = self.uniform();
-        (-2.0 * u1.ln()).sqrt() * (2.0 * std::f64::consts::PI * u2).cos()
-    }
-}
 
 type M3 = [[f64; 3]; 3];
 
@@ -50,7 +28,7 @@ fn project64(cam: &CameraModel, p: [f64; 3]) -> [f64; 2] {
 
 /// A random tag pose: centre at depth `depth` somewhere in view, facing the camera, tilted
 /// by `tilt_deg` about a random axis in the image plane, random in-plane rotation.
-fn random_pose(rng: &mut Rng, depth: f64, tilt_deg: f64) -> (M3, [f64; 3]) {
+fn random_pose(rng: &mut XorShift64Star, depth: f64, tilt_deg: f64) -> (M3, [f64; 3]) {
     let face = [[1.0, 0.0, 0.0], [0.0, -1.0, 0.0], [0.0, 0.0, -1.0]];
     let yaw = axis_angle(
         [0.0, 0.0, 1.0],
@@ -147,7 +125,7 @@ fn ray_points_through_the_pixel() {
 #[test]
 fn homography_is_accurate_in_f32_for_tags_from_40_to_300_px() {
     let cam = webcam();
-    let mut rng = Rng(7);
+    let mut rng = XorShift64Star::new(7);
     let mut worst = 0.0f64;
     for _ in 0..400 {
         let side_px = rng.range(40.0, 300.0);
@@ -218,7 +196,7 @@ fn pose_errors(
     tilt: (f64, f64),
     sigma: f64,
 ) -> (f64, f64, f64) {
-    let mut rng = Rng(seed);
+    let mut rng = XorShift64Star::new(seed);
     let mut rot = Vec::new();
     let mut tra = Vec::new();
     while rot.len() < n {
@@ -283,7 +261,7 @@ fn pose_accuracy_single_tag_500mm_tilt_10_to_60() {
 #[test]
 fn noise_free_pose_is_exact_and_unambiguous_when_tilted() {
     let cam = distorted_webcam();
-    let mut rng = Rng(3);
+    let mut rng = XorShift64Star::new(3);
     let mut done = 0;
     while done < 200 {
         let (depth, tilt) = (rng.range(300.0, 900.0), rng.range(30.0, 60.0));

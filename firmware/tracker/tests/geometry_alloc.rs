@@ -9,6 +9,7 @@
 use std::alloc::{GlobalAlloc, Layout, System};
 use std::cell::Cell;
 use trax_model::tag::Material;
+use trax_testkit::XorShift32;
 use trax_tracker::camera::CameraModel;
 use trax_tracker::params::{Limits, Params};
 use trax_tracker::pipeline::Pipeline;
@@ -84,7 +85,7 @@ fn camera_pose(tilt: f64) -> ([[f64; 3]; 3], [f64; 3]) {
 fn render(cam: &CameraModel, tilt: f64, tags: &[Placed], seed: u32) -> Vec<u8> {
     let (r, t) = camera_pose(tilt);
     let mut img = vec![0u8; W * H];
-    let mut noise = seed.wrapping_mul(2_654_435_761).max(1);
+    let mut noise = XorShift32::new(seed.wrapping_mul(2_654_435_761));
     for py in 0..H {
         for px in 0..W {
             let mut sum = 0.0;
@@ -118,10 +119,7 @@ fn render(cam: &CameraModel, tilt: f64, tags: &[Placed], seed: u32) -> Vec<u8> {
                     sum += level;
                 }
             }
-            noise ^= noise << 13;
-            noise ^= noise >> 17;
-            noise ^= noise << 5;
-            let jitter = (noise % 7) as f64 - 3.0;
+            let jitter = (noise.next_u32() % 7) as f64 - 3.0;
             img[py * W + px] = (sum / 16.0 + jitter).clamp(0.0, 255.0) as u8;
         }
     }

@@ -9,6 +9,7 @@
 use trax_model::BoardOnTable;
 use trax_sim::render::Renderer;
 use trax_sim::scene::{Scenario, Scene, BOARD_AREA_MM};
+use trax_testkit::XorShift64;
 use trax_tracker::camera::CameraModel;
 use trax_tracker::params::{Limits, Params};
 use trax_tracker::pipeline::Pipeline;
@@ -158,17 +159,8 @@ fn truth_corners_give_the_simulator_planar_truth() {
     let scene = Scene::board_default(Scenario::Indirect);
     let cam = camera_model(&scene);
     let truth = trax_sim::render::truth(&scene);
-    let mut seed = 0x9E37_79B9_7F4A_7C15u64;
-    let mut gauss = move || {
-        let mut u = || {
-            seed ^= seed << 13;
-            seed ^= seed >> 7;
-            seed ^= seed << 17;
-            (seed >> 11) as f64 / (1u64 << 53) as f64
-        };
-        let (u1, u2) = (u().max(1e-300), u());
-        (-2.0 * u1.ln()).sqrt() * (std::f64::consts::TAU * u2).cos()
-    };
+    let mut rng = XorShift64::new(0x9E37_79B9_7F4A_7C15);
+    let mut gauss = move || rng.gauss();
     let dets: Vec<Detection> = truth
         .tags
         .iter()

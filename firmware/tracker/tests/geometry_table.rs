@@ -3,31 +3,10 @@
 //!
 //! Figures are printed with `--nocapture`.
 
+use trax_testkit::XorShift64Star;
 use trax_tracker::camera::CameraModel;
 use trax_tracker::pose::{estimate_pose, object_points};
 use trax_tracker::table::{wrap_deg, Roles, TableError, TableFrame, TableParams, TagGeometry};
-
-struct Rng(u64);
-
-impl Rng {
-    fn next_u64(&mut self) -> u64 {
-        self.0 ^= self.0 >> 12;
-        self.0 ^= self.0 << 25;
-        self.0 ^= self.0 >> 27;
-        self.0.wrapping_mul(0x2545_F491_4F6C_DD1D)
-    }
-    fn uniform(&mut self) -> f64 {
-        (self.next_u64() >> 11) as f64 / (1u64 << 53) as f64
-    }
-    fn range(&mut self, a: f64, b: f64) -> f64 {
-        a + (b - a) * self.uniform()
-    }
-    fn gauss(&mut self) -> f64 {
-        let u1 = self.uniform().max(1e-300);
-        let u2 = self.uniform();
-        (-2.0 * u1.ln()).sqrt() * (2.0 * std::f64::consts::PI * u2).cos()
-    }
-}
 
 type M3 = [[f64; 3]; 3];
 
@@ -73,7 +52,7 @@ fn corners(
     rcb: &M3,
     tcb: [f64; 3],
     tag: &TruthTag,
-    rng: &mut Rng,
+    rng: &mut XorShift64Star,
     sigma: f64,
 ) -> Option<[[f32; 2]; 4]> {
     let (s, c) = tag.theta.to_radians().sin_cos();
@@ -99,7 +78,7 @@ fn corners(
     Some(out)
 }
 
-fn scene(rng: &mut Rng, extra: usize) -> Vec<TruthTag> {
+fn scene(rng: &mut XorShift64Star, extra: usize) -> Vec<TruthTag> {
     let mut tags = vec![
         TruthTag {
             id: 0,
@@ -181,7 +160,7 @@ fn planar_errors(
     scenes: usize,
     seed: u64,
 ) -> (f64, f64, f64, usize) {
-    let mut rng = Rng(seed);
+    let mut rng = XorShift64Star::new(seed);
     let (rcb, tcb) = camera_pose(cam_tilt, 620.0);
     let (mut pos, mut ang, mut false_lift) = (Vec::new(), Vec::new(), 0);
     let params = TableParams::default();
@@ -232,7 +211,7 @@ fn planar_pose_within_1mm_and_0_3deg_including_frontal_tags() {
 #[test]
 fn board_frame_matches_the_truth() {
     let (_, cam) = cameras()[1];
-    let mut rng = Rng(5);
+    let mut rng = XorShift64Star::new(5);
     let (rcb, tcb) = camera_pose(20.0, 620.0);
     let truth = scene(&mut rng, 6);
     let geo: Vec<_> = truth
@@ -273,7 +252,7 @@ fn board_frame_matches_the_truth() {
 #[test]
 fn a_lifted_tag_neither_tilts_the_plane_nor_passes_as_flat() {
     let (_, cam) = cameras()[0];
-    let mut rng = Rng(9);
+    let mut rng = XorShift64Star::new(9);
     let (rcb, tcb) = camera_pose(25.0, 620.0);
     let mut truth = scene(&mut rng, 6);
     truth[5].lift = 60.0;
@@ -317,7 +296,7 @@ fn a_lifted_tag_neither_tilts_the_plane_nor_passes_as_flat() {
 #[test]
 fn missing_duplicate_and_mirrored_board_tags_are_errors() {
     let (_, cam) = cameras()[0];
-    let mut rng = Rng(2);
+    let mut rng = XorShift64Star::new(2);
     let (rcb, tcb) = camera_pose(10.0, 620.0);
     let truth = scene(&mut rng, 4);
     let geo: Vec<_> = truth
@@ -367,7 +346,7 @@ fn missing_duplicate_and_mirrored_board_tags_are_errors() {
 #[test]
 fn a_board_tag_picked_up_counts_as_missing() {
     let (_, cam) = cameras()[0];
-    let mut rng = Rng(12);
+    let mut rng = XorShift64Star::new(12);
     let (rcb, tcb) = camera_pose(20.0, 620.0);
     let mut truth = scene(&mut rng, 6);
     truth[1].lift = 40.0;
@@ -390,7 +369,7 @@ fn a_board_tag_picked_up_counts_as_missing() {
 #[test]
 fn a_far_board_tag_whose_depth_is_off_by_its_uncertainty_still_makes_the_board() {
     let (_, cam) = cameras()[0];
-    let mut rng = Rng(31);
+    let mut rng = XorShift64Star::new(31);
     let (rcb, tcb) = camera_pose(20.0, 950.0);
     let truth = scene(&mut rng, 8);
     let mut geo: Vec<TagGeometry> = truth

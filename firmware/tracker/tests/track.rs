@@ -2,31 +2,13 @@
 //! moves and recovery from gross errors, on planar poses computed by the real geometry from
 //! projected corners with Gaussian noise. Figures are printed with `--nocapture`.
 
+use trax_testkit::XorShift64Star;
 use trax_tracker::camera::CameraModel;
 use trax_tracker::pose::{estimate_pose, object_points};
 use trax_tracker::table::{wrap_deg, Roles, TableFrame, TableParams, TagGeometry};
 use trax_tracker::track::{
     Observation, TrackParams, TrackState, Tracker, HANDLED_FRAMES, SETTLE_FRAMES,
 };
-
-struct Rng(u64);
-
-impl Rng {
-    fn next_u64(&mut self) -> u64 {
-        self.0 ^= self.0 >> 12;
-        self.0 ^= self.0 << 25;
-        self.0 ^= self.0 >> 27;
-        self.0.wrapping_mul(0x2545_F491_4F6C_DD1D)
-    }
-    fn uniform(&mut self) -> f64 {
-        (self.next_u64() >> 11) as f64 / (1u64 << 53) as f64
-    }
-    fn gauss(&mut self) -> f64 {
-        let u1 = self.uniform().max(1e-300);
-        let u2 = self.uniform();
-        (-2.0 * u1.ln()).sqrt() * (2.0 * std::f64::consts::PI * u2).cos()
-    }
-}
 
 const TAG_MM: f32 = 50.0;
 
@@ -61,7 +43,7 @@ impl World {
                 plane_rms_mm: 0.0,
             },
         };
-        let mut rng = Rng(1);
+        let mut rng = XorShift64Star::new(1);
         let board: Vec<TagGeometry> = [
             (0u16, 0.0, 0.0),
             (1, 400.0, 0.0),
@@ -86,7 +68,14 @@ impl World {
     }
 
     /// Pixel corners of a flat tag at board (x, y, theta), with noise `sigma` px.
-    fn corners(&self, x: f64, y: f64, theta: f64, rng: &mut Rng, sigma: f64) -> [[f32; 2]; 4] {
+    fn corners(
+        &self,
+        x: f64,
+        y: f64,
+        theta: f64,
+        rng: &mut XorShift64Star,
+        sigma: f64,
+    ) -> [[f32; 2]; 4] {
         let (s, c) = theta.to_radians().sin_cos();
         object_points(TAG_MM).map(|o| {
             let (ox, oy) = (o[0] as f64, o[1] as f64);
@@ -121,7 +110,7 @@ fn std_dev(v: &[f64]) -> f64 {
 #[test]
 fn new_tags_are_confirmed_after_two_consistent_frames() {
     let w = World::new();
-    let mut rng = Rng(2);
+    let mut rng = XorShift64Star::new(2);
     let mut tr = Tracker::boxed(TrackParams::default(), 32).expect("tracker storage");
     let a = w.observe(4, w.corners(100.0, 100.0, 0.0, &mut rng, 0.1));
     assert!(tr.update(&[a]).is_empty(), "reported after one frame");
@@ -146,7 +135,7 @@ fn new_tags_are_confirmed_after_two_consistent_frames() {
 #[test]
 fn vanished_tag_is_occluded_with_its_last_pose_then_dropped() {
     let w = World::new();
-    let mut rng = Rng(3);
+    let mut rng = XorShift64Star::new(3);
     let params = TrackParams {
         occluded_frames: 5,
         ..TrackParams::default()
@@ -197,9 +186,9 @@ fn frames_held_after(tr: &mut Tracker, number: u16) -> usize {
 #[test]
 fn a_tag_held_up_and_taken_away_goes_within_a_second_even_if_its_last_frames_read_flat() {
     let w = World::new();
-    let mut rng = Rng(21);
+    let mut rng = XorShift64Star::new(21);
     let params = TrackParams::default();
-    let at = |lifted: bool, rng: &mut Rng| Observation {
+    let at = |lifted: bool, rng: &mut XorShift64Star| Observation {
         lifted,
         ..w.observe(3, w.corners(120.0, 90.0, 8.0, rng, 0.1))
     };
@@ -255,7 +244,7 @@ fn a_tag_held_up_and_taken_away_goes_within_a_second_even_if_its_last_frames_rea
 #[test]
 fn a_tag_resting_where_an_occluded_one_lay_replaces_it_and_one_slid_across_does_not() {
     let w = World::new();
-    let mut rng = Rng(8);
+    let mut rng = XorShift64Star::new(8);
     let mut tr = Tracker::boxed(TrackParams::default(), 32).expect("tracker storage");
     for _ in 0..10 {
         tr.update(&[w.observe(7, w.corners(200.0, 150.0, 30.0, &mut rng, 0.1))]);
@@ -311,7 +300,7 @@ fn shifted(mut obs: Observation, dx: f32) -> Observation {
 #[test]
 fn one_id_at_two_places_gives_two_tracks_and_duplicates_do_not() {
     let w = World::new();
-    let mut rng = Rng(4);
+    let mut rng = XorShift64Star::new(4);
     let mut tr = Tracker::boxed(TrackParams::default(), 32).expect("tracker storage");
     for k in 0..6 {
         let dx = k as f64 * 3.0;
@@ -367,7 +356,7 @@ fn two_tags_of_one_id_laid_edge_to_edge_far_from_the_camera_are_two_tracks() {
 fn resting_tag_jitter_is_below_a_tenth_of_a_mm_and_005_deg() {
     let w = World::new();
     for sigma in [0.1, 0.2] {
-        let mut rng = Rng(5);
+        let mut rng = XorShift64Star::new(5);
         let mut tr = Tracker::boxed(TrackParams::default(), 32).expect("tracker storage");
         let (mut raw, mut out) = (Vec::new(), Vec::new());
         for _ in 0..101 {
@@ -408,7 +397,7 @@ fn resting_tag_jitter_is_below_a_tenth_of_a_mm_and_005_deg() {
 #[test]
 fn moving_tag_is_followed_at_once() {
     let w = World::new();
-    let mut rng = Rng(6);
+    let mut rng = XorShift64Star::new(6);
     let mut tr = Tracker::boxed(TrackParams::default(), 32).expect("tracker storage");
     for _ in 0..20 {
         tr.update(&[w.observe(3, w.corners(100.0, 100.0, 0.0, &mut rng, 0.15))]);
@@ -437,7 +426,7 @@ fn moving_tag_is_followed_at_once() {
 /// Frames until the output is back within `tol` mm of the truth after one bad frame.
 fn recovery(bad: impl Fn(&mut [[f32; 2]; 4]), first: bool) -> usize {
     let w = World::new();
-    let mut rng = Rng(7);
+    let mut rng = XorShift64Star::new(7);
     let mut tr = Tracker::boxed(TrackParams::default(), 32).expect("tracker storage");
     let start = if first { 0 } else { 30 };
     let mut since_bad = None;
@@ -481,7 +470,7 @@ fn one_grossly_wrong_frame_is_gone_within_three_frames() {
 #[test]
 fn capacity_is_fixed_and_overflow_is_counted() {
     let w = World::new();
-    let mut rng = Rng(8);
+    let mut rng = XorShift64Star::new(8);
     let params = TrackParams {
         max_tracks: 3,
         ..TrackParams::default()
