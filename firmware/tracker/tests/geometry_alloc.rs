@@ -6,10 +6,9 @@
 //! planes, so the test needs nothing but the tracker (accuracy end to end is measured on
 //! the simulator's frames in `geometry_sim.rs`).
 
-use std::alloc::{GlobalAlloc, Layout, System};
-use std::cell::Cell;
 use trax_model::tag::Material;
-use trax_testkit::XorShift32;
+use trax_testkit::alloc::thread_allocations;
+use trax_testkit::{CountingAlloc, XorShift32};
 use trax_tracker::camera::CameraModel;
 use trax_tracker::params::{Limits, Params};
 use trax_tracker::pipeline::Pipeline;
@@ -17,33 +16,9 @@ use trax_tracker::table::{Roles, TableError};
 use trax_tracker::track::{TrackParams, TrackState};
 use trax_tracker::view::GrayView;
 
-/// Counts allocations per thread, so tests running in parallel do not disturb each other.
-struct Counting;
-
-thread_local! {
-    static ALLOCS: Cell<usize> = const { Cell::new(0) };
-}
-
-unsafe impl GlobalAlloc for Counting {
-    unsafe fn alloc(&self, layout: Layout) -> *mut u8 {
-        ALLOCS.with(|c| c.set(c.get() + 1));
-        System.alloc(layout)
-    }
-    unsafe fn dealloc(&self, ptr: *mut u8, layout: Layout) {
-        System.dealloc(ptr, layout)
-    }
-    unsafe fn realloc(&self, ptr: *mut u8, layout: Layout, new_size: usize) -> *mut u8 {
-        ALLOCS.with(|c| c.set(c.get() + 1));
-        System.realloc(ptr, layout, new_size)
-    }
-}
-
+/// Counts this thread's allocations, so tests running in parallel do not disturb each other.
 #[global_allocator]
-static GLOBAL: Counting = Counting;
-
-fn allocations() -> usize {
-    ALLOCS.with(|c| c.get())
-}
+static GLOBAL: CountingAlloc = CountingAlloc::new();
 
 const W: usize = 640;
 const H: usize = 480;
@@ -194,7 +169,7 @@ fn process_allocates_nothing_after_the_first_frame() {
     let mut p = pipeline(cam);
     let view = GrayView::grey(&frames[0], W, H).expect("view");
     p.process(&view, 0).expect("frame");
-    let before = allocations();
+    let before = thread_allocations();
     let mut seen = 0;
     for k in 1..40u64 {
         let f = &frames[(k % 3) as usize];
@@ -202,13 +177,13 @@ fn process_allocates_nothing_after_the_first_frame() {
         let r = p.process(&view, k * 33_333).expect("frame");
         seen = r.detections().len();
     }
-    let during = allocations() - before;
+    let during = thread_allocations() - before;
     // A wrong-sized frame is an error, not a panic, and allocates nothing either.
     let small = vec![0u8; 320 * 240];
     let view = GrayView::grey(&small, 320, 240).expect("view");
-    let before_err = allocations();
+    let before_err = thread_allocations();
     assert!(p.process(&view, 0).is_err());
-    let on_error = allocations() - before_err;
+    let on_error = thread_allocations() - before_err;
     eprintln!("allocations in 39 frames: {during}; detections per frame: {seen}");
     assert_eq!(during, 0, "process() allocated {during} times");
     assert_eq!(on_error, 0, "process() allocated on a wrong-sized frame");

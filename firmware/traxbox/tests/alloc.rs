@@ -7,16 +7,16 @@
 #[path = "common/counting.rs"]
 mod counting;
 
-use counting::{counting_sees_this_thread, rendered, Counting, ALLOCS, COUNTING, SERIAL};
-use std::sync::atomic::Ordering;
+use counting::{counting, rendered};
+use trax_testkit::CountingAlloc;
 use traxbox::daemon::{Daemon, Options, Step};
 
 #[global_allocator]
-static GLOBAL: Counting = Counting;
+static GLOBAL: CountingAlloc = counting();
 
 #[test]
 fn per_frame_loop_allocates_nothing() {
-    let _turn = SERIAL.lock().unwrap_or_else(|e| e.into_inner());
+    let _turn = GLOBAL.take_turn();
     let mut src = rendered();
     let size = src.size;
     let path = std::env::temp_dir().join(format!("traxbox-alloc-{}.bin", std::process::id()));
@@ -33,17 +33,15 @@ fn per_frame_loop_allocates_nothing() {
     for _ in 0..3 {
         assert_eq!(daemon.step(&mut src).unwrap(), Step::Frame);
     }
-    counting_sees_this_thread();
-    ALLOCS.store(0, Ordering::Relaxed);
-    COUNTING.store(true, Ordering::Relaxed);
+    GLOBAL.check_sees_this_thread();
+    GLOBAL.start();
     let t = std::time::Instant::now();
     let mut n = 0;
     while n < 60 || t.elapsed() < std::time::Duration::from_millis(350) {
         assert_eq!(daemon.step(&mut src).unwrap(), Step::Frame);
         n += 1;
     }
-    COUNTING.store(false, Ordering::Relaxed);
-    let allocs = ALLOCS.load(Ordering::Relaxed);
+    let allocs = GLOBAL.stop();
     let summary = daemon.finish();
     let _ = std::fs::remove_file(&path);
     eprintln!("{n} frames, {allocs} allocations; {summary}");

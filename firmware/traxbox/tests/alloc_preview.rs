@@ -8,18 +8,20 @@
 #[path = "common/counting.rs"]
 mod counting;
 
-use counting::{counting_sees_this_thread, rendered, Counting, ALLOCS, COUNTING, HOST, SERIAL};
+use counting::{counting, rendered};
 use std::io::Read;
 use std::sync::atomic::{AtomicBool, Ordering};
 use std::sync::Arc;
+use trax_testkit::alloc::leave_this_thread_out;
+use trax_testkit::CountingAlloc;
 use traxbox::daemon::{Daemon, Options, Step};
 
 #[global_allocator]
-static GLOBAL: Counting = Counting;
+static GLOBAL: CountingAlloc = counting();
 
 #[test]
 fn sending_previews_allocates_nothing_per_frame() {
-    let _turn = SERIAL.lock().unwrap_or_else(|e| e.into_inner());
+    let _turn = GLOBAL.take_turn();
     let mut src = rendered();
     let size = src.size;
     let link = traxbox::sink::open(&traxbox::spec::SinkSpec::Pty, 115_200).unwrap();
@@ -33,7 +35,7 @@ fn sending_previews_allocates_nothing_per_frame() {
     let stop_reader = Arc::clone(&stop);
     // The host side reads into a fixed buffer (it must not allocate either while counted).
     let host = std::thread::spawn(move || {
-        HOST.with(|h| h.set(true));
+        leave_this_thread_out();
         let mut buf = [0u8; 4096];
         let mut total = 0usize;
         while !stop_reader.load(Ordering::Relaxed) {
@@ -55,17 +57,16 @@ fn sending_previews_allocates_nothing_per_frame() {
         assert_eq!(daemon.step(&mut src).unwrap(), Step::Frame);
     }
     assert_eq!(daemon.preview_counters().started, 1, "the request arrived");
-    counting_sees_this_thread();
+    GLOBAL.check_sees_this_thread();
     let mut counted = 0u64;
     let mut allocs = 0u64;
     for _ in 0..250 {
         let before = daemon.preview_counters().started;
-        ALLOCS.store(0, Ordering::Relaxed);
-        COUNTING.store(true, Ordering::Relaxed);
+        GLOBAL.start();
         assert_eq!(daemon.step(&mut src).unwrap(), Step::Frame);
-        COUNTING.store(false, Ordering::Relaxed);
+        let n = GLOBAL.stop();
         if daemon.preview_counters().started == before {
-            allocs += ALLOCS.load(Ordering::Relaxed);
+            allocs += n;
             counted += 1;
         }
     }

@@ -1,72 +1,21 @@
-//! A counting global allocator and replayed simulator frames, shared by the allocation tests.
+//! The allocation tests' set-up: their counting allocator (trax-testkit's, told which
+//! daemon thread to leave out) and simulator frames rendered in advance to replay.
+//!
 //! Each test file that uses it is its own process, so a thread left behind by one test (a
 //! writer stuck on a pty nobody reads) cannot allocate inside another's counted region.
 #![allow(dead_code)]
 
-use std::alloc::{GlobalAlloc, Layout, System};
-use std::sync::atomic::{AtomicBool, AtomicU64, Ordering};
-use std::sync::Mutex;
+use trax_testkit::CountingAlloc;
 use trax_tracker::source::{Frame, FrameSource};
 use trax_tracker::GrayView;
 use traxbox::source::{sim, SourceError};
 
-/// The counting allocator: forwards to the system allocator, counts the calls that [`counts`] admits.
-pub struct Counting;
-/// Whether allocations are being counted.
-pub static COUNTING: AtomicBool = AtomicBool::new(false);
-/// Allocations counted.
-pub static ALLOCS: AtomicU64 = AtomicU64::new(0);
-/// The tests take turns: the count is global.
-pub static SERIAL: Mutex<()> = Mutex::new(());
-
-thread_local! {
-    /// Set on a test's host thread: a host is not part of the box.
-    pub static HOST: std::cell::Cell<bool> = const { std::cell::Cell::new(false) };
-}
-
-/// Whether an allocation now counts: the loop's and the writer's threads, not a host's and
-/// not the daemon's command reader (whose idle read time-outs make an error value every
-/// 200 ms, whatever the frames do; a file sink has no reader).
-pub fn counts() -> bool {
-    COUNTING.load(Ordering::Relaxed)
-        && !HOST.try_with(|h| h.get()).unwrap_or(true)
-        && std::thread::current().name() != Some("traxbox-reader")
-}
-
-/// Checks that an allocation on this (the test's) thread is counted, so that the threads
-/// left out above never include the one the loop runs on.
-pub fn counting_sees_this_thread() {
-    ALLOCS.store(0, Ordering::Relaxed);
-    COUNTING.store(true, Ordering::Relaxed);
-    let b = std::hint::black_box(Box::new(7u64));
-    COUNTING.store(false, Ordering::Relaxed);
-    drop(b);
-    assert_eq!(
-        ALLOCS.load(Ordering::Relaxed),
-        1,
-        "the counter misses the test's thread"
-    );
-    ALLOCS.store(0, Ordering::Relaxed);
-}
-
-// SAFETY: forwards to the system allocator unchanged; only counts calls.
-#[allow(unsafe_code)]
-unsafe impl GlobalAlloc for Counting {
-    unsafe fn alloc(&self, l: Layout) -> *mut u8 {
-        if counts() {
-            ALLOCS.fetch_add(1, Ordering::Relaxed);
-        }
-        System.alloc(l)
-    }
-    unsafe fn dealloc(&self, p: *mut u8, l: Layout) {
-        System.dealloc(p, l)
-    }
-    unsafe fn realloc(&self, p: *mut u8, l: Layout, n: usize) -> *mut u8 {
-        if counts() {
-            ALLOCS.fetch_add(1, Ordering::Relaxed);
-        }
-        System.realloc(p, l, n)
-    }
+/// The allocator the allocation tests declare: its global count leaves out the daemon's
+/// command reader, whose idle read time-outs make an error value every 200 ms whatever the
+/// frames do (a file sink has no reader). A test's host thread leaves itself out
+/// ([`trax_testkit::alloc::leave_this_thread_out`]): a host is not part of the box.
+pub const fn counting() -> CountingAlloc {
+    CountingAlloc::skipping_thread("traxbox-reader")
 }
 
 /// Frames rendered in advance, replayed in a loop.
