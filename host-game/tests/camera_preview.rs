@@ -7,6 +7,7 @@ use host_game::link::LinkState;
 use host_game::render::{setup_lines, LineKind, Renderer, Scene, TagOutline};
 use host_game::render::{BACKGROUND, TAG_LIFTED, TAG_OCCLUDED, TAG_SEEN};
 use host_game::session::Session;
+use trax_testkit::num::worst_nearest;
 use trax_wire::heapless;
 use trax_wire::{
     Board, BoardCorner, CameraPose, Frame, Hello, Msg, PlanarPose, PreviewEncoder, PreviewSize,
@@ -202,13 +203,8 @@ fn worst_corner_error(outlines: &[TagOutline]) -> f64 {
     let mut worst = 0.0f64;
     for o in outlines {
         let (_, q) = truth.iter().find(|(id, _)| *id == o.id).expect("tag id");
-        for c in o.frame_px {
-            let d = q
-                .iter()
-                .map(|t| (t[0] - f64::from(c.0)).hypot(t[1] - f64::from(c.1)))
-                .fold(f64::MAX, f64::min);
-            worst = worst.max(d);
-        }
+        let drawn = o.frame_px.map(|c| [f64::from(c.0), f64::from(c.1)]);
+        worst = worst.max(worst_nearest(drawn, q));
     }
     worst
 }

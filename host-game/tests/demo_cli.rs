@@ -1,6 +1,9 @@
 //! The trax-game command line: clear errors, never a panic. (The demo's own command line is
 //! tested in host-game/demo/tests.)
 
+#[path = "cli_common.rs"]
+mod cli_common;
+
 use std::process::Command;
 
 fn bin() -> Command {
@@ -22,19 +25,12 @@ fn the_old_demo_flag_names_the_new_command() {
 
 #[test]
 fn window_mode_without_a_display_says_how_to_run_headless() {
-    let out = bin()
-        .args(["--replay", "/nonexistent/x.bin", "--seconds", "1"])
-        .env_remove("DISPLAY")
-        .env_remove("WAYLAND_DISPLAY")
-        .output()
-        .unwrap();
-    assert_eq!(out.status.code(), Some(1));
-    let err = String::from_utf8_lossy(&out.stderr);
-    assert!(
-        err.contains("no display found") && err.contains("--headless --record DIR"),
-        "{err}"
-    );
-    assert!(!err.contains("panicked"), "{err}");
+    cli_common::window_without_a_display_says_how_to_run_headless(bin().args([
+        "--replay",
+        "/nonexistent/x.bin",
+        "--seconds",
+        "1",
+    ]));
 }
 
 #[test]

@@ -11,15 +11,11 @@ use std::sync::atomic::AtomicBool;
 use std::time::{Duration, Instant};
 use trax_model::BoardOnTable;
 use trax_sim::scene::BOARD_AREA_MM;
+use trax_testkit::num::angle_diff_deg;
 use trax_tracker::source::FrameSource;
 use trax_wire::{Msg, TagState};
 use traxbox::daemon::{Daemon, Options};
 use traxbox::source::sim;
-
-fn angle_diff(a: f64, b: f64) -> f64 {
-    let d = (a - b).rem_euclid(360.0);
-    d.min(360.0 - d)
-}
 
 #[test]
 fn board_scene_arrives_at_the_host_with_true_ids_and_planar_poses() {
@@ -108,7 +104,7 @@ fn board_scene_arrives_at_the_host_with_true_ids_and_planar_poses() {
                 );
             };
             let e_mm = (x as f64 - bx).hypot(y as f64 - by);
-            let e_deg = angle_diff(th as f64, bt);
+            let e_deg = angle_diff_deg(th as f64, bt);
             worst_mm = worst_mm.max(e_mm);
             worst_deg = worst_deg.max(e_deg);
             checked += 1;

@@ -11,8 +11,9 @@
 
 mod common;
 
-use common::eval::{centre, dist, evaluate, Scenes, Score, HELD_OUT, TUNE};
+use common::eval::{evaluate, Scenes, Score, HELD_OUT, TUNE};
 use trax_sim::{Domain, Renderer, Scenario, Scene};
+use trax_testkit::num::{dist, quad_centre};
 use trax_tracker::{Detector, GrayView, Limits, Params};
 
 fn table(
@@ -206,12 +207,12 @@ fn small_tags_whose_code_reads_alike_turned_are_oriented_by_their_slot() {
                 continue;
             }
             small += 1;
-            let c = centre(&t.corners);
+            let c = quad_centre(&t.corners);
             let as_f64 =
                 |d: &trax_tracker::Detection| d.corners.map(|p| [p[0] as f64, p[1] as f64]);
             let Some(d) = dets
                 .iter()
-                .find(|d| dist(centre(&as_f64(d)), c) < 0.25 * side)
+                .find(|d| dist(quad_centre(&as_f64(d)), c) < 0.25 * side)
             else {
                 continue;
             };

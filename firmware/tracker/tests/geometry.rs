@@ -4,22 +4,14 @@
 //! Corners come from the crate's own projection of known poses (f64 truth where it matters),
 //! so these tests do not depend on the detector. Figures are printed with `--nocapture`.
 
+mod common;
+
+use common::setup::axis_angle;
+use trax_testkit::num::{mat3_mul, median, Mat3};
 use trax_testkit::XorShift64Star;
 use trax_tracker::camera::CameraModel;
 use trax_tracker::homography::{Homography, UNIT_SQUARE};
 use trax_tracker::pose::{estimate_pose, object_points, TagPose};
-
-type M3 = [[f64; 3]; 3];
-
-fn mul(a: &M3, b: &M3) -> M3 {
-    core::array::from_fn(|i| core::array::from_fn(|j| (0..3).map(|k| a[i][k] * b[k][j]).sum()))
-}
-
-/// Rotation by `angle` radians about `axis` (any length): the model's Rodrigues in f64.
-fn axis_angle(axis: [f64; 3], angle: f64) -> M3 {
-    let n = (axis[0] * axis[0] + axis[1] * axis[1] + axis[2] * axis[2]).sqrt();
-    trax_model::rotation::matrix_from_rotvec(axis.map(|a| a / n * angle))
-}
 
 /// Truth projection in f64: the same lens model as the tracker's, in double precision.
 fn project64(cam: &CameraModel, p: [f64; 3]) -> [f64; 2] {
@@ -28,7 +20,7 @@ fn project64(cam: &CameraModel, p: [f64; 3]) -> [f64; 2] {
 
 /// A random tag pose: centre at depth `depth` somewhere in view, facing the camera, tilted
 /// by `tilt_deg` about a random axis in the image plane, random in-plane rotation.
-fn random_pose(rng: &mut XorShift64Star, depth: f64, tilt_deg: f64) -> (M3, [f64; 3]) {
+fn random_pose(rng: &mut XorShift64Star, depth: f64, tilt_deg: f64) -> (Mat3, [f64; 3]) {
     let face = [[1.0, 0.0, 0.0], [0.0, -1.0, 0.0], [0.0, 0.0, -1.0]];
     let yaw = axis_angle(
         [0.0, 0.0, 1.0],
@@ -36,7 +28,7 @@ fn random_pose(rng: &mut XorShift64Star, depth: f64, tilt_deg: f64) -> (M3, [f64
     );
     let phi = rng.range(0.0, std::f64::consts::TAU);
     let tilt = axis_angle([phi.cos(), phi.sin(), 0.0], tilt_deg.to_radians());
-    let r = mul(&tilt, &mul(&face, &yaw));
+    let r = mat3_mul(&tilt, &mat3_mul(&face, &yaw));
     let t = [
         rng.range(-0.25, 0.25) * depth,
         rng.range(-0.18, 0.18) * depth,
@@ -45,7 +37,7 @@ fn random_pose(rng: &mut XorShift64Star, depth: f64, tilt_deg: f64) -> (M3, [f64
     (r, t)
 }
 
-fn corners_of(cam: &CameraModel, r: &M3, t: [f64; 3], tag_mm: f64) -> Option<[[f64; 2]; 4]> {
+fn corners_of(cam: &CameraModel, r: &Mat3, t: [f64; 3], tag_mm: f64) -> Option<[[f64; 2]; 4]> {
     let obj = object_points(tag_mm as f32);
     let mut out = [[0.0; 2]; 4];
     for (i, o) in obj.iter().enumerate() {
@@ -60,7 +52,7 @@ fn corners_of(cam: &CameraModel, r: &M3, t: [f64; 3], tag_mm: f64) -> Option<[[f
     Some(out)
 }
 
-fn rot_err_deg(r: &M3, pose: &TagPose) -> f64 {
+fn rot_err_deg(r: &Mat3, pose: &TagPose) -> f64 {
     let mut tr = 0.0;
     for (ri, pi) in r.iter().zip(pose.r.iter()) {
         for (a, b) in ri.iter().zip(pi.iter()) {
@@ -68,11 +60,6 @@ fn rot_err_deg(r: &M3, pose: &TagPose) -> f64 {
         }
     }
     ((tr - 1.0) * 0.5).clamp(-1.0, 1.0).acos().to_degrees()
-}
-
-fn median(v: &mut [f64]) -> f64 {
-    v.sort_by(|a, b| a.total_cmp(b));
-    v[v.len() / 2]
 }
 
 fn webcam() -> CameraModel {

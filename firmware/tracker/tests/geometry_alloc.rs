@@ -6,14 +6,16 @@
 //! planes, so the test needs nothing but the tracker (accuracy end to end is measured on
 //! the simulator's frames in `geometry_sim.rs`).
 
+#[path = "common/setup.rs"]
+mod setup;
+
+use setup::{board_camera, pipeline};
 use trax_model::tag::Material;
 use trax_testkit::alloc::thread_allocations;
 use trax_testkit::{CountingAlloc, XorShift32};
 use trax_tracker::camera::CameraModel;
-use trax_tracker::params::{Limits, Params};
-use trax_tracker::pipeline::Pipeline;
-use trax_tracker::table::{Roles, TableError};
-use trax_tracker::track::{TrackParams, TrackState};
+use trax_tracker::table::TableError;
+use trax_tracker::track::TrackState;
 use trax_tracker::view::GrayView;
 
 /// Counts this thread's allocations, so tests running in parallel do not disturb each other.
@@ -44,21 +46,9 @@ fn tag_ink(id: u16, x: f64, y: f64) -> Option<bool> {
     }
 }
 
-/// Board -> camera: a camera 620 mm from the board centre, tilted `tilt` degrees about x.
-fn camera_pose(tilt: f64) -> ([[f64; 3]; 3], [f64; 3]) {
-    let a = tilt.to_radians();
-    let r = [
-        [1.0, 0.0, 0.0],
-        [0.0, a.cos(), -a.sin()],
-        [0.0, a.sin(), a.cos()],
-    ];
-    let c = [200.0, 140.0 * a.cos(), 140.0 * a.sin()];
-    (r, [-c[0], -c[1], 620.0 - c[2]])
-}
-
 /// Renders the tags onto a grey table, 4x4 samples per pixel, plus a little pixel noise.
 fn render(cam: &CameraModel, tilt: f64, tags: &[Placed], seed: u32) -> Vec<u8> {
-    let (r, t) = camera_pose(tilt);
+    let (r, t) = board_camera(tilt);
     let mut img = vec![0u8; W * H];
     let mut noise = XorShift32::new(seed.wrapping_mul(2_654_435_761));
     for py in 0..H {
@@ -148,25 +138,11 @@ fn scene() -> Vec<Placed> {
     ]
 }
 
-fn pipeline(cam: CameraModel) -> Pipeline<'static> {
-    Pipeline::boxed(&trax_tracker::PipelineConfig {
-        width: W,
-        height: H,
-        params: Params::default(),
-        limits: Limits::default(),
-        camera: cam,
-        tag_mm: TAG_MM as f32,
-        roles: Roles::default(),
-        track: TrackParams::default(),
-    })
-    .expect("tracker storage")
-}
-
 #[test]
 fn process_allocates_nothing_after_the_first_frame() {
     let cam = CameraModel::pinhole(560.0, 560.0, 319.5, 239.5);
     let frames: Vec<Vec<u8>> = (0..3).map(|k| render(&cam, 25.0, &scene(), k)).collect();
-    let mut p = pipeline(cam);
+    let mut p = pipeline(W, H, cam, TAG_MM as f32);
     let view = GrayView::grey(&frames[0], W, H).expect("view");
     p.process(&view, 0).expect("frame");
     let before = thread_allocations();
@@ -208,7 +184,7 @@ fn covered_board_tag_keeps_the_table_and_the_tag_turns_occluded() {
     let full = render(&cam, 25.0, &scene(), 1);
     let covered: Vec<Placed> = scene().into_iter().filter(|t| t.id != 1).collect();
     let partial = render(&cam, 25.0, &covered, 2);
-    let mut p = pipeline(cam);
+    let mut p = pipeline(W, H, cam, TAG_MM as f32);
     let mut changed = 0;
     for k in 0..5u64 {
         let view = GrayView::grey(&full, W, H).expect("view");

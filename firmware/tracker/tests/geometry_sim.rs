@@ -6,15 +6,18 @@
 //! y toward the lower side and z into the table, so y and angles change sign.
 //! Figures are printed with `--nocapture`.
 
+mod common;
+
+use common::setup::pipeline;
 use trax_model::BoardOnTable;
 use trax_sim::render::Renderer;
 use trax_sim::scene::{Scenario, Scene, BOARD_AREA_MM};
+use trax_testkit::num::median;
 use trax_testkit::XorShift64;
 use trax_tracker::camera::CameraModel;
 use trax_tracker::params::{Limits, Params};
-use trax_tracker::pipeline::Pipeline;
 use trax_tracker::table::{wrap_deg, Roles};
-use trax_tracker::track::{TrackParams, TrackState};
+use trax_tracker::track::TrackState;
 use trax_tracker::view::GrayView;
 
 fn camera_model(scene: &Scene) -> CameraModel {
@@ -28,28 +31,13 @@ fn to_board(x: f64, y: f64, theta: f64) -> (f64, f64, f64) {
     (bx, by, bt)
 }
 
-fn median(v: &mut [f64]) -> f64 {
-    v.sort_by(|a, b| a.total_cmp(b));
-    v[v.len() / 2]
-}
-
 #[test]
 fn default_board_planar_poses_match_the_simulator_truth() {
     let scene = Scene::board_default(Scenario::Indirect);
     let mut renderer = Renderer::new(640, 480).expect("renderer");
     let cam = camera_model(&scene);
     let size = scene.tags[0].size_mm as f32;
-    let mut p = Pipeline::boxed(&trax_tracker::PipelineConfig {
-        width: 640,
-        height: 480,
-        params: Params::default(),
-        limits: Limits::default(),
-        camera: cam,
-        tag_mm: size,
-        roles: Roles::default(),
-        track: TrackParams::default(),
-    })
-    .expect("tracker storage");
+    let mut p = pipeline(640, 480, cam, size);
     let mut truth = None;
     for k in 0..10u64 {
         let t = renderer.render(&scene, k + 1).expect("frame");
@@ -220,17 +208,7 @@ fn resting_tags_on_simulator_frames_are_steady_over_100_frames() {
     let scene = Scene::board_default(Scenario::Indirect);
     let mut renderer = Renderer::new(640, 480).expect("renderer");
     let size = scene.tags[0].size_mm as f32;
-    let mut p = Pipeline::boxed(&trax_tracker::PipelineConfig {
-        width: 640,
-        height: 480,
-        params: Params::default(),
-        limits: Limits::default(),
-        camera: camera_model(&scene),
-        tag_mm: size,
-        roles: Roles::default(),
-        track: TrackParams::default(),
-    })
-    .expect("tracker storage");
+    let mut p = pipeline(640, 480, camera_model(&scene), size);
     // Per track: planar poses over the 100 frames after the first 5.
     let mut series: Vec<(u16, Vec<[f64; 3]>)> = Vec::new();
     for k in 0..105u64 {

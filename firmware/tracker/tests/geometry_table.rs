@@ -3,25 +3,17 @@
 //!
 //! Figures are printed with `--nocapture`.
 
+mod common;
+
+use common::setup::axis_angle;
+use trax_testkit::num::{mat3_mul, median, Mat3};
 use trax_testkit::XorShift64Star;
 use trax_tracker::camera::CameraModel;
 use trax_tracker::pose::{estimate_pose, object_points};
 use trax_tracker::table::{wrap_deg, Roles, TableError, TableFrame, TableParams, TagGeometry};
 
-type M3 = [[f64; 3]; 3];
-
-fn mul(a: &M3, b: &M3) -> M3 {
-    core::array::from_fn(|i| core::array::from_fn(|j| (0..3).map(|k| a[i][k] * b[k][j]).sum()))
-}
-
-fn mv(a: &M3, v: [f64; 3]) -> [f64; 3] {
+fn mv(a: &Mat3, v: [f64; 3]) -> [f64; 3] {
     core::array::from_fn(|i| a[i][0] * v[0] + a[i][1] * v[1] + a[i][2] * v[2])
-}
-
-/// Rotation by `angle` radians about `axis` (any length): the model's Rodrigues in f64.
-fn axis_angle(axis: [f64; 3], angle: f64) -> M3 {
-    let n = (axis[0] * axis[0] + axis[1] * axis[1] + axis[2] * axis[2]).sqrt();
-    trax_model::rotation::matrix_from_rotvec(axis.map(|a| a / n * angle))
 }
 
 const TAG_MM: f64 = 50.0;
@@ -30,7 +22,7 @@ const H: f64 = 280.0;
 
 /// A camera looking at the board centre from `dist` mm, tilted by `tilt_deg` about the
 /// board x axis: (board -> camera rotation, board origin in the camera).
-fn camera_pose(tilt_deg: f64, dist: f64) -> (M3, [f64; 3]) {
+fn camera_pose(tilt_deg: f64, dist: f64) -> (Mat3, [f64; 3]) {
     let r = axis_angle([1.0, 0.0, 0.0], tilt_deg.to_radians());
     let c = mv(&r, [W / 2.0, H / 2.0, 0.0]);
     (r, [-c[0], -c[1], dist - c[2]])
@@ -49,7 +41,7 @@ struct TruthTag {
 /// Noisy pixel corners of a truth tag, or None when a corner leaves the frame.
 fn corners(
     cam: &CameraModel,
-    rcb: &M3,
+    rcb: &Mat3,
     tcb: [f64; 3],
     tag: &TruthTag,
     rng: &mut XorShift64Star,
@@ -58,8 +50,8 @@ fn corners(
     let (s, c) = tag.theta.to_radians().sin_cos();
     // Tag axes on the board: x = (c, s, 0), y = (s, -c, 0), z = (0, 0, -1); then a tilt
     // about the tag's x axis for lifted, tilted tags.
-    let rtb: M3 = [[c, s, 0.0], [s, -c, 0.0], [0.0, 0.0, -1.0]];
-    let rtb = mul(&rtb, &axis_angle([1.0, 0.0, 0.0], tag.tilt.to_radians()));
+    let rtb: Mat3 = [[c, s, 0.0], [s, -c, 0.0], [0.0, 0.0, -1.0]];
+    let rtb = mat3_mul(&rtb, &axis_angle([1.0, 0.0, 0.0], tag.tilt.to_radians()));
     let mut out = [[0.0f32; 2]; 4];
     for (i, o) in object_points(TAG_MM as f32).iter().enumerate() {
         let pb = mv(&rtb, o.map(|v| v as f64));
@@ -131,11 +123,6 @@ fn geometry(cam: &CameraModel, px: &[[f32; 2]; 4], id: u16) -> Option<TagGeometr
         norm: px.map(|p| cam.undistort(p)),
         depth_slack_mm: TableParams::default().depth_slack_mm(&pose, cam.fx, TAG_MM as f32),
     })
-}
-
-fn median(v: &mut [f64]) -> f64 {
-    v.sort_by(|a, b| a.total_cmp(b));
-    v[v.len() / 2]
 }
 
 fn cameras() -> [(&'static str, CameraModel); 2] {

@@ -2,6 +2,9 @@
 //! moves and recovery from gross errors, on planar poses computed by the real geometry from
 //! projected corners with Gaussian noise. Figures are printed with `--nocapture`.
 
+mod common;
+
+use common::setup::board_camera;
 use trax_testkit::XorShift64Star;
 use trax_tracker::camera::CameraModel;
 use trax_tracker::pose::{estimate_pose, object_points};
@@ -23,14 +26,7 @@ struct World {
 impl World {
     fn new() -> World {
         let cam = CameraModel::pinhole(560.0, 560.0, 319.5, 239.5);
-        let a = 25f64.to_radians();
-        let r = [
-            [1.0, 0.0, 0.0],
-            [0.0, a.cos(), -a.sin()],
-            [0.0, a.sin(), a.cos()],
-        ];
-        let c = [200.0, 140.0 * a.cos(), 140.0 * a.sin()];
-        let t = [-c[0], -c[1], 620.0 - c[2]];
+        let (r, t) = board_camera(25.0);
         let mut w = World {
             cam,
             r,
@@ -503,10 +499,8 @@ fn capacity_is_fixed_and_overflow_is_counted() {
 mod covered {
     use trax_sim::render::{FrameTruth, Renderer};
     use trax_sim::scene::{Hand, Scenario, Scene, Surface, TagPlacement, BOARD_AREA_MM};
-    use trax_tracker::params::{Limits, Params};
     use trax_tracker::pipeline::{Pipeline, TagReport};
-    use trax_tracker::table::Roles;
-    use trax_tracker::track::{TrackParams, TrackState};
+    use trax_tracker::track::TrackState;
     use trax_tracker::view::GrayView;
 
     /// Noise variants rendered per static scene.
@@ -536,17 +530,7 @@ mod covered {
             let size = scene.tags[0].size_mm as f32;
             Rig {
                 renderer: Renderer::new(W, H).expect("renderer"),
-                pipeline: Pipeline::boxed(&trax_tracker::PipelineConfig {
-                    width: W,
-                    height: H,
-                    params: Params::default(),
-                    limits: Limits::default(),
-                    camera: cam,
-                    tag_mm: size,
-                    roles: Roles::default(),
-                    track: TrackParams::default(),
-                })
-                .expect("tracker storage"),
+                pipeline: super::common::setup::pipeline(W, H, cam, size),
                 scene,
                 renders: Vec::new(),
                 truth: FrameTruth::default(),
@@ -610,11 +594,7 @@ mod covered {
 
         /// Image centre of scene tag `i` (from the last render's truth).
         pub fn centre_px(&self, i: usize) -> [f64; 2] {
-            let c = &self.truth.tags[i].corners;
-            [
-                c.iter().map(|p| p[0]).sum::<f64>() / 4.0,
-                c.iter().map(|p| p[1]).sum::<f64>() / 4.0,
-            ]
+            trax_testkit::num::quad_centre(&self.truth.tags[i].corners)
         }
 
         /// Track number of scene tag `i`, which must be reported Seen with a planar pose
@@ -1270,7 +1250,7 @@ fn each_limit_hit_is_named_in_the_frame_report() {
 #[test]
 fn far_small_resting_tags_are_rarely_reported_lifted() {
     use trax_sim::{CameraPlacement, Domain, Renderer, Scenario, Scene};
-    use trax_tracker::{GrayView, Limits, Params, Pipeline, Roles};
+    use trax_tracker::GrayView;
     let domain = Domain::default();
     let (mut lifted, mut seen) = (0, 0);
     for k in 0..4u64 {
@@ -1286,17 +1266,7 @@ fn far_small_resting_tags_are_rarely_reported_lifted() {
         domain.light_scene(40 + k, &mut scene);
         let c = scene.camera;
         let camera = c.model();
-        let mut p = Pipeline::boxed(&trax_tracker::PipelineConfig {
-            width: 640,
-            height: 480,
-            params: Params::default(),
-            limits: Limits::default(),
-            camera,
-            tag_mm: 50.0,
-            roles: Roles::default(),
-            track: TrackParams::default(),
-        })
-        .expect("tracker storage");
+        let mut p = common::setup::pipeline(640, 480, camera, 50.0);
         let mut r = Renderer::new(640, 480).unwrap();
         for f in 0..60u64 {
             r.render(&scene, 900 + 97 * k + f).unwrap();

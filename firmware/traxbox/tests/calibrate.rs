@@ -8,6 +8,7 @@ use trax_model::BoardOnTable;
 use trax_sim::calibration::{calibration_views, CalibrationSheet, CalibrationView, Paper};
 use trax_sim::scene::{Scenario, Scene, BOARD_AREA_MM};
 use trax_sim::{Camera, CameraPlacement, Renderer};
+use trax_testkit::num::median;
 use trax_tracker::camera::CameraModel;
 use trax_tracker::pipeline::measure_detections;
 use trax_tracker::table::{wrap_deg, Roles};
@@ -197,10 +198,6 @@ fn poses_through_a_calibrated_wide_angle_lens_meet_the_geometry_targets() {
             ang.push(wrap_deg((th - p.theta_deg as f64) as f32).abs() as f64);
         }
     }
-    let median = |v: &mut Vec<f64>| {
-        v.sort_by(|a, b| a.total_cmp(b));
-        v[v.len() / 2]
-    };
     let n = pos.len();
     let (mp, ma) = (median(&mut pos), median(&mut ang));
     eprintln!("k1 -0.3 lens, calibrated: {n} planar poses, median {mp:.3} mm, {ma:.3} deg");

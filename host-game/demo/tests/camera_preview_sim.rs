@@ -11,6 +11,7 @@ use host_game::session::Session;
 use trax_demo::vbox::hello_for;
 use trax_model::board::{camera_to_board, planar_from_camera};
 use trax_sim::{FrameTruth, Scenario, Scene as SimScene};
+use trax_testkit::num::worst_nearest;
 use trax_wire::heapless;
 use trax_wire::{
     Board, BoardCorner, CameraPose, Frame, Msg, PlanarPose, PreviewEncoder, PreviewSize, Setup,
@@ -145,14 +146,8 @@ fn worst_error(outlines: &[host_game::render::TagOutline], truth: &FrameTruth) -
     for o in outlines {
         let t = &truth.tags[usize::from(o.track)];
         assert_eq!(t.id, o.id);
-        for c in o.frame_px {
-            let d = t
-                .corners
-                .iter()
-                .map(|q| (q[0] - f64::from(c.0)).hypot(q[1] - f64::from(c.1)))
-                .fold(f64::MAX, f64::min);
-            worst = worst.max(d);
-        }
+        let drawn = o.frame_px.map(|c| [f64::from(c.0), f64::from(c.1)]);
+        worst = worst.max(worst_nearest(drawn, &t.corners));
     }
     worst
 }

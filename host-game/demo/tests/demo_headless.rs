@@ -2,6 +2,9 @@
 //! link -> table model -> game -> renderer, with simulated time, plus the recorded stream;
 //! and the demo's command line.
 
+#[path = "../../tests/cli_common.rs"]
+mod cli_common;
+
 use std::process::Command;
 
 fn bin() -> Command {
@@ -90,19 +93,7 @@ fn old_demo_flag_is_accepted_and_the_same_seed_plays_the_same_games() {
 #[test]
 fn command_line_errors_are_clear() {
     // A window without a display says how to run headless.
-    let out = bin()
-        .args(["--seconds", "1"])
-        .env_remove("DISPLAY")
-        .env_remove("WAYLAND_DISPLAY")
-        .output()
-        .unwrap();
-    assert_eq!(out.status.code(), Some(1));
-    let err = String::from_utf8_lossy(&out.stderr);
-    assert!(
-        err.contains("no display found") && err.contains("--headless --record DIR"),
-        "{err}"
-    );
-    assert!(!err.contains("panicked"), "{err}");
+    cli_common::window_without_a_display_says_how_to_run_headless(bin().args(["--seconds", "1"]));
     let out = bin()
         .args(["--headless", "--seconds", "NaN"])
         .output()

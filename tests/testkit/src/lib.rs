@@ -1,5 +1,5 @@
-//! Test support shared by the workspace's tests: seeded generators and a counting
-//! global allocator.
+//! Test support shared by the workspace's tests: seeded generators, a counting global
+//! allocator and small numeric helpers.
 //!
 //! Dev-only and dependency-free, so that any crate can dev-depend on it without a cycle:
 //! helpers that need a workspace type (a simulator scene, a tracker detection) live in that
@@ -8,10 +8,12 @@
 //! - [`rng`]: the generators the tests draw their seeded data from, each under its
 //!   algorithm's name, because a test's figures depend on the exact sequence;
 //! - [`alloc`]: [`CountingAlloc`], a global allocator that counts allocations, per thread
-//!   and in a switched region across threads.
+//!   and in a switched region across threads;
+//! - [`num`]: medians, angle differences, 3 x 3 products, quad centres, point distances.
 #![deny(unsafe_code)]
 
 pub mod alloc;
+pub mod num;
 pub mod rng;
 
 pub use alloc::CountingAlloc;

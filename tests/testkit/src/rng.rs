@@ -35,9 +35,7 @@ impl XorShift64Star {
 
     /// Standard normal (Box-Muller, cosine branch), from two draws.
     pub fn gauss(&mut self) -> f64 {
-        let u1 = self.uniform().max(1e-300);
-        let u2 = self.uniform();
-        box_muller(u1, u2)
+        gauss(|| self.next_u64())
     }
 
     /// In 0..n (`n` > 0; the remainder of one draw, so very slightly biased for large `n`).
@@ -70,16 +68,9 @@ impl XorShift64 {
         self.0
     }
 
-    /// Uniform in [0, 1), from the top 53 bits of one draw.
-    pub fn uniform(&mut self) -> f64 {
-        unit(self.next_u64())
-    }
-
     /// Standard normal (Box-Muller, cosine branch), from two draws.
     pub fn gauss(&mut self) -> f64 {
-        let u1 = self.uniform().max(1e-300);
-        let u2 = self.uniform();
-        box_muller(u1, u2)
+        gauss(|| self.next_u64())
     }
 
     /// In 0..n (`n` > 0; the remainder of one draw).
@@ -107,11 +98,15 @@ impl XorShift32 {
     }
 }
 
+/// Uniform in [0, 1) from the top 53 of 64 random bits.
 fn unit(bits: u64) -> f64 {
     (bits >> 11) as f64 / (1u64 << 53) as f64
 }
 
-fn box_muller(u1: f64, u2: f64) -> f64 {
+/// Box-Muller's cosine branch on two uniforms from `next` (the first kept off zero).
+fn gauss(mut next: impl FnMut() -> u64) -> f64 {
+    let u1 = unit(next()).max(1e-300);
+    let u2 = unit(next());
     (-2.0 * u1.ln()).sqrt() * (std::f64::consts::TAU * u2).cos()
 }
 

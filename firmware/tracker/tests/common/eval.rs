@@ -9,6 +9,7 @@
 #![allow(dead_code)]
 
 use trax_sim::{Domain, Renderer, Scenario, Scene};
+use trax_testkit::num::{dist, quad_centre};
 use trax_tracker::{CameraModel, Detector, GrayView, Limits, Params};
 
 /// Which seeds a run draws its scenes from.
@@ -215,13 +216,13 @@ pub fn evaluate(
         let mut matched = vec![false; truth.tags.len()];
         for d in found {
             // The true tag whose centre is nearest the detection's centre.
-            let dc = centre(&d.corners.map(|c| [c[0] as f64, c[1] as f64]));
+            let dc = quad_centre(&d.corners.map(|c| [c[0] as f64, c[1] as f64]));
             let best = truth
                 .tags
                 .iter()
                 .enumerate()
                 .filter(|(_, t)| t.corners.iter().all(|c| c[0].is_finite()))
-                .map(|(i, t)| (i, dist(centre(&t.corners), dc)))
+                .map(|(i, t)| (i, dist(quad_centre(&t.corners), dc)))
                 .min_by(|a, b| a.1.total_cmp(&b.1));
             let Some((i, dcen)) = best else {
                 score.false_pos += 1;
@@ -264,7 +265,7 @@ pub fn evaluate(
                 continue;
             }
             if eligible && !matched[i] {
-                let tc = centre(&t.corners);
+                let tc = quad_centre(&t.corners);
                 let mut out = 0.0;
                 for c in 0..4 {
                     let (ox, oy) = (t.corners[c][0] - tc[0], t.corners[c][1] - tc[1]);
@@ -309,17 +310,4 @@ pub fn evaluate(
         }
     }
     score
-}
-
-/// Mean of the four corners `c`.
-pub fn centre(c: &[[f64; 2]; 4]) -> [f64; 2] {
-    [
-        (c[0][0] + c[1][0] + c[2][0] + c[3][0]) / 4.0,
-        (c[0][1] + c[1][1] + c[2][1] + c[3][1]) / 4.0,
-    ]
-}
-
-/// Distance between `a` and `b`.
-pub fn dist(a: [f64; 2], b: [f64; 2]) -> f64 {
-    ((a[0] - b[0]).powi(2) + (a[1] - b[1]).powi(2)).sqrt()
 }
