@@ -1,15 +1,41 @@
-//! Opens a real V4L2 camera when the machine has one (`camera` feature); skipped otherwise.
+//! A real V4L2 camera (`camera` feature): the first capture device streams 640 x 480 GREY
+//! or YUYV frames of the granted size with increasing timestamps.
+//!
+//! Without a usable camera the test prints `camera: SKIP: <reason>` and passes, so that a
+//! machine without one can run the suite. `TRAXBOX_CAMERA_TEST=require` makes a missing or
+//! unusable camera a failure that names what is missing: set it where a camera must be
+//! present (a board, or a VM with vivid loaded), so that a broken capture path cannot pass
+//! as a skip.
 #![cfg(feature = "camera")]
 
 use trax_tracker::source::FrameSource;
 use traxbox::source::v4l::{list_cameras, CameraRequest, V4lSource};
 
+/// Passes with a printed reason, or fails when `TRAXBOX_CAMERA_TEST=require`.
+fn skip(reason: &str) {
+    if std::env::var("TRAXBOX_CAMERA_TEST").as_deref() == Ok("require") {
+        panic!("camera: {reason}, and TRAXBOX_CAMERA_TEST=require");
+    }
+    println!("camera: SKIP: {reason} (set TRAXBOX_CAMERA_TEST=require to make this a failure)");
+}
+
 #[test]
 fn first_capture_device_delivers_frames_of_the_granted_size() {
-    let Some(cam) = list_cameras().into_iter().flatten().find(|c| c.capture) else {
-        eprintln!(
-            "SKIPPED: no V4L2 capture device in /dev/video* (see shared/V4L2-VM.md for vivid)"
-        );
+    let devices = list_cameras();
+    let unreadable: Vec<String> = devices
+        .iter()
+        .filter_map(|d| d.as_ref().err().map(|e| e.to_string()))
+        .collect();
+    let Some(cam) = devices.into_iter().flatten().find(|c| c.capture) else {
+        let queried = if unreadable.is_empty() {
+            String::new()
+        } else {
+            format!("; could not query {}", unreadable.join("; "))
+        };
+        skip(&format!(
+            "no V4L2 capture device in /dev/video*{queried} (load vivid for a virtual one: \
+             modprobe vivid, see shared/V4L2-VM.md)"
+        ));
         return;
     };
     let req = CameraRequest {
@@ -25,11 +51,10 @@ fn first_capture_device_delivers_frames_of_the_granted_size() {
     let mut src = match V4lSource::open(req) {
         Ok(s) => s,
         Err(e) => {
-            eprintln!(
-                "SKIPPED: {} cannot stream 640x480 GREY/YUYV: {}",
-                cam.path.display(),
-                e
-            );
+            skip(&format!(
+                "{} cannot stream 640x480 GREY/YUYV: {e}",
+                cam.path.display()
+            ));
             return;
         }
     };
