@@ -396,17 +396,28 @@ mod tests {
         }
     }
 
+    /// The reason matters, not only the rejection: the detector keeps a border refused as
+    /// NotStraight, NotQuad or NotConvex as a second-chance seed (a tag whose quiet zone
+    /// broke can look like that) and drops the others (see `decode::read_borders`).
     #[test]
-    fn triangle_circle_and_l_shape_are_rejected() {
+    fn triangle_circle_and_l_shape_are_rejected_for_their_shape() {
         let tri = outline(&[[10.0, 10.0], [90.0, 10.0], [50.0, 80.0]]);
-        assert!(fit(&tri, &P, &mut QuadScratch::boxed(300).unwrap()).is_err());
+        assert_eq!(
+            fit(&tri, &P, &mut QuadScratch::boxed(300).unwrap()),
+            Err(QuadReject::NotQuad),
+            "three vertices are not four"
+        );
         let circle: Vec<[f32; 2]> = (0..64)
             .map(|k| {
                 let a = k as f32 / 64.0 * core::f32::consts::TAU;
                 [100.0 + 40.0 * libm::cosf(a), 100.0 + 40.0 * libm::sinf(a)]
             })
             .collect();
-        assert!(fit(&outline(&circle), &P, &mut QuadScratch::boxed(300).unwrap()).is_err());
+        assert_eq!(
+            fit(&outline(&circle), &P, &mut QuadScratch::boxed(300).unwrap()),
+            Err(QuadReject::NotStraight),
+            "a circle bulges away from any four sides"
+        );
         let l = outline(&[
             [10.0, 10.0],
             [60.0, 10.0],
@@ -415,7 +426,24 @@ mod tests {
             [30.0, 60.0],
             [10.0, 60.0],
         ]);
-        assert!(fit(&l, &P, &mut QuadScratch::boxed(300).unwrap()).is_err());
+        assert_eq!(
+            fit(&l, &P, &mut QuadScratch::boxed(300).unwrap()),
+            Err(QuadReject::NotStraight),
+            "the L's hull has a fifth corner off the four sides"
+        );
+    }
+
+    #[test]
+    fn a_dart_is_not_convex_and_a_steep_trapezoid_is_implausible() {
+        // A dart: one corner pushed inside the others' triangle (kept as a seed).
+        let dart = [[0.0, 0.0], [20.0, 8.0], [40.0, 0.0], [20.0, 40.0]];
+        assert_eq!(check_shape(&dart), Err(QuadReject::NotConvex));
+        // Convex and clockwise, but its parallel sides differ fourfold (dropped).
+        let steep = [[15.0, 0.0], [25.0, 0.0], [40.0, 30.0], [0.0, 30.0]];
+        assert!(signed_area(&steep) > 0.0);
+        assert_eq!(check_shape(&steep), Err(QuadReject::Implausible));
+        let square = [[0.0, 0.0], [30.0, 0.0], [30.0, 30.0], [0.0, 30.0]];
+        assert_eq!(check_shape(&square), Ok(()));
     }
 
     #[test]
