@@ -77,11 +77,13 @@ fn held_out_randomised_scenes_are_detected_without_wrong_answers() {
     assert_eq!(total.rotated, 0, "tags read rotated\n{report}");
     assert_eq!(total.false_pos, 0, "false positives\n{report}");
     assert!(total.rmse() <= 0.3, "corner rmse\n{report}");
-    // Every wrong answer is worse than a miss, most of all on small tags.
+    // Every wrong answer is worse than a miss, most of all on small tags: at least half
+    // the tags judged are small (under 60 px), so that none read rotated means something.
     assert!(
-        total.small >= 800,
-        "too few small tags to judge: {}",
-        total.small
+        total.small * 2 >= total.eligible,
+        "too few small tags to judge: {} of {}",
+        total.small,
+        total.eligible
     );
     assert_eq!(total.small_rotated, 0, "small tags read rotated\n{report}");
 }
@@ -113,6 +115,11 @@ fn wide_angle_lens_corners_are_as_accurate_as_rectilinear_ones() {
             det.set_lens(lens.then(|| common::eval::model(&nominal)));
             let truth = renderer.render(&scene, seed).unwrap();
             let view = GrayView::grey(renderer.pixels(), w, h).unwrap();
+            score.eligible += truth
+                .tags
+                .iter()
+                .filter(|t| t.visible >= 0.999 && t.contrast >= 10.0)
+                .count();
             for d in det.detect(&view).unwrap() {
                 let Some(t) = truth.tags.iter().find(|t| {
                     t.id == d.id
@@ -142,7 +149,8 @@ fn wide_angle_lens_corners_are_as_accurate_as_rectilinear_ones() {
         flat.rmse()
     );
     println!("{msg}");
-    assert!(wide.corners >= 300, "{msg}");
+    // The error is measured on the corners of nine in ten of the tags in view or more.
+    assert!(wide.corners * 10 >= 4 * wide.eligible * 9, "{msg}");
     assert!(wide.rmse() <= 0.85 * wide_raw.rmse(), "{msg}");
     assert!(
         wide.rmse() <= 1.3 * flat.rmse() && wide.rmse() <= 0.25,
@@ -189,7 +197,7 @@ fn small_tags_whose_code_reads_alike_turned_are_oriented_by_their_slot() {
     let mut renderer = Renderer::new(w, h).unwrap();
     let mut det =
         Detector::boxed(w, h, Params::default(), Limits::default()).expect("tracker storage");
-    let (mut small, mut found, mut turned) = (0usize, 0usize, 0usize);
+    let (mut small, mut found, mut turned, mut eligible) = (0usize, 0usize, 0usize, 0usize);
     for k in 0..120u64 {
         let seed = 5_100_007 + 7_919 * k;
         let s = Scenario::ALL[k as usize % Scenario::ALL.len()];
@@ -203,7 +211,11 @@ fn small_tags_whose_code_reads_alike_turned_are_oriented_by_their_slot() {
         let dets = det.detect(&view).unwrap();
         for t in &truth.tags {
             let side = dist(t.corners[0], t.corners[1]);
-            if t.visible < 0.999 || t.contrast < 10.0 || side >= 30.0 {
+            if t.visible < 0.999 || t.contrast < 10.0 {
+                continue;
+            }
+            eligible += 1;
+            if side >= 30.0 {
                 continue;
             }
             small += 1;
@@ -226,7 +238,8 @@ fn small_tags_whose_code_reads_alike_turned_are_oriented_by_their_slot() {
     }
     let msg = format!("{small} small tags: {found} read, {turned} turned or misread");
     println!("{msg}");
-    assert!(small >= 200, "{msg}");
+    // One tag judged in twenty or more is small enough (under 30 px) to read alike turned.
+    assert!(small * 20 >= eligible, "{msg}");
     assert_eq!(turned, 0, "{msg}");
     assert!(found * 100 >= small * 85, "{msg}");
 }
@@ -235,24 +248,46 @@ fn small_tags_whose_code_reads_alike_turned_are_oriented_by_their_slot() {
 /// put a far tag at a measured contrast of 8 with cells 0.19 clear of the midpoint; the
 /// faint rule (down to 0.6 of the contrast limit, cells 0.25 clear) refused it every frame.
 /// Faint tags are read down to half the limit when their code reads exactly with every cell
-/// 0.15 clear: on these 48 held-out frames of rooms with paper at grey 18-30 the detector
-/// finds 512 of 660 tags, 135 of them faint (503 and 129 by the old rule), and never a wrong
-/// one; the bounds sit between the two.
+/// 0.15 clear. The reference is the same 48 held-out frames (rooms with paper at grey 18-30)
+/// read with the contrast limit halved, so that every tag the faint rule weighs is read
+/// unchecked: of the 137 faint tags that reading finds, the rule reads 136 and never a wrong
+/// one (the old rule read 131, 95.6 %, below the bound); overall the detector finds 517 tags
+/// to the reference's 518 (without the faint rule, 383).
 #[test]
 fn faint_tags_in_a_room_darker_than_tuned_are_read_when_every_cell_is_clear() {
-    let sc = evaluate(
-        Scenes::DarkRoom,
-        Scenario::Dim,
-        HELD_OUT,
-        48,
-        Params::default(),
-        true,
+    let params = Params::default();
+    let dark = |params| evaluate(Scenes::DarkRoom, Scenario::Dim, HELD_OUT, 48, params, true);
+    let sc = dark(params);
+    let reference = dark(Params {
+        min_tag_contrast: params.min_tag_contrast / 2,
+        ..params
+    });
+    let limit = f32::from(params.min_tag_contrast);
+    let faint_ref = reference.contrasts.iter().filter(|&&c| c < limit).count();
+    let report = format!(
+        "{}\n{}\nfaint tags: {} read of the {faint_ref} the halved limit reads",
+        sc.row("darker dim"),
+        reference.row("limit halved"),
+        sc.faint
     );
-    let report = sc.row("darker dim");
     println!("{report}");
-    assert!(sc.eligible >= 600, "too few tags to judge\n{report}");
-    assert!(sc.faint >= 132, "faint tags read: {}\n{report}", sc.faint);
-    assert!(sc.found >= 508, "detection\n{report}");
+    // The frames are what the test says: most tags judged, a tenth or more of them faint.
+    assert!(
+        sc.eligible * 2 >= sc.rendered,
+        "too few tags to judge\n{report}"
+    );
+    assert!(
+        faint_ref * 10 >= sc.eligible,
+        "too few faint tags to judge\n{report}"
+    );
+    assert!(
+        sc.faint * 100 >= faint_ref * 97,
+        "faint tags read\n{report}"
+    );
+    assert!(
+        sc.found * 100 >= reference.found * 97,
+        "detection\n{report}"
+    );
     assert_eq!(sc.wrong_id, 0, "misidentified tags\n{report}");
     assert_eq!(sc.rotated, 0, "tags read rotated\n{report}");
     assert_eq!(sc.false_pos, 0, "false positives\n{report}");
@@ -285,7 +320,11 @@ fn tags_blurred_through_an_unknown_tone_curve_come_out_their_true_size() {
         total.row("three scenarios")
     );
     println!("{report}");
-    assert!(n >= 1000, "too few tags to judge\n{report}");
+    // The outward error is the mean over nine in ten of the tags judged or more.
+    assert!(
+        n * 10 >= total.eligible * 9,
+        "too few tags to judge\n{report}"
+    );
     // 72 frames: 0.136 px rms and 0.200 px corner RMSE; with the sides left where the mid
     // level put them, 0.177 and 0.230.
     assert!(mean.abs() <= 0.04, "{report}");

@@ -308,7 +308,12 @@ fn single_tilted_tag_at_500mm_on_simulator_frames() {
     eprintln!(
         "sim single tag, 500 mm, tilt 10-60: {n} detected ({missed} missed), median rotation {mr:.3} deg, translation {mt:.3} mm"
     );
-    assert!(n >= 50, "only {n} of 60 tags detected");
+    // Five in six of the rendered tags or more are detected and posed.
+    assert!(
+        n * 6 >= (n + missed) * 5,
+        "only {n} of {} tags detected",
+        n + missed
+    );
     assert!(mr <= 0.3, "median rotation error {mr} deg");
     assert!(mt <= 3.0, "median translation error {mt} mm");
 }

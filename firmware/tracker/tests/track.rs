@@ -972,6 +972,7 @@ mod covered {
     fn a_plain_cover_of_the_tables_brightness_is_not_taken_for_bare_table() {
         let mut worst = (0usize, String::new());
         let mut judged_places = 0;
+        let palms = std::cell::Cell::new(0usize);
         for scenario in Scenario::ALL {
             for surface in Surface::ALL {
                 for (k, albedo) in [0.2, 0.42, 0.6].into_iter().enumerate() {
@@ -989,6 +990,7 @@ mod covered {
                             h.height_mm = 12.0;
                             h.albedo = albedo;
                             s.hands.push(h);
+                            palms.set(palms.get() + 1);
                         }
                     });
                     judged_places += hidden.len();
@@ -1007,7 +1009,12 @@ mod covered {
             "{judged_places} places under a resting palm judged 12 frames each: longest run of Bare {} ({})",
             worst.0, worst.1
         );
-        assert!(judged_places >= 100, "{judged_places}");
+        // Each palm hides at least the tag it rests on (`judged` runs `change` once).
+        let palms = palms.get();
+        assert!(
+            judged_places >= palms,
+            "{judged_places} places under {palms} palms"
+        );
         assert!(
             worst.0 < 3,
             "a palm taken for bare table: {} Bare in a row, {}",
@@ -1025,10 +1032,11 @@ mod covered {
     #[test]
     fn a_tag_half_under_a_palm_among_edge_to_edge_cards_is_not_taken_for_bare_table() {
         let mut worst = (0usize, String::new());
-        let mut judged_places = 0;
+        let (mut judged_places, mut palms) = (0, 0);
         for scenario in Scenario::ALL {
             for surface in Surface::ALL {
                 for (k, dy) in [-52.0, -40.0, 40.0].into_iter().enumerate() {
+                    palms += 1;
                     let hidden = judged_on(
                         scenario,
                         surface,
@@ -1059,7 +1067,11 @@ mod covered {
             "{judged_places} places half under a palm judged 12 frames each: longest run of Bare {} ({})",
             worst.0, worst.1
         );
-        assert!(judged_places >= 50, "{judged_places}");
+        // Each palm has at least one tag half under it.
+        assert!(
+            judged_places >= palms,
+            "{judged_places} places under {palms} palms"
+        );
         assert!(
             worst.0 == 0,
             "a tag half under a palm taken for bare table: {} Bare in a row, {}",

@@ -47,6 +47,8 @@ pub fn seed(set: SeedSet, scenario: Scenario, k: u64) -> u64 {
 /// Results of one evaluation run.
 #[derive(Debug, Default, Clone)]
 pub struct Score {
+    /// Tags in the scenes, in view or not.
+    pub rendered: usize,
     /// Tags fully visible and not washed out (paper and ink at least 10 levels apart).
     pub eligible: usize,
     /// Eligible tags found with the right ID.
@@ -73,6 +75,8 @@ pub struct Score {
     pub errors: Vec<(f64, f64)>,
     /// Mean outward corner error (px, along the centre-to-corner direction) of every found tag.
     pub outward: Vec<f64>,
+    /// The contrast the detector measured on every found tag (grey levels).
+    pub contrasts: Vec<f32>,
 }
 
 impl Score {
@@ -86,6 +90,7 @@ impl Score {
     }
     /// Adds another run's counts.
     pub fn add(&mut self, o: &Score) {
+        self.rendered += o.rendered;
         self.eligible += o.eligible;
         self.found += o.found;
         self.wrong_id += o.wrong_id;
@@ -99,6 +104,7 @@ impl Score {
         self.misses.extend_from_slice(&o.misses);
         self.errors.extend_from_slice(&o.errors);
         self.outward.extend_from_slice(&o.outward);
+        self.contrasts.extend_from_slice(&o.contrasts);
     }
     /// One table row.
     pub fn row(&self, name: &str) -> String {
@@ -281,6 +287,7 @@ pub fn evaluate(
                 score.sq_err += e2;
                 score.corners += 4;
                 score.found += 1;
+                score.contrasts.push(d.contrast);
                 if d.contrast < f32::from(params.min_tag_contrast) {
                     score.faint += 1;
                 }
@@ -296,6 +303,7 @@ pub fn evaluate(
                 .count();
             eprintln!("frame {seed} matched {n}");
         }
+        score.rendered += truth.tags.len();
         for (i, t) in truth.tags.iter().enumerate() {
             if t.visible >= 0.999 && t.contrast >= 10.0 {
                 score.eligible += 1;
