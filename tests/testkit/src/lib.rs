@@ -11,6 +11,7 @@
 //!   and in a switched region across threads;
 //! - [`num`]: medians, angle differences, 3 x 3 products, quad centres, point distances.
 #![deny(unsafe_code)]
+#![deny(missing_docs)]
 
 pub mod alloc;
 pub mod num;
