@@ -6,14 +6,18 @@
 //! y toward the lower side and z into the table, so y and angles change sign.
 //! Figures are printed with `--nocapture`.
 
+mod common;
+
+use common::setup::pipeline;
 use trax_model::BoardOnTable;
 use trax_sim::render::Renderer;
 use trax_sim::scene::{Scenario, Scene, BOARD_AREA_MM};
+use trax_testkit::num::median;
+use trax_testkit::XorShift64;
 use trax_tracker::camera::CameraModel;
 use trax_tracker::params::{Limits, Params};
-use trax_tracker::pipeline::Pipeline;
 use trax_tracker::table::{wrap_deg, Roles};
-use trax_tracker::track::{TrackParams, TrackState};
+use trax_tracker::track::TrackState;
 use trax_tracker::view::GrayView;
 
 fn camera_model(scene: &Scene) -> CameraModel {
@@ -27,28 +31,13 @@ fn to_board(x: f64, y: f64, theta: f64) -> (f64, f64, f64) {
     (bx, by, bt)
 }
 
-fn median(v: &mut [f64]) -> f64 {
-    v.sort_by(|a, b| a.total_cmp(b));
-    v[v.len() / 2]
-}
-
 #[test]
 fn default_board_planar_poses_match_the_simulator_truth() {
     let scene = Scene::board_default(Scenario::Indirect);
     let mut renderer = Renderer::new(640, 480).expect("renderer");
     let cam = camera_model(&scene);
     let size = scene.tags[0].size_mm as f32;
-    let mut p = Pipeline::boxed(&trax_tracker::PipelineConfig {
-        width: 640,
-        height: 480,
-        params: Params::default(),
-        limits: Limits::default(),
-        camera: cam,
-        tag_mm: size,
-        roles: Roles::default(),
-        track: TrackParams::default(),
-    })
-    .expect("tracker storage");
+    let mut p = pipeline(640, 480, cam, size);
     let mut truth = None;
     for k in 0..10u64 {
         let t = renderer.render(&scene, k + 1).expect("frame");
@@ -158,17 +147,8 @@ fn truth_corners_give_the_simulator_planar_truth() {
     let scene = Scene::board_default(Scenario::Indirect);
     let cam = camera_model(&scene);
     let truth = trax_sim::render::truth(&scene);
-    let mut seed = 0x9E37_79B9_7F4A_7C15u64;
-    let mut gauss = move || {
-        let mut u = || {
-            seed ^= seed << 13;
-            seed ^= seed >> 7;
-            seed ^= seed << 17;
-            (seed >> 11) as f64 / (1u64 << 53) as f64
-        };
-        let (u1, u2) = (u().max(1e-300), u());
-        (-2.0 * u1.ln()).sqrt() * (std::f64::consts::TAU * u2).cos()
-    };
+    let mut rng = XorShift64::new(0x9E37_79B9_7F4A_7C15);
+    let mut gauss = move || rng.gauss();
     let dets: Vec<Detection> = truth
         .tags
         .iter()
@@ -228,17 +208,7 @@ fn resting_tags_on_simulator_frames_are_steady_over_100_frames() {
     let scene = Scene::board_default(Scenario::Indirect);
     let mut renderer = Renderer::new(640, 480).expect("renderer");
     let size = scene.tags[0].size_mm as f32;
-    let mut p = Pipeline::boxed(&trax_tracker::PipelineConfig {
-        width: 640,
-        height: 480,
-        params: Params::default(),
-        limits: Limits::default(),
-        camera: camera_model(&scene),
-        tag_mm: size,
-        roles: Roles::default(),
-        track: TrackParams::default(),
-    })
-    .expect("tracker storage");
+    let mut p = pipeline(640, 480, camera_model(&scene), size);
     // Per track: planar poses over the 100 frames after the first 5.
     let mut series: Vec<(u16, Vec<[f64; 3]>)> = Vec::new();
     for k in 0..105u64 {
@@ -338,7 +308,12 @@ fn single_tilted_tag_at_500mm_on_simulator_frames() {
     eprintln!(
         "sim single tag, 500 mm, tilt 10-60: {n} detected ({missed} missed), median rotation {mr:.3} deg, translation {mt:.3} mm"
     );
-    assert!(n >= 50, "only {n} of 60 tags detected");
+    // Five in six of the rendered tags or more are detected and posed.
+    assert!(
+        n * 6 >= (n + missed) * 5,
+        "only {n} of {} tags detected",
+        n + missed
+    );
     assert!(mr <= 0.3, "median rotation error {mr} deg");
     assert!(mt <= 3.0, "median translation error {mt} mm");
 }

@@ -3,46 +3,17 @@
 //!
 //! Figures are printed with `--nocapture`.
 
+mod common;
+
+use common::setup::axis_angle;
+use trax_testkit::num::{mat3_mul, median, Mat3};
+use trax_testkit::XorShift64Star;
 use trax_tracker::camera::CameraModel;
 use trax_tracker::pose::{estimate_pose, object_points};
 use trax_tracker::table::{wrap_deg, Roles, TableError, TableFrame, TableParams, TagGeometry};
 
-struct Rng(u64);
-
-impl Rng {
-    fn next_u64(&mut self) -> u64 {
-        self.0 ^= self.0 >> 12;
-        self.0 ^= self.0 << 25;
-        self.0 ^= self.0 >> 27;
-        self.0.wrapping_mul(0x2545_F491_4F6C_DD1D)
-    }
-    fn uniform(&mut self) -> f64 {
-        (self.next_u64() >> 11) as f64 / (1u64 << 53) as f64
-    }
-    fn range(&mut self, a: f64, b: f64) -> f64 {
-        a + (b - a) * self.uniform()
-    }
-    fn gauss(&mut self) -> f64 {
-        let u1 = self.uniform().max(1e-300);
-        let u2 = self.uniform();
-        (-2.0 * u1.ln()).sqrt() * (2.0 * std::f64::consts::PI * u2).cos()
-    }
-}
-
-type M3 = [[f64; 3]; 3];
-
-fn mul(a: &M3, b: &M3) -> M3 {
-    core::array::from_fn(|i| core::array::from_fn(|j| (0..3).map(|k| a[i][k] * b[k][j]).sum()))
-}
-
-fn mv(a: &M3, v: [f64; 3]) -> [f64; 3] {
+fn mv(a: &Mat3, v: [f64; 3]) -> [f64; 3] {
     core::array::from_fn(|i| a[i][0] * v[0] + a[i][1] * v[1] + a[i][2] * v[2])
-}
-
-/// Rotation by `angle` radians about `axis` (any length): the model's Rodrigues in f64.
-fn axis_angle(axis: [f64; 3], angle: f64) -> M3 {
-    let n = (axis[0] * axis[0] + axis[1] * axis[1] + axis[2] * axis[2]).sqrt();
-    trax_model::rotation::matrix_from_rotvec(axis.map(|a| a / n * angle))
 }
 
 const TAG_MM: f64 = 50.0;
@@ -51,7 +22,7 @@ const H: f64 = 280.0;
 
 /// A camera looking at the board centre from `dist` mm, tilted by `tilt_deg` about the
 /// board x axis: (board -> camera rotation, board origin in the camera).
-fn camera_pose(tilt_deg: f64, dist: f64) -> (M3, [f64; 3]) {
+fn camera_pose(tilt_deg: f64, dist: f64) -> (Mat3, [f64; 3]) {
     let r = axis_angle([1.0, 0.0, 0.0], tilt_deg.to_radians());
     let c = mv(&r, [W / 2.0, H / 2.0, 0.0]);
     (r, [-c[0], -c[1], dist - c[2]])
@@ -70,17 +41,17 @@ struct TruthTag {
 /// Noisy pixel corners of a truth tag, or None when a corner leaves the frame.
 fn corners(
     cam: &CameraModel,
-    rcb: &M3,
+    rcb: &Mat3,
     tcb: [f64; 3],
     tag: &TruthTag,
-    rng: &mut Rng,
+    rng: &mut XorShift64Star,
     sigma: f64,
 ) -> Option<[[f32; 2]; 4]> {
     let (s, c) = tag.theta.to_radians().sin_cos();
     // Tag axes on the board: x = (c, s, 0), y = (s, -c, 0), z = (0, 0, -1); then a tilt
     // about the tag's x axis for lifted, tilted tags.
-    let rtb: M3 = [[c, s, 0.0], [s, -c, 0.0], [0.0, 0.0, -1.0]];
-    let rtb = mul(&rtb, &axis_angle([1.0, 0.0, 0.0], tag.tilt.to_radians()));
+    let rtb: Mat3 = [[c, s, 0.0], [s, -c, 0.0], [0.0, 0.0, -1.0]];
+    let rtb = mat3_mul(&rtb, &axis_angle([1.0, 0.0, 0.0], tag.tilt.to_radians()));
     let mut out = [[0.0f32; 2]; 4];
     for (i, o) in object_points(TAG_MM as f32).iter().enumerate() {
         let pb = mv(&rtb, o.map(|v| v as f64));
@@ -99,7 +70,7 @@ fn corners(
     Some(out)
 }
 
-fn scene(rng: &mut Rng, extra: usize) -> Vec<TruthTag> {
+fn scene(rng: &mut XorShift64Star, extra: usize) -> Vec<TruthTag> {
     let mut tags = vec![
         TruthTag {
             id: 0,
@@ -154,11 +125,6 @@ fn geometry(cam: &CameraModel, px: &[[f32; 2]; 4], id: u16) -> Option<TagGeometr
     })
 }
 
-fn median(v: &mut [f64]) -> f64 {
-    v.sort_by(|a, b| a.total_cmp(b));
-    v[v.len() / 2]
-}
-
 fn cameras() -> [(&'static str, CameraModel); 2] {
     let pin = CameraModel::pinhole(560.0, 560.0, 319.5, 239.5);
     [
@@ -181,7 +147,7 @@ fn planar_errors(
     scenes: usize,
     seed: u64,
 ) -> (f64, f64, f64, usize) {
-    let mut rng = Rng(seed);
+    let mut rng = XorShift64Star::new(seed);
     let (rcb, tcb) = camera_pose(cam_tilt, 620.0);
     let (mut pos, mut ang, mut false_lift) = (Vec::new(), Vec::new(), 0);
     let params = TableParams::default();
@@ -232,7 +198,7 @@ fn planar_pose_within_1mm_and_0_3deg_including_frontal_tags() {
 #[test]
 fn board_frame_matches_the_truth() {
     let (_, cam) = cameras()[1];
-    let mut rng = Rng(5);
+    let mut rng = XorShift64Star::new(5);
     let (rcb, tcb) = camera_pose(20.0, 620.0);
     let truth = scene(&mut rng, 6);
     let geo: Vec<_> = truth
@@ -273,7 +239,7 @@ fn board_frame_matches_the_truth() {
 #[test]
 fn a_lifted_tag_neither_tilts_the_plane_nor_passes_as_flat() {
     let (_, cam) = cameras()[0];
-    let mut rng = Rng(9);
+    let mut rng = XorShift64Star::new(9);
     let (rcb, tcb) = camera_pose(25.0, 620.0);
     let mut truth = scene(&mut rng, 6);
     truth[5].lift = 60.0;
@@ -317,7 +283,7 @@ fn a_lifted_tag_neither_tilts_the_plane_nor_passes_as_flat() {
 #[test]
 fn missing_duplicate_and_mirrored_board_tags_are_errors() {
     let (_, cam) = cameras()[0];
-    let mut rng = Rng(2);
+    let mut rng = XorShift64Star::new(2);
     let (rcb, tcb) = camera_pose(10.0, 620.0);
     let truth = scene(&mut rng, 4);
     let geo: Vec<_> = truth
@@ -367,7 +333,7 @@ fn missing_duplicate_and_mirrored_board_tags_are_errors() {
 #[test]
 fn a_board_tag_picked_up_counts_as_missing() {
     let (_, cam) = cameras()[0];
-    let mut rng = Rng(12);
+    let mut rng = XorShift64Star::new(12);
     let (rcb, tcb) = camera_pose(20.0, 620.0);
     let mut truth = scene(&mut rng, 6);
     truth[1].lift = 40.0;
@@ -390,7 +356,7 @@ fn a_board_tag_picked_up_counts_as_missing() {
 #[test]
 fn a_far_board_tag_whose_depth_is_off_by_its_uncertainty_still_makes_the_board() {
     let (_, cam) = cameras()[0];
-    let mut rng = Rng(31);
+    let mut rng = XorShift64Star::new(31);
     let (rcb, tcb) = camera_pose(20.0, 950.0);
     let truth = scene(&mut rng, 8);
     let mut geo: Vec<TagGeometry> = truth

@@ -2,31 +2,16 @@
 //! moves and recovery from gross errors, on planar poses computed by the real geometry from
 //! projected corners with Gaussian noise. Figures are printed with `--nocapture`.
 
+mod common;
+
+use common::setup::board_camera;
+use trax_testkit::XorShift64Star;
 use trax_tracker::camera::CameraModel;
 use trax_tracker::pose::{estimate_pose, object_points};
 use trax_tracker::table::{wrap_deg, Roles, TableFrame, TableParams, TagGeometry};
 use trax_tracker::track::{
     Observation, TrackParams, TrackState, Tracker, HANDLED_FRAMES, SETTLE_FRAMES,
 };
-
-struct Rng(u64);
-
-impl Rng {
-    fn next_u64(&mut self) -> u64 {
-        self.0 ^= self.0 >> 12;
-        self.0 ^= self.0 << 25;
-        self.0 ^= self.0 >> 27;
-        self.0.wrapping_mul(0x2545_F491_4F6C_DD1D)
-    }
-    fn uniform(&mut self) -> f64 {
-        (self.next_u64() >> 11) as f64 / (1u64 << 53) as f64
-    }
-    fn gauss(&mut self) -> f64 {
-        let u1 = self.uniform().max(1e-300);
-        let u2 = self.uniform();
-        (-2.0 * u1.ln()).sqrt() * (2.0 * std::f64::consts::PI * u2).cos()
-    }
-}
 
 const TAG_MM: f32 = 50.0;
 
@@ -41,14 +26,7 @@ struct World {
 impl World {
     fn new() -> World {
         let cam = CameraModel::pinhole(560.0, 560.0, 319.5, 239.5);
-        let a = 25f64.to_radians();
-        let r = [
-            [1.0, 0.0, 0.0],
-            [0.0, a.cos(), -a.sin()],
-            [0.0, a.sin(), a.cos()],
-        ];
-        let c = [200.0, 140.0 * a.cos(), 140.0 * a.sin()];
-        let t = [-c[0], -c[1], 620.0 - c[2]];
+        let (r, t) = board_camera(25.0);
         let mut w = World {
             cam,
             r,
@@ -61,7 +39,7 @@ impl World {
                 plane_rms_mm: 0.0,
             },
         };
-        let mut rng = Rng(1);
+        let mut rng = XorShift64Star::new(1);
         let board: Vec<TagGeometry> = [
             (0u16, 0.0, 0.0),
             (1, 400.0, 0.0),
@@ -86,7 +64,14 @@ impl World {
     }
 
     /// Pixel corners of a flat tag at board (x, y, theta), with noise `sigma` px.
-    fn corners(&self, x: f64, y: f64, theta: f64, rng: &mut Rng, sigma: f64) -> [[f32; 2]; 4] {
+    fn corners(
+        &self,
+        x: f64,
+        y: f64,
+        theta: f64,
+        rng: &mut XorShift64Star,
+        sigma: f64,
+    ) -> [[f32; 2]; 4] {
         let (s, c) = theta.to_radians().sin_cos();
         object_points(TAG_MM).map(|o| {
             let (ox, oy) = (o[0] as f64, o[1] as f64);
@@ -121,7 +106,7 @@ fn std_dev(v: &[f64]) -> f64 {
 #[test]
 fn new_tags_are_confirmed_after_two_consistent_frames() {
     let w = World::new();
-    let mut rng = Rng(2);
+    let mut rng = XorShift64Star::new(2);
     let mut tr = Tracker::boxed(TrackParams::default(), 32).expect("tracker storage");
     let a = w.observe(4, w.corners(100.0, 100.0, 0.0, &mut rng, 0.1));
     assert!(tr.update(&[a]).is_empty(), "reported after one frame");
@@ -146,7 +131,7 @@ fn new_tags_are_confirmed_after_two_consistent_frames() {
 #[test]
 fn vanished_tag_is_occluded_with_its_last_pose_then_dropped() {
     let w = World::new();
-    let mut rng = Rng(3);
+    let mut rng = XorShift64Star::new(3);
     let params = TrackParams {
         occluded_frames: 5,
         ..TrackParams::default()
@@ -197,9 +182,9 @@ fn frames_held_after(tr: &mut Tracker, number: u16) -> usize {
 #[test]
 fn a_tag_held_up_and_taken_away_goes_within_a_second_even_if_its_last_frames_read_flat() {
     let w = World::new();
-    let mut rng = Rng(21);
+    let mut rng = XorShift64Star::new(21);
     let params = TrackParams::default();
-    let at = |lifted: bool, rng: &mut Rng| Observation {
+    let at = |lifted: bool, rng: &mut XorShift64Star| Observation {
         lifted,
         ..w.observe(3, w.corners(120.0, 90.0, 8.0, rng, 0.1))
     };
@@ -255,7 +240,7 @@ fn a_tag_held_up_and_taken_away_goes_within_a_second_even_if_its_last_frames_rea
 #[test]
 fn a_tag_resting_where_an_occluded_one_lay_replaces_it_and_one_slid_across_does_not() {
     let w = World::new();
-    let mut rng = Rng(8);
+    let mut rng = XorShift64Star::new(8);
     let mut tr = Tracker::boxed(TrackParams::default(), 32).expect("tracker storage");
     for _ in 0..10 {
         tr.update(&[w.observe(7, w.corners(200.0, 150.0, 30.0, &mut rng, 0.1))]);
@@ -311,7 +296,7 @@ fn shifted(mut obs: Observation, dx: f32) -> Observation {
 #[test]
 fn one_id_at_two_places_gives_two_tracks_and_duplicates_do_not() {
     let w = World::new();
-    let mut rng = Rng(4);
+    let mut rng = XorShift64Star::new(4);
     let mut tr = Tracker::boxed(TrackParams::default(), 32).expect("tracker storage");
     for k in 0..6 {
         let dx = k as f64 * 3.0;
@@ -367,7 +352,7 @@ fn two_tags_of_one_id_laid_edge_to_edge_far_from_the_camera_are_two_tracks() {
 fn resting_tag_jitter_is_below_a_tenth_of_a_mm_and_005_deg() {
     let w = World::new();
     for sigma in [0.1, 0.2] {
-        let mut rng = Rng(5);
+        let mut rng = XorShift64Star::new(5);
         let mut tr = Tracker::boxed(TrackParams::default(), 32).expect("tracker storage");
         let (mut raw, mut out) = (Vec::new(), Vec::new());
         for _ in 0..101 {
@@ -408,7 +393,7 @@ fn resting_tag_jitter_is_below_a_tenth_of_a_mm_and_005_deg() {
 #[test]
 fn moving_tag_is_followed_at_once() {
     let w = World::new();
-    let mut rng = Rng(6);
+    let mut rng = XorShift64Star::new(6);
     let mut tr = Tracker::boxed(TrackParams::default(), 32).expect("tracker storage");
     for _ in 0..20 {
         tr.update(&[w.observe(3, w.corners(100.0, 100.0, 0.0, &mut rng, 0.15))]);
@@ -437,7 +422,7 @@ fn moving_tag_is_followed_at_once() {
 /// Frames until the output is back within `tol` mm of the truth after one bad frame.
 fn recovery(bad: impl Fn(&mut [[f32; 2]; 4]), first: bool) -> usize {
     let w = World::new();
-    let mut rng = Rng(7);
+    let mut rng = XorShift64Star::new(7);
     let mut tr = Tracker::boxed(TrackParams::default(), 32).expect("tracker storage");
     let start = if first { 0 } else { 30 };
     let mut since_bad = None;
@@ -481,7 +466,7 @@ fn one_grossly_wrong_frame_is_gone_within_three_frames() {
 #[test]
 fn capacity_is_fixed_and_overflow_is_counted() {
     let w = World::new();
-    let mut rng = Rng(8);
+    let mut rng = XorShift64Star::new(8);
     let params = TrackParams {
         max_tracks: 3,
         ..TrackParams::default()
@@ -514,10 +499,8 @@ fn capacity_is_fixed_and_overflow_is_counted() {
 mod covered {
     use trax_sim::render::{FrameTruth, Renderer};
     use trax_sim::scene::{Hand, Scenario, Scene, Surface, TagPlacement, BOARD_AREA_MM};
-    use trax_tracker::params::{Limits, Params};
     use trax_tracker::pipeline::{Pipeline, TagReport};
-    use trax_tracker::table::Roles;
-    use trax_tracker::track::{TrackParams, TrackState};
+    use trax_tracker::track::TrackState;
     use trax_tracker::view::GrayView;
 
     /// Noise variants rendered per static scene.
@@ -547,17 +530,7 @@ mod covered {
             let size = scene.tags[0].size_mm as f32;
             Rig {
                 renderer: Renderer::new(W, H).expect("renderer"),
-                pipeline: Pipeline::boxed(&trax_tracker::PipelineConfig {
-                    width: W,
-                    height: H,
-                    params: Params::default(),
-                    limits: Limits::default(),
-                    camera: cam,
-                    tag_mm: size,
-                    roles: Roles::default(),
-                    track: TrackParams::default(),
-                })
-                .expect("tracker storage"),
+                pipeline: super::common::setup::pipeline(W, H, cam, size),
                 scene,
                 renders: Vec::new(),
                 truth: FrameTruth::default(),
@@ -621,11 +594,7 @@ mod covered {
 
         /// Image centre of scene tag `i` (from the last render's truth).
         pub fn centre_px(&self, i: usize) -> [f64; 2] {
-            let c = &self.truth.tags[i].corners;
-            [
-                c.iter().map(|p| p[0]).sum::<f64>() / 4.0,
-                c.iter().map(|p| p[1]).sum::<f64>() / 4.0,
-            ]
+            trax_testkit::num::quad_centre(&self.truth.tags[i].corners)
         }
 
         /// Track number of scene tag `i`, which must be reported Seen with a planar pose
@@ -1003,6 +972,7 @@ mod covered {
     fn a_plain_cover_of_the_tables_brightness_is_not_taken_for_bare_table() {
         let mut worst = (0usize, String::new());
         let mut judged_places = 0;
+        let palms = std::cell::Cell::new(0usize);
         for scenario in Scenario::ALL {
             for surface in Surface::ALL {
                 for (k, albedo) in [0.2, 0.42, 0.6].into_iter().enumerate() {
@@ -1020,6 +990,7 @@ mod covered {
                             h.height_mm = 12.0;
                             h.albedo = albedo;
                             s.hands.push(h);
+                            palms.set(palms.get() + 1);
                         }
                     });
                     judged_places += hidden.len();
@@ -1038,7 +1009,12 @@ mod covered {
             "{judged_places} places under a resting palm judged 12 frames each: longest run of Bare {} ({})",
             worst.0, worst.1
         );
-        assert!(judged_places >= 100, "{judged_places}");
+        // Each palm hides at least the tag it rests on (`judged` runs `change` once).
+        let palms = palms.get();
+        assert!(
+            judged_places >= palms,
+            "{judged_places} places under {palms} palms"
+        );
         assert!(
             worst.0 < 3,
             "a palm taken for bare table: {} Bare in a row, {}",
@@ -1056,10 +1032,11 @@ mod covered {
     #[test]
     fn a_tag_half_under_a_palm_among_edge_to_edge_cards_is_not_taken_for_bare_table() {
         let mut worst = (0usize, String::new());
-        let mut judged_places = 0;
+        let (mut judged_places, mut palms) = (0, 0);
         for scenario in Scenario::ALL {
             for surface in Surface::ALL {
                 for (k, dy) in [-52.0, -40.0, 40.0].into_iter().enumerate() {
+                    palms += 1;
                     let hidden = judged_on(
                         scenario,
                         surface,
@@ -1090,7 +1067,11 @@ mod covered {
             "{judged_places} places half under a palm judged 12 frames each: longest run of Bare {} ({})",
             worst.0, worst.1
         );
-        assert!(judged_places >= 50, "{judged_places}");
+        // Each palm has at least one tag half under it.
+        assert!(
+            judged_places >= palms,
+            "{judged_places} places under {palms} palms"
+        );
         assert!(
             worst.0 == 0,
             "a tag half under a palm taken for bare table: {} Bare in a row, {}",
@@ -1281,7 +1262,7 @@ fn each_limit_hit_is_named_in_the_frame_report() {
 #[test]
 fn far_small_resting_tags_are_rarely_reported_lifted() {
     use trax_sim::{CameraPlacement, Domain, Renderer, Scenario, Scene};
-    use trax_tracker::{GrayView, Limits, Params, Pipeline, Roles};
+    use trax_tracker::GrayView;
     let domain = Domain::default();
     let (mut lifted, mut seen) = (0, 0);
     for k in 0..4u64 {
@@ -1297,17 +1278,7 @@ fn far_small_resting_tags_are_rarely_reported_lifted() {
         domain.light_scene(40 + k, &mut scene);
         let c = scene.camera;
         let camera = c.model();
-        let mut p = Pipeline::boxed(&trax_tracker::PipelineConfig {
-            width: 640,
-            height: 480,
-            params: Params::default(),
-            limits: Limits::default(),
-            camera,
-            tag_mm: 50.0,
-            roles: Roles::default(),
-            track: TrackParams::default(),
-        })
-        .expect("tracker storage");
+        let mut p = common::setup::pipeline(640, 480, camera, 50.0);
         let mut r = Renderer::new(640, 480).unwrap();
         for f in 0..60u64 {
             r.render(&scene, 900 + 97 * k + f).unwrap();

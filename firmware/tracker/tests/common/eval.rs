@@ -9,6 +9,7 @@
 #![allow(dead_code)]
 
 use trax_sim::{Domain, Renderer, Scenario, Scene};
+use trax_testkit::num::{dist, quad_centre};
 use trax_tracker::{CameraModel, Detector, GrayView, Limits, Params};
 
 /// Which seeds a run draws its scenes from.
@@ -46,6 +47,8 @@ pub fn seed(set: SeedSet, scenario: Scenario, k: u64) -> u64 {
 /// Results of one evaluation run.
 #[derive(Debug, Default, Clone)]
 pub struct Score {
+    /// Tags in the scenes, in view or not.
+    pub rendered: usize,
     /// Tags fully visible and not washed out (paper and ink at least 10 levels apart).
     pub eligible: usize,
     /// Eligible tags found with the right ID.
@@ -72,6 +75,8 @@ pub struct Score {
     pub errors: Vec<(f64, f64)>,
     /// Mean outward corner error (px, along the centre-to-corner direction) of every found tag.
     pub outward: Vec<f64>,
+    /// The contrast the detector measured on every found tag (grey levels).
+    pub contrasts: Vec<f32>,
 }
 
 impl Score {
@@ -85,6 +90,7 @@ impl Score {
     }
     /// Adds another run's counts.
     pub fn add(&mut self, o: &Score) {
+        self.rendered += o.rendered;
         self.eligible += o.eligible;
         self.found += o.found;
         self.wrong_id += o.wrong_id;
@@ -98,6 +104,7 @@ impl Score {
         self.misses.extend_from_slice(&o.misses);
         self.errors.extend_from_slice(&o.errors);
         self.outward.extend_from_slice(&o.outward);
+        self.contrasts.extend_from_slice(&o.contrasts);
     }
     /// One table row.
     pub fn row(&self, name: &str) -> String {
@@ -215,13 +222,13 @@ pub fn evaluate(
         let mut matched = vec![false; truth.tags.len()];
         for d in found {
             // The true tag whose centre is nearest the detection's centre.
-            let dc = centre(&d.corners.map(|c| [c[0] as f64, c[1] as f64]));
+            let dc = quad_centre(&d.corners.map(|c| [c[0] as f64, c[1] as f64]));
             let best = truth
                 .tags
                 .iter()
                 .enumerate()
                 .filter(|(_, t)| t.corners.iter().all(|c| c[0].is_finite()))
-                .map(|(i, t)| (i, dist(centre(&t.corners), dc)))
+                .map(|(i, t)| (i, dist(quad_centre(&t.corners), dc)))
                 .min_by(|a, b| a.1.total_cmp(&b.1));
             let Some((i, dcen)) = best else {
                 score.false_pos += 1;
@@ -264,7 +271,7 @@ pub fn evaluate(
                 continue;
             }
             if eligible && !matched[i] {
-                let tc = centre(&t.corners);
+                let tc = quad_centre(&t.corners);
                 let mut out = 0.0;
                 for c in 0..4 {
                     let (ox, oy) = (t.corners[c][0] - tc[0], t.corners[c][1] - tc[1]);
@@ -280,6 +287,7 @@ pub fn evaluate(
                 score.sq_err += e2;
                 score.corners += 4;
                 score.found += 1;
+                score.contrasts.push(d.contrast);
                 if d.contrast < f32::from(params.min_tag_contrast) {
                     score.faint += 1;
                 }
@@ -295,6 +303,7 @@ pub fn evaluate(
                 .count();
             eprintln!("frame {seed} matched {n}");
         }
+        score.rendered += truth.tags.len();
         for (i, t) in truth.tags.iter().enumerate() {
             if t.visible >= 0.999 && t.contrast >= 10.0 {
                 score.eligible += 1;
@@ -309,17 +318,4 @@ pub fn evaluate(
         }
     }
     score
-}
-
-/// Mean of the four corners `c`.
-pub fn centre(c: &[[f64; 2]; 4]) -> [f64; 2] {
-    [
-        (c[0][0] + c[1][0] + c[2][0] + c[3][0]) / 4.0,
-        (c[0][1] + c[1][1] + c[2][1] + c[3][1]) / 4.0,
-    ]
-}
-
-/// Distance between `a` and `b`.
-pub fn dist(a: [f64; 2], b: [f64; 2]) -> f64 {
-    ((a[0] - b[0]).powi(2) + (a[1] - b[1]).powi(2)).sqrt()
 }

@@ -6,45 +6,21 @@
 //! planes, so the test needs nothing but the tracker (accuracy end to end is measured on
 //! the simulator's frames in `geometry_sim.rs`).
 
-use std::alloc::{GlobalAlloc, Layout, System};
-use std::cell::Cell;
+#[path = "common/setup.rs"]
+mod setup;
+
+use setup::{board_camera, pipeline};
 use trax_model::tag::Material;
+use trax_testkit::alloc::thread_allocations;
+use trax_testkit::{CountingAlloc, XorShift32};
 use trax_tracker::camera::CameraModel;
-use trax_tracker::params::{Limits, Params};
-use trax_tracker::pipeline::Pipeline;
-use trax_tracker::table::{Roles, TableError};
-use trax_tracker::track::{TrackParams, TrackState};
+use trax_tracker::table::TableError;
+use trax_tracker::track::TrackState;
 use trax_tracker::view::GrayView;
 
-/// Counts allocations per thread, so tests running in parallel do not disturb each other.
-struct Counting;
-
-thread_local! {
-    static ALLOCS: Cell<usize> = const { Cell::new(0) };
-}
-
-// A global allocator is unsafe to implement; this one only counts, then defers to System.
-#[allow(unsafe_code)]
-unsafe impl GlobalAlloc for Counting {
-    unsafe fn alloc(&self, layout: Layout) -> *mut u8 {
-        ALLOCS.with(|c| c.set(c.get() + 1));
-        System.alloc(layout)
-    }
-    unsafe fn dealloc(&self, ptr: *mut u8, layout: Layout) {
-        System.dealloc(ptr, layout)
-    }
-    unsafe fn realloc(&self, ptr: *mut u8, layout: Layout, new_size: usize) -> *mut u8 {
-        ALLOCS.with(|c| c.set(c.get() + 1));
-        System.realloc(ptr, layout, new_size)
-    }
-}
-
+/// Counts this thread's allocations, so tests running in parallel do not disturb each other.
 #[global_allocator]
-static GLOBAL: Counting = Counting;
-
-fn allocations() -> usize {
-    ALLOCS.with(|c| c.get())
-}
+static GLOBAL: CountingAlloc = CountingAlloc::new();
 
 const W: usize = 640;
 const H: usize = 480;
@@ -70,23 +46,11 @@ fn tag_ink(id: u16, x: f64, y: f64) -> Option<bool> {
     }
 }
 
-/// Board -> camera: a camera 620 mm from the board centre, tilted `tilt` degrees about x.
-fn camera_pose(tilt: f64) -> ([[f64; 3]; 3], [f64; 3]) {
-    let a = tilt.to_radians();
-    let r = [
-        [1.0, 0.0, 0.0],
-        [0.0, a.cos(), -a.sin()],
-        [0.0, a.sin(), a.cos()],
-    ];
-    let c = [200.0, 140.0 * a.cos(), 140.0 * a.sin()];
-    (r, [-c[0], -c[1], 620.0 - c[2]])
-}
-
 /// Renders the tags onto a grey table, 4x4 samples per pixel, plus a little pixel noise.
 fn render(cam: &CameraModel, tilt: f64, tags: &[Placed], seed: u32) -> Vec<u8> {
-    let (r, t) = camera_pose(tilt);
+    let (r, t) = board_camera(tilt);
     let mut img = vec![0u8; W * H];
-    let mut noise = seed.wrapping_mul(2_654_435_761).max(1);
+    let mut noise = XorShift32::new(seed.wrapping_mul(2_654_435_761));
     for py in 0..H {
         for px in 0..W {
             let mut sum = 0.0;
@@ -120,10 +84,7 @@ fn render(cam: &CameraModel, tilt: f64, tags: &[Placed], seed: u32) -> Vec<u8> {
                     sum += level;
                 }
             }
-            noise ^= noise << 13;
-            noise ^= noise >> 17;
-            noise ^= noise << 5;
-            let jitter = (noise % 7) as f64 - 3.0;
+            let jitter = (noise.next_u32() % 7) as f64 - 3.0;
             img[py * W + px] = (sum / 16.0 + jitter).clamp(0.0, 255.0) as u8;
         }
     }
@@ -177,28 +138,14 @@ fn scene() -> Vec<Placed> {
     ]
 }
 
-fn pipeline(cam: CameraModel) -> Pipeline<'static> {
-    Pipeline::boxed(&trax_tracker::PipelineConfig {
-        width: W,
-        height: H,
-        params: Params::default(),
-        limits: Limits::default(),
-        camera: cam,
-        tag_mm: TAG_MM as f32,
-        roles: Roles::default(),
-        track: TrackParams::default(),
-    })
-    .expect("tracker storage")
-}
-
 #[test]
 fn process_allocates_nothing_after_the_first_frame() {
     let cam = CameraModel::pinhole(560.0, 560.0, 319.5, 239.5);
     let frames: Vec<Vec<u8>> = (0..3).map(|k| render(&cam, 25.0, &scene(), k)).collect();
-    let mut p = pipeline(cam);
+    let mut p = pipeline(W, H, cam, TAG_MM as f32);
     let view = GrayView::grey(&frames[0], W, H).expect("view");
     p.process(&view, 0).expect("frame");
-    let before = allocations();
+    let before = thread_allocations();
     let mut seen = 0;
     for k in 1..40u64 {
         let f = &frames[(k % 3) as usize];
@@ -206,13 +153,13 @@ fn process_allocates_nothing_after_the_first_frame() {
         let r = p.process(&view, k * 33_333).expect("frame");
         seen = r.detections().len();
     }
-    let during = allocations() - before;
+    let during = thread_allocations() - before;
     // A wrong-sized frame is an error, not a panic, and allocates nothing either.
     let small = vec![0u8; 320 * 240];
     let view = GrayView::grey(&small, 320, 240).expect("view");
-    let before_err = allocations();
+    let before_err = thread_allocations();
     assert!(p.process(&view, 0).is_err());
-    let on_error = allocations() - before_err;
+    let on_error = thread_allocations() - before_err;
     eprintln!("allocations in 39 frames: {during}; detections per frame: {seen}");
     assert_eq!(during, 0, "process() allocated {during} times");
     assert_eq!(on_error, 0, "process() allocated on a wrong-sized frame");
@@ -237,7 +184,7 @@ fn covered_board_tag_keeps_the_table_and_the_tag_turns_occluded() {
     let full = render(&cam, 25.0, &scene(), 1);
     let covered: Vec<Placed> = scene().into_iter().filter(|t| t.id != 1).collect();
     let partial = render(&cam, 25.0, &covered, 2);
-    let mut p = pipeline(cam);
+    let mut p = pipeline(W, H, cam, TAG_MM as f32);
     let mut changed = 0;
     for k in 0..5u64 {
         let view = GrayView::grey(&full, W, H).expect("view");
