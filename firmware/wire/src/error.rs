@@ -31,9 +31,11 @@ pub enum DecodeError {
     /// The packet is too short for version + CRC, or the payload ends inside a field.
     Truncated,
     /// The payload does not parse: unknown message tag, bad enum value, bad UTF-8, too many
-    /// items for a list, or bytes left over after the message.
+    /// items for a list, a varint longer than its minimal form or overflowing its type, a
+    /// PreviewChunk header out of range, or bytes left over after the message.
     Malformed,
-    /// More than [`crate::MAX_PACKET`] bytes arrived without a delimiter; skipped to the next 0x00.
+    /// More than [`crate::MAX_ENCODED`] bytes arrived without a delimiter; skipped to the
+    /// next 0x00 (or, at the end of the stream, reported instead of `Truncated`).
     TooLong,
     /// A `SetConfig`/`Config` parsed but a field is outside its documented range.
     BadConfig(ConfigError),
@@ -103,7 +105,7 @@ impl fmt::Display for DecodeError {
             DecodeError::Truncated => f.write_str("truncated packet"),
             DecodeError::Malformed => f.write_str("malformed payload"),
             DecodeError::TooLong => {
-                f.write_str("packet too long (no delimiter in MAX_PACKET bytes)")
+                f.write_str("packet too long (no delimiter in MAX_ENCODED bytes)")
             }
             DecodeError::BadConfig(e) => write!(f, "config rejected: {e}"),
         }
@@ -301,12 +303,14 @@ pub enum PreviewEncodeError {
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
 #[non_exhaustive]
 pub enum PreviewError {
-    /// A chunk of preview `id` did not arrive (lost to noise or a full link): the preview
-    /// is dropped and the next one replaces it.
+    /// A chunk of preview `id` did not arrive (lost on the link, dropped by a box whose link
+    /// was full, or the stream ended first): the preview is dropped and the next one
+    /// replaces it.
     Incomplete {
         /// The preview's id.
         id: u8,
-        /// The first chunk index that did not arrive.
+        /// The first chunk index that did not arrive, counting from 0 (`0..count`); also the
+        /// number of chunks that did arrive in order before it.
         missing: u16,
         /// Chunks in that preview.
         count: u16,
@@ -383,8 +387,9 @@ impl fmt::Display for PreviewError {
         match self {
             PreviewError::Incomplete { id, missing, count } => write!(
                 f,
-                "preview {id} is incomplete (chunk {missing} of {count} did not arrive): \
-                 dropped, waiting for the next preview"
+                "preview {id} is incomplete (chunk {missing} of chunks 0..={} did not \
+                 arrive): dropped, waiting for the next preview",
+                count.saturating_sub(1)
             ),
             PreviewError::TooLarge {
                 id,

@@ -89,7 +89,8 @@ pub enum Msg {
     PreviewRequest(PreviewRequest),
     /// Board -> host: one piece of a camera preview (protocol 3).
     PreviewChunk(PreviewChunk),
-    /// Board -> host: set-up figures of the frame a preview was taken from (protocol 3).
+    /// Board -> host: set-up figures of the frame a preview was taken from, sent after the
+    /// preview's last chunk and never for an abandoned preview (protocol 3).
     Setup(Setup),
 }
 
@@ -278,6 +279,12 @@ pub struct Stats {
     /// Tracked tags since start left out of a [`Frame`] because it holds at most
     /// [`MAX_TAGS`] (protocol 2).
     pub tags_unsent: u32,
+    /// Preview packets (chunks and Setups) since start that the box's writer dropped because
+    /// its queue was full (protocol 4).
+    pub previews_dropped: u32,
+    /// Previews since start that the box abandoned because one of their packets was dropped:
+    /// no further chunk and no Setup of them was sent (protocol 4).
+    pub previews_abandoned: u32,
 }
 
 /// Severity of a [`Log`] message.
@@ -440,8 +447,21 @@ impl BoardCorner {
     }
 }
 
+/// A value in hundredths shown in tenths, rounded to nearest with halves up, in integers so
+/// every implementation prints the same digits (docs/wire.md 11.8): 265 -> "2.7",
+/// 225 -> "2.3", 180 -> "1.8".
+struct Tenths(u16);
+
+impl core::fmt::Display for Tenths {
+    fn fmt(&self, f: &mut core::fmt::Formatter<'_>) -> core::fmt::Result {
+        let t = (u32::from(self.0) + 5) / 10;
+        write!(f, "{}.{}", t / 10, t % 10)
+    }
+}
+
 /// One problem with how the box is set up; [`core::fmt::Display`] gives the sentence a
 /// user reads, with the fix (the box's `doctor --preview` and the host print the same).
+/// Numbers are rounded in integers, halves up: blur to 0.1 px, the clipped share to 1 %.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, Serialize, Deserialize)]
 pub enum SetupProblem {
     /// A board tag was not found in the frame.
@@ -484,10 +504,10 @@ impl core::fmt::Display for SetupProblem {
             ),
             SetupProblem::OutOfFocus { blur_centi_px } => write!(
                 f,
-                "the camera is out of focus (tag edges blurred by {:.1} px, sharp is under \
-                 {:.1}): turn the lens ring slowly until this figure is smallest",
-                blur_centi_px as f32 / 100.0,
-                SETUP_BLUR_LIMIT_CENTI_PX as f32 / 100.0
+                "the camera is out of focus (tag edges blurred by {} px, sharp is under \
+                 {}): turn the lens ring slowly until this figure is smallest",
+                Tenths(blur_centi_px),
+                Tenths(SETUP_BLUR_LIMIT_CENTI_PX)
             ),
             SetupProblem::OverExposed {
                 clipped_white_permille,
@@ -495,8 +515,8 @@ impl core::fmt::Display for SetupProblem {
             } => {
                 write!(
                     f,
-                    "the picture is over-exposed ({:.0} % of it is pure white",
-                    clipped_white_permille as f32 / 10.0
+                    "the picture is over-exposed ({} % of it is pure white",
+                    (u32::from(clipped_white_permille) + 5) / 10
                 )?;
                 if let Some(p) = paper {
                     write!(f, ", the tags' paper reads {p} of 255")?;

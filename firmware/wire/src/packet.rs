@@ -12,8 +12,9 @@ use crate::{DecodeError, EncodeError, Msg, MAX_TAGS, PREVIEW_DATA_MAX};
 /// The protocol version in every packet header and in [`crate::Hello`].
 ///
 /// 2: Stats gained five limit counters at its end; 3: camera previews (PreviewRequest,
-/// PreviewChunk) (docs/wire.md section 10).
-pub const PROTOCOL_VERSION: u8 = 3;
+/// PreviewChunk, Setup); 4: Stats gained two preview counters at its end, and only minimal
+/// varints are accepted (docs/wire.md section 10).
+pub const PROTOCOL_VERSION: u8 = 4;
 
 /// The packet delimiter.
 pub const DELIMITER: u8 = 0x00;
@@ -188,6 +189,16 @@ pub(crate) fn decode_body(body: &mut [u8]) -> Result<Msg, DecodeError> {
         })?;
     if !rest.is_empty() {
         return Err(DecodeError::Malformed);
+    }
+    // One message has one encoding: re-encoding must give the payload back byte for byte.
+    // Encoding is canonical (minimal varints, bool 0/1, Option tag 0/1), so this rejects
+    // exactly the over-long varints postcard itself takes (e.g. `80 00` for 0), which would
+    // otherwise decode differently on 32- and 64-bit receivers (list lengths are usize).
+    let mut again = [0u8; MAX_PAYLOAD];
+    let payload = &covered[HEADER_LEN..];
+    match postcard::to_slice(&msg, &mut again) {
+        Ok(canonical) if canonical == payload => {}
+        _ => return Err(DecodeError::Malformed),
     }
     match &msg {
         Msg::Config(c) | Msg::SetConfig(c) => c.validate().map_err(DecodeError::BadConfig)?,

@@ -36,7 +36,7 @@ pub fn example_frame() -> Frame {
 #[test]
 fn size_constants_match_the_spec() {
     assert_eq!((MAX_PAYLOAD, MAX_ENCODED, MAX_PACKET), (1270, 1281, 1283));
-    assert_eq!(PROTOCOL_VERSION, 3);
+    assert_eq!(PROTOCOL_VERSION, 4);
     assert_eq!(packet::CRC.checksum(b"123456789"), 0xCBF4_3926);
 }
 
@@ -44,21 +44,21 @@ fn size_constants_match_the_spec() {
 fn ping() {
     check(
         Msg::Ping(0x1234_5678),
-        "00 0c 03 07 f8 ac d1 91 01 b0 9c 6e 5d 00",
+        "00 0c 04 07 f8 ac d1 91 01 3e a2 c9 98 00",
     );
 }
 
 #[test]
 fn get_config_and_stop() {
-    check(Msg::GetConfig, "00 07 03 08 0e c9 2f 64 00");
-    check(Msg::Stop, "00 07 03 0b b4 98 26 fd 00");
+    check(Msg::GetConfig, "00 07 04 08 c9 5f 6e 2b 00");
+    check(Msg::Stop, "00 07 04 0b 73 0e 67 b2 00");
 }
 
 #[test]
 fn log() {
     check(
         Msg::Log(Log::new(LogLevel::Warn, "low light")),
-        "00 12 03 04 01 09 6c 6f 77 20 6c 69 67 68 74 e7 65 e4 bc 00",
+        "00 12 04 04 01 09 6c 6f 77 20 6c 69 67 68 74 bf 63 97 c1 00",
     );
 }
 
@@ -70,7 +70,7 @@ fn set_config_example() {
             min_area_px: 300,
             ..Config::default()
         }),
-        "00 14 03 09 01 a0 01 0f 08 0c ac 02 f4 03 01 0a 01 10 3b 82 ff 00",
+        "00 14 04 09 01 a0 01 0f 08 0c ac 02 f4 03 01 0a 01 0a 34 83 64 00",
     );
 }
 
@@ -87,13 +87,13 @@ fn frame_with_two_tags() {
     );
     check(
         Msg::Frame(f),
-        "00 0a 03 01 2a c0 84 3d b9 60 02 01 01 09 01 a0 06 bc 05 d7 97 02 05 c8 01 01 02 06 01 \
-         d0 0f f3 03 0c d7 04 ac 02 c8 65 c8 64 26 4c 39 00",
+        "00 0a 04 01 2a c0 84 3d b9 60 02 01 01 09 01 a0 06 bc 05 d7 97 02 05 c8 01 01 02 06 01 \
+         d0 0f f3 03 0c d7 04 ac 02 c8 65 c8 7a 12 82 0b 00",
     );
 }
 
 /// The Stats example of docs/wire.md section 4.6 (since protocol 2: the five limit counters
-/// at the end).
+/// at the end; since protocol 4: the two preview counters after them).
 #[test]
 fn stats_with_limit_counters() {
     check(
@@ -108,8 +108,10 @@ fn stats_with_limit_counters() {
             frames_points_limit: 0,
             tags_untracked: 5,
             tags_unsent: 200,
+            previews_dropped: 3,
+            previews_abandoned: 1,
         }),
-        "00 06 03 03 b5 17 03 05 9c 09 f2 0c 02 02 08 05 c8 01 b3 79 17 c3 00",
+        "00 06 04 03 b5 17 03 05 9c 09 f2 0c 02 02 0a 05 c8 01 03 01 3a 8c ec 1a 00",
     );
 }
 
@@ -121,40 +123,151 @@ fn version_1_packets_are_rejected_by_version() {
     assert_eq!(decode(&v1), Err(DecodeError::UnknownVersion(1)));
 }
 
-/// The Ping golden packet of protocol 2: rejected by version, and the message says which
-/// side to update.
+/// The Ping golden packets of protocols 2 and 3: rejected by version, and the message says
+/// which side to update.
 #[test]
-fn version_2_packets_are_rejected_by_version_with_advice() {
-    let v2 = hex("00 0c 02 07 f8 ac d1 91 01 04 97 19 fb 00");
-    let e = decode(&v2).unwrap_err();
-    assert_eq!(e, DecodeError::UnknownVersion(2));
-    assert_eq!(
-        e.version_mismatch(Side::Host).unwrap().to_string(),
-        "box speaks protocol 2, this host 3: update the box"
-    );
-    assert_eq!(
-        e.to_string(),
-        "the other side speaks protocol 2, this side 3: it is older, update the other side \
-         (the camera box or the game) to protocol 3"
-    );
-    // What a protocol 3 side says about a newer one; a protocol 2 host reading this box's
-    // packets says "protocol version 3, expected 2" (its own release's text).
-    let newer = DecodeError::UnknownVersion(4);
+fn older_versions_are_rejected_by_version_with_advice() {
+    for (v, packet) in [
+        (2, "00 0c 02 07 f8 ac d1 91 01 04 97 19 fb 00"),
+        (3, "00 0c 03 07 f8 ac d1 91 01 b0 9c 6e 5d 00"),
+    ] {
+        let e = decode(&hex(packet)).unwrap_err();
+        assert_eq!(e, DecodeError::UnknownVersion(v));
+        assert_eq!(
+            e.version_mismatch(Side::Host).unwrap().to_string(),
+            format!("box speaks protocol {v}, this host 4: update the box")
+        );
+        assert_eq!(
+            e.to_string(),
+            format!(
+                "the other side speaks protocol {v}, this side 4: it is older, update the other \
+                 side (the camera box or the game) to protocol 4"
+            )
+        );
+    }
+    // What a protocol 4 side says about a newer one; a protocol 3 host reading this box's
+    // packets says "the other side speaks protocol 4, this side 3: it is newer, update this
+    // side (the game or the camera box) to protocol 4" (its own release's text, the same
+    // words as this release's).
+    let newer = DecodeError::UnknownVersion(5);
     assert_eq!(
         newer.version_mismatch(Side::Box).unwrap().to_string(),
-        "host speaks protocol 4, this box 3: update the box"
+        "host speaks protocol 5, this box 4: update the box"
     );
-    assert!(newer.to_string().contains("it is newer, update this side"));
+    assert_eq!(
+        newer.to_string(),
+        "the other side speaks protocol 5, this side 4: it is newer, update this side (the \
+         game or the camera box) to protocol 5"
+    );
     let old_host = VersionMismatch {
         this: Side::Host,
-        theirs: 3,
-        ours: 2,
+        theirs: 4,
+        ours: 3,
     };
     assert_eq!(
         old_host.to_string(),
-        "box speaks protocol 3, this host 2: update the host"
+        "box speaks protocol 4, this host 3: update the host"
     );
     assert_eq!(DecodeError::BadCrc.version_mismatch(Side::Host), None);
+}
+
+/// Varints must be minimal (docs/wire.md section 4): Ping(1) is `07 01`; the same value in
+/// two or three bytes (`07 81 00`, `07 81 80 00`) is over-long, and a u16 of 65536 (`ff ff
+/// 04`) overflows. Each has a good CRC and is `Malformed`; 65535 in its 3 bytes is taken.
+#[test]
+fn over_long_and_overflowing_varints_are_malformed() {
+    check(Msg::Ping(1), "00 08 04 07 01 9f d7 0e c0 00");
+    for packet in [
+        "00 04 04 07 81 05 c4 f7 f1 89 00",
+        "00 05 04 07 81 80 05 98 80 01 75 00",
+    ] {
+        assert_eq!(decode(&hex(packet)), Err(DecodeError::Malformed), "{packet}");
+    }
+    // A 1 x 1 Raw chunk of preview 1 whose width is 65535: `ff ff 03` is minimal.
+    let chunk = PreviewChunk {
+        id: 1,
+        index: 0,
+        count: 1,
+        width: u16::MAX,
+        height: 1,
+        codec: PreviewCodec::Raw,
+        seq: 0,
+        data: heapless::Vec::from_slice(&[0]).unwrap(),
+    };
+    check(
+        Msg::PreviewChunk(chunk),
+        "00 04 04 0d 01 06 01 ff ff 03 01 01 02 01 05 f0 c0 05 91 00",
+    );
+    // The same with `ff ff 04` (65536) is an overflow; `ff ff 83 00` is four bytes for a u16.
+    for payload in ["0d 01 00 01 ff ff 04 01 00 00 01 00", "0d 01 00 01 ff ff 83 00 01 00 00 01 00"] {
+        assert_eq!(
+            decode(&common::packet_of_payload(&hex(payload))),
+            Err(DecodeError::Malformed),
+            "{payload}"
+        );
+    }
+}
+
+/// Angles outside their documented ranges are not an error: the decoder takes any i16
+/// (docs/wire.md 4.4), and the values read as the same angle (theta 20000 is 200.00 degrees,
+/// the heading of -160.00); the box's quantisers never make them.
+#[test]
+fn out_of_range_angles_decode_as_sent() {
+    let mut f = example_frame();
+    f.tags[0].planar = Some(PlanarPose {
+        x: 0,
+        y: 0,
+        theta: 20000,
+    });
+    f.tags[1].camera = Some(CameraPose {
+        rot: [i16::MAX, i16::MIN, 0],
+        t: [0, 0, 0],
+    });
+    let mut buf = [0u8; MAX_PACKET];
+    let packet = encode(&Msg::Frame(f.clone()), &mut buf).unwrap().to_vec();
+    assert_eq!(decode(&packet), Ok(Msg::Frame(f.clone())));
+    assert!((f.tags[0].planar.unwrap().deg() - 200.0).abs() < 1e-3);
+    // What the box sends for that heading: wrapped into -180..=180.
+    assert_eq!(
+        PlanarPose::from_mm_deg(0.0, 0.0, 200.0).unwrap().theta,
+        -16000
+    );
+    assert_eq!(PlanarPose::from_mm_deg(0.0, 0.0, -180.0).unwrap().theta, -18000);
+    assert_eq!(PlanarPose::from_mm_deg(0.0, 0.0, 540.0).unwrap().theta, 18000);
+}
+
+/// The stream's end (docs/wire.md section 2): bytes after the last 0x00 are `Truncated` when
+/// they could still have been a packet, `TooLong` when they are already more than
+/// `MAX_ENCODED`; either way one error, counted once.
+#[test]
+fn truncated_or_too_long_at_the_end_of_the_stream() {
+    let mut d = Decoder::new();
+    let mut buf = [0u8; MAX_PACKET];
+    let ping = encode(&Msg::Ping(7), &mut buf).unwrap().to_vec();
+    // A whole packet, then half of one: the half is Truncated at the end.
+    let mut stream = ping.clone();
+    stream.extend_from_slice(&ping[..ping.len() / 2]);
+    assert_eq!(
+        d.feed(&stream).collect::<std::vec::Vec<_>>(),
+        std::vec![Ok(Msg::Ping(7))]
+    );
+    assert_eq!(d.finish(), Some(DecodeError::Truncated));
+    assert_eq!(d.finish(), None, "reported once");
+    // MAX_ENCODED bytes without a delimiter could still be a packet: Truncated.
+    let run = std::vec![1u8; MAX_ENCODED];
+    assert_eq!(d.feed(&run).count(), 0);
+    assert_eq!(d.finish(), Some(DecodeError::Truncated));
+    // One byte more cannot: TooLong, at the end as at a delimiter.
+    let run = std::vec![1u8; MAX_ENCODED + 1];
+    assert_eq!(d.feed(&run).count(), 0);
+    assert_eq!(d.finish(), Some(DecodeError::TooLong));
+    assert_eq!(
+        d.feed(&[1, 0]).collect::<std::vec::Vec<_>>(),
+        std::vec![Err(DecodeError::Truncated)],
+        "the decoder starts clean after the end"
+    );
+    let s = d.stats();
+    assert_eq!((s.truncated, s.too_long, s.messages), (3, 1, 1));
 }
 
 /// The preview requests of docs/wire.md section 11.1.
@@ -165,21 +278,21 @@ fn preview_requests() {
             rate: PreviewRate::EveryMs(2000),
             size: PreviewSize::Quarter,
         }),
-        "00 06 03 0c 02 d0 0f 05 78 df be 52 00",
+        "00 06 04 0c 02 d0 0f 05 c0 ef bb 4f 00",
     );
     check(
         Msg::PreviewRequest(PreviewRequest {
             rate: PreviewRate::Once,
             size: PreviewSize::Half,
         }),
-        "00 09 03 0c 01 01 41 88 f7 54 00",
+        "00 09 04 0c 01 01 f8 b0 20 c9 00",
     );
     check(
         Msg::PreviewRequest(PreviewRequest {
             rate: PreviewRate::Off,
             size: PreviewSize::Quarter,
         }),
-        "00 03 03 0c 01 05 96 89 eb 3a 00",
+        "00 03 04 0c 01 05 2f b1 3c a7 00",
     );
 }
 
@@ -196,7 +309,7 @@ fn preview_chunk_of_a_4_by_2_image() {
     );
     let chunk = enc.next_chunk().unwrap();
     assert_eq!(chunk.data[..], hex("ec 82 02 3f ff e7 bf ff e6 c0")[..]);
-    let want = "00 04 03 0d 01 15 01 04 02 01 2a 0a ec 82 02 3f ff e7 bf ff e6 c0 56 29 ca 1f 00";
+    let want = "00 04 04 0d 01 15 01 04 02 01 2a 0a ec 82 02 3f ff e7 bf ff e6 c0 c5 8f 8e fe 00";
     check(Msg::PreviewChunk(chunk.clone()), want);
     let mut a = PreviewAssembler::new([0u8; 8]);
     let Ok(Progress::Complete(img)) = a.push(&chunk) else {
@@ -238,8 +351,8 @@ fn setup_with_a_missing_board_tag() {
         tags_seen: 15,
         problems,
     };
-    let want = "00 06 03 0e 07 01 41 01 04 e0 01 e0 01 01 01 01 01 01 01 01 01 01 01 01 01 03 e8 \
-                07 03 01 01 03 0f 01 07 02 02 14 e8 e6 d3 00";
+    let want = "00 06 04 0e 07 01 41 01 04 e0 01 e0 01 01 01 01 01 01 01 01 01 01 01 01 01 03 e8 \
+                07 03 01 01 03 0f 01 07 02 02 af 85 af d0 00";
     check(Msg::Setup(setup.clone()), want);
     assert!(setup.problems[0]
         .to_string()
@@ -275,4 +388,130 @@ fn the_largest_setup_fits_a_preview_chunks_budget() {
     let n = encode(&Msg::Setup(setup), &mut buf).unwrap().len();
     println!("largest Setup packet: {n} bytes");
     assert!(n <= PREVIEW_PACKET_MAX, "{n} bytes");
+}
+
+/// The numbers in Setup sentences (docs/wire.md 11.8) are rounded in integers, halves up:
+/// blur to 0.1 px, the white share to 1 %; without a paper level OverExposed leaves its
+/// clause out.
+#[test]
+fn setup_sentences_round_halves_up_and_drop_a_missing_paper_level() {
+    let focus = |c: u16| SetupProblem::OutOfFocus { blur_centi_px: c }.to_string();
+    for (centi, px) in [(225, "2.3"), (265, "2.7"), (234, "2.3"), (5, "0.1"), (999, "10.0")] {
+        assert!(
+            focus(centi).contains(&format!("blurred by {px} px, sharp is under 1.8)")),
+            "{centi}: {}",
+            focus(centi)
+        );
+    }
+    let over = |w: u16, paper| {
+        SetupProblem::OverExposed {
+            clipped_white_permille: w,
+            paper,
+        }
+        .to_string()
+    };
+    assert_eq!(
+        over(785, Some(255)),
+        "the picture is over-exposed (79 % of it is pure white, the tags' paper reads 255 of \
+         255): lower the exposure (`[camera] exposure` in the profile), or move the lamp so it \
+         does not shine on the table from above"
+    );
+    assert_eq!(
+        over(775, None),
+        "the picture is over-exposed (78 % of it is pure white): lower the exposure (`[camera] \
+         exposure` in the profile), or move the lamp so it does not shine on the table from \
+         above"
+    );
+    assert!(over(4, None).contains("(0 % of it"));
+    assert!(over(5, None).contains("(1 % of it"));
+}
+
+/// A Raw stream must hold exactly width x height bytes (docs/wire.md 11.4): one byte too many
+/// is `Corrupt` at the chunk that brings it, one too few at the last chunk.
+#[test]
+fn a_raw_stream_of_the_wrong_length_is_corrupt() {
+    let chunk = |index: u16, count: u16, data: &[u8]| PreviewChunk {
+        id: 3,
+        index,
+        count,
+        width: 10,
+        height: 10,
+        codec: PreviewCodec::Raw,
+        seq: 9,
+        data: heapless::Vec::from_slice(data).unwrap(),
+    };
+    let mut a = PreviewAssembler::new([0u8; 100]);
+    // 96 + 4 bytes: exact.
+    assert!(a.push(&chunk(0, 2, &[7; 96])).is_ok());
+    assert!(matches!(a.push(&chunk(1, 2, &[7; 4])), Ok(Progress::Complete(_))));
+    // 96 + 5 bytes: one too many.
+    assert!(a.push(&chunk(0, 2, &[7; 96])).is_ok());
+    assert_eq!(
+        a.push(&chunk(1, 2, &[7; 5])),
+        Err(PreviewError::Corrupt { id: 3 })
+    );
+    // 96 + 96 with count 3: past 100 bytes already at chunk 1, before the last.
+    assert!(a.push(&chunk(0, 3, &[7; 96])).is_ok());
+    assert_eq!(
+        a.push(&chunk(1, 3, &[7; 96])),
+        Err(PreviewError::Corrupt { id: 3 })
+    );
+    // 96 + 3 bytes: one too few, found at the last chunk.
+    assert!(a.push(&chunk(0, 2, &[7; 96])).is_ok());
+    assert_eq!(
+        a.push(&chunk(1, 2, &[7; 3])),
+        Err(PreviewError::Corrupt { id: 3 })
+    );
+    assert_eq!(a.image(), None);
+}
+
+/// Chunk indices count from 0 (docs/wire.md 11.2, 11.7): "chunk 5" of a 94-chunk preview is
+/// the sixth, and a stream that ends inside a preview loses it with the next index missing.
+#[test]
+fn chunk_numbers_count_from_zero_and_the_stream_end_loses_a_partial_preview() {
+    let img: std::vec::Vec<u8> = (0..160 * 120).map(|i| (i * 13 % 251) as u8).collect();
+    let mut enc = PreviewEncoder::new(img, 160, 120, 7, 40).unwrap();
+    let chunks: std::vec::Vec<PreviewChunk> = core::iter::from_fn(|| enc.next_chunk()).collect();
+    let count = chunks.len() as u16;
+    assert_eq!(chunks[0].index, 0);
+    assert_eq!(chunks[chunks.len() - 1].index, count - 1);
+    let mut a = PreviewAssembler::new(std::vec![0u8; 160 * 120]);
+    // Chunks 0..=4 arrive (five chunks), chunk 5 does not.
+    for c in &chunks[..5] {
+        assert!(matches!(a.push(c), Ok(Progress::Pending { .. })));
+    }
+    let e = a.push(&chunks[6]).unwrap_err();
+    assert_eq!(
+        e,
+        PreviewError::Incomplete {
+            id: 7,
+            missing: 5,
+            count
+        }
+    );
+    assert_eq!(
+        e.to_string(),
+        format!(
+            "preview 7 is incomplete (chunk 5 of chunks 0..={} did not arrive): dropped, \
+             waiting for the next preview",
+            count - 1
+        )
+    );
+    // The stream ends after chunk 9 of the next preview: it is lost with chunk 10 missing,
+    // and nothing of it is shown.
+    for c in &chunks[..10] {
+        let mut c = c.clone();
+        c.id = 8;
+        assert!(a.push(&c).is_ok());
+    }
+    assert_eq!(
+        a.finish(),
+        Some(PreviewError::Incomplete {
+            id: 8,
+            missing: 10,
+            count
+        })
+    );
+    assert_eq!(a.image(), None);
+    assert_eq!(a.finish(), None, "reported once");
 }

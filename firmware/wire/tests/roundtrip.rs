@@ -103,7 +103,7 @@ fn out_of_range_config_on_the_wire_is_bad_config() {
     let mut raw = std::vec![PROTOCOL_VERSION];
     raw.extend(postcard::to_allocvec(&Msg::SetConfig(c)).unwrap());
     raw.extend(packet::CRC.checksum(&raw).to_le_bytes());
-    let packet = cobs_frame(&raw);
+    let packet = common::cobs_frame(&raw);
     assert_eq!(
         decode(&packet),
         Err(DecodeError::BadConfig(ConfigError::TileSize))
@@ -112,12 +112,12 @@ fn out_of_range_config_on_the_wire_is_bad_config() {
 
 #[test]
 fn other_version_is_unknown_version() {
-    for v in [1u8, 2, 4] {
+    for v in [1u8, 2, 3, 5] {
         let mut raw = std::vec![v];
         raw.extend(postcard::to_allocvec(&Msg::Ping(7)).unwrap());
         raw.extend(packet::CRC.checksum(&raw).to_le_bytes());
         assert_eq!(
-            decode(&cobs_frame(&raw)),
+            decode(&common::cobs_frame(&raw)),
             Err(DecodeError::UnknownVersion(v))
         );
     }
@@ -139,7 +139,16 @@ fn a_version_1_stats_payload_is_truncated_in_version_2() {
         0x0c
     ];
     raw.extend(packet::CRC.checksum(&raw).to_le_bytes());
-    assert_eq!(decode(&cobs_frame(&raw)), Err(DecodeError::Truncated));
+    assert_eq!(decode(&common::cobs_frame(&raw)), Err(DecodeError::Truncated));
+}
+
+#[test]
+fn a_version_3_stats_payload_is_truncated_in_version_4() {
+    // Version 3 Stats stopped after tags_unsent: read as version 4 it ends inside a field.
+    let mut raw = std::vec![PROTOCOL_VERSION];
+    raw.extend([3, 0xb5, 0x17, 3, 0, 0x9c, 0x09, 0xf2, 0x0c, 0, 2, 0, 5, 0xc8, 0x01]);
+    raw.extend(packet::CRC.checksum(&raw).to_le_bytes());
+    assert_eq!(decode(&common::cobs_frame(&raw)), Err(DecodeError::Truncated));
 }
 
 #[test]
@@ -148,18 +157,18 @@ fn trailing_payload_bytes_are_malformed() {
     raw.extend(postcard::to_allocvec(&Msg::Ping(7)).unwrap());
     raw.push(0x55);
     raw.extend(packet::CRC.checksum(&raw).to_le_bytes());
-    assert_eq!(decode(&cobs_frame(&raw)), Err(DecodeError::Malformed));
+    assert_eq!(decode(&common::cobs_frame(&raw)), Err(DecodeError::Malformed));
 }
 
 #[test]
 fn unknown_message_tag_is_malformed_and_short_packet_truncated() {
     let mut raw = std::vec![PROTOCOL_VERSION, 15];
     raw.extend(packet::CRC.checksum(&raw).to_le_bytes());
-    assert_eq!(decode(&cobs_frame(&raw)), Err(DecodeError::Malformed));
+    assert_eq!(decode(&common::cobs_frame(&raw)), Err(DecodeError::Malformed));
     // Frame tag with nothing after it: the payload ends inside the first field.
     let mut raw = std::vec![PROTOCOL_VERSION, 1];
     raw.extend(packet::CRC.checksum(&raw).to_le_bytes());
-    assert_eq!(decode(&cobs_frame(&raw)), Err(DecodeError::Truncated));
+    assert_eq!(decode(&common::cobs_frame(&raw)), Err(DecodeError::Truncated));
     assert_eq!(decode(&[0, 3, 1, 2, 0]), Err(DecodeError::Truncated));
 }
 
@@ -235,23 +244,4 @@ fn quantisation_rounds_to_the_stated_steps() {
     assert_eq!(c.t, [100, -201, 15000]);
     let back = c.rotvec_rad();
     assert!((back[1] + 3.0).abs() < 0.0001 * 3.0, "{back:?}");
-}
-
-fn cobs_frame(raw: &[u8]) -> std::vec::Vec<u8> {
-    // Independent COBS for tests, so a bug in the crate's encoder cannot hide itself.
-    let mut out = std::vec![0u8];
-    for block in raw.split(|&b| b == 0) {
-        let mut block = block;
-        loop {
-            let take = block.len().min(254);
-            out.push(take as u8 + 1);
-            out.extend_from_slice(&block[..take]);
-            block = &block[take..];
-            if take < 254 {
-                break;
-            }
-        }
-    }
-    out.push(0);
-    out
 }

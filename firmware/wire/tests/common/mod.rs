@@ -175,9 +175,10 @@ pub fn msg() -> impl Strategy<Value = Msg> {
         )),
         (
             any::<(u16, u32, u32, u32, u32)>(),
-            any::<(u32, u32, u32, u32, u32)>()
+            any::<(u32, u32, u32, u32, u32)>(),
+            any::<(u32, u32)>()
         )
-            .prop_map(|((a, b, c, d, e), (f, g, h, i, j))| Msg::Stats(Stats {
+            .prop_map(|((a, b, c, d, e), (f, g, h, i, j), (k, l))| Msg::Stats(Stats {
                 fps_centi: a,
                 frames_dropped: b,
                 link_errors: c,
@@ -188,6 +189,8 @@ pub fn msg() -> impl Strategy<Value = Msg> {
                 frames_points_limit: h,
                 tags_untracked: i,
                 tags_unsent: j,
+                previews_dropped: k,
+                previews_abandoned: l,
             })),
         (
             prop_oneof![
@@ -249,4 +252,33 @@ pub fn preview_chunk() -> impl Strategy<Value = PreviewChunk> {
                 data: Vec::from_slice(&data).unwrap(),
             },
         )
+}
+
+/// COBS-frames a raw packet (`0x00`, body, `0x00`): an encoder independent of the crate's,
+/// so a bug in it cannot hide itself.
+pub fn cobs_frame(raw: &[u8]) -> std::vec::Vec<u8> {
+    let mut out = std::vec![0u8];
+    for block in raw.split(|&b| b == 0) {
+        let mut block = block;
+        loop {
+            let take = block.len().min(254);
+            out.push(take as u8 + 1);
+            out.extend_from_slice(&block[..take]);
+            block = &block[take..];
+            if take < 254 {
+                break;
+            }
+        }
+    }
+    out.push(0);
+    out
+}
+
+/// The packet on the wire of a hand-made `payload`: this version's byte, the payload, its
+/// CRC, framed (for payloads the encoder would never write).
+pub fn packet_of_payload(payload: &[u8]) -> std::vec::Vec<u8> {
+    let mut raw = std::vec![PROTOCOL_VERSION];
+    raw.extend_from_slice(payload);
+    raw.extend(packet::CRC.checksum(&raw).to_le_bytes());
+    cobs_frame(&raw)
 }
