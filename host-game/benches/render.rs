@@ -51,6 +51,7 @@ fn bench(c: &mut Criterion) {
                     host: Some((60.0, 2.0)),
                     preview: None,
                     setup: None,
+                    preview_loss: None,
                 })
             })
         });

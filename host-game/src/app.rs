@@ -369,6 +369,7 @@ impl App {
             host,
             preview: self.session.previews().latest(),
             setup: self.session.previews().setup(),
+            preview_loss: self.session.previews().last_loss(),
         };
         if self.setup {
             self.renderer.render_setup(&scene);
@@ -494,6 +495,7 @@ impl App {
         let mut fps = (0.0f32, Instant::now(), 0u32);
         let mut render_ms = 0.0f32;
         let mut drawn = 0u64;
+        let mut last_state = LinkState::Connected;
         loop {
             let now = Instant::now();
             if self
@@ -505,8 +507,13 @@ impl App {
             while let Some(msg) = link.poll() {
                 self.session.take(&msg);
             }
-            self.print_notes();
             let state = link.state();
+            let lost = matches!(state, LinkState::Ended | LinkState::Reconnecting);
+            if lost && !matches!(last_state, LinkState::Ended | LinkState::Reconnecting) {
+                self.session.end_of_stream();
+            }
+            last_state = state;
+            self.print_notes();
             let mut ticks = 0;
             while next_tick <= now && ticks < 6 {
                 let events = self.session.tick(state);

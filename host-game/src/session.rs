@@ -109,6 +109,9 @@ impl Session {
             Applied::Frame => {
                 self.inputs = self.table.inputs();
                 self.summary.frames += 1;
+                if let Msg::Frame(f) = msg {
+                    self.previews.frame(f.seq, f.capture_us, self.table.tags());
+                }
             }
             Applied::Board => self.summary.board_seen = true,
             Applied::Hello => {
@@ -131,6 +134,15 @@ impl Session {
     /// The camera previews and set-up reports from the box (the latest of each).
     pub fn previews(&self) -> &Previews {
         &self.previews
+    }
+
+    /// The stream ended or the link was lost: a preview still arriving is lost (its note
+    /// is queued for [`Session::drain_notes`]); the next one after a reconnect starts clean.
+    pub fn end_of_stream(&mut self) {
+        if let Some(n) = self.previews.finish() {
+            self.notes.push(n);
+        }
+        self.summary.previews = self.previews.counters();
     }
 
     /// The box's Hello: its tag size sets the tile (the box measured with it, so it wins

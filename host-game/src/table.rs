@@ -385,6 +385,8 @@ mod tests {
             frames_points_limit: 0,
             tags_untracked: 0,
             tags_unsent: 0,
+            previews_dropped: 0,
+            previews_abandoned: 0,
         };
         assert_eq!(m.apply(&Msg::Stats(s)), Applied::Stats);
         assert_eq!(m.stats().unwrap().fps_centi, 2997);

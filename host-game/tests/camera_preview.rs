@@ -1,12 +1,13 @@
 //! The AR camera view and the set-up view from hand-built messages: a test image drawn from
 //! known tag corners, sent as real PreviewChunks (PreviewEncoder) with a Hello, Board, Frame
-//! and Setup into a Session, rendered headless; the overlay must land on the image's tags.
+//! and Setup into a Session, rendered headless; the overlay must land on the image's tags,
+//! the tags of the preview's own Frame even after they moved (today's are drawn apart).
 #![allow(clippy::unwrap_used)] // test code: a failed unwrap is a failed test
 
 use host_game::game::{GameConfig, TagState};
 use host_game::link::LinkState;
 use host_game::render::{setup_lines, LineKind, Renderer, Scene, TagOutline};
-use host_game::render::{BACKGROUND, TAG_LIFTED, TAG_OCCLUDED, TAG_SEEN};
+use host_game::render::{BACKGROUND, TAG_LIFTED, TAG_NOW, TAG_OCCLUDED, TAG_SEEN};
 use host_game::session::Session;
 use trax_wire::heapless;
 use trax_wire::{
@@ -65,8 +66,17 @@ fn board() -> Board {
 }
 
 fn frame() -> Msg {
+    frame_at(77, 2_566_641, &TAGS)
+}
+
+/// A Frame `seq` captured at `capture_us` with `tags` (track numbers by index).
+fn frame_at(
+    seq: u32,
+    capture_us: u64,
+    tags_of: &[(u8, trax_wire::TagState, f32, f32, f32)],
+) -> Msg {
     let mut tags = heapless::Vec::new();
-    for (i, &(id, state, x, y, th)) in TAGS.iter().enumerate() {
+    for (i, &(id, state, x, y, th)) in tags_of.iter().enumerate() {
         let _ = tags.push(TagEntry {
             id,
             track: i as u8,
@@ -77,8 +87,8 @@ fn frame() -> Msg {
         });
     }
     Msg::Frame(Frame {
-        seq: 77,
-        capture_us: 2_566_641,
+        seq,
+        capture_us,
         processing_us: 9000,
         tags,
     })
@@ -193,6 +203,7 @@ fn scene<'a>(s: &'a Session, with_preview: bool) -> Scene<'a> {
             None
         },
         setup: s.previews().setup(),
+        preview_loss: s.previews().last_loss(),
     }
 }
 
@@ -376,4 +387,77 @@ fn setup_view_shows_the_preview_large_and_names_a_missing_board_tag() {
     assert!(share > 0.9, "{share}");
     // The overlay in the big view is within 2 px too.
     assert!(worst_corner_error(&r.tag_outlines(&sc, true)) < 2.0);
+}
+
+#[test]
+fn over_an_old_preview_the_overlay_is_its_own_frames_and_todays_moved_tags_are_apart() {
+    let (mut s, _) = session(PreviewSize::Half);
+    // 2.1 s later tag 4 has slid 60 mm along x; the others lie where they were.
+    let mut now = TAGS;
+    now[3].2 += 60.0;
+    s.take(&frame_at(140, 2_566_641 + 2_100_000, &now));
+    assert_eq!(
+        s.table().tags()[3].planar.map(|p| p[0].round()),
+        Some(210.0)
+    );
+    let pre = s.previews().latest().unwrap();
+    assert_eq!(
+        pre.frame.as_ref().map(|f| (f.capture_us, f.tags.len())),
+        Some((2_566_641, TAGS.len()))
+    );
+    assert_eq!(
+        host_game::render::preview_label(pre, s.table()),
+        "preview of frame 77, 2.1 s old"
+    );
+    let mut r = Renderer::new(1024, 640).unwrap();
+    let sc = scene(&s, true);
+    r.render(&sc);
+    // The outlines in state colours are frame 77's: on the picture's tags, tag 4 included.
+    let shown = r.tag_outlines(&sc, false);
+    let err = worst_corner_error(&shown);
+    assert!(err < 0.5, "{err} px");
+    // Today's tag 4 alone is drawn apart, where it is now, in TAG_NOW.
+    let moved = r.moved_tag_outlines(&sc, false);
+    assert_eq!(moved.iter().map(|o| o.id).collect::<Vec<_>>(), vec![4]);
+    let then = shown.iter().find(|o| o.id == 4).unwrap();
+    let shift = moved[0].frame_px[0].0 - then.frame_px[0].0;
+    assert!(shift > 30.0, "moved {shift} px in the camera image");
+    for c in moved[0].view_px {
+        assert!(near(&r, c, TAG_NOW, 2), "tag 4 now, corner {c:?}");
+    }
+    for c in then.view_px {
+        assert!(near(&r, c, TAG_SEEN, 2), "tag 4 then, corner {c:?}");
+    }
+    // Without the preview the camera view is today's schematic: today's tag 4 in its
+    // state colour (none drawn apart).
+    let sc = scene(&s, false);
+    assert!(r.moved_tag_outlines(&sc, false).is_empty());
+    let today = r.tag_outlines(&sc, false);
+    assert!(
+        (today[3].frame_px[0].0 - moved[0].frame_px[0].0).abs() < 1e-3,
+        "{today:?}"
+    );
+}
+
+#[test]
+fn a_preview_whose_frame_did_not_arrive_has_no_age_and_shows_todays_tags() {
+    let mut s = Session::new(GameConfig::default()).unwrap();
+    s.take(&hello());
+    s.take(&Msg::Board(board()));
+    // Frame 77 was dropped by the box: only frame 78 arrives, then the preview of 77.
+    s.take(&frame_at(78, 2_600_000, &TAGS));
+    let mut enc = PreviewEncoder::new(vec![TABLE; 160 * 120], 160, 120, 3, 77).unwrap();
+    while let Some(c) = enc.next_chunk() {
+        s.take(&Msg::PreviewChunk(c));
+    }
+    let pre = s.previews().latest().unwrap();
+    assert_eq!(pre.frame, None);
+    assert_eq!(
+        host_game::render::preview_label(pre, s.table()),
+        "preview of frame 77, age unknown"
+    );
+    let r = Renderer::new(1024, 640).unwrap();
+    let sc = scene(&s, true);
+    assert_eq!(r.tag_outlines(&sc, false).len(), TAGS.len());
+    assert!(r.moved_tag_outlines(&sc, false).is_empty());
 }

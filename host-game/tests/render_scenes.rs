@@ -25,6 +25,7 @@ fn draw(
         host: None,
         preview: None,
         setup: None,
+        preview_loss: None,
     });
 }
 

@@ -11,13 +11,16 @@
 //! the full frame with [`crate::setup::check`], and after each Frame sends as many chunks as
 //! fit the link budget of the frame period (11.5: the bytes a frame period carries at the
 //! link's baud, less everything already sent in the period); after the last chunk the Setup.
-//! Frames always go first: a chunk that does not fit waits for the next frame.
+//! Frames always go first: a chunk that does not fit waits for the next frame. When the
+//! writer drops a packet of a preview (its queue was full), that preview is abandoned: no more
+//! of its chunks and no Setup go out, it is counted (`previews_abandoned` in Stats) and the
+//! next preview starts with the next frame, whatever the request's period.
 
 use crate::profile;
 use crate::sink::Link;
 use crate::source::{SourceError, SourceErrorKind};
 use crate::stats::{LimitCounts, Summary, Timing};
-use crate::writer::{Priority, Writer};
+use crate::writer::{Priority, Pushed, Writer};
 use board_config::Profile;
 use std::io::Read;
 use std::sync::atomic::{AtomicBool, Ordering};
@@ -169,6 +172,11 @@ pub struct PreviewCounters {
     pub completed: u64,
     /// Previews abandoned by a PreviewRequest with rate Off.
     pub abandoned: u64,
+    /// Previews abandoned because the writer dropped one of their packets (its queue was
+    /// full): no further chunk and no Setup of them was sent (Stats `previews_abandoned`).
+    pub abandoned_dropped: u64,
+    /// Preview packets the writer dropped or refused (Stats `previews_dropped`).
+    pub packets_dropped: u64,
     /// Chunk packets handed to the writer.
     pub chunks: u64,
     /// Setup packets handed to the writer.
@@ -217,6 +225,10 @@ struct PreviewState {
     pending: Pending,
     packet: Box<[u8; MAX_PACKET]>,
     next_id: u8,
+    /// The id of the preview being sent, from its start until its Setup is handed over.
+    sending: Option<u8>,
+    /// The id of a preview started by rate Once: if the writer drops it, Once applies again.
+    retry_once: Option<u8>,
     /// Capture time of the frame whose preview was finished last, for `EveryMs`.
     last_done_us: Option<u64>,
     /// Board tag roles for the set-up check.
@@ -250,6 +262,8 @@ impl PreviewState {
             pending: Pending::None,
             packet: Box::new([0u8; MAX_PACKET]),
             next_id: 0,
+            sending: None,
+            retry_once: None,
             last_done_us: None,
             roles,
             seen: Vec::with_capacity(max_tags),
@@ -275,6 +289,7 @@ impl PreviewState {
             self.counters.abandoned += 1;
         }
         self.request = r;
+        self.retry_once = None;
     }
 
     /// Drops the preview being sent and takes its pixel buffer back.
@@ -284,6 +299,34 @@ impl PreviewState {
         }
         self.setup = None;
         self.pending = Pending::None;
+        self.sending = None;
+    }
+
+    /// The writer dropped a packet of preview `id` (and every other one of it still queued):
+    /// that preview is abandoned if it is still being sent, counted, and the next one is due
+    /// at once (a Once request that it answered applies again).
+    fn dropped(&mut self, id: u8) {
+        self.counters.abandoned_dropped += 1;
+        if self.sending == Some(id) {
+            self.abandon();
+        }
+        if self.retry_once == Some(id) {
+            self.retry_once = None;
+            if self.request.rate == PreviewRate::Off {
+                self.request.rate = PreviewRate::Once;
+            }
+        }
+        self.last_done_us = None;
+    }
+
+    /// What the writer did with a pushed packet of `priority`, for the preview it cost.
+    fn pushed(&mut self, outcome: Pushed, priority: Priority) {
+        match (outcome, priority) {
+            (Pushed::DroppedPreview(id), _) | (Pushed::Rejected, Priority::Preview(id)) => {
+                self.dropped(id)
+            }
+            _ => {}
+        }
     }
 
     /// Whether a preview of the frame captured at `now_us` is due.
@@ -353,8 +396,11 @@ impl PreviewState {
             }
         }
         self.next_id = self.next_id.wrapping_add(1);
+        self.sending = Some(id);
+        self.retry_once = None;
         if self.request.rate == PreviewRate::Once {
             self.request.rate = PreviewRate::Off;
+            self.retry_once = Some(id);
         }
         self.seen.clear();
         for d in report.detections() {
@@ -400,7 +446,10 @@ impl PreviewState {
         if let Some(setup) = self.setup.take() {
             match trax_wire::encode(&Msg::Setup(setup), &mut self.packet[..]) {
                 Ok(p) => self.pending = Pending::Setup(p.len()),
-                Err(e) => crate::warn!("cannot encode a Setup packet: {e:?}"),
+                Err(e) => {
+                    crate::warn!("cannot encode a Setup packet: {e:?}");
+                    self.sending = None;
+                }
             }
             self.last_done_us = Some(now_us);
         }
@@ -528,7 +577,8 @@ impl Daemon {
         match trax_wire::encode(msg, &mut self.buf[..]) {
             Ok(packet) => {
                 self.preview.period_bytes += packet.len();
-                self.writer.push(packet, priority, Instant::now());
+                let outcome = self.writer.push(packet, priority, Instant::now());
+                self.preview.pushed(outcome, priority);
             }
             Err(e) => crate::warn!("cannot encode a packet: {e:?}"),
         }
@@ -643,7 +693,8 @@ impl Daemon {
                 if self.streaming {
                     if let Ok(packet) = trax_wire::encode(&self.msg, &mut self.buf[..]) {
                         self.preview.period_bytes += packet.len();
-                        self.writer.push(packet, Priority::Droppable, arrived);
+                        let outcome = self.writer.push(packet, Priority::Droppable, arrived);
+                        self.preview.pushed(outcome, Priority::Droppable);
                     }
                 }
                 if self.preview.due(frame.timestamp_us) {
@@ -703,22 +754,39 @@ impl Daemon {
             if self.writer.queued() >= QUEUE_SLOTS / 2 {
                 return;
             }
-            self.writer
-                .push(&p.packet[..len], Priority::Preview, Instant::now());
+            let Some(id) = p.sending else {
+                p.pending = Pending::None;
+                return;
+            };
+            let priority = Priority::Preview(id);
+            let outcome = self.writer.push(&p.packet[..len], priority, Instant::now());
+            p.pushed(outcome, priority);
+            if p.sending != Some(id) {
+                // This packet cost its own preview (refused, or an earlier one of it dropped).
+                continue;
+            }
             p.period_bytes += len;
             p.pending = Pending::None;
             if setup {
                 p.counters.setups += 1;
                 p.counters.completed += 1;
+                p.sending = None;
             } else {
                 p.counters.chunks += 1;
             }
         }
     }
 
-    /// What the preview sender has done so far.
+    /// What the preview sender has done so far (and the preview packets the writer dropped).
     pub fn preview_counters(&self) -> PreviewCounters {
-        self.preview.counters
+        PreviewCounters {
+            packets_dropped: self
+                .writer
+                .counters()
+                .previews_dropped
+                .load(Ordering::Relaxed),
+            ..self.preview.counters
+        }
     }
 
     fn report(&mut self) {
@@ -748,10 +816,12 @@ impl Daemon {
             frames_points_limit: sat32(self.limits.points),
             tags_untracked: sat32(self.limits.untracked),
             tags_unsent: sat32(self.limits.unsent),
+            previews_dropped: sat32(c.previews_dropped.load(Ordering::Relaxed)),
+            previews_abandoned: sat32(self.preview.counters.abandoned_dropped),
         };
         if self.opts.print_stats {
             eprintln!(
-                "traxbox: stats: {:.1} fps, processing mean {} us max {} us, latency mean {} us max {} us, dropped {}, link errors {}, limits hit: tags {} contours {} points {} (frames) untracked {} unsent {} (tags)",
+                "traxbox: stats: {:.1} fps, processing mean {} us max {} us, latency mean {} us max {} us, dropped {}, link errors {}, limits hit: tags {} contours {} points {} (frames) untracked {} unsent {} (tags), previews: {} packets dropped, {} abandoned (the link was full)",
                 fps,
                 self.window.mean_us(),
                 self.window.max_us,
@@ -763,7 +833,9 @@ impl Daemon {
                 self.limits.contours,
                 self.limits.points,
                 self.limits.untracked,
-                self.limits.unsent
+                self.limits.unsent,
+                stats.previews_dropped,
+                stats.previews_abandoned
             );
         }
         self.send(&Msg::Stats(stats), Priority::Keep);
@@ -860,8 +932,12 @@ impl Daemon {
         let total = self.total;
         let skipped = self.skipped;
         let (lat_n, lat_sum, lat_max) = (self.latency_n, self.latency_sum_us, self.latency_max_us);
+        let previews_dropped = c.previews_dropped.load(Ordering::Relaxed);
+        let previews_abandoned = self.preview.counters.abandoned_dropped;
         let (bytes, packets) = self.writer.finish(Duration::from_secs(2));
         Summary {
+            previews_dropped,
+            previews_abandoned,
             frames: total.frames,
             timing: total,
             dropped,

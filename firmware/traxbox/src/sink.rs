@@ -88,6 +88,25 @@ pub struct Link {
     _keep: Option<TTYPort>,
 }
 
+impl Link {
+    /// A link over the caller's own byte streams (an in-process host, a test's sink): `out`
+    /// takes the packets, `input` (if any) gives the host's commands and should time out
+    /// now and then (`TimedOut` or `WouldBlock`) so the daemon can stop.
+    pub fn from_parts(
+        out: Box<dyn Write + Send>,
+        input: Option<Box<dyn Read + Send>>,
+        name: &str,
+    ) -> Link {
+        Link {
+            out,
+            input,
+            name: name.to_string(),
+            pty_path: None,
+            _keep: None,
+        }
+    }
+}
+
 /// How often a blocked read wakes to check whether the daemon is stopping.
 const READ_TIMEOUT: Duration = Duration::from_millis(200);
 

@@ -86,6 +86,10 @@ pub struct Summary {
     pub link_errors: u64,
     /// Tracker limits hit over the run.
     pub limits: LimitCounts,
+    /// Preview packets the writer dropped because its queue was full.
+    pub previews_dropped: u64,
+    /// Previews abandoned because one of their packets was dropped (no Setup sent for them).
+    pub previews_abandoned: u64,
     /// Wall time of the run in seconds.
     pub seconds: f64,
 }
@@ -116,7 +120,8 @@ impl std::fmt::Display for Summary {
             f,
             "{} frames in {:.1} s ({:.1} fps); processing mean {} us, min {} us, max {} us ({:.1} % of a core); \
              latency mean {} us, max {} us; dropped {}, skipped {}; {} bytes in {} packets ({:.1} bytes/frame); link errors {}; \
-             limits hit: tags {}, contours {}, points {} (frames), untracked {}, unsent {} (tags)",
+             limits hit: tags {}, contours {}, points {} (frames), untracked {}, unsent {} (tags); \
+             previews: {} packets dropped, {} abandoned (the link was full)",
             self.frames,
             self.seconds,
             self.fps(),
@@ -136,7 +141,9 @@ impl std::fmt::Display for Summary {
             self.limits.contours,
             self.limits.points,
             self.limits.untracked,
-            self.limits.unsent
+            self.limits.unsent,
+            self.previews_dropped,
+            self.previews_abandoned
         )
     }
 }

@@ -3,8 +3,11 @@
 //! Capture must never wait for a slow link, so [`Writer::push`] only copies the packet into a
 //! slot allocated at start-up and returns. When every slot is taken, the oldest preview packet
 //! gives way first, then the oldest droppable packet (a Frame), and each is counted; Hello,
-//! Board, Stats and Log are kept. The thread
-//! swaps the slot's buffer with its own before writing, so neither side allocates per packet.
+//! Board, Stats and Log are kept. A preview that loses a packet is of no use to the host (its
+//! later chunks cannot be decoded and its Setup would describe an image the host does not
+//! have), so every other queued packet of that preview goes with it and [`Pushed`] names the
+//! preview, for the sender to abandon it. The thread swaps the slot's buffer with its own
+//! before writing, so neither side allocates per packet.
 
 use std::io::Write;
 use std::sync::atomic::{AtomicU64, Ordering};
@@ -19,9 +22,9 @@ pub enum Priority {
     Droppable,
     /// A message the host needs (Hello, Board, Stats, Log, answers to commands).
     Keep,
-    /// A preview chunk or its Setup: the first to go when the queue is full (Frames go first;
-    /// the host reports the preview incomplete and the next one starts clean).
-    Preview,
+    /// A chunk or the Setup of preview `id`: the first to go when the queue is full (Frames
+    /// go first), taking the rest of its preview with it.
+    Preview(u8),
 }
 
 /// What happened to a pushed packet.
@@ -29,10 +32,15 @@ pub enum Priority {
 pub enum Pushed {
     /// Queued with room to spare.
     Queued,
-    /// Queued; an older preview packet or frame was dropped to make room.
-    DroppedOldest,
+    /// Queued; the oldest Frame was dropped to make room.
+    DroppedFrame,
+    /// Preview `id` lost its oldest queued packet to make room, and every other queued packet
+    /// of it went too: the sender must abandon that preview (send no more of it, no Setup).
+    /// The pushed packet was queued unless it belonged to that preview.
+    DroppedPreview(u8),
     /// Not queued: the queue held only packets that must be kept (or, for a preview packet,
-    /// only Frames and kept packets), or it is larger than a slot.
+    /// only Frames and kept packets), or it is larger than a slot. A refused preview packet
+    /// loses its preview as [`Pushed::DroppedPreview`] does.
     Rejected,
 }
 
@@ -45,7 +53,8 @@ pub struct WriterCounters {
     pub packets: AtomicU64,
     /// Frames dropped from the queue because the link was slower than the camera.
     pub dropped: AtomicU64,
-    /// Preview packets dropped from the queue to make room (each loses its preview).
+    /// Preview packets (chunks and Setups) dropped from the queue or refused by it, each
+    /// losing its preview (with the rest of that preview's queued packets, counted too).
     pub previews_dropped: AtomicU64,
     /// Packets the sink refused (write errors).
     pub write_errors: AtomicU64,
@@ -79,6 +88,42 @@ struct Ring {
     head: usize,
     len: usize,
     closed: bool,
+}
+
+impl Ring {
+    /// Removes every queued packet of preview `id`, keeping the others in order (slots are
+    /// swapped, never freed); returns how many went.
+    fn remove_preview(&mut self, id: u8) -> u64 {
+        let cap = self.slots.len();
+        let mut kept = 0;
+        for k in 0..self.len {
+            if self.slots[(self.head + k) % cap].priority != Priority::Preview(id) {
+                self.slots
+                    .swap((self.head + kept) % cap, (self.head + k) % cap);
+                kept += 1;
+            }
+        }
+        let removed = self.len - kept;
+        self.len = kept;
+        removed as u64
+    }
+
+    /// Removes the oldest Frame (there is one), keeping the others in order.
+    fn remove_oldest_frame(&mut self) {
+        let cap = self.slots.len();
+        let Some(k) = (0..self.len)
+            .find(|&k| self.slots[(self.head + k) % cap].priority == Priority::Droppable)
+        else {
+            return;
+        };
+        // Shift the packets before it up by one and let the head pass over the gap.
+        for j in (0..k).rev() {
+            self.slots
+                .swap((self.head + j) % cap, (self.head + j + 1) % cap);
+        }
+        self.head = (self.head + 1) % cap;
+        self.len -= 1;
+    }
 }
 
 struct Shared {
@@ -150,51 +195,52 @@ impl Writer {
     /// Queues a copy of `packet`; never blocks on the sink and never allocates.
     /// `captured` is when its camera frame arrived, for the latency figure.
     pub fn push(&self, packet: &[u8], priority: Priority, captured: Instant) -> Pushed {
+        let c = &self.shared.counters;
         if packet.len() > self.slot_bytes {
+            if matches!(priority, Priority::Preview(_)) {
+                c.previews_dropped.fetch_add(1, Ordering::Relaxed);
+            }
             return Pushed::Rejected;
         }
         let mut ring = lock(&self.shared.ring);
         let cap = ring.slots.len();
         let mut outcome = Pushed::Queued;
         if ring.len == cap {
-            // Find the oldest preview packet, else the oldest droppable one, and close the
-            // gap it leaves. A preview packet never pushes a Frame out.
-            let oldest = |p: Priority| {
-                (0..ring.len).find(|&k| ring.slots[(ring.head + k) % cap].priority == p)
+            // The oldest preview packet, else (for a packet other than a preview's) the oldest
+            // Frame. A preview packet never pushes a Frame out.
+            let oldest = |want: fn(Priority) -> bool| {
+                (0..ring.len)
+                    .map(|k| ring.slots[(ring.head + k) % cap].priority)
+                    .find(|&p| want(p))
             };
-            let victim = match priority {
-                Priority::Preview => oldest(Priority::Preview),
-                _ => oldest(Priority::Preview).or_else(|| oldest(Priority::Droppable)),
-            };
-            let Some(k) = victim else {
-                match priority {
-                    Priority::Droppable => {
-                        self.shared.counters.dropped.fetch_add(1, Ordering::Relaxed);
+            let preview = oldest(|p| matches!(p, Priority::Preview(_)));
+            match (preview, priority) {
+                (Some(Priority::Preview(id)), _) => {
+                    let n = ring.remove_preview(id);
+                    c.previews_dropped.fetch_add(n, Ordering::Relaxed);
+                    if priority == Priority::Preview(id) {
+                        // An earlier packet of this very preview is gone: this one is useless.
+                        c.previews_dropped.fetch_add(1, Ordering::Relaxed);
+                        return Pushed::DroppedPreview(id);
                     }
-                    Priority::Preview => {
-                        self.shared
-                            .counters
-                            .previews_dropped
-                            .fetch_add(1, Ordering::Relaxed);
-                    }
-                    Priority::Keep => {}
+                    outcome = Pushed::DroppedPreview(id);
                 }
-                return Pushed::Rejected;
-            };
-            let victim_priority = ring.slots[(ring.head + k) % cap].priority;
-            for j in (0..k).rev() {
-                let a = (ring.head + j) % cap;
-                let b = (ring.head + j + 1) % cap;
-                ring.slots.swap(a, b);
+                (_, Priority::Preview(_)) => {
+                    c.previews_dropped.fetch_add(1, Ordering::Relaxed);
+                    return Pushed::Rejected;
+                }
+                _ => {
+                    if oldest(|p| p == Priority::Droppable).is_none() {
+                        if priority == Priority::Droppable {
+                            c.dropped.fetch_add(1, Ordering::Relaxed);
+                        }
+                        return Pushed::Rejected;
+                    }
+                    ring.remove_oldest_frame();
+                    c.dropped.fetch_add(1, Ordering::Relaxed);
+                    outcome = Pushed::DroppedFrame;
+                }
             }
-            ring.head = (ring.head + 1) % cap;
-            ring.len -= 1;
-            let counter = match victim_priority {
-                Priority::Preview => &self.shared.counters.previews_dropped,
-                _ => &self.shared.counters.dropped,
-            };
-            counter.fetch_add(1, Ordering::Relaxed);
-            outcome = Pushed::DroppedOldest;
         }
         let tail = (ring.head + ring.len) % cap;
         let slot = &mut ring.slots[tail];
@@ -403,22 +449,65 @@ mod tests {
         w.push(b"0", Priority::Keep, now);
         std::thread::sleep(Duration::from_millis(50));
         w.push(b"f", Priority::Droppable, now);
-        w.push(b"p", Priority::Preview, now);
-        w.push(b"q", Priority::Preview, now);
+        w.push(b"p", Priority::Preview(1), now);
+        w.push(b"q", Priority::Preview(2), now);
         // Full: a Frame pushes the oldest preview packet out, not the older Frame.
         assert_eq!(
             w.push(b"g", Priority::Droppable, now),
-            Pushed::DroppedOldest
+            Pushed::DroppedPreview(1)
         );
-        // Full of one Frame, one preview and one Frame: a preview packet replaces a preview.
-        assert_eq!(w.push(b"r", Priority::Preview, now), Pushed::DroppedOldest);
-        w.push(b"h", Priority::Droppable, now);
+        // Full of one Frame, preview 2 and one Frame: preview 3's packet replaces preview 2's.
+        assert_eq!(
+            w.push(b"r", Priority::Preview(3), now),
+            Pushed::DroppedPreview(2)
+        );
+        assert_eq!(
+            w.push(b"h", Priority::Droppable, now),
+            Pushed::DroppedPreview(3)
+        );
         // Now Frames only: a preview packet is refused (and counted as lost).
-        assert_eq!(w.push(b"s", Priority::Preview, now), Pushed::Rejected);
+        assert_eq!(w.push(b"s", Priority::Preview(4), now), Pushed::Rejected);
         let c = w.counters();
         assert_eq!(c.previews_dropped.load(Ordering::Relaxed), 4);
         assert_eq!(c.dropped.load(Ordering::Relaxed), 0);
         w.finish(Duration::from_secs(3));
         assert_eq!(got.lock().unwrap().as_slice(), b"0fgh");
+    }
+
+    #[test]
+    fn a_dropped_preview_packet_takes_the_rest_of_its_preview_along() {
+        let got = Arc::new(Mutex::new(Vec::new()));
+        let w = Writer::spawn(
+            Box::new(Slow {
+                delay: Duration::from_millis(200),
+                got: Arc::clone(&got),
+            }),
+            4,
+            4,
+        )
+        .unwrap();
+        let now = Instant::now();
+        w.push(b"0", Priority::Keep, now);
+        std::thread::sleep(Duration::from_millis(50));
+        w.push(b"a", Priority::Preview(1), now);
+        w.push(b"b", Priority::Preview(1), now);
+        w.push(b"f", Priority::Droppable, now);
+        w.push(b"c", Priority::Preview(2), now);
+        // Full: a kept packet drops preview 1's oldest packet, and its other one goes too.
+        assert_eq!(w.push(b"K", Priority::Keep, now), Pushed::DroppedPreview(1));
+        assert_eq!(w.queued(), 3, "f, c, K");
+        assert_eq!(w.push(b"d", Priority::Preview(2), now), Pushed::Queued);
+        // Full again: preview 2's next packet finds its own oldest packet the victim, so
+        // preview 2 goes whole and the new packet is refused with it.
+        assert_eq!(
+            w.push(b"e", Priority::Preview(2), now),
+            Pushed::DroppedPreview(2)
+        );
+        assert_eq!(w.queued(), 2, "f, K");
+        let c = w.counters();
+        assert_eq!(c.previews_dropped.load(Ordering::Relaxed), 5);
+        assert_eq!(c.dropped.load(Ordering::Relaxed), 0);
+        w.finish(Duration::from_secs(3));
+        assert_eq!(got.lock().unwrap().as_slice(), b"0fK");
     }
 }

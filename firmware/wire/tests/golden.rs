@@ -181,7 +181,11 @@ fn over_long_and_overflowing_varints_are_malformed() {
         "00 04 04 07 81 05 c4 f7 f1 89 00",
         "00 05 04 07 81 80 05 98 80 01 75 00",
     ] {
-        assert_eq!(decode(&hex(packet)), Err(DecodeError::Malformed), "{packet}");
+        assert_eq!(
+            decode(&hex(packet)),
+            Err(DecodeError::Malformed),
+            "{packet}"
+        );
     }
     // A 1 x 1 Raw chunk of preview 1 whose width is 65535: `ff ff 03` is minimal.
     let chunk = PreviewChunk {
@@ -199,7 +203,10 @@ fn over_long_and_overflowing_varints_are_malformed() {
         "00 04 04 0d 01 06 01 ff ff 03 01 01 02 01 05 f0 c0 05 91 00",
     );
     // The same with `ff ff 04` (65536) is an overflow; `ff ff 83 00` is four bytes for a u16.
-    for payload in ["0d 01 00 01 ff ff 04 01 00 00 01 00", "0d 01 00 01 ff ff 83 00 01 00 00 01 00"] {
+    for payload in [
+        "0d 01 00 01 ff ff 04 01 00 00 01 00",
+        "0d 01 00 01 ff ff 83 00 01 00 00 01 00",
+    ] {
         assert_eq!(
             decode(&common::packet_of_payload(&hex(payload))),
             Err(DecodeError::Malformed),
@@ -232,8 +239,14 @@ fn out_of_range_angles_decode_as_sent() {
         PlanarPose::from_mm_deg(0.0, 0.0, 200.0).unwrap().theta,
         -16000
     );
-    assert_eq!(PlanarPose::from_mm_deg(0.0, 0.0, -180.0).unwrap().theta, -18000);
-    assert_eq!(PlanarPose::from_mm_deg(0.0, 0.0, 540.0).unwrap().theta, 18000);
+    assert_eq!(
+        PlanarPose::from_mm_deg(0.0, 0.0, -180.0).unwrap().theta,
+        -18000
+    );
+    assert_eq!(
+        PlanarPose::from_mm_deg(0.0, 0.0, 540.0).unwrap().theta,
+        18000
+    );
 }
 
 /// The stream's end (docs/wire.md section 2): bytes after the last 0x00 are `Truncated` when
@@ -396,7 +409,13 @@ fn the_largest_setup_fits_a_preview_chunks_budget() {
 #[test]
 fn setup_sentences_round_halves_up_and_drop_a_missing_paper_level() {
     let focus = |c: u16| SetupProblem::OutOfFocus { blur_centi_px: c }.to_string();
-    for (centi, px) in [(225, "2.3"), (265, "2.7"), (234, "2.3"), (5, "0.1"), (999, "10.0")] {
+    for (centi, px) in [
+        (225, "2.3"),
+        (265, "2.7"),
+        (234, "2.3"),
+        (5, "0.1"),
+        (999, "10.0"),
+    ] {
         assert!(
             focus(centi).contains(&format!("blurred by {px} px, sharp is under 1.8)")),
             "{centi}: {}",
@@ -443,7 +462,10 @@ fn a_raw_stream_of_the_wrong_length_is_corrupt() {
     let mut a = PreviewAssembler::new([0u8; 100]);
     // 96 + 4 bytes: exact.
     assert!(a.push(&chunk(0, 2, &[7; 96])).is_ok());
-    assert!(matches!(a.push(&chunk(1, 2, &[7; 4])), Ok(Progress::Complete(_))));
+    assert!(matches!(
+        a.push(&chunk(1, 2, &[7; 4])),
+        Ok(Progress::Complete(_))
+    ));
     // 96 + 5 bytes: one too many.
     assert!(a.push(&chunk(0, 2, &[7; 96])).is_ok());
     assert_eq!(

@@ -139,16 +139,24 @@ fn a_version_1_stats_payload_is_truncated_in_version_2() {
         0x0c
     ];
     raw.extend(packet::CRC.checksum(&raw).to_le_bytes());
-    assert_eq!(decode(&common::cobs_frame(&raw)), Err(DecodeError::Truncated));
+    assert_eq!(
+        decode(&common::cobs_frame(&raw)),
+        Err(DecodeError::Truncated)
+    );
 }
 
 #[test]
 fn a_version_3_stats_payload_is_truncated_in_version_4() {
     // Version 3 Stats stopped after tags_unsent: read as version 4 it ends inside a field.
     let mut raw = std::vec![PROTOCOL_VERSION];
-    raw.extend([3, 0xb5, 0x17, 3, 0, 0x9c, 0x09, 0xf2, 0x0c, 0, 2, 0, 5, 0xc8, 0x01]);
+    raw.extend([
+        3, 0xb5, 0x17, 3, 0, 0x9c, 0x09, 0xf2, 0x0c, 0, 2, 0, 5, 0xc8, 0x01,
+    ]);
     raw.extend(packet::CRC.checksum(&raw).to_le_bytes());
-    assert_eq!(decode(&common::cobs_frame(&raw)), Err(DecodeError::Truncated));
+    assert_eq!(
+        decode(&common::cobs_frame(&raw)),
+        Err(DecodeError::Truncated)
+    );
 }
 
 #[test]
@@ -157,18 +165,27 @@ fn trailing_payload_bytes_are_malformed() {
     raw.extend(postcard::to_allocvec(&Msg::Ping(7)).unwrap());
     raw.push(0x55);
     raw.extend(packet::CRC.checksum(&raw).to_le_bytes());
-    assert_eq!(decode(&common::cobs_frame(&raw)), Err(DecodeError::Malformed));
+    assert_eq!(
+        decode(&common::cobs_frame(&raw)),
+        Err(DecodeError::Malformed)
+    );
 }
 
 #[test]
 fn unknown_message_tag_is_malformed_and_short_packet_truncated() {
     let mut raw = std::vec![PROTOCOL_VERSION, 15];
     raw.extend(packet::CRC.checksum(&raw).to_le_bytes());
-    assert_eq!(decode(&common::cobs_frame(&raw)), Err(DecodeError::Malformed));
+    assert_eq!(
+        decode(&common::cobs_frame(&raw)),
+        Err(DecodeError::Malformed)
+    );
     // Frame tag with nothing after it: the payload ends inside the first field.
     let mut raw = std::vec![PROTOCOL_VERSION, 1];
     raw.extend(packet::CRC.checksum(&raw).to_le_bytes());
-    assert_eq!(decode(&common::cobs_frame(&raw)), Err(DecodeError::Truncated));
+    assert_eq!(
+        decode(&common::cobs_frame(&raw)),
+        Err(DecodeError::Truncated)
+    );
     assert_eq!(decode(&[0, 3, 1, 2, 0]), Err(DecodeError::Truncated));
 }
 

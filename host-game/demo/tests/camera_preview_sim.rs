@@ -135,6 +135,7 @@ fn scene(s: &Session) -> Scene<'_> {
         host: None,
         preview: s.previews().latest(),
         setup: s.previews().setup(),
+        preview_loss: s.previews().last_loss(),
     }
 }
 

@@ -7,6 +7,12 @@
 //! camera's image into the view's area. A preview is a downscaled copy of the camera's
 //! image, so it is stretched over the same rectangle: preview pixel (i, j) of a preview
 //! `d` times smaller covers camera pixels `d i .. d (i + 1)`.
+//!
+//! A preview is seconds old by the time it is whole (a 160 x 120 one takes about 3 s at
+//! 115200 baud), so over a preview the tags outlined are those of the preview's own Frame
+//! (kept by `seq`, see [`crate::preview`]), in their state colours, and the view says how old
+//! the picture is; a tag whose pose now differs from that Frame's is drawn apart, thin and in
+//! [`TAG_NOW`], where it is now.
 
 use tiny_skia::Pixmap;
 
@@ -14,7 +20,7 @@ use super::{fill_poly, fill_rect, kind_colour, polyline, text, Area, Scene};
 use super::{BACKGROUND, BOARD, GHOST_ALPHA, JOINED, NEXT, RAIL, TRACK, TRAIN};
 use crate::game::{Presence, TagState, TrackKind, Vec2};
 use crate::preview::Preview;
-use crate::table::{rotvec_to_matrix, TableModel};
+use crate::table::{rotvec_to_matrix, TableModel, TableTag};
 use trax_model::board::board_to_camera;
 use trax_model::CameraModel;
 
@@ -26,6 +32,14 @@ pub const TAG_OCCLUDED: [u8; 3] = [255, 170, 30];
 pub const TAG_LIFTED: [u8; 3] = [80, 200, 255];
 /// Outline colour of the board in the AR view.
 pub const BOARD_OUTLINE: [u8; 3] = [255, 60, 220];
+/// Outline colour of a tag where it is now, over a preview taken before it moved there.
+pub const TAG_NOW: [u8; 3] = [235, 235, 255];
+
+/// A tag that moved less than this (mm, or degrees of heading) since the preview's Frame is
+/// drawn only once, as the preview shows it.
+const MOVED_MM: f32 = 2.0;
+/// See [`MOVED_MM`].
+const MOVED_DEG: f32 = 2.0;
 
 /// The outline colour of a tag in `state`.
 pub fn tag_colour(state: TagState) -> [u8; 3] {
@@ -141,6 +155,57 @@ pub struct TagOutline {
 /// theta) in the board frame, its side from the Hello's tag size, projected through `proj`.
 /// A tag without a pose, or with a corner behind the camera, is left out.
 pub fn tag_outlines(table: &TableModel, proj: &CameraProjection) -> Vec<TagOutline> {
+    outlines_of(table, table.tags(), proj)
+}
+
+/// The tags the camera view outlines in their state colours: over `preview`, those of the
+/// preview's own Frame when the host has it; otherwise those of the last Frame.
+pub fn shown_tag_outlines(
+    table: &TableModel,
+    preview: Option<&Preview>,
+    proj: &CameraProjection,
+) -> Vec<TagOutline> {
+    match preview.and_then(|p| p.frame.as_ref()) {
+        Some(f) => outlines_of(table, &f.tags, proj),
+        None => tag_outlines(table, proj),
+    }
+}
+
+/// Over a preview with its Frame: the tags of the last Frame that are not where that Frame
+/// had them (moved more than 2 mm or 2 degrees, or new), drawn apart in [`TAG_NOW`] without
+/// a label. Empty
+/// without a preview or without its Frame (then the last Frame's tags are the ones shown).
+pub fn moved_tag_outlines(
+    table: &TableModel,
+    preview: Option<&Preview>,
+    proj: &CameraProjection,
+) -> Vec<TagOutline> {
+    let Some(then) = preview.and_then(|p| p.frame.as_ref()) else {
+        return Vec::new();
+    };
+    let moved: Vec<TableTag> = table
+        .tags()
+        .iter()
+        .filter(|now| {
+            let Some([x, y, th]) = now.planar else {
+                return false;
+            };
+            !then.tags.iter().any(|t| {
+                t.id == now.id
+                    && t.track == now.track
+                    && t.planar.is_some_and(|[tx, ty, tth]| {
+                        let dth = (th - tth + 540.0).rem_euclid(360.0) - 180.0;
+                        (x - tx).hypot(y - ty) <= MOVED_MM && dth.abs() <= MOVED_DEG
+                    })
+            })
+        })
+        .copied()
+        .collect();
+    outlines_of(table, &moved, proj)
+}
+
+/// The outlines of `tags` with a board pose, sized by the Hello's tag size.
+fn outlines_of(table: &TableModel, tags: &[TableTag], proj: &CameraProjection) -> Vec<TagOutline> {
     let Some(side) = table
         .hello()
         .map(|h| h.tag_size_mm)
@@ -149,9 +214,7 @@ pub fn tag_outlines(table: &TableModel, proj: &CameraProjection) -> Vec<TagOutli
         return Vec::new();
     };
     let h = side / 2.0;
-    table
-        .tags()
-        .iter()
+    tags.iter()
         .filter_map(|t| {
             let [x, y, th] = t.planar?;
             let pose = crate::game::Pose::new(x, y, th);
@@ -230,7 +293,7 @@ pub(super) fn draw(
         (Some(pre), Some(proj)) => {
             blit_preview(p, proj.image_rect(), area, pre);
             layers(p, proj, scene, true, true);
-            format!("camera preview, frame {}", pre.seq)
+            preview_label(pre, scene.table)
         }
         (Some(pre), None) => {
             blit_preview(p, fit(area, pre), area, pre);
@@ -242,7 +305,7 @@ pub(super) fn draw(
                 [255, 220, 40],
                 "no overlay: waiting for the box's optics and board",
             );
-            format!("camera preview, frame {}", pre.seq)
+            preview_label(pre, scene.table)
         }
         (None, Some(proj)) => {
             fill_rect(p, area, BACKGROUND, 255);
@@ -298,6 +361,16 @@ pub(super) fn draw(
         [230, 230, 230],
         &label,
     );
+}
+
+/// The camera view's title over preview `pre`: its frame and how old the picture is (from
+/// the capture times of its own Frame and of the last one), e.g. "preview of frame 77, 3.2 s
+/// old"; "age unknown" when its Frame did not arrive (the tags shown are then today's).
+pub fn preview_label(pre: &Preview, table: &TableModel) -> String {
+    match pre.age_s(table.last_capture_us()) {
+        Some(age) => format!("preview of frame {}, {age:.1} s old", pre.seq),
+        None => format!("preview of frame {}, age unknown", pre.seq),
+    }
 }
 
 /// The board scene through `proj`: filled (schematic) or outlined over a preview (`ar`);
@@ -413,7 +486,13 @@ fn layers(p: &mut Pixmap, proj: &CameraProjection, scene: &Scene<'_>, ar: bool, 
         }
     }
     if outline || scene.debug {
-        for t in tag_outlines(scene.table, proj) {
+        let preview = if ar { scene.preview } else { None };
+        if outline {
+            for t in moved_tag_outlines(scene.table, preview, proj) {
+                polyline(p, &t.view_px, true, TAG_NOW, 255, 1.5);
+            }
+        }
+        for t in shown_tag_outlines(scene.table, preview, proj) {
             let rgb = tag_colour(t.state);
             if outline {
                 polyline(p, &t.view_px, true, rgb, 255, 1.5);

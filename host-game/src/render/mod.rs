@@ -31,8 +31,8 @@ use crate::link;
 use crate::table::TableModel;
 
 pub use camera::{
-    tag_colour, tag_outlines, CameraProjection, TagOutline, BOARD_OUTLINE, TAG_LIFTED,
-    TAG_OCCLUDED, TAG_SEEN,
+    moved_tag_outlines, preview_label, shown_tag_outlines, tag_colour, tag_outlines,
+    CameraProjection, TagOutline, BOARD_OUTLINE, TAG_LIFTED, TAG_NOW, TAG_OCCLUDED, TAG_SEEN,
 };
 pub(crate) use draw::{fill_poly, fill_rect, polyline};
 pub use hud::phase_line;
@@ -125,6 +125,8 @@ pub struct Scene<'a> {
     pub preview: Option<&'a crate::preview::Preview>,
     /// The box's latest set-up report (shown by the set-up view).
     pub setup: Option<&'a trax_wire::Setup>,
+    /// The latest preview that did not arrive whole, and why (shown by the set-up view).
+    pub preview_loss: Option<&'a crate::preview::PreviewLoss>,
 }
 
 /// A rectangle of the frame, pixels.
@@ -305,17 +307,29 @@ impl Renderer {
         }
     }
 
-    /// The tag outlines the camera view draws for `scene` (the set-up view's when `setup`),
-    /// or none until the Hello and Board have arrived.
+    /// The tag outlines the camera view draws in state colours for `scene` (the set-up
+    /// view's when `setup`): over a preview those of its own Frame, else the last Frame's;
+    /// none until the Hello and Board have arrived.
     pub fn tag_outlines(&self, scene: &Scene<'_>, setup: bool) -> Vec<TagOutline> {
-        let area = if setup {
+        CameraProjection::from_table(scene.table, self.view_area(setup))
+            .map(|proj| shown_tag_outlines(scene.table, scene.preview, &proj))
+            .unwrap_or_default()
+    }
+
+    /// The tags the camera view draws apart in [`TAG_NOW`] over a preview: where they are
+    /// now, when that differs from the preview's Frame (see [`moved_tag_outlines`]).
+    pub fn moved_tag_outlines(&self, scene: &Scene<'_>, setup: bool) -> Vec<TagOutline> {
+        CameraProjection::from_table(scene.table, self.view_area(setup))
+            .map(|proj| moved_tag_outlines(scene.table, scene.preview, &proj))
+            .unwrap_or_default()
+    }
+
+    fn view_area(&self, setup: bool) -> Area {
+        if setup {
             self.setup_area()
         } else {
             self.camera_area
-        };
-        CameraProjection::from_table(scene.table, area)
-            .map(|proj| tag_outlines(scene.table, &proj))
-            .unwrap_or_default()
+        }
     }
 
     /// Draws one frame of the set-up view (`trax-game --setup`): the camera view large

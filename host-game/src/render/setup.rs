@@ -105,7 +105,10 @@ pub fn setup_lines(setup: Option<&Setup>, have_preview: bool) -> Vec<(LineKind, 
 pub(super) fn draw(p: &mut Pixmap, area: Area, scene: &Scene<'_>) {
     let (x, mut y) = (area.x as i32, area.y as i32 + 4);
     let cols = (area.w as usize / 8).max(8);
-    let lines = setup_lines(scene.setup, scene.preview.is_some());
+    let mut lines = setup_lines(scene.setup, scene.preview.is_some());
+    if let Some(l) = scene.preview_loss {
+        lines.push((LineKind::Bad, l.to_string()));
+    }
     for (i, (kind, line)) in lines.iter().enumerate() {
         let scale = if i == 0 { 2 } else { 1 };
         for chunk in wrap(line, if scale == 2 { cols / 2 } else { cols }) {

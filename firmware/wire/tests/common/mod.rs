@@ -178,20 +178,22 @@ pub fn msg() -> impl Strategy<Value = Msg> {
             any::<(u32, u32, u32, u32, u32)>(),
             any::<(u32, u32)>()
         )
-            .prop_map(|((a, b, c, d, e), (f, g, h, i, j), (k, l))| Msg::Stats(Stats {
-                fps_centi: a,
-                frames_dropped: b,
-                link_errors: c,
-                processing_us: d,
-                latency_us: e,
-                frames_tags_limit: f,
-                frames_contours_limit: g,
-                frames_points_limit: h,
-                tags_untracked: i,
-                tags_unsent: j,
-                previews_dropped: k,
-                previews_abandoned: l,
-            })),
+            .prop_map(
+                |((a, b, c, d, e), (f, g, h, i, j), (k, l))| Msg::Stats(Stats {
+                    fps_centi: a,
+                    frames_dropped: b,
+                    link_errors: c,
+                    processing_us: d,
+                    latency_us: e,
+                    frames_tags_limit: f,
+                    frames_contours_limit: g,
+                    frames_points_limit: h,
+                    tags_untracked: i,
+                    tags_unsent: j,
+                    previews_dropped: k,
+                    previews_abandoned: l,
+                })
+            ),
         (
             prop_oneof![
                 Just(LogLevel::Error),
