@@ -183,10 +183,13 @@ fn frames_of(r: &Run) -> Vec<trax_wire::Frame> {
         .collect()
 }
 
-/// A frame period's packets: from a Frame (with the Board sent just before it) to the next.
+/// A frame period's packets as docs/wire.md 11.5 counts them: from a Frame (with the Board
+/// sent just before it) to the next; every packet counts, whatever its kind.
 struct Window {
     bytes: usize,
     preview_packets: usize,
+    /// Packets other than the Frame and the preview's (Board, Hello, Stats, Log).
+    kept_packets: usize,
     frame_seq: Option<u32>,
 }
 
@@ -194,6 +197,7 @@ fn windows(r: &Run) -> Vec<Window> {
     let mut out = vec![Window {
         bytes: 0,
         preview_packets: 0,
+        kept_packets: 0,
         frame_seq: None,
     }];
     let mut board = 0;
@@ -208,6 +212,7 @@ fn windows(r: &Run) -> Vec<Window> {
                 out.push(Window {
                     bytes: board + len,
                     preview_packets: 0,
+                    kept_packets: usize::from(board > 0),
                     frame_seq: Some(f.seq),
                 });
                 board = 0;
@@ -217,7 +222,11 @@ fn windows(r: &Run) -> Vec<Window> {
                 w.bytes += len;
                 w.preview_packets += 1;
             }
-            _ => out.last_mut().unwrap().bytes += len,
+            _ => {
+                let w = out.last_mut().unwrap();
+                w.bytes += len;
+                w.kept_packets += 1;
+            }
         }
     }
     out
@@ -396,6 +405,16 @@ fn previews_decode_exactly_and_frames_keep_their_pace() {
     assert_eq!(
         c.max_period_bytes, max_all,
         "the daemon's count is the wire's"
+    );
+    // Board, Hello and Stats count in the budget too: periods that carry one of them and a
+    // preview packet exist, and stay within it.
+    let shared = ws
+        .iter()
+        .filter(|w| w.preview_packets > 0 && w.kept_packets > 0)
+        .count();
+    assert!(
+        shared > 0,
+        "no period with a preview packet and a Board, Hello or Stats"
     );
 
     // Previews: 0 (Quarter) and 2 (Half) complete and exact; 1 abandoned by Off.

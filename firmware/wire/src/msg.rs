@@ -173,8 +173,10 @@ pub struct PlanarPose {
     pub x: i16,
     /// Tag centre y in 0.1 mm.
     pub y: i16,
-    /// Heading in 0.01 degree, -18000..=18000: angle from board +x to the tag's x axis,
-    /// measured toward board +y (atan2 of the tag x axis in board coordinates).
+    /// Heading in 0.01 degree, -18000..=18000 as the box sends it: angle from board +x to
+    /// the tag's x axis, measured toward board +y (atan2 of the tag x axis in board
+    /// coordinates). A decoded value outside the range is taken as is: it is the same
+    /// heading as itself plus or minus 36000.
     pub theta: i16,
 }
 
@@ -209,7 +211,8 @@ impl PlanarPose {
 /// A rigid transform into the camera frame (x right, y down, z forward), quantised.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, Serialize, Deserialize)]
 pub struct CameraPose {
-    /// Rotation vector (axis times angle) in 0.01 degree per component, each within +-18000.
+    /// Rotation vector (axis times angle) in 0.01 degree per component, each within +-18000
+    /// as the box sends it; a decoded vector beyond that is taken as is (still a rotation).
     pub rot: [i16; 3],
     /// Translation in 0.1 mm.
     pub t: [i32; 3],

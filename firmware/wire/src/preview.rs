@@ -653,7 +653,9 @@ impl<B: AsRef<[u8]> + AsMut<[u8]>> PreviewAssembler<B> {
         }
     }
 
-    /// Ends the stream: a preview still waiting for chunks is [`PreviewError::Incomplete`].
+    /// Ends the stream: a preview still waiting for chunks is [`PreviewError::Incomplete`]
+    /// (with the next index as `missing`), reported once; its partly decoded pixels are not
+    /// an image ([`PreviewAssembler::image`] is `None`) and the next chunk 0 starts clean.
     pub fn finish(&mut self) -> Option<PreviewError> {
         let lost = self.lost();
         if lost.is_some() {
