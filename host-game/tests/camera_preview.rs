@@ -412,6 +412,9 @@ fn over_an_old_preview_the_overlay_is_its_own_frames_and_todays_moved_tags_are_a
     let mut r = Renderer::new(1024, 640).unwrap();
     let sc = scene(&s, true);
     r.render(&sc);
+    if let Some(keep) = std::env::var_os("TRAX_KEEP_CAMERA_PNG") {
+        r.save_png(std::path::Path::new(&keep)).unwrap();
+    }
     // The outlines in state colours are frame 77's: on the picture's tags, tag 4 included.
     let shown = r.tag_outlines(&sc, false);
     let err = worst_corner_error(&shown);

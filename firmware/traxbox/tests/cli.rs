@@ -206,6 +206,18 @@ fn sim_90_frames_fit_the_link_budget() {
         summary.contains(&format!("{} bytes", bytes.len())),
         "{summary}"
     );
+    // The preview counters are reported, in the summary and in each period's line (a file
+    // sink takes no requests, so there are none to drop).
+    assert!(
+        summary.contains("previews: 0 packets dropped, 0 abandoned (the link was full)"),
+        "{summary}"
+    );
+    assert!(
+        err.lines()
+            .filter(|l| l.starts_with("traxbox: stats:"))
+            .all(|l| l.contains("previews: 0 packets dropped, 0 abandoned")),
+        "{err}"
+    );
     eprintln!(
         "{} bytes for 90 frames ({:.1} per frame)",
         bytes.len(),

@@ -101,10 +101,16 @@ pub(super) fn draw(p: &mut Pixmap, area: Area, board: Area, scene: &Scene<'_>) {
             y,
             1,
             grey,
-            &format!(
-                "camera preview {} x {} of frame {}",
-                pre.width, pre.height, pre.seq
-            ),
+            &match pre.age_s(scene.table.last_capture_us()) {
+                Some(age) => format!(
+                    "preview {} x {}, frame {}, {age:.1} s old",
+                    pre.width, pre.height, pre.seq
+                ),
+                None => format!(
+                    "camera preview {} x {} of frame {}",
+                    pre.width, pre.height, pre.seq
+                ),
+            },
         );
         y += 10;
     }
