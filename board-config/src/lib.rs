@@ -26,7 +26,9 @@ mod tracker;
 pub use camera::{Camera, Controls, Intrinsics, PixelFormat};
 pub use error::ProfileError;
 pub use game::{ExtraTracks, Game, StartTrigger, TrackKind, THESIS_DECK};
-pub use link::{baud_list, Link, BAUD_RATES, DEFAULT_BAUD};
+pub use link::{
+    baud_list, Link, TcpAddr, TcpAddrError, BAUD_RATES, DEFAULT_BAUD, DEFAULT_TCP_PORT, TCP_FORMS,
+};
 pub use tags::{Tags, MAX_TAG_ID};
 pub use tracker::{Threshold, Tracker, TAGS_PER_FRAME};
 

@@ -5,6 +5,9 @@
 //! nothing, which `tests/alloc.rs` checks with a counting allocator. Hello goes out first,
 //! Stats once per period, Log for warnings; host commands (Ping, GetConfig, SetConfig,
 //! Start, Stop, PreviewRequest) are answered between frames when the sink is bidirectional.
+//! On a TCP sink each new host gets the Hello first (the sink sends it on connect), and what
+//! the host before it asked for ends with it: frames stream again, previews are off until
+//! asked for, and the Board goes out with the next frame.
 //!
 //! Previews (docs/wire.md section 11): when one is due, the step downscales the camera frame
 //! into a pixel buffer allocated at start-up (large enough for a full-size preview), judges
@@ -429,7 +432,7 @@ pub struct Daemon {
     hello_sent: Instant,
     frames_with_table: u64,
     writer: Writer,
-    commands: Option<Receiver<Msg>>,
+    commands: Option<Receiver<Incoming>>,
     reader_stop: Arc<AtomicBool>,
     link_errors: Arc<std::sync::atomic::AtomicU64>,
     msg: Msg,
@@ -473,6 +476,15 @@ impl Daemon {
             roles,
             profile::limits(&profile.tracker).max_tags,
         );
+        let hello = Msg::Hello(profile::hello(profile, w, h));
+        if let Some(server) = &link.tcp {
+            // Every host that connects gets this first, before the writer's next packet.
+            let mut buf = [0u8; MAX_PACKET];
+            match trax_wire::encode(&hello, &mut buf) {
+                Ok(packet) => server.set_greeting(packet),
+                Err(e) => crate::warn!("cannot encode the Hello for new hosts: {e:?}"),
+            }
+        }
         let writer =
             Writer::spawn(link.out, QUEUE_SLOTS, MAX_PACKET).map_err(DaemonError::WriterThread)?;
         let reader_stop = Arc::new(AtomicBool::new(false));
@@ -490,7 +502,7 @@ impl Daemon {
             pipeline,
             board_sent_us: None,
             board_corners: None,
-            hello: Msg::Hello(profile::hello(profile, w, h)),
+            hello,
             hello_sent: now,
             frames_with_table: 0,
             writer,
@@ -771,10 +783,25 @@ impl Daemon {
         self.window_start = Instant::now();
     }
 
+    /// A new host took over a TCP sink: what the one before asked for ends with it.
+    fn new_host(&mut self) {
+        self.streaming = true;
+        self.preview.request(PreviewRequest {
+            rate: PreviewRate::Off,
+            size: PreviewSize::Quarter,
+        });
+        // The Board goes out with the next frame that has one.
+        self.board_sent_us = None;
+    }
+
     fn handle_commands(&mut self) {
         loop {
             let cmd = match self.commands.as_ref().map(|r| r.try_recv()) {
-                Some(Ok(cmd)) => cmd,
+                Some(Ok(Incoming::Command(cmd))) => cmd,
+                Some(Ok(Incoming::NewHost)) => {
+                    self.new_host();
+                    continue;
+                }
                 Some(Err(TryRecvError::Disconnected)) => {
                     self.commands = None;
                     return;
@@ -882,13 +909,23 @@ fn sat32(n: u64) -> u32 {
     n.min(u32::MAX as u64) as u32
 }
 
+/// What the reader thread hands the loop.
+// A command travels by value, as a bare Msg did: boxing it would allocate per command.
+#[allow(clippy::large_enum_variant)]
+enum Incoming {
+    /// A command from the host.
+    Command(Msg),
+    /// A new host took over the TCP sink; its commands follow.
+    NewHost,
+}
+
 /// Reads host bytes, decodes packets and hands the messages to the loop; counts rejects.
 fn spawn_reader(
     mut input: Box<dyn Read + Send>,
     stop: Arc<AtomicBool>,
     errors: Arc<std::sync::atomic::AtomicU64>,
-) -> Result<Receiver<Msg>, DaemonError> {
-    let (tx, rx) = sync_channel::<Msg>(16);
+) -> Result<Receiver<Incoming>, DaemonError> {
+    let (tx, rx) = sync_channel::<Incoming>(16);
     std::thread::Builder::new()
         .name("traxbox-reader".into())
         .spawn(move || {
@@ -901,6 +938,15 @@ fn spawn_reader(
                         continue;
                     }
                     Ok(n) => n,
+                    Err(e) if crate::tcp::is_new_host(&e) => {
+                        // A command cut short by the old host is not joined to the new one's;
+                        // the mark waits for room, so that it is never lost.
+                        dec.reset();
+                        if tx.send(Incoming::NewHost).is_err() {
+                            return;
+                        }
+                        continue;
+                    }
                     Err(e)
                         if e.kind() == std::io::ErrorKind::TimedOut
                             || e.kind() == std::io::ErrorKind::WouldBlock
@@ -919,7 +965,7 @@ fn spawn_reader(
                         Some(Ok(msg)) => {
                             // A full channel means the loop is busy: the command is dropped
                             // and the host retries; the stop flag ends the thread.
-                            let _ = tx.try_send(msg);
+                            let _ = tx.try_send(Incoming::Command(msg));
                         }
                         Some(Err(_)) => {
                             errors.fetch_add(1, Ordering::Relaxed);

@@ -9,7 +9,8 @@
 //! - [`source`]: every frame source behind one type, one module per kind: `source::sim`
 //!   (trax-sim's `SimSource`, only with the `sim` feature), `source::dir` (PNG frames),
 //!   `source::v4l` (V4L2 capture, only with the `camera` feature);
-//! - [`sink`]: serial port, pty, file and stdout;
+//! - [`sink`]: serial port, pty, TCP, file and stdout;
+//! - [`tcp`]: the TCP sink: listening, one host at a time, the newest taking over;
 //! - [`writer`]: the sending thread and its bounded, drop-oldest packet queue;
 //! - [`profile`]: profile values mapped onto tracker parameters and the Hello message;
 //! - [`stats`]: per-frame timings, rates and drops;
@@ -31,4 +32,5 @@ pub mod sink;
 pub mod source;
 pub mod spec;
 pub mod stats;
+pub mod tcp;
 pub mod writer;

@@ -1,7 +1,9 @@
-//! Packet sinks: serial port, pseudo-terminal, file and stdout, opened from a [`SinkSpec`].
+//! Packet sinks: serial port, pseudo-terminal, TCP, file and stdout, opened from a
+//! [`SinkSpec`].
 //!
-//! A serial port and a pty are bidirectional: the host's commands come back on the same
-//! device, so the link hands out a reader as well as the writer.
+//! A serial port, a pty and a TCP connection are bidirectional: the host's commands come back
+//! on the same stream, so the link hands out a reader as well as the writer. The TCP sink
+//! listens for its host ([`crate::tcp`]).
 
 use crate::spec::SinkSpec;
 use serialport::{SerialPort, TTYPort};
@@ -72,6 +74,51 @@ pub enum SinkError {
     /// The pseudo-terminal's master side cannot be shared with the reader.
     #[error("cannot share the pseudo-terminal: {0}: check that /dev/pts is mounted, or use --sink file:PATH")]
     PtyShare(serialport::Error),
+    /// Another program (or another traxbox) already listens on the TCP port.
+    #[error("cannot listen on {spec}: the port is in use: another traxbox or another program listens there; find it with `ss -ltnp 'sport = :{port}'` and stop it, or choose another port (both ends must name the same one)")]
+    TcpInUse {
+        /// The sink as given, `tcp:ADDRESS:PORT`.
+        spec: String,
+        /// The port asked for.
+        port: u16,
+    },
+    /// The address is not one of this machine's.
+    #[error("cannot listen on {spec}: {ip} is not an address of this machine: use tcp:0.0.0.0:{port} to listen on every network, or one of this machine's own addresses (`ip -brief address` lists them)")]
+    TcpNotHere {
+        /// The sink as given.
+        spec: String,
+        /// The address that is not here.
+        ip: String,
+        /// The port asked for.
+        port: u16,
+    },
+    /// A port below 1024 without the privilege to use it.
+    #[error("cannot listen on {spec}: ports below 1024 need root: use a port from 1024 up, e.g. tcp:0.0.0.0:7319")]
+    TcpPrivileged {
+        /// The sink as given.
+        spec: String,
+    },
+    /// The host name does not resolve.
+    #[error("cannot listen on {spec}: the name {host} does not resolve ({error}): give an address instead, e.g. tcp:0.0.0.0:7319 for every network")]
+    TcpResolve {
+        /// The sink as given.
+        spec: String,
+        /// The name that does not resolve.
+        host: String,
+        /// What the resolver said.
+        error: io::Error,
+    },
+    /// Any other failure to listen.
+    #[error("cannot listen on {spec}: {error}: check the address, or use tcp:0.0.0.0:7319")]
+    TcpListen {
+        /// The sink as given.
+        spec: String,
+        /// What the system said.
+        error: io::Error,
+    },
+    /// The thread that takes TCP connections could not be started.
+    #[error("cannot start the thread that takes TCP connections: {0}: the system is out of threads or memory; stop other programs or raise the limit (`ulimit -u`)")]
+    TcpThread(io::Error),
 }
 
 /// An opened sink.
@@ -84,12 +131,16 @@ pub struct Link {
     pub name: String,
     /// For a pty: the slave path the host opens.
     pub pty_path: Option<String>,
+    /// For a TCP sink: the listening socket's connections, where the daemon sets the Hello
+    /// every new host gets first ([`crate::tcp::Server::set_greeting`]) and which says the
+    /// address it listens on.
+    pub tcp: Option<crate::tcp::Server>,
     /// Handles kept open for the link's lifetime (a pty's slave side).
     _keep: Option<TTYPort>,
 }
 
 /// How often a blocked read wakes to check whether the daemon is stopping.
-const READ_TIMEOUT: Duration = Duration::from_millis(200);
+pub const READ_TIMEOUT: Duration = Duration::from_millis(200);
 
 /// Turns a serial-port error into a cause and a fix.
 pub fn serial_error(path: &Path, baud: u32, e: serialport::Error) -> SinkError {
@@ -139,6 +190,7 @@ pub fn open(spec: &SinkSpec, default_baud: u32) -> Result<Link, SinkError> {
             input: None,
             name: "stdout".into(),
             pty_path: None,
+            tcp: None,
             _keep: None,
         }),
         SinkSpec::File(path) => {
@@ -151,6 +203,7 @@ pub fn open(spec: &SinkSpec, default_baud: u32) -> Result<Link, SinkError> {
                 input: None,
                 name: format!("file {}", path.display()),
                 pty_path: None,
+                tcp: None,
                 _keep: None,
             })
         }
@@ -168,6 +221,7 @@ pub fn open(spec: &SinkSpec, default_baud: u32) -> Result<Link, SinkError> {
                 input: Some(Box::new(reader)),
                 name: format!("serial {} at {baud} baud", path.display()),
                 pty_path: None,
+                tcp: None,
                 _keep: None,
             })
         }
@@ -183,7 +237,21 @@ pub fn open(spec: &SinkSpec, default_baud: u32) -> Result<Link, SinkError> {
                 input: Some(Box::new(reader)),
                 name: format!("pty {path}"),
                 pty_path: Some(path),
+                tcp: None,
                 _keep: Some(slave),
+            })
+        }
+        SinkSpec::Tcp(addr) => {
+            let mut server = crate::tcp::listen(addr)?;
+            let out = server.output()?;
+            let input = server.input();
+            Ok(Link {
+                out: Box::new(out),
+                input: Some(Box::new(input)),
+                name: format!("tcp {} (one host at a time)", server.local_addr()),
+                pty_path: None,
+                tcp: Some(server),
+                _keep: None,
             })
         }
     }

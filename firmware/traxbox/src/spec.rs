@@ -28,6 +28,9 @@ pub enum SinkSpec {
     Pty,
     /// A file, created or truncated (`file:PATH`).
     File(PathBuf),
+    /// A TCP port the box listens on for one host at a time (`tcp:ADDRESS:PORT`, e.g.
+    /// `tcp:0.0.0.0:7319`; port 0 takes any free port).
+    Tcp(board_config::TcpAddr),
     /// Standard output (binary packets; redirect it).
     Stdout,
 }
@@ -45,7 +48,7 @@ impl fmt::Display for SpecError {
 impl std::error::Error for SpecError {}
 
 const SOURCE_FORMS: &str = "use v4l:/dev/videoN, sim, sim:SCENARIO or dir:PATH";
-const SINK_FORMS: &str = "use serial:/dev/ttyX, serial:/dev/ttyX@BAUD, pty, file:PATH or stdout";
+const SINK_FORMS: &str = "use serial:/dev/ttyX, serial:/dev/ttyX@BAUD, pty, file:PATH, tcp:ADDRESS:PORT (e.g. tcp:0.0.0.0:7319) or stdout";
 
 impl std::str::FromStr for SourceSpec {
     type Err = SpecError;
@@ -82,6 +85,11 @@ impl std::str::FromStr for SinkSpec {
         }
         if s == "stdout" || s == "-" {
             return Ok(SinkSpec::Stdout);
+        }
+        if let Some(tcp) = board_config::TcpAddr::parse_if_tcp(s) {
+            return tcp
+                .map(SinkSpec::Tcp)
+                .map_err(|e| SpecError(format!("sink {s:?} {e}: {}", board_config::TCP_FORMS)));
         }
         if let Some(p) = s.strip_prefix("file:") {
             if p.is_empty() {
@@ -120,7 +128,10 @@ impl std::str::FromStr for SinkSpec {
 impl SinkSpec {
     /// Whether the host can talk back on this sink (commands such as Ping and SetConfig).
     pub fn is_bidirectional(&self) -> bool {
-        matches!(self, SinkSpec::Serial { .. } | SinkSpec::Pty)
+        matches!(
+            self,
+            SinkSpec::Serial { .. } | SinkSpec::Pty | SinkSpec::Tcp(_)
+        )
     }
 }
 
@@ -183,7 +194,52 @@ mod tests {
             .unwrap_err()
             .0;
         assert!(e.contains("not a number"), "{e}");
-        assert!("tcp:1234".parse::<SinkSpec>().is_err());
         assert!("serial:".parse::<SinkSpec>().is_err());
+        let e = "ttyGS0".parse::<SinkSpec>().unwrap_err().0;
+        assert!(
+            e.contains("is not a known sink") && e.contains("tcp:ADDRESS:PORT"),
+            "{e}"
+        );
+    }
+
+    #[test]
+    fn tcp_sinks_parse_and_bad_ones_name_the_forms() {
+        for (text, host, port) in [
+            ("tcp:0.0.0.0:7319", "0.0.0.0", 7319),
+            ("tcp:127.0.0.1:0", "127.0.0.1", 0),
+            ("tcp:[::]:7319", "::", 7319),
+            ("tcp:localhost:7319", "localhost", 7319),
+        ] {
+            let spec = text.parse::<SinkSpec>().unwrap();
+            assert_eq!(
+                spec,
+                SinkSpec::Tcp(board_config::TcpAddr {
+                    host: host.into(),
+                    port
+                }),
+                "{text}"
+            );
+            assert!(spec.is_bidirectional());
+        }
+        for (text, why) in [
+            ("tcp:1234", "names no port"),
+            ("tcp:0.0.0.0", "names no port"),
+            ("tcp::7319", "names no host"),
+            (
+                "tcp:0.0.0.0:99999",
+                "has port \"99999\", which is not a number from 0 to 65535",
+            ),
+            ("tcp:::1:7319", "has an IPv6 address without brackets"),
+            (
+                "tcp:box local:7319",
+                "has host \"box local\", which is neither an IP address",
+            ),
+        ] {
+            let e = text.parse::<SinkSpec>().unwrap_err().0;
+            assert!(
+                e.starts_with(&format!("sink {text:?} {why}")) && e.contains("tcp:0.0.0.0:7319"),
+                "{text}: {e}"
+            );
+        }
     }
 }

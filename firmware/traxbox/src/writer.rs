@@ -49,6 +49,9 @@ pub struct WriterCounters {
     pub previews_dropped: AtomicU64,
     /// Packets the sink refused (write errors).
     pub write_errors: AtomicU64,
+    /// Packets that went to no one: a TCP sink between two hosts (the sink's write failed
+    /// with `NotConnected`). Not errors: the box keeps tracking for the next host.
+    pub unheard: AtomicU64,
     /// Sum of capture-to-send latencies of the frames written since the last `take_latency`.
     latency_sum_us: AtomicU64,
     /// Frames in `latency_sum_us`.
@@ -290,6 +293,10 @@ fn drain(shared: Arc<Shared>, mut out: Box<dyn Write + Send>, mut local: Vec<u8>
                     c.latency_count.fetch_add(1, Ordering::Relaxed);
                     c.latency_max_us.fetch_max(us, Ordering::Relaxed);
                 }
+            }
+            Err(e) if e.kind() == std::io::ErrorKind::NotConnected => {
+                // No host to hear it (the TCP sink says when one comes or goes).
+                c.unheard.fetch_add(1, Ordering::Relaxed);
             }
             Err(e) => {
                 c.write_errors.fetch_add(1, Ordering::Relaxed);

@@ -46,8 +46,20 @@ fn bad_source_and_sink_syntax() {
         &["\"webcam0\" is not a known source", "v4l:/dev/videoN"],
     );
     fails_with(
+        &["run", "--source", "sim", "--sink", "usb:0"],
+        &[
+            "\"usb:0\" is not a known sink",
+            "serial:/dev/ttyX",
+            "tcp:ADDRESS:PORT",
+        ],
+    );
+    fails_with(
         &["run", "--source", "sim", "--sink", "tcp:9000"],
-        &["\"tcp:9000\" is not a known sink", "serial:/dev/ttyX"],
+        &["\"tcp:9000\" names no port", "tcp:0.0.0.0:7319"],
+    );
+    fails_with(
+        &["run", "--source", "sim", "--sink", "tcp:0.0.0.0:70000"],
+        &["port \"70000\"", "from 0 to 65535"],
     );
     #[cfg(feature = "sim")]
     fails_with(
@@ -168,6 +180,25 @@ fn profile_sink_error_says_where_it_came_from() {
         &["\"usb\" is not a known sink", "from link.sink in"],
     );
     let _ = std::fs::remove_file(&p);
+}
+
+#[cfg(feature = "sim")]
+#[test]
+fn a_tcp_port_in_use_names_the_owner_check() {
+    let taken = std::net::TcpListener::bind("127.0.0.1:0").unwrap();
+    let port = taken.local_addr().unwrap().port();
+    fails_with(
+        &[
+            "run",
+            "--source",
+            "sim",
+            "--frames",
+            "1",
+            "--sink",
+            &format!("tcp:127.0.0.1:{port}"),
+        ],
+        &["the port is in use", &format!("sport = :{port}")],
+    );
 }
 
 #[cfg(feature = "sim")]

@@ -368,6 +368,14 @@ pub fn main(args: DoctorArgs) -> Result<()> {
                 }
             }
         }
+        Ok(SinkSpec::Tcp(addr)) => match traxbox::tcp::listen(&addr) {
+            Ok(server) => r.ok(&format!(
+                "{addr} is free to listen on ({}); the game connects with `trax-game --port tcp:HOST:{}`",
+                server.local_addr(),
+                addr.port
+            )),
+            Err(e) => r.bad(&e.to_string(), "see the cause above"),
+        },
         Ok(other) => r.ok(&format!("{other:?} needs no hardware")),
     }
 

@@ -19,7 +19,8 @@ pub struct RunArgs {
     /// Frame source: v4l:/dev/videoN, sim[:SCENARIO] or dir:PATH (default: camera.device).
     #[arg(long)]
     source: Option<String>,
-    /// Packet sink: serial:/dev/ttyX[@BAUD], pty, file:PATH or stdout (default: link.sink).
+    /// Packet sink: serial:/dev/ttyX[@BAUD], pty, tcp:ADDRESS:PORT (listen for the game, e.g.
+    /// tcp:0.0.0.0:7319; port 0 picks a free one), file:PATH or stdout (default: link.sink).
     #[arg(long)]
     sink: Option<String>,
     /// Stop after this many processed frames.
@@ -91,6 +92,15 @@ pub fn main(args: RunArgs) -> Result<()> {
         // The host needs this path; stdout is free when the sink is a pty.
         println!("{path}");
         traxbox::info!("pty ready: connect the game with `trax-game --port {path}`");
+    }
+    if let Some(server) = &link.tcp {
+        let addr = server.local_addr();
+        // One line a script can parse, whatever the log level (the port may have been 0).
+        eprintln!("traxbox: listening on tcp:{addr}");
+        traxbox::info!(
+            "connect the game with `trax-game --port tcp:HOST:{}` (HOST: this box's name or address)",
+            addr.port()
+        );
     }
     traxbox::info!("streaming to {}", link.name);
     // The preview budget (docs/wire.md 11.5) follows the link's baud: the spec's, else the
