@@ -134,7 +134,7 @@ pub struct TcpAddr {
 #[non_exhaustive]
 pub enum TcpAddrError {
     /// Nothing after `tcp:`, or no `:PORT` at the end.
-    #[error("names no port: end it with :PORT, e.g. tcp:0.0.0.0:7319")]
+    #[error("names no port: end it with :PORT, e.g. tcp:HOST:7319")]
     NoPort,
     /// The port is not a number from 0 to 65535.
     #[error("has port {0:?}, which is not a number from 0 to 65535")]
@@ -260,7 +260,7 @@ mod tests {
         for (text, want, words) in [
             ("tcp:", TcpAddrError::NoPort, "names no port"),
             ("tcp:box", TcpAddrError::NoPort, ":PORT"),
-            ("tcp:box:", TcpAddrError::NoPort, "e.g. tcp:0.0.0.0:7319"),
+            ("tcp:box:", TcpAddrError::NoPort, "e.g. tcp:HOST:7319"),
             ("tcp::7319", TcpAddrError::NoHost, "tcp:0.0.0.0:PORT"),
             (
                 "tcp:box:http",

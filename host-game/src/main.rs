@@ -16,12 +16,13 @@ use host_game::session::Session;
 #[derive(Parser, Debug)]
 #[command(version, about, long_about = None)]
 struct Cli {
-    /// Serial port of a real camera box (e.g. /dev/ttyACM0 or /dev/traxbox). Default: the
+    /// The camera box: its serial port (e.g. /dev/ttyACM0, /dev/traxbox or COM3), or
+    /// tcp:HOST:PORT for a box on the network (e.g. tcp:box.local:7319). Default: the
     /// profile's [link] port.
-    #[arg(long, value_name = "PATH", conflicts_with = "replay")]
-    port: Option<PathBuf>,
-    /// Baud rate of the serial port (ignored by USB gadgets). Default: the box's, as the
-    /// profile's [link] gives it (the sink's @BAUD, else baud), else 921600.
+    #[arg(long, value_name = "PORT", conflicts_with = "replay")]
+    port: Option<String>,
+    /// Baud rate of the serial port (ignored by USB gadgets and TCP). Default: the box's, as
+    /// the profile's [link] gives it (the sink's @BAUD, else baud), else 921600.
     #[arg(long, value_name = "BAUD")]
     baud: Option<u32>,
     /// Replay a recorded stream: raw wire bytes or the host's own recording.
@@ -42,10 +43,12 @@ const DEMO_MOVED: &str = "the demo is its own program now (it brings the virtual
     run `cargo run --release -p trax-demo` (or `trax-demo`) with the same flags, without --demo";
 
 /// What `trax-game` says when it is given nothing to read.
-const NO_SOURCE: &str = "choose a source: --port /dev/ttyACM0 (a camera box; or `port` in the \
-    profile's [link]) or --replay FILE; without hardware run the demo: cargo run --release -p trax-demo";
+const NO_SOURCE: &str = "choose a source: --port /dev/ttyACM0 (a camera box on a cable), --port \
+    tcp:HOST:7319 (a box on the network; or `port` in the profile's [link]) or --replay FILE; \
+    without hardware run the demo: cargo run --release -p trax-demo";
 
-/// The serial port to open and its baud rate, with where the rate came from.
+/// The port to open (a serial path or `tcp:HOST:PORT`) and the serial baud rate, with where
+/// the rate came from.
 #[derive(Debug, Clone, PartialEq, Eq)]
 struct SerialSettings {
     /// `--port`, else the profile's `link.port`.
@@ -62,8 +65,9 @@ struct SerialSettings {
 fn serial_settings(cli: &Cli, link: &board_config::Link) -> Option<SerialSettings> {
     let path = cli
         .port
-        .clone()
-        .or_else(|| link.port.as_ref().map(PathBuf::from))?;
+        .as_ref()
+        .or(link.port.as_ref())
+        .map(|p| PathBuf::from(p.trim()))?;
     let (baud, baud_from) = match (cli.baud, &cli.run.profile) {
         (Some(b), _) => (b, "--baud"),
         (None, Some(_)) => (link.sink_baud(), "the box's rate in the profile"),
@@ -100,29 +104,40 @@ fn run(cli: Cli) -> Result<()> {
     let seed = cli.run.seed();
     // The profile comes first: its [link] may name the port.
     let (profile, cfg) = app::game_config(cli.run.profile.as_deref(), seed)?;
-    let serial = match &cli.replay {
+    let live = match &cli.replay {
         Some(_) => None,
-        None => Some(serial_settings(&cli, &profile.link).context(NO_SOURCE)?),
+        None => {
+            let s = serial_settings(&cli, &profile.link).context(NO_SOURCE)?;
+            let text = s.path.to_string_lossy().into_owned();
+            // The profile's port was checked when it loaded; a bad --port stops here.
+            let endpoint = Endpoint::from_port(&text, s.baud).map_err(|e| {
+                anyhow::anyhow!(
+                    "--port {text:?} {e}: {} (or a serial port such as /dev/ttyACM0)",
+                    board_config::TCP_FORMS
+                )
+            })?;
+            Some((s, endpoint))
+        }
     };
     cli.run.prepare()?;
     eprintln!("trax-game: seed {seed} (replay this deal with --seed {seed})");
     let mut app = App::new("trax-game", Session::new(cfg)?, &cli.run)?;
-    let (endpoint, name) = match (serial, &cli.replay) {
-        (Some(s), _) => {
-            eprintln!(
-                "trax-game: {} at {} baud ({})",
-                s.path.display(),
-                s.baud,
-                s.baud_from
-            );
-            let name = s.path.display().to_string();
-            (
-                Endpoint::Serial {
-                    path: s.path,
-                    baud: s.baud,
-                },
-                name,
-            )
+    let (endpoint, name) = match (live, &cli.replay) {
+        (Some((s, endpoint)), _) => {
+            match &endpoint {
+                Endpoint::Tcp { .. } => eprintln!(
+                    "trax-game: {} (a box on the network; the link reconnects when it is lost)",
+                    endpoint.name()
+                ),
+                _ => eprintln!(
+                    "trax-game: {} at {} baud ({})",
+                    s.path.display(),
+                    s.baud,
+                    s.baud_from
+                ),
+            }
+            let name = endpoint.name();
+            (endpoint, name)
         }
         (None, Some(p)) => {
             if !p.exists() {
@@ -218,5 +233,23 @@ mod tests {
         // Neither names a port: no serial source.
         let c = cli(&["--profile", "p.toml"]);
         assert_eq!(serial_settings(&c, &board_config::Link::default()), None);
+    }
+
+    #[test]
+    fn a_tcp_port_from_the_flag_or_the_profile_is_a_network_box() {
+        let link = profile("[link]\nport = \"tcp:box.local:7319\"\n");
+        let s = serial_settings(&cli(&["--profile", "p.toml"]), &link).unwrap();
+        assert_eq!(
+            Endpoint::from_port(&s.path.to_string_lossy(), s.baud).unwrap(),
+            Endpoint::Tcp {
+                host: "box.local".into(),
+                port: 7319
+            }
+        );
+        let c = cli(&["--port", "tcp:127.0.0.1:40213"]);
+        let s = serial_settings(&c, &link).unwrap();
+        let e = Endpoint::from_port(&s.path.to_string_lossy(), s.baud).unwrap();
+        assert_eq!(e.name(), "tcp:127.0.0.1:40213");
+        assert!(Endpoint::from_port("tcp:box.local", 0).is_err());
     }
 }

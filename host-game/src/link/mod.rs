@@ -1,11 +1,16 @@
-//! The serial link: bytes from a serial port, pty, file or stdin -> checked wire messages.
+//! The link: bytes from a serial port, pty, TCP connection, file or stdin -> checked wire
+//! messages.
 //!
 //! A [`Link`] runs one reader thread per source and hands messages to the game through
 //! [`Link::poll`]. The thread resynchronises at the next 0x00 after damage (the wire
-//! decoder does that), counts and logs every rejected packet, and for a serial port survives
-//! the device going away: it waits for the path to come back and reopens it with back-off,
-//! so the game never restarts. Staleness (no Frame for [`LinkConfig::stale_after`]) is worked
-//! out when asked, so it shows even while the thread is blocked in a read.
+//! decoder does that), counts and logs every rejected packet, and for a live box survives
+//! the link going away: a serial port's path coming back, or the box's TCP port answering
+//! again, reopens it with back-off, so the game never restarts. Serial and TCP differ only
+//! in how a byte stream is opened ([`Endpoint`]); reconnecting, staleness, commands and
+//! recording are one code path above it. Staleness (no Frame for
+//! [`LinkConfig::stale_after`]) is worked out when asked, so it shows even while the thread is
+//! blocked in a read; a TCP connection that carries no byte at all for
+//! [`LinkConfig::silence_limit`] is taken for a dead network and reopened.
 //!
 //! Replay files are either raw wire streams or the link's own recordings ([`recording`]);
 //! [`link_stats`] reads either to the end and counts what it finds.
@@ -15,6 +20,7 @@ pub mod recording;
 
 use std::fs::File;
 use std::io::{self, Read, Write};
+use std::net::{SocketAddr, TcpStream, ToSocketAddrs};
 use std::path::{Path, PathBuf};
 use std::sync::atomic::{AtomicBool, Ordering};
 use std::sync::mpsc::{self, Receiver, SyncSender, TrySendError};
@@ -43,6 +49,14 @@ pub enum Endpoint {
         /// Baud rate (ignored by USB gadgets and ptys).
         baud: u32,
     },
+    /// A box on the network that listens (`traxbox run --sink tcp:0.0.0.0:PORT`); connected
+    /// again whenever the connection is lost, as a serial port is reopened.
+    Tcp {
+        /// The box's host name or address, e.g. `box.local` or `192.168.1.20`.
+        host: String,
+        /// Its TCP port, e.g. 7319.
+        port: u16,
+    },
     /// A raw wire stream or a recording, told apart by the header.
     Replay {
         /// The file.
@@ -52,6 +66,38 @@ pub enum Endpoint {
     },
     /// Standard input, read as a raw wire stream until its end.
     Stdin,
+}
+
+impl Endpoint {
+    /// What `--port` (or the profile's `link.port`) names: `tcp:HOST:PORT` is a box on the
+    /// network, anything else a serial port path opened at `baud`. A `tcp:` text that does
+    /// not parse is an error naming what is wrong ([`board_config::TCP_FORMS`] gives the fix).
+    pub fn from_port(port: &str, baud: u32) -> Result<Endpoint, board_config::TcpAddrError> {
+        match board_config::TcpAddr::parse_if_tcp(port) {
+            Some(addr) => addr.map(|a| Endpoint::Tcp {
+                host: a.host,
+                port: a.port,
+            }),
+            None => Ok(Endpoint::Serial {
+                path: PathBuf::from(port.trim()),
+                baud,
+            }),
+        }
+    }
+
+    /// How the link names it in messages: the path, `tcp:HOST:PORT`, the file or `stdin`.
+    pub fn name(&self) -> String {
+        match self {
+            Endpoint::Serial { path, .. } => path.display().to_string(),
+            Endpoint::Tcp { host, port } => board_config::TcpAddr {
+                host: host.clone(),
+                port: *port,
+            }
+            .to_string(),
+            Endpoint::Replay { path, .. } => path.display().to_string(),
+            Endpoint::Stdin => "stdin".into(),
+        }
+    }
 }
 
 /// Replay speed.
@@ -89,6 +135,14 @@ pub struct LinkConfig {
     /// Sent to the box each time the port (re)opens, so previews come whenever the box is
     /// there (default None: no previews asked for).
     pub preview: Option<PreviewRequest>,
+    /// A TCP connection that carries no byte for this long is closed and opened again
+    /// (default 5 s). A box sends Stats every second and Hello every two even when stopped,
+    /// so silence means a network that went away without a word, which TCP itself may not
+    /// notice for minutes. Serial ports ignore it: a silent cable is only [`LinkState::Stale`].
+    pub silence_limit: Duration,
+    /// How long one TCP connection attempt may take before it counts as unanswered
+    /// (default 2 s).
+    pub connect_timeout: Duration,
 }
 
 impl Default for LinkConfig {
@@ -102,6 +156,8 @@ impl Default for LinkConfig {
             log_rejections: true,
             queue: 256,
             preview: None,
+            silence_limit: Duration::from_secs(5),
+            connect_timeout: Duration::from_secs(2),
         }
     }
 }
@@ -114,7 +170,7 @@ pub enum LinkState {
     Connected,
     /// Source open but no Frame for [`LinkConfig::stale_after`]: [`STALE_MESSAGE`].
     Stale,
-    /// The port is gone (or not there yet); waiting for it to come back.
+    /// The port or the connection is gone (or not there yet); waiting for it to come back.
     Reconnecting,
     /// A replay file or stdin reached its end, or the reader stopped for good.
     Ended,
@@ -316,8 +372,9 @@ impl std::fmt::Debug for Link {
 }
 
 impl Link {
-    /// Starts reading `endpoint`. A serial port that is not there yet is not an error (the
-    /// link waits in [`LinkState::Reconnecting`]); a replay file that cannot be opened, or a
+    /// Starts reading `endpoint`. A serial port that is not there yet, or a box that does
+    /// not answer yet, is not an error (the link waits in [`LinkState::Reconnecting`] and
+    /// says why on stderr, once per cause); a replay file that cannot be opened, or a
     /// recording that cannot be created, is.
     pub fn open(endpoint: Endpoint, config: LinkConfig) -> io::Result<Link> {
         let recorder = match &config.record_to {
@@ -327,13 +384,26 @@ impl Link {
         match endpoint {
             Endpoint::Serial { path, baud } => {
                 let name = path.display().to_string();
+                let mut serial = SerialOpener { path, baud };
                 Ok(Self::spawn(
                     config,
                     true,
                     true,
                     name,
                     recorder,
-                    move |sink| run_serial(sink, &path, baud),
+                    move |sink| run_reconnecting(sink, &mut serial),
+                ))
+            }
+            Endpoint::Tcp { host, port } => {
+                let mut tcp = TcpOpener { host, port };
+                let name = tcp.name();
+                Ok(Self::spawn(
+                    config,
+                    true,
+                    true,
+                    name,
+                    recorder,
+                    move |sink| run_reconnecting(sink, &mut tcp),
                 ))
             }
             Endpoint::Replay { path, pacing } => {
@@ -601,25 +671,153 @@ fn run_replay(sink: &mut Sink, file: File, pacing: Pacing) {
     }
 }
 
-fn run_serial(sink: &mut Sink, path: &Path, baud: u32) {
+/// One byte stream to the box, as opened by an [`Opener`].
+struct Opened {
+    /// The stream's read half; reads time out after [`LinkConfig::read_timeout`].
+    reader: Box<dyn Read + Send>,
+    /// The write half for commands, if the stream can be shared.
+    writer: Option<Writer>,
+    /// Silence after which the stream counts as lost (TCP), `None` to wait for ever.
+    silence_limit: Option<Duration>,
+    /// A line for stderr when it opens, if the kind of stream has one to say.
+    note: Option<String>,
+}
+
+/// How one kind of live endpoint opens its byte stream; everything above it (reconnecting,
+/// staleness, commands, recording) is [`run_reconnecting`]'s and the same for every kind.
+trait Opener {
+    /// Opens the stream, or says why it cannot be opened now (and what to check).
+    fn open(&mut self, config: &LinkConfig) -> Result<Opened, String>;
+}
+
+/// A serial port or pty by path.
+struct SerialOpener {
+    path: PathBuf,
+    baud: u32,
+}
+
+impl Opener for SerialOpener {
+    fn open(&mut self, config: &LinkConfig) -> Result<Opened, String> {
+        if !self.path.exists() {
+            return Err(format!(
+                "{} is not there (is the box plugged in?)",
+                self.path.display()
+            ));
+        }
+        let port = serialport::new(self.path.to_string_lossy(), self.baud)
+            .timeout(config.read_timeout)
+            .open()
+            .map_err(|e| format!("cannot open {}: {e}", self.path.display()))?;
+        let writer: Option<Writer> = match port.try_clone() {
+            Ok(w) => Some(Box::new(w)),
+            Err(e) => {
+                eprintln!(
+                    "trax link {}: commands unavailable: {e}",
+                    self.path.display()
+                );
+                None
+            }
+        };
+        Ok(Opened {
+            reader: Box::new(port),
+            writer,
+            silence_limit: None,
+            note: None,
+        })
+    }
+}
+
+/// A box listening on TCP.
+struct TcpOpener {
+    host: String,
+    port: u16,
+}
+
+impl TcpOpener {
+    fn name(&self) -> String {
+        Endpoint::Tcp {
+            host: self.host.clone(),
+            port: self.port,
+        }
+        .name()
+    }
+
+    /// Why a connection attempt to `addr` failed, and what to check.
+    fn connect_error(&self, addr: SocketAddr, e: &io::Error, timeout: Duration) -> String {
+        let port = self.port;
+        match e.kind() {
+            io::ErrorKind::ConnectionRefused => format!(
+                "{addr} refused the connection: nothing listens on port {port} there; start the box with `traxbox run --sink tcp:0.0.0.0:{port}` (or `sink = \"tcp:0.0.0.0:{port}\"` in its profile) and check that both ends name the same port"
+            ),
+            io::ErrorKind::TimedOut | io::ErrorKind::WouldBlock => format!(
+                "{addr} did not answer within {:.0} s: check that the box is on and on the same network as this PC, and that no firewall blocks TCP port {port}",
+                timeout.as_secs_f64()
+            ),
+            io::ErrorKind::HostUnreachable | io::ErrorKind::NetworkUnreachable => format!(
+                "{addr} is unreachable ({e}): check this PC's network connection (Wi-Fi) and the box's address"
+            ),
+            io::ErrorKind::AddrNotAvailable => format!(
+                "cannot connect to {addr} ({e}): use the box's own name or address, not 0.0.0.0"
+            ),
+            _ => format!("cannot connect to {addr}: {e}"),
+        }
+    }
+}
+
+impl Opener for TcpOpener {
+    fn open(&mut self, config: &LinkConfig) -> Result<Opened, String> {
+        let addrs: Vec<SocketAddr> = (self.host.as_str(), self.port)
+            .to_socket_addrs()
+            .map_err(|e| {
+                format!(
+                    "cannot find the box's address {}: {e}; check the name (a .local name needs mDNS: avahi on Linux, Bonjour on Windows) or give its IP address (`hostname -I` on the box)",
+                    self.host
+                )
+            })?
+            .collect();
+        let mut why = format!("{} resolves to no address", self.host);
+        for addr in addrs {
+            match TcpStream::connect_timeout(&addr, config.connect_timeout) {
+                Ok(stream) => {
+                    let setup = || -> io::Result<TcpStream> {
+                        stream.set_nodelay(true)?;
+                        stream.set_read_timeout(Some(config.read_timeout))?;
+                        // A command must not hang the game on a stalled network.
+                        stream.set_write_timeout(Some(Duration::from_secs(1)))?;
+                        stream.try_clone()
+                    };
+                    let writer = setup().map_err(|e| format!("cannot set up {addr}: {e}"))?;
+                    return Ok(Opened {
+                        reader: Box::new(stream),
+                        writer: Some(Box::new(writer)),
+                        silence_limit: Some(config.silence_limit),
+                        note: Some(format!("connected to {addr}")),
+                    });
+                }
+                Err(e) => why = self.connect_error(addr, &e, config.connect_timeout),
+            }
+        }
+        Err(why)
+    }
+}
+
+/// A live box: opens the stream, reads it until it is lost, and opens it again with
+/// back-off, for as long as the link runs. Each new cause of failure is said once.
+fn run_reconnecting(sink: &mut Sink, opener: &mut dyn Opener) {
     let config = sink.shared.config.clone();
+    let name = sink.pipeline.source().to_string();
     let mut backoff = config.reconnect_min;
     let mut ever_open = false;
+    let mut last_failure: Option<String> = None;
     let mut buf = vec![0u8; 4096];
     while !sink.shared.stopped() {
-        let port = if path.exists() {
-            serialport::new(path.to_string_lossy(), baud)
-                .timeout(config.read_timeout)
-                .open()
-        } else {
-            Err(serialport::Error::new(
-                serialport::ErrorKind::NoDevice,
-                "no such device",
-            ))
-        };
-        let mut port = match port {
-            Ok(p) => p,
-            Err(_) => {
+        let opened = match opener.open(&config) {
+            Ok(o) => o,
+            Err(why) => {
+                if last_failure.as_deref() != Some(why.as_str()) {
+                    eprintln!("trax link {name}: {why}; trying again");
+                    last_failure = Some(why);
+                }
                 if !sink.shared.sleep(backoff) {
                     return;
                 }
@@ -627,33 +825,39 @@ fn run_serial(sink: &mut Sink, path: &Path, baud: u32) {
                 continue;
             }
         };
+        last_failure = None;
         backoff = config.reconnect_min;
-        match port.try_clone() {
-            Ok(w) => sink.shared.set_writer(Some(Box::new(w))),
-            Err(e) => eprintln!("trax link {}: commands unavailable: {e}", path.display()),
+        let Opened {
+            mut reader,
+            writer,
+            silence_limit,
+            note,
+        } = opened;
+        sink.shared.set_writer(writer);
+        if let Some(note) = note {
+            eprintln!("trax link {name}: {note}");
         }
         if ever_open {
             sink.shared.lock().counters.reconnects += 1;
-            eprintln!("trax link {}: reopened", path.display());
+            eprintln!("trax link {name}: reopened");
         }
         ever_open = true;
         sink.pipeline.reset();
         sink.shared.set_state(LinkState::Connected);
         if let Some(req) = config.preview {
             if let Err(e) = sink.shared.send(&Msg::PreviewRequest(req)) {
-                eprintln!(
-                    "trax link {}: preview request not sent: {e}",
-                    path.display()
-                );
+                eprintln!("trax link {name}: preview request not sent: {e}");
             }
         }
+        let mut last_byte = Instant::now();
         let lost = loop {
             if sink.shared.stopped() {
                 return;
             }
-            match port.read(&mut buf) {
+            match reader.read(&mut buf) {
                 Ok(0) => break "end of file".to_string(),
                 Ok(n) => {
+                    last_byte = Instant::now();
                     if !sink.bytes(&buf[..n]) {
                         return;
                     }
@@ -667,13 +871,18 @@ fn run_serial(sink: &mut Sink, path: &Path, baud: u32) {
                     ) => {}
                 Err(e) => break e.to_string(),
             }
+            if let Some(limit) = silence_limit {
+                if last_byte.elapsed() > limit {
+                    break format!(
+                        "no byte for {:.0} s: the network may be down",
+                        limit.as_secs_f64()
+                    );
+                }
+            }
         };
         sink.shared.set_writer(None);
         sink.shared.set_state(LinkState::Reconnecting);
-        eprintln!(
-            "trax link {}: lost ({lost}); waiting for it to come back",
-            path.display()
-        );
+        eprintln!("trax link {name}: lost ({lost}); waiting for it to come back");
     }
 }
 

@@ -56,6 +56,7 @@ pub(crate) struct Pipeline {
     decoder: Decoder,
     pub(crate) counters: LinkCounters,
     log: Option<RateLog>,
+    source: String,
 }
 
 impl Pipeline {
@@ -63,7 +64,8 @@ impl Pipeline {
         Pipeline {
             decoder: Decoder::new(),
             counters: LinkCounters::default(),
-            log: log.then(|| RateLog::new(source)),
+            log: log.then(|| RateLog::new(source.clone())),
+            source,
         }
     }
 
@@ -93,6 +95,11 @@ impl Pipeline {
     /// Forgets a partial packet without counting it (the port was reopened).
     pub(crate) fn reset(&mut self) {
         self.decoder.reset();
+    }
+
+    /// The source's name, as the rejection log gives it.
+    pub(crate) fn source(&self) -> &str {
+        &self.source
     }
 }
 
