@@ -5,5 +5,9 @@
 //! renders and tracks every frame in a virtual box, the packets cross a pseudo-terminal to
 //! the host's link, and the real game runs on its fixed time step. Since the harness knows
 //! the truth, each ending is classified exactly: the player's fault, the program's, or grey.
+//!
+//! [`e2e`] holds the checks the end-to-end tests share (sim_to_host over a pty, tcp_link
+//! over TCP).
 
 pub mod blackbox;
+pub mod e2e;

@@ -11,15 +11,11 @@ use std::sync::atomic::AtomicBool;
 use std::time::{Duration, Instant};
 use trax_model::BoardOnTable;
 use trax_sim::scene::BOARD_AREA_MM;
+use trax_tests::e2e::{angle_diff, board_error_mm};
 use trax_tracker::source::FrameSource;
 use trax_wire::{Msg, TagState};
 use traxbox::daemon::{Daemon, Options};
 use traxbox::source::sim;
-
-fn angle_diff(a: f64, b: f64) -> f64 {
-    let d = (a - b).rem_euclid(360.0);
-    d.min(360.0 - d)
-}
 
 #[test]
 fn board_scene_arrives_at_the_host_with_true_ids_and_planar_poses() {
@@ -72,14 +68,11 @@ fn board_scene_arrives_at_the_host_with_true_ids_and_planar_poses() {
         got.len()
     );
     let board = board.expect("a Board message");
-    let expect = [[0.0, 0.0], [420.0, 0.0], [420.0, 300.0], [0.0, 300.0]];
-    for (c, e) in board.corners.iter().zip(expect) {
-        let (x, y) = (c[0] as f64 / 10.0, c[1] as f64 / 10.0);
-        assert!(
-            (x - e[0]).hypot(y - e[1]) < 2.0,
-            "board corner ({x}, {y}) vs {e:?}"
-        );
-    }
+    assert!(
+        board_error_mm(&board) < 2.0,
+        "board corners {:?}",
+        board.corners
+    );
 
     // Board frame of `Scene::board_default`: origin at the upper-left tag (-210, 150).
     let board = BoardOnTable::centred(BOARD_AREA_MM);

@@ -22,6 +22,7 @@ use std::time::Instant;
 use trax_model::BoardOnTable;
 use trax_sim::render::FrameTruth;
 use trax_sim::scene::BOARD_AREA_MM;
+use trax_tests::e2e::angle_diff;
 use trax_wire::{LogLevel, Msg, TagState};
 
 /// Distinct noise seeds rendered and looped by the feeder (the scene itself rests).
@@ -34,11 +35,6 @@ const YUYV_FRAMES: usize = 30;
 const TOL_MM: f64 = 3.0;
 /// Planar heading tolerance against the truth, degrees.
 const TOL_DEG: f64 = 1.5;
-
-fn angle_diff(a: f64, b: f64) -> f64 {
-    let d = (a - b).rem_euclid(360.0);
-    d.min(360.0 - d)
-}
 
 /// Passes with a printed reason, or fails when `TRAXBOX_VM_TEST=require`.
 fn skip(reason: &str) {

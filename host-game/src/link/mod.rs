@@ -826,7 +826,7 @@ fn run_reconnecting(sink: &mut Sink, opener: &mut dyn Opener) {
             }
         };
         last_failure = None;
-        backoff = config.reconnect_min;
+        let opened_at = Instant::now();
         let Opened {
             mut reader,
             writer,
@@ -883,6 +883,17 @@ fn run_reconnecting(sink: &mut Sink, opener: &mut dyn Opener) {
         sink.shared.set_writer(None);
         sink.shared.set_state(LinkState::Reconnecting);
         eprintln!("trax link {name}: lost ({lost}); waiting for it to come back");
+        // A link that held is tried again at once; one that dropped as soon as it opened (a
+        // box that closes every connection, or another host taking it over each time) backs
+        // off as a failed open does, so that the two ends never spin.
+        if opened_at.elapsed() >= config.reconnect_max {
+            backoff = config.reconnect_min;
+        } else {
+            if !sink.shared.sleep(backoff) {
+                return;
+            }
+            backoff = (backoff * 2).min(config.reconnect_max);
+        }
     }
 }
 

@@ -1,0 +1,23 @@
+//! Checks the end-to-end tests share: what the default board scene must look like when it
+//! reaches the host, whatever carried it (a pty, TCP).
+
+/// The board corners of `Scene::board_default` in board coordinates (mm): the upper-left,
+/// upper-right, lower-right and lower-left board tags of a 420 x 300 mm board.
+pub const DEFAULT_BOARD_MM: [[f64; 2]; 4] =
+    [[0.0, 0.0], [420.0, 0.0], [420.0, 300.0], [0.0, 300.0]];
+
+/// The largest distance (mm) between a Board message's corners and [`DEFAULT_BOARD_MM`].
+pub fn board_error_mm(board: &trax_wire::Board) -> f64 {
+    board
+        .corners
+        .iter()
+        .zip(DEFAULT_BOARD_MM)
+        .map(|(c, e)| (f64::from(c[0]) / 10.0 - e[0]).hypot(f64::from(c[1]) / 10.0 - e[1]))
+        .fold(0.0, f64::max)
+}
+
+/// The smaller angle between two headings, in degrees (0..=180).
+pub fn angle_diff(a: f64, b: f64) -> f64 {
+    let d = (a - b).rem_euclid(360.0);
+    d.min(360.0 - d)
+}
