@@ -274,6 +274,37 @@ fn doctor_passes_on_the_sim_profile_and_fails_with_fixes_otherwise() {
 
 #[cfg(feature = "sim")]
 #[test]
+fn doctor_checks_that_a_tcp_sink_can_listen() {
+    let taken = std::net::TcpListener::bind("127.0.0.1:0").unwrap();
+    let port = taken.local_addr().unwrap().port();
+    let p = tmp("doc-tcp.toml");
+    std::fs::write(
+        &p,
+        format!("[link]\nsink = \"tcp:127.0.0.1:{port}\"\n[camera]\ndevice = \"sim\"\n"),
+    )
+    .unwrap();
+    let out = traxbox(&["doctor", "--profile", p.to_str().unwrap()]);
+    let so = String::from_utf8_lossy(&out.stdout);
+    assert!(!out.status.success(), "{so}");
+    assert!(
+        so.contains(&format!(
+            "FAIL  cannot listen on tcp:127.0.0.1:{port}: the port is in use"
+        )) && so.contains("systemctl status traxbox"),
+        "{so}"
+    );
+    drop(taken);
+    let out = traxbox(&["doctor", "--profile", p.to_str().unwrap()]);
+    let so = String::from_utf8_lossy(&out.stdout);
+    assert!(out.status.success(), "{so}");
+    assert!(
+        so.contains(&format!("trax-game --port tcp:HOST:{port}")),
+        "{so}"
+    );
+    let _ = std::fs::remove_file(&p);
+}
+
+#[cfg(feature = "sim")]
+#[test]
 fn numeric_options_take_negative_values() {
     let dir = tmp("neg");
     let _ = std::fs::remove_dir_all(&dir);

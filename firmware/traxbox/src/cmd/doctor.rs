@@ -369,12 +369,17 @@ pub fn main(args: DoctorArgs) -> Result<()> {
             }
         }
         Ok(SinkSpec::Tcp(addr)) => match traxbox::tcp::listen(&addr) {
-            Ok(server) => r.ok(&format!(
-                "{addr} is free to listen on ({}); the game connects with `trax-game --port tcp:HOST:{}`",
-                server.local_addr(),
+            Ok(_) if addr.port == 0 => r.ok(&format!(
+                "{addr} can listen: port 0 takes a free port at each start, so the game needs the one `traxbox run` prints (name a fixed port, e.g. 7319, for a box the game finds by itself)"
+            )),
+            Ok(_) => r.ok(&format!(
+                "{addr} is free to listen on; the game connects with `trax-game --port tcp:HOST:{}` (HOST: this box's name or address)",
                 addr.port
             )),
-            Err(e) => r.bad(&e.to_string(), "see the cause above"),
+            Err(e) => r.bad(
+                &e.to_string(),
+                "see the cause above (a traxbox already running holds the port: `systemctl status traxbox`)",
+            ),
         },
         Ok(other) => r.ok(&format!("{other:?} needs no hardware")),
     }
