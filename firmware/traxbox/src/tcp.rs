@@ -226,7 +226,8 @@ fn accept_loop(shared: &Shared, listener: &TcpListener) {
     }
 }
 
-/// Makes `stream` the current connection: greeting first, then the old host is disconnected.
+/// Makes `stream` the current connection: the old host is disconnected, then the new one
+/// gets the greeting before anything the writer sends.
 fn take_over(shared: &Shared, stream: TcpStream, peer: SocketAddr) {
     let setup = || -> io::Result<(TcpStream, TcpStream)> {
         // An accepted socket inherits the listener's non-blocking mode on some systems.
