@@ -16,6 +16,7 @@ use std::time::{Duration, Instant};
 use trax_model::BoardOnTable;
 use trax_sim::scene::BOARD_AREA_MM;
 use trax_testkit::num::angle_diff_deg;
+use trax_tests::e2e::board_error_mm;
 use trax_tracker::source::FrameSource;
 use trax_wire::{Msg, PreviewRate, PreviewRequest, PreviewSize, TagState};
 use traxbox::daemon::{Daemon, Options};
@@ -72,14 +73,11 @@ fn board_scene_arrives_at_the_host_with_true_ids_and_planar_poses() {
         got.len()
     );
     let board = board.expect("a Board message");
-    let expect = [[0.0, 0.0], [420.0, 0.0], [420.0, 300.0], [0.0, 300.0]];
-    for (c, e) in board.corners.iter().zip(expect) {
-        let (x, y) = (c[0] as f64 / 10.0, c[1] as f64 / 10.0);
-        assert!(
-            (x - e[0]).hypot(y - e[1]) < 2.0,
-            "board corner ({x}, {y}) vs {e:?}"
-        );
-    }
+    assert!(
+        board_error_mm(&board) < 2.0,
+        "board corners {:?}",
+        board.corners
+    );
 
     // Board frame of `Scene::board_default`: origin at the upper-left tag (-210, 150).
     let board = BoardOnTable::centred(BOARD_AREA_MM);

@@ -46,8 +46,20 @@ fn bad_source_and_sink_syntax() {
         &["\"webcam0\" is not a known source", "v4l:/dev/videoN"],
     );
     fails_with(
+        &["run", "--source", "sim", "--sink", "usb:0"],
+        &[
+            "\"usb:0\" is not a known sink",
+            "serial:/dev/ttyX",
+            "tcp:ADDRESS:PORT",
+        ],
+    );
+    fails_with(
         &["run", "--source", "sim", "--sink", "tcp:9000"],
-        &["\"tcp:9000\" is not a known sink", "serial:/dev/ttyX"],
+        &["\"tcp:9000\" names no port", "tcp:0.0.0.0:7319"],
+    );
+    fails_with(
+        &["run", "--source", "sim", "--sink", "tcp:0.0.0.0:70000"],
+        &["port \"70000\"", "from 0 to 65535"],
     );
     #[cfg(feature = "sim")]
     fails_with(
@@ -172,6 +184,25 @@ fn profile_sink_error_says_where_it_came_from() {
 
 #[cfg(feature = "sim")]
 #[test]
+fn a_tcp_port_in_use_names_the_owner_check() {
+    let taken = std::net::TcpListener::bind("127.0.0.1:0").unwrap();
+    let port = taken.local_addr().unwrap().port();
+    fails_with(
+        &[
+            "run",
+            "--source",
+            "sim",
+            "--frames",
+            "1",
+            "--sink",
+            &format!("tcp:127.0.0.1:{port}"),
+        ],
+        &["the port is in use", &format!("sport = :{port}")],
+    );
+}
+
+#[cfg(feature = "sim")]
+#[test]
 fn sim_90_frames_fit_the_link_budget() {
     let p = tmp("90.bin");
     let out = traxbox(&[
@@ -248,6 +279,37 @@ fn doctor_passes_on_the_sim_profile_and_fails_with_fixes_otherwise() {
     assert!(
         so.contains("FAIL  serial port /dev/ttyNOSUCH1 does not exist")
             && so.contains("fix: USB gadget"),
+        "{so}"
+    );
+    let _ = std::fs::remove_file(&p);
+}
+
+#[cfg(feature = "sim")]
+#[test]
+fn doctor_checks_that_a_tcp_sink_can_listen() {
+    let taken = std::net::TcpListener::bind("127.0.0.1:0").unwrap();
+    let port = taken.local_addr().unwrap().port();
+    let p = tmp("doc-tcp.toml");
+    std::fs::write(
+        &p,
+        format!("[link]\nsink = \"tcp:127.0.0.1:{port}\"\n[camera]\ndevice = \"sim\"\n"),
+    )
+    .unwrap();
+    let out = traxbox(&["doctor", "--profile", p.to_str().unwrap()]);
+    let so = String::from_utf8_lossy(&out.stdout);
+    assert!(!out.status.success(), "{so}");
+    assert!(
+        so.contains(&format!(
+            "FAIL  cannot listen on tcp:127.0.0.1:{port}: the port is in use"
+        )) && so.contains("systemctl status traxbox"),
+        "{so}"
+    );
+    drop(taken);
+    let out = traxbox(&["doctor", "--profile", p.to_str().unwrap()]);
+    let so = String::from_utf8_lossy(&out.stdout);
+    assert!(out.status.success(), "{so}");
+    assert!(
+        so.contains(&format!("trax-game --port tcp:HOST:{port}")),
         "{so}"
     );
     let _ = std::fs::remove_file(&p);
