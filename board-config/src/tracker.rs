@@ -10,9 +10,9 @@ use trax_model::params::{
 
 use crate::check::Checker;
 
-/// Allowed `max_tags`: a Frame on the wire holds at most [`trax_wire::MAX_TAGS`] tags, so a
-/// board asked for more would have to leave some out.
-pub const TAGS_PER_FRAME: RangeInclusive<u16> = 1..=(trax_wire::MAX_TAGS as u16);
+/// Allowed `max_tags`: a Frame on the wire holds at most [`trax_model::limits::MAX_TAGS`]
+/// tags, so a board asked for more would have to leave some out.
+pub const TAGS_PER_FRAME: RangeInclusive<u16> = 1..=(trax_model::limits::MAX_TAGS as u16);
 
 /// Adaptive threshold method, named `"tiles"` or `"wellner"` in a profile: the model's
 /// [`trax_model::params::ThresholdMethod`], re-exported under the profile's name for it.

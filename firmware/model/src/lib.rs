@@ -33,6 +33,7 @@ pub mod camera;
 pub mod dictionary;
 #[cfg(feature = "layout")]
 pub mod layout;
+pub mod limits;
 pub mod linalg;
 pub mod params;
 pub mod real;

@@ -9,8 +9,8 @@ use serde::{Deserialize, Serialize};
 
 use crate::Config;
 
-/// Most tags in one [`Frame`] (a full game set twice over, as the tracker's default limit).
-pub const MAX_TAGS: usize = 32;
+/// Most tags in one [`Frame`]: `trax_model`'s limit, re-exported here for the wire's users.
+pub use trax_model::limits::MAX_TAGS;
 /// Most codes in the [`Hello`] dictionary.
 pub const MAX_CODES: usize = 32;
 /// Longest dictionary family name in bytes.
