@@ -62,6 +62,14 @@ impl<T: Real> CameraModel<T> {
         }
     }
 
+    /// The stand-in for an uncalibrated camera of `width` x `height` pixels: fx = fy =
+    /// [`DEFAULT_FOCAL_PER_WIDTH`] x `width`, principal point at the centre, no distortion.
+    pub fn default_for(width: T, height: T) -> Self {
+        let f = T::lit(DEFAULT_FOCAL_PER_WIDTH) * width;
+        let two = T::lit(2.0);
+        CameraModel::pinhole(f, f, (width - T::ONE) / two, (height - T::ONE) / two)
+    }
+
     /// The same camera in another float type (`f64` -> `f32` rounds each value).
     pub fn cast<U: Real>(&self) -> CameraModel<U> {
         let c = |v: T| U::lit(v.to_f64());
@@ -229,10 +237,10 @@ impl<T: Real> CameraModel<T> {
 }
 
 impl Default for CameraModel<f32> {
-    /// A typical 640x480 webcam (fx = fy = 560, centred principal point, no distortion);
-    /// only a stand-in until the camera is calibrated.
+    /// A typical 640x480 webcam ([`CameraModel::default_for`]: fx = fy = 560, principal point
+    /// (319.5, 239.5), no distortion); only a stand-in until the camera is calibrated.
     fn default() -> Self {
-        CameraModel::pinhole(560.0, 560.0, 319.5, 239.5)
+        CameraModel::default_for(640.0, 480.0)
     }
 }
 
@@ -315,6 +323,12 @@ mod tests {
         assert_eq!(r, [0.0, 0.0, 1.0]);
         assert!(cam.is_valid());
         assert!(!CameraModel::pinhole(0.0f32, 1.0, 0.0, 0.0).is_valid());
+        assert_eq!(cam, CameraModel::pinhole(560.0, 560.0, 319.5, 239.5));
+        let wide = CameraModel::<f64>::default_for(1280.0, 720.0);
+        assert_eq!(
+            (wide.fx, wide.fy, wide.cx, wide.cy),
+            (1120.0, 1120.0, 639.5, 359.5)
+        );
     }
 
     #[test]

@@ -133,27 +133,17 @@ pub fn main(args: DetectArgs) -> Result<()> {
     Ok(())
 }
 
-/// Intrinsics and distortion for pose: as given, or a 0.875 x width focal length at the centre.
+/// Intrinsics and distortion for pose: as given, or the model's stand-in for an uncalibrated
+/// camera ([`CameraModel::default_for`]: fx = fy = 0.875 x width, centred).
 pub fn camera_for(w: usize, h: usize, k: Option<&[f32]>, d: Option<&[f32]>) -> CameraModel {
-    let k = match k {
-        Some(k) => [k[0], k[1], k[2], k[3]],
-        None => [
-            0.875 * w as f32,
-            0.875 * w as f32,
-            (w as f32 - 1.0) / 2.0,
-            (h as f32 - 1.0) / 2.0,
-        ],
+    let mut camera = match k {
+        Some(k) => CameraModel::pinhole(k[0], k[1], k[2], k[3]),
+        None => CameraModel::default_for(w as f32, h as f32),
     };
-    let dist = d
-        .map(|d| [d[0], d[1], d[2], d[3], d[4]])
-        .unwrap_or([0.0; 5]);
-    CameraModel {
-        fx: k[0],
-        fy: k[1],
-        cx: k[2],
-        cy: k[3],
-        dist,
+    if let Some(d) = d {
+        camera.dist = [d[0], d[1], d[2], d[3], d[4]];
     }
+    camera
 }
 
 fn round3(v: f32) -> f64 {
