@@ -25,7 +25,7 @@ pub struct Tags {
 impl Default for Tags {
     fn default() -> Self {
         Tags {
-            tag_mm: 50.0,
+            tag_mm: f64::from(trax_model::tag::SPEC_SIDE_MM),
             board_ul: 0,
             board_ur: 1,
             board_lr: 2,

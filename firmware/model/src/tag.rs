@@ -10,6 +10,8 @@
 use crate::real::Real;
 
 /// Reference side of the outer (tracked) square, mm; every other length scales with it.
+/// The printed game set has this side, so it is also the default tag size wherever one is
+/// configured (profile `[tags] tag_mm`, `traxbox detect --tag-mm`, the game's tile).
 pub const SPEC_SIDE_MM: f32 = 50.0;
 /// Half the outer square: ink for `|x|, |y| <= 25`.
 pub const OUTER_HALF_MM: f32 = SPEC_SIDE_MM / 2.0;

@@ -111,8 +111,8 @@ enum Stage {
     Over { since: f64 },
 }
 
-/// The game's tile: one card, the 50 mm tag plus its 5 mm quiet zone on each side.
-pub const TILE_MM: f32 = 60.0;
+/// The game's tile: one card, the 50 mm tag plus its 5 mm quiet zone on each side (60 mm).
+pub const TILE_MM: f32 = host_game::game::tile_for_tag(trax_model::tag::SPEC_SIDE_MM);
 
 /// Where the start tag is held (board mm): the middle of the default board.
 const START_AT: Vec2 = Vec2::new(210.0, 150.0);

@@ -102,7 +102,7 @@ impl Default for GameConfig {
     fn default() -> Self {
         Self {
             roles: TagRoles::default(),
-            tag_size_mm: 50.0,
+            tag_size_mm: trax_model::tag::SPEC_SIDE_MM,
             dt_s: 1.0 / 60.0,
             seed: 1,
             deck: board_config::THESIS_DECK.to_vec(),
@@ -266,7 +266,7 @@ impl GameConfig {
 
 /// The tile side (mm) for a printed tag side: the tag and a quiet zone of a tenth of its
 /// side on each end (docs/tag-spec.md: 5 mm around a 50 mm tag, so 60 mm).
-pub fn tile_for_tag(tag_mm: f32) -> f32 {
+pub const fn tile_for_tag(tag_mm: f32) -> f32 {
     // Times 6, then divided by 5: exact for whole millimetres (1.2 is not a binary fraction).
     tag_mm * 6.0 / 5.0
 }

@@ -15,7 +15,10 @@ impl Renderer {
                 .fill_rect(r, &paint(BACKGROUND, 255), Transform::identity(), None);
         }
         let game = scene.game;
-        let tile = game.board.map(|g| g.tile_mm).unwrap_or(50.0);
+        let tile = game
+            .board
+            .map(|g| g.tile_mm)
+            .unwrap_or(trax_model::tag::SPEC_SIDE_MM);
         if let Some(grid) = game.board {
             let c = grid.corners;
             if let Some(p) =

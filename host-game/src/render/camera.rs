@@ -377,7 +377,10 @@ pub fn preview_label(pre: &Preview, table: &TableModel) -> String {
 /// the tags outlined when `outline` (their IDs also with the debug overlay).
 fn layers(p: &mut Pixmap, proj: &CameraProjection, scene: &Scene<'_>, ar: bool, outline: bool) {
     let game = scene.game;
-    let tile = game.board.map(|g| g.tile_mm).unwrap_or(50.0);
+    let tile = game
+        .board
+        .map(|g| g.tile_mm)
+        .unwrap_or(trax_model::tag::SPEC_SIDE_MM);
     if let Some(c) = game
         .board
         .map(|g| g.corners)

@@ -204,7 +204,7 @@ impl Script {
             deliberate_done: None,
             stopped: false,
             loop_wait: LoopPatience::default(),
-            tile_mm: 60.0,
+            tile_mm: trax_demo::player::TILE_MM,
             notes: Vec::new(),
         }
     }

@@ -26,7 +26,7 @@ pub struct DetectArgs {
     /// Printed tag side in millimetres (outer black square).
     #[arg(
         long,
-        default_value_t = 50.0,
+        default_value_t = trax_model::tag::SPEC_SIDE_MM,
         value_name = "MM",
         allow_negative_numbers = true
     )]
