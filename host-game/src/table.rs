@@ -9,7 +9,8 @@
 
 use std::collections::HashMap;
 
-use trax_model::{board, rotation};
+use trax_model::board;
+use trax_model::rotation::matrix_from_rotvec;
 use trax_wire::{Board, CameraPose, Hello, Log, Msg, Stats};
 
 use crate::game::{BoardCorners, LinkState, TagInput, TagState, TickInput, Vec2};
@@ -65,12 +66,6 @@ pub struct TableModel {
     seq_gaps: u64,
     last_processing_us: u32,
     last_capture_us: u64,
-}
-
-/// A rotation vector (axis times angle, radians) as a row-major matrix (Rodrigues): the
-/// model crate's conversion, the inverse of the one the box sends with.
-pub fn rotvec_to_matrix(r: [f32; 3]) -> [[f32; 3]; 3] {
-    rotation::matrix_from_rotvec(r)
 }
 
 /// The link's state as the game takes it: a lost port or an ended stream is "disconnected".
@@ -160,8 +155,8 @@ impl TableModel {
     /// A camera-frame tag pose in board coordinates, through the Board transform.
     fn camera_to_board(&self, c: &CameraPose) -> Option<[f32; 3]> {
         let b = self.board?;
-        let r = rotvec_to_matrix(b.camera_from_board.rotvec_rad());
-        let tag_r = rotvec_to_matrix(c.rotvec_rad());
+        let r = matrix_from_rotvec(b.camera_from_board.rotvec_rad());
+        let tag_r = matrix_from_rotvec(c.rotvec_rad());
         board::planar_from_camera(&r, b.camera_from_board.t_mm(), &tag_r, c.t_mm())
     }
 

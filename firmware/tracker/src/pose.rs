@@ -14,12 +14,11 @@
 use crate::camera::CameraModel;
 use crate::homography::Homography;
 use nalgebra::{Matrix6, Vector6};
-use trax_model::rotation::matrix_from_rotvec as rodrigues;
+use trax_model::rotation::{angle_between_deg, matrix_from_rotvec};
 
 pub(crate) use trax_model::linalg::{
     add, cross, dot, from_columns, mat_mul, mat_vec, normalize, scale, sub,
 };
-pub(crate) use trax_model::rotation::angle_between_deg as rotation_angle_deg;
 pub use trax_model::tag::object_points;
 
 /// Levenberg-Marquardt iterations per candidate; 5 to 8 are used in practice.
@@ -57,7 +56,7 @@ impl TagPose {
 
     /// Angle in degrees of the rotation taking this pose's rotation to `other`'s.
     pub fn rotation_angle_deg(&self, other: &TagPose) -> f32 {
-        rotation_angle_deg(&self.r, &other.r)
+        angle_between_deg(&self.r, &other.r)
     }
 
     /// The model corners (TL, TR, BR, BL) of a tag of side `tag_mm` projected into the image.
@@ -302,7 +301,7 @@ fn refine(
                 continue;
             };
             let step = chol.solve(&jtr);
-            let rn = mat_mul(&rodrigues([-step[0], -step[1], -step[2]]), &r);
+            let rn = mat_mul(&matrix_from_rotvec([-step[0], -step[1], -step[2]]), &r);
             let tn = [
                 t[0] - step[3] * depth,
                 t[1] - step[4] * depth,

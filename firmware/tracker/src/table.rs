@@ -367,7 +367,10 @@ impl TableFrame {
             let e = sub(a, b);
             worst = worst.max(libm::sqrtf(dot(e, e)));
         }
-        (worst, crate::pose::rotation_angle_deg(&self.r, &other.r))
+        (
+            worst,
+            trax_model::rotation::angle_between_deg(&self.r, &other.r),
+        )
     }
 }
 

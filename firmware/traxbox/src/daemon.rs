@@ -30,6 +30,7 @@ use std::sync::atomic::{AtomicBool, Ordering};
 use std::sync::mpsc::{sync_channel, Receiver, TryRecvError};
 use std::sync::Arc;
 use std::time::{Duration, Instant};
+use trax_model::rotation::rotvec_from_matrix;
 use trax_tracker::camera::CameraModel;
 use trax_tracker::detector::DetectError;
 use trax_tracker::pipeline::Pipeline;
@@ -41,15 +42,9 @@ use trax_wire::{
     PreviewSize, TagEntry, TagState, MAX_PACKET,
 };
 
-/// Rotation vector (axis times angle, radians) of a rotation matrix: the model crate's
-/// conversion, the inverse of the host's.
-pub fn rotvec(r: &[[f32; 3]; 3]) -> [f32; 3] {
-    trax_model::rotation::rotvec_from_matrix(r)
-}
-
 /// The Board message for a table frame (`None` when a value is out of the wire's range).
 fn board_msg(t: &TableFrame) -> Option<trax_wire::Board> {
-    let camera_from_board = CameraPose::from_rotvec_mm(rotvec(&t.r), t.t)?;
+    let camera_from_board = CameraPose::from_rotvec_mm(rotvec_from_matrix(&t.r), t.t)?;
     let mut corners = [[0i32; 2]; 4];
     for (c, m) in corners.iter_mut().zip(t.corners_mm.iter()) {
         *c = [(m[0] * 10.0).round() as i32, (m[1] * 10.0).round() as i32];
@@ -671,8 +666,9 @@ impl Daemon {
                         // The camera pose is implied by Board + planar for a tag on the table;
                         // send it only when it is not (lifted, or no board known).
                         let camera = if planar.is_none() || state == TagState::Lifted {
-                            t.pose
-                                .and_then(|p| CameraPose::from_rotvec_mm(rotvec(&p.r), p.t))
+                            t.pose.and_then(|p| {
+                                CameraPose::from_rotvec_mm(rotvec_from_matrix(&p.r), p.t)
+                            })
                         } else {
                             None
                         };

@@ -273,8 +273,8 @@ mod tests {
             [2.9, 0.3, -0.2],
             [0.0, 0.0, 0.0],
         ] {
-            let m = host_game::table::rotvec_to_matrix(rv);
-            let back = traxbox::daemon::rotvec(&m);
+            let m = trax_model::rotation::matrix_from_rotvec(rv);
+            let back = trax_model::rotation::rotvec_from_matrix(&m);
             for i in 0..3 {
                 assert!((back[i] - rv[i]).abs() < 2e-3, "{rv:?} -> {back:?}");
             }

@@ -11,6 +11,7 @@ use host_game::render::{setup_lines, CameraProjection, Renderer, Scene, BACKGROU
 use host_game::session::Session;
 use trax_demo::vbox::hello_for;
 use trax_model::board::{camera_to_board, planar_from_camera};
+use trax_model::rotation::{matrix_from_rotvec, rotvec_from_matrix};
 use trax_sim::{FrameTruth, Scenario, Scene as SimScene};
 use trax_testkit::num::worst_nearest;
 use trax_wire::heapless;
@@ -51,10 +52,9 @@ fn messages(truth: &FrameTruth) -> (Board, Msg) {
     let y = cross(z, x);
     let r = [0, 1, 2].map(|i| [x[i] as f32, y[i] as f32, z[i] as f32]);
     let camera_from_board =
-        CameraPose::from_rotvec_mm(traxbox::daemon::rotvec(&r), ul.map(|v| v as f32))
-            .expect("in range");
+        CameraPose::from_rotvec_mm(rotvec_from_matrix(&r), ul.map(|v| v as f32)).expect("in range");
     // The pose as the wire carries it.
-    let rq = host_game::table::rotvec_to_matrix(camera_from_board.rotvec_rad());
+    let rq = matrix_from_rotvec(camera_from_board.rotvec_rad());
     let tq = camera_from_board.t_mm();
     let on_board = |p: [f64; 3]| camera_to_board(&rq, tq, p.map(|v| v as f32));
     let (b_ur, b_lr) = (on_board(ur), on_board(lr));

@@ -20,8 +20,9 @@ use super::{fill_poly, fill_rect, kind_colour, polyline, text, Area, Scene};
 use super::{BACKGROUND, BOARD, GHOST_ALPHA, JOINED, NEXT, RAIL, TRACK, TRAIN};
 use crate::game::{Presence, TagState, TrackKind, Vec2};
 use crate::preview::Preview;
-use crate::table::{rotvec_to_matrix, TableModel, TableTag};
+use crate::table::{TableModel, TableTag};
 use trax_model::board::board_to_camera;
+use trax_model::rotation::matrix_from_rotvec;
 use trax_model::CameraModel;
 
 /// Outline colour of a tag the box sees.
@@ -79,7 +80,7 @@ impl CameraProjection {
         let frame = (f32::from(h.width), f32::from(h.height));
         let scale = (area.w / frame.0).min(area.h / frame.1);
         Some(Self {
-            r: rotvec_to_matrix(b.camera_from_board.rotvec_rad()),
+            r: matrix_from_rotvec(b.camera_from_board.rotvec_rad()),
             t: b.camera_from_board.t_mm(),
             lens,
             frame,

@@ -98,7 +98,7 @@ struct Rig {
 /// The box's board frame in true table coordinates: its board corners through its
 /// camera-from-board pose and the simulator's true camera placement.
 fn box_frame(b: &trax_wire::Board, placement: &trax_sim::CameraPlacement) -> BoardFrame {
-    let r = host_game::table::rotvec_to_matrix(b.camera_from_board.rotvec_rad());
+    let r = trax_model::rotation::matrix_from_rotvec(b.camera_from_board.rotvec_rad());
     let t = b.camera_from_board.t_mm();
     let w = placement.world_from_camera();
     let c = placement.center();
