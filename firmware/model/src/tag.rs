@@ -64,6 +64,18 @@ pub fn object_points<T: Real>(side: T) -> [[T; 3]; 4] {
     ]
 }
 
+/// The centre of a tag's four corners (or of any four points): their mean, the four summed
+/// in order and then times 0.25, exactly as the tracker has always computed it.
+#[inline]
+pub fn centre<T: Real>(corners: &[[T; 2]; 4]) -> [T; 2] {
+    let [a, b, c, d] = corners;
+    let quarter = T::lit(0.25);
+    [
+        (a[0] + b[0] + c[0] + d[0]) * quarter,
+        (a[1] + b[1] + c[1] + d[1]) * quarter,
+    ]
+}
+
 /// What the printed face shows at one point.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub enum Material {
@@ -134,6 +146,13 @@ mod tests {
         assert_eq!(UNIT_QUIET, 0.1);
         assert_eq!(object_points(50.0f32)[0], [-25.0, 25.0, 0.0]);
         assert_eq!(object_points(50.0f64)[2], [25.0, -25.0, 0.0]);
+        let quad = [
+            [100.0, 50.0],
+            [150.0, 80.0],
+            [120.0, 130.0],
+            [70.0, 101.0f32],
+        ];
+        assert_eq!(centre(&quad), [110.0, 90.25]);
     }
 
     #[test]

@@ -132,19 +132,13 @@ fn main() {
                 continue;
             }
             total.1 += 1;
-            let c = [
-                t.corners.iter().map(|c| c[0]).sum::<f64>() / 4.0,
-                t.corners.iter().map(|c| c[1]).sum::<f64>() / 4.0,
-            ];
+            let c = trax_model::tag::centre(&t.corners);
             let side = ((t.corners[0][0] - t.corners[1][0]).powi(2)
                 + (t.corners[0][1] - t.corners[1][1]).powi(2))
             .sqrt();
             if let Some(d) = found.iter().find(|d| {
                 d.id == t.id && {
-                    let dc = [
-                        d.corners.iter().map(|c| c[0] as f64).sum::<f64>() / 4.0,
-                        d.corners.iter().map(|c| c[1] as f64).sum::<f64>() / 4.0,
-                    ];
+                    let dc = trax_model::tag::centre(&d.corners.map(|c| c.map(f64::from)));
                     (dc[0] - c[0]).hypot(dc[1] - c[1]) < 0.25 * side
                 }
             }) {

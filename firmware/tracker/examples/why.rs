@@ -27,9 +27,7 @@ fn main() {
     let found = det.detect(&view).expect("detect");
     println!("{} tags", found.len());
     for d in found {
-        let c = d.corners;
-        let cx = (c[0][0] + c[1][0] + c[2][0] + c[3][0]) / 4.0;
-        let cy = (c[0][1] + c[1][1] + c[2][1] + c[3][1]) / 4.0;
+        let [cx, cy] = trax_model::tag::centre(&d.corners);
         println!("  tag {} at ({cx:.0}, {cy:.0})", d.id);
     }
     let st = det.stats();

@@ -22,8 +22,7 @@ impl Homography {
         if quad.iter().flatten().any(|v| !v.is_finite()) {
             return None;
         }
-        let cx = (quad[0][0] + quad[1][0] + quad[2][0] + quad[3][0]) * 0.25;
-        let cy = (quad[0][1] + quad[1][1] + quad[2][1] + quad[3][1]) * 0.25;
+        let [cx, cy] = trax_model::tag::centre(quad);
         let mut radius = 0.0;
         for p in quad {
             radius += libm::sqrtf((p[0] - cx) * (p[0] - cx) + (p[1] - cy) * (p[1] - cy));

@@ -36,13 +36,9 @@ pub struct QuadParams {
 /// Four corners, clockwise on screen (image y grows downward), first corner arbitrary.
 pub type Quad = [[f32; 2]; 4];
 
-/// The mean of a quad's four corners.
-pub fn centre(q: &Quad) -> [f32; 2] {
-    [
-        (q[0][0] + q[1][0] + q[2][0] + q[3][0]) * 0.25,
-        (q[0][1] + q[1][1] + q[2][1] + q[3][1]) * 0.25,
-    ]
-}
+/// The mean of a quad's four corners: `trax_model`'s [`trax_model::tag::centre`],
+/// re-exported where the stages have always called it.
+pub use trax_model::tag::centre;
 
 fn dist2(a: [f32; 2], b: [f32; 2]) -> f32 {
     let (dx, dy) = (a[0] - b[0], a[1] - b[1]);

@@ -267,8 +267,7 @@ impl TableFrame {
         for i in 0..4 {
             b[i] = self.intersect(norm[i])?;
         }
-        let cx = (b[0][0] + b[1][0] + b[2][0] + b[3][0]) * 0.25;
-        let cy = (b[0][1] + b[1][1] + b[2][1] + b[3][1]) * 0.25;
+        let [cx, cy] = trax_model::tag::centre(&b);
         let (mut sc, mut ss) = (0.0, 0.0);
         for i in 0..4 {
             let (bx, by) = (b[i][0] - cx, b[i][1] - cy);

@@ -365,10 +365,7 @@ fn a_far_board_tag_whose_depth_is_off_by_its_uncertainty_still_makes_the_board()
             let mut px = corners(&cam, &rcb, tcb, t, &mut rng, 0.05).expect("in view");
             if t.id == 1 {
                 // The glare eats a pixel of ink all round: every corner 1 px nearer the centre.
-                let c = [
-                    px.iter().map(|p| p[0]).sum::<f32>() / 4.0,
-                    px.iter().map(|p| p[1]).sum::<f32>() / 4.0,
-                ];
+                let c = trax_model::tag::centre(&px);
                 for p in px.iter_mut() {
                     let (dx, dy) = (p[0] - c[0], p[1] - c[1]);
                     let n = dx.hypot(dy);

@@ -83,10 +83,7 @@ fn tags_across_a_shadow_edge_are_read_pair_by_pair() {
         (92, 6, [285.0, 337.0]),
     ] {
         let (truth, found, _) = half_shadow_frame(frame);
-        let centre = |c: &[[f64; 2]; 4]| {
-            let s = c.iter().fold([0.0; 2], |a, c| [a[0] + c[0], a[1] + c[1]]);
-            [s[0] / 4.0, s[1] / 4.0]
-        };
+        let centre = trax_model::tag::centre::<f64>;
         let t = truth
             .tags
             .iter()

@@ -339,7 +339,7 @@ fn two_tags_of_one_id_laid_edge_to_edge_far_from_the_camera_are_two_tracks() {
     assert_ne!(r[0].track, r[1].track);
     let mut xs: Vec<f32> = r
         .iter()
-        .map(|t| t.corners.iter().map(|c| c[0]).sum::<f32>() / 4.0)
+        .map(|t| trax_model::tag::centre(&t.corners)[0])
         .collect();
     xs.sort_by(f32::total_cmp);
     assert!(
@@ -1116,8 +1116,7 @@ mod covered {
             .min_by(|a, b| {
                 let d = |r: &TagReport| {
                     let k = r.corners.expect("seen");
-                    let x = k.iter().map(|p| p[0]).sum::<f32>() as f64 / 4.0;
-                    let y = k.iter().map(|p| p[1]).sum::<f32>() as f64 / 4.0;
+                    let [x, y] = trax_model::tag::centre(&k).map(f64::from);
                     (x - c[0]).hypot(y - c[1])
                 };
                 d(a).total_cmp(&d(b))

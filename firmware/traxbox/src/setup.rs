@@ -13,6 +13,7 @@
 //!   black (<= 5), and the paper level of the tags found.
 //! - Board: which of the three board tags were found.
 
+use trax_model::tag::centre;
 use trax_tracker::table::Roles;
 use trax_tracker::GrayView;
 
@@ -193,7 +194,7 @@ fn exposure(view: &GrayView, tags: &[SeenTag]) -> Exposure {
 
 /// The brightest of the quiet-zone samples around a tag (its paper), if any lie in the frame.
 fn paper_level(view: &GrayView, t: &SeenTag) -> Option<f32> {
-    let c = centre(t);
+    let c = centre(&t.corners);
     let mut best: Option<f32> = None;
     for k in 0..4 {
         let a = t.corners[k];
@@ -239,7 +240,7 @@ fn edge_blur(view: &GrayView, t: &SeenTag) -> Option<f32> {
     let mut profile = [0f32; PROFILE_LEN];
     let n = n.min(profile.len());
     let mut count = 0u32;
-    let c = centre(t);
+    let c = centre(&t.corners);
     for k in 0..4 {
         let a = t.corners[k];
         let b = t.corners[(k + 1) % 4];
@@ -356,15 +357,6 @@ fn sample(view: &GrayView, p: [f32; 2]) -> Option<f32> {
     Some(view.sample(p[0], p[1]))
 }
 
-fn centre(t: &SeenTag) -> [f32; 2] {
-    let mut c = [0.0; 2];
-    for p in &t.corners {
-        c[0] += p[0] * 0.25;
-        c[1] += p[1] * 0.25;
-    }
-    c
-}
-
 fn dist(a: [f32; 2], b: [f32; 2]) -> f32 {
     ((a[0] - b[0]) * (a[0] - b[0]) + (a[1] - b[1]) * (a[1] - b[1])).sqrt()
 }
@@ -423,7 +415,7 @@ pub fn annotate(
                 put(&mut img, c[0] as i32 + dx, c[1] as i32 + dy, [255, 60, 40]);
             }
         }
-        let m = centre(t);
+        let m = centre(&t.corners);
         text(
             &mut img,
             m[0] as i32 - 8,

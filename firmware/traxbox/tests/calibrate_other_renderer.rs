@@ -89,10 +89,7 @@ impl Sheet {
             .iter()
             .map(|t| {
                 let c = t.corners_mm;
-                let centre = [
-                    (c[0][0] + c[1][0] + c[2][0] + c[3][0]) / 4.0,
-                    (c[0][1] + c[1][1] + c[2][1] + c[3][1]) / 4.0,
-                ];
+                let centre = trax_model::tag::centre(&c);
                 let side = ((c[1][0] - c[0][0]).hypot(c[1][1] - c[0][1])
                     + (c[0][0] - c[3][0]).hypot(c[0][1] - c[3][1]))
                     / 2.0;

@@ -139,7 +139,9 @@ impl BoardGrid {
     /// The middle of the board (the mean of its corners).
     pub fn centre(&self) -> Vec2 {
         let c = self.corners;
-        (c.upper_left + c.upper_right + c.lower_right + c.lower_left) * 0.25
+        let four = [c.upper_left, c.upper_right, c.lower_right, c.lower_left].map(|v| [v.x, v.y]);
+        let [x, y] = trax_model::tag::centre(&four);
+        Vec2::new(x, y)
     }
 
     /// True when `tile` is one of the four corner tiles.
