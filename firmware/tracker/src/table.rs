@@ -12,7 +12,8 @@
 //! millimetres. The fourth, lower-left corner mirrors the upper-right one through the
 //! centre of the upper-left/lower-right diagonal (a parallelogram).
 
-use crate::pose::{add, cross, dot, from_columns, mat_vec, normalize, scale, sub, TagPose};
+use crate::pose::{add, cross, dot, from_columns, normalize, scale, sub, TagPose};
+use trax_model::board;
 
 /// Which tag IDs mark the board's corners: `trax_model`'s [`BoardIds`] under a second name.
 pub use trax_model::board::BoardIds as Roles;
@@ -234,19 +235,16 @@ impl TableFrame {
         [self.r[0][2], self.r[1][2], self.r[2][2]]
     }
 
-    /// Board point (mm, z into the table) in the camera frame.
+    /// Board point (mm, z into the table) in the camera frame
+    /// ([`trax_model::board::board_to_camera`] with this frame's `r` and `t`).
     pub fn board_to_camera(&self, p: [f32; 3]) -> [f32; 3] {
-        add(mat_vec(&self.r, p), self.t)
+        board::board_to_camera(&self.r, self.t, p)
     }
 
-    /// Camera-frame point in board coordinates (mm, z into the table).
+    /// Camera-frame point in board coordinates (mm, z into the table)
+    /// ([`trax_model::board::camera_to_board`] with this frame's `r` and `t`).
     pub fn camera_to_board(&self, p: [f32; 3]) -> [f32; 3] {
-        let d = sub(p, self.t);
-        [
-            self.r[0][0] * d[0] + self.r[1][0] * d[1] + self.r[2][0] * d[2],
-            self.r[0][1] * d[0] + self.r[1][1] * d[1] + self.r[2][1] * d[2],
-            self.r[0][2] * d[0] + self.r[1][2] * d[1] + self.r[2][2] * d[2],
-        ]
+        board::camera_to_board(&self.r, self.t, p)
     }
 
     /// Board (x, y) where the ray through the normalised point `n` meets the table.

@@ -9,6 +9,7 @@
 //! The user can take a tag over ([`DemoPlayer::grab`]): the player then leaves the table
 //! alone for a while.
 
+use trax_model::BoardOnTable;
 use trax_sim::{Hand, Ink, Scenario, Scene, TagPlacement};
 
 use host_game::game::autoplay::{AutoParams, AutoPlayer};
@@ -29,64 +30,37 @@ const LOOP_BREAK_S: f64 = 15.0;
 /// Wait after a game ends before the start tag comes back (s).
 const RESTART_AFTER_S: f64 = 3.0;
 
-/// Board frame <-> simulator table frame, from the board tags' true places.
+/// Board frame <-> simulator table frame: `trax_model`'s [`BoardOnTable`], which does the
+/// geometry, with the game's `Vec2` (f32) on the board side and table mm in f64.
 #[derive(Clone, Copy, Debug, PartialEq)]
-pub struct BoardFrame {
-    origin: [f64; 2],
-    ex: [f64; 2],
-    ey: [f64; 2],
-}
+pub struct BoardFrame(pub BoardOnTable<f64>);
 
 impl BoardFrame {
-    /// The frame whose origin is the upper-left tag, x toward the upper-right one and y
-    /// toward the lower-right one's side, all in table mm.
-    pub fn from_tags(ul: [f64; 2], ur: [f64; 2], lr: [f64; 2]) -> Self {
-        let sub = |a: [f64; 2], b: [f64; 2]| [a[0] - b[0], a[1] - b[1]];
-        let norm = |v: [f64; 2]| {
-            let l = v[0].hypot(v[1]).max(1e-9);
-            [v[0] / l, v[1] / l]
-        };
-        let ex = norm(sub(ur, ul));
-        let d = sub(lr, ul);
-        let along = d[0] * ex[0] + d[1] * ex[1];
-        let ey = norm([d[0] - along * ex[0], d[1] - along * ex[1]]);
-        Self { origin: ul, ex, ey }
+    /// The frame whose origin is the upper-left tag and x toward the upper-right one (y is
+    /// 90 degrees clockwise from x, seen from above), in table mm; `None` when they coincide.
+    pub fn from_tags(ul: [f64; 2], ur: [f64; 2]) -> Option<Self> {
+        BoardOnTable::from_tags(ul, ur).map(BoardFrame)
     }
 
     /// Table point of board point (mm).
     pub fn to_table(&self, b: Vec2) -> [f64; 2] {
-        let (x, y) = (f64::from(b.x), f64::from(b.y));
-        [
-            self.origin[0] + x * self.ex[0] + y * self.ey[0],
-            self.origin[1] + x * self.ex[1] + y * self.ey[1],
-        ]
+        self.0.to_table([f64::from(b.x), f64::from(b.y)])
     }
 
     /// Board point of table point (mm).
     pub fn to_board(&self, t: [f64; 2]) -> Vec2 {
-        let d = [t[0] - self.origin[0], t[1] - self.origin[1]];
-        Vec2::new(
-            (d[0] * self.ex[0] + d[1] * self.ex[1]) as f32,
-            (d[0] * self.ey[0] + d[1] * self.ey[1]) as f32,
-        )
+        let [x, y] = self.0.to_board(t);
+        Vec2::new(x as f32, y as f32)
     }
 
     /// Table angle (ccw from above) of a board angle (from board +x toward +y).
     pub fn to_table_deg(&self, board_deg: f32) -> f64 {
-        let (s, c) = f64::from(board_deg).to_radians().sin_cos();
-        let v = [
-            c * self.ex[0] + s * self.ey[0],
-            c * self.ex[1] + s * self.ey[1],
-        ];
-        v[1].atan2(v[0]).to_degrees()
+        self.0.to_table_deg(f64::from(board_deg))
     }
 
     /// Board angle of a table angle.
     pub fn to_board_deg(&self, table_deg: f64) -> f32 {
-        let (s, c) = table_deg.to_radians().sin_cos();
-        let x = c * self.ex[0] + s * self.ex[1];
-        let y = c * self.ey[0] + s * self.ey[1];
-        y.atan2(x).to_degrees() as f32
+        self.0.to_board_deg(table_deg) as f32
     }
 }
 
@@ -155,7 +129,10 @@ impl DemoPlayer {
                 .map(|t| [t.x_mm, t.y_mm])
                 .unwrap_or([0.0, 0.0])
         };
-        let frame = BoardFrame::from_tags(pos(0), pos(1), pos(2));
+        // The default scene's board tags are always apart; centred is where they lie.
+        let frame = BoardFrame::from_tags(pos(0), pos(1)).unwrap_or(BoardFrame(
+            BoardOnTable::centred(trax_sim::scene::BOARD_AREA_MM),
+        ));
         let (hx, hy) = (
             trax_sim::scene::BOARD_AREA_MM[0] / 2.0,
             trax_sim::scene::BOARD_AREA_MM[1] / 2.0,
@@ -489,7 +466,7 @@ mod tests {
     #[test]
     fn board_frame_of_the_default_scene_flips_y_and_angles() {
         // Default board tags: UL (-210, 150), UR (210, 150), LR (210, -150) in table mm.
-        let f = BoardFrame::from_tags([-210.0, 150.0], [210.0, 150.0], [210.0, -150.0]);
+        let f = BoardFrame::from_tags([-210.0, 150.0], [210.0, 150.0]).expect("a frame");
         let t = f.to_table(Vec2::new(100.0, 50.0));
         assert!(
             (t[0] + 110.0).abs() < 1e-9 && (t[1] - 100.0).abs() < 1e-9,

@@ -96,25 +96,21 @@ struct Rig {
 }
 
 /// The box's board frame in true table coordinates: its board corners through its
-/// camera-from-board pose and the simulator's true camera placement.
-fn box_frame(b: &trax_wire::Board, placement: &trax_sim::CameraPlacement) -> BoardFrame {
+/// camera-from-board pose and the simulator's true camera placement (`None` when its upper
+/// corners coincide, which the box never sends).
+fn box_frame(b: &trax_wire::Board, placement: &trax_sim::CameraPlacement) -> Option<BoardFrame> {
     let r = trax_model::rotation::matrix_from_rotvec(b.camera_from_board.rotvec_rad());
     let t = b.camera_from_board.t_mm();
     let w = placement.world_from_camera();
     let c = placement.center();
     let to_table = |corner: [i32; 2]| {
         let p = [corner[0] as f32 * 0.1, corner[1] as f32 * 0.1];
-        let cam: [f64; 3] =
-            core::array::from_fn(|i| f64::from(r[i][0] * p[0] + r[i][1] * p[1] + t[i]));
+        let cam = trax_model::board::board_to_camera(&r, t, [p[0], p[1], 0.0]).map(f64::from);
         let x = w[0][0] * cam[0] + w[0][1] * cam[1] + w[0][2] * cam[2] + c[0];
         let y = w[1][0] * cam[0] + w[1][1] * cam[1] + w[1][2] * cam[2] + c[1];
         [x, y]
     };
-    BoardFrame::from_tags(
-        to_table(b.corners[0]),
-        to_table(b.corners[1]),
-        to_table(b.corners[2]),
-    )
+    BoardFrame::from_tags(to_table(b.corners[0]), to_table(b.corners[1]))
 }
 
 /// One game ending seen during a frame.
@@ -214,7 +210,9 @@ impl Rig {
                 self.board = Some(b);
                 let shared = self.vb.scene();
                 let scene = shared.lock().unwrap_or_else(|p| p.into_inner());
-                self.script.set_frame(box_frame(&b, &scene.placement));
+                if let Some(frame) = box_frame(&b, &scene.placement) {
+                    self.script.set_frame(frame);
+                }
             }
         }
         if self.verbose {
