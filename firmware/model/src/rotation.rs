@@ -92,7 +92,9 @@ pub fn planar_angle_deg<T: Real>(x: T, y: T) -> Option<T> {
     ok.then(|| y.atan2(x).to_degrees())
 }
 
-/// `deg` wrapped into (-180, 180] (NaN and infinities give NaN).
+/// `deg` wrapped into (-180, 180]: a half turn is +180, as `atan2` gives it (NaN and
+/// infinities give NaN). Exact: an angle already in range comes back unchanged. The tracker's
+/// and the board frame's wrap.
 pub fn wrap_deg<T: Real>(deg: T) -> T {
     let full = T::lit(360.0);
     let half = T::lit(180.0);
@@ -103,6 +105,50 @@ pub fn wrap_deg<T: Real>(deg: T) -> T {
         d += full;
     }
     d
+}
+
+/// `deg` wrapped into [-180, 180): a half turn is -180, so the simulator's players turn a tag
+/// by a half turn clockwise (NaN and infinities give NaN). Computed as
+/// `(deg + 180).rem_euclid(360) - 180`, as the demo's and the black-box players always have.
+pub fn wrap_deg_below_180<T: Real>(deg: T) -> T {
+    let half = T::lit(180.0);
+    rem_euclid_360(deg + half) - half
+}
+
+/// `deg` wrapped into (-180, 180] by the shift form of [`wrap_deg_below_180`], a half turn
+/// taken as +180: the game's poses. Unlike [`wrap_deg`] it rounds through `deg + 180` (an
+/// angle in range may come back off by half an ulp of 360, 1.5e-5 degrees in f32), bit for
+/// bit as the game has always wrapped; the exact form moves some black-box endings.
+pub fn wrap_deg_shifted<T: Real>(deg: T) -> T {
+    let w = wrap_deg_below_180(deg);
+    if w <= -T::lit(180.0) {
+        w + T::lit(360.0)
+    } else {
+        w
+    }
+}
+
+/// The smallest absolute difference between the angles `a` and `b` in degrees, in [0, 180]
+/// (NaN when either is not finite): `(a - b).rem_euclid(360)` folded onto the half turn.
+pub fn angle_diff_deg<T: Real>(a: T, b: T) -> T {
+    let d = rem_euclid_360(a - b);
+    let half = T::lit(180.0);
+    if d > half {
+        T::lit(360.0) - d
+    } else {
+        d
+    }
+}
+
+/// `x.rem_euclid(360)` exactly as the standard library computes it: in [0, 360].
+fn rem_euclid_360<T: Real>(x: T) -> T {
+    let full = T::lit(360.0);
+    let r = x % full;
+    if r < T::ZERO {
+        r + full
+    } else {
+        r
+    }
 }
 
 #[cfg(test)]
@@ -184,5 +230,37 @@ mod tests {
         assert_eq!(wrap_deg(-180.0), 180.0);
         assert_eq!(wrap_deg(190.0f32), -170.0);
         assert_eq!(wrap_deg(-45.5), -45.5);
+        assert_eq!(wrap_deg_below_180(180.0), -180.0);
+        assert_eq!(wrap_deg_below_180(-180.0f32), -180.0);
+        assert_eq!(wrap_deg_below_180(190.0), -170.0);
+        assert_eq!(wrap_deg_below_180(-190.0), 170.0);
+        assert_eq!(wrap_deg_shifted(-180.0), 180.0);
+        assert_eq!(wrap_deg_shifted(540.0f32), 180.0);
+        assert_eq!(wrap_deg_shifted(-190.0), 170.0);
+        assert_eq!(angle_diff_deg(170.0, -170.0), 20.0);
+        assert_eq!(angle_diff_deg(-90.0f32, 90.0), 180.0);
+        assert_eq!(angle_diff_deg(10.0, 370.0), 0.0);
+    }
+
+    #[test]
+    fn wrapping_matches_the_standard_library_forms_bit_for_bit() {
+        // The forms the host, the demo and the black-box player wrote by hand.
+        for k in -4000..4000 {
+            let a = k as f64 * 0.173 + 1e-9 * k as f64;
+            assert_eq!(
+                wrap_deg_below_180(a).to_bits(),
+                ((a + 180.0).rem_euclid(360.0) - 180.0).to_bits()
+            );
+            let w = (a + 180.0).rem_euclid(360.0) - 180.0;
+            let host = if w <= -180.0 { w + 360.0 } else { w };
+            assert_eq!(wrap_deg_shifted(a).to_bits(), host.to_bits());
+            let d = (a - 1.25).rem_euclid(360.0);
+            let folded = if d > 180.0 { 360.0 - d } else { d };
+            assert_eq!(angle_diff_deg(a, 1.25).to_bits(), folded.to_bits());
+            let f = a as f32;
+            let d = (f - 1.25).rem_euclid(360.0);
+            let folded = if d > 180.0 { 360.0 - d } else { d };
+            assert_eq!(angle_diff_deg(f, 1.25).to_bits(), folded.to_bits());
+        }
     }
 }

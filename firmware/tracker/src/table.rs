@@ -371,6 +371,7 @@ impl TableFrame {
     }
 }
 
+/// An angle wrapped into (-180, 180]: `trax_model`'s, re-exported for the tracker's users.
 pub use trax_model::rotation::wrap_deg;
 
 /// Camera-frame point where the ray through normalised `n` meets the plane `normal . X = dist`.

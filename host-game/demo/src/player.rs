@@ -9,6 +9,7 @@
 //! The user can take a tag over ([`DemoPlayer::grab`]): the player then leaves the table
 //! alone for a while.
 
+use trax_model::rotation::wrap_deg_below_180;
 use trax_model::BoardOnTable;
 use trax_sim::{Hand, Ink, Scenario, Scene, TagPlacement};
 
@@ -306,7 +307,9 @@ impl DemoPlayer {
         }
         let t = &scene.tags[idx];
         let from = [t.x_mm, t.y_mm, t.theta_deg];
-        if (from[0] - to[0]).hypot(from[1] - to[1]) < 0.5 && angle_diff(from[2], to[2]) < 0.5 {
+        if (from[0] - to[0]).hypot(from[1] - to[1]) < 0.5
+            && wrap_deg_below_180(from[2] - to[2]).abs() < 0.5
+        {
             return;
         }
         self.slides.retain(|s| s.tag != idx);
@@ -329,8 +332,8 @@ impl DemoPlayer {
             if let Some(t) = scene.tags.get_mut(s.tag) {
                 t.x_mm = s.from[0] + (s.to[0] - s.from[0]) * e;
                 t.y_mm = s.from[1] + (s.to[1] - s.from[1]) * e;
-                let d = wrap(s.to[2] - s.from[2]);
-                t.theta_deg = wrap(s.from[2] + d * e);
+                let d = wrap_deg_below_180(s.to[2] - s.from[2]);
+                t.theta_deg = wrap_deg_below_180(s.from[2] + d * e);
             }
         }
         self.slides.retain(|s| s.t < s.dur);
@@ -441,7 +444,7 @@ impl DemoPlayer {
             t.x_mm = p[0];
             t.y_mm = p[1];
             // Board angles grow clockwise on screen; table angles counter-clockwise.
-            t.theta_deg = wrap(t.theta_deg - f64::from(turn_deg));
+            t.theta_deg = wrap_deg_below_180(t.theta_deg - f64::from(turn_deg));
         }
     }
 
@@ -449,14 +452,6 @@ impl DemoPlayer {
     pub fn tray(&self) -> &[[f64; 2]] {
         &self.tray
     }
-}
-
-fn wrap(a: f64) -> f64 {
-    (a + 180.0).rem_euclid(360.0) - 180.0
-}
-
-fn angle_diff(a: f64, b: f64) -> f64 {
-    wrap(a - b).abs()
 }
 
 #[cfg(test)]

@@ -76,7 +76,7 @@ pub fn pose_at(conn: &NextConnection, kind: TrackKind, lay: Lay, tile_mm: f32) -
     };
     Some(Pose {
         pos: centre,
-        theta_deg: super::geom::wrap_deg(theta),
+        theta_deg: trax_model::rotation::wrap_deg_shifted(theta),
     })
 }
 

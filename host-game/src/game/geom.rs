@@ -140,22 +140,6 @@ impl Pose {
     }
 }
 
-/// The smallest absolute difference between two angles, in degrees within [0, 180].
-pub fn angle_diff_deg(a: f32, b: f32) -> f32 {
-    let d = (a - b).rem_euclid(360.0);
-    if d > 180.0 {
-        360.0 - d
-    } else {
-        d
-    }
-}
-
-/// An angle brought into (-180, 180] degrees.
-pub fn wrap_deg(a: f32) -> f32 {
-    let w = (a + 180.0).rem_euclid(360.0) - 180.0;
-    if w <= -180.0 {
-        w + 360.0
-    } else {
-        w
-    }
-}
+/// The smallest absolute difference between two angles, in degrees within [0, 180]:
+/// `trax_model`'s, re-exported where the game's rules have always called it.
+pub use trax_model::rotation::angle_diff_deg;

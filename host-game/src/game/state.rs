@@ -3,8 +3,9 @@
 
 use super::board::{BoardCorners, BoardError, BoardGrid, Tile};
 use super::events::Ending;
-use super::geom::{self, Pose, Vec2};
+use super::geom::{Pose, Vec2};
 use super::track::{ConnectorRef, Piece, PieceId, TrackKind};
+use trax_model::rotation::wrap_deg_shifted;
 
 /// A physical tag: several tags can share an ID (only 13 codes exist), the box's track
 /// number tells them apart.
@@ -82,7 +83,7 @@ impl TagInput {
     /// Its pose, if every number is finite.
     pub fn pose(&self) -> Option<Pose> {
         let ok = self.x_mm.is_finite() && self.y_mm.is_finite() && self.theta_deg.is_finite();
-        ok.then(|| Pose::new(self.x_mm, self.y_mm, geom::wrap_deg(self.theta_deg)))
+        ok.then(|| Pose::new(self.x_mm, self.y_mm, wrap_deg_shifted(self.theta_deg)))
     }
 }
 

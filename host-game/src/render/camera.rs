@@ -22,7 +22,7 @@ use crate::game::{Presence, TagState, TrackKind, Vec2};
 use crate::preview::Preview;
 use crate::table::{TableModel, TableTag};
 use trax_model::board::board_to_camera;
-use trax_model::rotation::matrix_from_rotvec;
+use trax_model::rotation::{angle_diff_deg, matrix_from_rotvec};
 use trax_model::CameraModel;
 
 /// Outline colour of a tag the box sees.
@@ -195,8 +195,7 @@ pub fn moved_tag_outlines(
                 t.id == now.id
                     && t.track == now.track
                     && t.planar.is_some_and(|[tx, ty, tth]| {
-                        let dth = (th - tth + 540.0).rem_euclid(360.0) - 180.0;
-                        (x - tx).hypot(y - ty) <= MOVED_MM && dth.abs() <= MOVED_DEG
+                        (x - tx).hypot(y - ty) <= MOVED_MM && angle_diff_deg(th, tth) <= MOVED_DEG
                     })
             })
         })

@@ -14,6 +14,7 @@ use host_game::game::{
     ConnectorRef, GameState, Phase, Piece, PieceId, Pose, Presence, Rng, TrackKind, Vec2,
 };
 use trax_demo::player::BoardFrame;
+use trax_model::rotation::wrap_deg_below_180;
 use trax_sim::{Hand, Scene};
 
 use super::table::{Table, AWAY};
@@ -461,7 +462,11 @@ impl Script {
                 _ => 90.0,
             };
         }
-        let to = [xy[0] + r * a.cos(), xy[1] + r * a.sin(), wrap(th)];
+        let to = [
+            xy[0] + r * a.cos(),
+            xy[1] + r * a.sin(),
+            wrap_deg_below_180(th),
+        ];
         let to = self.clear_of_cards(scene, idx, to);
         // Nobody sets a track down under their own resting hand: the hand lifts first.
         let reach = scene.tags[idx].size_mm * 0.75;
@@ -689,7 +694,8 @@ impl Script {
         };
         self.carry_at = None;
         self.carrying = Some(idx);
-        let th = wrap(scene.tags[idx].theta_deg + f64::from(self.rng.range(-40.0, 40.0)));
+        let th =
+            wrap_deg_below_180(scene.tags[idx].theta_deg + f64::from(self.rng.range(-40.0, 40.0)));
         let lift = f64::from(self.rng.range(35.0, 70.0));
         let tilt = f64::from(self.rng.range(4.0, 14.0));
         self.slide(
@@ -764,7 +770,8 @@ impl Script {
             if let Some(t) = scene.tags.get_mut(s.tag) {
                 t.x_mm = s.from[0] + (s.to[0] - s.from[0]) * e;
                 t.y_mm = s.from[1] + (s.to[1] - s.from[1]) * e;
-                t.theta_deg = wrap(s.from[2] + wrap(s.to[2] - s.from[2]) * e);
+                t.theta_deg =
+                    wrap_deg_below_180(s.from[2] + wrap_deg_below_180(s.to[2] - s.from[2]) * e);
                 t.lift_mm = s.lift_mm * up;
                 t.tilt_deg = s.tilt_deg * up;
             }
@@ -940,10 +947,6 @@ impl LoopPatience {
 const OUTLINE_STEPS: usize = 8;
 /// Points tested on a tag's whole outline by [`outline_hidden`].
 pub const OUTLINE_POINTS: usize = 4 * OUTLINE_STEPS;
-
-fn wrap(a: f64) -> f64 {
-    (a + 180.0).rem_euclid(360.0) - 180.0
-}
 
 #[cfg(test)]
 mod tests {
