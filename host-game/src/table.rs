@@ -187,7 +187,10 @@ impl TableModel {
     /// The board corners from the last Board message.
     pub fn board_corners(&self) -> Option<BoardCorners> {
         let b = self.board?;
-        let v = |i: usize| Vec2::new(b.corners[i][0] as f32 * 0.1, b.corners[i][1] as f32 * 0.1);
+        let v = |i: usize| {
+            let [x, y] = board::from_tenth_mm(b.corners[i]);
+            Vec2::new(x, y)
+        };
         Some(BoardCorners {
             upper_left: v(0),
             upper_right: v(1),

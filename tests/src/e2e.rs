@@ -12,6 +12,9 @@ pub fn board_error_mm(board: &trax_wire::Board) -> f64 {
         .corners
         .iter()
         .zip(DEFAULT_BOARD_MM)
-        .map(|(c, e)| (f64::from(c[0]) / 10.0 - e[0]).hypot(f64::from(c[1]) / 10.0 - e[1]))
+        .map(|(c, e)| {
+            let [x, y] = trax_model::board::from_tenth_mm(*c).map(f64::from);
+            (x - e[0]).hypot(y - e[1])
+        })
         .fold(0.0, f64::max)
 }

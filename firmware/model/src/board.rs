@@ -75,6 +75,18 @@ pub fn planar_from_camera<T: Real>(
     (b[0].is_finite() && b[1].is_finite()).then_some([b[0], b[1], theta])
 }
 
+/// A board point (mm) in whole tenths of a millimetre, as the wire's Board message carries
+/// the board corners: rounded half away from zero (saturating at the `i32` range; NaN gives 0).
+pub fn to_tenth_mm(mm: [f32; 2]) -> [i32; 2] {
+    mm.map(|v| libm::roundf(v * 10.0) as i32)
+}
+
+/// The board point (mm) of one in whole tenths of a millimetre: the inverse of
+/// [`to_tenth_mm`] to within 0.05 mm.
+pub fn from_tenth_mm(tenths: [i32; 2]) -> [f32; 2] {
+    tenths.map(|t| t as f32 * 0.1)
+}
+
 /// The board frame laid on a table frame whose z axis points up (toward the camera), as
 /// the simulator's table: the board's z points down into the table, so its y axis is the
 /// table's direction 90 degrees clockwise from its x axis.
@@ -168,6 +180,18 @@ mod tests {
         let ids = BoardIds::default();
         assert_eq!(ids.ids(), [0, 1, 2]);
         assert!(ids.is_board(2) && !ids.is_board(3));
+    }
+
+    #[test]
+    fn tenths_of_a_millimetre_round_half_away_from_zero() {
+        assert_eq!(to_tenth_mm([420.04, -0.05]), [4200, -1]);
+        assert_eq!(to_tenth_mm([12.25, f32::NAN]), [123, 0]);
+        assert_eq!(from_tenth_mm([4200, -15]), [420.0, -1.5]);
+        for v in [-3276.7f32, -0.3, 0.0, 0.1, 299.9, 419.95] {
+            let [t, _] = to_tenth_mm([v, 0.0]);
+            assert_eq!(t, (v * 10.0).round() as i32);
+            assert!((from_tenth_mm([t, 0])[0] - v).abs() <= 0.05 + 1e-4);
+        }
     }
 
     #[test]

@@ -45,13 +45,9 @@ use trax_wire::{
 /// The Board message for a table frame (`None` when a value is out of the wire's range).
 fn board_msg(t: &TableFrame) -> Option<trax_wire::Board> {
     let camera_from_board = CameraPose::from_rotvec_mm(rotvec_from_matrix(&t.r), t.t)?;
-    let mut corners = [[0i32; 2]; 4];
-    for (c, m) in corners.iter_mut().zip(t.corners_mm.iter()) {
-        *c = [(m[0] * 10.0).round() as i32, (m[1] * 10.0).round() as i32];
-    }
     Some(trax_wire::Board {
         camera_from_board,
-        corners,
+        corners: t.corners_mm.map(trax_model::board::to_tenth_mm),
     })
 }
 

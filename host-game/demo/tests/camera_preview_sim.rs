@@ -10,7 +10,7 @@ use host_game::link::LinkState;
 use host_game::render::{setup_lines, CameraProjection, Renderer, Scene, BACKGROUND};
 use host_game::session::Session;
 use trax_demo::vbox::hello_for;
-use trax_model::board::{camera_to_board, planar_from_camera};
+use trax_model::board::{camera_to_board, planar_from_camera, to_tenth_mm};
 use trax_model::rotation::{matrix_from_rotvec, rotvec_from_matrix};
 use trax_sim::{FrameTruth, Scenario, Scene as SimScene};
 use trax_testkit::num::worst_nearest;
@@ -58,12 +58,11 @@ fn messages(truth: &FrameTruth) -> (Board, Msg) {
     let tq = camera_from_board.t_mm();
     let on_board = |p: [f64; 3]| camera_to_board(&rq, tq, p.map(|v| v as f32));
     let (b_ur, b_lr) = (on_board(ur), on_board(lr));
-    let q = |v: f32| (v * 10.0).round() as i32;
     let corners = [
         [0, 0],
-        [q(b_ur[0]), q(b_ur[1])],
-        [q(b_lr[0]), q(b_lr[1])],
-        [q(b_lr[0] - b_ur[0]), q(b_lr[1] - b_ur[1])],
+        to_tenth_mm([b_ur[0], b_ur[1]]),
+        to_tenth_mm([b_lr[0], b_lr[1]]),
+        to_tenth_mm([b_lr[0] - b_ur[0], b_lr[1] - b_ur[1]]),
     ];
     let mut tags = heapless::Vec::new();
     for (k, t) in truth.tags.iter().enumerate() {

@@ -104,7 +104,7 @@ fn box_frame(b: &trax_wire::Board, placement: &trax_sim::CameraPlacement) -> Opt
     let w = placement.world_from_camera();
     let c = placement.center();
     let to_table = |corner: [i32; 2]| {
-        let p = [corner[0] as f32 * 0.1, corner[1] as f32 * 0.1];
+        let p = trax_model::board::from_tenth_mm(corner);
         let cam = trax_model::board::board_to_camera(&r, t, [p[0], p[1], 0.0]).map(f64::from);
         let x = w[0][0] * cam[0] + w[0][1] * cam[1] + w[0][2] * cam[2] + c[0];
         let y = w[1][0] * cam[0] + w[1][1] * cam[1] + w[1][2] * cam[2] + c[1];
