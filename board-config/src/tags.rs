@@ -1,6 +1,7 @@
 //! `[tags]`: which tag IDs play which role, and the printed tag size.
 
 use serde::{Deserialize, Serialize};
+use trax_model::BoardIds;
 
 use crate::check::Checker;
 
@@ -23,12 +24,15 @@ pub struct Tags {
 }
 
 impl Default for Tags {
+    /// The printed game set: `trax_model`'s default board IDs and tag size, start 3, tracks
+    /// 4..=12.
     fn default() -> Self {
+        let board = BoardIds::default();
         Tags {
             tag_mm: f64::from(trax_model::tag::SPEC_SIDE_MM),
-            board_ul: 0,
-            board_ur: 1,
-            board_lr: 2,
+            board_ul: board.board_ul,
+            board_ur: board.board_ur,
+            board_lr: board.board_lr,
             start: 3,
             track: (4..=12).collect(),
         }
@@ -39,6 +43,15 @@ impl Default for Tags {
 pub const MAX_TAG_ID: u16 = 511;
 
 impl Tags {
+    /// The three board roles as the one type every side uses ([`trax_model::BoardIds`]).
+    pub fn board_ids(&self) -> BoardIds {
+        BoardIds {
+            board_ul: self.board_ul,
+            board_ur: self.board_ur,
+            board_lr: self.board_lr,
+        }
+    }
+
     /// Reports every out-of-range or clashing `[tags]` value to `c`.
     pub(crate) fn check(&self, c: &mut Checker) {
         c.range(
@@ -78,5 +91,17 @@ impl Tags {
             !self.track.is_empty() && self.track.iter().all(|&i| i <= MAX_TAG_ID),
             "a non-empty list of tag IDs 0..=511",
         );
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn default_roles_are_the_models_board_ids() {
+        let t = Tags::default();
+        assert_eq!(t.board_ids(), BoardIds::default());
+        assert_eq!((t.tag_mm, t.start), (50.0, 3));
     }
 }

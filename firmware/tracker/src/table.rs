@@ -15,9 +15,10 @@
 use crate::pose::{add, cross, dot, from_columns, normalize, scale, sub, TagPose};
 use trax_model::board;
 
-/// Which tag IDs mark the board's corners: `trax_model`'s [`BoardIds`] under a second name.
+/// Which tag IDs mark the board's corners: `trax_model`'s
+/// [`BoardIds`](trax_model::board::BoardIds), re-exported under the tracker's name (the same
+/// type, not a copy).
 pub use trax_model::board::BoardIds as Roles;
-pub use trax_model::board::BoardIds;
 
 /// Largest pose ambiguity (see [`TagPose::ambiguity`]) at which a tag's tilt counts in the
 /// lifted test.

@@ -71,15 +71,6 @@ pub enum DaemonError {
     Storage(trax_tracker::storage::StorageError),
 }
 
-/// The board tag roles of `profile`.
-pub fn roles(profile: &Profile) -> Roles {
-    Roles {
-        board_ul: profile.tags.board_ul,
-        board_ur: profile.tags.board_ur,
-        board_lr: profile.tags.board_lr,
-    }
-}
-
 /// The tracker the daemon runs for `size` frames under `profile` (lens, tag size, board
 /// roles, detector parameters and limits), with its buffers allocated here.
 pub fn pipeline(profile: &Profile, size: (usize, usize)) -> Result<Pipeline<'static>, DaemonError> {
@@ -99,7 +90,7 @@ pub fn pipeline(profile: &Profile, size: (usize, usize)) -> Result<Pipeline<'sta
             d[4] as f32,
         ],
     };
-    let roles = roles(profile);
+    let roles = profile.tags.board_ids();
     Pipeline::boxed(&trax_tracker::PipelineConfig {
         width: w,
         height: h,
@@ -503,7 +494,7 @@ impl Daemon {
     ) -> Result<Daemon, DaemonError> {
         let (w, h) = size;
         let pipeline = pipeline(profile, size)?;
-        let roles = roles(profile);
+        let roles = profile.tags.board_ids();
         let baud = opts.link_baud.unwrap_or(if link.pty_path.is_some() {
             PTY_BUDGET_BAUD
         } else {

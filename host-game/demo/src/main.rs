@@ -6,7 +6,7 @@ use anyhow::{bail, Result};
 use clap::Parser;
 
 use host_game::app::{self, App, RunArgs};
-use host_game::game::{board_ids, role_ids};
+use host_game::game::role_ids;
 use host_game::link::{Endpoint, Link, LinkConfig};
 use host_game::session::Session;
 use trax_demo::driver::DemoDriver;
@@ -90,7 +90,7 @@ fn check_roles(args: &RunArgs, profile: &board_config::Profile) -> Result<()> {
              this profile gives other roles: use it with trax-game --port, or give the demo a \
              profile with these roles (e.g. board-config/profiles/sim.toml)",
             path.display(),
-            board_ids(&d),
+            d.board_ids().ids(),
             d.start,
             d.track
         ),

@@ -19,15 +19,10 @@ pub type TagRoles = board_config::Tags;
 /// joined in front of the train starts it (the start tag still restarts a game).
 pub use board_config::StartTrigger;
 
-/// The board tags' IDs: upper-left, upper-right, lower-right, in that order.
-pub fn board_ids(roles: &TagRoles) -> [u16; 3] {
-    [roles.board_ul, roles.board_ur, roles.board_lr]
-}
-
 /// Every ID with a role: the board tags, the start tag, then the track tags (in the
 /// profile's order, repeats kept).
 pub fn role_ids(roles: &TagRoles) -> Vec<u16> {
-    let mut ids = board_ids(roles).to_vec();
+    let mut ids = roles.board_ids().ids().to_vec();
     ids.push(roles.start);
     ids.extend_from_slice(&roles.track);
     ids

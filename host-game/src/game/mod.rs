@@ -38,9 +38,7 @@ pub mod track;
 mod train;
 
 pub use board::{BoardCorners, BoardError, BoardGrid, Tile};
-pub use config::{
-    board_ids, role_ids, tile_for_tag, ConfigError, GameConfig, StartTrigger, TagRoles,
-};
+pub use config::{role_ids, tile_for_tag, ConfigError, GameConfig, StartTrigger, TagRoles};
 pub use events::{EndCause, Ending, Event};
 pub use geom::{Pose, Vec2};
 pub use joins::mismatch;

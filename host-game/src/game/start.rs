@@ -2,7 +2,7 @@
 //! placed and the deck dealt to the track IDs.
 
 use super::board::{BoardCorners, BoardGrid, Tile};
-use super::config::{board_ids, StartTrigger};
+use super::config::StartTrigger;
 use super::events::Event;
 use super::geom::{Pose, Vec2};
 use super::state::{Phase, TagInput, TagState, TickInput};
@@ -21,7 +21,7 @@ impl Game {
                     .and_then(|t| t.pose())
                     .map(|p| p.pos)
             };
-            let [a, b, c] = board_ids(&self.cfg.roles);
+            let [a, b, c] = self.cfg.roles.board_ids().ids();
             Some(BoardCorners::from_three(find(a)?, find(b)?, find(c)?))
         });
         let Some(corners) = corners else {

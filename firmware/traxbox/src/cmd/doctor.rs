@@ -202,7 +202,7 @@ fn preview(args: &DoctorArgs, file: &Path) -> Result<Result<(), PreviewSourceErr
         }
     }
     src.calibrate(&mut profile.camera);
-    let roles = traxbox::daemon::roles(&profile);
+    let roles = profile.tags.board_ids();
     let mut pipeline = match traxbox::daemon::pipeline(&profile, src.size()) {
         Ok(p) => p,
         Err(e) => return Ok(Err(e.into())),
