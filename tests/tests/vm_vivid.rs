@@ -19,10 +19,10 @@
 use std::path::{Path, PathBuf};
 use std::process::Command;
 use std::time::Instant;
+use trax_model::rotation::angle_diff_deg;
 use trax_model::BoardOnTable;
 use trax_sim::render::FrameTruth;
 use trax_sim::scene::BOARD_AREA_MM;
-use trax_testkit::num::angle_diff_deg;
 use trax_wire::{LogLevel, Msg, TagState};
 
 /// Distinct noise seeds rendered and looped by the feeder (the scene itself rests).

@@ -12,8 +12,9 @@
 mod common;
 
 use common::eval::{evaluate, Scenes, Score, HELD_OUT, TUNE};
+use trax_model::tag::centre as quad_centre;
 use trax_sim::{Domain, Renderer, Scenario, Scene};
-use trax_testkit::num::{dist, quad_centre};
+use trax_testkit::num::dist;
 use trax_tracker::{Detector, GrayView, Limits, Params};
 
 fn table(

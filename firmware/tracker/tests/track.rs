@@ -594,7 +594,7 @@ mod covered {
 
         /// Image centre of scene tag `i` (from the last render's truth).
         pub fn centre_px(&self, i: usize) -> [f64; 2] {
-            trax_testkit::num::quad_centre(&self.truth.tags[i].corners)
+            trax_model::tag::centre(&self.truth.tags[i].corners)
         }
 
         /// Track number of scene tag `i`, which must be reported Seen with a planar pose

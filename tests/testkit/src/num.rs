@@ -1,5 +1,5 @@
-//! Small numeric helpers that the tests of several crates share: medians, angle
-//! differences, 3 x 3 products, quad centres and point distances, all in f64.
+//! Small numeric helpers that the tests of several crates share: medians, 3 x 3 products and
+//! point distances, all in f64 (angles and quad centres are trax-model's).
 
 /// A 3 x 3 matrix, rows first.
 pub type Mat3 = [[f64; 3]; 3];
@@ -10,23 +10,9 @@ pub fn median(v: &mut [f64]) -> f64 {
     v[v.len() / 2]
 }
 
-/// How far apart two headings are, in degrees, folded into 0..=180.
-pub fn angle_diff_deg(a: f64, b: f64) -> f64 {
-    let d = (a - b).rem_euclid(360.0);
-    d.min(360.0 - d)
-}
-
 /// The matrix product `a b`.
 pub fn mat3_mul(a: &Mat3, b: &Mat3) -> Mat3 {
     core::array::from_fn(|i| core::array::from_fn(|j| (0..3).map(|k| a[i][k] * b[k][j]).sum()))
-}
-
-/// The mean of a quad's four corners.
-pub fn quad_centre(c: &[[f64; 2]; 4]) -> [f64; 2] {
-    [
-        (c[0][0] + c[1][0] + c[2][0] + c[3][0]) / 4.0,
-        (c[0][1] + c[1][1] + c[2][1] + c[3][1]) / 4.0,
-    ]
 }
 
 /// The distance between points `a` and `b`.
@@ -56,14 +42,11 @@ mod tests {
     fn helpers_give_the_textbook_numbers() {
         assert_eq!(median(&mut [3.0, 1.0, 2.0]), 2.0);
         assert_eq!(median(&mut [4.0, 1.0, 3.0, 2.0]), 3.0);
-        assert_eq!(angle_diff_deg(359.0, 1.0), 2.0);
-        assert_eq!(angle_diff_deg(-90.0, 90.0), 180.0);
         let r = [[0.0, -1.0, 0.0], [1.0, 0.0, 0.0], [0.0, 0.0, 1.0]];
         let rr = mat3_mul(&r, &r);
         assert_eq!(rr, [[-1.0, 0.0, 0.0], [0.0, -1.0, 0.0], [0.0, 0.0, 1.0]]);
-        let q = [[0.0, 0.0], [2.0, 0.0], [2.0, 4.0], [0.0, 4.0]];
-        assert_eq!(quad_centre(&q), [1.0, 2.0]);
         assert_eq!(dist([0.0, 0.0], [3.0, 4.0]), 5.0);
+        let q = [[0.0, 0.0], [2.0, 0.0], [2.0, 4.0], [0.0, 4.0]];
         assert_eq!(worst_nearest([[1.0, 0.0], [2.0, 4.0]], &q), 1.0);
         assert_eq!(worst_nearest([], &q), 0.0);
     }

@@ -8,8 +8,9 @@
 //! verdict.
 #![allow(dead_code)]
 
+use trax_model::tag::centre as quad_centre;
 use trax_sim::{Domain, Renderer, Scenario, Scene};
-use trax_testkit::num::{dist, quad_centre};
+use trax_testkit::num::dist;
 use trax_tracker::{CameraModel, Detector, GrayView, Limits, Params};
 
 /// Which seeds a run draws its scenes from.
