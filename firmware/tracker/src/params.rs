@@ -251,8 +251,8 @@ pub struct Limits {
     pub max_contours: usize,
 }
 
-/// Default tags per frame: a full game set (3 board, 1 start, 12 track) twice over.
-pub const MAX_TAGS: usize = 32;
+/// Default tags per frame: the most a wire Frame carries ([`trax_model::limits::MAX_TAGS`]).
+pub use trax_model::limits::MAX_TAGS;
 
 impl Default for Limits {
     fn default() -> Self {
