@@ -256,11 +256,14 @@ pub fn entropy_seed() -> u64 {
     h.finish()
 }
 
-/// A window needs a display server and window support in this build.
+/// A window needs a display server (on X11/Wayland systems: DISPLAY or WAYLAND_DISPLAY set;
+/// Windows and macOS always have one) and window support in this build.
 pub fn check_display() -> Result<(), RunError> {
-    let set = |k: &str| std::env::var_os(k).is_some_and(|v| !v.is_empty());
-    if !(set("DISPLAY") || set("WAYLAND_DISPLAY")) {
-        return Err(RunError::NoDisplay);
+    if cfg!(all(unix, not(target_os = "macos"))) {
+        let set = |k: &str| std::env::var_os(k).is_some_and(|v| !v.is_empty());
+        if !(set("DISPLAY") || set("WAYLAND_DISPLAY")) {
+            return Err(RunError::NoDisplay);
+        }
     }
     if cfg!(not(feature = "window")) {
         return Err(RunError::NoWindowSupport);

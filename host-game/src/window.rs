@@ -28,7 +28,17 @@ pub struct Window {
     buffer: Vec<u32>,
 }
 
-/// Why no window could be opened, with what to do instead.
+/// Why no window could be opened, with what to do instead: on X11/Wayland systems, when
+/// neither DISPLAY nor WAYLAND_DISPLAY is set; never on Windows and macOS (a desktop session
+/// has no such variable: the window system is always there).
+#[cfg(not(all(unix, not(target_os = "macos"))))]
+pub fn no_display_message() -> Option<String> {
+    None
+}
+
+/// Why no window could be opened, with what to do instead: on X11/Wayland systems, when
+/// neither DISPLAY nor WAYLAND_DISPLAY is set; never on Windows and macOS.
+#[cfg(all(unix, not(target_os = "macos")))]
 pub fn no_display_message() -> Option<String> {
     let set = |k: &str| std::env::var_os(k).is_some_and(|v| !v.is_empty());
     if set("DISPLAY") || set("WAYLAND_DISPLAY") {

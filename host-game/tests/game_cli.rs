@@ -24,6 +24,8 @@ fn the_old_demo_flag_names_the_new_command() {
     }
 }
 
+// Only X11/Wayland systems can lack a display; Windows and macOS always open the window.
+#[cfg(all(unix, not(target_os = "macos")))]
 #[test]
 fn window_mode_without_a_display_says_how_to_run_headless() {
     cli_common::window_without_a_display_says_how_to_run_headless(bin().args([

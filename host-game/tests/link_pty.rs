@@ -1,4 +1,6 @@
 //! The link over a real pty pair, with a fault-injecting proxy in front of the master end.
+//! Unix only: Windows has no pty (the same link code is tested over TCP in link_tcp.rs).
+#![cfg(unix)]
 
 #[path = "link_common.rs"]
 mod common;

@@ -7,9 +7,10 @@ mod common;
 use std::time::{Duration, Instant};
 
 use common::*;
-use host_game::link::{
-    link_stats, Endpoint, Link, LinkConfig, LinkState, Pacing, Recorder, StreamKind,
-};
+#[cfg(unix)]
+use host_game::link::LinkConfig;
+use host_game::link::{link_stats, Endpoint, Link, LinkState, Pacing, Recorder, StreamKind};
+#[cfg(unix)]
 use serialport::{SerialPort, TTYPort};
 use trax_wire::Msg;
 
@@ -37,6 +38,8 @@ fn replay_all(path: &std::path::Path, pacing: Pacing) -> (Vec<Msg>, Link) {
     (got, link)
 }
 
+// Records a live link over a pty pair (Unix only).
+#[cfg(unix)]
 #[test]
 fn record_then_replay_gives_the_same_messages() {
     let dir = temp_dir("record");

@@ -6,6 +6,7 @@
 //! of the simulator's truth (converted to board coordinates), and no tag may arrive that is
 //! not on the table. A preview whose packet the box's writer drops is abandoned: no Setup
 //! for it, counted in Stats, and named by the host's session with that cause.
+#![cfg(unix)]
 
 use host_game::link::{Endpoint, Link, LinkConfig};
 use std::io::{Read, Write};

@@ -6,6 +6,7 @@
 //! listens for its host ([`crate::tcp`]).
 
 use crate::spec::SinkSpec;
+#[cfg(unix)]
 use serialport::{SerialPort, TTYPort};
 use std::fs::File;
 use std::io::{self, Read, Write};
@@ -65,6 +66,9 @@ pub enum SinkError {
         /// What the system said.
         error: io::Error,
     },
+    /// A pty was asked for on a system that has none (Windows).
+    #[error("a pty exists only on Linux and macOS: use --sink tcp:127.0.0.1:7319 (and trax-game --port tcp:127.0.0.1:7319)")]
+    PtyUnsupported,
     /// No pseudo-terminal pair can be made.
     #[error("cannot create a pseudo-terminal: {0}: is /dev/ptmx there?")]
     PtyCreate(serialport::Error),
@@ -136,8 +140,15 @@ pub struct Link {
     /// address it listens on.
     pub tcp: Option<crate::tcp::Server>,
     /// Handles kept open for the link's lifetime (a pty's slave side).
-    _keep: Option<TTYPort>,
+    _keep: Option<Keep>,
 }
+
+/// What a link keeps open for its lifetime: a pty's slave side (Unix only).
+#[cfg(unix)]
+type Keep = TTYPort;
+/// What a link keeps open for its lifetime: nothing where there are no ptys.
+#[cfg(not(unix))]
+type Keep = ();
 
 impl Link {
     /// A link over the caller's own byte streams (an in-process host, a test's sink): `out`
@@ -245,6 +256,9 @@ pub fn open(spec: &SinkSpec, default_baud: u32) -> Result<Link, SinkError> {
                 _keep: None,
             })
         }
+        #[cfg(not(unix))]
+        SinkSpec::Pty => Err(SinkError::PtyUnsupported),
+        #[cfg(unix)]
         SinkSpec::Pty => {
             let (mut master, slave) = TTYPort::pair().map_err(SinkError::PtyCreate)?;
             master
@@ -281,6 +295,7 @@ pub fn open(spec: &SinkSpec, default_baud: u32) -> Result<Link, SinkError> {
 mod tests {
     use super::*;
 
+    #[cfg(unix)]
     #[test]
     fn pty_carries_bytes_to_its_slave() {
         let mut link = open(&SinkSpec::Pty, board_config::DEFAULT_BAUD).unwrap();

@@ -167,6 +167,14 @@ impl Server {
         self.shared.accepted.load(Ordering::Relaxed)
     }
 
+    /// A handle that keeps counting connections after the server is handed to the daemon
+    /// (an in-process host waits on it for its own connection to be taken).
+    pub fn watch(&self) -> Watch {
+        Watch {
+            shared: Arc::clone(&self.shared),
+        }
+    }
+
     /// The reader's end: host bytes from the current connection (see [`TcpIn`]).
     pub fn input(&self) -> TcpIn {
         TcpIn {
@@ -192,6 +200,28 @@ impl Server {
             shared: Arc::clone(&self.shared),
             thread: Some(thread),
         })
+    }
+}
+
+/// A cheap, shareable view of a [`Server`]'s connection count ([`Server::watch`]).
+#[derive(Clone)]
+pub struct Watch {
+    shared: Arc<Shared>,
+}
+
+impl std::fmt::Debug for Watch {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.debug_struct("Watch")
+            .field("accepted", &self.accepted())
+            .finish()
+    }
+}
+
+impl Watch {
+    /// Connections taken so far (as [`Server::accepted`]); a host that has been counted
+    /// has had its greeting and gets every packet written after.
+    pub fn accepted(&self) -> u64 {
+        self.shared.accepted.load(Ordering::Relaxed)
     }
 }
 

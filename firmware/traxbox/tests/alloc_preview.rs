@@ -4,6 +4,7 @@
 //! the step that starts a preview may allocate (the set-up check of its full frame); every
 //! other step is counted, with previews requested as fast as the link allows (EveryMs(0)).
 //! The frames are rendered before the counted region and replayed from memory.
+#![cfg(unix)]
 
 #[path = "common/counting.rs"]
 mod counting;

@@ -7,6 +7,7 @@
 //! 115200 baud UART once a preview packet is in it, each preview is followed by a Setup with
 //! its seq (naming OutOfFocus on a scene defocused by 3 px), Off abandons a preview and Once
 //! sends exactly one.
+#![cfg(unix)]
 #![allow(clippy::unwrap_used)] // test code: a failed unwrap is a failed test
 
 use std::collections::HashMap;

@@ -1,7 +1,7 @@
 //! Train Trax without hardware: the virtual camera box and the demo player.
 //!
 //! - [`vbox`]: simulator (trax-sim's `SimSource`) + tracker + the box's daemon in a thread,
-//!   speaking the wire protocol on a pty, as the real box does on its cable;
+//!   speaking the wire protocol on loopback TCP, as the real box does on its cable or Wi-Fi;
 //! - [`player`]: the scripted player that moves virtual tags in the simulator's scene;
 //! - [`driver`]: both of them as a source of host-game's frame loop ([`host_game::app`]).
 //!

@@ -1,5 +1,5 @@
 //! `trax-demo`: Train Trax with no hardware. A virtual camera box (simulator + tracker +
-//! daemon on a pty) feeds host-game's frame loop, and a demo player lays the tracks; drag
+//! daemon on loopback TCP) feeds host-game's frame loop, and a demo player lays the tracks; drag
 //! tags with the mouse, turn them with the wheel.
 
 use anyhow::{bail, Result};
@@ -7,7 +7,7 @@ use clap::Parser;
 
 use host_game::app::{self, App, RunArgs};
 use host_game::game::{board_ids, role_ids};
-use host_game::link::{Endpoint, Link, LinkConfig};
+use host_game::link::{Link, LinkConfig};
 use host_game::session::Session;
 use trax_demo::driver::DemoDriver;
 use trax_demo::player::DemoPlayer;
@@ -51,11 +51,7 @@ fn run(cli: Cli) -> Result<()> {
     };
     let vbox = VirtualBox::start_with(scene, seed, pacing, &profile).map_err(anyhow::Error::msg)?;
     let link = Link::open(
-        Endpoint::Serial {
-            path: vbox.pty_path().into(),
-            // A pty has no baud rate: any will do, so the one both ends default to.
-            baud: board_config::DEFAULT_BAUD,
-        },
+        vbox.endpoint(),
         LinkConfig {
             record_to: args.record_stream.clone(),
             // The camera view shows the simulator's real frames once the box sends previews.
@@ -67,17 +63,21 @@ fn run(cli: Cli) -> Result<()> {
     if args.headless {
         app.run_stepped(
             &link,
-            "demo (virtual camera box on a pty, stepped)",
+            "demo (virtual camera box on loopback TCP, stepped)",
             &mut driver,
         )?;
     } else {
         app.run_live(
             &link,
-            "demo (virtual camera box on a pty)",
+            "demo (virtual camera box on loopback TCP)",
             &mut driver,
             false,
         )?;
     }
+    // The host lets go of the link before the box stops, so that the end of the run is not
+    // taken for a lost box.
+    drop(link);
+    drop(driver);
     Ok(())
 }
 

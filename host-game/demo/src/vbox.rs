@@ -1,9 +1,13 @@
-//! The virtual camera box: a shared simulator scene in, wire packets on a pty out, in a thread.
+//! The virtual camera box: a shared simulator scene in, wire packets on loopback TCP out, in
+//! a thread.
 //!
 //! It is the real box's daemon (traxbox's [`Daemon`]: tracker pipeline, wire packets, the
 //! bounded writer, Hello/Board/Stats) with the simulator as its camera: trax-sim renders what
-//! the webcam would see of the scene, and the packets go out through a pseudo-terminal whose
-//! other end the host opens with the same link code as a real cable.
+//! the webcam would see of the scene, and the packets go out through the daemon's TCP sink on
+//! `127.0.0.1` (a port the system picks), which the host connects to with the same link code
+//! as a box on the network ([`VirtualBox::endpoint`]). Loopback TCP exists on every system
+//! the host runs on (Linux, macOS, Windows), where a pty does not. Previews are paced as on
+//! a pty (the slowest supported link, [`traxbox::daemon::PTY_BUDGET_BAUD`]).
 //!
 //! Paced mode renders at the scene's frame rate in wall time (the windowed demo); stepped
 //! mode renders one frame per [`VirtualBox::step`], so a headless run is deterministic and
@@ -15,9 +19,10 @@ use std::sync::{Arc, Mutex};
 use std::thread::JoinHandle;
 use std::time::{Duration, Instant};
 
+use host_game::link::Endpoint;
 use trax_sim::{Scene, SimSource};
 use trax_tracker::source::{Frame, FrameSource};
-use traxbox::daemon::{Daemon, Options, Step};
+use traxbox::daemon::{Daemon, Options, Step, PTY_BUDGET_BAUD};
 use traxbox::source::SourceError;
 
 /// The shared scene: the demo player changes it between frames.
@@ -39,7 +44,7 @@ pub struct BoxCounters {
     pub frames: u64,
     /// Frames whose tracker report had a table frame.
     pub frames_with_table: u64,
-    /// Bytes written to the pty.
+    /// Bytes written to the link.
     pub bytes: u64,
 }
 
@@ -55,19 +60,21 @@ struct Shared {
 pub struct VirtualBox {
     shared: Arc<Shared>,
     scene: SharedScene,
-    pty_path: String,
+    addr: std::net::SocketAddr,
     gate: Option<SyncSender<()>>,
     thread: Option<JoinHandle<()>>,
 }
 
 /// The simulator as the daemon's camera: copies the shared scene before each frame, and
-/// paces itself (wall clock) or waits for the demo's step.
+/// paces itself (wall clock) or waits for the demo's step; stepped, it renders nothing
+/// before the host's connection is taken, so that no stepped frame goes unheard.
 struct SceneCamera {
     sim: SimSource,
     scene: SharedScene,
     gate: Option<Receiver<()>>,
     shared: Arc<Shared>,
     start: Instant,
+    hosts: traxbox::tcp::Watch,
 }
 
 impl FrameSource for SceneCamera {
@@ -80,7 +87,17 @@ impl FrameSource for SceneCamera {
             }
             match &self.gate {
                 Some(g) => match g.recv_timeout(Duration::from_millis(100)) {
-                    Ok(()) => break,
+                    Ok(()) => {
+                        // The host has connected (it steps only then), but the listening
+                        // thread may not have taken the connection yet.
+                        while self.hosts.accepted() == 0 {
+                            if self.shared.stop.load(Ordering::Relaxed) {
+                                return Ok(None);
+                            }
+                            std::thread::sleep(Duration::from_millis(2));
+                        }
+                        break;
+                    }
                     Err(RecvTimeoutError::Timeout) => continue,
                     Err(RecvTimeoutError::Disconnected) => return Ok(None),
                 },
@@ -133,9 +150,18 @@ pub fn hello_for(camera: &trax_sim::Camera, tag_mm: f32) -> trax_wire::Hello {
     traxbox::profile::hello(&profile, camera.width, camera.height)
 }
 
+/// The daemon's options for the virtual box: previews paced as on a pty (the in-process
+/// link has no baud rate; the host behind a real one may be a 115200-baud UART).
+fn options() -> Options {
+    Options {
+        link_baud: Some(PTY_BUDGET_BAUD),
+        ..Options::default()
+    }
+}
+
 impl VirtualBox {
     /// Starts the box on `scene` with noise seed `seed` and the default profile; the host
-    /// opens [`VirtualBox::pty_path`].
+    /// connects to [`VirtualBox::endpoint`].
     pub fn start(scene: Scene, seed: u64, pacing: Pacing) -> Result<VirtualBox, String> {
         Self::start_with(scene, seed, pacing, &board_config::Profile::default())
     }
@@ -154,12 +180,18 @@ impl VirtualBox {
         let sim = SimSource::new(scene, seed)
             .and_then(|s| s.with_fps(30.0))
             .map_err(|e| format!("virtual camera: {e}"))?;
-        let link = traxbox::sink::open(&traxbox::spec::SinkSpec::Pty, profile.link.baud)
-            .map_err(|e| e.to_string())?;
-        let pty_path = link
-            .pty_path
-            .clone()
-            .ok_or("the pseudo-terminal has no name: /dev/pts missing?")?;
+        let loopback = board_config::TcpAddr {
+            host: "127.0.0.1".into(),
+            port: 0,
+        };
+        let link = traxbox::sink::open(&traxbox::spec::SinkSpec::Tcp(loopback), profile.link.baud)
+            .map_err(|e| format!("virtual box: {e}"))?;
+        let server = link
+            .tcp
+            .as_ref()
+            .ok_or("virtual box: the TCP sink has no listening socket")?;
+        let addr = server.local_addr();
+        let hosts = server.watch();
         let shared = Arc::new(Shared {
             stop: AtomicBool::new(false),
             frames: AtomicU64::new(0),
@@ -180,28 +212,28 @@ impl VirtualBox {
             gate: gate_rx,
             shared: Arc::clone(&shared),
             start: Instant::now(),
+            hosts,
         };
         let size = camera.size();
         let sh = Arc::clone(&shared);
         let thread = std::thread::Builder::new()
             .name("virtual-box".into())
             .spawn(move || {
-                let result =
-                    Daemon::new(&profile, size, link, Options::default()).and_then(|mut daemon| {
-                        loop {
-                            match daemon.step(&mut camera) {
-                                Ok(Step::End) => break,
-                                Ok(_) => {}
-                                Err(e) => return Err(e),
-                            }
-                            let (frames, with_table) = daemon.frames();
-                            sh.frames.store(frames, Ordering::Relaxed);
-                            sh.frames_with_table.store(with_table, Ordering::Relaxed);
-                            sh.bytes.store(daemon.bytes_written(), Ordering::Relaxed);
+                let result = Daemon::new(&profile, size, link, options()).and_then(|mut daemon| {
+                    loop {
+                        match daemon.step(&mut camera) {
+                            Ok(Step::End) => break,
+                            Ok(_) => {}
+                            Err(e) => return Err(e),
                         }
-                        daemon.finish();
-                        Ok(())
-                    });
+                        let (frames, with_table) = daemon.frames();
+                        sh.frames.store(frames, Ordering::Relaxed);
+                        sh.frames_with_table.store(with_table, Ordering::Relaxed);
+                        sh.bytes.store(daemon.bytes_written(), Ordering::Relaxed);
+                    }
+                    daemon.finish();
+                    Ok(())
+                });
                 if let Err(e) = result {
                     *sh.error.lock().unwrap_or_else(|p| p.into_inner()) = Some(e.to_string());
                 }
@@ -210,15 +242,24 @@ impl VirtualBox {
         Ok(VirtualBox {
             shared,
             scene: shared_scene,
-            pty_path,
+            addr,
             gate: gate_tx,
             thread: Some(thread),
         })
     }
 
-    /// The pty the host opens (e.g. /dev/pts/3).
-    pub fn pty_path(&self) -> &str {
-        &self.pty_path
+    /// The loopback address the box listens on (`127.0.0.1` and the port the system gave).
+    pub fn addr(&self) -> std::net::SocketAddr {
+        self.addr
+    }
+
+    /// Where the host's link connects (`tcp:127.0.0.1:PORT`, [`VirtualBox::addr`]); one host
+    /// at a time, a new connection takes over as on a real box's TCP sink.
+    pub fn endpoint(&self) -> Endpoint {
+        Endpoint::Tcp {
+            host: self.addr.ip().to_string(),
+            port: self.addr.port(),
+        }
     }
 
     /// The scene the box renders; change it between frames.

@@ -1,4 +1,4 @@
-//! The headless demo end to end through the binary: simulator -> tracker -> wire -> pty ->
+//! The headless demo end to end through the binary: simulator -> tracker -> wire -> TCP ->
 //! link -> table model -> game -> renderer, with simulated time, plus the recorded stream;
 //! and the demo's command line.
 #![allow(clippy::unwrap_used)] // test code: a failed unwrap is a failed test
@@ -93,7 +93,9 @@ fn old_demo_flag_is_accepted_and_the_same_seed_plays_the_same_games() {
 
 #[test]
 fn command_line_errors_are_clear() {
-    // A window without a display says how to run headless.
+    // A window without a display says how to run headless (only X11/Wayland systems can
+    // lack one; Windows and macOS always open the window).
+    #[cfg(all(unix, not(target_os = "macos")))]
     cli_common::window_without_a_display_says_how_to_run_headless(bin().args(["--seconds", "1"]));
     let out = bin()
         .args(["--headless", "--seconds", "NaN"])

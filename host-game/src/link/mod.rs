@@ -698,7 +698,8 @@ struct SerialOpener {
 
 impl Opener for SerialOpener {
     fn open(&mut self, config: &LinkConfig) -> Result<Opened, String> {
-        if !self.path.exists() {
+        // A Windows port (COM3) is no file: only a Unix device path can be looked for.
+        if cfg!(unix) && !self.path.exists() {
             return Err(format!(
                 "{} is not there (is the box plugged in?)",
                 self.path.display()

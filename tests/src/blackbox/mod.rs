@@ -3,7 +3,7 @@
 //! - [`table`]: the game set on a table, with light, lens and camera drawn per game;
 //! - [`script`]: the scripted player and the faults it makes, on purpose or by chance;
 //! - [`judge`]: the ending classified against the truth (player, program, grey);
-//! - [`run`]: one game (or a soak of many) through the virtual box, the pty and the game.
+//! - [`run`]: one game (or a soak of many) through the virtual box, its loopback TCP link and the game.
 
 pub mod judge;
 pub mod run;

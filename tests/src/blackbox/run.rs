@@ -1,5 +1,5 @@
 //! One black-box game, or a soak of many: the table, the player, the virtual box (the real
-//! daemon: tracker, wire, writer) on a pty, the host's link, the session and the game.
+//! daemon: tracker, wire, writer) on loopback TCP, the host's link, the session and the game.
 //!
 //! The box runs stepped: one rendered and tracked frame per step, and two ticks of the
 //! game's fixed 1/60 s step per frame, so a game's outcome depends on its seed alone, not
@@ -8,7 +8,7 @@
 use std::time::{Duration, Instant};
 
 use host_game::game::{Event, GameConfig, GameState, NextConnection, Phase};
-use host_game::link::{Endpoint, Link, LinkConfig, LinkState};
+use host_game::link::{Link, LinkConfig, LinkState};
 use host_game::session::Session;
 use host_game::table::Applied;
 use trax_demo::player::BoardFrame;
@@ -79,7 +79,7 @@ pub struct GameOutcome {
 
 /// The whole chain for one table.
 struct Rig {
-    // The link closes before the box goes, so the box never writes to a closed pty.
+    // The link closes before the box goes, so the box never writes to a closed connection.
     link: Link,
     vb: VirtualBox,
     session: Session,
@@ -128,7 +128,7 @@ struct Ended {
 /// What one frame cost.
 #[derive(Clone, Copy, Debug, Default)]
 struct FrameCost {
-    /// From letting the frame through to its packet at the host (us): render, track, wire, pty.
+    /// From letting the frame through to its packet at the host (us): render, track, wire, TCP.
     round_trip_us: u64,
     /// The tracker's processing time the frame reported (us).
     processing_us: u32,
@@ -140,20 +140,17 @@ impl Rig {
         let script = Script::new(&table, spec.seed, faults);
         let vb = VirtualBox::start(table.scene.clone(), spec.seed, Pacing::Stepped)?;
         let link = Link::open(
-            Endpoint::Serial {
-                path: vb.pty_path().into(),
-                baud: 921_600,
-            },
+            vb.endpoint(),
             LinkConfig {
                 log_rejections: false,
                 ..LinkConfig::default()
             },
         )
-        .map_err(|e| format!("cannot open the virtual box's pty {}: {e}", vb.pty_path()))?;
+        .map_err(|e| format!("cannot connect to the virtual box at {}: {e}", vb.addr()))?;
         let deadline = Instant::now() + Duration::from_secs(5);
         while link.state() == LinkState::Reconnecting {
             if Instant::now() > deadline {
-                return Err("the virtual box's pty did not open within 5 s".into());
+                return Err("the virtual box's link did not connect within 5 s".into());
             }
             std::thread::sleep(Duration::from_millis(5));
         }

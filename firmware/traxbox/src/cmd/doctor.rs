@@ -7,6 +7,7 @@
 //! advice (exit 0); a source that cannot be opened ends with exit status 2.
 
 use anyhow::{anyhow, Result};
+#[cfg(unix)]
 use std::os::unix::fs::{MetadataExt, PermissionsExt};
 use std::path::{Path, PathBuf};
 use traxbox::spec::{SinkSpec, SourceSpec};
@@ -58,6 +59,7 @@ impl Report {
 }
 
 /// Groups of the current process, by name, from /etc/group.
+#[cfg(unix)]
 fn my_groups() -> Vec<(u32, String)> {
     let gids: Vec<u32> = std::fs::read_to_string("/proc/self/status")
         .ok()
@@ -85,6 +87,7 @@ fn my_groups() -> Vec<(u32, String)> {
         .collect()
 }
 
+#[cfg(unix)]
 fn group_name(gid: u32) -> String {
     std::fs::read_to_string("/etc/group")
         .unwrap_or_default()
@@ -105,12 +108,26 @@ enum AccessError {
         path: PathBuf,
         error: std::io::Error,
     },
-    /// Neither owner, group nor other permissions let this user read and write it.
+    /// Neither owner, group nor other permissions let this user read and write it (Unix).
+    #[cfg_attr(not(unix), allow(dead_code))]
     #[error("add yourself to group {group}: `sudo usermod -aG {group} $USER`, then log out and in (or install board-config/udev/99-traxbox.rules)")]
     Group { group: String },
 }
 
+/// Whether this process may read and write `path` (elsewhere than on Unix: that it is
+/// there; opening it says the rest).
+#[cfg(not(unix))]
+fn access(path: &Path) -> Result<(), AccessError> {
+    std::fs::metadata(path)
+        .map(|_| ())
+        .map_err(|error| AccessError::Metadata {
+            path: path.to_path_buf(),
+            error,
+        })
+}
+
 /// Whether this process may read and write `path`; on failure, the fix names the group.
+#[cfg(unix)]
 fn access(path: &Path) -> Result<(), AccessError> {
     let md = std::fs::metadata(path).map_err(|error| AccessError::Metadata {
         path: path.to_path_buf(),
