@@ -24,7 +24,8 @@ pub enum SinkSpec {
         /// Baud rate from the spec; `None` takes the profile's `link.baud`.
         baud: Option<u32>,
     },
-    /// A new pseudo-terminal pair; the slave path is printed for the host to open.
+    /// A new pseudo-terminal pair; the slave path is printed for the host to open. Unix
+    /// only: elsewhere opening it fails with [`crate::sink::SinkError::PtyUnsupported`].
     Pty,
     /// A file, created or truncated (`file:PATH`).
     File(PathBuf),
