@@ -307,6 +307,9 @@ impl Sink {
         }
         let mut out = Vec::new();
         self.pipeline.feed(data, |m| out.push(m));
+        // Counted before the game sees the messages: a game that reads the counters after its
+        // last message finds that message counted.
+        self.publish();
         let mut alive = true;
         for m in out {
             if self.pace_frames {
