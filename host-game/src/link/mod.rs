@@ -387,27 +387,13 @@ impl Link {
         match endpoint {
             Endpoint::Serial { path, baud } => {
                 let name = path.display().to_string();
-                let mut serial = SerialOpener { path, baud };
-                Ok(Self::spawn(
-                    config,
-                    true,
-                    true,
-                    name,
-                    recorder,
-                    move |sink| run_reconnecting(sink, &mut serial),
-                ))
+                let opener = Box::new(SerialOpener { path, baud });
+                Ok(Self::live(config, name, recorder, opener))
             }
             Endpoint::Tcp { host, port } => {
-                let mut tcp = TcpOpener { host, port };
-                let name = tcp.name();
-                Ok(Self::spawn(
-                    config,
-                    true,
-                    true,
-                    name,
-                    recorder,
-                    move |sink| run_reconnecting(sink, &mut tcp),
-                ))
+                let opener = Box::new(TcpOpener { host, port });
+                let name = opener.name();
+                Ok(Self::live(config, name, recorder, opener))
             }
             Endpoint::Replay { path, pacing } => {
                 let file = File::open(&path).map_err(|e| {
@@ -468,6 +454,19 @@ impl Link {
         });
         link.join_on_drop = join_on_drop;
         link
+    }
+
+    /// A live link: the reader thread opens the byte stream with `opener` and reopens it
+    /// whenever it is lost (serial and TCP alike).
+    fn live(
+        config: LinkConfig,
+        name: String,
+        recorder: Option<Recorder>,
+        mut opener: Box<dyn Opener + Send>,
+    ) -> Link {
+        Self::spawn(config, true, true, name, recorder, move |sink| {
+            run_reconnecting(sink, opener.as_mut())
+        })
     }
 
     fn spawn(
