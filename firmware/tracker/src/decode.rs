@@ -38,6 +38,11 @@ pub struct Detection {
     pub contrast: f32,
     /// Quad area in square pixels.
     pub area: f32,
+    /// Bit i set: corner i (TL, TR, BR, BL) was hidden and is where its two sides meet
+    /// ([`crate::partial`]); 0 for a tag seen whole.
+    pub hidden_corners: u8,
+    /// Share of the outline measured, percent (100 for a tag seen whole).
+    pub outline_seen: u8,
 }
 
 /// The frames a quad is read on.
@@ -93,6 +98,12 @@ pub struct FirstPass {
     pub failed_len: usize,
     /// Such borders beyond [`MAX_FAILED_SEEDS`], left without a second chance.
     pub failed_dropped: u32,
+    /// Outer borders that fitted a quad that did not decode (a cover over part of the
+    /// border can make a wrong quad): seeds for [`crate::partial`], the first
+    /// `undecoded_len`.
+    pub undecoded: [u32; MAX_FAILED_SEEDS],
+    /// Seeds held in `undecoded`.
+    pub undecoded_len: usize,
     /// The detection list filled up: the rest of the frame was not decoded.
     pub tags_full: bool,
 }
@@ -113,6 +124,8 @@ pub fn read_borders(
         failed: [0; MAX_FAILED_SEEDS],
         failed_len: 0,
         failed_dropped: 0,
+        undecoded: [0; MAX_FAILED_SEEDS],
+        undecoded_len: 0,
         tags_full: false,
     };
     for (bi, b) in borders.iter().enumerate() {
@@ -140,6 +153,10 @@ pub fn read_borders(
             window: None,
         };
         let Some(det) = decode(frames, cfg, &candidate) else {
+            if let Some(u) = pass.undecoded.get_mut(pass.undecoded_len) {
+                *u = bi as u32;
+                pass.undecoded_len += 1;
+            }
             continue;
         };
         // The list holds `max_tags`: a full one ends the frame's decoding.
@@ -472,5 +489,7 @@ pub fn decode(frames: &Frames, cfg: &DecodeConfig, candidate: &Candidate) -> Opt
         bit_errors: m.bit_errors as u8,
         contrast,
         area,
+        hidden_corners: 0,
+        outline_seen: 100,
     })
 }

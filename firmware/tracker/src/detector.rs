@@ -6,12 +6,14 @@
 //! ([`crate::rescue::Rescue::second_chances`]). Every limit a step can reach is counted in
 //! [`FrameStats`].
 
+use crate::bitten;
 use crate::camera::CameraModel;
 use crate::contour::{ContourParams, ContourStorage, Contours};
 use crate::corners::Linear;
 use crate::decode::{self, DecodeConfig, Frames};
 use crate::params::{Limits, ParamError, Params};
-use crate::quad::{QuadParams, QuadScratch, QuadStorage};
+use crate::partial;
+use crate::quad::{self, QuadParams, QuadScratch, QuadStorage};
 use crate::rescue::{Rescue, SecondChances, Seeds, WindowStorage};
 use crate::storage::{check_frame, Buf, BufferId, List, Sizes, StorageError};
 use crate::threshold::{BinaryImage, ThresholdStorage, Thresholder, MAX_TILE, MIN_TILE};
@@ -48,6 +50,11 @@ pub struct FrameStats {
     /// Outer borders that nearly made a quad but found no room among the second-chance
     /// seeds ([`crate::decode::MAX_FAILED_SEEDS`] a frame).
     pub seeds_dropped: u32,
+    /// Tags found through a cover over part of their border (step 5, [`crate::partial`];
+    /// included in `tags`).
+    pub partial: u32,
+    /// Rough quads of bitten borders read in step 5 (at most [`MAX_PARTIAL_READS`]).
+    pub partial_tried: u32,
     /// Which limits were hit (each also sets `truncated`).
     pub limits: LimitHits,
     /// Time per stage (zero unless timed).
@@ -173,6 +180,8 @@ pub struct StageTimes {
     pub decode: u64,
     /// The second-chance windows: thresholding, tracing and decoding them.
     pub rescue: u64,
+    /// Bitten borders read through their cover (step 5).
+    pub partial: u64,
 }
 
 #[cfg(feature = "alloc")]
@@ -370,7 +379,26 @@ impl<'a> Detector<'a> {
             )
         };
         let t4 = clock();
-        let tags_full = first.tags_full || second.tags_full;
+        // Step 5. Covered tags: borders that were a quad with a bite out of it (a finger on
+        // a corner, a pen over an edge) and that no tag found explains.
+        let partial = if first.tags_full || second.tags_full {
+            Partials::default()
+        } else {
+            let seeds = first.failed[..first.failed_len]
+                .iter()
+                .chain(first.undecoded[..first.undecoded_len].iter());
+            read_bitten(
+                &frames,
+                &cfg,
+                &self.contours,
+                seeds,
+                min_side,
+                libm::sqrtf(max_area),
+                &mut self.detections,
+            )
+        };
+        let t5 = clock();
+        let tags_full = first.tags_full || second.tags_full || partial.tags_full;
         self.stats = FrameStats {
             contours: self.contours.traced() as u32,
             quads: first.quads,
@@ -393,7 +421,10 @@ impl<'a> Detector<'a> {
                 contours: t2.wrapping_sub(t1),
                 decode: t3.wrapping_sub(t2),
                 rescue: t4.wrapping_sub(t3),
+                partial: t5.wrapping_sub(t4),
             },
+            partial: partial.found,
+            partial_tried: partial.tried,
         };
         Ok(&self.detections)
     }
@@ -402,3 +433,68 @@ impl<'a> Detector<'a> {
 /// Holes inside an ink region too large to be recorded are kept from this many border
 /// pixels on, as second-chance seeds.
 const MIN_LOOSE_HOLE_PERIMETER: u32 = 8;
+
+/// Rough quads of bitten borders read per frame at most (step 5): bounds the step's cost on a
+/// frame full of borders that nearly make quads (wood grain, a crumpled cloth).
+pub const MAX_PARTIAL_READS: u32 = 12;
+
+/// What step 5 did.
+#[derive(Debug, Clone, Copy, Default)]
+struct Partials {
+    found: u32,
+    tried: u32,
+    tags_full: bool,
+}
+
+/// Step 5: reads the bitten quads of `seeds` (outer borders of `contours`) through
+/// [`partial::read`], skipping borders a tag already found lies in; adds the tags found.
+fn read_bitten<'s>(
+    frames: &Frames,
+    cfg: &DecodeConfig,
+    contours: &Contours,
+    seeds: impl Iterator<Item = &'s u32>,
+    min_side: f32,
+    max_side: f32,
+    detections: &mut List<Detection>,
+) -> Partials {
+    let mut out = Partials::default();
+    let borders = contours.borders();
+    for &bi in seeds {
+        let Some(b) = borders.get(bi as usize) else {
+            continue;
+        };
+        let (w, h) = (
+            (b.bbox[2] - b.bbox[0]) as f32,
+            (b.bbox[3] - b.bbox[1]) as f32,
+        );
+        if w.max(h) < min_side || w.min(h) > 1.5 * max_side {
+            continue;
+        }
+        let (quads, n) = bitten::candidates(contours.points(b), min_side, max_side);
+        for q in &quads[..n] {
+            // A tag already found there explains the border.
+            let c = quad::centre(q);
+            let side = libm::sqrtf(quad::signed_area(q).abs());
+            let explained = detections.iter().any(|d| {
+                let e = quad::centre(&d.corners);
+                libm::hypotf(e[0] - c[0], e[1] - c[1]) < 0.5 * side
+            });
+            if explained {
+                continue;
+            }
+            if out.tried >= MAX_PARTIAL_READS {
+                return out;
+            }
+            out.tried += 1;
+            if let Some(v) = partial::read(frames, cfg, q, partial::Expect::Any) {
+                if detections.push(v.detection).is_err() {
+                    out.tags_full = true;
+                    return out;
+                }
+                out.found += 1;
+                break;
+            }
+        }
+    }
+    out
+}

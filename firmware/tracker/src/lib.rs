@@ -38,6 +38,7 @@ extern crate alloc;
 #[cfg(any(test, feature = "std"))]
 extern crate std;
 
+pub mod bitten;
 pub mod camera;
 pub mod code;
 pub mod contour;
@@ -47,6 +48,7 @@ pub mod decode;
 pub mod detector;
 pub mod homography;
 pub mod params;
+pub mod partial;
 pub mod pipeline;
 pub mod pose;
 pub mod quad;

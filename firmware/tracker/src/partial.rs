@@ -1,0 +1,770 @@
+//! Partial views: a tag read through a cover (a fingertip on a corner, a pen across an edge,
+//! another card's edge), from the parts of it that can be seen.
+//!
+//! A rough quad comes in: from an outer border that was a quad with a bite out of it
+//! ([`crate::bitten`]) or from a known track's predicted place ([`crate::follow`]). Here:
+//! 1. each side is fitted as a line on its visible stretches only: edge profiles across the
+//!    side, those that find no ink-to-paper step dropped, those off the common line dropped
+//!    (a finger's outline), twice, the second time from the first fit's corners; a hidden
+//!    corner is where its two sides meet;
+//! 2. the ink and paper levels are taken from the visible edge profiles' two ends, spread over
+//!    the tag by distance, so a shadow across the tag does not flip a cell;
+//! 3. the slot and the nine cells are read where they are seen: a cell is read only when all
+//!    its samples are clearly ink or clearly paper, and a cell that a cover of its own shade
+//!    could be hiding (a white card over a paper cell, a dark finger over an ink cell,
+//!    entering from a covered stretch of the border) is not read at all;
+//! 4. each side is checked against the band's inner edge beside the paper cells: a side fitted
+//!    on anything but the tag's border lies off it and the view is refused.
+//!
+//! Nothing is read that is not seen: a new tag needs all nine cells and the slot, its code
+//! exact; a known track needs at least [`MIN_KNOWN_CELLS`] cells, every one of them agreeing.
+
+use crate::code;
+use crate::corners::Linear;
+use crate::decode::{DecodeConfig, Detection, Frames};
+use crate::quad::{self, Quad};
+use crate::sampler::{self, SquareMap};
+use crate::view::GrayView;
+
+/// Edge profiles per side at most.
+const MAX_PROFILES: usize = 40;
+/// Samples across an edge in one profile.
+const STEPS: usize = 9;
+
+/// What a partial view is looked for.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Expect {
+    /// Any tag: every cell and the slot must be seen, the code must be exact.
+    Any,
+    /// The tag of a known track, its slot on the rough quad's side 0 (corners TL, TR, BR, BL):
+    /// the visible cells must all agree with `id`'s code.
+    Known {
+        /// The track's tag ID.
+        id: u16,
+    },
+}
+
+/// A tag read through a cover.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct PartialView {
+    /// The tag, its corners where its fitted sides meet.
+    pub detection: Detection,
+    /// Bit i set: corner i (TL, TR, BR, BL) was not seen, only inferred from its sides.
+    pub hidden_corners: u8,
+    /// Share of the outline measured, percent.
+    pub outline_seen: u8,
+    /// Cells read (9 for [`Expect::Any`]).
+    pub cells_seen: u8,
+}
+
+/// Fewest cells a known track's partial view must read, with at least one ink and one paper
+/// cell among them: with four, a random pattern agrees with a given code one time in sixteen,
+/// and the edges, the inner-edge check and the track's predicted place must agree as well.
+pub const MIN_KNOWN_CELLS: u32 = 4;
+
+/// One edge profile across a side.
+#[derive(Debug, Clone, Copy, Default)]
+struct Profile {
+    /// Position along the side, 0..1.
+    t: f32,
+    /// Edge point (frame pixels).
+    p: [f32; 2],
+    /// Ink level (linear light) at the profile's inner end.
+    ink: f32,
+    /// Paper level at its outer end.
+    paper: f32,
+    /// Kept for the side's line.
+    inlier: bool,
+}
+
+/// A side fitted on its visible stretches.
+#[derive(Debug, Clone, Copy)]
+struct Side {
+    /// Point on the line.
+    c: [f32; 2],
+    /// Unit direction.
+    d: [f32; 2],
+    profiles: [Profile; MAX_PROFILES],
+    n: usize,
+    inliers: usize,
+}
+
+impl Side {
+    fn inliers(&self) -> impl Iterator<Item = &Profile> {
+        self.profiles[..self.n].iter().filter(|p| p.inlier)
+    }
+
+    /// Share of this side's profiles between `t0` and `t1` that were kept.
+    fn seen_between(&self, t0: f32, t1: f32) -> f32 {
+        let (mut all, mut kept) = (0u32, 0u32);
+        for p in &self.profiles[..self.n] {
+            if p.t >= t0 && p.t <= t1 {
+                all += 1;
+                kept += p.inlier as u32;
+            }
+        }
+        if all == 0 {
+            0.0
+        } else {
+            kept as f32 / all as f32
+        }
+    }
+}
+
+/// The level (linear light) of the frame at `(x, y)`, bilinear, clamped at the edges.
+#[inline]
+fn level(view: &GrayView, lin: &Linear, x: f32, y: f32) -> f32 {
+    lin.sample(view, x, y)
+}
+
+/// Measures one profile at `base` along outward normal `n`, `reach` px either way: the edge
+/// point, the ink and paper ends; `None` without a clear ink-to-paper step.
+fn profile(
+    view: &GrayView,
+    lin: &Linear,
+    base: [f32; 2],
+    n: [f32; 2],
+    reach: f32,
+    min_step: f32,
+) -> Option<([f32; 2], f32, f32)> {
+    let mut v = [0.0f32; STEPS];
+    let h = 2.0 * reach / (STEPS - 1) as f32;
+    for (k, s) in v.iter_mut().enumerate() {
+        let o = -reach + h * k as f32;
+        *s = level(view, lin, base[0] + n[0] * o, base[1] + n[1] * o);
+    }
+    let ink = 0.5 * (v[0] + v[1]);
+    let paper = 0.5 * (v[STEPS - 1] + v[STEPS - 2]);
+    if paper - ink < min_step || ink > 0.8 * paper {
+        return None;
+    }
+    let mid = 0.5 * (ink + paper);
+    let mut best: Option<f32> = None;
+    for k in 0..STEPS - 1 {
+        let (a, b) = (v[k], v[k + 1]);
+        if (a - mid) * (b - mid) <= 0.0 && a != b {
+            let o = -reach + h * (k as f32 + (mid - a) / (b - a));
+            if best.is_none_or(|x| libm::fabsf(o) < libm::fabsf(x)) {
+                best = Some(o);
+            }
+        }
+    }
+    let o = best?;
+    Some(([base[0] + n[0] * o, base[1] + n[1] * o], ink, paper))
+}
+
+/// Total least squares line through the inliers of `ps`: centre and unit direction.
+fn fit(ps: &[Profile]) -> Option<([f32; 2], [f32; 2])> {
+    let (mut n, mut sx, mut sy) = (0.0f32, 0.0f32, 0.0f32);
+    for p in ps.iter().filter(|p| p.inlier) {
+        n += 1.0;
+        sx += p.p[0];
+        sy += p.p[1];
+    }
+    if n < 2.0 {
+        return None;
+    }
+    let (mx, my) = (sx / n, sy / n);
+    let (mut cxx, mut cxy, mut cyy) = (0.0f32, 0.0f32, 0.0f32);
+    for p in ps.iter().filter(|p| p.inlier) {
+        let (dx, dy) = (p.p[0] - mx, p.p[1] - my);
+        cxx += dx * dx;
+        cxy += dx * dy;
+        cyy += dy * dy;
+    }
+    let th = 0.5 * libm::atan2f(2.0 * cxy, cxx - cyy);
+    Some(([mx, my], [libm::cosf(th), libm::sinf(th)]))
+}
+
+/// Residual thresholds (px) of the successive refits: a finger's outline a few pixels off
+/// the border goes in the first, a slightly bowed one in the last.
+const REFIT_PX: [f32; 3] = [2.5, 1.4, 0.8];
+/// Fewest profiles a side keeps, and the share of its profiles.
+const MIN_SIDE_PROFILES: usize = 4;
+/// Least spread along the side of the kept profiles (share of the side): a line needs two
+/// ends apart.
+const MIN_SIDE_SPAN: f32 = 0.25;
+
+/// Fits side `i` of clockwise quad `q` on its visible stretches.
+fn fit_side(
+    view: &GrayView,
+    lin: &Linear,
+    q: &Quad,
+    i: usize,
+    reach: f32,
+    min_step: f32,
+    min_share: f32,
+) -> Option<Side> {
+    let (a, b) = (q[i], q[(i + 1) % 4]);
+    let len = libm::hypotf(b[0] - a[0], b[1] - a[1]);
+    if len < 6.0 {
+        return None;
+    }
+    let d = [(b[0] - a[0]) / len, (b[1] - a[1]) / len];
+    let nrm = [d[1], -d[0]];
+    let n = ((len / 2.0) as usize).clamp(10, MAX_PROFILES);
+    let mut side = Side {
+        c: a,
+        d,
+        profiles: [Profile::default(); MAX_PROFILES],
+        n,
+        inliers: 0,
+    };
+    let mut papers = [0.0f32; MAX_PROFILES];
+    let mut found = 0usize;
+    for k in 0..n {
+        let t = 0.04 + 0.92 * (k as f32 + 0.5) / n as f32;
+        let base = [a[0] + d[0] * len * t, a[1] + d[1] * len * t];
+        let pr = &mut side.profiles[k];
+        pr.t = t;
+        if let Some((p, ink, paper)) = profile(view, lin, base, nrm, reach, min_step) {
+            *pr = Profile {
+                t,
+                p,
+                ink,
+                paper,
+                inlier: true,
+            };
+            papers[found] = paper;
+            found += 1;
+        }
+    }
+    let ps = &mut side.profiles[..n];
+    // Paper far darker than the side's own is a cover taken for paper (a finger).
+    let med = median(&mut papers[..found]);
+    for p in ps.iter_mut() {
+        p.inlier = p.inlier && p.paper >= 0.5 * med;
+    }
+    // The line is first the rough side, then the fit of what stays near it.
+    let (mut c, mut dir) = (a, d);
+    for thr in REFIT_PX {
+        for p in ps.iter_mut() {
+            if p.inlier {
+                let r = (p.p[0] - c[0]) * dir[1] - (p.p[1] - c[1]) * dir[0];
+                p.inlier = libm::fabsf(r) <= thr;
+            }
+        }
+        (c, dir) = fit(ps)?;
+    }
+    let inl = ps.iter().filter(|p| p.inlier).count();
+    let (mut t0, mut t1) = (1.0f32, 0.0f32);
+    for p in ps.iter().filter(|p| p.inlier) {
+        t0 = t0.min(p.t);
+        t1 = t1.max(p.t);
+    }
+    if inl < MIN_SIDE_PROFILES || (inl as f32) < min_share * n as f32 || t1 - t0 < MIN_SIDE_SPAN {
+        return None;
+    }
+    side.c = c;
+    side.d = dir;
+    side.inliers = inl;
+    Some(side)
+}
+
+fn median(v: &mut [f32]) -> f32 {
+    if v.is_empty() {
+        return 0.0;
+    }
+    v.sort_unstable_by(|a, b| a.partial_cmp(b).unwrap_or(core::cmp::Ordering::Equal));
+    v[v.len() / 2]
+}
+
+fn intersect(a: &Side, b: &Side) -> Option<[f32; 2]> {
+    let det = a.d[0] * b.d[1] - a.d[1] * b.d[0];
+    if libm::fabsf(det) < 0.2 {
+        return None;
+    }
+    let (wx, wy) = (b.c[0] - a.c[0], b.c[1] - a.c[1]);
+    let s = (wx * b.d[1] - wy * b.d[0]) / det;
+    Some([a.c[0] + s * a.d[0], a.c[1] + s * a.d[1]])
+}
+
+/// The four sides of `q` fitted on what is visible, and their corners.
+fn fit_quad(
+    view: &GrayView,
+    lin: &Linear,
+    q: &Quad,
+    reach: f32,
+    min_step: f32,
+    min_share: f32,
+) -> Option<([Side; 4], Quad)> {
+    let s0 = fit_side(view, lin, q, 0, reach, min_step, min_share)?;
+    let s1 = fit_side(view, lin, q, 1, reach, min_step, min_share)?;
+    let s2 = fit_side(view, lin, q, 2, reach, min_step, min_share)?;
+    let s3 = fit_side(view, lin, q, 3, reach, min_step, min_share)?;
+    let sides = [s0, s1, s2, s3];
+    let mut out = [[0.0f32; 2]; 4];
+    for (i, o) in out.iter_mut().enumerate() {
+        *o = intersect(&sides[(i + 3) % 4], &sides[i])?;
+    }
+    quad::check_shape(&out).ok()?;
+    Some((sides, out))
+}
+
+/// The tag's ink and paper levels where they were measured: the visible profiles' ends,
+/// averaged in four stretches a side.
+#[derive(Debug, Clone, Copy)]
+struct Levels {
+    /// (place, ink, paper) per stretch.
+    refs: [([f32; 2], f32, f32); 16],
+    n: usize,
+    /// Distance (px) that keeps near references from taking all the weight.
+    soft: f32,
+}
+
+impl Levels {
+    fn new(sides: &[Side; 4], soft: f32) -> Levels {
+        let mut out = Levels {
+            refs: [([0.0; 2], 0.0, 0.0); 16],
+            n: 0,
+            soft,
+        };
+        for s in sides {
+            for bin in 0..4 {
+                let (t0, t1) = (0.25 * bin as f32, 0.25 * (bin + 1) as f32);
+                let (mut k, mut p, mut ink, mut paper) = (0.0f32, [0.0f32; 2], 0.0f32, 0.0f32);
+                for pr in s.inliers().filter(|pr| pr.t >= t0 && pr.t < t1) {
+                    k += 1.0;
+                    p[0] += pr.p[0];
+                    p[1] += pr.p[1];
+                    ink += pr.ink;
+                    paper += pr.paper;
+                }
+                if k > 0.0 {
+                    out.refs[out.n] = ([p[0] / k, p[1] / k], ink / k, paper / k);
+                    out.n += 1;
+                }
+            }
+        }
+        out
+    }
+
+    /// Ink and paper at image point `p`, weighted by inverse squared distance.
+    fn at(&self, p: [f32; 2]) -> (f32, f32) {
+        let (mut w, mut ink, mut paper) = (0.0f32, 0.0f32, 0.0f32);
+        for (q, i, pa) in &self.refs[..self.n] {
+            let (dx, dy) = (q[0] - p[0], q[1] - p[1]);
+            let k = 1.0 / (dx * dx + dy * dy + self.soft * self.soft);
+            w += k;
+            ink += k * i;
+            paper += k * pa;
+        }
+        if w <= 0.0 {
+            return (0.0, 1.0);
+        }
+        (ink / w, paper / w)
+    }
+}
+
+/// A sample's place between ink (0) and paper (1) at unit-square point (s, t).
+fn shade(view: &GrayView, lin: &Linear, map: &SquareMap, lv: &Levels, s: f32, t: f32) -> f32 {
+    let p = map.map(s, t);
+    let (ink, paper) = lv.at(p);
+    let v = level(view, lin, p[0], p[1]);
+    (v - ink) / (paper - ink).max(1e-3)
+}
+
+/// Below this a sample is ink; above [`PAPER`] paper; between, neither (a cover, a blurred
+/// edge).
+const INK: f32 = 0.35;
+/// See [`INK`].
+const PAPER: f32 = 0.65;
+
+/// How one cell reads.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+enum Cell {
+    Ink,
+    Paper,
+    /// Neither clearly, or hidden by a cover of its own shade.
+    Unseen,
+}
+
+/// Positions along each side where the band and quiet zone are sampled.
+const ALONG: [f32; 10] = [0.05, 0.15, 0.25, 0.35, 0.45, 0.55, 0.65, 0.75, 0.85, 0.95];
+/// Slot samples along its side (the slot spans 0.32..0.68 at depth 0.08..0.12).
+const SLOT_ALONG: [f32; 5] = [0.38, 0.44, 0.5, 0.56, 0.62];
+/// Band samples beside the slot, clear of it, to compare it with.
+const SLOT_BAND: [f32; 4] = [0.16, 0.24, 0.76, 0.84];
+/// Smallest slot score (slot shade minus band shade) for a slot, and the largest for none.
+const SLOT_YES: f32 = 0.3;
+/// See [`SLOT_YES`].
+const SLOT_NO: f32 = 0.15;
+
+/// The slot reading of side `k`: `Some(score)` when the side's slot stretch was seen.
+fn slot_score(
+    view: &GrayView,
+    lin: &Linear,
+    map: &SquareMap,
+    sides: &[Side; 4],
+    lv: &Levels,
+    k: usize,
+) -> Option<f32> {
+    if sides[k].seen_between(0.25, 0.75) < 0.7 {
+        return None;
+    }
+    let (mut slot, mut band) = (0.0f32, 0.0f32);
+    for u in SLOT_ALONG {
+        let (s, t) = sampler::rot(k, u, 0.1);
+        slot += shade(view, lin, map, lv, s, t);
+    }
+    for u in SLOT_BAND {
+        let (s, t) = sampler::rot(k, u, 0.1);
+        let v = shade(view, lin, map, lv, s, t);
+        if v > INK {
+            return None;
+        }
+        band += v;
+    }
+    Some(slot / SLOT_ALONG.len() as f32 - band / SLOT_BAND.len() as f32)
+}
+
+/// The word read with the slot on quad side `k`, `None` with a cell unseen.
+fn word_of(cells: &[Cell; 9], k: usize) -> Option<u16> {
+    let mut bits = 0u16;
+    for b in 0..9 {
+        match cell_at(cells, k, b) {
+            Cell::Ink => bits |= 1 << b,
+            Cell::Paper => {}
+            Cell::Unseen => return None,
+        }
+    }
+    Some(bits)
+}
+
+/// Cell `b` (bit b = 3r + c of the slot's frame, slot on quad side `k`) of `cells` (the quad's
+/// own frame, row-major).
+fn cell_at(cells: &[Cell; 9], k: usize, b: usize) -> Cell {
+    let (s, t) = sampler::rot(k, 0.3 + 0.2 * (b % 3) as f32, 0.3 + 0.2 * (b / 3) as f32);
+    let c = libm::roundf((s - 0.3) / 0.2) as usize;
+    let r = libm::roundf((t - 0.3) / 0.2) as usize;
+    cells[(3 * r + c).min(8)]
+}
+
+/// Reads a tag through a cover from rough clockwise quad `rough` (for [`Expect::Known`], its
+/// corners TL, TR, BR, BL of the expected tag); `None` unless what is seen fixes the tag.
+pub fn read(
+    frames: &Frames,
+    cfg: &DecodeConfig,
+    rough: &Quad,
+    expect: Expect,
+) -> Option<PartialView> {
+    read_why(frames, cfg, rough, expect).ok()
+}
+
+/// As [`read`], saying why a view was refused (for the debugging tools).
+pub fn read_why(
+    frames: &Frames,
+    cfg: &DecodeConfig,
+    rough: &Quad,
+    expect: Expect,
+) -> Result<PartialView, &'static str> {
+    let view = &frames.levels;
+    let lin = cfg.linear;
+    let min_step = 0.5 * cfg.params.min_tag_contrast as f32 * lin.contrast_scale;
+    let scale = {
+        let mut s = 0.0;
+        for i in 0..4 {
+            let (a, b) = (rough[i], rough[(i + 1) % 4]);
+            s += libm::hypotf(b[0] - a[0], b[1] - a[1]);
+        }
+        0.25 * s
+    };
+    let min_share = match expect {
+        Expect::Any => 0.3,
+        Expect::Known { .. } => 0.2,
+    };
+    // First from the rough quad with a wide reach, then from the first fit with the usual.
+    let wide = (scale * 0.1).clamp(2.0, 5.0);
+    let (_, q1) =
+        fit_quad(view, lin, rough, wide, min_step, min_share).ok_or("sides (first fit)")?;
+    for i in 0..4 {
+        if libm::hypotf(q1[i][0] - rough[i][0], q1[i][1] - rough[i][1]) > 0.25 * scale + 2.0 {
+            return Err("corners moved too far");
+        }
+    }
+    let reach = (scale * 0.07).clamp(1.5, 4.0);
+    let (sides, q) =
+        fit_quad(view, lin, &q1, reach, min_step, min_share).ok_or("sides (second fit)")?;
+    let map = SquareMap::new(&q).ok_or("map")?;
+    let lv = Levels::new(&sides, 0.1 * scale);
+    // The nine cells in the quad's own frame, row-major, with their lightest and darkest
+    // samples.
+    let mut cells = [Cell::Unseen; 9];
+    let mut lo = [0.0f32; 9];
+    let mut hi = [0.0f32; 9];
+    for (j, cell) in cells.iter_mut().enumerate() {
+        let (cs, ct) = (0.3 + 0.2 * (j % 3) as f32, 0.3 + 0.2 * (j / 3) as f32);
+        let (mut l, mut h) = (f32::MAX, f32::MIN);
+        for ds in [-0.05f32, 0.0, 0.05] {
+            for dt in [-0.05f32, 0.0, 0.05] {
+                let v = shade(view, lin, &map, &lv, cs + ds, ct + dt);
+                l = l.min(v);
+                h = h.max(v);
+            }
+        }
+        (lo[j], hi[j]) = (l, h);
+        *cell = if h < INK {
+            Cell::Ink
+        } else if l > PAPER {
+            Cell::Paper
+        } else {
+            Cell::Unseen
+        };
+    }
+    // Covers along the border, and the shade they would give a cell they hid: the darkest
+    // dark cover on the quiet zone, the lightest light cover on the band, beside each cell.
+    let mut dark = [f32::MAX; 9];
+    let mut light = [f32::MIN; 9];
+    for k in 0..4 {
+        for u in ALONG {
+            let (bs, bt) = sampler::rot(k, u, 0.1);
+            let (qs, qt) = sampler::rot(k, u, -0.05);
+            // The slot reads paper on its side: not a cover.
+            let in_slot_stretch = (0.28..=0.72).contains(&u);
+            let band = shade(view, lin, &map, &lv, bs, bt);
+            let quiet = shade(view, lin, &map, &lv, qs, qt);
+            let is_light = band > PAPER && !in_slot_stretch;
+            let is_dark = quiet < INK;
+            if !(is_light || is_dark) {
+                continue;
+            }
+            for j in 0..9 {
+                let (cs, ct) = (0.3 + 0.2 * (j % 3) as f32, 0.3 + 0.2 * (j / 3) as f32);
+                if libm::fabsf(cs - bs).max(libm::fabsf(ct - bt)) <= 0.3 {
+                    if is_light {
+                        light[j] = light[j].max(band);
+                    }
+                    if is_dark {
+                        dark[j] = dark[j].min(quiet);
+                    }
+                }
+            }
+        }
+    }
+    // A cover as dark as an ink cell (or as light as a paper cell) beside it could be hiding
+    // it, and any cell of that shade joined to it: those are not read.
+    const SAME_SHADE: f32 = 0.1;
+    let mut changed = true;
+    while changed {
+        changed = false;
+        for j in 0..9 {
+            let hidden = match cells[j] {
+                Cell::Ink => hi[j] >= dark[j] - SAME_SHADE,
+                Cell::Paper => lo[j] <= light[j] + SAME_SHADE,
+                Cell::Unseen => false,
+            };
+            if !hidden {
+                continue;
+            }
+            let (r, c) = (j / 3, j % 3);
+            for (dr, dc) in [(-1i32, 0i32), (1, 0), (0, -1), (0, 1)] {
+                let (rr, cc) = (r as i32 + dr, c as i32 + dc);
+                if !(0..3).contains(&rr) || !(0..3).contains(&cc) {
+                    continue;
+                }
+                let o = (rr * 3 + cc) as usize;
+                if cells[o] == cells[j] {
+                    dark[o] = dark[o].min(dark[j]);
+                    light[o] = light[o].max(light[j]);
+                }
+            }
+            cells[j] = Cell::Unseen;
+            changed = true;
+        }
+    }
+    // The slot.
+    let scores: [Option<f32>; 4] =
+        core::array::from_fn(|k| slot_score(view, lin, &map, &sides, &lv, k));
+    let k = match expect {
+        Expect::Any => {
+            let mut found = None;
+            for (k, s) in scores.iter().enumerate() {
+                match *s {
+                    Some(v) if v >= SLOT_YES => {
+                        if found.is_some() {
+                            return Err("two slots");
+                        }
+                        found = Some(k);
+                    }
+                    Some(v) if v > SLOT_NO => return Err("slot unclear"),
+                    _ => {}
+                }
+            }
+            let k = found.ok_or("no slot seen")?;
+            // A side whose slot stretch is hidden could hold the slot, unless the cells read
+            // that way are no tag's code.
+            for (j, s) in scores.iter().enumerate() {
+                if s.is_none()
+                    && j != k
+                    && word_of(&cells, j).is_some_and(|w| code::lookup(w, 0).is_some())
+                {
+                    return Err("slot side hidden and the code reads both ways");
+                }
+            }
+            k
+        }
+        Expect::Known { .. } => {
+            for (k, s) in scores.iter().enumerate() {
+                match (k, *s) {
+                    (0, Some(v)) if v < SLOT_YES => return Err("no slot where expected"),
+                    (1..=3, Some(v)) if v > SLOT_NO => return Err("a slot where none is expected"),
+                    _ => {}
+                }
+            }
+            0
+        }
+    };
+    // The cells in the slot's frame: bit b = 3r + c.
+    let at = |b: usize| cell_at(&cells, k, b);
+    let (id, code, seen) = match expect {
+        Expect::Any => {
+            let mut bits = 0u16;
+            for b in 0..9 {
+                match at(b) {
+                    Cell::Ink => bits |= 1 << b,
+                    Cell::Paper => {}
+                    Cell::Unseen => return Err("a cell unseen"),
+                }
+            }
+            let m = code::lookup(bits, 0).ok_or("no exact code")?;
+            (m.id, code::code_of(m.id).ok_or("code")?, 9u8)
+        }
+        Expect::Known { id } => {
+            let code = code::code_of(id).ok_or("unknown id")?;
+            let (mut seen, mut ink, mut paper) = (0u32, 0u32, 0u32);
+            for b in 0..9 {
+                let want = code >> b & 1 == 1;
+                match at(b) {
+                    Cell::Ink if want => ink += 1,
+                    Cell::Paper if !want => paper += 1,
+                    Cell::Unseen => continue,
+                    _ => return Err("a cell disagrees"),
+                }
+                seen += 1;
+            }
+            if seen < MIN_KNOWN_CELLS || ink == 0 || paper == 0 {
+                return Err("too few cells");
+            }
+            (id, code, seen as u8)
+        }
+    };
+    if !inner_edges_agree(view, lin, &map, &lv, code, k, scale) {
+        return Err("inner edges off the sides");
+    }
+    // What was seen of the outline and its corners.
+    let mut hidden = 0u8;
+    let (mut kept, mut all) = (0usize, 0usize);
+    for (i, s) in sides.iter().enumerate() {
+        kept += s.inliers;
+        all += s.n.max(1);
+        let prev = &sides[(i + 3) % 4];
+        if s.seen_between(0.0, 0.2) < 0.5 || prev.seen_between(0.8, 1.0) < 0.5 {
+            hidden |= 1 << i;
+        }
+    }
+    let outline = (100 * kept / all.max(1)).min(100) as u8;
+    // Corner i of the quad is corner (i - k) of the tag.
+    let mut hidden_tag = 0u8;
+    for i in 0..4 {
+        if hidden >> ((i + k) % 4) & 1 == 1 {
+            hidden_tag |= 1 << i;
+        }
+    }
+    let (mut ink, mut paper) = (0.0f32, 0.0f32);
+    let mut n = 0.0f32;
+    for s in &sides {
+        for p in s.inliers() {
+            ink += p.ink;
+            paper += p.paper;
+            n += 1.0;
+        }
+    }
+    let contrast = (paper - ink) / n.max(1.0) / lin.contrast_scale.max(1e-6);
+    let corners = [q[k % 4], q[(k + 1) % 4], q[(k + 2) % 4], q[(k + 3) % 4]];
+    Ok(PartialView {
+        detection: Detection {
+            id,
+            corners,
+            bit_errors: 0,
+            contrast,
+            area: quad::signed_area(&q),
+            hidden_corners: hidden_tag,
+            outline_seen: outline,
+        },
+        hidden_corners: hidden_tag,
+        outline_seen: outline,
+        cells_seen: seen,
+    })
+}
+
+/// Largest offset (px, or share of the side) of the band's inner edge from where the fitted
+/// sides put it.
+const INNER_EDGE_PX: f32 = 1.0;
+/// See [`INNER_EDGE_PX`].
+const INNER_EDGE_SHARE: f32 = 0.03;
+
+/// Whether the band's inner edge, beside every seen paper cell next to the border, lies where
+/// the fitted sides put it (0.2 of the side in): a side fitted on a cover's outline does not.
+#[allow(clippy::too_many_arguments)]
+fn inner_edges_agree(
+    view: &GrayView,
+    lin: &Linear,
+    map: &SquareMap,
+    lv: &Levels,
+    code: u16,
+    k: usize,
+    scale: f32,
+) -> bool {
+    let tol = INNER_EDGE_PX.max(INNER_EDGE_SHARE * scale);
+    let px_per_unit = scale;
+    for j in 0..4 {
+        let (mut sum, mut n) = (0.0f32, 0u32);
+        for m in 0..3 {
+            let u = 0.3 + 0.2 * m as f32;
+            // The cell beside the band there, in the slot's frame.
+            let (cs, ct) = sampler::rot(j, u, 0.3);
+            let c = libm::roundf((cs - 0.3) / 0.2) as u16;
+            let r = libm::roundf((ct - 0.3) / 0.2) as u16;
+            if code >> (3 * r + c) & 1 == 1 {
+                continue;
+            }
+            for du in [-0.04f32, 0.0, 0.04] {
+                // Across the inner edge, band (0.12) to cell (0.28), in the quad's frame.
+                let mut v = [0.0f32; STEPS];
+                let mut pts = [[0.0f32; 2]; STEPS];
+                for (i, (vv, pp)) in v.iter_mut().zip(pts.iter_mut()).enumerate() {
+                    let d = 0.12 + 0.16 * i as f32 / (STEPS - 1) as f32;
+                    let (s, t) = sampler::rot(k + j, u + du, d);
+                    let p = map.map(s, t);
+                    *pp = p;
+                    *vv = level(view, lin, p[0], p[1]);
+                }
+                let mid_p = pts[STEPS / 2];
+                let (ink, paper) = lv.at(mid_p);
+                if v[0] > ink + 0.35 * (paper - ink) || v[STEPS - 1] < ink + 0.65 * (paper - ink) {
+                    // Not a clean band-to-paper step here: covered, or not seen.
+                    continue;
+                }
+                let mid = 0.5 * (ink + paper);
+                let mut cross = None;
+                for i in 0..STEPS - 1 {
+                    let (a, b) = (v[i], v[i + 1]);
+                    if (a - mid) * (b - mid) <= 0.0 && a != b {
+                        let d = 0.12 + 0.16 * (i as f32 + (mid - a) / (b - a)) / (STEPS - 1) as f32;
+                        if cross.is_none_or(|x: f32| libm::fabsf(d - 0.2) < libm::fabsf(x - 0.2)) {
+                            cross = Some(d);
+                        }
+                    }
+                }
+                if let Some(d) = cross {
+                    sum += (d - 0.2) * px_per_unit;
+                    n += 1;
+                }
+            }
+        }
+        if n >= 2 && libm::fabsf(sum / n as f32) > tol {
+            return false;
+        }
+    }
+    true
+}
