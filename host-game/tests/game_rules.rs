@@ -1824,3 +1824,63 @@ fn a_track_set_down_while_the_train_waits_at_the_end_of_the_line_carries_it_on()
         over.time_s
     );
 }
+
+#[test]
+fn end_of_line_wait_starts_again_when_the_train_s_card_is_set_down() {
+    // The train runs onto a straight and waits at its far end (no track ahead).
+    let run_to_the_end = || {
+        let mut t = Table::with_seed(31);
+        t.start();
+        let p = t.lay(TrackKind::Straight, 1, Lay::Straight);
+        for _ in 0..60 * 30 {
+            t.step();
+            if t.game.state().end_grace_left_s.is_some()
+                && t.game
+                    .state()
+                    .train
+                    .is_some_and(|tr| tr.piece != PieceId::Station)
+            {
+                break;
+            }
+        }
+        assert!(t.game.state().end_grace_left_s.is_some(), "never waited");
+        (t, p)
+    };
+    let (mut t, p) = run_to_the_end();
+    let sid = t.id_of(TrackKind::Straight);
+    // Picked up, carried 1 s (longer than the wait) and set down 120 mm aside.
+    t.set_state(sid, 1, TagState::Lifted);
+    t.run(1.0);
+    assert_eq!(t.game.state().phase, Phase::Running);
+    let down = Pose::new(p.pos.x, p.pos.y + 120.0, p.theta_deg);
+    t.put(sid, 1, down);
+    // The box needs a few frames to confirm the next track: laid 0.2 s after the set-down,
+    // it still carries the train on.
+    let mut ev = t.run(0.2);
+    assert_eq!(ending(&ev), None, "ended at the set-down: {ev:?}");
+    let left = t.game.state().end_grace_left_s.expect("waiting again");
+    assert!(left > 0.2, "left {left}");
+    t.lay(TrackKind::Straight, 2, Lay::Straight);
+    ev.extend(t.run(1.0));
+    assert_eq!(ending(&ev), None, "{ev:?}");
+    let train = t.game.state().train.expect("train");
+    assert_eq!(train.piece, key(sid, 2), "the train went on");
+    assert!(train.speed_mm_s > 0.0);
+
+    // Nothing laid: the train runs off a whole wait (0.5 s) after the set-down.
+    let (mut t, p) = run_to_the_end();
+    t.set_state(sid, 1, TagState::Lifted);
+    t.run(1.0);
+    t.put(sid, 1, Pose::new(p.pos.x, p.pos.y + 120.0, p.theta_deg));
+    let down_s = t.game.state().time_s;
+    let ev = t.run(1.0);
+    assert_eq!(ending(&ev), Some(EndCause::NoTrackAhead));
+    let Phase::Over { ending: over } = t.game.state().phase else {
+        panic!("{:?}", t.game.state().phase)
+    };
+    assert!(
+        (over.time_s - down_s - 0.5).abs() < 0.04,
+        "set down at {down_s}, ended at {}",
+        over.time_s
+    );
+}

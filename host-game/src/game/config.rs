@@ -89,7 +89,8 @@ pub struct GameConfig {
     pub restart_after_s: f32,
     /// The train that reaches the end of its line waits there this long before it runs off
     /// (s): a track set down just in time is on the table before the box has confirmed it
-    /// (a few frames) and joined, and should carry the train on. 0 ends at once. Typical 0.5.
+    /// (a few frames) and joined, and should carry the train on. The wait starts again when
+    /// the train's own card, carried meanwhile, is set down. 0 ends at once. Typical 0.5.
     pub end_grace_s: f32,
 }
 

@@ -92,7 +92,8 @@ pub struct Game {
     meta: BTreeMap<TagKey, PieceMeta>,
     over_since: Option<u64>,
     /// Game tick at which the train reached the unjoined end of its line (see
-    /// `GameConfig::end_grace_s`); None while it runs.
+    /// `GameConfig::end_grace_s`); None while it runs, and while its card is off the table
+    /// (the wait starts again when the card is set down).
     at_end_since: Option<u64>,
     carried: bool,
     distance_mm: f64,

@@ -69,6 +69,16 @@ impl Game {
             });
         }
         if carried {
+            // The wait at the end of the line starts again when the card is set down, and
+            // is not shown while it is off the table (the carry countdown is). Setting the
+            // train's card down is laying a track just in time, the case the wait is for:
+            // the box needs a few frames to confirm the card at its new place and the track
+            // laid in front of it. Paused instead, a card lifted late in the wait would run
+            // off the instant it touched the table; restarted, the wait adds no time the
+            // player could use to score (the train stands), and the carry countdown
+            // already bounds every lift.
+            self.at_end_since = None;
+            self.state.end_grace_left_s = None;
             return;
         }
         // At the end of the line the train stands (and does not speed up) while it waits.
