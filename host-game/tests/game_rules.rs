@@ -1884,3 +1884,62 @@ fn end_of_line_wait_starts_again_when_the_train_s_card_is_set_down() {
         over.time_s
     );
 }
+
+#[test]
+fn train_never_jumps_to_a_twin_card_seen_while_its_own_is_missing() {
+    // The train's card gone from the box's report (a hand swept it away), and its twin
+    // (same ID, so the same type) laid 300 mm away two frames later: that is another card.
+    let mut t = Table::with_seed(32);
+    t.start();
+    let p = t.lay(TrackKind::Straight, 1, Lay::Straight);
+    let sid = t.id_of(TrackKind::Straight);
+    t.run_until(10.0, |e| *e == Event::FirstTrack).unwrap();
+    t.run(0.2);
+    let before = t.game.state().train.unwrap();
+    assert_eq!(before.piece, key(sid, 1));
+    t.remove(sid, 1);
+    t.run(2.0 / 60.0);
+    let twin = Pose::new(p.pos.x + 180.0, p.pos.y + 240.0, p.theta_deg + 40.0);
+    t.put(sid, 7, twin);
+    let mut ev = t.run(0.5);
+    let st = t.game.state();
+    let train = st.train.unwrap();
+    assert_eq!(train.piece, key(sid, 1), "the train jumped to the twin");
+    assert!(train.carried);
+    assert!(st.carry_left_s.is_some());
+    assert!((train.pos - before.pos).length() < 1.0, "{train:?}");
+    assert_eq!(st.piece(key(sid, 7)).map(|q| q.pose), Some(twin));
+    // Its own card comes back where it was, under a new number: the train rides on.
+    t.put(sid, 8, p);
+    ev.extend(t.run(0.5));
+    let st = t.game.state();
+    assert_eq!(st.train.unwrap().piece, key(sid, 8));
+    assert!(!st.train.unwrap().carried && st.carry_left_s.is_none());
+    assert!(
+        st.piece(key(sid, 7)).is_some(),
+        "the twin is a piece of its own"
+    );
+    assert_eq!(ending(&ev), None, "{ev:?}");
+
+    // The train's card covered (the box still reports it) when the twin is laid far away,
+    // then dropped by the box: the train still waits on its own card.
+    let mut t = Table::with_seed(32);
+    t.start();
+    t.lay(TrackKind::Straight, 1, Lay::Straight);
+    t.run_until(10.0, |e| *e == Event::FirstTrack).unwrap();
+    t.run(0.2);
+    t.set_state(sid, 1, TagState::Occluded);
+    t.step();
+    t.put(sid, 7, twin);
+    t.run(0.1);
+    t.remove(sid, 1);
+    let ev = t.run(0.5);
+    let st = t.game.state();
+    assert_eq!(st.train.unwrap().piece, key(sid, 1), "{ev:?}");
+    assert!(st.train.unwrap().carried);
+    assert_eq!(st.piece(key(sid, 7)).map(|q| q.pose), Some(twin));
+    assert_eq!(ending(&ev), None);
+    // Not back in time: the game ends with the train's own card lost.
+    let ev = t.run(5.0);
+    assert_eq!(ending(&ev), Some(EndCause::TagLost { piece: key(sid, 1) }));
+}

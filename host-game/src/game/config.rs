@@ -82,8 +82,9 @@ pub struct GameConfig {
     pub station_vanish_s: f32,
     /// How long the train's track may be off the table before the game ends (s): lifted
     /// (ends with `TrackLifted`) or gone from the box's report (ends with `TagLost`). The
-    /// player sees the countdown; a tag with the same ID laid anywhere within this time is
-    /// the carried track. The thesis's "short time"; typical 5.
+    /// player sees the countdown; a tag with the same ID laid within this time anywhere a
+    /// hand could have carried it since is the carried track (one laid farther is its twin,
+    /// another card). The thesis's "short time"; typical 5.
     pub carry_timeout_s: f32,
     /// With [`StartTrigger::TrackAhead`], a new station is set up this long after an ending (s).
     pub restart_after_s: f32,

@@ -55,11 +55,15 @@ use std::collections::BTreeMap;
 
 use train::Loc;
 
-/// Bookkeeping for one tag piece: when it appeared and when it was last seen.
-#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+/// Bookkeeping for one tag piece: when and where it appeared, when it was last seen.
+#[derive(Clone, Copy, Debug, PartialEq)]
 struct PieceMeta {
     born: u64,
+    /// Where it appeared (board mm).
+    born_pos: Vec2,
     last_seen: u64,
+    /// The last tick the box gave it a pose of its own (seen, or lifted and followed).
+    placed: u64,
 }
 
 /// Train Trax on a fixed time step.

@@ -4,7 +4,11 @@
 use super::events::{EndCause, Event};
 use super::state::{BrokenJoin, LinkState, TagKey, TagState, TickInput, BROKEN_JOIN_SHOW_S};
 use super::track::{ConnectorRef, Piece, PieceId, Presence};
-use super::{Game, PieceMeta};
+use super::{Game, PieceMeta, Vec2};
+
+/// The fastest a hand carries a card across the table (mm/s): a brisk move across a 42 cm
+/// board in under a third of a second (the black-box player carries at 200 mm/s).
+const HAND_SPEED_MM_S: f32 = 1500.0;
 
 impl Game {
     /// Brings the pieces in line with this tick's tags.
@@ -76,15 +80,21 @@ impl Game {
                         key,
                         PieceMeta {
                             born: tick,
+                            born_pos: pose.pos,
                             last_seen: tick,
+                            placed: tick,
                         },
                     );
                     at
                 }
             };
-            if self.state.pieces[idx].presence == Presence::Seen {
-                if let Some(m) = self.meta.get_mut(&key) {
+            let presence = self.state.pieces[idx].presence;
+            if let Some(m) = self.meta.get_mut(&key) {
+                if presence == Presence::Seen {
                     m.last_seen = tick;
+                }
+                if matches!(presence, Presence::Seen | Presence::Lifted) {
+                    m.placed = tick;
                 }
             }
         }
@@ -116,8 +126,21 @@ impl Game {
         self.merge_missing();
     }
 
-    /// A piece with `key`'s ID that the new tag `key` is: one that has left its place and
-    /// is not in view itself. Missing and lifted pieces first (the train's first), then a
+    /// Whether a card that appeared at `at` on tick `when` can be the card of the piece
+    /// `old` (with bookkeeping `m`): a hand could have carried it there since the box last
+    /// gave `old` a pose of its own, at [`HAND_SPEED_MM_S`], give or take a tile (where the
+    /// card was picked up and how it was put down). A card beyond that reach is another
+    /// physical card with the same ID (a game set prints some IDs twice): it must never take
+    /// the train, or the train would jump across the table to the twin.
+    fn could_be(&self, old: &Piece, m: Option<&PieceMeta>, at: Vec2, when: u64) -> bool {
+        let since = m.map_or(0, |m| m.placed);
+        let t = when.saturating_sub(since) as f32 * self.cfg.dt_s;
+        old.pose.pos.distance(at) <= self.cfg.tag_size_mm + HAND_SPEED_MM_S * t
+    }
+
+    /// A piece with `key`'s ID that the new tag `key` is: one that has left its place, is
+    /// not in view itself, and could have been carried to where `key` appeared
+    /// ([`Game::could_be`]). Missing and lifted pieces first (the train's first), then a
     /// covered one if it is the only piece with this ID (with duplicates printed, a covered
     /// tag cannot be told from its twin: it stays until the box drops it, see
     /// [`Game::merge_missing`]). Renames it to `key` and returns its index.
@@ -128,6 +151,13 @@ impl Game {
                 .iter()
                 .any(|t| t.key() == k && t.state != TagState::Occluded)
         };
+        let at = input
+            .tags
+            .iter()
+            .find(|t| t.key() == key)
+            .and_then(|t| t.pose())?
+            .pos;
+        let tick = self.state.tick;
         let train = self.loc.map(|l| l.pieces()).unwrap_or_default();
         let same_id: Vec<&Piece> = self
             .state
@@ -139,7 +169,7 @@ impl Game {
             let PieceId::Tag(k) = p.id else {
                 return None;
             };
-            if in_view(k) {
+            if in_view(k) || !self.could_be(p, self.meta.get(&k), at, tick) {
                 return None;
             }
             let class = match p.presence {
@@ -206,7 +236,8 @@ impl Game {
 
     /// The train's piece went missing after a tag with its ID had already appeared
     /// elsewhere (laid down while the box still reported the old one covered): that tag is
-    /// the train's piece. The newer piece takes the train; the missing one goes.
+    /// the train's piece if it could have been carried to where it appeared
+    /// ([`Game::could_be`]). The newer piece takes the train; the missing one goes.
     pub(super) fn merge_missing(&mut self) {
         let Some(loc) = self.loc else {
             return;
@@ -229,8 +260,9 @@ impl Game {
                 .filter(|q| matches!(q.presence, Presence::Seen | Presence::Lifted))
                 .filter_map(|q| match q.id {
                     PieceId::Tag(k) if k.id == old_key.id && k != old_key => {
-                        let born = self.meta.get(&k).map_or(0, |m| m.born);
-                        (born >= left_at).then_some((born, q.id))
+                        let m = self.meta.get(&k)?;
+                        let reach = self.could_be(p, self.meta.get(&old_key), m.born_pos, m.born);
+                        (m.born >= left_at && reach).then_some((m.born, q.id))
                     }
                     _ => None,
                 })
