@@ -319,18 +319,17 @@ fn station_is_set_on_an_edge_tile_clear_of_cards_left_on_the_table() {
         t.step();
         let grid = t.game.state().board.expect("board");
         let edges = grid.edge_tiles();
-        // Two tiles left clear, the rest covered by cards a few mm off their centres; cards
-        // on the inner tiles beside the clear ones do not count against them.
+        // Two tiles left clear, the rest covered by cards a few mm off their centres; the
+        // cards on the edge tiles beside the clear ones do not count against them. (The tile
+        // in front of a clear one is its first track's: see
+        // station_clearance_includes_the_tile_in_front_of_its_exit.)
         let clear = [
             (seed as usize * 7) % edges.len(),
             (seed as usize * 7 + 5) % edges.len(),
         ];
-        for (i, (tile, facing)) in edges.iter().enumerate() {
+        for (i, (tile, _)) in edges.iter().enumerate() {
             let c = grid.tile_centre(*tile);
-            if clear.contains(&i) {
-                let inner = c + *facing * grid.tile_mm;
-                t.put(9, 100 + i as u16, Pose::new(inner.x, inner.y, 10.0));
-            } else {
+            if !clear.contains(&i) {
                 let off = Vec2::new(4.0, -6.0);
                 t.put(9, i as u16, Pose::new(c.x + off.x, c.y + off.y, 30.0));
             }
@@ -1942,4 +1941,71 @@ fn train_never_jumps_to_a_twin_card_seen_while_its_own_is_missing() {
     // Not back in time: the game ends with the train's own card lost.
     let ev = t.run(5.0);
     assert_eq!(ending(&ev), Some(EndCause::TagLost { piece: key(sid, 1) }));
+}
+
+#[test]
+fn station_clearance_includes_the_tile_in_front_of_its_exit() {
+    let mut chosen = std::collections::BTreeSet::new();
+    for seed in 0..40u64 {
+        let mut t = Table::with_seed(seed);
+        t.step();
+        let grid = t.game.state().board.expect("board");
+        let edges = grid.edge_tiles();
+        // Edge tiles away from the corners, whose front tiles no other edge tile shares.
+        let middle: Vec<usize> = (0..edges.len())
+            .filter(|&i| {
+                let tl = edges[i].0;
+                (2..grid.cols - 2).contains(&tl.col) || (2..grid.rows - 2).contains(&tl.row)
+            })
+            .collect();
+        let clear = [
+            middle[(seed as usize * 7) % middle.len()],
+            middle[(seed as usize * 7 + 5) % middle.len()],
+        ];
+        // Every edge tile bare; a card, a few mm off centre, on the tile in front of each
+        // one but the two clear ones (where the first track would have to go).
+        for (i, (tile, facing)) in edges.iter().enumerate() {
+            if clear.contains(&i) {
+                continue;
+            }
+            let front = grid.tile_centre(*tile) + *facing * grid.tile_mm;
+            t.put(9, i as u16, Pose::new(front.x + 4.0, front.y - 6.0, 20.0));
+        }
+        t.start();
+        let tile = t.game.state().station_tile.expect("station placed");
+        let at = edges.iter().position(|e| e.0 == tile).expect("edge tile");
+        assert!(
+            clear.contains(&at),
+            "seed {seed}: station on tile {tile:?}, a card lies in front of it (clear: {clear:?})"
+        );
+        chosen.insert(at);
+        // The first track's place is bare table.
+        let next = t.next();
+        let first = next.pos + next.dir * (S / 2.0);
+        assert!(
+            t.tags
+                .iter()
+                .all(|c| Vec2::new(c.x_mm, c.y_mm).distance(first) > S * 0.75),
+            "seed {seed}: a card lies where the first track goes"
+        );
+    }
+    assert!(chosen.len() >= 8, "clear tiles used: {chosen:?}");
+
+    // Every front tile taken and every edge tile but one: the station goes on that one
+    // (its own tile clear beats a tile with a card on it).
+    let mut t = Table::with_seed(5);
+    t.step();
+    let grid = t.game.state().board.expect("board");
+    let edges = grid.edge_tiles();
+    let keep = 11;
+    for (i, (tile, facing)) in edges.iter().enumerate() {
+        let front = grid.tile_centre(*tile) + *facing * grid.tile_mm;
+        t.put(9, 100 + i as u16, Pose::new(front.x, front.y, 0.0));
+        if i != keep {
+            let c = grid.tile_centre(*tile);
+            t.put(9, i as u16, Pose::new(c.x, c.y, 0.0));
+        }
+    }
+    t.start();
+    assert_eq!(t.game.state().station_tile, Some(edges[keep].0));
 }

@@ -122,9 +122,11 @@ impl Game {
     }
 
     /// Deals the track types, places the station with the train and resets the score. The
-    /// station goes on an edge tile that no card in `tags` lies on (a card left from the
-    /// last game would sit under the station and keep the first track from joining it);
-    /// on any edge tile when every one is taken.
+    /// station goes on an edge tile that no card in `tags` lies on, nor on the tile in front
+    /// of its exit, where the first track goes (a card left from the last game would sit
+    /// under the station, or where the first track must be laid, and keep it from joining);
+    /// failing that on an edge tile that is clear itself, and on any edge tile when every
+    /// one is taken.
     pub(super) fn setup_game(&mut self, tags: &[TagInput]) {
         let Some(grid) = self.state.board else {
             return;
@@ -138,15 +140,21 @@ impl Game {
         // A card whose centre lies on the tile or within a quarter of a card of it (one on a
         // neighbouring tile, a little off its centre, does not count).
         let reach = 0.5 * grid.tile_mm + 0.25 * self.cfg.tag_size_mm;
-        let taken = |tile: Tile| {
-            let c = grid.tile_centre(tile);
+        let card_on = |c: Vec2| {
             tags.iter().any(|t| {
                 let d = Vec2::new(t.x_mm, t.y_mm) - c;
                 d.dot(grid.axis_u).abs() < reach && d.dot(grid.axis_v).abs() < reach
             })
         };
-        let free: Vec<(Tile, Vec2)> = all.iter().copied().filter(|e| !taken(e.0)).collect();
-        let edges = if free.is_empty() { &all } else { &free };
+        let taken = |tile: Tile| card_on(grid.tile_centre(tile));
+        let front =
+            |(tile, facing): (Tile, Vec2)| card_on(grid.tile_centre(tile) + facing * grid.tile_mm);
+        let own: Vec<(Tile, Vec2)> = all.iter().copied().filter(|e| !taken(e.0)).collect();
+        let free: Vec<(Tile, Vec2)> = own.iter().copied().filter(|&e| !front(e)).collect();
+        let edges = [&free, &own, &all]
+            .into_iter()
+            .find(|e| !e.is_empty())
+            .unwrap_or(&all);
         let (tile, facing) = edges[self.rng.below(edges.len() as u32) as usize];
         let centre = grid.tile_centre(tile);
         let pose = Pose {
