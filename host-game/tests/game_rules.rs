@@ -2009,3 +2009,54 @@ fn station_clearance_includes_the_tile_in_front_of_its_exit() {
     t.start();
     assert_eq!(t.game.state().station_tile, Some(edges[keep].0));
 }
+
+#[test]
+fn random_track_says_which_exit_was_drawn_the_moment_it_is_drawn() {
+    let mut seen = std::collections::BTreeSet::new();
+    for seed in 0..12 {
+        let mut t = Table::with_seed(seed);
+        t.start();
+        t.lay(TrackKind::Straight, 1, Lay::Straight);
+        t.lay(TrackKind::Random, 1, Lay::Straight);
+        let rid = t.id_of(TrackKind::Random);
+        // No hint before the train enters it (the thesis's rule): nothing said yet.
+        let mut drawn = None;
+        for _ in 0..60 * 20 {
+            let st = t.game.state();
+            assert_eq!(st.random_draw, None, "seed {seed}: said before the draw");
+            assert_eq!(host_game::render::random_exit_line(st), None);
+            let ev = t.step();
+            if let Some(e) = ev.iter().find_map(|e| match e {
+                Event::RandomExit { piece, exit } => Some((*piece, *exit)),
+                _ => None,
+            }) {
+                drawn = Some(e);
+                break;
+            }
+        }
+        let (piece, exit) = drawn.expect("the train entered the random track");
+        assert_eq!(piece, key(rid, 1));
+        seen.insert(exit);
+        // Said on the very tick of the draw, naming the exit drawn.
+        let st = t.game.state();
+        let d = st.random_draw.expect("the draw is in the state");
+        assert_eq!((d.piece, d.exit, d.age_s), (piece, exit, 0.0));
+        let words = match exit {
+            Exit::Left => "left",
+            Exit::Straight => "straight on",
+            Exit::Right => "right",
+        };
+        assert_eq!(
+            host_game::render::random_exit_line(st).as_deref(),
+            Some(format!("random track: {words}").as_str())
+        );
+        // Still said a second later (unless the game ended), gone after RANDOM_DRAW_SHOW_S.
+        t.run(1.0);
+        if t.game.state().phase == Phase::Running {
+            assert!(t.game.state().random_draw.is_some(), "seed {seed}");
+        }
+        t.run(host_game::game::RANDOM_DRAW_SHOW_S);
+        assert_eq!(t.game.state().random_draw, None);
+    }
+    assert_eq!(seen.len(), 3, "{seen:?}");
+}

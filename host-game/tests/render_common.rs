@@ -33,6 +33,7 @@ pub fn state(pieces: Vec<Piece>, train: Option<TrainState>) -> GameState {
         carry_left_s: None,
         end_grace_left_s: None,
         broken_joins: Vec::new(),
+        random_draw: None,
         tick: 100,
         time_s: 10.0,
         board: Some(grid),

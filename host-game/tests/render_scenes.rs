@@ -4,7 +4,7 @@
 mod common;
 
 use common::*;
-use host_game::game::{Presence, TrackKind, Vec2};
+use host_game::game::{PieceId, Presence, TrackKind, Vec2};
 use host_game::link::LinkState;
 use host_game::render::{self, Renderer, Scene};
 use host_game::table::TableModel;
@@ -187,6 +187,30 @@ fn stale_link_shows_a_red_banner_and_debug_marks_raw_tags() {
     assert!(cyan(&r));
     draw(&mut r, &g, &table, LinkState::Connected, false);
     assert!(!cyan(&r));
+}
+
+#[test]
+fn random_track_draw_shows_a_banner_naming_the_exit() {
+    let mut r = Renderer::new(1024, 640).unwrap();
+    let table = TableModel::new();
+    let mut g = state(vec![], None);
+    let banner = |r: &Renderer| {
+        let top = r.pixel((r.board_view().area.w / 2.0) as u32, 12).unwrap();
+        top[0] > 150 && top[1] < 100 && top[2] < 100
+    };
+    draw(&mut r, &g, &table, LinkState::Connected, false);
+    assert!(!banner(&r));
+    g.random_draw = Some(host_game::game::RandomDraw {
+        piece: PieceId::Tag(key(6, 1)),
+        exit: host_game::game::Exit::Right,
+        age_s: 0.0,
+    });
+    draw(&mut r, &g, &table, LinkState::Connected, false);
+    assert!(banner(&r));
+    assert_eq!(
+        render::random_exit_line(&g).as_deref(),
+        Some("random track: right")
+    );
 }
 
 #[test]

@@ -44,8 +44,8 @@ pub use geom::{Pose, Vec2};
 pub use joins::mismatch;
 pub use rng::Rng;
 pub use state::{
-    BrokenJoin, GameState, LinkState, NextConnection, Phase, PieceScore, TagInput, TagKey,
-    TagState, TickInput, TrainState, BROKEN_JOIN_SHOW_S,
+    BrokenJoin, GameState, LinkState, NextConnection, Phase, PieceScore, RandomDraw, TagInput,
+    TagKey, TagState, TickInput, TrainState, BROKEN_JOIN_SHOW_S, RANDOM_DRAW_SHOW_S,
 };
 pub use track::{
     Connector, ConnectorRef, Edge, Exit, Piece, PieceId, Presence, Segment, TrackKind,
@@ -117,6 +117,7 @@ impl Game {
                 carry_left_s: None,
                 end_grace_left_s: None,
                 broken_joins: Vec::new(),
+                random_draw: None,
                 tick: 0,
                 time_s: 0.0,
                 board: None,
@@ -216,6 +217,7 @@ impl Game {
         self.events.clear();
         self.state.tick += 1;
         self.state.link = input.link;
+        self.age_random_draw();
 
         self.update_board(input);
         if input.link == LinkState::Disconnected && self.in_game() {
@@ -241,6 +243,19 @@ impl Game {
         self.state.time_s = (self.game_ticks as f64 * self.dt()) as f32;
         self.refresh_views();
         &self.events
+    }
+
+    /// Ages the random track's draw on screen by a tick; it goes after [`RANDOM_DRAW_SHOW_S`].
+    fn age_random_draw(&mut self) {
+        let dt = self.cfg.dt_s;
+        self.state.random_draw = self
+            .state
+            .random_draw
+            .map(|d| RandomDraw {
+                age_s: d.age_s + dt,
+                ..d
+            })
+            .filter(|d| d.age_s < RANDOM_DRAW_SHOW_S);
     }
 
     fn end(&mut self, cause: EndCause) {

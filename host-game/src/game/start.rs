@@ -176,6 +176,7 @@ impl Game {
         self.state.end_grace_left_s = None;
         self.at_end_since = None;
         self.state.broken_joins.clear();
+        self.state.random_draw = None;
         self.game_ticks = 0;
         self.first_track_tick = None;
         self.departure_tick = None;

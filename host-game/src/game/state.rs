@@ -4,7 +4,7 @@
 use super::board::{BoardCorners, BoardError, BoardGrid, Tile};
 use super::events::Ending;
 use super::geom::{Pose, Vec2};
-use super::track::{ConnectorRef, Piece, PieceId, TrackKind};
+use super::track::{ConnectorRef, Exit, Piece, PieceId, TrackKind};
 use trax_model::rotation::wrap_deg_shifted;
 
 /// A physical tag: several tags can share an ID (only 13 codes exist), the box's track
@@ -41,6 +41,22 @@ pub struct BrokenJoin {
 
 /// How long a broken join stays in [`GameState::broken_joins`] (s).
 pub const BROKEN_JOIN_SHOW_S: f32 = 1.5;
+
+/// The exit a random track drew as the train entered it, said on screen from that tick for
+/// [`RANDOM_DRAW_SHOW_S`]. The track gives no hint before (the thesis's rule); the player
+/// learns the draw the moment it is made, in time to lay the track it asks for.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct RandomDraw {
+    /// The random track.
+    pub piece: PieceId,
+    /// The way out drawn.
+    pub exit: Exit,
+    /// Seconds since the draw (0 on the tick it was made).
+    pub age_s: f32,
+}
+
+/// How long a random track's draw stays in [`GameState::random_draw`] (s).
+pub const RANDOM_DRAW_SHOW_S: f32 = 2.0;
 
 /// One tag on the table this tick, in board coordinates.
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -202,6 +218,8 @@ pub struct GameState {
     pub end_grace_left_s: Option<f32>,
     /// Joins that broke in the last [`BROKEN_JOIN_SHOW_S`] seconds, oldest first, for display.
     pub broken_joins: Vec<BrokenJoin>,
+    /// The exit a random track drew in the last [`RANDOM_DRAW_SHOW_S`] seconds, for display.
+    pub random_draw: Option<RandomDraw>,
     /// Ticks since [`Game::new`].
     pub tick: u64,
     /// Game time since the current game was set up (s).

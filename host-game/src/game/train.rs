@@ -5,7 +5,8 @@
 //! that do not quite touch, the train glides along the straight gap from one to the other;
 //! the gap is kept in the frame of the piece ahead, so a piece moved while the train glides
 //! toward it takes the whole glide along and the train never crosses bare table. A random
-//! track's exit is rolled when the train enters it, not before.
+//! track's exit is rolled when the train enters it, not before, and said on screen then
+//! ([`super::GameState::random_draw`]).
 
 use super::events::{EndCause, Event};
 use super::track::{exit_edge, ConnectorRef, Edge, Exit, PieceId, Presence, Segment, TrackKind};
@@ -229,6 +230,12 @@ impl Game {
             self.events.push(Event::RandomExit {
                 piece: to.piece,
                 exit: rolled,
+            });
+            // Said on screen from this tick (the track gave no hint before).
+            self.state.random_draw = Some(super::RandomDraw {
+                piece: to.piece,
+                exit: rolled,
+                age_s: 0.0,
             });
             x
         } else {

@@ -3,7 +3,7 @@
 use tiny_skia::Pixmap;
 
 use super::{ending_label, fill_rect, text, Area, Scene, NEXT};
-use crate::game::{GameState, Phase, TrackKind};
+use crate::game::{Exit, GameState, Phase, TrackKind};
 use crate::link;
 
 fn kind_name(k: TrackKind) -> &'static str {
@@ -59,6 +59,10 @@ pub(super) fn draw(p: &mut Pixmap, area: Area, board: Area, scene: &Scene<'_>) {
     let cols = (area.w as usize / 8).max(8);
     for chunk in wrap(&phase_line(g), cols) {
         text::draw(p, x, y, 1, NEXT, &chunk);
+        y += 10;
+    }
+    if let Some(line) = random_exit_line(g) {
+        text::draw(p, x, y, 1, NEXT, &line);
         y += 10;
     }
     y += 5;
@@ -177,6 +181,12 @@ pub(super) fn draw(p: &mut Pixmap, area: Area, board: Area, scene: &Scene<'_>) {
             ),
             [200, 60, 20],
         )),
+        Phase::Running if g.random_draw.is_some() => random_exit_line(g).map(|line| {
+            (
+                line.to_uppercase(),
+                crate::render::kind_colour(TrackKind::Random),
+            )
+        }),
         Phase::WaitingForStart { progress } if progress > 0.0 => Some((
             format!("starting... {:.0}%", progress * 100.0),
             [40, 110, 40],
@@ -232,6 +242,18 @@ pub(super) fn wrap(s: &str, cols: usize) -> Vec<String> {
         out.push(line);
     }
     out
+}
+
+/// The exit a random track drew, as the HUD says it from the tick of the draw for
+/// [`crate::game::RANDOM_DRAW_SHOW_S`] ("random track: left"); None when there is none.
+pub fn random_exit_line(game: &GameState) -> Option<String> {
+    let d = game.random_draw?;
+    let way = match d.exit {
+        Exit::Left => "left",
+        Exit::Straight => "straight on",
+        Exit::Right => "right",
+    };
+    Some(format!("random track: {way}"))
 }
 
 /// The phase as one HUD line.

@@ -35,7 +35,7 @@ pub use camera::{
     CameraProjection, TagOutline, BOARD_OUTLINE, TAG_LIFTED, TAG_NOW, TAG_OCCLUDED, TAG_SEEN,
 };
 pub(crate) use draw::{fill_poly, fill_rect, polyline};
-pub use hud::phase_line;
+pub use hud::{phase_line, random_exit_line};
 pub use setup::{setup_lines, LineKind};
 
 /// Table (outside the board) colour.
