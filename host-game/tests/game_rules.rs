@@ -319,18 +319,17 @@ fn station_is_set_on_an_edge_tile_clear_of_cards_left_on_the_table() {
         t.step();
         let grid = t.game.state().board.expect("board");
         let edges = grid.edge_tiles();
-        // Two tiles left clear, the rest covered by cards a few mm off their centres; cards
-        // on the inner tiles beside the clear ones do not count against them.
+        // Two tiles left clear, the rest covered by cards a few mm off their centres; the
+        // cards on the edge tiles beside the clear ones do not count against them. (The tile
+        // in front of a clear one is its first track's: see
+        // station_clearance_includes_the_tile_in_front_of_its_exit.)
         let clear = [
             (seed as usize * 7) % edges.len(),
             (seed as usize * 7 + 5) % edges.len(),
         ];
-        for (i, (tile, facing)) in edges.iter().enumerate() {
+        for (i, (tile, _)) in edges.iter().enumerate() {
             let c = grid.tile_centre(*tile);
-            if clear.contains(&i) {
-                let inner = c + *facing * grid.tile_mm;
-                t.put(9, 100 + i as u16, Pose::new(inner.x, inner.y, 10.0));
-            } else {
+            if !clear.contains(&i) {
                 let off = Vec2::new(4.0, -6.0);
                 t.put(9, i as u16, Pose::new(c.x + off.x, c.y + off.y, 30.0));
             }
@@ -1823,4 +1822,241 @@ fn a_track_set_down_while_the_train_waits_at_the_end_of_the_line_carries_it_on()
         "ended at {}",
         over.time_s
     );
+}
+
+#[test]
+fn end_of_line_wait_starts_again_when_the_train_s_card_is_set_down() {
+    // The train runs onto a straight and waits at its far end (no track ahead).
+    let run_to_the_end = || {
+        let mut t = Table::with_seed(31);
+        t.start();
+        let p = t.lay(TrackKind::Straight, 1, Lay::Straight);
+        for _ in 0..60 * 30 {
+            t.step();
+            if t.game.state().end_grace_left_s.is_some()
+                && t.game
+                    .state()
+                    .train
+                    .is_some_and(|tr| tr.piece != PieceId::Station)
+            {
+                break;
+            }
+        }
+        assert!(t.game.state().end_grace_left_s.is_some(), "never waited");
+        (t, p)
+    };
+    let (mut t, p) = run_to_the_end();
+    let sid = t.id_of(TrackKind::Straight);
+    // Picked up, carried 1 s (longer than the wait) and set down 120 mm aside.
+    t.set_state(sid, 1, TagState::Lifted);
+    t.run(1.0);
+    assert_eq!(t.game.state().phase, Phase::Running);
+    let down = Pose::new(p.pos.x, p.pos.y + 120.0, p.theta_deg);
+    t.put(sid, 1, down);
+    // The box needs a few frames to confirm the next track: laid 0.2 s after the set-down,
+    // it still carries the train on.
+    let mut ev = t.run(0.2);
+    assert_eq!(ending(&ev), None, "ended at the set-down: {ev:?}");
+    let left = t.game.state().end_grace_left_s.expect("waiting again");
+    assert!(left > 0.2, "left {left}");
+    t.lay(TrackKind::Straight, 2, Lay::Straight);
+    ev.extend(t.run(1.0));
+    assert_eq!(ending(&ev), None, "{ev:?}");
+    let train = t.game.state().train.expect("train");
+    assert_eq!(train.piece, key(sid, 2), "the train went on");
+    assert!(train.speed_mm_s > 0.0);
+
+    // Nothing laid: the train runs off a whole wait (0.5 s) after the set-down.
+    let (mut t, p) = run_to_the_end();
+    t.set_state(sid, 1, TagState::Lifted);
+    t.run(1.0);
+    t.put(sid, 1, Pose::new(p.pos.x, p.pos.y + 120.0, p.theta_deg));
+    let down_s = t.game.state().time_s;
+    let ev = t.run(1.0);
+    assert_eq!(ending(&ev), Some(EndCause::NoTrackAhead));
+    let Phase::Over { ending: over } = t.game.state().phase else {
+        panic!("{:?}", t.game.state().phase)
+    };
+    assert!(
+        (over.time_s - down_s - 0.5).abs() < 0.04,
+        "set down at {down_s}, ended at {}",
+        over.time_s
+    );
+}
+
+#[test]
+fn train_never_jumps_to_a_twin_card_seen_while_its_own_is_missing() {
+    // The train's card gone from the box's report (a hand swept it away), and its twin
+    // (same ID, so the same type) laid 300 mm away two frames later: that is another card.
+    let mut t = Table::with_seed(32);
+    t.start();
+    let p = t.lay(TrackKind::Straight, 1, Lay::Straight);
+    let sid = t.id_of(TrackKind::Straight);
+    t.run_until(10.0, |e| *e == Event::FirstTrack).unwrap();
+    t.run(0.2);
+    let before = t.game.state().train.unwrap();
+    assert_eq!(before.piece, key(sid, 1));
+    t.remove(sid, 1);
+    t.run(2.0 / 60.0);
+    let twin = Pose::new(p.pos.x + 180.0, p.pos.y + 240.0, p.theta_deg + 40.0);
+    t.put(sid, 7, twin);
+    let mut ev = t.run(0.5);
+    let st = t.game.state();
+    let train = st.train.unwrap();
+    assert_eq!(train.piece, key(sid, 1), "the train jumped to the twin");
+    assert!(train.carried);
+    assert!(st.carry_left_s.is_some());
+    assert!((train.pos - before.pos).length() < 1.0, "{train:?}");
+    assert_eq!(st.piece(key(sid, 7)).map(|q| q.pose), Some(twin));
+    // Its own card comes back where it was, under a new number: the train rides on.
+    t.put(sid, 8, p);
+    ev.extend(t.run(0.5));
+    let st = t.game.state();
+    assert_eq!(st.train.unwrap().piece, key(sid, 8));
+    assert!(!st.train.unwrap().carried && st.carry_left_s.is_none());
+    assert!(
+        st.piece(key(sid, 7)).is_some(),
+        "the twin is a piece of its own"
+    );
+    assert_eq!(ending(&ev), None, "{ev:?}");
+
+    // The train's card covered (the box still reports it) when the twin is laid far away,
+    // then dropped by the box: the train still waits on its own card.
+    let mut t = Table::with_seed(32);
+    t.start();
+    t.lay(TrackKind::Straight, 1, Lay::Straight);
+    t.run_until(10.0, |e| *e == Event::FirstTrack).unwrap();
+    t.run(0.2);
+    t.set_state(sid, 1, TagState::Occluded);
+    t.step();
+    t.put(sid, 7, twin);
+    t.run(0.1);
+    t.remove(sid, 1);
+    let ev = t.run(0.5);
+    let st = t.game.state();
+    assert_eq!(st.train.unwrap().piece, key(sid, 1), "{ev:?}");
+    assert!(st.train.unwrap().carried);
+    assert_eq!(st.piece(key(sid, 7)).map(|q| q.pose), Some(twin));
+    assert_eq!(ending(&ev), None);
+    // Not back in time: the game ends with the train's own card lost.
+    let ev = t.run(5.0);
+    assert_eq!(ending(&ev), Some(EndCause::TagLost { piece: key(sid, 1) }));
+}
+
+#[test]
+fn station_clearance_includes_the_tile_in_front_of_its_exit() {
+    let mut chosen = std::collections::BTreeSet::new();
+    for seed in 0..40u64 {
+        let mut t = Table::with_seed(seed);
+        t.step();
+        let grid = t.game.state().board.expect("board");
+        let edges = grid.edge_tiles();
+        // Edge tiles away from the corners, whose front tiles no other edge tile shares.
+        let middle: Vec<usize> = (0..edges.len())
+            .filter(|&i| {
+                let tl = edges[i].0;
+                (2..grid.cols - 2).contains(&tl.col) || (2..grid.rows - 2).contains(&tl.row)
+            })
+            .collect();
+        let clear = [
+            middle[(seed as usize * 7) % middle.len()],
+            middle[(seed as usize * 7 + 5) % middle.len()],
+        ];
+        // Every edge tile bare; a card, a few mm off centre, on the tile in front of each
+        // one but the two clear ones (where the first track would have to go).
+        for (i, (tile, facing)) in edges.iter().enumerate() {
+            if clear.contains(&i) {
+                continue;
+            }
+            let front = grid.tile_centre(*tile) + *facing * grid.tile_mm;
+            t.put(9, i as u16, Pose::new(front.x + 4.0, front.y - 6.0, 20.0));
+        }
+        t.start();
+        let tile = t.game.state().station_tile.expect("station placed");
+        let at = edges.iter().position(|e| e.0 == tile).expect("edge tile");
+        assert!(
+            clear.contains(&at),
+            "seed {seed}: station on tile {tile:?}, a card lies in front of it (clear: {clear:?})"
+        );
+        chosen.insert(at);
+        // The first track's place is bare table.
+        let next = t.next();
+        let first = next.pos + next.dir * (S / 2.0);
+        assert!(
+            t.tags
+                .iter()
+                .all(|c| Vec2::new(c.x_mm, c.y_mm).distance(first) > S * 0.75),
+            "seed {seed}: a card lies where the first track goes"
+        );
+    }
+    assert!(chosen.len() >= 8, "clear tiles used: {chosen:?}");
+
+    // Every front tile taken and every edge tile but one: the station goes on that one
+    // (its own tile clear beats a tile with a card on it).
+    let mut t = Table::with_seed(5);
+    t.step();
+    let grid = t.game.state().board.expect("board");
+    let edges = grid.edge_tiles();
+    let keep = 11;
+    for (i, (tile, facing)) in edges.iter().enumerate() {
+        let front = grid.tile_centre(*tile) + *facing * grid.tile_mm;
+        t.put(9, 100 + i as u16, Pose::new(front.x, front.y, 0.0));
+        if i != keep {
+            let c = grid.tile_centre(*tile);
+            t.put(9, i as u16, Pose::new(c.x, c.y, 0.0));
+        }
+    }
+    t.start();
+    assert_eq!(t.game.state().station_tile, Some(edges[keep].0));
+}
+
+#[test]
+fn random_track_says_which_exit_was_drawn_the_moment_it_is_drawn() {
+    let mut seen = std::collections::BTreeSet::new();
+    for seed in 0..12 {
+        let mut t = Table::with_seed(seed);
+        t.start();
+        t.lay(TrackKind::Straight, 1, Lay::Straight);
+        t.lay(TrackKind::Random, 1, Lay::Straight);
+        let rid = t.id_of(TrackKind::Random);
+        // No hint before the train enters it (the thesis's rule): nothing said yet.
+        let mut drawn = None;
+        for _ in 0..60 * 20 {
+            let st = t.game.state();
+            assert_eq!(st.random_draw, None, "seed {seed}: said before the draw");
+            assert_eq!(host_game::render::random_exit_line(st), None);
+            let ev = t.step();
+            if let Some(e) = ev.iter().find_map(|e| match e {
+                Event::RandomExit { piece, exit } => Some((*piece, *exit)),
+                _ => None,
+            }) {
+                drawn = Some(e);
+                break;
+            }
+        }
+        let (piece, exit) = drawn.expect("the train entered the random track");
+        assert_eq!(piece, key(rid, 1));
+        seen.insert(exit);
+        // Said on the very tick of the draw, naming the exit drawn.
+        let st = t.game.state();
+        let d = st.random_draw.expect("the draw is in the state");
+        assert_eq!((d.piece, d.exit, d.age_s), (piece, exit, 0.0));
+        let words = match exit {
+            Exit::Left => "left",
+            Exit::Straight => "straight on",
+            Exit::Right => "right",
+        };
+        assert_eq!(
+            host_game::render::random_exit_line(st).as_deref(),
+            Some(format!("random track: {words}").as_str())
+        );
+        // Still said a second later (unless the game ended), gone after RANDOM_DRAW_SHOW_S.
+        t.run(1.0);
+        if t.game.state().phase == Phase::Running {
+            assert!(t.game.state().random_draw.is_some(), "seed {seed}");
+        }
+        t.run(host_game::game::RANDOM_DRAW_SHOW_S);
+        assert_eq!(t.game.state().random_draw, None);
+    }
+    assert_eq!(seen.len(), 3, "{seen:?}");
 }

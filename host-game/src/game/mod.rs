@@ -44,8 +44,8 @@ pub use geom::{Pose, Vec2};
 pub use joins::mismatch;
 pub use rng::Rng;
 pub use state::{
-    BrokenJoin, GameState, LinkState, NextConnection, Phase, PieceScore, TagInput, TagKey,
-    TagState, TickInput, TrainState, BROKEN_JOIN_SHOW_S,
+    BrokenJoin, GameState, LinkState, NextConnection, Phase, PieceScore, RandomDraw, TagInput,
+    TagKey, TagState, TickInput, TrainState, BROKEN_JOIN_SHOW_S, RANDOM_DRAW_SHOW_S,
 };
 pub use track::{
     Connector, ConnectorRef, Edge, Exit, Piece, PieceId, Presence, Segment, TrackKind,
@@ -55,11 +55,15 @@ use std::collections::BTreeMap;
 
 use train::Loc;
 
-/// Bookkeeping for one tag piece: when it appeared and when it was last seen.
-#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+/// Bookkeeping for one tag piece: when and where it appeared, when it was last seen.
+#[derive(Clone, Copy, Debug, PartialEq)]
 struct PieceMeta {
     born: u64,
+    /// Where it appeared (board mm).
+    born_pos: Vec2,
     last_seen: u64,
+    /// The last tick the box gave it a pose of its own (seen, or lifted and followed).
+    placed: u64,
 }
 
 /// Train Trax on a fixed time step.
@@ -92,7 +96,8 @@ pub struct Game {
     meta: BTreeMap<TagKey, PieceMeta>,
     over_since: Option<u64>,
     /// Game tick at which the train reached the unjoined end of its line (see
-    /// `GameConfig::end_grace_s`); None while it runs.
+    /// `GameConfig::end_grace_s`); None while it runs, and while its card is off the table
+    /// (the wait starts again when the card is set down).
     at_end_since: Option<u64>,
     carried: bool,
     distance_mm: f64,
@@ -112,6 +117,7 @@ impl Game {
                 carry_left_s: None,
                 end_grace_left_s: None,
                 broken_joins: Vec::new(),
+                random_draw: None,
                 tick: 0,
                 time_s: 0.0,
                 board: None,
@@ -211,6 +217,7 @@ impl Game {
         self.events.clear();
         self.state.tick += 1;
         self.state.link = input.link;
+        self.age_random_draw();
 
         self.update_board(input);
         if input.link == LinkState::Disconnected && self.in_game() {
@@ -236,6 +243,19 @@ impl Game {
         self.state.time_s = (self.game_ticks as f64 * self.dt()) as f32;
         self.refresh_views();
         &self.events
+    }
+
+    /// Ages the random track's draw on screen by a tick; it goes after [`RANDOM_DRAW_SHOW_S`].
+    fn age_random_draw(&mut self) {
+        let dt = self.cfg.dt_s;
+        self.state.random_draw = self
+            .state
+            .random_draw
+            .map(|d| RandomDraw {
+                age_s: d.age_s + dt,
+                ..d
+            })
+            .filter(|d| d.age_s < RANDOM_DRAW_SHOW_S);
     }
 
     fn end(&mut self, cause: EndCause) {
