@@ -13,7 +13,7 @@ use crate::corners::Linear;
 use crate::decode::{self, DecodeConfig, Frames};
 use crate::params::{Limits, ParamError, Params};
 use crate::partial;
-use crate::quad::{self, QuadParams, QuadScratch, QuadStorage};
+use crate::quad::{self, Quad, QuadParams, QuadScratch, QuadStorage};
 use crate::rescue::{Rescue, SecondChances, Seeds, WindowStorage};
 use crate::storage::{check_frame, Buf, BufferId, List, Sizes, StorageError};
 use crate::threshold::{BinaryImage, ThresholdStorage, Thresholder, MAX_TILE, MIN_TILE};
@@ -55,6 +55,9 @@ pub struct FrameStats {
     pub partial: u32,
     /// Rough quads of bitten borders read in step 5 (at most [`MAX_PARTIAL_READS`]).
     pub partial_tried: u32,
+    /// Known tracks' tags found through a cover near their predicted place
+    /// ([`Detector::find_known`]; included in `tags`).
+    pub known: u32,
     /// Which limits were hit (each also sets `truncated`).
     pub limits: LimitHits,
     /// Time per stage (zero unless timed).
@@ -293,6 +296,39 @@ impl<'a> Detector<'a> {
         &self.contours
     }
 
+    /// This frame's detections: those of the last [`Detector::detect`] and any that
+    /// [`Detector::find_known`] added since.
+    pub fn detections(&self) -> &[Detection] {
+        &self.detections
+    }
+
+    /// Looks for the tag of a known track (ID `id`) at rough corners `rough` (TL, TR, BR, BL,
+    /// predicted from its last frames) in `view`, the frame last given to
+    /// [`Detector::detect`], through whatever covers part of it ([`partial::read`] with
+    /// [`partial::Expect::Known`]); adds it to the frame's detections when found and there
+    /// is room. Allocates nothing.
+    pub fn find_known(&mut self, view: &GrayView, rough: &Quad, id: u16) -> Option<Detection> {
+        if (view.width(), view.height()) != (self.width, self.height) {
+            return None;
+        }
+        let smoothed = self.thresholder.smoothed_view();
+        let frames = Frames {
+            view: *view,
+            levels: smoothed.unwrap_or(*view),
+            noisy: smoothed.is_some(),
+        };
+        let cfg = DecodeConfig {
+            params: &self.params,
+            linear: &self.linear,
+            lens: self.lens.as_ref(),
+        };
+        let v = partial::read(&frames, &cfg, rough, partial::Expect::Known { id })?;
+        self.detections.push(v.detection).ok()?;
+        self.stats.known += 1;
+        self.stats.tags += 1;
+        Some(v.detection)
+    }
+
     /// Finds and identifies the tags in `view`; allocates nothing.
     pub fn detect(&mut self, view: &GrayView) -> Result<&[Detection], DetectError> {
         self.detect_timed(view, &mut || 0)
@@ -425,6 +461,7 @@ impl<'a> Detector<'a> {
             },
             partial: partial.found,
             partial_tried: partial.tried,
+            known: 0,
         };
         Ok(&self.detections)
     }

@@ -17,7 +17,7 @@ use crate::params::{Limits, Params};
 use crate::pose::{estimate_pose_normalised, TagPose};
 use crate::storage::{check_frame, BufferId, List, Sizes, StorageError};
 use crate::table::{Planar, Roles, TableError, TableFrame, TableParams, TagGeometry};
-use crate::track::{Observation, TrackParams, TrackState, Tracker, TrackerStorage};
+use crate::track::{Observation, TrackParams, TrackState, Tracker, TrackerStorage, TRACK_NUMBERS};
 use crate::view::GrayView;
 #[cfg(feature = "alloc")]
 use alloc::vec::Vec;
@@ -211,6 +211,124 @@ pub struct Pipeline<'a> {
     table: Option<TableFrame>,
     table_far: u8,
     report: FrameReport<'a>,
+    /// Frames processed.
+    frame: u32,
+    /// Each track number's last seen corners, for [`follow_known`].
+    follow: [Follow; TRACK_NUMBERS],
+}
+
+/// A track's last two sightings (image corners), kept to predict where it went.
+#[derive(Debug, Clone, Copy)]
+struct Follow {
+    id: u16,
+    /// Last frame the track was reported in (any state).
+    reported: u32,
+    seen_at: u32,
+    corners: [[f32; 2]; 4],
+    prev_at: u32,
+    prev: [[f32; 2]; 4],
+}
+
+const NO_FOLLOW: Follow = Follow {
+    id: u16::MAX,
+    reported: u32::MAX,
+    seen_at: 0,
+    corners: [[0.0; 2]; 4],
+    prev_at: 0,
+    prev: [[0.0; 2]; 4],
+};
+
+/// Known tracks searched for per frame at most ([`Detector::find_known`], each one or two
+/// partial reads): bounds the search's cost when many tracks are covered at once.
+pub const MAX_FOLLOW: usize = 6;
+/// Frames a missed track is searched for through a cover after it was last seen (1.5 s at
+/// 30 fps): a card slid or resting under a hand is usually seen again sooner.
+pub const FOLLOW_FRAMES: u16 = 45;
+/// Frames of motion extrapolated at most from the last two sightings.
+const FOLLOW_EXTRAPOLATE: u32 = 8;
+
+impl Follow {
+    /// Where the track's corners are predicted in frame `now`, and its speed (px per frame).
+    fn predict(&self, now: u32) -> ([[f32; 2]; 4], f32) {
+        let dt = self.seen_at.wrapping_sub(self.prev_at);
+        let gap = now.wrapping_sub(self.seen_at).min(FOLLOW_EXTRAPOLATE) as f32;
+        if dt == 0 || dt > 3 {
+            return (self.corners, 0.0);
+        }
+        let mut out = self.corners;
+        let mut speed = 0.0f32;
+        for (o, (c, p)) in out
+            .iter_mut()
+            .zip(self.corners.iter().zip(self.prev.iter()))
+        {
+            let v = [(c[0] - p[0]) / dt as f32, (c[1] - p[1]) / dt as f32];
+            speed += 0.25 * libm::hypotf(v[0], v[1]);
+            *o = [c[0] + v[0] * gap, c[1] + v[1] * gap];
+        }
+        (out, speed)
+    }
+}
+
+/// Searches this frame for the confirmed tracks that the detector did not find, near their
+/// predicted places, through whatever covers them (at most [`MAX_FOLLOW`], the most
+/// recently seen first); the tags found join the detector's list.
+fn follow_known(
+    detector: &mut Detector,
+    tracker: &Tracker,
+    follow: &[Follow; TRACK_NUMBERS],
+    frame: u32,
+    view: &GrayView,
+) {
+    let mut picks = [(0u16, 0usize); MAX_FOLLOW];
+    let mut n = 0;
+    for r in tracker.reports() {
+        let Some(f) = follow.get(r.track as usize) else {
+            continue;
+        };
+        if r.state == TrackState::Lifted
+            || r.missed > FOLLOW_FRAMES
+            || f.id != r.id
+            || f.reported != frame.wrapping_sub(1)
+        {
+            continue;
+        }
+        let (pred, speed) = f.predict(frame);
+        let pc = crate::quad::centre(&pred);
+        let reach = side_of(&pred) + 2.0 * speed;
+        let found = detector.detections().iter().any(|d| {
+            let c = crate::quad::centre(&d.corners);
+            d.id == r.id && libm::hypotf(c[0] - pc[0], c[1] - pc[1]) < reach
+        });
+        if found {
+            continue;
+        }
+        // Keep the most recently seen.
+        let key = (r.missed, r.track as usize);
+        if n < MAX_FOLLOW {
+            picks[n] = key;
+            n += 1;
+        } else if let Some(worst) = picks.iter_mut().max_by_key(|p| p.0) {
+            if key.0 < worst.0 {
+                *worst = key;
+            }
+        }
+    }
+    for &(_, track) in &picks[..n] {
+        let f = &follow[track];
+        let (pred, speed) = f.predict(frame);
+        if detector.find_known(view, &pred, f.id).is_none() && speed > 0.5 {
+            detector.find_known(view, &f.corners, f.id);
+        }
+    }
+}
+
+fn side_of(c: &[[f32; 2]; 4]) -> f32 {
+    let mut s = 0.0;
+    for i in 0..4 {
+        let j = (i + 1) % 4;
+        s += libm::hypotf(c[j][0] - c[i][0], c[j][1] - c[i][1]);
+    }
+    0.25 * s
 }
 
 /// What a [`Pipeline`] is built for: one value per profile section, fixed at start-up.
@@ -292,6 +410,8 @@ impl<'a> Pipeline<'a> {
             )?,
             table: None,
             table_far: 0,
+            frame: 0,
+            follow: [NO_FOLLOW; TRACK_NUMBERS],
             report: FrameReport {
                 timestamp_us: 0,
                 table: None,
@@ -335,6 +455,7 @@ impl<'a> Pipeline<'a> {
 
     /// Forgets the table frame and all tracks (e.g. after the camera was moved).
     pub fn reset(&mut self) {
+        self.follow = [NO_FOLLOW; TRACK_NUMBERS];
         self.table = None;
         self.table_far = 0;
         self.tracker.clear();
@@ -362,7 +483,18 @@ impl<'a> Pipeline<'a> {
         clock: &mut dyn FnMut() -> u64,
     ) -> Result<&FrameReport<'a>, DetectError> {
         let t0 = clock();
-        let detections = self.detector.detect_timed(view, clock)?;
+        self.detector.detect_timed(view, clock)?;
+        self.frame = self.frame.wrapping_add(1);
+        let full = self.detector.detections().len();
+        // Tracks the detector missed are looked for where they were going.
+        follow_known(
+            &mut self.detector,
+            &self.tracker,
+            &self.follow,
+            self.frame,
+            view,
+        );
+        let detections = self.detector.detections();
         let t1 = clock();
         let r = &mut self.report;
         r.timestamp_us = timestamp_us;
@@ -422,9 +554,10 @@ impl<'a> Pipeline<'a> {
         }
         let t2 = clock();
         self.observations.clear();
-        for d in r.detections.iter() {
+        for (i, d) in r.detections.iter().enumerate() {
             // Both lists hold `max_tags`: every detection has room.
             let _ = self.observations.push(Observation {
+                known_only: i >= full,
                 id: d.detection.id,
                 corners: d.detection.corners,
                 pose: d.pose,
@@ -439,6 +572,29 @@ impl<'a> Pipeline<'a> {
         // The frame goes along: resting tracks learn the table around them from it, and a
         // missed tag's place is judged in it (covered or removed).
         let tracks = self.tracker.update_in(&self.observations, Some(view));
+        for t in tracks.iter() {
+            let Some(f) = self.follow.get_mut(t.track as usize) else {
+                continue;
+            };
+            if f.id != t.id || f.reported != self.frame.wrapping_sub(1) {
+                *f = Follow {
+                    id: t.id,
+                    reported: self.frame,
+                    seen_at: self.frame,
+                    corners: t.corners,
+                    prev_at: self.frame,
+                    prev: t.corners,
+                };
+                continue;
+            }
+            f.reported = self.frame;
+            if t.missed == 0 {
+                f.prev = f.corners;
+                f.prev_at = f.seen_at;
+                f.corners = t.corners;
+                f.seen_at = self.frame;
+            }
+        }
         r.tags.clear();
         for t in tracks.iter().take(r.tags.capacity()) {
             // `take` above keeps within the list's capacity.

@@ -161,6 +161,9 @@ pub struct Observation {
     pub lifted: bool,
     /// Measurement quality 0..=1 (1 = clean detection, small reprojection error).
     pub quality: f32,
+    /// Found only as a known track's tag, near its predicted place
+    /// ([`crate::detector::Detector::find_known`]): it updates that track but never starts one.
+    pub known_only: bool,
 }
 
 /// What a reported track is doing in this frame.
@@ -740,7 +743,7 @@ impl<'a> Tracker<'a> {
         // half a side of it (two tags of one ID laid edge to edge are a side apart, which
         // can be less than the gate when the camera is far).
         for (oi, obs) in observations.iter().enumerate() {
-            if self.assignment[oi].is_some() {
+            if self.assignment[oi].is_some() || obs.known_only {
                 continue;
             }
             let c = crate::quad::centre(&obs.corners);
@@ -847,6 +850,7 @@ mod tests {
             planar: None,
             lifted: false,
             quality: 1.0,
+            known_only: false,
         }
     }
 

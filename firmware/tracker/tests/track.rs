@@ -94,6 +94,7 @@ impl World {
             planar: self.table.planar(&norm, TAG_MM).map(|p| p.0),
             lifted: false,
             quality: 1.0,
+            known_only: false,
         }
     }
 }
