@@ -14,6 +14,8 @@
 //!
 //! Modules: [`camera`] (intrinsics and placement), [`tag`] (the docs/tag-spec.md geometry, used by
 //! the renderer and the print tools), [`scene`] (what is on the table and how it is lit),
+//! [`occluder`] (fingertips, pens and cards' edges over tags), [`cover`] (what of each tag
+//! they hide, and the partial-cover frames), [`slide`] (cards pushed by a fingertip),
 //! [`render`] (the renderer and its ground truth), [`source`] (a frame source for the
 //! tracker), [`sheet`] (printable SVG sheets), [`calibration`] (the camera calibration sheet
 //! and simulated views of it).
@@ -22,24 +24,30 @@
 
 pub mod calibration;
 pub mod camera;
+pub mod cover;
 pub mod domain;
+pub mod occluder;
 pub mod render;
 pub mod response;
 mod rng;
 pub mod scene;
 pub mod sheet;
+pub mod slide;
 pub mod source;
 pub mod tag;
 mod texture;
 
 pub use camera::{Camera, CameraPlacement};
+pub use cover::{cover_truth, partial_cover_scene, tag_cover, CoverPlan, CoverScene, TagCover};
 pub use domain::Domain;
+pub use occluder::{Cover, Finger, Occluder, Pen};
 pub use render::{tone, tone_inverse, FrameTruth, Planar, Renderer, TagTruth};
 pub use response::{Response, ToneCurve};
 pub use scene::{
     Gloss, GradientLight, Hand, Ink, Lighting, Scenario, Scene, ShadowEdge, Spot, Surface,
     TagPlacement, UnknownScenario,
 };
+pub use slide::{Contact, Slide, SlideSequence, SlideState};
 pub use source::SimSource;
 
 /// Largest frame side the renderer accepts: a frame view's ([`trax_model::view::MAX_SIDE`]).

@@ -2,12 +2,13 @@
 //!
 //! Stages per frame: table (ray/table intersection, texture, light), tags far to near (exact
 //! ray/plane intersection, box-filter coverage from [`TagGrid`], motion blur by averaging
-//! sub-exposure poses), hands, defocus blur, exposure with vignetting, shot and read noise,
+//! sub-exposure poses), hands and occluders (lowest first), defocus blur, exposure with vignetting, shot and read noise,
 //! gamma tone curve and quantisation. All buffers are allocated by [`Renderer::new`]; the
 //! undistorted ray table is rebuilt only when the camera changes, the table texture only when
 //! the surface or its seed changes.
 
 use crate::camera::{mat_mul, mat_vec, Camera, Mat3};
+use crate::occluder::{seg_seg, Capsule, Occluder};
 use crate::response::{jpeg_roundtrip, Response};
 use crate::rng::{mix, Rng};
 use crate::scene::{Gloss, Hand, Lighting, Scene, TagPlacement, HAND_BOUNDS, PAPER_ALBEDO};
@@ -56,8 +57,9 @@ pub struct TagTruth {
     pub t: [f64; 3],
     /// Pose on the table.
     pub planar: Planar,
-    /// Fraction of the outer square inside the image and not covered by a hand or a nearer
-    /// tag (0..=1, on a 12 x 12 grid of sample points).
+    /// Fraction of the outer square inside the image and not covered by a hand, an occluder
+    /// or a nearer tag (0..=1, on a 12 x 12 grid of sample points; see [`crate::cover`] for
+    /// which corners, cells and sides are hidden).
     pub visible: f64,
     /// Grey levels between paper and ink at the tag centre in a noise-free render; below
     /// about 10 the tag is washed out (saturated or too dark).
@@ -179,6 +181,12 @@ impl Rect {
     }
 }
 
+/// Something drawn over the tags.
+enum Over<'a> {
+    Hand(&'a Hand),
+    Occluder(&'a Occluder),
+}
+
 /// The frame renderer; reuse one for many frames of the same size.
 pub struct Renderer {
     width: usize,
@@ -282,10 +290,25 @@ impl Renderer {
         for &i in &order {
             self.draw_tag(scene, &scene.tags[i], &rwc, c, &light)?;
         }
-        let mut hands: Vec<&Hand> = scene.hands.iter().collect();
-        hands.sort_by(|a, b| a.height_mm.total_cmp(&b.height_mm));
-        for h in hands {
-            self.draw_hand(h, &rwc, c, &light);
+        // Hands and occluders together, lowest first (a stable sort: hands alone keep the
+        // order they always had).
+        let mut over: Vec<(f64, Over<'_>)> = scene
+            .hands
+            .iter()
+            .map(|h| (h.height_mm, Over::Hand(h)))
+            .chain(
+                scene
+                    .occluders
+                    .iter()
+                    .map(|o| (o.base_height_mm(), Over::Occluder(o))),
+            )
+            .collect();
+        over.sort_by(|a, b| a.0.total_cmp(&b.0));
+        for (_, o) in over {
+            match o {
+                Over::Hand(h) => self.draw_hand(h, &rwc, c, &light),
+                Over::Occluder(o) => self.draw_occluder(scene, o, &light),
+            }
         }
         if scene.defocus_px > 0.05 {
             self.blur(scene.defocus_px as f32);
@@ -634,6 +657,117 @@ impl Renderer {
         let _ = c;
     }
 
+    /// Draws a finger, pen or card over the frame: per pixel, the signed distance (mm) from
+    /// the pixel's ray to the shape over the pixel's footprint there gives its coverage.
+    #[inline(never)]
+    fn draw_occluder(&mut self, scene: &Scene, occ: &Occluder, light: &LightEval) {
+        let c = scene.placement.center();
+        let rwc = scene.placement.world_from_camera();
+        let caps: Vec<Capsule> = occ.capsules();
+        let card = match occ {
+            Occluder::Cover(k) => Some(*k),
+            _ => None,
+        };
+        if let Some(k) = &card {
+            if k.height_mm >= c[2] - 1.0 {
+                return;
+            }
+        }
+        // Bounds: the corners of each capsule's end balls' boxes, or of the card.
+        let mut pts: Vec<[f64; 3]> = Vec::new();
+        for k in &caps {
+            for e in [k.a, k.b] {
+                for s in 0..8 {
+                    let f = |bit: usize| if s >> bit & 1 == 1 { k.r } else { -k.r };
+                    pts.push([e[0] + f(0), e[1] + f(1), (e[2] + f(2)).max(0.0)]);
+                }
+            }
+        }
+        if let Some(k) = &card {
+            let (sn, cs) = k.angle_deg.to_radians().sin_cos();
+            for (sx, sy) in [(-1.0, -1.0), (1.0, -1.0), (1.0, 1.0), (-1.0, 1.0)] {
+                let (lx, ly) = (0.5 * sx * k.size_mm[0], 0.5 * sy * k.size_mm[1]);
+                pts.push([
+                    k.center_mm[0] + cs * lx - sn * ly,
+                    k.center_mm[1] + sn * lx + cs * ly,
+                    k.height_mm,
+                ]);
+            }
+        }
+        let (mut x0, mut y0, mut x1, mut y1) = (f64::MAX, f64::MAX, f64::MIN, f64::MIN);
+        let mut whole = false;
+        for p in &pts {
+            match scene.camera.project(scene.placement.to_camera(*p)) {
+                Some([u, v]) => {
+                    x0 = x0.min(u);
+                    y0 = y0.min(v);
+                    x1 = x1.max(u);
+                    y1 = y1.max(v);
+                }
+                None => whole = true,
+            }
+        }
+        let rect = if whole {
+            Some(self.full())
+        } else {
+            self.clip(x0 - 3.0, y0 - 3.0, x1 + 3.0, y1 + 3.0)
+        };
+        let Some(rect) = rect else {
+            return;
+        };
+        let inv_f = 1.0 / scene.camera.fx.max(1e-6);
+        let albedo = occ.albedo() as f32;
+        for y in rect.y0..rect.y1 {
+            for x in rect.x0..rect.x1 {
+                let i = y * self.width + x;
+                let ray = self.rays[i];
+                if !ray[0].is_finite() {
+                    continue;
+                }
+                let (rx, ry) = (ray[0] as f64, ray[1] as f64);
+                let d = crate::camera::mat_vec(&rwc, [rx, ry, 1.0]);
+                if d[2] >= -1e-9 {
+                    continue;
+                }
+                // The ray from the camera to the table; `t` is depth along the optical axis.
+                let t_table = -c[2] / d[2];
+                let e = [c[0] + d[0] * t_table, c[1] + d[1] * t_table, 0.0];
+                // (signed distance mm, footprint mm, shade, table point under the hit)
+                let mut best: Option<(f64, f64, f64, [f64; 2])> = None;
+                for k in &caps {
+                    let (d2, s, u) = seg_seg(c, e, k.a, k.b);
+                    let sd = d2.sqrt() - k.r;
+                    let px = (s * t_table * inv_f).max(1e-3);
+                    if best.is_none_or(|b| sd / px < b.0 / b.1) {
+                        let q = [
+                            k.a[0] + u * (k.b[0] - k.a[0]),
+                            k.a[1] + u * (k.b[1] - k.a[1]),
+                        ];
+                        // Rounded limbs look darker toward their outline.
+                        let shade = 0.72 + 0.28 * smooth(0.0, k.r as f32, -sd as f32) as f64;
+                        best = Some((sd, px, shade, q));
+                    }
+                }
+                if let Some(k) = &card {
+                    let t = (k.height_mm - c[2]) / d[2];
+                    let q = [c[0] + d[0] * t, c[1] + d[1] * t];
+                    let norm = (d[0] * d[0] + d[1] * d[1] + d[2] * d[2]).sqrt();
+                    let px = (t * inv_f * norm / d[2].abs()).max(1e-3);
+                    best = Some((k.sdf(q[0], q[1]), px, 1.0, q));
+                }
+                let Some((sd, px, shade, q)) = best else {
+                    continue;
+                };
+                let cov = (0.5 - sd / px).clamp(0.0, 1.0) as f32;
+                if cov <= 0.0 {
+                    continue;
+                }
+                let col = albedo * shade as f32 * light.at(q[0] as f32, q[1] as f32);
+                self.lin[i] = self.lin[i] * (1.0 - cov) + col * cov;
+            }
+        }
+    }
+
     #[inline(never)]
     fn blur(&mut self, sigma: f32) {
         let radius = (3.0 * sigma).ceil() as usize;
@@ -801,7 +935,7 @@ fn visible_fraction(scene: &Scene, t: &TagPlacement) -> f64 {
             if !in_image {
                 continue;
             }
-            let covered_by_hand = scene.hand_hides(p);
+            let covered_by_hand = scene.hand_hides(p) || scene.occluder_hides(p);
             let covered_by_tag = scene.tags.iter().any(|o| {
                 if std::ptr::eq(o, t) {
                     return false;
@@ -818,7 +952,7 @@ fn visible_fraction(scene: &Scene, t: &TagPlacement) -> f64 {
 
 /// Whether the segment from camera centre `c` to point `p` passes through the paper of `o`
 /// before reaching `p`.
-fn segment_hits_paper(c: [f64; 3], p: [f64; 3], o: &TagPlacement) -> bool {
+pub(crate) fn segment_hits_paper(c: [f64; 3], p: [f64; 3], o: &TagPlacement) -> bool {
     let r = o.world_from_tag();
     let n = [r[0][2], r[1][2], r[2][2]];
     let oc = o.center_at(0.0);

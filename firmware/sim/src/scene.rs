@@ -4,6 +4,7 @@
 //! [`Scene::random`] and [`Scene::board_default`] build the scenes the tests and demo use.
 
 use crate::camera::{mat_vec, Camera, CameraPlacement, Mat3};
+use crate::occluder::Occluder;
 use crate::response::Response;
 use crate::rng::Rng;
 use crate::tag::{PAPER_HALF_FRACTION, SPEC_SIZE_MM};
@@ -536,6 +537,8 @@ pub struct Scene {
     pub tags: Vec<TagPlacement>,
     /// Hands (drawn over the tags).
     pub hands: Vec<Hand>,
+    /// Fingertips, pens and cards' edges over the tags (drawn with the hands, lowest first).
+    pub occluders: Vec<Occluder>,
     /// Defocus blur, Gaussian sigma in pixels (0 = sharp).
     pub defocus_px: f64,
     /// Shot and read noise on or off.
@@ -571,6 +574,7 @@ impl Scene {
             ),
             tags: Vec::new(),
             hands: Vec::new(),
+            occluders: Vec::new(),
             defocus_px: 0.0,
             noise: true,
             exposure_ms: 16.0,
@@ -676,6 +680,13 @@ impl Scene {
         })
     }
 
+    /// Whether an [`Occluder`] lies between the camera's optical centre and table-frame point
+    /// `p` (mm).
+    pub fn occluder_hides(&self, p: [f64; 3]) -> bool {
+        let c = self.placement.center();
+        self.occluders.iter().any(|o| o.hides(c, p))
+    }
+
     /// The game set as the box sees it at 640x480: board tags 0, 1, 2 at the upper-left,
     /// upper-right and lower-right corners of a 420 x 300 mm play area centred on the table
     /// origin, the start tag 3 near the lower-left corner, and 12 track tags (IDs 4..=12,
@@ -714,7 +725,7 @@ impl Scene {
         scene
     }
 
-    /// Checks the camera, placement, tags and hands.
+    /// Checks the camera, placement, tags, hands and occluders.
     pub fn validate(&self) -> Result<(), SimError> {
         self.camera.validate()?;
         self.placement.validate()?;
@@ -723,6 +734,9 @@ impl Scene {
         }
         for h in &self.hands {
             h.validate()?;
+        }
+        for o in &self.occluders {
+            o.validate()?;
         }
         if !(self.defocus_px.is_finite() && (0.0..=20.0).contains(&self.defocus_px)) {
             return Err(SimError::BadCamera(format!(
@@ -786,7 +800,7 @@ pub(crate) fn view_extent(camera: &Camera, placement: &CameraPlacement) -> f64 {
 }
 
 /// Whether the whole paper square of `t` projects inside the image with `margin` pixels.
-fn paper_in_view(
+pub(crate) fn paper_in_view(
     camera: &Camera,
     placement: &CameraPlacement,
     t: &TagPlacement,
