@@ -15,7 +15,7 @@ const MAX_POINTS: usize = 256;
 /// Straight stretches kept per border.
 const MAX_RUNS: usize = 48;
 /// Lines tried in fours (the longest).
-const TRY_LINES: usize = 10;
+const TRY_LINES: usize = 7;
 /// Rough quads handed on per border at most.
 pub const MAX_CANDIDATES: usize = 3;
 

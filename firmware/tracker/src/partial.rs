@@ -473,6 +473,24 @@ pub fn read_why(
         Expect::Any => 0.3,
         Expect::Known { .. } => 0.2,
     };
+    // A quick look first: a tag's border band is darker than its quiet zone along at least
+    // two sides (a cover may hide the other two); most rough quads that are no tag end here.
+    let rmap = SquareMap::new(rough).ok_or("map")?;
+    let mut dark_sides = 0;
+    for k in 0..4 {
+        let at = |u: f32, t: f32| {
+            let (s, t) = sampler::rot(k, u, t);
+            let p = rmap.map(s, t);
+            level(view, lin, p[0], p[1])
+        };
+        let quiet = at(0.5, -0.05);
+        if at(0.25, 0.1) < 0.7 * quiet && at(0.75, 0.1) < 0.7 * quiet {
+            dark_sides += 1;
+        }
+    }
+    if dark_sides < 2 {
+        return Err("no dark band");
+    }
     // First from the rough quad with a wide reach, then from the first fit with the usual.
     let wide = (scale * 0.1).clamp(2.0, 5.0);
     let (_, q1) =
