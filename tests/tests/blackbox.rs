@@ -178,8 +178,10 @@ fn a_track_with_a_corner_under_a_forearm_is_hidden_not_missed() {
          {touched_read}), unread but visible by the old rule {missed_old_visible}",
         seen.len()
     );
-    // Hidden by the rule: the box can rarely read the tag there.
-    assert!(hidden >= 40 && hidden_read * 6 <= hidden, "{seen:?}");
+    // Hidden by the rule: the box reads under half of them (a third since it reads tags
+    // through a cover; a sixth before), so the rule excuses the box more often than it needs
+    // to: a loss there is grey only while the judge takes the rule's word (issue 28).
+    assert!(hidden >= 40 && hidden_read * 2 <= hidden, "{seen:?}");
     // Only a corner's tip under the hand: not hidden, and the box reads most of them.
     assert!(touched >= 5 && touched_read * 3 >= touched * 2, "{seen:?}");
     // The old rule blamed the box for tags it could not see.

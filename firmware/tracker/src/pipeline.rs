@@ -215,6 +215,8 @@ pub struct Pipeline<'a> {
     frame: u32,
     /// Each track number's last seen corners, for [`follow_known`].
     follow: [Follow; TRACK_NUMBERS],
+    /// Whether missed tracks are searched for ([`Pipeline::set_follow_known`]).
+    follow_on: bool,
 }
 
 /// A track's last two sightings (image corners), kept to predict where it went.
@@ -412,6 +414,7 @@ impl<'a> Pipeline<'a> {
             table_far: 0,
             frame: 0,
             follow: [NO_FOLLOW; TRACK_NUMBERS],
+            follow_on: false,
             report: FrameReport {
                 timestamp_us: 0,
                 table: None,
@@ -431,6 +434,13 @@ impl<'a> Pipeline<'a> {
                 )?,
             },
         })
+    }
+
+    /// Turns the search for missed tracks near their predicted places on or off (off by
+    /// default: with it on, a covered tag sharing its ID with another card loses its track in
+    /// the daemon's hand-cover sequence, tests/tests/cover_sequence.rs, not yet understood).
+    pub fn set_follow_known(&mut self, on: bool) {
+        self.follow_on = on;
     }
 
     /// The detector (parameters, statistics, debug images).
@@ -487,13 +497,15 @@ impl<'a> Pipeline<'a> {
         self.frame = self.frame.wrapping_add(1);
         let full = self.detector.detections().len();
         // Tracks the detector missed are looked for where they were going.
-        follow_known(
-            &mut self.detector,
-            &self.tracker,
-            &self.follow,
-            self.frame,
-            view,
-        );
+        if self.follow_on {
+            follow_known(
+                &mut self.detector,
+                &self.tracker,
+                &self.follow,
+                self.frame,
+                view,
+            );
+        }
         let detections = self.detector.detections();
         let t1 = clock();
         let r = &mut self.report;
