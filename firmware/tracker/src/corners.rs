@@ -65,12 +65,15 @@ impl Linear {
 
 /// A line as a point and a unit direction.
 #[derive(Debug, Clone, Copy)]
-struct Line {
-    p: [f32; 2],
-    d: [f32; 2],
+pub(crate) struct Line {
+    /// A point on the line.
+    pub(crate) p: [f32; 2],
+    /// Its unit direction.
+    pub(crate) d: [f32; 2],
 }
 
-fn intersect(a: &Line, b: &Line) -> Option<[f32; 2]> {
+/// Where two lines meet; `None` when they are (nearly) parallel.
+pub(crate) fn intersect(a: &Line, b: &Line) -> Option<[f32; 2]> {
     let det = a.d[0] * b.d[1] - a.d[1] * b.d[0];
     if det.abs() < 1e-4 {
         return None;
@@ -394,7 +397,7 @@ impl<'v, 'a> Frame<'v, 'a> {
 }
 
 /// Samples across an edge in [`edge_crossing`].
-const STEPS: usize = 9;
+pub(crate) const STEPS: usize = 9;
 
 /// A profile inside the frame: sample k is at `start + k delta`.
 struct Walk<'a> {
@@ -461,7 +464,7 @@ fn contrast_and_mid(prof: &[f32; STEPS], lin: &Linear, mid: Option<f32>) -> Opti
 /// nearest the middle of the profile (the rough edge), as an offset from the middle; the
 /// first of equally near ones.
 #[inline(always)]
-fn nearest_crossing(
+pub(crate) fn nearest_crossing(
     prof: &[f32; STEPS],
     mid: f32,
     reach: f32,
@@ -483,7 +486,7 @@ fn nearest_crossing(
 }
 
 /// Weighted total least squares: the line through the weighted centroid along the principal axis.
-fn fit_line(pts: &[[f32; 3]]) -> Option<Line> {
+pub(crate) fn fit_line(pts: &[[f32; 3]]) -> Option<Line> {
     let (mut sw, mut sx, mut sy) = (0.0f32, 0.0f32, 0.0f32);
     for p in pts {
         sw += p[2];

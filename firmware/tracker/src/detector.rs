@@ -311,17 +311,13 @@ impl<'a> Detector<'a> {
         if (view.width(), view.height()) != (self.width, self.height) {
             return None;
         }
-        let smoothed = self.thresholder.smoothed_view();
-        let frames = Frames {
-            view: *view,
-            levels: smoothed.unwrap_or(*view),
-            noisy: smoothed.is_some(),
-        };
-        let cfg = DecodeConfig {
-            params: &self.params,
-            linear: &self.linear,
-            lens: self.lens.as_ref(),
-        };
+        let (frames, cfg) = inputs(
+            view,
+            &self.thresholder,
+            &self.params,
+            &self.linear,
+            &self.lens,
+        );
         let v = partial::read(&frames, &cfg, rough, partial::Expect::Known { id })?;
         self.detections.push(v.detection).ok()?;
         self.stats.known += 1;
@@ -374,17 +370,13 @@ impl<'a> Detector<'a> {
             min_area: self.params.min_area_px as f32,
             max_area,
         };
-        let smoothed = self.thresholder.smoothed_view();
-        let frames = Frames {
-            view: *view,
-            levels: smoothed.unwrap_or(*view),
-            noisy: smoothed.is_some(),
-        };
-        let cfg = DecodeConfig {
-            params: &self.params,
-            linear: &self.linear,
-            lens: self.lens.as_ref(),
-        };
+        let (frames, cfg) = inputs(
+            view,
+            &self.thresholder,
+            &self.params,
+            &self.linear,
+            &self.lens,
+        );
         let first = decode::read_borders(
             &frames,
             &cfg,
@@ -470,6 +462,29 @@ impl<'a> Detector<'a> {
 /// Holes inside an ink region too large to be recorded are kept from this many border
 /// pixels on, as second-chance seeds.
 const MIN_LOOSE_HOLE_PERIMETER: u32 = 8;
+
+/// The frames a quad is read on (the frame, and its smoothed copy when the threshold smoothed
+/// it against noise) and what decoding needs besides.
+fn inputs<'c>(
+    view: &GrayView<'c>,
+    thresholder: &'c Thresholder<'_>,
+    params: &'c Params,
+    linear: &'c Linear,
+    lens: &'c Option<CameraModel>,
+) -> (Frames<'c>, DecodeConfig<'c>) {
+    let smoothed = thresholder.smoothed_view();
+    let frames = Frames {
+        view: *view,
+        levels: smoothed.unwrap_or(*view),
+        noisy: smoothed.is_some(),
+    };
+    let cfg = DecodeConfig {
+        params,
+        linear,
+        lens: lens.as_ref(),
+    };
+    (frames, cfg)
+}
 
 /// Rough quads of bitten borders read per frame at most (step 5): bounds the step's cost on a
 /// frame full of borders that nearly make quads (wood grain, a crumpled cloth).

@@ -20,7 +20,7 @@
 //! exact; a known track needs at least [`MIN_KNOWN_CELLS`] cells, every one of them agreeing.
 
 use crate::code;
-use crate::corners::Linear;
+use crate::corners::{self, Line, Linear, STEPS};
 use crate::decode::{DecodeConfig, Detection, Frames};
 use crate::quad::{self, Quad};
 use crate::sampler::{self, SquareMap};
@@ -28,8 +28,6 @@ use crate::view::GrayView;
 
 /// Edge profiles per side at most.
 const MAX_PROFILES: usize = 40;
-/// Samples across an edge in one profile.
-const STEPS: usize = 9;
 
 /// What a partial view is looked for.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -80,10 +78,8 @@ struct Profile {
 /// A side fitted on its visible stretches.
 #[derive(Debug, Clone, Copy)]
 struct Side {
-    /// Point on the line.
-    c: [f32; 2],
-    /// Unit direction.
-    d: [f32; 2],
+    /// The fitted line.
+    line: Line,
     profiles: [Profile; MAX_PROFILES],
     n: usize,
     inliers: usize,
@@ -111,12 +107,6 @@ impl Side {
     }
 }
 
-/// The level (linear light) of the frame at `(x, y)`, bilinear, clamped at the edges.
-#[inline]
-fn level(view: &GrayView, lin: &Linear, x: f32, y: f32) -> f32 {
-    lin.sample(view, x, y)
-}
-
 /// Measures one profile at `base` along outward normal `n`, `reach` px either way: the edge
 /// point, the ink and paper ends; `None` without a clear ink-to-paper step.
 fn profile(
@@ -131,7 +121,7 @@ fn profile(
     let h = 2.0 * reach / (STEPS - 1) as f32;
     for (k, s) in v.iter_mut().enumerate() {
         let o = -reach + h * k as f32;
-        *s = level(view, lin, base[0] + n[0] * o, base[1] + n[1] * o);
+        *s = lin.sample(view, base[0] + n[0] * o, base[1] + n[1] * o);
     }
     let ink = 0.5 * (v[0] + v[1]);
     let paper = 0.5 * (v[STEPS - 1] + v[STEPS - 2]);
@@ -139,41 +129,22 @@ fn profile(
         return None;
     }
     let mid = 0.5 * (ink + paper);
-    let mut best: Option<f32> = None;
-    for k in 0..STEPS - 1 {
-        let (a, b) = (v[k], v[k + 1]);
-        if (a - mid) * (b - mid) <= 0.0 && a != b {
-            let o = -reach + h * (k as f32 + (mid - a) / (b - a));
-            if best.is_none_or(|x| libm::fabsf(o) < libm::fabsf(x)) {
-                best = Some(o);
-            }
-        }
-    }
-    let o = best?;
+    let o = corners::nearest_crossing(&v, mid, reach, h, 0..STEPS - 1)?;
     Some(([base[0] + n[0] * o, base[1] + n[1] * o], ink, paper))
 }
 
-/// Total least squares line through the inliers of `ps`: centre and unit direction.
-fn fit(ps: &[Profile]) -> Option<([f32; 2], [f32; 2])> {
-    let (mut n, mut sx, mut sy) = (0.0f32, 0.0f32, 0.0f32);
+/// Total least squares line through the inliers of `ps`.
+fn fit(ps: &[Profile]) -> Option<Line> {
+    let mut pts = [[0.0f32; 3]; MAX_PROFILES];
+    let mut n = 0;
     for p in ps.iter().filter(|p| p.inlier) {
-        n += 1.0;
-        sx += p.p[0];
-        sy += p.p[1];
+        pts[n] = [p.p[0], p.p[1], 1.0];
+        n += 1;
     }
-    if n < 2.0 {
+    if n < 2 {
         return None;
     }
-    let (mx, my) = (sx / n, sy / n);
-    let (mut cxx, mut cxy, mut cyy) = (0.0f32, 0.0f32, 0.0f32);
-    for p in ps.iter().filter(|p| p.inlier) {
-        let (dx, dy) = (p.p[0] - mx, p.p[1] - my);
-        cxx += dx * dx;
-        cxy += dx * dy;
-        cyy += dy * dy;
-    }
-    let th = 0.5 * libm::atan2f(2.0 * cxy, cxx - cyy);
-    Some(([mx, my], [libm::cosf(th), libm::sinf(th)]))
+    corners::fit_line(&pts[..n])
 }
 
 /// Residual thresholds (px) of the successive refits: a finger's outline a few pixels off
@@ -204,8 +175,7 @@ fn fit_side(
     let nrm = [d[1], -d[0]];
     let n = ((len / 2.0) as usize).clamp(10, MAX_PROFILES);
     let mut side = Side {
-        c: a,
-        d,
+        line: Line { p: a, d },
         profiles: [Profile::default(); MAX_PROFILES],
         n,
         inliers: 0,
@@ -236,15 +206,15 @@ fn fit_side(
         p.inlier = p.inlier && p.paper >= 0.5 * med;
     }
     // The line is first the rough side, then the fit of what stays near it.
-    let (mut c, mut dir) = (a, d);
+    let mut line = Line { p: a, d };
     for thr in REFIT_PX {
         for p in ps.iter_mut() {
             if p.inlier {
-                let r = (p.p[0] - c[0]) * dir[1] - (p.p[1] - c[1]) * dir[0];
+                let r = (p.p[0] - line.p[0]) * line.d[1] - (p.p[1] - line.p[1]) * line.d[0];
                 p.inlier = libm::fabsf(r) <= thr;
             }
         }
-        (c, dir) = fit(ps)?;
+        line = fit(ps)?;
     }
     let inl = ps.iter().filter(|p| p.inlier).count();
     let (mut t0, mut t1) = (1.0f32, 0.0f32);
@@ -255,8 +225,7 @@ fn fit_side(
     if inl < MIN_SIDE_PROFILES || (inl as f32) < min_share * n as f32 || t1 - t0 < MIN_SIDE_SPAN {
         return None;
     }
-    side.c = c;
-    side.d = dir;
+    side.line = line;
     side.inliers = inl;
     Some(side)
 }
@@ -269,14 +238,13 @@ fn median(v: &mut [f32]) -> f32 {
     v[v.len() / 2]
 }
 
+/// Where two sides meet, when they cross at more than about 11.5 degrees.
 fn intersect(a: &Side, b: &Side) -> Option<[f32; 2]> {
-    let det = a.d[0] * b.d[1] - a.d[1] * b.d[0];
-    if libm::fabsf(det) < 0.2 {
+    let (a, b) = (&a.line, &b.line);
+    if libm::fabsf(a.d[0] * b.d[1] - a.d[1] * b.d[0]) < 0.2 {
         return None;
     }
-    let (wx, wy) = (b.c[0] - a.c[0], b.c[1] - a.c[1]);
-    let s = (wx * b.d[1] - wy * b.d[0]) / det;
-    Some([a.c[0] + s * a.d[0], a.c[1] + s * a.d[1]])
+    corners::intersect(a, b)
 }
 
 /// The four sides of `q` fitted on what is visible, and their corners.
@@ -360,7 +328,7 @@ impl Levels {
 fn shade(view: &GrayView, lin: &Linear, map: &SquareMap, lv: &Levels, s: f32, t: f32) -> f32 {
     let p = map.map(s, t);
     let (ink, paper) = lv.at(p);
-    let v = level(view, lin, p[0], p[1]);
+    let v = lin.sample(view, p[0], p[1]);
     (v - ink) / (paper - ink).max(1e-3)
 }
 
@@ -461,14 +429,7 @@ pub fn read_why(
     let view = &frames.levels;
     let lin = cfg.linear;
     let min_step = 0.5 * cfg.params.min_tag_contrast as f32 * lin.contrast_scale;
-    let scale = {
-        let mut s = 0.0;
-        for i in 0..4 {
-            let (a, b) = (rough[i], rough[(i + 1) % 4]);
-            s += libm::hypotf(b[0] - a[0], b[1] - a[1]);
-        }
-        0.25 * s
-    };
+    let scale = quad::mean_side(rough);
     let min_share = match expect {
         Expect::Any => 0.3,
         Expect::Known { .. } => 0.2,
@@ -481,7 +442,7 @@ pub fn read_why(
         let at = |u: f32, t: f32| {
             let (s, t) = sampler::rot(k, u, t);
             let p = rmap.map(s, t);
-            level(view, lin, p[0], p[1])
+            lin.sample(view, p[0], p[1])
         };
         let quiet = at(0.5, -0.05);
         if at(0.25, 0.1) < 0.7 * quiet && at(0.75, 0.1) < 0.7 * quiet {
@@ -755,7 +716,7 @@ fn inner_edges_agree(
                     let (s, t) = sampler::rot(k + j, u + du, d);
                     let p = map.map(s, t);
                     *pp = p;
-                    *vv = level(view, lin, p[0], p[1]);
+                    *vv = lin.sample(view, p[0], p[1]);
                 }
                 let mid_p = pts[STEPS / 2];
                 let (ink, paper) = lv.at(mid_p);

@@ -281,7 +281,8 @@ fn follow_known(
     frame: u32,
     view: &GrayView,
 ) {
-    let mut picks = [(0u16, 0usize); MAX_FOLLOW];
+    // (frames missed, track number, predicted corners, speed px per frame).
+    let mut picks = [(0u16, 0usize, [[0.0f32; 2]; 4], 0.0f32); MAX_FOLLOW];
     let mut n = 0;
     for r in tracker.reports() {
         let Some(f) = follow.get(r.track as usize) else {
@@ -296,7 +297,7 @@ fn follow_known(
         }
         let (pred, speed) = f.predict(frame);
         let pc = crate::quad::centre(&pred);
-        let reach = side_of(&pred) + 2.0 * speed;
+        let reach = crate::quad::mean_side(&pred) + 2.0 * speed;
         let found = detector.detections().iter().any(|d| {
             let c = crate::quad::centre(&d.corners);
             d.id == r.id && libm::hypotf(c[0] - pc[0], c[1] - pc[1]) < reach
@@ -305,7 +306,7 @@ fn follow_known(
             continue;
         }
         // Keep the most recently seen.
-        let key = (r.missed, r.track as usize);
+        let key = (r.missed, r.track as usize, pred, speed);
         if n < MAX_FOLLOW {
             picks[n] = key;
             n += 1;
@@ -315,22 +316,12 @@ fn follow_known(
             }
         }
     }
-    for &(_, track) in &picks[..n] {
+    for &(_, track, pred, speed) in &picks[..n] {
         let f = &follow[track];
-        let (pred, speed) = f.predict(frame);
         if detector.find_known(view, &pred, f.id).is_none() && speed > 0.5 {
             detector.find_known(view, &f.corners, f.id);
         }
     }
-}
-
-fn side_of(c: &[[f32; 2]; 4]) -> f32 {
-    let mut s = 0.0;
-    for i in 0..4 {
-        let j = (i + 1) % 4;
-        s += libm::hypotf(c[j][0] - c[i][0], c[j][1] - c[i][1]);
-    }
-    0.25 * s
 }
 
 /// What a [`Pipeline`] is built for: one value per profile section, fixed at start-up.

@@ -49,6 +49,16 @@ fn cross(o: [f32; 2], a: [f32; 2], b: [f32; 2]) -> f32 {
     (a[0] - o[0]) * (b[1] - o[1]) - (a[1] - o[1]) * (b[0] - o[0])
 }
 
+/// The mean length of a quad's four sides, px.
+pub fn mean_side(q: &Quad) -> f32 {
+    let mut s = 0.0;
+    for i in 0..4 {
+        let j = (i + 1) % 4;
+        s += libm::hypotf(q[j][0] - q[i][0], q[j][1] - q[i][1]);
+    }
+    s * 0.25
+}
+
 /// Signed area, positive when the corners run clockwise on screen.
 pub fn signed_area(q: &Quad) -> f32 {
     let mut s = 0.0;

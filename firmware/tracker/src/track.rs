@@ -292,15 +292,6 @@ impl Track {
         self.last.lifted || relifted != 0
     }
 
-    fn side(c: &[[f32; 2]; 4]) -> f32 {
-        let mut s = 0.0;
-        for i in 0..4 {
-            let j = (i + 1) % 4;
-            s += libm::hypotf(c[j][0] - c[i][0], c[j][1] - c[i][1]);
-        }
-        s * 0.25
-    }
-
     /// Starts a new resting window from `obs` (a move, a new track, a re-acquired tag).
     fn restart(&mut self, obs: &Observation) {
         self.anchor = obs.corners;
@@ -591,7 +582,7 @@ impl<'a> Tracker<'a> {
         let g = self
             .params
             .gate_px
-            .max(self.params.gate_sides * Track::side(&t.last.corners));
+            .max(self.params.gate_sides * crate::quad::mean_side(&t.last.corners));
         if t.missed > 0 {
             2.0 * g
         } else {
@@ -690,7 +681,7 @@ impl<'a> Tracker<'a> {
                 continue;
             }
             let c = crate::quad::centre(&t.last.corners);
-            let half = 0.5 * Track::side(&t.last.corners);
+            let half = 0.5 * crate::quad::mean_side(&t.last.corners);
             let id = t.id;
             let replaced = self.tracks.iter().any(|u| {
                 let uc = crate::quad::centre(&u.last.corners);
@@ -751,7 +742,8 @@ impl<'a> Tracker<'a> {
                 let tc = crate::quad::centre(&t.last.corners);
                 t.matched
                     && t.id == obs.id
-                    && libm::hypotf(c[0] - tc[0], c[1] - tc[1]) < 0.5 * Track::side(&t.last.corners)
+                    && libm::hypotf(c[0] - tc[0], c[1] - tc[1])
+                        < 0.5 * crate::quad::mean_side(&t.last.corners)
             });
             if duplicate {
                 continue;
