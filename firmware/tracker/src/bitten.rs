@@ -8,7 +8,6 @@
 //! corners where the lines meet, even where the border never went (the hidden corner). The
 //! candidates go to [`crate::partial`], which decides on the grey frame what they are.
 
-use crate::corners;
 use crate::quad::{self, Quad};
 
 /// Border points looked at per border at most (longer borders are walked with a stride).
@@ -190,13 +189,22 @@ fn fit_run(pts: &[[f32; 2]], start: usize, i: usize, j: usize, min_side: f32) ->
     if len < (0.2 * min_side).max(5.0) {
         return None;
     }
-    let mut line_pts = [[0.0f32; 3]; MAX_POINTS];
-    for (o, k) in line_pts.iter_mut().zip(i..j) {
-        *o = [p(k)[0], p(k)[1], 1.0];
+    // A total least squares fit over the stretch, in place (the walked points wrap).
+    let (mut sx, mut sy) = (0.0f32, 0.0f32);
+    for k in i..j {
+        sx += p(k)[0];
+        sy += p(k)[1];
     }
-    let line = corners::fit_line(&line_pts[..count.min(MAX_POINTS)])?;
-    let c = line.p;
-    let mut d = line.d;
+    let c = [sx / count as f32, sy / count as f32];
+    let (mut cxx, mut cxy, mut cyy) = (0.0f32, 0.0f32, 0.0f32);
+    for k in i..j {
+        let (dx, dy) = (p(k)[0] - c[0], p(k)[1] - c[1]);
+        cxx += dx * dx;
+        cxy += dx * dy;
+        cyy += dy * dy;
+    }
+    let th = 0.5 * libm::atan2f(2.0 * cxy, cxx - cyy);
+    let mut d = [libm::cosf(th), libm::sinf(th)];
     // Along the walking direction.
     if d[0] * (b[0] - a[0]) + d[1] * (b[1] - a[1]) < 0.0 {
         d = [-d[0], -d[1]];

@@ -486,6 +486,7 @@ pub(crate) fn nearest_crossing(
 }
 
 /// Weighted total least squares: the line through the weighted centroid along the principal axis.
+#[inline]
 pub(crate) fn fit_line(pts: &[[f32; 3]]) -> Option<Line> {
     let (mut sw, mut sx, mut sy) = (0.0f32, 0.0f32, 0.0f32);
     for p in pts {
