@@ -72,6 +72,8 @@ fn geometry(c: &mut Criterion) {
             planar: table.planar(&t.norm, 50.0).map(|p| p.0),
             lifted: false,
             quality: 1.0,
+            hidden_corners: 0,
+            outline_seen: 100,
         })
         .collect();
     let mut tracker = Tracker::boxed(TrackParams::default(), 32).expect("tracker storage");

@@ -115,6 +115,8 @@ fn main() {
                     bit_errors: 0,
                     contrast: 100.0,
                     area: 1000.0,
+                    hidden_corners: 0,
+                    outline_seen: 100,
                 })
                 .collect();
             let (_, table) = trax_tracker::pipeline::measure_detections(

@@ -38,6 +38,11 @@ pub struct Detection {
     pub contrast: f32,
     /// Quad area in square pixels.
     pub area: f32,
+    /// Corners not measured but inferred from their two sides: bit i for corner i in the
+    /// order of `corners` (TL, TR, BR, BL); 0 when every corner was measured.
+    pub hidden_corners: u8,
+    /// Share of the border outline measured, percent 0..=100 (100: all of it).
+    pub outline_seen: u8,
 }
 
 /// The frames a quad is read on.
@@ -472,5 +477,8 @@ pub fn decode(frames: &Frames, cfg: &DecodeConfig, candidate: &Candidate) -> Opt
         bit_errors: m.bit_errors as u8,
         contrast,
         area,
+        // Every border read here was closed all round: measured in full.
+        hidden_corners: 0,
+        outline_seen: 100,
     })
 }

@@ -39,7 +39,7 @@ pub struct TagReport {
     pub track: u16,
     /// Tag ID.
     pub id: u16,
-    /// Seen, occluded or lifted.
+    /// Seen, occluded, lifted or in hand.
     pub state: TrackState,
     /// Corners in pixels (TL, TR, BR, BL), when seen in this frame.
     pub corners: Option<[[f32; 2]; 4]>,
@@ -49,6 +49,12 @@ pub struct TagReport {
     pub planar: Option<Planar>,
     /// 0..=1: reprojection error and bit errors of the last measurement, fading while occluded.
     pub quality: f32,
+    /// Corners of the last measurement inferred from their sides, not measured (bit i:
+    /// corner i, TL, TR, BR, BL); this frame's when seen.
+    pub hidden_corners: u8,
+    /// Share of the tag's outline the last measurement saw, percent 0..=100; this frame's
+    /// when seen.
+    pub outline_seen: u8,
 }
 
 /// One raw detection of this frame with its untracked geometry.
@@ -118,7 +124,7 @@ pub struct FrameReport<'a> {
 }
 
 impl FrameReport<'_> {
-    /// Confirmed tracks: seen, occluded or lifted.
+    /// Confirmed tracks: seen, occluded, lifted or in hand.
     pub fn tags(&self) -> &[TagReport] {
         &self.tags
     }
@@ -431,6 +437,8 @@ impl<'a> Pipeline<'a> {
                 planar: d.planar,
                 lifted: d.lifted,
                 quality: quality(d),
+                hidden_corners: d.detection.hidden_corners,
+                outline_seen: d.detection.outline_seen,
             });
         }
         if r.table_changed {
@@ -438,7 +446,9 @@ impl<'a> Pipeline<'a> {
         }
         // The frame goes along: resting tracks learn the table around them from it, and a
         // missed tag's place is judged in it (covered or removed).
-        let tracks = self.tracker.update_in(&self.observations, Some(view));
+        let tracks = self
+            .tracker
+            .update_at(&self.observations, Some(view), timestamp_us);
         r.tags.clear();
         for t in tracks.iter().take(r.tags.capacity()) {
             // `take` above keeps within the list's capacity.
@@ -446,10 +456,13 @@ impl<'a> Pipeline<'a> {
                 track: t.track,
                 id: t.id,
                 state: t.state,
-                corners: (t.state != TrackState::Occluded).then_some(t.corners),
+                corners: matches!(t.state, TrackState::Seen | TrackState::Lifted)
+                    .then_some(t.corners),
                 pose: t.pose,
                 planar: t.planar,
                 quality: t.quality,
+                hidden_corners: t.hidden_corners,
+                outline_seen: t.outline_seen,
             });
         }
         r.limits = FrameLimits {

@@ -13,6 +13,10 @@
 //!   `occluded_frames` otherwise (it was carried or held up, or no frame was given). A
 //!   track keeps its number through a cover, and a tag moved a little under the cover
 //!   comes back as the same track (the gate of a missed track is twice as wide).
+//! - A tag that vanishes while it moves (faster than `in_hand_mm_s` over its last
+//!   [`SPEED_FRAMES`] observations) is reported [`TrackState::InHand`], not occluded: the
+//!   hand that moved it most likely carries it, so its last pose is no resting place. It is
+//!   held and dropped by the same rules as an occluded one and is seen again as any other.
 //! - Only 13 codes exist but a game set has 16 tags: one ID may be at several places.
 //!   Each place is its own track, matched by proximity, with its own track number.
 //! - Track numbers are below [`TRACK_NUMBERS`] (256, so they fit the wire's one-byte field)
@@ -60,6 +64,17 @@ pub const GATE_SIDES: RangeInclusive<f32> = 0.0..=10.0;
 pub const MOVE_PX: RangeInclusive<f32> = 0.0..=100.0;
 /// Allowed `window` in frames.
 pub const WINDOW: RangeInclusive<usize> = 1..=MAX_WINDOW;
+/// Allowed `in_hand_mm_s` in mm/s: from above the speed a resting tag's pose noise shows
+/// (about 2 mm/s over [`SPEED_FRAMES`] at 30 fps) to faster than a card is ever slid
+/// (5 m/s, which in effect reports every vanished tag occluded).
+pub const IN_HAND_MM_S: RangeInclusive<f32> = 5.0..=5000.0;
+/// Observations a track's speed is measured over (from the oldest of them to the newest):
+/// 4 are 0.1 s at 30 fps, long enough to average out pose noise, short enough to be the
+/// motion the tag vanished in.
+pub const SPEED_FRAMES: usize = 4;
+/// The frame period [`Tracker::update`] and [`Tracker::update_in`] assume, which are given
+/// no time (30 fps); [`Tracker::update_at`] takes the frame's own timestamp.
+pub const NOMINAL_FRAME_US: u64 = 33_333;
 /// Frames a seen tag must have stayed still (corners within `move_px`) before its track
 /// learns the table around it: a tag still being put down is not learnt with the hand.
 pub const SETTLE_FRAMES: u16 = 4;
@@ -105,6 +120,13 @@ pub struct TrackParams {
     /// Frames averaged for a resting tag ([`WINDOW`]: 1..=[`MAX_WINDOW`], default 64, about
     /// 2 s). At sensor noise the output's standard deviation falls by the square root of this.
     pub window: usize,
+    /// Speed in mm/s, over the tag's last [`SPEED_FRAMES`] observations, above which a tag
+    /// that vanishes is reported [`TrackState::InHand`] instead of occluded
+    /// ([`IN_HAND_MM_S`], default 50: a tag's own side in a second. A hand sliding or
+    /// carrying a card moves it at 100-500 mm/s; a finger's nudge, a card being squared up
+    /// and pose noise stay well below). Measured on the table plane when the table frame is
+    /// known, else across the camera's view (depth, the noisiest axis, left out).
+    pub in_hand_mm_s: f32,
 }
 
 impl Default for TrackParams {
@@ -119,6 +141,7 @@ impl Default for TrackParams {
             gate_sides: 1.0,
             move_px: 4.0,
             window: 64,
+            in_hand_mm_s: 50.0,
         }
     }
 }
@@ -142,7 +165,8 @@ impl TrackParams {
         check("gate_px", self.gate_px, &GATE_PX)?;
         check("gate_sides", self.gate_sides, &GATE_SIDES)?;
         check("move_px", self.move_px, &MOVE_PX)?;
-        check("window", self.window, &WINDOW)
+        check("window", self.window, &WINDOW)?;
+        check("in_hand_mm_s", self.in_hand_mm_s, &IN_HAND_MM_S)
     }
 }
 
@@ -161,6 +185,11 @@ pub struct Observation {
     pub lifted: bool,
     /// Measurement quality 0..=1 (1 = clean detection, small reprojection error).
     pub quality: f32,
+    /// Corners inferred from their sides, not measured (bit i: corner i of `corners`);
+    /// see [`crate::Detection::hidden_corners`].
+    pub hidden_corners: u8,
+    /// Share of the border outline measured, percent 0..=100.
+    pub outline_seen: u8,
 }
 
 /// What a reported track is doing in this frame.
@@ -172,6 +201,10 @@ pub enum TrackState {
     Occluded,
     /// Seen in this frame, but held above or tilted off the table.
     Lifted,
+    /// Not seen in this frame, and it was moving when it vanished: most likely in a hand,
+    /// so the pose and corners (the last known ones) are stale, not a resting place. Held
+    /// and dropped as [`TrackState::Occluded`] is; seen again, the track is seen.
+    InHand,
 }
 
 /// One confirmed track's state after a frame.
@@ -182,7 +215,7 @@ pub struct TrackReport {
     pub track: u16,
     /// Tag ID.
     pub id: u16,
-    /// Seen, occluded or lifted.
+    /// Seen, occluded, lifted or in hand.
     pub state: TrackState,
     /// Last seen corners in pixels (TL, TR, BR, BL).
     pub corners: [[f32; 2]; 4],
@@ -196,6 +229,24 @@ pub struct TrackReport {
     pub resting: bool,
     /// Frames since the tag was last seen (0 when seen).
     pub missed: u16,
+    /// Corners of the last measurement inferred from their sides (bit i: corner i); this
+    /// frame's when seen.
+    pub hidden_corners: u8,
+    /// Share of the outline the last measurement saw, percent; this frame's when seen.
+    pub outline_seen: u8,
+    /// Speed over the last [`SPEED_FRAMES`] observations, mm/s, when it could be measured.
+    pub speed_mm_s: Option<f32>,
+}
+
+/// Where a track's tag was in one observation, for its speed.
+#[derive(Debug, Clone, Copy, Default)]
+struct Sample {
+    /// Planar x, y in mm, or the camera-frame x, y in mm when `planar` is false.
+    at: [f32; 2],
+    /// Frame time, microseconds.
+    us: u64,
+    /// `at` is on the table plane.
+    planar: bool,
 }
 
 /// One track's state (opaque: named only to give [`TrackerStorage::tracks`] its memory).
@@ -232,6 +283,13 @@ pub struct Track {
     replaced: bool,
     /// The lifted flags of the last eight observations, the newest in bit 0.
     lifted_bits: u8,
+    /// Positions of the last [`SPEED_FRAMES`] observations, a ring: `trail_len` of them,
+    /// the newest at `trail_head - 1`.
+    trail: [Sample; SPEED_FRAMES],
+    trail_len: usize,
+    trail_head: usize,
+    /// Missed, and it was moving when it vanished ([`TrackState::InHand`]).
+    in_hand: bool,
 }
 
 impl Track {
@@ -258,9 +316,56 @@ impl Track {
             unknown_run: 0,
             replaced: false,
             lifted_bits: u8::from(obs.lifted),
+            trail: [Sample::default(); SPEED_FRAMES],
+            trail_len: 0,
+            trail_head: 0,
+            in_hand: false,
         };
         t.restart(obs);
         t
+    }
+
+    /// Notes where `obs` puts the tag at `us`: on the table plane when it has a planar
+    /// pose, else across the camera's view; nothing without either.
+    fn note_position(&mut self, obs: &Observation, us: u64) {
+        let sample = match (obs.planar, obs.pose) {
+            (Some(p), _) => Sample {
+                at: [p.x_mm, p.y_mm],
+                us,
+                planar: true,
+            },
+            (None, Some(pose)) => Sample {
+                at: [pose.t[0], pose.t[1]],
+                us,
+                planar: false,
+            },
+            (None, None) => return,
+        };
+        self.trail[self.trail_head] = sample;
+        self.trail_head = (self.trail_head + 1) % SPEED_FRAMES;
+        self.trail_len = (self.trail_len + 1).min(SPEED_FRAMES);
+    }
+
+    /// Speed in mm/s from the oldest to the newest noted position, over the newest run of
+    /// positions of one kind (planar or camera); `None` with fewer than two, or no time
+    /// between them.
+    fn speed_mm_s(&self) -> Option<f32> {
+        let at = |k: usize| self.trail[(self.trail_head + SPEED_FRAMES - 1 - k) % SPEED_FRAMES];
+        if self.trail_len < 2 {
+            return None;
+        }
+        let newest = at(0);
+        let mut oldest = newest;
+        for k in 1..self.trail_len {
+            let s = at(k);
+            if s.planar != newest.planar {
+                break;
+            }
+            oldest = s;
+        }
+        let dt = newest.us.checked_sub(oldest.us).filter(|&d| d > 0)?;
+        let d = libm::hypotf(newest.at[0] - oldest.at[0], newest.at[1] - oldest.at[1]);
+        Some(d * 1e6 / dt as f32)
     }
 
     /// Missed frames whose place cannot be judged that the track is held for: a tag that
@@ -463,6 +568,8 @@ pub struct Tracker<'a> {
     dropped: u32,
     dropped_last: u16,
     removed: u32,
+    /// Time of the last update, microseconds.
+    now_us: u64,
 }
 
 #[cfg(feature = "alloc")]
@@ -533,6 +640,7 @@ impl<'a> Tracker<'a> {
             dropped: 0,
             dropped_last: 0,
             removed: 0,
+            now_us: 0,
         })
     }
 
@@ -597,19 +705,34 @@ impl<'a> Tracker<'a> {
     }
 
     /// Feeds one frame's observations without the frame: a missed tag's place cannot be
-    /// judged, so every missed track keeps the plain `occluded_frames` limit. Allocates nothing.
+    /// judged, so every missed track keeps the plain `occluded_frames` limit. Frames are
+    /// taken [`NOMINAL_FRAME_US`] apart. Allocates nothing.
     pub fn update(&mut self, observations: &[Observation]) -> &[TrackReport] {
         self.update_in(observations, None)
     }
 
     /// Feeds one frame's observations with the grey frame they came from, which resting
     /// tracks learn their surroundings from and missed tracks are judged in (covered or
-    /// removed, see [`crate::cover`]); returns the confirmed tracks. Allocates nothing.
+    /// removed, see [`crate::cover`]); returns the confirmed tracks. Frames are taken
+    /// [`NOMINAL_FRAME_US`] apart. Allocates nothing.
     pub fn update_in(
         &mut self,
         observations: &[Observation],
         view: Option<&GrayView>,
     ) -> &[TrackReport] {
+        let at = self.now_us.saturating_add(NOMINAL_FRAME_US);
+        self.update_at(observations, view, at)
+    }
+
+    /// [`Tracker::update_in`] for a frame taken at `timestamp_us` (any monotonic clock in
+    /// microseconds), which the tracks' speeds are measured in. Allocates nothing.
+    pub fn update_at(
+        &mut self,
+        observations: &[Observation],
+        view: Option<&GrayView>,
+        timestamp_us: u64,
+    ) -> &[TrackReport] {
+        self.now_us = timestamp_us;
         let n = observations.len().min(self.assignment.capacity());
         let mut dropped = observations.len() - n;
         let observations = &observations[..n];
@@ -667,8 +790,10 @@ impl<'a> Tracker<'a> {
                         t.surround.learn(v, &obs.corners);
                     }
                 }
+                t.note_position(obs, timestamp_us);
                 t.observe(obs, &params);
                 t.missed = 0;
+                t.in_hand = false;
                 t.bare_run = 0;
                 t.unknown_run = 0;
                 t.hits = t.hits.saturating_add(1);
@@ -712,6 +837,10 @@ impl<'a> Tracker<'a> {
             }
             t.missed = t.missed.saturating_add(1);
             t.suspect = None;
+            if t.missed == 1 {
+                // It vanished in this frame: moving then, it is most likely in a hand.
+                t.in_hand = t.speed_mm_s().is_some_and(|v| v > params.in_hand_mm_s);
+            }
             if t.replaced {
                 removed += 1;
                 return false;
@@ -769,7 +898,9 @@ impl<'a> Tracker<'a> {
         self.dropped_last = dropped.min(u16::MAX as usize) as u16;
         self.reports.clear();
         for t in self.tracks.iter().filter(|t| t.confirmed) {
-            let state = if t.missed > 0 {
+            let state = if t.missed > 0 && t.in_hand {
+                TrackState::InHand
+            } else if t.missed > 0 {
                 TrackState::Occluded
             } else if t.last.lifted {
                 TrackState::Lifted
@@ -794,6 +925,9 @@ impl<'a> Tracker<'a> {
                 quality: (t.last.quality * fade).clamp(0.0, 1.0),
                 resting: t.len > 1 && t.missed == 0,
                 missed: t.missed,
+                hidden_corners: t.last.hidden_corners,
+                outline_seen: t.last.outline_seen,
+                speed_mm_s: t.speed_mm_s(),
             });
         }
         &self.reports
@@ -847,6 +981,8 @@ mod tests {
             planar: None,
             lifted: false,
             quality: 1.0,
+            hidden_corners: 0,
+            outline_seen: 100,
         }
     }
 
@@ -983,6 +1119,127 @@ mod tests {
         assert_eq!(tr.dropped(), 0);
     }
 
+    /// A tag 20 px on a side whose planar pose puts it at (`x_mm`, 100 mm), seen at image
+    /// point (`x_mm`, 100) (1 mm a pixel).
+    fn on_table(id: u16, x_mm: f32) -> Observation {
+        Observation {
+            planar: Some(Planar {
+                x_mm,
+                y_mm: 100.0,
+                theta_deg: 0.0,
+            }),
+            ..obs(id, x_mm, 100.0)
+        }
+    }
+
+    /// Feeds `frames` frames of a tag moving at `mm_s` (30 fps, from x = 100 mm), then
+    /// nothing; returns the tracker and the first report after the tag vanished.
+    fn vanish_at_speed(mm_s: f32, frames: u32) -> (Tracker<'static>, TrackReport) {
+        let mut tr = Tracker::boxed(TrackParams::default(), 8).unwrap();
+        let step = mm_s * NOMINAL_FRAME_US as f32 / 1e6;
+        for k in 0..frames {
+            let r = tr.update(&[on_table(4, 100.0 + step * k as f32)]);
+            assert!(k == 0 || r[0].state == TrackState::Seen, "frame {k}: {r:?}");
+        }
+        let r = tr.update(&[])[0];
+        (tr, r)
+    }
+
+    #[test]
+    fn a_tag_that_vanishes_while_moving_is_in_hand_until_seen_again() {
+        // 150 mm/s: 5 mm a frame, within the tracking gate.
+        let (mut tr, r) = vanish_at_speed(150.0, 12);
+        assert_eq!(r.state, TrackState::InHand, "{r:?}");
+        let v = r.speed_mm_s.unwrap();
+        assert!((v - 150.0).abs() < 1.0, "{v} mm/s");
+        // Its last pose is kept, flagged: it is not a resting place.
+        let last = 100.0 + 5.0 * 11.0;
+        assert!((r.planar.unwrap().x_mm - last).abs() < 0.01, "{r:?}");
+        assert!(!r.resting && r.missed == 1);
+        // It stays in hand while missed, and lives as an occluded tag without a frame to
+        // judge would: it moved, so it is held as a tag slid under a hand.
+        let mut held = 1;
+        while let Some(r) = tr.update(&[]).first().copied() {
+            assert_eq!(r.state, TrackState::InHand, "{r:?}");
+            held += 1;
+        }
+        assert_eq!(held, usize::from(HANDLED_FRAMES));
+        // Seen again near its last place before then: the same track, seen.
+        let (mut tr, r) = vanish_at_speed(150.0, 12);
+        let number = r.track;
+        for _ in 0..20 {
+            assert_eq!(tr.update(&[])[0].state, TrackState::InHand);
+        }
+        let again = tr.update(&[on_table(4, last + 10.0)])[0];
+        assert_eq!((again.track, again.state), (number, TrackState::Seen));
+        // Still for a while, then covered: occluded, not in hand.
+        for _ in 0..SPEED_FRAMES {
+            tr.update(&[on_table(4, last + 10.0)]);
+        }
+        assert_eq!(tr.update(&[])[0].state, TrackState::Occluded);
+    }
+
+    #[test]
+    fn a_tag_that_vanishes_while_still_is_occluded() {
+        let (_, r) = vanish_at_speed(0.0, 12);
+        assert_eq!(r.state, TrackState::Occluded, "{r:?}");
+        assert_eq!(r.speed_mm_s, Some(0.0));
+        // Slower than the limit (a finger squaring a card up) is still a resting place.
+        let (_, r) = vanish_at_speed(30.0, 12);
+        assert_eq!(r.state, TrackState::Occluded, "{r:?}");
+        // Without a table frame the speed is taken across the camera's view.
+        let mut tr = Tracker::boxed(TrackParams::default(), 8).unwrap();
+        for k in 0..8 {
+            let pose = TagPose {
+                r: [[1.0, 0.0, 0.0], [0.0, 1.0, 0.0], [0.0, 0.0, 1.0]],
+                t: [10.0 * k as f32, 0.0, 600.0 + 20.0 * (k % 2) as f32],
+                reproj_err_px: 0.1,
+                ambiguity: 0.0,
+            };
+            let o = Observation {
+                pose: Some(pose),
+                ..obs(2, 100.0 + 10.0 * k as f32, 100.0)
+            };
+            tr.update(&[o]);
+        }
+        let r = tr.update(&[])[0];
+        // 10 mm a frame across the view is 300 mm/s; the depth's jumps count for nothing.
+        assert!((r.speed_mm_s.unwrap() - 300.0).abs() < 1.0, "{r:?}");
+        assert_eq!(r.state, TrackState::InHand);
+    }
+
+    #[test]
+    fn speed_is_measured_in_the_frames_own_time() {
+        // 5 mm a frame but 100 ms between frames: 50 mm/s, not more than the limit.
+        let mut tr = Tracker::boxed(TrackParams::default(), 8).unwrap();
+        for k in 0..8u64 {
+            tr.update_at(&[on_table(1, 100.0 + 5.0 * k as f32)], None, k * 100_000);
+        }
+        let r = tr.update_at(&[], None, 800_000)[0];
+        assert_eq!(r.state, TrackState::Occluded, "{r:?}");
+        assert!((r.speed_mm_s.unwrap() - 50.0).abs() < 0.5, "{r:?}");
+    }
+
+    #[test]
+    fn reports_carry_the_measurements_cover() {
+        let mut tr = Tracker::boxed(TrackParams::default(), 8).unwrap();
+        let part = Observation {
+            hidden_corners: 0b0100,
+            outline_seen: 70,
+            ..on_table(6, 100.0)
+        };
+        tr.update(&[on_table(6, 100.0)]);
+        let r = tr.update(&[part])[0];
+        assert_eq!((r.hidden_corners, r.outline_seen), (0b0100, 70));
+        let r = tr.update(&[on_table(6, 100.0)])[0];
+        assert_eq!((r.hidden_corners, r.outline_seen), (0, 100));
+        // Covered, the report keeps the cover of the pose it carries (the last one).
+        tr.update(&[part]);
+        let r = tr.update(&[])[0];
+        assert_eq!(r.state, TrackState::Occluded);
+        assert_eq!((r.hidden_corners, r.outline_seen), (0b0100, 70));
+    }
+
     #[test]
     fn defaults_are_valid_and_edges_are_checked() {
         let d = TrackParams::default();
@@ -1043,6 +1300,20 @@ mod tests {
                 ..d
             }),
             Err("move_px")
+        );
+        assert_eq!(
+            at(TrackParams {
+                in_hand_mm_s: 4.0,
+                ..d
+            }),
+            Err("in_hand_mm_s")
+        );
+        assert_eq!(
+            at(TrackParams {
+                in_hand_mm_s: f32::NAN,
+                ..d
+            }),
+            Err("in_hand_mm_s")
         );
     }
 

@@ -163,6 +163,8 @@ fn truth_corners_give_the_simulator_planar_truth() {
             bit_errors: 0,
             contrast: 100.0,
             area: 2000.0,
+            hidden_corners: 0,
+            outline_seen: 100,
         })
         .collect();
     let (out, table) =

@@ -188,7 +188,10 @@ fn the_const_sizes_are_the_default_ones_and_a_detector_takes_5_94_mb() {
     assert_eq!(d.len(BufferId::Binary), 10 * 480);
     assert_eq!(d.len(BufferId::Tracks), 0);
     assert_eq!(d.bytes(BufferId::Labels), 1_228_800);
-    assert_eq!(d.total_bytes(), 5_941_792);
+    // 128 bytes more since each of the 32 detections says how much of its outline was
+    // measured (`hidden_corners`, `outline_seen`: 44 -> 48 bytes a detection).
+    assert_eq!(d.bytes(BufferId::Detections), 32 * 48);
+    assert_eq!(d.total_bytes(), 5_941_920);
     // Of which the second-chance window (160 x 160 pixels, its own contours) takes 0.37 MB.
     assert_eq!(d.window().width, 160);
     // The tracker's share (64 tracks with their averaging windows, the frame report) is

@@ -94,6 +94,8 @@ impl World {
             planar: self.table.planar(&norm, TAG_MM).map(|p| p.0),
             lifted: false,
             quality: 1.0,
+            hidden_corners: 0,
+            outline_seen: 100,
         }
     }
 }
@@ -669,7 +671,9 @@ mod covered {
 
     /// Black-box game 108 (gradient): a tag slid into place with a hand that then rested on
     /// it before the tag lay still there learnt no surround at its new place, so its place
-    /// could not be judged and the plain 1 s limit dropped it under the resting hand.
+    /// could not be judged and the plain 1 s limit dropped it under the resting hand. It
+    /// vanished moving (240 mm/s), so since protocol 5 it is held in hand, not occluded: its
+    /// last pose is where it was passing, and seen again it is the same track, seen.
     #[test]
     fn tag_slid_into_place_and_covered_at_once_stays_while_the_hand_rests() {
         let mut rig = Rig::new(Scene::board_default(Scenario::Indirect));
@@ -694,7 +698,7 @@ mod covered {
                 .iter()
                 .find(|r| r.track == number)
                 .unwrap_or_else(|| panic!("frame {f} of a 5 s rest: track {number} lost"));
-            assert_eq!(r.state, TrackState::Occluded);
+            assert_eq!(r.state, TrackState::InHand);
             worst_mm = worst_mm.max(dist(r.planar.expect("planar"), place));
         }
         eprintln!("slid and covered at once: held 150 frames, worst {worst_mm:.2} mm off");
@@ -703,6 +707,8 @@ mod covered {
         rig.changed();
         let tags = rig.run(3);
         assert_eq!(rig.track_of(&tags, i), number, "the track number changed");
+        let r = tags.iter().find(|r| r.track == number).unwrap();
+        assert_eq!(r.state, TrackState::Seen);
     }
 
     #[test]

@@ -646,6 +646,8 @@ impl Daemon {
                             TrackState::Seen => TagState::Seen,
                             TrackState::Occluded => TagState::Occluded,
                             TrackState::Lifted => TagState::Lifted,
+                            // Protocol 4 has no state for it: sent as before.
+                            TrackState::InHand => TagState::Occluded,
                         };
                         let planar = t
                             .planar
