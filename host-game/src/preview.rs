@@ -586,6 +586,7 @@ mod tests {
             remembered: false,
             camera: None,
             quality: 200,
+            cover: None,
         };
         let mut p = Previews::new();
         // Frames 0..40, the tag moving 1 mm a frame; the preview is of frame 20.

@@ -1,7 +1,9 @@
 //! The table model: wire messages from the box in, the tags on the board in board coordinates out.
 //!
 //! The box reports every tracked tag in each Frame, covered ones included (state occluded,
-//! with their last pose), so the model keeps exactly what the last Frame said and adds two
+//! with their last pose, or in hand when they went while moving, their last pose then no
+//! resting place), so the model keeps exactly what the last Frame said, with how much of
+//! each tag its pose was measured from (its cover), and adds two
 //! things the game cannot do without: the last good planar pose of each physical tag (an
 //! occluded or garbled entry without a pose is drawn at it), and planar poses for lifted
 //! tags that arrive with a camera-frame pose only (mapped through the Board transform).
@@ -11,7 +13,7 @@ use std::collections::HashMap;
 
 use trax_model::board;
 use trax_model::rotation::matrix_from_rotvec;
-use trax_wire::{Board, CameraPose, Hello, Log, Msg, Stats};
+use trax_wire::{Board, CameraPose, Cover, Hello, Log, Msg, Stats};
 
 use crate::game::{BoardCorners, LinkState, TagInput, TagState, TickInput, Vec2};
 use crate::link;
@@ -23,7 +25,7 @@ pub struct TableTag {
     pub id: u16,
     /// The box's track number.
     pub track: u16,
-    /// Seen, occluded or lifted (as the box reported it).
+    /// Seen, occluded, lifted or in hand (as the box reported it).
     pub state: TagState,
     /// Board pose (x mm, y mm, theta degrees), when known now or remembered.
     pub planar: Option<[f32; 3]>,
@@ -33,6 +35,16 @@ pub struct TableTag {
     pub camera: Option<CameraPose>,
     /// Detection quality 0..=255.
     pub quality: u8,
+    /// How much of the tag its pose was measured from (for a tag not in view, its last
+    /// measurement); `None` when measured in full.
+    pub cover: Option<Cover>,
+}
+
+impl TableTag {
+    /// Whether its pose was measured in full: all four corners and the whole outline.
+    pub fn measured_in_full(&self) -> bool {
+        self.cover.is_none()
+    }
 }
 
 /// What a message changed, so that callers can react (e.g. step the game once per Frame).
@@ -117,6 +129,7 @@ impl TableModel {
                         trax_wire::TagState::Seen => TagState::Seen,
                         trax_wire::TagState::Occluded => TagState::Occluded,
                         trax_wire::TagState::Lifted => TagState::Lifted,
+                        trax_wire::TagState::InHand => TagState::InHand,
                     };
                     let fresh = e
                         .planar
@@ -140,6 +153,7 @@ impl TableModel {
                         remembered: remembered && planar.is_some(),
                         camera: e.camera,
                         quality: e.quality,
+                        cover: e.cover,
                     });
                 }
                 // Forget tags the box no longer reports, so a new tag on a reused track
@@ -262,6 +276,7 @@ mod tests {
             planar: p.and_then(|p| PlanarPose::from_mm_deg(p[0], p[1], p[2])),
             camera: None,
             quality: 200,
+            cover: None,
         }
     }
 
@@ -332,6 +347,42 @@ mod tests {
             m.inputs().is_empty(),
             "a reused track number must not inherit a pose"
         );
+    }
+
+    #[test]
+    fn in_hand_tags_keep_their_last_pose_flagged_and_covers_are_kept_per_tag() {
+        let mut m = TableModel::new();
+        let mut part = entry(4, 2, trax_wire::TagState::Seen, Some([120.0, 60.0, 10.0]));
+        part.cover = trax_wire::Cover::new(0b1000, 55);
+        m.apply(&frame(
+            0,
+            &[
+                entry(7, 3, trax_wire::TagState::Seen, Some([50.0, 60.0, 90.0])),
+                part,
+            ],
+        ));
+        let t = m.tags();
+        assert!(t[0].measured_in_full() && !t[1].measured_in_full());
+        assert_eq!(
+            t[1].cover.map(|c| (c.hidden_corners, c.outline_seen)),
+            Some((0b1000, 55))
+        );
+        // Gone while moving: the box sends it in hand with its last pose.
+        m.apply(&frame(
+            1,
+            &[
+                entry(7, 3, trax_wire::TagState::InHand, Some([50.0, 60.0, 90.0])),
+                entry(4, 2, trax_wire::TagState::Seen, Some([120.0, 60.0, 10.0])),
+            ],
+        ));
+        let t = m.tags()[0];
+        assert_eq!((t.state, t.remembered), (TagState::InHand, false));
+        let input = m.inputs()[0];
+        assert_eq!(input.state, TagState::InHand);
+        assert!(!input.state.in_view() && input.state.remembered());
+        assert!((input.x_mm - 50.0).abs() < 0.051);
+        // The second tag is seen in full now: its cover is gone.
+        assert!(m.tags()[1].measured_in_full());
     }
 
     #[test]

@@ -7,7 +7,7 @@
 use host_game::game::{GameConfig, TagState};
 use host_game::link::LinkState;
 use host_game::render::{setup_lines, LineKind, Renderer, Scene, TagOutline};
-use host_game::render::{BACKGROUND, TAG_LIFTED, TAG_NOW, TAG_OCCLUDED, TAG_SEEN};
+use host_game::render::{BACKGROUND, TAG_IN_HAND, TAG_LIFTED, TAG_NOW, TAG_OCCLUDED, TAG_SEEN};
 use host_game::session::Session;
 use trax_testkit::num::worst_nearest;
 use trax_wire::heapless;
@@ -85,6 +85,7 @@ fn frame_at(
             planar: PlanarPose::from_mm_deg(x, y, th),
             camera: None,
             quality: 220,
+            cover: None,
         });
     }
     Msg::Frame(Frame {
@@ -258,6 +259,7 @@ fn ar_view_outlines_every_tag_within_2_px_of_its_corners_over_the_preview() {
             TagState::Seen => TAG_SEEN,
             TagState::Occluded => TAG_OCCLUDED,
             TagState::Lifted => TAG_LIFTED,
+            TagState::InHand => TAG_IN_HAND,
         };
         for c in o.view_px {
             assert!(near(&r, c, want, 2), "tag {} corner {c:?}", o.id);

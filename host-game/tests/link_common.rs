@@ -24,6 +24,7 @@ pub fn frame(seq: u32) -> Msg {
             ),
             camera: None,
             quality: 180 + (i as u8),
+            cover: None,
         });
     }
     Msg::Frame(Frame {

@@ -166,6 +166,7 @@ fn stale_link_shows_a_red_banner_and_debug_marks_raw_tags() {
         planar: trax_wire::PlanarPose::from_mm_deg(300.0, 240.0, 0.0),
         camera: None,
         quality: 100,
+        cover: None,
     });
     table.apply(&trax_wire::Msg::Frame(trax_wire::Frame {
         seq: 1,

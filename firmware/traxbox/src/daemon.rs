@@ -38,7 +38,7 @@ use trax_tracker::source::FrameSource;
 use trax_tracker::table::{Roles, TableFrame};
 use trax_tracker::track::{TrackParams, TrackState};
 use trax_wire::{
-    CameraPose, LogLevel, Msg, PlanarPose, PreviewEncoder, PreviewRate, PreviewRequest,
+    CameraPose, Cover, LogLevel, Msg, PlanarPose, PreviewEncoder, PreviewRate, PreviewRequest,
     PreviewSize, TagEntry, TagState, MAX_PACKET,
 };
 
@@ -646,8 +646,7 @@ impl Daemon {
                             TrackState::Seen => TagState::Seen,
                             TrackState::Occluded => TagState::Occluded,
                             TrackState::Lifted => TagState::Lifted,
-                            // Protocol 4 has no state for it: sent as before.
-                            TrackState::InHand => TagState::Occluded,
+                            TrackState::InHand => TagState::InHand,
                         };
                         let planar = t
                             .planar
@@ -668,6 +667,8 @@ impl Daemon {
                             planar,
                             camera,
                             quality: (t.quality.clamp(0.0, 1.0) * 255.0) as u8,
+                            // None, one byte, for a pose measured in full.
+                            cover: Cover::new(t.hidden_corners, t.outline_seen),
                         };
                         if f.tags.push(entry).is_err() {
                             unsent += 1;

@@ -13,6 +13,9 @@ pub enum EncodeError {
     /// A `PreviewChunk` fails [`crate::PreviewChunk::is_valid`] (count 0, index not below
     /// count, width or height 0, or no data).
     BadPreviewChunk,
+    /// A Frame's `TagEntry` carries a cover that fails [`crate::Cover::is_valid`] (bits
+    /// beyond the four corners, a share above 100 %, or a full view, which is `None`).
+    BadCover,
     /// The serializer refused the message (cannot happen for messages built from this crate's
     /// types; kept so a serializer failure is an error, not a panic).
     Serialize,
@@ -32,7 +35,8 @@ pub enum DecodeError {
     Truncated,
     /// The payload does not parse: unknown message tag, bad enum value, bad UTF-8, too many
     /// items for a list, a varint longer than its minimal form or overflowing its type, a
-    /// PreviewChunk header out of range, or bytes left over after the message.
+    /// PreviewChunk header out of range, a TagEntry cover out of range, or bytes left over
+    /// after the message.
     Malformed,
     /// More than [`crate::MAX_ENCODED`] bytes arrived without a delimiter; skipped to the
     /// next 0x00 (or, at the end of the stream, reported instead of `Truncated`).
@@ -75,6 +79,10 @@ impl fmt::Display for EncodeError {
             EncodeError::BadPreviewChunk => f.write_str(
                 "preview chunk not sent: it needs count >= 1, index < count, a size of at least \
                  1 x 1 and 1..=96 data bytes",
+            ),
+            EncodeError::BadCover => f.write_str(
+                "frame not sent: a tag's cover needs corner bits 0..=15, a share of at most \
+                 100 % and not a full view (send None for that)",
             ),
             EncodeError::Serialize => f.write_str("message could not be serialized"),
         }

@@ -36,10 +36,10 @@ pub use error::{
     VersionMismatch,
 };
 pub use msg::{
-    Board, BoardCorner, CameraPose, Frame, Hello, Log, LogLevel, Msg, PlanarPose, PreviewChunk,
-    PreviewCodec, PreviewRate, PreviewRequest, PreviewSize, Setup, SetupProblem, Stats, TagEntry,
-    TagState, MAX_CODES, MAX_FAMILY_LEN, MAX_LOG_LEN, MAX_SETUP_PROBLEMS, MAX_TAGS,
-    MAX_VERSION_LEN, PREVIEW_DATA_MAX, SETUP_BLUR_LIMIT_CENTI_PX,
+    Board, BoardCorner, CameraPose, Cover, Frame, Hello, Log, LogLevel, Msg, PlanarPose,
+    PreviewChunk, PreviewCodec, PreviewRate, PreviewRequest, PreviewSize, Setup, SetupProblem,
+    Stats, TagEntry, TagState, HIDDEN_CORNERS_MASK, MAX_CODES, MAX_FAMILY_LEN, MAX_LOG_LEN,
+    MAX_SETUP_PROBLEMS, MAX_TAGS, MAX_VERSION_LEN, PREVIEW_DATA_MAX, SETUP_BLUR_LIMIT_CENTI_PX,
 };
 pub use packet::{decode, encode, MAX_ENCODED, MAX_PACKET, MAX_PAYLOAD, PROTOCOL_VERSION};
 pub use preview::{

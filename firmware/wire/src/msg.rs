@@ -145,6 +145,52 @@ pub enum TagState {
     Occluded,
     /// Detected off the table plane (held in the air).
     Lifted,
+    /// Not detected now, and it was moving when it vanished (protocol 5): most likely
+    /// carried off in a hand, so its pose is the last one and stale, not a resting place
+    /// (docs/wire.md 4.4.1). It is held and dropped as an occluded tag is; seen again, it is
+    /// [`TagState::Seen`].
+    InHand,
+}
+
+/// How much of a tag the pose of a [`TagEntry`] was measured from, when not all of it
+/// (protocol 5): a tag under a finger is found from the visible parts of its border.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, Serialize, Deserialize)]
+pub struct Cover {
+    /// Bit i set: corner i (TL, TR, BR, BL, docs/tag-spec.md) was not measured but
+    /// inferred from its two sides; bits 4..=7 are always 0.
+    pub hidden_corners: u8,
+    /// Share of the border outline measured, percent 0..=100.
+    pub outline_seen: u8,
+}
+
+/// The `hidden_corners` bits that name a corner.
+pub const HIDDEN_CORNERS_MASK: u8 = 0x0F;
+
+impl Cover {
+    /// The cover of a measurement, `None` for a full view (no corner hidden, 100 % of the
+    /// outline seen), which is how the wire says it; bits above the four corners are
+    /// dropped and a share above 100 is taken as 100.
+    pub fn new(hidden_corners: u8, outline_seen: u8) -> Option<Self> {
+        let c = Cover {
+            hidden_corners: hidden_corners & HIDDEN_CORNERS_MASK,
+            outline_seen: outline_seen.min(100),
+        };
+        (c.hidden_corners != 0 || c.outline_seen < 100).then_some(c)
+    }
+
+    /// Whether it may be sent: corner bits only, a share of at most 100, and not a full
+    /// view (that is `None`); a received cover failing it is
+    /// [`crate::DecodeError::Malformed`].
+    pub fn is_valid(&self) -> bool {
+        self.hidden_corners & !HIDDEN_CORNERS_MASK == 0
+            && self.outline_seen <= 100
+            && (self.hidden_corners != 0 || self.outline_seen < 100)
+    }
+
+    /// Corners inferred rather than measured (0..=4).
+    pub fn hidden_count(&self) -> u32 {
+        (self.hidden_corners & HIDDEN_CORNERS_MASK).count_ones()
+    }
 }
 
 /// One tracked tag in a [`Frame`].
@@ -164,6 +210,17 @@ pub struct TagEntry {
     pub camera: Option<CameraPose>,
     /// Detection quality, 0 (barely) to 255 (perfect).
     pub quality: u8,
+    /// How much of the tag the pose was measured from (for an occluded or in-hand tag, its
+    /// last measurement); `None` when it was measured in full, one byte on the wire
+    /// (protocol 5).
+    pub cover: Option<Cover>,
+}
+
+impl TagEntry {
+    /// Whether every field may be sent: the cover, if any, is [`Cover::is_valid`].
+    pub fn is_valid(&self) -> bool {
+        self.cover.is_none_or(|c| c.is_valid())
+    }
 }
 
 /// A tag's position and heading in the board frame (x toward UR, y toward LL, origin UL).

@@ -13,8 +13,9 @@ use crate::{DecodeError, EncodeError, Msg, MAX_TAGS, PREVIEW_DATA_MAX};
 ///
 /// 2: Stats gained five limit counters at its end; 3: camera previews (PreviewRequest,
 /// PreviewChunk, Setup); 4: Stats gained two preview counters at its end, and only minimal
-/// varints are accepted (docs/wire.md section 10).
-pub const PROTOCOL_VERSION: u8 = 4;
+/// varints are accepted; 5: TagEntry gained `cover` at its end and TagState the value
+/// InHand (docs/wire.md section 10).
+pub const PROTOCOL_VERSION: u8 = 5;
 
 /// The packet delimiter.
 pub const DELIMITER: u8 = 0x00;
@@ -37,7 +38,8 @@ const VARINT_I32: usize = 5;
 const LEN_SMALL: usize = 1;
 
 const CAMERA_POSE_MAX: usize = 3 * VARINT_I16 + 3 * VARINT_I32;
-const TAG_ENTRY_MAX: usize = 1 + 1 + 1 + (1 + 3 * VARINT_I16) + (1 + CAMERA_POSE_MAX) + 1;
+/// id, track, state, planar, camera, quality, cover.
+const TAG_ENTRY_MAX: usize = 1 + 1 + 1 + (1 + 3 * VARINT_I16) + (1 + CAMERA_POSE_MAX) + 1 + (1 + 2);
 const FRAME_MAX: usize =
     1 + VARINT_U32 + VARINT_U64 + VARINT_U32 + LEN_SMALL + MAX_TAGS * TAG_ENTRY_MAX;
 const HELLO_MAX: usize = 1
@@ -142,6 +144,7 @@ pub fn encode<'a>(msg: &Msg, out: &'a mut [u8]) -> Result<&'a [u8], EncodeError>
     match msg {
         Msg::Config(c) | Msg::SetConfig(c) => c.validate().map_err(EncodeError::BadConfig)?,
         Msg::PreviewChunk(c) if !c.is_valid() => return Err(EncodeError::BadPreviewChunk),
+        Msg::Frame(f) if !f.tags.iter().all(|t| t.is_valid()) => return Err(EncodeError::BadCover),
         _ => {}
     }
     let mut raw = [0u8; MAX_RAW];
@@ -203,6 +206,9 @@ pub(crate) fn decode_body(body: &mut [u8]) -> Result<Msg, DecodeError> {
     match &msg {
         Msg::Config(c) | Msg::SetConfig(c) => c.validate().map_err(DecodeError::BadConfig)?,
         Msg::PreviewChunk(c) if !c.is_valid() => return Err(DecodeError::Malformed),
+        Msg::Frame(f) if !f.tags.iter().all(|t| t.is_valid()) => {
+            return Err(DecodeError::Malformed)
+        }
         _ => {}
     }
     Ok(msg)

@@ -35,8 +35,8 @@ pub fn example_frame() -> Frame {
 
 #[test]
 fn size_constants_match_the_spec() {
-    assert_eq!((MAX_PAYLOAD, MAX_ENCODED, MAX_PACKET), (1270, 1281, 1283));
-    assert_eq!(PROTOCOL_VERSION, 4);
+    assert_eq!((MAX_PAYLOAD, MAX_ENCODED, MAX_PACKET), (1366, 1377, 1379));
+    assert_eq!(PROTOCOL_VERSION, 5);
     assert_eq!(packet::CRC.checksum(b"123456789"), 0xCBF4_3926);
 }
 
@@ -44,21 +44,21 @@ fn size_constants_match_the_spec() {
 fn ping() {
     check(
         Msg::Ping(0x1234_5678),
-        "00 0c 04 07 f8 ac d1 91 01 3e a2 c9 98 00",
+        "00 0c 05 07 f8 ac d1 91 01 8a a9 be 3e 00",
     );
 }
 
 #[test]
 fn get_config_and_stop() {
-    check(Msg::GetConfig, "00 07 04 08 c9 5f 6e 2b 00");
-    check(Msg::Stop, "00 07 04 0b 73 0e 67 b2 00");
+    check(Msg::GetConfig, "00 07 05 08 88 6e 75 32 00");
+    check(Msg::Stop, "00 07 05 0b 32 3f 7c ab 00");
 }
 
 #[test]
 fn log() {
     check(
         Msg::Log(Log::new(LogLevel::Warn, "low light")),
-        "00 12 04 04 01 09 6c 6f 77 20 6c 69 67 68 74 bf 63 97 c1 00",
+        "00 12 05 04 01 09 6c 6f 77 20 6c 69 67 68 74 3a ba 01 1c 00",
     );
 }
 
@@ -70,7 +70,7 @@ fn set_config_example() {
             min_area_px: 300,
             ..Config::default()
         }),
-        "00 14 04 09 01 a0 01 0f 08 0c ac 02 f4 03 01 0a 01 0a 34 83 64 00",
+        "00 14 05 09 01 a0 01 0f 08 0c ac 02 f4 03 01 0a 01 e2 ef 78 dd 00",
     );
 }
 
@@ -87,8 +87,38 @@ fn frame_with_two_tags() {
     );
     check(
         Msg::Frame(f),
-        "00 0a 04 01 2a c0 84 3d b9 60 02 01 01 09 01 a0 06 bc 05 d7 97 02 05 c8 01 01 02 06 01 \
-         d0 0f f3 03 0c d7 04 ac 02 c8 65 c8 7a 12 82 0b 00",
+        "00 0a 05 01 2a c0 84 3d b9 60 02 01 01 09 01 a0 06 bc 05 d7 97 02 02 c8 04 01 01 02 06 01 \
+         d0 0f f3 03 08 d7 04 ac 02 c8 65 c8 05 50 23 91 c0 00",
+    );
+}
+
+/// The frame of docs/wire.md section 6.1 (protocol 5): tag 3 (track 7) in hand at its last
+/// place, and tag 5 (track 8) seen through a cover, its TR corner inferred and 62 % of its
+/// outline measured.
+#[test]
+fn frame_with_an_in_hand_and_a_covered_tag() {
+    let mut f = common::board_frame(2);
+    f.seq = 43;
+    f.capture_us = 1_033_333;
+    f.processing_us = 12_000;
+    f.tags[0].id = 3;
+    f.tags[0].track = 7;
+    f.tags[0].state = TagState::InHand;
+    f.tags[0].quality = 190;
+    f.tags[1].id = 5;
+    f.tags[1].track = 8;
+    f.tags[1].cover = Cover::new(0b0010, 62);
+    assert_eq!(
+        f.tags[1].cover,
+        Some(Cover {
+            hidden_corners: 2,
+            outline_seen: 62
+        })
+    );
+    check(
+        Msg::Frame(f),
+        "00 15 05 01 2b f5 88 3f e0 5d 02 03 07 03 01 a0 06 bc 05 d7 97 02 02 be 03 05 08 09 01 \
+         de 1d bc 05 f3 f3 01 09 c8 01 02 3e 55 6c 7a 9f 00",
     );
 }
 
@@ -111,7 +141,7 @@ fn stats_with_limit_counters() {
             previews_dropped: 3,
             previews_abandoned: 1,
         }),
-        "00 06 04 03 b5 17 03 05 9c 09 f2 0c 02 02 0a 05 c8 01 03 01 3a 8c ec 1a 00",
+        "00 06 05 03 b5 17 03 05 9c 09 f2 0c 02 02 0a 05 c8 01 03 01 db 3a be f5 00",
     );
 }
 
@@ -123,50 +153,51 @@ fn version_1_packets_are_rejected_by_version() {
     assert_eq!(decode(&v1), Err(DecodeError::UnknownVersion(1)));
 }
 
-/// The Ping golden packets of protocols 2 and 3: rejected by version, and the message says
-/// which side to update.
+/// The Ping golden packets of protocols 2, 3 and 4: rejected by version, and the message
+/// says which side to update.
 #[test]
 fn older_versions_are_rejected_by_version_with_advice() {
     for (v, packet) in [
         (2, "00 0c 02 07 f8 ac d1 91 01 04 97 19 fb 00"),
         (3, "00 0c 03 07 f8 ac d1 91 01 b0 9c 6e 5d 00"),
+        (4, "00 0c 04 07 f8 ac d1 91 01 3e a2 c9 98 00"),
     ] {
         let e = decode(&hex(packet)).unwrap_err();
         assert_eq!(e, DecodeError::UnknownVersion(v));
         assert_eq!(
             e.version_mismatch(Side::Host).unwrap().to_string(),
-            format!("box speaks protocol {v}, this host 4: update the box")
+            format!("box speaks protocol {v}, this host 5: update the box")
         );
         assert_eq!(
             e.to_string(),
             format!(
-                "the other side speaks protocol {v}, this side 4: it is older, update the other \
-                 side (the camera box or the game) to protocol 4"
+                "the other side speaks protocol {v}, this side 5: it is older, update the other \
+                 side (the camera box or the game) to protocol 5"
             )
         );
     }
-    // What a protocol 4 side says about a newer one; a protocol 3 host reading this box's
-    // packets says "the other side speaks protocol 4, this side 3: it is newer, update this
-    // side (the game or the camera box) to protocol 4" (its own release's text, the same
+    // What a protocol 5 side says about a newer one; a protocol 4 host reading this box's
+    // packets says "the other side speaks protocol 5, this side 4: it is newer, update this
+    // side (the game or the camera box) to protocol 5" (its own release's text, the same
     // words as this release's).
-    let newer = DecodeError::UnknownVersion(5);
+    let newer = DecodeError::UnknownVersion(6);
     assert_eq!(
         newer.version_mismatch(Side::Box).unwrap().to_string(),
-        "host speaks protocol 5, this box 4: update the box"
+        "host speaks protocol 6, this box 5: update the box"
     );
     assert_eq!(
         newer.to_string(),
-        "the other side speaks protocol 5, this side 4: it is newer, update this side (the \
-         game or the camera box) to protocol 5"
+        "the other side speaks protocol 6, this side 5: it is newer, update this side (the \
+         game or the camera box) to protocol 6"
     );
     let old_host = VersionMismatch {
         this: Side::Host,
-        theirs: 4,
-        ours: 3,
+        theirs: 5,
+        ours: 4,
     };
     assert_eq!(
         old_host.to_string(),
-        "box speaks protocol 4, this host 3: update the host"
+        "box speaks protocol 5, this host 4: update the host"
     );
     assert_eq!(DecodeError::BadCrc.version_mismatch(Side::Host), None);
 }
@@ -176,10 +207,10 @@ fn older_versions_are_rejected_by_version_with_advice() {
 /// 04`) overflows. Each has a good CRC and is `Malformed`; 65535 in its 3 bytes is taken.
 #[test]
 fn over_long_and_overflowing_varints_are_malformed() {
-    check(Msg::Ping(1), "00 08 04 07 01 9f d7 0e c0 00");
+    check(Msg::Ping(1), "00 08 05 07 01 a8 bd cc c1 00");
     for packet in [
-        "00 04 04 07 81 05 c4 f7 f1 89 00",
-        "00 05 04 07 81 80 05 98 80 01 75 00",
+        "00 04 05 07 81 05 a1 90 4d 31 00",
+        "00 05 05 07 81 80 05 28 a9 61 48 00",
     ] {
         assert_eq!(
             decode(&hex(packet)),
@@ -200,7 +231,7 @@ fn over_long_and_overflowing_varints_are_malformed() {
     };
     check(
         Msg::PreviewChunk(chunk),
-        "00 04 04 0d 01 06 01 ff ff 03 01 01 02 01 05 f0 c0 05 91 00",
+        "00 04 05 0d 01 06 01 ff ff 03 01 01 02 01 05 75 19 93 4c 00",
     );
     // The same with `ff ff 04` (65536) is an overflow; `ff ff 83 00` is four bytes for a u16.
     for payload in [
@@ -291,21 +322,21 @@ fn preview_requests() {
             rate: PreviewRate::EveryMs(2000),
             size: PreviewSize::Quarter,
         }),
-        "00 06 04 0c 02 d0 0f 05 c0 ef bb 4f 00",
+        "00 06 05 0c 02 d0 0f 05 65 3c e7 84 00",
     );
     check(
         Msg::PreviewRequest(PreviewRequest {
             rate: PreviewRate::Once,
             size: PreviewSize::Half,
         }),
-        "00 09 04 0c 01 01 f8 b0 20 c9 00",
+        "00 09 05 0c 01 01 9d d7 9c 71 00",
     );
     check(
         Msg::PreviewRequest(PreviewRequest {
             rate: PreviewRate::Off,
             size: PreviewSize::Quarter,
         }),
-        "00 03 04 0c 01 05 2f b1 3c a7 00",
+        "00 03 05 0c 01 05 4a d6 80 1f 00",
     );
 }
 
@@ -322,7 +353,7 @@ fn preview_chunk_of_a_4_by_2_image() {
     );
     let chunk = enc.next_chunk().unwrap();
     assert_eq!(chunk.data[..], hex("ec 82 02 3f ff e7 bf ff e6 c0")[..]);
-    let want = "00 04 04 0d 01 15 01 04 02 01 2a 0a ec 82 02 3f ff e7 bf ff e6 c0 c5 8f 8e fe 00";
+    let want = "00 04 05 0d 01 15 01 04 02 01 2a 0a ec 82 02 3f ff e7 bf ff e6 c0 83 b4 e9 9b 00";
     check(Msg::PreviewChunk(chunk.clone()), want);
     let mut a = PreviewAssembler::new([0u8; 8]);
     let Ok(Progress::Complete(img)) = a.push(&chunk) else {
@@ -364,8 +395,8 @@ fn setup_with_a_missing_board_tag() {
         tags_seen: 15,
         problems,
     };
-    let want = "00 06 04 0e 07 01 41 01 04 e0 01 e0 01 01 01 01 01 01 01 01 01 01 01 01 01 03 e8 \
-                07 03 01 01 03 0f 01 07 02 02 af 85 af d0 00";
+    let want = "00 06 05 0e 07 01 41 01 04 e0 01 e0 01 01 01 01 01 01 01 01 01 01 01 01 01 03 e8 \
+                07 03 01 01 03 0f 01 07 02 02 67 92 31 1f 00";
     check(Msg::Setup(setup.clone()), want);
     assert!(setup.problems[0]
         .to_string()

@@ -112,7 +112,7 @@ fn out_of_range_config_on_the_wire_is_bad_config() {
 
 #[test]
 fn other_version_is_unknown_version() {
-    for v in [1u8, 2, 3, 5] {
+    for v in [1u8, 2, 3, 4, 6] {
         let mut raw = std::vec![v];
         raw.extend(postcard::to_allocvec(&Msg::Ping(7)).unwrap());
         raw.extend(packet::CRC.checksum(&raw).to_le_bytes());
@@ -157,6 +157,97 @@ fn a_version_3_stats_payload_is_truncated_in_version_4() {
         decode(&common::cobs_frame(&raw)),
         Err(DecodeError::Truncated)
     );
+}
+
+#[test]
+fn a_version_4_frame_payload_is_truncated_in_version_5() {
+    // A version 4 TagEntry stopped after quality: read as version 5 the one-tag Frame ends
+    // where the cover should be.
+    let mut f = common::board_frame(1);
+    f.tags[0].cover = None;
+    let v5 = postcard::to_allocvec(&Msg::Frame(f)).unwrap();
+    assert_eq!(v5.last(), Some(&0), "a full view's cover is one 00 byte");
+    let mut raw = std::vec![PROTOCOL_VERSION];
+    raw.extend(&v5[..v5.len() - 1]);
+    raw.extend(packet::CRC.checksum(&raw).to_le_bytes());
+    assert_eq!(
+        decode(&common::cobs_frame(&raw)),
+        Err(DecodeError::Truncated)
+    );
+}
+
+/// The tag states' wire values (docs/wire.md 4.4): InHand is appended, so the codes of
+/// versions 1 to 4 keep their values, and the next value is `Malformed`.
+#[test]
+fn tag_states_keep_their_codes_and_in_hand_is_3() {
+    let mut f = common::board_frame(1);
+    for (state, code) in [
+        (TagState::Seen, 0u8),
+        (TagState::Occluded, 1),
+        (TagState::Lifted, 2),
+        (TagState::InHand, 3),
+    ] {
+        f.tags[0].state = state;
+        let payload = postcard::to_allocvec(&Msg::Frame(f.clone())).unwrap();
+        // Msg index, seq (3 bytes), capture_us (5), processing_us (2), length, id, track.
+        assert_eq!(payload[14], code, "{state:?}");
+    }
+    let mut payload = postcard::to_allocvec(&Msg::Frame(f)).unwrap();
+    payload[14] = 4;
+    assert_eq!(
+        decode(&common::packet_of_payload(&payload)),
+        Err(DecodeError::Malformed)
+    );
+}
+
+/// A cover must name corners only, a share of at most 100 %, and not a full view (that is
+/// `None`): the encoder refuses anything else, and a receiver takes it as `Malformed`.
+#[test]
+fn covers_out_of_range_are_refused_both_ways() {
+    assert_eq!(Cover::new(0, 100), None);
+    assert_eq!(Cover::new(0, 250), None);
+    assert_eq!(
+        Cover::new(0xF1, 101),
+        Some(Cover {
+            hidden_corners: 1,
+            outline_seen: 100
+        })
+    );
+    assert_eq!(Cover::new(0b1001, 40).unwrap().hidden_count(), 2);
+    let mut buf = [0u8; MAX_PACKET];
+    let mut f = common::board_frame(2);
+    for bad in [
+        Cover {
+            hidden_corners: 0x10,
+            outline_seen: 50,
+        },
+        Cover {
+            hidden_corners: 1,
+            outline_seen: 101,
+        },
+        Cover {
+            hidden_corners: 0,
+            outline_seen: 100,
+        },
+    ] {
+        assert!(!bad.is_valid(), "{bad:?}");
+        f.tags[1].cover = Some(bad);
+        assert_eq!(
+            encode(&Msg::Frame(f.clone()), &mut buf),
+            Err(EncodeError::BadCover),
+            "{bad:?}"
+        );
+        // As a buggy sender would put it on the wire, with a good CRC.
+        let payload = postcard::to_allocvec(&Msg::Frame(f.clone())).unwrap();
+        assert_eq!(
+            decode(&common::packet_of_payload(&payload)),
+            Err(DecodeError::Malformed),
+            "{bad:?}"
+        );
+    }
+    f.tags[1].cover = Cover::new(0b0100, 0);
+    let p = encode(&Msg::Frame(f.clone()), &mut buf).unwrap().to_vec();
+    assert_eq!(decode(&p), Ok(Msg::Frame(f)));
 }
 
 #[test]
@@ -228,6 +319,7 @@ fn worst_case_messages_fit_max_packet() {
             t: [i32::MIN; 3],
         }),
         quality: 255,
+        cover: Cover::new(0x0F, 0),
     };
     let frame = Frame {
         seq: u32::MAX,

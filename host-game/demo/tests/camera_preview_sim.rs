@@ -80,6 +80,7 @@ fn messages(truth: &FrameTruth) -> (Board, Msg) {
             planar: PlanarPose::from_mm_deg(px, py, th),
             camera: None,
             quality: 200,
+            cover: None,
         });
     }
     let frame = Msg::Frame(Frame {

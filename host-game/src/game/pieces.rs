@@ -39,7 +39,8 @@ impl Game {
             let presence = match t.state {
                 TagState::Seen => Presence::Seen,
                 TagState::Occluded => Presence::Ghost,
-                TagState::Lifted => Presence::Lifted,
+                // Off the route until seen again, like a tag held up.
+                TagState::Lifted | TagState::InHand => Presence::Lifted,
             };
             let idx = match self.state.pieces.binary_search_by_key(&id, |p| p.id) {
                 Ok(i) => Some(i),

@@ -26,6 +26,22 @@ pub enum TagState {
     Occluded,
     /// Off the table surface (picked up); the pose follows it while the box still sees it.
     Lifted,
+    /// Not in view, and it was moving when it went (the box's InHand): most likely carried
+    /// in a hand, so the pose is the last one seen and no resting place. Its piece is off
+    /// the route, as a lifted one, until the tag is seen again.
+    InHand,
+}
+
+impl TagState {
+    /// Whether the box sees the tag now (seen on the table or held up).
+    pub fn in_view(self) -> bool {
+        matches!(self, TagState::Seen | TagState::Lifted)
+    }
+
+    /// Whether the box reports the tag from memory: not in view now (occluded or in hand).
+    pub fn remembered(self) -> bool {
+        !self.in_view()
+    }
 }
 
 /// A join that broke recently, shown for [`BROKEN_JOIN_SHOW_S`] where its two connectors were.
@@ -49,7 +65,7 @@ pub struct TagInput {
     pub id: u16,
     /// The box's track number (with `id`, names the physical tag).
     pub track: u16,
-    /// Seen, occluded or lifted.
+    /// Seen, occluded, lifted or in hand.
     pub state: TagState,
     /// Centre, mm toward the upper-right board tag.
     pub x_mm: f32,

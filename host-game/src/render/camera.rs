@@ -31,6 +31,8 @@ pub const TAG_SEEN: [u8; 3] = [40, 255, 60];
 pub const TAG_OCCLUDED: [u8; 3] = [255, 170, 30];
 /// Outline colour of a tag picked up off the table.
 pub const TAG_LIFTED: [u8; 3] = [80, 200, 255];
+/// Outline colour of a tag that went while moving (in a hand; its last pose).
+pub const TAG_IN_HAND: [u8; 3] = [200, 120, 255];
 /// Outline colour of the board in the AR view.
 pub const BOARD_OUTLINE: [u8; 3] = [255, 60, 220];
 /// Outline colour of a tag where it is now, over a preview taken before it moved there.
@@ -48,6 +50,7 @@ pub fn tag_colour(state: TagState) -> [u8; 3] {
         TagState::Seen => TAG_SEEN,
         TagState::Occluded => TAG_OCCLUDED,
         TagState::Lifted => TAG_LIFTED,
+        TagState::InHand => TAG_IN_HAND,
     }
 }
 
@@ -508,6 +511,7 @@ fn layers(p: &mut Pixmap, proj: &CameraProjection, scene: &Scene<'_>, ar: bool, 
                 TagState::Seen => format!("{}", t.id),
                 TagState::Occluded => format!("{} occl", t.id),
                 TagState::Lifted => format!("{} lifted", t.id),
+                TagState::InHand => format!("{} in hand", t.id),
             };
             text::draw(p, x as i32, y as i32 - 10, 1, rgb, &label);
         }

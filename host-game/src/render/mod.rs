@@ -32,7 +32,8 @@ use crate::table::TableModel;
 
 pub use camera::{
     moved_tag_outlines, preview_label, shown_tag_outlines, tag_colour, tag_outlines,
-    CameraProjection, TagOutline, BOARD_OUTLINE, TAG_LIFTED, TAG_NOW, TAG_OCCLUDED, TAG_SEEN,
+    CameraProjection, TagOutline, BOARD_OUTLINE, TAG_IN_HAND, TAG_LIFTED, TAG_NOW, TAG_OCCLUDED,
+    TAG_SEEN,
 };
 pub(crate) use draw::{fill_poly, fill_rect, polyline};
 pub use hud::phase_line;

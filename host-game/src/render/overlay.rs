@@ -5,6 +5,9 @@ use tiny_skia::PathBuilder;
 use super::{text, Renderer, Scene};
 use crate::game::Vec2;
 
+/// Colour of a tag whose pose was measured through a cover (part of its outline hidden).
+const COVERED: [u8; 3] = [255, 120, 255];
+
 impl Renderer {
     pub(super) fn draw_debug(&mut self, scene: &Scene<'_>) {
         for t in scene.table.tags() {
@@ -18,29 +21,34 @@ impl Renderer {
             pb.line_to(px, py + 5.0);
             pb.move_to(px, py);
             pb.line_to(px + d.x * 18.0, py + d.y * 18.0);
+            // A pose measured through a cover is drawn in its own colour, thinner.
+            let (rgb, width) = if t.cover.is_some() {
+                (COVERED, 1.0)
+            } else {
+                ([0, 255, 255], 1.5)
+            };
             if let Some(path) = pb.finish() {
-                self.line(&path, [0, 255, 255], 255, 1.5);
+                self.line(&path, rgb, 255, width);
             }
             let st = match t.state {
                 crate::game::TagState::Seen => "seen",
                 crate::game::TagState::Occluded => "occl",
                 crate::game::TagState::Lifted => "lift",
+                crate::game::TagState::InHand => "in hand",
             };
+            // A pose measured through a cover says how much of the outline it saw.
+            let seen = t
+                .cover
+                .map(|c| format!(" {}%", c.outline_seen))
+                .unwrap_or_default();
             let l1 = format!(
-                "{}/{} {st}{}",
+                "{}/{} {st}{}{seen}",
                 t.id,
                 t.track,
                 if t.remembered { "*" } else { "" }
             );
             let l2 = format!("{:.0},{:.0} {:.0}", x, y, th);
-            text::draw(
-                &mut self.pixmap,
-                px as i32 + 6,
-                py as i32 + 4,
-                1,
-                [0, 255, 255],
-                &l1,
-            );
+            text::draw(&mut self.pixmap, px as i32 + 6, py as i32 + 4, 1, rgb, &l1);
             text::draw(
                 &mut self.pixmap,
                 px as i32 + 6,
@@ -50,7 +58,8 @@ impl Renderer {
                 &l2,
             );
         }
-        let label = "DEBUG: id/track state, x,y mm theta deg (* = remembered pose)";
+        let label =
+            "DEBUG: id/track state, x,y mm theta deg (* = remembered pose, N% = outline seen)";
         let a = self.board_area;
         text::draw(
             &mut self.pixmap,

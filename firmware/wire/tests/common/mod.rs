@@ -23,6 +23,7 @@ pub fn board_frame(n: usize) -> Frame {
             planar,
             camera: None,
             quality: 200,
+            cover: None,
         })
         .unwrap();
     }
@@ -63,6 +64,11 @@ fn camera() -> impl Strategy<Value = CameraPose> {
         .prop_map(|(rot, t)| CameraPose { rot, t })
 }
 
+/// Any cover that may be sent: corner bits, a share up to 100 %, never a full view.
+pub fn cover() -> impl Strategy<Value = Cover> {
+    (0u8..=15, 0u8..=100).prop_filter_map("a full view is None", |(h, s)| Cover::new(h, s))
+}
+
 fn tag() -> impl Strategy<Value = TagEntry> {
     (
         any::<u8>(),
@@ -70,20 +76,25 @@ fn tag() -> impl Strategy<Value = TagEntry> {
         prop_oneof![
             Just(TagState::Seen),
             Just(TagState::Occluded),
-            Just(TagState::Lifted)
+            Just(TagState::Lifted),
+            Just(TagState::InHand)
         ],
         proptest::option::of(planar()),
         proptest::option::of(camera()),
         any::<u8>(),
+        proptest::option::of(cover()),
     )
-        .prop_map(|(id, track, state, planar, camera, quality)| TagEntry {
-            id,
-            track,
-            state,
-            planar,
-            camera,
-            quality,
-        })
+        .prop_map(
+            |(id, track, state, planar, camera, quality, cover)| TagEntry {
+                id,
+                track,
+                state,
+                planar,
+                camera,
+                quality,
+                cover,
+            },
+        )
 }
 
 pub fn frame() -> impl Strategy<Value = Frame> {
