@@ -1393,6 +1393,82 @@ fn hand_resting_ten_seconds_on_the_track_ahead_keeps_it_and_the_train_crosses_it
     assert!(t.game.state().piece(key(sid, 2)).is_some());
 }
 
+/// Joins of the piece `k`.
+fn joins_of(t: &Table, k: PieceId) -> usize {
+    t.game
+        .state()
+        .joins()
+        .iter()
+        .filter(|(a, b)| a.piece == k || b.piece == k)
+        .count()
+}
+
+/// A track the box reports in hand (it vanished while moving, so its last pose is no resting
+/// place) is off the route: its joins break, nothing joins it while it stays in hand, and
+/// seen again where it lies it joins again.
+#[test]
+fn a_track_in_hand_joins_nothing_until_it_is_seen_again() {
+    let mut t = Table::with_seed(27);
+    t.start();
+    t.lay(TrackKind::Straight, 1, Lay::Straight);
+    t.lay(TrackKind::Turn, 1, Lay::TurnLeft);
+    let tid = t.id_of(TrackKind::Turn);
+    let turn = key(tid, 1);
+    assert_eq!(joins_of(&t, turn), 1);
+    t.set_state(tid, 1, TagState::InHand);
+    let ev = t.step();
+    assert!(ev.iter().any(|e| matches!(e, Event::Unjoined { .. })));
+    assert_eq!(joins_of(&t, turn), 0);
+    let p = t.game.state().piece(turn).expect("kept at its last pose");
+    assert_eq!(p.presence, Presence::Lifted);
+    assert!(!p.joinable() && !p.is_ghost());
+    assert!(!t.game.state().route_ahead.contains(&turn));
+    // Flush at its neighbour all along, and still no join while in hand.
+    let ev = t.run(1.0);
+    assert!(!ev.iter().any(|e| matches!(e, Event::Joined { .. })));
+    assert_eq!(joins_of(&t, turn), 0);
+    // Seen again where it lies: joined again, back on the route.
+    t.set_state(tid, 1, TagState::Seen);
+    let ev = t.step();
+    assert!(ev.iter().any(|e| matches!(e, Event::Joined { .. })));
+    assert_eq!(joins_of(&t, turn), 1);
+    assert_eq!(t.game.state().piece(turn).unwrap().presence, Presence::Seen);
+}
+
+/// A tag in hand laid elsewhere: the box finds it there under a new track number while it
+/// still reports the old one in hand. One piece, at the new place; the in-hand report
+/// makes no second piece and is not taken for a tag in view.
+#[test]
+fn a_track_in_hand_laid_elsewhere_is_the_same_piece_and_its_old_report_makes_none() {
+    let mut t = Table::with_seed(28);
+    t.start();
+    t.lay(TrackKind::Straight, 1, Lay::Straight);
+    let p2 = t.lay(TrackKind::Turn, 1, Lay::TurnLeft);
+    let tid = t.id_of(TrackKind::Turn);
+    t.set_state(tid, 1, TagState::InHand);
+    t.step();
+    let away = Pose::new(p2.pos.x + 200.0, p2.pos.y, p2.theta_deg);
+    t.put(tid, 5, away);
+    t.run(0.5);
+    let st = t.game.state();
+    assert!(st.piece(key(tid, 1)).is_none());
+    assert_eq!(st.piece(key(tid, 5)).expect("adopted").pose, away);
+    let turns = st
+        .pieces
+        .iter()
+        .filter(|p| p.kind == TrackKind::Turn)
+        .count();
+    assert_eq!(turns, 1);
+    // An in-hand report alone (a tag the game never had a piece for) lays no piece.
+    t.remove(tid, 5);
+    t.remove(tid, 1);
+    t.step();
+    t.put(tid, 9, p2);
+    t.set_state(tid, 9, TagState::InHand);
+    t.run(0.2);
+    assert!(t.game.state().piece(key(tid, 9)).is_none());
+}
+
 #[test]
 fn covered_track_goes_when_the_box_drops_it_or_it_is_seen_elsewhere() {
     let mut t = Table::with_seed(25);

@@ -10,19 +10,22 @@ impl Game {
     /// Brings the pieces in line with this tick's tags.
     ///
     /// A covered tag (Occluded) keeps its piece, usable, for as long as the box reports it.
-    /// A tag the box no longer reports takes its piece away, except the train's, which waits
-    /// as Missing for `carry_timeout_s`. A tag under a new track number (the box numbers a
-    /// tag it found again afresh) takes over a piece with its ID that has left its place:
-    /// missing, lifted, or covered when no other tag with that ID is on the table.
+    /// A tag that vanished while moving (InHand) keeps its piece off the route, as a lifted
+    /// one: it joins nothing (its joins break) until the tag is seen again, and a report of
+    /// it makes no piece and takes over none. A tag the box no longer reports takes its
+    /// piece away, except the train's, which waits as Missing for `carry_timeout_s`. A tag
+    /// under a new track number (the box numbers a tag it found again afresh) takes over a
+    /// piece with its ID that has left its place: missing, lifted (or in hand), or covered
+    /// when no other tag with that ID is on the table.
     pub(super) fn update_pieces(&mut self, input: &TickInput<'_>) {
         let s = self.cfg.tag_size_mm;
         let tick = self.state.tick;
-        // An alias lasts while the box still reports the old key as covered.
+        // An alias lasts while the box still reports the old key from memory.
         self.aliases.retain(|(old, _)| {
             input
                 .tags
                 .iter()
-                .any(|t| t.key() == *old && t.state == TagState::Occluded)
+                .any(|t| t.key() == *old && t.state.remembered())
         });
         let mut present: Vec<TagKey> = Vec::new();
         for t in input.tags {
@@ -44,7 +47,9 @@ impl Game {
             };
             let idx = match self.state.pieces.binary_search_by_key(&id, |p| p.id) {
                 Ok(i) => Some(i),
-                Err(_) if t.state != TagState::Occluded => self.adopt(key, input),
+                Err(_) if t.state.in_view() => self.adopt(key, input),
+                // A stale pose of a tag in a hand: nothing to lay a piece at.
+                Err(_) if t.state == TagState::InHand => continue,
                 Err(_) => None,
             };
             let idx = match idx {
@@ -52,9 +57,14 @@ impl Game {
                     let p = &mut self.state.pieces[i];
                     match t.pose() {
                         Some(pose) => p.place(pose, s),
-                        // A garbled pose keeps the last good one; the piece counts as covered.
+                        // A garbled pose keeps the last good one; the piece counts as covered
+                        // (one in a hand stays off the route).
                         None => {
-                            p.presence = Presence::Ghost;
+                            p.presence = if t.state == TagState::InHand {
+                                Presence::Lifted
+                            } else {
+                                Presence::Ghost
+                            };
                             continue;
                         }
                     }
@@ -123,12 +133,7 @@ impl Game {
     /// tag cannot be told from its twin: it stays until the box drops it, see
     /// [`Game::merge_missing`]). Renames it to `key` and returns its index.
     pub(super) fn adopt(&mut self, key: TagKey, input: &TickInput<'_>) -> Option<usize> {
-        let in_view = |k: TagKey| {
-            input
-                .tags
-                .iter()
-                .any(|t| t.key() == k && t.state != TagState::Occluded)
-        };
+        let in_view = |k: TagKey| input.tags.iter().any(|t| t.key() == k && t.state.in_view());
         let train = self.loc.map(|l| l.pieces()).unwrap_or_default();
         let same_id: Vec<&Piece> = self
             .state

@@ -17,7 +17,7 @@ impl Game {
                 input
                     .tags
                     .iter()
-                    .find(|t| t.id == id && t.state != TagState::Lifted)
+                    .find(|t| t.id == id && matches!(t.state, TagState::Seen | TagState::Occluded))
                     .and_then(|t| t.pose())
                     .map(|p| p.pos)
             };
@@ -54,7 +54,7 @@ impl Game {
         let start = self.cfg.roles.start;
         let mut reported = input.tags.iter().filter(|t| t.id == start).peekable();
         let gone = reported.peek().is_none();
-        let in_view = reported.any(|t| matches!(t.state, TagState::Seen | TagState::Lifted));
+        let in_view = reported.any(|t| t.state.in_view());
         if gone {
             self.start_gone_ticks += 1;
         } else {

@@ -11,7 +11,7 @@
 //!   without ever lying still in view at the moment of the ending.
 
 use host_game::game::{
-    mismatch, EndCause, Ending, GameState, NextConnection, Piece, PieceId, Pose,
+    mismatch, EndCause, Ending, GameState, NextConnection, Piece, PieceId, Pose, TagKey,
 };
 use serde::Serialize;
 use trax_sim::Scene;
@@ -85,6 +85,9 @@ pub struct Evidence<'a> {
     pub tile_mm: f32,
     /// The game's join angle tolerance (degrees): worse is the player's turning.
     pub join_angle_deg: f32,
+    /// The tags the box's last Frame reported in hand (vanished while moving): the game
+    /// keeps their pieces off the route, as lifted ones.
+    pub in_hand: &'a [TagKey],
 }
 
 /// Classifies the ending in `ev`.
@@ -108,6 +111,15 @@ fn train_track(ev: &Evidence<'_>, piece: PieceId, lifted: bool) -> Verdict {
     }
     if s.since_moved(idx) < MOTION_S {
         return Verdict::new(Class::Grey, "train's track just set down");
+    }
+    // The box reported it in hand, as the game takes it (off the route): right when it
+    // went hidden before it lay still in view, wrong when it had settled.
+    if matches!(piece, PieceId::Tag(k) if ev.in_hand.contains(&k)) {
+        return if s.settled(idx) {
+            Verdict::new(Class::Program, "resting track reported in hand")
+        } else {
+            Verdict::new(Class::Grey, "train's track hidden in hand")
+        };
     }
     if covered(ev.scene, idx) {
         return Verdict::new(Class::Program, "covered track lost");

@@ -274,6 +274,17 @@ impl Rig {
                 let shared = self.vb.scene();
                 let scene = shared.lock().unwrap_or_else(|p| p.into_inner());
                 let cfg = self.session.game().config();
+                let in_hand: Vec<host_game::game::TagKey> = self
+                    .session
+                    .table()
+                    .tags()
+                    .iter()
+                    .filter(|t| t.state == host_game::game::TagState::InHand)
+                    .map(|t| host_game::game::TagKey {
+                        id: t.id,
+                        track: t.track,
+                    })
+                    .collect();
                 let verdict = classify(&Evidence {
                     ending: &ending,
                     last: &last,
@@ -282,6 +293,7 @@ impl Rig {
                     script: &self.script,
                     tile_mm: cfg.tag_size_mm,
                     join_angle_deg: cfg.join_angle_deg,
+                    in_hand: &in_hand,
                 });
                 let game_ending = host_game::render::ending_label(&ending.cause);
                 if self.verbose {
