@@ -73,6 +73,8 @@ fn geometry(c: &mut Criterion) {
             lifted: false,
             quality: 1.0,
             known_only: false,
+            hidden_corners: 0,
+            outline_seen: 100,
         })
         .collect();
     let mut tracker = Tracker::boxed(TrackParams::default(), 32).expect("tracker storage");
