@@ -17,6 +17,15 @@ pub fn mismatch(pos_a: Vec2, dir_a: Vec2, pos_b: Vec2, dir_b: Vec2) -> (f32, f32
     (d, angle)
 }
 
+/// Whether two free connectors join by the game's rule: closer than
+/// [`GameConfig::join_distance_mm`] and facing each other within
+/// [`GameConfig::join_angle_deg`]. [`update`] makes every join by it; the black-box judge
+/// asks it of the true poses.
+pub fn joins(cfg: &GameConfig, pos_a: Vec2, dir_a: Vec2, pos_b: Vec2, dir_b: Vec2) -> bool {
+    let (d, ang) = mismatch(pos_a, dir_a, pos_b, dir_b);
+    d < cfg.join_distance_mm && ang < cfg.join_angle_deg
+}
+
 fn find(pieces: &[Piece], r: ConnectorRef) -> Option<(usize, usize)> {
     let pi = pieces.binary_search_by_key(&r.piece, |p| p.id).ok()?;
     let ci = pieces[pi]
@@ -85,9 +94,8 @@ pub fn update(pieces: &mut [Piece], cfg: &GameConfig, events: &mut Vec<Event>) {
             if a.0.piece == b.0.piece {
                 continue;
             }
-            let (d, ang) = mismatch(a.1, a.2, b.1, b.2);
-            if d < cfg.join_distance_mm && ang < cfg.join_angle_deg {
-                candidates.push((d, a.0, b.0));
+            if joins(cfg, a.1, a.2, b.1, b.2) {
+                candidates.push((a.1.distance(b.1), a.0, b.0));
             }
         }
     }

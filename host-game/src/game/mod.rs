@@ -41,7 +41,7 @@ pub use board::{BoardCorners, BoardError, BoardGrid, Tile};
 pub use config::{role_ids, tile_for_tag, ConfigError, GameConfig, StartTrigger, TagRoles};
 pub use events::{EndCause, Ending, Event};
 pub use geom::{Pose, Vec2};
-pub use joins::mismatch;
+pub use joins::{joins, mismatch};
 pub use rng::Rng;
 pub use state::{
     BrokenJoin, GameState, LinkState, NextConnection, Phase, PieceScore, RandomDraw, TagInput,
