@@ -2,18 +2,35 @@
 //! which a scripted player plays, the real daemon tracks it and streams over a pty, the real
 //! game runs, and the judge classifies the ending against the truth.
 //!
-//! Each game here ends by a fault the script makes on purpose after a few pieces; the judge
-//! must name exactly that fault, and nothing before it may end the game (no program ending).
+//! Positive controls: each game ends by a fault the script makes on purpose after a few
+//! pieces; the judge must name exactly that player ending, and nothing before it may end
+//! the game (no program ending).
+//!
+//! Negative controls: a careful player, and a known box fault put into the box's stream on
+//! the first card laid after two pieces (the card dropped, its pose 12 mm off, its ID
+//! swapped with a card of another kind, its old place held as a ghost after it was taken
+//! away); the judge must call the ending the program's and must have seen the fault.
 
 use trax_sim::Scenario;
 use trax_tests::blackbox::script::Deliberate;
-use trax_tests::blackbox::{run_game, Class, Faults, GameSpec, RunOptions};
+use trax_tests::blackbox::{
+    run_game, Class, Faults, GameOutcome, GameSpec, InjectedFault, Injection, RunOptions,
+};
 
-fn play(spec: GameSpec, deliberate: (u32, Deliberate)) -> trax_tests::blackbox::GameOutcome {
+fn play(spec: GameSpec, deliberate: (u32, Deliberate)) -> GameOutcome {
+    play_with(spec, Some(deliberate), None)
+}
+
+fn play_with(
+    spec: GameSpec,
+    deliberate: Option<(u32, Deliberate)>,
+    inject: Option<Injection>,
+) -> GameOutcome {
     let opts = RunOptions {
-        faults: Faults::careful(Some(deliberate)),
+        faults: Faults::careful(deliberate),
         max_frames: 30 * 60,
         verbose: true,
+        inject,
     };
     let g = run_game(&spec, &opts).expect("the game runs");
     println!(
@@ -30,11 +47,72 @@ fn play(spec: GameSpec, deliberate: (u32, Deliberate)) -> trax_tests::blackbox::
         g.frames,
         g.wall_s
     );
+    println!("box faults: {:?}", g.box_faults);
     g
 }
 
+const CONTROL_TABLE: GameSpec = GameSpec {
+    seed: 1,
+    scenario: Scenario::Indirect,
+    height_mm: 650.0,
+    tilt_deg: 10.0,
+};
+
+/// A negative control: `fault` injected after two pieces must end the game as the
+/// program's, and the judge must have seen `seen` (a box fault of that kind).
+fn negative_control(fault: InjectedFault, seen: &str) {
+    let g = play_with(
+        CONTROL_TABLE,
+        None,
+        Some(Injection {
+            after_pieces: 2,
+            fault,
+        }),
+    );
+    assert!(g.injected, "the fault never came into play: {g:?}");
+    assert_eq!(g.verdict.class, Class::Program, "{fault:?}: {g:?}");
+    assert!(
+        g.box_faults.iter().any(|f| f.kind == seen),
+        "{fault:?}: the judge never saw a {seen:?}: {:?}",
+        g.box_faults
+    );
+    assert!(g.pieces_crossed >= 2, "{g:?}");
+}
+
 #[test]
-fn deliberate_miss_after_three_pieces_is_a_player_ending_no_track_in_time() {
+fn negative_control_a_track_dropped_from_the_stream_is_a_program_ending() {
+    negative_control(InjectedFault::DropTrack, "track dropped");
+}
+
+#[test]
+fn negative_control_a_pose_12_mm_off_is_a_program_ending() {
+    negative_control(InjectedFault::Offset, "pose offset");
+}
+
+#[test]
+fn negative_control_an_id_swapped_is_a_program_ending() {
+    negative_control(InjectedFault::SwapId, "ID swapped");
+}
+
+#[test]
+fn negative_control_a_ghost_held_after_removal_is_a_program_ending() {
+    negative_control(InjectedFault::Ghost, "ghost");
+}
+
+#[test]
+fn positive_control_a_track_laid_25_mm_out_is_a_player_ending_misplaced() {
+    let g = play(CONTROL_TABLE, (3, Deliberate::Misplace));
+    assert_eq!(g.deliberate, Some(Deliberate::Misplace), "{g:?}");
+    assert_eq!(
+        (g.verdict.class, g.verdict.cause.as_str()),
+        (Class::Player, "misplaced"),
+        "{g:?}"
+    );
+    assert!(g.pieces_crossed >= 3, "{g:?}");
+}
+
+#[test]
+fn positive_control_a_deliberate_miss_after_three_pieces_is_a_player_ending_no_track_in_time() {
     let spec = GameSpec {
         seed: 1,
         scenario: Scenario::Indirect,
@@ -59,7 +137,8 @@ fn deliberate_miss_after_three_pieces_is_a_player_ending_no_track_in_time() {
 }
 
 #[test]
-fn deliberate_wrong_turn_in_gradient_light_is_a_player_ending_wrong_orientation() {
+fn positive_control_a_deliberate_wrong_turn_in_gradient_light_is_a_player_ending_wrong_orientation()
+{
     let spec = GameSpec {
         seed: 6,
         scenario: Scenario::Gradient,
@@ -178,8 +257,10 @@ fn a_track_with_a_corner_under_a_forearm_is_hidden_not_missed() {
          {touched_read}), unread but visible by the old rule {missed_old_visible}",
         seen.len()
     );
-    // Hidden by the rule: the box can rarely read the tag there.
-    assert!(hidden >= 40 && hidden_read * 6 <= hidden, "{seen:?}");
+    // Hidden by the rule. Since the tracker reads tags through a cover (trax-tracker's step
+    // 5) it reads some of these; the judge's grey "track hidden" therefore also needs the
+    // box never to have reported the tag where it lies (`BoxWatch::seen_placed`).
+    assert!(hidden >= 40, "{seen:?}");
     // Only a corner's tip under the hand: not hidden, and the box reads most of them.
     assert!(touched >= 5 && touched_read * 3 >= touched * 2, "{seen:?}");
     // The old rule blamed the box for tags it could not see.

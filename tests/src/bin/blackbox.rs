@@ -1,8 +1,9 @@
 //! `blackbox`: whole games of Train Trax through pixels, each ending classified.
 //!
-//! `blackbox --games 200 --json FILE` plays 200 games (a new table, light and camera each),
-//! prints the endings by kind and cause and writes FILE; `--soak-minutes 30` plays on one
-//! table for 30 minutes at 30 fps and prints memory and latency per minute.
+//! `blackbox --games N --player rough|gentle --seeds tuning|held-out|verdict --json FILE`
+//! plays N games of a seed set (a new table, light and camera each) with one player, prints
+//! the endings by kind and cause and writes FILE; `--soak-minutes 30` plays on one table for
+//! 30 minutes at 30 fps and prints memory and latency per minute.
 
 use std::collections::BTreeMap;
 use std::path::PathBuf;
@@ -12,7 +13,9 @@ use std::sync::Mutex;
 use anyhow::{bail, Context, Result};
 use clap::Parser;
 use serde::Serialize;
-use trax_tests::blackbox::{run_game, soak, Class, Faults, GameOutcome, GameSpec, RunOptions};
+use trax_tests::blackbox::{
+    run_game, soak, BoxFault, Class, GameOutcome, Player, RunOptions, SeedSet,
+};
 
 #[derive(Parser, Debug)]
 #[command(
@@ -23,9 +26,13 @@ struct Cli {
     /// Games to play, each on a new table (light, camera and seed).
     #[arg(long, default_value_t = 200, value_parser = clap::value_parser!(u64).range(1..=100_000))]
     games: u64,
-    /// Seed of the first game; game k plays seed + k.
-    #[arg(long, default_value_t = 1)]
-    seed: u64,
+    /// The player: `rough` (the thesis's habits) or `gentle` (the careful player).
+    #[arg(long, default_value = "rough", value_parser = parse_player)]
+    player: Player,
+    /// The seed set: `tuning` (seeds 1, 2, ...), `held-out` (1_000_001, ...) or `verdict`
+    /// (2_000_001, ...); game k of a set plays its seed k.
+    #[arg(long, default_value = "held-out", value_parser = parse_seeds)]
+    seeds: SeedSet,
     /// Index of the first game (to replay game K of a run: `--from K-1 --games 1`).
     #[arg(long, default_value_t = 0)]
     from: u64,
@@ -44,6 +51,15 @@ struct Cli {
     verbose: bool,
 }
 
+fn parse_player(s: &str) -> Result<Player, String> {
+    Player::from_name(s).ok_or_else(|| format!("unknown player {s:?}: rough or gentle"))
+}
+
+fn parse_seeds(s: &str) -> Result<SeedSet, String> {
+    SeedSet::from_name(s)
+        .ok_or_else(|| format!("unknown seed set {s:?}: tuning, held-out or verdict"))
+}
+
 /// One game as the JSON file lists it.
 #[derive(Serialize)]
 struct Detail {
@@ -53,6 +69,9 @@ struct Detail {
     cause: String,
     score: u32,
     frames: u64,
+    player: &'static str,
+    seed_set: &'static str,
+    box_faults: Vec<BoxFault>,
 }
 
 #[derive(Serialize)]
@@ -64,6 +83,8 @@ struct Endings {
 
 #[derive(Serialize)]
 struct Report {
+    player: &'static str,
+    seed_set: &'static str,
     games: u64,
     endings: Endings,
     details: Vec<Detail>,
@@ -81,8 +102,16 @@ fn main() -> Result<()> {
     }
     let opts = RunOptions {
         verbose: cli.verbose,
+        faults: cli.player.faults(),
         ..RunOptions::default()
     };
+    eprintln!(
+        "blackbox: player {}, seed set {} (seeds {} to {})",
+        cli.player.name(),
+        cli.seeds.name(),
+        cli.seeds.game(cli.from).seed,
+        cli.seeds.game(cli.from + cli.games - 1).seed
+    );
     let next = AtomicU64::new(0);
     let results: Mutex<Vec<Result<GameOutcome, String>>> = Mutex::new(Vec::new());
     let started = std::time::Instant::now();
@@ -93,12 +122,12 @@ fn main() -> Result<()> {
                 if k >= cli.games {
                     break;
                 }
-                let spec = GameSpec::nth(cli.seed, cli.from + k);
+                let spec = cli.seeds.game(cli.from + k);
                 let r = run_game(&spec, &opts).map_err(|e| format!("game seed {}: {e}", spec.seed));
                 if let Ok(g) = &r {
                     eprintln!(
-                        "game {:>4} seed {:>6} {:<16} cam {:>4.0} mm {:>2.0} deg: {:<7} {:<26} score {:>4} pieces {:>3} frames {:>5} ({:.0} s)",
-                        k + 1,
+                        "game {:>4} seed {:>7} {:<16} cam {:>4.0} mm {:>2.0} deg: {:<7} {:<26} score {:>4} pieces {:>3} frames {:>5} box faults {:>3} ({:.0} s)",
+                        cli.from + k + 1,
                         g.seed,
                         g.scenario,
                         g.camera[0],
@@ -108,6 +137,7 @@ fn main() -> Result<()> {
                         g.score,
                         g.pieces_crossed,
                         g.frames,
+                        g.box_faults.len(),
                         g.wall_s
                     );
                 }
@@ -125,7 +155,7 @@ fn main() -> Result<()> {
     games.sort_by_key(|g| g.seed);
     print_table(&games, started.elapsed().as_secs_f64());
     if let Some(path) = &cli.json {
-        let report = report(&games);
+        let report = report(&games, cli.player, cli.seeds);
         let json = serde_json::to_string_pretty(&report)?;
         std::fs::write(path, json + "\n")
             .with_context(|| format!("cannot write the JSON file {}", path.display()))?;
@@ -134,9 +164,11 @@ fn main() -> Result<()> {
     Ok(())
 }
 
-fn report(games: &[GameOutcome]) -> Report {
+fn report(games: &[GameOutcome], player: Player, seeds: SeedSet) -> Report {
     let count = |c: Class| games.iter().filter(|g| g.verdict.class == c).count() as u64;
     Report {
+        player: player.name(),
+        seed_set: seeds.name(),
         games: games.len() as u64,
         endings: Endings {
             player: count(Class::Player),
@@ -152,6 +184,9 @@ fn report(games: &[GameOutcome]) -> Report {
                 cause: g.verdict.cause.clone(),
                 score: g.score,
                 frames: g.frames,
+                player: player.name(),
+                seed_set: seeds.name(),
+                box_faults: g.box_faults.clone(),
             })
             .collect(),
     }
@@ -191,10 +226,10 @@ fn print_table(games: &[GameOutcome], wall_s: f64) {
 }
 
 fn run_soak(cli: &Cli, minutes: u32) -> Result<()> {
-    let spec = GameSpec::nth(cli.seed, 0);
+    let spec = cli.seeds.game(cli.from);
     println!("| minute | RSS (MiB) | round trip mean (ms) | p99 (ms) | max (ms) | tracker (ms) | games |");
     println!("| --- | --- | --- | --- | --- | --- | --- |");
-    let report = soak(&spec, minutes, Faults::default(), cli.verbose, |m| {
+    let report = soak(&spec, minutes, cli.player.faults(), cli.verbose, |m| {
         println!(
             "| {} | {:.1} | {:.2} | {:.2} | {:.2} | {:.2} | {} |",
             m.minute,
@@ -250,6 +285,8 @@ mod tests {
             frames: 812,
             deliberate: None,
             wall_s: 1.0,
+            box_faults: Vec::new(),
+            injected: false,
         }
     }
 
@@ -260,14 +297,27 @@ mod tests {
             game(4, Class::Program, "covered track lost"),
             game(5, Class::Player, "wrong orientation"),
         ];
-        let v = serde_json::to_value(report(&games)).unwrap();
+        let mut games = games.to_vec();
+        games[1].box_faults.push(BoxFault {
+            frame: 640,
+            kind: "track dropped",
+            tag: 7,
+            detail: "under a hand".into(),
+        });
+        let v = serde_json::to_value(report(&games, Player::Rough, SeedSet::HeldOut)).unwrap();
         let expect = serde_json::json!({
+            "player": "rough",
+            "seed_set": "held-out",
             "games": 3,
             "endings": {"player": 2, "program": 1, "grey": 0},
             "details": [
-                {"seed": 3, "scenario": "dim", "ending": "player", "cause": "no track in time", "score": 700, "frames": 812},
-                {"seed": 4, "scenario": "dim", "ending": "program", "cause": "covered track lost", "score": 700, "frames": 812},
-                {"seed": 5, "scenario": "dim", "ending": "player", "cause": "wrong orientation", "score": 700, "frames": 812},
+                {"seed": 3, "scenario": "dim", "ending": "player", "cause": "no track in time", "score": 700, "frames": 812,
+                 "player": "rough", "seed_set": "held-out", "box_faults": []},
+                {"seed": 4, "scenario": "dim", "ending": "program", "cause": "covered track lost", "score": 700, "frames": 812,
+                 "player": "rough", "seed_set": "held-out",
+                 "box_faults": [{"frame": 640, "kind": "track dropped", "tag": 7, "detail": "under a hand"}]},
+                {"seed": 5, "scenario": "dim", "ending": "player", "cause": "wrong orientation", "score": 700, "frames": 812,
+                 "player": "rough", "seed_set": "held-out", "box_faults": []},
             ],
         });
         assert_eq!(v, expect);
@@ -287,7 +337,26 @@ mod tests {
                 "{args:?}"
             );
         }
+        for args in [
+            ["blackbox", "--player", "clumsy"],
+            ["blackbox", "--seeds", "training"],
+        ] {
+            let e = Cli::try_parse_from(args).expect_err("refused");
+            assert_eq!(
+                e.kind(),
+                clap::error::ErrorKind::ValueValidation,
+                "{args:?}"
+            );
+        }
         let ok = Cli::try_parse_from(["blackbox", "--games", "200", "--json", "f.json"]).unwrap();
-        assert_eq!((ok.games, ok.jobs, ok.seed), (200, 1, 1));
+        assert_eq!(
+            (ok.games, ok.jobs, ok.player, ok.seeds),
+            (200, 1, Player::Rough, SeedSet::HeldOut)
+        );
+        let ok = Cli::try_parse_from([
+            "blackbox", "--games", "40", "--player", "gentle", "--seeds", "tuning",
+        ])
+        .unwrap();
+        assert_eq!((ok.player, ok.seeds), (Player::Gentle, SeedSet::Tuning));
     }
 }

@@ -1,27 +1,33 @@
 //! The judge: a game's ending and the truth of the table in, the thesis's classification out.
 //!
 //! The thesis sorted its 73 endings into three kinds, and the harness can do it exactly
-//! because it knows where every tag really is and what the player did:
-//! - [`Class::Player`]: no track in time, a track wrongly turned or misplaced, the next
-//!   track out of reach (off the board, past the edge of the camera's view, or blocked by
-//!   the route itself);
-//! - [`Class::Program`]: a failed transfer between two static, properly placed tracks, a
-//!   tag mistaken for another, a covered (or carried and set down) track lost;
-//! - [`Class::Grey`]: a tag that matters was in motion, held up or hidden from the camera
-//!   without ever lying still in view at the moment of the ending.
+//! because it knows where every tag really is and what the player did. The box cannot
+//! fool it: "properly placed" is the game's own join rule ([`host_game::game::joins`]) on
+//! the true poses, whatever the box reported.
+//! - [`Class::Player`]: no track in time, a track whose true pose does not join (wrongly
+//!   turned or misplaced), the next track out of reach (off the board, past the edge of the
+//!   camera's view, or blocked by the route itself);
+//! - [`Class::Program`]: a failed join between two tracks whose true poses join, a lay the
+//!   player could not make because the box reported no free card on the table, the train
+//!   on a piece where no card of its ID lies (a ghost, or a tag mistaken for another), a
+//!   covered (or carried and set down) track lost;
+//! - [`Class::Grey`], only what the thesis calls grey: the transfer failed while a card
+//!   that matters was being moved (or held up), or the card was placed but never seen
+//!   because the player hides it (covered, or not yet lain still uncovered) and the box
+//!   indeed never reported it there.
 
 use host_game::game::{
-    mismatch, EndCause, Ending, GameState, NextConnection, Piece, PieceId, Pose,
+    joins, mismatch, EndCause, Ending, GameConfig, GameState, NextConnection, Piece, PieceId, Pose,
 };
 use serde::Serialize;
 use trax_sim::Scene;
 
 use super::script::{covered, Script};
+use super::watch::BoxWatch;
 
-/// A track whose connector is this close to the required one (mm) is properly placed.
-pub const PLACED_MM: f32 = 5.0;
-/// ... and turned this little from facing it (degrees).
-pub const PLACED_DEG: f32 = 7.0;
+/// The train's piece has a card of its ID within this distance (mm) of where the game has
+/// it, or the box put it there.
+pub const TRAIN_CARD_MM: f64 = 20.0;
 /// A tag that moved this recently (s) is still in motion as far as the box can know.
 pub const MOTION_S: f64 = 0.5;
 
@@ -81,10 +87,10 @@ pub struct Evidence<'a> {
     pub scene: &'a Scene,
     /// The player, with its record of motion.
     pub script: &'a Script,
-    /// Tile side (mm).
-    pub tile_mm: f32,
-    /// The game's join angle tolerance (degrees): worse is the player's turning.
-    pub join_angle_deg: f32,
+    /// The game's configuration: its tile and its join rule.
+    pub cfg: &'a GameConfig,
+    /// What the box reported, against the truth.
+    pub watch: &'a BoxWatch,
 }
 
 /// Classifies the ending in `ev`.
@@ -109,6 +115,9 @@ fn train_track(ev: &Evidence<'_>, piece: PieceId, lifted: bool) -> Verdict {
     if s.since_moved(idx) < MOTION_S {
         return Verdict::new(Class::Grey, "train's track just set down");
     }
+    if let Some(v) = train_card_astray(ev) {
+        return v;
+    }
     if covered(ev.scene, idx) {
         return Verdict::new(Class::Program, "covered track lost");
     }
@@ -130,12 +139,16 @@ fn track_ahead(ev: &Evidence<'_>) -> Verdict {
         return Verdict::new(Class::Program, "ended with no connection required");
     };
     let frame = ev.script.frame();
-    let conn = true_connector(ev, conn);
-    let want = conn.pos + conn.dir * (ev.tile_mm / 2.0);
-    let want_t = frame.to_table(want);
+    let tile_mm = ev.cfg.tag_size_mm;
     let s = ev.script;
-    let near =
-        |p: [f64; 2]| (p[0] - want_t[0]).hypot(p[1] - want_t[1]) < f64::from(ev.tile_mm) * 0.75;
+    // The train's own card where the game has it, under its ID?
+    if let Some(v) = train_card_astray(ev) {
+        return v;
+    }
+    let conn = true_connector(ev, conn);
+    let want = conn.pos + conn.dir * (tile_mm / 2.0);
+    let want_t = frame.to_table(want);
+    let near = |p: [f64; 2]| (p[0] - want_t[0]).hypot(p[1] - want_t[1]) < f64::from(tile_mm) * 0.75;
     // A tag on its way there, or one there that moved a moment ago: the box cannot know.
     let on_way = s.destinations().iter().any(|(_, d)| near(*d));
     let here: Vec<usize> = s
@@ -152,39 +165,47 @@ fn track_ahead(ev: &Evidence<'_>) -> Verdict {
         return Verdict::new(Class::Grey, "track in motion");
     }
     if here.is_empty() {
+        if ev.watch.blocked(conn.connector) {
+            return Verdict::new(Class::Program, "free card not reported");
+        }
         let inside = ev
             .last
             .board
             .as_ref()
-            .is_none_or(|g| g.contains(want, ev.tile_mm * 0.45));
+            .is_none_or(|g| g.contains(want, tile_mm * 0.45));
         if !inside {
             return Verdict::new(Class::Player, "out of reach");
         }
         return Verdict::new(Class::Player, "no track in time");
     }
-    // The best-facing tag there, by its true pose and the type dealt to its ID.
+    // The tags there by their true poses and the types dealt to their IDs: one that joins
+    // by the game's rule, else the best-facing.
     let mut best: Option<(f32, f32, usize)> = None;
+    let mut joined: Option<usize> = None;
     for &i in &here {
         let t = &ev.scene.tags[i];
         let Some(kind) = ev.last.kind_of(t.id) else {
             continue;
         };
-        let pos = frame.to_board([t.x_mm, t.y_mm]);
         let pose = Pose {
-            pos,
+            pos: frame.to_board([t.x_mm, t.y_mm]),
             theta_deg: frame.to_board_deg(t.theta_deg),
         };
-        let piece = Piece::new(PieceId::Station, kind, pose, ev.tile_mm);
+        let piece = Piece::new(PieceId::Station, kind, pose, tile_mm);
         for c in &piece.connectors {
+            if joined.is_none() && joins(ev.cfg, conn.pos, conn.dir, c.pos, c.dir) {
+                joined = Some(i);
+            }
             let (gap, angle) = mismatch(conn.pos, conn.dir, c.pos, c.dir);
             if best.is_none_or(|b| gap + angle * 0.5 < b.0 + b.1 * 0.5) {
                 best = Some((gap, angle, i));
             }
         }
     }
-    let Some((gap, angle, idx)) = best else {
+    let Some((_, angle, best_idx)) = best else {
         return Verdict::new(Class::Player, "no track in time");
     };
+    let idx = joined.unwrap_or(best_idx);
     // A piece the route itself still needs, lying where the next must go.
     let blocking = ev.last.route_ahead.iter().any(|id| {
         ev.last.piece(*id).is_some_and(|p| {
@@ -201,16 +222,16 @@ fn track_ahead(ev: &Evidence<'_>) -> Verdict {
     if !in_camera_view(ev.scene, idx) {
         return Verdict::new(Class::Player, "out of reach");
     }
-    if gap <= PLACED_MM && angle <= PLACED_DEG {
-        if covered(ev.scene, idx) {
-            return if s.settled(idx) {
-                Verdict::new(Class::Program, "covered track lost")
-            } else {
-                Verdict::new(Class::Grey, "track hidden")
-            };
-        }
-        if !s.settled(idx) {
+    if joined.is_some() {
+        // Placed but never seen because the player hides it: grey only if the box indeed
+        // never reported it where it lies.
+        let hidden = covered(ev.scene, idx) || !s.settled(idx);
+        if hidden && !ev.watch.seen_placed(idx) {
             return Verdict::new(Class::Grey, "track hidden");
+        }
+        // The true poses join: whatever the box reported, the program failed.
+        if covered(ev.scene, idx) {
+            return Verdict::new(Class::Program, "covered track lost");
         }
         if let Some(v) = mistaken_near(ev, idx) {
             return v;
@@ -221,10 +242,52 @@ fn track_ahead(ev: &Evidence<'_>) -> Verdict {
             Verdict::new(Class::Program, "failed transfer")
         };
     }
-    if angle > ev.join_angle_deg {
+    if angle > ev.cfg.join_angle_deg {
         return Verdict::new(Class::Player, "wrong orientation");
     }
     Verdict::new(Class::Player, "misplaced")
+}
+
+/// The train's piece as the game has it, against the cards on the table: a program ending
+/// when no card of its ID lies within [`TRAIN_CARD_MM`] of it (a ghost of the box, or
+/// another card read as it), grey when its card is on its way; None when it is there (or
+/// the train is at the station).
+fn train_card_astray(ev: &Evidence<'_>) -> Option<Verdict> {
+    let train = ev.last.train?;
+    let PieceId::Tag(key) = train.piece else {
+        return None;
+    };
+    let frame = ev.script.frame();
+    let at = frame.to_table(ev.last.piece(train.piece)?.pose.pos);
+    let d = |i: usize| {
+        let t = &ev.scene.tags[i];
+        (t.x_mm - at[0]).hypot(t.y_mm - at[1])
+    };
+    let s = ev.script;
+    let own: Vec<usize> = s
+        .track_tags()
+        .iter()
+        .copied()
+        .filter(|&i| ev.scene.tags.get(i).is_some_and(|t| t.id == key.id))
+        .collect();
+    if own.iter().any(|&i| d(i) < TRAIN_CARD_MM) {
+        return None;
+    }
+    if own
+        .iter()
+        .any(|&i| s.moving(i) || s.since_moved(i) < MOTION_S || ev.scene.tags[i].lift_mm > 0.0)
+    {
+        return Some(Verdict::new(Class::Grey, "train's track in motion"));
+    }
+    let other = s
+        .track_tags()
+        .iter()
+        .any(|&i| ev.scene.tags.get(i).is_some_and(|t| t.id != key.id) && d(i) < TRAIN_CARD_MM);
+    Some(if other {
+        Verdict::new(Class::Program, "tag mistaken for another")
+    } else {
+        Verdict::new(Class::Program, "train on a ghost")
+    })
 }
 
 /// Whether the camera sees the whole outer square of scene tag `idx`, with a pixel to spare
@@ -262,7 +325,7 @@ fn true_connector(ev: &Evidence<'_>, conn: NextConnection) -> NextConnection {
         pos: frame.to_board([t.x_mm, t.y_mm]),
         theta_deg: frame.to_board_deg(t.theta_deg),
     };
-    let piece = Piece::new(PieceId::Station, kind, pose, ev.tile_mm);
+    let piece = Piece::new(PieceId::Station, kind, pose, ev.cfg.tag_size_mm);
     piece
         .connectors
         .iter()

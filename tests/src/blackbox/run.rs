@@ -18,6 +18,7 @@ use trax_wire::Msg;
 use super::judge::{classify, Class, Evidence, Verdict};
 use super::script::{Deliberate, Faults, Script};
 use super::table::{build, GameSpec};
+use super::watch::{BoxFault, BoxWatch, Injection, Injector};
 
 /// Camera frames per second, as the webcam delivers them.
 pub const FPS: f64 = 30.0;
@@ -40,6 +41,9 @@ pub struct RunOptions {
     pub max_frames: u64,
     /// Print what the player does and how the game ends, one line each, to stderr.
     pub verbose: bool,
+    /// A box fault put into the stream on purpose (the negative controls); None plays the
+    /// box as it is.
+    pub inject: Option<Injection>,
 }
 
 impl Default for RunOptions {
@@ -48,6 +52,7 @@ impl Default for RunOptions {
             faults: Faults::default(),
             max_frames: (FPS * 240.0) as u64,
             verbose: false,
+            inject: None,
         }
     }
 }
@@ -75,6 +80,10 @@ pub struct GameOutcome {
     pub deliberate: Option<Deliberate>,
     /// Wall time the game took (s).
     pub wall_s: f64,
+    /// What the judge saw the box get wrong during the game, each with its frame.
+    pub box_faults: Vec<BoxFault>,
+    /// Whether an injected fault was at work by the ending.
+    pub injected: bool,
 }
 
 /// The whole chain for one table.
@@ -93,6 +102,10 @@ struct Rig {
     board: Option<trax_wire::Board>,
     /// With `verbose`: the box's reports (ID, track, state) of the last frames.
     history: std::collections::VecDeque<Vec<(u16, u16, host_game::game::TagState)>>,
+    /// The box's reports against the truth.
+    watch: BoxWatch,
+    /// A fault put into the stream on purpose.
+    injector: Option<Injector>,
 }
 
 /// The box's board frame in true table coordinates: its board corners through its
@@ -131,7 +144,12 @@ struct FrameCost {
 }
 
 impl Rig {
-    fn new(spec: &GameSpec, faults: Faults, verbose: bool) -> Result<Rig, String> {
+    fn new(
+        spec: &GameSpec,
+        faults: Faults,
+        verbose: bool,
+        inject: Option<Injection>,
+    ) -> Result<Rig, String> {
         let table = build(spec)?;
         let script = Script::new(&table, spec.seed, faults);
         let vb = VirtualBox::start(table.scene.clone(), spec.seed, Pacing::Stepped)?;
@@ -169,6 +187,8 @@ impl Rig {
             seed: spec.seed,
             history: std::collections::VecDeque::new(),
             board: None,
+            watch: BoxWatch::default(),
+            injector: inject.map(Injector::new),
         })
     }
 
@@ -184,7 +204,7 @@ impl Rig {
         let mut cost = FrameCost::default();
         let deadline = t0 + FRAME_TIMEOUT;
         loop {
-            let Some(msg) = self.link.recv_timeout(Duration::from_millis(200)) else {
+            let Some(mut msg) = self.link.recv_timeout(Duration::from_millis(200)) else {
                 if Instant::now() > deadline {
                     return Err(format!(
                         "no frame from the virtual box for {} s: {}",
@@ -194,8 +214,11 @@ impl Rig {
                 }
                 continue;
             };
-            if let Msg::Frame(f) = &msg {
+            if let Msg::Frame(f) = &mut msg {
                 cost.processing_us = f.processing_us;
+                if let Some(inj) = &self.injector {
+                    inj.apply(f);
+                }
             }
             if self.session.take(&msg) == Applied::Frame {
                 break;
@@ -221,6 +244,17 @@ impl Rig {
             }
         }
         self.frames += 1;
+        {
+            let shared = self.vb.scene();
+            let scene = shared.lock().unwrap_or_else(|p| p.into_inner());
+            self.watch.observe(
+                self.frames,
+                self.session.table().tags(),
+                &scene,
+                &self.script,
+                self.session.game().state(),
+            );
+        }
         if let Some((dir, a, b)) = dump_range() {
             if (a..=b).contains(&self.frames) {
                 let shared = self.vb.scene();
@@ -280,8 +314,8 @@ impl Rig {
                     last_conn: self.last_conn.take(),
                     scene: &scene,
                     script: &self.script,
-                    tile_mm: cfg.tag_size_mm,
-                    join_angle_deg: cfg.join_angle_deg,
+                    cfg,
+                    watch: &self.watch,
                 });
                 let game_ending = host_game::render::ending_label(&ending.cause);
                 if self.verbose {
@@ -388,6 +422,13 @@ impl Rig {
             self.script
                 .update(self.session.game().state(), &mut scene, 1.0 / FPS);
         }
+        if let Some(inj) = &mut self.injector {
+            inj.after_player(
+                self.session.game().state(),
+                &self.script,
+                self.session.table().tags(),
+            );
+        }
         if self.verbose {
             for n in self.script.drain_notes() {
                 eprintln!("game {} frame {}: {n}", self.seed, self.frames);
@@ -424,7 +465,7 @@ fn dump_range() -> Option<(String, u64, u64)> {
 /// Plays game `spec` to its first ending and judges it.
 pub fn run_game(spec: &GameSpec, opts: &RunOptions) -> Result<GameOutcome, String> {
     let start = Instant::now();
-    let mut rig = Rig::new(spec, opts.faults, opts.verbose)?;
+    let mut rig = Rig::new(spec, opts.faults, opts.verbose, opts.inject)?;
     let camera = {
         let s = rig.vb.scene();
         let s = s.lock().unwrap_or_else(|p| p.into_inner());
@@ -441,6 +482,8 @@ pub fn run_game(spec: &GameSpec, opts: &RunOptions) -> Result<GameOutcome, Strin
         frames: rig.frames,
         deliberate: rig.script.deliberate(),
         wall_s: start.elapsed().as_secs_f64(),
+        box_faults: rig.watch.faults().to_vec(),
+        injected: rig.injector.as_ref().is_some_and(Injector::active),
     };
     while rig.frames < opts.max_frames {
         // A box that never finds the board, or a game that never starts, ends the game early.
@@ -530,7 +573,7 @@ pub fn soak(
     verbose: bool,
     mut progress: impl FnMut(&SoakMinute),
 ) -> Result<SoakReport, String> {
-    let mut rig = Rig::new(spec, faults, verbose)?;
+    let mut rig = Rig::new(spec, faults, verbose, None)?;
     let per_minute = (FPS * 60.0) as u64;
     let frame_period = Duration::from_secs_f64(1.0 / FPS);
     let start = Instant::now();

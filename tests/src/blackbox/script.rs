@@ -9,9 +9,10 @@
 //! carries it elsewhere. It keeps the truth the judge needs: when each tag last moved,
 //! whether it has lain still and in view, and what it did on purpose.
 
-use host_game::game::autoplay::{AutoParams, AutoPlayer, Placement};
+use host_game::game::autoplay::{pose_at, AutoParams, AutoPlayer, Lay, Placement};
 use host_game::game::{
-    ConnectorRef, GameState, Phase, Piece, PieceId, Pose, Presence, Rng, TrackKind, Vec2,
+    ConnectorRef, GameState, NextConnection, Phase, Piece, PieceId, Pose, Presence, Rng, TrackKind,
+    Vec2,
 };
 use trax_demo::player::BoardFrame;
 use trax_model::rotation::wrap_deg_below_180;
@@ -32,6 +33,55 @@ const START_HOLD_LIFT_MM: f64 = 30.0;
 const START_HEED_S: f64 = 2.0;
 /// A game ends by the player's choice after this much game time (s): it stops laying.
 pub const DEFAULT_MAX_GAME_S: f64 = 150.0;
+
+/// Middle fingertip of a [`Hand`] in its local frame (fingers toward +y, palm centre at the
+/// origin), mm: where a hand pushing a card touches it.
+pub const FINGERTIP_LOCAL_MM: [f64; 2] = [-10.0, 124.0];
+/// Height of a hand whose fingertip rests on a card (mm): the simulator's hands are flat, so
+/// a hand held this low, with one fingertip on the card, stands for the fingers on it.
+pub const FINGER_HEIGHT_MM: f64 = 3.5;
+/// How far above a carried card the palm holding it is (mm).
+const PALM_OVER_CARD_MM: f64 = 15.0;
+/// Duration of an accidental nudge (s): a knock, not a move.
+const NUDGE_S: f64 = 0.25;
+
+/// The two players the black-box games are played with.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
+pub enum Player {
+    /// The thesis's habits ([`Faults::rough`]): fingers on the cards, cards carried in the
+    /// hand, long resting hands, nudges, wide placements, two hands at work.
+    Rough,
+    /// The careful player the harness first played with ([`Faults::default`]), kept for
+    /// comparison.
+    Gentle,
+}
+
+impl Player {
+    /// The name on the command line and in the JSON report.
+    pub fn name(self) -> &'static str {
+        match self {
+            Player::Rough => "rough",
+            Player::Gentle => "gentle",
+        }
+    }
+
+    /// The player named `name`.
+    pub fn from_name(name: &str) -> Option<Player> {
+        match name {
+            "rough" => Some(Player::Rough),
+            "gentle" => Some(Player::Gentle),
+            _ => None,
+        }
+    }
+
+    /// Its habits.
+    pub fn faults(self) -> Faults {
+        match self {
+            Player::Rough => Faults::rough(),
+            Player::Gentle => Faults::default(),
+        }
+    }
+}
 
 /// What the player does wrong, and how often.
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -60,6 +110,23 @@ pub struct Faults {
     pub deliberate: Option<(u32, Deliberate)>,
     /// Game time after which the player stops laying (s).
     pub max_game_s: f64,
+    /// A fingertip on the card for the whole of every slide of a track card (a flat card is
+    /// pushed, not lifted).
+    pub finger_slide: bool,
+    /// Chance per track laid that the fingertip stays on the card after it stops.
+    pub finger_rest: f32,
+    /// How long it stays there (s, range).
+    pub finger_rest_s: [f64; 2],
+    /// A carried card is held in the hand, the palm over it, all the way.
+    pub carry_covered: bool,
+    /// Mean time between accidental nudges of a resting card of the route (s); 0 for none.
+    pub nudge_every_s: f64,
+    /// How far a nudge moves the card (mm, range).
+    pub nudge_mm: [f64; 2],
+    /// Chance per track laid of leaving its edge lying over a neighbouring card's.
+    pub overlap: f32,
+    /// Chance per track laid of laying the random track instead, when it lies free.
+    pub random_lay: f32,
 }
 
 impl Default for Faults {
@@ -78,11 +145,57 @@ impl Default for Faults {
             reaction_s: [0.15, 0.6],
             deliberate: None,
             max_game_s: DEFAULT_MAX_GAME_S,
+            finger_slide: false,
+            finger_rest: 0.0,
+            finger_rest_s: [0.0, 0.0],
+            carry_covered: false,
+            nudge_every_s: 0.0,
+            nudge_mm: [0.0, 0.0],
+            overlap: 0.0,
+            random_lay: 0.0,
         }
     }
 }
 
 impl Faults {
+    /// The thesis's players (section 11.2): each habit as they were seen playing.
+    ///
+    /// - a fingertip on the card for the whole slide, and for 0.5-4 s after it half the time
+    ///   ("picking the tags up and not obscuring them is unwieldy": the cards were pushed and
+    ///   held);
+    /// - a picked-up card carried in the hand, covered ("the tracks were almost always
+    ///   obscured when picked up");
+    /// - hands resting on the route for 1.5-30 s (the occlusion every player complained of,
+    ///   "when the situation was most dire"), as often as the gentle player's;
+    /// - route cards nudged 1-8 mm by accident every 20 s on average (every player who
+    ///   "usually accidentally" moved the train's track; the cardboard itself was knocked);
+    /// - placements spread over 0-10 mm and 0-15 degrees (a tag "placed too far from the
+    ///   adjoining tag" or "facing the wrong way" ended 34 of 73 games as the player's);
+    /// - one lay in 8 overlapping a neighbour's edge by up to its quiet zone ("one tag had
+    ///   been placed slightly on top of another"; deeper would hide the printed square, a
+    ///   hiding the judge does not model for cards);
+    /// - the random track laid like any other when it lies free, at its share of the deck
+    ///   (1 in 8);
+    /// - a second card moved by the other hand on one lay in 4 ("often multiple tags were
+    ///   moved by the player").
+    pub fn rough() -> Self {
+        Faults {
+            hand_s: [1.5, 30.0],
+            double_move: 0.25,
+            error_mm: 10.0,
+            error_deg: 15.0,
+            finger_slide: true,
+            finger_rest: 0.5,
+            finger_rest_s: [0.5, 4.0],
+            carry_covered: true,
+            nudge_every_s: 20.0,
+            nudge_mm: [1.0, 8.0],
+            overlap: 0.125,
+            random_lay: 0.125,
+            ..Faults::default()
+        }
+    }
+
     /// A careful player: small errors, short covering hands (under the box's occlusion
     /// memory), no other fault; the game ends only by `deliberate`.
     pub fn careful(deliberate: Option<(u32, Deliberate)>) -> Self {
@@ -108,7 +221,14 @@ pub enum Deliberate {
     Miss,
     /// Lay the next track a quarter turn wrong.
     WrongTurn,
+    /// Lay the next track [`MISPLACE_MM`] too far out along the connection.
+    Misplace,
 }
+
+/// How far [`Deliberate::Misplace`] lays the track out (mm): beyond the game's 18 mm break
+/// with the careful player's 2 mm error, so that a join made while the card slid past its
+/// place (kept up to 18 mm) breaks too.
+pub const MISPLACE_MM: f64 = 25.0;
 
 /// What the player plans for one required connection.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
@@ -117,6 +237,24 @@ enum Plan {
     Miss,
     WrongTurn,
     Late,
+    Misplace,
+}
+
+/// A hand at a card: a fingertip on it (pushing or resting), or the palm over it (carried).
+#[derive(Clone, Copy, Debug)]
+struct Finger {
+    /// Scene index of the card.
+    tag: usize,
+    /// The fingertip's place on the card, in the card's frame (mm); unused for a palm.
+    on_card: [f64; 2],
+    /// Direction the fingers point (degrees, table frame).
+    angle_deg: f64,
+    /// The palm over the card rather than a fingertip on it.
+    palm: bool,
+    /// While the card slides: None; after it stops, the fingertip stays until this time.
+    until: Option<f64>,
+    /// Whether it stays on after the slide, and for how long (s).
+    rest_s: Option<f64>,
 }
 
 #[derive(Clone, Copy, Debug)]
@@ -175,6 +313,20 @@ pub struct Script {
     loop_wait: LoopPatience,
     tile_mm: f32,
     notes: Vec<String>,
+    /// The hand resting on the route, if one is.
+    rest_hand: Option<Hand>,
+    /// Hands at cards: fingertips on cards, palms over carried cards.
+    fingers: Vec<Finger>,
+    next_nudge: f64,
+    /// Tracks laid so far, and the last one: (scene index, where it goes: x, y, theta).
+    lays: u32,
+    last_lay: Option<(usize, [f64; 3])>,
+    /// The connection the player wanted to lay at but the game showed no free card for.
+    no_card: Option<ConnectorRef>,
+    /// Per scene tag: its ID.
+    ids: Vec<u16>,
+    /// Where the last card laid lay before (table mm).
+    lay_from: Option<[f64; 2]>,
 }
 
 impl Script {
@@ -207,6 +359,14 @@ impl Script {
             loop_wait: LoopPatience::default(),
             tile_mm: trax_demo::player::TILE_MM,
             notes: Vec::new(),
+            rest_hand: None,
+            fingers: Vec::new(),
+            next_nudge: f64::INFINITY,
+            lays: 0,
+            last_lay: None,
+            no_card: None,
+            ids: table.scene.tags.iter().map(|t| t.id).collect(),
+            lay_from: None,
         }
     }
 
@@ -240,8 +400,10 @@ impl Script {
             Stage::Playing => {
                 if matches!(state.phase, Phase::Over { .. }) {
                     self.stage = Stage::Over { since: self.clock };
-                    scene.hands.clear();
+                    self.rest_hand = None;
+                    self.fingers.retain(|f| f.until.is_none());
                     self.hand_until = None;
+                    self.no_card = None;
                 }
             }
             Stage::Over { since } => {
@@ -270,6 +432,7 @@ impl Script {
                 if running {
                     self.hands(state, scene);
                     self.break_loop(state, scene);
+                    self.nudge(state, scene);
                 }
             }
         }
@@ -290,6 +453,11 @@ impl Script {
         };
         self.carry_at = (self.rng.unit() < self.faults.carry)
             .then(|| self.clock + f64::from(self.rng.range(12.0, 40.0)));
+        self.next_nudge = if self.faults.nudge_every_s > 0.0 {
+            self.clock + self.faults.nudge_every_s * (0.5 + f64::from(self.rng.unit()))
+        } else {
+            f64::INFINITY
+        };
     }
 
     /// Slides the board tags in from the viewer's side, one after another.
@@ -370,6 +538,7 @@ impl Script {
                     match d {
                         Deliberate::Miss => Plan::Miss,
                         Deliberate::WrongTurn => Plan::WrongTurn,
+                        Deliberate::Misplace => Plan::Misplace,
                     }
                 }
                 _ => {
@@ -404,15 +573,23 @@ impl Script {
         if plan == Plan::Late && next.distance_mm > 6.0 {
             return;
         }
-        let Some(p) = self.auto.decide(state, self.tile_mm) else {
+        let Some(mut p) = self.auto.decide(state, self.tile_mm) else {
+            // Due (the player's lead) and no free card on the screen to lay.
+            self.no_card = (next.distance_mm <= LEAD_MM).then_some(next.connector);
             return;
         };
+        self.no_card = None;
         let due = *due.get_or_insert(self.clock);
         self.conn = Some((key, plan, Some(due), false));
         if plan != Plan::Late && self.clock - due < self.reaction {
             return;
         }
-        if self.lay(state, scene, &p, plan == Plan::WrongTurn) {
+        if self.faults.random_lay > 0.0 && self.rng.unit() < self.faults.random_lay {
+            if let Some(r) = random_card(state, &next, self.tile_mm) {
+                p = r;
+            }
+        }
+        if self.lay(state, scene, &p, plan) {
             self.notes.push(format!(
                 "lays tag {} ({:?}, {plan:?}) {:.0} mm before the train",
                 p.tag.id, p.kind, next.distance_mm
@@ -425,7 +602,8 @@ impl Script {
     }
 
     /// Starts sliding the tag of placement `p` to its place (with the player's error).
-    fn lay(&mut self, state: &GameState, scene: &mut Scene, p: &Placement, wrong: bool) -> bool {
+    fn lay(&mut self, state: &GameState, scene: &mut Scene, p: &Placement, plan: Plan) -> bool {
+        let wrong = plan == Plan::WrongTurn;
         let Some(idx) = self.scene_tag(state, scene, PieceId::Tag(p.tag)) else {
             return false;
         };
@@ -462,30 +640,48 @@ impl Script {
                 _ => 90.0,
             };
         }
+        if plan == Plan::Misplace {
+            // Out along the connection, away from the train's card.
+            if let Some(c) = state.next_connection {
+                let d = self.frame.to_table_deg(c.dir.angle_deg()).to_radians();
+                xy = [xy[0] + MISPLACE_MM * d.cos(), xy[1] + MISPLACE_MM * d.sin()];
+            }
+        }
         let to = [
             xy[0] + r * a.cos(),
             xy[1] + r * a.sin(),
             wrap_deg_below_180(th),
         ];
-        let to = self.clear_of_cards(scene, idx, to);
+        let mut margin = 0.5;
+        if self.faults.overlap > 0.0 && self.rng.unit() < self.faults.overlap {
+            // Its edge over a neighbour's, by up to the neighbour's quiet zone.
+            let quiet = (trax_sim::tag::PAPER_HALF_FRACTION - 0.5) * scene.tags[idx].size_mm;
+            margin = -f64::from(self.rng.range(0.5, quiet as f32));
+        }
+        let to = self.clear_of_cards(scene, idx, to, margin);
         // Nobody sets a track down under their own resting hand: the hand lifts first.
         let reach = scene.tags[idx].size_mm * 0.75;
-        if scene.hands.iter().any(|h| h.sdf(to[0], to[1]) < reach) {
-            scene.hands.clear();
+        if self.rest_hand.is_some_and(|h| h.sdf(to[0], to[1]) < reach) {
+            self.rest_hand = None;
             self.hand_until = None;
             self.notes
                 .push("lifts the resting hand to lay a track there".into());
         }
         let t = &scene.tags[idx];
         let dist = (t.x_mm - to[0]).hypot(t.y_mm - to[1]);
+        self.lay_from = Some([t.x_mm, t.y_mm]);
         self.slide(scene, idx, to, 0.0, 0.0, (dist / SLIDE_MM_S).max(0.3));
+        self.lays += 1;
+        self.last_lay = Some((idx, to));
         true
     }
 
     /// `to` moved, if the card would overlap another card (resting, or on its way to a
     /// place), until the two just abut: cards are flat and a player pushes a new one up
     /// against its neighbour rather than onto it. The place stays within a few mm of the aim.
-    fn clear_of_cards(&self, scene: &Scene, idx: usize, mut to: [f64; 3]) -> [f64; 3] {
+    /// `margin` is the gap left between them (mm); negative, the new card's edge lies over
+    /// the other's by that much.
+    fn clear_of_cards(&self, scene: &Scene, idx: usize, mut to: [f64; 3], margin: f64) -> [f64; 3] {
         // Cards are the tag and its quiet zone: 60 mm for a 50 mm tag.
         let card = |size_mm: f64| 2.0 * trax_sim::tag::PAPER_HALF_FRACTION * size_mm;
         let size = card(scene.tags[idx].size_mm);
@@ -507,7 +703,7 @@ impl Script {
                 let (u, v) = (cs * dx + sn * dy, -sn * dx + cs * dy);
                 let turn = (to[2] - at[2]).to_radians();
                 let reach =
-                    0.5 * (card(t.size_mm) + size * (turn.cos().abs() + turn.sin().abs())) + 0.5;
+                    0.5 * (card(t.size_mm) + size * (turn.cos().abs() + turn.sin().abs())) + margin;
                 if u.abs() >= reach || v.abs() >= reach {
                     continue;
                 }
@@ -611,10 +807,10 @@ impl Script {
     }
 
     /// Now and then a hand rests on a track of the route (the train's own, sometimes).
-    fn hands(&mut self, state: &GameState, scene: &mut Scene) {
+    fn hands(&mut self, state: &GameState, _scene: &mut Scene) {
         if let Some(until) = self.hand_until {
             if self.clock >= until {
-                scene.hands.clear();
+                self.rest_hand = None;
                 self.hand_until = None;
             }
             return;
@@ -641,7 +837,7 @@ impl Script {
         let mut hand = Hand::new(at[0], at[1], 90.0 + f64::from(self.rng.range(-25.0, 25.0)));
         // Resting on the track: just above the card.
         hand.height_mm = 12.0;
-        scene.hands.push(hand);
+        self.rest_hand = Some(hand);
         self.hand_until = Some(self.clock + stay);
         self.notes.push(format!("hand resting {stay:.1} s"));
     }
@@ -706,6 +902,17 @@ impl Script {
             tilt,
             d / CARRY_MM_S + 0.6,
         );
+        if self.faults.carry_covered {
+            let angle = 90.0 + f64::from(self.rng.range(-30.0, 30.0));
+            self.fingers.push(Finger {
+                tag: idx,
+                on_card: [0.0, 0.0],
+                angle_deg: angle,
+                palm: true,
+                until: None,
+                rest_s: None,
+            });
+        }
         self.notes
             .push(format!("carrying the train's track {d:.0} mm"));
     }
@@ -749,6 +956,30 @@ impl Script {
             return;
         };
         self.slides.retain(|s| s.tag != tag);
+        self.fingers.retain(|f| f.tag != tag);
+        if self.faults.finger_slide
+            && lift_mm == 0.0
+            && self.stage == Stage::Playing
+            && self.track_idx.contains(&tag)
+        {
+            let on_card = [
+                f64::from(self.rng.range(-12.0, 12.0)),
+                f64::from(self.rng.range(-12.0, 12.0)),
+            ];
+            let angle_deg = 90.0 + f64::from(self.rng.range(-30.0, 30.0));
+            let rest_s = (self.rng.unit() < self.faults.finger_rest).then(|| {
+                let [lo, hi] = self.faults.finger_rest_s;
+                lo + (hi - lo) * f64::from(self.rng.unit())
+            });
+            self.fingers.push(Finger {
+                tag,
+                on_card,
+                angle_deg,
+                palm: false,
+                until: None,
+                rest_s,
+            });
+        }
         self.slides.push(Slide {
             tag,
             from: [t.x_mm, t.y_mm, t.theta_deg],
@@ -780,6 +1011,47 @@ impl Script {
             }
         }
         self.slides.retain(|s| s.t < s.dur);
+        // Hands at cards: a fingertip stays on after the slide if it rests; then lifts.
+        let (clock, slides) = (self.clock, &self.slides);
+        self.fingers.retain_mut(|f| {
+            if f.until.is_none() && !slides.iter().any(|s| s.tag == f.tag) {
+                match f.rest_s {
+                    Some(r) => f.until = Some(clock + r),
+                    None => return false,
+                }
+            }
+            f.until.is_none_or(|u| clock < u)
+        });
+        scene.hands.clear();
+        scene.hands.extend(self.rest_hand);
+        for f in &self.fingers {
+            let Some(t) = scene.tags.get(f.tag) else {
+                continue;
+            };
+            let (sn, cs) = t.theta_deg.to_radians().sin_cos();
+            let mut hand = if f.palm {
+                let mut h = Hand::new(t.x_mm, t.y_mm, f.angle_deg);
+                h.height_mm = t.lift_mm + PALM_OVER_CARD_MM;
+                h
+            } else {
+                // The fingertip's place on the card, then the palm back from it.
+                let tip = [
+                    t.x_mm + cs * f.on_card[0] - sn * f.on_card[1],
+                    t.y_mm + sn * f.on_card[0] + cs * f.on_card[1],
+                ];
+                let (hs, hc) = (f.angle_deg - 90.0).to_radians().sin_cos();
+                let [lx, ly] = FINGERTIP_LOCAL_MM;
+                let mut h = Hand::new(
+                    tip[0] - (hc * lx - hs * ly),
+                    tip[1] - (hs * lx + hc * ly),
+                    f.angle_deg,
+                );
+                h.height_mm = FINGER_HEIGHT_MM;
+                h
+            };
+            hand.scale = 1.0;
+            scene.hands.push(hand);
+        }
         for i in 0..scene.tags.len().min(self.still_for.len()) {
             let t = &scene.tags[i];
             if self.moved_at[i] >= self.clock || t.lift_mm > 0.0 {
@@ -788,6 +1060,47 @@ impl Script {
                 self.still_for[i] += dt;
             }
         }
+    }
+
+    /// Now and then a resting card of the route is knocked a few mm by accident.
+    fn nudge(&mut self, state: &GameState, scene: &mut Scene) {
+        if self.clock < self.next_nudge {
+            return;
+        }
+        self.next_nudge =
+            self.clock + self.faults.nudge_every_s * (0.5 + f64::from(self.rng.unit()));
+        let route: Vec<PieceId> = state
+            .route_ahead
+            .iter()
+            .copied()
+            .filter(|id| matches!(id, PieceId::Tag(_)))
+            .collect();
+        if route.is_empty() {
+            return;
+        }
+        let pick = route[((self.rng.unit() * route.len() as f32) as usize).min(route.len() - 1)];
+        let Some(idx) = self.scene_tag(state, scene, pick) else {
+            return;
+        };
+        if self.moving(idx) || self.carrying == Some(idx) {
+            return;
+        }
+        let [lo, hi] = self.faults.nudge_mm;
+        let d = lo + (hi - lo) * f64::from(self.rng.unit());
+        let a = f64::from(self.rng.range(0.0, std::f32::consts::TAU));
+        let t = &scene.tags[idx];
+        let to = [
+            t.x_mm + d * a.cos(),
+            t.y_mm + d * a.sin(),
+            wrap_deg_below_180(t.theta_deg + f64::from(self.rng.range(-3.0, 3.0))),
+        ];
+        self.slide(scene, idx, to, 0.0, 0.0, NUDGE_S);
+        // A knock: the finger does not stay.
+        for f in self.fingers.iter_mut().filter(|f| f.tag == idx) {
+            f.rest_s = None;
+        }
+        self.notes
+            .push(format!("nudges tag {} {d:.1} mm", scene.tags[idx].id));
     }
 
     /// Board <-> table frame.
@@ -847,6 +1160,29 @@ impl Script {
         self.stopped
     }
 
+    /// The ID of scene tag `idx`, if it is a track tag.
+    pub fn tag_id(&self, idx: usize) -> Option<u16> {
+        self.track_idx
+            .contains(&idx)
+            .then(|| self.ids.get(idx).copied())
+            .flatten()
+    }
+
+    /// Tracks laid so far, and the last: its scene index and where it goes (x, y mm, theta).
+    pub fn last_lay(&self) -> (u32, Option<(usize, [f64; 3])>) {
+        (self.lays, self.last_lay)
+    }
+
+    /// Where the last card laid lay before it was laid (table mm).
+    pub fn lay_from(&self) -> Option<[f64; 2]> {
+        self.lay_from
+    }
+
+    /// The connection the player is due to lay at but finds no free card for on the screen.
+    pub fn no_card(&self) -> Option<ConnectorRef> {
+        self.no_card
+    }
+
     /// The player's seed.
     pub fn seed(&self) -> u64 {
         self.seed
@@ -858,9 +1194,42 @@ impl Script {
     }
 }
 
+/// How far ahead of the train (mm, along its path) the player lays the next track.
+pub const LEAD_MM: f32 = 110.0;
+
+/// The random track, where it lies free on the screen, as the placement for `conn` (laid
+/// straight on), unless another card lies where it must go.
+fn random_card(state: &GameState, conn: &NextConnection, tile_mm: f32) -> Option<Placement> {
+    let centre = conn.pos + conn.dir * (tile_mm / 2.0);
+    let squatter = state
+        .pieces
+        .iter()
+        .any(|p| matches!(p.id, PieceId::Tag(_)) && p.pose.pos.distance(centre) < tile_mm * 0.9);
+    if squatter {
+        return None;
+    }
+    let p = state.pieces.iter().find(|p| {
+        p.kind == TrackKind::Random
+            && matches!(p.id, PieceId::Tag(_))
+            && p.presence == Presence::Seen
+            && !state.route_ahead.contains(&p.id)
+    })?;
+    let PieceId::Tag(tag) = p.id else {
+        return None;
+    };
+    let pose = pose_at(conn, TrackKind::Random, Lay::Straight, tile_mm)?;
+    Some(Placement {
+        tag,
+        kind: TrackKind::Random,
+        x_mm: pose.pos.x,
+        y_mm: pose.pos.y,
+        theta_deg: pose.theta_deg,
+    })
+}
+
 fn auto_player(seed: u64) -> AutoPlayer {
     AutoPlayer::new(AutoParams {
-        lead_mm: 110.0,
+        lead_mm: LEAD_MM,
         miss_chance: 0.0,
         seed,
     })

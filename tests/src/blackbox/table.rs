@@ -18,6 +18,61 @@ const VIEW_MARGIN_PX: f64 = 6.0;
 /// Half the side of a card (tag and quiet zone), mm.
 const CARD_HALF_MM: f64 = 30.0;
 
+/// The three fixed sets of game seeds, chosen and written down before any was first run.
+/// Game k (from 1) of a set plays seed `base + k - 1`:
+/// - [`SeedSet::Tuning`]: seeds 1, 2, 3, ... (games 1-200 are seeds 1-200, the harness's
+///   first 200 games): to find and fix faults;
+/// - [`SeedSet::HeldOut`]: seeds 1_000_001, 1_000_002, ...: the figures reported;
+/// - [`SeedSet::Verdict`]: seeds 2_000_001, 2_000_002, ...: run only once an issue is
+///   resolved, and reported as it comes out.
+///
+/// Scenarios go in turn by game (game k plays `Scenario::ALL[(k - 1) % 6]`) and the camera
+/// set-up is drawn from the seed, as for every set.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
+pub enum SeedSet {
+    /// Seeds to find and fix faults on.
+    Tuning,
+    /// Seeds to report.
+    HeldOut,
+    /// Seeds run once at the end.
+    Verdict,
+}
+
+impl SeedSet {
+    /// The name on the command line and in the JSON report.
+    pub fn name(self) -> &'static str {
+        match self {
+            SeedSet::Tuning => "tuning",
+            SeedSet::HeldOut => "held-out",
+            SeedSet::Verdict => "verdict",
+        }
+    }
+
+    /// The set named `name`.
+    pub fn from_name(name: &str) -> Option<SeedSet> {
+        match name {
+            "tuning" => Some(SeedSet::Tuning),
+            "held-out" => Some(SeedSet::HeldOut),
+            "verdict" => Some(SeedSet::Verdict),
+            _ => None,
+        }
+    }
+
+    /// Seed of the set's first game.
+    pub fn base(self) -> u64 {
+        match self {
+            SeedSet::Tuning => 1,
+            SeedSet::HeldOut => 1_000_001,
+            SeedSet::Verdict => 2_000_001,
+        }
+    }
+
+    /// Game `index` (from 0) of the set.
+    pub fn game(self, index: u64) -> GameSpec {
+        GameSpec::nth(self.base(), index)
+    }
+}
+
 /// One game's table: which seed, light and camera.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct GameSpec {
@@ -161,6 +216,23 @@ fn all_in_view(scene: &Scene) -> bool {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn the_seed_sets_are_the_written_formulas_and_never_meet() {
+        let seeds = |s: SeedSet| (0..200).map(|k| s.game(k).seed).collect::<Vec<_>>();
+        assert_eq!(seeds(SeedSet::Tuning), (1..=200).collect::<Vec<u64>>());
+        assert_eq!(
+            seeds(SeedSet::HeldOut),
+            (1_000_001..=1_000_200).collect::<Vec<u64>>()
+        );
+        assert_eq!(
+            seeds(SeedSet::Verdict),
+            (2_000_001..=2_000_200).collect::<Vec<u64>>()
+        );
+        for s in [SeedSet::Tuning, SeedSet::HeldOut, SeedSet::Verdict] {
+            assert_eq!(SeedSet::from_name(s.name()), Some(s));
+        }
+    }
 
     #[test]
     fn every_set_up_shows_the_whole_set_with_tags_the_tracker_can_read() {
