@@ -28,6 +28,6 @@ for s in indirect dim half_shadow direct_spot; do
         sed -E 's/processing_us: [0-9]+/processing_us: _/' >"$out/wire-$s.txt"
     rm -rf "$frames" "$out/wire-$s.bin"
 done
-"$target/blackbox" --games "$games" --jobs 2 --json "$out/games.json" >/dev/null
+"$target/blackbox" --games "$games" --player gentle --seeds tuning --jobs 2 --json "$out/games.json" >/dev/null
 (cd "$out" && md5sum detections.txt wire-*.txt games.json >SUMS)
 cat "$out/SUMS"
