@@ -582,7 +582,7 @@ impl<'a> Pipeline<'a> {
         }
         // The frame goes along: resting tracks learn the table around them from it, and a
         // missed tag's place is judged in it (covered or removed).
-                let tracks = self
+        let tracks = self
             .tracker
             .update_at(&self.observations, Some(view), timestamp_us);
         for t in tracks.iter() {
