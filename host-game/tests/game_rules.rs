@@ -1445,7 +1445,8 @@ fn a_track_in_hand_laid_elsewhere_is_the_same_piece_and_its_old_report_makes_non
     let p2 = t.lay(TrackKind::Turn, 1, Lay::TurnLeft);
     let tid = t.id_of(TrackKind::Turn);
     t.set_state(tid, 1, TagState::InHand);
-    t.step();
+    // Carried for half a second: time enough for a hand to take it 200 mm.
+    t.run(0.5);
     let away = Pose::new(p2.pos.x + 200.0, p2.pos.y, p2.theta_deg);
     t.put(tid, 5, away);
     t.run(0.5);

@@ -104,7 +104,9 @@ impl Game {
                 if presence == Presence::Seen {
                     m.last_seen = tick;
                 }
-                if matches!(presence, Presence::Seen | Presence::Lifted) {
+                // A pose of its own: seen, or held up and followed (a tag in hand keeps the
+                // pose it vanished at).
+                if matches!(t.state, TagState::Seen | TagState::Lifted) {
                     m.placed = tick;
                 }
             }
