@@ -14,6 +14,19 @@ use crate::check::Checker;
 /// tags, so a board asked for more would have to leave some out.
 pub const TAGS_PER_FRAME: RangeInclusive<u16> = 1..=(trax_model::limits::MAX_TAGS as u16);
 
+/// Allowed `budget_decodes`: quads the first pass decodes a frame.
+pub const BUDGET_DECODES: RangeInclusive<u16> = 1..=1024;
+/// Allowed `budget_windows`: second-chance windows a frame (0: none).
+pub const BUDGET_WINDOWS: RangeInclusive<u16> = 0..=256;
+/// Allowed `budget_window_pixels`: pixels of a frame's second-chance windows together (up to
+/// four 640x480 frames' worth).
+pub const BUDGET_WINDOW_PIXELS: RangeInclusive<u32> = 0..=1_228_800;
+/// Allowed `budget_partial_reads`: reads through a cover a frame (0: none).
+pub const BUDGET_PARTIAL_READS: RangeInclusive<u16> = 0..=64;
+/// Allowed `budget_known_searches`: missed tracks searched for a frame (the tracker follows
+/// at most 16).
+pub const BUDGET_KNOWN_SEARCHES: RangeInclusive<u16> = 0..=16;
+
 /// Adaptive threshold method, named `"tiles"` or `"wellner"` in a profile: the model's
 /// [`trax_model::params::ThresholdMethod`], re-exported under the profile's name for it.
 pub use trax_model::params::ThresholdMethod as Threshold;
@@ -51,6 +64,17 @@ pub struct Tracker {
     pub refine_edges: Option<bool>,
     /// Tags reported per frame ([`TAGS_PER_FRAME`]: 1..=32, default 32).
     pub max_tags: Option<u16>,
+    /// The frame budget (the tracker's `Budget`): quads decoded a frame
+    /// ([`BUDGET_DECODES`], default 128).
+    pub budget_decodes: Option<u16>,
+    /// Second-chance windows a frame ([`BUDGET_WINDOWS`], default 48).
+    pub budget_windows: Option<u16>,
+    /// Pixels of a frame's second-chance windows ([`BUDGET_WINDOW_PIXELS`], default 76800).
+    pub budget_window_pixels: Option<u32>,
+    /// Reads through a cover a frame ([`BUDGET_PARTIAL_READS`], default 12).
+    pub budget_partial_reads: Option<u16>,
+    /// Missed tracks searched for a frame ([`BUDGET_KNOWN_SEARCHES`], default 6).
+    pub budget_known_searches: Option<u16>,
 }
 
 impl Tracker {
@@ -131,6 +155,41 @@ impl Tracker {
             self.max_tags,
             &TAGS_PER_FRAME,
             " tags per frame (a Frame holds at most that many)",
+        );
+        opt(
+            c,
+            "tracker.budget_decodes",
+            self.budget_decodes,
+            &BUDGET_DECODES,
+            " quads a frame",
+        );
+        opt(
+            c,
+            "tracker.budget_windows",
+            self.budget_windows,
+            &BUDGET_WINDOWS,
+            " windows a frame",
+        );
+        opt(
+            c,
+            "tracker.budget_window_pixels",
+            self.budget_window_pixels,
+            &BUDGET_WINDOW_PIXELS,
+            " pixels a frame",
+        );
+        opt(
+            c,
+            "tracker.budget_partial_reads",
+            self.budget_partial_reads,
+            &BUDGET_PARTIAL_READS,
+            " reads a frame",
+        );
+        opt(
+            c,
+            "tracker.budget_known_searches",
+            self.budget_known_searches,
+            &BUDGET_KNOWN_SEARCHES,
+            " tracks a frame",
         );
         if let Some(f) = self.max_area_frac {
             let expected = format!(

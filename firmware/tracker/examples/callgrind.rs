@@ -164,7 +164,7 @@ fn main() -> ExitCode {
         "{}: seed {seed}, {tags} tags (warm-up {warm}), {} borders traced, {} second-chance windows ({} tags)",
         scenario.name(),
         det.stats().contours,
-        det.stats().windows,
+        det.stats().spent.windows,
         det.stats().rescued
     );
     ExitCode::SUCCESS

@@ -33,7 +33,7 @@ fn main() {
     let st = det.stats();
     println!(
         "noise {} edge range {} smoothed {} windows {} rescued {} skipped {}",
-        st.noise, st.edge_range, st.smoothed, st.windows, st.rescued, st.windows_skipped
+        st.noise, st.edge_range, st.smoothed, st.spent.windows, st.rescued, st.windows_skipped
     );
     if let Ok(out) = std::env::var("WHY_BINARY") {
         let b = det.binary();

@@ -106,15 +106,21 @@ pub struct FirstPass {
     pub undecoded_len: usize,
     /// The detection list filled up: the rest of the frame was not decoded.
     pub tags_full: bool,
+    /// Quads decoded (at most the `max_decodes` given).
+    pub decodes: u16,
+    /// Quads were left undecoded because `max_decodes` was spent.
+    pub decodes_stopped: bool,
 }
 
-/// Step 3: fits a quad to every outer border of `contours` and decodes it, adding the tags
-/// to `detections`; stops when the list is full.
+/// Step 3: fits a quad to every outer border of `contours` and decodes it (at most
+/// `max_decodes` of them, in border order), adding the tags to `detections`; stops when the
+/// list is full.
 pub fn read_borders(
     frames: &Frames,
     cfg: &DecodeConfig,
     contours: &Contours,
     qp: &QuadParams,
+    max_decodes: u16,
     scratch: &mut QuadScratch,
     detections: &mut List<Detection>,
 ) -> FirstPass {
@@ -127,6 +133,8 @@ pub fn read_borders(
         undecoded: [0; MAX_FAILED_SEEDS],
         undecoded_len: 0,
         tags_full: false,
+        decodes: 0,
+        decodes_stopped: false,
     };
     for (bi, b) in borders.iter().enumerate() {
         if b.is_hole || b.len == 0 {
@@ -146,6 +154,11 @@ pub fn read_borders(
             Err(_) => continue,
         };
         pass.quads += 1;
+        if pass.decodes >= max_decodes {
+            pass.decodes_stopped = true;
+            break;
+        }
+        pass.decodes += 1;
         let candidate = Candidate {
             rough,
             borders,

@@ -7,6 +7,7 @@
 //! [`FrameStats`].
 
 use crate::bitten;
+use crate::budget::{Spent, Stopped};
 use crate::camera::CameraModel;
 use crate::contour::{ContourParams, ContourStorage, Contours};
 use crate::corners::Linear;
@@ -20,7 +21,6 @@ use crate::threshold::{BinaryImage, ThresholdStorage, Thresholder, MAX_TILE, MIN
 use crate::view::GrayView;
 
 pub use crate::decode::Detection;
-pub use crate::rescue::{MAX_WINDOWS, MAX_WINDOW_PIXELS};
 
 /// Per-frame statistics, kept apart from the parameters.
 #[derive(Debug, Clone, Copy, Default, PartialEq)]
@@ -39,13 +39,11 @@ pub struct FrameStats {
     pub edge_range: u16,
     /// The frame was thresholded from its 3 x 3 average because of heavy noise.
     pub smoothed: bool,
-    /// Second-chance windows thresholded again around unexplained holes (see
-    /// [`crate::rescue`]; at most [`MAX_WINDOWS`]).
-    pub windows: u32,
     /// Tags found in those windows (included in `tags`).
     pub rescued: u32,
-    /// Holes left without a window because the frame's window budget
-    /// ([`MAX_WINDOW_PIXELS`]) or window count ([`MAX_WINDOWS`]) was spent.
+    /// Second-chance seeds left without a window because the frame's window share
+    /// ([`crate::budget::Budget::windows`], [`crate::budget::Budget::window_pixels`]) was
+    /// spent.
     pub windows_skipped: u32,
     /// Outer borders that nearly made a quad but found no room among the second-chance
     /// seeds ([`crate::decode::MAX_FAILED_SEEDS`] a frame).
@@ -53,13 +51,14 @@ pub struct FrameStats {
     /// Tags found through a cover over part of their border (step 5, [`crate::partial`];
     /// included in `tags`).
     pub partial: u32,
-    /// Rough quads of bitten borders read in step 5 (at most [`MAX_PARTIAL_READS`]).
-    pub partial_tried: u32,
     /// Known tracks' tags found through a cover near their predicted place
     /// ([`Detector::find_known`]; included in `tags`).
     pub known: u32,
     /// Which limits were hit (each also sets `truncated`).
     pub limits: LimitHits,
+    /// What the content-driven stages took of the frame's [`crate::budget::Budget`] (second-chance
+    /// windows, partial reads...), and which stopped on it.
+    pub spent: Spent,
     /// Time per stage (zero unless timed).
     pub times: StageTimes,
 }
@@ -318,11 +317,18 @@ impl<'a> Detector<'a> {
             &self.linear,
             &self.lens,
         );
+        self.stats.spent.known_searches += 1;
         let v = partial::read(&frames, &cfg, rough, partial::Expect::Known { id })?;
         self.detections.push(v.detection).ok()?;
         self.stats.known += 1;
         self.stats.tags += 1;
         Some(v.detection)
+    }
+
+    /// Records in this frame's stats that missed tracks were left unsearched because the
+    /// budget's [`crate::budget::Budget::known_searches`] was spent (`stopped`).
+    pub fn note_known_stopped(&mut self, stopped: bool) {
+        self.stats.spent.stopped.known_searches |= stopped;
     }
 
     /// Finds and identifies the tags in `view`; allocates nothing.
@@ -382,6 +388,7 @@ impl<'a> Detector<'a> {
             &cfg,
             &self.contours,
             &qp,
+            self.limits.budget.decodes,
             &mut self.quad_scratch,
             &mut self.detections,
         );
@@ -397,6 +404,8 @@ impl<'a> Detector<'a> {
                 quad: &qp,
                 contour: &cp,
                 tile: self.thresholder.tile() as u16,
+                noise: self.thresholder.noise(),
+                budget: &self.limits.budget,
             };
             self.rescue.second_chances(
                 &frames,
@@ -420,8 +429,8 @@ impl<'a> Detector<'a> {
                 &cfg,
                 &self.contours,
                 seeds,
-                min_side,
-                libm::sqrtf(max_area),
+                [min_side, libm::sqrtf(max_area)],
+                self.limits.budget.partial_reads,
                 &mut self.detections,
             )
         };
@@ -435,7 +444,6 @@ impl<'a> Detector<'a> {
             noise: self.thresholder.noise(),
             edge_range: self.thresholder.edge_range(),
             smoothed: self.thresholder.smoothed(),
-            windows: second.windows,
             rescued: second.rescued,
             windows_skipped: second.skipped,
             seeds_dropped: first.failed_dropped,
@@ -452,8 +460,20 @@ impl<'a> Detector<'a> {
                 partial: t5.wrapping_sub(t4),
             },
             partial: partial.found,
-            partial_tried: partial.tried,
             known: 0,
+            spent: Spent {
+                decodes: first.decodes,
+                windows: second.windows,
+                window_pixels: second.pixels,
+                partial_reads: partial.tried,
+                known_searches: 0,
+                stopped: Stopped {
+                    decodes: first.decodes_stopped,
+                    windows: second.skipped > 0,
+                    partial_reads: partial.stopped,
+                    known_searches: false,
+                },
+            },
         };
         Ok(&self.detections)
     }
@@ -486,27 +506,27 @@ fn inputs<'c>(
     (frames, cfg)
 }
 
-/// Rough quads of bitten borders read per frame at most (step 5): bounds the step's cost on a
-/// frame full of borders that nearly make quads (wood grain, a crumpled cloth).
-pub const MAX_PARTIAL_READS: u32 = 12;
-
 /// What step 5 did.
 #[derive(Debug, Clone, Copy, Default)]
 struct Partials {
     found: u32,
-    tried: u32,
+    tried: u16,
+    stopped: bool,
     tags_full: bool,
 }
 
 /// Step 5: reads the bitten quads of `seeds` (outer borders of `contours`) through
-/// [`partial::read`], skipping borders a tag already found lies in; adds the tags found.
+/// [`partial::read`], at most `max_reads` of them (bounds the step's cost on a frame full of
+/// borders that nearly make quads: wood grain, a crumpled cloth), skipping borders a tag
+/// already found lies in; `[min_side, max_side]` bound the borders taken, pixels. Adds the
+/// tags found.
 fn read_bitten<'s>(
     frames: &Frames,
     cfg: &DecodeConfig,
     contours: &Contours,
     seeds: impl Iterator<Item = &'s u32>,
-    min_side: f32,
-    max_side: f32,
+    [min_side, max_side]: [f32; 2],
+    max_reads: u16,
     detections: &mut List<Detection>,
 ) -> Partials {
     let mut out = Partials::default();
@@ -534,7 +554,8 @@ fn read_bitten<'s>(
             if explained {
                 continue;
             }
-            if out.tried >= MAX_PARTIAL_READS {
+            if out.tried >= max_reads {
+                out.stopped = true;
                 return out;
             }
             out.tried += 1;

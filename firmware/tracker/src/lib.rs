@@ -13,6 +13,7 @@
 //! - [`sampler`]: tag coordinates to grey levels, against the tag's own ink and paper;
 //! - [`code`]: the trax9 dictionary and the reading of the 3x3 cells;
 //! - [`detector`]: runs the detection stages over one frame with fixed buffers;
+//! - [`budget`]: each content-driven stage's share of a frame's work, fixed at start-up;
 //! - [`camera`], [`homography`], [`pose`]: lens model, homography and 3D pose per tag;
 //! - [`table`]: the table frame from the board tags and planar poses;
 //! - [`track`]: confirmation, occlusion and stabilisation across frames;
@@ -39,6 +40,7 @@ extern crate alloc;
 extern crate std;
 
 pub mod bitten;
+pub mod budget;
 pub mod camera;
 pub mod code;
 pub mod contour;

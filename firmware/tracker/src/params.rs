@@ -9,6 +9,8 @@
 use core::fmt;
 use core::ops::RangeInclusive;
 
+pub use crate::budget::Budget;
+
 use trax_model::params as shared;
 pub use trax_model::params::{
     ThresholdMethod, MAX_AREA_FRAC, MAX_BIT_ERRORS, MIN_AREA_PX, MIN_CONTRAST,
@@ -249,6 +251,8 @@ pub struct Limits {
     pub max_contour_points: usize,
     /// Borders (outer and hole) held per frame (default 8192).
     pub max_contours: usize,
+    /// Each content-driven stage's share of a frame's work ([`Budget::DEFAULT`]).
+    pub budget: Budget,
 }
 
 /// Default tags per frame: the most a wire Frame carries ([`trax_model::limits::MAX_TAGS`]).
@@ -260,6 +264,7 @@ impl Default for Limits {
             max_tags: MAX_TAGS,
             max_contour_points: 1 << 18,
             max_contours: 8192,
+            budget: Budget::DEFAULT,
         }
     }
 }

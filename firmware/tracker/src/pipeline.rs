@@ -90,13 +90,15 @@ pub struct FrameLimits {
     /// Tag observations of this frame that no track took because every track slot
     /// (`TrackParams::max_tracks`) was in use.
     pub untracked: u16,
+    /// Stages that stopped on their share of the frame budget ([`crate::budget`]).
+    pub budget: crate::budget::Stopped,
 }
 
 impl FrameLimits {
     /// Whether any limit was hit.
     pub fn any(&self) -> bool {
         let d = self.detector;
-        d.tags || d.contours || d.contour_points || self.untracked > 0
+        d.tags || d.contours || d.contour_points || self.untracked > 0 || self.budget.any()
     }
 }
 
@@ -246,9 +248,10 @@ const NO_FOLLOW: Follow = Follow {
     prev: [[0.0; 2]; 4],
 };
 
-/// Known tracks searched for per frame at most ([`Detector::find_known`], each one or two
-/// partial reads): bounds the search's cost when many tracks are covered at once.
-pub const MAX_FOLLOW: usize = 6;
+/// Known tracks searched for per frame at most, whatever the budget's
+/// [`crate::budget::Budget::known_searches`] (which bounds the search's cost when many
+/// tracks are covered at once).
+pub const MAX_FOLLOW: usize = 16;
 /// Frames a missed track is searched for through a cover after it was last seen (1.5 s at
 /// 30 fps): a card slid or resting under a hand is usually seen again sooner.
 pub const FOLLOW_FRAMES: u16 = 45;
@@ -278,8 +281,9 @@ impl Follow {
 }
 
 /// Searches this frame for the confirmed tracks that the detector did not find, near their
-/// predicted places, through whatever covers them (at most [`MAX_FOLLOW`], the most
-/// recently seen first); the tags found join the detector's list.
+/// predicted places, through whatever covers them (the most recently seen first, within the
+/// budget's [`crate::budget::Budget::known_searches`] reads and [`MAX_FOLLOW`] tracks); the
+/// tags found join the detector's list.
 fn follow_known(
     detector: &mut Detector,
     tracker: &Tracker,
@@ -289,7 +293,10 @@ fn follow_known(
 ) {
     // (frames missed, track number, predicted corners, speed px per frame).
     let mut picks = [(0u16, 0usize, [[0.0f32; 2]; 4], 0.0f32); MAX_FOLLOW];
+    let share = detector.limits().budget.known_searches;
+    let cap = MAX_FOLLOW.min(usize::from(share));
     let mut n = 0;
+    let mut left_out = false;
     for r in tracker.reports() {
         let Some(f) = follow.get(r.track as usize) else {
             continue;
@@ -313,10 +320,13 @@ fn follow_known(
         }
         // Keep the most recently seen.
         let key = (r.missed, r.track as usize, pred, speed);
-        if n < MAX_FOLLOW {
+        if n < cap {
             picks[n] = key;
             n += 1;
-        } else if let Some(worst) = picks.iter_mut().max_by_key(|p| p.0) {
+            continue;
+        }
+        left_out = true;
+        if let Some(worst) = picks[..n].iter_mut().max_by_key(|p| p.0) {
             if key.0 < worst.0 {
                 *worst = key;
             }
@@ -324,10 +334,18 @@ fn follow_known(
     }
     for &(_, track, pred, speed) in &picks[..n] {
         let f = &follow[track];
-        if detector.find_known(view, &pred, f.id).is_none() && speed > 0.5 {
+        if detector.stats().spent.known_searches >= share {
+            left_out = true;
+            break;
+        }
+        if detector.find_known(view, &pred, f.id).is_none()
+            && speed > 0.5
+            && detector.stats().spent.known_searches < share
+        {
             detector.find_known(view, &f.corners, f.id);
         }
     }
+    detector.note_known_stopped(left_out);
 }
 
 /// What a [`Pipeline`] is built for: one value per profile section, fixed at start-up.
@@ -627,6 +645,7 @@ impl<'a> Pipeline<'a> {
         r.limits = FrameLimits {
             detector: stats.limits,
             untracked: self.tracker.dropped_last(),
+            budget: self.detector.stats().spent.stopped,
         };
         r.truncated = stats.truncated || r.limits.any();
         let t3 = clock();

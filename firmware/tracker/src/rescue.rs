@@ -13,9 +13,11 @@
 //!
 //! [`Rescue::second_chances`] is step 4 of the detector: it plans the windows (one per hole of
 //! a tag's size that no tag found explains, and per outer border that was nearly a quad),
-//! spends the frame's window budget ([`MAX_WINDOWS`], [`MAX_WINDOW_PIXELS`]) on them in
-//! border order, and decodes what each window shows.
+//! spends the stage's share of the frame's budget ([`crate::budget::Budget::windows`],
+//! [`crate::budget::Budget::window_pixels`]) on them, likeliest first, and decodes what each
+//! window shows.
 
+use crate::budget::Budget;
 use crate::contour::{Border, ContourParams, ContourStorage, Contours};
 use crate::decode::{self, Candidate, DecodeConfig, Detection, Frames};
 use crate::quad::{self, Quad, QuadParams, QuadScratch};
@@ -112,13 +114,19 @@ pub struct Seeds<'b> {
     /// The threshold's tile side: a hole that is exactly a block of tiles is a flat paper
     /// tile beside ink, not a tag.
     pub tile: u16,
+    /// The frame's noise range, grey levels ([`crate::threshold::Thresholder::noise`]).
+    pub noise: u16,
+    /// The stage's share of the frame: windows and window pixels.
+    pub budget: &'b Budget,
 }
 
 /// What [`Rescue::second_chances`] did in one frame.
 #[derive(Debug, Clone, Copy, Default, PartialEq, Eq)]
 pub struct SecondChances {
     /// Windows thresholded again.
-    pub windows: u32,
+    pub windows: u16,
+    /// Their pixels.
+    pub pixels: u32,
     /// Tags found in them.
     pub rescued: u32,
     /// Seeds left without a window: the window budget or count was spent.
@@ -134,8 +142,6 @@ pub struct Rescue<'a> {
     contours: Contours<'a>,
     /// Column sums of the box around the current row.
     columns: [u32; WINDOW],
-    /// Running sums of `columns` along the row (entry x: columns 0..x).
-    prefix: [u32; WINDOW + 1],
 }
 
 impl<'a> Rescue<'a> {
@@ -152,7 +158,6 @@ impl<'a> Rescue<'a> {
                 storage.contours,
             )?,
             columns: [0; WINDOW],
-            prefix: [0; WINDOW + 1],
         })
     }
 
@@ -193,33 +198,64 @@ impl<'a> Rescue<'a> {
         let min_hole = (MIN_HOLE_SHARE * qp.min_area).max(6.0);
         let (max_w, max_h) = self.max_size();
         let (frame_w, frame_h) = (frames.view.width(), frames.view.height());
-        let mut budget = MAX_WINDOW_PIXELS;
-        let seeds = borders.iter().map(|b| (b, false)).chain(
-            failed
-                .iter()
-                .filter(|&&i| {
-                    // A tag's border holds its interior: blobs without a hole are no tag,
-                    // except in a noisy frame, where the interior's holes break open too.
-                    frames.noisy
-                        || borders
-                            .iter()
-                            .any(|h| h.is_hole && h.parent == i && h.area >= min_hole)
-                })
-                .map(|&i| (&borders[i as usize], true)),
-        );
-        for (h, outer_seed) in seeds {
+        let mut budget = seeds.budget.window_pixels as usize;
+        let margin = u32::from(seeds.noise) * MARGIN_NOISE_PERCENT / 100;
+        // Plan: every seed that may hold a lost tag, ranked so the budget goes to the likeliest
+        // first (tag-shaped holes, then outer borders of tag shape, then the rest), each kind
+        // in border order.
+        let usable = |h: &Border| {
+            let ext = (h.bbox[2] - h.bbox[0]).max(h.bbox[3] - h.bbox[1]) as usize + 1;
+            ext >= 3 && ext <= max_w.min(max_h).saturating_sub(20) && !tile_block(&h.bbox, tile)
+        };
+        let mut plan = [(0u8, 0u32); MAX_SEEDS];
+        let mut planned = 0usize;
+        let mut holed = [false; decode::MAX_FAILED_SEEDS];
+        let mut add = |rank: u8, at: u32, out: &mut SecondChances| {
+            if let Some(slot) = plan.get_mut(planned) {
+                *slot = (rank, at);
+                planned += 1;
+            } else {
+                out.skipped += 1;
+            }
+        };
+        for (bi, h) in borders.iter().enumerate() {
+            if !h.is_hole || h.area < min_hole {
+                continue;
+            }
+            // A tag's border holds its interior: a failed border with a hole may be a tag.
+            if let Ok(k) = failed.binary_search(&h.parent) {
+                if let Some(f) = holed.get_mut(k) {
+                    *f = true;
+                }
+            }
+            if usable(h) {
+                let rank = if tag_shaped(h) { 0 } else { 2 };
+                add(rank, bi as u32, &mut out);
+            }
+        }
+        for (k, &i) in failed.iter().enumerate() {
+            // Blobs without a hole are no tag, except in a noisy frame, where the interior's
+            // holes break open too.
+            let Some(h) = borders.get(i as usize) else {
+                continue;
+            };
+            if (frames.noisy || holed.get(k).copied().unwrap_or(false)) && usable(h) {
+                let rank = if tag_shaped(h) { 1 } else { 3 };
+                add(rank, i | OUTER_SEED, &mut out);
+            }
+        }
+        let plan = &mut plan[..planned];
+        plan.sort_unstable();
+        // Seeds of odd shape found no tag on the tuning frames: they get a small share.
+        let mut odd_budget = budget / 3;
+        for &(rank, at) in plan.iter() {
             if out.tags_full {
                 break;
             }
-            if !outer_seed && (!h.is_hole || h.area < min_hole) {
-                continue;
-            }
+            let outer_seed = at & OUTER_SEED != 0;
+            let h = &borders[(at & !OUTER_SEED) as usize];
             let ext = (h.bbox[2] - h.bbox[0]).max(h.bbox[3] - h.bbox[1]) as usize + 1;
-            if ext < 3
-                || ext > max_w.min(max_h).saturating_sub(20)
-                || tile_block(&h.bbox, tile)
-                || detections.iter().any(|d| inside(&d.corners, h.centroid))
-            {
+            if detections.iter().any(|d| inside(&d.corners, h.centroid)) {
                 continue;
             }
             let cx = (h.bbox[0] as usize + h.bbox[2] as usize) / 2;
@@ -241,11 +277,19 @@ impl<'a> Rescue<'a> {
                 w: ww,
                 h: wh,
             };
-            if ww * wh > budget || out.windows >= MAX_WINDOWS {
+            let odd = rank >= 2;
+            if ww * wh > budget
+                || out.windows >= seeds.budget.windows
+                || (odd && ww * wh > odd_budget)
+            {
                 out.skipped += 1;
                 continue;
             }
             budget -= ww * wh;
+            out.pixels += (ww * wh) as u32;
+            if odd {
+                odd_budget -= ww * wh;
+            }
             // An outer border spans the whole tag, twice a hole's share of it.
             let radius = (ext
                 / if outer_seed {
@@ -255,7 +299,7 @@ impl<'a> Rescue<'a> {
                 })
             .clamp(2, 4);
             out.windows += 1;
-            self.run(&frames.levels, win, radius, RESCUE_PERCENT, &wcp);
+            self.run(&frames.levels, win, radius, RESCUE_PERCENT, margin, &wcp);
             let origin = [win.x0 as f32, win.y0 as f32];
             let local = [h.centroid[0] - origin[0], h.centroid[1] - origin[1]];
             let wc = &self.contours;
@@ -312,6 +356,7 @@ impl<'a> Rescue<'a> {
         win: Window,
         radius: usize,
         percent: u32,
+        margin: u32,
         params: &ContourParams,
     ) {
         let (bw, bh) = self.max_size();
@@ -354,7 +399,6 @@ impl<'a> Rescue<'a> {
         let r = radius.max(1);
         // Rows lo..hi of the window are in the column sums.
         let (mut lo, mut hi) = (0usize, 0usize);
-        let prefix = &mut self.prefix[..w + 1];
         for y in 0..h {
             while hi < h.min(y + r + 1) {
                 update(cols, hi, true);
@@ -365,41 +409,123 @@ impl<'a> Rescue<'a> {
                 lo += 1;
             }
             let rows = (hi - lo) as u32;
-            let mut acc = 0u32;
-            for (p, &c) in prefix[1..].iter_mut().zip(cols.iter()) {
-                acc += c;
-                *p = acc;
-            }
             let row = row_at(y);
-            let mut word = 0u64;
-            for x in 0..w {
-                let (a, b) = (x.saturating_sub(r), (x + r + 1).min(w));
-                let sum = prefix[b] - prefix[a];
-                let n = rows * (b - a) as u32;
+            // The box of pixel x spans columns x - r..=x + r, cut to the window; its sum runs
+            // along the row as columns enter on the right and leave on the left.
+            let mut sum: u32 = cols[..r.min(w)].iter().sum();
+            let full = rows * (2 * r + 1) as u32 * 100;
+            let mut bits = [0u64; WINDOW_WORDS];
+            // Pixel x is ink where (p + margin) < mean * keep / 100, times 100 n.
+            let edge = |x: usize, sum: u32, bits: &mut [u64; WINDOW_WORDS]| {
+                let n100 = rows * ((x + r + 1).min(w) - x.saturating_sub(r)) as u32 * 100;
                 let p = row[x * step] as u32;
-                // p < mean * keep / 100, times 100 n.
-                if p * n * 100 < sum * keep {
-                    word |= 1 << (x % 64);
+                bits[x / 64] |= u64::from((p + margin) * n100 < sum * keep) << (x % 64);
+            };
+            let (lo_end, hi_start) = ((r + 1).min(w), w.saturating_sub(r).max((r + 1).min(w)));
+            // Left edge: columns enter only.
+            for x in 0..lo_end {
+                if x + r < w {
+                    sum += cols[x + r];
                 }
-                if x % 64 == 63 || x + 1 == w {
-                    self.binary.set_word(y, x / 64, word);
-                    word = 0;
+                edge(x, sum, &mut bits);
+            }
+            // Middle: the full box, one column in and one out per pixel.
+            if step == 1 {
+                let px = &row[..w];
+                for x in lo_end..hi_start {
+                    sum = sum + cols[x + r] - cols[x - r - 1];
+                    let p = px[x] as u32;
+                    bits[x / 64] |= u64::from((p + margin) * full < sum * keep) << (x % 64);
                 }
+            } else {
+                for x in lo_end..hi_start {
+                    sum = sum + cols[x + r] - cols[x - r - 1];
+                    let p = row[x * step] as u32;
+                    bits[x / 64] |= u64::from((p + margin) * full < sum * keep) << (x % 64);
+                }
+            }
+            // Right edge: columns leave only.
+            for x in hi_start..w {
+                if x > r {
+                    sum -= cols[x - r - 1];
+                }
+                edge(x, sum, &mut bits);
+            }
+            for (wi, &b) in bits.iter().enumerate().take(w.div_ceil(64)) {
+                self.binary.set_word(y, wi, b);
             }
         }
+        despeckle(&mut self.binary, w, h);
         self.contours.run(&self.binary, params);
     }
 }
 
-/// Second-chance windows per frame at most, set together with [`MAX_WINDOW_PIXELS`]. Fewer
-/// (32, with a pixel budget of four of the largest windows) lose tags on the tuning frames;
-/// twice both find hardly more and double the stage's worst case. Raise both when
-/// [`SecondChances::skipped`] is often above zero on frames that matter and the frame time
-/// allows.
-pub const MAX_WINDOWS: u32 = 48;
-/// Window pixels per frame at most, over all its second-chance windows (six of the
-/// largest): bounds the stage's cost on a frame full of unexplained holes.
-pub const MAX_WINDOW_PIXELS: usize = 6 * WINDOW * WINDOW;
+/// Words of a window row.
+const WINDOW_WORDS: usize = WINDOW.div_ceil(64);
+
+/// Flips every pixel of the top-left `w` x `h` of `bin` that differs from all four of its
+/// neighbours (inside that area): a lone speck of ink or paper is noise, and each would be
+/// a border of its own to trace. A tag's border and quiet zone are bands, untouched.
+fn despeckle(bin: &mut BinaryImage, w: usize, h: usize) {
+    let words = w.div_ceil(64).min(WINDOW_WORDS).min(bin.words_per_row());
+    if h < 3 || words == 0 {
+        return;
+    }
+    let load = |bin: &BinaryImage, y: usize| {
+        let mut r = [0u64; WINDOW_WORDS];
+        r[..words].copy_from_slice(&bin.row(y)[..words]);
+        r
+    };
+    // Pixels 1..w - 1 of each row may flip: the first and last columns have a neighbour
+    // outside the window.
+    let flippable = |i: usize| {
+        let lo = if i == 0 { !1u64 } else { u64::MAX };
+        let end = w - 1 - 64 * i;
+        let hi = if end >= 64 {
+            u64::MAX
+        } else {
+            (1u64 << end) - 1
+        };
+        lo & hi
+    };
+    let (mut up, mut cur) = (load(bin, 0), load(bin, 1));
+    for y in 1..h - 1 {
+        let down = load(bin, y + 1);
+        for i in 0..words {
+            let c = cur[i];
+            let left = (c << 1) | if i > 0 { cur[i - 1] >> 63 } else { 0 };
+            let right = (c >> 1) | if i + 1 < words { cur[i + 1] << 63 } else { 0 };
+            // Lone ink: no ink beside it; lone paper: ink all round.
+            let lone_ink = c & !(left | right | up[i] | down[i]);
+            let lone_paper = !c & left & right & up[i] & down[i];
+            bin.set_word(y, i, c ^ ((lone_ink | lone_paper) & flippable(i)));
+        }
+        up = cur;
+        cur = down;
+    }
+}
+
+/// Seeds planned per frame at most ([`Rescue::second_chances`]); more are counted as skipped.
+const MAX_SEEDS: usize = 512;
+/// Marks a planned seed that is an outer border (else a hole), above any border index.
+const OUTER_SEED: u32 = 1 << 31;
+
+/// Whether border `b` (a hole, or an outer border) has a tag's shape as the frame's threshold
+/// left it: not a speck (25 px), filling a third of its box, its chain not ragged
+/// (16 area / perimeter^2, 1 for a square, at least 0.45), not thin (box sides within
+/// 2.2 : 1). On the tuning frames every tag a second chance found but one (a rescue from an
+/// outer border of odd shape) lay at such a seed, against a third of the windows that found
+/// nothing.
+fn tag_shaped(b: &Border) -> bool {
+    let bw = f32::from(b.bbox[2] - b.bbox[0]) + 1.0;
+    let bh = f32::from(b.bbox[3] - b.bbox[1]) + 1.0;
+    let perimeter = b.perimeter.max(1) as f32;
+    b.area >= 25.0
+        && b.area >= 0.35 * bw * bh
+        && 16.0 * b.area >= 0.45 * perimeter * perimeter
+        && bw.max(bh) <= 2.2 * bw.min(bh)
+}
+
 /// Smallest hole, as a share of the smallest tag area, that seeds a second chance.
 const MIN_HOLE_SHARE: f32 = 0.04;
 /// Side of a second-chance window around a failed outer border, in percent of its extent
@@ -424,6 +550,9 @@ const RADIUS_DIV: usize = 12;
 /// quiet zone is paper wherever it is brighter than its surroundings at all. 0 with a
 /// 2-level margin does as well on the tuning seeds; 10 and above lose tags.
 const RESCUE_PERCENT: u32 = 3;
+/// A window pixel is ink only this far (in percent of the frame's noise range) below its
+/// box's threshold too.
+const MARGIN_NOISE_PERCENT: u32 = 25;
 
 /// Whether a hole's box `bbox` (of the chain through the ink around it) is exactly a block
 /// of whole threshold tiles of `tile` pixels: a flat paper tile beside ink, not a tag.
@@ -459,4 +588,112 @@ fn inside(q: &Quad, p: [f32; 2]) -> bool {
         }
     }
     true
+}
+
+#[cfg(all(test, feature = "alloc"))]
+mod tests {
+    use super::*;
+    use crate::storage::Sizes;
+    use alloc::vec::Vec;
+
+    /// The window threshold and despeckle, written the slow way: each pixel against the mean
+    /// of its box cut to the window, then every interior pixel unlike all four neighbours
+    /// flipped.
+    fn reference(
+        px: &[u8],
+        stride: usize,
+        win: Window,
+        r: usize,
+        keep: u32,
+        margin: u32,
+    ) -> Vec<bool> {
+        let (w, h) = (win.w, win.h);
+        let at = |x: usize, y: usize| px[(win.y0 + y) * stride + win.x0 + x] as u32;
+        let mut ink = alloc::vec![false; w * h];
+        for y in 0..h {
+            for x in 0..w {
+                let (x0, x1) = (x.saturating_sub(r), (x + r + 1).min(w));
+                let (y0, y1) = (y.saturating_sub(r), (y + r + 1).min(h));
+                let mut sum = 0;
+                for yy in y0..y1 {
+                    for xx in x0..x1 {
+                        sum += at(xx, yy);
+                    }
+                }
+                let n = ((x1 - x0) * (y1 - y0)) as u32;
+                ink[y * w + x] = (at(x, y) + margin) * n * 100 < sum * keep;
+            }
+        }
+        let mut out = ink.clone();
+        for y in 1..h.saturating_sub(1) {
+            for x in 1..w.saturating_sub(1) {
+                let c = ink[y * w + x];
+                let lone = [(x - 1, y), (x + 1, y), (x, y - 1), (x, y + 1)]
+                    .iter()
+                    .all(|&(a, b)| ink[b * w + a] != c);
+                if lone {
+                    out[y * w + x] = !c;
+                }
+            }
+        }
+        out
+    }
+
+    #[test]
+    fn window_threshold_matches_the_box_mean_definition() {
+        let (fw, fh) = (300usize, 200usize);
+        let mut state = 0x1234_5678_9abc_def0u64;
+        let mut next = || {
+            state ^= state << 13;
+            state ^= state >> 7;
+            state ^= state << 17;
+            state
+        };
+        // Noise over blocks of ink and paper: specks, bands and edges all occur.
+        let px: Vec<u8> = (0..fw * fh)
+            .map(|i| {
+                let (x, y) = (i % fw, i / fw);
+                let base = if (x / 9 + y / 7) % 3 == 0 { 60 } else { 170 };
+                (base + (next() % 40) as i32 - 20) as u8
+            })
+            .collect();
+        let view = GrayView::grey(&px, fw, fh).expect("view");
+        let sizes = Sizes::detector(fw, fh, &crate::params::Limits::default());
+        let storage = WindowStorage::boxed(&sizes).expect("storage");
+        let mut rescue = Rescue::new(&sizes, storage).expect("rescue");
+        let params = ContourParams {
+            min_outer_perimeter: 8,
+            max_outer_perimeter: 10_000,
+            min_loose_hole_perimeter: u32::MAX,
+        };
+        for (i, &(w, h, r, margin)) in [
+            (160, 160, 2, 0),
+            (160, 157, 4, 3),
+            (64, 65, 3, 0),
+            (63, 20, 2, 5),
+            (7, 5, 4, 1),
+            (129, 1, 2, 0),
+        ]
+        .iter()
+        .enumerate()
+        {
+            let win = Window {
+                x0: 3 + 17 * i,
+                y0: 2 + 5 * i,
+                w,
+                h,
+            };
+            rescue.run(&view, win, r, RESCUE_PERCENT, margin, &params);
+            let want = reference(&px, fw, win, r, 100 - RESCUE_PERCENT, margin);
+            for y in 0..h {
+                for x in 0..w {
+                    assert_eq!(
+                        rescue.binary().get(x as isize, y as isize),
+                        want[y * w + x],
+                        "window {i} ({w} x {h}, r {r}): pixel ({x}, {y})"
+                    );
+                }
+            }
+        }
+    }
 }

@@ -254,8 +254,13 @@ pub(crate) fn check_frame(width: usize, height: usize) -> Result<(), StorageErro
 ///
 /// ```
 /// use trax_tracker::storage::{BufferId, Sizes};
-/// use trax_tracker::Limits;
-/// const LIMITS: Limits = Limits { max_tags: 8, max_contour_points: 4096, max_contours: 256 };
+/// use trax_tracker::{budget::Budget, Limits};
+/// const LIMITS: Limits = Limits {
+///     max_tags: 8,
+///     max_contour_points: 4096,
+///     max_contours: 256,
+///     budget: Budget::DEFAULT,
+/// };
 /// const SIZES: Sizes = Sizes::detector(64, 48, &LIMITS);
 /// static LABELS: [i32; SIZES.len(BufferId::Labels)] = [0; SIZES.len(BufferId::Labels)];
 /// assert_eq!(LABELS.len(), 64 * 48);

@@ -32,7 +32,7 @@ fn a_tag_whose_quiet_zone_joined_the_shaded_table_is_found_in_a_window() {
     // Tuning frame 25 of the hard shadow edge: tag 2 at (427, 427) straddles the edge and
     // has no closed border in the frame's threshold.
     let (truth, found, stats) = half_shadow_frame(25);
-    assert!(stats.windows >= 1 && stats.rescued >= 1, "{stats:?}");
+    assert!(stats.spent.windows >= 1 && stats.rescued >= 1, "{stats:?}");
     let first_pass = found.len() - stats.rescued as usize;
     let t = truth
         .tags
@@ -69,7 +69,7 @@ fn a_clean_frame_opens_no_window() {
     let view = GrayView::grey(r.pixels(), W, H).expect("view");
     let mut det = Detector::boxed(W, H, Params::default(), Limits::default()).expect("storage");
     assert_eq!(det.detect(&view).expect("detect").len(), 16);
-    assert_eq!((det.stats().windows, det.stats().rescued), (0, 0));
+    assert_eq!((det.stats().spent.windows, det.stats().rescued), (0, 0));
 }
 
 /// Tags that a hard shadow edge crosses (tuning frames of `half_shadow`): the level planes
@@ -111,4 +111,50 @@ fn tags_across_a_shadow_edge_are_read_pair_by_pair() {
             assert!(truth.tags.iter().any(|t| t.id == d.id), "{d:?}");
         }
     }
+}
+
+/// The frame budget (`trax_tracker::budget`): with no second-chance windows allowed, the tag
+/// of `a_tag_whose_quiet_zone_joined_the_shaded_table_is_found_in_a_window` is not found and
+/// the stats say the stage stopped on its share; with four decodes, the first pass of a
+/// 16-tag frame reads at most four tags and says so.
+#[test]
+fn a_stage_stops_on_its_share_of_the_frame_budget_and_says_so() {
+    let s = seed(TUNE, Scenario::HalfShadow, 25);
+    let (scene_25, nominal) = scene(Scenes::Randomised, Scenario::HalfShadow, s);
+    let mut r = Renderer::new(W, H).expect("renderer");
+    r.render(&scene_25, s).expect("render");
+    let view = GrayView::grey(r.pixels(), W, H).expect("view");
+    let detect = |limits: Limits| {
+        let mut det = Detector::boxed(W, H, Params::default(), limits).expect("storage");
+        det.set_lens(Some(model(&nominal)));
+        let n = det.detect(&view).expect("detect").len();
+        (n, *det.stats())
+    };
+    let (all, full) = detect(Limits::default());
+    assert!(full.rescued >= 1 && !full.spent.stopped.windows, "{full:?}");
+    assert!(full.spent.window_pixels <= Limits::default().budget.window_pixels);
+    let mut none = Limits::default();
+    none.budget.windows = 0;
+    let (n, st) = detect(none);
+    assert_eq!((st.spent.windows, st.rescued), (0, 0), "{st:?}");
+    assert!(
+        st.spent.stopped.windows && st.windows_skipped >= 1,
+        "{st:?}"
+    );
+    assert_eq!(n, all - full.rescued as usize);
+
+    let scene = Scene::random(7, Scenario::Indirect, 16, W, H).expect("scene");
+    r.render(&scene, 7).expect("render");
+    let view = GrayView::grey(r.pixels(), W, H).expect("view");
+    let mut four = Limits::default();
+    four.budget.decodes = 4;
+    let mut det = Detector::boxed(W, H, Params::default(), four).expect("storage");
+    let n = det.detect(&view).expect("detect").len();
+    let st = det.stats();
+    assert_eq!(st.spent.decodes, 4, "{st:?}");
+    assert!(
+        n <= 4 + st.rescued as usize + st.partial as usize,
+        "{n} tags: {st:?}"
+    );
+    assert!(st.spent.stopped.decodes, "{st:?}");
 }

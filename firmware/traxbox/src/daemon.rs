@@ -819,7 +819,7 @@ impl Daemon {
         };
         if self.opts.print_stats {
             eprintln!(
-                "traxbox: stats: {:.1} fps, processing mean {} us max {} us, latency mean {} us max {} us, dropped {}, link errors {}, limits hit: tags {} contours {} points {} (frames) untracked {} unsent {} (tags), previews: {} packets dropped, {} abandoned (the link was full)",
+                "traxbox: stats: {:.1} fps, processing mean {} us max {} us, latency mean {} us max {} us, dropped {}, link errors {}, limits hit: tags {} contours {} points {} (frames) untracked {} unsent {} (tags), budget spent: decodes {} windows {} partial {} known {} (frames), previews: {} packets dropped, {} abandoned (the link was full)",
                 fps,
                 self.window.mean_us(),
                 self.window.max_us,
@@ -832,6 +832,10 @@ impl Daemon {
                 self.limits.points,
                 self.limits.untracked,
                 self.limits.unsent,
+                self.limits.budget[0],
+                self.limits.budget[1],
+                self.limits.budget[2],
+                self.limits.budget[3],
                 stats.previews_dropped,
                 stats.previews_abandoned
             );

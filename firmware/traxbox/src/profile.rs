@@ -2,7 +2,7 @@
 //! protocol's types (board-config depends on neither, so the mapping lives here).
 
 use board_config::{Profile, Tracker};
-use trax_tracker::params::{Limits, Params, ThresholdMethod};
+use trax_tracker::params::{Budget, Limits, Params, ThresholdMethod};
 
 /// The tracker parameters a profile's `[tracker]` section asks for; keys it leaves out keep
 /// the tracker's defaults.
@@ -24,14 +24,23 @@ pub fn params(t: &Tracker) -> Params {
     }
 }
 
-/// The start-up limits a profile asks for (tags per frame; the rest at their defaults).
+/// The start-up limits a profile asks for (tags per frame and the frame budget; the rest at
+/// their defaults).
 pub fn limits(t: &Tracker) -> Limits {
     let d = Limits::default();
+    let b = d.budget;
     Limits {
         max_tags: t
             .max_tags
             .map_or(d.max_tags, usize::from)
             .min(trax_wire::MAX_TAGS),
+        budget: Budget {
+            decodes: t.budget_decodes.unwrap_or(b.decodes),
+            windows: t.budget_windows.unwrap_or(b.windows),
+            window_pixels: t.budget_window_pixels.unwrap_or(b.window_pixels),
+            partial_reads: t.budget_partial_reads.unwrap_or(b.partial_reads),
+            known_searches: t.budget_known_searches.unwrap_or(b.known_searches),
+        },
         ..d
     }
 }
@@ -157,6 +166,16 @@ mod tests {
         assert_eq!((p.tile_size, p.threshold), (16, ThresholdMethod::Wellner));
         assert_eq!(p.min_area_px, Params::default().min_area_px);
         assert_eq!(limits(&t).max_tags, 20);
+        assert_eq!(limits(&t).budget, Budget::DEFAULT);
+        let t = Tracker {
+            budget_windows: Some(0),
+            budget_decodes: Some(40),
+            budget_known_searches: Some(16),
+            ..Tracker::default()
+        };
+        let b = limits(&t).budget;
+        assert_eq!((b.windows, b.decodes, b.known_searches), (0, 40, 16));
+        assert_eq!(b.window_pixels, Budget::DEFAULT.window_pixels);
         let d = Params::default();
         assert_eq!(from_wire(&to_wire(&d), &d), Ok(d));
     }

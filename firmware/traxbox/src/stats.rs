@@ -50,6 +50,10 @@ pub struct LimitCounts {
     pub untracked: u64,
     /// Tracked tags left out of Frame messages (more than a Frame holds).
     pub unsent: u64,
+    /// Frames in which a stage stopped on its share of the frame budget
+    /// (`trax_tracker::budget`): first-pass decodes, second-chance windows, partial reads,
+    /// known-track searches.
+    pub budget: [u64; 4],
 }
 
 impl LimitCounts {
@@ -60,6 +64,14 @@ impl LimitCounts {
         self.points += limits.detector.contour_points as u64;
         self.untracked += limits.untracked as u64;
         self.unsent += unsent as u64;
+        let b = limits.budget;
+        for (n, hit) in
+            self.budget
+                .iter_mut()
+                .zip([b.decodes, b.windows, b.partial_reads, b.known_searches])
+        {
+            *n += hit as u64;
+        }
     }
 }
 

@@ -215,8 +215,8 @@ pub fn evaluate(
         if std::env::var("NOISE").is_ok() {
             let st = det.stats();
             eprintln!(
-                "seed {seed} noise {} edge {} smoothed {} tags {} windows {} rescued {}",
-                st.noise, st.edge_range, st.smoothed, st.tags, st.windows, st.rescued
+                "seed {seed} noise {} edge {} smoothed {} tags {} windows {} rescued {} decodes {} window_px {}",
+                st.noise, st.edge_range, st.smoothed, st.tags, st.spent.windows, st.rescued, st.spent.decodes, st.spent.window_pixels
             );
         }
         let found = det.detect(&view).expect("detect");

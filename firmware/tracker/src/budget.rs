@@ -1,0 +1,86 @@
+//! The frame budget: how much work that grows with the picture's content one frame may take.
+//!
+//! Thresholding costs the same on every frame; what follows does not. A wood-grain table, a
+//! newspaper or a dim, noisy room leaves many borders that are nearly quads and many holes
+//! that no tag explains, and each can be decoded, opened as a second-chance window or read
+//! as a covered tag. Each of those stages takes its share of a [`Budget`] fixed at start-up
+//! (from the profile, through [`crate::params::Limits::budget`]), counted in cheap units:
+//! decodes, windows and window pixels, partial reads, known-track searches. When a stage's
+//! share is spent it stops for the frame; [`Spent`] says what each stage took and which
+//! stopped, in the detector's [`crate::detector::FrameStats`]. The stages spend where tags
+//! are likeliest first (second chances: holes of a tag's shape before the rest, see
+//! [`crate::rescue`]; known tracks: the most recently seen first).
+
+/// Per-frame shares of the stages whose cost grows with the picture's content.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct Budget {
+    /// Quads decoded in the first pass (step 3), in border order.
+    pub decodes: u16,
+    /// Second-chance windows opened (step 4).
+    pub windows: u16,
+    /// Pixels of all the frame's second-chance windows together (step 4); seeds that are not
+    /// of a tag's shape get at most a third of it.
+    pub window_pixels: u32,
+    /// Rough quads of bitten borders read through a cover (step 5).
+    pub partial_reads: u16,
+    /// Missed tracks searched for near their predicted place (the pipeline's
+    /// [`crate::detector::Detector::find_known`] calls; each search one or two reads).
+    pub known_searches: u16,
+}
+
+impl Budget {
+    /// The default shares. No tuning frame decodes more than 23 quads (128 leave room for a
+    /// crowded table); three of the largest second-chance windows (160 x 160) find every tag
+    /// that six found on the tuning frames, and cost 1.4 M instructions less on a noisy dim
+    /// one; partial reads and known searches as tuned with their stages.
+    pub const DEFAULT: Budget = Budget {
+        decodes: 128,
+        windows: 48,
+        window_pixels: 3 * 160 * 160,
+        partial_reads: 12,
+        known_searches: 6,
+    };
+}
+
+impl Default for Budget {
+    fn default() -> Self {
+        Budget::DEFAULT
+    }
+}
+
+/// What one frame's stages took of the [`Budget`], and which stopped on it.
+#[derive(Debug, Clone, Copy, Default, PartialEq, Eq)]
+pub struct Spent {
+    /// Quads decoded in the first pass.
+    pub decodes: u16,
+    /// Second-chance windows opened.
+    pub windows: u16,
+    /// Pixels of those windows.
+    pub window_pixels: u32,
+    /// Partial reads made.
+    pub partial_reads: u16,
+    /// Known-track searches made.
+    pub known_searches: u16,
+    /// Stages that stopped with work left because their share was spent.
+    pub stopped: Stopped,
+}
+
+/// The stages that ran out of their share in one frame (some tags may be missing).
+#[derive(Debug, Clone, Copy, Default, PartialEq, Eq)]
+pub struct Stopped {
+    /// The first pass left quads undecoded.
+    pub decodes: bool,
+    /// Second-chance seeds were left without a window.
+    pub windows: bool,
+    /// Bitten borders were left unread.
+    pub partial_reads: bool,
+    /// Missed tracks were left unsearched.
+    pub known_searches: bool,
+}
+
+impl Stopped {
+    /// Whether any stage stopped.
+    pub fn any(&self) -> bool {
+        self.decodes || self.windows || self.partial_reads || self.known_searches
+    }
+}
