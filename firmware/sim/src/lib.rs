@@ -18,7 +18,8 @@
 //! they hide, and the partial-cover frames), [`slide`] (cards pushed by a fingertip),
 //! [`render`] (the renderer and its ground truth), [`source`] (a frame source for the
 //! tracker), [`sheet`] (printable SVG sheets), [`calibration`] (the camera calibration sheet
-//! and simulated views of it).
+//! and simulated views of it), [`textured`] (the benchmark frames on busy tables: wood,
+//! cardboard, tablecloths, newspaper, with hands).
 
 #![deny(unsafe_code)]
 
@@ -27,6 +28,7 @@ pub mod camera;
 pub mod cover;
 pub mod domain;
 pub mod occluder;
+mod pattern;
 pub mod render;
 pub mod response;
 mod rng;
@@ -36,6 +38,7 @@ pub mod slide;
 pub mod source;
 pub mod tag;
 mod texture;
+pub mod textured;
 
 pub use camera::{Camera, CameraPlacement};
 pub use cover::{cover_truth, partial_cover_scene, tag_cover, CoverPlan, CoverScene, TagCover};

@@ -80,11 +80,56 @@ pub enum Surface {
     Dark,
     /// Plain white paper (a calibration sheet larger than the view); not in [`Surface::ALL`].
     Paper,
+    /// Strong wood: planks with sharp dark grain, dark knots, joints between and across
+    /// planks (in [`Surface::TEXTURED`]).
+    Oak,
+    /// Walnut-dark wood with the grain, knots and joints of [`Surface::Oak`] (in
+    /// [`Surface::TEXTURED_DARK`]).
+    Walnut,
+    /// Corrugated cardboard boxes: flutes, mottling, print, symbols, a barcode, packing tape
+    /// and stains (in [`Surface::TEXTURED`]).
+    Corrugated,
+    /// A printed tablecloth, light ground: gingham, plaid, florals or polka dots (in
+    /// [`Surface::TEXTURED`]).
+    Tablecloth,
+    /// A tablecloth as [`Surface::Tablecloth`] with a dark ground and mid-grey print (in
+    /// [`Surface::TEXTURED_DARK`]).
+    DarkTablecloth,
+    /// Newspaper: columns of text, headlines, photographs, advertisements (in
+    /// [`Surface::TEXTURED`]).
+    Newspaper,
 }
 
 impl Surface {
-    /// Every surface.
+    /// Every surface of the reference and randomised scenes.
     pub const ALL: [Surface; 3] = [Surface::Cardboard, Surface::Wood, Surface::Dark];
+
+    /// The busy tables of the textured benchmark frames ([`crate::textured`]).
+    pub const TEXTURED: [Surface; 4] = [
+        Surface::Oak,
+        Surface::Corrugated,
+        Surface::Tablecloth,
+        Surface::Newspaper,
+    ];
+
+    /// The busy dark tables of the textured frames' `dark_background` scenario.
+    pub const TEXTURED_DARK: [Surface; 2] = [Surface::Walnut, Surface::DarkTablecloth];
+
+    /// The stable name used on the command line and in truth files.
+    pub fn name(self) -> &'static str {
+        match self {
+            Surface::Cardboard => "cardboard",
+            Surface::Wood => "wood",
+            Surface::Dark => "dark",
+            Surface::Paper => "paper",
+            Surface::Oak => "oak",
+            Surface::Walnut => "walnut",
+            Surface::Corrugated => "corrugated",
+            Surface::Tablecloth => "tablecloth",
+            Surface::DarkTablecloth => "dark_tablecloth",
+            Surface::Newspaper => "newspaper",
+        }
+    }
 }
 
 /// The six lighting scenarios the tracker is measured on.

@@ -16,15 +16,19 @@ const SCALE: f32 = 1.0 / 65535.0;
 /// or two cache lines whichever way a pixel row crosses the map.
 const TILE: usize = 8;
 
-/// Index of texel (i, j) in the tiled layout.
+/// Index of texel (i, j) in the tiled layout of a map `side` texels across.
 #[inline]
-fn at(i: usize, j: usize) -> usize {
-    ((j / TILE) * (SIDE / TILE) + i / TILE) * (TILE * TILE) + (j % TILE) * TILE + i % TILE
+fn at(side: usize, i: usize, j: usize) -> usize {
+    ((j / TILE) * (side / TILE) + i / TILE) * (TILE * TILE) + (j % TILE) * TILE + i % TILE
 }
 
 /// A periodic albedo map of the table.
 pub(crate) struct Texture {
     pub(crate) key: (Surface, u64),
+    /// Texels per side (a power of two).
+    side: usize,
+    /// Texels per mm.
+    inv_texel: f32,
     data: Vec<u16>,
 }
 
@@ -58,6 +62,19 @@ fn noise_at(seed: u64, cells: usize, i: usize, j: usize) -> f32 {
 impl Texture {
     /// Generates the map of `surface` from `seed`.
     pub(crate) fn new(surface: Surface, seed: u64) -> Texture {
+        if let Some(canvas) = crate::pattern::paint(surface, seed) {
+            let side = crate::pattern::SIDE;
+            let mut data = vec![0u16; side * side];
+            for (k, a) in canvas.iter().enumerate() {
+                data[at(side, k % side, k / side)] = (a.clamp(0.0, 1.0) / SCALE).round() as u16;
+            }
+            return Texture {
+                key: (surface, seed),
+                side,
+                inv_texel: 1.0 / crate::pattern::TEXEL_MM,
+                data,
+            };
+        }
         let mut data = vec![0f32; SIDE * SIDE];
         let s = mix(seed);
         match surface {
@@ -73,7 +90,7 @@ impl Texture {
                         let grain = (mix(s ^ ((j * SIDE + i) as u64)) >> 40) as f32
                             * (1.0 / (1u64 << 24) as f32)
                             - 0.5;
-                        data[at(i, j)] = 0.40
+                        data[at(SIDE, i, j)] = 0.40
                             * (1.0 + 0.10 * blotch + 0.08 * mottle + 0.10 * fibre + 0.04 * grain);
                     }
                 }
@@ -95,7 +112,7 @@ impl Texture {
                         if in_plank < 3 {
                             a = 0.07;
                         }
-                        data[at(i, j)] = a;
+                        data[at(SIDE, i, j)] = a;
                     }
                 }
             }
@@ -103,15 +120,21 @@ impl Texture {
                 for j in 0..SIDE {
                     for i in 0..SIDE {
                         let n = noise_at(s, 64, i, j) - 0.5;
-                        data[at(i, j)] = crate::scene::PAPER_ALBEDO * (1.0 + 0.02 * n);
+                        data[at(SIDE, i, j)] = crate::scene::PAPER_ALBEDO * (1.0 + 0.02 * n);
                     }
                 }
             }
+            Surface::Oak
+            | Surface::Walnut
+            | Surface::Corrugated
+            | Surface::Tablecloth
+            | Surface::DarkTablecloth
+            | Surface::Newspaper => unreachable!("painted by crate::pattern"),
             Surface::Dark => {
                 for j in 0..SIDE {
                     for i in 0..SIDE {
                         let n = noise_at(s, 32, i, j) - 0.5;
-                        data[at(i, j)] = 0.03 * (1.0 + 0.3 * n);
+                        data[at(SIDE, i, j)] = 0.03 * (1.0 + 0.3 * n);
                     }
                 }
             }
@@ -122,6 +145,8 @@ impl Texture {
             .collect();
         Texture {
             key: (surface, seed),
+            side: SIDE,
+            inv_texel: 1.0 / TEXEL_MM,
             data,
         }
     }
@@ -129,20 +154,21 @@ impl Texture {
     /// Albedo at table point (x, y) mm, bilinear, repeating.
     #[inline]
     pub(crate) fn sample(&self, x: f32, y: f32) -> f32 {
-        let fx = x * (1.0 / TEXEL_MM);
-        let fy = y * (1.0 / TEXEL_MM);
+        let fx = x * self.inv_texel;
+        let fy = y * self.inv_texel;
         // Truncate and fix up instead of floor(): without SSE4.1, floor() is a libm call.
         let xi = fx as i64 - (fx < 0.0) as i64;
         let yi = fy as i64 - (fy < 0.0) as i64;
         let ax = fx - xi as f32;
         let ay = fy - yi as f32;
-        let m = SIDE as i64 - 1;
+        let m = self.side as i64 - 1;
         let i0 = (xi & m) as usize;
         let j0 = (yi & m) as usize;
         let i1 = (i0 + 1) & m as usize;
         let j1 = (j0 + 1) & m as usize;
         let d = &self.data;
-        let g = |i, j| d[at(i, j)] as f32 * SCALE;
+        let side = self.side;
+        let g = |i, j| d[at(side, i, j)] as f32 * SCALE;
         let (p00, p10, p01, p11) = (g(i0, j0), g(i1, j0), g(i0, j1), g(i1, j1));
         let top = p00 + (p10 - p00) * ax;
         let bot = p01 + (p11 - p01) * ax;
