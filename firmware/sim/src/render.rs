@@ -279,7 +279,7 @@ impl Renderer {
         let light = LightEval::new(&scene.lighting);
         let rwc = to_f32(&scene.placement.world_from_camera());
         let c = scene.placement.center();
-        self.draw_table(&rwc, c, &light);
+        self.draw_table(&rwc, c, &light, cam.fx as f32);
 
         let mut order: Vec<usize> = (0..scene.tags.len()).collect();
         let dist = |t: &TagPlacement| {
@@ -351,11 +351,32 @@ impl Renderer {
     }
 
     #[inline(never)]
-    fn draw_table(&mut self, r: &[[f32; 3]; 3], c: [f64; 3], light: &LightEval) {
+    fn draw_table(&mut self, r: &[[f32; 3]; 3], c: [f64; 3], light: &LightEval, fx: f32) {
         let Some(tex) = self.texture.as_ref() else {
             return;
         };
         let (cx, cy, cz) = (c[0] as f32, c[1] as f32, c[2] as f32);
+        if tex.filtered() {
+            // A busy surface: average the texture over the pixel's footprint on the table
+            // (a pixel's side at the point's depth, stretched by the incidence: the geometric
+            // mean of the two axes).
+            let k = 1.0 / fx.max(1.0);
+            for (out, ray) in self.lin.iter_mut().zip(&self.rays) {
+                let d = rot(r, ray);
+                if d[2].is_nan() || d[2] >= -1e-6 {
+                    *out = 0.0;
+                    continue;
+                }
+                let t = -cz / d[2];
+                let x = cx + t * d[0];
+                let y = cy + t * d[1];
+                let len = (d[0] * d[0] + d[1] * d[1] + d[2] * d[2]).sqrt();
+                let slant = (len / -d[2]).sqrt();
+                let foot = t * k * slant;
+                *out = tex.sample_filtered(x, y, foot) * light.at(x, y);
+            }
+            return;
+        }
         for (out, ray) in self.lin.iter_mut().zip(&self.rays) {
             let d = rot(r, ray);
             // Also catches NaN rays (outside the lens model).

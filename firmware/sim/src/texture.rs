@@ -30,7 +30,14 @@ pub(crate) struct Texture {
     /// Texels per mm.
     inv_texel: f32,
     data: Vec<u16>,
+    /// Box-filtered halvings of a busy surface's map (each half the side, twice the texel),
+    /// so that a pixel covering many texels sees their mean, as a lens and a sensor pixel
+    /// would, not one of them; empty for the plain surfaces.
+    coarser: Vec<Texture>,
 }
+
+/// Halvings kept of a busy surface's map: 0.5 mm texels down to 4 mm.
+const LEVELS: usize = 3;
 
 /// Value noise on a lattice of `period` cells across the map, periodic so the map tiles.
 fn value_noise(seed: u64, period: usize, x: f32, y: f32) -> f32 {
@@ -62,18 +69,39 @@ fn noise_at(seed: u64, cells: usize, i: usize, j: usize) -> f32 {
 impl Texture {
     /// Generates the map of `surface` from `seed`.
     pub(crate) fn new(surface: Surface, seed: u64) -> Texture {
-        if let Some(canvas) = crate::pattern::paint(surface, seed) {
-            let side = crate::pattern::SIDE;
-            let mut data = vec![0u16; side * side];
-            for (k, a) in canvas.iter().enumerate() {
-                data[at(side, k % side, k / side)] = (a.clamp(0.0, 1.0) / SCALE).round() as u16;
+        if let Some(mut canvas) = crate::pattern::paint(surface, seed) {
+            let mut side = crate::pattern::SIDE;
+            let mut texel = crate::pattern::TEXEL_MM;
+            let mut maps = Vec::with_capacity(LEVELS + 1);
+            loop {
+                let mut data = vec![0u16; side * side];
+                for (k, a) in canvas.iter().enumerate() {
+                    data[at(side, k % side, k / side)] = (a.clamp(0.0, 1.0) / SCALE).round() as u16;
+                }
+                maps.push(Texture {
+                    key: (surface, seed),
+                    side,
+                    inv_texel: 1.0 / texel,
+                    data,
+                    coarser: Vec::new(),
+                });
+                if maps.len() > LEVELS {
+                    break;
+                }
+                let half = side / 2;
+                canvas = (0..half * half)
+                    .map(|k| {
+                        let (i, j) = (2 * (k % half), 2 * (k / half));
+                        let p = |i: usize, j: usize| canvas[j * side + i];
+                        0.25 * (p(i, j) + p(i + 1, j) + p(i, j + 1) + p(i + 1, j + 1))
+                    })
+                    .collect();
+                side = half;
+                texel *= 2.0;
             }
-            return Texture {
-                key: (surface, seed),
-                side,
-                inv_texel: 1.0 / crate::pattern::TEXEL_MM,
-                data,
-            };
+            let mut fine = maps.remove(0);
+            fine.coarser = maps;
+            return fine;
         }
         let mut data = vec![0f32; SIDE * SIDE];
         let s = mix(seed);
@@ -148,7 +176,30 @@ impl Texture {
             side: SIDE,
             inv_texel: 1.0 / TEXEL_MM,
             data,
+            coarser: Vec::new(),
         }
+    }
+
+    /// Whether [`Texture::sample_filtered`] has coarser maps to blend (the busy surfaces).
+    #[inline]
+    pub(crate) fn filtered(&self) -> bool {
+        !self.coarser.is_empty()
+    }
+
+    /// Albedo at table point (x, y) mm averaged over about `footprint_mm` (a pixel's extent
+    /// on the table): the two maps whose texels bracket the footprint, blended.
+    #[inline]
+    pub(crate) fn sample_filtered(&self, x: f32, y: f32, footprint_mm: f32) -> f32 {
+        let lod = (footprint_mm * self.inv_texel).max(1.0).log2();
+        let lod = lod.min(self.coarser.len() as f32);
+        let l0 = lod as usize;
+        let f = lod - l0 as f32;
+        let level = |l: usize| if l == 0 { self } else { &self.coarser[l - 1] };
+        let a = level(l0).sample(x, y);
+        if f < 1e-3 || l0 >= self.coarser.len() {
+            return a;
+        }
+        a + (level(l0 + 1).sample(x, y) - a) * f
     }
 
     /// Albedo at table point (x, y) mm, bilinear, repeating.

@@ -17,9 +17,17 @@
 //! instead (tag36h11 frame of the bench, decimation 2, 1 thread) inside `measured_apriltag`:
 //! the same toggle pattern `'*measured_*'` covers both. `scripts/bench-tracker.sh` runs it
 //! and prints the counts and the hot spots.
+//!
+//! With `--textured SET N [SCENARIO]` (SET `tuning` or `held_out`) it renders N textured
+//! frames ([`trax_sim::textured`]: busy tables, hands, randomised lens and light) of each
+//! scenario (or of SCENARIO alone), gives the detector each frame's nominal lens, runs one
+//! warm-up detection and then one `measured_detect` per frame, and prints one line per frame
+//! in that order. Run it with `--dump-after='*measured_detect*'` so that callgrind writes one
+//! dump per frame; `scripts/callgrind-frames.sh` does, and prints the mean, median and worst.
 
 use std::hint::black_box;
 use std::process::ExitCode;
+use trax_sim::textured::{self, TexturedSet};
 use trax_sim::{Renderer, Scenario, Scene};
 use trax_tracker::{Detector, GrayView, Limits, Params, Pipeline, Roles, TrackParams};
 
@@ -91,10 +99,79 @@ fn measured_apriltag(
     det.detect(black_box(img))
 }
 
+/// One `measured_detect` per textured frame: `args` are SET N [SCENARIO].
+fn textured_frames(args: &[String]) -> ExitCode {
+    let usage = "callgrind: --textured needs SET N [SCENARIO] (SET tuning or held_out)";
+    let Some(set) = args.first().and_then(|s| TexturedSet::from_name(s)) else {
+        eprintln!("{usage}");
+        return ExitCode::FAILURE;
+    };
+    let Some(n) = args.get(1).and_then(|s| s.parse::<u64>().ok()) else {
+        eprintln!("{usage}");
+        return ExitCode::FAILURE;
+    };
+    let scenarios: Vec<Scenario> = match args.get(2).map(|s| Scenario::from_name(s)) {
+        None => Scenario::ALL.to_vec(),
+        Some(Ok(s)) => vec![s],
+        Some(Err(e)) => {
+            eprintln!("callgrind: {e}");
+            return ExitCode::FAILURE;
+        }
+    };
+    let Ok(mut renderer) = Renderer::new(textured::WIDTH, textured::HEIGHT) else {
+        eprintln!("callgrind: cannot build the renderer");
+        return ExitCode::FAILURE;
+    };
+    let (w, h) = (textured::WIDTH, textured::HEIGHT);
+    let mut det =
+        Detector::boxed(w, h, Params::default(), Limits::default()).expect("tracker storage");
+    let mut frame = 0;
+    for s in scenarios {
+        for k in 0..n {
+            let seed = textured::seed(set, s, k);
+            let drawn = textured::scene(s, seed).and_then(|(scene, nominal)| {
+                renderer.render(&scene, seed)?;
+                Ok((scene, nominal))
+            });
+            let (scene, nominal) = match drawn {
+                Ok(d) => d,
+                Err(e) => {
+                    eprintln!("callgrind: cannot render textured frame {seed}: {e}");
+                    return ExitCode::FAILURE;
+                }
+            };
+            let Ok(view) = GrayView::grey(renderer.pixels(), w, h) else {
+                eprintln!("callgrind: the rendered frame is not {w}x{h}");
+                return ExitCode::FAILURE;
+            };
+            det.set_lens(Some(nominal.model()));
+            let warm = det.detect(&view).map_or(0, |d| d.len());
+            let tags = measured_detect(&mut det, &view);
+            let st = det.stats();
+            println!(
+                "frame {frame} set {} scenario {} k {k} seed {seed} surface {} fingers {} hands {} tags {tags} warm {warm} borders {} windows {} rescued {}",
+                set.name(),
+                s.name(),
+                scene.surface.name(),
+                scene.occluders.len(),
+                scene.hands.len(),
+                st.contours,
+                st.windows,
+                st.rescued
+            );
+            frame += 1;
+        }
+    }
+    ExitCode::SUCCESS
+}
+
 fn main() -> ExitCode {
     let mut args: Vec<String> = std::env::args().skip(1).collect();
     if args.iter().any(|a| a == "--pipeline") {
         return pipeline();
+    }
+    if let Some(i) = args.iter().position(|a| a == "--textured") {
+        return textured_frames(&args[i + 1..]);
     }
     let april = args.iter().any(|a| a == "--apriltag");
     args.retain(|a| a != "--apriltag");
