@@ -5,16 +5,60 @@
 //! one row per scenario and, for the tuning seeds, every missed tag (seed, ID, side,
 //! contrast). Tune on `tune`; the held-out and verdict seeds are for the README and the
 //! tests only.
+//!
+//! `eval -- textured [tuning|held_out] FRAMES` scores the textured frames instead
+//! (`trax_sim::textured`: busy tables, hands and fingers; tags a hand or finger hides any of
+//! are not counted as visible, see `evaluate_textured`), with the textured set's own seeds.
 
 #[path = "../tests/common/eval.rs"]
 mod eval;
 
-use eval::{evaluate, Scenes, Score, HELD_OUT, TUNE, VERDICT};
+use eval::{evaluate, evaluate_textured, Scenes, Score, HELD_OUT, TUNE, VERDICT};
+use trax_sim::textured::TexturedSet;
 use trax_sim::Scenario;
 use trax_tracker::Params;
 
+/// `eval textured SET FRAMES`: one row per scenario and one for all.
+fn textured(args: &[String]) {
+    let set = match args.first().map(String::as_str) {
+        None => TexturedSet::Tuning,
+        Some(name) => match TexturedSet::from_name(name) {
+            Some(s) => s,
+            None => {
+                eprintln!("unknown textured set {name:?}: use tuning or held_out");
+                std::process::exit(2);
+            }
+        },
+    };
+    let frames: u64 = args.get(1).and_then(|s| s.parse().ok()).unwrap_or(8);
+    let only = std::env::var("SCENARIO").ok();
+    println!("textured set {}, {frames} frames a scenario", set.name());
+    let mut total = Score::default();
+    for s in Scenario::ALL {
+        if only.as_deref().is_some_and(|o| o != s.name()) {
+            continue;
+        }
+        let sc = evaluate_textured(s, set, frames, Params::default());
+        println!("{}", sc.row(s.name()));
+        if std::env::var("MISSES").is_ok() && set == TexturedSet::Tuning {
+            for m in &sc.misses {
+                println!(
+                    "    miss seed {} id {} side {:.0} px contrast {:.0}",
+                    m.0, m.1, m.2, m.3
+                );
+            }
+        }
+        total.add(&sc);
+    }
+    println!("{}", total.row("all"));
+}
+
 fn main() {
     let args: Vec<String> = std::env::args().collect();
+    if args.get(1).map(String::as_str) == Some("textured") {
+        textured(&args[2..]);
+        return;
+    }
     let set = match args.get(1).map(String::as_str) {
         Some("held_out") => HELD_OUT,
         Some("verdict") => VERDICT,

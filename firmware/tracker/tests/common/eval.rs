@@ -5,7 +5,8 @@
 //! example prints their failures); [`HELD_OUT`] frames were never looked at while tuning,
 //! and the test and the README report them; [`VERDICT`] frames, a third held-out set, were
 //! fixed with their number (288 a scenario) before they were first run, for issue 12's
-//! verdict.
+//! verdict. The textured frames ([`evaluate_textured`]) have seed sets of their own
+//! ([`trax_sim::textured::TexturedSet`]).
 #![allow(dead_code)]
 
 use trax_model::tag::centre as quad_centre;
@@ -220,103 +221,165 @@ pub fn evaluate(
             );
         }
         let found = det.detect(&view).expect("detect");
-        let mut matched = vec![false; truth.tags.len()];
-        for d in found {
-            // The true tag whose centre is nearest the detection's centre.
-            let dc = quad_centre(&d.corners.map(|c| [c[0] as f64, c[1] as f64]));
-            let best = truth
-                .tags
-                .iter()
-                .enumerate()
-                .filter(|(_, t)| t.corners.iter().all(|c| c[0].is_finite()))
-                .map(|(i, t)| (i, dist(quad_centre(&t.corners), dc)))
-                .min_by(|a, b| a.1.total_cmp(&b.1));
-            let Some((i, dcen)) = best else {
-                score.false_pos += 1;
-                continue;
-            };
-            let t = &truth.tags[i];
-            let side = dist(t.corners[0], t.corners[1]);
-            if dcen > 0.25 * side {
-                score.false_pos += 1;
-                continue;
-            }
-            if t.id != d.id {
-                if std::env::var("WRONG").is_ok() {
-                    eprintln!(
-                        "wrong id: seed {seed} true {} read {} bit errors {} side {side:.1} contrast {:.0}",
-                        t.id, d.id, d.bit_errors, t.contrast
-                    );
-                }
-                score.wrong_id += 1;
-                continue;
-            }
-            let mut e2 = 0.0;
-            let mut worst = 0.0f64;
-            for c in 0..4 {
-                let dd = dist(
-                    t.corners[c],
-                    [d.corners[c][0] as f64, d.corners[c][1] as f64],
+        let eligible: Vec<bool> = truth
+            .tags
+            .iter()
+            .map(|t| t.visible >= 0.999 && t.contrast >= 10.0)
+            .collect();
+        score_frame(seed, &truth, found, &eligible, params, &mut score);
+    }
+    score
+}
+
+/// Scores `frames` textured frames ([`trax_sim::textured`]: busy tables, hands) of
+/// `scenario` from `set`, the detector given each frame's nominal lens. A tag counts as
+/// visible when it is wholly in view (`visible` >= 0.999), not washed out (contrast >= 10)
+/// and its cover truth ([`trax_sim::cover_truth`]) hides no corner, no stretch of its outline,
+/// no cell, no slot and nothing of its outer square; a detection on a partly hidden tag is
+/// neither found nor missed, but a wrong ID there is still a wrong ID.
+pub fn evaluate_textured(
+    scenario: Scenario,
+    set: trax_sim::textured::TexturedSet,
+    frames: u64,
+    params: Params,
+) -> Score {
+    use trax_sim::textured;
+    let (w, h) = (textured::WIDTH, textured::HEIGHT);
+    let mut renderer = Renderer::new(w, h).expect("renderer");
+    let mut det = Detector::boxed(w, h, params, Limits::default()).expect("tracker storage");
+    let mut score = Score::default();
+    for k in 0..frames {
+        let seed = textured::seed(set, scenario, k);
+        let (scene, nominal) = textured::scene(scenario, seed).expect("textured scene");
+        det.set_lens(Some(model(&nominal)));
+        let truth = renderer.render(&scene, seed).expect("render");
+        let covers = trax_sim::cover_truth(&scene);
+        let view = GrayView::grey(renderer.pixels(), w, h).expect("view");
+        let found = det.detect(&view).expect("detect");
+        let eligible: Vec<bool> = truth
+            .tags
+            .iter()
+            .zip(&covers)
+            .map(|(t, c)| {
+                t.visible >= 0.999
+                    && t.contrast >= 10.0
+                    && c.corners == 0
+                    && c.border == 0.0
+                    && !c.code_hidden()
+                    && c.outer == 0.0
+            })
+            .collect();
+        score_frame(seed, &truth, found, &eligible, params, &mut score);
+    }
+    score
+}
+
+/// Scores the detections `found` of frame `seed` against its `truth`: `eligible[i]` says
+/// whether true tag `i` counts as visible (found or missed); a detection on any true tag
+/// with another ID is a wrong ID, one on no true tag a false positive.
+pub fn score_frame(
+    seed: u64,
+    truth: &trax_sim::FrameTruth,
+    found: &[trax_tracker::Detection],
+    eligible: &[bool],
+    params: Params,
+    score: &mut Score,
+) {
+    let mut matched = vec![false; truth.tags.len()];
+    for d in found {
+        // The true tag whose centre is nearest the detection's centre.
+        let dc = quad_centre(&d.corners.map(|c| [c[0] as f64, c[1] as f64]));
+        let best = truth
+            .tags
+            .iter()
+            .enumerate()
+            .filter(|(_, t)| t.corners.iter().all(|c| c[0].is_finite()))
+            .map(|(i, t)| (i, dist(quad_centre(&t.corners), dc)))
+            .min_by(|a, b| a.1.total_cmp(&b.1));
+        let Some((i, dcen)) = best else {
+            score.false_pos += 1;
+            continue;
+        };
+        let t = &truth.tags[i];
+        let side = dist(t.corners[0], t.corners[1]);
+        if dcen > 0.25 * side {
+            score.false_pos += 1;
+            continue;
+        }
+        if t.id != d.id {
+            if std::env::var("WRONG").is_ok() {
+                eprintln!(
+                    "wrong id: seed {seed} true {} read {} bit errors {} side {side:.1} contrast {:.0}",
+                    t.id, d.id, d.bit_errors, t.contrast
                 );
-                e2 += dd * dd;
-                worst = worst.max(dd);
             }
-            let eligible = t.visible >= 0.999 && t.contrast >= 10.0;
-            // A corner a third of a side away is a corner order error, not a fit error.
-            if worst > side / 3.0 {
-                score.rotated += 1;
-                if eligible && side < 60.0 {
-                    score.small_rotated += 1;
-                }
-                matched[i] = true;
-                continue;
-            }
-            if eligible && !matched[i] {
-                let tc = quad_centre(&t.corners);
-                let mut out = 0.0;
-                for c in 0..4 {
-                    let (ox, oy) = (t.corners[c][0] - tc[0], t.corners[c][1] - tc[1]);
-                    let n = ox.hypot(oy).max(1e-9);
-                    let (ex, ey) = (
-                        d.corners[c][0] as f64 - t.corners[c][0],
-                        d.corners[c][1] as f64 - t.corners[c][1],
-                    );
-                    out += (ex * ox + ey * oy) / n / 4.0;
-                }
-                score.outward.push(out);
-                score.errors.push((side, (e2 / 4.0).sqrt()));
-                score.sq_err += e2;
-                score.corners += 4;
-                score.found += 1;
-                score.contrasts.push(d.contrast);
-                if d.contrast < f32::from(params.min_tag_contrast) {
-                    score.faint += 1;
-                }
+            score.wrong_id += 1;
+            continue;
+        }
+        let mut e2 = 0.0;
+        let mut worst = 0.0f64;
+        for c in 0..4 {
+            let dd = dist(
+                t.corners[c],
+                [d.corners[c][0] as f64, d.corners[c][1] as f64],
+            );
+            e2 += dd * dd;
+            worst = worst.max(dd);
+        }
+        let eligible = eligible[i];
+        // A corner a third of a side away is a corner order error, not a fit error.
+        if worst > side / 3.0 {
+            score.rotated += 1;
+            if eligible && side < 60.0 {
+                score.small_rotated += 1;
             }
             matched[i] = true;
+            continue;
         }
-        if std::env::var("PERFRAME").is_ok() {
-            let n = truth
-                .tags
-                .iter()
-                .enumerate()
-                .filter(|(i, t)| matched[*i] && t.visible >= 0.999 && t.contrast >= 10.0)
-                .count();
-            eprintln!("frame {seed} matched {n}");
+        if eligible && !matched[i] {
+            let tc = quad_centre(&t.corners);
+            let mut out = 0.0;
+            for c in 0..4 {
+                let (ox, oy) = (t.corners[c][0] - tc[0], t.corners[c][1] - tc[1]);
+                let n = ox.hypot(oy).max(1e-9);
+                let (ex, ey) = (
+                    d.corners[c][0] as f64 - t.corners[c][0],
+                    d.corners[c][1] as f64 - t.corners[c][1],
+                );
+                out += (ex * ox + ey * oy) / n / 4.0;
+            }
+            score.outward.push(out);
+            score.errors.push((side, (e2 / 4.0).sqrt()));
+            score.sq_err += e2;
+            score.corners += 4;
+            score.found += 1;
+            score.contrasts.push(d.contrast);
+            if d.contrast < f32::from(params.min_tag_contrast) {
+                score.faint += 1;
+            }
         }
-        score.rendered += truth.tags.len();
-        for (i, t) in truth.tags.iter().enumerate() {
-            if t.visible >= 0.999 && t.contrast >= 10.0 {
-                score.eligible += 1;
-                let side = dist(t.corners[0], t.corners[1]);
-                if side < 60.0 {
-                    score.small += 1;
-                }
-                if !matched[i] {
-                    score.misses.push((seed, t.id, side, t.contrast));
-                }
+        matched[i] = true;
+    }
+    if std::env::var("PERFRAME").is_ok() {
+        let n = truth
+            .tags
+            .iter()
+            .enumerate()
+            .filter(|(i, _)| matched[*i] && eligible[*i])
+            .count();
+        eprintln!("frame {seed} matched {n}");
+    }
+    score.rendered += truth.tags.len();
+    for (i, t) in truth.tags.iter().enumerate() {
+        if eligible[i] {
+            score.eligible += 1;
+            let side = dist(t.corners[0], t.corners[1]);
+            if side < 60.0 {
+                score.small += 1;
+            }
+            if !matched[i] {
+                score.misses.push((seed, t.id, side, t.contrast));
             }
         }
     }
-    score
 }
