@@ -6,10 +6,16 @@
 //! `scripts/bench-tracker.sh` runs it and prints a summary. Stage times come from
 //! `Detector::detect_timed` with a nanosecond clock, fed to criterion through `iter_custom`,
 //! so each stage gets criterion's own median and confidence interval.
+//!
+//! The `textured` group times six held-out textured frames ([`trax_sim::textured`]: busy
+//! tables, hands; frame 0 of each lighting scenario), one benchmark per frame
+//! (`textured/<scenario>`) so each frame's median and the worst of them show, and
+//! `textured/all_six`, one pass over the six (its time / 6 is their mean).
 
 use criterion::{criterion_group, criterion_main, Criterion};
 use std::hint::black_box;
 use std::time::{Duration, Instant};
+use trax_sim::textured::{self, TexturedSet};
 use trax_sim::{Renderer, Scenario, Scene};
 use trax_tracker::camera::CameraModel;
 use trax_tracker::pipeline::Pipeline;
@@ -132,6 +138,65 @@ fn pipeline(c: &mut Criterion) {
     g.finish();
 }
 
+/// One held-out textured frame: its scenario, its pixels and the nominal lens.
+struct Textured {
+    scenario: Scenario,
+    pixels: Vec<u8>,
+    lens: CameraModel,
+}
+
+fn textured_frames() -> Vec<Textured> {
+    let mut renderer = Renderer::new(textured::WIDTH, textured::HEIGHT).expect("textured renderer");
+    Scenario::ALL
+        .into_iter()
+        .map(|s| {
+            let seed = textured::seed(TexturedSet::HeldOut, s, 0);
+            let (scene, nominal) = textured::scene(s, seed).expect("textured scene");
+            renderer.render(&scene, seed).expect("render");
+            Textured {
+                scenario: s,
+                pixels: renderer.pixels().to_vec(),
+                lens: nominal.model(),
+            }
+        })
+        .collect()
+}
+
+fn textured(c: &mut Criterion) {
+    let (w, h) = (textured::WIDTH, textured::HEIGHT);
+    let frames = textured_frames();
+    let mut det =
+        Detector::boxed(w, h, Params::default(), Limits::default()).expect("tracker storage");
+    let mut g = c.benchmark_group("textured");
+    for f in &frames {
+        let view = GrayView::grey(&f.pixels, w, h).expect("view");
+        det.set_lens(Some(f.lens));
+        let found = det.detect(&view).expect("detect").len();
+        println!(
+            "textured {}: held-out frame 0, {found} tags detected",
+            f.scenario.name()
+        );
+        g.bench_function(f.scenario.name(), |b| {
+            b.iter(|| det.detect(black_box(&view)).map(|d| d.len()))
+        });
+    }
+    let views: Vec<GrayView> = frames
+        .iter()
+        .map(|f| GrayView::grey(&f.pixels, w, h).expect("view"))
+        .collect();
+    g.bench_function("all_six", |b| {
+        b.iter(|| {
+            let mut n = 0;
+            for (f, view) in frames.iter().zip(&views) {
+                det.set_lens(Some(f.lens));
+                n += det.detect(black_box(view)).map_or(0, |d| d.len());
+            }
+            n
+        })
+    });
+    g.finish();
+}
+
 #[cfg(feature = "bench-apriltag")]
 #[path = "common/apriltag_frame.rs"]
 mod apriltag_frame;
@@ -163,6 +228,7 @@ fn benches(c: &mut Criterion) {
     let f = frame();
     trax9(c, &f);
     pipeline(c);
+    textured(c);
     #[cfg(feature = "bench-apriltag")]
     april(c, &f);
     #[cfg(not(feature = "bench-apriltag"))]
