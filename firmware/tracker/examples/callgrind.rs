@@ -156,7 +156,7 @@ fn textured_frames(args: &[String]) -> ExitCode {
                 scene.occluders.len(),
                 scene.hands.len(),
                 st.contours,
-                st.windows,
+                st.spent.windows,
                 st.rescued
             );
             frame += 1;
