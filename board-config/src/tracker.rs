@@ -21,6 +21,11 @@ pub const BUDGET_WINDOWS: RangeInclusive<u16> = 0..=256;
 /// Allowed `budget_window_pixels`: pixels of a frame's second-chance windows together (up to
 /// four 640x480 frames' worth).
 pub const BUDGET_WINDOW_PIXELS: RangeInclusive<u32> = 0..=1_228_800;
+/// Allowed `budget_window_border_pixels`: border pixels traced in a frame's second-chance
+/// windows together.
+pub const BUDGET_WINDOW_BORDER_PIXELS: RangeInclusive<u32> = 0..=1_228_800;
+/// Allowed `budget_bitten_borders`: borders walked for bitten quads a frame (0: none).
+pub const BUDGET_BITTEN_BORDERS: RangeInclusive<u16> = 0..=64;
 /// Allowed `budget_partial_reads`: reads through a cover a frame (0: none).
 pub const BUDGET_PARTIAL_READS: RangeInclusive<u16> = 0..=64;
 /// Allowed `budget_known_searches`: missed tracks searched for a frame (the tracker follows
@@ -69,8 +74,12 @@ pub struct Tracker {
     pub budget_decodes: Option<u16>,
     /// Second-chance windows a frame ([`BUDGET_WINDOWS`], default 48).
     pub budget_windows: Option<u16>,
-    /// Pixels of a frame's second-chance windows ([`BUDGET_WINDOW_PIXELS`], default 76800).
+    /// Pixels of a frame's second-chance windows ([`BUDGET_WINDOW_PIXELS`], default 102400).
     pub budget_window_pixels: Option<u32>,
+    /// Border pixels traced in them ([`BUDGET_WINDOW_BORDER_PIXELS`], default 16000).
+    pub budget_window_border_pixels: Option<u32>,
+    /// Borders walked for bitten quads a frame ([`BUDGET_BITTEN_BORDERS`], default 32).
+    pub budget_bitten_borders: Option<u16>,
     /// Reads through a cover a frame ([`BUDGET_PARTIAL_READS`], default 12).
     pub budget_partial_reads: Option<u16>,
     /// Missed tracks searched for a frame ([`BUDGET_KNOWN_SEARCHES`], default 6).
@@ -176,6 +185,20 @@ impl Tracker {
             self.budget_window_pixels,
             &BUDGET_WINDOW_PIXELS,
             " pixels a frame",
+        );
+        opt(
+            c,
+            "tracker.budget_window_border_pixels",
+            self.budget_window_border_pixels,
+            &BUDGET_WINDOW_BORDER_PIXELS,
+            " border pixels a frame",
+        );
+        opt(
+            c,
+            "tracker.budget_bitten_borders",
+            self.budget_bitten_borders,
+            &BUDGET_BITTEN_BORDERS,
+            " borders a frame",
         );
         opt(
             c,

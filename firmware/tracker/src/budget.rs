@@ -21,6 +21,11 @@ pub struct Budget {
     /// Pixels of all the frame's second-chance windows together (step 4); seeds that are not
     /// of a tag's shape get at most a third of it.
     pub window_pixels: u32,
+    /// Border pixels traced in all the frame's second-chance windows together (step 4): a
+    /// window over wood grain or print holds far more borders than one over a plain table.
+    pub window_border_pixels: u32,
+    /// Borders walked for the straight stretches of a bitten quad (step 5).
+    pub bitten_borders: u16,
     /// Rough quads of bitten borders read through a cover (step 5).
     pub partial_reads: u16,
     /// Missed tracks searched for near their predicted place (the pipeline's
@@ -29,14 +34,18 @@ pub struct Budget {
 }
 
 impl Budget {
-    /// The default shares. No tuning frame decodes more than 23 quads (128 leave room for a
-    /// crowded table); three of the largest second-chance windows (160 x 160) find every tag
-    /// that six found on the tuning frames, and cost 1.4 M instructions less on a noisy dim
-    /// one; partial reads and known searches as tuned with their stages.
+    /// The default shares, set on the tuning frames (plain, covered and textured): no plain
+    /// tuning frame decodes more than 23 quads (128 leave room for a crowded table); four of
+    /// the largest second-chance windows (160 x 160) and 16,000 traced border pixels in them
+    /// find every tag that six windows without a border share found, while a window over
+    /// print or a tablecloth traces borders at about 300 instructions a pixel; 32 bitten
+    /// borders and 12 partial reads find the covered tags that 64 found.
     pub const DEFAULT: Budget = Budget {
         decodes: 128,
         windows: 48,
-        window_pixels: 3 * 160 * 160,
+        window_pixels: 4 * 160 * 160,
+        window_border_pixels: 16_000,
+        bitten_borders: 32,
         partial_reads: 12,
         known_searches: 6,
     };
@@ -57,6 +66,10 @@ pub struct Spent {
     pub windows: u16,
     /// Pixels of those windows.
     pub window_pixels: u32,
+    /// Border pixels traced in those windows.
+    pub window_border_pixels: u32,
+    /// Borders walked for bitten quads.
+    pub bitten_borders: u16,
     /// Partial reads made.
     pub partial_reads: u16,
     /// Known-track searches made.
@@ -72,7 +85,7 @@ pub struct Stopped {
     pub decodes: bool,
     /// Second-chance seeds were left without a window.
     pub windows: bool,
-    /// Bitten borders were left unread.
+    /// Bitten borders were left unwalked or their quads unread.
     pub partial_reads: bool,
     /// Missed tracks were left unsearched.
     pub known_searches: bool,

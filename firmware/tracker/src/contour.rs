@@ -255,6 +255,12 @@ impl<'a> Contours<'a> {
         self.points_full
     }
 
+    /// Border pixels labelled in the last frame (each once, however many borders pass
+    /// through it): the tracer's work.
+    pub fn labelled(&self) -> usize {
+        self.dirty_len
+    }
+
     /// Number of borders traced (recorded or not) in the last frame.
     pub fn traced(&self) -> usize {
         self.traces.len()

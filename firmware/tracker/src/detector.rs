@@ -15,7 +15,7 @@ use crate::decode::{self, DecodeConfig, Frames};
 use crate::params::{Limits, ParamError, Params};
 use crate::partial;
 use crate::quad::{self, Quad, QuadParams, QuadScratch, QuadStorage};
-use crate::rescue::{Rescue, SecondChances, Seeds, WindowStorage};
+use crate::rescue::{inside, Rescue, SecondChances, Seeds, WindowStorage};
 use crate::storage::{check_frame, Buf, BufferId, List, Sizes, StorageError};
 use crate::threshold::{BinaryImage, ThresholdStorage, Thresholder, MAX_TILE, MIN_TILE};
 use crate::view::GrayView;
@@ -430,7 +430,10 @@ impl<'a> Detector<'a> {
                 &self.contours,
                 seeds,
                 [min_side, libm::sqrtf(max_area)],
-                self.limits.budget.partial_reads,
+                [
+                    self.limits.budget.bitten_borders,
+                    self.limits.budget.partial_reads,
+                ],
                 &mut self.detections,
             )
         };
@@ -465,6 +468,8 @@ impl<'a> Detector<'a> {
                 decodes: first.decodes,
                 windows: second.windows,
                 window_pixels: second.pixels,
+                window_border_pixels: second.border_pixels,
+                bitten_borders: partial.walked,
                 partial_reads: partial.tried,
                 known_searches: 0,
                 stopped: Stopped {
@@ -510,15 +515,16 @@ fn inputs<'c>(
 #[derive(Debug, Clone, Copy, Default)]
 struct Partials {
     found: u32,
+    walked: u16,
     tried: u16,
     stopped: bool,
     tags_full: bool,
 }
 
-/// Step 5: reads the bitten quads of `seeds` (outer borders of `contours`) through
-/// [`partial::read`], at most `max_reads` of them (bounds the step's cost on a frame full of
-/// borders that nearly make quads: wood grain, a crumpled cloth), skipping borders a tag
-/// already found lies in; `[min_side, max_side]` bound the borders taken, pixels. Adds the
+/// Step 5: walks `seeds` (outer borders of `contours`, at most `max_walks` of them) for
+/// bitten quads and reads those through [`partial::read`], at most `max_reads` (both bound
+/// the step's cost on a frame full of borders that nearly make quads: wood grain, a crumpled
+/// cloth), skipping borders a tag already found lies in; `[min_side, max_side]` bound the borders taken, pixels. Adds the
 /// tags found.
 fn read_bitten<'s>(
     frames: &Frames,
@@ -526,7 +532,7 @@ fn read_bitten<'s>(
     contours: &Contours,
     seeds: impl Iterator<Item = &'s u32>,
     [min_side, max_side]: [f32; 2],
-    max_reads: u16,
+    [max_walks, max_reads]: [u16; 2],
     detections: &mut List<Detection>,
 ) -> Partials {
     let mut out = Partials::default();
@@ -539,9 +545,17 @@ fn read_bitten<'s>(
             (b.bbox[2] - b.bbox[0]) as f32,
             (b.bbox[3] - b.bbox[1]) as f32,
         );
-        if w.max(h) < min_side || w.min(h) > 1.5 * max_side {
+        if w.max(h) < min_side
+            || w.min(h) > 1.5 * max_side
+            || detections.iter().any(|d| inside(&d.corners, b.centroid))
+        {
             continue;
         }
+        if out.walked >= max_walks {
+            out.stopped = true;
+            return out;
+        }
+        out.walked += 1;
         let (quads, n) = bitten::candidates(contours.points(b), min_side, max_side);
         for q in &quads[..n] {
             // A tag already found there explains the border.

@@ -127,6 +127,8 @@ pub struct SecondChances {
     pub windows: u16,
     /// Their pixels.
     pub pixels: u32,
+    /// Border pixels traced in them.
+    pub border_pixels: u32,
     /// Tags found in them.
     pub rescued: u32,
     /// Seeds left without a window: the window budget or count was spent.
@@ -199,7 +201,12 @@ impl<'a> Rescue<'a> {
         let (max_w, max_h) = self.max_size();
         let (frame_w, frame_h) = (frames.view.width(), frames.view.height());
         let mut budget = seeds.budget.window_pixels as usize;
-        let margin = u32::from(seeds.noise) * MARGIN_NOISE_PERCENT / 100;
+        // Only a smoothed frame's noise range is noise (on a busy table it is texture).
+        let margin = if frames.noisy {
+            u32::from(seeds.noise) * MARGIN_NOISE_PERCENT / 100
+        } else {
+            0
+        };
         // Plan: every seed that may hold a lost tag, ranked so the budget goes to the likeliest
         // first (tag-shaped holes, then outer borders of tag shape, then the rest), each kind
         // in border order.
@@ -278,7 +285,8 @@ impl<'a> Rescue<'a> {
                 h: wh,
             };
             let odd = rank >= 2;
-            if ww * wh > budget
+            if out.border_pixels >= seeds.budget.window_border_pixels
+                || ww * wh > budget
                 || out.windows >= seeds.budget.windows
                 || (odd && ww * wh > odd_budget)
             {
@@ -300,6 +308,7 @@ impl<'a> Rescue<'a> {
             .clamp(2, 4);
             out.windows += 1;
             self.run(&frames.levels, win, radius, RESCUE_PERCENT, margin, &wcp);
+            out.border_pixels += self.contours.labelled() as u32;
             let origin = [win.x0 as f32, win.y0 as f32];
             let local = [h.centroid[0] - origin[0], h.centroid[1] - origin[1]];
             let wc = &self.contours;
@@ -399,6 +408,8 @@ impl<'a> Rescue<'a> {
         let r = radius.max(1);
         // Rows lo..hi of the window are in the column sums.
         let (mut lo, mut hi) = (0usize, 0usize);
+        let mut prefix = [0u32; WINDOW + 1];
+        let mut ink = [0u8; WINDOW];
         for y in 0..h {
             while hi < h.min(y + r + 1) {
                 update(cols, hi, true);
@@ -410,98 +421,57 @@ impl<'a> Rescue<'a> {
             }
             let rows = (hi - lo) as u32;
             let row = row_at(y);
-            // The box of pixel x spans columns x - r..=x + r, cut to the window; its sum runs
-            // along the row as columns enter on the right and leave on the left.
-            let mut sum: u32 = cols[..r.min(w)].iter().sum();
-            let full = rows * (2 * r + 1) as u32 * 100;
-            let mut bits = [0u64; WINDOW_WORDS];
-            // Pixel x is ink where (p + margin) < mean * keep / 100, times 100 n.
-            let edge = |x: usize, sum: u32, bits: &mut [u64; WINDOW_WORDS]| {
-                let n100 = rows * ((x + r + 1).min(w) - x.saturating_sub(r)) as u32 * 100;
-                let p = row[x * step] as u32;
-                bits[x / 64] |= u64::from((p + margin) * n100 < sum * keep) << (x % 64);
-            };
-            let (lo_end, hi_start) = ((r + 1).min(w), w.saturating_sub(r).max((r + 1).min(w)));
-            // Left edge: columns enter only.
-            for x in 0..lo_end {
-                if x + r < w {
-                    sum += cols[x + r];
-                }
-                edge(x, sum, &mut bits);
+            // Box sums from the running sums of the column sums: the box of pixel x spans
+            // columns x - r..=x + r, cut to the window.
+            let mut acc = 0u32;
+            prefix[0] = 0;
+            for (p, &c) in prefix[1..=w].iter_mut().zip(cols.iter()) {
+                acc += c;
+                *p = acc;
             }
-            // Middle: the full box, one column in and one out per pixel.
-            if step == 1 {
-                let px = &row[..w];
-                for x in lo_end..hi_start {
-                    sum = sum + cols[x + r] - cols[x - r - 1];
-                    let p = px[x] as u32;
-                    bits[x / 64] |= u64::from((p + margin) * full < sum * keep) << (x % 64);
+            let full = rows * (2 * r + 1) as u32 * 100;
+            // Pixel x is ink where p + margin < mean * keep / 100, times 100 n.
+            let edge = |x: usize| {
+                let (a, b) = (x.saturating_sub(r), (x + r + 1).min(w));
+                let n100 = rows * (b - a) as u32 * 100;
+                let p = row[x * step] as u32;
+                u8::from((p + margin) * n100 < (prefix[b] - prefix[a]) * keep)
+            };
+            let (lo_end, hi_start) = (r.min(w), w.saturating_sub(r).max(r.min(w)));
+            for (x, m) in ink[..lo_end].iter_mut().enumerate() {
+                *m = edge(x);
+            }
+            // The full boxes, in one pass the compiler can vectorise.
+            if step == 1 && hi_start > lo_end {
+                let px = &row[lo_end..hi_start];
+                let ends = &prefix[lo_end + r + 1..hi_start + r + 1];
+                let starts = &prefix[lo_end - r..hi_start - r];
+                for (((m, &p), &e), &s0) in ink[lo_end..hi_start]
+                    .iter_mut()
+                    .zip(px)
+                    .zip(ends)
+                    .zip(starts)
+                {
+                    *m = u8::from((p as u32 + margin) * full < (e - s0) * keep);
                 }
             } else {
-                for x in lo_end..hi_start {
-                    sum = sum + cols[x + r] - cols[x - r - 1];
-                    let p = row[x * step] as u32;
-                    bits[x / 64] |= u64::from((p + margin) * full < sum * keep) << (x % 64);
+                for (x, m) in ink[lo_end..hi_start].iter_mut().enumerate() {
+                    *m = edge(lo_end + x);
                 }
             }
-            // Right edge: columns leave only.
-            for x in hi_start..w {
-                if x > r {
-                    sum -= cols[x - r - 1];
-                }
-                edge(x, sum, &mut bits);
+            for (x, m) in ink[hi_start..w].iter_mut().enumerate() {
+                *m = edge(hi_start + x);
             }
-            for (wi, &b) in bits.iter().enumerate().take(w.div_ceil(64)) {
-                self.binary.set_word(y, wi, b);
+            for (wi, chunk) in ink[..w].chunks(64).enumerate() {
+                let word = chunk
+                    .iter()
+                    .enumerate()
+                    .fold(0u64, |acc, (i, &m)| acc | (u64::from(m) << i));
+                self.binary.set_word(y, wi, word);
             }
         }
-        despeckle(&mut self.binary, w, h);
+        self.binary.despeckle(w, h);
         self.contours.run(&self.binary, params);
-    }
-}
-
-/// Words of a window row.
-const WINDOW_WORDS: usize = WINDOW.div_ceil(64);
-
-/// Flips every pixel of the top-left `w` x `h` of `bin` that differs from all four of its
-/// neighbours (inside that area): a lone speck of ink or paper is noise, and each would be
-/// a border of its own to trace. A tag's border and quiet zone are bands, untouched.
-fn despeckle(bin: &mut BinaryImage, w: usize, h: usize) {
-    let words = w.div_ceil(64).min(WINDOW_WORDS).min(bin.words_per_row());
-    if h < 3 || words == 0 {
-        return;
-    }
-    let load = |bin: &BinaryImage, y: usize| {
-        let mut r = [0u64; WINDOW_WORDS];
-        r[..words].copy_from_slice(&bin.row(y)[..words]);
-        r
-    };
-    // Pixels 1..w - 1 of each row may flip: the first and last columns have a neighbour
-    // outside the window.
-    let flippable = |i: usize| {
-        let lo = if i == 0 { !1u64 } else { u64::MAX };
-        let end = w - 1 - 64 * i;
-        let hi = if end >= 64 {
-            u64::MAX
-        } else {
-            (1u64 << end) - 1
-        };
-        lo & hi
-    };
-    let (mut up, mut cur) = (load(bin, 0), load(bin, 1));
-    for y in 1..h - 1 {
-        let down = load(bin, y + 1);
-        for i in 0..words {
-            let c = cur[i];
-            let left = (c << 1) | if i > 0 { cur[i - 1] >> 63 } else { 0 };
-            let right = (c >> 1) | if i + 1 < words { cur[i + 1] << 63 } else { 0 };
-            // Lone ink: no ink beside it; lone paper: ink all round.
-            let lone_ink = c & !(left | right | up[i] | down[i]);
-            let lone_paper = !c & left & right & up[i] & down[i];
-            bin.set_word(y, i, c ^ ((lone_ink | lone_paper) & flippable(i)));
-        }
-        up = cur;
-        cur = down;
     }
 }
 
@@ -550,8 +520,10 @@ const RADIUS_DIV: usize = 12;
 /// quiet zone is paper wherever it is brighter than its surroundings at all. 0 with a
 /// 2-level margin does as well on the tuning seeds; 10 and above lose tags.
 const RESCUE_PERCENT: u32 = 3;
-/// A window pixel is ink only this far (in percent of the frame's noise range) below its
-/// box's threshold too.
+/// In a frame smoothed against noise, a window pixel is ink only this far (in percent of the
+/// frame's noise range) below its box's threshold too: a quarter keeps every tag the
+/// windows found on the tuning frames and traces a tenth fewer borders in a dim one; a half
+/// loses dim tags.
 const MARGIN_NOISE_PERCENT: u32 = 25;
 
 /// Whether a hole's box `bbox` (of the chain through the ink around it) is exactly a block
@@ -575,7 +547,7 @@ fn tile_block(bbox: &[u16; 4], tile: u16) -> bool {
 const RESCUE_MIN_SIDE: f32 = 13.0;
 
 /// Whether `p` lies inside the convex quad `q` (either winding).
-fn inside(q: &Quad, p: [f32; 2]) -> bool {
+pub(crate) fn inside(q: &Quad, p: [f32; 2]) -> bool {
     let mut sign = 0.0f32;
     for i in 0..4 {
         let (a, b) = (q[i], q[(i + 1) % 4]);

@@ -22,6 +22,9 @@ pub const MIN_TILE: usize = *TILE_SIZE.start() as usize;
 /// Largest tile side the threshold accepts ([`TILE_SIZE`]; larger requests are clamped to it).
 pub const MAX_TILE: usize = *TILE_SIZE.end() as usize;
 
+/// Widest row [`BinaryImage::despeckle`] cleans, in 64-bit words (4096 pixels).
+pub const DESPECKLE_WORDS: usize = 64;
+
 /// A packed binary image, one bit per pixel, bit set = ink; rows padded to whole 64-bit words.
 #[derive(Debug)]
 pub struct BinaryImage<'a> {
@@ -84,6 +87,50 @@ impl<'a> BinaryImage<'a> {
     #[inline]
     pub(crate) fn set_word(&mut self, y: usize, wi: usize, bits: u64) {
         self.bits[y * self.words_per_row + wi] = bits;
+    }
+
+    /// Flips every pixel of the top-left `w` x `h` (inside the image) that differs from all
+    /// four of its neighbours there: a lone speck of ink or of paper is noise, and each would
+    /// be a border of its own to trace. A tag's border and quiet zone are bands, untouched.
+    /// Rows of more than [`DESPECKLE_WORDS`] words are left as they are.
+    pub fn despeckle(&mut self, w: usize, h: usize) {
+        let (w, h) = (w.min(self.width), h.min(self.height));
+        let words = w.div_ceil(64);
+        if h < 3 || words == 0 || words > DESPECKLE_WORDS {
+            return;
+        }
+        let load = |bin: &Self, y: usize| {
+            let mut r = [0u64; DESPECKLE_WORDS];
+            r[..words].copy_from_slice(&bin.row(y)[..words]);
+            r
+        };
+        // Pixels 1..w - 1 of each row may flip: the first and last columns have a neighbour
+        // outside the area.
+        let flippable = |i: usize| {
+            let lo = if i == 0 { !1u64 } else { u64::MAX };
+            let end = w - 1 - 64 * i;
+            let hi = if end >= 64 {
+                u64::MAX
+            } else {
+                (1u64 << end) - 1
+            };
+            lo & hi
+        };
+        let (mut up, mut cur) = (load(self, 0), load(self, 1));
+        for y in 1..h - 1 {
+            let down = load(self, y + 1);
+            for i in 0..words {
+                let c = cur[i];
+                let left = (c << 1) | if i > 0 { cur[i - 1] >> 63 } else { 0 };
+                let right = (c >> 1) | if i + 1 < words { cur[i + 1] << 63 } else { 0 };
+                // Lone ink: no ink beside it; lone paper: ink all round.
+                let lone_ink = c & !(left | right | up[i] | down[i]);
+                let lone_paper = !c & left & right & up[i] & down[i];
+                self.set_word(y, i, c ^ ((lone_ink | lone_paper) & flippable(i)));
+            }
+            up = cur;
+            cur = down;
+        }
     }
 
     /// Sets pixel (x, y) (inside the image) to ink or paper.
@@ -375,7 +422,19 @@ impl<'a> Thresholder<'a> {
                 // are only a few noise ranges apart, in a bright one the same noise is
                 // harmless, and so it is beside a dark table, where paper is the only light.
                 let limit = params.smooth_noise as u16;
-                self.smoothed = limit > 0 && noise >= 6 && noise * 100 >= limit * self.edge_range;
+                let heavy =
+                    |noise: u16| limit > 0 && noise >= 6 && noise * 100 >= limit * self.edge_range;
+                if heavy(noise) {
+                    // A busy table (a check cloth, wood grain, print) spreads every tile as
+                    // noise does, but its neighbouring pixels mostly agree: a range far above
+                    // what the pixel-to-pixel differences allow is texture, and the noise is
+                    // what they allow.
+                    let allowed = diff_noise(view, self.tile);
+                    if f32::from(noise) >= TEXTURE_FACTOR * f32::from(allowed) {
+                        noise = allowed;
+                    }
+                }
+                self.smoothed = heavy(noise);
                 let consts = (
                     if self.smoothed {
                         params.min_contrast / 2
@@ -399,7 +458,9 @@ impl<'a> Thresholder<'a> {
                         }
                         let src = if very { &twice } else { &buf };
                         if let Ok(tv) = GrayView::grey(src, self.width, self.height) {
-                            noise = self.tile_extremes(&tv);
+                            // Measured again on what is thresholded: smoothing lowers a
+                            // noise range, not a texture's, which keeps the cap.
+                            noise = self.tile_extremes(&tv).min(noise);
                             self.tiles(&tv, noise, consts.0, consts.1, consts.2, consts.3, out);
                         }
                     }
@@ -812,6 +873,64 @@ impl<'a> Thresholder<'a> {
     }
 }
 
+/// Rows apart that [`diff_noise`] samples.
+const DIFF_ROWS: usize = 8;
+/// A flat tile's noise range over the median difference of neighbouring pixels under white
+/// noise: the range of 64 samples is about 4.8 sigma, the median difference 0.95 sigma.
+const RANGE_PER_DIFF: f32 = 5.0;
+/// How many times what the pixel differences allow ([`diff_noise`]) the tiles' noise range
+/// must be before it is taken for a texture: noise that a camera's compression has made to
+/// vary less from pixel to pixel stays below it (on the tuning frames noisy ones reach 1.4
+/// and keep their measured range), a check cloth (44 against 19) does not; at 2 a third of
+/// the tags the cap finds on the textured tuning frames are lost again.
+const TEXTURE_FACTOR: f32 = 1.5;
+
+/// The noise range (grey levels, as [`Thresholder::noise`] measures it on flat tiles) that
+/// the differences between horizontally neighbouring pixels allow: [`RANGE_PER_DIFF`] times
+/// their median (interpolated within its grey level), over every [`DIFF_ROWS`]-th row from
+/// the middle of the first row of tiles. Noise moves every pixel against its neighbour, a
+/// texture's edges only a few.
+fn diff_noise(view: &GrayView, tile: usize) -> u16 {
+    let mut hist = [0u32; 256];
+    let mut n = 0u32;
+    let step = view.step();
+    for y in (tile / 2..view.height()).step_by(DIFF_ROWS) {
+        let row = view.row(y);
+        if step == 1 {
+            for p in row.windows(2) {
+                hist[p[0].abs_diff(p[1]) as usize] += 1;
+            }
+            n += row.len().saturating_sub(1) as u32;
+        } else {
+            let mut it = row.iter().step_by(step);
+            if let Some(mut prev) = it.next().copied() {
+                for &p in it {
+                    hist[prev.abs_diff(p) as usize] += 1;
+                    prev = p;
+                    n += 1;
+                }
+            }
+        }
+    }
+    // Differences of d stand for d - 0.5..d + 0.5 (0 for 0..0.5): the median within them.
+    let half = n as f32 * 0.5;
+    let mut below = 0.0f32;
+    for (d, &c) in hist.iter().enumerate() {
+        let c = c as f32;
+        if c > 0.0 && below + c >= half {
+            let (lo, width) = if d == 0 {
+                (0.0, 0.5)
+            } else {
+                (d as f32 - 0.5, 1.0)
+            };
+            let median = lo + width * (half - below) / c;
+            return (RANGE_PER_DIFF * median).ceil().clamp(1.0, 255.0) as u16;
+        }
+        below += c;
+    }
+    u16::MAX
+}
+
 /// 3 x 3 box average of `view` into `out` (`width * height`, row major), in integers: one
 /// row of horizontal sums per row of the window, kept in `ring` (three rows).
 fn box3(view: &GrayView, ring: &mut [u16], out: &mut [u8]) {
@@ -939,6 +1058,45 @@ fn even_bits(m: u8) -> u8 {
 
 #[cfg(test)]
 mod tests {
+    use super::{diff_noise, GrayView};
+
+    /// A check cloth spreads every 8 x 8 tile but barely moves neighbouring pixels; white
+    /// noise moves both: the difference cap keeps the first and passes the second.
+    #[test]
+    fn pixel_differences_tell_a_texture_from_noise() {
+        let (w, h) = (160usize, 96usize);
+        let checks: Vec<u8> = (0..w * h)
+            .map(|i| {
+                if ((i % w) / 5 + (i / w) / 5) % 2 == 0 {
+                    60
+                } else {
+                    190
+                }
+            })
+            .collect();
+        let view = GrayView::grey(&checks, w, h).expect("view");
+        // Edges every 5 px: a fifth of the differences are 130, the median is 0: the cap
+        // is a few levels, far below the tiles' spread of 130.
+        let cap = diff_noise(&view, 8);
+        assert!((1..=5).contains(&cap), "cap {cap}");
+        let mut state = 0x9e37_79b9_7f4a_7c15u64;
+        let noisy: Vec<u8> = (0..w * h)
+            .map(|_| {
+                state ^= state << 13;
+                state ^= state >> 7;
+                state ^= state << 17;
+                // Uniform in 100..=140: range 40 over a tile, median difference about 12.
+                (100 + state % 41) as u8
+            })
+            .collect();
+        let view = GrayView::grey(&noisy, w, h).expect("view");
+        let cap = diff_noise(&view, 8);
+        assert!(
+            (60..=120).contains(&cap),
+            "cap {cap}: noise must pass its range of 40"
+        );
+    }
+
     #[test]
     fn byte_wise_less_than_matches_scalar() {
         let mut seed = 0x1234_5678_9abc_def0u64;

@@ -38,6 +38,10 @@ pub fn limits(t: &Tracker) -> Limits {
             decodes: t.budget_decodes.unwrap_or(b.decodes),
             windows: t.budget_windows.unwrap_or(b.windows),
             window_pixels: t.budget_window_pixels.unwrap_or(b.window_pixels),
+            window_border_pixels: t
+                .budget_window_border_pixels
+                .unwrap_or(b.window_border_pixels),
+            bitten_borders: t.budget_bitten_borders.unwrap_or(b.bitten_borders),
             partial_reads: t.budget_partial_reads.unwrap_or(b.partial_reads),
             known_searches: t.budget_known_searches.unwrap_or(b.known_searches),
         },

@@ -216,8 +216,8 @@ pub fn evaluate(
         if std::env::var("NOISE").is_ok() {
             let st = det.stats();
             eprintln!(
-                "seed {seed} noise {} edge {} smoothed {} tags {} windows {} rescued {} decodes {} window_px {}",
-                st.noise, st.edge_range, st.smoothed, st.tags, st.spent.windows, st.rescued, st.spent.decodes, st.spent.window_pixels
+                "seed {seed} noise {} edge {} smoothed {} tags {} windows {} rescued {} decodes {} window_px {} window_border_px {}",
+                st.noise, st.edge_range, st.smoothed, st.tags, st.spent.windows, st.rescued, st.spent.decodes, st.spent.window_pixels, st.spent.window_border_pixels
             );
         }
         let found = det.detect(&view).expect("detect");
@@ -255,7 +255,14 @@ pub fn evaluate_textured(
         let truth = renderer.render(&scene, seed).expect("render");
         let covers = trax_sim::cover_truth(&scene);
         let view = GrayView::grey(renderer.pixels(), w, h).expect("view");
-        let found = det.detect(&view).expect("detect");
+        let found = det.detect(&view).expect("detect").to_vec();
+        if std::env::var("NOISE").is_ok() {
+            let st = det.stats();
+            eprintln!(
+                "seed {seed} tags {} windows {} rescued {} window_px {} window_border_px {} stopped {:?} contours {} quads {} limits {:?}",
+                st.tags, st.spent.windows, st.rescued, st.spent.window_pixels, st.spent.window_border_pixels, st.spent.stopped, st.contours, st.quads, st.limits
+            );
+        }
         let eligible: Vec<bool> = truth
             .tags
             .iter()
@@ -269,7 +276,7 @@ pub fn evaluate_textured(
                     && c.outer == 0.0
             })
             .collect();
-        score_frame(seed, &truth, found, &eligible, params, &mut score);
+        score_frame(seed, &truth, &found, &eligible, params, &mut score);
     }
     score
 }
@@ -303,6 +310,12 @@ pub fn score_frame(
         let t = &truth.tags[i];
         let side = dist(t.corners[0], t.corners[1]);
         if dcen > 0.25 * side {
+            if std::env::var("FALSE_POS").is_ok() {
+                eprintln!(
+                    "false positive: seed {seed} read {} at ({:.0}, {:.0}) area {:.0} bit errors {} hidden corners {:#b} outline {}%; nearest tag {} {dcen:.0} px off (side {side:.0})",
+                    d.id, dc[0], dc[1], d.area, d.bit_errors, d.hidden_corners, d.outline_seen, t.id
+                );
+            }
             score.false_pos += 1;
             continue;
         }

@@ -1,0 +1,104 @@
+//! Busy tables (the textured frames of `trax_sim::textured`) and the frame budget
+//! (`trax_tracker::budget`): a stage stops on its share and says so; a texture is not taken
+//! for sensor noise.
+
+mod common;
+
+use common::eval::{model, scene, seed, Scenes, TUNE};
+use trax_sim::{Renderer, Scenario, Scene};
+use trax_tracker::{Detector, GrayView, Limits, Params};
+
+const W: usize = 640;
+const H: usize = 480;
+
+/// The frame budget (`trax_tracker::budget`): with no second-chance windows allowed, the tag
+/// of `a_tag_whose_quiet_zone_joined_the_shaded_table_is_found_in_a_window` is not found and
+/// the stats say the stage stopped on its share; with four decodes, the first pass of a
+/// 16-tag frame reads at most four tags and says so.
+#[test]
+fn a_stage_stops_on_its_share_of_the_frame_budget_and_says_so() {
+    let s = seed(TUNE, Scenario::HalfShadow, 25);
+    let (scene_25, nominal) = scene(Scenes::Randomised, Scenario::HalfShadow, s);
+    let mut r = Renderer::new(W, H).expect("renderer");
+    r.render(&scene_25, s).expect("render");
+    let view = GrayView::grey(r.pixels(), W, H).expect("view");
+    let detect = |limits: Limits| {
+        let mut det = Detector::boxed(W, H, Params::default(), limits).expect("storage");
+        det.set_lens(Some(model(&nominal)));
+        let n = det.detect(&view).expect("detect").len();
+        (n, *det.stats())
+    };
+    let (all, full) = detect(Limits::default());
+    assert!(full.rescued >= 1 && !full.spent.stopped.windows, "{full:?}");
+    assert!(full.spent.window_pixels <= Limits::default().budget.window_pixels);
+    let mut none = Limits::default();
+    none.budget.windows = 0;
+    let (n, st) = detect(none);
+    assert_eq!((st.spent.windows, st.rescued), (0, 0), "{st:?}");
+    assert!(
+        st.spent.stopped.windows && st.windows_skipped >= 1,
+        "{st:?}"
+    );
+    assert_eq!(n, all - full.rescued as usize);
+
+    let scene = Scene::random(7, Scenario::Indirect, 16, W, H).expect("scene");
+    r.render(&scene, 7).expect("render");
+    let view = GrayView::grey(r.pixels(), W, H).expect("view");
+    let mut four = Limits::default();
+    four.budget.decodes = 4;
+    let mut det = Detector::boxed(W, H, Params::default(), four).expect("storage");
+    let n = det.detect(&view).expect("detect").len();
+    let st = det.stats();
+    assert_eq!(st.spent.decodes, 4, "{st:?}");
+    assert!(
+        n <= 4 + st.rescued as usize + st.partial as usize,
+        "{n} tags: {st:?}"
+    );
+    assert!(st.spent.stopped.decodes, "{st:?}");
+}
+
+/// A check tablecloth (tuning frame 9 of the textured set's indirect light, `eval --
+/// textured`): its 8 x 8 tiles all spread as wide as a noisy frame's, and a noise range
+/// taken from them raised the threshold's contrast floor until the tags' borders broke (3 of
+/// 13 found). The noise range the pixel differences allow keeps the floor down.
+#[test]
+fn a_check_tablecloth_is_not_taken_for_sensor_noise() {
+    use trax_sim::textured::{self, TexturedSet};
+    let s = textured::seed(TexturedSet::Tuning, Scenario::Indirect, 9);
+    let (scene, nominal) = textured::scene(Scenario::Indirect, s).expect("scene");
+    let mut r = Renderer::new(textured::WIDTH, textured::HEIGHT).expect("renderer");
+    let truth = r.render(&scene, s).expect("render");
+    let view = GrayView::grey(r.pixels(), textured::WIDTH, textured::HEIGHT).expect("view");
+    let mut det = Detector::boxed(
+        textured::WIDTH,
+        textured::HEIGHT,
+        Params::default(),
+        Limits::default(),
+    )
+    .expect("storage");
+    det.set_lens(Some(model(&nominal)));
+    let found = det.detect(&view).expect("detect").to_vec();
+    let st = det.stats();
+    assert!(
+        st.noise <= 30,
+        "noise range {} on a clean frame: {st:?}",
+        st.noise
+    );
+    let right = found
+        .iter()
+        .filter(|d| {
+            let c = d.corners.iter().fold([0.0f64; 2], |a, p| {
+                [a[0] + p[0] as f64 / 4.0, a[1] + p[1] as f64 / 4.0]
+            });
+            truth.tags.iter().any(|t| {
+                let tc = t
+                    .corners
+                    .iter()
+                    .fold([0.0; 2], |a, p| [a[0] + p[0] / 4.0, a[1] + p[1] / 4.0]);
+                t.id == d.id && (tc[0] - c[0]).hypot(tc[1] - c[1]) < 3.0
+            })
+        })
+        .count();
+    assert_eq!(right, found.len(), "every detection a true tag");
+    assert!(right >= 12, "{right} of {} tags", truth.tags.len());
+}
