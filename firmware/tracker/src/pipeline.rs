@@ -411,7 +411,7 @@ impl<'a> Pipeline<'a> {
             table_far: 0,
             frame: 0,
             follow: [NO_FOLLOW; TRACK_NUMBERS],
-            follow_on: false,
+            follow_on: true,
             report: FrameReport {
                 timestamp_us: 0,
                 table: None,
@@ -433,9 +433,10 @@ impl<'a> Pipeline<'a> {
         })
     }
 
-    /// Turns the search for missed tracks near their predicted places on or off (off by
-    /// default: with it on, a covered tag sharing its ID with another card loses its track in
-    /// the daemon's hand-cover sequence, tests/tests/cover_sequence.rs, not yet understood).
+    /// Turns the search for missed tracks near their predicted places on or off (on by
+    /// default; it once lost a covered twin-ID tag in tests/tests/cover_sequence.rs, whose
+    /// partial read under the arriving hand looked lifted, which the tracker no longer takes
+    /// from a read with inferred corners).
     pub fn set_follow_known(&mut self, on: bool) {
         self.follow_on = on;
     }

@@ -17,6 +17,8 @@
 //!   [`SPEED_FRAMES`] observations) is reported [`TrackState::InHand`], not occluded: the
 //!   hand that moved it most likely carries it, so its last pose is no resting place. It is
 //!   held and dropped by the same rules as an occluded one and is seen again as any other.
+//! - A read with corners inferred from their sides (a partial read under a cover) cannot
+//!   tell whether the tag is off the table: the track keeps its last measured state.
 //! - Only 13 codes exist but a game set has 16 tags: one ID may be at several places.
 //!   Each place is its own track, matched by proximity, with its own track number.
 //! - Track numbers are below [`TRACK_NUMBERS`] (256, so they fit the wire's one-byte field)
@@ -496,6 +498,20 @@ impl Track {
     }
 }
 
+/// `obs` as a track whose last observation was `last` takes it: a read with corners
+/// inferred from their sides (a partial read under a cover) cannot tell whether the tag is
+/// off the table, since its tilt comes from the inferred corners, so the track's last
+/// measured state stands. Otherwise a fingertip over a resting card's corner makes it
+/// look lifted for a frame, which forgets the table learnt around it and drops it a
+/// second later while the hand still covers it.
+fn read_height(obs: &Observation, last: &Observation) -> Observation {
+    let mut o = *obs;
+    if o.hidden_corners != 0 {
+        o.lifted = last.lifted;
+    }
+    o
+}
+
 /// A [`Tracker`]'s memory: `tracks` and `reports` hold `max_tracks` (clamped into [`MAX_TRACKS`]),
 /// `assignment` the observations per frame.
 #[derive(Debug)]
@@ -762,6 +778,7 @@ impl<'a> Tracker<'a> {
             if let Some(ti) = self.assignment[oi] {
                 let params = self.params;
                 let t = &mut self.tracks[ti];
+                let obs = &read_height(obs, &t.last);
                 let moved: f32 = obs
                     .corners
                     .iter()

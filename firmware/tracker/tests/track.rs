@@ -167,6 +167,43 @@ fn vanished_tag_is_occluded_with_its_last_pose_then_dropped() {
     assert_eq!((r[0].track, r[0].state), (number, TrackState::Seen));
 }
 
+/// tests/tests/cover_sequence.rs with the search for missed tracks on: a fingertip reaching
+/// over the resting twin-ID tag 5 left a partial read (two corners inferred from their
+/// sides) whose tilt made it look lifted; the track forgot the table learnt around it and
+/// took the tag for held up, so under the hand that followed its place could not be judged
+/// and it was dropped a second later (frame 81). A read with inferred corners cannot tell
+/// height: the track's last measured state stands. A read of all four corners still can.
+#[test]
+fn a_partial_read_cannot_lift_a_resting_tag_and_a_full_one_can() {
+    let w = World::new();
+    let mut rng = XorShift64Star::new(11);
+    let mut tr = Tracker::boxed(TrackParams::default(), 32).expect("tracker storage");
+    for _ in 0..10 {
+        tr.update(&[w.observe(5, w.corners(150.0, 120.0, 10.0, &mut rng, 0.1))]);
+    }
+    let number = tr.reports()[0].track;
+    let mut partial = w.observe(5, w.corners(150.0, 120.0, 10.0, &mut rng, 0.1));
+    partial.lifted = true;
+    partial.hidden_corners = 0b0110;
+    partial.outline_seen = 78;
+    partial.known_only = true;
+    for k in 0..3 {
+        let r = tr.update(&[partial]);
+        assert_eq!(
+            (r[0].track, r[0].state),
+            (number, TrackState::Seen),
+            "partial read {k}"
+        );
+    }
+    let mut full = w.observe(5, w.corners(150.0, 120.0, 10.0, &mut rng, 0.1));
+    full.lifted = true;
+    let r = tr.update(&[full]);
+    assert_eq!((r[0].track, r[0].state), (number, TrackState::Lifted));
+    // Held up, a partial read keeps it held up.
+    let r = tr.update(&[partial]);
+    assert_eq!((r[0].track, r[0].state), (number, TrackState::Lifted));
+}
+
 /// Frames a tag stays reported after it vanished with no frame to judge its place in.
 fn frames_held_after(tr: &mut Tracker, number: u16) -> usize {
     (0..400)
