@@ -25,10 +25,9 @@ use alloc::vec::Vec;
 /// Blend weight of a new table estimate into the kept one (per frame): about 20 frames'
 /// memory, which divides the board tags' noise by about 6.
 const TABLE_BLEND: f32 = 0.05;
-/// A table estimate farther than this from the kept one (board corner, mm) is a move.
+/// A table estimate whose board tags lie farther than this from the kept one's, across the
+/// camera's line of sight ([`board_shift_mm`], mm at the table), is a move.
 const TABLE_MOVED_MM: f32 = 5.0;
-/// ... or rotated more than this (degrees).
-const TABLE_MOVED_DEG: f32 = 1.5;
 /// Consecutive far estimates before the kept table is replaced.
 const TABLE_MOVED_FRAMES: u8 = 3;
 
@@ -534,8 +533,7 @@ impl<'a> Pipeline<'a> {
                         r.table_changed = true;
                     }
                     Some(old) => {
-                        let (mm, deg) = old.difference(&new);
-                        if mm > TABLE_MOVED_MM || deg > TABLE_MOVED_DEG {
+                        if board_shift_mm(&old, &new) > TABLE_MOVED_MM {
                             self.table_far += 1;
                             if self.table_far >= TABLE_MOVED_FRAMES {
                                 self.table = Some(new);
@@ -638,6 +636,30 @@ impl<'a> Pipeline<'a> {
         };
         Ok(&self.report)
     }
+}
+
+/// How far the board tags' centres of table estimate `new` lie from those of `old` across
+/// the camera's line of sight: the largest of the three, in mm at the table (their image
+/// displacement times their distance). The board tags' depth and the plane's tilt are
+/// single-view estimates, noisy by tens of mm and degrees for small tags seen head-on from
+/// far, while the tags themselves sit still in the image: a moved camera or board moves
+/// them there, the noise does not. Judged by depth and tilt as well, every estimate looked
+/// like a move, and the kept table was replaced by a single frame's every third frame.
+fn board_shift_mm(old: &TableFrame, new: &TableFrame) -> f32 {
+    let mut worst = 0.0f32;
+    for k in 0..3 {
+        let centre = |t: &TableFrame| {
+            let [x, y] = t.corners_mm[k];
+            t.board_to_camera([x, y, 0.0])
+        };
+        let (a, b) = (centre(old), centre(new));
+        if a[2] <= 0.0 || b[2] <= 0.0 {
+            return f32::INFINITY;
+        }
+        let across = libm::hypotf(a[0] / a[2] - b[0] / b[2], a[1] / a[2] - b[1] / b[2]) * a[2];
+        worst = worst.max(across);
+    }
+    worst
 }
 
 /// Quality 0..=1 of one measurement: 1 for a clean read with a reprojection error well

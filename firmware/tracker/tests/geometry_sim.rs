@@ -319,3 +319,70 @@ fn single_tilted_tag_at_500mm_on_simulator_frames() {
     assert!(mr <= 0.3, "median rotation error {mr} deg");
     assert!(mt <= 3.0, "median translation error {mt} mm");
 }
+
+/// Black-box tuning game 56 (dim light, the camera 830 mm up looking straight down, tags
+/// about 30 px): each frame's table estimate put the board corners 20-90 mm (mostly in
+/// depth) and several degrees (in tilt) from the kept one, which counted as a move, so the
+/// kept table was replaced by a single frame's estimate every third frame and the tracks'
+/// averaging restarted with it: resting tags' planar poses jumped by 1-2 mm, their speed
+/// crossed the in-hand limit and a resting track went in hand. The board tags themselves
+/// sat still in the image, and that is what a move is now judged by. Before: 29 tables in
+/// 90 frames, a resting tag's pose spread over 26 mm, 38 reports in hand.
+#[test]
+fn a_board_seen_head_on_from_far_in_dim_light_keeps_one_table_and_its_tags_stay_put() {
+    // Game 56's lens and light (the domain's draws for its seed) on the default board.
+    let mut scene = Scene::board_default(Scenario::Dim);
+    let domain = trax_sim::Domain::default();
+    scene.camera = domain.lens(56, 640, 480);
+    scene.placement.height_mm = 830.0;
+    scene.placement.tilt_deg = 0.0;
+    domain.light_scene(56, &mut scene);
+    let mut renderer = Renderer::new(640, 480).expect("renderer");
+    let cam = camera_model(&scene);
+    let size = scene.tags[0].size_mm as f32;
+    let mut p = pipeline(640, 480, cam, size);
+    let (mut changed, mut in_hand) = (0, 0);
+    let mut spans: std::collections::BTreeMap<u16, ([f32; 2], [f32; 2])> = Default::default();
+    for k in 0..90u64 {
+        renderer.render(&scene, k + 1).expect("frame");
+        let view = GrayView::grey(renderer.pixels(), 640, 480).expect("view");
+        let r = p.process(&view, k * 33_333).expect("frame");
+        changed += r.table_changed as u32;
+        in_hand += r
+            .tags()
+            .iter()
+            .filter(|t| t.state == TrackState::InHand)
+            .count();
+        if k < 30 {
+            continue;
+        }
+        for t in r.tags().iter().filter(|t| t.state == TrackState::Seen) {
+            let Some(pl) = t.planar else { continue };
+            let e = spans
+                .entry(t.track)
+                .or_insert(([pl.x_mm, pl.y_mm], [pl.x_mm, pl.y_mm]));
+            e.0 = [e.0[0].min(pl.x_mm), e.0[1].min(pl.y_mm)];
+            e.1 = [e.1[0].max(pl.x_mm), e.1[1].max(pl.y_mm)];
+        }
+    }
+    let worst = spans
+        .values()
+        .map(|(lo, hi)| (hi[0] - lo[0]).max(hi[1] - lo[1]))
+        .fold(0.0f32, f32::max);
+    eprintln!(
+        "head-on from 830 mm, dim: table changed {changed} times in 90 frames, {} tracks, \
+         widest spread of a resting tag's planar pose over the last 60 frames {worst:.2} mm, \
+         {in_hand} reports in hand",
+        spans.len()
+    );
+    assert_eq!(changed, 1, "the table is established once and kept");
+    assert!(
+        spans.len() >= scene.tags.len() - 1,
+        "tracks {}",
+        spans.len()
+    );
+    // What is left is the blended table's own noise (about 2 mm at the board's far side;
+    // 26 mm when every third frame replaced it).
+    assert!(worst < 3.0, "a resting tag's pose spread over {worst} mm");
+    assert_eq!(in_hand, 0, "a resting tag reported in hand");
+}
