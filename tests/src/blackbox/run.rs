@@ -255,6 +255,63 @@ impl Rig {
                 self.session.game().state(),
             );
         }
+        // BLACKBOX_TRACE=ID,ID,...: one line a frame and ID on stderr: every card of that ID
+        // as it really lies (scene index, table mm and degrees, lifted mm, moving, cover of
+        // its centre and outline points, settled) and every track the box reported of it
+        // (track, state, its pose in table mm through the box's board frame, remembered,
+        // cover). A diagnostic: the game plays the same.
+        if let Ok(ids) = std::env::var("BLACKBOX_TRACE") {
+            let shared = self.vb.scene();
+            let scene = shared.lock().unwrap_or_else(|p| p.into_inner());
+            let frame = self.script.frame();
+            for id in ids.split(',').filter_map(|s| s.parse::<u16>().ok()) {
+                let truth: Vec<String> = scene
+                    .tags
+                    .iter()
+                    .enumerate()
+                    .filter(|(_, t)| t.id == id)
+                    .map(|(i, t)| {
+                        format!(
+                            "[{i} ({:.1},{:.1},{:.1}) lift {:.0} mv {} cov {:?} st {}]",
+                            t.x_mm,
+                            t.y_mm,
+                            t.theta_deg,
+                            t.lift_mm,
+                            self.script.moving(i) as u8,
+                            super::script::outline_hidden(&scene, i),
+                            self.script.settled(i) as u8
+                        )
+                    })
+                    .collect();
+                let reps: Vec<String> = self
+                    .session
+                    .table()
+                    .tags()
+                    .iter()
+                    .filter(|t| t.id == id)
+                    .map(|t| {
+                        let at = t.planar.map(|[x, y, th]| {
+                            let p = frame.to_table(host_game::game::Vec2::new(x, y));
+                            (p[0], p[1], frame.to_table_deg(th))
+                        });
+                        format!(
+                            "<{} {:?} {:?} rem {} cov {:?}>",
+                            t.track,
+                            t.state,
+                            at.map(|a| format!("({:.1},{:.1},{:.1})", a.0, a.1, a.2)),
+                            t.remembered as u8,
+                            t.cover
+                        )
+                    })
+                    .collect();
+                eprintln!(
+                    "TRACE f{} id {id}: truth {} box {}",
+                    self.frames,
+                    truth.join(" "),
+                    reps.join(" ")
+                );
+            }
+        }
         if let Some((dir, a, b)) = dump_range() {
             if (a..=b).contains(&self.frames) {
                 let shared = self.vb.scene();
