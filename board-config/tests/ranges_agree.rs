@@ -169,6 +169,29 @@ fn a_profile_cannot_ask_for_more_tags_than_a_frame_holds() {
     );
 }
 
+/// The frame budget's keys: a share the tracker cannot give is refused by name, with its
+/// range; the daemon maps the rest onto the tracker's `Budget`.
+#[test]
+fn a_profile_budget_out_of_range_is_refused_by_name() {
+    let e = Profile::from_toml("[tracker]\nbudget_known_searches = 17\n", "p.toml").unwrap_err();
+    assert_eq!(
+        e.to_string(),
+        "p.toml: tracker.budget_known_searches = 17: expected 0..=16 tracks a frame"
+    );
+    let e = Profile::from_toml("[tracker]\nbudget_decodes = 0\n", "p.toml").unwrap_err();
+    assert_eq!(
+        e.to_string(),
+        "p.toml: tracker.budget_decodes = 0: expected 1..=1024 quads a frame"
+    );
+    let p = Profile::from_toml(
+        "[tracker]\nbudget_windows = 0\nbudget_window_border_pixels = 5000\n",
+        "p.toml",
+    )
+    .expect("in range");
+    assert_eq!(p.tracker.budget_windows, Some(0));
+    assert_eq!(p.tracker.budget_window_border_pixels, Some(5000));
+}
+
 #[test]
 fn profile_messages_state_the_shared_range() {
     let e = Profile::from_toml("[tracker]\nwellner_percent = 51\n", "p.toml").unwrap_err();
