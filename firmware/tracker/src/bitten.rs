@@ -60,13 +60,15 @@ pub fn candidates(
     }
     // Local direction at each point, over a chord of `w` points either side.
     let w = (3 / stride).max(2);
-    let dir = |i: usize| -> [f32; 2] {
+    let mut dirs = [[0.0f32; 2]; MAX_POINTS];
+    for (i, d) in dirs[..n].iter_mut().enumerate() {
         let a = pts[(i + n - w) % n];
         let b = pts[(i + w) % n];
         let (dx, dy) = (b[0] - a[0], b[1] - a[1]);
         let l = libm::hypotf(dx, dy).max(1e-3);
-        [dx / l, dy / l]
-    };
+        *d = [dx / l, dy / l];
+    }
+    let dir = |i: usize| dirs[i];
     // Start where the direction turns most, so no stretch wraps.
     let mut start = 0;
     let mut worst = 2.0f32;
