@@ -205,6 +205,18 @@ const FAINT_MARGIN: f32 = 0.15;
 /// small tags whose quiet zone is blurred into the table, 2.0 takes them where the light at
 /// the border differs from the cells'.
 const QUIET_VS_CELLS: f32 = 1.5;
+/// Largest spread of the paper cells' levels (highest minus lowest, over their mean, linear
+/// light) for them to place the final edges ([`plateau_levels`]) on a clean frame: more is
+/// uneven light across the tag (a hot spot, a shadow edge), where each edge profile's own
+/// ends are the better reference.
+const CLEAN_PAPER_SPREAD: f32 = 0.12;
+/// [`CLEAN_PAPER_SPREAD`] on a noisy (smoothed) frame, where sensor noise alone spreads the
+/// cells by about that much: with 0.12 three in five small dim tags (under 30 px) fell back to
+/// each profile's own ends, whose outer end lies in the narrow quiet zone blurred into the
+/// table, and their edges came out inward. Black-box tuning game 56 (dim, 830 mm head-on,
+/// 30 px tags, blur 1.2 px): the board's upper-right corner at 425.9 mm of 420 before, 423.5
+/// after; dim corner RMSE on the tuning seeds 0.353 -> 0.342 px (0.40 does no better).
+const NOISY_PAPER_SPREAD: f32 = 0.25;
 /// Edge profiles per pixel of side along the outer edges in the final corner pass on a clean
 /// frame (the inner edges take [`corners::SAMPLES_PER_PX`]). With the band's bias
 /// correction, 0.4 costs 0.001 px of corner RMSE on the tuning seeds against 0.5 (0.3:
@@ -299,13 +311,15 @@ fn inner_spans(code: u16, slot_side: usize) -> ([corners::InnerSpan; 12], usize)
 
 /// Ink and paper levels (linear light, read on `view`) for each side of the quad under `sampler`: ink from
 /// the middle of that side's border band, paper from the centres of the code's paper cells
-/// (`code` read with the slot on `slot_side`), both where the printed areas are wide.
+/// (`code` read with the slot on `slot_side`), both where the printed areas are wide;
+/// `noisy` as [`Frames::noisy`] (the paper cells' spread allowed, [`NOISY_PAPER_SPREAD`]).
 fn plateau_levels(
     view: &GrayView,
     sampler: &TagSampler,
     code: u16,
     slot_side: usize,
     lin: &Linear,
+    noisy: bool,
 ) -> Option<[(f32, f32); 4]> {
     let map = sampler.map();
     let at = |s: f32, t: f32| {
@@ -344,7 +358,12 @@ fn plateau_levels(
     // The window's paper stands for the paper at the edges only under even light: under a
     // hot spot, a shadow edge or a highlight across the tag the first pass's local ends are
     // the better reference. Saturated paper says nothing of the level either.
-    if hi - lo > 0.12 * paper || hi >= 0.98 * lin.max() {
+    let spread = if noisy {
+        NOISY_PAPER_SPREAD
+    } else {
+        CLEAN_PAPER_SPREAD
+    };
+    if hi - lo > spread * paper || hi >= 0.98 * lin.max() {
         return None;
     }
     // Nor where the light across the tag changes in a step that the cells do not see (a
@@ -449,7 +468,7 @@ pub fn decode(frames: &Frames, cfg: &DecodeConfig, candidate: &Candidate) -> Opt
     // With the code known, the paper cells give the paper level from inside the tag; a
     // second pass locates the edges against it (see `corners::refine_levels`).
     let q = if params.refine_edges {
-        let plateaus = plateau_levels(levels, &sampler, cells, k, linear);
+        let plateaus = plateau_levels(levels, &sampler, cells, k, linear, noisy);
         let max_move = if window.is_some() {
             RESCUE_MAX_MOVE_PX
         } else {

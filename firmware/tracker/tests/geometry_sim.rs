@@ -386,3 +386,48 @@ fn a_board_seen_head_on_from_far_in_dim_light_keeps_one_table_and_its_tags_stay_
     assert!(worst < 3.0, "a resting tag's pose spread over {worst} mm");
     assert_eq!(in_hand, 0, "a resting tag reported in hand");
 }
+
+/// Black-box tuning game 56 again (dim light, 830 mm head-on, board tags about 30 px, blur
+/// 1.2 px): the board came out 1.4 % too large, its upper-right corner at 425.9 mm of 420
+/// (the same scene under indirect light: 421.1). The tags' edges sat inward: in the noisy,
+/// smoothed frame the paper cells' spread failed the even-light test for most small tags, so
+/// the final edges were located against each profile's own ends, the outer one in a quiet
+/// zone blurred into the table. With the noise allowed for the corner is at 423.5 mm; the
+/// rest (0.8 %) is not explained yet. Game 58 (blur 0.6 px) went from 417.2 to 419.7 mm.
+#[test]
+fn a_dim_board_seen_head_on_from_far_keeps_its_scale() {
+    for (seed, tol) in [(56u64, 4.2f64), (58, 2.1)] {
+        let mut scene = Scene::board_default(Scenario::Dim);
+        let domain = trax_sim::Domain::default();
+        scene.camera = domain.lens(seed, 640, 480);
+        scene.placement.height_mm = 830.0;
+        scene.placement.tilt_deg = 0.0;
+        domain.light_scene(seed, &mut scene);
+        let mut renderer = Renderer::new(640, 480).expect("renderer");
+        let size = scene.tags[0].size_mm as f32;
+        let mut p = pipeline(640, 480, camera_model(&scene), size);
+        let mut ur = Vec::new();
+        for k in 0..30u64 {
+            renderer.render(&scene, k + 1).expect("frame");
+            let view = GrayView::grey(renderer.pixels(), 640, 480).expect("view");
+            let r = p.process(&view, k * 33_333).expect("frame");
+            if let Some(t) = &r.table {
+                ur.push(t.corners_mm[1][0] as f64);
+            }
+        }
+        assert!(
+            ur.len() >= 25,
+            "game {seed}: {} tables in 30 frames",
+            ur.len()
+        );
+        let x = median(&mut ur);
+        eprintln!(
+            "dim board head-on from 830 mm, game {seed}: upper-right corner at {x:.1} mm of {}",
+            BOARD_AREA_MM[0]
+        );
+        assert!(
+            (x - BOARD_AREA_MM[0]).abs() < tol,
+            "game {seed}: board upper-right corner at {x:.1} mm"
+        );
+    }
+}
