@@ -873,8 +873,9 @@ impl<'a> Thresholder<'a> {
     }
 }
 
-/// Rows apart that [`diff_noise`] samples.
-const DIFF_ROWS: usize = 8;
+/// Rows apart that [`diff_noise`] samples: 30 rows of a 640x480 frame, about 0.1 M
+/// instructions, only on frames whose tiles look noisy.
+const DIFF_ROWS: usize = 16;
 /// A flat tile's noise range over the median difference of neighbouring pixels under white
 /// noise: the range of 64 samples is about 4.8 sigma, the median difference 0.95 sigma.
 const RANGE_PER_DIFF: f32 = 5.0;
