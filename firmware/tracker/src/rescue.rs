@@ -562,7 +562,7 @@ pub(crate) fn inside(q: &Quad, p: [f32; 2]) -> bool {
     true
 }
 
-#[cfg(all(test, feature = "alloc"))]
+#[cfg(test)]
 mod tests {
     use super::*;
     use crate::storage::Sizes;

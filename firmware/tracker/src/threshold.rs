@@ -925,7 +925,7 @@ fn diff_noise(view: &GrayView, tile: usize) -> u16 {
                 (d as f32 - 0.5, 1.0)
             };
             let median = lo + width * (half - below) / c;
-            return (RANGE_PER_DIFF * median).ceil().clamp(1.0, 255.0) as u16;
+            return libm::ceilf(RANGE_PER_DIFF * median).clamp(1.0, 255.0) as u16;
         }
         below += c;
     }
