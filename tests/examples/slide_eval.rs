@@ -1,9 +1,11 @@
 //! Cards slid by a fingertip through the daemon and the wire: the issue-27 sequence figures.
 //!
-//! `cargo run --release -p trax-tests --example slide_eval -- tuning|held_out N [--json]`
+//! `cargo run --release -p trax-tests --example slide_eval -- tuning|held_out N [--json] [--no-follow]`
 //! runs sequences 0..N of the seed set under each of the six lighting scenarios
 //! (trax_tests::slides; docs/testing.md) and prints the figures per scenario and overall,
-//! or one JSON object with `--json`. Two worker threads.
+//! or one JSON object with `--json`. `--no-follow` is the control: the profile's
+//! `budget_known_searches = 0` turns off the search for missed tracks near their predicted
+//! places. Two worker threads.
 
 use std::sync::Mutex;
 use trax_sim::Scenario;
@@ -11,7 +13,7 @@ use trax_tests::slides::{measure, Score, SeedSet};
 
 fn main() -> anyhow::Result<()> {
     let args: Vec<String> = std::env::args().skip(1).collect();
-    let usage = "usage: slide_eval tuning|held_out N [--json]";
+    let usage = "usage: slide_eval tuning|held_out N [--json] [--no-follow]";
     let set = args
         .first()
         .and_then(|a| SeedSet::from_name(a))
@@ -21,7 +23,11 @@ fn main() -> anyhow::Result<()> {
         .and_then(|a| a.parse().ok())
         .ok_or_else(|| anyhow::anyhow!("{usage}"))?;
     let json = args.iter().any(|a| a == "--json");
-    let profile = board_config::Profile::default();
+    let mut profile = board_config::Profile::default();
+    if args.iter().any(|a| a == "--no-follow") {
+        // The control: no search for missed tracks near their predicted places.
+        profile.tracker.budget_known_searches = Some(0);
+    }
     let jobs: Vec<(Scenario, u64)> = Scenario::ALL
         .iter()
         .flat_map(|&s| (0..n).map(move |k| (s, k)))
@@ -84,7 +90,12 @@ fn main() -> anyhow::Result<()> {
         if json {
             per.insert(s.name().into(), sc.json());
         } else {
-            println!("== {} ({}, {n} seeds)\n{}\n", s.name(), set.name(), sc.summary());
+            println!(
+                "== {} ({}, {n} seeds)\n{}\n",
+                s.name(),
+                set.name(),
+                sc.summary()
+            );
         }
     }
     if json {
@@ -96,7 +107,11 @@ fn main() -> anyhow::Result<()> {
         });
         println!("{}", serde_json::to_string_pretty(&out)?);
     } else {
-        println!("== all ({}, {n} seeds a scenario)\n{}", set.name(), total.summary());
+        println!(
+            "== all ({}, {n} seeds a scenario)\n{}",
+            set.name(),
+            total.summary()
+        );
         for f in &total.faults {
             println!("fault: {f:?}");
         }

@@ -10,8 +10,10 @@
 //! daemon knows the table and reports planar poses. Everything lies still for
 //! [`SETTLE_S`] before the sequence's own time 0: the tags settle into tracks first.
 //!
-//! The real daemon ([`traxbox::daemon::Daemon`], default profile but the lens as a rough
-//! calibration knows it, [`trax_sim::Domain::nominal_camera`]) tracks every frame at 30 fps
+//! The real daemon ([`traxbox::daemon::Daemon`], default profile but the lens the simulator
+//! renders with, as in tests/tests/cover_sequence.rs: a 1-2 % calibration error,
+//! [`trax_sim::Domain::nominal_camera`], moves planar poses by millimetres on a large board
+//! and would swamp the 1 mm figure) tracks every frame at 30 fps
 //! and writes its packets to a file, which the wire crate's streaming decoder reads back as
 //! a host would. [`Score`] compares every decoded Frame with the simulator's truth (see its
 //! fields for the definitions).
@@ -23,7 +25,7 @@ use serde::Serialize;
 use std::collections::BTreeMap;
 use trax_model::BoardOnTable;
 use trax_sim::scene::{squares_overlap, Scenario, TagPlacement};
-use trax_sim::{Domain, FrameTruth, Planar, SimSource, SlideSequence};
+use trax_sim::{FrameTruth, Planar, SimSource, SlideSequence};
 use trax_tracker::source::{Frame, FrameSource};
 use trax_wire::{Decoder, Msg, TagState};
 use traxbox::daemon::{Daemon, Options, Step};
@@ -46,6 +48,9 @@ pub const STOP_AFTER_S: f64 = 0.5;
 /// A reported pose farther than this from its card is stale (or, far from every card of
 /// its ID, a phantom), mm.
 pub const STALE_MM: f64 = 10.0;
+/// A card whose paper and ink are closer than this many grey levels in the noise-free
+/// render is washed out (a lamp's hot spot): its frames are not slide or resting frames.
+pub const WASHED_OUT: f64 = 10.0;
 /// First ID given to the sequence's cards.
 pub const FIRST_CARD_ID: u16 = 4;
 /// Gap kept between a board tag's paper and any card at any time, mm.
@@ -177,17 +182,15 @@ pub fn plan(seed: u64, scenario: Scenario) -> Option<Plan> {
     for i in 0..=12 {
         for j in 0..=9 {
             let (u, v) = (w * i as f64 / 12.0, h * j as f64 / 9.0);
-            let Some(p) = trax_sim::scene::pixel_on_table(
-                &seq.scene.camera,
-                &seq.scene.placement,
-                u,
-                v,
-            ) else {
+            let Some(p) =
+                trax_sim::scene::pixel_on_table(&seq.scene.camera, &seq.scene.placement, u, v)
+            else {
                 continue;
             };
             let mut t = TagPlacement::new(0, p[0], p[1], 0.0);
             t.size_mm = size;
-            if paper_in_view(&seq, &t) && poses.iter().all(|c| !squares_overlap(c, &t, BOARD_GAP_MM))
+            if paper_in_view(&seq, &t)
+                && poses.iter().all(|c| !squares_overlap(c, &t, BOARD_GAP_MM))
             {
                 spots.push(p);
             }
@@ -248,21 +251,22 @@ impl FrameSource for Sim {
     }
 }
 
-/// Runs the daemon over `plan` with `profile` (its camera intrinsics are set to the lens as
-/// a rough calibration knows it); returns the decoded Frames and each frame's truth.
+/// Runs the daemon over `plan` with `profile` (its camera intrinsics set to the lens the
+/// simulator renders with: a perfect calibration); returns the decoded Frames and each
+/// frame's truth.
 pub fn run(
     plan: &Plan,
     profile: &board_config::Profile,
 ) -> anyhow::Result<(Vec<trax_wire::Frame>, Vec<FrameTruth>)> {
     let mut profile = profile.clone();
-    let nominal = Domain::default().nominal_camera(&plan.seq.scene, plan.seed);
+    let c = &plan.seq.scene.camera;
     profile.camera.intrinsics = Some(board_config::Intrinsics {
-        fx: nominal.fx,
-        fy: nominal.fy,
-        cx: nominal.cx,
-        cy: nominal.cy,
+        fx: c.fx,
+        fy: c.fy,
+        cx: c.cx,
+        cy: c.cy,
     });
-    profile.camera.distortion = nominal.dist;
+    profile.camera.distortion = c.dist;
     let seq = plan.seq.clone();
     let script: trax_sim::source::Script = Box::new(move |f, scene| {
         *scene = seq.scene_at(f as f64 / FPS - SETTLE_S);
@@ -336,6 +340,8 @@ pub struct Score {
     /// Slide frames: a slid card while it moves (sequence time strictly between the push's
     /// start and stop), one per card and frame.
     pub slide_frames: usize,
+    /// Frames of moving cards left out of `slide_frames`: washed out ([`WASHED_OUT`]).
+    pub slide_washed_out: usize,
     /// Slide frames whose card was reported Seen within [`FOLLOW_MM`] of its truth at that
     /// frame or at the one before.
     pub slide_followed: usize,
@@ -370,8 +376,8 @@ pub struct Score {
     /// Seen or Occluded reports more than [`STALE_MM`] from every card of their ID, not
     /// counted as the stale report of a slid card (a second track, a tag where none is).
     pub phantoms: usize,
-    /// Seen or Occluded reports more than [`STALE_MM`] from every card of their ID but
-    /// within it of a card of another ID.
+    /// Seen reports more than [`STALE_MM`] from every card of their ID but within it of a
+    /// card of another ID (a card read as another).
     pub wrong_ids: usize,
     /// Frames where one card had two reports.
     pub doubled: usize,
@@ -415,6 +421,7 @@ impl Score {
         self.frames += o.frames;
         self.slides += o.slides;
         self.slide_frames += o.slide_frames;
+        self.slide_washed_out += o.slide_washed_out;
         self.slide_followed += o.slide_followed;
         self.slide_seen += o.slide_seen;
         self.slide_occluded += o.slide_occluded;
@@ -482,7 +489,7 @@ impl Score {
     pub fn summary(&self) -> String {
         format!(
             "{} sequences ({} skipped), {} frames, {} pushes\n\
-             slide frames followed (Seen within {FOLLOW_MM} mm, 1 frame lag): {}/{} = {:.3}  \
+             slide frames followed (Seen within {FOLLOW_MM} mm, 1 frame lag): {}/{} = {:.3} ({} washed out left out) \
              [Seen {}, Occluded {}, InHand {}, Lifted {}, unreported {}]; Seen error median {:.2} mm, p90 {:.2} mm\n\
              stops Seen within {STOP_MM} mm {STOP_AFTER_S} s after: {}/{} = {:.3} (finger still down: {}/{})\n\
              stale pose > {STALE_MM} mm: {}/{} = {:.4} of the slid cards' frames (longest {} frames); InHand {}, unreported {}\n\
@@ -495,6 +502,7 @@ impl Score {
             self.slide_followed,
             self.slide_frames,
             self.followed_share(),
+            self.slide_washed_out,
             self.slide_seen,
             self.slide_occluded,
             self.slide_in_hand,
@@ -627,7 +635,10 @@ pub fn score(plan: &Plan, got: &[trax_wire::Frame], truths: &[FrameTruth]) -> Sc
                 .iter()
                 .any(|(j, s)| *j == i && s.finger_at(t).is_some());
             let rep = nearest(i);
-            if moving {
+            let washed = truth.tags[i].contrast < WASHED_OUT;
+            if moving && washed {
+                sc.slide_washed_out += 1;
+            } else if moving {
                 sc.slide_frames += 1;
                 match rep {
                     None => sc.slide_missing += 1,
@@ -646,7 +657,7 @@ pub fn score(plan: &Plan, got: &[trax_wire::Frame], truths: &[FrameTruth]) -> Sc
                         }
                     }
                 }
-            } else if !fingered {
+            } else if !fingered && !washed {
                 sc.rest_frames += 1;
                 if let Some((TagState::Seen, _, d)) = rep {
                     sc.rest_err_mm.push(d);
@@ -676,7 +687,15 @@ pub fn score(plan: &Plan, got: &[trax_wire::Frame], truths: &[FrameTruth]) -> Sc
                         let (state, p, _) = rep.unwrap_or((TagState::Seen, [0.0; 2], 0.0));
                         let rep_mm = Some([p[0] as f64, p[1] as f64]);
                         let id = truth.tags[i].id;
-                        fault(&mut sc, "stale", f, id, Some(place[i]), rep_mm, Some(state_name(state)));
+                        fault(
+                            &mut sc,
+                            "stale",
+                            f,
+                            id,
+                            Some(place[i]),
+                            rep_mm,
+                            Some(state_name(state)),
+                        );
                     }
                 } else {
                     *r = 0;
@@ -719,21 +738,39 @@ pub fn score(plan: &Plan, got: &[trax_wire::Frame], truths: &[FrameTruth]) -> Sc
             if own.iter().any(|&i| dist(place[i], p) <= STALE_MM) {
                 continue;
             }
-            let stale_of_slid = own.iter().any(|&i| {
-                slid.contains(&i) && nearest(i).is_some_and(|(_, q, _)| q == p)
-            });
+            let stale_of_slid = own
+                .iter()
+                .any(|&i| slid.contains(&i) && nearest(i).is_some_and(|(_, q, _)| q == p));
             if stale_of_slid {
                 continue;
             }
-            let other = (0..truth.tags.len()).find(|&i| dist(place[i], p) <= STALE_MM);
+            let other = (0..truth.tags.len())
+                .filter(|_| e.state == TagState::Seen)
+                .find(|&i| dist(place[i], p) <= STALE_MM);
             let rep_mm = Some([p[0] as f64, p[1] as f64]);
             if let Some(o) = other {
                 sc.wrong_ids += 1;
-                fault(&mut sc, "wrong_id", f, e.id as u16, Some(place[o]), rep_mm, Some(state_name(e.state)));
+                fault(
+                    &mut sc,
+                    "wrong_id",
+                    f,
+                    e.id as u16,
+                    Some(place[o]),
+                    rep_mm,
+                    Some(state_name(e.state)),
+                );
             } else {
                 sc.phantoms += 1;
                 let near = own.first().map(|&i| place[i]);
-                fault(&mut sc, "phantom", f, e.id as u16, near, rep_mm, Some(state_name(e.state)));
+                fault(
+                    &mut sc,
+                    "phantom",
+                    f,
+                    e.id as u16,
+                    near,
+                    rep_mm,
+                    Some(state_name(e.state)),
+                );
             }
         }
     }
