@@ -14,7 +14,8 @@
 //! 0.93) and stale frames rise from 0 to 19/845 (bound 0.005); in the gradient light the
 //! followed fall from 217/254 to 163/254 (bound 0.80) and the stops within 1 mm from 6/6 to
 //! 3/6 (bound 5).
-//! About 10 s of CPU in the dev profile; figures with `--nocapture`.
+//! About 19 s of CPU in the dev profile (the two tests run side by side); figures with
+//! `--nocapture`.
 
 use trax_sim::Scenario;
 use trax_tests::slides::{measure, SeedSet};
