@@ -774,6 +774,22 @@ impl<'a> Tracker<'a> {
             self.assignment[oi] = Some(ti);
             self.tracks[ti].matched = true;
         }
+        // A card that vanished moving (carried, or pushed faster than it was followed) and
+        // is seen again where no track of its ID expects it: the same card, taken over by its
+        // track rather than left behind as a ghost beside a new one. Only when exactly one
+        // track of that ID vanished moving, so that twin cards keep their own tracks.
+        for (oi, obs) in observations.iter().enumerate() {
+            if self.assignment[oi].is_some() || obs.known_only {
+                continue;
+            }
+            let mut carried = self.tracks.iter().enumerate().filter(|(_, t)| {
+                !t.matched && t.confirmed && t.missed > 0 && t.in_hand && t.id == obs.id
+            });
+            if let (Some((ti, _)), None) = (carried.next(), carried.next()) {
+                self.assignment[oi] = Some(ti);
+                self.tracks[ti].matched = true;
+            }
+        }
         for (oi, obs) in observations.iter().enumerate() {
             if let Some(ti) = self.assignment[oi] {
                 let params = self.params;
@@ -1190,6 +1206,43 @@ mod tests {
             tr.update(&[on_table(4, last + 10.0)]);
         }
         assert_eq!(tr.update(&[])[0].state, TrackState::Occluded);
+    }
+
+    /// A card pushed too fast to follow and seen again far from where it vanished is taken
+    /// over by its track: one report at the new place, no ghost left in hand where it was.
+    /// Two cards of one ID that both vanished moving keep their tracks: the one seen again
+    /// starts a new track and neither is guessed.
+    #[test]
+    fn a_card_that_vanished_moving_is_taken_over_where_it_is_seen_again() {
+        let (mut tr, r) = vanish_at_speed(150.0, 12);
+        let number = r.track;
+        for _ in 0..10 {
+            tr.update(&[]);
+        }
+        // 300 mm on, far outside the gate (20 px tags, 1 mm a pixel).
+        let r = tr.update(&[on_table(4, 455.0)]).to_vec();
+        assert_eq!(r.len(), 1, "{r:?}");
+        assert_eq!(
+            (r[0].track, r[0].state, r[0].id),
+            (number, TrackState::Seen, 4)
+        );
+        assert!((r[0].planar.unwrap().x_mm - 455.0).abs() < 0.01, "{r:?}");
+
+        let mut tr = Tracker::boxed(TrackParams::default(), 8).unwrap();
+        for k in 0..12 {
+            let x = 5.0 * k as f32;
+            tr.update(&[on_table(4, 100.0 + x), on_table(4, 600.0 - x)]);
+        }
+        for _ in 0..3 {
+            tr.update(&[]);
+        }
+        let r = tr.update(&[on_table(4, 900.0)]).to_vec();
+        let in_hand = r.iter().filter(|t| t.state == TrackState::InHand).count();
+        assert_eq!(in_hand, 2, "{r:?}");
+        assert!(
+            r.iter().all(|t| t.state != TrackState::Seen),
+            "a new track is tentative"
+        );
     }
 
     #[test]
