@@ -18,3 +18,23 @@ pub fn board_error_mm(board: &trax_wire::Board) -> f64 {
         })
         .fold(0.0, f64::max)
 }
+
+/// The simulator as a daemon frame source (the daemon's own `SimFrames` runs a fixed
+/// script): a simulator error ends the run as a fatal source error naming it.
+pub struct SimFrames(pub trax_sim::SimSource);
+
+impl trax_tracker::source::FrameSource for SimFrames {
+    type Error = traxbox::source::SourceError;
+
+    fn next_frame(
+        &mut self,
+    ) -> Result<Option<trax_tracker::source::Frame<'_>>, traxbox::source::SourceError> {
+        self.0
+            .next_frame()
+            .map_err(|e| traxbox::source::SourceError::fatal(format!("simulator: {e}")))
+    }
+
+    fn size(&self) -> (usize, usize) {
+        self.0.size()
+    }
+}

@@ -21,15 +21,15 @@
 //! Two seed sets, fixed before the first run ([`SeedSet::seed`]): `tuning` to look at and
 //! fix faults on, `held_out` to report once.
 
+use crate::e2e::SimFrames;
 use serde::Serialize;
 use std::collections::BTreeMap;
 use trax_model::BoardOnTable;
 use trax_sim::scene::{squares_overlap, Scenario, TagPlacement};
 use trax_sim::{FrameTruth, Planar, SimSource, SlideSequence};
-use trax_tracker::source::{Frame, FrameSource};
+use trax_tracker::source::FrameSource;
 use trax_wire::{Decoder, Msg, TagState};
 use traxbox::daemon::{Daemon, Options, Step};
-use traxbox::source::SourceError;
 
 /// Frames per second of the rendered sequences.
 pub const FPS: f64 = 30.0;
@@ -234,23 +234,6 @@ pub fn plan(seed: u64, scenario: Scenario) -> Option<Plan> {
     })
 }
 
-/// The simulator as a daemon source.
-struct Sim(SimSource);
-
-impl FrameSource for Sim {
-    type Error = SourceError;
-
-    fn next_frame(&mut self) -> Result<Option<Frame<'_>>, SourceError> {
-        self.0
-            .next_frame()
-            .map_err(|e| SourceError::fatal(format!("simulator: {e}")))
-    }
-
-    fn size(&self) -> (usize, usize) {
-        self.0.size()
-    }
-}
-
 /// Runs the daemon over `plan` with `profile` (its camera intrinsics set to the lens the
 /// simulator renders with: a perfect calibration); returns the decoded Frames and each
 /// frame's truth.
@@ -271,9 +254,11 @@ pub fn run(
     let script: trax_sim::source::Script = Box::new(move |f, scene| {
         *scene = seq.scene_at(f as f64 / FPS - SETTLE_S);
     });
-    let mut src = Sim(SimSource::new(plan.seq.scene.clone(), plan.seed)?
-        .with_script(script)
-        .with_limit(plan.frames));
+    let mut src = SimFrames(
+        SimSource::new(plan.seq.scene.clone(), plan.seed)?
+            .with_script(script)
+            .with_limit(plan.frames),
+    );
     let path = std::env::temp_dir().join(format!(
         "traxbox-slides-{}-{}-{}-{:?}.bin",
         plan.seed,

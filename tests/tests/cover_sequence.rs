@@ -19,10 +19,10 @@ use std::collections::BTreeMap;
 use trax_model::BoardOnTable;
 use trax_sim::scene::{Hand, Scenario, Scene, BOARD_AREA_MM};
 use trax_sim::{FrameTruth, SimSource};
-use trax_tracker::source::{Frame, FrameSource};
+use trax_tests::e2e::SimFrames;
+use trax_tracker::source::FrameSource;
 use trax_wire::{Decoder, Msg, TagState};
 use traxbox::daemon::{Daemon, Options, Step};
-use traxbox::source::SourceError;
 
 /// The hands arrive over frames 45..60 and rest until frame 360: 300 frames, 10 s.
 const COVER: std::ops::Range<u64> = 60..360;
@@ -39,23 +39,6 @@ const CHECK_FROM: u64 = 15;
 /// Resting places of the two hands (palm centre, finger direction): one over the top row
 /// reaching in from the far side, one along the middle row reaching in from the left.
 const HANDS: [(f64, f64, f64); 2] = [(-45.0, 85.0, -90.0), (110.0, 10.0, 0.0)];
-
-/// The simulator as a daemon source (the daemon's own `SimFrames` runs a fixed script).
-struct Sim(SimSource);
-
-impl FrameSource for Sim {
-    type Error = SourceError;
-
-    fn next_frame(&mut self) -> Result<Option<Frame<'_>>, SourceError> {
-        self.0
-            .next_frame()
-            .map_err(|e| SourceError::fatal(format!("simulator: {e}")))
-    }
-
-    fn size(&self) -> (usize, usize) {
-        self.0.size()
-    }
-}
 
 /// Board point of a table point of `Scene::board_default` (origin at the upper-left tag).
 fn to_board(x: f64, y: f64) -> [f64; 2] {
@@ -122,10 +105,12 @@ fn run(
         cy: c.cy,
     });
     profile.camera.distortion = c.dist;
-    let mut src = Sim(SimSource::new(scene, 7)
-        .expect("simulator")
-        .with_script(script)
-        .with_limit(frames));
+    let mut src = SimFrames(
+        SimSource::new(scene, 7)
+            .expect("simulator")
+            .with_script(script)
+            .with_limit(frames),
+    );
     let path =
         std::env::temp_dir().join(format!("traxbox-cover-{name}-{}.bin", std::process::id()));
     let sink: traxbox::spec::SinkSpec = format!("file:{}", path.display())

@@ -13,6 +13,9 @@
 
 #[path = "../tests/common/cover.rs"]
 mod cover;
+// The scoring shared with `eval` (matching a detection to its true tag).
+#[path = "../tests/common/eval.rs"]
+mod eval;
 
 use cover::{evaluate_cover, CoverScore, CoverSet};
 use trax_sim::Scenario;

@@ -211,7 +211,7 @@ impl<'a> Rescue<'a> {
         // first (tag-shaped holes, then outer borders of tag shape, then the rest), each kind
         // in border order.
         let usable = |h: &Border| {
-            let ext = (h.bbox[2] - h.bbox[0]).max(h.bbox[3] - h.bbox[1]) as usize + 1;
+            let ext = extent(h);
             ext >= 3 && ext <= max_w.min(max_h).saturating_sub(20) && !tile_block(&h.bbox, tile)
         };
         let mut plan = [(0u8, 0u32); MAX_SEEDS];
@@ -261,7 +261,7 @@ impl<'a> Rescue<'a> {
             }
             let outer_seed = at & OUTER_SEED != 0;
             let h = &borders[(at & !OUTER_SEED) as usize];
-            let ext = (h.bbox[2] - h.bbox[0]).max(h.bbox[3] - h.bbox[1]) as usize + 1;
+            let ext = extent(h);
             if detections.iter().any(|d| inside(&d.corners, h.centroid)) {
                 continue;
             }
@@ -480,12 +480,16 @@ const MAX_SEEDS: usize = 512;
 /// Marks a planned seed that is an outer border (else a hole), above any border index.
 const OUTER_SEED: u32 = 1 << 31;
 
+/// The longer side of border `b`'s box, pixels.
+fn extent(b: &Border) -> usize {
+    (b.bbox[2] - b.bbox[0]).max(b.bbox[3] - b.bbox[1]) as usize + 1
+}
+
 /// Whether border `b` (a hole, or an outer border) has a tag's shape as the frame's threshold
 /// left it: not a speck (25 px), filling a third of its box, its chain not ragged
 /// (16 area / perimeter^2, 1 for a square, at least 0.45), not thin (box sides within
-/// 2.2 : 1). On the tuning frames every tag a second chance found but one (a rescue from an
-/// outer border of odd shape) lay at such a seed, against a third of the windows that found
-/// nothing.
+/// 2.2 : 1). On the plain tuning frames every window that found a tag lay at such a seed,
+/// against a fifth of those that found nothing.
 fn tag_shaped(b: &Border) -> bool {
     let bw = f32::from(b.bbox[2] - b.bbox[0]) + 1.0;
     let bh = f32::from(b.bbox[3] - b.bbox[1]) + 1.0;

@@ -12,7 +12,6 @@
 //! million frames a scenario), nor those of [`super::eval`]'s sets.
 #![allow(dead_code)]
 
-use trax_model::tag::centre as quad_centre;
 use trax_sim::cover::OccluderKind;
 use trax_sim::{cover_truth, partial_cover_scene, Domain, Renderer, Scenario, TagCover};
 use trax_testkit::num::dist;
@@ -276,15 +275,7 @@ pub fn evaluate_cover(
         // Per true tag: None, Some(true) found right, Some(false) reported wrongly.
         let mut reported: Vec<Option<bool>> = vec![None; truth.tags.len()];
         for d in found {
-            let dc = quad_centre(&d.corners.map(|c| [c[0] as f64, c[1] as f64]));
-            let best = truth
-                .tags
-                .iter()
-                .enumerate()
-                .filter(|(_, t)| t.corners.iter().all(|c| c[0].is_finite()))
-                .map(|(i, t)| (i, dist(quad_centre(&t.corners), dc)))
-                .min_by(|a, b| a.1.total_cmp(&b.1));
-            let Some((i, dcen)) = best else {
+            let Some((i, dcen)) = super::eval::nearest_true_tag(&truth, d) else {
                 score.false_pos += 1;
                 continue;
             };

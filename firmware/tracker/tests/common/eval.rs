@@ -281,6 +281,22 @@ pub fn evaluate_textured(
     score
 }
 
+/// The true tag whose centre is nearest detection `d`'s centre, among those wholly in
+/// front of the camera: its index and that distance (px); `None` when there is none.
+pub fn nearest_true_tag(
+    truth: &trax_sim::FrameTruth,
+    d: &trax_tracker::Detection,
+) -> Option<(usize, f64)> {
+    let dc = quad_centre(&d.corners.map(|c| [c[0] as f64, c[1] as f64]));
+    truth
+        .tags
+        .iter()
+        .enumerate()
+        .filter(|(_, t)| t.corners.iter().all(|c| c[0].is_finite()))
+        .map(|(i, t)| (i, dist(quad_centre(&t.corners), dc)))
+        .min_by(|a, b| a.1.total_cmp(&b.1))
+}
+
 /// Scores the detections `found` of frame `seed` against its `truth`: `eligible[i]` says
 /// whether true tag `i` counts as visible (found or missed); a detection on any true tag
 /// with another ID is a wrong ID, one on no true tag a false positive.
@@ -294,16 +310,8 @@ pub fn score_frame(
 ) {
     let mut matched = vec![false; truth.tags.len()];
     for d in found {
-        // The true tag whose centre is nearest the detection's centre.
         let dc = quad_centre(&d.corners.map(|c| [c[0] as f64, c[1] as f64]));
-        let best = truth
-            .tags
-            .iter()
-            .enumerate()
-            .filter(|(_, t)| t.corners.iter().all(|c| c[0].is_finite()))
-            .map(|(i, t)| (i, dist(quad_centre(&t.corners), dc)))
-            .min_by(|a, b| a.1.total_cmp(&b.1));
-        let Some((i, dcen)) = best else {
+        let Some((i, dcen)) = nearest_true_tag(truth, d) else {
             score.false_pos += 1;
             continue;
         };
