@@ -133,6 +133,9 @@ pub struct SecondChances {
     pub rescued: u32,
     /// Seeds left without a window: the window budget or count was spent.
     pub skipped: u32,
+    /// Seeds given no window because their box holds too little contrast for a tag
+    /// ([`SEED_MIN_RANGE`], [`SEED_MIN_SHARE`]).
+    pub flat: u32,
     /// The detection list filled up.
     pub tags_full: bool,
 }
@@ -291,6 +294,12 @@ impl<'a> Rescue<'a> {
                 || (odd && ww * wh > odd_budget)
             {
                 out.skipped += 1;
+                continue;
+            }
+            // A lost tag's interior shows its cells and the band around them: a seed whose box
+            // spans little contrast is a gap in wood grain or a cloth's weave.
+            if !holds_contrast(&frames.levels, &h.bbox) {
+                out.flat += 1;
                 continue;
             }
             budget -= ww * wh;
@@ -475,6 +484,37 @@ impl<'a> Rescue<'a> {
     }
 }
 
+/// Fewest grey levels between the darkest and the lightest pixel of a seed's box for it to
+/// get a window; see [`SEED_MIN_SHARE`].
+pub const SEED_MIN_RANGE: u8 = 16;
+/// Smallest share of its lightest pixel that a seed box's range must reach. On the tuning
+/// frames (plain, 32 a scenario; textured, 16 a scenario) every window that found a tag had
+/// a range of 23 levels or more and 0.48 of its lightest pixel or more, while half of the
+/// windows that found nothing spanned 10 levels (plain) or 33 (textured) or less; 16 and
+/// 0.35 give three in four of the plain frames' windows and one in four of the textured
+/// ones' back to the budget.
+pub const SEED_MIN_SHARE: f32 = 0.35;
+
+/// Whether the pixels of `view` inside `bbox` span [`SEED_MIN_RANGE`] levels and
+/// [`SEED_MIN_SHARE`] of the lightest.
+fn holds_contrast(view: &GrayView, bbox: &[u16; 4]) -> bool {
+    let step = view.step();
+    let (x0, x1) = (bbox[0] as usize, (bbox[2] as usize).min(view.width() - 1));
+    let (mut lo, mut hi) = (u8::MAX, 0u8);
+    for y in bbox[1] as usize..=(bbox[3] as usize).min(view.height() - 1) {
+        let row = view.row(y);
+        if x0 > x1 {
+            break;
+        }
+        for &p in row[x0 * step..=x1 * step].iter().step_by(step) {
+            lo = lo.min(p);
+            hi = hi.max(p);
+        }
+    }
+    let range = hi.saturating_sub(lo);
+    range >= SEED_MIN_RANGE && f32::from(range) >= SEED_MIN_SHARE * f32::from(hi)
+}
+
 /// Seeds planned per frame at most ([`Rescue::second_chances`]); more are counted as skipped.
 const MAX_SEEDS: usize = 512;
 /// Marks a planned seed that is an outer border (else a hole), above any border index.
@@ -570,7 +610,37 @@ pub(crate) fn inside(q: &Quad, p: [f32; 2]) -> bool {
 mod tests {
     use super::*;
     use crate::storage::Sizes;
+    use alloc::vec;
     use alloc::vec::Vec;
+
+    #[test]
+    fn a_seed_gets_a_window_only_where_its_box_spans_a_tags_contrast() {
+        // A 20 x 20 frame: paper at 200 with an ink square at 40 in the middle (a tag's
+        // interior and band), and a grain of 150..170 on the right half.
+        let (w, h) = (20usize, 20usize);
+        let mut px = vec![200u8; w * h];
+        for y in 6..12 {
+            for x in 2..8 {
+                px[y * w + x] = 40;
+            }
+        }
+        for y in 0..h {
+            for x in 12..w {
+                px[y * w + x] = 150 + ((x * 7 + y * 3) % 21) as u8;
+            }
+        }
+        let view = GrayView::grey(&px, w, h).unwrap();
+        assert!(holds_contrast(&view, &[0, 4, 10, 14]), "ink beside paper");
+        // 150..170 spans 20 levels, but only 0.12 of the lightest.
+        assert!(!holds_contrast(&view, &[12, 0, 19, 19]), "grain");
+        // Paper alone, and a box reaching past the frame's edge.
+        assert!(!holds_contrast(&view, &[0, 0, 5, 3]));
+        assert!(holds_contrast(&view, &[5, 5, 40, 40]));
+        // A dim tag: ink at 8, paper at 30 (range 22 > 16, 0.73 of the lightest).
+        let dim: Vec<u8> = px.iter().map(|&p| if p == 40 { 8 } else { 30 }).collect();
+        let view = GrayView::grey(&dim, w, h).unwrap();
+        assert!(holds_contrast(&view, &[0, 4, 10, 14]));
+    }
 
     /// The window threshold and despeckle, written the slow way: each pixel against the mean
     /// of its box cut to the window, then every interior pixel unlike all four neighbours

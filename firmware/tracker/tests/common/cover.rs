@@ -303,6 +303,13 @@ pub fn evaluate_cover(
                 continue;
             }
             score.max_corner_error = score.max_corner_error.max(worst);
+            if worst > 4.0 && std::env::var_os("BIG").is_some() {
+                eprintln!(
+                    "BIG seed {seed} {} id {} side {side:.1} errs {:.1} {:.1} {:.1} {:.1} covered-corners {:04b} kind {:?} det hidden {:04b} outline {}",
+                    scenario.name(), t.id, errs[0], errs[1], errs[2], errs[3],
+                    covers[i].corners, frame.plans[i].1.map(|k| k.0), d.hidden_corners, d.outline_seen
+                );
+            }
             if reported[i].is_none() {
                 reported[i] = Some(true);
                 let cv = &covers[i];
