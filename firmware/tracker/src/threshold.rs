@@ -11,7 +11,7 @@
 
 use crate::params::{Params, ThresholdMethod};
 use crate::storage::{check_frame, Buf, BufferId, Sizes, StorageError};
-use crate::view::GrayView;
+use crate::view::{GrayView, MAX_SIDE};
 use trax_model::params::TILE_SIZE;
 
 /// Smallest tile side the threshold accepts ([`TILE_SIZE`]): its per-tile buffers are sized
@@ -21,6 +21,24 @@ pub const MIN_TILE: usize = *TILE_SIZE.start() as usize;
 
 /// Largest tile side the threshold accepts ([`TILE_SIZE`]; larger requests are clamped to it).
 pub const MAX_TILE: usize = *TILE_SIZE.end() as usize;
+
+/// Most tiles in a row of tiles (the widest frame in the smallest tiles).
+const MAX_TILES_X: usize = MAX_SIDE.div_ceil(MIN_TILE);
+
+/// `dst[i]` = `f` over `src[i - s..=i + s]` (cut to the row) for every `i`: a tile row's
+/// minima or maxima spread `s` tiles either way.
+fn spread_row(src: &[u8], dst: &mut [u8], s: usize, f: fn(u8, u8) -> u8) {
+    let n = src.len().min(dst.len());
+    dst[..n].copy_from_slice(&src[..n]);
+    for k in 1..=s.min(n.saturating_sub(1)) {
+        for (d, &v) in dst[..n - k].iter_mut().zip(&src[k..n]) {
+            *d = f(*d, v);
+        }
+        for (d, &v) in dst[k..n].iter_mut().zip(&src[..n - k]) {
+            *d = f(*d, v);
+        }
+    }
+}
 
 /// Widest row [`BinaryImage::despeckle`] cleans, in 64-bit words (4096 pixels).
 pub const DESPECKLE_WORDS: usize = 64;
@@ -619,28 +637,36 @@ impl<'a> Thresholder<'a> {
         // Spreading over more tiles widens the noise range too.
         let floor = (noise * if spread > 0 { 7 } else { 5 } / 4).max(min_contrast as u16);
         // 3. Spread over the neighbourhood; threshold where the contrast is enough.
-        //    Separable: along each row of tiles first, then down the columns.
+        //    Separable: along each row of tiles first, then down the columns, each pass a
+        //    few whole-row minima and maxima the compiler vectorises.
         for j in 0..ty {
-            let r = j * tx;
-            for i in 0..tx {
-                let (a, b) = (i.saturating_sub(spread), (i + spread + 1).min(tx));
-                let (mut lo, mut hi) = (255u8, 0u8);
-                for ii in a..b {
-                    lo = lo.min(self.tmin[r + ii]);
-                    hi = hi.max(self.tmax[r + ii]);
-                }
-                self.smin[r + i] = lo;
-                self.smax[r + i] = hi;
-            }
+            let r = j * tx..(j + 1) * tx;
+            spread_row(
+                &self.tmin[r.clone()],
+                &mut self.smin[r.clone()],
+                spread,
+                u8::min,
+            );
+            spread_row(&self.tmax[r.clone()], &mut self.smax[r], spread, u8::max);
         }
+        let mut col_lo = [0u8; MAX_TILES_X];
+        let mut col_hi = [0u8; MAX_TILES_X];
+        let (col_lo, col_hi) = (&mut col_lo[..tx], &mut col_hi[..tx]);
         for j in 0..ty {
-            for i in 0..tx {
-                let (a, b) = (j.saturating_sub(spread), (j + spread + 1).min(ty));
-                let (mut lo, mut hi) = (255u8, 0u8);
-                for jj in a..b {
-                    lo = lo.min(self.smin[jj * tx + i]);
-                    hi = hi.max(self.smax[jj * tx + i]);
+            let (a, b) = (j.saturating_sub(spread), (j + spread + 1).min(ty));
+            col_lo.copy_from_slice(&self.smin[a * tx..(a + 1) * tx]);
+            col_hi.copy_from_slice(&self.smax[a * tx..(a + 1) * tx]);
+            for jj in a + 1..b {
+                let row = jj * tx..(jj + 1) * tx;
+                for (c, &v) in col_lo.iter_mut().zip(&self.smin[row.clone()]) {
+                    *c = (*c).min(v);
                 }
+                for (c, &v) in col_hi.iter_mut().zip(&self.smax[row]) {
+                    *c = (*c).max(v);
+                }
+            }
+            for i in 0..tx {
+                let (lo, hi) = (col_lo[i], col_hi[i]);
                 let d = (hi - lo) as u16;
                 let relative = d * 100 >= hi as u16 * percent as u16;
                 let k = j * tx + i;
@@ -1059,7 +1085,31 @@ fn even_bits(m: u8) -> u8 {
 
 #[cfg(test)]
 mod tests {
-    use super::{diff_noise, GrayView};
+    use super::{diff_noise, spread_row, GrayView};
+
+    /// The vectorised spread gives each tile the extreme of its window cut to the row, as
+    /// a plain loop over the window does.
+    #[test]
+    fn a_rows_spread_is_the_extreme_over_each_tiles_window() {
+        let mut x = 12345u32;
+        for n in [1usize, 2, 3, 7, 80] {
+            let src: [u8; 80] = core::array::from_fn(|_| {
+                x = x.wrapping_mul(1_103_515_245).wrapping_add(12345);
+                (x >> 16) as u8
+            });
+            let src = &src[..n];
+            for s in 0..=3usize {
+                let (mut lo, mut hi) = ([0u8; 80], [0u8; 80]);
+                spread_row(src, &mut lo[..n], s, u8::min);
+                spread_row(src, &mut hi[..n], s, u8::max);
+                for i in 0..n {
+                    let w = &src[i.saturating_sub(s)..(i + s + 1).min(n)];
+                    assert_eq!(lo[i], *w.iter().min().unwrap(), "n {n} s {s} i {i}");
+                    assert_eq!(hi[i], *w.iter().max().unwrap(), "n {n} s {s} i {i}");
+                }
+            }
+        }
+    }
 
     /// A check cloth spreads every 8 x 8 tile but barely moves neighbouring pixels; white
     /// noise moves both: the difference cap keeps the first and passes the second.
