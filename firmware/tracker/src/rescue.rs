@@ -472,11 +472,7 @@ impl<'a> Rescue<'a> {
                 *m = edge(hi_start + x);
             }
             for (wi, chunk) in ink[..w].chunks(64).enumerate() {
-                let word = chunk
-                    .iter()
-                    .enumerate()
-                    .fold(0u64, |acc, (i, &m)| acc | (u64::from(m) << i));
-                self.binary.set_word(y, wi, word);
+                self.binary.set_word(y, wi, pack_bits(chunk));
             }
         }
         self.binary.despeckle(w, h);
@@ -513,6 +509,19 @@ fn holds_contrast(view: &GrayView, bbox: &[u16; 4]) -> bool {
     }
     let range = hi.saturating_sub(lo);
     range >= SEED_MIN_RANGE && f32::from(range) >= SEED_MIN_SHARE * f32::from(hi)
+}
+
+/// Bit `i` set where `flags[i]` (each 0 or 1, at most 64 of them) is 1: eight flags at a
+/// time, gathered by one multiply (flag `k` of a little-endian word lands in bit `56 + k`).
+fn pack_bits(flags: &[u8]) -> u64 {
+    let mut word = 0u64;
+    for (j, eight) in flags.chunks(8).enumerate().take(8) {
+        let mut b = [0u8; 8];
+        b[..eight.len()].copy_from_slice(eight);
+        let bits = u64::from_le_bytes(b).wrapping_mul(0x0102_0408_1020_4080) >> 56;
+        word |= bits << (8 * j);
+    }
+    word
 }
 
 /// Seeds planned per frame at most ([`Rescue::second_chances`]); more are counted as skipped.
@@ -612,6 +621,25 @@ mod tests {
     use crate::storage::Sizes;
     use alloc::vec;
     use alloc::vec::Vec;
+
+    #[test]
+    fn flags_pack_into_the_bits_of_a_word() {
+        let mut x = 7u32;
+        for n in [1usize, 7, 8, 9, 63, 64] {
+            let flags: Vec<u8> = (0..n)
+                .map(|_| {
+                    x = x.wrapping_mul(1_103_515_245).wrapping_add(12345);
+                    (x >> 20) as u8 & 1
+                })
+                .collect();
+            let want = flags
+                .iter()
+                .enumerate()
+                .fold(0u64, |acc, (i, &m)| acc | (u64::from(m) << i));
+            assert_eq!(pack_bits(&flags), want, "{n} flags");
+        }
+        assert_eq!(pack_bits(&[1; 64]), u64::MAX);
+    }
 
     #[test]
     fn a_seed_gets_a_window_only_where_its_box_spans_a_tags_contrast() {
