@@ -47,6 +47,29 @@ impl Linear {
         self.lut[255]
     }
 
+    /// The grey level (fractional, 0..=255) whose linear value is `v`: the inverse of the
+    /// table, interpolated between its entries (a binary search, no `powf`).
+    pub fn grey(&self, v: f32) -> f32 {
+        if v <= self.lut[0] {
+            return 0.0;
+        }
+        if v >= self.lut[255] {
+            return 255.0;
+        }
+        // lut[lo] < v <= lut[hi]
+        let (mut lo, mut hi) = (0usize, 255usize);
+        while hi - lo > 1 {
+            let mid = (lo + hi) / 2;
+            if self.lut[mid] < v {
+                lo = mid;
+            } else {
+                hi = mid;
+            }
+        }
+        let (a, b) = (self.lut[lo], self.lut[hi]);
+        lo as f32 + (v - a) / (b - a).max(1e-12)
+    }
+
     /// Bilinear sample at (x, y) in linear light (the four pixels are linearised first).
     #[inline]
     pub fn sample(&self, view: &GrayView, x: f32, y: f32) -> f32 {
@@ -627,4 +650,34 @@ pub fn shrink(q: &Quad, by: f32) -> Option<Quad> {
         *o = intersect(&lines[(i + 3) % 4], &lines[i])?;
     }
     Some(out)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::Linear;
+
+    #[test]
+    fn grey_inverts_the_linear_table() {
+        for gamma in [1.0f32, 2.2] {
+            let lin = Linear::new(gamma);
+            for g in [0usize, 1, 15, 40, 96, 160, 254, 255] {
+                let back = lin.grey(lin.lut[g]);
+                assert!(
+                    (back - g as f32).abs() < 1e-3,
+                    "gamma {gamma}: {g} -> {back}"
+                );
+            }
+            // Between two entries: interpolated, and clamped outside the table.
+            let mid = 0.5 * (lin.lut[40] + lin.lut[41]);
+            assert!((lin.grey(mid) - 40.5).abs() < 0.01, "{}", lin.grey(mid));
+            assert_eq!(lin.grey(-1.0), 0.0);
+            assert_eq!(lin.grey(1e6), 255.0);
+        }
+        // In a dim room's range a 25-level edge is under 4 linear units at gamma 2.2, less
+        // than the 4.8 that 5 grey levels are at mid grey.
+        let lin = Linear::new(2.2);
+        let (paper, ink) = (lin.lut[40], lin.lut[15]);
+        assert!(paper - ink < 5.0 * lin.contrast_scale);
+        assert!((lin.grey(paper) - lin.grey(ink) - 25.0).abs() < 1e-3);
+    }
 }

@@ -108,7 +108,10 @@ impl Side {
 }
 
 /// Measures one profile at `base` along outward normal `n`, `reach` px either way: the edge
-/// point, the ink and paper ends; `None` without a clear ink-to-paper step.
+/// point, the ink and paper ends; `None` without a clear ink-to-paper step, at least
+/// `min_step` grey levels: as linear light at mid grey, or as grey levels themselves (in a
+/// dim room a tag's paper sits low on the tone curve, where ten grey levels are a fraction of
+/// the linear light they are at mid grey, and a clear edge would read as none).
 fn profile(
     view: &GrayView,
     lin: &Linear,
@@ -125,7 +128,10 @@ fn profile(
     }
     let ink = 0.5 * (v[0] + v[1]);
     let paper = 0.5 * (v[STEPS - 1] + v[STEPS - 2]);
-    if paper - ink < min_step || ink > 0.8 * paper {
+    if ink > 0.8 * paper
+        || (paper - ink < min_step * lin.contrast_scale
+            && lin.grey(paper) - lin.grey(ink) < min_step)
+    {
         return None;
     }
     let mid = 0.5 * (ink + paper);
@@ -428,7 +434,8 @@ pub fn read_why(
 ) -> Result<PartialView, &'static str> {
     let view = &frames.levels;
     let lin = cfg.linear;
-    let min_step = 0.5 * cfg.params.min_tag_contrast as f32 * lin.contrast_scale;
+    // Grey levels ([`profile`]).
+    let min_step = 0.5 * cfg.params.min_tag_contrast as f32;
     let scale = quad::mean_side(rough);
     let min_share = match expect {
         Expect::Any => 0.3,

@@ -298,3 +298,63 @@ fn a_tag_across_a_hard_shadow_edge_keeps_its_corners() {
         );
     }
 }
+
+/// A card under a fingertip in a dim room (issue 27's slides: 0.17 of the slide frames
+/// followed in dim light): its paper sits low on the tone curve, where a clear ink-to-paper
+/// edge is a fraction of the linear light it would be at mid grey. The search for a known
+/// track through the cover must still measure the edges and read the tag, at its place.
+#[test]
+fn a_known_tag_under_a_fingertip_is_read_in_a_dim_room() {
+    use trax_sim::{Finger, Occluder};
+    let mut found_known = 0;
+    for (k, (corner, angle)) in [(1usize, 225.0f64), (0, 315.0), (2, 135.0), (3, 45.0)]
+        .into_iter()
+        .enumerate()
+    {
+        let placement = CameraPlacement {
+            height_mm: 500.0,
+            tilt_deg: 10.0,
+            target_mm: [0.0, 0.0],
+            yaw_deg: 0.0,
+        };
+        let mut s = Scene::new(Camera::default_640x480(), placement, Scenario::Dim);
+        s.defocus_px = 0.5;
+        s.tags.push(TagPlacement::new(6, 0.0, 0.0, 0.0));
+        // The fingertip 3 mm inside the corner, pointing at it from outside.
+        let c = [[-1.0, 1.0], [1.0, 1.0], [1.0, -1.0], [-1.0, -1.0]][corner];
+        let tip = [c[0] * 22.0, c[1] * 22.0];
+        s.occluders.push(Occluder::Finger(Finger::new(tip, angle)));
+        let mut r = Renderer::new(W, H).unwrap();
+        let truth = r.render(&s, 40 + k as u64).unwrap();
+        let t = &truth.tags[0];
+        assert!(t.visible < 1.0, "the finger must cover part of the tag");
+        let view = GrayView::grey(r.pixels(), W, H).unwrap();
+        let mut det = Detector::boxed(W, H, Params::default(), Limits::default()).unwrap();
+        let full = det.detect(&view).unwrap().to_vec();
+        for d in &full {
+            assert_eq!(d.id, 6, "a wrong ID under the finger: {d:?}");
+        }
+        // The track's predicted place: the truth, 1.5 px off.
+        let rough: [[f32; 2]; 4] =
+            core::array::from_fn(|i| [t.corners[i][0] as f32 + 1.5, t.corners[i][1] as f32]);
+        let Some(d) = det.find_known(&view, &rough, 6) else {
+            continue;
+        };
+        found_known += 1;
+        assert_eq!(d.id, 6);
+        let worst = (0..4)
+            .map(|i| {
+                (d.corners[i][0] as f64 - t.corners[i][0])
+                    .hypot(d.corners[i][1] as f64 - t.corners[i][1])
+            })
+            .fold(0.0f64, f64::max);
+        assert!(
+            worst < 1.5,
+            "corner {corner}: a corner {worst:.2} px off the truth"
+        );
+    }
+    assert_eq!(
+        found_known, 4,
+        "known tags read under the finger in dim light"
+    );
+}
