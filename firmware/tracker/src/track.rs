@@ -777,15 +777,33 @@ impl<'a> Tracker<'a> {
         // A card that vanished moving (carried, or pushed faster than it was followed) and
         // is seen again where no track of its ID expects it: the same card, taken over by its
         // track rather than left behind as a ghost beside a new one. Only when exactly one
-        // track of that ID vanished moving, so that twin cards keep their own tracks.
+        // track of that ID vanished moving, so that twin cards keep their own tracks. So is
+        // a card that vanished still (a hand came down over it and slid it away under its
+        // palm) when its missed track is the only track of its ID at all: no twin is known,
+        // and the card cannot be at its old place and here at once.
         for (oi, obs) in observations.iter().enumerate() {
             if self.assignment[oi].is_some() || obs.known_only {
                 continue;
             }
-            let mut carried = self.tracks.iter().enumerate().filter(|(_, t)| {
-                !t.matched && t.confirmed && t.missed > 0 && t.in_hand && t.id == obs.id
-            });
-            if let (Some((ti, _)), None) = (carried.next(), carried.next()) {
+            let missed = |t: &Track| !t.matched && t.confirmed && t.missed > 0 && t.id == obs.id;
+            let mut carried = self
+                .tracks
+                .iter()
+                .enumerate()
+                .filter(|(_, t)| missed(t) && t.in_hand);
+            let mut of_id = self
+                .tracks
+                .iter()
+                .enumerate()
+                .filter(|(_, t)| t.id == obs.id);
+            let taken = match (carried.next(), carried.next()) {
+                (Some((ti, _)), None) => Some(ti),
+                _ => match (of_id.next(), of_id.next()) {
+                    (Some((ti, t)), None) if missed(t) => Some(ti),
+                    _ => None,
+                },
+            };
+            if let Some(ti) = taken {
                 self.assignment[oi] = Some(ti);
                 self.tracks[ti].matched = true;
             }
@@ -1243,6 +1261,54 @@ mod tests {
             r.iter().all(|t| t.state != TrackState::Seen),
             "a new track is tentative"
         );
+    }
+
+    #[test]
+    fn a_card_hidden_still_and_seen_elsewhere_is_taken_over_unless_a_twin_is_tracked() {
+        // Resting at x = 100 mm, then hidden (a hand over it) for 40 frames, its place never
+        // judged; seen again 190 mm away, far outside the gate.
+        let (mut tr, r) = vanish_at_speed(0.0, 12);
+        assert_eq!(r.state, TrackState::Occluded);
+        let number = r.track;
+        for _ in 0..20 {
+            tr.update(&[]);
+        }
+        let r = tr.update(&[on_table(4, 290.0)]).to_vec();
+        assert_eq!(r.len(), 1, "one card, one track: {r:?}");
+        assert_eq!(
+            (r[0].track, r[0].state, r[0].id),
+            (number, TrackState::Seen, 4)
+        );
+        assert!((r[0].planar.unwrap().x_mm - 290.0).abs() < 0.01, "{r:?}");
+        // A partial view (found only as a known track's tag) never moves a track this way.
+        let (mut tr, _) = vanish_at_speed(0.0, 12);
+        let mut far = on_table(4, 290.0);
+        far.known_only = true;
+        let r = tr.update(&[far]).to_vec();
+        assert_eq!(r.len(), 1, "{r:?}");
+        assert_eq!(r[0].state, TrackState::Occluded);
+        assert!((r[0].planar.unwrap().x_mm - 100.0).abs() < 0.01, "{r:?}");
+
+        // Twins: one of ID 4 at 100 mm hidden, the other seen at 600 mm. A third place of
+        // ID 4 seen is a new card, not the hidden one moved.
+        let mut tr = Tracker::boxed(TrackParams::default(), 8).unwrap();
+        for _ in 0..12 {
+            tr.update(&[on_table(4, 100.0), on_table(4, 600.0)]);
+        }
+        for _ in 0..5 {
+            tr.update(&[on_table(4, 600.0)]);
+        }
+        let r = tr
+            .update(&[on_table(4, 600.0), on_table(4, 300.0)])
+            .to_vec();
+        let at = |x: f32| {
+            r.iter()
+                .find(|t| (t.planar.unwrap().x_mm - x).abs() < 0.01)
+                .map(|t| t.state)
+        };
+        assert_eq!(at(100.0), Some(TrackState::Occluded), "{r:?}");
+        assert_eq!(at(600.0), Some(TrackState::Seen), "{r:?}");
+        assert_eq!(at(300.0), None, "a new track is tentative: {r:?}");
     }
 
     #[test]
