@@ -731,7 +731,10 @@ fn inner_edges_agree(
                     // Not a clean band-to-paper step here: covered, or not seen.
                     continue;
                 }
-                let mid = 0.5 * (ink + paper);
+                // The step's own middle: under motion blur the band and a paper cell beside it
+                // no longer reach the tag's ink and paper levels, and a middle taken from those
+                // shifts the crossing by a pixel or two toward the less saturated side.
+                let mid = 0.5 * (v[0] + v[STEPS - 1]);
                 let mut cross = None;
                 for i in 0..STEPS - 1 {
                     let (a, b) = (v[i], v[i + 1]);

@@ -358,3 +358,50 @@ fn a_known_tag_under_a_fingertip_is_read_in_a_dim_room() {
         "known tags read under the finger in dim light"
     );
 }
+
+/// A card pushed fast by a fingertip (a tuning slide sequence of issue 27, dark background,
+/// 280 mm/s at its peak), blurred over the exposure: the band's inner edge beside its paper
+/// cells is checked against the fitted sides at the step's own middle, which blur leaves in
+/// place; at the tag's ink and paper levels it read 1.8 px off and the known track's read was
+/// refused through the middle of the push.
+#[test]
+fn a_known_tag_slid_fast_under_a_fingertip_is_read_through_its_blur() {
+    let seq = trax_sim::SlideSequence::random(47_216, Scenario::DarkBackground, W, H).unwrap();
+    let card = 2;
+    let mut r = Renderer::new(W, H).unwrap();
+    let mut det = Detector::boxed(W, H, Params::default(), Limits::default()).unwrap();
+    det.set_lens(Some(seq.scene.camera.model()));
+    let id = seq.scene.tags[card].id;
+    let (mut tried, mut found) = (0, 0);
+    for f in 0..12 {
+        let t = 1.86 + f as f64 / 30.0;
+        let scene = seq.scene_at(t);
+        let truth = r.render(&scene, 90 + f).unwrap();
+        let tt = truth.tags.iter().find(|x| x.id == id).unwrap();
+        let view = GrayView::grey(r.pixels(), W, H).unwrap();
+        for d in det.detect(&view).unwrap() {
+            assert!(truth.tags.iter().any(|x| x.id == d.id), "a wrong ID: {d:?}");
+        }
+        // Predicted 1 px off the truth.
+        let rough: [[f32; 2]; 4] =
+            core::array::from_fn(|i| [tt.corners[i][0] as f32 + 1.0, tt.corners[i][1] as f32]);
+        tried += 1;
+        let Some(d) = det.find_known(&view, &rough, id) else {
+            continue;
+        };
+        found += 1;
+        let worst = (0..4)
+            .map(|i| {
+                (d.corners[i][0] as f64 - tt.corners[i][0])
+                    .hypot(d.corners[i][1] as f64 - tt.corners[i][1])
+            })
+            .fold(0.0f64, f64::max);
+        // The truth is the pose at the exposure's start, the blur's middle is half an
+        // exposure on (about 2 px at the peak).
+        assert!(
+            worst < 3.0,
+            "t {t:.2}: a corner {worst:.2} px off the truth"
+        );
+    }
+    assert!(found >= 10, "{found} of {tried} frames of the push read");
+}
