@@ -10,9 +10,9 @@
 //! The test fails when tracking under a finger regresses: with the search for missed tracks
 //! near their predicted places turned off (`budget_known_searches = 0`, which gives
 //! `Pipeline`'s follow search no reads; `slide_eval tuning 1 --no-follow`), both tests
-//! fail: on the dark table the slide frames followed fall from 154/158 to 106/158 (bound
-//! 0.93) and stale frames rise from 0 to 19/845 (bound 0.005); in the gradient light the
-//! followed fall from 217/254 to 163/254 (bound 0.80) and the stops within 1 mm from 6/6 to
+//! fail: on the dark table the slide frames followed fall from 158/158 to 107/158 (bound
+//! 0.97) and stale frames rise from 0 to 19/845 (bound 0.005); in the gradient light the
+//! followed fall from 249/254 to 164/254 (bound 0.94) and the stops within 1 mm from 6/6 to
 //! 3/6 (bound 5).
 //! About 19 s of CPU in the dev profile (the two tests run side by side); figures with
 //! `--nocapture`.
@@ -61,10 +61,10 @@ fn check(scenario: Scenario, min_followed: f64, min_stops: usize, max_stale: f64
 
 #[test]
 fn cards_slid_on_a_dark_table_are_followed_under_the_finger() {
-    check(Scenario::DarkBackground, 0.93, 3, 0.005);
+    check(Scenario::DarkBackground, 0.97, 3, 0.005);
 }
 
 #[test]
 fn cards_slid_in_a_gradient_light_are_followed_under_the_finger() {
-    check(Scenario::Gradient, 0.80, 5, 0.005);
+    check(Scenario::Gradient, 0.94, 5, 0.005);
 }
