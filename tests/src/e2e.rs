@@ -19,6 +19,19 @@ pub fn board_error_mm(board: &trax_wire::Board) -> f64 {
         .fold(0.0, f64::max)
 }
 
+/// Sets `profile`'s camera intrinsics and distortion to `camera`'s, the lens the simulator
+/// renders with: a perfect calibration, so that a test measures the tracker, not a
+/// calibration error.
+pub fn set_exact_lens(profile: &mut board_config::Profile, camera: &trax_sim::Camera) {
+    profile.camera.intrinsics = Some(board_config::Intrinsics {
+        fx: camera.fx,
+        fy: camera.fy,
+        cx: camera.cx,
+        cy: camera.cy,
+    });
+    profile.camera.distortion = camera.dist;
+}
+
 /// The simulator as a daemon frame source (the daemon's own `SimFrames` runs a fixed
 /// script): a simulator error ends the run as a fatal source error naming it.
 pub struct SimFrames(pub trax_sim::SimSource);

@@ -242,14 +242,7 @@ pub fn run(
     profile: &board_config::Profile,
 ) -> anyhow::Result<(Vec<trax_wire::Frame>, Vec<FrameTruth>)> {
     let mut profile = profile.clone();
-    let c = &plan.seq.scene.camera;
-    profile.camera.intrinsics = Some(board_config::Intrinsics {
-        fx: c.fx,
-        fy: c.fy,
-        cx: c.cx,
-        cy: c.cy,
-    });
-    profile.camera.distortion = c.dist;
+    crate::e2e::set_exact_lens(&mut profile, &plan.seq.scene.camera);
     let seq = plan.seq.clone();
     let script: trax_sim::source::Script = Box::new(move |f, scene| {
         *scene = seq.scene_at(f as f64 / FPS - SETTLE_S);

@@ -97,14 +97,7 @@ fn run(
             scene.tags.remove(i);
         }
     });
-    let c = &scene.camera;
-    profile.camera.intrinsics = Some(board_config::Intrinsics {
-        fx: c.fx,
-        fy: c.fy,
-        cx: c.cx,
-        cy: c.cy,
-    });
-    profile.camera.distortion = c.dist;
+    trax_tests::e2e::set_exact_lens(profile, &scene.camera);
     let mut src = SimFrames(
         SimSource::new(scene, 7)
             .expect("simulator")
