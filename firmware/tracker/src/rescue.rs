@@ -496,13 +496,12 @@ pub const SEED_MIN_SHARE: f32 = 0.35;
 fn holds_contrast(view: &GrayView, bbox: &[u16; 4]) -> bool {
     let step = view.step();
     let (x0, x1) = (bbox[0] as usize, (bbox[2] as usize).min(view.width() - 1));
+    if x0 > x1 {
+        return false;
+    }
     let (mut lo, mut hi) = (u8::MAX, 0u8);
     for y in bbox[1] as usize..=(bbox[3] as usize).min(view.height() - 1) {
-        let row = view.row(y);
-        if x0 > x1 {
-            break;
-        }
-        for &p in row[x0 * step..=x1 * step].iter().step_by(step) {
+        for &p in view.row(y)[x0 * step..=x1 * step].iter().step_by(step) {
             lo = lo.min(p);
             hi = hi.max(p);
         }
