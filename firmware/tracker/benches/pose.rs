@@ -52,6 +52,7 @@ fn geometry(c: &mut Criterion) {
                 pose: estimate_pose(&cam, &px, 50.0).expect("pose"),
                 norm: px.map(|p| cam.undistort(p)),
                 depth_slack_mm: 0.0,
+                side_mm: 50.0,
             }
         })
         .collect();

@@ -766,6 +766,7 @@ fn measure_poses(
                     pose,
                     norm,
                     depth_slack_mm: table_params.depth_slack_mm(&pose, camera.fx, tag_mm),
+                    side_mm: if d.hidden_corners == 0 { tag_mm } else { 0.0 },
                 });
             }
         }

@@ -91,6 +91,10 @@ pub struct TagGeometry {
     /// How far its single-view depth may be off, mm ([`TableParams::depth_slack_mm`]): a
     /// board tag this far off the plane still counts as lying on it.
     pub depth_slack_mm: f32,
+    /// Its printed side, mm, when all four corners were measured; 0 when a corner was
+    /// inferred under a cover. Tags with a side refine the plane by their outlines
+    /// (see [`TableFrame::from_tags`]).
+    pub side_mm: f32,
 }
 
 /// Why no table frame could be built from a frame's tags.
@@ -156,6 +160,12 @@ impl TableFrame {
     /// Builds the frame from one frame's tags. When a board ID appears twice, `prior` (the
     /// table of an earlier frame) picks the one nearest its old place. A board tag more than
     /// `lift_mm` off the fitted plane counts as missing.
+    ///
+    /// The plane through the tag centres is then refined on the outlines of the tags that
+    /// agree with it ([`refine_plane`]): a small, far tag's single-view depth is off by
+    /// several per cent, which tilts a plane through the centres and puts the far board
+    /// corners tens of mm from their place; its outline, cut with the right plane, is still
+    /// a square of its printed side.
     pub fn from_tags(
         tags: &[TagGeometry],
         roles: &Roles,
@@ -163,6 +173,9 @@ impl TableFrame {
         prior: Option<&TableFrame>,
     ) -> Result<TableFrame, TableError> {
         let (normal, dist, count, rms) = fit_plane(tags, params.plane_inlier_mm)?;
+        let supports =
+            |t: &TagGeometry| libm::fabsf(dot(normal, t.pose.t) - dist) < params.plane_inlier_mm;
+        let (normal, dist) = refine_plane(tags, &supports, normal, dist);
         let mut centres = [[0.0f32; 3]; 3];
         for (k, id) in [roles.board_ul, roles.board_ur, roles.board_lr]
             .into_iter()
@@ -480,4 +493,219 @@ fn fit_plane(tags: &[TagGeometry], inlier_mm: f32) -> Result<([f32; 3], f32, u8,
         count.min(255) as u8,
         libm::sqrtf(sq / count as f32),
     ))
+}
+
+/// Gauss-Newton steps of [`refine_plane`] at most.
+const REFINE_STEPS: usize = 8;
+/// RMS corner residual, in normalised image units, at which a tag's weight in
+/// [`refine_plane`] halves (about 1 px through a 600 px lens): a tag whose outline fits no
+/// square on the plane (a misread corner, a bent card, a small tag seen edge-on whose acute
+/// corners are a pixel or two off) pulls little.
+const REFINE_SCALE: f32 = 1.5e-3;
+
+/// An orthonormal pair spanning the plane with unit normal `n`.
+fn plane_basis(n: [f32; 3]) -> ([f32; 3], [f32; 3]) {
+    let seed = if libm::fabsf(n[0]) < 0.8 {
+        [1.0, 0.0, 0.0]
+    } else {
+        [0.0, 1.0, 0.0]
+    };
+    let u = normalize(sub(seed, scale(n, dot(seed, n)))).unwrap_or([1.0, 0.0, 0.0]);
+    (u, cross(n, u))
+}
+
+/// The square of side `side` that best fits `b` (four points in a plane's coordinates, TL,
+/// TR, BR, BL) as a rigid move of the tag model, the tag's y axis mirrored as on the board:
+/// (centre, cos theta, sin theta). Least squares, closed form.
+fn fit_square(b: &[[f32; 2]; 4], side: f32) -> ([f32; 2], f32, f32) {
+    let h = side * 0.5;
+    let model = [[-h, -h], [h, -h], [h, h], [-h, h]];
+    let c = trax_model::tag::centre(b);
+    let (mut sc, mut ss) = (0.0, 0.0);
+    for i in 0..4 {
+        let (bx, by) = (b[i][0] - c[0], b[i][1] - c[1]);
+        sc += model[i][0] * bx + model[i][1] * by;
+        ss += model[i][0] * by - model[i][1] * bx;
+    }
+    let r = libm::hypotf(sc, ss);
+    if r > 0.0 {
+        (c, sc / r, ss / r)
+    } else {
+        (c, 1.0, 0.0)
+    }
+}
+
+/// Reprojection residuals (normalised units, x and y of the four corners) of tag `t` laid
+/// flat on the plane `normal . X = dist`: its corner rays cut with the plane, the best square
+/// of its side fitted there, and that square's corners projected back. `None` when a ray
+/// misses the plane.
+fn outline_residuals(normal: [f32; 3], dist: f32, t: &TagGeometry) -> Option<[f32; 8]> {
+    let (u, v) = plane_basis(normal);
+    let mut b = [[0.0f32; 2]; 4];
+    for (k, n) in t.norm.iter().enumerate() {
+        let p = ray_plane(normal, dist, *n)?;
+        b[k] = [dot(p, u), dot(p, v)];
+    }
+    let (c, cs, sn) = fit_square(&b, t.side_mm);
+    let h = t.side_mm * 0.5;
+    let model = [[-h, -h], [h, -h], [h, h], [-h, h]];
+    let origin = scale(normal, dist);
+    let mut r = [0.0f32; 8];
+    for k in 0..4 {
+        let (mx, my) = (model[k][0], model[k][1]);
+        let pu = c[0] + cs * mx - sn * my;
+        let pv = c[1] + sn * mx + cs * my;
+        let p = add(origin, add(scale(u, pu), scale(v, pv)));
+        if p[2] <= 1e-3 {
+            return None;
+        }
+        r[2 * k] = p[0] / p[2] - t.norm[k][0];
+        r[2 * k + 1] = p[1] / p[2] - t.norm[k][1];
+    }
+    Some(r)
+}
+
+/// The plane through `pivot` whose normal is `normal` tipped by `step` radians along
+/// `basis`: (unit normal, distance from the camera); `None` when it would face away.
+fn tipped(
+    normal: [f32; 3],
+    basis: ([f32; 3], [f32; 3]),
+    pivot: [f32; 3],
+    step: [f32; 2],
+) -> Option<([f32; 3], f32)> {
+    let n = normalize(add(
+        normal,
+        add(scale(basis.0, step[0]), scale(basis.1, step[1])),
+    ))?;
+    let d = dot(n, pivot);
+    (d > 0.0 && d.is_finite()).then_some((n, d))
+}
+
+/// Weighted squared reprojection error of the outlines of the tags `use_tag` accepts against
+/// the plane through `pivot` with normal `normal`, and with `basis` the normal equations
+/// (J^T J, J^T r) of a tip along it.
+fn outline_cost(
+    tags: &[TagGeometry],
+    use_tag: &dyn Fn(&TagGeometry) -> bool,
+    normal: [f32; 3],
+    pivot: [f32; 3],
+    basis: Option<([f32; 3], [f32; 3])>,
+) -> (f32, [[f32; 2]; 2], [f32; 2], usize) {
+    const H: f32 = 1e-3;
+    let (mut cost, mut jtj, mut jtr, mut used) = (0.0f32, [[0.0f32; 2]; 2], [0.0f32; 2], 0);
+    let dist = dot(normal, pivot);
+    for t in tags.iter().filter(|t| t.side_mm > 0.0 && use_tag(t)) {
+        let Some(r0) = outline_residuals(normal, dist, t) else {
+            continue;
+        };
+        let sq: f32 = r0.iter().map(|e| e * e).sum();
+        // Cauchy weight on the tag's RMS corner residual.
+        let w = 1.0 / (1.0 + sq * 0.125 / (REFINE_SCALE * REFINE_SCALE));
+        cost += w * sq;
+        used += 1;
+        let Some(basis) = basis else {
+            continue;
+        };
+        let mut j = [[0.0f32; 8]; 2];
+        let mut ok = true;
+        for (k, jk) in j.iter_mut().enumerate() {
+            let mut h = [0.0; 2];
+            h[k] = H;
+            match tipped(normal, basis, pivot, h).and_then(|(n, d)| outline_residuals(n, d, t)) {
+                Some(r1) => {
+                    for i in 0..8 {
+                        jk[i] = (r1[i] - r0[i]) / H;
+                    }
+                }
+                None => ok = false,
+            }
+        }
+        if !ok {
+            continue;
+        }
+        for a in 0..2 {
+            for b in 0..2 {
+                jtj[a][b] += w * (0..8).map(|i| j[a][i] * j[b][i]).sum::<f32>();
+            }
+            jtr[a] += w * (0..8).map(|i| j[a][i] * r0[i]).sum::<f32>();
+        }
+    }
+    (cost, jtj, jtr, used)
+}
+
+/// Refines the tilt of the plane `(normal, dist)` on the outlines of the tags `supports`
+/// accepts whose four corners were measured: damped Gauss-Newton on their corners'
+/// reprojection error, each tag laid flat as the square of its printed side that fits best.
+/// The plane keeps passing through the supporters' centres weighted by their depth's
+/// precision (1 / slack^2: a near tag's depth counts, a far one's hardly). A plane through
+/// the centres alone weighs a far tag's single-view depth, off by several per cent, like a
+/// near one's and tilts with it; the outlines tell the tilt by every tag's foreshortening
+/// and size across the table. The distance is not refined: on the tuning frames a free
+/// distance put a dim board 2 % too far (the edges of dim, blurred tags sit a few tenths of
+/// a pixel inward, which shrinks every outline alike), the centres' depths 1.2 %. Returns the
+/// plane unchanged with fewer than two such tags or when no step lowers the error.
+fn refine_plane(
+    tags: &[TagGeometry],
+    supports: &dyn Fn(&TagGeometry) -> bool,
+    normal: [f32; 3],
+    dist: f32,
+) -> ([f32; 3], f32) {
+    let (mut sum, mut weight) = ([0.0f32; 3], 0.0f32);
+    for t in tags.iter().filter(|t| supports(t)) {
+        let s = t.depth_slack_mm.max(1.0);
+        let w = 1.0 / (s * s);
+        sum = add(sum, scale(t.pose.t, w));
+        weight += w;
+    }
+    if weight <= 0.0 {
+        return (normal, dist);
+    }
+    let pivot = scale(sum, 1.0 / weight);
+    let mut n = normal;
+    let mut lambda = 1e-3f32;
+    for _ in 0..REFINE_STEPS {
+        let basis = plane_basis(n);
+        let (cost, jtj, jtr, used) = outline_cost(tags, supports, n, pivot, Some(basis));
+        if used < 2 || cost <= 0.0 {
+            break;
+        }
+        let mut improved = false;
+        for _ in 0..4 {
+            let a = [
+                [jtj[0][0] * (1.0 + lambda), jtj[0][1]],
+                [jtj[1][0], jtj[1][1] * (1.0 + lambda)],
+            ];
+            let det = a[0][0] * a[1][1] - a[0][1] * a[1][0];
+            if det.is_nan() || libm::fabsf(det) <= 1e-20 {
+                lambda *= 10.0;
+                continue;
+            }
+            let step = [
+                (-jtr[0] * a[1][1] + jtr[1] * a[0][1]) / det,
+                (-jtr[1] * a[0][0] + jtr[0] * a[1][0]) / det,
+            ];
+            let Some((n1, _)) = tipped(n, basis, pivot, step) else {
+                lambda *= 10.0;
+                continue;
+            };
+            let (c1, _, _, _) = outline_cost(tags, supports, n1, pivot, None);
+            if c1 < cost {
+                n = n1;
+                lambda = (lambda * 0.1).max(1e-6);
+                // A tip of a hundredth of a degree: done.
+                improved = step.iter().any(|s| libm::fabsf(*s) > 2e-4);
+                break;
+            }
+            lambda *= 10.0;
+        }
+        if !improved {
+            break;
+        }
+    }
+    let d = dot(n, pivot);
+    if d > 0.0 && d.is_finite() {
+        (n, d)
+    } else {
+        (normal, dist)
+    }
 }

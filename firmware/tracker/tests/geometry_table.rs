@@ -122,6 +122,7 @@ fn geometry(cam: &CameraModel, px: &[[f32; 2]; 4], id: u16) -> Option<TagGeometr
         pose,
         norm: px.map(|p| cam.undistort(p)),
         depth_slack_mm: TableParams::default().depth_slack_mm(&pose, cam.fx, TAG_MM as f32),
+        side_mm: TAG_MM as f32,
     })
 }
 
@@ -401,4 +402,39 @@ fn a_far_board_tag_whose_depth_is_off_by_its_uncertainty_still_makes_the_board()
     }
     let r = TableFrame::from_tags(&geo, &Roles::default(), &params, None);
     assert_eq!(r, Err(TableError::MissingBoardTag(1)));
+}
+
+/// A camera tilted 40 degrees sees the far board tags small and edge-on: a single-view depth
+/// there is off by several per cent, and a plane through the tags' centres tilts with it.
+/// Refined on the tags' outlines, the board's far corners stay within a few mm.
+#[test]
+fn a_steep_camera_keeps_the_far_board_corners_in_place() {
+    let (_, cam) = cameras()[1];
+    let mut rng = XorShift64Star::new(77);
+    let (rcb, tcb) = camera_pose(40.0, 700.0);
+    let mut errs = Vec::new();
+    for _ in 0..60 {
+        let truth = scene(&mut rng, 4);
+        let geo: Vec<_> = truth
+            .iter()
+            .filter_map(|t| geometry(&cam, &corners(&cam, &rcb, tcb, t, &mut rng, 0.3)?, t.id))
+            .collect();
+        let Ok(t) = TableFrame::from_tags(&geo, &Roles::default(), &TableParams::default(), None)
+        else {
+            continue;
+        };
+        let c = t.corners_mm;
+        let ur = (c[1][0] as f64 - W).hypot(c[1][1] as f64);
+        let lr = (c[2][0] as f64 - W).hypot(c[2][1] as f64 - H);
+        errs.push(ur.max(lr));
+    }
+    assert!(
+        errs.len() >= 50,
+        "board found in {} of 60 scenes",
+        errs.len()
+    );
+    errs.sort_by(f64::total_cmp);
+    let (med, p90) = (errs[errs.len() / 2], errs[errs.len() * 9 / 10]);
+    eprintln!("camera tilt 40 deg, 0.3 px noise: far board corners off by median {med:.2} mm, p90 {p90:.2} mm");
+    assert!(med < 2.0 && p90 < 4.0, "median {med} mm, p90 {p90} mm");
 }

@@ -55,6 +55,7 @@ impl World {
                 pose,
                 norm: px.map(|p| w.cam.undistort(p)),
                 depth_slack_mm: 0.0,
+                side_mm: TAG_MM,
             }
         })
         .collect();
