@@ -431,8 +431,14 @@ impl<'a> Detector<'a> {
                 seeds,
                 [min_side, libm::sqrtf(max_area)],
                 [
-                    self.limits.budget.bitten_borders,
-                    self.limits.budget.partial_reads,
+                    self.limits
+                        .budget
+                        .bitten_borders
+                        .saturating_sub(second.bitten_borders),
+                    self.limits
+                        .budget
+                        .partial_reads
+                        .saturating_sub(second.partial_reads),
                 ],
                 &mut self.detections,
             )
@@ -462,15 +468,15 @@ impl<'a> Detector<'a> {
                 rescue: t4.wrapping_sub(t3),
                 partial: t5.wrapping_sub(t4),
             },
-            partial: partial.found,
+            partial: partial.found + second.partial_found,
             known: 0,
             spent: Spent {
                 decodes: first.decodes,
                 windows: second.windows,
                 window_pixels: second.pixels,
                 window_border_pixels: second.border_pixels,
-                bitten_borders: partial.walked,
-                partial_reads: partial.tried,
+                bitten_borders: partial.walked + second.bitten_borders,
+                partial_reads: partial.tried + second.partial_reads,
                 known_searches: 0,
                 stopped: Stopped {
                     decodes: first.decodes_stopped,

@@ -20,7 +20,7 @@
 use crate::budget::Budget;
 use crate::contour::{Border, ContourParams, ContourStorage, Contours};
 use crate::decode::{self, Candidate, DecodeConfig, Detection, Frames};
-use crate::quad::{self, Quad, QuadParams, QuadScratch};
+use crate::quad::{self, Quad, QuadParams, QuadReject, QuadScratch};
 #[cfg(feature = "alloc")]
 use crate::storage::BufferId;
 use crate::storage::{Buf, List, Sizes, StorageError};
@@ -28,6 +28,7 @@ use crate::threshold::BinaryImage;
 #[cfg(feature = "alloc")]
 use crate::threshold::ThresholdStorage;
 use crate::view::GrayView;
+use crate::{bitten, partial};
 
 /// Side of the largest window, pixels: a tag of about 110 px with its quiet zone, or one
 /// of 75 px seen corner-on.
@@ -136,6 +137,12 @@ pub struct SecondChances {
     /// Seeds given no window because their box holds too little contrast for a tag
     /// ([`SEED_MIN_RANGE`], [`SEED_MIN_SHARE`]).
     pub flat: u32,
+    /// Window borders walked for bitten quads (they fitted no quad).
+    pub bitten_borders: u16,
+    /// Partial reads made of those borders' bitten quads.
+    pub partial_reads: u16,
+    /// Tags those reads found (also counted in `rescued`).
+    pub partial_found: u32,
     /// The detection list filled up.
     pub tags_full: bool,
 }
@@ -332,8 +339,29 @@ impl<'a> Rescue<'a> {
                 {
                     continue;
                 }
-                let Ok(mut rough) = quad::fit(wc.points(b), qp, scratch) else {
-                    continue;
+                let mut rough = match quad::fit(wc.points(b), qp, scratch) {
+                    Ok(q) => q,
+                    // A cover across the tag's border and quiet zone (a fingertip, a pen, a
+                    // card's edge) joins the border to the table in the frame's threshold and
+                    // to its own outline in the window's: the tag is there with a bite out of
+                    // its outline, for the partial read (out of step 5's budget).
+                    Err(QuadReject::NotQuad | QuadReject::NotStraight | QuadReject::NotConvex) => {
+                        let found = read_bitten(
+                            frames,
+                            cfg,
+                            wc.points(b),
+                            origin,
+                            qp,
+                            seeds.budget,
+                            &mut out,
+                            detections,
+                        );
+                        if found {
+                            break;
+                        }
+                        continue;
+                    }
+                    Err(_) => continue,
                 };
                 for c in rough.iter_mut() {
                     c[0] += origin[0];
@@ -478,6 +506,51 @@ impl<'a> Rescue<'a> {
         self.binary.despeckle(w, h);
         self.contours.run(&self.binary, params);
     }
+}
+
+/// Walks window border `points` (window coordinates, the window at `origin` in the frame)
+/// for bitten quads and reads them through a cover ([`partial::read`]) while the budget's
+/// bitten borders and partial reads last, skipping quads a tag found explains; true when a
+/// tag was added (or the list filled up, `out.tags_full`).
+#[allow(clippy::too_many_arguments)] // the stage's pieces, as in second_chances
+fn read_bitten(
+    frames: &Frames,
+    cfg: &DecodeConfig,
+    points: &[[u16; 2]],
+    origin: [f32; 2],
+    qp: &QuadParams,
+    budget: &Budget,
+    out: &mut SecondChances,
+    detections: &mut List<Detection>,
+) -> bool {
+    if out.bitten_borders >= budget.bitten_borders || out.partial_reads >= budget.partial_reads {
+        return false;
+    }
+    out.bitten_borders += 1;
+    let min_side = libm::sqrtf(qp.min_area).max(6.0);
+    let max_side = libm::sqrtf(qp.max_area);
+    let (quads, n) = bitten::candidates(points, min_side, max_side);
+    for q in &quads[..n] {
+        let q = q.map(|c| [c[0] + origin[0], c[1] + origin[1]]);
+        let c = quad::centre(&q);
+        if detections.iter().any(|d| inside(&d.corners, c)) {
+            continue;
+        }
+        if out.partial_reads >= budget.partial_reads {
+            return false;
+        }
+        out.partial_reads += 1;
+        if let Some(v) = partial::read(frames, cfg, &q, partial::Expect::Any) {
+            if detections.push(v.detection).is_err() {
+                out.tags_full = true;
+            } else {
+                out.rescued += 1;
+                out.partial_found += 1;
+            }
+            return true;
+        }
+    }
+    false
 }
 
 /// Fewest grey levels between the darkest and the lightest pixel of a seed's box for it to
