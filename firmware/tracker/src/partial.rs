@@ -392,6 +392,73 @@ fn slot_score(
     Some(slot / SLOT_ALONG.len() as f32 - band / SLOT_BAND.len() as f32)
 }
 
+/// A dark cover cut straight across one corner of the tag (a pen, a dark card's edge): every
+/// dark sample of the quiet zone lies beside that corner, on both of its sides, so the cover
+/// crosses the band there and its inner edge runs between the two sides' last dark samples.
+#[derive(Debug, Clone, Copy)]
+struct CornerCut {
+    /// The corner, in the unit square.
+    corner: [f32; 2],
+    /// How far the cover may reach along each of the corner's sides, as a share of the side
+    /// from the corner: its last dark quiet-zone sample and half the samples' spacing.
+    reach: [f32; 2],
+}
+
+impl CornerCut {
+    /// Whether the cell centred at unit-square point `(cs, ct)` lies wholly beyond the
+    /// cover's inner edge, so that a straight cover cannot hide it. The edge runs from the
+    /// first quiet-zone sample past the cover on one side to that on the other (the quiet
+    /// zone is sampled 0.05 outside the tag); the cell's point nearest the corner must lie
+    /// a tenth past it.
+    fn spares(&self, cs: f32, ct: f32) -> bool {
+        let inward = |v: f32, c: f32| if c < 0.5 { v } else { 1.0 - v };
+        // In the corner's inward axes, moved out to the quiet zone's samples.
+        let x = inward(cs, self.corner[0]) - 0.1 + 0.05;
+        let y = inward(ct, self.corner[1]) - 0.1 + 0.05;
+        let (xa, yb) = (self.reach[0] + 0.1, self.reach[1] + 0.1);
+        x / xa + y / yb > 1.1
+    }
+}
+
+/// The corner cut of the quiet zone of the tag `map` maps, if its dark samples (below
+/// [`INK`]) make one: all within [`CUT_MAX_REACH`] of one corner and on both of its sides.
+fn corner_cut(view: &GrayView, lin: &Linear, map: &SquareMap, lv: &Levels) -> Option<CornerCut> {
+    let mut corner: Option<[f32; 2]> = None;
+    let mut reach = [0.0f32; 2];
+    let mut sides = [false; 2];
+    for k in 0..4 {
+        for u in ALONG {
+            let (qs, qt) = sampler::rot(k, u, -0.05);
+            if shade(view, lin, map, lv, qs, qt) >= INK {
+                continue;
+            }
+            // The corner of the square nearest this sample.
+            let c = [
+                if qs < 0.5 { 0.0 } else { 1.0 },
+                if qt < 0.5 { 0.0 } else { 1.0 },
+            ];
+            if corner.is_some_and(|o| o != c) {
+                return None;
+            }
+            corner = Some(c);
+            let (x, y) = (libm::fabsf(qs - c[0]), libm::fabsf(qt - c[1]));
+            // On the side along x the sample sits 0.05 outside in y, and the other way round.
+            let (along, axis) = if y < x { (x, 0) } else { (y, 1) };
+            if along > CUT_MAX_REACH {
+                return None;
+            }
+            reach[axis] = reach[axis].max(along + 0.05);
+            sides[axis] = true;
+        }
+    }
+    let corner = corner?;
+    (sides[0] && sides[1]).then_some(CornerCut { corner, reach })
+}
+
+/// Farthest a dark quiet-zone sample may lie from the corner for a [`CornerCut`], as a share
+/// of the side: past a third the cover may reach the middle cells.
+const CUT_MAX_REACH: f32 = 0.35;
+
 /// The word read with the slot on quad side `k`, `None` with a cell unseen.
 fn word_of(cells: &[Cell; 9], k: usize) -> Option<u16> {
     let mut bits = 0u16;
@@ -499,6 +566,7 @@ pub fn read_why(
     }
     // Covers along the border, and the shade they would give a cell they hid: the darkest
     // dark cover on the quiet zone, the lightest light cover on the band, beside each cell.
+    let cut = corner_cut(view, lin, &map, &lv);
     let mut dark = [f32::MAX; 9];
     let mut light = [f32::MIN; 9];
     for k in 0..4 {
@@ -520,7 +588,7 @@ pub fn read_why(
                     if is_light {
                         light[j] = light[j].max(band);
                     }
-                    if is_dark {
+                    if is_dark && !cut.is_some_and(|c| c.spares(cs, ct)) {
                         dark[j] = dark[j].min(quiet);
                     }
                 }
@@ -756,4 +824,45 @@ fn inner_edges_agree(
         }
     }
     true
+}
+
+#[cfg(test)]
+mod tests {
+    use super::CornerCut;
+
+    #[test]
+    fn a_straight_cut_across_a_corner_spares_the_cells_beyond_its_inner_edge() {
+        // A pen over the upper-left corner, dark on the quiet zone 0.15 along both sides.
+        let pen = CornerCut {
+            corner: [0.0, 0.0],
+            reach: [0.2, 0.2],
+        };
+        assert!(pen.spares(0.3, 0.3), "the corner cell lies past the pen");
+        assert!(pen.spares(0.5, 0.3) && pen.spares(0.5, 0.5));
+        // The same at the opposite corner, mirrored.
+        let far = CornerCut {
+            corner: [1.0, 1.0],
+            reach: [0.2, 0.2],
+        };
+        assert!(far.spares(0.7, 0.7));
+        // A wide cover, dark a third of the way along both sides: it may reach the corner
+        // cell, not the middle one.
+        let wide = CornerCut {
+            corner: [0.0, 0.0],
+            reach: [0.4, 0.4],
+        };
+        assert!(
+            !wide.spares(0.3, 0.3),
+            "a cover that far in may hide the corner cell"
+        );
+        assert!(wide.spares(0.7, 0.7));
+        // A pen at a slant, far along one side and a little less along the other: its
+        // inner edge passes the corner cell's nearest point.
+        let slant = CornerCut {
+            corner: [0.0, 0.0],
+            reach: [0.45, 0.35],
+        };
+        assert!(!slant.spares(0.3, 0.3));
+        assert!(slant.spares(0.5, 0.5));
+    }
 }
