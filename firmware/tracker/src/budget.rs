@@ -24,9 +24,11 @@ pub struct Budget {
     /// Border pixels traced in all the frame's second-chance windows together (step 4): a
     /// window over wood grain or print holds far more borders than one over a plain table.
     pub window_border_pixels: u32,
-    /// Borders walked for the straight stretches of a bitten quad (step 5).
+    /// Borders walked for the straight stretches of a bitten quad (step 5, and before it the
+    /// second-chance windows' borders that fit no quad; they share this).
     pub bitten_borders: u16,
-    /// Rough quads of bitten borders read through a cover (step 5).
+    /// Rough quads of bitten borders read through a cover (steps 4 and 5, shared as
+    /// `bitten_borders` is).
     pub partial_reads: u16,
     /// Missed tracks searched for near their predicted place (the pipeline's
     /// [`crate::detector::Detector::find_known`] calls; each search one or two reads).

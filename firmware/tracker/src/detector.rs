@@ -481,7 +481,7 @@ impl<'a> Detector<'a> {
                 stopped: Stopped {
                     decodes: first.decodes_stopped,
                     windows: second.skipped > 0,
-                    partial_reads: partial.stopped,
+                    partial_reads: partial.stopped || second.partial_stopped,
                     known_searches: false,
                 },
             },

@@ -143,6 +143,9 @@ pub struct SecondChances {
     pub partial_reads: u16,
     /// Tags those reads found (also counted in `rescued`).
     pub partial_found: u32,
+    /// A window border went unwalked or a bitten quad unread: the budget's bitten borders
+    /// or partial reads were spent.
+    pub partial_stopped: bool,
     /// The detection list filled up.
     pub tags_full: bool,
 }
@@ -524,6 +527,7 @@ fn read_bitten(
     detections: &mut List<Detection>,
 ) -> bool {
     if out.bitten_borders >= budget.bitten_borders || out.partial_reads >= budget.partial_reads {
+        out.partial_stopped = true;
         return false;
     }
     out.bitten_borders += 1;
@@ -537,6 +541,7 @@ fn read_bitten(
             continue;
         }
         if out.partial_reads >= budget.partial_reads {
+            out.partial_stopped = true;
             return false;
         }
         out.partial_reads += 1;
