@@ -161,11 +161,11 @@ impl TableFrame {
     /// table of an earlier frame) picks the one nearest its old place. A board tag more than
     /// `lift_mm` off the fitted plane counts as missing.
     ///
-    /// The plane through the tag centres is then refined on the outlines of the tags that
-    /// agree with it ([`refine_plane`]): a small, far tag's single-view depth is off by
-    /// several per cent, which tilts a plane through the centres and puts the far board
-    /// corners tens of mm from their place; its outline, cut with the right plane, is still
-    /// a square of its printed side.
+    /// The tilt of the plane through the tag centres is then refined on the outlines of the
+    /// tags that agree with it ([`refine_plane`]): a small, far tag's single-view depth is
+    /// off by several per cent, which tilts a plane through the centres and puts the far
+    /// board corners tens of mm from their place, while every tag's outline, cut with the
+    /// right plane, is a square of its printed side.
     pub fn from_tags(
         tags: &[TagGeometry],
         roles: &Roles,
