@@ -2,7 +2,7 @@
 //! another card's edge), from the parts of it that can be seen.
 //!
 //! A rough quad comes in: from an outer border that was a quad with a bite out of it
-//! ([`crate::bitten`]) or from a known track's predicted place ([`crate::follow`]). Here:
+//! ([`crate::bitten`]) or from a known track's predicted place ([`crate::detector::Detector::find_known`]). Here:
 //! 1. each side is fitted as a line on its visible stretches only: edge profiles across the
 //!    side, those that find no ink-to-paper step dropped, those off the common line dropped
 //!    (a finger's outline), twice, the second time from the first fit's corners; a hidden

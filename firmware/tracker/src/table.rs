@@ -162,7 +162,7 @@ impl TableFrame {
     /// `lift_mm` off the fitted plane counts as missing.
     ///
     /// The tilt of the plane through the tag centres is then refined on the outlines of the
-    /// tags that agree with it ([`refine_plane`]): a small, far tag's single-view depth is
+    /// tags that agree with it (`refine_plane`): a small, far tag's single-view depth is
     /// off by several per cent, which tilts a plane through the centres and puts the far
     /// board corners tens of mm from their place, while every tag's outline, cut with the
     /// right plane, is a square of its printed side.
