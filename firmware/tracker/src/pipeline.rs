@@ -3,7 +3,7 @@
 //! [`Pipeline::process`] runs the detector, the geometry (undistortion, pose, table frame,
 //! planar poses) and the tracks, and fills a [`FrameReport`] whose buffers were sized in
 //! [`Pipeline::new`]: nothing is allocated per frame. The report also carries the frame's
-//! raw detections with their untracked poses ([`measure_detections`](crate::pipeline::measure_detections) gives the same for a
+//! raw detections with their untracked poses (`measure_detections`, with `alloc`, gives the same for a
 //! single frame without a pipeline, as `traxbox detect` needs).
 //!
 //! The camera is fixed over the table, so the table frame, once found, is kept when the
