@@ -3,8 +3,8 @@
 //! [`Pipeline::process`] runs the detector, the geometry (undistortion, pose, table frame,
 //! planar poses) and the tracks, and fills a [`FrameReport`] whose buffers were sized in
 //! [`Pipeline::new`]: nothing is allocated per frame. The report also carries the frame's
-//! raw detections with their untracked poses (`measure_detections`, with `alloc`, gives the same for a
-//! single frame without a pipeline, as `traxbox detect` needs).
+//! raw detections with their untracked poses (`measure_detections`, with `alloc`, gives the
+//! same for a single frame without a pipeline, as `traxbox detect` needs).
 //!
 //! The camera is fixed over the table, so the table frame, once found, is kept when the
 //! board tags are covered and blended slowly toward each new estimate (that takes the board
