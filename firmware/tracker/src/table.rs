@@ -271,21 +271,12 @@ impl TableFrame {
     /// Planar pose of a tag from its normalised corners (TL, TR, BR, BL), with the RMS
     /// residual of the rigid fit in mm (large for a tag that is not flat on the table).
     pub fn planar(&self, norm: &[[f32; 2]; 4], tag_mm: f32) -> Option<(Planar, f32)> {
-        let h = tag_mm * 0.5;
-        // Tag (X, Y) lies on the board at c + Rot(theta) (X, -Y): the tag's z points out of
-        // the face, toward the camera, and the board's z into the table.
-        let model = [[-h, -h], [h, -h], [h, h], [-h, h]];
+        let model = square_model(tag_mm);
         let mut b = [[0.0f32; 2]; 4];
         for i in 0..4 {
             b[i] = self.intersect(norm[i])?;
         }
-        let [cx, cy] = trax_model::tag::centre(&b);
-        let (mut sc, mut ss) = (0.0, 0.0);
-        for i in 0..4 {
-            let (bx, by) = (b[i][0] - cx, b[i][1] - cy);
-            sc += model[i][0] * bx + model[i][1] * by;
-            ss += model[i][0] * by - model[i][1] * bx;
-        }
+        let ([cx, cy], sc, ss) = square_fit(&b, tag_mm);
         let theta = libm::atan2f(ss, sc);
         let (s, c) = libm::sincosf(theta);
         let mut sq = 0.0;
@@ -514,12 +505,19 @@ fn plane_basis(n: [f32; 3]) -> ([f32; 3], [f32; 3]) {
     (u, cross(n, u))
 }
 
-/// The square of side `side` that best fits `b` (four points in a plane's coordinates, TL,
-/// TR, BR, BL) as a rigid move of the tag model, the tag's y axis mirrored as on the board:
-/// (centre, cos theta, sin theta). Least squares, closed form.
-fn fit_square(b: &[[f32; 2]; 4], side: f32) -> ([f32; 2], f32, f32) {
+/// The tag model's corners TL, TR, BR, BL for side `side`, centred. Tag (X, Y) lies on the
+/// board at c + Rot(theta) (X, -Y): the tag's z points out of the face, toward the camera,
+/// and the board's z into the table.
+fn square_model(side: f32) -> [[f32; 2]; 4] {
     let h = side * 0.5;
-    let model = [[-h, -h], [h, -h], [h, h], [-h, h]];
+    [[-h, -h], [h, -h], [h, h], [-h, h]]
+}
+
+/// The rigid move of the tag model of side `side` that best fits `b` (four points in a
+/// plane's coordinates, TL, TR, BR, BL), least squares in closed form: the centre and the
+/// unnormalised (cos, sin) of its angle.
+fn square_fit(b: &[[f32; 2]; 4], side: f32) -> ([f32; 2], f32, f32) {
+    let model = square_model(side);
     let c = trax_model::tag::centre(b);
     let (mut sc, mut ss) = (0.0, 0.0);
     for i in 0..4 {
@@ -527,12 +525,7 @@ fn fit_square(b: &[[f32; 2]; 4], side: f32) -> ([f32; 2], f32, f32) {
         sc += model[i][0] * bx + model[i][1] * by;
         ss += model[i][0] * by - model[i][1] * bx;
     }
-    let r = libm::hypotf(sc, ss);
-    if r > 0.0 {
-        (c, sc / r, ss / r)
-    } else {
-        (c, 1.0, 0.0)
-    }
+    (c, sc, ss)
 }
 
 /// Reprojection residuals (normalised units, x and y of the four corners) of tag `t` laid
@@ -546,9 +539,14 @@ fn outline_residuals(normal: [f32; 3], dist: f32, t: &TagGeometry) -> Option<[f3
         let p = ray_plane(normal, dist, *n)?;
         b[k] = [dot(p, u), dot(p, v)];
     }
-    let (c, cs, sn) = fit_square(&b, t.side_mm);
-    let h = t.side_mm * 0.5;
-    let model = [[-h, -h], [h, -h], [h, h], [-h, h]];
+    let (c, sc, ss) = square_fit(&b, t.side_mm);
+    let r = libm::hypotf(sc, ss);
+    let (cs, sn) = if r > 0.0 {
+        (sc / r, ss / r)
+    } else {
+        (1.0, 0.0)
+    };
+    let model = square_model(t.side_mm);
     let origin = scale(normal, dist);
     let mut r = [0.0f32; 8];
     for k in 0..4 {
