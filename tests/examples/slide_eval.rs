@@ -14,14 +14,7 @@ use trax_tests::slides::{measure, Score, SeedSet};
 fn main() -> anyhow::Result<()> {
     let args: Vec<String> = std::env::args().skip(1).collect();
     let usage = "usage: slide_eval tuning|held_out N [--json] [--no-follow]";
-    let set = args
-        .first()
-        .and_then(|a| SeedSet::from_name(a))
-        .ok_or_else(|| anyhow::anyhow!("{usage}"))?;
-    let n: u64 = args
-        .get(1)
-        .and_then(|a| a.parse().ok())
-        .ok_or_else(|| anyhow::anyhow!("{usage}"))?;
+    let (set, n) = SeedSet::from_args(&args, usage)?;
     let json = args.iter().any(|a| a == "--json");
     let mut profile = board_config::Profile::default();
     if args.iter().any(|a| a == "--no-follow") {

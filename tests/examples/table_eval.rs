@@ -27,14 +27,7 @@ fn quantile(v: &mut [f64], q: f64) -> f64 {
 fn main() -> anyhow::Result<()> {
     let args: Vec<String> = std::env::args().skip(1).collect();
     let usage = "usage: table_eval tuning|held_out N";
-    let set = args
-        .first()
-        .and_then(|a| SeedSet::from_name(a))
-        .ok_or_else(|| anyhow::anyhow!("{usage}"))?;
-    let n: u64 = args
-        .get(1)
-        .and_then(|a| a.parse().ok())
-        .ok_or_else(|| anyhow::anyhow!("{usage}"))?;
+    let (set, n) = SeedSet::from_args(&args, usage)?;
     let (w, h) = (640usize, 480usize);
     let mut all = Vec::new();
     for s in Scenario::ALL {

@@ -96,6 +96,20 @@ impl SeedSet {
             _ => None,
         }
     }
+
+    /// The set and the sequence count of a measuring tool's command line `SET N ...`
+    /// (`args` without the program name); an error that shows `usage` otherwise.
+    pub fn from_args(args: &[String], usage: &str) -> anyhow::Result<(SeedSet, u64)> {
+        let set = args
+            .first()
+            .and_then(|a| SeedSet::from_name(a))
+            .ok_or_else(|| anyhow::anyhow!("{usage}"))?;
+        let n: u64 = args
+            .get(1)
+            .and_then(|a| a.parse().ok())
+            .ok_or_else(|| anyhow::anyhow!("{usage}"))?;
+        Ok((set, n))
+    }
 }
 
 /// A sequence ready to render: the slide sequence with its cards renumbered and the board
