@@ -420,18 +420,19 @@ impl CornerCut {
     }
 }
 
-/// The corner cut of the quiet zone of the tag `map` maps, if its dark samples (below
-/// [`INK`]) make one: all within [`CUT_MAX_REACH`] of one corner and on both of its sides.
-fn corner_cut(view: &GrayView, lin: &Linear, map: &SquareMap, lv: &Levels) -> Option<CornerCut> {
+/// The corner cut of a tag's quiet zone, if its dark samples (below [`INK`]) make one: all
+/// within [`CUT_MAX_REACH`] of one corner and on both of its sides. `quiet_zone[k]` holds the
+/// shades of side `k`'s quiet zone at [`ALONG`].
+fn corner_cut(quiet_zone: &[[f32; ALONG.len()]; 4]) -> Option<CornerCut> {
     let mut corner: Option<[f32; 2]> = None;
     let mut reach = [0.0f32; 2];
     let mut sides = [false; 2];
-    for k in 0..4 {
-        for u in ALONG {
-            let (qs, qt) = sampler::rot(k, u, -0.05);
-            if shade(view, lin, map, lv, qs, qt) >= INK {
+    for (k, side) in quiet_zone.iter().enumerate() {
+        for (&quiet, u) in side.iter().zip(ALONG) {
+            if quiet >= INK {
                 continue;
             }
+            let (qs, qt) = sampler::rot(k, u, -0.05);
             // The corner of the square nearest this sample.
             let c = [
                 if qs < 0.5 { 0.0 } else { 1.0 },
@@ -566,17 +567,22 @@ pub fn read_why(
     }
     // Covers along the border, and the shade they would give a cell they hid: the darkest
     // dark cover on the quiet zone, the lightest light cover on the band, beside each cell.
-    let cut = corner_cut(view, lin, &map, &lv);
+    let mut quiet_zone = [[0.0f32; ALONG.len()]; 4];
+    for (k, side) in quiet_zone.iter_mut().enumerate() {
+        for (q, u) in side.iter_mut().zip(ALONG) {
+            let (qs, qt) = sampler::rot(k, u, -0.05);
+            *q = shade(view, lin, &map, &lv, qs, qt);
+        }
+    }
+    let cut = corner_cut(&quiet_zone);
     let mut dark = [f32::MAX; 9];
     let mut light = [f32::MIN; 9];
-    for k in 0..4 {
-        for u in ALONG {
+    for (k, side) in quiet_zone.iter().enumerate() {
+        for (&quiet, u) in side.iter().zip(ALONG) {
             let (bs, bt) = sampler::rot(k, u, 0.1);
-            let (qs, qt) = sampler::rot(k, u, -0.05);
             // The slot reads paper on its side: not a cover.
             let in_slot_stretch = (0.28..=0.72).contains(&u);
             let band = shade(view, lin, &map, &lv, bs, bt);
-            let quiet = shade(view, lin, &map, &lv, qs, qt);
             let is_light = band > PAPER && !in_slot_stretch;
             let is_dark = quiet < INK;
             if !(is_light || is_dark) {
