@@ -563,30 +563,35 @@ fn read_bitten<'s>(
         }
         out.walked += 1;
         let (quads, n) = bitten::candidates(contours.points(b), min_side, max_side);
-        for q in &quads[..n] {
-            // A tag already found there explains the border.
+        // A tag already found there explains the border.
+        let explained = |q: &Quad| {
             let c = quad::centre(q);
             let side = libm::sqrtf(quad::signed_area(q).abs());
-            let explained = detections.iter().any(|d| {
+            detections.iter().any(|d| {
                 let e = quad::centre(&d.corners);
                 libm::hypotf(e[0] - c[0], e[1] - c[1]) < 0.5 * side
-            });
-            if explained {
-                continue;
-            }
-            if out.tried >= max_reads {
-                out.stopped = true;
-                return out;
-            }
-            out.tried += 1;
-            if let Some(v) = partial::read(frames, cfg, q, partial::Expect::Any) {
+            })
+        };
+        match partial::read_first(
+            frames,
+            cfg,
+            &quads[..n],
+            explained,
+            &mut out.tried,
+            max_reads,
+        ) {
+            partial::FirstRead::Tag(v) => {
                 if detections.push(v.detection).is_err() {
                     out.tags_full = true;
                     return out;
                 }
                 out.found += 1;
-                break;
             }
+            partial::FirstRead::Spent => {
+                out.stopped = true;
+                return out;
+            }
+            partial::FirstRead::Nothing => {}
         }
     }
     out

@@ -482,6 +482,43 @@ fn cell_at(cells: &[Cell; 9], k: usize, b: usize) -> Cell {
     cells[(3 * r + c).min(8)]
 }
 
+/// What [`read_first`] made of a border's bitten quads.
+#[derive(Debug, Clone, Copy)]
+pub enum FirstRead {
+    /// A quad read as this tag.
+    Tag(PartialView),
+    /// The reads ran out before a quad read.
+    Spent,
+    /// No quad read.
+    Nothing,
+}
+
+/// Reads the rough quads `quads` (a bitten border's candidates) through a cover in turn,
+/// as any tag, skipping those `explained` says a tag already found accounts for; each read
+/// is counted in `reads`, which stops at `max_reads`. The first that reads is the tag.
+pub fn read_first(
+    frames: &Frames,
+    cfg: &DecodeConfig,
+    quads: &[Quad],
+    explained: impl Fn(&Quad) -> bool,
+    reads: &mut u16,
+    max_reads: u16,
+) -> FirstRead {
+    for q in quads {
+        if explained(q) {
+            continue;
+        }
+        if *reads >= max_reads {
+            return FirstRead::Spent;
+        }
+        *reads += 1;
+        if let Some(v) = read(frames, cfg, q, Expect::Any) {
+            return FirstRead::Tag(v);
+        }
+    }
+    FirstRead::Nothing
+}
+
 /// Reads a tag through a cover from rough clockwise quad `rough` (for [`Expect::Known`], its
 /// corners TL, TR, BR, BL of the expected tag); `None` unless what is seen fixes the tag.
 pub fn read(

@@ -533,29 +533,39 @@ fn read_bitten(
     out.bitten_borders += 1;
     let min_side = libm::sqrtf(qp.min_area).max(6.0);
     let max_side = libm::sqrtf(qp.max_area);
-    let (quads, n) = bitten::candidates(points, min_side, max_side);
-    for q in &quads[..n] {
-        let q = q.map(|c| [c[0] + origin[0], c[1] + origin[1]]);
-        let c = quad::centre(&q);
-        if detections.iter().any(|d| inside(&d.corners, c)) {
-            continue;
-        }
-        if out.partial_reads >= budget.partial_reads {
-            out.partial_stopped = true;
-            return false;
-        }
-        out.partial_reads += 1;
-        if let Some(v) = partial::read(frames, cfg, &q, partial::Expect::Any) {
+    let (mut quads, n) = bitten::candidates(points, min_side, max_side);
+    for q in quads[..n].iter_mut() {
+        *q = q.map(|c| [c[0] + origin[0], c[1] + origin[1]]);
+    }
+    let explained = |q: &Quad| {
+        detections
+            .iter()
+            .any(|d| inside(&d.corners, quad::centre(q)))
+    };
+    let max_reads = budget.partial_reads;
+    match partial::read_first(
+        frames,
+        cfg,
+        &quads[..n],
+        explained,
+        &mut out.partial_reads,
+        max_reads,
+    ) {
+        partial::FirstRead::Tag(v) => {
             if detections.push(v.detection).is_err() {
                 out.tags_full = true;
             } else {
                 out.rescued += 1;
                 out.partial_found += 1;
             }
-            return true;
+            true
         }
+        partial::FirstRead::Spent => {
+            out.partial_stopped = true;
+            false
+        }
+        partial::FirstRead::Nothing => false,
     }
-    false
 }
 
 /// Fewest grey levels between the darkest and the lightest pixel of a seed's box for it to
