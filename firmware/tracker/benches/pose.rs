@@ -73,7 +73,7 @@ fn geometry(c: &mut Criterion) {
             planar: table.planar(&t.norm, 50.0).map(|p| p.0),
             lifted: false,
             quality: 1.0,
-            known_only: false,
+            known_for: None,
             hidden_corners: 0,
             outline_seen: 100,
         })

@@ -11,7 +11,7 @@ use crate::budget::{Spent, Stopped};
 use crate::camera::CameraModel;
 use crate::contour::{ContourParams, ContourStorage, Contours};
 use crate::corners::Linear;
-use crate::decode::{self, DecodeConfig, Frames};
+use crate::decode::{self, DecodeConfig, Frames, MAX_FAILED_SEEDS};
 use crate::params::{Limits, ParamError, Params};
 use crate::partial;
 use crate::quad::{self, Quad, QuadParams, QuadScratch, QuadStorage};
@@ -168,7 +168,14 @@ pub struct Detector<'a> {
     rescue: Rescue<'a>,
     stats: FrameStats,
     lens: Option<CameraModel>,
+    /// The last frame's outer borders of a tag's size that read as no tag (failed quads,
+    /// undecoded quads): where [`Detector::find_known_near`] looks.
+    unread: [u32; 2 * MAX_FAILED_SEEDS],
+    unread_len: usize,
 }
+
+/// Borders walked at most by one [`Detector::find_known_near`].
+pub const NEAR_BORDERS: usize = 3;
 
 /// Time spent in each stage of the last frame, in the caller's clock units (see
 /// [`Detector::detect_timed`]); all zero for [`Detector::detect`].
@@ -238,6 +245,8 @@ impl<'a> Detector<'a> {
                 DetectorStorage::len(&sizes, BufferId::Detections),
             )?,
             rescue: Rescue::new(&sizes, s.window)?,
+            unread: [0; 2 * MAX_FAILED_SEEDS],
+            unread_len: 0,
             stats: FrameStats::default(),
             lens: None,
         })
@@ -318,11 +327,95 @@ impl<'a> Detector<'a> {
             &self.lens,
         );
         self.stats.spent.known_searches += 1;
-        let v = partial::read(&frames, &cfg, rough, partial::Expect::Known { id })?;
+        let v = partial::read(
+            &frames,
+            &cfg,
+            rough,
+            partial::Expect::Known { id, shaped: true },
+        )?;
         self.detections.push(v.detection).ok()?;
         self.stats.known += 1;
         self.stats.tags += 1;
         Some(v.detection)
+    }
+
+    /// Looks for the tag of a known track (ID `id`) that moved away from rough corners `pred`
+    /// (TL, TR, BR, BL, its predicted place) under a cover: on the last frame's borders that
+    /// read as no tag (the first pass's failed and undecoded quads), the nearest
+    /// [`NEAR_BORDERS`] of a tag's size whose centre lies within `reach` px of `pred`'s. Each
+    /// border's bitten quads ([`bitten::candidates`]), turned to `pred`'s orientation, are
+    /// read as in [`Detector::find_known`], each read counted in the stats' known searches
+    /// and none once `max_reads` are spent. Adds the tag found. Allocates nothing.
+    pub fn find_known_near(
+        &mut self,
+        view: &GrayView,
+        pred: &Quad,
+        id: u16,
+        reach: f32,
+        max_reads: u16,
+    ) -> Option<Detection> {
+        if (view.width(), view.height()) != (self.width, self.height) {
+            return None;
+        }
+        let (frames, cfg) = inputs(
+            view,
+            &self.thresholder,
+            &self.params,
+            &self.linear,
+            &self.lens,
+        );
+        let pc = quad::centre(pred);
+        let side = quad::mean_side(pred);
+        let borders = self.contours.borders();
+        // The nearest borders of about the tag's size (a cover joined to the border can
+        // make it larger, never much smaller).
+        let mut near = [(f32::MAX, u32::MAX); NEAR_BORDERS];
+        for &bi in &self.unread[..self.unread_len] {
+            let Some(b) = borders.get(bi as usize) else {
+                continue;
+            };
+            let extent = (b.bbox[2] - b.bbox[0]).max(b.bbox[3] - b.bbox[1]) as f32;
+            let d = libm::hypotf(b.centroid[0] - pc[0], b.centroid[1] - pc[1]);
+            if extent < 0.6 * side || d > reach + extent {
+                continue;
+            }
+            if let Some(slot) = near.iter_mut().max_by(|a, b| a.0.total_cmp(&b.0)) {
+                if d < slot.0 {
+                    *slot = (d, bi);
+                }
+            }
+        }
+        near.sort_unstable_by(|a, b| a.0.total_cmp(&b.0));
+        for &(_, bi) in near.iter().filter(|n| n.1 != u32::MAX) {
+            let Some(b) = borders.get(bi as usize) else {
+                continue;
+            };
+            let (quads, n) = bitten::candidates(self.contours.points(b), 0.6 * side, 1.6 * side);
+            for q in &quads[..n] {
+                let c = quad::centre(q);
+                if libm::hypotf(c[0] - pc[0], c[1] - pc[1]) > reach
+                    || self.detections.iter().any(|d| inside(&d.corners, c))
+                {
+                    continue;
+                }
+                if self.stats.spent.known_searches >= max_reads {
+                    self.stats.spent.stopped.known_searches = true;
+                    return None;
+                }
+                self.stats.spent.known_searches += 1;
+                let turned = turned_like(q, pred);
+                let expect = partial::Expect::Known { id, shaped: false };
+                if let Some(v) = partial::read(&frames, &cfg, &turned, expect)
+                    .filter(|v| same_shape(&v.detection.corners, pred))
+                {
+                    self.detections.push(v.detection).ok()?;
+                    self.stats.known += 1;
+                    self.stats.tags += 1;
+                    return Some(v.detection);
+                }
+            }
+        }
+        None
     }
 
     /// Records in this frame's stats that missed tracks were left unsearched because the
@@ -392,6 +485,14 @@ impl<'a> Detector<'a> {
             &mut self.quad_scratch,
             &mut self.detections,
         );
+        self.unread_len = 0;
+        for &bi in first.failed[..first.failed_len]
+            .iter()
+            .chain(first.undecoded[..first.undecoded_len].iter())
+        {
+            self.unread[self.unread_len] = bi;
+            self.unread_len += 1;
+        }
         let t3 = clock();
         // Step 4. Second chances around holes that no tag found explains: a tag whose quiet
         // zone broke (its border joined the table) still shows its interior as a hole.
@@ -525,6 +626,42 @@ struct Partials {
     tried: u16,
     stopped: bool,
     tags_full: bool,
+}
+
+/// Largest change of a side's share of the quad's mean side between a known track's
+/// prediction and its read through a cover: a side fitted on a finger's outline a few pixels
+/// inside the border shortens its two neighbours by more (7 px of 48 on a tuning slide).
+const SHAPE_TOL: f32 = 0.05;
+
+/// Whether quad `q`'s sides keep the proportions of `like`'s (each side's length over the
+/// mean within [`SHAPE_TOL`]): a card moves and turns little between two frames, so a read
+/// through a cover that changed its shape leans on the cover.
+fn same_shape(q: &Quad, like: &Quad) -> bool {
+    let (mq, ml) = (quad::mean_side(q), quad::mean_side(like));
+    if mq <= 0.0 || ml <= 0.0 {
+        return false;
+    }
+    (0..4).all(|i| {
+        let len = |p: &Quad| libm::hypotf(p[(i + 1) % 4][0] - p[i][0], p[(i + 1) % 4][1] - p[i][1]);
+        libm::fabsf(len(q) / mq - len(like) / ml) <= SHAPE_TOL
+    })
+}
+
+/// Clockwise quad `q` with its corners renumbered so that it points the way `like` does
+/// (corner 0 in the direction from the centre nearest `like`'s corner 0).
+fn turned_like(q: &Quad, like: &Quad) -> Quad {
+    let (qc, lc) = (quad::centre(q), quad::centre(like));
+    let v = [like[0][0] - lc[0], like[0][1] - lc[1]];
+    let mut best = (f32::MIN, 0usize);
+    for (k, p) in q.iter().enumerate() {
+        let u = [p[0] - qc[0], p[1] - qc[1]];
+        let cos = (u[0] * v[0] + u[1] * v[1])
+            / (libm::hypotf(u[0], u[1]) * libm::hypotf(v[0], v[1])).max(1e-6);
+        if cos > best.0 {
+            best = (cos, k);
+        }
+    }
+    core::array::from_fn(|j| q[(j + best.1) % 4])
 }
 
 /// Step 5: walks `seeds` (outer borders of `contours`, at most `max_walks` of them) for

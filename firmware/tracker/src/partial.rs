@@ -39,6 +39,10 @@ pub enum Expect {
     Known {
         /// The track's tag ID.
         id: u16,
+        /// The rough quad has the tag's shape (its last sighting's, predicted on): one side
+        /// hidden all but a stretch may be placed along the direction that shape gives it.
+        /// Not for a quad walked off a border, which a cover shapes.
+        shaped: bool,
     },
 }
 
@@ -162,15 +166,16 @@ const MIN_SIDE_PROFILES: usize = 4;
 /// ends apart.
 const MIN_SIDE_SPAN: f32 = 0.25;
 
-/// Fits side `i` of clockwise quad `q` on its visible stretches.
-fn fit_side(
+/// Side `i` of clockwise quad `q` with its edge profiles taken (`inlier` set on those that
+/// found a step and whose paper is not a cover taken for paper), its line still the rough
+/// side; `None` for a side too short to profile.
+fn profile_side(
     view: &GrayView,
     lin: &Linear,
     q: &Quad,
     i: usize,
     reach: f32,
     min_step: f32,
-    min_share: f32,
 ) -> Option<Side> {
     let (a, b) = (q[i], q[(i + 1) % 4]);
     let len = libm::hypotf(b[0] - a[0], b[1] - a[1]);
@@ -205,19 +210,38 @@ fn fit_side(
             found += 1;
         }
     }
-    let ps = &mut side.profiles[..n];
     // Paper far darker than the side's own is a cover taken for paper (a finger).
     let med = median(&mut papers[..found]);
-    for p in ps.iter_mut() {
+    for p in side.profiles[..n].iter_mut() {
         p.inlier = p.inlier && p.paper >= 0.5 * med;
     }
+    Some(side)
+}
+
+/// Signed distance of `p` from `line` (positive to the right of its direction).
+fn offset(line: &Line, p: [f32; 2]) -> f32 {
+    (p[0] - line.p[0]) * line.d[1] - (p[1] - line.p[1]) * line.d[0]
+}
+
+/// Fits side `i` of clockwise quad `q` on its visible stretches.
+fn fit_side(
+    view: &GrayView,
+    lin: &Linear,
+    q: &Quad,
+    i: usize,
+    reach: f32,
+    min_step: f32,
+    min_share: f32,
+) -> Option<Side> {
+    let mut side = profile_side(view, lin, q, i, reach, min_step)?;
+    let n = side.n;
+    let ps = &mut side.profiles[..n];
     // The line is first the rough side, then the fit of what stays near it.
-    let mut line = Line { p: a, d };
+    let mut line = side.line;
     for thr in REFIT_PX {
         for p in ps.iter_mut() {
             if p.inlier {
-                let r = (p.p[0] - line.p[0]) * line.d[1] - (p.p[1] - line.p[1]) * line.d[0];
-                p.inlier = libm::fabsf(r) <= thr;
+                p.inlier = libm::fabsf(offset(&line, p.p)) <= thr;
             }
         }
         line = fit(ps)?;
@@ -229,6 +253,52 @@ fn fit_side(
         t1 = t1.max(p.t);
     }
     if inl < MIN_SIDE_PROFILES || (inl as f32) < min_share * n as f32 || t1 - t0 < MIN_SIDE_SPAN {
+        return None;
+    }
+    side.line = line;
+    side.inliers = inl;
+    Some(side)
+}
+
+/// Fewest profiles a side fitted along a known direction keeps ([`fit_side_along`]).
+const MIN_ALONG_PROFILES: usize = 3;
+
+/// Fits side `i` of clockwise quad `q` as a line of direction `d` (a unit vector), placed
+/// on its visible profiles alone: for a known track's side that a cover hides all but a
+/// short stretch of, too short to fix a line's direction but not its place.
+fn fit_side_along(
+    view: &GrayView,
+    lin: &Linear,
+    q: &Quad,
+    i: usize,
+    reach: f32,
+    min_step: f32,
+    d: [f32; 2],
+) -> Option<Side> {
+    let mut side = profile_side(view, lin, q, i, reach, min_step)?;
+    let n = side.n;
+    let ps = &mut side.profiles[..n];
+    let mut line = Line { p: side.line.p, d };
+    for thr in REFIT_PX {
+        let (mut sum, mut k) = (0.0f32, 0u32);
+        for p in ps.iter_mut() {
+            if p.inlier {
+                let r = offset(&line, p.p);
+                p.inlier = libm::fabsf(r) <= thr;
+                if p.inlier {
+                    sum += r;
+                    k += 1;
+                }
+            }
+        }
+        if k == 0 {
+            return None;
+        }
+        let o = sum / k as f32;
+        line.p = [line.p[0] + o * d[1], line.p[1] - o * d[0]];
+    }
+    let inl = ps.iter().filter(|p| p.inlier).count();
+    if inl < MIN_ALONG_PROFILES {
         return None;
     }
     side.line = line;
@@ -253,7 +323,17 @@ fn intersect(a: &Side, b: &Side) -> Option<[f32; 2]> {
     corners::intersect(a, b)
 }
 
-/// The four sides of `q` fitted on what is visible, and their corners.
+/// Direction of a clockwise quad's side `i`, a unit vector.
+fn side_dir(q: &Quad, i: usize) -> [f32; 2] {
+    let (a, b) = (q[i], q[(i + 1) % 4]);
+    let len = libm::hypotf(b[0] - a[0], b[1] - a[1]).max(1e-6);
+    [(b[0] - a[0]) / len, (b[1] - a[1]) / len]
+}
+
+/// The four sides of `q` fitted on what is visible, and their corners. With `keep_shape`
+/// (`q` is a known track's prediction, its shape its last sighting's), one side a cover
+/// hides too much of to fit is placed along the direction its opposite side's fit and
+/// `q`'s shape give it.
 fn fit_quad(
     view: &GrayView,
     lin: &Linear,
@@ -261,12 +341,27 @@ fn fit_quad(
     reach: f32,
     min_step: f32,
     min_share: f32,
+    keep_shape: bool,
 ) -> Option<([Side; 4], Quad)> {
-    let s0 = fit_side(view, lin, q, 0, reach, min_step, min_share)?;
-    let s1 = fit_side(view, lin, q, 1, reach, min_step, min_share)?;
-    let s2 = fit_side(view, lin, q, 2, reach, min_step, min_share)?;
-    let s3 = fit_side(view, lin, q, 3, reach, min_step, min_share)?;
-    let sides = [s0, s1, s2, s3];
+    let fitted: [Option<Side>; 4] =
+        core::array::from_fn(|i| fit_side(view, lin, q, i, reach, min_step, min_share));
+    let missing = fitted.iter().filter(|s| s.is_none()).count();
+    let sides: [Side; 4] = match (missing, keep_shape) {
+        (0, _) => fitted.map(|s| s.expect("every side fitted")),
+        (1, true) => {
+            let i = fitted.iter().position(|s| s.is_none())?;
+            let opp = fitted[(i + 2) % 4].as_ref()?;
+            // The opposite side runs the other way round the quad: turn its fitted
+            // direction by the angle the rough quad has between the two.
+            let (r, o) = (side_dir(q, i), side_dir(q, (i + 2) % 4));
+            let (cos, sin) = (-(r[0] * o[0] + r[1] * o[1]), -(o[0] * r[1] - o[1] * r[0]));
+            let f = opp.line.d;
+            let d = [cos * f[0] - sin * f[1], sin * f[0] + cos * f[1]];
+            let along = fit_side_along(view, lin, q, i, reach, min_step, d)?;
+            core::array::from_fn(|k| fitted[k].unwrap_or(along))
+        }
+        _ => return None,
+    };
     let mut out = [[0.0f32; 2]; 4];
     for (i, o) in out.iter_mut().enumerate() {
         *o = intersect(&sides[(i + 3) % 4], &sides[i])?;
@@ -546,6 +641,7 @@ pub fn read_why(
         Expect::Any => 0.3,
         Expect::Known { .. } => 0.2,
     };
+    let keep_shape = matches!(expect, Expect::Known { shaped: true, .. });
     // A quick look first: a tag's border band is darker than its quiet zone along at least
     // two sides (a cover may hide the other two); most rough quads that are no tag end here.
     let rmap = SquareMap::new(rough).ok_or("map")?;
@@ -566,16 +662,16 @@ pub fn read_why(
     }
     // First from the rough quad with a wide reach, then from the first fit with the usual.
     let wide = (scale * 0.1).clamp(2.0, 5.0);
-    let (_, q1) =
-        fit_quad(view, lin, rough, wide, min_step, min_share).ok_or("sides (first fit)")?;
+    let (_, q1) = fit_quad(view, lin, rough, wide, min_step, min_share, keep_shape)
+        .ok_or("sides (first fit)")?;
     for i in 0..4 {
         if libm::hypotf(q1[i][0] - rough[i][0], q1[i][1] - rough[i][1]) > 0.25 * scale + 2.0 {
             return Err("corners moved too far");
         }
     }
     let reach = (scale * 0.07).clamp(1.5, 4.0);
-    let (sides, q) =
-        fit_quad(view, lin, &q1, reach, min_step, min_share).ok_or("sides (second fit)")?;
+    let (sides, q) = fit_quad(view, lin, &q1, reach, min_step, min_share, keep_shape)
+        .ok_or("sides (second fit)")?;
     let map = SquareMap::new(&q).ok_or("map")?;
     let lv = Levels::new(&sides, 0.1 * scale);
     // The nine cells in the quad's own frame, row-major, with their lightest and darkest
@@ -726,7 +822,7 @@ pub fn read_why(
             let m = code::lookup(bits, 0).ok_or("no exact code")?;
             (m.id, code::code_of(m.id).ok_or("code")?, 9u8)
         }
-        Expect::Known { id } => {
+        Expect::Known { id, .. } => {
             let code = code::code_of(id).ok_or("unknown id")?;
             let (mut seen, mut ink, mut paper) = (0u32, 0u32, 0u32);
             for b in 0..9 {

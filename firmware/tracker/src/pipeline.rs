@@ -289,7 +289,8 @@ fn follow_known(
     follow: &[Follow; TRACK_NUMBERS],
     frame: u32,
     view: &GrayView,
-) {
+    found_for: &mut [u16; MAX_FOLLOW],
+) -> usize {
     // (frames missed, track number, predicted corners, speed px per frame).
     let mut picks = [(0u16, 0usize, [[0.0f32; 2]; 4], 0.0f32); MAX_FOLLOW];
     let share = detector.limits().budget.known_searches;
@@ -331,21 +332,42 @@ fn follow_known(
             }
         }
     }
+    let mut found = 0;
     for &(_, track, pred, speed) in &picks[..n] {
         let f = &follow[track];
         if detector.stats().spent.known_searches >= share {
             left_out = true;
             break;
         }
-        if detector.find_known(view, &pred, f.id).is_none()
-            && speed > 0.5
-            && detector.stats().spent.known_searches < share
-        {
-            detector.find_known(view, &f.corners, f.id);
+        let mut hit = detector.find_known(view, &pred, f.id).is_some();
+        if !hit && speed > 0.5 && detector.stats().spent.known_searches < share {
+            hit = detector.find_known(view, &f.corners, f.id).is_some();
+        }
+        if !hit && detector.stats().spent.known_searches < share {
+            // Slid on, out of its predicted place, since it was last seen.
+            let side = crate::quad::mean_side(&pred);
+            let gap = frame.wrapping_sub(f.seen_at).min(u32::from(FOLLOW_FRAMES)) as f32;
+            let reach = (side + NEAR_SIDES_A_FRAME * side * gap).min(NEAR_MAX_SIDES * side);
+            hit = detector
+                .find_known_near(view, &pred, f.id, reach, share)
+                .is_some();
+        }
+        if hit {
+            // `follow` is indexed by track number, which is below TRACK_NUMBERS (256).
+            found_for[found] = track as u16;
+            found += 1;
         }
     }
     detector.note_known_stopped(left_out);
+    found
 }
+
+/// How far a missed track's card may have slid since it was last seen, in its sides a
+/// frame: 300 mm/s, the fastest push, moves a 35 mm card 0.29 of its side a frame at 30
+/// fps.
+const NEAR_SIDES_A_FRAME: f32 = 0.3;
+/// Farthest a missed track's card is looked for from its predicted place, in its sides.
+const NEAR_MAX_SIDES: f32 = 8.0;
 
 /// What a [`Pipeline`] is built for: one value per profile section, fixed at start-up.
 #[derive(Debug, Clone, Copy)]
@@ -512,15 +534,19 @@ impl<'a> Pipeline<'a> {
         self.frame = self.frame.wrapping_add(1);
         let full = self.detector.detections().len();
         // Tracks the detector missed are looked for where they were going.
-        if self.follow_on {
+        let mut found_for = [0u16; MAX_FOLLOW];
+        let found_known = if self.follow_on {
             follow_known(
                 &mut self.detector,
                 &self.tracker,
                 &self.follow,
                 self.frame,
                 view,
-            );
-        }
+                &mut found_for,
+            )
+        } else {
+            0
+        };
         let detections = self.detector.detections();
         let t1 = clock();
         let r = &mut self.report;
@@ -583,7 +609,10 @@ impl<'a> Pipeline<'a> {
         for (i, d) in r.detections.iter().enumerate() {
             // Both lists hold `max_tags`: every detection has room.
             let _ = self.observations.push(Observation {
-                known_only: i >= full,
+                known_for: i
+                    .checked_sub(full)
+                    .filter(|&k| k < found_known)
+                    .map(|k| found_for[k]),
                 id: d.detection.id,
                 corners: d.detection.corners,
                 pose: d.pose,

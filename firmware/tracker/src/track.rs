@@ -187,9 +187,10 @@ pub struct Observation {
     pub lifted: bool,
     /// Measurement quality 0..=1 (1 = clean detection, small reprojection error).
     pub quality: f32,
-    /// Found only as a known track's tag, near its predicted place
-    /// ([`crate::detector::Detector::find_known`]): it updates that track but never starts one.
-    pub known_only: bool,
+    /// Found only as the tag of the track numbered so, searched for where that track was
+    /// predicted ([`crate::detector::Detector::find_known`]): it updates that track (whatever
+    /// the distance, if no other observation did) and no other, and never starts one.
+    pub known_for: Option<u16>,
     /// Corners inferred from their sides, not measured (bit i: corner i of `corners`);
     /// see [`crate::Detection::hidden_corners`].
     pub hidden_corners: u8,
@@ -760,7 +761,7 @@ impl<'a> Tracker<'a> {
                 }
                 let c = crate::quad::centre(&obs.corners);
                 for (ti, t) in self.tracks.iter().enumerate() {
-                    if t.matched || t.id != obs.id {
+                    if t.matched || t.id != obs.id || obs.known_for.is_some_and(|k| k != t.number) {
                         continue;
                     }
                     let tc = crate::quad::centre(&t.last.corners);
@@ -782,7 +783,19 @@ impl<'a> Tracker<'a> {
         // palm) when its missed track is the only track of its ID at all: no twin is known,
         // and the card cannot be at its old place and here at once.
         for (oi, obs) in observations.iter().enumerate() {
-            if self.assignment[oi].is_some() || obs.known_only {
+            if self.assignment[oi].is_some() {
+                continue;
+            }
+            if let Some(k) = obs.known_for {
+                // Searched for as this track's tag, beyond its gate: a card slid away fast.
+                if let Some(ti) = self
+                    .tracks
+                    .iter()
+                    .position(|t| t.number == k && t.id == obs.id && !t.matched)
+                {
+                    self.assignment[oi] = Some(ti);
+                    self.tracks[ti].matched = true;
+                }
                 continue;
             }
             let missed = |t: &Track| !t.matched && t.confirmed && t.missed > 0 && t.id == obs.id;
@@ -914,7 +927,7 @@ impl<'a> Tracker<'a> {
         // half a side of it (two tags of one ID laid edge to edge are a side apart, which
         // can be less than the gate when the camera is far).
         for (oi, obs) in observations.iter().enumerate() {
-            if self.assignment[oi].is_some() || obs.known_only {
+            if self.assignment[oi].is_some() || obs.known_for.is_some() {
                 continue;
             }
             let c = crate::quad::centre(&obs.corners);
@@ -1027,7 +1040,7 @@ mod tests {
             planar: None,
             lifted: false,
             quality: 1.0,
-            known_only: false,
+            known_for: None,
             hidden_corners: 0,
             outline_seen: 100,
         }
@@ -1280,14 +1293,23 @@ mod tests {
             (number, TrackState::Seen, 4)
         );
         assert!((r[0].planar.unwrap().x_mm - 290.0).abs() < 0.01, "{r:?}");
-        // A partial view (found only as a known track's tag) never moves a track this way.
-        let (mut tr, _) = vanish_at_speed(0.0, 12);
+        // A partial view found as another track's tag never moves a track this way.
+        let (mut tr, r) = vanish_at_speed(0.0, 12);
         let mut far = on_table(4, 290.0);
-        far.known_only = true;
+        far.known_for = Some(r.track.wrapping_add(1));
         let r = tr.update(&[far]).to_vec();
         assert_eq!(r.len(), 1, "{r:?}");
         assert_eq!(r[0].state, TrackState::Occluded);
         assert!((r[0].planar.unwrap().x_mm - 100.0).abs() < 0.01, "{r:?}");
+        // Found as this track's own tag (searched for where it was predicted), it does,
+        // however far: the search bounds the distance.
+        let (mut tr, r0) = vanish_at_speed(0.0, 12);
+        let mut far = on_table(4, 290.0);
+        far.known_for = Some(r0.track);
+        let r = tr.update(&[far]).to_vec();
+        assert_eq!(r.len(), 1, "{r:?}");
+        assert_eq!((r[0].track, r[0].state), (r0.track, TrackState::Seen));
+        assert!((r[0].planar.unwrap().x_mm - 290.0).abs() < 0.01, "{r:?}");
 
         // Twins: one of ID 4 at 100 mm hidden, the other seen at 600 mm. A third place of
         // ID 4 seen is a new card, not the hidden one moved.

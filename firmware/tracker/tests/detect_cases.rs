@@ -405,3 +405,115 @@ fn a_known_tag_slid_fast_under_a_fingertip_is_read_through_its_blur() {
     }
     assert!(found >= 10, "{found} of {tried} frames of the push read");
 }
+
+/// A card pushed by a fingertip whose finger lies along one side (a tuning slide sequence of
+/// issue 27, indirect light, the camera tilted 40 degrees): a cover hides all but a fifth of
+/// that side, too little to fix a line's direction, and the known track's read was refused
+/// from the push's first frame on. That side is now placed on its visible stretch along the
+/// direction its opposite side and the track's last shape give it.
+#[test]
+fn a_known_tag_with_one_side_nearly_hidden_is_read_from_the_other_three() {
+    let seq = trax_sim::SlideSequence::random(27_101, Scenario::Indirect, W, H).unwrap();
+    let card = 0;
+    let mut r = Renderer::new(W, H).unwrap();
+    let mut det = Detector::boxed(W, H, Params::default(), Limits::default()).unwrap();
+    det.set_lens(Some(seq.scene.camera.model()));
+    let id = seq.scene.tags[card].id;
+    let (mut tried, mut found) = (0, 0);
+    for f in 60..74 {
+        let t = f as f64 / 30.0 - 1.0;
+        let scene = seq.scene_at(t);
+        let truth = r.render(&scene, 90 + f).unwrap();
+        let tt = &truth.tags[card];
+        let view = GrayView::grey(r.pixels(), W, H).unwrap();
+        for d in det.detect(&view).unwrap() {
+            assert!(truth.tags.iter().any(|x| x.id == d.id), "a wrong ID: {d:?}");
+        }
+        // Predicted 0.7 px off the truth.
+        let rough: [[f32; 2]; 4] = core::array::from_fn(|i| {
+            [tt.corners[i][0] as f32 + 0.5, tt.corners[i][1] as f32 - 0.5]
+        });
+        tried += 1;
+        let Some(d) = det.find_known(&view, &rough, id) else {
+            continue;
+        };
+        found += 1;
+        let worst = (0..4)
+            .map(|i| {
+                (d.corners[i][0] as f64 - tt.corners[i][0])
+                    .hypot(d.corners[i][1] as f64 - tt.corners[i][1])
+            })
+            .fold(0.0f64, f64::max);
+        assert!(
+            worst < 2.0,
+            "t {t:.2}: a corner {worst:.2} px off the truth"
+        );
+    }
+    eprintln!("{found} of {tried} frames read");
+    assert!(found >= 11, "{found} of {tried} frames of the push read");
+}
+
+/// Cards pushed by a fingertip (a tuning slide sequence of issue 27, half shadow), each looked
+/// for where it was a third of a second before (its track lost it for a while): not at that
+/// place, but on the frame's borders that read as no tag, the nearest within reach, turned as
+/// the prediction is and read as the known tag. Never a corner more than 3 px off (the truth
+/// is the pose at the exposure's start, the blur's middle up to 2 px on): without the check
+/// of the read's shape against the prediction's, a side fitted on the finger's outline put a
+/// corner 7.2 px off.
+#[test]
+fn a_known_tag_slid_away_from_its_predicted_place_is_found_near_it() {
+    let seq = trax_sim::SlideSequence::random(67_028, Scenario::HalfShadow, W, H).unwrap();
+    let mut r = Renderer::new(W, H).unwrap();
+    let mut det = Detector::boxed(W, H, Params::default(), Limits::default()).unwrap();
+    det.set_lens(Some(seq.scene.camera.model()));
+    let (mut tried, mut found, mut stale_read) = (0, 0, 0);
+    let mut worst_all = 0.0f64;
+    for (card, slide) in &seq.slides {
+        let id = seq.scene.tags[*card].id;
+        let mut f = (slide.start_s * 30.0).ceil() as u64 + 10;
+        while (f as f64) / 30.0 <= slide.stop_s() {
+            let then = r
+                .render(&seq.scene_at(f as f64 / 30.0 - 10.0 / 30.0), 1)
+                .unwrap();
+            let stale = then.tags[*card].corners;
+            let pred: [[f32; 2]; 4] =
+                core::array::from_fn(|i| [stale[i][0] as f32, stale[i][1] as f32]);
+            let truth = r.render(&seq.scene_at(f as f64 / 30.0), 90 + f).unwrap();
+            f += 1;
+            let tt = &truth.tags[*card];
+            let moved = (0..4)
+                .map(|i| (tt.corners[i][0] - stale[i][0]).hypot(tt.corners[i][1] - stale[i][1]))
+                .fold(0.0f64, f64::max);
+            let view = GrayView::grey(r.pixels(), W, H).unwrap();
+            let full = det.detect(&view).unwrap().to_vec();
+            for d in &full {
+                assert!(truth.tags.iter().any(|x| x.id == d.id), "a wrong ID: {d:?}");
+            }
+            if moved < 8.0 || full.iter().any(|d| d.id == id) {
+                continue;
+            }
+            tried += 1;
+            if det.find_known(&view, &pred, id).is_some() {
+                stale_read += 1;
+                continue;
+            }
+            let Some(d) = det.find_known_near(&view, &pred, id, 200.0, 6) else {
+                continue;
+            };
+            found += 1;
+            let worst = (0..4)
+                .map(|i| {
+                    (d.corners[i][0] as f64 - tt.corners[i][0])
+                        .hypot(d.corners[i][1] as f64 - tt.corners[i][1])
+                })
+                .fold(0.0f64, f64::max);
+            worst_all = worst_all.max(worst);
+            assert!(
+                worst < 3.0,
+                "card {card} frame {f}: a corner {worst:.2} px off the truth"
+            );
+        }
+    }
+    eprintln!("{found} of {tried} frames found near the stale place ({stale_read} read at it), worst corner {worst_all:.2} px");
+    assert!(found >= 100, "{found} of {tried} frames found");
+}

@@ -95,7 +95,7 @@ impl World {
             planar: self.table.planar(&norm, TAG_MM).map(|p| p.0),
             lifted: false,
             quality: 1.0,
-            known_only: false,
+            known_for: None,
             hidden_corners: 0,
             outline_seen: 100,
         }
@@ -187,7 +187,7 @@ fn a_partial_read_cannot_lift_a_resting_tag_and_a_full_one_can() {
     partial.lifted = true;
     partial.hidden_corners = 0b0110;
     partial.outline_seen = 78;
-    partial.known_only = true;
+    partial.known_for = Some(number);
     for k in 0..3 {
         let r = tr.update(&[partial]);
         assert_eq!(
