@@ -30,8 +30,9 @@ pub struct Budget {
     /// Rough quads of bitten borders read through a cover (steps 4 and 5, shared as
     /// `bitten_borders` is).
     pub partial_reads: u16,
-    /// Missed tracks searched for near their predicted place (the pipeline's
-    /// [`crate::detector::Detector::find_known`] calls; each search one or two reads).
+    /// Reads spent searching for missed tracks: at their predicted place (the pipeline's
+    /// [`crate::detector::Detector::find_known`] calls, one or two a track) and on the unread
+    /// borders near it ([`crate::detector::Detector::find_known_near`], one a quad tried).
     pub known_searches: u16,
 }
 

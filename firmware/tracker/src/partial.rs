@@ -343,9 +343,16 @@ fn fit_quad(
     min_share: f32,
     keep_shape: bool,
 ) -> Option<([Side; 4], Quad)> {
-    let fitted: [Option<Side>; 4] =
-        core::array::from_fn(|i| fit_side(view, lin, q, i, reach, min_step, min_share));
-    let missing = fitted.iter().filter(|s| s.is_none()).count();
+    let mut fitted: [Option<Side>; 4] = [None; 4];
+    let mut missing = 0;
+    for (i, f) in fitted.iter_mut().enumerate() {
+        *f = fit_side(view, lin, q, i, reach, min_step, min_share);
+        missing += usize::from(f.is_none());
+        // Without the shape to fall back on, or with two sides missing, no quad: stop here.
+        if missing > usize::from(keep_shape) {
+            return None;
+        }
+    }
     let sides: [Side; 4] = match (missing, keep_shape) {
         (0, _) => fitted.map(|s| s.expect("every side fitted")),
         (1, true) => {

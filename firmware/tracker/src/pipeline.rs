@@ -279,10 +279,12 @@ impl Follow {
     }
 }
 
-/// Searches this frame for the confirmed tracks that the detector did not find, near their
-/// predicted places, through whatever covers them (the most recently seen first, within the
-/// budget's [`crate::budget::Budget::known_searches`] reads and [`MAX_FOLLOW`] tracks); the
-/// tags found join the detector's list.
+/// Searches this frame for the confirmed tracks that the detector did not find, at their
+/// predicted places and then on the unread borders near them, through whatever covers them
+/// (the most recently seen first, within the budget's
+/// [`crate::budget::Budget::known_searches`] reads and [`MAX_FOLLOW`] tracks); the tags found
+/// join the detector's list, and the number of the track each was found for goes in
+/// `found_for`, in order. Returns how many were found.
 fn follow_known(
     detector: &mut Detector,
     tracker: &Tracker,
