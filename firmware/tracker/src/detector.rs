@@ -343,13 +343,15 @@ impl<'a> Detector<'a> {
     /// (TL, TR, BR, BL, its predicted place) under a cover: on the last frame's borders that
     /// read as no tag (the first pass's failed and undecoded quads), the nearest
     /// [`NEAR_BORDERS`] of a tag's size whose centre lies within `reach` px of `pred`'s. Each
-    /// border's bitten quads ([`bitten::candidates`]), turned to `pred`'s orientation, are
-    /// read as in [`Detector::find_known`], each read counted in the stats' known searches
-    /// and none once `max_reads` are spent. Adds the tag found. Allocates nothing.
+    /// border's bitten quads ([`bitten::candidates`]), turned to the orientation of `last`
+    /// (the track's last sighting, TL, TR, BR, BL), are read as in [`Detector::find_known`]
+    /// and kept only with `last`'s proportions; each read is counted in the stats' known
+    /// searches, none once `max_reads` are spent. Adds the tag found. Allocates nothing.
     pub fn find_known_near(
         &mut self,
         view: &GrayView,
         pred: &Quad,
+        last: &Quad,
         id: u16,
         reach: f32,
         max_reads: u16,
@@ -365,7 +367,7 @@ impl<'a> Detector<'a> {
             &self.lens,
         );
         let pc = quad::centre(pred);
-        let side = quad::mean_side(pred);
+        let side = quad::mean_side(last);
         let borders = self.contours.borders();
         // The nearest borders of about the tag's size (a cover joined to the border can
         // make it larger, never much smaller).
@@ -403,10 +405,10 @@ impl<'a> Detector<'a> {
                     return None;
                 }
                 self.stats.spent.known_searches += 1;
-                let turned = turned_like(q, pred);
+                let turned = turned_like(q, last);
                 let expect = partial::Expect::Known { id, shaped: false };
                 if let Some(v) = partial::read(&frames, &cfg, &turned, expect)
-                    .filter(|v| same_shape(&v.detection.corners, pred))
+                    .filter(|v| same_shape(&v.detection.corners, last))
                 {
                     self.detections.push(v.detection).ok()?;
                     self.stats.known += 1;

@@ -347,11 +347,11 @@ fn follow_known(
         }
         if !hit && detector.stats().spent.known_searches < share {
             // Slid on, out of its predicted place, since it was last seen.
-            let side = crate::quad::mean_side(&pred);
+            let side = crate::quad::mean_side(&f.corners);
             let gap = frame.wrapping_sub(f.seen_at).min(u32::from(FOLLOW_FRAMES)) as f32;
             let reach = (side + NEAR_SIDES_A_FRAME * side * gap).min(NEAR_MAX_SIDES * side);
             hit = detector
-                .find_known_near(view, &pred, f.id, reach, share)
+                .find_known_near(view, &pred, &f.corners, f.id, reach, share)
                 .is_some();
         }
         if hit {

@@ -497,7 +497,7 @@ fn a_known_tag_slid_away_from_its_predicted_place_is_found_near_it() {
                 stale_read += 1;
                 continue;
             }
-            let Some(d) = det.find_known_near(&view, &pred, id, 200.0, 6) else {
+            let Some(d) = det.find_known_near(&view, &pred, &pred, id, 200.0, 6) else {
                 continue;
             };
             found += 1;
