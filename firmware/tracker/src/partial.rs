@@ -87,6 +87,9 @@ struct Side {
     profiles: [Profile; MAX_PROFILES],
     n: usize,
     inliers: usize,
+    /// Placed along a direction taken from the opposite side ([`fit_side_along`]): its two
+    /// corners are inferred, not measured.
+    along: bool,
 }
 
 impl Side {
@@ -190,6 +193,7 @@ fn profile_side(
         profiles: [Profile::default(); MAX_PROFILES],
         n,
         inliers: 0,
+        along: false,
     };
     let mut papers = [0.0f32; MAX_PROFILES];
     let mut found = 0usize;
@@ -303,6 +307,7 @@ fn fit_side_along(
     }
     side.line = line;
     side.inliers = inl;
+    side.along = true;
     Some(side)
 }
 
@@ -858,7 +863,11 @@ pub fn read_why(
         kept += s.inliers;
         all += s.n.max(1);
         let prev = &sides[(i + 3) % 4];
-        if s.seen_between(0.0, 0.2) < 0.5 || prev.seen_between(0.8, 1.0) < 0.5 {
+        if s.along
+            || prev.along
+            || s.seen_between(0.0, 0.2) < 0.5
+            || prev.seen_between(0.8, 1.0) < 0.5
+        {
             hidden |= 1 << i;
         }
     }

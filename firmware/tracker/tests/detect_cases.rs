@@ -410,7 +410,8 @@ fn a_known_tag_slid_fast_under_a_fingertip_is_read_through_its_blur() {
 /// issue 27, indirect light, the camera tilted 40 degrees): a cover hides all but a fifth of
 /// that side, too little to fix a line's direction, and the known track's read was refused
 /// from the push's first frame on. That side is now placed on its visible stretch along the
-/// direction its opposite side and the track's last shape give it.
+/// direction its opposite side and the track's last shape give it (its two corners then
+/// reported inferred, unless the second fit, from the first one's corners, measures it).
 #[test]
 fn a_known_tag_with_one_side_nearly_hidden_is_read_from_the_other_three() {
     let seq = trax_sim::SlideSequence::random(27_101, Scenario::Indirect, W, H).unwrap();
@@ -447,6 +448,11 @@ fn a_known_tag_with_one_side_nearly_hidden_is_read_from_the_other_three() {
         assert!(
             worst < 2.0,
             "t {t:.2}: a corner {worst:.2} px off the truth"
+        );
+        // The corner under the finger is reported inferred.
+        assert!(
+            d.hidden_corners != 0,
+            "t {t:.2}: every corner reported measured"
         );
     }
     eprintln!("{found} of {tried} frames read");
