@@ -150,7 +150,7 @@ fn main() -> anyhow::Result<()> {
     }
     let total: usize = tally.values().sum();
     let mut rows: Vec<_> = tally.into_iter().collect();
-    rows.sort_by(|a, b| b.1.cmp(&a.1));
+    rows.sort_by_key(|r| std::cmp::Reverse(r.1));
     println!("card slide frames: {total} ({})", set.name());
     println!("frames  share  reported | from the true outline");
     for (key, k) in rows {
