@@ -39,9 +39,12 @@ pub enum Expect {
     Known {
         /// The track's tag ID.
         id: u16,
-        /// The rough quad has the tag's shape (its last sighting's, predicted on): one side
-        /// hidden all but a stretch may be placed along the direction that shape gives it.
-        /// Not for a quad walked off a border, which a cover shapes.
+        /// The rough quad is the track's predicted place, with the tag's shape (its last
+        /// sighting's): one side hidden all but a stretch may be placed along the direction
+        /// that shape gives it. `false` for a quad walked off a border near that place,
+        /// which a cover shapes and where another card may lie: then the visible cells must
+        /// also tell the ID apart on their own (no other code, and no other turn of this
+        /// one, agrees with every one of them).
         shaped: bool,
     },
 }
@@ -589,6 +592,35 @@ fn cell_at(cells: &[Cell; 9], k: usize, b: usize) -> Cell {
     cells[(3 * r + c).min(8)]
 }
 
+/// Whether the cells seen of `cells` (the quad's frame, the slot on side `k`) agree with
+/// tag `id`'s code read that way and with no other code of the dictionary, nor any other
+/// quarter turn of a code (this one's included).
+fn cells_tell_apart(cells: &[Cell; 9], k: usize, id: u16) -> bool {
+    let (mut mask, mut ink) = (0u16, 0u16);
+    for b in 0..9 {
+        match cell_at(cells, k, b) {
+            Cell::Ink => {
+                mask |= 1 << b;
+                ink |= 1 << b;
+            }
+            Cell::Paper => mask |= 1 << b,
+            Cell::Unseen => {}
+        }
+    }
+    let mut agree = 0;
+    for &code in trax_model::dictionary::CODES.iter() {
+        let mut turned = code;
+        for _ in 0..4 {
+            if (turned ^ ink) & mask == 0 {
+                agree += 1;
+            }
+            turned = trax_model::dictionary::rot90(turned);
+        }
+    }
+    // Exactly one: `id`'s own code in this orientation (checked by the caller).
+    agree == 1 && code::code_of(id).is_some_and(|c| (c ^ ink) & mask == 0)
+}
+
 /// What [`read_first`] made of a border's bitten quads.
 #[derive(Debug, Clone, Copy)]
 pub enum FirstRead {
@@ -849,6 +881,9 @@ pub fn read_why(
             }
             if seen < MIN_KNOWN_CELLS || ink == 0 || paper == 0 {
                 return Err("too few cells");
+            }
+            if !keep_shape && !cells_tell_apart(&cells, k, id) {
+                return Err("the cells seen fit another code");
             }
             (id, code, seen as u8)
         }

@@ -465,7 +465,8 @@ fn a_known_tag_with_one_side_nearly_hidden_is_read_from_the_other_three() {
 /// the prediction is and read as the known tag. Never a corner more than 3 px off (the truth
 /// is the pose at the exposure's start, the blur's middle up to 2 px on): without the check
 /// of the read's shape against the prediction's, a side fitted on the finger's outline put a
-/// corner 7.2 px off.
+/// corner 7.2 px off. Off the predicted place the visible cells must also tell the ID from
+/// every other code and turn on their own (116 frames found without that rule, 67 with it).
 #[test]
 fn a_known_tag_slid_away_from_its_predicted_place_is_found_near_it() {
     let seq = trax_sim::SlideSequence::random(67_028, Scenario::HalfShadow, W, H).unwrap();
@@ -521,5 +522,5 @@ fn a_known_tag_slid_away_from_its_predicted_place_is_found_near_it() {
         }
     }
     eprintln!("{found} of {tried} frames found near the stale place ({stale_read} read at it), worst corner {worst_all:.2} px");
-    assert!(found >= 100, "{found} of {tried} frames found");
+    assert!(found >= 60, "{found} of {tried} frames found");
 }
