@@ -333,10 +333,15 @@ impl<'a> Detector<'a> {
             rough,
             partial::Expect::Known { id, shaped: true },
         )?;
-        self.detections.push(v.detection).ok()?;
+        self.push_known(v.detection)
+    }
+
+    /// Adds a known track's tag to the frame's detections and stats; `None` without room.
+    fn push_known(&mut self, d: Detection) -> Option<Detection> {
+        self.detections.push(d).ok()?;
         self.stats.known += 1;
         self.stats.tags += 1;
-        Some(v.detection)
+        Some(d)
     }
 
     /// Looks for the tag of a known track (ID `id`) that moved away from rough corners `pred`
@@ -410,10 +415,7 @@ impl<'a> Detector<'a> {
                 if let Some(v) = partial::read(&frames, &cfg, &turned, expect)
                     .filter(|v| same_shape(&v.detection.corners, last))
                 {
-                    self.detections.push(v.detection).ok()?;
-                    self.stats.known += 1;
-                    self.stats.tags += 1;
-                    return Some(v.detection);
+                    return self.push_known(v.detection);
                 }
             }
         }

@@ -361,22 +361,21 @@ fn fit_quad(
             return None;
         }
     }
-    let sides: [Side; 4] = match (missing, keep_shape) {
-        (0, _) => fitted.map(|s| s.expect("every side fitted")),
-        (1, true) => {
-            let i = fitted.iter().position(|s| s.is_none())?;
-            let opp = fitted[(i + 2) % 4].as_ref()?;
-            // The opposite side runs the other way round the quad: turn its fitted
-            // direction by the angle the rough quad has between the two.
-            let (r, o) = (side_dir(q, i), side_dir(q, (i + 2) % 4));
-            let (cos, sin) = (-(r[0] * o[0] + r[1] * o[1]), -(o[0] * r[1] - o[1] * r[0]));
-            let f = opp.line.d;
-            let d = [cos * f[0] - sin * f[1], sin * f[0] + cos * f[1]];
-            let along = fit_side_along(view, lin, q, i, reach, min_step, d)?;
-            core::array::from_fn(|k| fitted[k].unwrap_or(along))
-        }
-        _ => return None,
+    // At most one side is missing here, and only with the shape to fall back on.
+    if let Some(i) = fitted.iter().position(|s| s.is_none()) {
+        let opp = fitted[(i + 2) % 4].as_ref()?;
+        // The opposite side runs the other way round the quad: turn its fitted direction by
+        // the angle the rough quad has between the two.
+        let (r, o) = (side_dir(q, i), side_dir(q, (i + 2) % 4));
+        let (cos, sin) = (-(r[0] * o[0] + r[1] * o[1]), -(o[0] * r[1] - o[1] * r[0]));
+        let f = opp.line.d;
+        let d = [cos * f[0] - sin * f[1], sin * f[0] + cos * f[1]];
+        fitted[i] = Some(fit_side_along(view, lin, q, i, reach, min_step, d)?);
+    }
+    let [Some(s0), Some(s1), Some(s2), Some(s3)] = fitted else {
+        return None;
     };
+    let sides = [s0, s1, s2, s3];
     let mut out = [[0.0f32; 2]; 4];
     for (i, o) in out.iter_mut().enumerate() {
         *o = intersect(&sides[(i + 3) % 4], &sides[i])?;

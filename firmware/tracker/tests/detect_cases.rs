@@ -45,13 +45,14 @@ fn corner_error(truth: &trax_sim::FrameTruth, found: &[Detection], id: u16) -> O
     }
     let t = truth.tags.iter().find(|t| t.id == id)?;
     let d = found.iter().find(|d| d.id == id)?;
-    let mut worst = 0.0f64;
-    for k in 0..4 {
-        let e = (d.corners[k][0] as f64 - t.corners[k][0])
-            .hypot(d.corners[k][1] as f64 - t.corners[k][1]);
-        worst = worst.max(e);
-    }
-    Some(worst)
+    Some(worst_corner(d, &t.corners))
+}
+
+/// Largest distance (px) of a corner of `d` from the same corner of `truth`.
+fn worst_corner(d: &Detection, truth: &[[f64; 2]; 4]) -> f64 {
+    (0..4)
+        .map(|i| (d.corners[i][0] as f64 - truth[i][0]).hypot(d.corners[i][1] as f64 - truth[i][1]))
+        .fold(0.0f64, f64::max)
 }
 
 #[test]
@@ -342,12 +343,7 @@ fn a_known_tag_under_a_fingertip_is_read_in_a_dim_room() {
         };
         found_known += 1;
         assert_eq!(d.id, 6);
-        let worst = (0..4)
-            .map(|i| {
-                (d.corners[i][0] as f64 - t.corners[i][0])
-                    .hypot(d.corners[i][1] as f64 - t.corners[i][1])
-            })
-            .fold(0.0f64, f64::max);
+        let worst = worst_corner(&d, &t.corners);
         assert!(
             worst < 1.5,
             "corner {corner}: a corner {worst:.2} px off the truth"
@@ -390,12 +386,7 @@ fn a_known_tag_slid_fast_under_a_fingertip_is_read_through_its_blur() {
             continue;
         };
         found += 1;
-        let worst = (0..4)
-            .map(|i| {
-                (d.corners[i][0] as f64 - tt.corners[i][0])
-                    .hypot(d.corners[i][1] as f64 - tt.corners[i][1])
-            })
-            .fold(0.0f64, f64::max);
+        let worst = worst_corner(&d, &tt.corners);
         // The truth is the pose at the exposure's start, the blur's middle is half an
         // exposure on (about 2 px at the peak).
         assert!(
@@ -439,12 +430,7 @@ fn a_known_tag_with_one_side_nearly_hidden_is_read_from_the_other_three() {
             continue;
         };
         found += 1;
-        let worst = (0..4)
-            .map(|i| {
-                (d.corners[i][0] as f64 - tt.corners[i][0])
-                    .hypot(d.corners[i][1] as f64 - tt.corners[i][1])
-            })
-            .fold(0.0f64, f64::max);
+        let worst = worst_corner(&d, &tt.corners);
         assert!(
             worst < 2.0,
             "t {t:.2}: a corner {worst:.2} px off the truth"
@@ -508,12 +494,7 @@ fn a_known_tag_slid_away_from_its_predicted_place_is_found_near_it() {
                 continue;
             };
             found += 1;
-            let worst = (0..4)
-                .map(|i| {
-                    (d.corners[i][0] as f64 - tt.corners[i][0])
-                        .hypot(d.corners[i][1] as f64 - tt.corners[i][1])
-                })
-                .fold(0.0f64, f64::max);
+            let worst = worst_corner(&d, &tt.corners);
             worst_all = worst_all.max(worst);
             assert!(
                 worst < 3.0,
