@@ -420,15 +420,15 @@ impl<'a> Contours<'a> {
             dirty_len: self.dirty_len,
             points: &mut self.points,
             points_len: self.points_len,
-            max_points: self.max_points,
-            max_perimeter: params.max_outer_perimeter,
+            // Points are kept up to the arena's end and up to `max_outer_perimeter` of them.
+            points_end: self.max_points.min(
+                self.points_len
+                    .saturating_add(params.max_outer_perimeter as usize),
+            ),
             label,
+            perim: 0,
             sums: Sums::default(),
-            arena_full: false,
             truncated: false,
-            win: [0; 3],
-            win_y: i32::MIN,
-            win_wi: usize::MAX,
         };
         match (want_record, want_points) {
             (false, _) => f.follow::<false, false>(x0, y0, d1),
@@ -438,14 +438,29 @@ impl<'a> Contours<'a> {
         let Follower {
             dirty_len,
             points_len,
-            sums,
-            arena_full,
+            perim,
+            mut sums,
             truncated,
             ..
         } = f;
         self.dirty_len = dirty_len;
         self.points_len = points_len;
         self.truncated |= truncated;
+        // An outer border's points were stored and counted, not summed: every point was
+        // kept unless the arena ran out (a border longer than `max_outer_perimeter` is not
+        // recorded whatever its points).
+        let arena_full = want_points
+            && points_len - pstart < perim as usize
+            && perim <= params.max_outer_perimeter;
+        sums.perim = perim;
+        if want_points {
+            let keep = !arena_full
+                && perim >= params.min_outer_perimeter
+                && perim <= params.max_outer_perimeter;
+            if keep {
+                sums.add_chain(&self.points[pstart..points_len]);
+            }
+        }
         let Sums {
             perim,
             area2,
@@ -537,6 +552,27 @@ impl Default for Sums {
     }
 }
 
+impl Sums {
+    /// Adds a closed chain of border pixels, in tracing order (the last joins the first).
+    fn add_chain(&mut self, chain: &[[u16; 2]]) {
+        let Some(&last) = chain.last() else {
+            return;
+        };
+        let (mut px, mut py) = (last[0] as i64, last[1] as i64);
+        for &[x, y] in chain {
+            let (x, y) = (x as i64, y as i64);
+            self.area2 += px * y - x * py;
+            self.sx += x;
+            self.sy += y;
+            self.x_min = self.x_min.min(x as i32);
+            self.y_min = self.y_min.min(y as i32);
+            self.x_max = self.x_max.max(x as i32);
+            self.y_max = self.y_max.max(y as i32);
+            (px, py) = (x, y);
+        }
+    }
+}
+
 /// One border follow's state, apart from the stage so that it lives in registers.
 struct Follower<'b, 's> {
     bin: &'b BinaryImage<'b>,
@@ -547,91 +583,64 @@ struct Follower<'b, 's> {
     dirty_len: usize,
     points: &'s mut [[u16; 2]],
     points_len: usize,
-    max_points: usize,
-    max_perimeter: u32,
+    /// Points are stored while `points_len` is below this.
+    points_end: usize,
     label: i32,
+    /// Border pixels visited.
+    perim: u32,
+    /// Running sums, for a recorded hole (an outer border's are taken from its points).
     sums: Sums,
-    arena_full: bool,
     truncated: bool,
-    /// Words `win_wi` of rows `win_y - 1`, `win_y`, `win_y + 1` (0 outside the frame).
-    win: [u64; 3],
-    win_y: i32,
-    win_wi: usize,
 }
 
 impl Follower<'_, '_> {
-    /// Word `wi` of row `y`, 0 outside the frame.
+    /// Marks border pixel `i`: `-label` when east was examined and zero, else `label` if it
+    /// had none; remembers a newly labelled pixel for the next frame's clearing.
     #[inline(always)]
-    fn word(&self, y: i32, wi: usize) -> u64 {
-        if y < 0 || y >= self.height as i32 {
-            return 0;
-        }
-        self.bin.row(y as usize)[wi]
-    }
-
-    /// [`neighbours`], from the three words around the pixel kept from the last step when
-    /// the pixel is in the middle of a word (the border moved along the row, or one row).
-    #[inline(always)]
-    fn neighbours(&mut self, x: i32, y: i32) -> u8 {
-        let xs = x as usize;
-        let (wi, b) = (xs / 64, xs % 64);
-        if !(1..=62).contains(&b) || x + 1 >= self.width as i32 {
-            return neighbours(self.bin, self.width, self.height, x, y);
-        }
-        if wi != self.win_wi || y != self.win_y {
-            self.win = if wi == self.win_wi && y == self.win_y + 1 {
-                [self.win[1], self.win[2], self.word(y + 1, wi)]
-            } else if wi == self.win_wi && y + 1 == self.win_y {
-                [self.word(y - 1, wi), self.win[0], self.win[1]]
-            } else {
-                [self.word(y - 1, wi), self.word(y, wi), self.word(y + 1, wi)]
-            };
-            self.win_y = y;
-            self.win_wi = wi;
-        }
-        let at = |w: u64| (w >> (b - 1)) as usize & 0b111;
-        NEIGHBOURS[at(self.win[0]) | at(self.win[1]) << 3 | at(self.win[2]) << 6]
-    }
-
-    /// Sets a label, remembering the pixel for the next frame's clearing.
-    #[inline(always)]
-    fn mark(&mut self, i: usize, label: i32) {
-        if self.labels[i] == 0 {
+    fn mark(&mut self, i: usize, east_zero: bool) {
+        let Some(l) = self.labels.get_mut(i) else {
+            return;
+        };
+        if *l == 0 {
             // A pixel is listed once, when its label leaves 0, and the list holds one
             // entry per pixel: there is always room.
             if let Some(slot) = self.dirty.get_mut(self.dirty_len) {
                 *slot = i as u32;
                 self.dirty_len += 1;
             }
+            *l = if east_zero { -self.label } else { self.label };
+        } else if east_zero {
+            *l = -self.label;
         }
-        self.labels[i] = label;
     }
 
-    /// Adds border pixel (x, y), reached from (px, py), to the sums (and its point).
+    /// Visits border pixel (x, y), reached from (px, py): counts it, and stores its point
+    /// (`POINTS`) or adds it to the sums (`RECORD` alone).
     #[inline(always)]
-    fn push<const POINTS: bool>(&mut self, x: i32, y: i32, px: i32, py: i32) {
-        let s = &mut self.sums;
-        s.perim += 1;
-        s.area2 += (px as i64) * (y as i64) - (x as i64) * (py as i64);
-        s.sx += x as i64;
-        s.sy += y as i64;
-        s.x_min = s.x_min.min(x);
-        s.y_min = s.y_min.min(y);
-        s.x_max = s.x_max.max(x);
-        s.y_max = s.y_max.max(y);
-        if POINTS && !self.arena_full {
-            if self.points_len < self.max_points && s.perim <= self.max_perimeter {
-                // Room checked just above (`max_points` is the arena's length).
-                self.points[self.points_len] = [x as u16, y as u16];
-                self.points_len += 1;
-            } else {
-                self.arena_full = self.points_len >= self.max_points;
+    fn visit<const RECORD: bool, const POINTS: bool>(&mut self, x: i32, y: i32, px: i32, py: i32) {
+        self.perim += 1;
+        if POINTS {
+            if self.points_len < self.points_end {
+                if let Some(p) = self.points.get_mut(self.points_len) {
+                    *p = [x as u16, y as u16];
+                    self.points_len += 1;
+                }
             }
+        } else if RECORD {
+            let s = &mut self.sums;
+            s.area2 += (px as i64) * (y as i64) - (x as i64) * (py as i64);
+            s.sx += x as i64;
+            s.sy += y as i64;
+            s.x_min = s.x_min.min(x);
+            s.y_min = s.y_min.min(y);
+            s.x_max = s.x_max.max(x);
+            s.y_max = s.y_max.max(y);
         }
     }
 
     /// Steps (3.2) to (3.5) from (x0, y0), whose first nonzero neighbour is in direction
-    /// `d1` (`None`: an isolated pixel). `RECORD`: keep the sums; `POINTS`: and the points.
+    /// `d1` (`None`: an isolated pixel). `RECORD`: keep the sums; `POINTS`: the points
+    /// instead (an outer border's sums are taken from them).
     #[inline(always)]
     fn follow<const RECORD: bool, const POINTS: bool>(
         &mut self,
@@ -640,14 +649,11 @@ impl Follower<'_, '_> {
         d1: Option<usize>,
     ) {
         let w = self.width;
-        let label = self.label;
         let idx0 = y0 as usize * w + x0 as usize;
         let Some(d1) = d1 else {
             // An isolated pixel.
-            self.mark(idx0, -label);
-            if RECORD {
-                self.push::<POINTS>(x0, y0, x0, y0);
-            }
+            self.mark(idx0, true);
+            self.visit::<RECORD, POINTS>(x0, y0, x0, y0);
             return;
         };
         // Index offset of each direction.
@@ -664,19 +670,12 @@ impl Follower<'_, '_> {
         loop {
             // (3.3) Counter-clockwise around (x3, y3), starting after (x2, y2): the first
             // ink neighbour, and whether east was examined (and zero) before it.
-            let m = self.neighbours(x3, y3);
-            let next = FOLLOW[dprev * 256 + m as usize];
+            let m = neighbours(self.bin, self.width, self.height, x3, y3);
+            let next = FOLLOW[(dprev % 8) * 256 + m as usize];
             let d4 = (next & 7) as usize;
             // (3.4) Mark the pixel.
-            if next & 8 != 0 {
-                self.mark(i3, -label);
-            } else if self.labels[i3] == 0 {
-                self.mark(i3, label);
-            }
-            // A border that is not recorded leaves only its marks.
-            if RECORD {
-                self.push::<POINTS>(x3, y3, x2, y2);
-            }
+            self.mark(i3, next & 8 != 0);
+            self.visit::<RECORD, POINTS>(x3, y3, x2, y2);
             let i4 = i3.wrapping_add_signed(off[d4]);
             // (3.5) Back at the start, about to repeat the first move: done.
             if i4 == idx0 && i3 == idx1 {
@@ -701,15 +700,23 @@ impl Follower<'_, '_> {
 /// [`DY`]); pixels outside the frame are paper.
 #[inline(always)]
 fn neighbours(bin: &BinaryImage<'_>, width: usize, height: usize, x: i32, y: i32) -> u8 {
-    let (w, h) = (width as i32, height as i32);
-    let (xs, ys) = (x as usize, y as usize);
-    let (wi, b) = (xs / 64, xs % 64);
-    if (1..=62).contains(&b) && y >= 1 && y + 1 < h && x + 1 < w {
-        // Inside the frame and inside one word: three shifts.
-        let at = |yy: usize| (bin.row(yy)[wi] >> (b - 1)) as usize & 0b111;
-        let idx = at(ys - 1) | at(ys) << 3 | at(ys + 1) << 6;
-        return NEIGHBOURS[idx];
+    let inner_w = width.saturating_sub(2) as u32;
+    let inner_h = height.saturating_sub(2) as u32;
+    if ((x - 1) as u32) < inner_w && ((y - 1) as u32) < inner_h {
+        // Pixels x - 1 ..= x + 1 start at bit `sh` of word `k` of each row; unless they run
+        // into the next word (two bit positions in 64), three shifts read them.
+        let s = (x - 1) as usize;
+        let sh = (s % 64) as u32;
+        let (words, wpr) = (bin.words(), bin.words_per_row());
+        let k = y as usize * wpr + s / 64;
+        if sh <= 61 && k + wpr < words.len() {
+            let at = |v: u64| (v >> sh) as usize & 0b111;
+            let idx = at(words[k - wpr]) | at(words[k]) << 3 | at(words[k + wpr]) << 6;
+            return NEIGHBOURS[idx];
+        }
     }
+    let (w, h) = (width as i32, height as i32);
+    let (wi, b) = (x as usize / 64, x as usize % 64);
     // Bits 0, 1, 2: pixels x - 1, x, x + 1 of row `yy`.
     let three = |yy: i32| -> u32 {
         if yy < 0 || yy >= h {
@@ -868,6 +875,41 @@ mod tests {
         c.run(&b, &ALL);
         assert_eq!(c.borders().iter().filter(|b| !b.is_hole).count(), 3);
         assert!(!c.truncated());
+    }
+
+    #[test]
+    fn neighbour_masks_match_pixel_by_pixel_reads_everywhere() {
+        // Noise across word edges and frame edges, for widths on and off a word's length.
+        for (w, h) in [
+            (1, 1),
+            (2, 3),
+            (63, 5),
+            (64, 4),
+            (65, 6),
+            (130, 7),
+            (200, 3),
+        ] {
+            let mut state = 0x9e37_79b9_u32 ^ (w * 31 + h) as u32;
+            let mut noise = |_x: usize, _y: usize| {
+                state = state.wrapping_mul(1_664_525).wrapping_add(1_013_904_223);
+                state >> 31 == 1
+            };
+            let mut b = BinaryImage::boxed(w, h).unwrap();
+            for y in 0..h {
+                for x in 0..w {
+                    b.set(x, y, noise(x, y));
+                }
+            }
+            for y in 0..h as i32 {
+                for x in 0..w as i32 {
+                    let want = (0..8).fold(0u8, |m, d| {
+                        let ink = b.get((x + DX[d]) as isize, (y + DY[d]) as isize);
+                        m | (u8::from(ink) << d)
+                    });
+                    assert_eq!(neighbours(&b, w, h, x, y), want, "{w}x{h} at ({x}, {y})");
+                }
+            }
+        }
     }
 
     #[test]

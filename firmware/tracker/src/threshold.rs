@@ -91,6 +91,12 @@ impl<'a> BinaryImage<'a> {
         &self.bits[y * self.words_per_row..(y + 1) * self.words_per_row]
     }
 
+    /// Every row's packed words, row after row ([`BinaryImage::words_per_row`] a row).
+    #[inline]
+    pub(crate) fn words(&self) -> &[u64] {
+        &self.bits[..self.height * self.words_per_row]
+    }
+
     /// Whether pixel (x, y) is ink; pixels outside the image are paper.
     #[inline]
     pub fn get(&self, x: isize, y: isize) -> bool {
