@@ -221,8 +221,10 @@ impl<'a> Rescue<'a> {
             0
         };
         // Plan: every seed that may hold a lost tag, ranked so the budget goes to the likeliest
-        // first (tag-shaped holes, then outer borders of tag shape, then the rest), each kind
-        // in border order.
+        // first (tag-shaped holes, then outer borders of tag shape, then holes of other
+        // shapes), each kind in border order. A failed outer border of no tag's shape gets
+        // no window: on the tuning frames (32 plain and 16 textured a lighting) its 327
+        // windows found no tag and took a third of the plain frames' window pixels.
         let usable = |h: &Border| {
             let ext = extent(h);
             ext >= 3 && ext <= max_w.min(max_h).saturating_sub(20) && !tile_block(&h.bbox, tile)
@@ -255,18 +257,21 @@ impl<'a> Rescue<'a> {
         }
         for (k, &i) in failed.iter().enumerate() {
             // Blobs without a hole are no tag, except in a noisy frame, where the interior's
-            // holes break open too.
+            // holes break open too; nor are blobs of another shape.
             let Some(h) = borders.get(i as usize) else {
                 continue;
             };
-            if (frames.noisy || holed.get(k).copied().unwrap_or(false)) && usable(h) {
-                let rank = if tag_shaped(h) { 1 } else { 3 };
-                add(rank, i | OUTER_SEED, &mut out);
+            if (frames.noisy || holed.get(k).copied().unwrap_or(false))
+                && usable(h)
+                && tag_shaped(h)
+            {
+                add(1, i | OUTER_SEED, &mut out);
             }
         }
         let plan = &mut plan[..planned];
         plan.sort_unstable();
-        // Seeds of odd shape found no tag on the tuning frames: they get a small share.
+        // Holes of other shapes found 3 tags in 302 windows on the textured tuning frames and
+        // none in 202 on the plain ones: they get a small share.
         let mut odd_budget = budget / 3;
         for &(rank, at) in plan.iter() {
             if out.tags_full {
