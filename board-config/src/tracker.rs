@@ -24,6 +24,9 @@ pub const BUDGET_WINDOW_PIXELS: RangeInclusive<u32> = 0..=1_228_800;
 /// Allowed `budget_window_border_pixels`: border pixels traced in a frame's second-chance
 /// windows together.
 pub const BUDGET_WINDOW_BORDER_PIXELS: RangeInclusive<u32> = 0..=1_228_800;
+/// Allowed `budget_border_pixels`: border pixels traced in a frame, first pass and
+/// second-chance windows together.
+pub const BUDGET_BORDER_PIXELS: RangeInclusive<u32> = 0..=1_228_800;
 /// Allowed `budget_bitten_borders`: borders walked for bitten quads a frame (0: none).
 pub const BUDGET_BITTEN_BORDERS: RangeInclusive<u16> = 0..=64;
 /// Allowed `budget_partial_reads`: reads through a cover a frame (0: none).
@@ -78,6 +81,9 @@ pub struct Tracker {
     pub budget_window_pixels: Option<u32>,
     /// Border pixels traced in them ([`BUDGET_WINDOW_BORDER_PIXELS`], default 16000).
     pub budget_window_border_pixels: Option<u32>,
+    /// Border pixels traced in a frame, first pass and windows together; the windows get
+    /// what the first pass left ([`BUDGET_BORDER_PIXELS`], default 48000).
+    pub budget_border_pixels: Option<u32>,
     /// Borders walked for bitten quads a frame ([`BUDGET_BITTEN_BORDERS`], default 32).
     pub budget_bitten_borders: Option<u16>,
     /// Reads through a cover a frame ([`BUDGET_PARTIAL_READS`], default 12).
@@ -191,6 +197,13 @@ impl Tracker {
             "tracker.budget_window_border_pixels",
             self.budget_window_border_pixels,
             &BUDGET_WINDOW_BORDER_PIXELS,
+            " border pixels a frame",
+        );
+        opt(
+            c,
+            "tracker.budget_border_pixels",
+            self.budget_border_pixels,
+            &BUDGET_BORDER_PIXELS,
             " border pixels a frame",
         );
         opt(

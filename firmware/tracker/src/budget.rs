@@ -24,6 +24,10 @@ pub struct Budget {
     /// Border pixels traced in all the frame's second-chance windows together (step 4): a
     /// window over wood grain or print holds far more borders than one over a plain table.
     pub window_border_pixels: u32,
+    /// Border pixels traced in the whole frame, its first pass (step 2) and its second-chance
+    /// windows together: the windows get what the first pass left of it, at most
+    /// `window_border_pixels`. The first pass itself always traces the whole frame.
+    pub border_pixels: u32,
     /// Borders walked for the straight stretches of a bitten quad (step 5, and before it the
     /// second-chance windows' borders that fit no quad; they share this).
     pub bitten_borders: u16,
@@ -42,12 +46,17 @@ impl Budget {
     /// the largest second-chance windows (160 x 160) and 16,000 traced border pixels in them
     /// find every tag that six windows without a border share found, while a window over
     /// print or a tablecloth traces borders at about 300 instructions a pixel; 32 bitten
-    /// borders and 12 partial reads find the covered tags that 64 found.
+    /// borders and 12 partial reads find the covered tags that 64 found. A frame's 48,000
+    /// border pixels leave the windows their full share on every plain tuning frame (whose
+    /// first pass traces 31,700 at most) and find every tag the windows found without it on
+    /// the textured ones, where a first pass over print traces up to 44,000 and the windows
+    /// there found a tag in one window of 45 (40,000 lost one).
     pub const DEFAULT: Budget = Budget {
         decodes: 128,
         windows: 48,
         window_pixels: 4 * 160 * 160,
         window_border_pixels: 16_000,
+        border_pixels: 48_000,
         bitten_borders: 32,
         partial_reads: 12,
         known_searches: 6,

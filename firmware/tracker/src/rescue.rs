@@ -119,6 +119,10 @@ pub struct Seeds<'b> {
     pub noise: u16,
     /// The stage's share of the frame: windows and window pixels.
     pub budget: &'b Budget,
+    /// Border pixels the windows may trace this frame: the budget's
+    /// [`Budget::window_border_pixels`], or what the first pass left of
+    /// [`Budget::border_pixels`] if less.
+    pub window_border_share: u32,
 }
 
 /// What [`Rescue::second_chances`] did in one frame.
@@ -303,7 +307,7 @@ impl<'a> Rescue<'a> {
                 h: wh,
             };
             let odd = rank >= 2;
-            if out.border_pixels >= seeds.budget.window_border_pixels
+            if out.border_pixels >= seeds.window_border_share
                 || ww * wh > budget
                 || out.windows >= seeds.budget.windows
                 || (odd && ww * wh > odd_budget)

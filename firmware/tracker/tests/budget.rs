@@ -57,6 +57,49 @@ fn a_stage_stops_on_its_share_of_the_frame_budget_and_says_so() {
     assert!(st.spent.stopped.decodes, "{st:?}");
 }
 
+/// The frame's border pixels (`Budget::border_pixels`) bound the first pass and the
+/// second-chance windows together: the windows trace what the first pass left. On the frame
+/// of the test above, a share exactly the first pass's border pixels leaves the windows
+/// nothing (the tag they find is lost, and the stats say the stage stopped), and one that
+/// covers what the windows traced with the default shares changes nothing.
+#[test]
+fn the_windows_trace_what_the_first_pass_left_of_the_frames_border_pixels() {
+    let s = seed(TUNE, Scenario::HalfShadow, 25);
+    let (scene_25, nominal) = scene(Scenes::Randomised, Scenario::HalfShadow, s);
+    let mut r = Renderer::new(W, H).expect("renderer");
+    r.render(&scene_25, s).expect("render");
+    let view = GrayView::grey(r.pixels(), W, H).expect("view");
+    let detect = |limits: Limits| {
+        let mut det = Detector::boxed(W, H, Params::default(), limits).expect("storage");
+        det.set_lens(Some(model(&nominal)));
+        let n = det.detect(&view).expect("detect").len();
+        (n, *det.stats(), det.contours().labelled() as u32)
+    };
+    let (all, full, first_pass) = detect(Limits::default());
+    assert!(
+        full.rescued >= 1 && full.spent.window_border_pixels > 0,
+        "{full:?}"
+    );
+    assert!(
+        first_pass + full.spent.window_border_pixels <= Limits::default().budget.border_pixels,
+        "the default share binds on this plain frame: {first_pass} + {full:?}"
+    );
+    let mut spent = Limits::default();
+    spent.budget.border_pixels = first_pass;
+    let (n, st, _) = detect(spent);
+    assert_eq!(
+        (st.spent.windows, st.spent.window_border_pixels, st.rescued),
+        (0, 0, 0),
+        "{st:?}"
+    );
+    assert!(st.spent.stopped.windows, "{st:?}");
+    assert_eq!(n, all - full.rescued as usize);
+    let mut enough = Limits::default();
+    enough.budget.border_pixels = first_pass + full.spent.window_border_pixels;
+    let (n, st, _) = detect(enough);
+    assert_eq!((n, st.spent, st.rescued), (all, full.spent, full.rescued));
+}
+
 /// A check tablecloth (tuning frame 9 of the textured set's indirect light, `eval --
 /// textured`): its 8 x 8 tiles all spread as wide as a noisy frame's, and a noise range
 /// taken from them raised the threshold's contrast floor until the tags' borders broke (3 of

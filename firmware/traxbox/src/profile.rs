@@ -41,6 +41,7 @@ pub fn limits(t: &Tracker) -> Limits {
             window_border_pixels: t
                 .budget_window_border_pixels
                 .unwrap_or(b.window_border_pixels),
+            border_pixels: t.budget_border_pixels.unwrap_or(b.border_pixels),
             bitten_borders: t.budget_bitten_borders.unwrap_or(b.bitten_borders),
             partial_reads: t.budget_partial_reads.unwrap_or(b.partial_reads),
             known_searches: t.budget_known_searches.unwrap_or(b.known_searches),
