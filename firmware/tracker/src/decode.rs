@@ -3,6 +3,8 @@
 //! Step 3 of the detector ([`crate::detector`]). Each outer border that the quad stage fits
 //! ([`read_borders`]), and each quad of a second-chance window ([`crate::rescue`]), is read
 //! here, in order:
+//! 0. a quad none of whose cells shows paper (a dark patch: every code leaves two cells
+//!    paper) is dropped before any edge is fitted;
 //! 1. coarse corners from edge lines fitted on the grey frame ([`crate::corners::refine`]);
 //! 2. the tag's ink and paper planes ([`TagSampler`]); a border the planes do not fit is read
 //!    pair by pair, which tells a shadow step across the tag (kept) from a cover (refused);
@@ -235,6 +237,32 @@ const NOISY_SAMPLES_PER_PX: f32 = 1.0;
 /// takes more covers for a shadow.
 const STEP_OFF_LINE: f32 = 0.25;
 
+/// Whether no cell of quad `q` (rough corners) shows paper: every code leaves at least two
+/// of its nine cells paper (one with a bit error), so a quad whose cell centres are all
+/// within `margin` grey levels of its darkest band corner is a dark patch (a check cloth's
+/// square, a block of print, a shadow), not a tag, and needs no edge fit. The band's
+/// corners and the cells' centres lie a tenth of the side and more from the edges, so the
+/// rough corners' pixel or so of error leaves them where they are.
+fn no_paper_cell(view: &GrayView, q: &Quad, margin: f32) -> bool {
+    let Some(map) = sampler::SquareMap::new(q) else {
+        return false;
+    };
+    let at = |s: f32, t: f32| {
+        let [x, y] = map.map(s, t);
+        view.sample(x, y)
+    };
+    let band = [(0.1, 0.1), (0.9, 0.1), (0.9, 0.9), (0.1, 0.9)]
+        .iter()
+        .fold(f32::MAX, |m, &(s, t)| m.min(at(s, t)));
+    let mut brightest = f32::MIN;
+    for t in [0.3, 0.5, 0.7] {
+        for s in [0.3, 0.5, 0.7] {
+            brightest = brightest.max(at(s, t));
+        }
+    }
+    brightest - band < margin
+}
+
 /// How far the lens bows the sides of quad `q` off straight, in pixels: the sagitta of a side
 /// as long as the quad's longest, at the quad's distance from the principal point, from the
 /// radial terms' curvature (d^2/dr^2 of k1 r^3 + k2 r^5 + k3 r^7).
@@ -410,6 +438,10 @@ pub fn decode(frames: &Frames, cfg: &DecodeConfig, candidate: &Candidate) -> Opt
     // Straightening edge points through the lens costs a Newton solve each: only worth it
     // where the lens bows this tag's sides measurably.
     let lens = cfg.lens.filter(|l| lens_bow_px(l, rough) > MIN_BOW_PX);
+    // Half the faintest contrast read below: a faint tag's paper cells still stand clear.
+    if no_paper_cell(levels, rough, 0.5 * min_contrast * FAINT_SHARE) {
+        return None;
+    }
     let q = if params.refine_edges {
         corners::refine(levels, rough, min_contrast, linear, lens)?
     } else {
@@ -525,4 +557,44 @@ pub fn decode(frames: &Frames, cfg: &DecodeConfig, candidate: &Candidate) -> Opt
         hidden_corners: 0,
         outline_seen: 100,
     })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    use std::vec;
+
+    /// A 40 x 40 px square at (20, 20) on paper (200): solid ink (40), or a tag's border band
+    /// (a fifth of the side) around cells whose centre is ink or paper by `code` (bit 3r + c).
+    fn square(code: Option<u16>) -> vec::Vec<u8> {
+        let mut px = vec![200u8; 80 * 80];
+        for y in 20..60 {
+            for x in 20..60 {
+                let (u, v) = (x - 20, y - 20);
+                let band = !(8..32).contains(&u) || !(8..32).contains(&v);
+                let ink = match code {
+                    None => true,
+                    Some(c) => band || c >> (3 * ((v - 8) / 8) + (u - 8) / 8) & 1 == 1,
+                };
+                if ink {
+                    px[y * 80 + x] = 40;
+                }
+            }
+        }
+        px
+    }
+
+    #[test]
+    fn a_dark_patch_has_no_paper_cell_and_a_tag_has() {
+        let rough: Quad = [[20.6, 19.5], [59.4, 20.4], [59.5, 59.6], [19.5, 58.8]];
+        let solid = square(None);
+        let view = GrayView::grey(&solid, 80, 80).unwrap();
+        assert!(no_paper_cell(&view, &rough, 2.5));
+        // The darkest code (seven set cells) still shows paper in two cells.
+        let dark_code = 0b101_111_101;
+        let tag = square(Some(dark_code));
+        let view = GrayView::grey(&tag, 80, 80).unwrap();
+        assert!(!no_paper_cell(&view, &rough, 2.5));
+    }
 }
