@@ -429,6 +429,8 @@ impl<'a> Contours<'a> {
             perim: 0,
             sums: Sums::default(),
             truncated: false,
+            win: [0; 3],
+            win_k: usize::MAX,
         };
         match (want_record, want_points) {
             (false, _) => f.follow::<false, false>(x0, y0, d1),
@@ -591,9 +593,41 @@ struct Follower<'b, 's> {
     /// Running sums, for a recorded hole (an outer border's are taken from its points).
     sums: Sums,
     truncated: bool,
+    /// Words `win_k - words_per_row`, `win_k` and `win_k + words_per_row` of the image, kept
+    /// from the last step (`usize::MAX`: none yet), so that a step along a row reads none.
+    win: [u64; 3],
+    win_k: usize,
 }
 
 impl Follower<'_, '_> {
+    /// [`neighbours`], from the three words kept from the last step when the pixel is inside
+    /// the frame and its three columns inside one word.
+    #[inline(always)]
+    fn neighbours(&mut self, x: i32, y: i32) -> u8 {
+        let inner_w = self.width.saturating_sub(2) as u32;
+        let inner_h = self.height.saturating_sub(2) as u32;
+        if ((x - 1) as u32) < inner_w && ((y - 1) as u32) < inner_h {
+            let s = (x - 1) as usize;
+            let sh = (s % 64) as u32;
+            if sh <= 61 {
+                let words = self.bin.words();
+                let wpr = self.bin.words_per_row();
+                let k = y as usize * wpr + s / 64;
+                if k != self.win_k {
+                    if k + wpr >= words.len() {
+                        return neighbours(self.bin, self.width, self.height, x, y);
+                    }
+                    self.win = [words[k - wpr], words[k], words[k + wpr]];
+                    self.win_k = k;
+                }
+                let at = |v: u64| (v >> sh) as usize & 0b111;
+                let idx = at(self.win[0]) | at(self.win[1]) << 3 | at(self.win[2]) << 6;
+                return NEIGHBOURS[idx];
+            }
+        }
+        neighbours(self.bin, self.width, self.height, x, y)
+    }
+
     /// Marks border pixel `i`: `-label` when east was examined and zero, else `label` if it
     /// had none; remembers a newly labelled pixel for the next frame's clearing.
     #[inline(always)]
@@ -670,7 +704,7 @@ impl Follower<'_, '_> {
         loop {
             // (3.3) Counter-clockwise around (x3, y3), starting after (x2, y2): the first
             // ink neighbour, and whether east was examined (and zero) before it.
-            let m = neighbours(self.bin, self.width, self.height, x3, y3);
+            let m = self.neighbours(x3, y3);
             let next = FOLLOW[(dprev % 8) * 256 + m as usize];
             let d4 = (next & 7) as usize;
             // (3.4) Mark the pixel.
