@@ -30,7 +30,11 @@ pub use link::{
     baud_list, Link, TcpAddr, TcpAddrError, BAUD_RATES, DEFAULT_BAUD, DEFAULT_TCP_PORT, TCP_FORMS,
 };
 pub use tags::{Tags, MAX_TAG_ID};
-pub use tracker::{Threshold, Tracker, TAGS_PER_FRAME};
+pub use tracker::{
+    Threshold, Tracker, BUDGET_BITTEN_BORDERS, BUDGET_BORDER_PIXELS, BUDGET_DECODES,
+    BUDGET_KNOWN_SEARCHES, BUDGET_PARTIAL_READS, BUDGET_WINDOWS, BUDGET_WINDOW_BORDER_PIXELS,
+    BUDGET_WINDOW_PIXELS, TAGS_PER_FRAME,
+};
 
 use check::Checker;
 use serde::{Deserialize, Serialize};
