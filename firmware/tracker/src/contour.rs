@@ -440,7 +440,7 @@ impl<'a> Contours<'a> {
         let Follower {
             dirty_len,
             points_len,
-            perim,
+            perim: perimeter,
             mut sums,
             truncated,
             ..
@@ -450,26 +450,18 @@ impl<'a> Contours<'a> {
         self.truncated |= truncated;
         // An outer border's points were stored and counted, not summed: every point was
         // kept unless the arena ran out (a border longer than `max_outer_perimeter` is not
-        // recorded whatever its points).
+        // recorded whatever its points), and a kept border's sums come from them.
         let arena_full = want_points
-            && points_len - pstart < perim as usize
-            && perim <= params.max_outer_perimeter;
-        sums.perim = perim;
-        if want_points {
-            let keep = !arena_full
-                && perim >= params.min_outer_perimeter
-                && perim <= params.max_outer_perimeter;
-            if keep {
-                sums.add_chain(&self.points[pstart..points_len]);
-            }
+            && points_len - pstart < perimeter as usize
+            && perimeter <= params.max_outer_perimeter;
+        let keep_outer = !is_hole
+            && perimeter >= params.min_outer_perimeter
+            && perimeter <= params.max_outer_perimeter
+            && !arena_full;
+        if keep_outer {
+            sums.add_chain(&self.points[pstart..points_len]);
         }
-        let Sums {
-            perim,
-            area2,
-            sx,
-            sy,
-            ..
-        } = sums;
+        let Sums { area2, sx, sy, .. } = sums;
         // Pixel coordinates fit u16 (frames are at most MAX_SIDE a side).
         let bbox = [
             sums.x_min as u16,
@@ -477,11 +469,6 @@ impl<'a> Contours<'a> {
             sums.x_max as u16,
             sums.y_max as u16,
         ];
-        let perimeter = perim;
-        let keep_outer = !is_hole
-            && perimeter >= params.min_outer_perimeter
-            && perimeter <= params.max_outer_perimeter
-            && !arena_full;
         if !is_hole && !keep_outer {
             self.points_len = pstart;
         }
@@ -528,7 +515,6 @@ impl<'a> Contours<'a> {
 /// Running sums over a border's pixels.
 #[derive(Debug, Clone, Copy)]
 struct Sums {
-    perim: u32,
     area2: i64,
     sx: i64,
     sy: i64,
@@ -542,7 +528,6 @@ struct Sums {
 impl Default for Sums {
     fn default() -> Self {
         Sums {
-            perim: 0,
             area2: 0,
             sx: 0,
             sy: 0,
@@ -604,28 +589,14 @@ impl Follower<'_, '_> {
     /// the frame and its three columns inside one word.
     #[inline(always)]
     fn neighbours(&mut self, x: i32, y: i32) -> u8 {
-        let inner_w = self.width.saturating_sub(2) as u32;
-        let inner_h = self.height.saturating_sub(2) as u32;
-        if ((x - 1) as u32) < inner_w && ((y - 1) as u32) < inner_h {
-            let s = (x - 1) as usize;
-            let sh = (s % 64) as u32;
-            if sh <= 61 {
-                let words = self.bin.words();
-                let wpr = self.bin.words_per_row();
-                let k = y as usize * wpr + s / 64;
-                if k != self.win_k {
-                    if k + wpr >= words.len() {
-                        return neighbours(self.bin, self.width, self.height, x, y);
-                    }
-                    self.win = [words[k - wpr], words[k], words[k + wpr]];
-                    self.win_k = k;
-                }
-                let at = |v: u64| (v >> sh) as usize & 0b111;
-                let idx = at(self.win[0]) | at(self.win[1]) << 3 | at(self.win[2]) << 6;
-                return NEIGHBOURS[idx];
-            }
+        let Some((k, sh)) = packed_at(self.bin, self.width, self.height, x, y) else {
+            return neighbours(self.bin, self.width, self.height, x, y);
+        };
+        if k != self.win_k {
+            self.win = rows_at(self.bin, k);
+            self.win_k = k;
         }
-        neighbours(self.bin, self.width, self.height, x, y)
+        mask_at(self.win, sh)
     }
 
     /// Marks border pixel `i`: `-label` when east was examined and zero, else `label` if it
@@ -734,20 +705,8 @@ impl Follower<'_, '_> {
 /// [`DY`]); pixels outside the frame are paper.
 #[inline(always)]
 fn neighbours(bin: &BinaryImage<'_>, width: usize, height: usize, x: i32, y: i32) -> u8 {
-    let inner_w = width.saturating_sub(2) as u32;
-    let inner_h = height.saturating_sub(2) as u32;
-    if ((x - 1) as u32) < inner_w && ((y - 1) as u32) < inner_h {
-        // Pixels x - 1 ..= x + 1 start at bit `sh` of word `k` of each row; unless they run
-        // into the next word (two bit positions in 64), three shifts read them.
-        let s = (x - 1) as usize;
-        let sh = (s % 64) as u32;
-        let (words, wpr) = (bin.words(), bin.words_per_row());
-        let k = y as usize * wpr + s / 64;
-        if sh <= 61 && k + wpr < words.len() {
-            let at = |v: u64| (v >> sh) as usize & 0b111;
-            let idx = at(words[k - wpr]) | at(words[k]) << 3 | at(words[k + wpr]) << 6;
-            return NEIGHBOURS[idx];
-        }
+    if let Some((k, sh)) = packed_at(bin, width, height, x, y) {
+        return mask_at(rows_at(bin, k), sh);
     }
     let (w, h) = (width as i32, height as i32);
     let (wi, b) = (x as usize / 64, x as usize % 64);
@@ -773,6 +732,45 @@ fn neighbours(bin: &BinaryImage<'_>, width: usize, height: usize, x: i32, y: i32
     };
     let idx = three(y - 1) | three(y) << 3 | three(y + 1) << 6;
     NEIGHBOURS[idx as usize]
+}
+
+/// Where pixels x - 1 ..= x + 1 of (x, y)'s rows lie when (x, y) is inside the frame's edge
+/// and they run into no next word (two bit positions in 64): word `k` of the image (row
+/// y's; rows y - 1 and y + 1 one row either side) and the bit `sh` they start at.
+#[inline(always)]
+fn packed_at(
+    bin: &BinaryImage<'_>,
+    width: usize,
+    height: usize,
+    x: i32,
+    y: i32,
+) -> Option<(usize, u32)> {
+    let inner_w = width.saturating_sub(2) as u32;
+    let inner_h = height.saturating_sub(2) as u32;
+    if ((x - 1) as u32) >= inner_w || ((y - 1) as u32) >= inner_h {
+        return None;
+    }
+    let s = (x - 1) as usize;
+    let sh = (s % 64) as u32;
+    let k = y as usize * bin.words_per_row() + s / 64;
+    (sh <= 61).then_some((k, sh))
+}
+
+/// Words `k - words_per_row`, `k` and `k + words_per_row` of the image (0 past its ends;
+/// [`packed_at`]'s `k` always has both rows).
+#[inline(always)]
+fn rows_at(bin: &BinaryImage<'_>, k: usize) -> [u64; 3] {
+    let (words, wpr) = (bin.words(), bin.words_per_row());
+    let at = |i: Option<usize>| i.and_then(|i| words.get(i)).copied().unwrap_or(0);
+    [at(k.checked_sub(wpr)), at(Some(k)), at(Some(k + wpr))]
+}
+
+/// The neighbour mask of a pixel whose three columns start at bit `sh` of `rows` (the words
+/// of the rows above, at and below it).
+#[inline(always)]
+fn mask_at(rows: [u64; 3], sh: u32) -> u8 {
+    let at = |v: u64| (v >> sh) as usize & 0b111;
+    NEIGHBOURS[at(rows[0]) | at(rows[1]) << 3 | at(rows[2]) << 6]
 }
 
 /// The step of the border follower (3.3) for each direction back (`dprev`, times 256) and

@@ -511,13 +511,7 @@ impl<'a> Detector<'a> {
                 tile: self.thresholder.tile() as u16,
                 noise: self.thresholder.noise(),
                 budget: &self.limits.budget,
-                // The windows trace what the first pass left of the frame's border pixels.
-                window_border_share: self.limits.budget.window_border_pixels.min(
-                    self.limits
-                        .budget
-                        .border_pixels
-                        .saturating_sub(self.contours.labelled() as u32),
-                ),
+                first_pass_border_pixels: self.contours.labelled() as u32,
             };
             self.rescue.second_chances(
                 &frames,

@@ -119,10 +119,9 @@ pub struct Seeds<'b> {
     pub noise: u16,
     /// The stage's share of the frame: windows and window pixels.
     pub budget: &'b Budget,
-    /// Border pixels the windows may trace this frame: the budget's
-    /// [`Budget::window_border_pixels`], or what the first pass left of
-    /// [`Budget::border_pixels`] if less.
-    pub window_border_share: u32,
+    /// Border pixels the first pass traced: the windows trace what it left of
+    /// [`Budget::border_pixels`], at most [`Budget::window_border_pixels`].
+    pub first_pass_border_pixels: u32,
 }
 
 /// What [`Rescue::second_chances`] did in one frame.
@@ -218,6 +217,12 @@ impl<'a> Rescue<'a> {
         let (max_w, max_h) = self.max_size();
         let (frame_w, frame_h) = (frames.view.width(), frames.view.height());
         let mut budget = seeds.budget.window_pixels as usize;
+        let border_share = seeds.budget.window_border_pixels.min(
+            seeds
+                .budget
+                .border_pixels
+                .saturating_sub(seeds.first_pass_border_pixels),
+        );
         // Only a smoothed frame's noise range is noise (on a busy table it is texture).
         let margin = if frames.noisy {
             u32::from(seeds.noise) * MARGIN_NOISE_PERCENT / 100
@@ -307,7 +312,7 @@ impl<'a> Rescue<'a> {
                 h: wh,
             };
             let odd = rank >= 2;
-            if out.border_pixels >= seeds.window_border_share
+            if out.border_pixels >= border_share
                 || ww * wh > budget
                 || out.windows >= seeds.budget.windows
                 || (odd && ww * wh > odd_budget)

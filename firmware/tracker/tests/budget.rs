@@ -6,10 +6,31 @@ mod common;
 
 use common::eval::{model, scene, seed, Scenes, TUNE};
 use trax_sim::{Renderer, Scenario, Scene};
+use trax_tracker::detector::FrameStats;
 use trax_tracker::{Detector, GrayView, Limits, Params};
 
 const W: usize = 640;
 const H: usize = 480;
+
+/// Tuning frame 25 of half shadow (one of its tags is found only in a second-chance window:
+/// `a_tag_whose_quiet_zone_joined_the_shaded_table_is_found_in_a_window`), rendered by the
+/// returned renderer, and its lens.
+fn half_shadow_25() -> (Renderer, trax_sim::Camera) {
+    let s = seed(TUNE, Scenario::HalfShadow, 25);
+    let (scene_25, nominal) = scene(Scenes::Randomised, Scenario::HalfShadow, s);
+    let mut r = Renderer::new(W, H).expect("renderer");
+    r.render(&scene_25, s).expect("render");
+    (r, nominal)
+}
+
+/// Tags found in `view` with `limits` and the lens of `nominal`, the frame's stats, and the
+/// border pixels the first pass traced.
+fn detect(view: &GrayView, nominal: &trax_sim::Camera, limits: Limits) -> (usize, FrameStats, u32) {
+    let mut det = Detector::boxed(W, H, Params::default(), limits).expect("storage");
+    det.set_lens(Some(model(nominal)));
+    let n = det.detect(view).expect("detect").len();
+    (n, *det.stats(), det.contours().labelled() as u32)
+}
 
 /// The frame budget (`trax_tracker::budget`): with no second-chance windows allowed, the tag
 /// of `a_tag_whose_quiet_zone_joined_the_shaded_table_is_found_in_a_window` is not found and
@@ -17,23 +38,14 @@ const H: usize = 480;
 /// 16-tag frame reads at most four tags and says so.
 #[test]
 fn a_stage_stops_on_its_share_of_the_frame_budget_and_says_so() {
-    let s = seed(TUNE, Scenario::HalfShadow, 25);
-    let (scene_25, nominal) = scene(Scenes::Randomised, Scenario::HalfShadow, s);
-    let mut r = Renderer::new(W, H).expect("renderer");
-    r.render(&scene_25, s).expect("render");
+    let (mut r, nominal) = half_shadow_25();
     let view = GrayView::grey(r.pixels(), W, H).expect("view");
-    let detect = |limits: Limits| {
-        let mut det = Detector::boxed(W, H, Params::default(), limits).expect("storage");
-        det.set_lens(Some(model(&nominal)));
-        let n = det.detect(&view).expect("detect").len();
-        (n, *det.stats())
-    };
-    let (all, full) = detect(Limits::default());
+    let (all, full, _) = detect(&view, &nominal, Limits::default());
     assert!(full.rescued >= 1 && !full.spent.stopped.windows, "{full:?}");
     assert!(full.spent.window_pixels <= Limits::default().budget.window_pixels);
     let mut none = Limits::default();
     none.budget.windows = 0;
-    let (n, st) = detect(none);
+    let (n, st, _) = detect(&view, &nominal, none);
     assert_eq!((st.spent.windows, st.rescued), (0, 0), "{st:?}");
     assert!(
         st.spent.stopped.windows && st.windows_skipped >= 1,
@@ -64,18 +76,9 @@ fn a_stage_stops_on_its_share_of_the_frame_budget_and_says_so() {
 /// covers what the windows traced with the default shares changes nothing.
 #[test]
 fn the_windows_trace_what_the_first_pass_left_of_the_frames_border_pixels() {
-    let s = seed(TUNE, Scenario::HalfShadow, 25);
-    let (scene_25, nominal) = scene(Scenes::Randomised, Scenario::HalfShadow, s);
-    let mut r = Renderer::new(W, H).expect("renderer");
-    r.render(&scene_25, s).expect("render");
+    let (r, nominal) = half_shadow_25();
     let view = GrayView::grey(r.pixels(), W, H).expect("view");
-    let detect = |limits: Limits| {
-        let mut det = Detector::boxed(W, H, Params::default(), limits).expect("storage");
-        det.set_lens(Some(model(&nominal)));
-        let n = det.detect(&view).expect("detect").len();
-        (n, *det.stats(), det.contours().labelled() as u32)
-    };
-    let (all, full, first_pass) = detect(Limits::default());
+    let (all, full, first_pass) = detect(&view, &nominal, Limits::default());
     assert!(
         full.rescued >= 1 && full.spent.window_border_pixels > 0,
         "{full:?}"
@@ -86,7 +89,7 @@ fn the_windows_trace_what_the_first_pass_left_of_the_frames_border_pixels() {
     );
     let mut spent = Limits::default();
     spent.budget.border_pixels = first_pass;
-    let (n, st, _) = detect(spent);
+    let (n, st, _) = detect(&view, &nominal, spent);
     assert_eq!(
         (st.spent.windows, st.spent.window_border_pixels, st.rescued),
         (0, 0, 0),
@@ -96,7 +99,7 @@ fn the_windows_trace_what_the_first_pass_left_of_the_frames_border_pixels() {
     assert_eq!(n, all - full.rescued as usize);
     let mut enough = Limits::default();
     enough.budget.border_pixels = first_pass + full.spent.window_border_pixels;
-    let (n, st, _) = detect(enough);
+    let (n, st, _) = detect(&view, &nominal, enough);
     assert_eq!((n, st.spent, st.rescued), (all, full.spent, full.rescued));
 }
 
