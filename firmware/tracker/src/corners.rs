@@ -539,9 +539,11 @@ pub(crate) fn fit_line(pts: &[[f32; 3]]) -> Option<Line> {
 /// half-side from the centre), as a share of the side.
 pub const INNER_EDGE: f32 = 0.2;
 
-/// A stretch of the border band's inner edge where paper lies inside it (a paper cell
-/// beside the band): quad side `side` (0 = `q[0]`-`q[1]`, clockwise), from `u0` to `u1`
-/// along it as a share of the side (the unit square of [`crate::sampler::rot`]).
+/// A stretch of an edge between ink and paper inside the tag, parallel to quad side `side`
+/// (0 = `q[0]`-`q[1]`, clockwise) at `depth` from it, with the ink on the side's side: the
+/// border band's inner edge where a paper cell lies beside the band (depth
+/// [`INNER_EDGE`]), or the edge between an ink cell and a paper cell (0.4, 0.6). From `u0`
+/// to `u1` along the side as a share of it (the unit square of [`crate::sampler::rot`]).
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct InnerSpan {
     /// Quad side, 0..4.
@@ -550,10 +552,17 @@ pub struct InnerSpan {
     pub u0: f32,
     /// End along the side, 0..1.
     pub u1: f32,
+    /// Depth from the side, as a share of the side.
+    pub depth: f32,
 }
 
+/// Most spans [`band_bias`] takes: twelve stretches of the band's inner edge and twelve
+/// between cells.
+pub const MAX_SPANS: usize = 24;
+
 /// How far outward (pixels; negative: inward) the fitted sides of `q` lie off the printed
-/// edge, from the border band's inner edge along `spans`. Blur through a tone curve unlike
+/// edge, from the border band's inner edge along `spans` (those at [`INNER_EDGE`]); and
+/// where every span's edge was found against `q`'s prediction ([`InnerEdge`]). Blur through a tone curve unlike
 /// the assumed one, or an ink or paper level off the true one, moves an edge located at
 /// mid level toward the paper or the ink by the same amount on both edges of the band; the
 /// band's outer edge then lies `b` out and its inner edge `b` in, while the quad scaled by
@@ -568,7 +577,7 @@ pub fn band_bias(
     lin: &Linear,
     lens: Option<&CameraModel>,
     per_px: f32,
-) -> Option<f32> {
+) -> Option<InnerEdge> {
     // Through a distorting lens the tag is a projective square only in ideal pixels: the
     // inner edge is predicted there and looked for in the frame.
     let ideal_q = lens.map_or(*q, |l| q.map(|c| ideal(l, c)));
@@ -576,9 +585,20 @@ pub fn band_bias(
     let (sides, _, reach) = measure(q);
     let fr = Frame::new(view);
     let (mut sum, mut wsum, mut n) = (0.0f32, 0.0f32, 0usize);
-    for sp in spans {
+    let mut out = InnerEdge {
+        bias: None,
+        spans: [SpanFound::default(); MAX_SPANS],
+        len: spans.len().min(MAX_SPANS),
+    };
+    for (sp, found) in spans.iter().zip(out.spans.iter_mut()) {
         let k = sp.side as usize % 4;
-        let mid = mid_level(levels, k)?;
+        let band = sp.depth == INNER_EDGE;
+        let Some(mid) = mid_level(levels, k) else {
+            if band {
+                return None;
+            }
+            continue;
+        };
         let at = |u: f32, v: f32| {
             let (s, t) = crate::sampler::rot(k, u, v);
             let p = map.map(s, t);
@@ -586,7 +606,7 @@ pub fn band_bias(
         };
         // Across a fifth of the side the perspective is as good as affine: the span's ends
         // are mapped, the profiles' bases lie on the chord between them.
-        let (p0, p1) = (at(sp.u0, INNER_EDGE), at(sp.u1, INNER_EDGE));
+        let (p0, p1) = (at(sp.u0, sp.depth), at(sp.u1, sp.depth));
         let len = libm::hypotf(p1[0] - p0[0], p1[1] - p0[1]);
         if len <= 0.0 {
             continue;
@@ -594,7 +614,7 @@ pub fn band_bias(
         // The normal toward the tag's centre: the profile runs from the band's ink to the
         // cell's paper, as an outer edge's runs from ink to the quiet zone.
         let mut nrm = [-(p1[1] - p0[1]) / len, (p1[0] - p0[0]) / len];
-        let c = at(0.5 * (sp.u0 + sp.u1), INNER_EDGE + 0.1);
+        let c = at(0.5 * (sp.u0 + sp.u1), sp.depth + 0.1);
         if nrm[0] * (c[0] - p0[0]) + nrm[1] * (c[1] - p0[1]) < 0.0 {
             nrm = [-nrm[0], -nrm[1]];
         }
@@ -602,23 +622,51 @@ pub fn band_bias(
         for j in 0..count {
             let f = (j as f32 + 0.5) / count as f32;
             let base = [p0[0] + (p1[0] - p0[0]) * f, p0[1] + (p1[1] - p0[1]) * f];
+            found.tried += 1;
             if let Some((s, w)) = edge_crossing(&fr, base, nrm, reach, lin, mid) {
                 if libm::fabsf(s) > 0.75 * reach {
                     continue;
                 }
-                sum += s * w;
-                wsum += w;
-                n += 1;
+                found.found += 1;
+                found.sum += s;
+                if band {
+                    sum += s * w;
+                    wsum += w;
+                    n += 1;
+                }
             }
         }
     }
-    if n < MIN_INNER_PROFILES || wsum <= 0.0 {
-        return None;
+    if n >= MIN_INNER_PROFILES && wsum > 0.0 {
+        // One bias for the whole tag: judged side by side (solving each side with its
+        // opposite, whose bias scales the prediction too) it does worse on the tuning
+        // seeds, 0.213 px of corner RMSE against 0.209.
+        out.bias = Some(sum / wsum / 1.6);
     }
-    // One bias for the whole tag: judged side by side (solving each side with its opposite,
-    // whose bias scales the prediction too) it does worse on the tuning seeds, 0.213 px of
-    // corner RMSE against 0.209.
-    Some(sum / wsum / 1.6)
+    Some(out)
+}
+
+/// What [`band_bias`] found of the edges inside the tag.
+#[derive(Debug, Clone, Copy)]
+pub struct InnerEdge {
+    /// How far outward the fitted sides lie off the printed edge, pixels; `None` with fewer
+    /// than [`MIN_INNER_PROFILES`] profiles on the band's inner edge.
+    pub bias: Option<f32>,
+    /// The profiles span by span, in the order of the spans given; the first `len`.
+    pub spans: [SpanFound; MAX_SPANS],
+    /// Spans measured.
+    pub len: usize,
+}
+
+/// The edge profiles across one [`InnerSpan`].
+#[derive(Debug, Clone, Copy, Default)]
+pub struct SpanFound {
+    /// Profiles taken.
+    pub tried: u16,
+    /// Profiles that crossed the mid level within reach.
+    pub found: u16,
+    /// Sum of their offsets (pixels, from the ink toward the paper).
+    pub sum: f32,
 }
 
 /// Fewest inner-edge profiles [`band_bias`] judges a tag's edge bias from.

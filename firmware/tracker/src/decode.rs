@@ -14,7 +14,9 @@
 //!    the contrast limit, down to half of it, `FAINT_SHARE`) only when its code reads exactly and
 //!    every cell stands clear of the midpoint;
 //! 5. the final corners, located against the paper cells' level and moved back by the border
-//!    band's edge bias ([`crate::corners::band_bias`]).
+//!    band's edge bias ([`crate::corners::band_bias`]); a quad whose edges inside the tag (the
+//!    band's inner edge, the edges between cells) lie off where its sides put them had a
+//!    side on a cover's outline and is refused (`inner_edges_off`).
 
 use crate::camera::CameraModel;
 use crate::code;
@@ -237,6 +239,40 @@ const NOISY_SAMPLES_PER_PX: f32 = 1.0;
 /// takes more covers for a shadow.
 const STEP_OFF_LINE: f32 = 0.25;
 
+/// Farthest (px) an edge inside the tag may lie, on average over one span's profiles, from
+/// where the fitted sides and the band's bias put it ([`inner_edges_off`]). A side fitted on
+/// a cover's outline (a card's edge along the border, a finger across a corner) moves the
+/// edges near it by most of the side's error. On the tuning cover frames (`cover_eval --
+/// tuning 16`) 1.5 px refuses 20 reads, 16 of them with a corner more than 4 px off, and no
+/// plain or textured tuning tag; 1.2 refuses three plain tags, 2.0 keeps 11 of the 16.
+const INNER_OFF_PX: f32 = 1.5;
+/// Least share of a side's edge profiles inside the tag that must find their edge: where a
+/// cover hides most of a side's band, its "side" is the cover's edge and the edges inside lie
+/// out of reach.
+const INNER_FOUND_SHARE: f32 = 0.5;
+
+/// Whether the edges inside the tag, measured along `spans` ([`corners::band_bias`]'s
+/// `found`), contradict the fitted sides: a span's edge more than [`INNER_OFF_PX`] from its
+/// predicted place (an edge at depth d from its side, its ink toward it, lies 2 b (1 - d) in
+/// for a band bias b: blur moves the outer edges b out and every ink-to-paper edge b toward
+/// the paper), or a side with too few of its profiles finding an edge at all.
+fn inner_edges_off(found: &corners::InnerEdge, spans: &[corners::InnerSpan]) -> bool {
+    let b = found.bias.unwrap_or(0.0);
+    let (mut tried, mut hit) = ([0u32; 4], [0u32; 4]);
+    for (sp, r) in spans.iter().zip(&found.spans[..found.len]) {
+        let k = sp.side as usize % 4;
+        tried[k] += r.tried as u32;
+        hit[k] += r.found as u32;
+        if r.found >= 2 {
+            let off = r.sum / r.found as f32 - 2.0 * b * (1.0 - sp.depth);
+            if libm::fabsf(off) > INNER_OFF_PX {
+                return true;
+            }
+        }
+    }
+    (0..4).any(|k| tried[k] >= 2 && (hit[k] as f32) < INNER_FOUND_SHARE * tried[k] as f32)
+}
+
 /// Whether no cell of quad `q` (rough corners) shows paper: every code leaves at least two
 /// of its nine cells paper (one with a bit error), so a quad whose cell centres are all
 /// within `margin` grey levels of its darkest band corner is a dark patch (a check cloth's
@@ -294,6 +330,7 @@ const NO_SPAN: corners::InnerSpan = corners::InnerSpan {
     side: 0,
     u0: 0.0,
     u1: 0.0,
+    depth: 0.0,
 };
 
 /// Along each cell, how far from its ends the inner-edge profiles stay (a set neighbour turns
@@ -304,8 +341,8 @@ const SPAN_MARGIN: f32 = 0.05;
 /// with cells `code` read with the slot on quad side `slot_side`; and how many there are.
 /// On the slot's side the stretch beside the slot (0.28..0.72, the slot and its blur) is
 /// left out.
-fn inner_spans(code: u16, slot_side: usize) -> ([corners::InnerSpan; 12], usize) {
-    let mut out = [NO_SPAN; 12];
+fn inner_spans(code: u16, slot_side: usize) -> ([corners::InnerSpan; corners::MAX_SPANS], usize) {
+    let mut out = [NO_SPAN; corners::MAX_SPANS];
     let mut n = 0;
     for j in 0..4 {
         let side = ((slot_side + j) % 4) as u8;
@@ -329,12 +366,92 @@ fn inner_spans(code: u16, slot_side: usize) -> ([corners::InnerSpan; 12], usize)
                 (u0, u1)
             };
             if u1 > u0 {
-                out[n] = corners::InnerSpan { side, u0, u1 };
+                out[n] = corners::InnerSpan {
+                    side,
+                    u0,
+                    u1,
+                    depth: corners::INNER_EDGE,
+                };
                 n += 1;
             }
         }
     }
     (out, n)
+}
+
+/// Whether a side, or its opposite, has no stretch of the band's inner edge among `band`.
+fn blind_axis(band: &[corners::InnerSpan]) -> bool {
+    let mut seen = [false; 4];
+    for sp in band {
+        seen[sp.side as usize % 4] = true;
+    }
+    (0..2).any(|k| !seen[k] || !seen[k + 2])
+}
+
+/// Keeps, of the edges between cells `spans[n..all]`, those on the line nearest a side with
+/// no stretch of the band's inner edge in `spans[..n]` (0.4 of the side from it, where a
+/// cover's edge taken for that side moves them most), moving them down after the first `n`;
+/// returns the new count.
+fn keep_blind(spans: &mut [corners::InnerSpan; corners::MAX_SPANS], n: usize, all: usize) -> usize {
+    let mut seen = [false; 4];
+    for sp in &spans[..n] {
+        seen[sp.side as usize % 4] = true;
+    }
+    let mut kept = n;
+    for i in n..all {
+        let k = spans[i].side as usize % 4;
+        let near = spans[i].depth < 0.5;
+        if (!seen[k] && near) || (!seen[(k + 2) % 4] && !near) {
+            spans[kept] = spans[i];
+            kept += 1;
+        }
+    }
+    kept
+}
+
+/// Adds to `out` (holding `n`) the edges between an ink cell and a paper cell beside it,
+/// for the tag with cells `code` read with the slot on quad side `slot_side`, each as seen
+/// from the quad side its ink lies toward; returns the new count.
+fn cell_spans(
+    code: u16,
+    slot_side: usize,
+    out: &mut [corners::InnerSpan; corners::MAX_SPANS],
+    mut n: usize,
+) -> usize {
+    let ink = |r: usize, c: usize| code >> (3 * r + c) & 1 == 1;
+    let mut push = |j: usize, u0: f32, u1: f32, depth: f32| {
+        if let Some(o) = out.get_mut(n) {
+            *o = corners::InnerSpan {
+                side: ((slot_side + j) % 4) as u8,
+                u0: u0 + SPAN_MARGIN,
+                u1: u1 - SPAN_MARGIN,
+                depth,
+            };
+            n += 1;
+        }
+    };
+    // In the slot's frame (s across, t down): side 0 is the slot's (t = 0), side 1 the
+    // right (s = 1), side 2 the bottom, side 3 the left; `sampler::rot(j, u, v)` is
+    // (u, v), (1 - v, u), (1 - u, 1 - v), (v, 1 - u).
+    for a in 0..3 {
+        for b in 0..2 {
+            let (lo, hi) = (0.2 + 0.2 * a as f32, 0.4 + 0.2 * a as f32);
+            let edge = 0.4 + 0.2 * b as f32;
+            // Between columns b and b + 1 of row a (s = edge, t from lo to hi).
+            match (ink(a, b), ink(a, b + 1)) {
+                (true, false) => push(3, 1.0 - hi, 1.0 - lo, edge),
+                (false, true) => push(1, lo, hi, 1.0 - edge),
+                _ => {}
+            }
+            // Between rows b and b + 1 of column a (t = edge, s from lo to hi).
+            match (ink(b, a), ink(b + 1, a)) {
+                (true, false) => push(0, lo, hi, edge),
+                (false, true) => push(2, 1.0 - hi, 1.0 - lo, 1.0 - edge),
+                _ => {}
+            }
+        }
+    }
+    n
 }
 
 /// Ink and paper levels (linear light, read on `view`) for each side of the quad under `sampler`: ink from
@@ -349,6 +466,48 @@ fn plateau_levels(
     lin: &Linear,
     noisy: bool,
 ) -> Option<[(f32, f32); 4]> {
+    let map = sampler.map();
+    let at = |s: f32, t: f32| {
+        let p = map.map(s, t);
+        lin.sample(view, p[0], p[1])
+    };
+    let paper = even_paper(view, sampler, code, slot_side, lin, noisy)?;
+    // Nor where the light across the tag changes in a step that the cells do not see (a
+    // shadow's edge across the border only): the quiet zone along every side must be lit
+    // like the cells.
+    for k in 0..4 {
+        for u in [0.1f32, 0.5, 0.9] {
+            let (s, t) = sampler::rot(k, u, -sampler::QUIET);
+            let q = at(s, t);
+            if q > QUIET_VS_CELLS * paper || q * QUIET_VS_CELLS < paper {
+                return None;
+            }
+        }
+    }
+    let mut out = [(0.0f32, paper); 4];
+    for (k, o) in out.iter_mut().enumerate() {
+        // Clear of the slot, which spans 0.32..0.68 of the top side's band.
+        let mut ink = 0.0;
+        for u in [0.16f32, 0.26, 0.74, 0.84] {
+            let (s, t) = sampler::rot(k, u, 0.1);
+            ink += at(s, t);
+        }
+        o.0 = ink / 4.0;
+    }
+    Some(out)
+}
+
+/// The paper cells' mean level (linear light, read on `view`; arguments as
+/// [`plateau_levels`]), when they are lit evenly (their spread within [`CLEAN_PAPER_SPREAD`],
+/// or [`NOISY_PAPER_SPREAD`] on a noisy frame) and none is saturated; `None` otherwise.
+fn even_paper(
+    view: &GrayView,
+    sampler: &TagSampler,
+    code: u16,
+    slot_side: usize,
+    lin: &Linear,
+    noisy: bool,
+) -> Option<f32> {
     let map = sampler.map();
     let at = |s: f32, t: f32| {
         let p = map.map(s, t);
@@ -394,29 +553,7 @@ fn plateau_levels(
     if hi - lo > spread * paper || hi >= 0.98 * lin.max() {
         return None;
     }
-    // Nor where the light across the tag changes in a step that the cells do not see (a
-    // shadow's edge across the border only): the quiet zone along every side must be lit
-    // like the cells.
-    for k in 0..4 {
-        for u in [0.1f32, 0.5, 0.9] {
-            let (s, t) = sampler::rot(k, u, -sampler::QUIET);
-            let q = at(s, t);
-            if q > QUIET_VS_CELLS * paper || q * QUIET_VS_CELLS < paper {
-                return None;
-            }
-        }
-    }
-    let mut out = [(0.0f32, paper); 4];
-    for (k, o) in out.iter_mut().enumerate() {
-        // Clear of the slot, which spans 0.32..0.68 of the top side's band.
-        let mut ink = 0.0;
-        for u in [0.16f32, 0.26, 0.74, 0.84] {
-            let (s, t) = sampler::rot(k, u, 0.1);
-            ink += at(s, t);
-        }
-        o.0 = ink / 4.0;
-    }
-    Some(out)
+    Some(paper)
 }
 
 /// Corners, slot and code of one rough quad (`candidate`); `None` unless everything checks
@@ -527,9 +664,21 @@ pub fn decode(frames: &Frames, cfg: &DecodeConfig, candidate: &Candidate) -> Opt
         // sides move back by that (on the tuning seeds this lowers the corner RMSE by about
         // 0.03 px, and in every scenario; moving them by 0.8 or 1.25 of the bias does no
         // better).
-        let (spans, n) = inner_spans(cells, k);
+        let (mut spans, n) = inner_spans(cells, k);
+        // A side with no paper cell beside it shows no inner edge: there the edges between
+        // cells parallel to it stand in, where the cells are lit evenly (a shadow's edge
+        // across them shifts their crossings by a pixel or two).
+        let n = if blind_axis(&spans[..n])
+            && (plateaus.is_some()
+                || even_paper(levels, &sampler, cells, k, linear, noisy).is_some())
+        {
+            let all = cell_spans(cells, k, &mut spans, n);
+            keep_blind(&mut spans, n, all)
+        } else {
+            n
+        };
         let spans = &spans[..n];
-        match corners::band_bias(
+        let inner = corners::band_bias(
             view,
             &q,
             spans,
@@ -537,7 +686,12 @@ pub fn decode(frames: &Frames, cfg: &DecodeConfig, candidate: &Candidate) -> Opt
             linear,
             lens,
             inner_per_px,
-        ) {
+        );
+        // A side on a cover's outline is no measured side: the edges inside say so.
+        if inner.as_ref().is_some_and(|e| inner_edges_off(e, spans)) {
+            return None;
+        }
+        match inner.and_then(|e| e.bias) {
             Some(b) if libm::fabsf(b) <= MAX_BAND_BIAS_SHARE * side_px => {
                 corners::shrink(&q, b).unwrap_or(q)
             }
@@ -583,6 +737,43 @@ mod tests {
             }
         }
         px
+    }
+
+    #[test]
+    fn every_edge_between_cells_has_ink_toward_its_side_and_paper_beyond() {
+        // In the slot's frame: which cell (row, column) a point lies in, 0.2..0.8 both ways.
+        let cell = |s: f32, t: f32| (((t - 0.2) / 0.2) as u16, ((s - 0.2) / 0.2) as u16);
+        for code in 0u16..512 {
+            let (mut spans, n0) = inner_spans(code, 0);
+            let n = cell_spans(code, 0, &mut spans, n0);
+            let mut edges = 0;
+            for r in 0..3 {
+                for c in 0..2 {
+                    edges += (code >> (3 * r + c) & 1 != code >> (3 * r + c + 1) & 1) as usize;
+                    edges += (code >> (3 * c + r) & 1 != code >> (3 * c + 3 + r) & 1) as usize;
+                }
+            }
+            assert_eq!(n - n0, edges, "code {code:09b}");
+            for sp in &spans[n0..n] {
+                assert!(sp.u1 > sp.u0 && [0.4f32, 0.6].iter().any(|d| (sp.depth - d).abs() < 1e-6));
+                for u in [sp.u0, 0.5 * (sp.u0 + sp.u1), sp.u1] {
+                    let j = sp.side as usize;
+                    let (si, ti) = sampler::rot(j, u, sp.depth - 0.05);
+                    let (so, to) = sampler::rot(j, u, sp.depth + 0.05);
+                    let ((ri, ci), (ro, co)) = (cell(si, ti), cell(so, to));
+                    assert_eq!(
+                        code >> (3 * ri + ci) & 1,
+                        1,
+                        "code {code:09b} {sp:?}: no ink"
+                    );
+                    assert_eq!(
+                        code >> (3 * ro + co) & 1,
+                        0,
+                        "code {code:09b} {sp:?}: no paper"
+                    );
+                }
+            }
+        }
     }
 
     #[test]

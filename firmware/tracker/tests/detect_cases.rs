@@ -505,3 +505,54 @@ fn a_known_tag_slid_away_from_its_predicted_place_is_found_near_it() {
     eprintln!("{found} of {tried} frames found near the stale place ({stale_read} read at it), worst corner {worst_all:.2} px");
     assert!(found >= 60, "{found} of {tried} frames found");
 }
+
+#[test]
+fn a_card_over_a_tags_side_does_not_lend_its_edge_to_the_tags_border() {
+    // Tuning cover frames (`cover_eval -- tuning 16`) where another card lying over one side
+    // of a tag, or over one corner, made the tag's outline a quad with a side on the card's
+    // edge, and the cells still read: reported with a corner 5.1-7.5 px off (ID 6, 2, 6, 2 and
+    // 11), measured in full. The edges inside the tag (the band's inner edge, the edges
+    // between cells) lie where the true sides put them, not the card's edge.
+    let domain = trax_sim::Domain::default();
+    let mut det =
+        Detector::boxed(W, H, Params::default(), Limits::default()).expect("tracker storage");
+    let mut r = Renderer::new(W, H).unwrap();
+    let (mut reported, mut worst) = (0, 0.0f64);
+    for (scenario, seed) in [
+        (Scenario::Indirect, 40_000_000_000u64),
+        (Scenario::Indirect, 40_000_118_785),
+        (Scenario::DarkBackground, 40_002_055_439),
+        (Scenario::Gradient, 40_005_007_934),
+    ] {
+        let frame = trax_sim::partial_cover_scene(&domain, seed, scenario, W, H).unwrap();
+        det.set_lens(Some(domain.nominal_camera(&frame.scene, seed).model()));
+        let truth = r.render(&frame.scene, seed).unwrap();
+        let view = GrayView::grey(r.pixels(), W, H).unwrap();
+        for d in det.detect(&view).unwrap() {
+            // The true tag of that ID nearest the detection (a scene may hold twins).
+            let t = truth
+                .tags
+                .iter()
+                .filter(|t| t.id == d.id)
+                .min_by(|a, b| {
+                    let near = |t: &&trax_sim::TagTruth| {
+                        (t.corners[0][0] - d.corners[0][0] as f64)
+                            .hypot(t.corners[0][1] - d.corners[0][1] as f64)
+                    };
+                    near(a).total_cmp(&near(b))
+                })
+                .unwrap_or_else(|| panic!("seed {seed}: ID {} is not in the scene", d.id));
+            let e = worst_corner(d, &t.corners);
+            assert!(
+                e <= 4.0,
+                "seed {seed}: ID {} reported with a corner {e:.1} px off",
+                d.id
+            );
+            reported += 1;
+            worst = worst.max(e);
+        }
+    }
+    // The frames' other tags, covered or not, are still read: 33 (38 with the five wrong).
+    assert!(reported >= 33, "only {reported} tags reported");
+    eprintln!("{reported} tags reported, worst corner {worst:.2} px");
+}
