@@ -509,10 +509,12 @@ fn a_known_tag_slid_away_from_its_predicted_place_is_found_near_it() {
 #[test]
 fn a_card_over_a_tags_side_does_not_lend_its_edge_to_the_tags_border() {
     // Tuning cover frames (`cover_eval -- tuning 16`) where another card lying over one side
-    // of a tag, or over one corner, made the tag's outline a quad with a side on the card's
-    // edge, and the cells still read: reported with a corner 5.1-7.5 px off (ID 6, 2, 6, 2 and
-    // 11), measured in full. The edges inside the tag (the band's inner edge, the edges
-    // between cells) lie where the true sides put them, not the card's edge.
+    // of a tag, or over one corner, or a finger along a side, made the tag's outline a quad
+    // with a side on the cover's edge, and the cells still read: reported with a corner
+    // 5.1-7.5 px off (ID 6, 2, 6, 2, 11 and, under the finger, 12), measured in full. The
+    // edges inside the tag lie where the true sides put them, not the cover's edge: the
+    // band's inner edge, and where a side has no paper cell beside it (ID 12's), the edges
+    // between cells.
     let domain = trax_sim::Domain::default();
     let mut det =
         Detector::boxed(W, H, Params::default(), Limits::default()).expect("tracker storage");
@@ -521,6 +523,7 @@ fn a_card_over_a_tags_side_does_not_lend_its_edge_to_the_tags_border() {
     for (scenario, seed) in [
         (Scenario::Indirect, 40_000_000_000u64),
         (Scenario::Indirect, 40_000_118_785),
+        (Scenario::Indirect, 40_000_079_190),
         (Scenario::DarkBackground, 40_002_055_439),
         (Scenario::Gradient, 40_005_007_934),
     ] {
@@ -552,7 +555,7 @@ fn a_card_over_a_tags_side_does_not_lend_its_edge_to_the_tags_border() {
             worst = worst.max(e);
         }
     }
-    // The frames' other tags, covered or not, are still read: 33 (38 with the five wrong).
-    assert!(reported >= 33, "only {reported} tags reported");
+    // The frames' other tags, covered or not, are still read (43 of them).
+    assert!(reported >= 43, "only {reported} tags reported");
     eprintln!("{reported} tags reported, worst corner {worst:.2} px");
 }
