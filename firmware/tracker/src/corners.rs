@@ -562,13 +562,15 @@ pub const MAX_SPANS: usize = 24;
 
 /// How far outward (pixels; negative: inward) the fitted sides of `q` lie off the printed
 /// edge, from the border band's inner edge along `spans` (those at [`INNER_EDGE`]); and
-/// where every span's edge was found against `q`'s prediction ([`InnerEdge`]). Blur through a tone curve unlike
-/// the assumed one, or an ink or paper level off the true one, moves an edge located at
-/// mid level toward the paper or the ink by the same amount on both edges of the band; the
-/// band's outer edge then lies `b` out and its inner edge `b` in, while the quad scaled by
-/// `b` predicts the inner edge 0.6 `b` out: the inner edge is found 1.6 `b` further in than
-/// predicted. `levels`, `lens` and `per_px` as [`refine_levels_within`] (the same mid level
-/// on both edges); `None` with fewer than [`MIN_INNER_PROFILES`] profiles.
+/// where every span's edge was found against `q`'s prediction ([`InnerEdge`]). Blur
+/// through a tone curve unlike the assumed one, or an ink or paper level off the true one,
+/// moves an edge located at mid level toward the paper or the ink by the same amount on
+/// both edges of the band; the band's outer edge then lies `b` out and its inner edge `b`
+/// in, while the quad scaled by `b` predicts the inner edge 0.6 `b` out: the inner edge is
+/// found 1.6 `b` further in than predicted. `levels`, `lens` and `per_px` as
+/// [`refine_levels_within`] (the same mid level on both edges); `None` when `q` maps no
+/// square or a band span's levels are inverted (the bias alone is `None` with fewer than
+/// [`MIN_INNER_PROFILES`] profiles).
 pub fn band_bias(
     view: &GrayView,
     q: &Quad,

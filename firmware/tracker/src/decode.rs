@@ -379,24 +379,25 @@ fn inner_spans(code: u16, slot_side: usize) -> ([corners::InnerSpan; corners::MA
     (out, n)
 }
 
-/// Whether a side, or its opposite, has no stretch of the band's inner edge among `band`.
-fn blind_axis(band: &[corners::InnerSpan]) -> bool {
+/// The quad sides that have a stretch of the band's inner edge among `band`.
+fn band_sides(band: &[corners::InnerSpan]) -> [bool; 4] {
     let mut seen = [false; 4];
     for sp in band {
         seen[sp.side as usize % 4] = true;
     }
-    (0..2).any(|k| !seen[k] || !seen[k + 2])
+    seen
 }
 
-/// Keeps, of the edges between cells `spans[n..all]`, those on the line nearest a side with
-/// no stretch of the band's inner edge in `spans[..n]` (0.4 of the side from it, where a
-/// cover's edge taken for that side moves them most), moving them down after the first `n`;
-/// returns the new count.
-fn keep_blind(spans: &mut [corners::InnerSpan; corners::MAX_SPANS], n: usize, all: usize) -> usize {
-    let mut seen = [false; 4];
-    for sp in &spans[..n] {
-        seen[sp.side as usize % 4] = true;
-    }
+/// Keeps, of the edges between cells `spans[n..all]`, those on the line nearest a side
+/// without a stretch of the band's inner edge (`seen`, [`band_sides`]; 0.4 of the side from
+/// it, where a cover's edge taken for that side moves them most), moving them down after the
+/// first `n`; returns the new count.
+fn keep_blind(
+    spans: &mut [corners::InnerSpan; corners::MAX_SPANS],
+    seen: &[bool; 4],
+    n: usize,
+    all: usize,
+) -> usize {
     let mut kept = n;
     for i in n..all {
         let k = spans[i].side as usize % 4;
@@ -454,25 +455,21 @@ fn cell_spans(
     n
 }
 
-/// Ink and paper levels (linear light, read on `view`) for each side of the quad under `sampler`: ink from
-/// the middle of that side's border band, paper from the centres of the code's paper cells
-/// (`code` read with the slot on `slot_side`), both where the printed areas are wide;
-/// `noisy` as [`Frames::noisy`] (the paper cells' spread allowed, [`NOISY_PAPER_SPREAD`]).
+/// Ink and paper levels (linear light, read on `view`) for each side of the quad under
+/// `sampler`: ink from the middle of that side's border band, where it is wide; paper the
+/// paper cells' evenly lit level [`even_paper`] found.
 fn plateau_levels(
     view: &GrayView,
     sampler: &TagSampler,
-    code: u16,
-    slot_side: usize,
+    paper: f32,
     lin: &Linear,
-    noisy: bool,
 ) -> Option<[(f32, f32); 4]> {
     let map = sampler.map();
     let at = |s: f32, t: f32| {
         let p = map.map(s, t);
         lin.sample(view, p[0], p[1])
     };
-    let paper = even_paper(view, sampler, code, slot_side, lin, noisy)?;
-    // Nor where the light across the tag changes in a step that the cells do not see (a
+    // Not where the light across the tag changes in a step that the cells do not see (a
     // shadow's edge across the border only): the quiet zone along every side must be lit
     // like the cells.
     for k in 0..4 {
@@ -497,9 +494,10 @@ fn plateau_levels(
     Some(out)
 }
 
-/// The paper cells' mean level (linear light, read on `view`; arguments as
-/// [`plateau_levels`]), when they are lit evenly (their spread within [`CLEAN_PAPER_SPREAD`],
-/// or [`NOISY_PAPER_SPREAD`] on a noisy frame) and none is saturated; `None` otherwise.
+/// The mean level (linear light, read on `view`) of the centres of the paper cells of the
+/// tag under `sampler` (`code` read with the slot on `slot_side`), when they are lit evenly
+/// (their spread within [`CLEAN_PAPER_SPREAD`], or [`NOISY_PAPER_SPREAD`] when `noisy`, as
+/// [`Frames::noisy`]) and none is saturated; `None` otherwise.
 fn even_paper(
     view: &GrayView,
     sampler: &TagSampler,
@@ -637,7 +635,8 @@ pub fn decode(frames: &Frames, cfg: &DecodeConfig, candidate: &Candidate) -> Opt
     // With the code known, the paper cells give the paper level from inside the tag; a
     // second pass locates the edges against it (see `corners::refine_levels`).
     let q = if params.refine_edges {
-        let plateaus = plateau_levels(levels, &sampler, cells, k, linear, noisy);
+        let paper = even_paper(levels, &sampler, cells, k, linear, noisy);
+        let plateaus = paper.and_then(|p| plateau_levels(levels, &sampler, p, linear));
         let max_move = if window.is_some() {
             RESCUE_MAX_MOVE_PX
         } else {
@@ -668,12 +667,10 @@ pub fn decode(frames: &Frames, cfg: &DecodeConfig, candidate: &Candidate) -> Opt
         // A side with no paper cell beside it shows no inner edge: there the edges between
         // cells parallel to it stand in, where the cells are lit evenly (a shadow's edge
         // across them shifts their crossings by a pixel or two).
-        let n = if blind_axis(&spans[..n])
-            && (plateaus.is_some()
-                || even_paper(levels, &sampler, cells, k, linear, noisy).is_some())
-        {
+        let seen = band_sides(&spans[..n]);
+        let n = if paper.is_some() && (0..2).any(|j| !seen[j] || !seen[j + 2]) {
             let all = cell_spans(cells, k, &mut spans, n);
-            keep_blind(&mut spans, n, all)
+            keep_blind(&mut spans, &seen, n, all)
         } else {
             n
         };
