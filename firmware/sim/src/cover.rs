@@ -8,7 +8,7 @@
 //! that.
 
 use crate::domain::Domain;
-use crate::occluder::{Capsule, Cover, Finger, Occluder, Pen, SKIN_ALBEDO};
+use crate::occluder::{skin_albedo, Capsule, Cover, Finger, Occluder, Pen};
 use crate::render::segment_hits_paper;
 use crate::rng::{mix, Rng};
 use crate::scene::{Scenario, Scene, TagPlacement};
@@ -351,7 +351,7 @@ fn draw_cover(rng: &mut Rng, t: &TagPlacement, plan: CoverPlan, kind: OccluderKi
         f.width_mm = rng.range(15.0, 20.0);
         f.length_mm = rng.range(65.0, 85.0);
         f.pitch_deg = rng.range(15.0, 40.0);
-        f.albedo = SKIN_ALBEDO * rng.range(0.75, 1.25);
+        f.albedo = skin_albedo(rng.f64());
         Occluder::Finger(f)
     };
     let pen = |rng: &mut Rng, center: [f64; 2], local_deg: f64| {

@@ -43,7 +43,7 @@ pub mod textured;
 pub use camera::{Camera, CameraPlacement};
 pub use cover::{cover_truth, partial_cover_scene, tag_cover, CoverPlan, CoverScene, TagCover};
 pub use domain::Domain;
-pub use occluder::{Cover, Finger, Occluder, Pen};
+pub use occluder::{skin_albedo, Cover, Finger, Occluder, Pen};
 pub use render::{tone, tone_inverse, FrameTruth, Planar, Renderer, TagTruth};
 pub use response::{Response, ToneCurve};
 pub use scene::{

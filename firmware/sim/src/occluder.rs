@@ -13,6 +13,18 @@ use crate::SimError;
 /// Linear reflectance of skin on the Y plane (as [`crate::Hand::new`]).
 pub const SKIN_ALBEDO: f64 = 0.42;
 
+/// Skin's luminous reflectance from the darkest complexions (about 0.10, near a dark green
+/// ink's 0.08 once a finger's rounded side shades it) to the lightest (about 0.50), for `u`
+/// uniform in [0, 1): the players' hands are drawn across that whole range.
+pub fn skin_albedo(u: f64) -> f64 {
+    SKIN_DARKEST + (SKIN_LIGHTEST - SKIN_DARKEST) * u.clamp(0.0, 1.0)
+}
+
+/// The darkest skin [`skin_albedo`] draws.
+pub const SKIN_DARKEST: f64 = 0.10;
+/// The lightest skin [`skin_albedo`] draws.
+pub const SKIN_LIGHTEST: f64 = 0.50;
+
 /// A fingertip pressed on (or hovering over) the table, with the hand and forearm behind it.
 ///
 /// The finger is a capsule of radius `width_mm / 2` from the tip back `length_mm` to the

@@ -11,7 +11,7 @@
 //! fingers are drawn sharp.
 
 use crate::domain::Domain;
-use crate::occluder::{Finger, Occluder, SKIN_ALBEDO};
+use crate::occluder::{skin_albedo, Finger, Occluder};
 use crate::render::Planar;
 use crate::rng::{mix, Rng};
 use crate::scene::{paper_in_view, squares_overlap, Scenario, Scene, TagPlacement};
@@ -477,7 +477,7 @@ fn plan_slide(
         s.finger.width_mm = rng.range(15.0, 20.0);
         s.finger.length_mm = rng.range(65.0, 85.0);
         s.finger.pitch_deg = rng.range(20.0, 40.0);
-        s.finger.albedo = SKIN_ALBEDO * rng.range(0.75, 1.25);
+        s.finger.albedo = skin_albedo(rng.f64());
         s.arrive_s = rng.range(0.3, 0.6);
         s.hold_s = rng.range(0.4, 1.2);
         s.lift_s = rng.range(0.3, 0.6);

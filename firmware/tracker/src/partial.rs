@@ -878,8 +878,14 @@ pub fn read_why(
                 }
                 seen += 1;
             }
-            if seen < MIN_KNOWN_CELLS || ink == 0 || paper == 0 {
+            if seen < MIN_KNOWN_CELLS {
                 return Err("too few cells");
+            }
+            if ink == 0 {
+                return Err("no ink cell seen");
+            }
+            if paper == 0 {
+                return Err("no paper cell seen");
             }
             if !keep_shape && !cells_tell_apart(&cells, k, id) {
                 return Err("the cells seen fit another code");
@@ -887,7 +893,7 @@ pub fn read_why(
             (id, code, seen as u8)
         }
     };
-    if !inner_edges_agree(view, lin, &map, &lv, code, k, scale) {
+    if !inner_edges_agree(view, lin, &map, &lv, code, k, scale, &quiet_zone) {
         return Err("inner edges off the sides");
     }
     // What was seen of the outline and its corners.
@@ -946,8 +952,28 @@ const INNER_EDGE_PX: f32 = 1.0;
 /// See [`INNER_EDGE_PX`].
 const INNER_EDGE_SHARE: f32 = 0.03;
 
+/// How far along the outline (share of a side) a dark cover over the quiet zone may reach
+/// across the band: a finger coming in at 45 degrees covers the inner edge a band's width
+/// along from where it crosses the outer one.
+const COVER_REACH: f32 = 0.2;
+
+/// Whether a dark cover lies on the quiet zone (`quiet_zone[side][i]` the shade at
+/// [`ALONG`]`[i]`, 0.05 outside) within [`COVER_REACH`] along the outline of point `u` of
+/// quad side `side`, on that side or round a corner: it may reach over the band there.
+fn dark_cover_near(quiet_zone: &[[f32; ALONG.len()]; 4], side: usize, u: f32) -> bool {
+    ALONG.iter().enumerate().any(|(i, &a)| {
+        let here = libm::fabsf(a - u) <= COVER_REACH && quiet_zone[side % 4][i] < INK;
+        let before = (1.0 - a) + u <= COVER_REACH && quiet_zone[(side + 3) % 4][i] < INK;
+        let after = a + (1.0 - u) <= COVER_REACH && quiet_zone[(side + 1) % 4][i] < INK;
+        here || before || after
+    })
+}
+
 /// Whether the band's inner edge, beside every seen paper cell next to the border, lies where
 /// the fitted sides put it (0.2 of the side in): a side fitted on a cover's outline does not.
+/// Where a dark cover lies on the quiet zone nearby ([`dark_cover_near`]; `quiet_zone` as
+/// there) it may lie over the inner edge too, as dark as the band, so the edge is not looked
+/// at there.
 #[allow(clippy::too_many_arguments)]
 fn inner_edges_agree(
     view: &GrayView,
@@ -957,6 +983,7 @@ fn inner_edges_agree(
     code: u16,
     k: usize,
     scale: f32,
+    quiet_zone: &[[f32; ALONG.len()]; 4],
 ) -> bool {
     let tol = INNER_EDGE_PX.max(INNER_EDGE_SHARE * scale);
     let px_per_unit = scale;
@@ -972,6 +999,9 @@ fn inner_edges_agree(
                 continue;
             }
             for du in [-0.04f32, 0.0, 0.04] {
+                if dark_cover_near(quiet_zone, k + j, u + du) {
+                    continue;
+                }
                 // Across the inner edge, band (0.12) to cell (0.28), in the quad's frame.
                 let mut v = [0.0f32; STEPS];
                 let mut pts = [[0.0f32; 2]; STEPS];

@@ -445,17 +445,35 @@ fn a_known_tag_with_one_side_nearly_hidden_is_read_from_the_other_three() {
     assert!(found >= 11, "{found} of {tried} frames of the push read");
 }
 
-/// Cards pushed by a fingertip (a tuning slide sequence of issue 27, half shadow), each looked
-/// for where it was a third of a second before (its track lost it for a while): not at that
-/// place, but on the frame's borders that read as no tag, the nearest within reach, turned as
-/// the prediction is and read as the known tag. Never a corner more than 3 px off (the truth
-/// is the pose at the exposure's start, the blur's middle up to 2 px on): without the check
-/// of the read's shape against the prediction's, a side fitted on the finger's outline put a
-/// corner 7.2 px off. Off the predicted place the visible cells must also tell the ID from
-/// every other code and turn on their own (116 frames found without that rule, 67 with it).
+/// Narrows `seq`'s fingers to the lightest half of the simulator's skin tones (linear
+/// reflectance 0.315-0.525, each finger keeping its place in the range): a light finger's
+/// outline is an edge against the table that a side fit can lean on.
+fn light_skin(seq: &mut trax_sim::SlideSequence) {
+    let (dark, light) = (
+        trax_sim::occluder::SKIN_DARKEST,
+        trax_sim::occluder::SKIN_LIGHTEST,
+    );
+    for (_, s) in &mut seq.slides {
+        let u = (s.finger.albedo - dark) / (light - dark);
+        s.finger.albedo = 0.315 + 0.21 * u;
+    }
+}
+
+/// Cards pushed by a fingertip (a tuning slide sequence of issue 27, half shadow, its fingers
+/// light-skinned as the scene was first drawn: [`light_skin`]), each looked for where it was a
+/// third of a second before (its track lost it for a while): not at that place, but on the
+/// frame's borders that read as no tag, the nearest within reach, turned as the prediction is
+/// and read as the known tag. Never a corner more than 3 px off (the truth is the pose at the
+/// exposure's start, the blur's middle up to 2 px on). The read's shape is also checked
+/// against the prediction's (a side fitted on a finger's outline changes it); on this
+/// sequence that check alone catches no bad read: without it 81 frames are found, worst
+/// corner 2.01 px. Off the
+/// predicted place the visible cells must also tell the ID from every other code and turn on
+/// their own (116 frames found without that rule, 67 with it).
 #[test]
 fn a_known_tag_slid_away_from_its_predicted_place_is_found_near_it() {
-    let seq = trax_sim::SlideSequence::random(67_028, Scenario::HalfShadow, W, H).unwrap();
+    let mut seq = trax_sim::SlideSequence::random(67_028, Scenario::HalfShadow, W, H).unwrap();
+    light_skin(&mut seq);
     let mut r = Renderer::new(W, H).unwrap();
     let mut det = Detector::boxed(W, H, Params::default(), Limits::default()).unwrap();
     det.set_lens(Some(seq.scene.camera.model()));
@@ -555,7 +573,8 @@ fn a_card_over_a_tags_side_does_not_lend_its_edge_to_the_tags_border() {
             worst = worst.max(e);
         }
     }
-    // The frames' other tags, covered or not, are still read (43 of them).
-    assert!(reported >= 43, "only {reported} tags reported");
+    // The frames' other tags, covered or not, are still read (42 of them; 43 when the
+    // scenes' fingers were drawn only from the lightest skin tones).
+    assert!(reported >= 42, "only {reported} tags reported");
     eprintln!("{reported} tags reported, worst corner {worst:.2} px");
 }
