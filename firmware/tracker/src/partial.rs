@@ -100,6 +100,29 @@ impl Side {
         self.profiles[..self.n].iter().filter(|p| p.inlier)
     }
 
+    /// The median paper level (linear light) at the kept profiles' outer ends.
+    fn paper(&self) -> f32 {
+        let mut c = [0.0f32; MAX_PROFILES];
+        let mut n = 0;
+        for p in self.inliers() {
+            c[n] = p.paper;
+            n += 1;
+        }
+        median(&mut c[..n])
+    }
+
+    /// The median contrast of the kept profiles' steps, (paper - ink) / (paper + ink): the
+    /// same in shadow as in light.
+    fn contrast(&self) -> f32 {
+        let mut c = [0.0f32; MAX_PROFILES];
+        let mut n = 0;
+        for p in self.inliers() {
+            c[n] = (p.paper - p.ink) / (p.paper + p.ink).max(1e-6);
+            n += 1;
+        }
+        median(&mut c[..n])
+    }
+
     /// Share of this side's profiles between `t0` and `t1` that were kept.
     fn seen_between(&self, t0: f32, t1: f32) -> f32 {
         let (mut all, mut kept) = (0u32, 0u32);
@@ -267,12 +290,25 @@ fn fit_side(
     Some(side)
 }
 
+/// A side whose steps have less than this share of the tag's median side contrast
+/// ([`Side::contrast`]), and whose paper is darker than [`COVER_PAPER`] of the tag's median
+/// side paper, was fitted on a cover, not the border: ink 0.04 to skin 0.07-0.10 (the darkest
+/// skin, shaded at a finger's side) is a contrast of 0.3 or less against the paper's 0.9. The
+/// contrast alone also varies between a small tilted tag's true sides (0.36-0.74 on a tuning
+/// slide, blur raising the ink end), and the paper alone between a half-shadowed tag's sides.
+const COVER_CONTRAST: f32 = 0.6;
+/// See [`COVER_CONTRAST`].
+const COVER_PAPER: f32 = 0.5;
+
 /// Fewest profiles a side fitted along a known direction keeps ([`fit_side_along`]).
 const MIN_ALONG_PROFILES: usize = 3;
 
 /// Fits side `i` of clockwise quad `q` as a line of direction `d` (a unit vector), placed
-/// on its visible profiles alone: for a known track's side that a cover hides all but a
-/// short stretch of, too short to fix a line's direction but not its place.
+/// on its visible profiles alone, leaving out those that step to a cover (less contrast than
+/// `min_contrast` ([`Side::contrast`]) and darker paper than `min_paper`, as in
+/// [`fit_quad`]): for a known track's side that a cover hides all but a short stretch of, too
+/// short to fix a line's direction but not its place.
+#[allow(clippy::too_many_arguments)]
 fn fit_side_along(
     view: &GrayView,
     lin: &Linear,
@@ -281,10 +317,15 @@ fn fit_side_along(
     reach: f32,
     min_step: f32,
     d: [f32; 2],
+    [min_contrast, min_paper]: [f32; 2],
 ) -> Option<Side> {
     let mut side = profile_side(view, lin, q, i, reach, min_step)?;
     let n = side.n;
     let ps = &mut side.profiles[..n];
+    for p in ps.iter_mut() {
+        let cover = (p.paper - p.ink) < min_contrast * (p.paper + p.ink) && p.paper < min_paper;
+        p.inlier = p.inlier && !cover;
+    }
     let mut line = Line { p: side.line.p, d };
     for thr in REFIT_PX {
         let (mut sum, mut k) = (0.0f32, 0u32);
@@ -310,6 +351,57 @@ fn fit_side_along(
     }
     side.line = line;
     side.inliers = inl;
+    side.along = true;
+    Some(side)
+}
+
+/// Places side `i` of clockwise quad `q` (a known track's prediction, its shape the last
+/// sighting's) when a cover hides all of it but two profiles or fewer: along direction `d`,
+/// as far from the fitted opposite side as `q`'s side `i` is from its own, scaled by the
+/// opposite side's fitted length over `q`'s (its ends where the two fitted sides beside it
+/// meet it). `fitted` holds the other three sides. No profile of the side is kept; its two
+/// corners are inferred (`along`), and the band's inner edge beside it, where it is seen,
+/// must still agree ([`inner_edges_agree`]).
+#[allow(clippy::too_many_arguments)]
+fn place_side(
+    view: &GrayView,
+    lin: &Linear,
+    q: &Quad,
+    i: usize,
+    reach: f32,
+    min_step: f32,
+    d: [f32; 2],
+    fitted: &[Option<Side>; 4],
+) -> Option<Side> {
+    let opp = fitted[(i + 2) % 4].as_ref()?;
+    let c1 = intersect(fitted[(i + 1) % 4].as_ref()?, opp)?;
+    let c2 = intersect(opp, fitted[(i + 3) % 4].as_ref()?)?;
+    let (r1, r2) = (q[(i + 2) % 4], q[(i + 3) % 4]);
+    let rough_len = libm::hypotf(r2[0] - r1[0], r2[1] - r1[1]);
+    if rough_len < 6.0 {
+        return None;
+    }
+    let rough_opp = Line {
+        p: r1,
+        d: side_dir(q, (i + 2) % 4),
+    };
+    let rough_gap = 0.5 * (offset(&rough_opp, q[i]) + offset(&rough_opp, q[(i + 1) % 4]));
+    let gap = rough_gap * libm::hypotf(c2[0] - c1[0], c2[1] - c1[1]) / rough_len;
+    // The fitted opposite line, turned the way the rough side runs, so the gap's sign holds.
+    let mut o = opp.line.d;
+    if o[0] * rough_opp.d[0] + o[1] * rough_opp.d[1] < 0.0 {
+        o = [-o[0], -o[1]];
+    }
+    let m = [0.5 * (c1[0] + c2[0]), 0.5 * (c1[1] + c2[1])];
+    let mut side = profile_side(view, lin, q, i, reach, min_step)?;
+    for p in side.profiles[..side.n].iter_mut() {
+        p.inlier = false;
+    }
+    side.line = Line {
+        p: [m[0] + gap * o[1], m[1] - gap * o[0]],
+        d,
+    };
+    side.inliers = 0;
     side.along = true;
     Some(side)
 }
@@ -361,6 +453,35 @@ fn fit_quad(
             return None;
         }
     }
+    // A side fitted on a dark cover's inner outline (a finger over the band's outer part,
+    // as dark as skin gets) steps from ink to skin, not to paper: far less contrast than the
+    // tag's other sides, whatever the light on each. With the shape to fall back on, such a
+    // side is placed instead.
+    let (mut contrasts, mut papers) = ([0.0f32; 4], [0.0f32; 4]);
+    let mut n = 0;
+    for s in fitted.iter().flatten() {
+        (contrasts[n], papers[n]) = (s.contrast(), s.paper());
+        n += 1;
+    }
+    let (min_contrast, min_paper) = if keep_shape {
+        (
+            COVER_CONTRAST * median(&mut contrasts[..n]),
+            COVER_PAPER * median(&mut papers[..n]),
+        )
+    } else {
+        (0.0, 0.0)
+    };
+    for f in fitted.iter_mut() {
+        if f.as_ref()
+            .is_some_and(|s| s.contrast() < min_contrast && s.paper() < min_paper)
+        {
+            *f = None;
+            missing += 1;
+            if missing > usize::from(keep_shape) {
+                return None;
+            }
+        }
+    }
     // At most one side is missing here, and only with the shape to fall back on.
     if let Some(i) = fitted.iter().position(|s| s.is_none()) {
         let opp = fitted[(i + 2) % 4].as_ref()?;
@@ -370,7 +491,20 @@ fn fit_quad(
         let (cos, sin) = (-(r[0] * o[0] + r[1] * o[1]), -(o[0] * r[1] - o[1] * r[0]));
         let f = opp.line.d;
         let d = [cos * f[0] - sin * f[1], sin * f[0] + cos * f[1]];
-        fitted[i] = Some(fit_side_along(view, lin, q, i, reach, min_step, d)?);
+        let along = fit_side_along(
+            view,
+            lin,
+            q,
+            i,
+            reach,
+            min_step,
+            d,
+            [min_contrast, min_paper],
+        );
+        fitted[i] = Some(match along {
+            Some(s) => s,
+            None => place_side(view, lin, q, i, reach, min_step, d, &fitted)?,
+        });
     }
     let [Some(s0), Some(s1), Some(s2), Some(s3)] = fitted else {
         return None;
@@ -893,7 +1027,7 @@ pub fn read_why(
             (id, code, seen as u8)
         }
     };
-    if !inner_edges_agree(view, lin, &map, &lv, code, k, scale, &quiet_zone) {
+    if !inner_edges_agree(view, lin, &map, &lv, code, k, scale, &quiet_zone, &sides) {
         return Err("inner edges off the sides");
     }
     // What was seen of the outline and its corners.
@@ -972,8 +1106,10 @@ fn dark_cover_near(quiet_zone: &[[f32; ALONG.len()]; 4], side: usize, u: f32) ->
 /// Whether the band's inner edge, beside every seen paper cell next to the border, lies where
 /// the fitted sides put it (0.2 of the side in): a side fitted on a cover's outline does not.
 /// Where a dark cover lies on the quiet zone nearby ([`dark_cover_near`]; `quiet_zone` as
-/// there) it may lie over the inner edge too, as dark as the band, so the edge is not looked
-/// at there.
+/// there) and the fitted side (of `sides`) kept no profile of the border there, the cover may
+/// lie over the inner edge too, as dark as the band, so the edge is not looked at there; a
+/// side that did keep profiles under a dark quiet zone may be fitted on the cover's own
+/// outline, and is checked.
 #[allow(clippy::too_many_arguments)]
 fn inner_edges_agree(
     view: &GrayView,
@@ -984,6 +1120,7 @@ fn inner_edges_agree(
     k: usize,
     scale: f32,
     quiet_zone: &[[f32; ALONG.len()]; 4],
+    sides: &[Side; 4],
 ) -> bool {
     let tol = INNER_EDGE_PX.max(INNER_EDGE_SHARE * scale);
     let px_per_unit = scale;
@@ -999,7 +1136,10 @@ fn inner_edges_agree(
                 continue;
             }
             for du in [-0.04f32, 0.0, 0.04] {
-                if dark_cover_near(quiet_zone, k + j, u + du) {
+                let (qs, uu) = ((k + j) % 4, u + du);
+                if dark_cover_near(quiet_zone, qs, uu)
+                    && sides[qs].seen_between(uu - COVER_REACH, uu + COVER_REACH) < 0.5
+                {
                     continue;
                 }
                 // Across the inner edge, band (0.12) to cell (0.28), in the quad's frame.

@@ -578,3 +578,81 @@ fn a_card_over_a_tags_side_does_not_lend_its_edge_to_the_tags_border() {
     assert!(reported >= 42, "only {reported} tags reported");
     eprintln!("{reported} tags reported, worst corner {worst:.2} px");
 }
+
+/// A known card with a dark finger (the darkest skin the simulator draws, no hand behind it)
+/// laid along one side, over the quiet zone and the band's outer 2.5 mm, under three lights
+/// and on each side in turn. Ink to such skin is a step in grey levels, and the side was
+/// fitted on the finger's inner outline, two corners 2.2-2.9 px inside the true ones and
+/// reported measured. A known track's side whose steps have far less contrast than the
+/// others' is now taken for a cover: it is placed from the track's last shape (as far from
+/// its opposite side as in the prediction, scaled by the opposite side's measured length),
+/// its two corners reported inferred.
+#[test]
+fn a_known_tag_with_one_side_under_a_dark_finger_is_placed_from_its_shape() {
+    use trax_sim::{Finger, Occluder};
+    let (mut tried, mut found, mut inferred) = (0, 0, 0);
+    let mut worst_all = 0.0f64;
+    for scenario in [Scenario::Indirect, Scenario::HalfShadow, Scenario::Dim] {
+        for side in 0..4usize {
+            let placement = CameraPlacement {
+                height_mm: 500.0,
+                tilt_deg: 15.0,
+                target_mm: [0.0, 0.0],
+                yaw_deg: 0.0,
+            };
+            let mut s = Scene::new(Camera::default_640x480(), placement, scenario);
+            s.defocus_px = 0.5;
+            s.tags.push(TagPlacement::new(6, 0.0, 0.0, 0.0));
+            // Side 0 is the top (+y), then clockwise: the outward normal and the direction
+            // the finger points, its axis 5 mm outside the side's line (its 17 mm width
+            // covers 3.5 mm of the band), the tip 5 mm past the side's far end.
+            let (n, along) = [
+                ([0.0, 1.0], [1.0, 0.0]),
+                ([1.0, 0.0], [0.0, -1.0]),
+                ([0.0, -1.0], [-1.0, 0.0]),
+                ([-1.0, 0.0], [0.0, 1.0]),
+            ][side];
+            let off = 25.0 + 5.0;
+            let tip = [n[0] * off + along[0] * 30.0, n[1] * off + along[1] * 30.0];
+            let mut f = Finger::new(tip, along[1].atan2(along[0]).to_degrees());
+            f.albedo = trax_sim::skin_albedo(0.0);
+            f.hand = false;
+            f.pitch_deg = 10.0;
+            f.length_mm = 90.0;
+            s.occluders.push(Occluder::Finger(f));
+            let mut r = Renderer::new(W, H).unwrap();
+            let truth = r.render(&s, 60 + side as u64).unwrap();
+            let t = &truth.tags[0];
+            let view = GrayView::grey(r.pixels(), W, H).unwrap();
+            let mut det = Detector::boxed(W, H, Params::default(), Limits::default()).unwrap();
+            for d in det.detect(&view).unwrap() {
+                assert_eq!(d.id, 6, "a wrong ID beside the finger: {d:?}");
+            }
+            // The track's predicted place: the truth, 1 px off.
+            let rough: [[f32; 2]; 4] =
+                core::array::from_fn(|i| [t.corners[i][0] as f32 + 1.0, t.corners[i][1] as f32]);
+            tried += 1;
+            let Some(d) = det.find_known(&view, &rough, 6) else {
+                continue;
+            };
+            found += 1;
+            let worst = worst_corner(&d, &t.corners);
+            worst_all = worst_all.max(worst);
+            assert!(
+                worst < 2.0,
+                "{} side {side}: a corner {worst:.2} px off the truth, hidden {:04b}",
+                scenario.name(),
+                d.hidden_corners
+            );
+            // The side's two corners (TL, TR, BR, BL; side i runs from corner i to i + 1).
+            let pair = (1u8 << side) | (1u8 << ((side + 1) % 4));
+            inferred += usize::from(d.hidden_corners & pair == pair);
+        }
+    }
+    eprintln!("{found} of {tried} read, worst corner {worst_all:.2} px, {inferred} with the side's corners inferred");
+    assert_eq!(found, tried, "every view read");
+    assert!(
+        inferred >= 10,
+        "{inferred} of {found} with the finger's corners inferred"
+    );
+}
