@@ -8,18 +8,21 @@
 //! that are not met are printed, not asserted.
 //!
 //! The sequences' fingers take their skin tones from the simulator's full range (linear
-//! reflectance 0.10-0.50, `trax_sim::skin_albedo`); on the dark table the fingers are dark
+//! reflectance 0.10-0.50, `trax_sim::skin_albedo`). On the dark table the fingers are dark
 //! enough to cover the band's inner edge unseen, which the known track's read allows for
-//! (`partial`'s inner-edge check skips the stretches beside a dark cover): without that,
-//! 122/158 slide frames are followed there, and the test fails.
+//! (`partial`'s inner-edge check skips the stretches beside a dark cover where the side kept
+//! no profile): without that, 122/158 slide frames are followed there, and the test fails.
+//! In the gradient light, a side a dark finger hides is placed from the track's last shape
+//! (`partial`'s `place_side`, and the rule that takes a side stepping to a dark cover for the
+//! cover): without those, 216/254 slide frames are followed, and the test fails.
 //!
 //! The test fails when tracking under a finger regresses: with the search for missed tracks
 //! near their predicted places turned off (`budget_known_searches = 0`, which gives
 //! `Pipeline`'s follow search no reads; `slide_eval tuning 1 --no-follow`), both tests
-//! fail: on the dark table the slide frames followed fall from 158/158 to 79/158 (bound
+//! fail: on the dark table the slide frames followed fall from 157/158 to 79/158 (bound
 //! 0.97), the stops within 1 mm from 3/3 to 2/3 (bound 3) and stale frames rise from 0 to
-//! 22/845 (bound 0.005); in the gradient light the followed fall from 216/254 to 165/254
-//! (bound 0.83), the stops from 5/6 to 4/6 (bound 5) and stale frames rise from 0 to
+//! 22/845 (bound 0.005); in the gradient light the followed fall from 239/254 to 165/254
+//! (bound 0.90), the stops from 5/6 to 4/6 (bound 5) and stale frames rise from 0 to
 //! 60/1402.
 //! About 19 s of CPU in the dev profile (the two tests run side by side); figures with
 //! `--nocapture`.
@@ -73,5 +76,5 @@ fn cards_slid_on_a_dark_table_are_followed_under_the_finger() {
 
 #[test]
 fn cards_slid_in_a_gradient_light_are_followed_under_the_finger() {
-    check(Scenario::Gradient, 0.83, 5, 0.005);
+    check(Scenario::Gradient, 0.90, 5, 0.005);
 }
