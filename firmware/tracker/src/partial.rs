@@ -359,9 +359,10 @@ fn fit_side_along(
 /// sighting's) when a cover hides all of it but two profiles or fewer: along direction `d`,
 /// as far from the fitted opposite side as `q`'s side `i` is from its own, scaled by the
 /// opposite side's fitted length over `q`'s (its ends where the two fitted sides beside it
-/// meet it). `fitted` holds the other three sides. No profile of the side is kept; its two
-/// corners are inferred (`along`), and the band's inner edge beside it, where it is seen,
-/// must still agree ([`inner_edges_agree`]).
+/// meet it), or unscaled with `two_gone` (a side beside the opposite one is placed too).
+/// `fitted` holds the sides fitted. No profile of the side is kept; its two corners are
+/// inferred (`along`), and the band's inner edge beside it, where it is seen, must still
+/// agree ([`inner_edges_agree`]).
 #[allow(clippy::too_many_arguments)]
 fn place_side(
     view: &GrayView,
@@ -372,10 +373,9 @@ fn place_side(
     min_step: f32,
     d: [f32; 2],
     fitted: &[Option<Side>; 4],
+    two_gone: bool,
 ) -> Option<Side> {
     let opp = fitted[(i + 2) % 4].as_ref()?;
-    let c1 = intersect(fitted[(i + 1) % 4].as_ref()?, opp)?;
-    let c2 = intersect(opp, fitted[(i + 3) % 4].as_ref()?)?;
     let (r1, r2) = (q[(i + 2) % 4], q[(i + 3) % 4]);
     let rough_len = libm::hypotf(r2[0] - r1[0], r2[1] - r1[1]);
     if rough_len < 6.0 {
@@ -386,13 +386,29 @@ fn place_side(
         d: side_dir(q, (i + 2) % 4),
     };
     let rough_gap = 0.5 * (offset(&rough_opp, q[i]) + offset(&rough_opp, q[(i + 1) % 4]));
-    let gap = rough_gap * libm::hypotf(c2[0] - c1[0], c2[1] - c1[1]) / rough_len;
     // The fitted opposite line, turned the way the rough side runs, so the gap's sign holds.
     let mut o = opp.line.d;
     if o[0] * rough_opp.d[0] + o[1] * rough_opp.d[1] < 0.0 {
         o = [-o[0], -o[1]];
     }
-    let m = [0.5 * (c1[0] + c2[0]), 0.5 * (c1[1] + c2[1])];
+    let (gap, m) = if two_gone {
+        // The rough opposite side's middle, dropped onto the fitted opposite line.
+        let rm = [0.5 * (r1[0] + r2[0]), 0.5 * (r1[1] + r2[1])];
+        let line = Line {
+            p: opp.line.p,
+            d: o,
+        };
+        let off = offset(&line, rm);
+        (rough_gap, [rm[0] - off * o[1], rm[1] + off * o[0]])
+    } else {
+        let c1 = intersect(fitted[(i + 1) % 4].as_ref()?, opp)?;
+        let c2 = intersect(opp, fitted[(i + 3) % 4].as_ref()?)?;
+        let len = libm::hypotf(c2[0] - c1[0], c2[1] - c1[1]);
+        (
+            rough_gap * len / rough_len,
+            [0.5 * (c1[0] + c2[0]), 0.5 * (c1[1] + c2[1])],
+        )
+    };
     let mut side = profile_side(view, lin, q, i, reach, min_step)?;
     for p in side.profiles[..side.n].iter_mut() {
         p.inlier = false;
@@ -445,11 +461,13 @@ fn fit_quad(
 ) -> Option<([Side; 4], Quad)> {
     let mut fitted: [Option<Side>; 4] = [None; 4];
     let mut missing = 0;
+    // Without the shape to fall back on no side may be missing; with it, two beside each
+    // other at most (a finger over a corner), each placed from its fitted opposite.
+    let max_missing = if keep_shape { 2 } else { 0 };
     for (i, f) in fitted.iter_mut().enumerate() {
         *f = fit_side(view, lin, q, i, reach, min_step, min_share);
         missing += usize::from(f.is_none());
-        // Without the shape to fall back on, or with two sides missing, no quad: stop here.
-        if missing > usize::from(keep_shape) {
+        if missing > max_missing {
             return None;
         }
     }
@@ -477,13 +495,17 @@ fn fit_quad(
         {
             *f = None;
             missing += 1;
-            if missing > usize::from(keep_shape) {
+            if missing > max_missing {
                 return None;
             }
         }
     }
-    // At most one side is missing here, and only with the shape to fall back on.
-    if let Some(i) = fitted.iter().position(|s| s.is_none()) {
+    // Here every missing side's opposite is fitted (two missing sides are never opposite).
+    let gone: [bool; 4] = core::array::from_fn(|i| fitted[i].is_none());
+    if (0..2).any(|i| gone[i] && gone[i + 2]) {
+        return None;
+    }
+    for i in (0..4).filter(|&i| gone[i]) {
         let opp = fitted[(i + 2) % 4].as_ref()?;
         // The opposite side runs the other way round the quad: turn its fitted direction by
         // the angle the rough quad has between the two.
@@ -503,7 +525,7 @@ fn fit_quad(
         );
         fitted[i] = Some(match along {
             Some(s) => s,
-            None => place_side(view, lin, q, i, reach, min_step, d, &fitted)?,
+            None => place_side(view, lin, q, i, reach, min_step, d, &fitted, missing == 2)?,
         });
     }
     let [Some(s0), Some(s1), Some(s2), Some(s3)] = fitted else {

@@ -656,3 +656,54 @@ fn a_known_tag_with_one_side_under_a_dark_finger_is_placed_from_its_shape() {
         "{inferred} of {found} with the finger's corners inferred"
     );
 }
+
+/// Cards pushed by a fingertip (tuning slide sequence 27000, indirect light), each looked for
+/// at its true place (0.7 px off, as a track's prediction) in the frames the full detection
+/// misses: with the finger over a corner, both sides meeting there can be hidden all but two
+/// profiles, and the known track's read failed; the two are now placed from their fitted
+/// opposites and the track's last shape (unscaled), three corners reported inferred: 51 of
+/// 61 frames read (44 before), 7 of them so, worst corner 1.44 px.
+#[test]
+fn a_known_tag_with_two_sides_under_a_finger_is_placed_from_the_other_two() {
+    let seq = trax_sim::SlideSequence::random(27_000, Scenario::Indirect, W, H).unwrap();
+    let mut r = Renderer::new(W, H).unwrap();
+    let mut det = Detector::boxed(W, H, Params::default(), Limits::default()).unwrap();
+    det.set_lens(Some(seq.scene.camera.model()));
+    let (mut tried, mut found, mut three) = (0, 0, 0);
+    let mut worst_all = 0.0f64;
+    for (card, slide) in &seq.slides {
+        let id = seq.scene.tags[*card].id;
+        let mut f = (slide.start_s * 30.0).ceil() as u64 + 30;
+        while (f as f64) / 30.0 <= slide.stop_s() {
+            let truth = r
+                .render(&seq.scene_at(f as f64 / 30.0 - 1.0), 90 + f)
+                .unwrap();
+            f += 1;
+            let tt = &truth.tags[*card];
+            let view = GrayView::grey(r.pixels(), W, H).unwrap();
+            let full = det.detect(&view).unwrap().to_vec();
+            if full.iter().any(|d| d.id == id) {
+                continue;
+            }
+            let rough: [[f32; 2]; 4] = core::array::from_fn(|i| {
+                [tt.corners[i][0] as f32 + 0.5, tt.corners[i][1] as f32 - 0.5]
+            });
+            tried += 1;
+            let Some(d) = det.find_known(&view, &rough, id) else {
+                continue;
+            };
+            found += 1;
+            three += usize::from(d.hidden_corners.count_ones() >= 3);
+            let worst = worst_corner(&d, &tt.corners);
+            worst_all = worst_all.max(worst);
+            assert!(
+                worst < 2.0,
+                "card {card} frame {f}: a corner {worst:.2} px off the truth"
+            );
+        }
+    }
+    eprintln!("{found} of {tried} read, {three} with three corners inferred, worst corner {worst_all:.2} px");
+    // 44 of 61 without the two sides placed.
+    assert!(found >= 49, "{found} of {tried} frames read");
+    assert!(three >= 5, "{three} reads with three corners inferred");
+}
