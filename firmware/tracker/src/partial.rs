@@ -82,6 +82,19 @@ struct Profile {
     inlier: bool,
 }
 
+impl Profile {
+    /// The step's contrast, (paper - ink) / (paper + ink): the same in shadow as in light.
+    fn contrast(&self) -> f32 {
+        (self.paper - self.ink) / (self.paper + self.ink).max(1e-6)
+    }
+
+    /// Whether the step is to a cover rather than to paper ([`COVER_CONTRAST`]): less
+    /// contrast than `min_contrast` and darker paper than `min_paper`.
+    fn steps_to_cover(&self, [min_contrast, min_paper]: [f32; 2]) -> bool {
+        self.contrast() < min_contrast && self.paper < min_paper
+    }
+}
+
 /// A side fitted on its visible stretches.
 #[derive(Debug, Clone, Copy)]
 struct Side {
@@ -100,27 +113,16 @@ impl Side {
         self.profiles[..self.n].iter().filter(|p| p.inlier)
     }
 
-    /// The median paper level (linear light) at the kept profiles' outer ends.
-    fn paper(&self) -> f32 {
-        let mut c = [0.0f32; MAX_PROFILES];
+    /// The medians over the kept profiles of their steps' contrast ([`Profile::contrast`])
+    /// and of their paper level (linear light, the profiles' outer ends).
+    fn contrast_and_paper(&self) -> [f32; 2] {
+        let (mut c, mut p) = ([0.0f32; MAX_PROFILES], [0.0f32; MAX_PROFILES]);
         let mut n = 0;
-        for p in self.inliers() {
-            c[n] = p.paper;
+        for pr in self.inliers() {
+            (c[n], p[n]) = (pr.contrast(), pr.paper);
             n += 1;
         }
-        median(&mut c[..n])
-    }
-
-    /// The median contrast of the kept profiles' steps, (paper - ink) / (paper + ink): the
-    /// same in shadow as in light.
-    fn contrast(&self) -> f32 {
-        let mut c = [0.0f32; MAX_PROFILES];
-        let mut n = 0;
-        for p in self.inliers() {
-            c[n] = (p.paper - p.ink) / (p.paper + p.ink).max(1e-6);
-            n += 1;
-        }
-        median(&mut c[..n])
+        [median(&mut c[..n]), median(&mut p[..n])]
     }
 
     /// Share of this side's profiles between `t0` and `t1` that were kept.
@@ -291,7 +293,7 @@ fn fit_side(
 }
 
 /// A side whose steps have less than this share of the tag's median side contrast
-/// ([`Side::contrast`]), and whose paper is darker than [`COVER_PAPER`] of the tag's median
+/// ([`Profile::contrast`]), and whose paper is darker than [`COVER_PAPER`] of the tag's median
 /// side paper, was fitted on a cover, not the border: ink 0.04 to skin 0.07-0.10 (the darkest
 /// skin, shaded at a finger's side) is a contrast of 0.3 or less against the paper's 0.9. The
 /// contrast alone also varies between a small tilted tag's true sides (0.36-0.74 on a tuning
@@ -303,28 +305,16 @@ const COVER_PAPER: f32 = 0.5;
 /// Fewest profiles a side fitted along a known direction keeps ([`fit_side_along`]).
 const MIN_ALONG_PROFILES: usize = 3;
 
-/// Fits side `i` of clockwise quad `q` as a line of direction `d` (a unit vector), placed
-/// on its visible profiles alone, leaving out those that step to a cover (less contrast than
-/// `min_contrast` ([`Side::contrast`]) and darker paper than `min_paper`, as in
-/// [`fit_quad`]): for a known track's side that a cover hides all but a short stretch of, too
-/// short to fix a line's direction but not its place.
-#[allow(clippy::too_many_arguments)]
-fn fit_side_along(
-    view: &GrayView,
-    lin: &Linear,
-    q: &Quad,
-    i: usize,
-    reach: f32,
-    min_step: f32,
-    d: [f32; 2],
-    [min_contrast, min_paper]: [f32; 2],
-) -> Option<Side> {
-    let mut side = profile_side(view, lin, q, i, reach, min_step)?;
+/// Fits a side (`side`, its profiles taken by [`profile_side`]) as a line of direction `d`
+/// (a unit vector), placed on its visible profiles alone, leaving out those that step to a
+/// cover ([`Profile::steps_to_cover`] with `cover`, as in [`fit_quad`]): for a known track's side
+/// that a cover hides all but a short stretch of, too short to fix a line's direction but
+/// not its place.
+fn fit_side_along(mut side: Side, d: [f32; 2], cover: [f32; 2]) -> Option<Side> {
     let n = side.n;
     let ps = &mut side.profiles[..n];
     for p in ps.iter_mut() {
-        let cover = (p.paper - p.ink) < min_contrast * (p.paper + p.ink) && p.paper < min_paper;
-        p.inlier = p.inlier && !cover;
+        p.inlier = p.inlier && !p.steps_to_cover(cover);
     }
     let mut line = Line { p: side.line.p, d };
     for thr in REFIT_PX {
@@ -360,17 +350,13 @@ fn fit_side_along(
 /// as far from the fitted opposite side as `q`'s side `i` is from its own, scaled by the
 /// opposite side's fitted length over `q`'s (its ends where the two fitted sides beside it
 /// meet it), or unscaled with `two_gone` (a side beside the opposite one is placed too).
-/// `fitted` holds the sides fitted. No profile of the side is kept; its two corners are
-/// inferred (`along`), and the band's inner edge beside it, where it is seen, must still
-/// agree ([`inner_edges_agree`]).
-#[allow(clippy::too_many_arguments)]
+/// `fitted` holds the sides fitted, `side` the side's profiles ([`profile_side`]), none of
+/// which is kept; its two corners are inferred (`along`), and the band's inner edge beside
+/// it, where it is seen, must still agree ([`inner_edges_agree`]).
 fn place_side(
-    view: &GrayView,
-    lin: &Linear,
+    mut side: Side,
     q: &Quad,
     i: usize,
-    reach: f32,
-    min_step: f32,
     d: [f32; 2],
     fitted: &[Option<Side>; 4],
     two_gone: bool,
@@ -409,7 +395,6 @@ fn place_side(
             [0.5 * (c1[0] + c2[0]), 0.5 * (c1[1] + c2[1])],
         )
     };
-    let mut side = profile_side(view, lin, q, i, reach, min_step)?;
     for p in side.profiles[..side.n].iter_mut() {
         p.inlier = false;
     }
@@ -475,28 +460,27 @@ fn fit_quad(
     // as dark as skin gets) steps from ink to skin, not to paper: far less contrast than the
     // tag's other sides, whatever the light on each. With the shape to fall back on, such a
     // side is placed instead.
-    let (mut contrasts, mut papers) = ([0.0f32; 4], [0.0f32; 4]);
-    let mut n = 0;
-    for s in fitted.iter().flatten() {
-        (contrasts[n], papers[n]) = (s.contrast(), s.paper());
-        n += 1;
-    }
-    let (min_contrast, min_paper) = if keep_shape {
-        (
+    let mut cover = [0.0f32; 2];
+    if keep_shape {
+        let stats: [Option<[f32; 2]>; 4] =
+            core::array::from_fn(|i| fitted[i].as_ref().map(Side::contrast_and_paper));
+        let (mut contrasts, mut papers) = ([0.0f32; 4], [0.0f32; 4]);
+        let mut n = 0;
+        for [c, p] in stats.iter().flatten() {
+            (contrasts[n], papers[n]) = (*c, *p);
+            n += 1;
+        }
+        cover = [
             COVER_CONTRAST * median(&mut contrasts[..n]),
             COVER_PAPER * median(&mut papers[..n]),
-        )
-    } else {
-        (0.0, 0.0)
-    };
-    for f in fitted.iter_mut() {
-        if f.as_ref()
-            .is_some_and(|s| s.contrast() < min_contrast && s.paper() < min_paper)
-        {
-            *f = None;
-            missing += 1;
-            if missing > max_missing {
-                return None;
+        ];
+        for (f, st) in fitted.iter_mut().zip(stats) {
+            if st.is_some_and(|[c, p]| c < cover[0] && p < cover[1]) {
+                *f = None;
+                missing += 1;
+                if missing > max_missing {
+                    return None;
+                }
             }
         }
     }
@@ -513,19 +497,10 @@ fn fit_quad(
         let (cos, sin) = (-(r[0] * o[0] + r[1] * o[1]), -(o[0] * r[1] - o[1] * r[0]));
         let f = opp.line.d;
         let d = [cos * f[0] - sin * f[1], sin * f[0] + cos * f[1]];
-        let along = fit_side_along(
-            view,
-            lin,
-            q,
-            i,
-            reach,
-            min_step,
-            d,
-            [min_contrast, min_paper],
-        );
-        fitted[i] = Some(match along {
+        let profiled = profile_side(view, lin, q, i, reach, min_step)?;
+        fitted[i] = Some(match fit_side_along(profiled, d, cover) {
             Some(s) => s,
-            None => place_side(view, lin, q, i, reach, min_step, d, &fitted, missing == 2)?,
+            None => place_side(profiled, q, i, d, &fitted, missing == 2)?,
         });
     }
     let [Some(s0), Some(s1), Some(s2), Some(s3)] = fitted else {
