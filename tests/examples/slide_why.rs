@@ -137,9 +137,10 @@ fn main() -> anyhow::Result<()> {
                     };
                     if verbose {
                         eprintln!(
-                            "{} seed {seed} frame {f} card {} ({side:.0} px): {reported} | {why}",
+                            "{} seed {seed} frame {f} card {} ({side:.0} px): {reported} | {why} | truth {:?}",
                             sc.name(),
-                            tt.id
+                            tt.id,
+                            q.map(|c| [c[0].round() as i32, c[1].round() as i32])
                         );
                     }
                     *tally.entry(format!("{reported} | {why}")).or_default() += 1;

@@ -58,7 +58,8 @@ pub struct PartialView {
     pub hidden_corners: u8,
     /// Share of the outline measured, percent.
     pub outline_seen: u8,
-    /// Cells read (9 for [`Expect::Any`]).
+    /// Cells read (all nine for [`Expect::Any`] unless a cover hides some: at least
+    /// [`MIN_NEW_CELLS`] then).
     pub cells_seen: u8,
 }
 
@@ -751,6 +752,48 @@ fn cells_tell_apart(cells: &[Cell; 9], k: usize, id: u16) -> bool {
     agree == 1 && code::code_of(id).is_some_and(|c| (c ^ ink) & mask == 0)
 }
 
+/// Whether a side of `sides` kept most of its edge profiles (half or more within a tenth of
+/// the side) where a cover lies on its quiet zone or band (`cover_at`, at [`ALONG`]): a
+/// border seen through a cover is the cover's outline (a pen laid along the side, a light
+/// card over the band).
+fn side_kept_under_cover(sides: &[Side; 4], cover_at: &[[bool; ALONG.len()]; 4]) -> bool {
+    sides.iter().zip(cover_at).any(|(side, at)| {
+        at.iter()
+            .zip(ALONG)
+            .any(|(&c, u)| c && side.seen_between(u - 0.1, u + 0.1) >= 0.5)
+    })
+}
+
+/// Fewest cells a tag not yet tracked must read when a cover hides the others: with three
+/// hidden, the nine-cell distance of [`trax_model::dictionary::MIN_DISTANCE`] leaves most
+/// codes no margin on the rest ([`id_fixed_by`]).
+pub const MIN_NEW_CELLS: u32 = 6;
+
+/// The ID whose code, read with the slot where it was seen, agrees with every seen cell
+/// (`mask`, ink in `bits`, bit b = 3r + c of the slot's frame), while every other code, in
+/// any quarter turn (the dictionary's own distance rule), disagrees with at least
+/// [`trax_model::dictionary::MIN_DISTANCE`] - 1 of them: one misread cell can then make no
+/// other ID, as one misread cell of a full read is corrected to its own. The orientation is
+/// the slot's, so the code's own turns do not count. `None` otherwise.
+fn id_fixed_by(bits: u16, mask: u16) -> Option<u16> {
+    let margin = trax_model::dictionary::MIN_DISTANCE - 1;
+    let mut found = None;
+    for (id, &code) in trax_model::dictionary::CODES.iter().enumerate() {
+        if (code ^ bits) & mask == 0 && found.is_none() {
+            found = Some(id as u16);
+            continue;
+        }
+        let mut turned = code;
+        for _ in 0..4 {
+            if ((turned ^ bits) & mask).count_ones() < margin {
+                return None;
+            }
+            turned = trax_model::dictionary::rot90(turned);
+        }
+    }
+    found
+}
+
 /// What [`read_first`] made of a border's bitten quads.
 #[derive(Debug, Clone, Copy)]
 pub enum FirstRead {
@@ -884,8 +927,10 @@ pub fn read_why(
     let cut = corner_cut(&quiet_zone);
     let mut dark = [f32::MAX; 9];
     let mut light = [f32::MIN; 9];
+    // Where along each side a cover lies on the quiet zone or the band.
+    let mut cover_at = [[false; ALONG.len()]; 4];
     for (k, side) in quiet_zone.iter().enumerate() {
-        for (&quiet, u) in side.iter().zip(ALONG) {
+        for (i, (&quiet, u)) in side.iter().zip(ALONG).enumerate() {
             let (bs, bt) = sampler::rot(k, u, 0.1);
             // The slot reads paper on its side: not a cover.
             let in_slot_stretch = (0.28..=0.72).contains(&u);
@@ -895,6 +940,7 @@ pub fn read_why(
             if !(is_light || is_dark) {
                 continue;
             }
+            cover_at[k][i] = true;
             for j in 0..9 {
                 let (cs, ct) = (0.3 + 0.2 * (j % 3) as f32, 0.3 + 0.2 * (j / 3) as f32);
                 if libm::fabsf(cs - bs).max(libm::fabsf(ct - bt)) <= 0.3 {
@@ -985,16 +1031,30 @@ pub fn read_why(
     let at = |b: usize| cell_at(&cells, k, b);
     let (id, code, seen) = match expect {
         Expect::Any => {
-            let mut bits = 0u16;
+            let (mut bits, mut mask) = (0u16, 0u16);
             for b in 0..9 {
                 match at(b) {
-                    Cell::Ink => bits |= 1 << b,
-                    Cell::Paper => {}
-                    Cell::Unseen => return Err("a cell unseen"),
+                    Cell::Ink => {
+                        bits |= 1 << b;
+                        mask |= 1 << b;
+                    }
+                    Cell::Paper => mask |= 1 << b,
+                    Cell::Unseen => {}
                 }
             }
-            let m = code::lookup(bits, 0).ok_or("no exact code")?;
-            (m.id, code::code_of(m.id).ok_or("code")?, 9u8)
+            let seen = mask.count_ones();
+            let id = if seen == 9 {
+                code::lookup(bits, 0).ok_or("no exact code")?.id
+            } else if seen < MIN_NEW_CELLS {
+                return Err("a cell unseen");
+            } else if side_kept_under_cover(&sides, &cover_at) {
+                // The side's line may be the cover's edge, and the cells beside it are hidden:
+                // nothing but the cover would then say where the tag is.
+                return Err("a side measured under a cover");
+            } else {
+                id_fixed_by(bits, mask).ok_or("the cells seen do not fix the code")?
+            };
+            (id, code::code_of(id).ok_or("code")?, seen as u8)
         }
         Expect::Known { id, .. } => {
             let code = code::code_of(id).ok_or("unknown id")?;
@@ -1060,6 +1120,13 @@ pub fn read_why(
         }
     }
     let contrast = (paper - ink) / n.max(1.0) / lin.contrast_scale.max(1e-6);
+    if matches!(expect, Expect::Any)
+        && seen < 9
+        && contrast < f32::from(cfg.params.min_tag_contrast)
+    {
+        // A faint tag is read only with every cell clear (the decoder's faint rule).
+        return Err("too faint to read with cells hidden");
+    }
     let corners = [q[k % 4], q[(k + 1) % 4], q[(k + 2) % 4], q[(k + 3) % 4]];
     Ok(PartialView {
         detection: Detection {
@@ -1184,7 +1251,52 @@ fn inner_edges_agree(
 
 #[cfg(test)]
 mod tests {
-    use super::CornerCut;
+    use super::{id_fixed_by, CornerCut, MIN_NEW_CELLS};
+    use trax_model::dictionary::{rot90, CODES};
+
+    #[test]
+    fn one_misread_cell_among_the_cells_seen_never_makes_another_id() {
+        // Every code, every set of hidden cells that leaves MIN_NEW_CELLS or more seen, and
+        // every reading of the seen cells with one of them misread.
+        let mut fixed = [0usize; 10];
+        let mut masks = [0usize; 10];
+        for (id, &code) in CODES.iter().enumerate() {
+            for mask in 0u16..512 {
+                let seen = mask.count_ones();
+                if seen < MIN_NEW_CELLS || seen == 9 {
+                    continue;
+                }
+                masks[seen as usize] += 1;
+                let bits = code & mask;
+                if let Some(got) = id_fixed_by(bits, mask) {
+                    assert_eq!(got as usize, id, "code {code:#05b} mask {mask:#011b}");
+                    fixed[seen as usize] += 1;
+                }
+                for b in (0..9).filter(|b| mask >> b & 1 == 1) {
+                    let misread = bits ^ (1 << b);
+                    assert_eq!(
+                        id_fixed_by(misread, mask),
+                        None,
+                        "ID {id} with cell {b} misread (mask {mask:#011b}) read as an ID"
+                    );
+                }
+                // Read with the slot on another side (a slot misjudged), no other ID.
+                let mut turned = code;
+                for _ in 1..4 {
+                    turned = rot90(turned);
+                    if let Some(got) = id_fixed_by(turned & mask, mask) {
+                        assert_eq!(got as usize, id, "ID {id} read turned as {got}");
+                    }
+                }
+            }
+        }
+        // One hidden cell always leaves the margin (the codes are three cells apart).
+        assert_eq!(fixed[8], masks[8], "one hidden cell");
+        assert!(
+            fixed[7] > 0 && fixed[7] < masks[7],
+            "two hidden: {fixed:?} of {masks:?}"
+        );
+    }
 
     #[test]
     fn a_straight_cut_across_a_corner_spares_the_cells_beyond_its_inner_edge() {

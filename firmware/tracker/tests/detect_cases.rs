@@ -579,6 +579,70 @@ fn a_card_over_a_tags_side_does_not_lend_its_edge_to_the_tags_border() {
     eprintln!("{reported} tags reported, worst corner {worst:.2} px");
 }
 
+/// Tuning cover frames (`cover_eval -- tuning 16`) with tags whose cells a cover hides in
+/// part: a cell beside a finger, a pen or another card on the border, or under it. The
+/// cells left fix the ID with the dictionary's margin (every other code, in any quarter
+/// turn, disagrees with two of them or more), so the tag is read without the hidden cells
+/// when its contrast is above the faint range; before, "a cell unseen" refused each of these
+/// seven (checked with `MIN_NEW_CELLS` at 10).
+/// And one frame where that read leaned on the cover: a pen laid along ID 8's left side,
+/// the side fitted on the pen's edge and its corner 5.3 px off, refused because the side kept
+/// its profiles where the pen lies on its quiet zone (checked without the rule).
+#[test]
+fn a_tag_whose_cells_a_cover_hides_in_part_is_named_by_the_cells_left() {
+    let domain = trax_sim::Domain::default();
+    let mut det =
+        Detector::boxed(W, H, Params::default(), Limits::default()).expect("tracker storage");
+    let mut r = Renderer::new(W, H).unwrap();
+    let mut named = 0;
+    for (scenario, seed, ids) in [
+        (Scenario::Indirect, 40_000_023_757u64, &[10u16, 12, 6][..]),
+        (Scenario::Gradient, 40_005_063_367, &[7][..]),
+        (Scenario::DarkBackground, 40_002_039_601, &[4][..]),
+        (Scenario::DarkBackground, 40_002_055_439, &[4][..]),
+        (Scenario::DarkBackground, 40_002_118_791, &[11][..]),
+        (Scenario::HalfShadow, 40_004_102_959, &[][..]),
+    ] {
+        let frame = trax_sim::partial_cover_scene(&domain, seed, scenario, W, H).unwrap();
+        det.set_lens(Some(domain.nominal_camera(&frame.scene, seed).model()));
+        let truth = r.render(&frame.scene, seed).unwrap();
+        let view = GrayView::grey(r.pixels(), W, H).unwrap();
+        let found = det.detect(&view).unwrap();
+        for d in found {
+            let t = truth
+                .tags
+                .iter()
+                .filter(|t| t.id == d.id)
+                .min_by(|a, b| {
+                    let near = |t: &&trax_sim::TagTruth| {
+                        (t.corners[0][0] - d.corners[0][0] as f64)
+                            .hypot(t.corners[0][1] - d.corners[0][1] as f64)
+                    };
+                    near(a).total_cmp(&near(b))
+                })
+                .unwrap_or_else(|| panic!("seed {seed}: ID {} is not in the scene", d.id));
+            let e = worst_corner(d, &t.corners);
+            assert!(
+                e <= 4.0,
+                "seed {seed}: ID {} reported with a corner {e:.1} px off",
+                d.id
+            );
+        }
+        for id in ids {
+            // The ID's truth nearest one of its reads (a scene may hold twins) within 1 px.
+            let near = truth.tags.iter().filter(|t| t.id == *id).any(|t| {
+                found
+                    .iter()
+                    .any(|d| d.id == *id && worst_corner(d, &t.corners) <= 1.0)
+            });
+            assert!(near, "seed {seed}: ID {id} not read within 1 px");
+        }
+        named += found.len();
+    }
+    // Every other tag of the frames is read as well: 61 in all, 54 before the rule.
+    assert!(named >= 61, "{named} tags read");
+}
+
 /// A known card with a dark finger (the darkest skin the simulator draws, no hand behind it)
 /// laid along one side, over the quiet zone and the band's outer 2.5 mm, under three lights
 /// and on each side in turn. Ink to such skin is a step in grey levels, and the side was
@@ -661,15 +725,15 @@ fn a_known_tag_with_one_side_under_a_dark_finger_is_placed_from_its_shape() {
 /// at its true place (0.7 px off, as a track's prediction) in the frames the full detection
 /// misses: with the finger over a corner, both sides meeting there can be hidden all but two
 /// profiles, and the known track's read failed; the two are now placed from their fitted
-/// opposites and the track's last shape (unscaled), three corners reported inferred: 51 of
-/// 61 frames read (44 before), 7 of them so, worst corner 1.44 px.
+/// opposites and the track's last shape (unscaled), three corners reported inferred: 42 of
+/// the 52 frames the full detection misses read, 7 of them so, worst corner 1.44 px.
 #[test]
 fn a_known_tag_with_two_sides_under_a_finger_is_placed_from_the_other_two() {
     let seq = trax_sim::SlideSequence::random(27_000, Scenario::Indirect, W, H).unwrap();
     let mut r = Renderer::new(W, H).unwrap();
     let mut det = Detector::boxed(W, H, Params::default(), Limits::default()).unwrap();
     det.set_lens(Some(seq.scene.camera.model()));
-    let (mut tried, mut found, mut three) = (0, 0, 0);
+    let (mut frames, mut tried, mut found, mut three) = (0, 0, 0, 0);
     let mut worst_all = 0.0f64;
     for (card, slide) in &seq.slides {
         let id = seq.scene.tags[*card].id;
@@ -679,6 +743,7 @@ fn a_known_tag_with_two_sides_under_a_finger_is_placed_from_the_other_two() {
                 .render(&seq.scene_at(f as f64 / 30.0 - 1.0), 90 + f)
                 .unwrap();
             f += 1;
+            frames += 1;
             let tt = &truth.tags[*card];
             let view = GrayView::grey(r.pixels(), W, H).unwrap();
             let full = det.detect(&view).unwrap().to_vec();
@@ -702,8 +767,14 @@ fn a_known_tag_with_two_sides_under_a_finger_is_placed_from_the_other_two() {
             );
         }
     }
-    eprintln!("{found} of {tried} read, {three} with three corners inferred, worst corner {worst_all:.2} px");
-    // 44 of 61 without the two sides placed.
-    assert!(found >= 49, "{found} of {tried} frames read");
+    eprintln!("{found} of {tried} read, {three} with three corners inferred, worst corner {worst_all:.2} px; {} of {frames} frames found by the full detection", frames - tried);
+    // 81 frames were found by the full detection and 44 more by the known read without the
+    // two sides placed (51 with them): 125 of 142. The full detection now finds 90 (a tag
+    // named by the cells a finger leaves it, section 2 of docs/results.md), 132 in all.
+    assert_eq!(frames, 142, "the sequence's slide frames");
+    assert!(
+        frames - tried + found >= 130,
+        "{found} of {tried} frames read"
+    );
     assert!(three >= 5, "{three} reads with three corners inferred");
 }
