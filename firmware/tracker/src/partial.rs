@@ -1103,6 +1103,11 @@ pub fn read_why(
         }
     }
     let outline = (100 * kept / all.max(1)).min(100) as u8;
+    if matches!(expect, Expect::Any) && seen < 9 && hidden == 0 && outline == 100 {
+        // Cells hidden while the whole border reads: the border may be a cover's edge (a
+        // card laid over a side, its edge straight as the band's).
+        return Err("cells hidden, the outline whole");
+    }
     // Corner i of the quad is corner (i - k) of the tag.
     let mut hidden_tag = 0u8;
     for i in 0..4 {
