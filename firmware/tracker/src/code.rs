@@ -148,6 +148,29 @@ pub fn slot_scores(s: &TagSampler) -> ([f32; 4], [f32; 4], bool) {
     (global, local, local_ok)
 }
 
+/// Whether the slot found on `side` is a line in the band, not the edge of a paper cell: the
+/// band between the slot and the cells (0.12-0.2 of the side in) reads ink along the slot.
+/// A card laid over the tag's top a few millimetres deep leaves a quad whose top side is the
+/// card's edge; its band then ends on the first row of cells, whose paper reads where that
+/// quad's slot would be. The darkest of three rows across the stretch, against the level
+/// planes, must lie below [`SLOT_BAND_MAX`].
+pub fn slot_is_a_line(s: &TagSampler, side: usize) -> bool {
+    let positions: &[f32] = if s.noisy { &SLOT_POS_NOISY } else { &SLOT_POS };
+    let mut sum = 0.0f32;
+    for &u in positions {
+        let mut darkest = f32::MAX;
+        for t in [0.15f32, 0.16, 0.17] {
+            let (a, b) = rot(side, u, t);
+            darkest = darkest.min(s.normalise(a, b, s.raw(a, b)));
+        }
+        sum += darkest;
+    }
+    sum / (positions.len() as f32) < SLOT_BAND_MAX
+}
+
+/// Largest mean level (0 ink, 1 paper) of the band inside the slot for [`slot_is_a_line`].
+pub const SLOT_BAND_MAX: f32 = 0.7;
+
 /// The side whose slot score stands out clearly from all three others, if one does.
 fn decide_slot(scores: &[f32; 4]) -> Option<Slot> {
     let mut order = [0usize, 1, 2, 3];

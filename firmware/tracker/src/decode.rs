@@ -600,12 +600,15 @@ pub fn decode(frames: &Frames, cfg: &DecodeConfig, candidate: &Candidate) -> Opt
     // every cell stands clear of the midpoint; down to FAINT_SHARE of the contrast limit.
     let faint = contrast < min_contrast;
     let slot = code::find_slot_or_code(&sampler)?;
+    let side_px = libm::sqrtf(quad::signed_area(&q).abs());
+    if side_px >= 30.0 && !code::slot_is_a_line(&sampler, slot.side) {
+        return None;
+    }
     // Where the slot is large enough to survive thresholding (about 2 px wide), it must
     // also be a hole of the right size in the border band. The thesis took tag/hole area
     // 40..140; a hole's border chain runs through the ink pixels around it, so a thin slot
     // measures up to half again its area: 25..140 here.
     let area = quad::signed_area(&q);
-    let side_px = libm::sqrtf(area);
     if side_px * 0.04 >= 2.5 {
         let (s, t) = sampler::rot(slot.side, 0.5, 0.1);
         let c = sampler.map().map(s, t);

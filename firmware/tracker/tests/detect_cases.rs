@@ -778,3 +778,61 @@ fn a_known_tag_with_two_sides_under_a_finger_is_placed_from_the_other_two() {
     );
     assert!(three >= 5, "{three} reads with three corners inferred");
 }
+
+/// A white card laid over a tag's top (the slot's side) 4-7 mm deep, its edge parallel to the
+/// side, under three lights and at three turns of the tag: the tag's ink then ends in the
+/// card's straight edge, 1-4 mm past the slot, and that edge with the other three sides is a
+/// whole quad a tenth narrower than the tag, whose band ends on the first row of cells: the
+/// paper cell there read as the slot, the cells read right, and the tag was reported measured
+/// in full with its top corners 5.2-7.6 px off (34 of 36 views). The band between a slot
+/// and the cells must read ink ([`trax_tracker::code::slot_is_a_line`]); no view is now
+/// reported more than 4 px off, and no wrong ID.
+#[test]
+fn a_card_edge_over_the_slot_side_is_not_taken_for_the_tags_top() {
+    use trax_sim::{Cover, Occluder};
+    let (mut views, mut reported, mut worst_all) = (0, 0, 0.0f64);
+    for scenario in [
+        Scenario::Indirect,
+        Scenario::HalfShadow,
+        Scenario::DirectSpot,
+    ] {
+        for turn in [-18.0f64, 0.0, 25.0] {
+            for depth in [4.0f64, 5.0, 6.0, 7.0] {
+                let placement = CameraPlacement {
+                    height_mm: 500.0,
+                    tilt_deg: 15.0,
+                    target_mm: [0.0, 0.0],
+                    yaw_deg: 0.0,
+                };
+                let mut s = Scene::new(Camera::default_640x480(), placement, scenario);
+                s.defocus_px = 0.5;
+                s.tags.push(TagPlacement::new(6, 0.0, 0.0, turn));
+                // The tag's +y (its top) turned with it; the card lies beyond the edge.
+                let a = turn.to_radians();
+                let n = [-a.sin(), a.cos()];
+                let edge = [n[0] * (25.0 - depth), n[1] * (25.0 - depth)];
+                let inward = (-n[1]).atan2(-n[0]).to_degrees();
+                s.occluders
+                    .push(Occluder::Cover(Cover::edge_at(edge, inward, [90.0, 60.0])));
+                let mut r = Renderer::new(W, H).unwrap();
+                let truth = r.render(&s, 70 + views as u64).unwrap();
+                let t = &truth.tags[0];
+                let view = GrayView::grey(r.pixels(), W, H).unwrap();
+                let mut det = Detector::boxed(W, H, Params::default(), Limits::default()).unwrap();
+                views += 1;
+                for d in det.detect(&view).unwrap() {
+                    assert_eq!(d.id, 6, "a wrong ID beside the card: {d:?}");
+                    let worst = worst_corner(d, &t.corners);
+                    worst_all = worst_all.max(worst);
+                    assert!(
+                        worst <= 4.0,
+                        "{} turn {turn} depth {depth}: a corner {worst:.2} px off the truth",
+                        scenario.name()
+                    );
+                    reported += 1;
+                }
+            }
+        }
+    }
+    eprintln!("{reported} of {views} views reported, worst corner {worst_all:.2} px");
+}
