@@ -168,6 +168,29 @@ pub fn slot_is_a_line(s: &TagSampler, side: usize) -> bool {
     sum / (positions.len() as f32) < SLOT_BAND_MAX
 }
 
+/// Whether the band's inner stripe (0.15-0.17 of the side in) reads ink beside every cell
+/// along every side: the band runs whole round the tag, the slot nearer its outer edge. A
+/// card or a finger laid along a side a few millimetres deep leaves a quad narrower than the
+/// tag whose side is the cover's edge; that quad's band then ends on the cells beside it, and
+/// a paper cell reads there. At each of the three cells a side, the darkest of three rows
+/// across the stripe, against the level planes, must lie below [`BAND_STRIPE_MAX`].
+pub fn band_is_whole(s: &TagSampler) -> bool {
+    (0..4).all(|k| {
+        [0.3f32, 0.5, 0.7].iter().all(|&u| {
+            let mut darkest = f32::MAX;
+            for t in [0.15f32, 0.16, 0.17] {
+                let (a, b) = rot(k, u, t);
+                darkest = darkest.min(s.normalise(a, b, s.raw(a, b)));
+            }
+            darkest < BAND_STRIPE_MAX
+        })
+    })
+}
+
+/// Largest level (0 ink, 1 paper) of the band's inner stripe anywhere for [`band_is_whole`]:
+/// a paper cell reads about 1 there, a finger or a shadow over the band less.
+pub const BAND_STRIPE_MAX: f32 = 0.85;
+
 /// Largest mean level (0 ink, 1 paper) of the band inside the slot for [`slot_is_a_line`].
 pub const SLOT_BAND_MAX: f32 = 0.7;
 

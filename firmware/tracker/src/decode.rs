@@ -601,7 +601,9 @@ pub fn decode(frames: &Frames, cfg: &DecodeConfig, candidate: &Candidate) -> Opt
     let faint = contrast < min_contrast;
     let slot = code::find_slot_or_code(&sampler)?;
     let side_px = libm::sqrtf(quad::signed_area(&q).abs());
-    if side_px >= 30.0 && !code::slot_is_a_line(&sampler, slot.side) {
+    if side_px >= 30.0
+        && (!code::slot_is_a_line(&sampler, slot.side) || !code::band_is_whole(&sampler))
+    {
         return None;
     }
     // Where the slot is large enough to survive thresholding (about 2 px wide), it must

@@ -836,3 +836,47 @@ fn a_card_edge_over_the_slot_side_is_not_taken_for_the_tags_top() {
     }
     eprintln!("{reported} of {views} views reported, worst corner {worst_all:.2} px");
 }
+
+/// Tuning cover frames (`cover_eval -- tuning 64`) where a card or a finger along a side made
+/// the tag's outline a whole quad a few pixels narrower than the tag, read in full with a
+/// corner 4-7 px off: the band's inner stripe there lay on a paper cell. The band must read
+/// ink all round ([`trax_tracker::code::band_is_whole`]); each frame's reads are now within
+/// 4 px (checked to fail without it: seed 40000126704, ID 7).
+#[test]
+fn a_cover_along_a_side_does_not_leave_a_narrower_quad_read_in_full() {
+    let domain = trax_sim::Domain::default();
+    let mut det =
+        Detector::boxed(W, H, Params::default(), Limits::default()).expect("tracker storage");
+    let mut r = Renderer::new(W, H).unwrap();
+    let mut reported = 0;
+    for (scenario, seed) in [
+        (Scenario::Indirect, 40_000_126_704u64),
+        (Scenario::Indirect, 40_000_150_461),
+        (Scenario::DarkBackground, 40_002_079_196),
+        (Scenario::DirectSpot, 40_003_158_389),
+        (Scenario::DirectSpot, 40_003_253_417),
+        (Scenario::DirectSpot, 40_003_388_040),
+        (Scenario::DirectSpot, 40_003_490_987),
+    ] {
+        let frame = trax_sim::partial_cover_scene(&domain, seed, scenario, W, H).unwrap();
+        det.set_lens(Some(domain.nominal_camera(&frame.scene, seed).model()));
+        let truth = r.render(&frame.scene, seed).unwrap();
+        let view = GrayView::grey(r.pixels(), W, H).unwrap();
+        for d in det.detect(&view).unwrap() {
+            let e = truth
+                .tags
+                .iter()
+                .filter(|t| t.id == d.id)
+                .map(|t| worst_corner(d, &t.corners))
+                .fold(f64::MAX, f64::min);
+            assert!(
+                e <= 4.0,
+                "seed {seed}: ID {} reported with a corner {e:.1} px off",
+                d.id
+            );
+            reported += 1;
+        }
+    }
+    // The frames' other tags are still read.
+    assert!(reported >= 60, "only {reported} tags reported");
+}
