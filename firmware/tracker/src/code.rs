@@ -148,51 +148,42 @@ pub fn slot_scores(s: &TagSampler) -> ([f32; 4], [f32; 4], bool) {
     (global, local, local_ok)
 }
 
-/// Whether the slot found on `side` is a line in the band, not the edge of a paper cell: the
-/// band between the slot and the cells (0.12-0.2 of the side in) reads ink along the slot.
-/// A card laid over the tag's top a few millimetres deep leaves a quad whose top side is the
-/// card's edge; its band then ends on the first row of cells, whose paper reads where that
-/// quad's slot would be. The darkest of three rows across the stretch, against the level
-/// planes, must lie below [`SLOT_BAND_MAX`].
-pub fn slot_is_a_line(s: &TagSampler, side: usize) -> bool {
-    let positions: &[f32] = if s.noisy { &SLOT_POS_NOISY } else { &SLOT_POS };
-    let mut sum = 0.0f32;
-    for &u in positions {
-        let mut darkest = f32::MAX;
-        for t in [0.15f32, 0.16, 0.17] {
-            let (a, b) = rot(side, u, t);
-            darkest = darkest.min(s.normalise(a, b, s.raw(a, b)));
-        }
-        sum += darkest;
-    }
-    sum / (positions.len() as f32) < SLOT_BAND_MAX
-}
-
-/// Whether the band's inner stripe (0.15-0.17 of the side in) reads ink beside every cell
-/// along every side: the band runs whole round the tag, the slot nearer its outer edge. A
-/// card or a finger laid along a side a few millimetres deep leaves a quad narrower than the
-/// tag whose side is the cover's edge; that quad's band then ends on the cells beside it, and
-/// a paper cell reads there. At each of the three cells a side, the darkest of three rows
-/// across the stripe, against the level planes, must lie below [`BAND_STRIPE_MAX`].
-pub fn band_is_whole(s: &TagSampler) -> bool {
-    (0..4).all(|k| {
-        [0.3f32, 0.5, 0.7].iter().all(|&u| {
-            let mut darkest = f32::MAX;
-            for t in [0.15f32, 0.16, 0.17] {
-                let (a, b) = rot(k, u, t);
-                darkest = darkest.min(s.normalise(a, b, s.raw(a, b)));
+/// Whether the band's inner stripe (0.12-0.2 of the side in) reads ink beside every paper
+/// cell of `code` read with the slot on quad side `slot_side`: the band runs whole round the
+/// tag, the slot nearer its outer edge. A card or a finger laid along a side a few
+/// millimetres deep leaves a quad narrower than the tag whose side is the cover's edge; that
+/// quad's band then ends on the cells beside it (on the slot's side a paper cell there also
+/// reads as the slot), and a paper cell reads in its stripe. At each paper cell beside a
+/// side, the darker of two rows across the stripe (0.15 and 0.17 in), against the level
+/// planes, must lie below [`BAND_STRIPE_MAX`]: one row alone, at 0.16, also refused two plain
+/// tuning tags and 18 covered ones. (Beside an ink cell the stripe reads ink either way.)
+pub fn band_is_whole(s: &TagSampler, code: u16, slot_side: usize) -> bool {
+    for j in 0..4 {
+        for u in [0.3f32, 0.5, 0.7] {
+            // The stripe point and the cell beside it, in the slot's frame.
+            let (a, b) = rot(j, u, 0.16);
+            let cell = |v: f32| libm::roundf((v - 0.3) / 0.2).clamp(0.0, 2.0) as u16;
+            if code >> (3 * cell(b) + cell(a)) & 1 == 1 {
+                continue;
             }
-            darkest < BAND_STRIPE_MAX
-        })
-    })
+            let mut darkest = f32::MAX;
+            for t in [0.15f32, 0.17] {
+                let (a, b) = rot(j, u, t);
+                let (qa, qb) = rot(slot_side, a, b);
+                darkest = darkest.min(s.normalise(qa, qb, s.raw(qa, qb)));
+            }
+            if darkest >= BAND_STRIPE_MAX {
+                return false;
+            }
+        }
+    }
+    true
 }
 
-/// Largest level (0 ink, 1 paper) of the band's inner stripe anywhere for [`band_is_whole`]:
-/// a paper cell reads about 1 there, a finger or a shadow over the band less.
+/// Largest level (0 ink, 1 paper) of the band's inner stripe beside a paper cell for
+/// [`band_is_whole`]: a paper cell reads about 1 there, a finger or a shadow over the band
+/// less.
 pub const BAND_STRIPE_MAX: f32 = 0.85;
-
-/// Largest mean level (0 ink, 1 paper) of the band inside the slot for [`slot_is_a_line`].
-pub const SLOT_BAND_MAX: f32 = 0.7;
 
 /// The side whose slot score stands out clearly from all three others, if one does.
 fn decide_slot(scores: &[f32; 4]) -> Option<Slot> {

@@ -600,17 +600,12 @@ pub fn decode(frames: &Frames, cfg: &DecodeConfig, candidate: &Candidate) -> Opt
     // every cell stands clear of the midpoint; down to FAINT_SHARE of the contrast limit.
     let faint = contrast < min_contrast;
     let slot = code::find_slot_or_code(&sampler)?;
-    let side_px = libm::sqrtf(quad::signed_area(&q).abs());
-    if side_px >= 30.0
-        && (!code::slot_is_a_line(&sampler, slot.side) || !code::band_is_whole(&sampler))
-    {
-        return None;
-    }
     // Where the slot is large enough to survive thresholding (about 2 px wide), it must
     // also be a hole of the right size in the border band. The thesis took tag/hole area
     // 40..140; a hole's border chain runs through the ink pixels around it, so a thin slot
     // measures up to half again its area: 25..140 here.
     let area = quad::signed_area(&q);
+    let side_px = libm::sqrtf(area);
     if side_px * 0.04 >= 2.5 {
         let (s, t) = sampler::rot(slot.side, 0.5, 0.1);
         let c = sampler.map().map(s, t);
@@ -631,6 +626,10 @@ pub fn decode(frames: &Frames, cfg: &DecodeConfig, candidate: &Candidate) -> Opt
     let m = code::lookup(word.bits, params.max_bit_errors as u32)?;
     let cells = code::code_of(m.id)?;
     if !word.accepts(&m, cells, 0.15) {
+        return None;
+    }
+    // On a tag of 30 px or more (on smaller ones blur fills the stripe), the band is whole.
+    if side_px >= 30.0 && !code::band_is_whole(&sampler, cells, slot.side) {
         return None;
     }
     if faint && (m.bit_errors > 0 || word.min_margin < FAINT_MARGIN) {

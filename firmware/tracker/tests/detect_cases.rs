@@ -784,9 +784,9 @@ fn a_known_tag_with_two_sides_under_a_finger_is_placed_from_the_other_two() {
 /// card's straight edge, 1-4 mm past the slot, and that edge with the other three sides is a
 /// whole quad a tenth narrower than the tag, whose band ends on the first row of cells: the
 /// paper cell there read as the slot, the cells read right, and the tag was reported measured
-/// in full with its top corners 5.2-7.6 px off (34 of 36 views). The band between a slot
-/// and the cells must read ink ([`trax_tracker::code::slot_is_a_line`]); no view is now
-/// reported more than 4 px off, and no wrong ID.
+/// in full with its top corners 5.2-7.6 px off (34 of 36 views). The band's inner stripe
+/// must read ink beside every paper cell ([`trax_tracker::code::band_is_whole`]); no view is
+/// now reported, and no wrong ID (checked to fail without it).
 #[test]
 fn a_card_edge_over_the_slot_side_is_not_taken_for_the_tags_top() {
     use trax_sim::{Cover, Occluder};
@@ -840,8 +840,8 @@ fn a_card_edge_over_the_slot_side_is_not_taken_for_the_tags_top() {
 /// Tuning cover frames (`cover_eval -- tuning 64`) where a card or a finger along a side made
 /// the tag's outline a whole quad a few pixels narrower than the tag, read in full with a
 /// corner 4-7 px off: the band's inner stripe there lay on a paper cell. The band must read
-/// ink all round ([`trax_tracker::code::band_is_whole`]); each frame's reads are now within
-/// 4 px (checked to fail without it: seed 40000126704, ID 7).
+/// ink beside every paper cell ([`trax_tracker::code::band_is_whole`]); each frame's reads
+/// are now within 4 px (checked to fail without it: seed 40000126704, ID 7, 4.8 px off).
 #[test]
 fn a_cover_along_a_side_does_not_leave_a_narrower_quad_read_in_full() {
     let domain = trax_sim::Domain::default();
