@@ -701,17 +701,27 @@ fn corner_cut(quiet_zone: &[[f32; ALONG.len()]; 4]) -> Option<CornerCut> {
 /// of the side: past a third the cover may reach the middle cells.
 const CUT_MAX_REACH: f32 = 0.35;
 
-/// The word read with the slot on quad side `k`, `None` with a cell unseen.
-fn word_of(cells: &[Cell; 9], k: usize) -> Option<u16> {
-    let mut bits = 0u16;
+/// The cells seen of `cells` read with the slot on quad side `k`: (ink, seen), bit b = 3r + c
+/// of the slot's frame set in `ink` for an ink cell and in `seen` for any cell seen.
+fn seen_cells(cells: &[Cell; 9], k: usize) -> (u16, u16) {
+    let (mut ink, mut seen) = (0u16, 0u16);
     for b in 0..9 {
         match cell_at(cells, k, b) {
-            Cell::Ink => bits |= 1 << b,
-            Cell::Paper => {}
-            Cell::Unseen => return None,
+            Cell::Ink => {
+                ink |= 1 << b;
+                seen |= 1 << b;
+            }
+            Cell::Paper => seen |= 1 << b,
+            Cell::Unseen => {}
         }
     }
-    Some(bits)
+    (ink, seen)
+}
+
+/// The word read with the slot on quad side `k`, `None` with a cell unseen.
+fn word_of(cells: &[Cell; 9], k: usize) -> Option<u16> {
+    let (ink, seen) = seen_cells(cells, k);
+    (seen == 0x1ff).then_some(ink)
 }
 
 /// Cell `b` (bit b = 3r + c of the slot's frame, slot on quad side `k`) of `cells` (the quad's
@@ -727,17 +737,7 @@ fn cell_at(cells: &[Cell; 9], k: usize, b: usize) -> Cell {
 /// tag `id`'s code read that way and with no other code of the dictionary, nor any other
 /// quarter turn of a code (this one's included).
 fn cells_tell_apart(cells: &[Cell; 9], k: usize, id: u16) -> bool {
-    let (mut mask, mut ink) = (0u16, 0u16);
-    for b in 0..9 {
-        match cell_at(cells, k, b) {
-            Cell::Ink => {
-                mask |= 1 << b;
-                ink |= 1 << b;
-            }
-            Cell::Paper => mask |= 1 << b,
-            Cell::Unseen => {}
-        }
-    }
+    let (ink, mask) = seen_cells(cells, k);
     let mut agree = 0;
     for &code in trax_model::dictionary::CODES.iter() {
         let mut turned = code;
@@ -1031,17 +1031,7 @@ pub fn read_why(
     let at = |b: usize| cell_at(&cells, k, b);
     let (id, code, seen) = match expect {
         Expect::Any => {
-            let (mut bits, mut mask) = (0u16, 0u16);
-            for b in 0..9 {
-                match at(b) {
-                    Cell::Ink => {
-                        bits |= 1 << b;
-                        mask |= 1 << b;
-                    }
-                    Cell::Paper => mask |= 1 << b,
-                    Cell::Unseen => {}
-                }
-            }
+            let (bits, mask) = seen_cells(&cells, k);
             let seen = mask.count_ones();
             let id = if seen == 9 {
                 code::lookup(bits, 0).ok_or("no exact code")?.id
@@ -1103,11 +1093,6 @@ pub fn read_why(
         }
     }
     let outline = (100 * kept / all.max(1)).min(100) as u8;
-    if matches!(expect, Expect::Any) && seen < 9 && hidden == 0 && outline == 100 {
-        // Cells hidden while the whole border reads: the border may be a cover's edge (a
-        // card laid over a side, its edge straight as the band's).
-        return Err("cells hidden, the outline whole");
-    }
     // Corner i of the quad is corner (i - k) of the tag.
     let mut hidden_tag = 0u8;
     for i in 0..4 {
@@ -1125,12 +1110,16 @@ pub fn read_why(
         }
     }
     let contrast = (paper - ink) / n.max(1.0) / lin.contrast_scale.max(1e-6);
-    if matches!(expect, Expect::Any)
-        && seen < 9
-        && contrast < f32::from(cfg.params.min_tag_contrast)
-    {
+    if matches!(expect, Expect::Any) && seen < 9 {
+        // Cells hidden while the whole border reads: the border may be a cover's edge (a
+        // card laid over a side, its edge straight as the band's).
+        if hidden == 0 && outline == 100 {
+            return Err("cells hidden, the outline whole");
+        }
         // A faint tag is read only with every cell clear (the decoder's faint rule).
-        return Err("too faint to read with cells hidden");
+        if contrast < f32::from(cfg.params.min_tag_contrast) {
+            return Err("too faint to read with cells hidden");
+        }
     }
     let corners = [q[k % 4], q[(k + 1) % 4], q[(k + 2) % 4], q[(k + 3) % 4]];
     Ok(PartialView {

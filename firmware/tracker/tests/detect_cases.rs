@@ -55,6 +55,39 @@ fn worst_corner(d: &Detection, truth: &[[f64; 2]; 4]) -> f64 {
         .fold(0.0f64, f64::max)
 }
 
+/// Renders partial-cover frame `seed` under `scenario` (`trax_sim::partial_cover_scene`, as
+/// `cover_eval` does) and detects its tags with the frame's nominal lens: the truth and the
+/// detections.
+fn detect_cover_frame(
+    det: &mut Detector,
+    r: &mut Renderer,
+    scenario: Scenario,
+    seed: u64,
+) -> (trax_sim::FrameTruth, Vec<Detection>) {
+    let domain = trax_sim::Domain::default();
+    let frame = trax_sim::partial_cover_scene(&domain, seed, scenario, W, H).unwrap();
+    det.set_lens(Some(domain.nominal_camera(&frame.scene, seed).model()));
+    let truth = r.render(&frame.scene, seed).unwrap();
+    let view = GrayView::grey(r.pixels(), W, H).unwrap();
+    let found = det.detect(&view).unwrap().to_vec();
+    (truth, found)
+}
+
+/// The worst corner error of `d` against the true tag of its ID nearest it (by corner 0: a
+/// scene may hold twins); panics when the ID is not in the scene.
+fn nearest_twin_error(d: &Detection, truth: &trax_sim::FrameTruth, seed: u64) -> f64 {
+    let near = |t: &&trax_sim::TagTruth| {
+        (t.corners[0][0] - d.corners[0][0] as f64).hypot(t.corners[0][1] - d.corners[0][1] as f64)
+    };
+    let t = truth
+        .tags
+        .iter()
+        .filter(|t| t.id == d.id)
+        .min_by(|a, b| near(a).total_cmp(&near(b)))
+        .unwrap_or_else(|| panic!("seed {seed}: ID {} is not in the scene", d.id));
+    worst_corner(d, &t.corners)
+}
+
 #[test]
 fn every_quarter_turn_is_read_with_the_right_id_and_corner_order() {
     for id in [0u16, 5, 12] {
@@ -533,7 +566,6 @@ fn a_card_over_a_tags_side_does_not_lend_its_edge_to_the_tags_border() {
     // edges inside the tag lie where the true sides put them, not the cover's edge: the
     // band's inner edge, and where a side has no paper cell beside it (ID 12's), the edges
     // between cells.
-    let domain = trax_sim::Domain::default();
     let mut det =
         Detector::boxed(W, H, Params::default(), Limits::default()).expect("tracker storage");
     let mut r = Renderer::new(W, H).unwrap();
@@ -545,25 +577,9 @@ fn a_card_over_a_tags_side_does_not_lend_its_edge_to_the_tags_border() {
         (Scenario::DarkBackground, 40_002_055_439),
         (Scenario::Gradient, 40_005_007_934),
     ] {
-        let frame = trax_sim::partial_cover_scene(&domain, seed, scenario, W, H).unwrap();
-        det.set_lens(Some(domain.nominal_camera(&frame.scene, seed).model()));
-        let truth = r.render(&frame.scene, seed).unwrap();
-        let view = GrayView::grey(r.pixels(), W, H).unwrap();
-        for d in det.detect(&view).unwrap() {
-            // The true tag of that ID nearest the detection (a scene may hold twins).
-            let t = truth
-                .tags
-                .iter()
-                .filter(|t| t.id == d.id)
-                .min_by(|a, b| {
-                    let near = |t: &&trax_sim::TagTruth| {
-                        (t.corners[0][0] - d.corners[0][0] as f64)
-                            .hypot(t.corners[0][1] - d.corners[0][1] as f64)
-                    };
-                    near(a).total_cmp(&near(b))
-                })
-                .unwrap_or_else(|| panic!("seed {seed}: ID {} is not in the scene", d.id));
-            let e = worst_corner(d, &t.corners);
+        let (truth, found) = detect_cover_frame(&mut det, &mut r, scenario, seed);
+        for d in &found {
+            let e = nearest_twin_error(d, &truth, seed);
             assert!(
                 e <= 4.0,
                 "seed {seed}: ID {} reported with a corner {e:.1} px off",
@@ -590,7 +606,6 @@ fn a_card_over_a_tags_side_does_not_lend_its_edge_to_the_tags_border() {
 /// its profiles where the pen lies on its quiet zone (checked without the rule).
 #[test]
 fn a_tag_whose_cells_a_cover_hides_in_part_is_named_by_the_cells_left() {
-    let domain = trax_sim::Domain::default();
     let mut det =
         Detector::boxed(W, H, Params::default(), Limits::default()).expect("tracker storage");
     let mut r = Renderer::new(W, H).unwrap();
@@ -603,25 +618,9 @@ fn a_tag_whose_cells_a_cover_hides_in_part_is_named_by_the_cells_left() {
         (Scenario::DarkBackground, 40_002_118_791, &[11][..]),
         (Scenario::HalfShadow, 40_004_102_959, &[][..]),
     ] {
-        let frame = trax_sim::partial_cover_scene(&domain, seed, scenario, W, H).unwrap();
-        det.set_lens(Some(domain.nominal_camera(&frame.scene, seed).model()));
-        let truth = r.render(&frame.scene, seed).unwrap();
-        let view = GrayView::grey(r.pixels(), W, H).unwrap();
-        let found = det.detect(&view).unwrap();
-        for d in found {
-            let t = truth
-                .tags
-                .iter()
-                .filter(|t| t.id == d.id)
-                .min_by(|a, b| {
-                    let near = |t: &&trax_sim::TagTruth| {
-                        (t.corners[0][0] - d.corners[0][0] as f64)
-                            .hypot(t.corners[0][1] - d.corners[0][1] as f64)
-                    };
-                    near(a).total_cmp(&near(b))
-                })
-                .unwrap_or_else(|| panic!("seed {seed}: ID {} is not in the scene", d.id));
-            let e = worst_corner(d, &t.corners);
+        let (truth, found) = detect_cover_frame(&mut det, &mut r, scenario, seed);
+        for d in &found {
+            let e = nearest_twin_error(d, &truth, seed);
             assert!(
                 e <= 4.0,
                 "seed {seed}: ID {} reported with a corner {e:.1} px off",
@@ -844,7 +843,6 @@ fn a_card_edge_over_the_slot_side_is_not_taken_for_the_tags_top() {
 /// are now within 4 px (checked to fail without it: seed 40000126704, ID 7, 4.8 px off).
 #[test]
 fn a_cover_along_a_side_does_not_leave_a_narrower_quad_read_in_full() {
-    let domain = trax_sim::Domain::default();
     let mut det =
         Detector::boxed(W, H, Params::default(), Limits::default()).expect("tracker storage");
     let mut r = Renderer::new(W, H).unwrap();
@@ -858,11 +856,8 @@ fn a_cover_along_a_side_does_not_leave_a_narrower_quad_read_in_full() {
         (Scenario::DirectSpot, 40_003_388_040),
         (Scenario::DirectSpot, 40_003_490_987),
     ] {
-        let frame = trax_sim::partial_cover_scene(&domain, seed, scenario, W, H).unwrap();
-        det.set_lens(Some(domain.nominal_camera(&frame.scene, seed).model()));
-        let truth = r.render(&frame.scene, seed).unwrap();
-        let view = GrayView::grey(r.pixels(), W, H).unwrap();
-        for d in det.detect(&view).unwrap() {
+        let (truth, found) = detect_cover_frame(&mut det, &mut r, scenario, seed);
+        for d in &found {
             let e = truth
                 .tags
                 .iter()
