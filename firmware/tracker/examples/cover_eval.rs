@@ -9,7 +9,9 @@
 //! corner error of any reported tag; wrong IDs, rotated reads, false positives; how many tags
 //! with cells or the slot partly hidden were reported and how many of those wrongly. The last
 //! line is the overall figures as JSON (with `--json`, one JSON line per scenario too).
-//! `SCENARIO=name` runs one scenario. Tune on `tuning`; `held_out` is for reporting.
+//! `SCENARIO=name` runs one scenario; `BIG=1` and `MISS=DIR` list the reads more than 4 px
+//! off and the corner-hidden tags missed (docs/testing.md). Tune on `tuning`; `held_out` is
+//! for reporting.
 
 #[path = "../tests/common/cover.rs"]
 mod cover;

@@ -14,8 +14,11 @@ use crate::quad::{self, Quad};
 const MAX_POINTS: usize = 256;
 /// Straight stretches kept per border.
 const MAX_RUNS: usize = 48;
-/// Lines tried in fours (the longest).
+/// Lines tried in fours (the longest) on an outer border.
 const TRY_LINES: usize = 7;
+/// Lines tried in fours on a broken ring ([`ring_candidates`]): its tag's four sides and
+/// the four of the zone's outer edge.
+const TRY_RING_LINES: usize = 8;
 /// Rough quads handed on per border at most.
 pub const MAX_CANDIDATES: usize = 3;
 
@@ -41,6 +44,26 @@ pub fn candidates(
     min_side: f32,
     max_side: f32,
 ) -> ([Quad; MAX_CANDIDATES], usize) {
+    candidates_of(points, min_side, max_side, TRY_LINES)
+}
+
+/// As [`candidates`], for the border of a broken ring (a tag's quiet zone that a cover broke,
+/// its outline and the zone's outer edge in one border): more lines are tried, since the
+/// tag's four sides come after the zone's longer four.
+pub fn ring_candidates(
+    points: &[[u16; 2]],
+    min_side: f32,
+    max_side: f32,
+) -> ([Quad; MAX_CANDIDATES], usize) {
+    candidates_of(points, min_side, max_side, TRY_RING_LINES)
+}
+
+fn candidates_of(
+    points: &[[u16; 2]],
+    min_side: f32,
+    max_side: f32,
+    try_lines: usize,
+) -> ([Quad; MAX_CANDIDATES], usize) {
     let mut out = [[[0.0f32; 2]; 4]; MAX_CANDIDATES];
     let mut scores = [0.0f32; MAX_CANDIDATES];
     let mut found = 0usize;
@@ -65,7 +88,7 @@ pub fn candidates(
         let a = pts[(i + n - w) % n];
         let b = pts[(i + w) % n];
         let (dx, dy) = (b[0] - a[0], b[1] - a[1]);
-        let l = libm::hypotf(dx, dy).max(1e-3);
+        let l = norm(dx, dy).max(1e-3);
         *d = [dx / l, dy / l];
     }
     let dir = |i: usize| dirs[i];
@@ -89,7 +112,7 @@ pub fn candidates(
         let mut sum = d0;
         while j < n {
             let dj = dir((start + j) % n);
-            let l = libm::hypotf(sum[0], sum[1]).max(1e-3);
+            let l = norm(sum[0], sum[1]).max(1e-3);
             if (dj[0] * sum[0] + dj[1] * sum[1]) / l < SAME_DIRECTION {
                 break;
             }
@@ -137,7 +160,7 @@ pub fn candidates(
             .partial_cmp(&a.support)
             .unwrap_or(core::cmp::Ordering::Equal)
     });
-    let nl = nl.min(TRY_LINES);
+    let nl = nl.min(try_lines);
     if nl < 4 {
         return (out, 0);
     }
@@ -187,7 +210,7 @@ fn fit_run(pts: &[[f32; 2]], start: usize, i: usize, j: usize, min_side: f32) ->
     }
     let p = |k: usize| pts[(start + k) % n];
     let (a, b) = (p(i), p(j - 1));
-    let len = libm::hypotf(b[0] - a[0], b[1] - a[1]);
+    let len = norm(b[0] - a[0], b[1] - a[1]);
     if len < (0.2 * min_side).max(5.0) {
         return None;
     }
@@ -257,7 +280,7 @@ fn quad_of(l: &[Run; 4], min_side: f32, max_side: f32) -> Option<(Quad, f32)> {
     let mut perimeter = 0.0;
     for i in 0..4 {
         let (a, b) = (q[i], q[(i + 1) % 4]);
-        let s = libm::hypotf(b[0] - a[0], b[1] - a[1]);
+        let s = norm(b[0] - a[0], b[1] - a[1]);
         if s < min_side * 0.6 || s > max_side {
             return None;
         }
@@ -282,9 +305,16 @@ fn quad_of(l: &[Run; 4], min_side: f32, max_side: f32) -> Option<(Quad, f32)> {
     Some((q, score))
 }
 
+/// Length of (x, y): pixel distances here are far from overflow, so the plain root serves
+/// (libm's `hypotf` guards against it at several times the cost).
+#[inline]
+fn norm(x: f32, y: f32) -> f32 {
+    libm::sqrtf(x * x + y * y)
+}
+
 fn seg_dist(p: [f32; 2], a: [f32; 2], b: [f32; 2]) -> f32 {
     let (bx, by) = (b[0] - a[0], b[1] - a[1]);
     let (px, py) = (p[0] - a[0], p[1] - a[1]);
     let h = ((px * bx + py * by) / (bx * bx + by * by).max(1e-6)).clamp(0.0, 1.0);
-    libm::hypotf(px - bx * h, py - by * h)
+    norm(px - bx * h, py - by * h)
 }

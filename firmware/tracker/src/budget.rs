@@ -16,23 +16,25 @@
 pub struct Budget {
     /// Quads decoded in the first pass (step 3), in border order.
     pub decodes: u16,
-    /// Second-chance windows opened (step 4).
+    /// Second-chance windows opened (step 5).
     pub windows: u16,
-    /// Pixels of all the frame's second-chance windows together (step 4); seeds that are not
+    /// Pixels of all the frame's second-chance windows together (step 5); seeds that are not
     /// of a tag's shape get at most a third of it.
     pub window_pixels: u32,
-    /// Border pixels traced in all the frame's second-chance windows together (step 4): a
+    /// Border pixels traced in all the frame's second-chance windows together (step 5): a
     /// window over wood grain or print holds far more borders than one over a plain table.
     pub window_border_pixels: u32,
     /// Border pixels traced in the whole frame, its first pass (step 2) and its second-chance
     /// windows together: the windows get what the first pass left of it, at most
     /// `window_border_pixels`. The first pass itself always traces the whole frame.
     pub border_pixels: u32,
-    /// Borders walked for the straight stretches of a bitten quad (step 5, and before it the
-    /// second-chance windows' borders that fit no quad; they share this).
+    /// Borders walked for the straight stretches of a bitten quad (step 4, the first pass's
+    /// borders and broken rings; then step 5, the second-chance windows' borders that fit no
+    /// quad, with what step 4 left).
     pub bitten_borders: u16,
     /// Rough quads of bitten borders read through a cover (steps 4 and 5, shared as
-    /// `bitten_borders` is).
+    /// `bitten_borders` is); those that fail the quick look ([`crate::partial::band_darker`])
+    /// are not counted.
     pub partial_reads: u16,
     /// Reads spent searching for missed tracks: at their predicted place (the pipeline's
     /// [`crate::detector::Detector::find_known`] calls, one or two a track) and on the unread
@@ -46,7 +48,9 @@ impl Budget {
     /// the largest second-chance windows (160 x 160) and 16,000 traced border pixels in them
     /// find every tag that six windows without a border share found, while a window over
     /// print or a tablecloth traces borders at about 300 instructions a pixel; 32 bitten
-    /// borders and 12 partial reads find the covered tags that 64 found. A frame's 48,000
+    /// borders and 16 partial reads (those past the quick look) find 200 of the 335
+    /// corner-hidden tags of 16 cover frames a lighting, where 48 and 16 find 205 at 4 %
+    /// more instructions on the textured tuning frames. A frame's 48,000
     /// border pixels leave the windows their full share on every plain tuning frame (whose
     /// first pass traces 31,700 at most) and find every tag the windows found without it on
     /// the textured ones, where a first pass over print traces up to 44,000 and the windows
@@ -58,7 +62,7 @@ impl Budget {
         window_border_pixels: 16_000,
         border_pixels: 48_000,
         bitten_borders: 32,
-        partial_reads: 12,
+        partial_reads: 16,
         known_searches: 6,
     };
 }

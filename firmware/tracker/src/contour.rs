@@ -26,9 +26,10 @@ pub struct Border {
     pub is_hole: bool,
     /// The enclosing recorded border, or [`NONE`].
     pub parent: BorderId,
-    /// First point in [`Contours::points`] (outer borders only).
+    /// First point in [`Contours::points`] (outer borders and broken rings).
     pub start: u32,
-    /// Number of points stored (0 for holes, or when the arena ran out).
+    /// Number of points stored: 0 for holes other than broken rings (see
+    /// [`ContourParams::ring_points`]), or when the arena ran out.
     pub len: u32,
     /// Number of border pixels visited by the trace.
     pub perimeter: u32,
@@ -65,7 +66,19 @@ pub struct ContourParams {
     /// through a broken quiet zone still shows its interior as a hole there. `u32::MAX`
     /// records none of them.
     pub min_loose_hole_perimeter: u32,
+    /// Points the frame's broken rings may keep in all: a recorded loose hole that is thin
+    /// ([`RING_THIN`]) and as long as twice the shortest outer border recorded keeps its
+    /// points, as an outer border does, while they fit. On a
+    /// table darker than paper, a pen or a dark card across a tag's quiet zone joins the
+    /// tag to the table, and the tag's outline is left only as the inner side of the broken
+    /// zone: that hole's border. 0 keeps none.
+    pub ring_points: u32,
 }
+
+/// A loose hole's area over its border's length squared, for a broken ring: a solid
+/// square's is 1/16, a ring's a few thousandths (0.008-0.014 for the 5 mm quiet zone of the
+/// tuning frames' tags; 0.025 holds zones of up to 10 mm).
+pub const RING_THIN: [f32; 2] = [0.004, 0.025];
 
 /// The border-following stage's memory; each buffer needs [`Sizes::len`] of its
 /// [`BufferId`].
@@ -160,6 +173,8 @@ pub struct Contours<'a> {
     max_traces: usize,
     truncated: bool,
     points_full: bool,
+    /// Points kept by broken rings this frame (see [`ContourParams::ring_points`]).
+    ring_points: u32,
 }
 
 /// Neighbour offsets, counter-clockwise on screen (rows grow downward): E, NE, N, NW, W, SW, S, SE.
@@ -232,6 +247,7 @@ impl<'a> Contours<'a> {
             max_traces,
             truncated: false,
             points_full: false,
+            ring_points: 0,
         })
     }
 
@@ -291,6 +307,7 @@ impl<'a> Contours<'a> {
         self.points_len = 0;
         self.truncated = false;
         self.points_full = false;
+        self.ring_points = 0;
         let w = self.width;
         let wpr = bin.words_per_row();
         for y in 0..self.height {
@@ -392,11 +409,14 @@ impl<'a> Contours<'a> {
 
         // Candidates to record: outer borders, and holes directly inside a recorded outer one
         // (or inside a large one, see `min_loose_hole_perimeter`).
-        let want_points = !is_hole;
         let loose = is_hole
             && parent_record == NONE
             && parent_big
             && params.min_loose_hole_perimeter != u32::MAX;
+        // A loose hole may be a broken ring: its points are kept while they are followed,
+        // then dropped unless it is one (below).
+        let ring_room = params.ring_points.saturating_sub(self.ring_points);
+        let want_points = !is_hole || (loose && ring_room > 0);
         let want_record = !is_hole || parent_record != NONE || loose;
         let pstart = self.points_len;
         // (3.1) Clockwise from the zero neighbour, look for a nonzero pixel. Labels are only
@@ -420,11 +440,15 @@ impl<'a> Contours<'a> {
             dirty_len: self.dirty_len,
             points: &mut self.points,
             points_len: self.points_len,
-            // Points are kept up to the arena's end and up to `max_outer_perimeter` of them.
-            points_end: self.max_points.min(
-                self.points_len
-                    .saturating_add(params.max_outer_perimeter as usize),
-            ),
+            // Points are kept up to the arena's end and up to `max_outer_perimeter` of them
+            // (a ring's, up to what is left of the rings' share).
+            points_end: self
+                .max_points
+                .min(self.points_len.saturating_add(if is_hole {
+                    ring_room as usize
+                } else {
+                    params.max_outer_perimeter as usize
+                })),
             label,
             perim: 0,
             sums: Sums::default(),
@@ -432,10 +456,13 @@ impl<'a> Contours<'a> {
             win: [0; 3],
             win_k: usize::MAX,
         };
-        match (want_record, want_points) {
-            (false, _) => f.follow::<false, false>(x0, y0, d1),
-            (true, false) => f.follow::<true, false>(x0, y0, d1),
-            (true, true) => f.follow::<true, true>(x0, y0, d1),
+        // Sums while following for a recorded hole, from the points afterwards for an outer
+        // border.
+        match (want_record, is_hole, want_points) {
+            (false, _, _) => f.follow::<false, false>(x0, y0, d1),
+            (true, true, false) => f.follow::<true, false>(x0, y0, d1),
+            (true, true, true) => f.follow::<true, true>(x0, y0, d1),
+            (true, false, _) => f.follow::<false, true>(x0, y0, d1),
         }
         let Follower {
             dirty_len,
@@ -451,7 +478,7 @@ impl<'a> Contours<'a> {
         // An outer border's points were stored and counted, not summed: every point was
         // kept unless the arena ran out (a border longer than `max_outer_perimeter` is not
         // recorded whatever its points), and a kept border's sums come from them.
-        let arena_full = want_points
+        let arena_full = !is_hole
             && points_len - pstart < perimeter as usize
             && perimeter <= params.max_outer_perimeter;
         let keep_outer = !is_hole
@@ -469,7 +496,19 @@ impl<'a> Contours<'a> {
             sums.x_max as u16,
             sums.y_max as u16,
         ];
-        if !is_hole && !keep_outer {
+        let per = perimeter.max(1) as f32;
+        let keep_ring = want_points
+            && is_hole
+            && points_len - pstart == perimeter as usize
+            && perimeter
+                >= params
+                    .min_loose_hole_perimeter
+                    .max(2 * params.min_outer_perimeter)
+            && (RING_THIN[0]..=RING_THIN[1]).contains(&((area2 as f32 * 0.5).abs() / (per * per)))
+            && self.borders.len() < self.max_borders;
+        if keep_ring {
+            self.ring_points += perimeter;
+        } else if !keep_outer {
             self.points_len = pstart;
         }
         if !is_hole && perimeter > params.max_outer_perimeter {
@@ -490,7 +529,7 @@ impl<'a> Contours<'a> {
                 is_hole,
                 parent: parent_record,
                 start: pstart as u32,
-                len: if keep_outer {
+                len: if keep_outer || keep_ring {
                     (self.points_len - pstart) as u32
                 } else {
                     0
@@ -620,18 +659,17 @@ impl Follower<'_, '_> {
     }
 
     /// Visits border pixel (x, y), reached from (px, py): counts it, and stores its point
-    /// (`POINTS`) or adds it to the sums (`RECORD` alone).
+    /// (`POINTS`), adds it to the sums (`SUMS`), or both.
     #[inline(always)]
-    fn visit<const RECORD: bool, const POINTS: bool>(&mut self, x: i32, y: i32, px: i32, py: i32) {
+    fn visit<const SUMS: bool, const POINTS: bool>(&mut self, x: i32, y: i32, px: i32, py: i32) {
         self.perim += 1;
-        if POINTS {
-            if self.points_len < self.points_end {
-                if let Some(p) = self.points.get_mut(self.points_len) {
-                    *p = [x as u16, y as u16];
-                    self.points_len += 1;
-                }
+        if POINTS && self.points_len < self.points_end {
+            if let Some(p) = self.points.get_mut(self.points_len) {
+                *p = [x as u16, y as u16];
+                self.points_len += 1;
             }
-        } else if RECORD {
+        }
+        if SUMS {
             let s = &mut self.sums;
             s.area2 += (px as i64) * (y as i64) - (x as i64) * (py as i64);
             s.sx += x as i64;
@@ -644,10 +682,10 @@ impl Follower<'_, '_> {
     }
 
     /// Steps (3.2) to (3.5) from (x0, y0), whose first nonzero neighbour is in direction
-    /// `d1` (`None`: an isolated pixel). `RECORD`: keep the sums; `POINTS`: the points
-    /// instead (an outer border's sums are taken from them).
+    /// `d1` (`None`: an isolated pixel). `SUMS`: keep the sums; `POINTS`: the points (an
+    /// outer border's sums are taken from them afterwards).
     #[inline(always)]
-    fn follow<const RECORD: bool, const POINTS: bool>(
+    fn follow<const SUMS: bool, const POINTS: bool>(
         &mut self,
         x0: i32,
         y0: i32,
@@ -658,7 +696,7 @@ impl Follower<'_, '_> {
         let Some(d1) = d1 else {
             // An isolated pixel.
             self.mark(idx0, true);
-            self.visit::<RECORD, POINTS>(x0, y0, x0, y0);
+            self.visit::<SUMS, POINTS>(x0, y0, x0, y0);
             return;
         };
         // Index offset of each direction.
@@ -680,7 +718,7 @@ impl Follower<'_, '_> {
             let d4 = (next & 7) as usize;
             // (3.4) Mark the pixel.
             self.mark(i3, next & 8 != 0);
-            self.visit::<RECORD, POINTS>(x3, y3, x2, y2);
+            self.visit::<SUMS, POINTS>(x3, y3, x2, y2);
             let i4 = i3.wrapping_add_signed(off[d4]);
             // (3.5) Back at the start, about to repeat the first move: done.
             if i4 == idx0 && i3 == idx1 {
@@ -847,6 +885,7 @@ mod tests {
         min_outer_perimeter: 1,
         max_outer_perimeter: u32::MAX,
         min_loose_hole_perimeter: u32::MAX,
+        ring_points: 0,
     };
 
     #[test]
@@ -872,6 +911,82 @@ mod tests {
         assert!((bs[1].area - 119.0).abs() < 0.5, "{}", bs[1].area);
         assert_eq!(bs[0].bbox, [50, 10, 79, 39]);
         assert!(!c.truncated());
+    }
+
+    #[test]
+    fn a_broken_ring_keeps_its_points_through_the_square_inside_it() {
+        // Ink everywhere (a dark table) but a paper ring, x and y in 20..60 less 26..54,
+        // around an ink square; an ink bar across the ring joins square and table. A second,
+        // solid paper square (70..100) is a hole of its own.
+        let b = image(120, 80, |x, y| {
+            let ring = (20..60).contains(&x)
+                && (20..60).contains(&y)
+                && !((26..54).contains(&x) && (26..54).contains(&y));
+            let bar = x + y >= 100 && x + y <= 103;
+            let solid = (70..100).contains(&x) && (20..50).contains(&y);
+            !(ring || solid) || (ring && bar)
+        });
+        let params = |ring_points| ContourParams {
+            min_outer_perimeter: 12,
+            max_outer_perimeter: 100,
+            min_loose_hole_perimeter: 50,
+            ring_points,
+        };
+        let mut c = Contours::boxed(120, 80, 10_000, 100).unwrap();
+        c.run(&b, &params(4096));
+        let holes: Vec<Border> = c.borders().iter().filter(|b| b.is_hole).copied().collect();
+        assert_eq!(holes.len(), 2, "{:?}", c.borders());
+        let (ring, solid) = if holes[0].bbox[0] < 60 {
+            (holes[0], holes[1])
+        } else {
+            (holes[1], holes[0])
+        };
+        // The solid square keeps no points; the ring all of them, in one closed chain.
+        assert_eq!(solid.len, 0);
+        assert_eq!(ring.len, ring.perimeter);
+        let pts = c.points(&ring);
+        // Every point is ink beside the ring's paper; the chain takes in the square's
+        // outline (rows and columns 26 and 53) and the table's edge around the ring (19, 60).
+        let paper = |x: i32, y: i32| !b.get(x as isize, y as isize);
+        for &[x, y] in pts {
+            let (x, y) = (x as i32, y as i32);
+            assert!(!paper(x, y), "({x}, {y}) is paper");
+            let beside = (-1..=1).any(|dy| (-1..=1).any(|dx| paper(x + dx, y + dy)));
+            assert!(beside, "({x}, {y}) is not beside the ring");
+        }
+        for p in [
+            [40, 26],
+            [26, 40],
+            [53, 30],
+            [30, 53],
+            [40, 19],
+            [19, 40],
+            [60, 30],
+        ] {
+            assert!(pts.contains(&p), "{p:?} missing");
+        }
+        for (a, b) in pts.iter().zip(pts.iter().cycle().skip(1)) {
+            let d = (a[0] as i32 - b[0] as i32)
+                .abs()
+                .max((a[1] as i32 - b[1] as i32).abs());
+            assert!(d <= 1, "{a:?} -> {b:?}");
+        }
+        // Its area and box as a hole without points has them.
+        let mut d = Contours::boxed(120, 80, 10_000, 100).unwrap();
+        d.run(&b, &params(0));
+        let same = d
+            .borders()
+            .iter()
+            .find(|h| h.is_hole && h.bbox == ring.bbox)
+            .unwrap();
+        assert_eq!(same.len, 0);
+        assert_eq!(
+            (same.area, same.centroid, same.perimeter),
+            (ring.area, ring.centroid, ring.perimeter)
+        );
+        // A share too small for the ring keeps none of it.
+        d.run(&b, &params(100));
+        assert!(d.borders().iter().all(|h| h.len == 0 || !h.is_hole));
     }
 
     #[test]

@@ -1,13 +1,14 @@
 //! The detection stages over one frame: grey view in, identified tags with sub-pixel corners out.
 //!
-//! [`Detector::detect_timed`] runs four numbered, timed steps, each the function of its own
+//! [`Detector::detect_timed`] runs five numbered, timed steps, each the function of its own
 //! stage module: 1. threshold ([`crate::threshold`]), 2. borders ([`crate::contour`]),
-//! 3. quads and codes ([`crate::decode::read_borders`]), 4. second chances
-//! ([`crate::rescue::Rescue::second_chances`]). Every limit a step can reach is counted in
-//! [`FrameStats`].
+//! 3. quads and codes ([`crate::decode::read_borders`]), 4. covered tags on the borders
+//! that were a quad with a bite out of it ([`crate::bitten`], [`crate::partial`]), 5. second
+//! chances ([`crate::rescue::Rescue::second_chances`]). Every limit a step can reach is
+//! counted in [`FrameStats`].
 
 use crate::bitten;
-use crate::budget::{Spent, Stopped};
+use crate::budget::{Budget, Spent, Stopped};
 use crate::camera::CameraModel;
 use crate::contour::{ContourParams, ContourStorage, Contours};
 use crate::corners::Linear;
@@ -48,7 +49,7 @@ pub struct FrameStats {
     /// Outer borders that nearly made a quad but found no room among the second-chance
     /// seeds ([`crate::decode::MAX_FAILED_SEEDS`] a frame).
     pub seeds_dropped: u32,
-    /// Tags found through a cover over part of their border (step 5, [`crate::partial`];
+    /// Tags found through a cover over part of their border (steps 4 and 5, [`crate::partial`];
     /// included in `tags`).
     pub partial: u32,
     /// Known tracks' tags found through a cover near their predicted place
@@ -189,7 +190,7 @@ pub struct StageTimes {
     pub decode: u64,
     /// The second-chance windows: thresholding, tracing and decoding them.
     pub rescue: u64,
-    /// Bitten borders read through their cover (step 5).
+    /// Bitten borders read through their cover (step 4).
     pub partial: u64,
 }
 
@@ -461,6 +462,7 @@ impl<'a> Detector<'a> {
             min_outer_perimeter: (3.0 * min_side) as u32,
             max_outer_perimeter: (5.0 * libm::sqrtf(max_area)) as u32 + 16,
             min_loose_hole_perimeter: MIN_LOOSE_HOLE_PERIMETER,
+            ring_points: RING_POINTS,
         };
         self.contours.run(&self.binary, &cp);
         let t2 = clock();
@@ -498,33 +500,9 @@ impl<'a> Detector<'a> {
             self.unread_len += 1;
         }
         let t3 = clock();
-        // Step 4. Second chances around holes that no tag found explains: a tag whose quiet
-        // zone broke (its border joined the table) still shows its interior as a hole.
-        let second = if first.tags_full {
-            SecondChances::default()
-        } else {
-            let seeds = Seeds {
-                borders: self.contours.borders(),
-                failed: &first.failed[..first.failed_len],
-                quad: &qp,
-                contour: &cp,
-                tile: self.thresholder.tile() as u16,
-                noise: self.thresholder.noise(),
-                budget: &self.limits.budget,
-                first_pass_border_pixels: self.contours.labelled() as u32,
-            };
-            self.rescue.second_chances(
-                &frames,
-                &cfg,
-                &seeds,
-                &mut self.quad_scratch,
-                &mut self.detections,
-            )
-        };
-        let t4 = clock();
-        // Step 5. Covered tags: borders that were a quad with a bite out of it (a finger on
+        // Step 4. Covered tags: borders that were a quad with a bite out of it (a finger on
         // a corner, a pen over an edge) and that no tag found explains.
-        let partial = if first.tags_full || second.tags_full {
+        let partial = if first.tags_full {
             Partials::default()
         } else {
             let seeds = first.failed[..first.failed_len]
@@ -537,15 +515,47 @@ impl<'a> Detector<'a> {
                 seeds,
                 [min_side, libm::sqrtf(max_area)],
                 [
-                    self.limits
-                        .budget
-                        .bitten_borders
-                        .saturating_sub(second.bitten_borders),
-                    self.limits
-                        .budget
-                        .partial_reads
-                        .saturating_sub(second.partial_reads),
+                    self.limits.budget.bitten_borders,
+                    self.limits.budget.partial_reads,
                 ],
+                &mut self.detections,
+            )
+        };
+        let t4 = clock();
+        // Step 5. Second chances around holes that no tag found explains: a tag whose quiet
+        // zone broke (its border joined the table) still shows its interior as a hole.
+        // The covered reads' shares are what step 4 left of them.
+        let budget = Budget {
+            bitten_borders: self
+                .limits
+                .budget
+                .bitten_borders
+                .saturating_sub(partial.walked),
+            partial_reads: self
+                .limits
+                .budget
+                .partial_reads
+                .saturating_sub(partial.tried),
+            ..self.limits.budget
+        };
+        let second = if first.tags_full || partial.tags_full {
+            SecondChances::default()
+        } else {
+            let seeds = Seeds {
+                borders: self.contours.borders(),
+                failed: &first.failed[..first.failed_len],
+                quad: &qp,
+                contour: &cp,
+                tile: self.thresholder.tile() as u16,
+                noise: self.thresholder.noise(),
+                budget: &budget,
+                first_pass_border_pixels: self.contours.labelled() as u32,
+            };
+            self.rescue.second_chances(
+                &frames,
+                &cfg,
+                &seeds,
+                &mut self.quad_scratch,
                 &mut self.detections,
             )
         };
@@ -571,8 +581,8 @@ impl<'a> Detector<'a> {
                 threshold: t1.wrapping_sub(t0),
                 contours: t2.wrapping_sub(t1),
                 decode: t3.wrapping_sub(t2),
-                rescue: t4.wrapping_sub(t3),
-                partial: t5.wrapping_sub(t4),
+                partial: t4.wrapping_sub(t3),
+                rescue: t5.wrapping_sub(t4),
             },
             partial: partial.found + second.partial_found,
             known: 0,
@@ -600,6 +610,11 @@ impl<'a> Detector<'a> {
 /// pixels on, as second-chance seeds.
 const MIN_LOOSE_HOLE_PERIMETER: u32 = 8;
 
+/// Contour points the first pass's broken rings may keep in all (see
+/// [`ContourParams::ring_points`]): the rings of forty 50 px tags, a small share of the
+/// arena ([`crate::params::Limits::max_contour_points`]).
+const RING_POINTS: u32 = 16_384;
+
 /// The frames a quad is read on (the frame, and its smoothed copy when the threshold smoothed
 /// it against noise) and what decoding needs besides.
 fn inputs<'c>(
@@ -623,7 +638,7 @@ fn inputs<'c>(
     (frames, cfg)
 }
 
-/// What step 5 did.
+/// What step 4 did.
 #[derive(Debug, Clone, Copy, Default)]
 struct Partials {
     found: u32,
@@ -669,11 +684,13 @@ fn turned_like(q: &Quad, like: &Quad) -> Quad {
     core::array::from_fn(|j| q[(j + best.1) % 4])
 }
 
-/// Step 5: walks `seeds` (outer borders of `contours`, at most `max_walks` of them) for
+/// Step 4: walks `seeds` (outer borders of `contours`, at most `max_walks` of them) for
 /// bitten quads and reads those through [`partial::read`], at most `max_reads` (both bound
 /// the step's cost on a frame full of borders that nearly make quads: wood grain, a crumpled
-/// cloth), skipping borders a tag already found lies in; `[min_side, max_side]` bound the borders taken, pixels. Adds the
-/// tags found.
+/// cloth), skipping borders a tag already found lies in; `[min_side, max_side]` bound the
+/// borders taken, pixels. What the walks leave goes to the frame's broken rings (holes that
+/// kept their points, [`ContourParams::ring_points`]): a tag whose quiet zone a pen or a dark
+/// card broke on a dark table has its outline there. Adds the tags found.
 fn read_bitten<'s>(
     frames: &Frames,
     cfg: &DecodeConfig,
@@ -685,7 +702,8 @@ fn read_bitten<'s>(
 ) -> Partials {
     let mut out = Partials::default();
     let borders = contours.borders();
-    for &bi in seeds {
+    let holes = (0..borders.len() as u32).filter(|&bi| borders[bi as usize].is_hole);
+    for bi in seeds.copied().chain(holes) {
         let Some(b) = borders.get(bi as usize) else {
             continue;
         };
@@ -699,12 +717,21 @@ fn read_bitten<'s>(
         {
             continue;
         }
+        // A hole kept its points only if it is a broken ring ([`ContourParams::ring_points`]);
+        // a tag's ring is a tag's size both ways.
+        if b.is_hole && (b.len == 0 || w.min(h) < min_side) {
+            continue;
+        }
         if out.walked >= max_walks {
             out.stopped = true;
             return out;
         }
         out.walked += 1;
-        let (quads, n) = bitten::candidates(contours.points(b), min_side, max_side);
+        let (quads, n) = if b.is_hole {
+            bitten::ring_candidates(contours.points(b), min_side, max_side)
+        } else {
+            bitten::candidates(contours.points(b), min_side, max_side)
+        };
         // A tag already found there explains the border.
         let explained = |q: &Quad| {
             let c = quad::centre(q);

@@ -805,6 +805,30 @@ pub enum FirstRead {
     Nothing,
 }
 
+/// The quick look before a read: whether rough quad `rough`'s border band is darker than
+/// its quiet zone along at least two sides (a cover may hide the other two). Most rough quads
+/// that are no tag end here, at eight samples each, so [`read_first`] does not count them
+/// as reads.
+pub fn band_darker(frames: &Frames, cfg: &DecodeConfig, rough: &Quad) -> bool {
+    let (view, lin) = (&frames.levels, cfg.linear);
+    let Some(rmap) = SquareMap::new(rough) else {
+        return false;
+    };
+    let mut dark_sides = 0;
+    for k in 0..4 {
+        let at = |u: f32, t: f32| {
+            let (s, t) = sampler::rot(k, u, t);
+            let p = rmap.map(s, t);
+            lin.sample(view, p[0], p[1])
+        };
+        let quiet = at(0.5, -0.05);
+        if at(0.25, 0.1) < 0.7 * quiet && at(0.75, 0.1) < 0.7 * quiet {
+            dark_sides += 1;
+        }
+    }
+    dark_sides >= 2
+}
+
 /// Reads the rough quads `quads` (a bitten border's candidates) through a cover in turn,
 /// as any tag, skipping those `explained` says a tag already found accounts for; each read
 /// is counted in `reads`, which stops at `max_reads`. The first that reads is the tag.
@@ -817,7 +841,7 @@ pub fn read_first(
     max_reads: u16,
 ) -> FirstRead {
     for q in quads {
-        if explained(q) {
+        if explained(q) || !band_darker(frames, cfg, q) {
             continue;
         }
         if *reads >= max_reads {
@@ -859,22 +883,7 @@ pub fn read_why(
         Expect::Known { .. } => 0.2,
     };
     let keep_shape = matches!(expect, Expect::Known { shaped: true, .. });
-    // A quick look first: a tag's border band is darker than its quiet zone along at least
-    // two sides (a cover may hide the other two); most rough quads that are no tag end here.
-    let rmap = SquareMap::new(rough).ok_or("map")?;
-    let mut dark_sides = 0;
-    for k in 0..4 {
-        let at = |u: f32, t: f32| {
-            let (s, t) = sampler::rot(k, u, t);
-            let p = rmap.map(s, t);
-            lin.sample(view, p[0], p[1])
-        };
-        let quiet = at(0.5, -0.05);
-        if at(0.25, 0.1) < 0.7 * quiet && at(0.75, 0.1) < 0.7 * quiet {
-            dark_sides += 1;
-        }
-    }
-    if dark_sides < 2 {
+    if !band_darker(frames, cfg, rough) {
         return Err("no dark band");
     }
     // First from the rough quad with a wide reach, then from the first fit with the usual.

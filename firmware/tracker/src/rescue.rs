@@ -11,7 +11,7 @@
 //! the detector to fit and decode as usual. It runs only where the first pass left such a
 //! hole, so a clean frame costs nothing here.
 //!
-//! [`Rescue::second_chances`] is step 4 of the detector: it plans the windows (one per hole of
+//! [`Rescue::second_chances`] is step 5 of the detector: it plans the windows (one per hole of
 //! a tag's size that no tag found explains, and per outer border that was nearly a quad),
 //! spends the stage's share of the frame's budget ([`crate::budget::Budget::windows`],
 //! [`crate::budget::Budget::window_pixels`]) on them, likeliest first, and decodes what each
@@ -194,7 +194,7 @@ impl<'a> Rescue<'a> {
         &self.contours
     }
 
-    /// Step 4: a second chance around every hole among the frame's borders (`seeds`) of a
+    /// Step 5: a second chance around every hole among the frame's borders (`seeds`) of a
     /// tag's size that no tag in `detections` explains, and around each outer border that
     /// nearly made a quad; tags found are added to `detections`. Noisy frames also take
     /// such borders without a hole.
@@ -211,6 +211,7 @@ impl<'a> Rescue<'a> {
         let mut out = SecondChances::default();
         let wcp = ContourParams {
             min_loose_hole_perimeter: u32::MAX,
+            ring_points: 0,
             ..*cp
         };
         let min_hole = (MIN_HOLE_SHARE * qp.min_area).max(6.0);
@@ -361,7 +362,7 @@ impl<'a> Rescue<'a> {
                     // A cover across the tag's border and quiet zone (a fingertip, a pen, a
                     // card's edge) joins the border to the table in the frame's threshold and
                     // to its own outline in the window's: the tag is there with a bite out of
-                    // its outline, for the partial read (out of step 5's budget).
+                    // its outline, for the partial read (out of the budget step 4 left).
                     Err(QuadReject::NotQuad | QuadReject::NotStraight | QuadReject::NotConvex) => {
                         let found = read_bitten(
                             frames,
@@ -840,6 +841,7 @@ mod tests {
             min_outer_perimeter: 8,
             max_outer_perimeter: 10_000,
             min_loose_hole_perimeter: u32::MAX,
+            ring_points: 0,
         };
         for (i, &(w, h, r, margin)) in [
             (160, 160, 2, 0),

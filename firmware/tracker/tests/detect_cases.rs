@@ -875,3 +875,64 @@ fn a_cover_along_a_side_does_not_leave_a_narrower_quad_read_in_full() {
     // The frames' other tags are still read.
     assert!(reported >= 60, "only {reported} tags reported");
 }
+
+/// A pen across a tag's corner on a table darker than paper, its cells and slot clear: the
+/// pen joins the tag's border to the table through the broken quiet zone, so no outer
+/// border is the tag's, and its outline is left only as the inner side of the broken zone
+/// (a hole's border). Read from that border, every such tag must be found with its corners
+/// in place, the hidden one from its two sides.
+#[test]
+fn a_pen_across_a_corner_on_a_dark_table_leaves_the_tag_found() {
+    use trax_sim::{cover_truth, Occluder, Pen, Surface};
+    let (mut views, mut found, mut worst_all) = (0, 0, 0.0f64);
+    for scenario in [Scenario::Indirect, Scenario::Dim, Scenario::HalfShadow] {
+        for turn in [-20.0f64, 5.0, 33.0] {
+            for corner in 0..4 {
+                let mut s = scene(480.0, 10.0);
+                s.scenario = scenario;
+                s.surface = Surface::Dark;
+                s.tags.push(TagPlacement::new(9, 5.0, -5.0, turn));
+                // Corner `corner` of the outer square (25, 25) turned by `corner` quarter
+                // turns and by `turn`; the pen's axis 44.4 mm out along the diagonal
+                // (x + y = 44.4 in the corner's frame): the corner's tip under its 9 mm
+                // barrel, the cells and the slot at least 5 mm clear of it.
+                let a = (turn + 90.0 * corner as f64).to_radians();
+                let rot = |p: [f64; 2]| {
+                    [
+                        5.0 + p[0] * a.cos() - p[1] * a.sin(),
+                        -5.0 + p[0] * a.sin() + p[1] * a.cos(),
+                    ]
+                };
+                let centre = rot([22.2, 22.2]);
+                let along = (turn + 90.0 * corner as f64 - 45.0).rem_euclid(360.0);
+                s.occluders.push(Occluder::Pen(Pen::new(centre, along)));
+                let cover = &cover_truth(&s)[0];
+                assert!(
+                    cover.corners != 0 && !cover.code_hidden(),
+                    "setup: corner {corner} turn {turn}: {cover:?}"
+                );
+                let mut r = Renderer::new(W, H).unwrap();
+                let truth = r.render(&s, 90 + views as u64).unwrap();
+                let view = GrayView::grey(r.pixels(), W, H).unwrap();
+                let mut det = Detector::boxed(W, H, Params::default(), Limits::default()).unwrap();
+                views += 1;
+                for d in det.detect(&view).unwrap() {
+                    assert_eq!(d.id, 9, "a wrong ID beside the pen: {d:?}");
+                    let worst = worst_corner(d, &truth.tags[0].corners);
+                    worst_all = worst_all.max(worst);
+                    assert!(
+                        worst <= 2.0,
+                        "{} corner {corner} turn {turn}: a corner {worst:.2} px off",
+                        scenario.name()
+                    );
+                    found += 1;
+                }
+            }
+        }
+    }
+    eprintln!("{found} of {views} views found, worst corner {worst_all:.2} px");
+    assert!(
+        found >= views * 3 / 4,
+        "only {found} of {views} views found"
+    );
+}

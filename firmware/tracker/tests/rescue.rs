@@ -113,15 +113,15 @@ fn tags_across_a_shadow_edge_are_read_pair_by_pair() {
     }
 }
 
-/// Cover tuning frame 9 of the hard shadow edge: tag 7 has a fingertip or a pen over one
-/// corner, which joins its border to the table in the frame's threshold (no bitten border of
-/// its own for step 5) and to the cover's outline in the window's. The window's border fits
-/// no quad; read through the cover as a bitten quad it gives the tag, with its hidden corner
-/// where its sides meet. Without windows the tag is not found.
+/// Cover tuning frame 11 of the hard shadow edge: tag 8 has a cover over one corner, which
+/// joins its border to the table in the frame's threshold (neither a bitten border nor a
+/// broken ring of its own for step 4) and to the cover's outline in the window's. The
+/// window's border fits no quad; read through the cover as a bitten quad it gives the tag,
+/// with its hidden corner where its sides meet. Without windows the tag is not found.
 #[test]
 fn a_covered_tag_whose_border_joined_the_table_is_read_through_its_cover_in_a_window() {
     let domain = trax_sim::Domain::default();
-    let s = common::cover::cover_seed(common::cover::CoverSet::Tuning, Scenario::HalfShadow, 9);
+    let s = common::cover::cover_seed(common::cover::CoverSet::Tuning, Scenario::HalfShadow, 11);
     let frame = trax_sim::cover::partial_cover_scene(&domain, s, Scenario::HalfShadow, W, H)
         .expect("scene");
     let nominal = domain.nominal_camera(&frame.scene, s);
@@ -135,12 +135,12 @@ fn a_covered_tag_whose_border_joined_the_table_is_read_through_its_cover_in_a_wi
         (found, *det.stats())
     };
     let (found, stats) = detect(Limits::default());
-    let t = truth.tags.iter().find(|t| t.id == 7).expect("tag 7");
+    let t = truth.tags.iter().find(|t| t.id == 8).expect("tag 8");
     let d = found
         .iter()
-        .find(|d| d.id == 7)
-        .expect("tag 7 read through its cover");
-    assert!(d.hidden_corners != 0, "tag 7 read as if uncovered: {d:?}");
+        .find(|d| d.id == 8)
+        .expect("tag 8 read through its cover");
+    assert!(d.hidden_corners != 0, "tag 8 read as if uncovered: {d:?}");
     assert!(stats.spent.windows >= 1 && stats.partial >= 1, "{stats:?}");
     for k in 0..4 {
         let e = (d.corners[k][0] as f64 - t.corners[k][0])
@@ -158,7 +158,7 @@ fn a_covered_tag_whose_border_joined_the_table_is_read_through_its_cover_in_a_wi
     no_windows.budget.windows = 0;
     let (without, _) = detect(no_windows);
     assert!(
-        without.iter().all(|d| d.id != 7),
-        "tag 7 found without a window"
+        without.iter().all(|d| d.id != 8),
+        "tag 8 found without a window"
     );
 }

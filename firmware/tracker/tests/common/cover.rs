@@ -261,6 +261,9 @@ pub fn evaluate_cover(
         let truth = renderer.render(&frame.scene, seed).expect("render");
         let covers = cover_truth(&frame.scene);
         let view = GrayView::grey(renderer.pixels(), w, h).expect("view");
+        if std::env::var_os("MISS").is_some() {
+            eprintln!("FRAME {seed}");
+        }
         let found = det.detect(&view).expect("detect");
         score.frames += 1;
         let in_view = |c: &[[f64; 2]; 4]| {
@@ -341,6 +344,24 @@ pub fn evaluate_cover(
                 Class::Corner => {
                     bump(&mut score.corner);
                     let kind = frame.plans[i].1.map(|k| k.0);
+                    if !ok {
+                        if let Some(dir) = std::env::var_os("MISS") {
+                            let png = std::path::Path::new(&dir).join(format!("{seed}.png"));
+                            let _ = image::GrayImage::from_raw(
+                                w as u32,
+                                h as u32,
+                                renderer.pixels().to_vec(),
+                            )
+                            .map(|im| im.save(&png));
+                            let [cx, cy] = trax_model::tag::centre(
+                                &t.corners.map(|p| [p[0] as f32, p[1] as f32]),
+                            );
+                            eprintln!(
+                                "MISS seed {seed} {} id {} at ({cx:.0}, {cy:.0}) side {:.1} kind {kind:?} corners {:04b} reported {:?}",
+                                scenario.name(), t.id, dist(t.corners[0], t.corners[1]), covers[i].corners, reported[i]
+                            );
+                        }
+                    }
                     score
                         .corner_cases
                         .push((kind, covers[i].hidden_corners(), ok));
