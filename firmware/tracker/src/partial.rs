@@ -698,8 +698,12 @@ fn corner_cut(quiet_zone: &[[f32; ALONG.len()]; 4]) -> Option<CornerCut> {
 }
 
 /// Farthest a dark quiet-zone sample may lie from the corner for a [`CornerCut`], as a share
-/// of the side: past a third the cover may reach the middle cells.
-const CUT_MAX_REACH: f32 = 0.35;
+/// of the side: past that the cover may reach the middle cells. A pen crossing a side at a
+/// shallow angle darkens the quiet zone farther along it than the band (0.4 of the side on
+/// tuning pens), and every cell is still judged against the cut's line
+/// ([`CornerCut::spares`]); a fingertip's round end cannot reach so far along one side and
+/// cross the other (the chord would be longer than the finger is wide).
+const CUT_MAX_REACH: f32 = 0.45;
 
 /// The cells seen of `cells` read with the slot on quad side `k`: (ink, seen), bit b = 3r + c
 /// of the slot's frame set in `ink` for an ink cell and in `seen` for any cell seen.

@@ -879,14 +879,20 @@ fn a_cover_along_a_side_does_not_leave_a_narrower_quad_read_in_full() {
 /// A pen across a tag's corner on a table darker than paper, its cells and slot clear: the
 /// pen joins the tag's border to the table through the broken quiet zone, so no outer
 /// border is the tag's, and its outline is left only as the inner side of the broken zone
-/// (a hole's border). Read from that border, every such tag must be found with its corners
-/// in place, the hidden one from its two sides.
+/// (a hole's border). Read from that border, such a tag must be found with its corners in
+/// place, the hidden one from its two sides. The pen lies across the corner's diagonal or
+/// turned 10 or 15 degrees from it, when it darkens the quiet zone up to 0.4 of a side
+/// along: 66 of 72 views found (11 before broken zones were read, 38 with the corner cut's
+/// reach at 0.35 of a side).
 #[test]
 fn a_pen_across_a_corner_on_a_dark_table_leaves_the_tag_found() {
     use trax_sim::{cover_truth, Occluder, Pen, Surface};
     let (mut views, mut found, mut worst_all) = (0, 0, 0.0f64);
     for scenario in [Scenario::Indirect, Scenario::Dim, Scenario::HalfShadow] {
-        for turn in [-20.0f64, 5.0, 33.0] {
+        for (turn, skew) in [-20.0f64, 33.0]
+            .into_iter()
+            .flat_map(|t| [0.0f64, 10.0, 15.0].map(|k| (t, k)))
+        {
             for corner in 0..4 {
                 let mut s = scene(480.0, 10.0);
                 s.scenario = scenario;
@@ -904,12 +910,12 @@ fn a_pen_across_a_corner_on_a_dark_table_leaves_the_tag_found() {
                     ]
                 };
                 let centre = rot([22.2, 22.2]);
-                let along = (turn + 90.0 * corner as f64 - 45.0).rem_euclid(360.0);
+                let along = (turn + 90.0 * corner as f64 - 45.0 + skew).rem_euclid(360.0);
                 s.occluders.push(Occluder::Pen(Pen::new(centre, along)));
                 let cover = &cover_truth(&s)[0];
                 assert!(
                     cover.corners != 0 && !cover.code_hidden(),
-                    "setup: corner {corner} turn {turn}: {cover:?}"
+                    "setup: corner {corner} turn {turn} skew {skew}: {cover:?}"
                 );
                 let mut r = Renderer::new(W, H).unwrap();
                 let truth = r.render(&s, 90 + views as u64).unwrap();
@@ -922,7 +928,7 @@ fn a_pen_across_a_corner_on_a_dark_table_leaves_the_tag_found() {
                     worst_all = worst_all.max(worst);
                     assert!(
                         worst <= 2.0,
-                        "{} corner {corner} turn {turn}: a corner {worst:.2} px off",
+                        "{} corner {corner} turn {turn} skew {skew}: a corner {worst:.2} px off",
                         scenario.name()
                     );
                     found += 1;
