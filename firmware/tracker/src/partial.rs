@@ -605,7 +605,9 @@ const SLOT_YES: f32 = 0.3;
 /// See [`SLOT_YES`].
 const SLOT_NO: f32 = 0.15;
 
-/// The slot reading of side `k`: `Some(score)` when the side's slot stretch was seen.
+/// The slot reading of side `k`: `Some(score)` when the side's slot stretch was seen, or
+/// when a slot reads there clearly where a dark cover on the quiet zone (`dark`, at
+/// [`ALONG`]) took the edge's profiles.
 fn slot_score(
     view: &GrayView,
     lin: &Linear,
@@ -613,8 +615,26 @@ fn slot_score(
     sides: &[Side; 4],
     lv: &Levels,
     k: usize,
+    dark: &[bool; ALONG.len()],
 ) -> Option<f32> {
-    if sides[k].seen_between(0.25, 0.75) < 0.7 {
+    // The side's edge must be seen along the slot's stretch, or the band there could be a
+    // light cover. Where a dark cover lies on the quiet zone instead, the edge is lost but no
+    // paper can be faked: a slot read clearly there is the slot (a slot not seen there may
+    // be under the cover, so the side stays unseen).
+    let (mut all, mut kept, mut dark_kept) = (0u32, 0u32, 0u32);
+    for p in &sides[k].profiles[..sides[k].n] {
+        if p.t >= 0.25 && p.t <= 0.75 {
+            all += 1;
+            let under_dark = ALONG
+                .iter()
+                .zip(dark)
+                .any(|(u, d)| *d && libm::fabsf(u - p.t) <= 0.05);
+            kept += p.inlier as u32;
+            dark_kept += (p.inlier || under_dark) as u32;
+        }
+    }
+    let seen = |n: u32| all > 0 && n as f32 >= 0.7 * all as f32;
+    if !seen(dark_kept) {
         return None;
     }
     let (mut slot, mut band) = (0.0f32, 0.0f32);
@@ -630,7 +650,8 @@ fn slot_score(
         }
         band += v;
     }
-    Some(slot / SLOT_ALONG.len() as f32 - band / SLOT_BAND.len() as f32)
+    let score = slot / SLOT_ALONG.len() as f32 - band / SLOT_BAND.len() as f32;
+    (seen(kept) || score >= SLOT_YES).then_some(score)
 }
 
 /// A dark cover cut straight across one corner of the tag (a pen, a dark card's edge): every
@@ -942,6 +963,7 @@ pub fn read_why(
     let mut light = [f32::MIN; 9];
     // Where along each side a cover lies on the quiet zone or the band.
     let mut cover_at = [[false; ALONG.len()]; 4];
+    let mut dark_at = [[false; ALONG.len()]; 4];
     for (k, side) in quiet_zone.iter().enumerate() {
         for (i, (&quiet, u)) in side.iter().zip(ALONG).enumerate() {
             let (bs, bt) = sampler::rot(k, u, 0.1);
@@ -954,6 +976,7 @@ pub fn read_why(
                 continue;
             }
             cover_at[k][i] = true;
+            dark_at[k][i] = is_dark;
             for j in 0..9 {
                 let (cs, ct) = (0.3 + 0.2 * (j % 3) as f32, 0.3 + 0.2 * (j / 3) as f32);
                 if libm::fabsf(cs - bs).max(libm::fabsf(ct - bt)) <= 0.3 {
@@ -1000,7 +1023,7 @@ pub fn read_why(
     }
     // The slot.
     let scores: [Option<f32>; 4] =
-        core::array::from_fn(|k| slot_score(view, lin, &map, &sides, &lv, k));
+        core::array::from_fn(|k| slot_score(view, lin, &map, &sides, &lv, k, &dark_at[k]));
     let k = match expect {
         Expect::Any => {
             let mut found = None;

@@ -882,8 +882,9 @@ fn a_cover_along_a_side_does_not_leave_a_narrower_quad_read_in_full() {
 /// (a hole's border). Read from that border, such a tag must be found with its corners in
 /// place, the hidden one from its two sides. The pen lies across the corner's diagonal or
 /// turned 10 or 15 degrees from it, when it darkens the quiet zone up to 0.4 of a side
-/// along: 66 of 72 views found (11 before broken zones were read, 38 with the corner cut's
-/// reach at 0.35 of a side).
+/// along: 72 of 72 views found (11 before broken zones were read, 38 with the corner cut's
+/// reach at 0.35 of a side, 66 with the slot's side unseen where a dark cover took its
+/// profiles).
 #[test]
 fn a_pen_across_a_corner_on_a_dark_table_leaves_the_tag_found() {
     use trax_sim::{cover_truth, Occluder, Pen, Surface};
@@ -938,7 +939,7 @@ fn a_pen_across_a_corner_on_a_dark_table_leaves_the_tag_found() {
     }
     eprintln!("{found} of {views} views found, worst corner {worst_all:.2} px");
     assert!(
-        found >= views * 3 / 4,
+        found * 100 >= views * 95,
         "only {found} of {views} views found"
     );
 }
