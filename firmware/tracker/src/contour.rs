@@ -67,11 +67,11 @@ pub struct ContourParams {
     /// records none of them.
     pub min_loose_hole_perimeter: u32,
     /// Points the frame's broken rings may keep in all: a recorded loose hole that is thin
-    /// ([`RING_THIN`]) and as long as twice the shortest outer border recorded keeps its
-    /// points, as an outer border does, while they fit. On a
-    /// table darker than paper, a pen or a dark card across a tag's quiet zone joins the
-    /// tag to the table, and the tag's outline is left only as the inner side of the broken
-    /// zone: that hole's border. 0 keeps none.
+    /// ([`RING_THIN`]) and at least twice as long as the shortest outer border recorded
+    /// keeps its points, as an outer border does, while they fit. On a table darker than
+    /// paper, a pen or a dark card across a tag's quiet zone joins the tag to the table, and
+    /// the tag's outline is left only as the inner side of the broken zone: that hole's
+    /// border. 0 keeps none.
     pub ring_points: u32,
 }
 
