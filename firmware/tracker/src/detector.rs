@@ -702,8 +702,12 @@ fn read_bitten<'s>(
 ) -> Partials {
     let mut out = Partials::default();
     let borders = contours.borders();
-    let holes = (0..borders.len() as u32).filter(|&bi| borders[bi as usize].is_hole);
-    for bi in seeds.copied().chain(holes) {
+    // Only broken rings kept their points ([`ContourParams::ring_points`]).
+    let rings = (0..borders.len() as u32).filter(|&bi| {
+        let b = &borders[bi as usize];
+        b.is_hole && b.len > 0
+    });
+    for bi in seeds.copied().chain(rings) {
         let Some(b) = borders.get(bi as usize) else {
             continue;
         };
@@ -717,9 +721,8 @@ fn read_bitten<'s>(
         {
             continue;
         }
-        // A hole kept its points only if it is a broken ring ([`ContourParams::ring_points`]);
-        // a tag's ring is a tag's size both ways.
-        if b.is_hole && (b.len == 0 || w.min(h) < min_side) {
+        // A tag's ring is a tag's size both ways.
+        if b.is_hole && w.min(h) < min_side {
             continue;
         }
         if out.walked >= max_walks {

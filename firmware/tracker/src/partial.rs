@@ -621,20 +621,8 @@ fn slot_score(
     // light cover. Where a dark cover lies on the quiet zone instead, the edge is lost but no
     // paper can be faked: a slot read clearly there is the slot (a slot not seen there may
     // be under the cover, so the side stays unseen).
-    let (mut all, mut kept, mut dark_kept) = (0u32, 0u32, 0u32);
-    for p in &sides[k].profiles[..sides[k].n] {
-        if p.t >= 0.25 && p.t <= 0.75 {
-            all += 1;
-            let under_dark = ALONG
-                .iter()
-                .zip(dark)
-                .any(|(u, d)| *d && libm::fabsf(u - p.t) <= 0.05);
-            kept += p.inlier as u32;
-            dark_kept += (p.inlier || under_dark) as u32;
-        }
-    }
-    let seen = |n: u32| all > 0 && n as f32 >= 0.7 * all as f32;
-    if !seen(dark_kept) {
+    let seen = sides[k].seen_between(0.25, 0.75) >= 0.7;
+    if !seen && !seen_beside_dark(&sides[k], dark) {
         return None;
     }
     let (mut slot, mut band) = (0.0f32, 0.0f32);
@@ -651,7 +639,24 @@ fn slot_score(
         band += v;
     }
     let score = slot / SLOT_ALONG.len() as f32 - band / SLOT_BAND.len() as f32;
-    (seen(kept) || score >= SLOT_YES).then_some(score)
+    (seen || score >= SLOT_YES).then_some(score)
+}
+
+/// Whether 0.7 of `side`'s profiles along the slot's stretch (0.25-0.75) kept their edge or
+/// lie beside a dark cover on the quiet zone (`dark`, at [`ALONG`]).
+fn seen_beside_dark(side: &Side, dark: &[bool; ALONG.len()]) -> bool {
+    let (mut all, mut kept) = (0u32, 0u32);
+    for p in &side.profiles[..side.n] {
+        if p.t >= 0.25 && p.t <= 0.75 {
+            all += 1;
+            let under_dark = ALONG
+                .iter()
+                .zip(dark)
+                .any(|(u, d)| *d && libm::fabsf(u - p.t) <= 0.05);
+            kept += (p.inlier || under_dark) as u32;
+        }
+    }
+    all > 0 && kept as f32 >= 0.7 * all as f32
 }
 
 /// A dark cover cut straight across one corner of the tag (a pen, a dark card's edge): every
@@ -873,7 +878,7 @@ pub fn read_first(
             return FirstRead::Spent;
         }
         *reads += 1;
-        if let Some(v) = read(frames, cfg, q, Expect::Any) {
+        if let Ok(v) = read_looked(frames, cfg, q, Expect::Any) {
             return FirstRead::Tag(v);
         }
     }
@@ -898,6 +903,19 @@ pub fn read_why(
     rough: &Quad,
     expect: Expect,
 ) -> Result<PartialView, &'static str> {
+    if !band_darker(frames, cfg, rough) {
+        return Err("no dark band");
+    }
+    read_looked(frames, cfg, rough, expect)
+}
+
+/// [`read_why`] for a rough quad that passed the quick look ([`band_darker`]).
+fn read_looked(
+    frames: &Frames,
+    cfg: &DecodeConfig,
+    rough: &Quad,
+    expect: Expect,
+) -> Result<PartialView, &'static str> {
     let view = &frames.levels;
     let lin = cfg.linear;
     // Grey levels ([`profile`]).
@@ -908,9 +926,6 @@ pub fn read_why(
         Expect::Known { .. } => 0.2,
     };
     let keep_shape = matches!(expect, Expect::Known { shaped: true, .. });
-    if !band_darker(frames, cfg, rough) {
-        return Err("no dark band");
-    }
     // First from the rough quad with a wide reach, then from the first fit with the usual.
     let wide = (scale * 0.1).clamp(2.0, 5.0);
     let (_, q1) = fit_quad(view, lin, rough, wide, min_step, min_share, keep_shape)
