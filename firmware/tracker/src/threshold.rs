@@ -123,11 +123,11 @@ impl<'a> BinaryImage<'a> {
         if h < 3 || words == 0 || words > DESPECKLE_WORDS {
             return;
         }
-        let load = |bin: &Self, y: usize| {
-            let mut r = [0u64; DESPECKLE_WORDS];
-            r[..words].copy_from_slice(&bin.row(y)[..words]);
-            r
-        };
+        // Rows y - 1, y and y + 1 as they were before this pass, by turns in three buffers
+        // (row y % 3 in buffer y % 3): each row is copied once, `words` words of it.
+        let mut rows = [[0u64; DESPECKLE_WORDS]; 3];
+        rows[0][..words].copy_from_slice(&self.row(0)[..words]);
+        rows[1][..words].copy_from_slice(&self.row(1)[..words]);
         // Pixels 1..w - 1 of each row may flip: the first and last columns have a neighbour
         // outside the area.
         let flippable = |i: usize| {
@@ -140,9 +140,9 @@ impl<'a> BinaryImage<'a> {
             };
             lo & hi
         };
-        let (mut up, mut cur) = (load(self, 0), load(self, 1));
         for y in 1..h - 1 {
-            let down = load(self, y + 1);
+            rows[(y + 1) % 3][..words].copy_from_slice(&self.row(y + 1)[..words]);
+            let (up, cur, down) = (&rows[(y - 1) % 3], &rows[y % 3], &rows[(y + 1) % 3]);
             for i in 0..words {
                 let c = cur[i];
                 let left = (c << 1) | if i > 0 { cur[i - 1] >> 63 } else { 0 };
@@ -152,8 +152,6 @@ impl<'a> BinaryImage<'a> {
                 let lone_paper = !c & left & right & up[i] & down[i];
                 self.set_word(y, i, c ^ ((lone_ink | lone_paper) & flippable(i)));
             }
-            up = cur;
-            cur = down;
         }
     }
 
@@ -1091,7 +1089,56 @@ fn even_bits(m: u8) -> u8 {
 
 #[cfg(test)]
 mod tests {
-    use super::{diff_noise, spread_row, GrayView};
+    use super::{diff_noise, spread_row, BinaryImage, GrayView};
+
+    /// Despeckling flips exactly the pixels of the area, off its edge, that differ from all
+    /// four neighbours in the image as it was (read pixel by pixel), on areas one to three
+    /// words wide and speckled at random, and leaves everything outside the area alone.
+    #[test]
+    fn despeckle_flips_the_lone_pixels_of_the_image_as_it_was() {
+        let mut state = 0x2545_f491_4f6c_dd1du64;
+        let mut next = || {
+            state ^= state << 13;
+            state ^= state >> 7;
+            state ^= state << 17;
+            state
+        };
+        for (w, h, aw, ah) in [
+            (160, 40, 160, 40),
+            (130, 30, 71, 25),
+            (64, 12, 64, 12),
+            (200, 9, 150, 9),
+        ] {
+            let mut b = BinaryImage::boxed(w, h).unwrap();
+            for y in 0..h {
+                for x in 0..w {
+                    // About one pixel in three ink, so lone ink and lone paper both occur.
+                    b.set(x, y, next() % 3 == 0);
+                }
+            }
+            let before: std::vec::Vec<bool> = (0..w * h)
+                .map(|i| b.get((i % w) as isize, (i / w) as isize))
+                .collect();
+            let at = |x: usize, y: usize| before[y * w + x];
+            b.despeckle(aw, ah);
+            let mut flipped = 0;
+            for y in 0..h {
+                for x in 0..w {
+                    let inner = x >= 1 && y >= 1 && x + 1 < aw && y + 1 < ah;
+                    let lone = inner && {
+                        let v = at(x, y);
+                        [at(x - 1, y), at(x + 1, y), at(x, y - 1), at(x, y + 1)]
+                            .iter()
+                            .all(|&n| n != v)
+                    };
+                    let now = b.get(x as isize, y as isize);
+                    assert_eq!(now, at(x, y) ^ lone, "{w}x{h} area {aw}x{ah}: ({x}, {y})");
+                    flipped += lone as usize;
+                }
+            }
+            assert!(flipped > 0, "{w}x{h}: no lone pixel to flip");
+        }
+    }
 
     /// The vectorised spread gives each tile the extreme of its window cut to the row, as
     /// a plain loop over the window does.
