@@ -21,12 +21,15 @@ pub struct Budget {
     /// Pixels of all the frame's second-chance windows together (step 5); seeds that are not
     /// of a tag's shape get at most a third of it.
     pub window_pixels: u32,
-    /// Border pixels traced in all the frame's second-chance windows together (step 5): a
-    /// window over wood grain or print holds far more borders than one over a plain table.
+    /// Work of all the frame's second-chance windows together (step 5), in border steps:
+    /// the borders followed and traced round each seed, and a step for every
+    /// [`crate::rescue::THRESHOLD_PIXELS_PER_STEP`] pixels thresholded (a window over wood
+    /// grain or print crosses far more borders than one over a plain table).
     pub window_border_pixels: u32,
     /// Border pixels traced in the whole frame, its first pass (step 2) and its second-chance
-    /// windows together: the windows get what the first pass left of it, at most
-    /// `window_border_pixels`. The first pass itself always traces the whole frame.
+    /// windows together (their work, as in `window_border_pixels`): the windows get what the
+    /// first pass left of it, at most `window_border_pixels`. The first pass itself always
+    /// traces the whole frame.
     pub border_pixels: u32,
     /// Borders walked for the straight stretches of a bitten quad (step 4, the first pass's
     /// borders and broken rings; then step 5, the second-chance windows' borders that fit no
@@ -44,22 +47,23 @@ pub struct Budget {
 
 impl Budget {
     /// The default shares, set on the tuning frames (plain, covered and textured): no plain
-    /// tuning frame decodes more than 23 quads (128 leave room for a crowded table); four of
-    /// the largest second-chance windows (160 x 160) and 16,000 traced border pixels in them
-    /// find every tag that six windows without a border share found, while a window over
-    /// print or a tablecloth traces borders at about 300 instructions a pixel; 32 bitten
-    /// borders and 16 partial reads (those past the quick look) find 200 of the 335
-    /// corner-hidden tags of 16 cover frames a lighting, where 48 and 16 find 205 at 4 %
-    /// more instructions on the textured tuning frames. A frame's 48,000
-    /// border pixels leave the windows their full share on every plain tuning frame (whose
-    /// first pass traces 31,700 at most) and find every tag the windows found without it on
-    /// the textured ones, where a first pass over print traces up to 44,000 and the windows
-    /// there found a tag in one window of 45 (40,000 lost one).
+    /// tuning frame decodes more than 23 quads (128 leave room for a crowded table); no
+    /// window after a frame's 18th found a tag (24 windows); four of the largest
+    /// second-chance windows (160 x 160) and 32,000 border steps of window work find every
+    /// tag that windows tracing their whole image found within 16,000 traced pixels, and one
+    /// edge tag more (24,000 lose a cover frame's tag on a dark table, where the borders round
+    /// each seed run round the table); 32 bitten borders and 16 partial reads (those past the
+    /// quick look) find 200 of the 335 corner-hidden tags of 16 cover frames a lighting, where
+    /// 48 and 16 find 205 at 4 % more instructions on the textured tuning frames. A frame's
+    /// 48,000 border pixels leave the windows their full share on every plain tuning frame
+    /// (whose first pass traces 31,700 at most) and find every tag the windows found without
+    /// it on the textured ones, where a first pass over print traces up to 44,000 (40,000
+    /// lost a tag there when it was set).
     pub const DEFAULT: Budget = Budget {
         decodes: 128,
-        windows: 48,
+        windows: 24,
         window_pixels: 4 * 160 * 160,
-        window_border_pixels: 16_000,
+        window_border_pixels: 32_000,
         border_pixels: 48_000,
         bitten_borders: 32,
         partial_reads: 16,

@@ -579,6 +579,18 @@ impl Default for Sums {
 }
 
 impl Sums {
+    /// Adds border pixel (x, y), reached from (px, py).
+    #[inline(always)]
+    fn add(&mut self, x: i32, y: i32, px: i32, py: i32) {
+        self.area2 += (px as i64) * (y as i64) - (x as i64) * (py as i64);
+        self.sx += x as i64;
+        self.sy += y as i64;
+        self.x_min = self.x_min.min(x);
+        self.y_min = self.y_min.min(y);
+        self.x_max = self.x_max.max(x);
+        self.y_max = self.y_max.max(y);
+    }
+
     /// Adds a closed chain of border pixels, in tracing order (the last joins the first).
     fn add_chain(&mut self, chain: &[[u16; 2]]) {
         let Some(&last) = chain.last() else {
@@ -737,6 +749,84 @@ impl Follower<'_, '_> {
             }
         }
     }
+}
+
+/// A border followed from one of its pixels without marking anything ([`probe`]).
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct Probe {
+    /// Bounding box of its pixels: min x, min y, max x, max y.
+    pub bbox: [u16; 4],
+    /// Twice the signed area its chain encloses: negative for a component's outer border,
+    /// positive for a hole's (0 for a line).
+    pub area2: i64,
+    /// Steps taken round it.
+    pub steps: u32,
+}
+
+/// Follows the border through ink pixel (x, y) of `bin` that runs along its paper neighbour
+/// in direction `dir0` ([`DX`], [`DY`]: 4 is west, 2 north) as [`Contours::run`] follows a
+/// border from its first pixel, marking nothing; `None` when (x, y) is not ink with paper
+/// there, or the border is longer than `max_steps`. The same border followed from any of
+/// its pixels has the same box and area. `on_pixel` is told each pixel stepped on.
+pub fn probe<F: FnMut(i32, i32)>(
+    bin: &BinaryImage<'_>,
+    x: i32,
+    y: i32,
+    dir0: usize,
+    max_steps: u32,
+    mut on_pixel: F,
+) -> Option<Probe> {
+    let (w, h) = (bin.width(), bin.height());
+    let dir0 = dir0 % 8;
+    if !bin.get(x as isize, y as isize) || bin.get((x + DX[dir0]) as isize, (y + DY[dir0]) as isize)
+    {
+        return None;
+    }
+    let mut sums = Sums::default();
+    let m0 = neighbours(bin, w, h, x, y);
+    if m0 == 0 {
+        sums.add(x, y, x, y);
+        on_pixel(x, y);
+        return Some(Probe {
+            bbox: [x as u16, y as u16, x as u16, y as u16],
+            area2: 0,
+            steps: 1,
+        });
+    }
+    let rev = m0.reverse_bits().rotate_left(dir0 as u32 + 1);
+    let d1 = (dir0 + 8 - rev.trailing_zeros() as usize) % 8;
+    let (x1, y1) = (x + DX[d1], y + DY[d1]);
+    let (mut x2, mut y2) = (x1, y1);
+    let (mut x3, mut y3) = (x, y);
+    let mut dprev = d1;
+    let mut steps = 0u32;
+    loop {
+        let m = neighbours(bin, w, h, x3, y3);
+        let d4 = (FOLLOW[(dprev % 8) * 256 + m as usize] & 7) as usize;
+        sums.add(x3, y3, x2, y2);
+        on_pixel(x3, y3);
+        steps += 1;
+        let (x4, y4) = (x3 + DX[d4], y3 + DY[d4]);
+        if x4 == x && y4 == y && x3 == x1 && y3 == y1 {
+            break;
+        }
+        if steps >= max_steps {
+            return None;
+        }
+        (x2, y2) = (x3, y3);
+        (x3, y3) = (x4, y4);
+        dprev = (d4 + 4) % 8;
+    }
+    Some(Probe {
+        bbox: [
+            sums.x_min as u16,
+            sums.y_min as u16,
+            sums.x_max as u16,
+            sums.y_max as u16,
+        ],
+        area2: sums.area2,
+        steps,
+    })
 }
 
 /// The ink bits of the eight neighbours of (x, y), bit d for direction d ([`DX`],
@@ -987,6 +1077,56 @@ mod tests {
         // A share too small for the ring keeps none of it.
         d.run(&b, &params(100));
         assert!(d.borders().iter().all(|h| h.len == 0 || !h.is_hole));
+    }
+
+    #[test]
+    fn a_probe_from_any_pixel_of_a_border_gives_its_box_and_area_with_the_sign_of_its_kind() {
+        // The square with a hole of the test above, and a diagonal line beside it.
+        let b = image(100, 60, |x, y| {
+            let sq = (50..80).contains(&x) && (10..40).contains(&y);
+            let hole = (60..70).contains(&x) && (20..30).contains(&y);
+            (sq && !hole) || (x < 30 && x + 5 == y)
+        });
+        let mut c = Contours::boxed(100, 60, 10_000, 100).unwrap();
+        c.run(&b, &ALL);
+        let square = |hole: bool| {
+            *c.borders()
+                .iter()
+                .find(|b| b.is_hole == hole && b.bbox[0] >= 50)
+                .unwrap()
+        };
+        let (outer, hole) = (square(false), square(true));
+        // The outer border from its west side (the left column) and from its north side (the
+        // top row), at several pixels: the traced border's box, area and length every time.
+        for (x, y, dir) in [
+            (50, 10, 4),
+            (50, 25, 4),
+            (50, 39, 4),
+            (65, 10, 2),
+            (79, 10, 2),
+        ] {
+            let p = probe(&b, x, y, dir, 10_000, |_, _| ()).unwrap();
+            assert_eq!(p.bbox, outer.bbox, "from ({x}, {y})");
+            assert!(
+                p.area2 < 0 && (-p.area2 as f32 * 0.5 - outer.area).abs() < 0.5,
+                "{p:?}"
+            );
+            assert_eq!(p.steps, outer.perimeter);
+        }
+        // The hole from its west side (the ink right of it runs along it): positive.
+        let p = probe(&b, 70, 25, 4, 10_000, |_, _| ()).unwrap();
+        assert!(
+            p.area2 > 0 && (p.area2 as f32 * 0.5 - hole.area).abs() < 0.5,
+            "{p:?}"
+        );
+        assert_eq!(p.steps, hole.perimeter);
+        // A line encloses nothing; a step limit below the length gives up; paper, or ink
+        // without paper on the side asked, is no start.
+        let line = probe(&b, 10, 15, 4, 10_000, |_, _| ()).unwrap();
+        assert_eq!((line.area2, line.bbox), (0, [0, 5, 29, 34]));
+        assert_eq!(probe(&b, 50, 25, 4, 100, |_, _| ()), None);
+        assert_eq!(probe(&b, 45, 25, 4, 10_000, |_, _| ()), None);
+        assert_eq!(probe(&b, 55, 25, 4, 10_000, |_, _| ()), None);
     }
 
     #[test]

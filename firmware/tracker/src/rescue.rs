@@ -8,8 +8,9 @@
 //! (one that no tag of the frame explains) this stage thresholds a small window again, each
 //! pixel against the mean of a box about a cell wide around it, so the quiet zone is paper
 //! wherever it is brighter than its own surroundings, and traces that window's borders for
-//! the detector to fit and decode as usual. It runs only where the first pass left such a
-//! hole, so a clean frame costs nothing here.
+//! the detector to fit and decode as usual: only the borders round the hole, found by
+//! following those that cross its row and column, are traced, inside their own box. It runs
+//! only where the first pass left such a hole, so a clean frame costs nothing here.
 //!
 //! [`Rescue::second_chances`] is step 5 of the detector: it plans the windows (one per hole of
 //! a tag's size that no tag found explains, and per outer border that was nearly a quad),
@@ -18,7 +19,7 @@
 //! window shows.
 
 use crate::budget::Budget;
-use crate::contour::{Border, ContourParams, ContourStorage, Contours};
+use crate::contour::{self, Border, ContourParams, ContourStorage, Contours};
 use crate::decode::{self, Candidate, DecodeConfig, Detection, Frames};
 use crate::quad::{self, Quad, QuadParams, QuadReject, QuadScratch};
 #[cfg(feature = "alloc")]
@@ -131,7 +132,9 @@ pub struct SecondChances {
     pub windows: u16,
     /// Their pixels.
     pub pixels: u32,
-    /// Border pixels traced in them.
+    /// Their work in border steps: the borders followed to find those round each seed and
+    /// the borders traced round it, and a step for every [`THRESHOLD_PIXELS_PER_STEP`]
+    /// pixels thresholded.
     pub border_pixels: u32,
     /// Tags found in them.
     pub rescued: u32,
@@ -341,10 +344,28 @@ impl<'a> Rescue<'a> {
                 })
             .clamp(2, 4);
             out.windows += 1;
-            self.run(&frames.levels, win, radius, RESCUE_PERCENT, margin, &wcp);
-            out.border_pixels += self.contours.labelled() as u32;
+            self.threshold(&frames.levels, win, radius, RESCUE_PERCENT, margin);
             let origin = [win.x0 as f32, win.y0 as f32];
             let local = [h.centroid[0] - origin[0], h.centroid[1] - origin[1]];
+            // Only the borders round the seed are read: the window's borders are traced
+            // only inside the box of those, found by following the borders that cross the
+            // seed's row and column.
+            let (region, probed) = self.around(local, &wcp);
+            out.border_pixels += probed + (ww * wh / THRESHOLD_PIXELS_PER_STEP) as u32;
+            let Some(region) = region else {
+                continue;
+            };
+            self.keep_only(&region);
+            self.contours.run(&self.binary, &wcp);
+            out.border_pixels += self.contours.labelled() as u32;
+            // A border cut by the region's edge inside the window is a piece of a border
+            // too long to record, not one of those round the seed.
+            let cut = |b: &Border| {
+                (b.bbox[0] <= region[0] && region[0] > 0)
+                    || (b.bbox[1] <= region[1] && region[1] > 0)
+                    || (b.bbox[2] >= region[2] && (region[2] as usize) + 1 < ww)
+                    || (b.bbox[3] >= region[3] && (region[3] as usize) + 1 < wh)
+            };
             let wc = &self.contours;
             let wborders = wc.borders();
             for (wi, b) in wborders.iter().enumerate() {
@@ -354,6 +375,7 @@ impl<'a> Rescue<'a> {
                     || local[0] > b.bbox[2] as f32
                     || local[1] < b.bbox[1] as f32
                     || local[1] > b.bbox[3] as f32
+                    || cut(b)
                 {
                     continue;
                 }
@@ -422,6 +444,151 @@ impl<'a> Rescue<'a> {
         percent: u32,
         margin: u32,
         params: &ContourParams,
+    ) {
+        self.threshold(view, win, radius, percent, margin);
+        self.contours.run(&self.binary, params);
+    }
+
+    /// The box of the recordable outer borders of the last window's image
+    /// ([`Rescue::threshold`]) whose boxes hold `c` (window pixels), a pixel wider each way
+    /// (`None`: there are none); and the border steps followed to find them. An outer border
+    /// round `c` crosses the row through it to its left and the column through it above it:
+    /// the border through each first pixel of a run on that stretch of row (then of column)
+    /// is followed ([`contour::probe`]) unless an earlier one stepped on that pixel; those of
+    /// an outer border's length `params` records whose boxes hold `c` make the region. Traced
+    /// within it (every pixel outside cleared), those borders come out as the whole window
+    /// traces them, with their holes and all they hold.
+    fn around(&self, c: [f32; 2], params: &ContourParams) -> (Option<[u16; 4]>, u32) {
+        let bin = &self.binary;
+        let (w, h) = (bin.width(), bin.height());
+        let (cx, cy) = (
+            (c[0].max(0.0) as usize).min(w.saturating_sub(1)),
+            (c[1].max(0.0) as usize).min(h.saturating_sub(1)),
+        );
+        let mut seen = [contour::Probe {
+            bbox: [0; 4],
+            area2: 0,
+            steps: 0,
+        }; MAX_AROUND];
+        let (mut n, mut steps) = (0usize, 0u32);
+        let mut region: Option<[u16; 4]> = None;
+        // Pixels of the row and the column already stepped on: a border that crosses them
+        // again is followed once.
+        let (mut on_row, mut on_col) = ([0u64; WINDOW.div_ceil(64)], [0u64; WINDOW.div_ceil(64)]);
+        let mut take = |x: usize,
+                        y: usize,
+                        dir0: usize,
+                        steps: &mut u32,
+                        on_row: &mut [u64],
+                        on_col: &mut [u64]| {
+            let mut walked = 0u32;
+            let found = contour::probe(
+                bin,
+                x as i32,
+                y as i32,
+                dir0,
+                params.max_outer_perimeter.saturating_add(1),
+                |px, py| {
+                    walked += 1;
+                    if py as usize == cy {
+                        on_row[px as usize / 64] |= 1 << (px as usize % 64);
+                    }
+                    if px as usize == cx {
+                        on_col[py as usize / 64] |= 1 << (py as usize % 64);
+                    }
+                },
+            );
+            *steps += walked;
+            let Some(p) = found else {
+                return;
+            };
+            let holds = |b: &[u16; 4]| {
+                (b[0] as f32..=b[2] as f32).contains(&c[0])
+                    && (b[1] as f32..=b[3] as f32).contains(&c[1])
+            };
+            if p.area2 > 0
+                || p.steps < params.min_outer_perimeter
+                || p.steps > params.max_outer_perimeter
+                || !holds(&p.bbox)
+                || seen[..n].contains(&p)
+            {
+                return;
+            }
+            if let Some(slot) = seen.get_mut(n) {
+                *slot = p;
+                n += 1;
+            }
+            let b = [
+                p.bbox[0].saturating_sub(1),
+                p.bbox[1].saturating_sub(1),
+                (p.bbox[2] + 1).min(w as u16 - 1),
+                (p.bbox[3] + 1).min(h as u16 - 1),
+            ];
+            region = Some(match region {
+                None => b,
+                Some(r) => [
+                    r[0].min(b[0]),
+                    r[1].min(b[1]),
+                    r[2].max(b[2]),
+                    r[3].max(b[3]),
+                ],
+            });
+        };
+        let stepped = |bits: &[u64], i: usize| bits[i / 64] >> (i % 64) & 1 == 1;
+        for x in 0..=cx {
+            if bin.get(x as isize, cy as isize)
+                && !bin.get(x as isize - 1, cy as isize)
+                && !stepped(&on_row, x)
+            {
+                take(x, cy, 4, &mut steps, &mut on_row, &mut on_col);
+            }
+        }
+        for y in 0..=cy {
+            if bin.get(cx as isize, y as isize)
+                && !bin.get(cx as isize, y as isize - 1)
+                && !stepped(&on_col, y)
+            {
+                take(cx, y, 2, &mut steps, &mut on_row, &mut on_col);
+            }
+        }
+        (region, steps)
+    }
+
+    /// Clears every pixel of the last window's image outside `region` (min x, min y, max x,
+    /// max y, window pixels).
+    fn keep_only(&mut self, region: &[u16; 4]) {
+        let (w, h) = (self.binary.width(), self.binary.height());
+        let wpr = self.binary.words_per_row();
+        let (x0, x1) = (region[0] as usize, (region[2] as usize).min(w - 1));
+        for y in 0..h {
+            for wi in 0..wpr {
+                let keep = if y < region[1] as usize || y > region[3] as usize {
+                    0
+                } else {
+                    // Bits x0..=x1 of word wi.
+                    let (lo, hi) = (64 * wi, 64 * wi + 63);
+                    if x1 < lo || x0 > hi {
+                        0
+                    } else {
+                        let a = x0.max(lo) - lo;
+                        let b = x1.min(hi) - lo;
+                        (u64::MAX >> (63 - b)) & (u64::MAX << a)
+                    }
+                };
+                let word = self.binary.row(y)[wi];
+                self.binary.set_word(y, wi, word & keep);
+            }
+        }
+    }
+
+    /// Thresholds `win` of `view` as [`Rescue::run`] does, without tracing its borders.
+    fn threshold(
+        &mut self,
+        view: &GrayView,
+        win: Window,
+        radius: usize,
+        percent: u32,
+        margin: u32,
     ) {
         let (bw, bh) = self.max_size();
         let (w, h) = (win.w.min(bw), win.h.min(bh));
@@ -522,7 +689,6 @@ impl<'a> Rescue<'a> {
             }
         }
         self.binary.despeckle(w, h);
-        self.contours.run(&self.binary, params);
     }
 }
 
@@ -625,6 +791,13 @@ fn pack_bits(flags: &[u8]) -> u64 {
     }
     word
 }
+
+/// Window pixels thresholded for the cost of one border step (about 8 and 130 instructions):
+/// the windows' share of the frame's border budget counts their thresholding too.
+pub const THRESHOLD_PIXELS_PER_STEP: usize = 16;
+
+/// Borders round one seed that [`Rescue::around`] tells apart (more still widen its region).
+const MAX_AROUND: usize = 16;
 
 /// Seeds planned per frame at most ([`Rescue::second_chances`]); more are counted as skipped.
 const MAX_SEEDS: usize = 512;
@@ -813,6 +986,159 @@ mod tests {
             }
         }
         out
+    }
+
+    /// An outer border as a window's trace records it: its points, and its holes' areas,
+    /// centroids and boxes.
+    type Traced = (Vec<[u16; 2]>, Vec<(f32, [f32; 2], [u16; 4])>);
+
+    /// The recorded outer borders of the window's last trace whose boxes hold `c` and that
+    /// no region edge inside the window cuts.
+    fn round(
+        rescue: &Rescue,
+        c: [f32; 2],
+        region: Option<[u16; 4]>,
+        size: (usize, usize),
+    ) -> Vec<Traced> {
+        let wc = rescue.contours();
+        let borders = wc.borders();
+        let cut = |b: &Border| {
+            region.is_some_and(|r| {
+                (b.bbox[0] <= r[0] && r[0] > 0)
+                    || (b.bbox[1] <= r[1] && r[1] > 0)
+                    || (b.bbox[2] >= r[2] && (r[2] as usize) + 1 < size.0)
+                    || (b.bbox[3] >= r[3] && (r[3] as usize) + 1 < size.1)
+            })
+        };
+        borders
+            .iter()
+            .enumerate()
+            .filter(|(_, b)| {
+                !b.is_hole
+                    && b.len > 0
+                    && (b.bbox[0] as f32..=b.bbox[2] as f32).contains(&c[0])
+                    && (b.bbox[1] as f32..=b.bbox[3] as f32).contains(&c[1])
+                    && !cut(b)
+            })
+            .map(|(i, b)| {
+                let holes = borders
+                    .iter()
+                    .filter(|h| h.is_hole && h.parent == i as u32)
+                    .map(|h| (h.area, h.centroid, h.bbox))
+                    .collect();
+                (wc.points(b).to_vec(), holes)
+            })
+            .collect()
+    }
+
+    /// Whether `p` lies inside the closed chain `pts` (crossings of a ray to the left).
+    fn encloses(pts: &[[u16; 2]], p: [f32; 2]) -> bool {
+        let mut inside = false;
+        for (i, a) in pts.iter().enumerate() {
+            let b = pts[(i + 1) % pts.len()];
+            let (ax, ay, bx, by) = (a[0] as f32, a[1] as f32, b[0] as f32, b[1] as f32);
+            if (ay > p[1]) != (by > p[1]) && p[0] > ax + (p[1] - ay) * (bx - ax) / (by - ay) {
+                inside = !inside;
+            }
+        }
+        inside
+    }
+
+    #[test]
+    fn a_window_traces_the_borders_round_its_seed_as_the_whole_window_does() {
+        // Print-like noise over blocks of ink and paper, with tag-like squares on it: a band
+        // round an interior of paper with ink cells, a slot hole in the band.
+        let (fw, fh) = (200usize, 170usize);
+        let mut state = 0x0bad_cafe_1234_5678u64;
+        let mut next = || {
+            state ^= state << 13;
+            state ^= state >> 7;
+            state ^= state << 17;
+            state
+        };
+        let mut px: Vec<u8> = (0..fw * fh)
+            .map(|i| {
+                let (x, y) = (i % fw, i / fw);
+                let base = if (x / 11 + y / 5) % 4 == 0 { 60 } else { 180 };
+                (base + (next() % 60) as i32 - 30).clamp(0, 255) as u8
+            })
+            .collect();
+        let squares = [
+            (20usize, 30usize, 50usize),
+            (110, 20, 36),
+            (60, 100, 60),
+            (150, 110, 30),
+        ];
+        for &(x0, y0, side) in &squares {
+            for y in y0 - 6..y0 + side + 6 {
+                for x in x0 - 6..x0 + side + 6 {
+                    let (u, v) = (
+                        (x as f32 - x0 as f32) / side as f32,
+                        (y as f32 - y0 as f32) / side as f32,
+                    );
+                    let inside = (0.0..1.0).contains(&u) && (0.0..1.0).contains(&v);
+                    let band = inside && !((0.2..0.8).contains(&u) && (0.2..0.8).contains(&v));
+                    let slot = (0.45..0.55).contains(&u) && (0.05..0.12).contains(&v);
+                    let cell = inside
+                        && !band
+                        && (((u - 0.2) / 0.2) as u32 + ((v - 0.2) / 0.2) as u32 * 3)
+                            .is_multiple_of(2);
+                    px[y * fw + x] = if (band && !slot) || cell { 30 } else { 210 };
+                }
+            }
+        }
+        let view = GrayView::grey(&px, fw, fh).expect("view");
+        let sizes = Sizes::detector(fw, fh, &crate::params::Limits::default());
+        let storage = WindowStorage::boxed(&sizes).expect("storage");
+        let mut rescue = Rescue::new(&sizes, storage).expect("rescue");
+        let params = ContourParams {
+            min_outer_perimeter: 36,
+            max_outer_perimeter: 2_000,
+            min_loose_hole_perimeter: u32::MAX,
+            ring_points: 0,
+        };
+        let win = Window {
+            x0: 10,
+            y0: 5,
+            w: 160,
+            h: 160,
+        };
+        let (mut seeds, mut enclosed) = (0, 0);
+        for cy in (2..158).step_by(9) {
+            for cx in (3..158).step_by(7) {
+                let c = [cx as f32 + 0.3, cy as f32 + 0.4];
+                rescue.run(&view, win, 3, RESCUE_PERCENT, 0, &params);
+                let full = round(&rescue, c, None, (win.w, win.h));
+                rescue.threshold(&view, win, 3, RESCUE_PERCENT, 0);
+                let (region, _) = rescue.around(c, &params);
+                let near = match region {
+                    Some(r) => {
+                        rescue.keep_only(&r);
+                        rescue.contours.run(&rescue.binary, &params);
+                        round(&rescue, c, region, (win.w, win.h))
+                    }
+                    None => Vec::new(),
+                };
+                seeds += 1;
+                // Every border round the seed, and nothing else: as the whole window has it.
+                for b in &full {
+                    if encloses(&b.0, c) {
+                        enclosed += 1;
+                        assert!(near.contains(b), "seed {c:?}: a border round it is missing");
+                    }
+                }
+                for b in &near {
+                    assert!(
+                        full.contains(b),
+                        "seed {c:?}: a border the whole window has not"
+                    );
+                }
+            }
+        }
+        assert!(
+            seeds > 300 && enclosed > 100,
+            "{seeds} seeds, {enclosed} borders round them"
+        );
     }
 
     #[test]
