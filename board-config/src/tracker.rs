@@ -21,11 +21,12 @@ pub const BUDGET_WINDOWS: RangeInclusive<u16> = 0..=256;
 /// Allowed `budget_window_pixels`: pixels of a frame's second-chance windows together (up to
 /// four 640x480 frames' worth).
 pub const BUDGET_WINDOW_PIXELS: RangeInclusive<u32> = 0..=1_228_800;
-/// Allowed `budget_window_border_pixels`: border pixels traced in a frame's second-chance
-/// windows together.
+/// Allowed `budget_window_border_pixels`: the work of a frame's second-chance windows
+/// together, in border steps (the borders followed and traced, and one for every 16 pixels
+/// thresholded).
 pub const BUDGET_WINDOW_BORDER_PIXELS: RangeInclusive<u32> = 0..=1_228_800;
-/// Allowed `budget_border_pixels`: border pixels traced in a frame, first pass and
-/// second-chance windows together.
+/// Allowed `budget_border_pixels`: border pixels traced in a frame's first pass and its
+/// second-chance windows' work (as in `budget_window_border_pixels`) together.
 pub const BUDGET_BORDER_PIXELS: RangeInclusive<u32> = 0..=1_228_800;
 /// Allowed `budget_bitten_borders`: borders walked for bitten quads a frame (0: none).
 pub const BUDGET_BITTEN_BORDERS: RangeInclusive<u16> = 0..=64;
@@ -75,18 +76,19 @@ pub struct Tracker {
     /// The frame budget (the tracker's `Budget`): quads decoded a frame
     /// ([`BUDGET_DECODES`], default 128).
     pub budget_decodes: Option<u16>,
-    /// Second-chance windows a frame ([`BUDGET_WINDOWS`], default 48).
+    /// Second-chance windows a frame ([`BUDGET_WINDOWS`], default 24).
     pub budget_windows: Option<u16>,
     /// Pixels of a frame's second-chance windows ([`BUDGET_WINDOW_PIXELS`], default 102400).
     pub budget_window_pixels: Option<u32>,
-    /// Border pixels traced in them ([`BUDGET_WINDOW_BORDER_PIXELS`], default 16000).
+    /// Their work in border steps: the borders followed and traced, and one for every 16
+    /// pixels thresholded ([`BUDGET_WINDOW_BORDER_PIXELS`], default 32000).
     pub budget_window_border_pixels: Option<u32>,
-    /// Border pixels traced in a frame, first pass and windows together; the windows get
-    /// what the first pass left ([`BUDGET_BORDER_PIXELS`], default 48000).
+    /// Border pixels traced in a frame's first pass and its windows' work together; the
+    /// windows get what the first pass left ([`BUDGET_BORDER_PIXELS`], default 48000).
     pub budget_border_pixels: Option<u32>,
     /// Borders walked for bitten quads a frame ([`BUDGET_BITTEN_BORDERS`], default 32).
     pub budget_bitten_borders: Option<u16>,
-    /// Reads through a cover a frame ([`BUDGET_PARTIAL_READS`], default 12).
+    /// Reads through a cover a frame ([`BUDGET_PARTIAL_READS`], default 16).
     pub budget_partial_reads: Option<u16>,
     /// Missed tracks searched for a frame ([`BUDGET_KNOWN_SEARCHES`], default 6).
     pub budget_known_searches: Option<u16>,
