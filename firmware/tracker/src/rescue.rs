@@ -350,7 +350,7 @@ impl<'a> Rescue<'a> {
             // Only the borders round the seed are read: the window's borders are traced
             // only inside the box of those, found by following the borders that cross the
             // seed's row and column.
-            let (region, probed) = self.around(local, &wcp);
+            let (region, probed) = self.around(local, (ww, wh), &wcp);
             out.border_pixels += probed + (ww * wh / THRESHOLD_PIXELS_PER_STEP) as u32;
             let Some(region) = region else {
                 continue;
@@ -457,8 +457,14 @@ impl<'a> Rescue<'a> {
     /// is followed ([`contour::probe`]) unless an earlier one stepped on that pixel; those of
     /// an outer border's length `params` records whose boxes hold `c` make the region. Traced
     /// within it (every pixel outside cleared), those borders come out as the whole window
-    /// traces them, with their holes and all they hold.
-    fn around(&self, c: [f32; 2], params: &ContourParams) -> (Option<[u16; 4]>, u32) {
+    /// traces them, with their holes and all they hold. Past `size`'s pixels over
+    /// [`PROBE_PIXELS_PER_STEP`] steps the region is the whole window (`size`, its pixels).
+    fn around(
+        &self,
+        c: [f32; 2],
+        size: (usize, usize),
+        params: &ContourParams,
+    ) -> (Option<[u16; 4]>, u32) {
         let bin = &self.binary;
         let (w, h) = (bin.width(), bin.height());
         let (cx, cy) = (
@@ -535,11 +541,19 @@ impl<'a> Rescue<'a> {
             });
         };
         let stepped = |bits: &[u64], i: usize| bits[i / 64] >> (i % 64) & 1 == 1;
+        // A border too long to record that crosses the row or column many times is followed
+        // from each crossing its last follow did not reach: past `limit` steps the whole
+        // window is traced instead, once.
+        let limit = (size.0 * size.1 / PROBE_PIXELS_PER_STEP) as u32;
+        let whole = Some([0, 0, size.0 as u16 - 1, size.1 as u16 - 1]);
         for x in 0..=cx {
             if bin.get(x as isize, cy as isize)
                 && !bin.get(x as isize - 1, cy as isize)
                 && !stepped(&on_row, x)
             {
+                if steps > limit {
+                    return (whole, steps);
+                }
                 take(x, cy, 4, &mut steps, &mut on_row, &mut on_col);
             }
         }
@@ -548,6 +562,9 @@ impl<'a> Rescue<'a> {
                 && !bin.get(cx as isize, y as isize - 1)
                 && !stepped(&on_col, y)
             {
+                if steps > limit {
+                    return (whole, steps);
+                }
                 take(cx, y, 2, &mut steps, &mut on_row, &mut on_col);
             }
         }
@@ -795,6 +812,10 @@ fn pack_bits(flags: &[u8]) -> u64 {
 /// Window pixels thresholded for the cost of one border step (about 8 and 130 instructions):
 /// the windows' share of the frame's border budget counts their thresholding too.
 pub const THRESHOLD_PIXELS_PER_STEP: usize = 16;
+
+/// Window pixels for each border step [`Rescue::around`] may follow before it traces the
+/// whole window instead (a quarter of a step a pixel: more than a busy window's borders).
+const PROBE_PIXELS_PER_STEP: usize = 4;
 
 /// Borders round one seed that [`Rescue::around`] tells apart (more still widen its region).
 const MAX_AROUND: usize = 16;
@@ -1110,7 +1131,7 @@ mod tests {
                 rescue.run(&view, win, 3, RESCUE_PERCENT, 0, &params);
                 let full = round(&rescue, c, None, (win.w, win.h));
                 rescue.threshold(&view, win, 3, RESCUE_PERCENT, 0);
-                let (region, _) = rescue.around(c, &params);
+                let (region, _) = rescue.around(c, (win.w, win.h), &params);
                 let near = match region {
                     Some(r) => {
                         rescue.keep_only(&r);
@@ -1138,6 +1159,54 @@ mod tests {
         assert!(
             seeds > 300 && enclosed > 100,
             "{seeds} seeds, {enclosed} borders round them"
+        );
+    }
+
+    #[test]
+    fn a_long_border_across_the_seeds_row_is_followed_a_bounded_number_of_steps() {
+        // One meander of ink across the window (bars joined at the top and the bottom by
+        // turns): a border far too long to record crosses the seed's row at every bar.
+        let (fw, fh) = (170usize, 170usize);
+        let px: Vec<u8> = (0..fw * fh)
+            .map(|i| {
+                let (x, y) = (i % fw, i / fw);
+                let bar = x % 6 < 2;
+                let top = y < 4 && (x / 6) % 2 == 0;
+                let bottom = y > 163 && (x / 6) % 2 == 1;
+                if (bar && (3..167).contains(&y)) || top || bottom {
+                    30
+                } else {
+                    210
+                }
+            })
+            .collect();
+        let view = GrayView::grey(&px, fw, fh).expect("view");
+        let sizes = Sizes::detector(fw, fh, &crate::params::Limits::default());
+        let storage = WindowStorage::boxed(&sizes).expect("storage");
+        let mut rescue = Rescue::new(&sizes, storage).expect("rescue");
+        let params = ContourParams {
+            min_outer_perimeter: 36,
+            max_outer_perimeter: 1_000,
+            min_loose_hole_perimeter: u32::MAX,
+            ring_points: 0,
+        };
+        let win = Window {
+            x0: 5,
+            y0: 5,
+            w: 160,
+            h: 160,
+        };
+        rescue.threshold(&view, win, 3, RESCUE_PERCENT, 0);
+        let (region, steps) = rescue.around([150.5, 80.5], (win.w, win.h), &params);
+        let limit = (160 * 160 / PROBE_PIXELS_PER_STEP) as u32;
+        assert_eq!(
+            region,
+            Some([0, 0, 159, 159]),
+            "the whole window, {steps} steps"
+        );
+        assert!(
+            steps > limit && steps <= limit + params.max_outer_perimeter + 1,
+            "{steps}"
         );
     }
 
