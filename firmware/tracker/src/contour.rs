@@ -682,14 +682,7 @@ impl Follower<'_, '_> {
             }
         }
         if SUMS {
-            let s = &mut self.sums;
-            s.area2 += (px as i64) * (y as i64) - (x as i64) * (py as i64);
-            s.sx += x as i64;
-            s.sy += y as i64;
-            s.x_min = s.x_min.min(x);
-            s.y_min = s.y_min.min(y);
-            s.x_max = s.x_max.max(x);
-            s.y_max = s.y_max.max(y);
+            self.sums.add(x, y, px, py);
         }
     }
 
@@ -785,7 +778,6 @@ pub fn probe<F: FnMut(i32, i32)>(
     let mut sums = Sums::default();
     let m0 = neighbours(bin, w, h, x, y);
     if m0 == 0 {
-        sums.add(x, y, x, y);
         on_pixel(x, y);
         return Some(Probe {
             bbox: [x as u16, y as u16, x as u16, y as u16],

@@ -358,14 +358,6 @@ impl<'a> Rescue<'a> {
             self.keep_only(&region);
             self.contours.run(&self.binary, &wcp);
             out.border_pixels += self.contours.labelled() as u32;
-            // A border cut by the region's edge inside the window is a piece of a border
-            // too long to record, not one of those round the seed.
-            let cut = |b: &Border| {
-                (b.bbox[0] <= region[0] && region[0] > 0)
-                    || (b.bbox[1] <= region[1] && region[1] > 0)
-                    || (b.bbox[2] >= region[2] && (region[2] as usize) + 1 < ww)
-                    || (b.bbox[3] >= region[3] && (region[3] as usize) + 1 < wh)
-            };
             let wc = &self.contours;
             let wborders = wc.borders();
             for (wi, b) in wborders.iter().enumerate() {
@@ -375,7 +367,7 @@ impl<'a> Rescue<'a> {
                     || local[0] > b.bbox[2] as f32
                     || local[1] < b.bbox[1] as f32
                     || local[1] > b.bbox[3] as f32
-                    || cut(b)
+                    || cut(b, &region, (ww, wh))
                 {
                     continue;
                 }
@@ -813,6 +805,16 @@ fn pack_bits(flags: &[u8]) -> u64 {
 /// the windows' share of the frame's border budget counts their thresholding too.
 pub const THRESHOLD_PIXELS_PER_STEP: usize = 16;
 
+/// Whether border `b` of a window of `size` traced inside `region` ([`Rescue::around`]) meets
+/// the region's edge where that edge lies inside the window: a piece of a border too long to
+/// record, cut there, not one of the borders round the seed.
+fn cut(b: &Border, region: &[u16; 4], size: (usize, usize)) -> bool {
+    (b.bbox[0] <= region[0] && region[0] > 0)
+        || (b.bbox[1] <= region[1] && region[1] > 0)
+        || (b.bbox[2] >= region[2] && (region[2] as usize) + 1 < size.0)
+        || (b.bbox[3] >= region[3] && (region[3] as usize) + 1 < size.1)
+}
+
 /// Window pixels for each border step [`Rescue::around`] may follow before it traces the
 /// whole window instead (a quarter of a step a pixel: more than a busy window's borders).
 const PROBE_PIXELS_PER_STEP: usize = 4;
@@ -917,6 +919,23 @@ mod tests {
     use crate::storage::Sizes;
     use alloc::vec;
     use alloc::vec::Vec;
+
+    /// A xorshift stream from `state`: the tests' noise.
+    fn xorshift(mut state: u64) -> impl FnMut() -> u64 {
+        move || {
+            state ^= state << 13;
+            state ^= state >> 7;
+            state ^= state << 17;
+            state
+        }
+    }
+
+    /// The second-chance stage of a detector for `fw` x `fh` frames, its storage boxed.
+    fn rescue_for(fw: usize, fh: usize) -> Rescue<'static> {
+        let sizes = Sizes::detector(fw, fh, &crate::params::Limits::default());
+        let storage = WindowStorage::boxed(&sizes).expect("storage");
+        Rescue::new(&sizes, storage).expect("rescue")
+    }
 
     #[test]
     fn flags_pack_into_the_bits_of_a_word() {
@@ -1023,14 +1042,7 @@ mod tests {
     ) -> Vec<Traced> {
         let wc = rescue.contours();
         let borders = wc.borders();
-        let cut = |b: &Border| {
-            region.is_some_and(|r| {
-                (b.bbox[0] <= r[0] && r[0] > 0)
-                    || (b.bbox[1] <= r[1] && r[1] > 0)
-                    || (b.bbox[2] >= r[2] && (r[2] as usize) + 1 < size.0)
-                    || (b.bbox[3] >= r[3] && (r[3] as usize) + 1 < size.1)
-            })
-        };
+        let cut = |b: &Border| region.is_some_and(|r| cut(b, &r, size));
         borders
             .iter()
             .enumerate()
@@ -1070,13 +1082,7 @@ mod tests {
         // Print-like noise over blocks of ink and paper, with tag-like squares on it: a band
         // round an interior of paper with ink cells, a slot hole in the band.
         let (fw, fh) = (200usize, 170usize);
-        let mut state = 0x0bad_cafe_1234_5678u64;
-        let mut next = || {
-            state ^= state << 13;
-            state ^= state >> 7;
-            state ^= state << 17;
-            state
-        };
+        let mut next = xorshift(0x0bad_cafe_1234_5678u64);
         let mut px: Vec<u8> = (0..fw * fh)
             .map(|i| {
                 let (x, y) = (i % fw, i / fw);
@@ -1109,9 +1115,7 @@ mod tests {
             }
         }
         let view = GrayView::grey(&px, fw, fh).expect("view");
-        let sizes = Sizes::detector(fw, fh, &crate::params::Limits::default());
-        let storage = WindowStorage::boxed(&sizes).expect("storage");
-        let mut rescue = Rescue::new(&sizes, storage).expect("rescue");
+        let mut rescue = rescue_for(fw, fh);
         let params = ContourParams {
             min_outer_perimeter: 36,
             max_outer_perimeter: 2_000,
@@ -1181,9 +1185,7 @@ mod tests {
             })
             .collect();
         let view = GrayView::grey(&px, fw, fh).expect("view");
-        let sizes = Sizes::detector(fw, fh, &crate::params::Limits::default());
-        let storage = WindowStorage::boxed(&sizes).expect("storage");
-        let mut rescue = Rescue::new(&sizes, storage).expect("rescue");
+        let mut rescue = rescue_for(fw, fh);
         let params = ContourParams {
             min_outer_perimeter: 36,
             max_outer_perimeter: 1_000,
@@ -1213,13 +1215,7 @@ mod tests {
     #[test]
     fn window_threshold_matches_the_box_mean_definition() {
         let (fw, fh) = (300usize, 200usize);
-        let mut state = 0x1234_5678_9abc_def0u64;
-        let mut next = || {
-            state ^= state << 13;
-            state ^= state >> 7;
-            state ^= state << 17;
-            state
-        };
+        let mut next = xorshift(0x1234_5678_9abc_def0u64);
         // Noise over blocks of ink and paper: specks, bands and edges all occur.
         let px: Vec<u8> = (0..fw * fh)
             .map(|i| {
@@ -1229,9 +1225,7 @@ mod tests {
             })
             .collect();
         let view = GrayView::grey(&px, fw, fh).expect("view");
-        let sizes = Sizes::detector(fw, fh, &crate::params::Limits::default());
-        let storage = WindowStorage::boxed(&sizes).expect("storage");
-        let mut rescue = Rescue::new(&sizes, storage).expect("rescue");
+        let mut rescue = rescue_for(fw, fh);
         let params = ContourParams {
             min_outer_perimeter: 8,
             max_outer_perimeter: 10_000,
