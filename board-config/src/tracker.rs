@@ -32,6 +32,9 @@ pub const BUDGET_BORDER_PIXELS: RangeInclusive<u32> = 0..=1_228_800;
 pub const BUDGET_BITTEN_BORDERS: RangeInclusive<u16> = 0..=64;
 /// Allowed `budget_partial_reads`: reads through a cover a frame (0: none).
 pub const BUDGET_PARTIAL_READS: RangeInclusive<u16> = 0..=64;
+/// Allowed `budget_interiors`: holes looked at a frame for a tag whose border joined a
+/// cover (0: none).
+pub const BUDGET_INTERIORS: RangeInclusive<u16> = 0..=32;
 /// Allowed `budget_known_searches`: missed tracks searched for a frame (the tracker follows
 /// at most 16).
 pub const BUDGET_KNOWN_SEARCHES: RangeInclusive<u16> = 0..=16;
@@ -90,6 +93,9 @@ pub struct Tracker {
     pub budget_bitten_borders: Option<u16>,
     /// Reads through a cover a frame ([`BUDGET_PARTIAL_READS`], default 16).
     pub budget_partial_reads: Option<u16>,
+    /// Holes looked at a frame for a tag whose border joined a cover
+    /// ([`BUDGET_INTERIORS`], default 6).
+    pub budget_interiors: Option<u16>,
     /// Missed tracks searched for a frame ([`BUDGET_KNOWN_SEARCHES`], default 6).
     pub budget_known_searches: Option<u16>,
 }
@@ -221,6 +227,13 @@ impl Tracker {
             self.budget_partial_reads,
             &BUDGET_PARTIAL_READS,
             " reads a frame",
+        );
+        opt(
+            c,
+            "tracker.budget_interiors",
+            self.budget_interiors,
+            &BUDGET_INTERIORS,
+            " holes a frame",
         );
         opt(
             c,

@@ -35,10 +35,14 @@ pub struct Budget {
     /// borders and broken rings; then step 5, the second-chance windows' borders that fit no
     /// quad, with what step 4 left).
     pub bitten_borders: u16,
-    /// Rough quads of bitten borders read through a cover (steps 4 and 5, shared as
-    /// `bitten_borders` is); those that fail the quick look ([`crate::partial::band_darker`])
-    /// are not counted.
+    /// Rough quads read through a cover: of bitten borders (steps 4 and 5, shared as
+    /// `bitten_borders` is) and round interiors (step 6, with what is left); those that fail
+    /// the quick look ([`crate::partial::band_darker`]) are not counted.
     pub partial_reads: u16,
+    /// Holes that no tag explains looked at for the tag round them (step 6,
+    /// [`crate::interior`]), the largest first, each with at most one read through a cover
+    /// taken from what steps 4 and 5 left of `partial_reads`.
+    pub interiors: u16,
     /// Reads spent searching for missed tracks: at their predicted place (the pipeline's
     /// [`crate::detector::Detector::find_known`] calls, one or two a track) and on the unread
     /// borders near it ([`crate::detector::Detector::find_known_near`], one a quad tried).
@@ -58,7 +62,8 @@ impl Budget {
     /// 48,000 border pixels leave the windows their full share on every plain tuning frame
     /// (whose first pass traces 31,700 at most) and find every tag the windows found without
     /// it on the textured ones, where a first pass over print traces up to 44,000 (40,000
-    /// lost a tag there when it was set).
+    /// lost a tag there when it was set). Six interiors find as many of the tuning cover
+    /// frames' tags as eight (227 of their 335 corner-hidden tags), four two fewer.
     pub const DEFAULT: Budget = Budget {
         decodes: 128,
         windows: 24,
@@ -67,6 +72,7 @@ impl Budget {
         border_pixels: 48_000,
         bitten_borders: 32,
         partial_reads: 16,
+        interiors: 6,
         known_searches: 6,
     };
 }
@@ -90,8 +96,10 @@ pub struct Spent {
     pub window_border_pixels: u32,
     /// Borders walked for bitten quads.
     pub bitten_borders: u16,
-    /// Partial reads made.
+    /// Partial reads made (steps 4, 5 and 6).
     pub partial_reads: u16,
+    /// Holes looked at for the tag round them (step 6).
+    pub interiors: u16,
     /// Known-track searches made.
     pub known_searches: u16,
     /// Stages that stopped with work left because their share was spent.
@@ -105,7 +113,7 @@ pub struct Stopped {
     pub decodes: bool,
     /// Second-chance seeds were left without a window.
     pub windows: bool,
-    /// Bitten borders were left unwalked or their quads unread.
+    /// Bitten borders were left unwalked, holes unlooked at, or their quads unread.
     pub partial_reads: bool,
     /// Missed tracks were left unsearched.
     pub known_searches: bool,

@@ -1,11 +1,12 @@
 //! The detection stages over one frame: grey view in, identified tags with sub-pixel corners out.
 //!
-//! [`Detector::detect_timed`] runs five numbered, timed steps, each the function of its own
+//! [`Detector::detect_timed`] runs six numbered, timed steps, each the function of its own
 //! stage module: 1. threshold ([`crate::threshold`]), 2. borders ([`crate::contour`]),
 //! 3. quads and codes ([`crate::decode::read_borders`]), 4. covered tags on the borders
 //! that were a quad with a bite out of it ([`crate::bitten`], [`crate::partial`]), 5. second
-//! chances ([`crate::rescue::Rescue::second_chances`]). Every limit a step can reach is
-//! counted in [`FrameStats`].
+//! chances ([`crate::rescue::Rescue::second_chances`]), 6. tags found from their interiors
+//! ([`crate::interior::read_interiors`]). Every limit a step can reach is counted in
+//! [`FrameStats`].
 
 use crate::bitten;
 use crate::budget::{Budget, Spent, Stopped};
@@ -13,6 +14,7 @@ use crate::camera::CameraModel;
 use crate::contour::{ContourParams, ContourStorage, Contours};
 use crate::corners::Linear;
 use crate::decode::{self, DecodeConfig, Frames, MAX_FAILED_SEEDS};
+use crate::interior::{self, Interiors};
 use crate::params::{Limits, ParamError, Params};
 use crate::partial;
 use crate::quad::{self, Quad, QuadParams, QuadScratch, QuadStorage};
@@ -49,8 +51,8 @@ pub struct FrameStats {
     /// Outer borders that nearly made a quad but found no room among the second-chance
     /// seeds ([`crate::decode::MAX_FAILED_SEEDS`] a frame).
     pub seeds_dropped: u32,
-    /// Tags found through a cover over part of their border (steps 4 and 5, [`crate::partial`];
-    /// included in `tags`).
+    /// Tags found through a cover over part of their border (steps 4, 5 and 6,
+    /// [`crate::partial`]; included in `tags`).
     pub partial: u32,
     /// Known tracks' tags found through a cover near their predicted place
     /// ([`Detector::find_known`]; included in `tags`).
@@ -192,6 +194,8 @@ pub struct StageTimes {
     pub rescue: u64,
     /// Bitten borders read through their cover (step 4).
     pub partial: u64,
+    /// Holes looked at for the tag round them (step 6).
+    pub interior: u64,
 }
 
 #[cfg(feature = "alloc")]
@@ -335,6 +339,24 @@ impl<'a> Detector<'a> {
             partial::Expect::Known { id, shaped: true },
         )?;
         self.push_known(v.detection)
+    }
+
+    /// Reads rough clockwise quad `rough` as any tag through a cover ([`partial::read_why`]) in
+    /// `view`, the frame last given to [`Detector::detect`], saying why it was refused; for
+    /// the debugging tools (it adds nothing to the frame's detections).
+    pub fn read_through_cover(
+        &self,
+        view: &GrayView,
+        rough: &Quad,
+    ) -> Result<partial::PartialView, &'static str> {
+        let (frames, cfg) = inputs(
+            view,
+            &self.thresholder,
+            &self.params,
+            &self.linear,
+            &self.lens,
+        );
+        partial::read_why(&frames, &cfg, rough, partial::Expect::Any)
     }
 
     /// Adds a known track's tag to the frame's detections and stats; `None` without room.
@@ -560,7 +582,25 @@ impl<'a> Detector<'a> {
             )
         };
         let t5 = clock();
-        let tags_full = first.tags_full || second.tags_full || partial.tags_full;
+        // Step 6. Interiors: holes that no tag explains, looked at on the grey frame for the
+        // tag round them (a dark cover joined its border to something larger).
+        let inner = if first.tags_full || partial.tags_full || second.tags_full {
+            Interiors::default()
+        } else {
+            interior::read_interiors(
+                &frames,
+                &cfg,
+                self.contours.borders(),
+                qp.min_area,
+                [
+                    self.limits.budget.interiors,
+                    budget.partial_reads.saturating_sub(second.partial_reads),
+                ],
+                &mut self.detections,
+            )
+        };
+        let t6 = clock();
+        let tags_full = first.tags_full || second.tags_full || partial.tags_full || inner.tags_full;
         self.stats = FrameStats {
             contours: self.contours.traced() as u32,
             quads: first.quads,
@@ -583,8 +623,9 @@ impl<'a> Detector<'a> {
                 decode: t3.wrapping_sub(t2),
                 partial: t4.wrapping_sub(t3),
                 rescue: t5.wrapping_sub(t4),
+                interior: t6.wrapping_sub(t5),
             },
-            partial: partial.found + second.partial_found,
+            partial: partial.found + second.partial_found + inner.found,
             known: 0,
             spent: Spent {
                 decodes: first.decodes,
@@ -592,12 +633,13 @@ impl<'a> Detector<'a> {
                 window_pixels: second.pixels,
                 window_border_pixels: second.border_pixels,
                 bitten_borders: partial.walked + second.bitten_borders,
-                partial_reads: partial.tried + second.partial_reads,
+                partial_reads: partial.tried + second.partial_reads + inner.reads,
+                interiors: inner.looked,
                 known_searches: 0,
                 stopped: Stopped {
                     decodes: first.decodes_stopped,
                     windows: second.skipped > 0,
-                    partial_reads: partial.stopped || second.partial_stopped,
+                    partial_reads: partial.stopped || second.partial_stopped || inner.stopped,
                     known_searches: false,
                 },
             },

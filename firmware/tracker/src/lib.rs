@@ -8,6 +8,7 @@
 //! - [`quad`]: polygon fit, convexity, size and the orientation slot;
 //! - [`rescue`]: a second chance for a tag whose quiet zone broke: one window thresholded
 //!   against its own local mean;
+//! - [`interior`]: a tag whose border joined a cover, found round the hole of its interior;
 //! - [`corners`]: sub-pixel corners from fitted edge lines, ordered from the slot;
 //! - [`decode`]: a rough quad's corners, slot and code read against the dictionary;
 //! - [`sampler`]: tag coordinates to grey levels, against the tag's own ink and paper;
@@ -49,6 +50,7 @@ pub mod cover;
 pub mod decode;
 pub mod detector;
 pub mod homography;
+pub mod interior;
 pub mod params;
 pub mod partial;
 pub mod pipeline;

@@ -943,3 +943,76 @@ fn a_pen_across_a_corner_on_a_dark_table_leaves_the_tag_found() {
         "only {found} of {views} views found"
     );
 }
+
+/// A dark fingertip (the darkest skin drawn, with its hand behind it) pressed on a corner of a
+/// tag from beside one of its sides joins the tag's border to the hand, an ink region of no
+/// tag's shape; the tag's interior still shows, and step 6 finds the tag round it
+/// ([`trax_tracker::interior`]): every reported tag has the right ID and no corner more than
+/// 2 px off. The control: with the budget's share of interiors set to 0 the same views lose
+/// the tags step 6 found (61 of 72 views found then, 72 with it).
+#[test]
+fn a_dark_finger_joining_a_tag_to_the_hand_leaves_the_tag_found_from_its_interior() {
+    use trax_sim::{cover_truth, skin_albedo, Finger, Occluder};
+    let no_interiors = Limits {
+        budget: trax_tracker::budget::Budget {
+            interiors: 0,
+            ..trax_tracker::budget::Budget::DEFAULT
+        },
+        ..Limits::default()
+    };
+    let (mut views, mut found, mut found_without, mut worst_all) = (0, 0, 0, 0.0f64);
+    for scenario in [Scenario::Dim, Scenario::Gradient, Scenario::HalfShadow] {
+        for (turn, along) in [-20.0f64, 12.0, 33.0]
+            .into_iter()
+            .flat_map(|t| [180.0f64, 270.0].map(|a| (t, a)))
+        {
+            for corner in 0..4 {
+                let mut s = scene(480.0, 10.0);
+                s.scenario = scenario;
+                s.tags.push(TagPlacement::new(6, 5.0, -5.0, turn));
+                // The pad 33.2 mm out along corner `corner`'s diagonal (the 17 mm tip over the
+                // corner and the quiet zone round it), the finger laid along one of the sides
+                // that meet there.
+                let a = (turn + 45.0 + 90.0 * corner as f64).to_radians();
+                let tip = [5.0 + 33.2 * a.cos(), -5.0 + 33.2 * a.sin()];
+                let mut f = Finger::new(tip, (turn + along + 90.0 * corner as f64) % 360.0);
+                f.albedo = skin_albedo(0.0);
+                s.occluders.push(Occluder::Finger(f));
+                let cover = &cover_truth(&s)[0];
+                assert!(
+                    cover.corners != 0 && !cover.code_hidden(),
+                    "setup: corner {corner} turn {turn}: {cover:?}"
+                );
+                let mut r = Renderer::new(W, H).unwrap();
+                let truth = r.render(&s, 300 + views as u64).unwrap();
+                let view = GrayView::grey(r.pixels(), W, H).unwrap();
+                views += 1;
+                let mut det = Detector::boxed(W, H, Params::default(), Limits::default()).unwrap();
+                for d in det.detect(&view).unwrap() {
+                    assert_eq!(d.id, 6, "a wrong ID beside the finger: {d:?}");
+                    let worst = worst_corner(d, &truth.tags[0].corners);
+                    worst_all = worst_all.max(worst);
+                    assert!(
+                        worst <= 2.0,
+                        "{} corner {corner} turn {turn}: a corner {worst:.2} px off",
+                        scenario.name()
+                    );
+                    found += 1;
+                }
+                let mut det = Detector::boxed(W, H, Params::default(), no_interiors).unwrap();
+                found_without += det.detect(&view).unwrap().len();
+            }
+        }
+    }
+    eprintln!(
+        "{found} of {views} views found ({found_without} without interiors), worst corner {worst_all:.2} px"
+    );
+    assert!(
+        found * 100 >= views * 95,
+        "only {found} of {views} views found"
+    );
+    assert!(
+        found >= found_without + views / 9,
+        "interiors found {found}, without them {found_without}"
+    );
+}

@@ -117,7 +117,8 @@ fn tags_across_a_shadow_edge_are_read_pair_by_pair() {
 /// joins its border to the table in the frame's threshold (neither a bitten border nor a
 /// broken ring of its own for step 4) and to the cover's outline in the window's. The
 /// window's border fits no quad; read through the cover as a bitten quad it gives the tag,
-/// with its hidden corner where its sides meet. Without windows the tag is not found.
+/// with its hidden corner where its sides meet. Without windows step 6 finds it from its
+/// interior ([`trax_tracker::interior`]); without either the tag is not found.
 #[test]
 fn a_covered_tag_whose_border_joined_the_table_is_read_through_its_cover_in_a_window() {
     let domain = trax_sim::Domain::default();
@@ -156,9 +157,15 @@ fn a_covered_tag_whose_border_joined_the_table_is_read_through_its_cover_in_a_wi
     }
     let mut no_windows = Limits::default();
     no_windows.budget.windows = 0;
+    let (interior_only, st) = detect(no_windows);
+    assert!(
+        interior_only.iter().any(|d| d.id == 8) && st.spent.interiors >= 1,
+        "tag 8 not found from its interior without a window: {st:?}"
+    );
+    no_windows.budget.interiors = 0;
     let (without, _) = detect(no_windows);
     assert!(
         without.iter().all(|d| d.id != 8),
-        "tag 8 found without a window"
+        "tag 8 found without a window or its interior"
     );
 }

@@ -44,6 +44,7 @@ pub fn limits(t: &Tracker) -> Limits {
             border_pixels: t.budget_border_pixels.unwrap_or(b.border_pixels),
             bitten_borders: t.budget_bitten_borders.unwrap_or(b.bitten_borders),
             partial_reads: t.budget_partial_reads.unwrap_or(b.partial_reads),
+            interiors: t.budget_interiors.unwrap_or(b.interiors),
             known_searches: t.budget_known_searches.unwrap_or(b.known_searches),
         },
         ..d

@@ -360,6 +360,14 @@ pub fn evaluate_cover(
                                 "MISS seed {seed} {} id {} at ({cx:.0}, {cy:.0}) side {:.1} kind {kind:?} corners {:04b} reported {:?}",
                                 scenario.name(), t.id, dist(t.corners[0], t.corners[1]), covers[i].corners, reported[i]
                             );
+                            let rough: [[f32; 2]; 4] =
+                                t.corners.map(|p| [p[0] as f32, p[1] as f32]);
+                            let why = match det.read_through_cover(&view, &rough) {
+                                Ok(v) if v.detection.id == t.id => "reads".to_string(),
+                                Ok(v) => format!("reads as {}", v.detection.id),
+                                Err(e) => e.to_string(),
+                            };
+                            eprintln!("ORACLE {why}");
                         }
                     }
                     score

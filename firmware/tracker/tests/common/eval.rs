@@ -259,8 +259,8 @@ pub fn evaluate_textured(
         if std::env::var("NOISE").is_ok() {
             let st = det.stats();
             eprintln!(
-                "seed {seed} tags {} windows {} rescued {} window_px {} window_border_px {} stopped {:?} contours {} quads {} limits {:?}",
-                st.tags, st.spent.windows, st.rescued, st.spent.window_pixels, st.spent.window_border_pixels, st.spent.stopped, st.contours, st.quads, st.limits
+                "seed {seed} tags {} windows {} rescued {} window_px {} window_border_px {} partial_reads {} interiors {} partial {} stopped {:?} contours {} quads {} limits {:?}",
+                st.tags, st.spent.windows, st.rescued, st.spent.window_pixels, st.spent.window_border_pixels, st.spent.partial_reads, st.spent.interiors, st.partial, st.spent.stopped, st.contours, st.quads, st.limits
             );
         }
         let eligible: Vec<bool> = truth
