@@ -113,8 +113,11 @@ pub struct Stopped {
     pub decodes: bool,
     /// Second-chance seeds were left without a window.
     pub windows: bool,
-    /// Bitten borders were left unwalked, holes unlooked at, or their quads unread.
+    /// Bitten borders were left unwalked or their quads unread.
     pub partial_reads: bool,
+    /// Holes that no tag explains were left unlooked at for a tag round them, or their quads
+    /// unread.
+    pub interiors: bool,
     /// Missed tracks were left unsearched.
     pub known_searches: bool,
 }
@@ -122,6 +125,6 @@ pub struct Stopped {
 impl Stopped {
     /// Whether any stage stopped.
     pub fn any(&self) -> bool {
-        self.decodes || self.windows || self.partial_reads || self.known_searches
+        self.decodes || self.windows || self.partial_reads || self.interiors || self.known_searches
     }
 }

@@ -639,7 +639,8 @@ impl<'a> Detector<'a> {
                 stopped: Stopped {
                     decodes: first.decodes_stopped,
                     windows: second.skipped > 0,
-                    partial_reads: partial.stopped || second.partial_stopped || inner.stopped,
+                    partial_reads: partial.stopped || second.partial_stopped,
+                    interiors: inner.stopped,
                     known_searches: false,
                 },
             },

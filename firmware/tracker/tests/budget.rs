@@ -148,3 +148,34 @@ fn a_check_tablecloth_is_not_taken_for_sensor_noise() {
     assert_eq!(right, found.len(), "every detection a true tag");
     assert!(right >= 12, "{right} of {} tags", truth.tags.len());
 }
+
+/// Step 6 (tags found from their interiors) stops on its share: on a dark tablecloth (tuning
+/// frame 1 of the textured set's dark_background light, whose holes fill the default share
+/// of six looks and more), two allowed are two taken and the stats say the stage stopped, 32
+/// allowed take more than six, none allowed is none taken.
+#[test]
+fn the_interiors_stop_on_their_share_of_the_frame_budget() {
+    use trax_sim::textured::{self, TexturedSet};
+    let s = textured::seed(TexturedSet::Tuning, Scenario::DarkBackground, 1);
+    let (scene, nominal) = textured::scene(Scenario::DarkBackground, s).expect("scene");
+    let mut r = Renderer::new(textured::WIDTH, textured::HEIGHT).expect("renderer");
+    r.render(&scene, s).expect("render");
+    let view = GrayView::grey(r.pixels(), textured::WIDTH, textured::HEIGHT).expect("view");
+    let (_, full, _) = detect(&view, &nominal, Limits::default());
+    let share = Limits::default().budget.interiors;
+    assert_eq!(full.spent.interiors, share, "{full:?}");
+    assert!(full.spent.stopped.interiors, "{full:?}");
+    let mut two = Limits::default();
+    two.budget.interiors = 2;
+    let (_, st, _) = detect(&view, &nominal, two);
+    assert_eq!(st.spent.interiors, 2, "{st:?}");
+    assert!(st.spent.stopped.interiors, "{st:?}");
+    let mut more = Limits::default();
+    more.budget.interiors = 32;
+    let (_, st, _) = detect(&view, &nominal, more);
+    assert!(st.spent.interiors > share, "{st:?}");
+    let mut none = Limits::default();
+    none.budget.interiors = 0;
+    let (_, st, _) = detect(&view, &nominal, none);
+    assert_eq!(st.spent.interiors, 0, "{st:?}");
+}

@@ -51,8 +51,8 @@ pub struct LimitCounts {
     /// Tracked tags left out of Frame messages (more than a Frame holds).
     pub unsent: u64,
     /// Frames in which a stage stopped on its share of the frame budget
-    /// (`trax_tracker::budget`): first-pass decodes, second-chance windows, partial reads,
-    /// known-track searches.
+    /// (`trax_tracker::budget`): first-pass decodes, second-chance windows, reads through a
+    /// cover (bitten borders and interiors), known-track searches.
     pub budget: [u64; 4],
 }
 
@@ -65,11 +65,12 @@ impl LimitCounts {
         self.untracked += limits.untracked as u64;
         self.unsent += unsent as u64;
         let b = limits.budget;
-        for (n, hit) in
-            self.budget
-                .iter_mut()
-                .zip([b.decodes, b.windows, b.partial_reads, b.known_searches])
-        {
+        for (n, hit) in self.budget.iter_mut().zip([
+            b.decodes,
+            b.windows,
+            b.partial_reads || b.interiors,
+            b.known_searches,
+        ]) {
             *n += hit as u64;
         }
     }
