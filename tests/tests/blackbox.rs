@@ -257,12 +257,14 @@ fn a_track_with_a_corner_under_a_forearm_is_hidden_not_missed() {
          {touched_read}), unread but visible by the old rule {missed_old_visible}",
         seen.len()
     );
-    // Hidden by the rule. Since the tracker reads tags through a cover (trax-tracker's step
-    // 5) it reads some of these; the judge's grey "track hidden" therefore also needs the
+    // Hidden by the rule. Since the tracker reads tags through a cover (trax-tracker's steps
+    // 4-6) it reads some of these; the judge's grey "track hidden" therefore also needs the
     // box never to have reported the tag where it lies (`BoxWatch::seen_placed`).
     assert!(hidden >= 40, "{seen:?}");
     // Only a corner's tip under the hand: not hidden, and the box reads most of them.
     assert!(touched >= 5 && touched_read * 3 >= touched * 2, "{seen:?}");
-    // The old rule blamed the box for tags it could not see.
-    assert!(missed_old_visible >= 40, "{seen:?}");
+    // The old rule blamed the box for tags it could not see: 31 of these places (the box
+    // reading 42 of the 73 hidden ones; before the tracker's step 6 found tags from their
+    // interiors it read fewer, and the old rule blamed it for 40 or more).
+    assert!(missed_old_visible >= 20, "{seen:?}");
 }
