@@ -350,8 +350,9 @@ pub fn read_interiors(
     out
 }
 
-/// Whether hole `h` has the shape of a tag's interior: not a speck, filling a third of its
-/// box, not thin (box sides within 2.2 : 1).
+/// Whether hole `h` has the shape of a tag's interior: not a speck, filling 0.3 of its box
+/// or more, not thin (box sides within 2.2 : 1), and small enough for the profiles
+/// ([`MAX_SAMPLES`]) to reach past the tag round it.
 fn interior_shaped(h: &Border) -> bool {
     let bw = f32::from(h.bbox[2] - h.bbox[0]) + 1.0;
     let bh = f32::from(h.bbox[3] - h.bbox[1]) + 1.0;
