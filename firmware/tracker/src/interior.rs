@@ -278,8 +278,10 @@ pub const MAX_LOOKS: usize = 32;
 
 /// Step 6: the holes among `borders` of at least `min_hole` px² and of a tag interior's
 /// shape that no tag in `detections` holds, the largest first, are looked at
-/// ([`rough_quad`]) and their quads read through a cover; at most `max_looked` holes (and
-/// [`MAX_LOOKS`]) and `max_reads` reads. Tags found are added to `detections`.
+/// ([`rough_quad`]) and their quads read through a cover; a hole inside a quad already read
+/// in vain is passed over (one tag's interior split by its cells makes the same quad twice).
+/// At most `max_looked` holes (and [`MAX_LOOKS`]) and `max_reads` reads. Tags found are
+/// added to `detections`.
 pub fn read_interiors(
     frames: &Frames,
     cfg: &DecodeConfig,
@@ -311,12 +313,17 @@ pub fn read_interiors(
     }
     let ranked = &mut ranked[..n];
     ranked.sort_unstable_by(|a, b| b.0.total_cmp(&a.0));
+    let mut tried = [[[0.0f32; 2]; 4]; MAX_LOOKS];
+    let mut n_tried = 0usize;
     for &(_, i) in ranked.iter() {
         let Some(h) = borders.get(i as usize) else {
             continue;
         };
-        // A tag found from a larger hole may hold this one.
-        if detections.iter().any(|d| inside(&d.corners, h.centroid)) {
+        // A tag found from a larger hole may hold this one, or a quad read in vain (the
+        // holes of one tag's interior, split by its cells, make the same quad).
+        if detections.iter().any(|d| inside(&d.corners, h.centroid))
+            || tried[..n_tried].iter().any(|q| inside(q, h.centroid))
+        {
             continue;
         }
         if out.looked >= max_looked || out.reads >= max_reads {
@@ -332,6 +339,10 @@ pub fn read_interiors(
             detections.iter().any(|d| inside(&d.corners, c))
         };
         let r = partial::read_first(frames, cfg, &[q], explained, &mut out.reads, max_reads);
+        if matches!(r, partial::FirstRead::Nothing) && n_tried < MAX_LOOKS {
+            tried[n_tried] = q;
+            n_tried += 1;
+        }
         match r {
             partial::FirstRead::Tag(v) => {
                 if detections.push(v.detection).is_err() {

@@ -179,3 +179,20 @@ fn the_interiors_stop_on_their_share_of_the_frame_budget() {
     let (_, st, _) = detect(&view, &nominal, none);
     assert_eq!(st.spent.interiors, 0, "{st:?}");
 }
+
+/// The holes of one tag that no read takes are looked at once: on the half-shadow benchmark
+/// frame (seed 7) a tag across a hard shadow edge is read neither whole nor through a cover,
+/// and its interior shows as two holes; the second lies inside the quad the first gave, so
+/// step 6 looks at one of them (it looked at both, for the same quad, before it kept the
+/// quads it read in vain).
+#[test]
+fn the_holes_of_one_unread_tag_are_looked_at_once() {
+    let scene = Scene::random(7, Scenario::HalfShadow, 16, W, H).expect("scene");
+    let mut r = Renderer::new(W, H).expect("renderer");
+    r.render(&scene, 7).expect("render");
+    let view = GrayView::grey(r.pixels(), W, H).expect("view");
+    let mut det = Detector::boxed(W, H, Params::default(), Limits::default()).expect("storage");
+    let n = det.detect(&view).expect("detect").len();
+    let st = *det.stats();
+    assert_eq!((n, st.spent.interiors), (15, 1), "{st:?}");
+}
