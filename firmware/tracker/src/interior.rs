@@ -458,17 +458,21 @@ mod tests {
                 100.0 + scale * (sn * u + cs * v),
             ]
         });
-        let hole = Border {
+        (px, truth, hole(area, [sx / area, sy / area], bbox))
+    }
+
+    /// A loose hole as the contour stage records it (no points, no parent).
+    fn hole(area: f32, centroid: [f32; 2], bbox: [u16; 4]) -> Border {
+        Border {
             is_hole: true,
             parent: crate::contour::NONE,
             start: 0,
             len: 0,
             perimeter: 0,
             area,
-            centroid: [sx / area, sy / area],
+            centroid,
             bbox,
-        };
-        (px, truth, hole)
+        }
     }
 
     /// The rough quad's corners against the truth, allowing any quarter turn (the read finds
@@ -517,16 +521,7 @@ mod tests {
         // Paper with no edges round it (a light patch of an even table): no axes, no quad.
         let px = std::vec![150u8; 200 * 200];
         let view = GrayView::grey(&px, 200, 200).unwrap();
-        let hole = Border {
-            is_hole: true,
-            parent: crate::contour::NONE,
-            start: 0,
-            len: 0,
-            perimeter: 0,
-            area: 900.0,
-            centroid: [100.0, 100.0],
-            bbox: [85, 85, 115, 115],
-        };
-        assert_eq!(rough_quad(&view, &hole), None);
+        let flat = hole(900.0, [100.0, 100.0], [85, 85, 115, 115]);
+        assert_eq!(rough_quad(&view, &flat), None);
     }
 }
